@@ -1,0 +1,266 @@
+//! The hybrid meshfree-FDTD boundary treatment (paper section 3).
+//!
+//! Each end of the domain has a boundary particle (the end fluid particle, updated
+//! by the meshfree operator like any other) and `K` layers of virtual particles
+//! beyond it, `K` being the half bandwidth of the operator, so that every fluid
+//! particle has a full support. Virtual particles are never updated by the meshfree
+//! method: after every update of p (or v) the end's rule sets them.
+//!
+//! Rules, per kind and variant (`scene::BoundaryVariant`):
+//! - `incident/mur` (default): the scene's free wave plus the scattered part
+//!   (total minus free wave at the boundary particle) carried outwards by
+//!   first-order Mur (eq. 38), so that waves coming back to an open end leave it.
+//! - `incident/exact`: the free wave only.
+//! - `absorbing/mur`: eq. 38 on p and on v, layer by layer outwards.
+//! - `soft/image` (default): odd image of p, even image of v about the wall.
+//! - `rigid/image` (default): even image of p, odd image of v about the wall.
+//! - `soft/literal`: eq. 31 (p = 0 on every layer) and eq. 33 (v advanced by the
+//!   FDTD momentum equation, p beyond the last layer taken as 0).
+//! - `rigid/literal`: eq. 36 (p = p of the boundary particle on every layer, v = 0).
+//!
+//! Measured against the exact solutions (README.md, "Boundaries"), the images stay
+//! on the free-propagation error line while the literal readings add error at the
+//! wall; that is why the images are the defaults.
+
+use crate::exact::FreeWave;
+use crate::scene::{Boundary, BoundaryKind, BoundaryVariant, ValidScene};
+
+/// Which end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Side {
+    Left,
+    Right,
+}
+
+/// Time level of a field: p lives at whole steps, v at half steps (staggered), or
+/// both at whole steps (Liu's predictor form); the rules only need the time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Field {
+    P,
+    V,
+}
+
+/// One end of the domain with the state its rule keeps between steps.
+#[derive(Debug, Clone)]
+pub(crate) struct End {
+    side: Side,
+    kind: BoundaryKind,
+    variant: BoundaryVariant,
+    /// Index of the boundary particle in the particle array.
+    b: usize,
+    /// Number of virtual layers.
+    layers: usize,
+    /// Position of the wall (the domain end), m.
+    wall: f64,
+    /// Mur: (c dt - dx) / (c dt + dx).
+    mur: f64,
+    /// Literal soft: dt / (2 rho0 dx), for eq. 33.
+    fdtd: f64,
+    /// Mur: previous time level of the (scattered) field at the boundary particle
+    /// and each layer, for p and for v.
+    prev_p: Vec<f64>,
+    prev_v: Vec<f64>,
+}
+
+impl End {
+    pub(crate) fn new(
+        side: Side,
+        spec: &Boundary,
+        scene: &ValidScene,
+        b: usize,
+        layers: usize,
+    ) -> Self {
+        let s = scene.scene();
+        let (c0, dx, dt) = (s.medium.c0, s.numerics.dx, scene.dt());
+        let wall = match side {
+            Side::Left => s.domain.x_min,
+            Side::Right => s.domain.x_min + (scene.particles() - 1) as f64 * dx,
+        };
+        let variant = ValidScene::variant(spec);
+        let mur_state = matches!(variant, BoundaryVariant::Mur);
+        Self {
+            side,
+            kind: spec.kind,
+            variant,
+            b,
+            layers,
+            wall,
+            mur: (c0 * dt - dx) / (c0 * dt + dx),
+            fdtd: dt / (2.0 * s.medium.rho0 * dx),
+            prev_p: if mur_state {
+                vec![0.0; layers + 1]
+            } else {
+                Vec::new()
+            },
+            prev_v: if mur_state {
+                vec![0.0; layers + 1]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+
+    /// Index of virtual layer `k` (1 = next to the boundary particle).
+    #[inline]
+    fn virt(&self, k: usize) -> usize {
+        match self.side {
+            Side::Left => self.b - k,
+            Side::Right => self.b + k,
+        }
+    }
+
+    /// Index of the fluid particle `k` places inside the boundary particle.
+    #[inline]
+    fn inner(&self, k: usize) -> usize {
+        match self.side {
+            Side::Left => self.b + k,
+            Side::Right => self.b - k,
+        }
+    }
+
+    /// Whether this end mirrors positions (images about the wall).
+    pub(crate) fn mirrors(&self) -> bool {
+        self.variant == BoundaryVariant::Image
+    }
+
+    /// Virtual positions on a regular continuation of the lattice.
+    pub(crate) fn place_lattice(&self, x: &mut [f64], dx: f64) {
+        for k in 1..=self.layers {
+            let off = k as f64 * dx;
+            x[self.virt(k)] = match self.side {
+                Side::Left => self.wall - off,
+                Side::Right => self.wall + off,
+            };
+        }
+    }
+
+    /// Image ends: virtual positions mirror the fluid positions about the wall.
+    pub(crate) fn mirror_positions(&self, x: &mut [f64]) {
+        for k in 1..=self.layers {
+            x[self.virt(k)] = 2.0 * self.wall - x[self.inner(k)];
+        }
+    }
+
+    /// Starts the Mur history from the initial state (all fields already set).
+    pub(crate) fn start(&mut self, field: Field, f: &[f64], x: &[f64], t: f64, wave: &FreeWave) {
+        if self.variant != BoundaryVariant::Mur {
+            return;
+        }
+        let incoming = self.kind == BoundaryKind::Incident;
+        let vals: Vec<f64> = (0..=self.layers)
+            .map(|k| {
+                let i = if k == 0 { self.b } else { self.virt(k) };
+                f[i] - if incoming {
+                    free(wave, field, x[i], t)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        match field {
+            Field::P => self.prev_p = vals,
+            Field::V => self.prev_v = vals,
+        }
+    }
+
+    /// Sets the virtual particles of `field` at time `t`, the boundary particle and
+    /// every fluid particle already holding their values at `t`. For the literal soft
+    /// wall's v, `p` must hold the pressure half a step earlier (eq. 33).
+    pub(crate) fn apply(
+        &mut self,
+        field: Field,
+        f: &mut [f64],
+        p: Option<&[f64]>,
+        x: &[f64],
+        t: f64,
+        wave: &FreeWave,
+    ) {
+        use BoundaryKind::*;
+        use BoundaryVariant::*;
+        match (self.kind, self.variant, field) {
+            (Soft, Image, Field::P) | (Rigid, Image, Field::V) => {
+                for k in 1..=self.layers {
+                    f[self.virt(k)] = -f[self.inner(k)];
+                }
+            }
+            (Soft, Image, Field::V) | (Rigid, Image, Field::P) => {
+                for k in 1..=self.layers {
+                    f[self.virt(k)] = f[self.inner(k)];
+                }
+            }
+            (Soft, Literal, Field::P) | (Rigid, Literal, Field::V) => {
+                for k in 1..=self.layers {
+                    f[self.virt(k)] = 0.0;
+                }
+            }
+            (Rigid, Literal, Field::P) => {
+                for k in 1..=self.layers {
+                    f[self.virt(k)] = f[self.b];
+                }
+            }
+            (Soft, Literal, Field::V) => {
+                let p = p.expect("literal soft v needs p");
+                // eq. 33 in the array's own orientation: a central difference in x.
+                for k in 1..=self.layers {
+                    let j = self.virt(k);
+                    let outer = if k == self.layers {
+                        0.0
+                    } else {
+                        p[self.virt(k + 1)]
+                    };
+                    let (right, left) = match self.side {
+                        Side::Right => (outer, p[j - 1]),
+                        Side::Left => (p[j + 1], outer),
+                    };
+                    f[j] -= self.fdtd * (right - left);
+                }
+            }
+            (Incident, Exact, _) => {
+                for k in 1..=self.layers {
+                    let j = self.virt(k);
+                    f[j] = free(wave, field, x[j], t);
+                }
+            }
+            (Incident | Absorbing, Mur, _) => self.mur(field, f, x, t, wave),
+            (kind, variant, _) => unreachable!("validation rejects {kind:?}/{variant:?}"),
+        }
+    }
+
+    /// eq. 38, cascaded outwards: layer k from layer k-1, on the scattered field.
+    fn mur(&mut self, field: Field, f: &mut [f64], x: &[f64], t: f64, wave: &FreeWave) {
+        let incoming = self.kind == BoundaryKind::Incident;
+        let prev = match field {
+            Field::P => &mut self.prev_p,
+            Field::V => &mut self.prev_v,
+        };
+        let inc = |i: usize| {
+            if incoming {
+                free(wave, field, x[i], t)
+            } else {
+                0.0
+            }
+        };
+        let mut inner_now = f[self.b] - inc(self.b);
+        let mut inner_prev = prev[0];
+        prev[0] = inner_now;
+        for k in 1..=self.layers {
+            let j = match self.side {
+                Side::Left => self.b - k,
+                Side::Right => self.b + k,
+            };
+            let now = inner_prev + self.mur * (inner_now - prev[k]);
+            inner_prev = prev[k];
+            prev[k] = now;
+            inner_now = now;
+            f[j] = now + inc(j);
+        }
+    }
+}
+
+#[inline]
+fn free(wave: &FreeWave, field: Field, x: f64, t: f64) -> f64 {
+    match field {
+        Field::P => wave.p(x, t),
+        Field::V => wave.v(x, t),
+    }
+}

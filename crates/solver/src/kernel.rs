@@ -1,0 +1,155 @@
+//! The cubic spline smoothing kernel (paper eq. 3) in one dimension.
+//!
+//! **Normalisation.** The paper prints `alpha_D = 1/h` for 1D. The integral of the
+//! bracket over the real line is `2 * (int_0^1 (1 - 3/2 q^2 + 3/4 q^3) dq +
+//! int_1^2 (2-q)^3/4 dq) h = 2 * (11/16 + 1/16) h = 3h/2`, so the constant that makes
+//! the kernel integrate to one is `alpha = 2/(3h)`. We use `2/(3h)`: CSPM's ratios
+//! (eq. 28-29) cancel any constant, but plain SPH (eq. 17, 19) does not, and with
+//! `1/h` it would propagate sound 1.5 times too fast. `tests` checks the integral.
+//!
+//! **Gradient convention.** `grad_i W_ij = dW(x_i - x_j)/dx_i`, i.e.
+//! `dW/dr(|x_i - x_j|) * sign(x_i - x_j)`. Every operator in `operators` is written
+//! under this one convention.
+
+/// The 1D cubic spline kernel of Monaghan and Lattanzio with smoothing length `h`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CubicSpline {
+    /// Smoothing length h, m.
+    h: f64,
+    /// Normalisation constant 2/(3h), 1/m.
+    alpha: f64,
+}
+
+impl CubicSpline {
+    /// A kernel with smoothing length `h` (m, positive and finite).
+    pub fn new(h: f64) -> Self {
+        debug_assert!(h > 0.0 && h.is_finite());
+        Self {
+            h,
+            alpha: 2.0 / (3.0 * h),
+        }
+    }
+
+    /// Smoothing length h, m.
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    /// Support radius 2h, m: W and its gradient vanish at and beyond it.
+    pub fn support(&self) -> f64 {
+        2.0 * self.h
+    }
+
+    /// W(r, h) for a distance r >= 0 (eq. 3), 1/m.
+    pub fn w(&self, r: f64) -> f64 {
+        let q = r.abs() / self.h;
+        self.alpha
+            * if q < 1.0 {
+                1.0 - 1.5 * q * q + 0.75 * q * q * q
+            } else if q < 2.0 {
+                let s = 2.0 - q;
+                0.25 * s * s * s
+            } else {
+                0.0
+            }
+    }
+
+    /// dW/dr for a distance r >= 0, 1/m^2 (non-positive).
+    pub fn dw_dr(&self, r: f64) -> f64 {
+        let q = r.abs() / self.h;
+        self.alpha / self.h
+            * if q < 1.0 {
+                -3.0 * q + 2.25 * q * q
+            } else if q < 2.0 {
+                let s = 2.0 - q;
+                -0.75 * s * s
+            } else {
+                0.0
+            }
+    }
+
+    /// grad_i W_ij = dW(x_i - x_j)/dx_i for `xij = x_i - x_j`, 1/m^2.
+    pub fn grad(&self, xij: f64) -> f64 {
+        self.dw_dr(xij.abs()) * xij.signum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Composite Simpson over [a, b] with n (even) intervals.
+    fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
+        let h = (b - a) / n as f64;
+        let mut s = f(a) + f(b);
+        for i in 1..n {
+            s += f(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        s * h / 3.0
+    }
+
+    #[test]
+    fn integrates_to_one_in_1d() {
+        for h in [0.01, 0.058, 1.0, 7.5] {
+            let k = CubicSpline::new(h);
+            // The kernel is piecewise polynomial with breaks at 0, h, 2h: integrate
+            // each piece separately so Simpson is exact.
+            let total =
+                2.0 * (simpson(|r| k.w(r), 0.0, h, 64) + simpson(|r| k.w(r), h, 2.0 * h, 64));
+            assert!((total - 1.0).abs() < 1e-12, "h={h}: integral {total}");
+        }
+    }
+
+    #[test]
+    fn paper_normalisation_would_integrate_to_three_halves() {
+        // The paper's 1/h differs from ours by a factor 3/2: check the arithmetic
+        // behind the doc comment rather than trusting it.
+        let h = 0.3;
+        let k = CubicSpline::new(h);
+        let ours = 2.0 * (simpson(|r| k.w(r), 0.0, h, 64) + simpson(|r| k.w(r), h, 2.0 * h, 64));
+        let papers = ours * (1.0 / h) / (2.0 / (3.0 * h));
+        assert!((papers - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn symmetric_compact_and_continuous() {
+        let k = CubicSpline::new(0.5);
+        for i in 0..200 {
+            let r = i as f64 * 0.0071;
+            assert_eq!(k.w(r), k.w(-r));
+            assert_eq!(k.grad(r), -k.grad(-r));
+        }
+        assert_eq!(k.w(1.0), 0.0);
+        assert_eq!(k.dw_dr(1.0), 0.0);
+        assert_eq!(k.w(1.3), 0.0);
+        // Continuity of W and dW/dr at q = 1.
+        let e = 1e-9;
+        assert!((k.w(0.5 - e) - k.w(0.5 + e)).abs() < 1e-7);
+        assert!((k.dw_dr(0.5 - e) - k.dw_dr(0.5 + e)).abs() < 1e-6);
+        assert_eq!(k.grad(0.0), 0.0);
+    }
+
+    #[test]
+    fn derivative_matches_finite_differences() {
+        let k = CubicSpline::new(0.058);
+        let e = 1e-7;
+        for i in 1..120 {
+            let r = i as f64 * 0.001;
+            if (r / 0.058 - 1.0).abs() < 1e-3 || (r / 0.058 - 2.0).abs() < 1e-3 {
+                continue;
+            }
+            let fd = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
+            let scale = k.dw_dr(0.058).abs();
+            assert!(
+                (fd - k.dw_dr(r)).abs() < 1e-6 * scale,
+                "r={r}: fd {fd} vs {}",
+                k.dw_dr(r)
+            );
+            // grad_i W_ij is the derivative with respect to x_i of W(x_i - x_j).
+            let xj = 0.3;
+            let xi = xj + r;
+            let fd_i = (k.w(xi + e - xj) - k.w(xi - e - xj)) / (2.0 * e);
+            assert!((fd_i - k.grad(xi - xj)).abs() < 1e-6 * scale);
+        }
+    }
+}

@@ -1,0 +1,31 @@
+//! cspm-solver: the corrective smoothed particle method (CSPM) and plain SPH for
+//! 1D linear acoustics, after Zhang, Li & Zhang (2017), with the hybrid
+//! meshfree-FDTD boundary treatment, exact solutions, error metrics and
+//! convergence rates.
+//!
+//! Pure computation: no async, no I/O, no environment, no global thread pool.
+//! A caller builds a [`scene::ValidScene`], calls [`run::run`] and gets values back.
+//!
+//! ```
+//! use cspm_solver::scene::{case, Limits, ValidScene};
+//! let mut s = case("pulse").unwrap();
+//! s.numerics.dx = 0.5;
+//! s.numerics.t_end = 0.01;
+//! s.output.times = vec![];
+//! let scene = ValidScene::new(s, &Limits::default()).unwrap();
+//! let out = cspm_solver::run::run(&scene, &Default::default());
+//! assert_eq!(out.status, cspm_solver::run::Status::Ok);
+//! ```
+
+mod boundary;
+pub mod exact;
+pub mod kernel;
+pub mod metrics;
+pub mod operators;
+pub mod report;
+pub mod run;
+pub mod scene;
+
+/// Identifies the numerical algorithm for result reuse: bump the revision whenever
+/// a change can alter any result bit.
+pub const SOLVER_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+r1");

@@ -1,0 +1,298 @@
+//! Meshfree first-derivative operators as banded matrices over the sorted 1D
+//! particle array.
+//!
+//! In 1D particles keep their order, so the neighbours of particle `i` within the
+//! support 2h are a contiguous index window `i-K..=i+K`. Every operator here is
+//! stored as `2K+1` coefficient columns over the rows it updates (structure of
+//! arrays), so applying it is a fixed-width stencil over plain slices that the
+//! compiler unrolls and vectorises. Coefficients are built once per run for fixed
+//! particles and rebuilt only when particles have moved (see `run`).
+//!
+//! All operators use `grad_i W_ij = dW(x_i - x_j)/dx_i` (see `kernel`) and the
+//! volume `V_j = m_j / rho0 = dx` of the linearised equations.
+//!
+//! - CSPM (eq. 29): `f'_i = sum_j V_j (f_j - f_i) grad_i W_ij / sum_j V_j (x_j - x_i) grad_i W_ij`.
+//!   Exact for linear f on any particle distribution; the convention cancels.
+//! - SPH gradient (eq. 19 linearised): `sum_j V_j (f_i + f_j) grad_i W_ij`.
+//! - SPH divergence (eq. 17 with the sign corrected): `sum_j V_j (f_j - f_i) grad_i W_ij`.
+//!   The paper prints `Drho_i/Dt = -sum_j m_j v_ij grad_i W_ij`; under this
+//!   convention `sum_j V_j (x_j - x_i) grad_i W_ij ~ +1`, so the continuity equation
+//!   `Drho/Dt = -rho0 dv/dx` reads `+sum_j m_j v_ij grad_i W_ij`. The test
+//!   `sph_divergence_sign` checks this; the printed sign makes the scheme grow.
+
+use crate::kernel::CubicSpline;
+
+/// A banded operator: `out[i] = sum_{k=-K..=K} c_k[i] f[first + i + k]` for
+/// `i in 0..rows`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Banded {
+    /// Half bandwidth K.
+    half: usize,
+    /// Index in the particle array of row 0.
+    first: usize,
+    /// Number of rows.
+    rows: usize,
+    /// Column-major coefficients: column k (offset k - K) occupies
+    /// `coef[k*rows..(k+1)*rows]`.
+    coef: Vec<f64>,
+}
+
+/// Which operator to build.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Operator {
+    /// CSPM corrected first derivative (eq. 29).
+    Cspm,
+    /// SPH symmetric gradient (eq. 19): `sum V_j (f_i + f_j) grad_i W_ij`.
+    SphGradient,
+    /// SPH divergence (eq. 17, sign corrected): `sum V_j (f_j - f_i) grad_i W_ij`.
+    SphDivergence,
+}
+
+impl Banded {
+    /// An operator with all coefficients zero.
+    pub fn zeros(half: usize, first: usize, rows: usize) -> Self {
+        assert!(first >= half, "rows need K particles to their left");
+        Self {
+            half,
+            first,
+            rows,
+            coef: vec![0.0; (2 * half + 1) * rows],
+        }
+    }
+
+    /// Half bandwidth K.
+    pub fn half(&self) -> usize {
+        self.half
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Index of row 0 in the particle array.
+    pub fn first(&self) -> usize {
+        self.first
+    }
+
+    /// Coefficient of row `i` on particle `first + i + k` (`k` in -K..=K).
+    pub fn coef(&self, i: usize, k: isize) -> f64 {
+        self.coef[(k + self.half as isize) as usize * self.rows + i]
+    }
+
+    /// (Re)builds the coefficients of `rows` from particle positions `x` (sorted,
+    /// all particles) and volumes `vol`.
+    pub fn build(
+        &mut self,
+        op: Operator,
+        kernel: &CubicSpline,
+        x: &[f64],
+        vol: &[f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        assert!(self.first + self.rows + self.half <= x.len());
+        let (half, n) = (self.half as isize, self.rows);
+        for i in rows {
+            let g = self.first + i;
+            let xi = x[g];
+            let mut diag = 0.0;
+            let mut denom = 0.0;
+            for k in -half..=half {
+                if k == 0 {
+                    continue;
+                }
+                let j = (g as isize + k) as usize;
+                let w = vol[j] * kernel.grad(xi - x[j]);
+                denom += w * (x[j] - xi);
+                diag += w;
+                self.coef[(k + half) as usize * n + i] = w;
+            }
+            let c0 = match op {
+                Operator::Cspm => {
+                    // eq. 29: scale by the corrective denominator; the f_i term makes
+                    // each row sum to zero (derivative of a constant is zero).
+                    let inv = 1.0 / denom;
+                    for k in -half..=half {
+                        if k != 0 {
+                            self.coef[(k + half) as usize * n + i] *= inv;
+                        }
+                    }
+                    -diag * inv
+                }
+                Operator::SphGradient => diag,
+                Operator::SphDivergence => -diag,
+            };
+            self.coef[half as usize * n + i] = c0;
+        }
+    }
+
+    /// `out[first + i] += alpha * (A f)_i` for every row.
+    pub fn apply_add(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
+        match self.half {
+            1 => self.apply_add_k::<3>(f, alpha, out),
+            2 => self.apply_add_k::<5>(f, alpha, out),
+            3 => self.apply_add_k::<7>(f, alpha, out),
+            4 => self.apply_add_k::<9>(f, alpha, out),
+            _ => self.apply_add_any(f, alpha, out),
+        }
+    }
+
+    /// The stencil with its width `B = 2K+1` known at compile time, so the k-loop
+    /// unrolls and the i-loop vectorises over contiguous columns.
+    fn apply_add_k<const B: usize>(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
+        let n = self.rows;
+        let lo = self.first - self.half;
+        let cols: [&[f64]; B] = std::array::from_fn(|k| &self.coef[k * n..(k + 1) * n]);
+        let taps: [&[f64]; B] = std::array::from_fn(|k| &f[lo + k..lo + k + n]);
+        let out = &mut out[self.first..self.first + n];
+        for i in 0..n {
+            let mut s = 0.0;
+            for k in 0..B {
+                s += cols[k][i] * taps[k][i];
+            }
+            out[i] += alpha * s;
+        }
+    }
+
+    fn apply_add_any(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
+        let n = self.rows;
+        let lo = self.first - self.half;
+        for i in 0..n {
+            let mut s = 0.0;
+            for k in 0..(2 * self.half + 1) {
+                s += self.coef[k * n + i] * f[lo + i + k];
+            }
+            out[self.first + i] += alpha * s;
+        }
+    }
+
+    /// `(A f)_i` for every row, into a fresh vector (tests and diagnostics).
+    pub fn apply(&self, f: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; f.len()];
+        self.apply_add(f, 1.0, &mut out);
+        out[self.first..self.first + self.rows].to_vec()
+    }
+}
+
+/// Half bandwidth needed for support `2h` on particles at least `min_gap` apart.
+pub fn half_bandwidth(support: f64, min_gap: f64) -> usize {
+    // Particles at distance >= 2h contribute nothing: the largest useful offset is
+    // the largest k with k * min_gap < 2h.
+    let k = (support / min_gap).ceil() as usize;
+    k.saturating_sub(if (k as f64) * min_gap >= support {
+        1
+    } else {
+        0
+    })
+    .max(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Particles on [0, 1] at spacing dx with K extra on each side, optionally
+    /// jittered by a deterministic pattern of up to `jitter * dx`.
+    fn lattice(dx: f64, h_ratio: f64, jitter: f64) -> (Vec<f64>, usize, usize, CubicSpline) {
+        let kernel = CubicSpline::new(h_ratio * dx);
+        let half = half_bandwidth(kernel.support(), dx * (1.0 - 2.0 * jitter)) + 1;
+        let n = (1.0 / dx).round() as usize + 1;
+        let x: Vec<f64> = (0..n + 2 * half)
+            .map(|i| {
+                let wobble = ((i as f64 * 12.9898).sin() * 43758.5453).fract();
+                (i as f64 - half as f64) * dx + jitter * dx * wobble
+            })
+            .collect();
+        (x, half, n, kernel)
+    }
+
+    fn build(op: Operator, dx: f64, h_ratio: f64, jitter: f64) -> (Banded, Vec<f64>) {
+        let (x, half, n, kernel) = lattice(dx, h_ratio, jitter);
+        let vol = vec![dx; x.len()];
+        let mut a = Banded::zeros(half, half, n);
+        a.build(op, &kernel, &x, &vol, 0..n);
+        (a, x)
+    }
+
+    #[test]
+    fn bandwidth_counts_neighbours_strictly_inside_the_support() {
+        assert_eq!(half_bandwidth(2.9, 1.0), 2);
+        assert_eq!(half_bandwidth(3.0, 1.0), 2);
+        assert_eq!(half_bandwidth(3.01, 1.0), 3);
+        assert_eq!(half_bandwidth(4.0, 1.0), 3);
+        assert_eq!(half_bandwidth(0.5, 1.0), 1);
+    }
+
+    #[test]
+    fn cspm_is_exact_for_linear_functions_even_on_irregular_particles() {
+        for jitter in [0.0, 0.2] {
+            let (a, x) = build(Operator::Cspm, 0.01, 1.45, jitter);
+            let f: Vec<f64> = x.iter().map(|x| 3.0 - 2.5 * x).collect();
+            for d in a.apply(&f) {
+                assert!((d + 2.5).abs() < 1e-10, "jitter {jitter}: {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn cspm_is_second_order_for_smooth_functions() {
+        for jitter in [0.0, 0.15] {
+            let err = |dx: f64| {
+                let (a, x) = build(Operator::Cspm, dx, 1.45, jitter);
+                let f: Vec<f64> = x.iter().map(|x| (3.0 * x).sin()).collect();
+                let d = a.apply(&f);
+                (0..a.rows())
+                    .map(|i| (d[i] - 3.0 * (3.0 * x[a.first() + i]).cos()).abs())
+                    .fold(0.0, f64::max)
+            };
+            let (e1, e2) = (err(0.02), err(0.01));
+            let order = (e1 / e2).log2();
+            // On a uniform lattice the odd terms cancel: order 2. Irregular spacing
+            // keeps CSPM's first-order consistency only in the worst case, but the
+            // error still falls at least linearly.
+            let lower = if jitter == 0.0 { 1.9 } else { 0.9 };
+            assert!(
+                order > lower,
+                "jitter {jitter}: order {order} ({e1} -> {e2})"
+            );
+        }
+    }
+
+    #[test]
+    fn sph_gradient_approximates_the_derivative_on_a_lattice() {
+        let (a, x) = build(Operator::SphGradient, 0.01, 1.45, 0.0);
+        let f: Vec<f64> = x.iter().map(|x| (2.0 * x).sin()).collect();
+        for (i, d) in a.apply(&f).iter().enumerate() {
+            let exact = 2.0 * (2.0 * x[a.first() + i]).cos();
+            assert!((d - exact).abs() < 2e-3, "{d} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn sph_divergence_sign() {
+        // With grad_i W_ij = dW(x_i - x_j)/dx_i the SPH sum of (v_j - v_i) gives +dv/dx;
+        // eq. 17's printed minus sign would give -dv/dx.
+        let (a, x) = build(Operator::SphDivergence, 0.01, 1.45, 0.0);
+        let v: Vec<f64> = x.iter().map(|x| 0.7 * x).collect();
+        for d in a.apply(&v) {
+            assert!((d - 0.7).abs() < 1e-3, "{d}");
+        }
+        let (a, _) = build(Operator::SphGradient, 0.01, 1.45, 0.0);
+        for d in a.apply(&v) {
+            assert!((d - 0.7).abs() < 1e-3, "{d}");
+        }
+    }
+
+    #[test]
+    fn specialised_stencil_matches_the_generic_one() {
+        let (a, x) = build(Operator::Cspm, 0.05, 1.45, 0.1);
+        let f: Vec<f64> = x.iter().map(|x| x * x * x).collect();
+        let mut fast = vec![0.0; f.len()];
+        let mut slow = vec![0.0; f.len()];
+        a.apply_add(&f, 0.5, &mut fast);
+        a.apply_add_any(&f, 0.5, &mut slow);
+        for (p, q) in fast.iter().zip(&slow) {
+            assert!((p - q).abs() <= 1e-15 * p.abs().max(1.0));
+        }
+    }
+}

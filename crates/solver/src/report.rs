@@ -1,0 +1,147 @@
+//! The serialisable result of a run: the `cspm run` JSON object of DESIGN.md, also
+//! what the queue stores per job.
+
+use serde::{Deserialize, Serialize};
+
+use crate::run::{RunOutput, Status};
+use crate::scene::ValidScene;
+
+/// One snapshot in a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SnapshotReport {
+    /// Simulated time, s.
+    pub t: f64,
+    /// eq. 40 at this time.
+    pub l_error: f64,
+    /// eq. 41 at this time, Pa.
+    pub m_error: f64,
+    /// Fluid particle positions, m (only with fields).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub x: Option<Vec<f64>>,
+    /// Sound pressure, Pa (only with fields).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub p: Option<Vec<f64>>,
+    /// Exact sound pressure, Pa (only with fields).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub p_exact: Option<Vec<f64>>,
+}
+
+/// A run's report. `l_error`/`m_error` are the last snapshot's, `null` unless the
+/// run finished: never NaN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// `ok`, `diverged` or `cancelled`.
+    pub status: String,
+    /// Scene name.
+    pub scene: String,
+    /// `cspm` or `sph`.
+    pub method: String,
+    /// Time integrator.
+    pub integrator: String,
+    /// `fixed` or `lagrangian`.
+    pub kinematics: String,
+    /// Particle spacing, m.
+    pub dx: f64,
+    /// Smoothing length, m.
+    pub h: f64,
+    /// Courant number.
+    pub cfl: f64,
+    /// Time step, s.
+    pub dt: f64,
+    /// Steps to t_end.
+    pub steps: u64,
+    /// Steps taken.
+    pub steps_done: u64,
+    /// Fluid particles.
+    pub particles: usize,
+    /// Wall-clock time of the solve, s (set by the caller, which owns the clock).
+    pub wall_s: f64,
+    /// eq. 40 at the last snapshot (t_end).
+    pub l_error: Option<f64>,
+    /// eq. 41 at the last snapshot, Pa.
+    pub m_error: Option<f64>,
+    /// Step at which blow-up was detected.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub diverged_at_step: Option<u64>,
+    /// Its time, s.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub diverged_at_t: Option<f64>,
+    /// Growth factor of max |p| per step before detection (null if not finite).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub growth_per_step: Option<f64>,
+    /// What the blow-up detector saw.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub reason: Option<String>,
+    /// Snapshots reached.
+    pub snapshots: Vec<SnapshotReport>,
+}
+
+fn name<T: Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        other => format!("{other:?}"),
+    }
+}
+
+impl RunReport {
+    /// The report of a run of `scene`, with its wall time in seconds.
+    pub fn new(scene: &ValidScene, out: &RunOutput, wall_s: f64) -> Self {
+        let s = scene.scene();
+        let snapshots: Vec<SnapshotReport> = out
+            .snapshots
+            .iter()
+            .map(|sn| SnapshotReport {
+                t: sn.t,
+                l_error: sn.l_error,
+                m_error: sn.m_error,
+                x: sn.x.clone(),
+                p: sn.p.clone(),
+                p_exact: sn.p_exact.clone(),
+            })
+            .collect();
+        let finished = out.status == Status::Ok;
+        let last = snapshots.last().filter(|_| finished);
+        let finite = |v: f64| v.is_finite().then_some(v);
+        let (status, step, t, growth, reason) = match &out.status {
+            Status::Ok => ("ok", None, None, None, None),
+            Status::Diverged {
+                step,
+                t,
+                growth_per_step,
+                reason,
+            } => (
+                "diverged",
+                Some(*step),
+                Some(*t),
+                finite(*growth_per_step),
+                Some(reason.clone()),
+            ),
+            Status::Cancelled { step } => ("cancelled", Some(*step), None, None, None),
+        };
+        Self {
+            status: status.into(),
+            scene: s.name.clone(),
+            method: name(&s.numerics.method),
+            integrator: name(&s.numerics.integrator),
+            kinematics: name(&s.numerics.kinematics),
+            dx: s.numerics.dx,
+            h: out.h,
+            cfl: s.numerics.cfl,
+            dt: out.dt,
+            steps: out.steps,
+            steps_done: out.steps_done,
+            particles: out.particles,
+            wall_s,
+            l_error: last.and_then(|s| finite(s.l_error)),
+            m_error: last.and_then(|s| finite(s.m_error)),
+            diverged_at_step: if status == "diverged" { step } else { None },
+            diverged_at_t: t,
+            growth_per_step: growth,
+            reason,
+            snapshots: snapshots
+                .into_iter()
+                .filter(|s| s.l_error.is_finite() && s.m_error.is_finite())
+                .collect(),
+        }
+    }
+}

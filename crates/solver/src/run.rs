@@ -1,0 +1,571 @@
+//! One solver run: particles, operators, boundaries and the time loop.
+//!
+//! **Time levels (staggered `leapfrog`).** Pressure p and positions x live at whole
+//! steps t_n = n dt; velocity v at half steps t_{n+1/2}. The start is a half kick,
+//! `v^{1/2} = v^0 - dt/(2 rho0) Gp^0`; each step is then
+//! `p^{n+1} = p^n - dt rho0 c0^2 Dv^{n+1/2}` (eq. 12 with eq. 21: the density
+//! perturbation is drho = dp / c0^2 throughout, so only p is stored),
+//! `x^{n+1} = x^n + dt v^{n+1/2}` (lagrangian only), and
+//! `v^{n+3/2} = v^{n+1/2} - dt/rho0 Gp^{n+1}` (eq. 13).
+//!
+//! **`liu-leapfrog`.** Liu & Liu's predictor form keeps p and v at half steps,
+//! predicts both to the whole step with the previous step's rates, evaluates the
+//! rates there and advances from the half step. Snapshots take the predicted
+//! whole-step pressure.
+//!
+//! The solver does no I/O: it takes a validated scene and a [`Control`] (cancel
+//! flag and progress callback) and returns a [`RunOutput`].
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::boundary::{End, Field, Side};
+use crate::exact::{Exact, FreeWave};
+use crate::kernel::CubicSpline;
+use crate::metrics::{l_error, m_error};
+use crate::operators::{half_bandwidth, Banded, Operator};
+use crate::scene::{Integrator, Kinematics, Method, ValidScene};
+
+/// How often (in steps) the run checks for blow-up.
+const CHECK_EVERY: u64 = 32;
+/// How often (in steps) the run reports progress and looks at the cancel flag.
+const CONTROL_EVERY: u64 = 256;
+/// Pressure beyond this many times the initial amplitude means blow-up: walls can
+/// at most double a pulse, nothing physical in these scenes gets near it.
+const BLOWUP_FACTOR: f64 = 100.0;
+/// Lagrangian runs size the neighbour band for particles this much closer than dx.
+const LAGRANGIAN_SQUEEZE: f64 = 0.2;
+
+/// What a caller may ask of a running solver.
+#[derive(Default, Clone, Copy)]
+pub struct Control<'a> {
+    /// Set it to stop the run early; it is checked every few hundred steps.
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called every few hundred steps with (step, steps).
+    pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+}
+
+impl std::fmt::Debug for Control<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Control")
+            .field("cancel", &self.cancel)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    /// Reached t_end.
+    Ok,
+    /// Blew up: a non-finite value or pressure beyond the bound.
+    Diverged {
+        /// First step at which the blow-up was seen.
+        step: u64,
+        /// Its time, s.
+        t: f64,
+        /// Observed growth of max |p| per step over the last check interval
+        /// (a factor; infinite when a value was not finite).
+        growth_per_step: f64,
+        /// What was seen.
+        reason: String,
+    },
+    /// Stopped by the cancel flag.
+    Cancelled {
+        /// Step at which it stopped.
+        step: u64,
+    },
+}
+
+/// Errors and, when asked, fields at one snapshot time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Simulated time, s.
+    pub t: f64,
+    /// eq. 40: relative RMS error of p over the fluid particles.
+    pub l_error: f64,
+    /// eq. 41: largest absolute error of p, Pa.
+    pub m_error: f64,
+    /// Fluid particle positions, m (when `output.fields`).
+    pub x: Option<Vec<f64>>,
+    /// Sound pressure at those particles, Pa (when `output.fields`).
+    pub p: Option<Vec<f64>>,
+    /// Exact sound pressure there, Pa (when `output.fields`).
+    pub p_exact: Option<Vec<f64>>,
+}
+
+/// What one run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutput {
+    /// How it ended.
+    pub status: Status,
+    /// Steps planned to t_end.
+    pub steps: u64,
+    /// Steps taken.
+    pub steps_done: u64,
+    /// Time step, s.
+    pub dt: f64,
+    /// Fluid particles.
+    pub particles: usize,
+    /// Virtual particles (both ends).
+    pub virtual_particles: usize,
+    /// Smoothing length, m.
+    pub h: f64,
+    /// Snapshots reached, in time order.
+    pub snapshots: Vec<Snapshot>,
+    /// Times the Lagrangian run rebuilt kernel weights (rows rebuilt, summed).
+    pub rows_rebuilt: u64,
+}
+
+/// The particle system of one run.
+struct System<'s> {
+    scene: &'s ValidScene,
+    kernel: CubicSpline,
+    exact: Exact,
+    wave: FreeWave,
+    /// All particles: left virtual layers, fluid, right virtual layers.
+    x: Vec<f64>,
+    p: Vec<f64>,
+    v: Vec<f64>,
+    vol: Vec<f64>,
+    /// Index of the first fluid particle and fluid count.
+    first: usize,
+    n: usize,
+    /// Operator for the pressure gradient and for the velocity divergence (the same
+    /// matrix for CSPM).
+    grad: Banded,
+    div: Option<Banded>,
+    left: End,
+    right: End,
+    lagrangian: bool,
+    /// Lagrangian: positions at which each particle's rows were last built.
+    x_built: Vec<f64>,
+    rows_rebuilt: u64,
+    rho0: f64,
+    c2: f64,
+    dt: f64,
+}
+
+impl<'s> System<'s> {
+    fn new(scene: &'s ValidScene) -> Self {
+        let s = scene.scene();
+        let dx = s.numerics.dx;
+        let kernel = CubicSpline::new(scene.h());
+        let lagrangian = s.numerics.kinematics == Kinematics::Lagrangian;
+        let min_gap = if lagrangian {
+            dx * (1.0 - LAGRANGIAN_SQUEEZE)
+        } else {
+            dx
+        };
+        let half = half_bandwidth(kernel.support(), min_gap);
+        let n = scene.particles();
+        let first = half;
+        let total = n + 2 * half;
+        let mut x = vec![0.0; total];
+        for i in 0..n {
+            x[first + i] = s.domain.x_min + i as f64 * dx;
+        }
+        let left = End::new(Side::Left, &s.boundary.left, scene, first, half);
+        let right = End::new(Side::Right, &s.boundary.right, scene, first + n - 1, half);
+        left.place_lattice(&mut x, dx);
+        right.place_lattice(&mut x, dx);
+        let vol = vec![dx; total];
+        let (grad, div) = build_operators(s.numerics.method, &kernel, &x, &vol, half, first, n);
+        let exact = Exact::of(scene);
+        let wave = *exact.free_wave();
+        Self {
+            scene,
+            kernel,
+            wave,
+            x_built: if lagrangian { x.clone() } else { Vec::new() },
+            p: x.iter().map(|&x| exact.p(x, 0.0)).collect(),
+            v: x.iter().map(|&x| exact.v(x, 0.0)).collect(),
+            exact,
+            x,
+            vol,
+            first,
+            n,
+            grad,
+            div,
+            left,
+            right,
+            lagrangian,
+            rows_rebuilt: 0,
+            rho0: s.medium.rho0,
+            c2: s.medium.c0 * s.medium.c0,
+            dt: scene.dt(),
+        }
+    }
+
+    fn div(&self) -> &Banded {
+        self.div.as_ref().unwrap_or(&self.grad)
+    }
+
+    fn fluid(&self) -> std::ops::Range<usize> {
+        self.first..self.first + self.n
+    }
+
+    /// Sets the virtual particles of `field` at time t on both ends.
+    fn bound(&mut self, field: Field, t: f64) {
+        let (f, p) = match field {
+            Field::P => (&mut self.p, None),
+            Field::V => (&mut self.v, Some(&self.p[..])),
+        };
+        self.left.apply(field, f, p, &self.x, t, &self.wave);
+        self.right.apply(field, f, p, &self.x, t, &self.wave);
+    }
+
+    fn start_mur(&mut self, field: Field, t: f64) {
+        let f = match field {
+            Field::P => &self.p,
+            Field::V => &self.v,
+        };
+        self.left.start(field, f, &self.x, t, &self.wave);
+        self.right.start(field, f, &self.x, t, &self.wave);
+    }
+
+    /// Lagrangian drift `x += dt v` for every particle, then mirrored virtual
+    /// positions, then a rebuild of the rows whose neighbours moved beyond the
+    /// reuse tolerance since their weights were built (so a row's weights are
+    /// within twice the tolerance of the current positions).
+    fn drift(&mut self) -> Result<(), String> {
+        let dt = self.dt;
+        for (x, v) in self.x.iter_mut().zip(&self.v) {
+            *x += dt * v;
+        }
+        if self.left.mirrors() {
+            self.left.mirror_positions(&mut self.x);
+        }
+        if self.right.mirrors() {
+            self.right.mirror_positions(&mut self.x);
+        }
+        let s = self.scene.scene();
+        let tol = s.numerics.reuse_tolerance * s.numerics.dx;
+        let half = self.grad.half();
+        let last_row = self.n - 1;
+        // Row ranges [a, b) to rebuild, merged as they are found (j ascends).
+        let mut dirty: Vec<(usize, usize)> = Vec::new();
+        for j in 0..self.x.len() {
+            if (self.x[j] - self.x_built[j]).abs() <= tol {
+                continue;
+            }
+            self.x_built[j] = self.x[j];
+            let a = j.saturating_sub(self.first + half);
+            let b = (j + half + 1).saturating_sub(self.first).min(last_row + 1);
+            if a >= b {
+                continue;
+            }
+            match dirty.last_mut() {
+                Some(last) if a <= last.1 => last.1 = last.1.max(b),
+                _ => dirty.push((a, b)),
+            }
+        }
+        if dirty.is_empty() {
+            return Ok(());
+        }
+        if self.x.windows(2).any(|w| !(w[1] > w[0])) {
+            return Err("particles crossed".into());
+        }
+        let support = self.kernel.support();
+        let method = s.numerics.method;
+        for (a, b) in dirty {
+            // A particle outside the band must stay outside the support.
+            for g in self.first + a..self.first + b {
+                let right_ok = self
+                    .x
+                    .get(g + half + 1)
+                    .is_none_or(|&xr| xr - self.x[g] >= support);
+                let left_ok = g < half + 1 || self.x[g] - self.x[g - half - 1] >= support;
+                if !(right_ok && left_ok) {
+                    return Err("particles compressed beyond the neighbour band".into());
+                }
+            }
+            rebuild(
+                method,
+                &self.kernel,
+                &self.x,
+                &self.vol,
+                &mut self.grad,
+                self.div.as_mut(),
+                a..b,
+            );
+            self.rows_rebuilt += (b - a) as u64;
+        }
+        Ok(())
+    }
+
+    fn snapshot(&self, p: &[f64], t: f64, fields: bool) -> Snapshot {
+        let fl = self.fluid();
+        let x = &self.x[fl.clone()];
+        let p = &p[fl];
+        let exact: Vec<f64> = x.iter().map(|&x| self.exact.p(x, t)).collect();
+        Snapshot {
+            t,
+            l_error: l_error(p, &exact),
+            m_error: m_error(p, &exact),
+            x: fields.then(|| x.to_vec()),
+            p: fields.then(|| p.to_vec()),
+            p_exact: fields.then_some(exact),
+        }
+    }
+
+    /// Largest |p| over the fluid, or None when any value is not finite.
+    fn max_abs_p(&self) -> Option<f64> {
+        let mut m = 0.0f64;
+        let mut finite = true;
+        for &p in &self.p[self.fluid()] {
+            finite &= p.is_finite();
+            m = m.max(p.abs());
+        }
+        finite.then_some(m)
+    }
+}
+
+fn build_operators(
+    method: Method,
+    kernel: &CubicSpline,
+    x: &[f64],
+    vol: &[f64],
+    half: usize,
+    first: usize,
+    n: usize,
+) -> (Banded, Option<Banded>) {
+    let mut grad = Banded::zeros(half, first, n);
+    let mut div = match method {
+        Method::Cspm => None,
+        Method::Sph => Some(Banded::zeros(half, first, n)),
+    };
+    rebuild(method, kernel, x, vol, &mut grad, div.as_mut(), 0..n);
+    (grad, div)
+}
+
+fn rebuild(
+    method: Method,
+    kernel: &CubicSpline,
+    x: &[f64],
+    vol: &[f64],
+    grad: &mut Banded,
+    div: Option<&mut Banded>,
+    rows: std::ops::Range<usize>,
+) {
+    match method {
+        Method::Cspm => grad.build(Operator::Cspm, kernel, x, vol, rows),
+        Method::Sph => {
+            grad.build(Operator::SphGradient, kernel, x, vol, rows.clone());
+            div.expect("sph has a divergence operator").build(
+                Operator::SphDivergence,
+                kernel,
+                x,
+                vol,
+                rows,
+            );
+        }
+    }
+}
+
+/// Tracks max |p| between checks to report growth when a run blows up.
+struct Watch {
+    bound: f64,
+    last: f64,
+    last_step: u64,
+}
+
+impl Watch {
+    fn check(&mut self, sys: &System, step: u64) -> Option<Status> {
+        let t = step as f64 * sys.dt;
+        let (growth, reason) = match sys.max_abs_p() {
+            None => (f64::INFINITY, "non-finite pressure".to_string()),
+            Some(m) if m > self.bound => {
+                let g = (m / self.last.max(f64::MIN_POSITIVE))
+                    .powf(1.0 / (step - self.last_step).max(1) as f64);
+                (
+                    g,
+                    format!(
+                        "|p| reached {m:.3e} Pa, over the bound {:.3e} Pa",
+                        self.bound
+                    ),
+                )
+            }
+            Some(m) => {
+                self.last = m;
+                self.last_step = step;
+                return None;
+            }
+        };
+        Some(Status::Diverged {
+            step,
+            t,
+            growth_per_step: growth,
+            reason,
+        })
+    }
+}
+
+/// Runs a scene to t_end (or blow-up, or cancellation).
+pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
+    let mut sys = System::new(scene);
+    let s = scene.scene();
+    let steps = scene.steps();
+    let dt = scene.dt();
+    let fields = s.output.fields;
+    let snaps = scene.snapshot_steps();
+    let mut snapshots = Vec::with_capacity(snaps.len());
+    let mut next_snap = 0;
+    let amplitude = sys
+        .max_abs_p()
+        .unwrap_or(0.0)
+        .max(sys.wave.p(sys.wave.x0, 0.0).abs());
+    let mut watch = Watch {
+        bound: BLOWUP_FACTOR * amplitude,
+        last: amplitude,
+        last_step: 0,
+    };
+    let (rho0, c2) = (sys.rho0, sys.c2);
+    let liu = s.numerics.integrator == Integrator::LiuLeapfrog;
+
+    // Whole-step boundary values at t = 0 (p always; v too for Liu's form).
+    sys.bound(Field::P, 0.0);
+    sys.start_mur(Field::P, 0.0);
+    let mut status = Status::Ok;
+    let mut done = 0;
+    if snaps.first() == Some(&0) {
+        snapshots.push(sys.snapshot(&sys.p, 0.0, fields));
+        next_snap = 1;
+    }
+
+    if !liu {
+        // Half kick to v^{1/2}.
+        sys.grad.apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
+        sys.bound(Field::V, 0.5 * dt);
+        sys.start_mur(Field::V, 0.5 * dt);
+        for n in 0..steps {
+            let t1 = (n + 1) as f64 * dt;
+            let div = sys.div.as_ref().unwrap_or(&sys.grad);
+            div.apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
+            sys.bound(Field::P, t1);
+            if sys.lagrangian {
+                if let Err(reason) = sys.drift() {
+                    status = Status::Diverged {
+                        step: n + 1,
+                        t: t1,
+                        growth_per_step: f64::NAN,
+                        reason,
+                    };
+                    done = n + 1;
+                    break;
+                }
+            }
+            sys.grad.apply_add(&sys.p, -dt / rho0, &mut sys.v);
+            sys.bound(Field::V, t1 + 0.5 * dt);
+            done = n + 1;
+            if let Some(st) = step_checks(&mut sys, &mut watch, done, steps, control) {
+                status = st;
+                break;
+            }
+            while next_snap < snaps.len() && snaps[next_snap] == done {
+                snapshots.push(sys.snapshot(&sys.p, t1, fields));
+                next_snap += 1;
+            }
+        }
+    } else {
+        let total = sys.x.len();
+        let (mut dp, mut dv) = (vec![0.0; total], vec![0.0; total]);
+        let mut p_half = sys.p.clone();
+        let mut v_half = sys.v.clone();
+        sys.bound(Field::V, 0.0);
+        sys.start_mur(Field::V, 0.0);
+        for n in 0..steps {
+            let t = n as f64 * dt;
+            if n > 0 {
+                // Predict p, v at t_n from the half step with the last rates.
+                for i in sys.fluid() {
+                    sys.p[i] = p_half[i] + 0.5 * dt * dp[i];
+                    sys.v[i] = v_half[i] + 0.5 * dt * dv[i];
+                }
+                sys.bound(Field::P, t);
+                sys.bound(Field::V, t);
+            }
+            dp.fill(0.0);
+            dv.fill(0.0);
+            sys.div().apply_add(&sys.v, -rho0 * c2, &mut dp);
+            sys.grad.apply_add(&sys.p, -1.0 / rho0, &mut dv);
+            let k = if n == 0 { 0.5 } else { 1.0 };
+            let base_p = if n == 0 { &sys.p } else { &p_half };
+            let base_v = if n == 0 { &sys.v } else { &v_half };
+            let new_p: Vec<f64> = sys.fluid().map(|i| base_p[i] + k * dt * dp[i]).collect();
+            let new_v: Vec<f64> = sys.fluid().map(|i| base_v[i] + k * dt * dv[i]).collect();
+            let first = sys.first;
+            p_half[first..first + sys.n].copy_from_slice(&new_p);
+            v_half[first..first + sys.n].copy_from_slice(&new_v);
+            if sys.lagrangian {
+                // Liu's form drifts with the new half-step velocity.
+                std::mem::swap(&mut sys.v, &mut v_half);
+                let r = sys.drift();
+                std::mem::swap(&mut sys.v, &mut v_half);
+                if let Err(reason) = r {
+                    status = Status::Diverged {
+                        step: n + 1,
+                        t: t + dt,
+                        growth_per_step: f64::NAN,
+                        reason,
+                    };
+                    done = n + 1;
+                    break;
+                }
+            }
+            done = n + 1;
+            // The snapshot at t_{n+1} wants the predicted whole-step pressure.
+            let pending_snap = next_snap < snaps.len() && snaps[next_snap] == done;
+            let check_now = done % CHECK_EVERY == 0 || done == steps || pending_snap;
+            if check_now || done % CONTROL_EVERY == 0 {
+                for i in sys.fluid() {
+                    sys.p[i] = p_half[i] + 0.5 * dt * dp[i];
+                }
+            }
+            if let Some(st) = step_checks(&mut sys, &mut watch, done, steps, control) {
+                status = st;
+                break;
+            }
+            while next_snap < snaps.len() && snaps[next_snap] == done {
+                snapshots.push(sys.snapshot(&sys.p, done as f64 * dt, fields));
+                next_snap += 1;
+            }
+        }
+    }
+
+    RunOutput {
+        status,
+        steps,
+        steps_done: done,
+        dt,
+        particles: sys.n,
+        virtual_particles: sys.x.len() - sys.n,
+        h: scene.h(),
+        snapshots,
+        rows_rebuilt: sys.rows_rebuilt,
+    }
+}
+
+/// Blow-up check, progress and cancellation at their intervals.
+fn step_checks(
+    sys: &mut System,
+    watch: &mut Watch,
+    done: u64,
+    steps: u64,
+    control: &Control,
+) -> Option<Status> {
+    if done % CHECK_EVERY == 0 || done == steps {
+        if let Some(st) = watch.check(sys, done) {
+            return Some(st);
+        }
+    }
+    if done % CONTROL_EVERY == 0 || done == steps {
+        if let Some(progress) = control.progress {
+            progress(done, steps);
+        }
+        if control.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) && done < steps {
+            return Some(Status::Cancelled { step: done });
+        }
+    }
+    None
+}

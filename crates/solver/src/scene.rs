@@ -1,0 +1,790 @@
+//! Scenes: everything one solver run needs, as a plain serde schema (TOML on disk,
+//! JSON over HTTP), the built-in cases of the paper, dotted-path overrides, and
+//! validation into a [`ValidScene`] ("parse, don't validate": the solver only ever
+//! sees a validated scene).
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// A whole scene. Every field has a default (the paper's Table 1 pulse), so a file
+/// or request may give only what it changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scene {
+    /// Name of the scene (free text; built-in cases use their case name).
+    pub name: String,
+    /// The fluid at rest.
+    pub medium: Medium,
+    /// Where the fluid particles are.
+    pub domain: Domain,
+    /// Initial condition and free-field exact solution (eq. 39).
+    pub wave: Wave,
+    /// Treatment of the two ends of the domain.
+    pub boundary: Boundaries,
+    /// Discretisation parameters.
+    pub numerics: Numerics,
+    /// What to report.
+    pub output: Output,
+}
+
+/// The medium at rest.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Medium {
+    /// Speed of sound c0, m/s. Default 340.
+    pub c0: f64,
+    /// Density at rest rho0, kg/m^3. Default 1.0.
+    pub rho0: f64,
+}
+
+/// The 1D domain: particles fill `[x_min, x_max]` at spacing `numerics.dx`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Domain {
+    /// Left end, m. Default -50.
+    pub x_min: f64,
+    /// Right end, m. Default 150.
+    pub x_max: f64,
+}
+
+/// The travelling wave of eq. 39.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Wave {
+    /// Shape of the wave. Only eq. 39's Gaussian-modulated pulse.
+    pub kind: WaveKind,
+    /// Angular frequency omega, rad/s; wavenumber k = omega / c0. Default 340.
+    pub omega: f64,
+    /// Direction of travel. Default right.
+    pub direction: Direction,
+    /// Dimensionless factor on eq. 39's pressure (peak 10 Pa at k = 1). Default 1.
+    pub scale: f64,
+    /// Centre of the pulse at t = 0, m. Default 0.
+    pub x0: f64,
+}
+
+/// Wave shapes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WaveKind {
+    /// Eq. 39: `2k^2 [3 + 2 cos(k xi)] exp(-ln2/200 (k xi)^2)`, xi = x - x0 -/+ c0 t.
+    GaussianModulated,
+}
+
+/// Direction of travel along x.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Direction {
+    /// Towards +x.
+    Right,
+    /// Towards -x.
+    Left,
+}
+
+/// The two ends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Boundaries {
+    /// The end at x_min.
+    pub left: Boundary,
+    /// The end at x_max.
+    pub right: Boundary,
+}
+
+/// One end of the domain. A wall sits on the end particle (the boundary particle),
+/// with virtual particles beyond it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Boundary {
+    /// What the end is. Default incident.
+    pub kind: BoundaryKind,
+    /// How it is built; `None` picks the kind's best measured variant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub variant: Option<BoundaryVariant>,
+}
+
+/// Kinds of end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryKind {
+    /// Open end: virtual particles carry the scene's free wave (the pulse enters
+    /// here) and let the scattered part leave.
+    Incident,
+    /// Pressure-release wall, dp = 0 (eq. 30-33).
+    Soft,
+    /// Rigid wall, dp/dn = 0 and v = 0 (eq. 34-36).
+    Rigid,
+    /// First-order Mur absorbing boundary (eq. 37-38).
+    Absorbing,
+}
+
+/// How a boundary kind is realised by its virtual particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryVariant {
+    /// soft/rigid: virtual particles mirror the fluid (odd/even images about the wall).
+    Image,
+    /// soft/rigid: the paper's formulas read literally (eq. 31-33, eq. 36).
+    Literal,
+    /// absorbing, incident: first-order Mur extrapolation (eq. 38); for `incident`,
+    /// applied to the scattered field (total minus incoming wave).
+    Mur,
+    /// incident: virtual particles carry the exact free wave only (no absorption).
+    Exact,
+}
+
+impl BoundaryKind {
+    /// The default variant of this kind (the better one measured; README.md).
+    pub fn default_variant(self) -> BoundaryVariant {
+        match self {
+            BoundaryKind::Incident | BoundaryKind::Absorbing => BoundaryVariant::Mur,
+            BoundaryKind::Soft | BoundaryKind::Rigid => BoundaryVariant::Image,
+        }
+    }
+
+    fn allows(self, v: BoundaryVariant) -> bool {
+        use BoundaryVariant::*;
+        match self {
+            BoundaryKind::Incident => matches!(v, Mur | Exact),
+            BoundaryKind::Soft | BoundaryKind::Rigid => matches!(v, Image | Literal),
+            BoundaryKind::Absorbing => matches!(v, Mur),
+        }
+    }
+
+    /// Reflection coefficient of the exact solution: -1 soft, +1 rigid, 0 open.
+    pub fn reflection(self) -> f64 {
+        match self {
+            BoundaryKind::Soft => -1.0,
+            BoundaryKind::Rigid => 1.0,
+            BoundaryKind::Incident | BoundaryKind::Absorbing => 0.0,
+        }
+    }
+}
+
+/// Discretisation parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Numerics {
+    /// Derivative operator. Default cspm.
+    pub method: Method,
+    /// Time integrator. Default leapfrog (staggered).
+    pub integrator: Integrator,
+    /// Whether particles move. Default fixed.
+    pub kinematics: Kinematics,
+    /// Smoothing kernel. Only the cubic spline.
+    pub kernel: Kernel,
+    /// Initial particle spacing dx, m. Default 0.04.
+    pub dx: f64,
+    /// Smoothing length over spacing, h / dx. Default 1.45 (h = 0.058 m).
+    pub h_ratio: f64,
+    /// Courant number c0 dt / dx. Default 0.1.
+    pub cfl: f64,
+    /// End time, s. Default 0.25.
+    pub t_end: f64,
+    /// Lagrangian only: kernel weights are rebuilt once a particle has moved this
+    /// fraction of dx since they were last built. Default 1e-3.
+    pub reuse_tolerance: f64,
+}
+
+/// Derivative operators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Corrective smoothed particle method, eq. 29, for both gradients.
+    Cspm,
+    /// Standard SPH, eq. 17 (sign corrected) and eq. 19.
+    Sph,
+}
+
+/// Time integrators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// Staggered leap-frog: p and x at whole steps, v at half steps.
+    Leapfrog,
+    /// Liu & Liu's predictor leap-frog: p and v stored at half steps, predicted to
+    /// whole steps to evaluate the derivatives.
+    LiuLeapfrog,
+}
+
+/// Particle kinematics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kinematics {
+    /// Particles stay where they start (consistent with the linearised equations).
+    Fixed,
+    /// Positions advance with v; kernels follow them.
+    Lagrangian,
+}
+
+/// Smoothing kernels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kernel {
+    /// Eq. 3, normalised with 2/(3h) in 1D.
+    CubicSpline,
+}
+
+/// What a run reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Output {
+    /// Snapshot times, s; each in [0, t_end]. t_end is always reported as well.
+    pub times: Vec<f64>,
+    /// Whether snapshots carry the fields x and p (fluid particles).
+    pub fields: bool,
+}
+
+impl Default for Medium {
+    fn default() -> Self {
+        Self {
+            c0: 340.0,
+            rho0: 1.0,
+        }
+    }
+}
+impl Default for Domain {
+    fn default() -> Self {
+        Self {
+            x_min: -50.0,
+            x_max: 150.0,
+        }
+    }
+}
+impl Default for Wave {
+    fn default() -> Self {
+        Self {
+            kind: WaveKind::GaussianModulated,
+            omega: 340.0,
+            direction: Direction::Right,
+            scale: 1.0,
+            x0: 0.0,
+        }
+    }
+}
+impl Default for Boundary {
+    fn default() -> Self {
+        Self {
+            kind: BoundaryKind::Incident,
+            variant: None,
+        }
+    }
+}
+impl Default for Boundaries {
+    fn default() -> Self {
+        Self {
+            left: Boundary::default(),
+            right: Boundary::default(),
+        }
+    }
+}
+impl Default for Numerics {
+    fn default() -> Self {
+        Self {
+            method: Method::Cspm,
+            integrator: Integrator::Leapfrog,
+            kinematics: Kinematics::Fixed,
+            kernel: Kernel::CubicSpline,
+            dx: 0.04,
+            h_ratio: 1.45,
+            cfl: 0.1,
+            t_end: 0.25,
+            reuse_tolerance: 1e-3,
+        }
+    }
+}
+impl Default for Output {
+    fn default() -> Self {
+        Self {
+            times: vec![0.25],
+            fields: false,
+        }
+    }
+}
+impl Default for Scene {
+    fn default() -> Self {
+        Self {
+            name: "pulse".into(),
+            medium: Medium::default(),
+            domain: Domain::default(),
+            wave: Wave::default(),
+            boundary: Boundaries::default(),
+            numerics: Numerics::default(),
+            output: Output::default(),
+        }
+    }
+}
+
+/// Names of the built-in cases.
+pub const CASES: [&str; 4] = ["pulse", "soft", "rigid", "absorbing"];
+
+/// A built-in case from the paper, or `None` for an unknown name.
+///
+/// `pulse` is section 4 / Table 1. `soft`, `rigid` and `absorbing` are section 5:
+/// fluid from -10 m to the wall at 150 m, the part of the pulse left of -10 m
+/// entering through an incident left end, snapshots at the times of figures 6-8.
+pub fn case(name: &str) -> Option<Scene> {
+    let wall = |kind: BoundaryKind, times: &[f64]| {
+        let mut s = Scene {
+            name: name.to_string(),
+            ..Scene::default()
+        };
+        s.domain = Domain {
+            x_min: -10.0,
+            x_max: 150.0,
+        };
+        s.boundary.right = Boundary {
+            kind,
+            variant: None,
+        };
+        s.numerics.t_end = times.iter().copied().fold(0.0, f64::max);
+        s.output.times = times.to_vec();
+        s
+    };
+    Some(match name {
+        "pulse" => Scene::default(),
+        "soft" => wall(BoundaryKind::Soft, &[0.0, 0.2, 0.4, 0.5, 0.6, 0.8]),
+        "rigid" => wall(BoundaryKind::Rigid, &[0.4, 0.8]),
+        "absorbing" => wall(BoundaryKind::Absorbing, &[0.4, 0.45, 0.5, 0.6]),
+        _ => return None,
+    })
+}
+
+/// A scene that failed to parse or validate, naming the offending field by its
+/// dotted path (`numerics.dx`, `output.times[2]`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct SceneError {
+    /// Dotted path of the offending field.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl SceneError {
+    /// An error about `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl Scene {
+    /// Deserialises a scene from a JSON value, naming the field on error.
+    pub fn from_value(value: Value) -> Result<Scene, SceneError> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." {
+                "scene".to_string()
+            } else {
+                path
+            };
+            SceneError::new(field, e.into_inner().to_string())
+        })
+    }
+
+    /// The scene as a JSON value (the input of [`set_path`] and [`merge`]).
+    pub fn to_value(&self) -> Value {
+        serde_json::to_value(self).expect("a scene always serialises")
+    }
+}
+
+/// Short names accepted wherever a scene key is expected (`--set`, sweep grids).
+pub fn expand_key(key: &str) -> String {
+    match key {
+        "dx" | "h_ratio" | "cfl" | "method" | "integrator" | "kinematics" | "t_end" | "kernel"
+        | "reuse_tolerance" => format!("numerics.{key}"),
+        "c0" | "rho0" => format!("medium.{key}"),
+        "x_min" | "x_max" => format!("domain.{key}"),
+        "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),
+        "times" | "fields" => format!("output.{key}"),
+        other => other.to_string(),
+    }
+}
+
+/// Sets the value at a dotted path (`numerics.dx`) inside a scene value, creating
+/// objects on the way. The result is checked when the scene is parsed.
+pub fn set_path(scene: &mut Value, key: &str, value: Value) -> Result<(), SceneError> {
+    let path = expand_key(key);
+    let mut node = scene;
+    let parts: Vec<&str> = path.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(SceneError::new(
+            key,
+            "not a scene path (expected e.g. numerics.dx)",
+        ));
+    }
+    for (i, part) in parts.iter().enumerate() {
+        let obj = match node {
+            Value::Object(map) => map,
+            _ => {
+                return Err(SceneError::new(
+                    parts[..i].join("."),
+                    "not a table: cannot set a key inside it",
+                ))
+            }
+        };
+        if i + 1 == parts.len() {
+            obj.insert(part.to_string(), value);
+            return Ok(());
+        }
+        node = obj
+            .entry(part.to_string())
+            .or_insert_with(|| Value::Object(Default::default()));
+    }
+    unreachable!("a path has at least one part")
+}
+
+/// Deep-merges `patch` into `base`: objects merge key by key, anything else replaces.
+pub fn merge(base: &mut Value, patch: &Value) {
+    match (base, patch) {
+        (Value::Object(b), Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+        }
+        (b, p) => *b = p.clone(),
+    }
+}
+
+/// Parses a command-line or query value: JSON if it parses (numbers, booleans,
+/// arrays), a bare string otherwise (`method=sph`).
+pub fn parse_value(text: &str) -> Value {
+    serde_json::from_str(text).unwrap_or_else(|_| Value::String(text.to_string()))
+}
+
+/// Limits that keep one scene from exhausting memory or time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Most fluid particles a scene may have. Default 2,000,000.
+    pub max_particles: usize,
+    /// Most time steps a scene may take. Default 50,000,000.
+    pub max_steps: u64,
+    /// Most snapshot times. Default 1,000.
+    pub max_snapshots: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_particles: 2_000_000,
+            max_steps: 50_000_000,
+            max_snapshots: 1_000,
+        }
+    }
+}
+
+/// A scene that passed validation, with the quantities derived from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidScene {
+    scene: Scene,
+    particles: usize,
+    steps: u64,
+    dt: f64,
+    snapshot_steps: Vec<u64>,
+}
+
+fn positive(field: &str, v: f64) -> Result<f64, SceneError> {
+    if !v.is_finite() {
+        Err(SceneError::new(
+            field,
+            format!("must be a finite number, got {v}"),
+        ))
+    } else if v <= 0.0 {
+        Err(SceneError::new(field, format!("must be positive, got {v}")))
+    } else {
+        Ok(v)
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<f64, SceneError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(SceneError::new(
+            field,
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+
+impl ValidScene {
+    /// Validates a scene under the given limits.
+    pub fn new(scene: Scene, limits: &Limits) -> Result<Self, SceneError> {
+        let m = &scene.medium;
+        positive("medium.c0", m.c0)?;
+        positive("medium.rho0", m.rho0)?;
+        let d = &scene.domain;
+        finite("domain.x_min", d.x_min)?;
+        finite("domain.x_max", d.x_max)?;
+        if d.x_min >= d.x_max {
+            return Err(SceneError::new(
+                "domain.x_max",
+                format!("must exceed domain.x_min ({} >= {})", d.x_min, d.x_max),
+            ));
+        }
+        let w = &scene.wave;
+        positive("wave.omega", w.omega)?;
+        positive("wave.scale", w.scale)?;
+        finite("wave.x0", w.x0)?;
+        for (side, b) in [
+            ("left", &scene.boundary.left),
+            ("right", &scene.boundary.right),
+        ] {
+            if let Some(v) = b.variant {
+                if !b.kind.allows(v) {
+                    return Err(SceneError::new(
+                        format!("boundary.{side}.variant"),
+                        format!("{v:?} is not a variant of {:?}", b.kind).to_lowercase(),
+                    ));
+                }
+            }
+        }
+        let n = &scene.numerics;
+        let dx = positive("numerics.dx", n.dx)?;
+        let h_ratio = positive("numerics.h_ratio", n.h_ratio)?;
+        if !(0.55..=4.0).contains(&h_ratio) {
+            return Err(SceneError::new(
+                "numerics.h_ratio",
+                format!("must be in [0.55, 4] (2h must reach a neighbour), got {h_ratio}"),
+            ));
+        }
+        let cfl = positive("numerics.cfl", n.cfl)?;
+        if cfl > 10.0 {
+            return Err(SceneError::new(
+                "numerics.cfl",
+                format!("must be at most 10, got {cfl}"),
+            ));
+        }
+        let t_end = positive("numerics.t_end", n.t_end)?;
+        let tol = finite("numerics.reuse_tolerance", n.reuse_tolerance)?;
+        if !(0.0..=0.1).contains(&tol) {
+            return Err(SceneError::new(
+                "numerics.reuse_tolerance",
+                format!("must be in [0, 0.1] (a fraction of dx), got {tol}"),
+            ));
+        }
+        let cells = (d.x_max - d.x_min) / dx;
+        if !(cells + 1.0 <= limits.max_particles as f64) {
+            return Err(SceneError::new(
+                "numerics.dx",
+                format!(
+                    "gives {:.0} particles, over the limit of {}",
+                    cells.floor() + 1.0,
+                    limits.max_particles
+                ),
+            ));
+        }
+        // Snap the domain to a whole number of spacings when it is one up to
+        // rounding; otherwise the last particle sits short of x_max.
+        let whole = cells.round();
+        let intervals = if (cells - whole).abs() <= 1e-9 * cells.max(1.0) {
+            whole
+        } else {
+            cells.floor()
+        };
+        let particles = intervals as usize + 1;
+        if particles < 5 {
+            return Err(SceneError::new(
+                "numerics.dx",
+                format!("leaves {particles} particles in the domain; at least 5 are needed"),
+            ));
+        }
+        let dt_cfl = cfl * dx / m.c0;
+        let ratio = t_end / dt_cfl;
+        if !(ratio <= limits.max_steps as f64) {
+            return Err(SceneError::new(
+                "numerics.t_end",
+                format!(
+                    "needs {ratio:.0} steps, over the limit of {}",
+                    limits.max_steps
+                ),
+            ));
+        }
+        // A whole number of steps ends exactly at t_end; dt shrinks (never grows)
+        // to make it so.
+        let steps = if (ratio - ratio.round()).abs() <= 1e-6 {
+            ratio.round()
+        } else {
+            ratio.ceil()
+        } as u64;
+        let steps = steps.max(1);
+        let dt = t_end / steps as f64;
+        if scene.output.times.len() > limits.max_snapshots {
+            return Err(SceneError::new(
+                "output.times",
+                format!(
+                    "has {} times, over the limit of {}",
+                    scene.output.times.len(),
+                    limits.max_snapshots
+                ),
+            ));
+        }
+        let mut snapshot_steps = Vec::with_capacity(scene.output.times.len() + 1);
+        for (i, &t) in scene.output.times.iter().enumerate() {
+            let field = format!("output.times[{i}]");
+            finite(&field, t)?;
+            if t < 0.0 || t > t_end * (1.0 + 1e-12) {
+                return Err(SceneError::new(
+                    field,
+                    format!("must be in [0, t_end = {t_end}], got {t}"),
+                ));
+            }
+            snapshot_steps.push(((t / dt).round() as u64).min(steps));
+        }
+        snapshot_steps.push(steps);
+        snapshot_steps.sort_unstable();
+        snapshot_steps.dedup();
+        Ok(Self {
+            scene,
+            particles,
+            steps,
+            dt,
+            snapshot_steps,
+        })
+    }
+
+    /// The scene as given.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// Number of fluid particles (boundary particles included, virtual ones not).
+    pub fn particles(&self) -> usize {
+        self.particles
+    }
+    /// Number of time steps to t_end.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Time step, s: cfl dx / c0, shrunk to end exactly on t_end.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Smoothing length h = h_ratio dx, m.
+    pub fn h(&self) -> f64 {
+        self.scene.numerics.h_ratio * self.scene.numerics.dx
+    }
+    /// Steps at which snapshots are taken, ascending, t_end last.
+    pub fn snapshot_steps(&self) -> &[u64] {
+        &self.snapshot_steps
+    }
+    /// Variant in force at an end (the kind's default when none was given).
+    pub fn variant(b: &Boundary) -> BoundaryVariant {
+        b.variant.unwrap_or(b.kind.default_variant())
+    }
+}
+
+/// Builds a validated scene from a case name or base value, overrides, and limits.
+pub fn resolve(
+    base: Value,
+    overrides: &[(String, Value)],
+    limits: &Limits,
+) -> Result<ValidScene, SceneError> {
+    let mut value = base;
+    for (k, v) in overrides {
+        set_path(&mut value, k, v.clone())?;
+    }
+    ValidScene::new(Scene::from_value(value)?, limits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn check(value: Value) -> Result<ValidScene, SceneError> {
+        ValidScene::new(Scene::from_value(value)?, &Limits::default())
+    }
+
+    #[test]
+    fn table1_defaults() {
+        let s = check(case("pulse").unwrap().to_value()).unwrap();
+        assert_eq!(s.particles(), 5001);
+        assert_eq!(s.steps(), 21250);
+        assert!((s.h() - 0.058).abs() < 1e-12);
+        assert!((s.dt() - 0.1 * 0.04 / 340.0).abs() < 1e-15);
+        assert_eq!(s.snapshot_steps(), &[21250]);
+    }
+
+    #[test]
+    fn wall_cases_snapshot_where_the_paper_does() {
+        let s = check(case("soft").unwrap().to_value()).unwrap();
+        assert_eq!(s.particles(), 4001);
+        assert_eq!(s.scene().numerics.t_end, 0.8);
+        assert_eq!(s.snapshot_steps().len(), 6);
+        assert_eq!(s.snapshot_steps()[0], 0);
+        assert!(case("nope").is_none());
+    }
+
+    #[test]
+    fn bad_fields_are_named() {
+        let cases = [
+            ("numerics.dx", json!({"numerics": {"dx": 0.0}})),
+            ("numerics.dx", json!({"numerics": {"dx": -1.0}})),
+            ("numerics.cfl", json!({"numerics": {"cfl": 0.0}})),
+            ("numerics.h_ratio", json!({"numerics": {"h_ratio": 0.1}})),
+            ("numerics.t_end", json!({"numerics": {"t_end": -0.1}})),
+            (
+                "domain.x_max",
+                json!({"domain": {"x_min": 5.0, "x_max": 5.0}}),
+            ),
+            ("medium.c0", json!({"medium": {"c0": 0.0}})),
+            ("numerics.dx", json!({"numerics": {"dx": 1e-6}})),
+            ("numerics.t_end", json!({"numerics": {"t_end": 1e6}})),
+            ("output.times[1]", json!({"output": {"times": [0.1, 0.3]}})),
+            ("numerics.method", json!({"numerics": {"method": "fem"}})),
+            ("numerics.dx", json!({"numerics": {"dx": "small"}})),
+            ("numerics.dxx", json!({"numerics": {"dxx": 0.1}})),
+            (
+                "boundary.right.variant",
+                json!({"boundary": {"right": {"kind": "absorbing", "variant": "image"}}}),
+            ),
+            (
+                "boundary.left.kind",
+                json!({"boundary": {"left": {"kind": "sticky"}}}),
+            ),
+        ];
+        for (field, value) in cases {
+            let err = check(value.clone()).unwrap_err();
+            assert_eq!(err.field, field, "{value}: {err}");
+            assert!(!err.message.is_empty());
+        }
+    }
+
+    #[test]
+    fn set_path_expands_short_names_and_rejects_bad_paths() {
+        let mut v = case("pulse").unwrap().to_value();
+        set_path(&mut v, "dx", json!(0.05)).unwrap();
+        set_path(&mut v, "boundary.right.kind", json!("soft")).unwrap();
+        let s = Scene::from_value(v.clone()).unwrap();
+        assert_eq!(s.numerics.dx, 0.05);
+        assert_eq!(s.boundary.right.kind, BoundaryKind::Soft);
+        assert!(set_path(&mut v, "numerics.dx.inner", json!(1)).is_err());
+        assert!(set_path(&mut v, "numerics..dx", json!(1)).is_err());
+    }
+
+    #[test]
+    fn merge_overrides_nested_fields_only() {
+        let mut base = case("soft").unwrap().to_value();
+        merge(&mut base, &json!({"numerics": {"h_ratio": 1.3}}));
+        let s = Scene::from_value(base).unwrap();
+        assert_eq!(s.numerics.h_ratio, 1.3);
+        assert_eq!(s.numerics.dx, 0.04);
+        assert_eq!(s.boundary.right.kind, BoundaryKind::Soft);
+    }
+
+    #[test]
+    fn scene_round_trips_through_json() {
+        for name in CASES {
+            let s = case(name).unwrap();
+            assert_eq!(Scene::from_value(s.to_value()).unwrap(), s);
+        }
+    }
+}

@@ -22,22 +22,22 @@ pub struct SceneArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Particle spacing dx, m.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub dx: Option<f64>,
     /// Courant number c0 dt / dx.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub cfl: Option<f64>,
     /// Smoothing length over spacing, h / dx.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub h_ratio: Option<f64>,
     /// Derivative operator: cspm or sph.
     #[arg(long)]
     pub method: Option<String>,
     /// End time, s (snapshot times past it are dropped unless --times is given).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub t_end: Option<f64>,
     /// Snapshot times, s, comma separated.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub times: Option<Vec<f64>>,
     /// Include x, p and the exact p of the fluid particles in each snapshot.
     #[arg(long)]
@@ -54,6 +54,24 @@ impl SceneArgs {
                 .split_once('=')
                 .ok_or_else(|| UsageError(format!("--set {item}: expected KEY=VALUE")))?;
             overrides.push((k.trim().to_string(), parse_value(v.trim())));
+        }
+        for (field, v) in [
+            ("numerics.dx", self.dx),
+            ("numerics.cfl", self.cfl),
+            ("numerics.h_ratio", self.h_ratio),
+            ("numerics.t_end", self.t_end),
+        ] {
+            // JSON has no NaN or infinity: catch them before they turn into null.
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                return Err(UsageError(format!(
+                    "{field}: must be a finite number, got {v}"
+                )));
+            }
+        }
+        if let Some(t) = self.times.iter().flatten().find(|t| !t.is_finite()) {
+            return Err(UsageError(format!(
+                "output.times: must be finite numbers, got {t}"
+            )));
         }
         let mut push = |k: &str, v: Option<Value>| {
             if let Some(v) = v {
@@ -100,7 +118,10 @@ impl SceneArgs {
                     UsageError(format!(
                         "--scene {}: {}",
                         path.display(),
-                        e.to_string().replace('\n', " ")
+                        e.to_string()
+                            .split_whitespace()
+                            .collect::<Vec<_>>()
+                            .join(" ")
                     ))
                 })?;
                 // A scene file names only what differs from the defaults; `name`

@@ -1,0 +1,182 @@
+//! End-to-end tests of `cspm run`: the real binary, its one JSON object on stdout,
+//! and its one-line errors with exit status 2.
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn cspm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cspm"))
+        .args(args)
+        .output()
+        .expect("cspm runs")
+}
+
+fn json(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout.clone()).unwrap();
+    assert_eq!(
+        text.trim().lines().count(),
+        1,
+        "exactly one JSON line: {text}"
+    );
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn run_pulse_prints_the_contract_fields() {
+    let r = json(&cspm(&["run", "--case", "pulse"]));
+    for key in [
+        "status",
+        "scene",
+        "method",
+        "dx",
+        "h",
+        "cfl",
+        "dt",
+        "steps",
+        "particles",
+        "wall_s",
+        "l_error",
+        "m_error",
+        "snapshots",
+    ] {
+        assert!(r.get(key).is_some(), "missing {key}: {r}");
+    }
+    assert_eq!(r["status"], "ok");
+    assert_eq!(r["steps"], 21250);
+    assert_eq!(r["particles"], 5001);
+    let l = r["l_error"].as_f64().unwrap();
+    let m = r["m_error"].as_f64().unwrap();
+    assert!(
+        (l / 0.0208 - 1.0).abs() < 0.05 && (m / 0.193 - 1.0).abs() < 0.05,
+        "{l} {m}"
+    );
+    assert!(
+        r["snapshots"][0].get("x").is_none(),
+        "fields only with --fields"
+    );
+}
+
+#[test]
+fn short_flags_sets_and_fields() {
+    let r = json(&cspm(&[
+        "run",
+        "--case",
+        "soft",
+        "--dx",
+        "0.1",
+        "--cfl",
+        "0.2",
+        "--method",
+        "sph",
+        "--h-ratio",
+        "1.3",
+        "--set",
+        "boundary.right.variant=literal",
+        "--t-end",
+        "0.3",
+        "--times",
+        "0.1,0.3",
+        "--fields",
+    ]));
+    assert_eq!(r["method"], "sph");
+    assert_eq!(r["dx"], 0.1);
+    assert!((r["h"].as_f64().unwrap() - 0.13).abs() < 1e-12);
+    let snaps = r["snapshots"].as_array().unwrap();
+    assert_eq!(snaps.len(), 2);
+    assert_eq!(snaps[1]["x"].as_array().unwrap().len(), 1601);
+    assert_eq!(snaps[1]["p"].as_array().unwrap().len(), 1601);
+}
+
+#[test]
+fn scene_file_in_toml() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.toml");
+    std::fs::write(
+        &path,
+        "name = \"short rigid\"\ncase = \"rigid\"\n[numerics]\ndx = 0.1\nt_end = 0.5\n[output]\ntimes = [0.45]\n",
+    )
+    .unwrap();
+    let r = json(&cspm(&["run", "--scene", path.to_str().unwrap()]));
+    assert_eq!(r["scene"], "short rigid");
+    assert_eq!(r["snapshots"].as_array().unwrap().len(), 2);
+    assert_eq!(r["particles"], 1601);
+}
+
+#[test]
+fn a_blow_up_is_a_result_not_a_crash() {
+    // The staggered scheme is unstable well above CFL 2.8.
+    let r = json(&cspm(&[
+        "run", "--case", "pulse", "--cfl", "4", "--t-end", "0.25",
+    ]));
+    assert_eq!(r["status"], "diverged");
+    assert!(r["l_error"].is_null() && r["m_error"].is_null());
+    assert!(r["diverged_at_step"].as_u64().unwrap() > 0);
+    assert!(r["diverged_at_t"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn bad_input_names_the_field_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_toml = dir.path().join("bad.toml");
+    std::fs::write(&bad_toml, "[numerics\ndx = 1").unwrap();
+    let typo = dir.path().join("typo.toml");
+    std::fs::write(&typo, "[numerics]\nd_x = 0.1\n").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["run", "--case", "pulse", "--dx", "0"], "numerics.dx"),
+        (
+            vec!["run", "--case", "pulse", "--dx", "-0.1"],
+            "numerics.dx",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--cfl", "NaN"],
+            "numerics.cfl",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--dx", "1e-7"],
+            "numerics.dx",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--set", "numerics.h_ratio=abc"],
+            "numerics.h_ratio",
+        ),
+        (
+            vec![
+                "run",
+                "--case",
+                "pulse",
+                "--set",
+                "boundary.right.kind=sticky",
+            ],
+            "boundary.right.kind",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--times", "0.5"],
+            "output.times[0]",
+        ),
+        (vec!["run", "--case", "bogus"], "--case"),
+        (
+            vec!["run", "--scene", bad_toml.to_str().unwrap()],
+            "--scene",
+        ),
+        (
+            vec!["run", "--scene", typo.to_str().unwrap()],
+            "numerics.d_x",
+        ),
+        (vec!["run", "--scene", "/nonexistent/scene.toml"], "--scene"),
+        (vec!["run"], "--case"),
+    ];
+    for (args, field) in cases {
+        let out = cspm(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: one line: {err}");
+        assert!(err.contains(field), "{args:?}: {err} should name {field}");
+        assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
+    }
+}

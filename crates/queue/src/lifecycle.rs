@@ -1,0 +1,702 @@
+//! The writes that move jobs through their life: submit a sweep (reusing earlier results
+//! by hash), claim with a lease, heartbeat, complete with a result, fail with retry,
+//! cancel, hand back, rerun and rescue expired leases.
+//!
+//! Every function here is one `BEGIN IMMEDIATE` transaction on the writer connection.
+//! Writes made on behalf of a running attempt are fenced: they apply only while the job
+//! is `running` with that attempt number, and otherwise fail with
+//! [`QueueError::Stale`] having written nothing.
+
+use std::time::Duration;
+
+use serde_json::Value;
+use sqlx::{Sqlite, Transaction};
+
+use crate::error::{QueueError, Result};
+use crate::queue::{duration_ms, now_ms, Queue};
+use crate::types::{
+    AttemptOutcome, Claimed, Heartbeat, JobStatus, NewSweep, Outcome, ResultStatus, Select,
+    SweepCreated,
+};
+
+pub(crate) fn to_json(value: &Value, column: &'static str) -> Result<String> {
+    serde_json::to_string(value).map_err(|source| QueueError::Json { column, source })
+}
+
+pub(crate) fn from_json(text: &str, column: &'static str) -> Result<Value> {
+    serde_json::from_str(text).map_err(|source| QueueError::Json { column, source })
+}
+
+/// NaN and infinities are stored as NULL (never NaN in the results).
+fn finite(x: Option<f64>) -> Option<f64> {
+    x.filter(|v| v.is_finite())
+}
+
+#[derive(sqlx::FromRow)]
+struct ReuseSource {
+    result_id: i64,
+    job_id: i64,
+    status: String,
+}
+
+#[derive(sqlx::FromRow)]
+struct ClaimRow {
+    id: i64,
+    sweep_id: i64,
+    attempt: i64,
+    scene: String,
+    params: String,
+}
+
+#[derive(sqlx::FromRow)]
+struct RunningRow {
+    id: i64,
+    attempt: i64,
+    failures: i64,
+    max_attempts: i64,
+    cancel_requested: i64,
+}
+
+/// Claim: the next claimable job by priority, then sweep, then position.
+const CLAIM_ANY: &str = "\
+UPDATE jobs SET status = 'running', attempt = attempt + 1, lease_owner = ?1,
+    lease_expires_at = ?2 + ?3, lease_ms = ?3, heartbeat_at = ?2, progress = 0, updated_at = ?2
+WHERE id = (SELECT id FROM jobs
+            WHERE status = 'queued' AND not_before <= ?2 AND cancel_requested = 0
+            ORDER BY priority DESC, sweep_id, ordinal LIMIT 1)
+RETURNING id, sweep_id, attempt, scene, params";
+
+/// Claim restricted to one sweep.
+const CLAIM_IN_SWEEP: &str = "\
+UPDATE jobs SET status = 'running', attempt = attempt + 1, lease_owner = ?1,
+    lease_expires_at = ?2 + ?3, lease_ms = ?3, heartbeat_at = ?2, progress = 0, updated_at = ?2
+WHERE id = (SELECT id FROM jobs
+            WHERE status = 'queued' AND not_before <= ?2 AND cancel_requested = 0
+              AND sweep_id = ?4
+            ORDER BY priority DESC, ordinal LIMIT 1)
+RETURNING id, sweep_id, attempt, scene, params";
+
+impl Queue {
+    /// Enqueues a sweep and its jobs in one transaction.
+    ///
+    /// A job whose `hash` already has a current `succeeded` or `diverged` result (in any
+    /// sweep) is not queued: it is inserted finished, with `reused_from` naming the job
+    /// whose result it got and a copy of that result as its own current result.
+    pub async fn create_sweep(&self, sweep: NewSweep) -> Result<SweepCreated> {
+        let now = now_ms();
+        let spec = to_json(&sweep.spec, "spec")?;
+        let max_attempts = self.options.max_attempts;
+        let mut tx = self.begin_write().await?;
+
+        let id: i64 = sqlx::query_scalar(
+            "INSERT INTO sweeps (name, spec, priority, created_at) VALUES (?, ?, ?, ?) RETURNING id",
+        )
+        .bind(&sweep.name)
+        .bind(&spec)
+        .bind(sweep.priority)
+        .bind(now)
+        .fetch_one(&mut *tx)
+        .await?;
+
+        let mut reused = 0;
+        for (ordinal, job) in sweep.jobs.iter().enumerate() {
+            let ordinal = i64::try_from(ordinal).unwrap_or(i64::MAX);
+            let params = to_json(&job.params, "params")?;
+            let scene = to_json(&job.scene, "scene")?;
+            // Prefer a result that was computed over one that was itself copied.
+            let source: Option<ReuseSource> = sqlx::query_as(
+                "SELECT r.id AS result_id, r.job_id, r.status
+                 FROM jobs j JOIN results r ON r.job_id = j.id AND r.current = 1
+                 WHERE j.hash = ?
+                 ORDER BY r.attempt = 0, r.id DESC LIMIT 1",
+            )
+            .bind(&job.hash)
+            .fetch_optional(&mut *tx)
+            .await?;
+
+            let (status, reused_from, progress) = match &source {
+                Some(src) => (src.status.as_str(), Some(src.job_id), 1.0),
+                None => (JobStatus::Queued.as_str(), None, 0.0),
+            };
+            let job_id: i64 = sqlx::query_scalar(
+                "INSERT INTO jobs (sweep_id, ordinal, params, scene, hash, status, priority,
+                                   max_attempts, progress, reused_from, created_at, updated_at)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            )
+            .bind(id)
+            .bind(ordinal)
+            .bind(&params)
+            .bind(&scene)
+            .bind(&job.hash)
+            .bind(status)
+            .bind(sweep.priority)
+            .bind(max_attempts)
+            .bind(progress)
+            .bind(reused_from)
+            .bind(now)
+            .bind(now)
+            .fetch_one(&mut *tx)
+            .await?;
+
+            if let Some(src) = source {
+                sqlx::query(
+                    "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s,
+                                          steps, particles, report, created_at, current)
+                     SELECT ?, 0, status, l_error, m_error, wall_s, steps, particles, report, ?, 1
+                     FROM results WHERE id = ?",
+                )
+                .bind(job_id)
+                .bind(now)
+                .bind(src.result_id)
+                .execute(&mut *tx)
+                .await?;
+                reused += 1;
+            }
+        }
+        tx.commit().await?;
+
+        let jobs = sweep.jobs.len();
+        tracing::info!(sweep_id = id, jobs, reused, "sweep created");
+        if reused < jobs {
+            self.wake_workers();
+        }
+        Ok(SweepCreated { id, jobs, reused })
+    }
+
+    /// Claims the next claimable job (queued, past its backoff, not cancelled; highest
+    /// priority first, then oldest sweep, then position) for `worker`, with a lease of
+    /// `lease`. Returns `None` when nothing is claimable.
+    pub async fn claim(&self, worker: &str, lease: Duration) -> Result<Option<Claimed>> {
+        self.claim_next(worker, lease, None).await
+    }
+
+    /// Like [`claim`](Queue::claim), restricted to the jobs of one sweep.
+    pub async fn claim_from_sweep(
+        &self,
+        worker: &str,
+        lease: Duration,
+        sweep_id: i64,
+    ) -> Result<Option<Claimed>> {
+        self.claim_next(worker, lease, Some(sweep_id)).await
+    }
+
+    pub(crate) async fn claim_next(
+        &self,
+        worker: &str,
+        lease: Duration,
+        sweep_id: Option<i64>,
+    ) -> Result<Option<Claimed>> {
+        let now = now_ms();
+        let lease_ms = duration_ms(lease).max(1);
+        let mut tx = self.begin_write().await?;
+        let sql = if sweep_id.is_some() {
+            CLAIM_IN_SWEEP
+        } else {
+            CLAIM_ANY
+        };
+        let mut query = sqlx::query_as::<_, ClaimRow>(sql)
+            .bind(worker)
+            .bind(now)
+            .bind(lease_ms);
+        if let Some(sweep_id) = sweep_id {
+            query = query.bind(sweep_id);
+        }
+        let row = query.fetch_optional(&mut *tx).await?;
+        let Some(row) = row else {
+            // Nothing written; dropping the transaction rolls it back.
+            return Ok(None);
+        };
+        sqlx::query(
+            "INSERT INTO attempts (job_id, attempt, worker, started_at) VALUES (?, ?, ?, ?)",
+        )
+        .bind(row.id)
+        .bind(row.attempt)
+        .bind(worker)
+        .bind(now)
+        .execute(&mut *tx)
+        .await?;
+        let claimed = Claimed {
+            job_id: row.id,
+            sweep_id: row.sweep_id,
+            attempt: row.attempt,
+            scene: from_json(&row.scene, "jobs.scene")?,
+            params: from_json(&row.params, "jobs.params")?,
+            worker: worker.to_owned(),
+        };
+        tx.commit().await?;
+        tracing::debug!(
+            job_id = claimed.job_id,
+            attempt = claimed.attempt,
+            worker,
+            "claimed"
+        );
+        Ok(Some(claimed))
+    }
+
+    /// Renews the lease of a running attempt by the lease length granted at claim, and
+    /// records its `progress` (clamped to 0..1).
+    ///
+    /// Only the attempt holding the lease (job `running` with this attempt number; the
+    /// number is unique to one claim, hence to one worker) may heartbeat: for any other
+    /// the answer has `held: false` and nothing is written.
+    pub async fn heartbeat(&self, job_id: i64, attempt: i64, progress: f64) -> Result<Heartbeat> {
+        let now = now_ms();
+        let progress = if progress.is_nan() {
+            0.0
+        } else {
+            progress.clamp(0.0, 1.0)
+        };
+        let mut tx = self.begin_write().await?;
+        let cancel: Option<i64> = sqlx::query_scalar(
+            "UPDATE jobs SET lease_expires_at = ?1 + lease_ms, heartbeat_at = ?1,
+                             progress = ?2, updated_at = ?1
+             WHERE id = ?3 AND attempt = ?4 AND status = 'running'
+             RETURNING cancel_requested",
+        )
+        .bind(now)
+        .bind(progress)
+        .bind(job_id)
+        .bind(attempt)
+        .fetch_optional(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(match cancel {
+            Some(flag) => Heartbeat {
+                held: true,
+                cancel_requested: flag != 0,
+            },
+            None => Heartbeat {
+                held: false,
+                cancel_requested: false,
+            },
+        })
+    }
+
+    /// Finishes a running attempt with its result, in one transaction: the job becomes
+    /// `succeeded` or `diverged` (a diverged run is a result, never retried), earlier
+    /// results of the job stop being current, the new one is inserted as current, and
+    /// the attempt is closed.
+    ///
+    /// Fenced: if the job is no longer `running` with this attempt, returns
+    /// [`QueueError::Stale`] and writes nothing. A job whose lease expired but was not
+    /// yet rescued is still held (nobody else can have claimed it). A result that lands
+    /// after a cancel request is kept: the work is done.
+    pub async fn complete(&self, job_id: i64, attempt: i64, outcome: Outcome) -> Result<()> {
+        let now = now_ms();
+        let report = to_json(&outcome.report, "report")?;
+        let status = outcome.status.job_status();
+        let mut tx = self.begin_write().await?;
+        let updated = sqlx::query(
+            "UPDATE jobs SET status = ?, progress = 1, lease_owner = NULL, lease_expires_at = NULL,
+                             last_error = NULL, reused_from = NULL, updated_at = ?
+             WHERE id = ? AND attempt = ? AND status = 'running'",
+        )
+        .bind(status.as_str())
+        .bind(now)
+        .bind(job_id)
+        .bind(attempt)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        if updated == 0 {
+            return Err(stale_or_missing(&mut tx, job_id, attempt).await);
+        }
+        sqlx::query("UPDATE results SET current = 0 WHERE job_id = ? AND current = 1")
+            .bind(job_id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query(
+            "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s, steps,
+                                  particles, report, created_at, current)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 1)",
+        )
+        .bind(job_id)
+        .bind(attempt)
+        .bind(outcome.status.as_str())
+        .bind(finite(outcome.l_error))
+        .bind(finite(outcome.m_error))
+        .bind(outcome.wall_s)
+        .bind(outcome.steps)
+        .bind(outcome.particles)
+        .bind(&report)
+        .bind(now)
+        .execute(&mut *tx)
+        .await?;
+        let attempt_outcome = match outcome.status {
+            ResultStatus::Succeeded => AttemptOutcome::Succeeded,
+            ResultStatus::Diverged => AttemptOutcome::Diverged,
+        };
+        finish_attempt(&mut tx, job_id, attempt, now, attempt_outcome, None).await?;
+        tx.commit().await?;
+        tracing::debug!(job_id, attempt, status = %status, "completed");
+        Ok(())
+    }
+
+    /// Records that a running attempt failed with `error`.
+    ///
+    /// If `retryable` and the job has failed fewer than `max_attempts` times, it goes back
+    /// to `queued`, claimable again after an exponential backoff (attempt outcome
+    /// `error`); otherwise it becomes `failed` (outcome `failed`). A job whose cancel was
+    /// requested becomes `cancelled` instead of being retried. `last_error` keeps the
+    /// error either way. Returns the job's new status.
+    ///
+    /// Fenced like [`complete`](Queue::complete).
+    pub async fn fail(
+        &self,
+        job_id: i64,
+        attempt: i64,
+        error: &str,
+        retryable: bool,
+    ) -> Result<JobStatus> {
+        let now = now_ms();
+        let mut tx = self.begin_write().await?;
+        let Some(job) = running_row(&mut tx, job_id, attempt).await? else {
+            return Err(stale_or_missing(&mut tx, job_id, attempt).await);
+        };
+        let failures = job.failures + 1;
+        let (status, outcome) = if job.cancel_requested != 0 {
+            (JobStatus::Cancelled, AttemptOutcome::Cancelled)
+        } else if retryable && failures < job.max_attempts {
+            (JobStatus::Queued, AttemptOutcome::Error)
+        } else {
+            (JobStatus::Failed, AttemptOutcome::Failed)
+        };
+        let not_before = if status == JobStatus::Queued {
+            now.saturating_add(duration_ms(self.backoff(failures)))
+        } else {
+            0
+        };
+        sqlx::query(
+            "UPDATE jobs SET status = ?, failures = ?, last_error = ?, not_before = ?,
+                             lease_owner = NULL, lease_expires_at = NULL, progress = 0,
+                             updated_at = ?
+             WHERE id = ?",
+        )
+        .bind(status.as_str())
+        .bind(failures)
+        .bind(error)
+        .bind(not_before)
+        .bind(now)
+        .bind(job_id)
+        .execute(&mut *tx)
+        .await?;
+        finish_attempt(&mut tx, job_id, attempt, now, outcome, Some(error)).await?;
+        tx.commit().await?;
+        tracing::debug!(job_id, attempt, status = %status, error, "attempt failed");
+        Ok(status)
+    }
+
+    /// Finishes a running attempt that stopped because its job was cancelled: the job
+    /// becomes `cancelled`, the attempt's outcome `cancelled`. Fenced like
+    /// [`complete`](Queue::complete).
+    pub async fn mark_cancelled(&self, job_id: i64, attempt: i64) -> Result<()> {
+        let now = now_ms();
+        let mut tx = self.begin_write().await?;
+        let updated = sqlx::query(
+            "UPDATE jobs SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL,
+                             updated_at = ?
+             WHERE id = ? AND attempt = ? AND status = 'running'",
+        )
+        .bind(now)
+        .bind(job_id)
+        .bind(attempt)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        if updated == 0 {
+            return Err(stale_or_missing(&mut tx, job_id, attempt).await);
+        }
+        finish_attempt(
+            &mut tx,
+            job_id,
+            attempt,
+            now,
+            AttemptOutcome::Cancelled,
+            None,
+        )
+        .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// Hands a running attempt's job back to the queue without counting a failure
+    /// (worker shutdown): the job is `queued` again at once and the attempt's outcome is
+    /// `shutdown`; if a cancel was requested meanwhile, it becomes `cancelled` instead.
+    /// Returns the job's new status. Fenced like [`complete`](Queue::complete).
+    pub async fn release(&self, job_id: i64, attempt: i64) -> Result<JobStatus> {
+        let now = now_ms();
+        let mut tx = self.begin_write().await?;
+        let Some(job) = running_row(&mut tx, job_id, attempt).await? else {
+            return Err(stale_or_missing(&mut tx, job_id, attempt).await);
+        };
+        let (status, outcome) = if job.cancel_requested != 0 {
+            (JobStatus::Cancelled, AttemptOutcome::Cancelled)
+        } else {
+            (JobStatus::Queued, AttemptOutcome::Shutdown)
+        };
+        sqlx::query(
+            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL,
+                             progress = 0, not_before = 0, updated_at = ?
+             WHERE id = ?",
+        )
+        .bind(status.as_str())
+        .bind(now)
+        .bind(job_id)
+        .execute(&mut *tx)
+        .await?;
+        finish_attempt(&mut tx, job_id, attempt, now, outcome, None).await?;
+        tx.commit().await?;
+        if status == JobStatus::Queued {
+            self.wake_workers();
+        }
+        Ok(status)
+    }
+
+    /// Rescues jobs whose lease expired (their worker died or hung): each goes back to
+    /// `queued` after the retry backoff, or to `failed` when that was its last allowed
+    /// failure, or to `cancelled` if a cancel was requested; its attempt's outcome is
+    /// `lease-expired`. Returns the number of jobs rescued. The worker loop calls this
+    /// periodically.
+    pub async fn rescue_expired(&self) -> Result<usize> {
+        let now = now_ms();
+        let mut tx = self.begin_write().await?;
+        let expired: Vec<RunningRow> = sqlx::query_as(
+            "SELECT id, attempt, failures, max_attempts, cancel_requested FROM jobs
+             WHERE status = 'running' AND lease_expires_at < ?",
+        )
+        .bind(now)
+        .fetch_all(&mut *tx)
+        .await?;
+        let mut requeued = false;
+        for job in &expired {
+            let failures = job.failures + 1;
+            let error = format!("lease expired (attempt {})", job.attempt);
+            let status = if job.cancel_requested != 0 {
+                JobStatus::Cancelled
+            } else if failures < job.max_attempts {
+                JobStatus::Queued
+            } else {
+                JobStatus::Failed
+            };
+            let not_before = if status == JobStatus::Queued {
+                requeued = true;
+                now.saturating_add(duration_ms(self.backoff(failures)))
+            } else {
+                0
+            };
+            sqlx::query(
+                "UPDATE jobs SET status = ?, failures = ?, last_error = ?, not_before = ?,
+                                 lease_owner = NULL, lease_expires_at = NULL, progress = 0,
+                                 updated_at = ?
+                 WHERE id = ?",
+            )
+            .bind(status.as_str())
+            .bind(failures)
+            .bind(&error)
+            .bind(not_before)
+            .bind(now)
+            .bind(job.id)
+            .execute(&mut *tx)
+            .await?;
+            finish_attempt(
+                &mut tx,
+                job.id,
+                job.attempt,
+                now,
+                AttemptOutcome::LeaseExpired,
+                Some(&error),
+            )
+            .await?;
+            tracing::warn!(job_id = job.id, attempt = job.attempt, status = %status, "lease expired");
+        }
+        tx.commit().await?;
+        if requeued {
+            self.wake_workers();
+        }
+        Ok(expired.len())
+    }
+
+    /// Cancels what has not finished in a sweep: queued jobs become `cancelled` at once,
+    /// running ones get a cancel request their worker sees on its next heartbeat. Returns
+    /// how many jobs were cancelled or asked to cancel.
+    pub async fn cancel_sweep(&self, sweep_id: i64) -> Result<usize> {
+        let now = now_ms();
+        let mut tx = self.begin_write().await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?")
+            .bind(sweep_id)
+            .fetch_optional(&mut *tx)
+            .await?;
+        if exists.is_none() {
+            return Err(QueueError::NotFound {
+                kind: "sweep",
+                id: sweep_id,
+            });
+        }
+        let cancelled = sqlx::query(
+            "UPDATE jobs SET status = 'cancelled', updated_at = ?
+             WHERE sweep_id = ? AND status = 'queued'",
+        )
+        .bind(now)
+        .bind(sweep_id)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        let requested = sqlx::query(
+            "UPDATE jobs SET cancel_requested = 1, updated_at = ?
+             WHERE sweep_id = ? AND status = 'running' AND cancel_requested = 0",
+        )
+        .bind(now)
+        .bind(sweep_id)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        tx.commit().await?;
+        tracing::info!(sweep_id, cancelled, requested, "sweep cancel");
+        Ok(usize::try_from(cancelled + requested).unwrap_or(usize::MAX))
+    }
+
+    /// Cancels one job: `cancelled` at once if queued, a cancel request if running.
+    /// Returns false when the job had already finished.
+    pub async fn cancel_job(&self, job_id: i64) -> Result<bool> {
+        let now = now_ms();
+        let mut tx = self.begin_write().await?;
+        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+            .bind(job_id)
+            .fetch_optional(&mut *tx)
+            .await?;
+        let status: JobStatus = match status {
+            Some(s) => s.parse()?,
+            None => {
+                return Err(QueueError::NotFound {
+                    kind: "job",
+                    id: job_id,
+                })
+            }
+        };
+        let sql = match status {
+            JobStatus::Queued => {
+                "UPDATE jobs SET status = 'cancelled', updated_at = ? WHERE id = ? AND status = 'queued'"
+            }
+            JobStatus::Running => {
+                "UPDATE jobs SET cancel_requested = 1, updated_at = ? WHERE id = ? AND status = 'running'"
+            }
+            _ => return Ok(false),
+        };
+        let changed = sqlx::query(sql)
+            .bind(now)
+            .bind(job_id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        tx.commit().await?;
+        Ok(changed > 0)
+    }
+
+    /// Queues the selected finished jobs of a sweep again (running and queued jobs are
+    /// left alone), clearing cancel requests, backoff and the failure count. Earlier
+    /// attempts and results stay as history; a job's previous result remains current
+    /// until the new one lands. Returns the number of jobs queued.
+    pub async fn rerun(&self, sweep_id: i64, select: Select) -> Result<usize> {
+        let now = now_ms();
+        let mut tx = self.begin_write().await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?")
+            .bind(sweep_id)
+            .fetch_optional(&mut *tx)
+            .await?;
+        if exists.is_none() {
+            return Err(QueueError::NotFound {
+                kind: "sweep",
+                id: sweep_id,
+            });
+        }
+        let sql = match select {
+            Select::All => {
+                "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
+                                 failures = 0, last_error = NULL, progress = 0, updated_at = ?
+                 WHERE sweep_id = ?
+                   AND status IN ('succeeded', 'diverged', 'failed', 'cancelled')"
+            }
+            Select::Failed => {
+                "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
+                                 failures = 0, last_error = NULL, progress = 0, updated_at = ?
+                 WHERE sweep_id = ? AND status = 'failed'"
+            }
+            Select::Diverged => {
+                "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
+                                 failures = 0, last_error = NULL, progress = 0, updated_at = ?
+                 WHERE sweep_id = ? AND status = 'diverged'"
+            }
+        };
+        let queued = sqlx::query(sql)
+            .bind(now)
+            .bind(sweep_id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        tx.commit().await?;
+        tracing::info!(sweep_id, ?select, queued, "rerun");
+        if queued > 0 {
+            self.wake_workers();
+        }
+        Ok(usize::try_from(queued).unwrap_or(usize::MAX))
+    }
+}
+
+async fn running_row(
+    tx: &mut Transaction<'static, Sqlite>,
+    job_id: i64,
+    attempt: i64,
+) -> Result<Option<RunningRow>> {
+    Ok(sqlx::query_as(
+        "SELECT id, attempt, failures, max_attempts, cancel_requested FROM jobs
+         WHERE id = ? AND attempt = ? AND status = 'running'",
+    )
+    .bind(job_id)
+    .bind(attempt)
+    .fetch_optional(&mut **tx)
+    .await?)
+}
+
+/// The error for a fenced write that matched nothing: `NotFound` for an unknown job,
+/// otherwise `Stale`.
+async fn stale_or_missing(
+    tx: &mut Transaction<'static, Sqlite>,
+    job_id: i64,
+    attempt: i64,
+) -> QueueError {
+    let exists: std::result::Result<Option<i64>, sqlx::Error> =
+        sqlx::query_scalar("SELECT id FROM jobs WHERE id = ?")
+            .bind(job_id)
+            .fetch_optional(&mut **tx)
+            .await;
+    match exists {
+        Ok(None) => QueueError::NotFound {
+            kind: "job",
+            id: job_id,
+        },
+        Ok(Some(_)) => QueueError::Stale { job_id, attempt },
+        Err(e) => QueueError::Database(e),
+    }
+}
+
+async fn finish_attempt(
+    tx: &mut Transaction<'static, Sqlite>,
+    job_id: i64,
+    attempt: i64,
+    now: i64,
+    outcome: AttemptOutcome,
+    error: Option<&str>,
+) -> Result<()> {
+    sqlx::query(
+        "UPDATE attempts SET finished_at = ?, outcome = ?, error = ?
+         WHERE job_id = ? AND attempt = ? AND finished_at IS NULL",
+    )
+    .bind(now)
+    .bind(outcome.as_str())
+    .bind(error)
+    .bind(job_id)
+    .bind(attempt)
+    .execute(&mut **tx)
+    .await?;
+    Ok(())
+}

@@ -1,0 +1,370 @@
+//! The queries: sweeps with their counts and progress, result rows, one job in full,
+//! and metrics. All run on the read-only pool, never on the writer.
+
+use serde_json::Value;
+
+use crate::error::{QueueError, Result};
+use crate::lifecycle::{from_json, to_json};
+use crate::queue::Queue;
+use crate::types::{
+    AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult, SweepStatus,
+    SweepSummary,
+};
+
+/// Per-sweep aggregate columns, shared by the sweep queries.
+const SWEEP_AGGREGATES: &str = "
+    COUNT(j.id) AS total,
+    COUNT(CASE WHEN j.status = 'queued' THEN 1 END) AS queued,
+    COUNT(CASE WHEN j.status = 'running' THEN 1 END) AS running,
+    COUNT(CASE WHEN j.status = 'succeeded' THEN 1 END) AS succeeded,
+    COUNT(CASE WHEN j.status = 'diverged' THEN 1 END) AS diverged,
+    COUNT(CASE WHEN j.status = 'failed' THEN 1 END) AS failed,
+    COUNT(CASE WHEN j.status = 'cancelled' THEN 1 END) AS cancelled,
+    TOTAL(CASE WHEN j.status = 'running' THEN j.progress END) AS running_progress";
+
+#[derive(sqlx::FromRow)]
+struct SweepRow {
+    id: i64,
+    name: String,
+    spec: String,
+    priority: i64,
+    created_at: i64,
+    total: i64,
+    queued: i64,
+    running: i64,
+    succeeded: i64,
+    diverged: i64,
+    failed: i64,
+    cancelled: i64,
+    running_progress: f64,
+}
+
+impl SweepRow {
+    fn counts(&self) -> StatusCounts {
+        StatusCounts {
+            queued: self.queued,
+            running: self.running,
+            succeeded: self.succeeded,
+            diverged: self.diverged,
+            failed: self.failed,
+            cancelled: self.cancelled,
+        }
+    }
+
+    fn progress(&self) -> f64 {
+        if self.total == 0 {
+            return 1.0;
+        }
+        let done = self.counts().finished() as f64 + self.running_progress;
+        (done / self.total as f64).clamp(0.0, 1.0)
+    }
+}
+
+#[derive(sqlx::FromRow)]
+struct ResultRowDb {
+    job_id: i64,
+    ordinal: i64,
+    params: String,
+    status: String,
+    l_error: Option<f64>,
+    m_error: Option<f64>,
+    wall_s: Option<f64>,
+    steps: Option<i64>,
+    particles: Option<i64>,
+    attempt: i64,
+    reused: i64,
+}
+
+#[derive(sqlx::FromRow)]
+struct JobRow {
+    id: i64,
+    sweep_id: i64,
+    ordinal: i64,
+    params: String,
+    scene: String,
+    hash: String,
+    status: String,
+    attempt: i64,
+    max_attempts: i64,
+    progress: f64,
+    last_error: Option<String>,
+    reused_from: Option<i64>,
+    cancel_requested: i64,
+    lease_owner: Option<String>,
+    lease_expires_at: Option<i64>,
+    created_at: i64,
+    updated_at: i64,
+}
+
+#[derive(sqlx::FromRow)]
+struct AttemptRow {
+    attempt: i64,
+    worker: String,
+    started_at: i64,
+    finished_at: Option<i64>,
+    outcome: Option<String>,
+    error: Option<String>,
+}
+
+#[derive(sqlx::FromRow)]
+struct StoredResultRow {
+    id: i64,
+    job_id: i64,
+    attempt: i64,
+    status: String,
+    l_error: Option<f64>,
+    m_error: Option<f64>,
+    wall_s: f64,
+    steps: i64,
+    particles: i64,
+    report: String,
+    created_at: i64,
+    current: i64,
+}
+
+impl StoredResultRow {
+    fn into_result(self) -> Result<StoredResult> {
+        Ok(StoredResult {
+            id: self.id,
+            job_id: self.job_id,
+            attempt: self.attempt,
+            status: self.status.parse()?,
+            l_error: self.l_error,
+            m_error: self.m_error,
+            wall_s: self.wall_s,
+            steps: self.steps,
+            particles: self.particles,
+            report: from_json(&self.report, "results.report")?,
+            created_at: self.created_at,
+            current: self.current != 0,
+        })
+    }
+}
+
+const RESULT_COLUMNS: &str = "id, job_id, attempt, status, l_error, m_error, wall_s, steps, \
+                              particles, report, created_at, current";
+
+impl Queue {
+    /// Sweeps, newest first, `limit` of them after skipping `offset`, with per-status
+    /// counts and progress.
+    pub async fn list_sweeps(&self, limit: i64, offset: i64) -> Result<Vec<SweepSummary>> {
+        let sql = format!(
+            "SELECT s.id, s.name, '{{}}' AS spec, s.priority, s.created_at, {SWEEP_AGGREGATES}
+             FROM sweeps s LEFT JOIN jobs j ON j.sweep_id = s.id
+             GROUP BY s.id ORDER BY s.id DESC LIMIT ? OFFSET ?"
+        );
+        let rows: Vec<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
+            .bind(limit.max(0))
+            .bind(offset.max(0))
+            .fetch_all(&self.reader)
+            .await?;
+        Ok(rows
+            .into_iter()
+            .map(|row| SweepSummary {
+                counts: row.counts(),
+                progress: row.progress(),
+                id: row.id,
+                name: row.name,
+                priority: row.priority,
+                created_at: row.created_at,
+                total: row.total,
+            })
+            .collect())
+    }
+
+    /// One sweep with its spec, per-status counts and progress (finished jobs plus the
+    /// progress of running ones, over all jobs). `None` for an unknown id.
+    pub async fn sweep(&self, sweep_id: i64) -> Result<Option<SweepStatus>> {
+        let sql = format!(
+            "SELECT s.id, s.name, s.spec, s.priority, s.created_at, {SWEEP_AGGREGATES}
+             FROM sweeps s LEFT JOIN jobs j ON j.sweep_id = s.id
+             WHERE s.id = ? GROUP BY s.id"
+        );
+        let row: Option<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
+            .bind(sweep_id)
+            .fetch_optional(&self.reader)
+            .await?;
+        row.map(|row| {
+            Ok(SweepStatus {
+                counts: row.counts(),
+                progress: row.progress(),
+                spec: from_json(&row.spec, "sweeps.spec")?,
+                id: row.id,
+                name: row.name,
+                priority: row.priority,
+                created_at: row.created_at,
+                total: row.total,
+            })
+        })
+        .transpose()
+    }
+
+    /// The newest sweep whose stored spec equals `spec` (as JSON), if any. Lets a caller
+    /// that submits the same sweep file again continue the earlier sweep.
+    pub async fn find_sweep_by_spec(&self, spec: &Value) -> Result<Option<i64>> {
+        let spec = to_json(spec, "spec")?;
+        Ok(
+            sqlx::query_scalar("SELECT id FROM sweeps WHERE spec = ? ORDER BY id DESC LIMIT 1")
+                .bind(spec)
+                .fetch_optional(&self.reader)
+                .await?,
+        )
+    }
+
+    /// One row per job of the sweep, in ordinal order, with the job's current result
+    /// (result fields are `None` for jobs without one). [`QueueError::NotFound`] for an
+    /// unknown sweep.
+    pub async fn results(&self, sweep_id: i64) -> Result<Vec<ResultRow>> {
+        self.require_sweep(sweep_id).await?;
+        let rows: Vec<ResultRowDb> = sqlx::query_as(
+            "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
+                    r.wall_s, r.steps, r.particles, j.attempt,
+                    (j.reused_from IS NOT NULL AND r.id IS NOT NULL) AS reused
+             FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
+             WHERE j.sweep_id = ? ORDER BY j.ordinal",
+        )
+        .bind(sweep_id)
+        .fetch_all(&self.reader)
+        .await?;
+        rows.into_iter()
+            .map(|row| {
+                Ok(ResultRow {
+                    job_id: row.job_id,
+                    ordinal: row.ordinal,
+                    params: from_json(&row.params, "jobs.params")?,
+                    status: row.status.parse()?,
+                    l_error: row.l_error,
+                    m_error: row.m_error,
+                    wall_s: row.wall_s,
+                    steps: row.steps,
+                    particles: row.particles,
+                    attempt: row.attempt,
+                    reused: row.reused != 0,
+                })
+            })
+            .collect()
+    }
+
+    /// One job with its scene, attempts (oldest first) and current result with report.
+    /// `None` for an unknown id.
+    pub async fn job(&self, job_id: i64) -> Result<Option<JobDetail>> {
+        let row: Option<JobRow> = sqlx::query_as(
+            "SELECT id, sweep_id, ordinal, params, scene, hash, status, attempt, max_attempts,
+                    progress, last_error, reused_from, cancel_requested, lease_owner,
+                    lease_expires_at, created_at, updated_at
+             FROM jobs WHERE id = ?",
+        )
+        .bind(job_id)
+        .fetch_optional(&self.reader)
+        .await?;
+        let Some(row) = row else {
+            return Ok(None);
+        };
+        let attempts: Vec<AttemptRow> = sqlx::query_as(
+            "SELECT attempt, worker, started_at, finished_at, outcome, error
+             FROM attempts WHERE job_id = ? ORDER BY attempt",
+        )
+        .bind(job_id)
+        .fetch_all(&self.reader)
+        .await?;
+        let result: Option<StoredResultRow> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
+            "SELECT {RESULT_COLUMNS} FROM results WHERE job_id = ? AND current = 1"
+        )))
+        .bind(job_id)
+        .fetch_optional(&self.reader)
+        .await?;
+
+        let attempts = attempts
+            .into_iter()
+            .map(|a| {
+                Ok(AttemptRecord {
+                    attempt: a.attempt,
+                    worker: a.worker,
+                    started_at: a.started_at,
+                    finished_at: a.finished_at,
+                    outcome: a.outcome.as_deref().map(str::parse).transpose()?,
+                    error: a.error,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Some(JobDetail {
+            id: row.id,
+            sweep_id: row.sweep_id,
+            ordinal: row.ordinal,
+            params: from_json(&row.params, "jobs.params")?,
+            scene: from_json(&row.scene, "jobs.scene")?,
+            hash: row.hash,
+            status: row.status.parse()?,
+            attempt: row.attempt,
+            max_attempts: row.max_attempts,
+            progress: row.progress,
+            last_error: row.last_error,
+            reused_from: row.reused_from,
+            cancel_requested: row.cancel_requested != 0,
+            lease_owner: row.lease_owner,
+            lease_expires_at: row.lease_expires_at,
+            created_at: row.created_at,
+            updated_at: row.updated_at,
+            attempts,
+            result: result.map(StoredResultRow::into_result).transpose()?,
+        }))
+    }
+
+    /// Every result a job ever had, oldest first (the current one has `current: true`).
+    /// [`QueueError::NotFound`] for an unknown job.
+    pub async fn result_history(&self, job_id: i64) -> Result<Vec<StoredResult>> {
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM jobs WHERE id = ?")
+            .bind(job_id)
+            .fetch_optional(&self.reader)
+            .await?;
+        if exists.is_none() {
+            return Err(QueueError::NotFound {
+                kind: "job",
+                id: job_id,
+            });
+        }
+        let rows: Vec<StoredResultRow> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
+            "SELECT {RESULT_COLUMNS} FROM results WHERE job_id = ? ORDER BY id"
+        )))
+        .bind(job_id)
+        .fetch_all(&self.reader)
+        .await?;
+        rows.into_iter().map(StoredResultRow::into_result).collect()
+    }
+
+    /// Number of jobs waiting to run (`queued`, including those in retry backoff).
+    pub async fn queue_depth(&self) -> Result<i64> {
+        Ok(
+            sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE status = 'queued'")
+                .fetch_one(&self.reader)
+                .await?,
+        )
+    }
+
+    /// Number of jobs in each status, over all sweeps.
+    pub async fn counts_by_status(&self) -> Result<StatusCounts> {
+        let rows: Vec<(String, i64)> =
+            sqlx::query_as("SELECT status, COUNT(*) FROM jobs GROUP BY status")
+                .fetch_all(&self.reader)
+                .await?;
+        let mut counts = StatusCounts::default();
+        for (status, n) in rows {
+            counts.add(status.parse::<JobStatus>()?, n);
+        }
+        Ok(counts)
+    }
+
+    async fn require_sweep(&self, sweep_id: i64) -> Result<()> {
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?")
+            .bind(sweep_id)
+            .fetch_optional(&self.reader)
+            .await?;
+        match exists {
+            Some(_) => Ok(()),
+            None => Err(QueueError::NotFound {
+                kind: "sweep",
+                id: sweep_id,
+            }),
+        }
+    }
+}

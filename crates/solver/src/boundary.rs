@@ -243,6 +243,7 @@ impl End {
         let mut inner_now = f[self.b] - inc(self.b);
         let mut inner_prev = prev[0];
         prev[0] = inner_now;
+        #[allow(clippy::needless_range_loop)] // k indexes both the layer and its history
         for k in 1..=self.layers {
             let j = match self.side {
                 Side::Left => self.b - k,

@@ -35,7 +35,19 @@ pub struct Banded {
     /// Column-major coefficients: column k (offset k - K) occupies
     /// `coef[k*rows..(k+1)*rows]`.
     coef: Vec<f64>,
+    /// The one row every row equals, when they all do (fixed particles on a
+    /// lattice continued by the virtual layers): the stencil then needs no
+    /// coefficient loads at all.
+    uniform: Option<Vec<f64>>,
+    /// `c_1..=c_K` when the uniform row is also antisymmetric (`c_-k = -c_k`,
+    /// `c_0 = 0`, as every operator here is on a lattice): K multiplies a row.
+    antisymmetric: Option<Vec<f64>>,
 }
+
+/// Rows whose coefficients differ from the first row's by less than this (relative
+/// to the largest coefficient) count as equal: rounding of the lattice positions
+/// leaves differences of order 1e-15.
+const UNIFORM_TOLERANCE: f64 = 1e-12;
 
 /// Which operator to build.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,6 +69,8 @@ impl Banded {
             first,
             rows,
             coef: vec![0.0; (2 * half + 1) * rows],
+            uniform: None,
+            antisymmetric: None,
         }
     }
 
@@ -124,10 +138,46 @@ impl Banded {
             };
             self.coef[half as usize * n + i] = c0;
         }
+        self.uniform = None;
+        self.antisymmetric = None;
+    }
+
+    /// Switches to the constant stencil when every row has the same coefficients
+    /// (within [`UNIFORM_TOLERANCE`]); returns whether it did.
+    pub fn detect_uniform(&mut self) -> bool {
+        let (b, n) = (2 * self.half + 1, self.rows);
+        let row0: Vec<f64> = (0..b).map(|k| self.coef[k * n]).collect();
+        let scale = row0.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+        let same = (0..b).all(|k| {
+            self.coef[k * n..(k + 1) * n]
+                .iter()
+                .all(|c| (c - row0[k]).abs() <= UNIFORM_TOLERANCE * scale)
+        });
+        let h = self.half;
+        let odd = same
+            && row0[h].abs() <= UNIFORM_TOLERANCE * scale
+            && (1..=h).all(|k| (row0[h + k] + row0[h - k]).abs() <= UNIFORM_TOLERANCE * scale);
+        self.antisymmetric = odd.then(|| (1..=h).map(|k| row0[h + k]).collect());
+        self.uniform = same.then_some(row0);
+        same
+    }
+
+    /// Whether the constant stencil is in use.
+    pub fn is_uniform(&self) -> bool {
+        self.uniform.is_some()
     }
 
     /// `out[first + i] += alpha * (A f)_i` for every row.
     pub fn apply_add(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
+        if let Some(c) = &self.antisymmetric {
+            match self.half {
+                1 => return self.apply_add_odd::<1>(c, f, alpha, out),
+                2 => return self.apply_add_odd::<2>(c, f, alpha, out),
+                3 => return self.apply_add_odd::<3>(c, f, alpha, out),
+                4 => return self.apply_add_odd::<4>(c, f, alpha, out),
+                _ => {}
+            }
+        }
         match self.half {
             1 => self.apply_add_k::<3>(f, alpha, out),
             2 => self.apply_add_k::<5>(f, alpha, out),
@@ -137,11 +187,41 @@ impl Banded {
         }
     }
 
+    /// The constant antisymmetric stencil `sum_k c_k (f[i+k] - f[i-k])`.
+    fn apply_add_odd<const K: usize>(&self, c: &[f64], f: &[f64], alpha: f64, out: &mut [f64]) {
+        let n = self.rows;
+        let g = self.first;
+        let c: [f64; K] = std::array::from_fn(|k| alpha * c[k]);
+        let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + k + 1..g + k + 1 + n]);
+        let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - k - 1..g - k - 1 + n]);
+        let out = &mut out[g..g + n];
+        for i in 0..n {
+            let mut s = 0.0;
+            for k in 0..K {
+                s += c[k] * (plus[k][i] - minus[k][i]);
+            }
+            out[i] += s;
+        }
+    }
+
     /// The stencil with its width `B = 2K+1` known at compile time, so the k-loop
     /// unrolls and the i-loop vectorises over contiguous columns.
     fn apply_add_k<const B: usize>(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
         let n = self.rows;
         let lo = self.first - self.half;
+        if let Some(row) = &self.uniform {
+            let c: [f64; B] = std::array::from_fn(|k| alpha * row[k]);
+            let f = &f[lo..lo + n + B - 1];
+            let out = &mut out[self.first..self.first + n];
+            for (o, w) in out.iter_mut().zip(f.windows(B)) {
+                let mut s = 0.0;
+                for k in 0..B {
+                    s += c[k] * w[k];
+                }
+                *o += s;
+            }
+            return;
+        }
         let cols: [&[f64]; B] = std::array::from_fn(|k| &self.coef[k * n..(k + 1) * n]);
         let taps: [&[f64]; B] = std::array::from_fn(|k| &f[lo + k..lo + k + n]);
         let out = &mut out[self.first..self.first + n];
@@ -156,6 +236,8 @@ impl Banded {
 
     fn apply_add_any(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
         let n = self.rows;
+        // The generic path always reads the per-row coefficients (equal to the
+        // uniform row when there is one).
         let lo = self.first - self.half;
         for i in 0..n {
             let mut s = 0.0;
@@ -281,6 +363,30 @@ mod tests {
         for d in a.apply(&v) {
             assert!((d - 0.7).abs() < 1e-3, "{d}");
         }
+    }
+
+    #[test]
+    fn lattice_operators_are_uniform_and_the_constant_stencil_agrees() {
+        for op in [
+            Operator::Cspm,
+            Operator::SphGradient,
+            Operator::SphDivergence,
+        ] {
+            let (mut a, x) = build(op, 0.04, 1.45, 0.0);
+            let f: Vec<f64> = x.iter().map(|x| (5.0 * x).sin()).collect();
+            let general = a.apply(&f);
+            assert!(a.detect_uniform(), "{op:?}");
+            assert!(a.antisymmetric.is_some(), "{op:?}");
+            let constant = a.apply(&f);
+            for (p, q) in general.iter().zip(&constant) {
+                assert!(
+                    (p - q).abs() <= 1e-11 * p.abs().max(1.0),
+                    "{op:?}: {p} vs {q}"
+                );
+            }
+        }
+        let (mut a, _) = build(Operator::Cspm, 0.04, 1.45, 0.1);
+        assert!(!a.detect_uniform(), "jittered particles are not uniform");
     }
 
     #[test]

@@ -336,6 +336,10 @@ fn build_operators(
         Method::Sph => Some(Banded::zeros(half, first, n)),
     };
     rebuild(method, kernel, x, vol, &mut grad, div.as_mut(), 0..n);
+    grad.detect_uniform();
+    if let Some(d) = div.as_mut() {
+        d.detect_uniform();
+    }
     (grad, div)
 }
 

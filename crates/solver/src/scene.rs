@@ -82,7 +82,7 @@ pub enum Direction {
 }
 
 /// The two ends.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Boundaries {
     /// The end at x_min.
@@ -267,14 +267,6 @@ impl Default for Boundary {
         Self {
             kind: BoundaryKind::Incident,
             variant: None,
-        }
-    }
-}
-impl Default for Boundaries {
-    fn default() -> Self {
-        Self {
-            left: Boundary::default(),
-            right: Boundary::default(),
         }
     }
 }

@@ -89,6 +89,7 @@ struct JobRow {
     progress: f64,
     last_error: Option<String>,
     reused_from: Option<i64>,
+    not_before: i64,
     cancel_requested: i64,
     lease_owner: Option<String>,
     lease_expires_at: Option<i64>,
@@ -250,7 +251,7 @@ impl Queue {
     pub async fn job(&self, job_id: i64) -> Result<Option<JobDetail>> {
         let row: Option<JobRow> = sqlx::query_as(
             "SELECT id, sweep_id, ordinal, params, scene, hash, status, attempt, max_attempts,
-                    progress, last_error, reused_from, cancel_requested, lease_owner,
+                    progress, last_error, reused_from, not_before, cancel_requested, lease_owner,
                     lease_expires_at, created_at, updated_at
              FROM jobs WHERE id = ?",
         )
@@ -300,6 +301,7 @@ impl Queue {
             progress: row.progress,
             last_error: row.last_error,
             reused_from: row.reused_from,
+            not_before: row.not_before,
             cancel_requested: row.cancel_requested != 0,
             lease_owner: row.lease_owner,
             lease_expires_at: row.lease_expires_at,

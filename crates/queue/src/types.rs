@@ -472,6 +472,8 @@ pub struct JobDetail {
     pub last_error: Option<String>,
     /// The job whose result was copied as the current result, if any.
     pub reused_from: Option<i64>,
+    /// Not claimable before this time, unix ms (retry backoff; 0 when none).
+    pub not_before: i64,
     /// A cancel was requested while it ran.
     pub cancel_requested: bool,
     /// Worker holding the lease, while running.

@@ -1,0 +1,7 @@
+//! Integration tests for cspm-queue, on real SQLite files in temp dirs.
+
+mod lifecycle;
+mod open;
+mod reads;
+mod support;
+mod workers;

@@ -1,0 +1,97 @@
+//! Opening: migrations on an empty file, re-opening, connection settings.
+
+use std::str::FromStr;
+
+use cspm_queue::{JobStatus, Queue};
+use sqlx::sqlite::SqliteConnectOptions;
+use sqlx::{ConnectOptions, Connection};
+
+use crate::support::{open_queue, plain_sweep, test_options};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn migrations_apply_to_an_empty_file_and_reopening_keeps_the_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nested.sqlite");
+    assert!(!path.exists());
+
+    let queue = Queue::open(&path, test_options()).await.unwrap();
+    assert!(path.exists(), "open creates the file");
+    let created = queue
+        .create_sweep(plain_sweep("s", 3, "reopen", 0))
+        .await
+        .unwrap();
+    queue.close().await;
+
+    let queue = Queue::open(&path, test_options()).await.unwrap();
+    let sweep = queue
+        .sweep(created.id)
+        .await
+        .unwrap()
+        .expect("sweep survives re-open");
+    assert_eq!(sweep.total, 3);
+    assert_eq!(sweep.counts.get(JobStatus::Queued), 3);
+    queue.close().await;
+
+    // The schema is the migrated one, applied exactly once.
+    let mut conn = SqliteConnectOptions::from_str(&format!("sqlite://{}", path.display()))
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let applied: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM _sqlx_migrations WHERE success")
+        .fetch_one(&mut conn)
+        .await
+        .unwrap();
+    assert_eq!(applied, 1);
+    let tables: Vec<String> = sqlx::query_scalar(
+        "SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE '\\_%' ESCAPE '\\'
+         ORDER BY name",
+    )
+    .fetch_all(&mut conn)
+    .await
+    .unwrap();
+    assert_eq!(tables, ["attempts", "jobs", "results", "sweeps"]);
+    let journal: String = sqlx::query_scalar("PRAGMA journal_mode")
+        .fetch_one(&mut conn)
+        .await
+        .unwrap();
+    assert_eq!(journal, "wal", "the database is left in WAL mode");
+    conn.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_handles_on_one_file_see_each_others_writes() {
+    let (dir, first) = open_queue().await;
+    let second = Queue::open(dir.path().join("queue.sqlite"), test_options())
+        .await
+        .unwrap();
+    let created = first
+        .create_sweep(plain_sweep("s", 2, "two", 0))
+        .await
+        .unwrap();
+    let claimed = second
+        .claim("other-process", std::time::Duration::from_secs(5))
+        .await
+        .unwrap()
+        .expect("the second handle sees the first one's jobs");
+    assert_eq!(claimed.sweep_id, created.id);
+    let job = first.job(claimed.job_id).await.unwrap().unwrap();
+    assert_eq!(job.status, JobStatus::Running);
+    assert_eq!(job.lease_owner.as_deref(), Some("other-process"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn invalid_options_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = cspm_queue::QueueOptions {
+        readers: 0,
+        ..test_options()
+    };
+    let err = Queue::open(dir.path().join("q.sqlite"), options)
+        .await
+        .unwrap_err();
+    assert!(
+        matches!(err, cspm_queue::QueueError::InvalidOptions(_)),
+        "{err}"
+    );
+}

@@ -1,0 +1,209 @@
+//! Helpers: a fresh queue in a temp dir, sweeps of fake points, and a fake executor whose
+//! results are simple functions of the point's params.
+
+use std::collections::{HashMap, HashSet};
+use std::future::Future;
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use cspm_queue::{
+    Claimed, ExecOutcome, Executor, JobContext, NewJob, NewSweep, Outcome, Queue, QueueOptions,
+    ResultStatus, WorkerOptions,
+};
+use serde_json::{json, Value};
+use tempfile::TempDir;
+
+/// Options for tests: short backoff so retries happen quickly.
+pub fn test_options() -> QueueOptions {
+    QueueOptions {
+        retry_backoff: Duration::from_millis(20),
+        retry_backoff_max: Duration::from_secs(1),
+        ..QueueOptions::default()
+    }
+}
+
+/// A fresh queue on a new file in a temp dir (keep the dir alive as long as the queue).
+pub async fn open_queue() -> (TempDir, Queue) {
+    open_queue_with(test_options()).await
+}
+
+/// Like [`open_queue`] with explicit options.
+pub async fn open_queue_with(options: QueueOptions) -> (TempDir, Queue) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let queue = Queue::open(dir.path().join("queue.sqlite"), options)
+        .await
+        .expect("open queue");
+    (dir, queue)
+}
+
+/// A point with grid value `dx` and an optional behaviour for the fake executor
+/// (`"diverge"`, `"retryable"`, `"fatal"`, `"block"`), hashed by `hash`.
+pub fn point(dx: f64, behaviour: Option<&str>, hash: &str) -> NewJob {
+    let mut params = json!({ "dx": dx });
+    if let Some(b) = behaviour {
+        params["behaviour"] = json!(b);
+    }
+    NewJob {
+        scene: json!({ "name": "pulse", "numerics": { "dx": dx }, "behaviour": behaviour }),
+        params,
+        hash: hash.to_owned(),
+    }
+}
+
+/// A sweep of `n` plain points with dx = 0.01 * (i + 1) and hashes `{tag}-{i}`.
+pub fn plain_sweep(name: &str, n: usize, tag: &str, priority: i64) -> NewSweep {
+    NewSweep {
+        name: name.to_owned(),
+        spec: json!({ "name": name, "tag": tag, "n": n }),
+        priority,
+        jobs: (0..n)
+            .map(|i| point(dx_of(i), None, &format!("{tag}-{i}")))
+            .collect(),
+    }
+}
+
+/// The dx of point `i` in a [`plain_sweep`].
+pub fn dx_of(i: usize) -> f64 {
+    0.01 * (i as f64 + 1.0)
+}
+
+/// The outcome the fake executor reports for a point: errors and sizes derived from dx.
+pub fn expected_outcome(params: &Value) -> Outcome {
+    let dx = params["dx"].as_f64().expect("dx");
+    let particles = (1.0 / dx).round() as i64;
+    Outcome {
+        status: ResultStatus::Succeeded,
+        l_error: Some(dx * dx),
+        m_error: Some(2.0 * dx),
+        wall_s: 0.001,
+        steps: 10 * particles,
+        particles,
+        report: json!({ "dx": dx, "echo": params }),
+    }
+}
+
+/// A fake solver. Results are [`expected_outcome`] of the params; `behaviour` in the
+/// params makes it diverge, fail, or block until its cancel flag is raised.
+#[derive(Default)]
+pub struct FakeExecutor {
+    /// Every execution: (job id, attempt).
+    pub runs: Mutex<Vec<(i64, i64)>>,
+    /// Jobs being executed right now.
+    running: Mutex<HashSet<i64>>,
+    /// Set when the same job was executed twice at once.
+    pub overlap: Mutex<bool>,
+    /// Jobs whose run saw the cancel flag.
+    pub saw_cancel: Mutex<HashSet<i64>>,
+    /// Sleep per run, to let runs overlap.
+    pub work: Duration,
+}
+
+impl FakeExecutor {
+    /// A fake that takes `work` per run.
+    pub fn with_work(work: Duration) -> Arc<FakeExecutor> {
+        Arc::new(FakeExecutor {
+            work,
+            ..FakeExecutor::default()
+        })
+    }
+
+    /// How many times each job was executed.
+    pub fn runs_per_job(&self) -> HashMap<i64, usize> {
+        let mut counts = HashMap::new();
+        for (job, _) in self.runs.lock().unwrap().iter() {
+            *counts.entry(*job).or_insert(0) += 1;
+        }
+        counts
+    }
+}
+
+impl Executor for FakeExecutor {
+    fn execute(&self, job: &Claimed, ctx: &JobContext) -> ExecOutcome {
+        if !self.running.lock().unwrap().insert(job.job_id) {
+            *self.overlap.lock().unwrap() = true;
+        }
+        self.runs.lock().unwrap().push((job.job_id, job.attempt));
+        let outcome = self.run(job, ctx);
+        self.running.lock().unwrap().remove(&job.job_id);
+        outcome
+    }
+}
+
+impl FakeExecutor {
+    fn run(&self, job: &Claimed, ctx: &JobContext) -> ExecOutcome {
+        ctx.set_progress(1, 2);
+        std::thread::sleep(self.work);
+        match job.params["behaviour"].as_str() {
+            Some("diverge") => ExecOutcome::Done(Outcome {
+                status: ResultStatus::Diverged,
+                l_error: None,
+                m_error: None,
+                report: json!({ "status": "diverged", "diverged_at_step": 7 }),
+                ..expected_outcome(&job.params)
+            }),
+            Some("retryable") => ExecOutcome::Failed {
+                error: format!("transient failure on attempt {}", job.attempt),
+                retryable: true,
+            },
+            Some("fatal") => ExecOutcome::Failed {
+                error: "bad scene".into(),
+                retryable: false,
+            },
+            Some("block") => {
+                while !ctx.cancel_flag().load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+                self.saw_cancel.lock().unwrap().insert(job.job_id);
+                ExecOutcome::Cancelled
+            }
+            _ => ExecOutcome::Done(expected_outcome(&job.params)),
+        }
+    }
+}
+
+/// Worker options with short intervals for tests.
+pub fn fast_workers(workers: usize) -> WorkerOptions {
+    WorkerOptions {
+        workers,
+        lease: Duration::from_secs(5),
+        heartbeat: Duration::from_millis(20),
+        poll: Duration::from_millis(10),
+        worker_id_prefix: "test".into(),
+        shutdown_grace: Duration::from_millis(50),
+        rescue_every: Duration::from_millis(20),
+        only_sweep: None,
+    }
+}
+
+/// Polls `check` every 5 ms until it returns true, panicking after 10 s.
+pub async fn wait_until<F, Fut>(what: &str, mut check: F)
+where
+    F: FnMut() -> Fut,
+    Fut: Future<Output = bool>,
+{
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
+    while !check().await {
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "timed out waiting until {what}"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+}
+
+/// Claims a job for `worker`, polling until one is claimable (e.g. after a backoff);
+/// panics after 10 s.
+pub async fn claim_eventually(queue: &Queue, worker: &str) -> Claimed {
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(c) = queue.claim(worker, Duration::from_secs(30)).await.unwrap() {
+            return c;
+        }
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "timed out waiting for a claimable job"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+}

@@ -1,7 +1,9 @@
 //! `cspm`: the command line of cspm-sweep. `run` solves one scene and prints one
 //! JSON object; the other subcommands drive sweeps and the service.
 
+mod executor;
 mod scene_args;
+mod sweep;
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -24,6 +26,28 @@ enum Command {
     Run(scene_args::SceneArgs),
     /// Time one scene over repeated runs: median wall time against its error.
     Bench(BenchArgs),
+    /// Sweeps: run a sweep file in-process on the embedded database.
+    #[command(subcommand)]
+    Sweep(SweepCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum SweepCommand {
+    /// Run a sweep file (the HTTP sweep body, JSON) to completion on a SQLite file;
+    /// running it again resumes it and recomputes nothing already done.
+    Run {
+        /// The sweep file.
+        file: std::path::PathBuf,
+        /// SQLite database file (created if missing).
+        #[arg(long, default_value = "cspm.db")]
+        database: std::path::PathBuf,
+        /// Print one JSON object {sweep_id, results, convergence}.
+        #[arg(long)]
+        json: bool,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        workers: Option<usize>,
+    },
 }
 
 /// `cspm bench`: the scene flags of `run`, plus how many times to run it.
@@ -42,9 +66,25 @@ pub struct UsageError(pub String);
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    init_tracing();
     let result = match cli.command {
         Command::Run(args) => cmd_run(&args),
         Command::Bench(args) => cmd_bench(&args),
+        Command::Sweep(SweepCommand::Run {
+            file,
+            database,
+            json,
+            workers,
+        }) => {
+            let workers = workers
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            if workers == 0 {
+                Err(UsageError("--workers: must be at least 1".into()).into())
+            } else {
+                runtime()
+                    .and_then(|rt| rt.block_on(sweep::run_file(&file, &database, workers, json)))
+            }
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -58,6 +98,22 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// Logs go to stderr (stdout is for results), filtered by RUST_LOG (default info).
+fn init_tracing() {
+    let filter =
+        tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    Ok(tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?)
 }
 
 impl std::fmt::Display for UsageError {

@@ -1,0 +1,151 @@
+//! `cspm sweep run FILE`: a sweep file run in-process on the embedded database,
+//! resumable: running the same file again finishes what an interrupted run left
+//! and recomputes nothing already done.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::Context;
+use cspm_queue::{NewJob, NewSweep, Queue, QueueOptions, ResultRow, WorkerOptions};
+use cspm_solver::scene::Limits;
+use cspm_solver::sweep::{convergence, ConvergenceGroup, ResultPoint, SweepSpec};
+use serde_json::{json, Value};
+use tokio_util::sync::CancellationToken;
+
+use crate::executor::SolverExecutor;
+use crate::UsageError;
+
+/// Most points one sweep may expand into.
+pub const MAX_SWEEP_POINTS: usize = 2000;
+
+/// Reads and validates a sweep file (the HTTP sweep body, as JSON).
+pub fn read_spec(path: &Path) -> Result<(Value, SweepSpec), UsageError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
+    let value: Value = serde_json::from_str(&text)
+        .map_err(|e| UsageError(format!("{}: not JSON: {e}", path.display())))?;
+    let spec = SweepSpec::from_value(value.clone()).map_err(|e| UsageError(e.to_string()))?;
+    Ok((value, spec))
+}
+
+/// Submits `spec` to `queue` unless the same spec is already there (then that sweep
+/// is resumed). Returns the sweep id.
+pub async fn submit(queue: &Queue, raw: &Value, spec: &SweepSpec) -> anyhow::Result<(i64, bool)> {
+    let points = spec
+        .expand(&Limits::default(), MAX_SWEEP_POINTS)
+        .map_err(|e| UsageError(e.to_string()))?;
+    if let Some(id) = queue.find_sweep_by_spec(raw).await? {
+        return Ok((id, true));
+    }
+    let jobs = points
+        .into_iter()
+        .map(|p| NewJob {
+            params: Value::Object(p.params),
+            scene: p.scene.scene().to_value(),
+            hash: p.hash,
+        })
+        .collect();
+    let created = queue
+        .create_sweep(NewSweep {
+            name: spec.name.clone(),
+            spec: raw.clone(),
+            priority: spec.priority,
+            jobs,
+        })
+        .await?;
+    Ok((created.id, false))
+}
+
+/// Convergence groups of a sweep's finished results.
+pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
+    let points: Vec<ResultPoint> = rows
+        .iter()
+        .filter_map(|r| {
+            let params = r.params.as_object()?.clone();
+            let dx = params
+                .get("dx")
+                .or_else(|| params.get("numerics.dx"))
+                .and_then(Value::as_f64)?;
+            Some(ResultPoint {
+                params,
+                dx,
+                particles: r.particles? as f64,
+                l_error: r.l_error?,
+                m_error: r.m_error?,
+            })
+        })
+        .collect();
+    convergence(&points)
+}
+
+/// Runs the sweep file to completion and prints its results.
+pub async fn run_file(
+    file: &PathBuf,
+    database: &Path,
+    workers: usize,
+    as_json: bool,
+) -> anyhow::Result<()> {
+    let (raw, spec) = read_spec(file)?;
+    let queue = Queue::open(database, QueueOptions::default())
+        .await
+        .with_context(|| format!("opening {}", database.display()))?;
+    let (id, resumed) = submit(&queue, &raw, &spec).await?;
+    tracing::info!(sweep = id, resumed, "running sweep");
+    let opts = WorkerOptions {
+        workers,
+        lease: std::time::Duration::from_secs(30),
+        heartbeat: std::time::Duration::from_secs(2),
+        poll: std::time::Duration::from_millis(100),
+        ..WorkerOptions::default()
+    };
+    let shutdown = CancellationToken::new();
+    let ctrl_c = shutdown.clone();
+    tokio::spawn(async move {
+        if tokio::signal::ctrl_c().await.is_ok() {
+            ctrl_c.cancel();
+        }
+    });
+    let exec = Arc::new(SolverExecutor::default());
+    cspm_queue::run_sweep_to_completion(queue.clone(), exec, opts, id, shutdown).await?;
+    let rows = queue.results(id).await?;
+    let groups = convergence_of(&rows);
+    if as_json {
+        println!(
+            "{}",
+            json!({"sweep_id": id, "results": rows, "convergence": groups})
+        );
+    } else {
+        println!("sweep {id} ({}): {} points", spec.name, rows.len());
+        println!(
+            "{:>6} {:<40} {:>10} {:>12} {:>12} {:>9}",
+            "job", "params", "status", "l_error", "m_error", "wall_s"
+        );
+        for r in &rows {
+            let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4e}"));
+            println!(
+                "{:>6} {:<40} {:>10} {:>12} {:>12} {:>9}",
+                r.job_id,
+                r.params.to_string(),
+                r.status.as_str(),
+                f(r.l_error),
+                f(r.m_error),
+                r.wall_s.map_or("-".into(), |w| format!("{w:.3}"))
+            );
+        }
+        for g in &groups {
+            let rate = |r: Option<cspm_solver::metrics::Rate>| {
+                r.map_or("-".to_string(), |r| {
+                    format!("{:.3} (fit {:.3})", r.endpoints, r.fit)
+                })
+            };
+            println!(
+                "group {}: rate_l {}, rate_m {}",
+                Value::Object(g.group.clone()),
+                rate(g.rate_l),
+                rate(g.rate_m)
+            );
+        }
+    }
+    queue.close().await;
+    Ok(())
+}

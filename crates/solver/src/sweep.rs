@@ -1,0 +1,363 @@
+//! Sweeps: a base scene and a grid of scene keys to lists of values, expanded into
+//! validated points (their Cartesian product); the identity hash that lets a
+//! computed point be reused; and the convergence grouping of stored results.
+//! Pure functions: the queue stores what they produce, the API serves it.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+use sha2::{Digest, Sha256};
+
+use crate::metrics::{convergence_rate, Rate};
+use crate::scene::{
+    case, expand_key, merge, set_path, Limits, Scene, SceneError, ValidScene, CASES,
+};
+
+/// A sweep as submitted (the HTTP body of `POST /v1/sweeps`, or a sweep file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Free-text name.
+    #[serde(default)]
+    pub name: String,
+    /// Built-in case to start from; without it `scene` is the whole scene.
+    #[serde(default)]
+    pub case: Option<String>,
+    /// Fields of the scene to change (or the whole scene without `case`).
+    #[serde(default)]
+    pub scene: Option<Value>,
+    /// Scene keys (short names or dotted paths) to lists of values.
+    #[serde(default)]
+    pub grid: BTreeMap<String, Vec<Value>>,
+    /// Higher runs first. Default 0.
+    #[serde(default)]
+    pub priority: i64,
+}
+
+/// One point of an expanded sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// The grid values of this point, by the keys as given.
+    pub params: Map<String, Value>,
+    /// The validated scene.
+    pub scene: ValidScene,
+    /// Identity for reuse: a hash of the resolved scene and the solver version.
+    pub hash: String,
+}
+
+impl SweepSpec {
+    /// Parses a sweep from JSON, naming the field on error.
+    pub fn from_value(value: Value) -> Result<Self, SceneError> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            SceneError::new(
+                if path == "." {
+                    "sweep".to_string()
+                } else {
+                    path
+                },
+                e.into_inner().to_string(),
+            )
+        })
+    }
+
+    /// Expands the grid into validated points, at most `max_points` of them.
+    pub fn expand(&self, limits: &Limits, max_points: usize) -> Result<Vec<Point>, SceneError> {
+        let mut base = match &self.case {
+            Some(name) => case(name)
+                .ok_or_else(|| {
+                    SceneError::new(
+                        "case",
+                        format!("unknown case `{name}` (one of {})", CASES.join(", ")),
+                    )
+                })?
+                .to_value(),
+            None => Scene::default().to_value(),
+        };
+        if let Some(patch) = &self.scene {
+            if !patch.is_object() {
+                return Err(SceneError::new(
+                    "scene",
+                    "must be an object of scene fields",
+                ));
+            }
+            merge(&mut base, patch);
+            // Check the base on its own first so its errors point into `scene`.
+            Scene::from_value(base.clone())
+                .map_err(|e| SceneError::new(format!("scene.{}", e.field), e.message))?;
+        }
+        let mut total: usize = 1;
+        for (key, values) in &self.grid {
+            if values.is_empty() {
+                return Err(SceneError::new(
+                    format!("grid.{key}"),
+                    "must list at least one value",
+                ));
+            }
+            total = total.saturating_mul(values.len());
+        }
+        if total > max_points {
+            return Err(SceneError::new(
+                "grid",
+                format!("has {total} points, over the limit of {max_points}"),
+            ));
+        }
+        let keys: Vec<&String> = self.grid.keys().collect();
+        let mut points = Vec::with_capacity(total);
+        let mut index = vec![0usize; keys.len()];
+        for _ in 0..total {
+            let mut value = base.clone();
+            let mut params = Map::new();
+            for (k, key) in keys.iter().enumerate() {
+                let v = &self.grid[*key][index[k]];
+                let field = format!("grid.{key}[{}]", index[k]);
+                set_path(&mut value, key, v.clone())
+                    .map_err(|e| SceneError::new(&field, e.message))?;
+                params.insert((*key).clone(), v.clone());
+            }
+            let scene = Scene::from_value(value)
+                .and_then(|s| ValidScene::new(s, limits))
+                .map_err(|e| {
+                    // An error in a grid key names the grid entry that set it.
+                    match keys.iter().enumerate().find(|(_, key)| {
+                        e.field == expand_key(key)
+                            || e.field.starts_with(&format!("{}.", expand_key(key)))
+                            || e.field.starts_with(&format!("{}[", expand_key(key)))
+                    }) {
+                        Some((k, key)) => {
+                            SceneError::new(format!("grid.{key}[{}]", index[k]), e.message)
+                        }
+                        None => SceneError::new(format!("scene.{}", e.field), e.message),
+                    }
+                })?;
+            let hash = identity(&scene);
+            points.push(Point {
+                params,
+                scene,
+                hash,
+            });
+            // Odometer over the grid, last key fastest.
+            for k in (0..keys.len()).rev() {
+                index[k] += 1;
+                if index[k] < self.grid[keys[k]].len() {
+                    break;
+                }
+                index[k] = 0;
+            }
+        }
+        Ok(points)
+    }
+}
+
+/// Hash of a resolved scene and the solver version: equal for any two runs that
+/// must give the same result.
+pub fn identity(scene: &ValidScene) -> String {
+    let mut h = Sha256::new();
+    h.update(crate::SOLVER_VERSION.as_bytes());
+    h.update([0]);
+    // Struct serialisation has a fixed field order, so equal scenes hash equally.
+    h.update(serde_json::to_vec(scene.scene()).expect("a scene serialises"));
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// One stored result, as convergence grouping needs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResultPoint {
+    /// The grid values.
+    pub params: Map<String, Value>,
+    /// Particle spacing, m.
+    pub dx: f64,
+    /// Fluid particles.
+    pub particles: f64,
+    /// eq. 40.
+    pub l_error: f64,
+    /// eq. 41, Pa.
+    pub m_error: f64,
+}
+
+/// One point of a convergence group.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupPoint {
+    /// Particle spacing, m.
+    pub dx: f64,
+    /// Fluid particles.
+    pub particles: f64,
+    /// eq. 40.
+    pub l_error: f64,
+    /// eq. 41, Pa.
+    pub m_error: f64,
+}
+
+/// Points that differ only in dx, with their rates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConvergenceGroup {
+    /// The params shared by the group (every grid key but dx).
+    pub group: Map<String, Value>,
+    /// The points, coarsest first.
+    pub points: Vec<GroupPoint>,
+    /// Rate of l_error (null with fewer than two spacings).
+    pub rate_l: Option<Rate>,
+    /// Rate of m_error.
+    pub rate_m: Option<Rate>,
+}
+
+/// Groups finished results by every param but dx and computes eq. 42 and the
+/// least-squares rate for each group. Groups keep the order of first appearance.
+pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
+    let mut groups: Vec<ConvergenceGroup> = Vec::new();
+    for r in results {
+        let mut key = r.params.clone();
+        key.retain(|k, _| expand_key(k) != "numerics.dx");
+        let point = GroupPoint {
+            dx: r.dx,
+            particles: r.particles,
+            l_error: r.l_error,
+            m_error: r.m_error,
+        };
+        match groups.iter_mut().find(|g| g.group == key) {
+            Some(g) => g.points.push(point),
+            None => groups.push(ConvergenceGroup {
+                group: key,
+                points: vec![point],
+                rate_l: None,
+                rate_m: None,
+            }),
+        }
+    }
+    for g in &mut groups {
+        g.points.sort_by(|a, b| b.dx.total_cmp(&a.dx));
+        let l: Vec<(f64, f64)> = g.points.iter().map(|p| (p.particles, p.l_error)).collect();
+        let m: Vec<(f64, f64)> = g.points.iter().map(|p| (p.particles, p.m_error)).collect();
+        g.rate_l = convergence_rate(&l);
+        g.rate_m = convergence_rate(&m);
+    }
+    groups
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn spec(v: Value) -> SweepSpec {
+        SweepSpec::from_value(v).unwrap()
+    }
+
+    #[test]
+    fn expands_the_cartesian_product() {
+        let s = spec(
+            json!({"name": "t", "case": "pulse", "scene": {"numerics": {"h_ratio": 1.45}},
+            "grid": {"dx": [0.02, 0.04, 0.1], "method": ["cspm", "sph"]}}),
+        );
+        let pts = s.expand(&Limits::default(), 100).unwrap();
+        assert_eq!(pts.len(), 6);
+        assert_eq!(pts[0].params["dx"], json!(0.02));
+        assert_eq!(pts[0].params["method"], json!("cspm"));
+        assert_eq!(pts[1].params["method"], json!("sph"));
+        assert_eq!(pts[5].scene.scene().numerics.dx, 0.1);
+        let hashes: std::collections::HashSet<_> = pts.iter().map(|p| &p.hash).collect();
+        assert_eq!(hashes.len(), 6);
+    }
+
+    #[test]
+    fn identity_ignores_how_a_scene_was_spelled() {
+        let a = spec(json!({"case": "pulse", "grid": {"dx": [0.05]}}))
+            .expand(&Limits::default(), 10)
+            .unwrap();
+        let b = spec(json!({"case": "pulse", "scene": {"numerics": {"dx": 0.05}}}))
+            .expand(&Limits::default(), 10)
+            .unwrap();
+        let c = spec(json!({"case": "pulse", "grid": {"numerics.dx": [0.05]}}))
+            .expand(&Limits::default(), 10)
+            .unwrap();
+        assert_eq!(a[0].hash, b[0].hash);
+        assert_eq!(a[0].hash, c[0].hash);
+        let d = spec(json!({"case": "pulse", "grid": {"dx": [0.05], "cfl": [0.2]}}))
+            .expand(&Limits::default(), 10)
+            .unwrap();
+        assert_ne!(a[0].hash, d[0].hash);
+    }
+
+    #[test]
+    fn bad_sweeps_name_the_field() {
+        let cases = [
+            (json!({"case": "nope"}), "case"),
+            (
+                json!({"case": "pulse", "grid": {"dx": [0.02, 0.04, -1.0]}}),
+                "grid.dx[2]",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"cfl": [0.1, 0.0]}}),
+                "grid.cfl[1]",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"method": ["fem"]}}),
+                "grid.method[0]",
+            ),
+            (json!({"case": "pulse", "grid": {"dx": []}}), "grid.dx"),
+            (
+                json!({"case": "pulse", "grid": {"dx": [0.1, 0.2], "cfl": [0.1, 0.2], "h_ratio": [1.2, 1.3]}}),
+                "grid",
+            ),
+            (
+                json!({"case": "pulse", "scene": {"numerics": {"dx": -1.0}}}),
+                "scene.numerics.dx",
+            ),
+            (
+                json!({"case": "pulse", "scene": {"numerics": {"bogus": 1}}}),
+                "scene.numerics.bogus",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"numerics.nope": [1]}}),
+                "grid.numerics.nope[0]",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"dx": [1e-7]}}),
+                "grid.dx[0]",
+            ),
+        ];
+        for (v, field) in cases {
+            let err = SweepSpec::from_value(v.clone())
+                .and_then(|s| s.expand(&Limits::default(), 4))
+                .unwrap_err();
+            assert_eq!(err.field, field, "{v}: {err}");
+        }
+        let err = SweepSpec::from_value(json!({"case": "pulse", "grid": {"dx": 0.1}})).unwrap_err();
+        assert_eq!(err.field, "grid.dx");
+        let err = SweepSpec::from_value(json!({"cases": "pulse"})).unwrap_err();
+        assert_eq!(err.field, "cases");
+    }
+
+    #[test]
+    fn convergence_groups_points_that_differ_only_in_dx() {
+        let mk = |dx: f64, m: &str, e: f64| ResultPoint {
+            params: json!({"dx": dx, "method": m}).as_object().unwrap().clone(),
+            dx,
+            particles: 200.0 / dx + 1.0,
+            l_error: e * dx * dx,
+            m_error: 10.0 * e * dx * dx,
+        };
+        let rows = vec![
+            mk(0.02, "cspm", 1.0),
+            mk(0.02, "sph", 2.0),
+            mk(0.04, "cspm", 1.0),
+            mk(0.04, "sph", 2.0),
+            mk(0.1, "cspm", 1.0),
+        ];
+        let groups = convergence(&rows);
+        assert_eq!(groups.len(), 2);
+        assert_eq!(
+            groups[0].group,
+            *json!({"method": "cspm"}).as_object().unwrap()
+        );
+        assert_eq!(groups[0].points.len(), 3);
+        assert_eq!(groups[0].points[0].dx, 0.1);
+        let r = groups[0].rate_l.unwrap();
+        assert!(
+            (r.endpoints - 2.0).abs() < 0.01 && (r.fit - 2.0).abs() < 0.01,
+            "{r:?}"
+        );
+        assert!(groups[1].rate_m.is_some());
+    }
+}

@@ -51,16 +51,13 @@ CREATE TABLE jobs (
     UNIQUE (sweep_id, ordinal)
 );
 
--- claim: next queued job by priority, then sweep and ordinal.
-CREATE INDEX jobs_claim ON jobs (priority DESC, sweep_id, ordinal) WHERE status = 'queued';
--- rescue_expired: running jobs by lease expiry.
-CREATE INDEX jobs_running_lease ON jobs (lease_expires_at) WHERE status = 'running';
+-- claim: next queued job by priority, then sweep and ordinal, read in index order;
+-- also counts_by_status, queue_depth and rescue_expired (status prefix).
+CREATE INDEX jobs_claim ON jobs (status, priority DESC, sweep_id, ordinal);
+-- claim within one sweep, per-sweep counts, cancel and rerun.
+CREATE INDEX jobs_sweep_status ON jobs (sweep_id, status, ordinal);
 -- reuse by content hash.
 CREATE INDEX jobs_hash ON jobs (hash);
--- per-sweep counts, cancel and rerun.
-CREATE INDEX jobs_sweep_status ON jobs (sweep_id, status);
--- counts_by_status, queue_depth.
-CREATE INDEX jobs_status ON jobs (status);
 
 -- Every claim of a job. `outcome` is NULL while the attempt runs, then one of
 -- succeeded | diverged | failed | cancelled | error (failed, will retry) |

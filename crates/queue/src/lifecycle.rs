@@ -23,6 +23,40 @@ pub(crate) fn to_json(value: &Value, column: &'static str) -> Result<String> {
     serde_json::to_string(value).map_err(|source| QueueError::Json { column, source })
 }
 
+/// JSON text with object keys sorted at every level, whatever serde_json's map order:
+/// equal values always give equal text (used for sweep specs, which are looked up by
+/// equality).
+pub(crate) fn to_canonical_json(value: &Value, column: &'static str) -> Result<String> {
+    struct Sorted<'a>(&'a Value);
+
+    impl serde::Serialize for Sorted<'_> {
+        fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+            use serde::ser::{SerializeMap, SerializeSeq};
+            match self.0 {
+                Value::Object(map) => {
+                    let mut entries: Vec<_> = map.iter().collect();
+                    entries.sort_by(|a, b| a.0.cmp(b.0));
+                    let mut out = serializer.serialize_map(Some(entries.len()))?;
+                    for (key, value) in entries {
+                        out.serialize_entry(key, &Sorted(value))?;
+                    }
+                    out.end()
+                }
+                Value::Array(items) => {
+                    let mut out = serializer.serialize_seq(Some(items.len()))?;
+                    for item in items {
+                        out.serialize_element(&Sorted(item))?;
+                    }
+                    out.end()
+                }
+                scalar => serde::Serialize::serialize(scalar, serializer),
+            }
+        }
+    }
+
+    serde_json::to_string(&Sorted(value)).map_err(|source| QueueError::Json { column, source })
+}
+
 pub(crate) fn from_json(text: &str, column: &'static str) -> Result<Value> {
     serde_json::from_str(text).map_err(|source| QueueError::Json { column, source })
 }
@@ -66,14 +100,14 @@ WHERE id = (SELECT id FROM jobs
             ORDER BY priority DESC, sweep_id, ordinal LIMIT 1)
 RETURNING id, sweep_id, attempt, scene, params";
 
-/// Claim restricted to one sweep.
+/// Claim restricted to one sweep (its jobs share the sweep's priority).
 const CLAIM_IN_SWEEP: &str = "\
 UPDATE jobs SET status = 'running', attempt = attempt + 1, lease_owner = ?1,
     lease_expires_at = ?2 + ?3, lease_ms = ?3, heartbeat_at = ?2, progress = 0, updated_at = ?2
 WHERE id = (SELECT id FROM jobs
             WHERE status = 'queued' AND not_before <= ?2 AND cancel_requested = 0
               AND sweep_id = ?4
-            ORDER BY priority DESC, ordinal LIMIT 1)
+            ORDER BY ordinal LIMIT 1)
 RETURNING id, sweep_id, attempt, scene, params";
 
 impl Queue {
@@ -84,7 +118,7 @@ impl Queue {
     /// whose result it got and a copy of that result as its own current result.
     pub async fn create_sweep(&self, sweep: NewSweep) -> Result<SweepCreated> {
         let now = now_ms();
-        let spec = to_json(&sweep.spec, "spec")?;
+        let spec = to_canonical_json(&sweep.spec, "spec")?;
         let max_attempts = self.options.max_attempts;
         let mut tx = self.begin_write().await?;
 
@@ -699,4 +733,26 @@ async fn finish_attempt(
     .execute(&mut **tx)
     .await?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn canonical_json_sorts_keys_at_every_level() {
+        let a = json!({ "b": [{ "y": 1, "x": 2 }], "a": { "d": null, "c": "s" } });
+        assert_eq!(
+            to_canonical_json(&a, "spec").unwrap(),
+            r#"{"a":{"c":"s","d":null},"b":[{"x":2,"y":1}]}"#
+        );
+    }
+
+    #[test]
+    fn non_finite_errors_are_stored_as_null() {
+        assert_eq!(finite(Some(f64::NAN)), None);
+        assert_eq!(finite(Some(f64::INFINITY)), None);
+        assert_eq!(finite(Some(0.5)), Some(0.5));
+    }
 }

@@ -4,6 +4,7 @@
 //! transactions, backoff).
 
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -66,7 +67,23 @@ pub struct Queue {
 impl Queue {
     /// Opens (creating it if missing) the database file at `path` and applies the
     /// migrations. Re-opening an existing database is fine.
+    ///
+    /// `path` is a file path, not a URL (see [`open_url`](Queue::open_url)); an in-memory
+    /// database is not supported, as the writer and the readers must share one file.
     pub async fn open(path: impl AsRef<Path>, options: QueueOptions) -> Result<Queue> {
+        let base = SqliteConnectOptions::new().filename(path.as_ref());
+        Queue::open_with(base, options).await
+    }
+
+    /// Like [`open`](Queue::open), from a `sqlite:` URL (e.g. `sqlite://data/cspm.sqlite`
+    /// or `sqlite:cspm.sqlite`). The queue's own settings (WAL, busy timeout, foreign
+    /// keys, synchronous NORMAL, create if missing) override those of the URL.
+    pub async fn open_url(url: &str, options: QueueOptions) -> Result<Queue> {
+        let base = SqliteConnectOptions::from_str(url)?;
+        Queue::open_with(base, options).await
+    }
+
+    async fn open_with(base: SqliteConnectOptions, options: QueueOptions) -> Result<Queue> {
         if options.readers == 0 {
             return Err(QueueError::InvalidOptions(
                 "QueueOptions::readers must be at least 1".into(),
@@ -77,9 +94,8 @@ impl Queue {
                 "QueueOptions::max_attempts must be at least 1".into(),
             ));
         }
-        let path = path.as_ref().to_path_buf();
-        let base = SqliteConnectOptions::new()
-            .filename(&path)
+        let path = base.get_filename().to_path_buf();
+        let base = base
             .busy_timeout(options.busy_timeout)
             .foreign_keys(true)
             .synchronous(SqliteSynchronous::Normal);
@@ -153,12 +169,18 @@ impl Queue {
     /// Retry delay after the `failures`-th failure: `retry_backoff * 2^(failures-1)`,
     /// capped at `retry_backoff_max`.
     pub(crate) fn backoff(&self, failures: i64) -> Duration {
-        let exponent = u32::try_from(failures.saturating_sub(1).clamp(0, 30)).unwrap_or(30);
-        self.options
-            .retry_backoff
-            .saturating_mul(1u32 << exponent)
-            .min(self.options.retry_backoff_max)
+        backoff_delay(
+            self.options.retry_backoff,
+            self.options.retry_backoff_max,
+            failures,
+        )
     }
+}
+
+/// `base * 2^(failures-1)`, capped at `max`.
+fn backoff_delay(base: Duration, max: Duration, failures: i64) -> Duration {
+    let exponent = u32::try_from(failures.saturating_sub(1).clamp(0, 30)).unwrap_or(30);
+    base.saturating_mul(1u32 << exponent).min(max)
 }
 
 /// Now, in unix milliseconds.
@@ -182,6 +204,16 @@ pub(crate) fn duration_ms(d: Duration) -> i64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn backoff_doubles_per_failure_up_to_the_cap() {
+        let (base, max) = (Duration::from_millis(100), Duration::from_secs(1));
+        let delays: Vec<_> = (1..=6)
+            .map(|f| backoff_delay(base, max, f).as_millis())
+            .collect();
+        assert_eq!(delays, [100, 200, 400, 800, 1000, 1000]);
+        assert_eq!(backoff_delay(base, max, i64::MAX), max);
+    }
 
     #[test]
     fn duration_ms_rounds_tiny_durations_up() {

@@ -4,7 +4,7 @@
 use serde_json::Value;
 
 use crate::error::{QueueError, Result};
-use crate::lifecycle::{from_json, to_json};
+use crate::lifecycle::{from_json, to_canonical_json};
 use crate::queue::Queue;
 use crate::types::{
     AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult, SweepStatus,
@@ -151,8 +151,10 @@ impl Queue {
     pub async fn list_sweeps(&self, limit: i64, offset: i64) -> Result<Vec<SweepSummary>> {
         let sql = format!(
             "SELECT s.id, s.name, '{{}}' AS spec, s.priority, s.created_at, {SWEEP_AGGREGATES}
-             FROM sweeps s LEFT JOIN jobs j ON j.sweep_id = s.id
-             GROUP BY s.id ORDER BY s.id DESC LIMIT ? OFFSET ?"
+             FROM (SELECT id, name, priority, created_at FROM sweeps
+                   ORDER BY id DESC LIMIT ? OFFSET ?) s
+             LEFT JOIN jobs j ON j.sweep_id = s.id
+             GROUP BY s.id ORDER BY s.id DESC"
         );
         let rows: Vec<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
             .bind(limit.max(0))
@@ -203,7 +205,7 @@ impl Queue {
     /// The newest sweep whose stored spec equals `spec` (as JSON), if any. Lets a caller
     /// that submits the same sweep file again continue the earlier sweep.
     pub async fn find_sweep_by_spec(&self, spec: &Value) -> Result<Option<i64>> {
-        let spec = to_json(spec, "spec")?;
+        let spec = to_canonical_json(spec, "spec")?;
         Ok(
             sqlx::query_scalar("SELECT id FROM sweeps WHERE spec = ? ORDER BY id DESC LIMIT 1")
                 .bind(spec)

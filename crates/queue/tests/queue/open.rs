@@ -95,3 +95,19 @@ async fn invalid_options_are_refused() {
         "{err}"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sqlite_url_opens_the_same_file_as_its_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("by-url.sqlite");
+    let by_url = Queue::open_url(&format!("sqlite://{}", path.display()), test_options())
+        .await
+        .unwrap();
+    assert_eq!(by_url.path(), path);
+    let created = by_url
+        .create_sweep(plain_sweep("s", 1, "url", 0))
+        .await
+        .unwrap();
+    let by_path = Queue::open(&path, test_options()).await.unwrap();
+    assert_eq!(by_path.sweep(created.id).await.unwrap().unwrap().total, 1);
+}

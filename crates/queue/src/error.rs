@@ -44,6 +44,10 @@ pub enum QueueError {
     #[error("corrupt row: {0}")]
     Corrupt(String),
 
+    /// A task of the worker loop panicked.
+    #[error("worker task panicked: {0}")]
+    WorkerPanicked(String),
+
     /// Options passed to the queue or the worker loop are unusable.
     #[error("invalid options: {0}")]
     InvalidOptions(String),

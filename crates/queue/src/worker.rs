@@ -272,11 +272,7 @@ pub async fn run_sweep_to_completion(
     stop_workers.cancel();
     let stats = match workers.await {
         Ok(stats) => stats?,
-        Err(e) => {
-            return Err(QueueError::InvalidOptions(format!(
-                "worker loop panicked: {e}"
-            )))
-        }
+        Err(e) => return Err(QueueError::WorkerPanicked(e.to_string())),
     };
     watched?;
     tracing::info!(sweep_id, ?stats, "sweep run stopped");

@@ -1,0 +1,191 @@
+//! End-to-end tests of `cspm sweep run`: the paper's convergence sweep through the
+//! real binary and its SQLite queue, resuming, and surviving `kill -9`.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+
+fn cspm() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cspm"))
+}
+
+fn sweep_json(file: &Path, db: &Path) -> Value {
+    let out = cspm()
+        .args([
+            "sweep",
+            "run",
+            file.to_str().unwrap(),
+            "--database",
+            db.to_str().unwrap(),
+            "--json",
+        ])
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn paper_convergence_sweep_gives_second_order_rates() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("paper.json");
+    let db = dir.path().join("s.db");
+    let body = json!({"name": "table1 convergence", "case": "pulse", "scene": {"numerics": {"h_ratio": 1.45}},
+        "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1], "method": ["cspm", "sph"]}, "priority": 0});
+    std::fs::write(&file, body.to_string()).unwrap();
+    let r = sweep_json(&file, &db);
+    let results = r["results"].as_array().unwrap();
+    assert_eq!(results.len(), 10);
+    for row in results {
+        assert_eq!(row["status"], "succeeded", "{row}");
+        for key in [
+            "job_id",
+            "params",
+            "l_error",
+            "m_error",
+            "wall_s",
+            "steps",
+            "particles",
+            "attempt",
+        ] {
+            assert!(!row[key].is_null(), "{key} in {row}");
+        }
+    }
+    // The stored errors are those of `cspm run` for the same point.
+    let run = Command::new(env!("CARGO_BIN_EXE_cspm"))
+        .args(["run", "--case", "pulse", "--dx", "0.04"])
+        .output()
+        .unwrap();
+    let run: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let stored = results
+        .iter()
+        .find(|r| r["params"]["dx"] == 0.04 && r["params"]["method"] == "cspm")
+        .unwrap();
+    assert_eq!(stored["l_error"], run["l_error"]);
+    let groups = r["convergence"].as_array().unwrap();
+    assert_eq!(groups.len(), 2);
+    let cspm_group = groups
+        .iter()
+        .find(|g| g["group"]["method"] == "cspm")
+        .unwrap();
+    assert_eq!(cspm_group["points"].as_array().unwrap().len(), 5);
+    for rate in ["rate_l", "rate_m"] {
+        for est in ["endpoints", "fit"] {
+            let v = cspm_group[rate][est].as_f64().unwrap();
+            assert!((1.95..=2.05).contains(&v), "{rate}.{est} = {v}");
+        }
+    }
+    // Running the same file again recomputes nothing: same sweep, same attempts.
+    let again = sweep_json(&file, &db);
+    assert_eq!(again["sweep_id"], r["sweep_id"]);
+    assert_eq!(again["results"], r["results"]);
+}
+
+#[test]
+fn bad_sweep_file_names_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.json");
+    std::fs::write(
+        &file,
+        json!({"case": "pulse", "grid": {"dx": [0.04, -0.1]}}).to_string(),
+    )
+    .unwrap();
+    let out = cspm()
+        .args(["sweep", "run", file.to_str().unwrap(), "--database"])
+        .arg(dir.path().join("d.db"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("grid.dx[1]"));
+}
+
+/// Counts rows of the queue's database with the sqlite3 API through sqlx.
+fn current_results(db: &Path) -> (i64, i64, i64, String) {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        use sqlx::Row;
+        let url = format!("sqlite://{}", db.display());
+        let pool = sqlx::SqlitePool::connect(&url).await.unwrap();
+        let jobs: i64 = sqlx::query("SELECT COUNT(*) FROM jobs").fetch_one(&pool).await.unwrap().get(0);
+        let with_one: i64 = sqlx::query(
+            "SELECT COUNT(*) FROM (SELECT job_id FROM results WHERE current = 1 GROUP BY job_id HAVING COUNT(*) = 1)",
+        )
+        .fetch_one(&pool)
+        .await
+        .unwrap()
+        .get(0);
+        let extra: i64 = sqlx::query("SELECT COUNT(*) FROM (SELECT job_id FROM results WHERE current = 1 GROUP BY job_id HAVING COUNT(*) > 1)")
+            .fetch_one(&pool)
+            .await
+            .unwrap()
+            .get(0);
+        let check: String = sqlx::query("PRAGMA integrity_check").fetch_one(&pool).await.unwrap().get(0);
+        pool.close().await;
+        (jobs, with_one, extra, check)
+    })
+}
+
+#[test]
+fn killed_twice_mid_sweep_every_point_ends_with_exactly_one_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("crash.json");
+    let db = dir.path().join("crash.db");
+    // 36 short jobs of ~0.05-0.2 s each.
+    let body = json!({"name": "crash", "case": "pulse",
+        "grid": {"dx": [0.05, 0.08, 0.1], "cfl": [0.1, 0.15, 0.2, 0.25, 0.3, 0.35], "method": ["cspm", "sph"]}});
+    std::fs::write(&file, body.to_string()).unwrap();
+    for kill_after in [Duration::from_millis(900), Duration::from_millis(1400)] {
+        let mut child = cspm()
+            .args([
+                "sweep",
+                "run",
+                file.to_str().unwrap(),
+                "--database",
+                db.to_str().unwrap(),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while start.elapsed() < kill_after {
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = child.kill(); // SIGKILL on Unix
+        child.wait().unwrap();
+    }
+    let (jobs, _, extra, check) = current_results(&db);
+    assert_eq!(jobs, 36);
+    assert_eq!(extra, 0);
+    assert_eq!(check, "ok");
+    // Resume: the interrupted jobs' leases are rescued and everything finishes.
+    let r = sweep_json(&file, &db);
+    let results = r["results"].as_array().unwrap();
+    assert_eq!(results.len(), 36);
+    assert!(
+        results
+            .iter()
+            .all(|row| row["status"] == "succeeded" || row["status"] == "diverged"),
+        "{results:?}"
+    );
+    let (jobs, with_one, extra, check) = current_results(&db);
+    assert_eq!((jobs, with_one, extra), (36, 36, 0));
+    assert_eq!(check, "ok");
+    // Results equal those of an uninterrupted run of the same points.
+    let fresh_db = dir.path().join("fresh.db");
+    let fresh = sweep_json(&file, &fresh_db);
+    for (a, b) in results.iter().zip(fresh["results"].as_array().unwrap()) {
+        assert_eq!(a["params"], b["params"]);
+        assert_eq!(a["l_error"], b["l_error"]);
+        assert_eq!(a["m_error"], b["m_error"]);
+    }
+}

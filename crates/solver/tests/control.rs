@@ -1,0 +1,97 @@
+//! The solver's contract with its callers: cancellation, progress, blow-up as a
+//! value, and determinism.
+
+mod common;
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use common::scene;
+use cspm_solver::run::{run, Control, Status};
+use serde_json::json;
+
+#[test]
+fn a_raised_cancel_flag_stops_the_run_within_a_few_hundred_steps() {
+    let s = scene("pulse", &[]);
+    let cancel = AtomicBool::new(false);
+    let seen = AtomicU64::new(0);
+    let progress = |step: u64, _steps: u64| {
+        seen.store(step, Ordering::Relaxed);
+        if step >= 1000 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    };
+    let out = run(
+        &s,
+        &Control {
+            cancel: Some(&cancel),
+            progress: Some(&progress),
+        },
+    );
+    match out.status {
+        Status::Cancelled { step } => {
+            assert!((1000..=1000 + 256).contains(&step), "stopped at {step}")
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(seen.load(Ordering::Relaxed) >= 1000);
+    assert!(out.snapshots.is_empty());
+}
+
+#[test]
+fn progress_reaches_the_last_step() {
+    let s = scene("pulse", &[("dx", json!(0.2))]);
+    let last = AtomicU64::new(0);
+    let progress = |step: u64, steps: u64| {
+        assert_eq!(steps, s.steps());
+        last.store(step, Ordering::Relaxed);
+    };
+    let out = run(
+        &s,
+        &Control {
+            cancel: None,
+            progress: Some(&progress),
+        },
+    );
+    assert_eq!(out.status, Status::Ok);
+    assert_eq!(last.load(Ordering::Relaxed), s.steps());
+}
+
+#[test]
+fn an_unstable_setting_is_caught_soon_after_growth_starts() {
+    // Far beyond the staggered scheme's limit (about CFL 2.8): growth by a large
+    // factor per step, caught before any value overflows.
+    let s = scene("pulse", &[("cfl", json!(4.0))]);
+    let out = run(&s, &Control::default());
+    match &out.status {
+        Status::Diverged {
+            step,
+            t,
+            growth_per_step,
+            ..
+        } => {
+            assert!(*step < 400, "caught at step {step}");
+            assert!(*t > 0.0 && growth_per_step.is_finite() && *growth_per_step > 1.0);
+        }
+        other => panic!("{other:?}"),
+    }
+    for s in &out.snapshots {
+        assert!(s.l_error.is_finite() && s.m_error.is_finite());
+    }
+}
+
+#[test]
+fn runs_are_bit_for_bit_repeatable() {
+    for kin in ["fixed", "lagrangian"] {
+        let s = scene(
+            "soft",
+            &[
+                ("dx", json!(0.1)),
+                ("kinematics", json!(kin)),
+                ("fields", json!(true)),
+            ],
+        );
+        let a = run(&s, &Control::default());
+        let b = run(&s, &Control::default());
+        assert_eq!(a, b, "{kin}");
+    }
+}

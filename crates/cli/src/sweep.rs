@@ -2,7 +2,7 @@
 //! resumable: running the same file again finishes what an interrupted run left
 //! and recomputes nothing already done.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::Context;
@@ -80,7 +80,7 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
 
 /// Runs the sweep file to completion and prints its results.
 pub async fn run_file(
-    file: &PathBuf,
+    file: &Path,
     database: &Path,
     workers: usize,
     as_json: bool,

@@ -13,6 +13,11 @@ fn free_line(t: f64) -> (f64, f64) {
     (0.0208 * t / 0.25, 0.193 * t / 0.25)
 }
 
+/// Largest |p| over the fluid, Pa.
+fn max_abs(p: &[f64]) -> f64 {
+    p.iter().fold(0.0f64, |m, p| m.max(p.abs()))
+}
+
 #[test]
 fn image_walls_stay_on_the_free_propagation_error_line() {
     for name in ["soft", "rigid"] {
@@ -91,11 +96,7 @@ fn absorbing_wall_reflects_less_than_a_thousandth() {
     let s = out.snapshots.last().unwrap();
     // After the pulse has left (its tail is below 1e-12 Pa everywhere at 0.7 s),
     // whatever pressure is left is the wall's reflection.
-    let residual =
-        s.p.as_ref()
-            .unwrap()
-            .iter()
-            .fold(0.0f64, |m, p| m.max(p.abs()));
+    let residual = max_abs(s.p.as_ref().unwrap());
     assert!(
         residual < 1e-3 * 10.0,
         "reflected {residual} Pa against a 10 Pa pulse"
@@ -166,11 +167,7 @@ fn incident_mur_end_lets_the_reflection_leave() {
         ],
     ));
     let s = out.snapshots.last().unwrap();
-    let residual =
-        s.p.as_ref()
-            .unwrap()
-            .iter()
-            .fold(0.0f64, |m, p| m.max(p.abs()));
+    let residual = max_abs(s.p.as_ref().unwrap());
     assert!(residual < 0.05, "left behind {residual} Pa");
     // With the exact-only variant the same reflection bounces off the open end.
     let exact = solve(&scene(

@@ -1,6 +1,7 @@
 //! `cspm`: the command line of cspm-sweep. `run` solves one scene and prints one
 //! JSON object; the other subcommands drive sweeps and the service.
 
+mod bench;
 mod executor;
 mod scene_args;
 mod sweep;
@@ -25,7 +26,7 @@ enum Command {
     /// Solve one scene and print its result as one JSON object on stdout.
     Run(scene_args::SceneArgs),
     /// Time one scene over repeated runs: median wall time against its error.
-    Bench(BenchArgs),
+    Bench(bench::BenchArgs),
     /// Sweeps: run a sweep file in-process on the embedded database.
     #[command(subcommand)]
     Sweep(SweepCommand),
@@ -50,16 +51,6 @@ enum SweepCommand {
     },
 }
 
-/// `cspm bench`: the scene flags of `run`, plus how many times to run it.
-#[derive(Debug, clap::Args)]
-struct BenchArgs {
-    #[command(flatten)]
-    scene: scene_args::SceneArgs,
-    /// Number of timed runs (after one untimed warm-up).
-    #[arg(long, default_value_t = 11)]
-    repeat: usize,
-}
-
 /// A failure the user can fix: printed as one line, exit status 2.
 #[derive(Debug)]
 pub struct UsageError(pub String);
@@ -69,7 +60,7 @@ fn main() -> ExitCode {
     init_tracing();
     let result = match cli.command {
         Command::Run(args) => cmd_run(&args),
-        Command::Bench(args) => cmd_bench(&args),
+        Command::Bench(args) => bench::cmd_bench(&args),
         Command::Sweep(SweepCommand::Run {
             file,
             database,
@@ -130,36 +121,5 @@ fn cmd_run(args: &scene_args::SceneArgs) -> anyhow::Result<()> {
     let wall = start.elapsed().as_secs_f64();
     let report = RunReport::new(&scene, &out, wall);
     println!("{}", serde_json::to_string(&report)?);
-    Ok(())
-}
-
-fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
-    if args.repeat == 0 {
-        return Err(UsageError("--repeat: must be at least 1".into()).into());
-    }
-    let scene = args.scene.resolve()?;
-    let _warm = run(&scene, &Control::default());
-    let mut times = Vec::with_capacity(args.repeat);
-    let mut last = None;
-    for _ in 0..args.repeat {
-        let start = Instant::now();
-        let out = run(&scene, &Control::default());
-        times.push(start.elapsed().as_secs_f64());
-        last = Some(out);
-    }
-    times.sort_by(f64::total_cmp);
-    let median = times[times.len() / 2];
-    let out = last.expect("at least one run");
-    let report = RunReport::new(&scene, &out, median);
-    let work = (out.particles as f64) * (out.steps_done as f64);
-    let summary = serde_json::json!({
-        "scene": report.scene, "method": report.method, "integrator": report.integrator,
-        "kinematics": report.kinematics, "dx": report.dx, "cfl": report.cfl,
-        "particles": report.particles, "steps": report.steps, "status": report.status,
-        "l_error": report.l_error, "m_error": report.m_error,
-        "runs": times.len(), "median_s": median, "min_s": times[0], "max_s": times[times.len() - 1],
-        "ns_per_particle_step": median / work * 1e9,
-    });
-    println!("{summary}");
     Ok(())
 }

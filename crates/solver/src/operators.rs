@@ -169,14 +169,8 @@ impl Banded {
 
     /// `out[first + i] += alpha * (A f)_i` for every row.
     pub fn apply_add(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
-        if let Some(c) = &self.antisymmetric {
-            match self.half {
-                1 => return self.apply_add_odd::<1>(c, f, alpha, out),
-                2 => return self.apply_add_odd::<2>(c, f, alpha, out),
-                3 => return self.apply_add_odd::<3>(c, f, alpha, out),
-                4 => return self.apply_add_odd::<4>(c, f, alpha, out),
-                _ => {}
-            }
+        if self.has_fast_rows() {
+            return self.apply_add_rows(f, alpha, out, 0..self.rows);
         }
         match self.half {
             1 => self.apply_add_k::<3>(f, alpha, out),
@@ -187,10 +181,15 @@ impl Banded {
         }
     }
 
-    /// The constant antisymmetric stencil `sum_k c_k (f[i+k] - f[i-k])`.
-    fn apply_add_odd<const K: usize>(&self, c: &[f64], f: &[f64], alpha: f64, out: &mut [f64]) {
-        let n = self.rows;
-        let g = self.first;
+    /// The constant antisymmetric stencil `sum_k c_k (f[i+k] - f[i-k])` over `rows`.
+    fn apply_add_odd<const K: usize>(
+        c: &[f64],
+        f: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+        g: usize,
+        n: usize,
+    ) {
         let c: [f64; K] = std::array::from_fn(|k| alpha * c[k]);
         let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + k + 1..g + k + 1 + n]);
         let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - k - 1..g - k - 1 + n]);
@@ -201,6 +200,36 @@ impl Banded {
                 s += c[k] * (plus[k][i] - minus[k][i]);
             }
             out[i] += s;
+        }
+    }
+
+    /// Whether [`Banded::apply_add_rows`] can be used (a constant antisymmetric
+    /// stencil of a half width it is specialised for).
+    pub fn has_fast_rows(&self) -> bool {
+        self.antisymmetric.is_some() && (1..=4).contains(&self.half)
+    }
+
+    /// `out[first + i] += alpha * (A f)_i` for `i` in `rows` only; needs
+    /// [`Banded::has_fast_rows`]. Lets a caller interleave two operators row block
+    /// by row block while the data is in L1.
+    pub fn apply_add_rows(
+        &self,
+        f: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        let c = self
+            .antisymmetric
+            .as_deref()
+            .expect("apply_add_rows needs a constant antisymmetric stencil");
+        let (g, n) = (self.first + rows.start, rows.len());
+        match self.half {
+            1 => Self::apply_add_odd::<1>(c, f, alpha, out, g, n),
+            2 => Self::apply_add_odd::<2>(c, f, alpha, out, g, n),
+            3 => Self::apply_add_odd::<3>(c, f, alpha, out, g, n),
+            4 => Self::apply_add_odd::<4>(c, f, alpha, out, g, n),
+            _ => unreachable!("has_fast_rows checks the half width"),
         }
     }
 

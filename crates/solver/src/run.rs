@@ -23,7 +23,7 @@ use crate::exact::{Exact, FreeWave};
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error};
 use crate::operators::{half_bandwidth, Banded, Operator};
-use crate::scene::{Integrator, Kinematics, Method, ValidScene};
+use crate::scene::{Integrator, Kinematics, Method, Skips, ValidScene};
 
 /// How often (in steps) the run checks for blow-up.
 const CHECK_EVERY: u64 = 32;
@@ -32,8 +32,15 @@ const CONTROL_EVERY: u64 = 256;
 /// Pressure beyond this many times the initial amplitude means blow-up: walls can
 /// at most double a pulse, nothing physical in these scenes gets near it.
 const BLOWUP_FACTOR: f64 = 100.0;
-/// Lagrangian runs size the neighbour band for particles this much closer than dx.
-const LAGRANGIAN_SQUEEZE: f64 = 0.2;
+/// Lagrangian runs size the neighbour band for particles this much closer than dx
+/// (a strain far beyond any linear-acoustic pulse; the drift check reports a run
+/// that compresses further as diverged rather than silently dropping neighbours).
+const LAGRANGIAN_SQUEEZE: f64 = 0.02;
+/// Active region: a particle is quiet while |p| (and rho0 c0 |v|) stays below this
+/// fraction of the pulse amplitude.
+const QUIET: f64 = 1e-30;
+/// Rows per block when the p and v updates are interleaved (2 KiB per array).
+const BLOCK: usize = 256;
 
 /// What a caller may ask of a running solver.
 #[derive(Default, Clone, Copy)]
@@ -144,6 +151,7 @@ struct System<'s> {
     rho0: f64,
     c2: f64,
     dt: f64,
+    skips: Skips,
 }
 
 impl<'s> System<'s> {
@@ -170,7 +178,17 @@ impl<'s> System<'s> {
         left.place_lattice(&mut x, dx);
         right.place_lattice(&mut x, dx);
         let vol = vec![dx; total];
-        let (grad, div) = build_operators(s.numerics.method, &kernel, &x, &vol, half, first, n);
+        let skips = s.numerics.skip.resolve();
+        let (grad, div) = build_operators(
+            s.numerics.method,
+            &kernel,
+            &x,
+            &vol,
+            half,
+            first,
+            n,
+            skips.uniform_stencil && !lagrangian,
+        );
         let exact = Exact::of(scene);
         let wave = *exact.free_wave();
         Self {
@@ -194,6 +212,7 @@ impl<'s> System<'s> {
             rho0: s.medium.rho0,
             c2: s.medium.c0 * s.medium.c0,
             dt: scene.dt(),
+            skips,
         }
     }
 
@@ -240,7 +259,12 @@ impl<'s> System<'s> {
             self.right.mirror_positions(&mut self.x);
         }
         let s = self.scene.scene();
-        let tol = s.numerics.reuse_tolerance * s.numerics.dx;
+        // Without reuse every particle counts as moved: all rows rebuilt every step.
+        let tol = if self.skips.weight_reuse {
+            s.numerics.reuse_tolerance * s.numerics.dx
+        } else {
+            -1.0
+        };
         let half = self.grad.half();
         let last_row = self.n - 1;
         // Row ranges [a, b) to rebuild, merged as they are found (j ascends).
@@ -294,6 +318,69 @@ impl<'s> System<'s> {
         Ok(())
     }
 
+    /// Whether the interleaved constant-stencil step applies.
+    fn can_fuse(&self) -> bool {
+        let k = self.grad.half();
+        self.skips.uniform_stencil
+            && !self.lagrangian
+            && self.grad.has_fast_rows()
+            && self.div().has_fast_rows()
+            && self.div().half() == k
+    }
+
+    /// One staggered step over the active rows `lo..hi` with both operators applied
+    /// block by block: p of a block, then v of the block K rows behind it, whose
+    /// pressures are all new by then. The ends get their p rule as soon as their
+    /// rows are final, before the v rows that read the virtual pressures.
+    fn fused_step(&mut self, t1: f64, rows: std::ops::Range<usize>) {
+        let k = self.grad.half();
+        let (a, b) = (-self.dt * self.rho0 * self.c2, -self.dt / self.rho0);
+        let (lo, hi) = (rows.start, rows.end);
+        let div = self.div.as_ref().unwrap_or(&self.grad);
+        let grad = &self.grad;
+        let (p, v) = (&mut self.p, &mut self.v);
+        if hi - lo < 3 * k {
+            div.apply_add_rows(v, a, p, lo..hi);
+            self.left.apply(Field::P, p, None, &self.x, t1, &self.wave);
+            self.right.apply(Field::P, p, None, &self.x, t1, &self.wave);
+            grad.apply_add_rows(p, b, v, lo..hi);
+            return;
+        }
+        div.apply_add_rows(v, a, p, lo..lo + 2 * k);
+        self.left.apply(Field::P, p, None, &self.x, t1, &self.wave);
+        grad.apply_add_rows(p, b, v, lo..lo + k);
+        let mut i = lo + 2 * k;
+        while i < hi {
+            let e = (i + BLOCK).min(hi);
+            div.apply_add_rows(v, a, p, i..e);
+            grad.apply_add_rows(p, b, v, i - k..e - k);
+            i = e;
+        }
+        self.right.apply(Field::P, p, None, &self.x, t1, &self.wave);
+        grad.apply_add_rows(p, b, v, hi - k..hi);
+    }
+
+    /// Rows that need updating over the next `CHECK_EVERY` steps: those within the
+    /// stencil's reach (2K rows a step) of any particle, fluid or virtual, that is
+    /// not quiet.
+    fn active_rows(&self, amplitude: f64) -> std::ops::Range<usize> {
+        let thr = QUIET * amplitude;
+        let zv = self.rho0 * self.c2.sqrt();
+        let loud = |j: &usize| self.p[*j].abs() > thr || zv * self.v[*j].abs() > thr;
+        let total = self.x.len();
+        let (Some(first_loud), Some(last_loud)) =
+            ((0..total).find(loud), (0..total).rev().find(loud))
+        else {
+            return 0..0;
+        };
+        let reach = 2 * self.grad.half() * CHECK_EVERY as usize;
+        let lo = first_loud.saturating_sub(reach).saturating_sub(self.first);
+        let hi = (last_loud + reach + 1)
+            .saturating_sub(self.first)
+            .min(self.n);
+        lo..hi.max(lo)
+    }
+
     fn snapshot(&self, p: &[f64], t: f64, fields: bool) -> Snapshot {
         let fl = self.fluid();
         let x = &self.x[fl.clone()];
@@ -321,6 +408,7 @@ impl<'s> System<'s> {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn build_operators(
     method: Method,
     kernel: &CubicSpline,
@@ -329,6 +417,7 @@ fn build_operators(
     half: usize,
     first: usize,
     n: usize,
+    uniform: bool,
 ) -> (Banded, Option<Banded>) {
     let mut grad = Banded::zeros(half, first, n);
     let mut div = match method {
@@ -336,9 +425,11 @@ fn build_operators(
         Method::Sph => Some(Banded::zeros(half, first, n)),
     };
     rebuild(method, kernel, x, vol, &mut grad, div.as_mut(), 0..n);
-    grad.detect_uniform();
-    if let Some(d) = div.as_mut() {
-        d.detect_uniform();
+    if uniform {
+        grad.detect_uniform();
+        if let Some(d) = div.as_mut() {
+            d.detect_uniform();
+        }
     }
     (grad, div)
 }
@@ -442,8 +533,32 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         sys.grad.apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
         sys.bound(Field::V, 0.5 * dt);
         sys.start_mur(Field::V, 0.5 * dt);
+        let fused = sys.can_fuse();
+        let track_active = fused && sys.skips.active_region;
+        let mut active = if track_active {
+            sys.active_rows(amplitude)
+        } else {
+            0..sys.n
+        };
         for n in 0..steps {
             let t1 = (n + 1) as f64 * dt;
+            if fused {
+                sys.fused_step(t1, active.clone());
+                sys.bound(Field::V, t1 + 0.5 * dt);
+                done = n + 1;
+                if track_active && done % CHECK_EVERY == 0 {
+                    active = sys.active_rows(amplitude);
+                }
+                if let Some(st) = step_checks(&mut sys, &mut watch, done, steps, control) {
+                    status = st;
+                    break;
+                }
+                while next_snap < snaps.len() && snaps[next_snap] == done {
+                    snapshots.push(sys.snapshot(&sys.p, t1, fields));
+                    next_snap += 1;
+                }
+                continue;
+            }
             let div = sys.div.as_ref().unwrap_or(&sys.grad);
             div.apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
             sys.bound(Field::P, t1);

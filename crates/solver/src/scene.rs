@@ -182,8 +182,69 @@ pub struct Numerics {
     /// End time, s. Default 0.25.
     pub t_end: f64,
     /// Lagrangian only: kernel weights are rebuilt once a particle has moved this
-    /// fraction of dx since they were last built. Default 1e-3.
+    /// fraction of dx since they were last built. Default 1e-4: at 1e-3 the pulse's
+    /// m_error moved 2 % from rebuilding every step, at 1e-4 under 0.1 %.
     pub reuse_tolerance: f64,
+    /// Work-skipping shortcuts: `true` (default) or `false` for all of them, or a
+    /// table switching each one (`[numerics.skip] active_region = false`).
+    pub skip: Skip,
+}
+
+/// `numerics.skip`: every shortcut on or off at once, or each on its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Skip {
+    /// All shortcuts on (`true`) or off (`false`).
+    All(bool),
+    /// Each shortcut on its own.
+    Each(Skips),
+}
+
+/// The solver's shortcuts, each changing results by less than its stated tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Skips {
+    /// Fixed particles on a lattice: one constant antisymmetric stencil instead of
+    /// per-row weights, with the p and v updates interleaved in cache-sized blocks
+    /// (differences of order 1e-15 relative from rounding).
+    pub uniform_stencil: bool,
+    /// Rows whose p and v, and those of every particle within the reach of the
+    /// next check interval, are below 1e-30 of the pulse amplitude are not updated.
+    pub active_region: bool,
+    /// Lagrangian: weights reused until particles moved `reuse_tolerance` (off:
+    /// every row rebuilt every step). At the default tolerance results stay within
+    /// 1e-3 relative (l_error and m_error) of rebuilding every step.
+    pub weight_reuse: bool,
+}
+
+impl Default for Skips {
+    fn default() -> Self {
+        Self {
+            uniform_stencil: true,
+            active_region: true,
+            weight_reuse: true,
+        }
+    }
+}
+
+impl Default for Skip {
+    fn default() -> Self {
+        Skip::All(true)
+    }
+}
+
+impl Skip {
+    /// The shortcuts in force.
+    pub fn resolve(self) -> Skips {
+        match self {
+            Skip::All(on) => Skips {
+                uniform_stencil: on,
+                active_region: on,
+                weight_reuse: on,
+            },
+            Skip::Each(s) => s,
+        }
+    }
 }
 
 /// Derivative operators.
@@ -281,7 +342,8 @@ impl Default for Numerics {
             h_ratio: 1.45,
             cfl: 0.1,
             t_end: 0.25,
-            reuse_tolerance: 1e-3,
+            reuse_tolerance: 1e-4,
+            skip: Skip::default(),
         }
     }
 }

@@ -1,0 +1,100 @@
+//! Every shortcut the solver takes changes results by less than its stated
+//! tolerance: each is switched off in turn and the two runs compared.
+
+mod common;
+
+use common::{scene, solve};
+use serde_json::{json, Value};
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+/// Compares a run with the shortcuts in force against one with `off`: l_error and
+/// m_error to `tol` relative.
+fn compare(name: &str, sets: &[(&str, Value)], off: Value, tol: f64) {
+    let mut with_off: Vec<(&str, Value)> = sets.to_vec();
+    with_off.push(("numerics.skip", off.clone()));
+    let a = solve(&scene(name, sets));
+    let b = solve(&scene(name, &with_off));
+    assert_eq!(a.snapshots.len(), b.snapshots.len());
+    for (x, y) in a.snapshots.iter().zip(&b.snapshots) {
+        if y.l_error == 0.0 {
+            assert_eq!(x.l_error, 0.0);
+            continue;
+        }
+        assert!(
+            rel(x.l_error, y.l_error) <= tol,
+            "{name} {off}: l_error {} vs {}",
+            x.l_error,
+            y.l_error
+        );
+        assert!(
+            rel(x.m_error, y.m_error) <= tol,
+            "{name} {off}: m_error {} vs {}",
+            x.m_error,
+            y.m_error
+        );
+    }
+}
+
+#[test]
+fn constant_stencil_matches_per_row_weights() {
+    for name in ["pulse", "soft", "rigid", "absorbing"] {
+        compare(
+            name,
+            &[("dx", json!(0.08))],
+            json!({"uniform_stencil": false}),
+            1e-9,
+        );
+    }
+    compare(
+        "pulse",
+        &[("dx", json!(0.08)), ("method", json!("sph"))],
+        json!({"uniform_stencil": false}),
+        1e-9,
+    );
+}
+
+#[test]
+fn active_region_matches_updating_every_particle() {
+    // A long domain: most of it is quiet until the pulse gets there.
+    let long = [("dx", json!(0.08)), ("domain.x_max", json!(600.0))];
+    compare("pulse", &long, json!({"active_region": false}), 1e-9);
+    // A wall, an incident end feeding the pulse in, and a left-going pulse.
+    compare(
+        "soft",
+        &[("dx", json!(0.08))],
+        json!({"active_region": false}),
+        1e-9,
+    );
+    compare(
+        "pulse",
+        &[
+            ("dx", json!(0.08)),
+            ("wave.direction", json!("left")),
+            ("wave.x0", json!(300.0)),
+            ("domain.x_max", json!(400.0)),
+        ],
+        json!({"active_region": false}),
+        1e-9,
+    );
+}
+
+#[test]
+fn lagrangian_weight_reuse_matches_rebuilding_every_step() {
+    // The stated tolerance at the default reuse tolerance (1e-4 dx): 1e-3 relative.
+    for dx in [0.04, 0.08] {
+        compare(
+            "pulse",
+            &[("dx", json!(dx)), ("kinematics", json!("lagrangian"))],
+            json!({"weight_reuse": false}),
+            1e-3,
+        );
+    }
+}
+
+#[test]
+fn all_shortcuts_off_at_once() {
+    compare("pulse", &[], json!(false), 1e-9);
+}

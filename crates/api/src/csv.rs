@@ -1,0 +1,139 @@
+//! Results as CSV (`GET /v1/sweeps/{id}/results?format=csv`): a header row, then one
+//! row per point. The grid keys become columns between `ordinal` and `status`;
+//! numbers are written as in the JSON (shortest round-trip form), null as empty.
+
+use cspm_queue::ResultRow;
+use serde_json::Value;
+
+/// The columns after the grid keys.
+const RESULT_COLUMNS: [&str; 8] = [
+    "status",
+    "l_error",
+    "m_error",
+    "wall_s",
+    "steps",
+    "particles",
+    "attempt",
+    "reused",
+];
+
+/// The rows as CSV text with a header row.
+pub fn results_csv(rows: &[ResultRow]) -> String {
+    // The grid keys, in order of first appearance.
+    let mut keys: Vec<String> = Vec::new();
+    for row in rows {
+        for key in row.params.as_object().into_iter().flat_map(|m| m.keys()) {
+            if !keys.contains(key) {
+                keys.push(key.clone());
+            }
+        }
+    }
+    let mut out = String::new();
+    let header: Vec<&str> = ["job_id", "ordinal"]
+        .into_iter()
+        .chain(keys.iter().map(String::as_str))
+        .chain(RESULT_COLUMNS)
+        .collect();
+    push_record(&mut out, header.iter().map(|s| field(s)));
+    for row in rows {
+        let float = |v: Option<f64>| v.map(json_number).unwrap_or_default();
+        let int = |v: Option<i64>| v.map(|v| v.to_string()).unwrap_or_default();
+        let mut record = vec![row.job_id.to_string(), row.ordinal.to_string()];
+        record.extend(
+            keys.iter()
+                .map(|k| row.params.get(k).map(param).unwrap_or_default()),
+        );
+        record.extend([
+            row.status.as_str().to_string(),
+            float(row.l_error),
+            float(row.m_error),
+            float(row.wall_s),
+            int(row.steps),
+            int(row.particles),
+            row.attempt.to_string(),
+            row.reused.to_string(),
+        ]);
+        push_record(&mut out, record.iter().map(|s| field(s)));
+    }
+    out
+}
+
+/// A number as serde_json writes it (`0.04`, `1e-7`), so CSV and JSON agree.
+fn json_number(v: f64) -> String {
+    serde_json::Number::from_f64(v).map_or_else(String::new, |n| n.to_string())
+}
+
+/// A grid value: strings bare, anything else as JSON.
+fn param(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        Value::Null => String::new(),
+        other => other.to_string(),
+    }
+}
+
+/// RFC 4180 quoting: fields with a comma, quote or line break are quoted, quotes doubled.
+fn field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn push_record(out: &mut String, fields: impl Iterator<Item = String>) {
+    let line: Vec<String> = fields.collect();
+    out.push_str(&line.join(","));
+    out.push_str("\r\n");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cspm_queue::JobStatus;
+    use serde_json::json;
+
+    fn row(job_id: i64, params: Value, l: Option<f64>) -> ResultRow {
+        ResultRow {
+            job_id,
+            ordinal: job_id - 1,
+            params,
+            status: if l.is_some() {
+                JobStatus::Succeeded
+            } else {
+                JobStatus::Diverged
+            },
+            l_error: l,
+            m_error: l.map(|l| l * 10.0),
+            wall_s: Some(0.5),
+            steps: Some(100),
+            particles: Some(2001),
+            attempt: 1,
+            reused: false,
+        }
+    }
+
+    #[test]
+    fn header_then_one_row_per_point() {
+        let rows = [
+            row(1, json!({"dx": 0.1, "method": "cspm"}), Some(0.0207)),
+            row(2, json!({"dx": 1e-7, "method": "a,\"b\""}), None),
+        ];
+        let text = results_csv(&rows);
+        let lines: Vec<&str> = text.split("\r\n").collect();
+        assert_eq!(
+            lines[0],
+            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,attempt,reused"
+        );
+        assert_eq!(
+            lines[1],
+            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,1,false"
+        );
+        assert_eq!(
+            lines[2],
+            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1,false"
+        );
+        assert_eq!(lines[3], "");
+        assert_eq!(lines.len(), 4);
+    }
+}

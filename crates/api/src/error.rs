@@ -1,0 +1,214 @@
+//! [`ApiError`]: the one error response of the API,
+//! `{"error": {"code", "field", "message"}}` with the right status. It tells the
+//! client what it did wrong and never leaks internals: a 500 says only
+//! "internal error", and the detail goes to the log.
+
+use std::fmt;
+
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use cspm_queue::QueueError;
+use cspm_solver::scene::SceneError;
+
+use crate::model::{ErrorBody, ErrorDetail};
+
+/// An error answered to the client.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ApiError {
+    /// The HTTP status (4xx for the client's mistakes, 5xx for ours).
+    pub status: StatusCode,
+    /// A stable machine-readable name: `invalid`, `malformed_json`,
+    /// `unsupported_media_type`, `not_found`, `payload_too_large`, `bad_request`,
+    /// `method_not_allowed`, `timeout`, `unavailable`, `internal`.
+    pub code: &'static str,
+    /// The offending field as a dotted path (`grid.dx[2]`, `scene.numerics.dx`,
+    /// `body`, `select`), when there is one.
+    pub field: Option<String>,
+    /// What is wrong, for a person.
+    pub message: String,
+}
+
+impl ApiError {
+    fn new(
+        status: StatusCode,
+        code: &'static str,
+        field: Option<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        ApiError {
+            status,
+            code,
+            field,
+            message: message.into(),
+        }
+    }
+
+    /// 422: the request is well-formed but `field` has an unacceptable value.
+    pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "invalid",
+            Some(field.into()),
+            message,
+        )
+    }
+
+    /// 400: the body is not JSON (NaN and Infinity included: JSON has no such numbers).
+    pub fn malformed_json(message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::BAD_REQUEST,
+            "malformed_json",
+            Some("body".into()),
+            message,
+        )
+    }
+
+    /// 400: a path or query parameter cannot be parsed.
+    pub fn bad_request(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::BAD_REQUEST,
+            "bad_request",
+            Some(field.into()),
+            message,
+        )
+    }
+
+    /// 415: the body is not declared as JSON.
+    pub fn unsupported_media_type(message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "unsupported_media_type",
+            Some("content-type".into()),
+            message,
+        )
+    }
+
+    /// 413: the body is over the limit.
+    pub fn payload_too_large(message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "payload_too_large",
+            Some("body".into()),
+            message,
+        )
+    }
+
+    /// 404: no `kind` (sweep, job) has this id.
+    pub fn not_found(kind: &str, id: i64) -> Self {
+        Self::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            Some("id".into()),
+            format!("no {kind} with id {id}"),
+        )
+    }
+
+    /// 503: the service cannot answer now (the database is unreachable).
+    pub fn unavailable(detail: impl fmt::Display) -> Self {
+        tracing::error!(error = %detail, "service unavailable");
+        Self::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "unavailable",
+            None,
+            "service unavailable",
+        )
+    }
+
+    /// 500: something went wrong on our side. The detail is logged, not sent.
+    pub fn internal(detail: impl fmt::Display) -> Self {
+        tracing::error!(error = %detail, "internal error");
+        Self::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            None,
+            "internal error",
+        )
+    }
+
+    /// The response body.
+    pub fn body(&self) -> ErrorBody {
+        ErrorBody {
+            error: ErrorDetail {
+                code: self.code.to_string(),
+                field: self.field.clone(),
+                message: self.message.clone(),
+            },
+        }
+    }
+}
+
+impl fmt::Display for ApiError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.field {
+            Some(field) => write!(f, "{} {field}: {}", self.status, self.message),
+            None => write!(f, "{} {}", self.status, self.message),
+        }
+    }
+}
+
+impl std::error::Error for ApiError {}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        (self.status, Json(self.body())).into_response()
+    }
+}
+
+impl From<SceneError> for ApiError {
+    fn from(e: SceneError) -> Self {
+        ApiError::invalid(e.field, e.message)
+    }
+}
+
+impl From<QueueError> for ApiError {
+    fn from(e: QueueError) -> Self {
+        match e {
+            QueueError::NotFound { kind, id } => ApiError::not_found(kind, id),
+            other => ApiError::internal(other),
+        }
+    }
+}
+
+/// The fallback for paths no route matches.
+pub async fn unknown_route() -> ApiError {
+    ApiError::new(StatusCode::NOT_FOUND, "not_found", None, "no such route")
+}
+
+/// Gives the error responses that layers and axum produce on their own (405, 408
+/// from the timeout, 413 from the body limit, ...) the API's JSON error body;
+/// responses that already carry JSON pass unchanged.
+pub async fn json_error_bodies(response: Response) -> Response {
+    let status = response.status();
+    let is_json = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return response;
+    }
+    let (code, field, message) = match status {
+        StatusCode::METHOD_NOT_ALLOWED => ("method_not_allowed", None, "method not allowed"),
+        StatusCode::REQUEST_TIMEOUT => ("timeout", None, "the request took too long"),
+        StatusCode::PAYLOAD_TOO_LARGE => (
+            "payload_too_large",
+            Some("body".to_string()),
+            "the request body is over the limit",
+        ),
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => (
+            "unsupported_media_type",
+            Some("content-type".to_string()),
+            "unsupported content type",
+        ),
+        StatusCode::NOT_FOUND => ("not_found", None, "not found"),
+        s if s.is_server_error() => ("internal", None, "internal error"),
+        _ => ("bad_request", None, "bad request"),
+    };
+    let allow = response.headers().get(header::ALLOW).cloned();
+    let mut out = ApiError::new(status, code, field, message).into_response();
+    if let Some(allow) = allow {
+        out.headers_mut().insert(header::ALLOW, allow);
+    }
+    out
+}

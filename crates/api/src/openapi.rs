@@ -1,0 +1,59 @@
+//! The OpenAPI document, generated from the handlers' `#[utoipa::path]` attributes
+//! and the bodies of [`crate::model`].
+
+use utoipa::OpenApi;
+
+use crate::model;
+
+/// The API's OpenAPI document (served at `/openapi.json`).
+#[derive(Debug, OpenApi)]
+#[openapi(
+    info(
+        title = "cspm-sweep",
+        description = "Convergence sweeps of the corrective smoothed particle method \
+                       (CSPM) for 1D acoustics: submit sweeps, watch them, read results \
+                       and convergence rates, rerun and cancel."
+    ),
+    paths(
+        crate::sweeps::submit_sweep,
+        crate::sweeps::list_sweeps,
+        crate::sweeps::sweep_status,
+        crate::sweeps::sweep_results,
+        crate::sweeps::sweep_convergence,
+        crate::sweeps::rerun_sweep,
+        crate::sweeps::cancel_sweep,
+        crate::jobs::job_detail,
+        crate::ops::healthz,
+        crate::ops::metrics,
+        crate::ops::openapi_json,
+    ),
+    components(schemas(
+        model::SweepBody,
+        model::SweepCreatedBody,
+        model::SweepListBody,
+        model::SweepSummaryBody,
+        model::SweepStatusBody,
+        model::CountsBody,
+        model::ResultsBody,
+        model::ResultRowBody,
+        model::ConvergenceBody,
+        model::ConvergenceGroupBody,
+        model::GroupPointBody,
+        model::RateBody,
+        model::RerunBody,
+        model::RerunResponse,
+        model::CancelResponse,
+        model::JobBody,
+        model::AttemptBody,
+        model::StoredResultBody,
+        model::HealthBody,
+        model::ErrorBody,
+        model::ErrorDetail,
+    )),
+    tags(
+        (name = "sweeps", description = "Submit, watch, query, rerun and cancel sweeps"),
+        (name = "jobs", description = "One point of a sweep"),
+        (name = "ops", description = "Health, metrics and this document"),
+    )
+)]
+pub struct ApiDoc;

@@ -1,0 +1,364 @@
+//! `/v1/sweeps...`: submit, list, status, results, convergence, rerun, cancel.
+//!
+//! A submitted body is validated at the edge into a [`NewSweep`] ([`new_sweep`]):
+//! parsed as a `SweepSpec`, expanded into validated points under the configured
+//! limits and sweep size, each with its identity hash. Nothing invalid reaches the
+//! queue.
+
+use std::collections::HashMap;
+
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Query, State};
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use cspm_queue::{NewJob, NewSweep, ResultRow, Select};
+use cspm_solver::scene::{Limits, SceneError};
+use cspm_solver::sweep::{convergence, ConvergenceGroup, ResultPoint, SweepSpec};
+use serde_json::Value;
+
+use crate::error::ApiError;
+use crate::extract::{Id, JsonBody};
+use crate::model::{
+    CancelResponse, ConvergenceBody, ErrorBody, RerunBody, RerunResponse, ResultsBody, SweepBody,
+    SweepCreatedBody, SweepListBody, SweepStatusBody,
+};
+use crate::AppState;
+
+/// Default page size of `GET /v1/sweeps`.
+pub const DEFAULT_PAGE: i64 = 50;
+/// Largest page size of `GET /v1/sweeps`.
+pub const MAX_PAGE: i64 = 1000;
+
+/// Validates a sweep body into the sweep to enqueue: its spec, and one job per point
+/// of the grid with the resolved scene and its identity hash. The error names the
+/// offending field (`case`, `grid.dx[2]`, `scene.numerics.cfl`, `grid`).
+pub fn new_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<NewSweep, SceneError> {
+    if !body.is_object() {
+        return Err(SceneError::new("sweep", "must be a JSON object"));
+    }
+    let spec = SweepSpec::from_value(body.clone())?;
+    let points = spec.expand(limits, max_points)?;
+    Ok(NewSweep {
+        name: spec.name,
+        spec: body,
+        priority: spec.priority,
+        jobs: points
+            .into_iter()
+            .map(|p| NewJob {
+                params: Value::Object(p.params),
+                scene: p.scene.scene().to_value(),
+                hash: p.hash,
+            })
+            .collect(),
+    })
+}
+
+/// Convergence groups of a sweep's rows: the rows with a result and a grid `dx`
+/// (`dx` or `numerics.dx`), grouped by every other param.
+pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
+    let points: Vec<ResultPoint> = rows
+        .iter()
+        .filter_map(|r| {
+            let params = r.params.as_object()?.clone();
+            let dx = params
+                .get("dx")
+                .or_else(|| params.get("numerics.dx"))
+                .and_then(Value::as_f64)?;
+            Some(ResultPoint {
+                params,
+                dx,
+                particles: r.particles? as f64,
+                l_error: r.l_error?,
+                m_error: r.m_error?,
+            })
+        })
+        .collect();
+    convergence(&points)
+}
+
+/// Submit a sweep.
+///
+/// The body is validated at once: every point of the grid is resolved into a scene
+/// and checked against the limits; an error names the field (`grid.dx[2]`). Points
+/// already computed (same scene, same solver version) reuse their result.
+#[utoipa::path(post, path = "/v1/sweeps", tag = "sweeps",
+    request_body(content = SweepBody, content_type = "application/json"),
+    responses(
+        (status = 201, description = "Created; `Location` names the sweep", body = SweepCreatedBody),
+        (status = 400, description = "Not JSON (NaN and Infinity included)", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
+        (status = 422, description = "A field is invalid; `field` names it", body = ErrorBody),
+    ))]
+pub async fn submit_sweep(
+    State(state): State<AppState>,
+    JsonBody(body): JsonBody,
+) -> Result<Response, ApiError> {
+    let config = std::sync::Arc::clone(&state.config);
+    // Expanding a large grid resolves and hashes every point: off the async threads.
+    let sweep = tokio::task::spawn_blocking(move || {
+        new_sweep(body, &config.limits, config.max_sweep_points)
+    })
+    .await
+    .map_err(ApiError::internal)??;
+    let created = state.queue.create_sweep(sweep).await?;
+    let location = format!("/v1/sweeps/{}", created.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(SweepCreatedBody::from(created)),
+    )
+        .into_response())
+}
+
+/// List sweeps, newest first.
+#[utoipa::path(get, path = "/v1/sweeps", tag = "sweeps",
+    params(
+        ("limit" = Option<i64>, Query, description = "Page size, 1..1000 (default 50)"),
+        ("offset" = Option<i64>, Query, description = "Sweeps to skip (default 0)"),
+    ),
+    responses(
+        (status = 200, body = SweepListBody),
+        (status = 400, description = "A parameter is not an integer", body = ErrorBody),
+        (status = 422, description = "A parameter is out of range", body = ErrorBody),
+    ))]
+pub async fn list_sweeps(
+    State(state): State<AppState>,
+    query: Result<Query<HashMap<String, String>>, QueryRejection>,
+) -> Result<Json<SweepListBody>, ApiError> {
+    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
+    let limit = int_param(&query, "limit", DEFAULT_PAGE, 1, MAX_PAGE)?;
+    let offset = int_param(&query, "offset", 0, 0, i64::MAX)?;
+    let sweeps = state.queue.list_sweeps(limit, offset).await?;
+    Ok(Json(SweepListBody {
+        sweeps: sweeps.into_iter().map(Into::into).collect(),
+        limit,
+        offset,
+    }))
+}
+
+fn int_param(
+    query: &HashMap<String, String>,
+    name: &str,
+    default: i64,
+    min: i64,
+    max: i64,
+) -> Result<i64, ApiError> {
+    let Some(raw) = query.get(name) else {
+        return Ok(default);
+    };
+    let v: i64 = raw
+        .parse()
+        .map_err(|_| ApiError::bad_request(name, format!("must be an integer, got `{raw}`")))?;
+    if v < min || v > max {
+        let range = if max == i64::MAX {
+            format!("at least {min}")
+        } else {
+            format!("between {min} and {max}")
+        };
+        return Err(ApiError::invalid(name, format!("must be {range}, got {v}")));
+    }
+    Ok(v)
+}
+
+/// A sweep's status: counts per job status and progress.
+#[utoipa::path(get, path = "/v1/sweeps/{id}", tag = "sweeps",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 200, body = SweepStatusBody),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+    ))]
+pub async fn sweep_status(
+    State(state): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<SweepStatusBody>, ApiError> {
+    let status = state
+        .queue
+        .sweep(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found("sweep", id))?;
+    Ok(Json(status.into()))
+}
+
+/// A sweep's results: one row per point, as JSON or (`?format=csv`) CSV with a
+/// header row.
+#[utoipa::path(get, path = "/v1/sweeps/{id}/results", tag = "sweeps",
+    params(
+        ("id" = i64, Path, description = "Sweep id"),
+        ("format" = Option<String>, Query, description = "`json` (default) or `csv`"),
+    ),
+    responses(
+        (status = 200, body = ResultsBody, content_type = "application/json"),
+        (status = 200, description = "With `?format=csv`: `job_id,ordinal,<grid keys>,status,l_error,...`", body = String, content_type = "text/csv"),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 422, description = "Unknown format", body = ErrorBody),
+    ))]
+pub async fn sweep_results(
+    State(state): State<AppState>,
+    Id(id): Id,
+    query: Result<Query<HashMap<String, String>>, QueryRejection>,
+) -> Result<Response, ApiError> {
+    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
+    let csv = match query.get("format").map(String::as_str) {
+        None | Some("json") => false,
+        Some("csv") => true,
+        Some(other) => {
+            return Err(ApiError::invalid(
+                "format",
+                format!("must be `json` or `csv`, got `{other}`"),
+            ))
+        }
+    };
+    let rows = state.queue.results(id).await?;
+    if csv {
+        return Ok((
+            [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
+            crate::csv::results_csv(&rows),
+        )
+            .into_response());
+    }
+    Ok(Json(ResultsBody {
+        sweep_id: id,
+        results: rows.into_iter().map(Into::into).collect(),
+    })
+    .into_response())
+}
+
+/// Convergence rates per group of points that differ only in dx: eq. 42 between the
+/// coarsest and finest point, and the least-squares slope, for l_error and m_error.
+#[utoipa::path(get, path = "/v1/sweeps/{id}/convergence", tag = "sweeps",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 200, body = ConvergenceBody),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+    ))]
+pub async fn sweep_convergence(
+    State(state): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<ConvergenceBody>, ApiError> {
+    let rows = state.queue.results(id).await?;
+    Ok(Json(ConvergenceBody {
+        sweep_id: id,
+        convergence: convergence_of(&rows).into_iter().map(Into::into).collect(),
+    }))
+}
+
+/// The selection of a rerun body.
+fn parse_select(body: &Value) -> Result<(Select, String), ApiError> {
+    let Some(object) = body.as_object() else {
+        return Err(ApiError::invalid(
+            "body",
+            "must be an object like {\"select\": \"failed\"}",
+        ));
+    };
+    if let Some(unknown) = object.keys().find(|k| *k != "select") {
+        return Err(ApiError::invalid(unknown.clone(), "unknown field"));
+    }
+    let one_of = "must be one of `all`, `failed`, `diverged`";
+    let name = match object.get("select") {
+        None => return Err(ApiError::invalid("select", format!("missing: {one_of}"))),
+        Some(Value::String(s)) => s.clone(),
+        Some(other) => {
+            return Err(ApiError::invalid(
+                "select",
+                format!("{one_of}, got {other}"),
+            ))
+        }
+    };
+    let select = match name.as_str() {
+        "all" => Select::All,
+        "failed" => Select::Failed,
+        "diverged" => Select::Diverged,
+        _ => {
+            return Err(ApiError::invalid(
+                "select",
+                format!("{one_of}, got `{name}`"),
+            ))
+        }
+    };
+    Ok((select, name))
+}
+
+/// Queue the selected finished jobs again: each gets a new attempt, and earlier
+/// attempts and results stay as history.
+#[utoipa::path(post, path = "/v1/sweeps/{id}/rerun", tag = "sweeps",
+    params(("id" = i64, Path, description = "Sweep id")),
+    request_body(content = RerunBody, content_type = "application/json"),
+    responses(
+        (status = 200, body = RerunResponse),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 422, description = "Bad `select`", body = ErrorBody),
+    ))]
+pub async fn rerun_sweep(
+    State(state): State<AppState>,
+    Id(id): Id,
+    JsonBody(body): JsonBody,
+) -> Result<Json<RerunResponse>, ApiError> {
+    let (select, name) = parse_select(&body)?;
+    let queued = state.queue.rerun(id, select).await?;
+    Ok(Json(RerunResponse {
+        sweep_id: id,
+        select: name,
+        queued,
+    }))
+}
+
+/// Cancel what has not finished: queued jobs at once, running ones at their next
+/// heartbeat (the solver stops within 256 steps of seeing it).
+#[utoipa::path(post, path = "/v1/sweeps/{id}/cancel", tag = "sweeps",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 200, body = CancelResponse),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+    ))]
+pub async fn cancel_sweep(
+    State(state): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<CancelResponse>, ApiError> {
+    let cancelled = state.queue.cancel_sweep(id).await?;
+    Ok(Json(CancelResponse {
+        sweep_id: id,
+        cancelled,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn select_names_its_field() {
+        assert_eq!(
+            parse_select(&json!({"select": "diverged"})).unwrap().0,
+            Select::Diverged
+        );
+        for (body, field) in [
+            (json!({"select": "some"}), "select"),
+            (json!({"select": 1}), "select"),
+            (json!({}), "select"),
+            (json!({"select": "all", "also": 1}), "also"),
+            (json!(["all"]), "body"),
+        ] {
+            let e = parse_select(&body).unwrap_err();
+            assert_eq!(e.status, StatusCode::UNPROCESSABLE_ENTITY);
+            assert_eq!(e.field.as_deref(), Some(field), "{body}");
+        }
+    }
+
+    #[test]
+    fn a_sweep_keeps_its_body_and_names_its_points() {
+        let body =
+            json!({"name": "n", "case": "pulse", "grid": {"dx": [0.05, 0.1]}, "priority": 3});
+        let sweep = new_sweep(body.clone(), &Limits::default(), 10).unwrap();
+        assert_eq!(sweep.spec, body);
+        assert_eq!((sweep.name.as_str(), sweep.priority), ("n", 3));
+        assert_eq!(sweep.jobs.len(), 2);
+        assert_eq!(sweep.jobs[1].params, json!({"dx": 0.1}));
+        assert_eq!(sweep.jobs[1].scene["numerics"]["dx"], json!(0.1));
+        assert_ne!(sweep.jobs[0].hash, sweep.jobs[1].hash);
+        let e = new_sweep(json!([1]), &Limits::default(), 10).unwrap_err();
+        assert_eq!(e.field, "sweep");
+    }
+}

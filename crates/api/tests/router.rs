@@ -1,0 +1,824 @@
+//! The router without a socket (`tower::ServiceExt::oneshot`) on a temporary SQLite
+//! file: every bad input gets its status and names its field; the endpoints answer
+//! with the fields of DESIGN.md; a sweep runs to the end under workers with a stand-in
+//! executor (errors proportional to dx², so the rates are known).
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use axum::body::Body;
+use axum::http::{header, Method, Request, StatusCode};
+use axum::Router;
+use cspm_api::{app, ApiConfig, AppState, MeteredExecutor};
+use cspm_queue::{
+    Claimed, ExecOutcome, Executor, JobContext, Outcome, Queue, QueueOptions, ResultStatus,
+    WorkerOptions,
+};
+use cspm_solver::scene::Limits;
+use serde_json::{json, Value};
+use tokio_util::sync::CancellationToken;
+use tower::ServiceExt;
+
+struct Harness {
+    _dir: tempfile::TempDir,
+    state: AppState,
+    app: Router,
+}
+
+async fn harness() -> Harness {
+    let dir = tempfile::tempdir().unwrap();
+    let queue = Queue::open(dir.path().join("api.db"), QueueOptions::default())
+        .await
+        .unwrap();
+    let config = ApiConfig {
+        limits: Limits {
+            max_particles: 20_000,
+            ..Limits::default()
+        },
+        max_sweep_points: 50,
+        body_limit: 16 * 1024,
+        ..ApiConfig::default()
+    };
+    let state = AppState::new(queue, config);
+    Harness {
+        _dir: dir,
+        app: app(state.clone()),
+        state,
+    }
+}
+
+struct Reply {
+    status: StatusCode,
+    content_type: String,
+    text: String,
+}
+
+impl Reply {
+    fn json(&self) -> Value {
+        serde_json::from_str(&self.text).unwrap_or_else(|e| panic!("{e}: {}", self.text))
+    }
+
+    /// The `field` of an error body, checking its shape.
+    fn error_field(&self) -> Option<String> {
+        let v = self.json();
+        let e = &v["error"];
+        assert!(e["code"].is_string() && e["message"].is_string(), "{v}");
+        e["field"].as_str().map(str::to_string)
+    }
+}
+
+async fn send(
+    app: &Router,
+    method: Method,
+    uri: &str,
+    content_type: Option<&str>,
+    body: impl Into<Body>,
+) -> Reply {
+    let mut req = Request::builder().method(method).uri(uri);
+    if let Some(ct) = content_type {
+        req = req.header(header::CONTENT_TYPE, ct);
+    }
+    let resp = app
+        .clone()
+        .oneshot(req.body(body.into()).unwrap())
+        .await
+        .unwrap();
+    let status = resp.status();
+    let content_type = resp
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .map(|v| v.to_str().unwrap().to_string())
+        .unwrap_or_default();
+    let bytes = axum::body::to_bytes(resp.into_body(), usize::MAX)
+        .await
+        .unwrap();
+    Reply {
+        status,
+        content_type,
+        text: String::from_utf8(bytes.to_vec()).unwrap(),
+    }
+}
+
+async fn get(app: &Router, uri: &str) -> Reply {
+    send(app, Method::GET, uri, None, Body::empty()).await
+}
+
+async fn post_json(app: &Router, uri: &str, body: &Value) -> Reply {
+    send(
+        app,
+        Method::POST,
+        uri,
+        Some("application/json"),
+        body.to_string(),
+    )
+    .await
+}
+
+#[tokio::test]
+async fn each_bad_sweep_gets_its_status_and_names_its_field() {
+    let h = harness().await;
+    let json = Some("application/json");
+    let big_grid: Vec<f64> = (1..=8).map(|i| 0.01 * f64::from(i)).collect();
+    let cases: Vec<(&str, Option<&str>, String, StatusCode, &str)> = vec![
+        (
+            "unknown case",
+            json,
+            json!({"case": "nope", "grid": {"dx": [0.1]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "case",
+        ),
+        (
+            "negative dx in the grid",
+            json,
+            json!({"case": "pulse", "grid": {"dx": [0.1, 0.05, -0.02]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.dx[2]",
+        ),
+        (
+            "zero dx in the grid",
+            json,
+            json!({"case": "pulse", "grid": {"dx": [0.0]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.dx[0]",
+        ),
+        (
+            "zero cfl in the grid",
+            json,
+            json!({"case": "pulse", "grid": {"cfl": [0.1, 0.0]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.cfl[1]",
+        ),
+        (
+            "negative cfl in the scene",
+            json,
+            json!({"case": "pulse", "scene": {"numerics": {"cfl": -1.0}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.numerics.cfl",
+        ),
+        (
+            "empty grid list",
+            json,
+            json!({"case": "pulse", "grid": {"dx": []}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.dx",
+        ),
+        (
+            "grid list not a list",
+            json,
+            json!({"case": "pulse", "grid": {"dx": 0.1}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.dx",
+        ),
+        (
+            "grid over max points",
+            json,
+            json!({"case": "pulse", "grid": {"dx": big_grid, "cfl": big_grid}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid",
+        ),
+        (
+            "grid point over the particle limit",
+            json,
+            json!({"case": "pulse", "grid": {"dx": [0.04, 0.005]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.dx[1]",
+        ),
+        (
+            "scene over the particle limit",
+            json,
+            json!({"case": "pulse", "scene": {"numerics": {"dx": 0.005}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.numerics.dx",
+        ),
+        (
+            "unknown scene field",
+            json,
+            json!({"case": "pulse", "scene": {"numerics": {"bogus": 1}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.numerics.bogus",
+        ),
+        (
+            "unknown grid key",
+            json,
+            json!({"case": "pulse", "grid": {"numerics.nope": [1]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.numerics.nope[0]",
+        ),
+        (
+            "unknown method",
+            json,
+            json!({"case": "pulse", "grid": {"method": ["cspm", "fem"]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.method[1]",
+        ),
+        (
+            "unknown top-level field",
+            json,
+            json!({"cases": "pulse"}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "cases",
+        ),
+        (
+            "body not an object",
+            json,
+            "[1, 2]".to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "sweep",
+        ),
+        (
+            "NaN",
+            json,
+            r#"{"case": "pulse", "grid": {"dx": [NaN]}}"#.to_string(),
+            StatusCode::BAD_REQUEST,
+            "body",
+        ),
+        (
+            "Infinity",
+            json,
+            r#"{"case": "pulse", "grid": {"cfl": [Infinity]}}"#.to_string(),
+            StatusCode::BAD_REQUEST,
+            "body",
+        ),
+        (
+            "a number past f64",
+            json,
+            r#"{"case": "pulse", "grid": {"dx": [1e400]}}"#.to_string(),
+            StatusCode::BAD_REQUEST,
+            "body",
+        ),
+        (
+            "malformed JSON",
+            json,
+            r#"{"case": "pulse", "grid": "#.to_string(),
+            StatusCode::BAD_REQUEST,
+            "body",
+        ),
+        (
+            "empty body",
+            json,
+            String::new(),
+            StatusCode::BAD_REQUEST,
+            "body",
+        ),
+        (
+            "wrong content type",
+            Some("text/plain"),
+            json!({"case": "pulse"}).to_string(),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "content-type",
+        ),
+        (
+            "no content type",
+            None,
+            json!({"case": "pulse"}).to_string(),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "content-type",
+        ),
+        (
+            "body over the limit",
+            json,
+            format!(r#"{{"name": "{}", "case": "pulse"}}"#, "x".repeat(20_000)),
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "body",
+        ),
+    ];
+    for (what, content_type, body, status, field) in cases {
+        let r = send(&h.app, Method::POST, "/v1/sweeps", content_type, body).await;
+        assert_eq!(r.status, status, "{what}: {}", r.text);
+        assert!(
+            r.content_type.starts_with("application/json"),
+            "{what}: {}",
+            r.content_type
+        );
+        assert_eq!(
+            r.error_field().as_deref(),
+            Some(field),
+            "{what}: {}",
+            r.text
+        );
+    }
+    // Nothing invalid reached the queue.
+    assert!(h.state.queue.list_sweeps(10, 0).await.unwrap().is_empty());
+}
+
+#[tokio::test]
+async fn error_messages_say_what_is_wrong() {
+    let h = harness().await;
+    let r = post_json(
+        &h.app,
+        "/v1/sweeps",
+        &json!({"case": "pulse", "grid": {"dx": [0.04, -0.1]}}),
+    )
+    .await;
+    let v = r.json();
+    assert_eq!(v["error"]["code"], "invalid");
+    assert!(
+        v["error"]["message"].as_str().unwrap().contains("positive"),
+        "{v}"
+    );
+    let r = send(
+        &h.app,
+        Method::POST,
+        "/v1/sweeps",
+        Some("application/json"),
+        r#"{"grid": {"dx": [NaN]}}"#,
+    )
+    .await;
+    let v = r.json();
+    assert_eq!(v["error"]["code"], "malformed_json");
+    assert!(
+        v["error"]["message"].as_str().unwrap().contains("NaN"),
+        "{v}"
+    );
+    let r = post_json(&h.app, "/v1/sweeps", &json!({"case": "pulse", "grid": {"dx": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8], "cfl": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]}})).await;
+    assert!(
+        r.json()["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("56 points, over the limit of 50"),
+        "{}",
+        r.text
+    );
+}
+
+#[tokio::test]
+async fn unknown_ids_are_404_and_bad_ids_400() {
+    let h = harness().await;
+    for (method, uri) in [
+        (Method::GET, "/v1/sweeps/999"),
+        (Method::GET, "/v1/sweeps/999/results"),
+        (Method::GET, "/v1/sweeps/999/results?format=csv"),
+        (Method::GET, "/v1/sweeps/999/convergence"),
+        (Method::POST, "/v1/sweeps/999/cancel"),
+        (Method::GET, "/v1/jobs/999"),
+    ] {
+        let r = send(&h.app, method.clone(), uri, None, Body::empty()).await;
+        assert_eq!(
+            r.status,
+            StatusCode::NOT_FOUND,
+            "{method} {uri}: {}",
+            r.text
+        );
+        assert_eq!(r.error_field().as_deref(), Some("id"), "{uri}");
+        assert_eq!(r.json()["error"]["code"], "not_found");
+    }
+    let r = post_json(&h.app, "/v1/sweeps/999/rerun", &json!({"select": "all"})).await;
+    assert_eq!(r.status, StatusCode::NOT_FOUND, "{}", r.text);
+    assert_eq!(r.error_field().as_deref(), Some("id"));
+
+    let r = get(&h.app, "/v1/sweeps/abc").await;
+    assert_eq!(r.status, StatusCode::BAD_REQUEST);
+    assert_eq!(r.error_field().as_deref(), Some("id"));
+    // Routes and methods that do not exist answer in the same JSON shape.
+    let r = get(&h.app, "/v2/nothing").await;
+    assert_eq!(r.status, StatusCode::NOT_FOUND);
+    assert_eq!(r.error_field(), None);
+    let r = send(&h.app, Method::DELETE, "/v1/sweeps", None, Body::empty()).await;
+    assert_eq!(r.status, StatusCode::METHOD_NOT_ALLOWED);
+    assert_eq!(r.json()["error"]["code"], "method_not_allowed");
+}
+
+#[tokio::test]
+async fn bad_rerun_selects_and_query_parameters_name_their_field() {
+    let h = harness().await;
+    let r = post_json(
+        &h.app,
+        "/v1/sweeps",
+        &json!({"case": "pulse", "grid": {"dx": [0.1]}}),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text);
+    let id = r.json()["id"].as_i64().unwrap();
+    let rerun = format!("/v1/sweeps/{id}/rerun");
+    for (body, field) in [
+        (json!({"select": "some"}), "select"),
+        (json!({"select": ["failed"]}), "select"),
+        (json!({}), "select"),
+        (json!({"selct": "all"}), "selct"),
+    ] {
+        let r = post_json(&h.app, &rerun, &body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{body}: {}",
+            r.text
+        );
+        assert_eq!(r.error_field().as_deref(), Some(field), "{body}");
+    }
+    let r = send(
+        &h.app,
+        Method::POST,
+        &rerun,
+        Some("text/plain"),
+        "select=all",
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::UNSUPPORTED_MEDIA_TYPE);
+    let r = post_json(&h.app, &rerun, &json!({"select": "failed"})).await;
+    assert_eq!(r.status, StatusCode::OK);
+    assert_eq!(
+        r.json(),
+        json!({"sweep_id": id, "select": "failed", "queued": 0})
+    );
+
+    for (uri, status, field) in [
+        (
+            "/v1/sweeps?limit=0",
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "limit",
+        ),
+        (
+            "/v1/sweeps?limit=5000",
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "limit",
+        ),
+        ("/v1/sweeps?limit=ten", StatusCode::BAD_REQUEST, "limit"),
+        (
+            "/v1/sweeps?offset=-1",
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "offset",
+        ),
+    ] {
+        let r = get(&h.app, uri).await;
+        assert_eq!(r.status, status, "{uri}: {}", r.text);
+        assert_eq!(r.error_field().as_deref(), Some(field), "{uri}");
+    }
+    let r = get(&h.app, &format!("/v1/sweeps/{id}/results?format=xml")).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(r.error_field().as_deref(), Some("format"));
+}
+
+#[tokio::test]
+async fn sweeps_are_listed_newest_first_in_pages() {
+    let h = harness().await;
+    let mut ids = Vec::new();
+    for dx in [0.1, 0.08, 0.05] {
+        let r = post_json(
+            &h.app,
+            "/v1/sweeps",
+            &json!({"name": format!("dx {dx}"), "case": "pulse", "grid": {"dx": [dx]}}),
+        )
+        .await;
+        assert_eq!(r.status, StatusCode::CREATED);
+        ids.push(r.json()["id"].as_i64().unwrap());
+    }
+    let page = |v: Value| -> Vec<i64> {
+        v["sweeps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["id"].as_i64().unwrap())
+            .collect()
+    };
+    assert_eq!(
+        page(get(&h.app, "/v1/sweeps").await.json()),
+        [ids[2], ids[1], ids[0]]
+    );
+    let first = get(&h.app, "/v1/sweeps?limit=2").await.json();
+    assert_eq!(page(first.clone()), [ids[2], ids[1]]);
+    assert_eq!(
+        (first["limit"].as_i64(), first["offset"].as_i64()),
+        (Some(2), Some(0))
+    );
+    assert_eq!(
+        page(get(&h.app, "/v1/sweeps?limit=2&offset=2").await.json()),
+        [ids[0]]
+    );
+    let s = &first["sweeps"][0];
+    assert_eq!(s["name"], "dx 0.05");
+    assert_eq!(s["total"], 1);
+    assert_eq!(s["counts"]["queued"], 1);
+    assert_eq!(s["finished"], false);
+}
+
+/// Stands in for the solver: errors proportional to dx² (rate 2 in particle count up
+/// to the +1 particle), m_error ten times l_error. A point with `cfl` above 1
+/// "diverges". A point whose `name` is `slow` runs until cancelled.
+struct FakeSolver;
+
+impl Executor for FakeSolver {
+    fn execute(&self, job: &Claimed, ctx: &JobContext) -> ExecOutcome {
+        if job.scene["name"] == "slow" {
+            while !ctx.cancel_flag().load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            return ExecOutcome::Cancelled;
+        }
+        let n = &job.scene["numerics"];
+        let d = &job.scene["domain"];
+        let dx = n["dx"].as_f64().unwrap();
+        let particles =
+            ((d["x_max"].as_f64().unwrap() - d["x_min"].as_f64().unwrap()) / dx).round() as i64 + 1;
+        let diverged = n["cfl"].as_f64().unwrap() > 1.0;
+        let l = (!diverged).then_some(5.0 * dx * dx);
+        ExecOutcome::Done(Outcome {
+            status: if diverged {
+                ResultStatus::Diverged
+            } else {
+                ResultStatus::Succeeded
+            },
+            l_error: l,
+            m_error: l.map(|l| 10.0 * l),
+            wall_s: 0.001,
+            steps: 10,
+            particles,
+            report: json!({"fake": true}),
+        })
+    }
+}
+
+fn start_workers(state: &AppState) -> (CancellationToken, tokio::task::JoinHandle<()>) {
+    let stop = CancellationToken::new();
+    let exec = Arc::new(MeteredExecutor::new(FakeSolver, Arc::clone(&state.metrics)));
+    let opts = WorkerOptions {
+        workers: 2,
+        lease: Duration::from_secs(5),
+        heartbeat: Duration::from_millis(50),
+        poll: Duration::from_millis(20),
+        shutdown_grace: Duration::from_millis(100),
+        ..WorkerOptions::default()
+    };
+    let handle = tokio::spawn({
+        let (queue, stop) = (state.queue.clone(), stop.clone());
+        async move {
+            cspm_queue::run_workers(queue, exec, opts, stop)
+                .await
+                .unwrap();
+        }
+    });
+    (stop, handle)
+}
+
+async fn wait_finished(app: &Router, id: i64) -> Value {
+    let start = Instant::now();
+    loop {
+        let v = get(app, &format!("/v1/sweeps/{id}")).await.json();
+        if v["finished"] == true {
+            return v;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "sweep {id} did not finish: {v}"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+#[tokio::test]
+async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
+    let h = harness().await;
+    let (stop, workers) = start_workers(&h.state);
+    let body = json!({"name": "conv", "case": "pulse",
+        "grid": {"dx": [0.02, 0.04, 0.08], "cfl": [0.1, 2.0], "method": ["cspm", "sph"]}});
+    let r = post_json(&h.app, "/v1/sweeps", &body).await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text);
+    let created = r.json();
+    assert_eq!(created["jobs"], 12);
+    assert_eq!(created["reused"], 0);
+    let id = created["id"].as_i64().unwrap();
+
+    let status = wait_finished(&h.app, id).await;
+    assert_eq!(
+        status["counts"],
+        json!({"queued": 0, "running": 0, "succeeded": 6, "diverged": 6, "failed": 0, "cancelled": 0})
+    );
+    assert_eq!(status["progress"], 1.0);
+    assert_eq!(status["spec"], body);
+    assert_eq!(status["total"], 12);
+
+    let results = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json();
+    let rows = results["results"].as_array().unwrap();
+    assert_eq!(rows.len(), 12);
+    for row in rows {
+        for key in [
+            "job_id",
+            "params",
+            "status",
+            "l_error",
+            "m_error",
+            "wall_s",
+            "steps",
+            "particles",
+            "attempt",
+        ] {
+            assert!(row.get(key).is_some(), "{key} missing in {row}");
+        }
+        let dx = row["params"]["dx"].as_f64().unwrap();
+        if row["params"]["cfl"] == 0.1 {
+            assert_eq!(row["status"], "succeeded");
+            assert_eq!(row["l_error"].as_f64().unwrap(), 5.0 * dx * dx);
+        } else {
+            assert_eq!(row["status"], "diverged");
+            assert!(
+                row["l_error"].is_null() && row["m_error"].is_null(),
+                "{row}"
+            );
+        }
+        assert_eq!(row["attempt"], 1);
+    }
+
+    // CSV: a header row and one row per point, the same numbers as the JSON.
+    let csv = get(&h.app, &format!("/v1/sweeps/{id}/results?format=csv")).await;
+    assert_eq!(csv.status, StatusCode::OK);
+    assert!(
+        csv.content_type.starts_with("text/csv"),
+        "{}",
+        csv.content_type
+    );
+    let lines: Vec<&str> = csv.text.lines().collect();
+    assert_eq!(lines.len(), 13);
+    assert_eq!(
+        lines[0],
+        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,attempt,reused"
+    );
+    let first: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(first[0], rows[0]["job_id"].to_string());
+    assert_eq!(
+        first[6].parse::<f64>().unwrap(),
+        rows[0]["l_error"].as_f64().unwrap()
+    );
+
+    // Convergence: the two cfl 0.1 groups (one per method) with rate 2; the diverged
+    // points have no errors and no group.
+    let conv = get(&h.app, &format!("/v1/sweeps/{id}/convergence"))
+        .await
+        .json();
+    let groups = conv["convergence"].as_array().unwrap();
+    assert_eq!(groups.len(), 2, "{conv}");
+    for g in groups {
+        assert_eq!(g["group"]["cfl"], 0.1);
+        let points = g["points"].as_array().unwrap();
+        assert_eq!(points.len(), 3);
+        assert_eq!(points[0]["dx"], 0.08, "coarsest first");
+        for rate in ["rate_l", "rate_m"] {
+            for est in ["endpoints", "fit"] {
+                let v = g[rate][est].as_f64().unwrap();
+                assert!((v - 2.0).abs() < 0.01, "{rate}.{est} = {v}");
+            }
+        }
+    }
+
+    // Rerun the diverged subset: new attempts, history kept.
+    let r = post_json(
+        &h.app,
+        &format!("/v1/sweeps/{id}/rerun"),
+        &json!({"select": "diverged"}),
+    )
+    .await;
+    assert_eq!(
+        r.json(),
+        json!({"sweep_id": id, "select": "diverged", "queued": 6})
+    );
+    wait_finished(&h.app, id).await;
+    let rows = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json()["results"]
+        .clone();
+    let diverged: Vec<&Value> = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["status"] == "diverged")
+        .collect();
+    assert_eq!(diverged.len(), 6);
+    assert!(diverged.iter().all(|r| r["attempt"] == 2), "{rows}");
+    let job = get(&h.app, &format!("/v1/jobs/{}", diverged[0]["job_id"]))
+        .await
+        .json();
+    assert_eq!(job["attempt"], 2);
+    assert_eq!(job["attempts"].as_array().unwrap().len(), 2, "{job}");
+    assert!(job["attempts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|a| a["outcome"] == "diverged"));
+    let history = job["history"].as_array().unwrap();
+    assert_eq!(history.len(), 2, "{job}");
+    assert_eq!(
+        (
+            history[0]["current"].as_bool(),
+            history[1]["current"].as_bool()
+        ),
+        (Some(false), Some(true))
+    );
+    assert_eq!(job["result"]["report"], json!({"fake": true}));
+    assert_eq!(job["sweep_id"], id);
+    assert_eq!(job["params"], diverged[0]["params"]);
+
+    // The same body again reuses every computed point.
+    let again = post_json(&h.app, "/v1/sweeps", &body).await.json();
+    assert_eq!(
+        (again["jobs"].as_i64(), again["reused"].as_i64()),
+        (Some(12), Some(12))
+    );
+
+    // Metrics: stored job counts, run times of this process, requests by route.
+    let m = get(&h.app, "/metrics").await;
+    assert!(
+        m.content_type.starts_with("text/plain"),
+        "{}",
+        m.content_type
+    );
+    for line in [
+        "cspm_jobs{status=\"succeeded\"} 12",
+        "cspm_jobs{status=\"diverged\"} 12",
+        "cspm_queue_depth 0",
+        "cspm_job_run_seconds_count{outcome=\"succeeded\"} 6",
+        "cspm_job_run_seconds_count{outcome=\"diverged\"} 12",
+        "cspm_http_requests_total{method=\"POST\",route=\"/v1/sweeps\",status=\"201\"} 2",
+    ] {
+        assert!(
+            m.text.lines().any(|l| l == line),
+            "missing {line} in\n{}",
+            m.text
+        );
+    }
+    assert!(
+        m.text.contains("route=\"/v1/sweeps/{id}\",status=\"200\""),
+        "{}",
+        m.text
+    );
+
+    stop.cancel();
+    workers.await.unwrap();
+}
+
+#[tokio::test]
+async fn cancel_stops_queued_and_running_jobs() {
+    let h = harness().await;
+    let (stop, workers) = start_workers(&h.state);
+    let r = post_json(&h.app, "/v1/sweeps", &json!({"case": "pulse", "scene": {"name": "slow"}, "grid": {"dx": [0.1, 0.09, 0.08, 0.07, 0.06]}})).await;
+    let id = r.json()["id"].as_i64().unwrap();
+    let start = Instant::now();
+    while get(&h.app, &format!("/v1/sweeps/{id}")).await.json()["counts"]["running"] != 2 {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "workers did not start"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let r = post_json(&h.app, &format!("/v1/sweeps/{id}/cancel"), &json!({})).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    assert_eq!(r.json(), json!({"sweep_id": id, "cancelled": 5}));
+    let status = wait_finished(&h.app, id).await;
+    assert_eq!(status["counts"]["cancelled"], 5, "{status}");
+    stop.cancel();
+    workers.await.unwrap();
+}
+
+#[tokio::test]
+async fn health_and_openapi_describe_the_service() {
+    let h = harness().await;
+    let r = get(&h.app, "/healthz").await;
+    assert_eq!(r.status, StatusCode::OK);
+    let v = r.json();
+    assert_eq!(v["status"], "ok");
+    assert_eq!(v["solver_version"], cspm_solver::SOLVER_VERSION);
+
+    let doc = get(&h.app, "/openapi.json").await.json();
+    assert!(doc["openapi"].as_str().unwrap().starts_with("3."), "{doc}");
+    let paths = doc["paths"].as_object().unwrap();
+    for (path, method) in [
+        ("/v1/sweeps", "post"),
+        ("/v1/sweeps", "get"),
+        ("/v1/sweeps/{id}", "get"),
+        ("/v1/sweeps/{id}/results", "get"),
+        ("/v1/sweeps/{id}/convergence", "get"),
+        ("/v1/sweeps/{id}/rerun", "post"),
+        ("/v1/sweeps/{id}/cancel", "post"),
+        ("/v1/jobs/{id}", "get"),
+        ("/healthz", "get"),
+        ("/metrics", "get"),
+        ("/openapi.json", "get"),
+    ] {
+        assert!(
+            paths.get(path).and_then(|p| p.get(method)).is_some(),
+            "{method} {path} missing"
+        );
+    }
+    // The documented sweep body has exactly the fields the solver's SweepSpec parses.
+    let spec = cspm_solver::sweep::SweepSpec::from_value(json!({})).unwrap();
+    let mut parsed: Vec<String> = serde_json::to_value(spec)
+        .unwrap()
+        .as_object()
+        .unwrap()
+        .keys()
+        .cloned()
+        .collect();
+    let mut documented: Vec<String> = doc["components"]["schemas"]["SweepBody"]["properties"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .cloned()
+        .collect();
+    parsed.sort();
+    documented.sort();
+    assert_eq!(documented, parsed);
+    let error = &doc["components"]["schemas"]["ErrorDetail"]["properties"];
+    for key in ["code", "field", "message"] {
+        assert!(error.get(key).is_some(), "{key}");
+    }
+}

@@ -41,6 +41,9 @@ const LAGRANGIAN_SQUEEZE: f64 = 0.02;
 const QUIET: f64 = 1e-30;
 /// Rows per block when the p and v updates are interleaved (2 KiB per array).
 const BLOCK: usize = 256;
+/// Lagrangian weight reuse looks for stale rows every this many steps: offsets
+/// change by ~1e-9 dx a step in these scenes, far below the tolerance.
+const REUSE_CHECK_EVERY: u64 = 8;
 
 /// What a caller may ask of a running solver.
 #[derive(Default, Clone, Copy)]
@@ -145,8 +148,11 @@ struct System<'s> {
     left: End,
     right: End,
     lagrangian: bool,
-    /// Lagrangian: positions at which each particle's rows were last built.
-    x_built: Vec<f64>,
+    /// Lagrangian: each row's neighbour offsets `x_{i+k} - x_i` when its weights
+    /// were last built, column-major like the operator's coefficients.
+    built_offsets: Vec<f64>,
+    /// Scratch: which rows are stale.
+    stale: Vec<bool>,
     rows_rebuilt: u64,
     rho0: f64,
     c2: f64,
@@ -195,7 +201,13 @@ impl<'s> System<'s> {
             scene,
             kernel,
             wave,
-            x_built: if lagrangian { x.clone() } else { Vec::new() },
+            built_offsets: if lagrangian {
+                let mut o = vec![0.0; (2 * half + 1) * n];
+                record_offsets(&mut o, &x, first, n, half, 0..n);
+                o
+            } else {
+                Vec::new()
+            },
             p: x.iter().map(|&x| exact.p(x, 0.0)).collect(),
             v: x.iter().map(|&x| exact.v(x, 0.0)).collect(),
             exact,
@@ -209,6 +221,7 @@ impl<'s> System<'s> {
             right,
             lagrangian,
             rows_rebuilt: 0,
+            stale: Vec::new(),
             rho0: s.medium.rho0,
             c2: s.medium.c0 * s.medium.c0,
             dt: scene.dt(),
@@ -243,11 +256,12 @@ impl<'s> System<'s> {
         self.right.start(field, f, &self.x, t, &self.wave);
     }
 
-    /// Lagrangian drift `x += dt v` for every particle, then mirrored virtual
-    /// positions, then a rebuild of the rows whose neighbours moved beyond the
-    /// reuse tolerance since their weights were built (so a row's weights are
-    /// within twice the tolerance of the current positions).
-    fn drift(&mut self) -> Result<(), String> {
+    /// Lagrangian drift `x += dt v` for every particle, mirrored virtual positions,
+    /// then a rebuild of the rows whose weights are stale. A row's weights depend
+    /// only on the offsets `x_j - x_i` to its neighbours, so a row is stale once any
+    /// offset has changed by more than the reuse tolerance since it was built: a
+    /// pulse that carries a neighbourhood along without straining it costs nothing.
+    fn drift(&mut self, step: u64) -> Result<(), String> {
         let dt = self.dt;
         for (x, v) in self.x.iter_mut().zip(&self.v) {
             *x += dt * v;
@@ -259,29 +273,41 @@ impl<'s> System<'s> {
             self.right.mirror_positions(&mut self.x);
         }
         let s = self.scene.scene();
-        // Without reuse every particle counts as moved: all rows rebuilt every step.
-        let tol = if self.skips.weight_reuse {
+        // Without reuse every row counts as stale: all rebuilt every step.
+        let reuse = self.skips.weight_reuse;
+        if reuse && step % REUSE_CHECK_EVERY != 0 {
+            return Ok(());
+        }
+        let tol = if reuse {
             s.numerics.reuse_tolerance * s.numerics.dx
         } else {
             -1.0
         };
         let half = self.grad.half();
-        let last_row = self.n - 1;
-        // Row ranges [a, b) to rebuild, merged as they are found (j ascends).
+        let n = self.n;
+        // Staleness column by column (vectorises), then rows to ranges.
+        let stale = &mut self.stale;
+        stale.clear();
+        stale.resize(n, false);
+        let base = &self.x[self.first..self.first + n];
+        for k in 0..=2 * half {
+            if k == half {
+                continue;
+            }
+            let nb = &self.x[self.first + k - half..self.first + k - half + n];
+            let built = &self.built_offsets[k * n..(k + 1) * n];
+            for (((st, xn), xb), o) in stale.iter_mut().zip(nb).zip(base).zip(built) {
+                *st |= ((xn - xb) - o).abs() > tol;
+            }
+        }
+        // Row ranges [a, b) to rebuild, merged as they are found.
         let mut dirty: Vec<(usize, usize)> = Vec::new();
-        for j in 0..self.x.len() {
-            if (self.x[j] - self.x_built[j]).abs() <= tol {
-                continue;
-            }
-            self.x_built[j] = self.x[j];
-            let a = j.saturating_sub(self.first + half);
-            let b = (j + half + 1).saturating_sub(self.first).min(last_row + 1);
-            if a >= b {
-                continue;
-            }
-            match dirty.last_mut() {
-                Some(last) if a <= last.1 => last.1 = last.1.max(b),
-                _ => dirty.push((a, b)),
+        for (i, &st) in self.stale.iter().enumerate() {
+            if st {
+                match dirty.last_mut() {
+                    Some(last) if last.1 == i => last.1 = i + 1,
+                    _ => dirty.push((i, i + 1)),
+                }
             }
         }
         if dirty.is_empty() {
@@ -313,6 +339,7 @@ impl<'s> System<'s> {
                 self.div.as_mut(),
                 a..b,
             );
+            record_offsets(&mut self.built_offsets, &self.x, self.first, n, half, a..b);
             self.rows_rebuilt += (b - a) as u64;
         }
         Ok(())
@@ -405,6 +432,23 @@ impl<'s> System<'s> {
             m = m.max(p.abs());
         }
         finite.then_some(m)
+    }
+}
+
+/// Stores the neighbour offsets of `rows` (see `System::built_offsets`).
+fn record_offsets(
+    out: &mut [f64],
+    x: &[f64],
+    first: usize,
+    n: usize,
+    half: usize,
+    rows: std::ops::Range<usize>,
+) {
+    for i in rows {
+        let g = first + i;
+        for k in 0..=2 * half {
+            out[k * n + i] = x[g + k - half] - x[g];
+        }
     }
 }
 
@@ -563,7 +607,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             div.apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
             sys.bound(Field::P, t1);
             if sys.lagrangian {
-                if let Err(reason) = sys.drift() {
+                if let Err(reason) = sys.drift(n + 1) {
                     status = Status::Diverged {
                         step: n + 1,
                         t: t1,
@@ -619,7 +663,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             if sys.lagrangian {
                 // Liu's form drifts with the new half-step velocity.
                 std::mem::swap(&mut sys.v, &mut v_half);
-                let r = sys.drift();
+                let r = sys.drift(n + 1);
                 std::mem::swap(&mut sys.v, &mut v_half);
                 if let Err(reason) = r {
                     status = Status::Diverged {

@@ -181,9 +181,9 @@ pub struct Numerics {
     pub cfl: f64,
     /// End time, s. Default 0.25.
     pub t_end: f64,
-    /// Lagrangian only: kernel weights are rebuilt once a particle has moved this
-    /// fraction of dx since they were last built. Default 1e-4: at 1e-3 the pulse's
-    /// m_error moved 2 % from rebuilding every step, at 1e-4 under 0.1 %.
+    /// Lagrangian only: a row's kernel weights are rebuilt once the offset to one of
+    /// its neighbours has changed by this fraction of dx since they were built.
+    /// Default 1e-5 (the pulse strains particle offsets by ~2e-4 dx).
     pub reuse_tolerance: f64,
     /// Work-skipping shortcuts: `true` (default) or `false` for all of them, or a
     /// table switching each one (`[numerics.skip] active_region = false`).
@@ -213,7 +213,7 @@ pub struct Skips {
     pub active_region: bool,
     /// Lagrangian: weights reused until particles moved `reuse_tolerance` (off:
     /// every row rebuilt every step). At the default tolerance results stay within
-    /// 1e-3 relative (l_error and m_error) of rebuilding every step.
+    /// 1e-3 relative in l_error and 1e-2 in m_error of rebuilding every step.
     pub weight_reuse: bool,
 }
 
@@ -342,7 +342,7 @@ impl Default for Numerics {
             h_ratio: 1.45,
             cfl: 0.1,
             t_end: 0.25,
-            reuse_tolerance: 1e-4,
+            reuse_tolerance: 1e-5,
             skip: Skip::default(),
         }
     }

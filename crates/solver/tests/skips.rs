@@ -10,9 +10,9 @@ fn rel(a: f64, b: f64) -> f64 {
     ((a - b) / b).abs()
 }
 
-/// Compares a run with the shortcuts in force against one with `off`: l_error and
-/// m_error to `tol` relative.
-fn compare(name: &str, sets: &[(&str, Value)], off: Value, tol: f64) {
+/// Compares a run with the shortcuts in force against one with `off`: l_error to
+/// `tol` relative, m_error to `tol_m` relative.
+fn compare_lm(name: &str, sets: &[(&str, Value)], off: Value, tol: f64, tol_m: f64) {
     let mut with_off: Vec<(&str, Value)> = sets.to_vec();
     with_off.push(("numerics.skip", off.clone()));
     let a = solve(&scene(name, sets));
@@ -30,12 +30,16 @@ fn compare(name: &str, sets: &[(&str, Value)], off: Value, tol: f64) {
             y.l_error
         );
         assert!(
-            rel(x.m_error, y.m_error) <= tol,
+            rel(x.m_error, y.m_error) <= tol_m,
             "{name} {off}: m_error {} vs {}",
             x.m_error,
             y.m_error
         );
     }
+}
+
+fn compare(name: &str, sets: &[(&str, Value)], off: Value, tol: f64) {
+    compare_lm(name, sets, off, tol, tol);
 }
 
 #[test]

@@ -87,13 +87,15 @@ fn active_region_matches_updating_every_particle() {
 
 #[test]
 fn lagrangian_weight_reuse_matches_rebuilding_every_step() {
-    // The stated tolerance at the default reuse tolerance (1e-4 dx): 1e-3 relative.
+    // The stated tolerances at the default reuse tolerance (offsets within 1e-5 dx):
+    // 1e-3 relative in l_error, 1e-2 in m_error (measured 4e-5 and 6e-3 at dx 0.04).
     for dx in [0.04, 0.08] {
-        compare(
+        compare_lm(
             "pulse",
             &[("dx", json!(dx)), ("kinematics", json!("lagrangian"))],
             json!({"weight_reuse": false}),
             1e-3,
+            1e-2,
         );
     }
 }

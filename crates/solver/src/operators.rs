@@ -182,18 +182,12 @@ impl Banded {
     }
 
     /// The constant antisymmetric stencil `sum_k c_k (f[i+k] - f[i-k])` over `rows`.
-    fn apply_add_odd<const K: usize>(
-        c: &[f64],
-        f: &[f64],
-        alpha: f64,
-        out: &mut [f64],
-        g: usize,
-        n: usize,
-    ) {
+    /// `out` holds exactly the rows' outputs; `g` is the particle index of its first.
+    fn apply_add_odd<const K: usize>(c: &[f64], f: &[f64], alpha: f64, out: &mut [f64], g: usize) {
+        let n = out.len();
         let c: [f64; K] = std::array::from_fn(|k| alpha * c[k]);
         let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + k + 1..g + k + 1 + n]);
         let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - k - 1..g - k - 1 + n]);
-        let out = &mut out[g..g + n];
         for i in 0..n {
             let mut s = 0.0;
             for k in 0..K {
@@ -219,16 +213,23 @@ impl Banded {
         out: &mut [f64],
         rows: std::ops::Range<usize>,
     ) {
+        let g = self.first + rows.start;
+        self.apply_add_rows_into(f, alpha, &mut out[g..g + rows.len()], rows.start);
+    }
+
+    /// As [`Banded::apply_add_rows`] for the rows `start..start + out.len()`, where
+    /// `out` is exactly those rows' outputs (so disjoint chunks can run in parallel).
+    pub fn apply_add_rows_into(&self, f: &[f64], alpha: f64, out: &mut [f64], start: usize) {
         let c = self
             .antisymmetric
             .as_deref()
             .expect("apply_add_rows needs a constant antisymmetric stencil");
-        let (g, n) = (self.first + rows.start, rows.len());
+        let g = self.first + start;
         match self.half {
-            1 => Self::apply_add_odd::<1>(c, f, alpha, out, g, n),
-            2 => Self::apply_add_odd::<2>(c, f, alpha, out, g, n),
-            3 => Self::apply_add_odd::<3>(c, f, alpha, out, g, n),
-            4 => Self::apply_add_odd::<4>(c, f, alpha, out, g, n),
+            1 => Self::apply_add_odd::<1>(c, f, alpha, out, g),
+            2 => Self::apply_add_odd::<2>(c, f, alpha, out, g),
+            3 => Self::apply_add_odd::<3>(c, f, alpha, out, g),
+            4 => Self::apply_add_odd::<4>(c, f, alpha, out, g),
             _ => unreachable!("has_fast_rows checks the half width"),
         }
     }

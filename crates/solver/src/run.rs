@@ -41,6 +41,11 @@ const LAGRANGIAN_SQUEEZE: f64 = 0.02;
 const QUIET: f64 = 1e-30;
 /// Rows per block when the p and v updates are interleaved (2 KiB per array).
 const BLOCK: usize = 256;
+/// Active rows from which a step is split over the current rayon pool: below it a
+/// step is too short (tens of microseconds) for the fork-join to pay (BENCHMARKS.md).
+const PARALLEL_MIN_ROWS: usize = 200_000;
+/// Rows per parallel task.
+const PARALLEL_CHUNK: usize = 32_768;
 /// Lagrangian weight reuse looks for stale rows every this many steps: offsets
 /// change by ~1e-9 dx a step in these scenes, far below the tolerance.
 const REUSE_CHECK_EVERY: u64 = 8;
@@ -366,6 +371,28 @@ impl<'s> System<'s> {
         let div = self.div.as_ref().unwrap_or(&self.grad);
         let grad = &self.grad;
         let (p, v) = (&mut self.p, &mut self.v);
+        if hi - lo >= PARALLEL_MIN_ROWS && rayon::current_num_threads() > 1 {
+            // Two passes, each row computed exactly as in the serial path: results
+            // are bit-for-bit the same whatever the pool size.
+            use rayon::prelude::*;
+            let g = self.first;
+            p[g + lo..g + hi]
+                .par_chunks_mut(PARALLEL_CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    div.apply_add_rows_into(v, a, out, lo + c * PARALLEL_CHUNK);
+                });
+            self.left.apply(Field::P, p, None, &self.x, t1, &self.wave);
+            self.right.apply(Field::P, p, None, &self.x, t1, &self.wave);
+            let p = &*p;
+            v[g + lo..g + hi]
+                .par_chunks_mut(PARALLEL_CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    grad.apply_add_rows_into(p, b, out, lo + c * PARALLEL_CHUNK);
+                });
+            return;
+        }
         if hi - lo < 3 * k {
             div.apply_add_rows(v, a, p, lo..hi);
             self.left.apply(Field::P, p, None, &self.x, t1, &self.wave);

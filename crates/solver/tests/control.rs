@@ -95,3 +95,48 @@ fn runs_are_bit_for_bit_repeatable() {
         assert_eq!(a, b, "{kin}");
     }
 }
+
+#[test]
+fn results_are_identical_for_one_and_two_threads() {
+    // Large enough for the step to be split over the pool (200k active rows).
+    let s = scene(
+        "pulse",
+        &[
+            ("dx", json!(0.0008)),
+            ("t_end", json!(0.0001)),
+            ("times", json!([0.0001])),
+        ],
+    );
+    assert!(s.particles() > 200_000);
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| run(&s, &Control::default()))
+    };
+    let (one, two) = (on(1), on(2));
+    assert_eq!(one.status, Status::Ok);
+    assert_eq!(one, two);
+    // And the serial interleaved path agrees with the two-pass parallel one.
+    let no_skip = scene(
+        "pulse",
+        &[
+            ("dx", json!(0.0008)),
+            ("t_end", json!(0.0001)),
+            ("times", json!([0.0001])),
+            ("numerics.skip", json!({"active_region": false})),
+        ],
+    );
+    let serial = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run(&no_skip, &Control::default()));
+    let parallel = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| run(&no_skip, &Control::default()));
+    assert_eq!(serial.snapshots, parallel.snapshots);
+}

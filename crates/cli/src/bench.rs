@@ -1,49 +1,136 @@
-//! `cspm bench`: wall time against error for one scene over repeated runs.
+//! `cspm bench`: run time against error. Each configuration (the scene flags,
+//! times the Cartesian product of `--grid` lists) runs `--repeat` times after a
+//! warm-up; the report gives wall time (median, min, max), particle-steps per
+//! second and the errors, and marks the Pareto front: the configurations that no
+//! other one beats on both wall time and l_error.
 
 use std::time::Instant;
 
-use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control};
+use cspm_solver::scene::{parse_value, resolve, Limits};
+use serde_json::{json, Value};
 
 use crate::{scene_args, UsageError};
 
-/// `cspm bench`: the scene flags of `run`, plus how many times to run it.
+/// `cspm bench`: the scene flags of `run`, a grid, and how many times to run.
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
     #[command(flatten)]
     pub scene: scene_args::SceneArgs,
-    /// Number of timed runs (after one untimed warm-up).
-    #[arg(long, default_value_t = 11)]
+    /// Number of timed runs of each configuration (after one untimed warm-up).
+    #[arg(long, default_value_t = 5)]
     pub repeat: usize,
+    /// A scene key and the values to try, e.g. `--grid dx=0.02,0.04` (repeatable;
+    /// the configurations are the Cartesian product).
+    #[arg(long = "grid", value_name = "KEY=V1,V2,..")]
+    pub grid: Vec<String>,
+}
+
+fn grid_points(grid: &[String]) -> Result<Vec<Vec<(String, Value)>>, UsageError> {
+    let mut points: Vec<Vec<(String, Value)>> = vec![Vec::new()];
+    for item in grid {
+        let (key, values) = item
+            .split_once('=')
+            .ok_or_else(|| UsageError(format!("--grid {item}: expected KEY=V1,V2,..")))?;
+        let values: Vec<Value> = values.split(',').map(|v| parse_value(v.trim())).collect();
+        points = points
+            .into_iter()
+            .flat_map(|p| {
+                values
+                    .iter()
+                    .map(move |v| [p.clone(), vec![(key.trim().to_string(), v.clone())]].concat())
+            })
+            .collect();
+    }
+    Ok(points)
 }
 
 pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
     if args.repeat == 0 {
         return Err(UsageError("--repeat: must be at least 1".into()).into());
     }
-    let scene = args.scene.resolve()?;
-    let _warm = run(&scene, &Control::default());
-    let mut times = Vec::with_capacity(args.repeat);
-    let mut last = None;
-    for _ in 0..args.repeat {
-        let start = Instant::now();
-        let out = run(&scene, &Control::default());
-        times.push(start.elapsed().as_secs_f64());
-        last = Some(out);
+    let base = args.scene.resolve()?.scene().to_value();
+    let mut configs = Vec::new();
+    for point in grid_points(&args.grid)? {
+        let scene = resolve(base.clone(), &point, &Limits::default())
+            .map_err(|e| UsageError(format!("--grid: {e}")))?;
+        let _warm = run(&scene, &Control::default());
+        let mut times = Vec::with_capacity(args.repeat);
+        let mut last = None;
+        for _ in 0..args.repeat {
+            let start = Instant::now();
+            let out = run(&scene, &Control::default());
+            times.push(start.elapsed().as_secs_f64());
+            last = Some(out);
+        }
+        times.sort_by(f64::total_cmp);
+        let median = times[times.len() / 2];
+        let out = last.expect("at least one run");
+        let report = cspm_solver::report::RunReport::new(&scene, &out, median);
+        let work = out.particles as f64 * out.steps_done as f64;
+        let params: serde_json::Map<String, Value> = point.into_iter().collect();
+        configs.push(json!({
+            "params": params, "scene": report.scene, "method": report.method, "integrator": report.integrator,
+            "kinematics": report.kinematics, "dx": report.dx, "cfl": report.cfl, "h": report.h,
+            "particles": report.particles, "steps": report.steps, "status": report.status,
+            "l_error": report.l_error, "m_error": report.m_error,
+            "runs": times.len(), "median_s": median, "min_s": times[0], "max_s": times[times.len() - 1],
+            "particle_steps_per_s": work / median, "ns_per_particle_step": median / work * 1e9,
+        }));
     }
-    times.sort_by(f64::total_cmp);
-    let median = times[times.len() / 2];
-    let out = last.expect("at least one run");
-    let report = RunReport::new(&scene, &out, median);
-    let work = (out.particles as f64) * (out.steps_done as f64);
-    let summary = serde_json::json!({
-        "scene": report.scene, "method": report.method, "integrator": report.integrator,
-        "kinematics": report.kinematics, "dx": report.dx, "cfl": report.cfl,
-        "particles": report.particles, "steps": report.steps, "status": report.status,
-        "l_error": report.l_error, "m_error": report.m_error,
-        "runs": times.len(), "median_s": median, "min_s": times[0], "max_s": times[times.len() - 1],
-        "ns_per_particle_step": median / work * 1e9,
-    });
-    println!("{summary}");
+    mark_pareto(&mut configs);
+    println!("{}", json!({ "configs": configs }));
     Ok(())
+}
+
+/// Marks `pareto: true` on every configuration that no other is at least as fast
+/// and as accurate as, and strictly better in one; diverged ones are never on it.
+fn mark_pareto(configs: &mut [Value]) {
+    let key = |c: &Value| {
+        (
+            c["median_s"].as_f64().unwrap_or(f64::INFINITY),
+            c["l_error"].as_f64().unwrap_or(f64::INFINITY),
+        )
+    };
+    let points: Vec<(f64, f64)> = configs.iter().map(key).collect();
+    for (i, c) in configs.iter_mut().enumerate() {
+        let (t, e) = points[i];
+        let dominated = points
+            .iter()
+            .enumerate()
+            .any(|(j, &(t2, e2))| j != i && t2 <= t && e2 <= e && (t2 < t || e2 < e));
+        c["pareto"] = json!(e.is_finite() && !dominated);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pareto_front_keeps_only_undominated_points() {
+        let mut c = vec![
+            json!({"median_s": 1.0, "l_error": 0.1}),
+            json!({"median_s": 2.0, "l_error": 0.01}),
+            json!({"median_s": 3.0, "l_error": 0.05}),
+            json!({"median_s": 0.5, "l_error": null}),
+        ];
+        mark_pareto(&mut c);
+        let flags: Vec<bool> = c.iter().map(|c| c["pareto"].as_bool().unwrap()).collect();
+        assert_eq!(flags, [true, true, false, false]);
+    }
+
+    #[test]
+    fn grid_is_a_cartesian_product() {
+        let g = grid_points(&["dx=0.02,0.04".into(), "method=cspm,sph".into()]).unwrap();
+        assert_eq!(g.len(), 4);
+        assert_eq!(
+            g[1],
+            vec![
+                ("dx".to_string(), json!(0.02)),
+                ("method".to_string(), json!("sph"))
+            ]
+        );
+        assert!(grid_points(&["dx".into()]).is_err());
+    }
 }

@@ -24,6 +24,9 @@ pub struct SnapshotReport {
     /// Exact sound pressure, Pa (only with fields).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub p_exact: Option<Vec<f64>>,
+    /// Acoustic energy of the fluid, J/m^2.
+    #[serde(default)]
+    pub energy: f64,
 }
 
 /// A run's report. `l_error`/`m_error` are the last snapshot's, `null` unless the
@@ -72,6 +75,13 @@ pub struct RunReport {
     /// What the blow-up detector saw.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub reason: Option<String>,
+    /// Acoustic energy at t = 0, J/m^2.
+    #[serde(default)]
+    pub energy0: f64,
+    /// Relative change of the acoustic energy from t = 0 to the last snapshot (it
+    /// leaves through open ends; between rigid walls it is the scheme's drift).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub energy_drift: Option<f64>,
     /// Snapshots reached.
     pub snapshots: Vec<SnapshotReport>,
 }
@@ -97,6 +107,7 @@ impl RunReport {
                 x: sn.x.clone(),
                 p: sn.p.clone(),
                 p_exact: sn.p_exact.clone(),
+                energy: sn.energy,
             })
             .collect();
         let finished = out.status == Status::Ok;
@@ -138,6 +149,8 @@ impl RunReport {
             diverged_at_t: t,
             growth_per_step: growth,
             reason,
+            energy0: out.energy0,
+            energy_drift: last.and_then(|s| finite(s.energy / out.energy0 - 1.0)),
             snapshots: snapshots
                 .into_iter()
                 .filter(|s| s.l_error.is_finite() && s.m_error.is_finite())

@@ -107,6 +107,10 @@ pub struct Snapshot {
     pub p: Option<Vec<f64>>,
     /// Exact sound pressure there, Pa (when `output.fields`).
     pub p_exact: Option<Vec<f64>>,
+    /// Acoustic energy of the fluid particles per unit cross-section,
+    /// `sum_i V_i (p_i^2 / (2 rho0 c0^2) + rho0 v_i^2 / 2)`, J/m^2, with v taken at
+    /// the same whole step as p.
+    pub energy: f64,
 }
 
 /// What one run produced.
@@ -130,6 +134,8 @@ pub struct RunOutput {
     pub snapshots: Vec<Snapshot>,
     /// Times the Lagrangian run rebuilt kernel weights (rows rebuilt, summed).
     pub rows_rebuilt: u64,
+    /// Acoustic energy at t = 0, J/m^2.
+    pub energy0: f64,
 }
 
 /// The particle system of one run.
@@ -171,11 +177,9 @@ impl<'s> System<'s> {
         let dx = s.numerics.dx;
         let kernel = CubicSpline::new(scene.h());
         let lagrangian = s.numerics.kinematics == Kinematics::Lagrangian;
-        let min_gap = if lagrangian {
-            dx * (1.0 - LAGRANGIAN_SQUEEZE)
-        } else {
-            dx
-        };
+        // Jittered neighbours can be 2 * jitter * dx closer than dx.
+        let squeeze = 2.0 * s.numerics.jitter + if lagrangian { LAGRANGIAN_SQUEEZE } else { 0.0 };
+        let min_gap = dx * (1.0 - squeeze);
         let half = half_bandwidth(kernel.support(), min_gap);
         let n = scene.particles();
         let first = half;
@@ -184,10 +188,25 @@ impl<'s> System<'s> {
         for i in 0..n {
             x[first + i] = s.domain.x_min + i as f64 * dx;
         }
+        if s.numerics.jitter > 0.0 {
+            use rand_core::{Rng, SeedableRng};
+            let mut rng = rand_xorshift::XorShiftRng::seed_from_u64(s.numerics.seed);
+            for xi in &mut x[first + 1..first + n - 1] {
+                // 53 random bits to a uniform number in [-1, 1).
+                let u = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+                *xi += s.numerics.jitter * dx * u;
+            }
+        }
         let left = End::new(Side::Left, &s.boundary.left, scene, first, half);
         let right = End::new(Side::Right, &s.boundary.right, scene, first + n - 1, half);
         left.place_lattice(&mut x, dx);
         right.place_lattice(&mut x, dx);
+        if left.mirrors() {
+            left.mirror_positions(&mut x);
+        }
+        if right.mirrors() {
+            right.mirror_positions(&mut x);
+        }
         let vol = vec![dx; total];
         let skips = s.numerics.skip.resolve();
         let (grad, div) = build_operators(
@@ -435,12 +454,34 @@ impl<'s> System<'s> {
         lo..hi.max(lo)
     }
 
-    fn snapshot(&self, p: &[f64], t: f64, fields: bool) -> Snapshot {
+    /// Staggered form: v at the whole step of p, `v^{n} = v^{n+1/2} + dt/(2 rho0) Gp^n`.
+    fn whole_step_v(&self) -> Vec<f64> {
+        let mut v = self.v.clone();
+        self.grad
+            .apply_add(&self.p, 0.5 * self.dt / self.rho0, &mut v);
+        v
+    }
+
+    /// Acoustic energy of the fluid particles, J/m^2.
+    fn energy(&self, p: &[f64], v: &[f64]) -> f64 {
+        let fl = self.fluid();
+        let (kp, kv) = (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0);
+        p[fl.clone()]
+            .iter()
+            .zip(&v[fl.clone()])
+            .zip(&self.vol[fl])
+            .map(|((p, v), vol)| vol * (kp * p * p + kv * v * v))
+            .sum()
+    }
+
+    fn snapshot(&self, p: &[f64], v: &[f64], t: f64, fields: bool) -> Snapshot {
+        let energy = self.energy(p, v);
         let fl = self.fluid();
         let x = &self.x[fl.clone()];
         let p = &p[fl];
         let exact: Vec<f64> = x.iter().map(|&x| self.exact.p(x, t)).collect();
         Snapshot {
+            energy,
             t,
             l_error: l_error(p, &exact),
             m_error: m_error(p, &exact),
@@ -594,8 +635,9 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     sys.start_mur(Field::P, 0.0);
     let mut status = Status::Ok;
     let mut done = 0;
+    let energy0 = sys.energy(&sys.p, &sys.v);
     if snaps.first() == Some(&0) {
-        snapshots.push(sys.snapshot(&sys.p, 0.0, fields));
+        snapshots.push(sys.snapshot(&sys.p, &sys.v, 0.0, fields));
         next_snap = 1;
     }
 
@@ -625,7 +667,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                     break;
                 }
                 while next_snap < snaps.len() && snaps[next_snap] == done {
-                    snapshots.push(sys.snapshot(&sys.p, t1, fields));
+                    snapshots.push(sys.snapshot(&sys.p, &sys.whole_step_v(), t1, fields));
                     next_snap += 1;
                 }
                 continue;
@@ -653,7 +695,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                 break;
             }
             while next_snap < snaps.len() && snaps[next_snap] == done {
-                snapshots.push(sys.snapshot(&sys.p, t1, fields));
+                snapshots.push(sys.snapshot(&sys.p, &sys.whole_step_v(), t1, fields));
                 next_snap += 1;
             }
         }
@@ -717,7 +759,9 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                 break;
             }
             while next_snap < snaps.len() && snaps[next_snap] == done {
-                snapshots.push(sys.snapshot(&sys.p, done as f64 * dt, fields));
+                // Predicted whole-step v, as for p.
+                let v: Vec<f64> = (0..total).map(|i| v_half[i] + 0.5 * dt * dv[i]).collect();
+                snapshots.push(sys.snapshot(&sys.p, &v, done as f64 * dt, fields));
                 next_snap += 1;
             }
         }
@@ -733,6 +777,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         h: scene.h(),
         snapshots,
         rows_rebuilt: sys.rows_rebuilt,
+        energy0,
     }
 }
 

@@ -185,6 +185,12 @@ pub struct Numerics {
     /// its neighbours has changed by this fraction of dx since they were built.
     /// Default 1e-5 (the pulse strains particle offsets by ~2e-4 dx).
     pub reuse_tolerance: f64,
+    /// Initial positions of the interior fluid particles moved by up to this
+    /// fraction of dx, uniformly at random (end particles stay on the domain ends).
+    /// Default 0.
+    pub jitter: f64,
+    /// Seed of the jitter, so a disordered run is reproducible. Default 1.
+    pub seed: u64,
     /// Work-skipping shortcuts: `true` (default) or `false` for all of them, or a
     /// table switching each one (`[numerics.skip] active_region = false`).
     pub skip: Skip,
@@ -343,6 +349,8 @@ impl Default for Numerics {
             cfl: 0.1,
             t_end: 0.25,
             reuse_tolerance: 1e-5,
+            jitter: 0.0,
+            seed: 1,
             skip: Skip::default(),
         }
     }
@@ -370,13 +378,14 @@ impl Default for Scene {
 }
 
 /// Names of the built-in cases.
-pub const CASES: [&str; 4] = ["pulse", "soft", "rigid", "absorbing"];
+pub const CASES: [&str; 5] = ["pulse", "soft", "rigid", "absorbing", "bounce"];
 
 /// A built-in case from the paper, or `None` for an unknown name.
 ///
 /// `pulse` is section 4 / Table 1. `soft`, `rigid` and `absorbing` are section 5:
 /// fluid from -10 m to the wall at 150 m, the part of the pulse left of -10 m
 /// entering through an incident left end, snapshots at the times of figures 6-8.
+/// `bounce` is a stress case: rigid walls at both ends, 20 crossings.
 pub fn case(name: &str) -> Option<Scene> {
     let wall = |kind: BoundaryKind, times: &[f64]| {
         let mut s = Scene {
@@ -400,6 +409,29 @@ pub fn case(name: &str) -> Option<Scene> {
         "soft" => wall(BoundaryKind::Soft, &[0.0, 0.2, 0.4, 0.5, 0.6, 0.8]),
         "rigid" => wall(BoundaryKind::Rigid, &[0.4, 0.8]),
         "absorbing" => wall(BoundaryKind::Absorbing, &[0.4, 0.45, 0.5, 0.6]),
+        "bounce" => {
+            // Stress: rigid walls at both ends of a 200 m pipe, the pulse crossing it
+            // 20 times (11.76 s), snapshots every 5 crossings.
+            let crossing = 200.0 / 340.0;
+            let mut s = wall(
+                BoundaryKind::Rigid,
+                &[
+                    5.0 * crossing,
+                    10.0 * crossing,
+                    15.0 * crossing,
+                    20.0 * crossing,
+                ],
+            );
+            s.domain = Domain {
+                x_min: -100.0,
+                x_max: 100.0,
+            };
+            s.boundary.left = Boundary {
+                kind: BoundaryKind::Rigid,
+                variant: None,
+            };
+            s
+        }
         _ => return None,
     })
 }
@@ -449,7 +481,7 @@ impl Scene {
 pub fn expand_key(key: &str) -> String {
     match key {
         "dx" | "h_ratio" | "cfl" | "method" | "integrator" | "kinematics" | "t_end" | "kernel"
-        | "reuse_tolerance" => format!("numerics.{key}"),
+        | "reuse_tolerance" | "jitter" | "seed" => format!("numerics.{key}"),
         "c0" | "rho0" => format!("medium.{key}"),
         "x_min" | "x_max" => format!("domain.{key}"),
         "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),
@@ -623,6 +655,13 @@ impl ValidScene {
             return Err(SceneError::new(
                 "numerics.reuse_tolerance",
                 format!("must be in [0, 0.1] (a fraction of dx), got {tol}"),
+            ));
+        }
+        let jitter = finite("numerics.jitter", n.jitter)?;
+        if !(0.0..=0.4).contains(&jitter) {
+            return Err(SceneError::new(
+                "numerics.jitter",
+                format!("must be in [0, 0.4] (a fraction of dx), got {jitter}"),
             ));
         }
         let cells = (d.x_max - d.x_min) / dx;

@@ -2,8 +2,11 @@
 //! JSON object; the other subcommands drive sweeps and the service.
 
 mod bench;
+mod client;
 mod executor;
 mod scene_args;
+mod serve;
+mod settings;
 mod sweep;
 
 use std::process::ExitCode;
@@ -27,9 +30,30 @@ enum Command {
     Run(scene_args::SceneArgs),
     /// Time one scene over repeated runs: median wall time against its error.
     Bench(bench::BenchArgs),
-    /// Sweeps: run a sweep file in-process on the embedded database.
+    /// The service: the HTTP API and the workers on the SQLite database, until
+    /// SIGTERM or Ctrl-C.
+    Serve(ServeArgs),
+    /// Sweeps: run a sweep file in-process on the embedded database, or drive the
+    /// service (submit, status, results, rerun, cancel, ...).
     #[command(subcommand)]
     Sweep(SweepCommand),
+}
+
+/// `cspm serve`: flags override the settings (config/default.toml, --config, CSPM_...).
+#[derive(Debug, clap::Args)]
+struct ServeArgs {
+    /// A TOML file layered over the embedded config/default.toml.
+    #[arg(long, value_name = "FILE")]
+    config: Option<std::path::PathBuf>,
+    /// TCP port (0 picks a free one; the log names it).
+    #[arg(long)]
+    port: Option<u16>,
+    /// SQLite database file (created if missing).
+    #[arg(long, value_name = "PATH")]
+    database: Option<std::path::PathBuf>,
+    /// Jobs run at once (0: one per core).
+    #[arg(long)]
+    workers: Option<usize>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -39,9 +63,10 @@ enum SweepCommand {
     Run {
         /// The sweep file.
         file: std::path::PathBuf,
-        /// SQLite database file (created if missing).
-        #[arg(long, default_value = "cspm.db")]
-        database: std::path::PathBuf,
+        /// SQLite database file (created if missing; default: database.path of the
+        /// config, cspm.db).
+        #[arg(long)]
+        database: Option<std::path::PathBuf>,
         /// Print one JSON object {sweep_id, results, convergence}.
         #[arg(long)]
         json: bool,
@@ -49,6 +74,8 @@ enum SweepCommand {
         #[arg(long)]
         workers: Option<usize>,
     },
+    #[command(flatten)]
+    Client(client::ClientCommand),
 }
 
 /// A failure the user can fix: printed as one line, exit status 2.
@@ -61,20 +88,29 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cmd_run(&args),
         Command::Bench(args) => bench::cmd_bench(&args),
+        Command::Serve(args) => cmd_serve(&args),
         Command::Sweep(SweepCommand::Run {
             file,
             database,
             json,
             workers,
-        }) => {
-            let workers = workers
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            if workers == 0 {
-                Err(UsageError("--workers: must be at least 1".into()).into())
-            } else {
-                runtime()
-                    .and_then(|rt| rt.block_on(sweep::run_file(&file, &database, workers, json)))
-            }
+        }) => settings::Settings::load(None, std::env::vars())
+            .map_err(anyhow::Error::from)
+            .and_then(|settings| {
+                let database = database.unwrap_or_else(|| settings.database.path.clone());
+                let workers = workers.unwrap_or_else(|| settings.worker_count());
+                if workers == 0 {
+                    Err(UsageError("--workers: must be at least 1".into()).into())
+                } else {
+                    runtime().and_then(|rt| {
+                        rt.block_on(sweep::run_file(&file, &database, workers, json))
+                    })
+                }
+            }),
+        Command::Sweep(SweepCommand::Client(command)) => {
+            settings::Settings::load(None, std::env::vars())
+                .map_err(anyhow::Error::from)
+                .and_then(|settings| client::run(&command, &settings.server_url()))
         }
     };
     match result {
@@ -98,7 +134,29 @@ fn init_tracing() {
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .try_init();
+}
+
+/// `cspm serve`: settings layered once (embedded defaults, --config, CSPM_...,
+/// flags), then the API and the workers until a signal.
+fn cmd_serve(args: &ServeArgs) -> anyhow::Result<()> {
+    let mut settings = settings::Settings::load(args.config.as_deref(), std::env::vars())?;
+    if let Some(port) = args.port {
+        settings.server.port = port;
+    }
+    if let Some(database) = &args.database {
+        settings.database.path = database.clone();
+    }
+    if let Some(workers) = args.workers {
+        settings.workers.count = workers;
+    }
+    let rt = runtime()?;
+    rt.block_on(async {
+        let shutdown = tokio_util::sync::CancellationToken::new();
+        serve::cancel_on_signals(shutdown.clone());
+        serve::serve(&settings, shutdown).await
+    })
 }
 
 fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {

@@ -6,9 +6,9 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::Context;
-use cspm_queue::{NewJob, NewSweep, Queue, QueueOptions, ResultRow, WorkerOptions};
+use cspm_queue::{NewJob, NewSweep, Queue, QueueOptions, WorkerOptions};
 use cspm_solver::scene::Limits;
-use cspm_solver::sweep::{convergence, ConvergenceGroup, ResultPoint, SweepSpec};
+use cspm_solver::sweep::SweepSpec;
 use serde_json::{json, Value};
 use tokio_util::sync::CancellationToken;
 
@@ -56,27 +56,9 @@ pub async fn submit(queue: &Queue, raw: &Value, spec: &SweepSpec) -> anyhow::Res
     Ok((created.id, false))
 }
 
-/// Convergence groups of a sweep's finished results.
-pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
-    let points: Vec<ResultPoint> = rows
-        .iter()
-        .filter_map(|r| {
-            let params = r.params.as_object()?.clone();
-            let dx = params
-                .get("dx")
-                .or_else(|| params.get("numerics.dx"))
-                .and_then(Value::as_f64)?;
-            Some(ResultPoint {
-                params,
-                dx,
-                particles: r.particles? as f64,
-                l_error: r.l_error?,
-                m_error: r.m_error?,
-            })
-        })
-        .collect();
-    convergence(&points)
-}
+/// Convergence groups of a sweep's finished results (the API's grouping, so `sweep
+/// run --json` and `GET /v1/sweeps/{id}/convergence` agree).
+pub use cspm_api::convergence_of;
 
 /// Runs the sweep file to completion and prints its results.
 pub async fn run_file(

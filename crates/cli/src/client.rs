@@ -1,0 +1,303 @@
+//! `cspm sweep submit|status|results|convergence|list|rerun|cancel|job`: a thin client
+//! of the HTTP API, so scripts need no curl. Each command is one request; the
+//! server's JSON (or CSV) goes to stdout as it came. An error body is shown as one
+//! line on stderr: a 4xx (the request was wrong) exits 2, anything else 1.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{json, Value};
+
+use crate::UsageError;
+
+/// Where the server is.
+#[derive(Debug, Clone, Args)]
+pub struct ServerArg {
+    /// Base URL of the service (default: http://<server.bind>:<server.port> of the
+    /// config, i.e. http://127.0.0.1:8080).
+    #[arg(long, value_name = "URL")]
+    pub server: Option<String>,
+}
+
+/// The client commands.
+#[derive(Debug, Subcommand)]
+pub enum ClientCommand {
+    /// Submit a sweep file (the HTTP sweep body, JSON); prints {"id", "jobs", "reused"}.
+    Submit {
+        /// The sweep file.
+        file: PathBuf,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+    /// A sweep's counts per job status and progress.
+    Status {
+        /// Sweep id.
+        id: i64,
+        /// Show a progress bar until the sweep is finished, then print its status.
+        #[arg(long)]
+        watch: bool,
+        /// Seconds between polls with --watch.
+        #[arg(long, default_value_t = 0.5)]
+        interval: f64,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+    /// A sweep's results, one row per point.
+    Results {
+        /// Sweep id.
+        id: i64,
+        /// CSV with a header row instead of JSON.
+        #[arg(long)]
+        csv: bool,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+    /// A sweep's convergence rates per group of points that differ only in dx.
+    Convergence {
+        /// Sweep id.
+        id: i64,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+    /// Sweeps, newest first.
+    List {
+        /// Page size.
+        #[arg(long, default_value_t = 50)]
+        limit: i64,
+        /// Sweeps to skip.
+        #[arg(long, default_value_t = 0)]
+        offset: i64,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+    /// Queue finished jobs of a sweep again (new attempts; history is kept).
+    Rerun {
+        /// Sweep id.
+        id: i64,
+        /// Which jobs: all, failed or diverged.
+        #[arg(long, value_parser = ["all", "failed", "diverged"])]
+        select: String,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+    /// Cancel what has not finished in a sweep.
+    Cancel {
+        /// Sweep id.
+        id: i64,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+    /// One job: params, status, attempts, progress, result.
+    Job {
+        /// Job id.
+        id: i64,
+        #[command(flatten)]
+        server: ServerArg,
+    },
+}
+
+impl ClientCommand {
+    fn server(&self) -> &ServerArg {
+        match self {
+            ClientCommand::Submit { server, .. }
+            | ClientCommand::Status { server, .. }
+            | ClientCommand::Results { server, .. }
+            | ClientCommand::Convergence { server, .. }
+            | ClientCommand::List { server, .. }
+            | ClientCommand::Rerun { server, .. }
+            | ClientCommand::Cancel { server, .. }
+            | ClientCommand::Job { server, .. } => server,
+        }
+    }
+}
+
+/// Runs one client command against `--server` or `default_server`.
+pub fn run(command: &ClientCommand, default_server: &str) -> anyhow::Result<()> {
+    let base = command
+        .server()
+        .server
+        .clone()
+        .unwrap_or_else(|| default_server.to_string());
+    let client = Client::new(&base)?;
+    let out = match command {
+        ClientCommand::Submit { file, .. } => {
+            let body =
+                std::fs::read(file).map_err(|e| UsageError(format!("{}: {e}", file.display())))?;
+            client.post("/v1/sweeps", body)?
+        }
+        ClientCommand::Status {
+            id,
+            watch,
+            interval,
+            ..
+        } => {
+            if *watch {
+                if !(interval.is_finite() && *interval > 0.0) {
+                    return Err(UsageError("--interval: must be a positive number".into()).into());
+                }
+                watch_status(&client, *id, Duration::from_secs_f64(*interval))?
+            } else {
+                client.get(&format!("/v1/sweeps/{id}"))?
+            }
+        }
+        ClientCommand::Results { id, csv, .. } => {
+            let format = if *csv { "?format=csv" } else { "" };
+            client.get(&format!("/v1/sweeps/{id}/results{format}"))?
+        }
+        ClientCommand::Convergence { id, .. } => {
+            client.get(&format!("/v1/sweeps/{id}/convergence"))?
+        }
+        ClientCommand::List { limit, offset, .. } => {
+            client.get(&format!("/v1/sweeps?limit={limit}&offset={offset}"))?
+        }
+        ClientCommand::Rerun { id, select, .. } => client.post(
+            &format!("/v1/sweeps/{id}/rerun"),
+            json!({ "select": select }).to_string().into_bytes(),
+        )?,
+        ClientCommand::Cancel { id, .. } => {
+            client.post(&format!("/v1/sweeps/{id}/cancel"), b"{}".to_vec())?
+        }
+        ClientCommand::Job { id, .. } => client.get(&format!("/v1/jobs/{id}"))?,
+    };
+    if out.ends_with('\n') {
+        print!("{out}");
+    } else {
+        println!("{out}");
+    }
+    Ok(())
+}
+
+/// Polls a sweep's status with a progress bar (on stderr, when it is a terminal)
+/// until no job is queued or running; returns the last status.
+fn watch_status(client: &Client, id: i64, interval: Duration) -> anyhow::Result<String> {
+    let bar = ProgressBar::new(1000);
+    bar.set_style(
+        ProgressStyle::with_template("sweep {prefix} [{bar:40}] {percent:>3}% {msg} ({elapsed})")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(id.to_string());
+    loop {
+        let text = client.get(&format!("/v1/sweeps/{id}"))?;
+        let status: Value = serde_json::from_str(&text).context("the server sent invalid JSON")?;
+        let counts = &status["counts"];
+        let n = |k: &str| counts[k].as_i64().unwrap_or(0);
+        bar.set_position((status["progress"].as_f64().unwrap_or(0.0) * 1000.0).round() as u64);
+        bar.set_message(format!(
+            "{} of {} done, {} running, {} queued (succeeded {}, diverged {}, failed {}, cancelled {})",
+            n("succeeded") + n("diverged") + n("failed") + n("cancelled"),
+            status["total"].as_i64().unwrap_or(0),
+            n("running"),
+            n("queued"),
+            n("succeeded"),
+            n("diverged"),
+            n("failed"),
+            n("cancelled"),
+        ));
+        if n("queued") == 0 && n("running") == 0 {
+            bar.finish();
+            return Ok(text);
+        }
+        std::thread::sleep(interval);
+    }
+}
+
+/// A blocking HTTP client of one server.
+struct Client {
+    base: String,
+    http: reqwest::blocking::Client,
+}
+
+impl Client {
+    fn new(base: &str) -> anyhow::Result<Self> {
+        if !(base.starts_with("http://") || base.starts_with("https://")) {
+            return Err(UsageError(format!("--server {base}: expected an http:// URL")).into());
+        }
+        let http = reqwest::blocking::Client::builder()
+            .timeout(Duration::from_secs(60))
+            // The service is reached directly, not through a proxy from the environment.
+            .no_proxy()
+            .build()
+            .context("building the HTTP client")?;
+        Ok(Client {
+            base: base.trim_end_matches('/').to_string(),
+            http,
+        })
+    }
+
+    fn get(&self, path: &str) -> anyhow::Result<String> {
+        self.send(self.http.get(format!("{}{path}", self.base)))
+    }
+
+    fn post(&self, path: &str, json_body: Vec<u8>) -> anyhow::Result<String> {
+        self.send(
+            self.http
+                .post(format!("{}{path}", self.base))
+                .header(reqwest::header::CONTENT_TYPE, "application/json")
+                .body(json_body),
+        )
+    }
+
+    fn send(&self, request: reqwest::blocking::RequestBuilder) -> anyhow::Result<String> {
+        let response = request
+            .send()
+            .with_context(|| format!("cannot reach the server at {}", self.base))?;
+        let status = response.status();
+        let text = response.text().context("reading the response")?;
+        if status.is_success() {
+            return Ok(text);
+        }
+        let line = error_line(status.as_u16(), &text);
+        if status.is_client_error() {
+            Err(UsageError(line).into())
+        } else {
+            Err(anyhow::anyhow!(line))
+        }
+    }
+}
+
+/// An error response as one line: `HTTP 422 invalid: grid.dx[2]: must be positive`.
+fn error_line(status: u16, body: &str) -> String {
+    let parsed: Option<Value> = serde_json::from_str(body).ok();
+    match parsed.as_ref().map(|v| &v["error"]) {
+        Some(e) if e["message"].is_string() => {
+            let code = e["code"].as_str().unwrap_or("error");
+            let message = e["message"].as_str().unwrap_or_default();
+            match e["field"].as_str() {
+                Some(field) => format!("HTTP {status} {code}: {field}: {message}"),
+                None => format!("HTTP {status} {code}: {message}"),
+            }
+        }
+        _ => {
+            let body: String = body.split_whitespace().collect::<Vec<_>>().join(" ");
+            format!("HTTP {status}: {body}")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_bodies_become_one_line() {
+        assert_eq!(
+            error_line(
+                422,
+                r#"{"error": {"code": "invalid", "field": "grid.dx[2]", "message": "must be positive"}}"#
+            ),
+            "HTTP 422 invalid: grid.dx[2]: must be positive"
+        );
+        assert_eq!(
+            error_line(
+                404,
+                r#"{"error": {"code": "not_found", "field": null, "message": "no such route"}}"#
+            ),
+            "HTTP 404 not_found: no such route"
+        );
+        assert_eq!(error_line(502, "bad\ngateway\n"), "HTTP 502: bad gateway");
+    }
+}

@@ -1,0 +1,342 @@
+//! Typed settings of the binary, layered once at start-up: the embedded
+//! `config/default.toml`, then a `--config FILE` (only what it names changes), then
+//! `CSPM_<SECTION>_<KEY>` environment variables (`CSPM_SERVER_PORT=9000`,
+//! `CSPM_DATABASE_PATH=/var/lib/cspm/cspm.db`), then command-line flags (applied by
+//! the caller). Library crates read no environment: they get these values.
+
+use std::net::IpAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use cspm_api::ApiConfig;
+use cspm_queue::WorkerOptions;
+use cspm_solver::scene::Limits;
+use serde::Deserialize;
+
+use crate::UsageError;
+
+/// The embedded defaults, so the binary works from any folder.
+pub const DEFAULTS: &str = include_str!("../../../config/default.toml");
+
+/// Prefix of the environment overrides.
+const ENV_PREFIX: &str = "CSPM_";
+
+/// Everything `config/default.toml` holds.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// Where the jobs live.
+    pub database: DatabaseSettings,
+    /// The HTTP server of `cspm serve` (and the default `--server` of the client).
+    pub server: ServerSettings,
+    /// The workers of `cspm serve`.
+    pub workers: WorkerSettings,
+    /// Bounds on what one sweep may ask for.
+    pub limits: LimitSettings,
+}
+
+/// `[database]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatabaseSettings {
+    /// SQLite file, created on first start (relative paths from the working folder).
+    pub path: PathBuf,
+}
+
+/// `[server]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServerSettings {
+    /// Address to listen on (`127.0.0.1`: this machine only).
+    pub bind: String,
+    /// TCP port; 0 picks a free one (the log line `listening on http://...` names it).
+    pub port: u16,
+    /// Largest request body, bytes.
+    pub body_limit_bytes: usize,
+    /// Longest a request may take before it is answered 408, s.
+    pub request_timeout_s: f64,
+}
+
+/// `[workers]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkerSettings {
+    /// Jobs run at once; 0 means one per core.
+    pub count: usize,
+    /// Lease a worker holds on a job, renewed by each heartbeat, s.
+    pub lease_s: f64,
+    /// Heartbeat interval (also how soon a cancel reaches a running job), s.
+    pub heartbeat_s: f64,
+    /// On shutdown, how long running jobs may go on before they are stopped and
+    /// handed back to the queue, s.
+    pub shutdown_grace_s: f64,
+}
+
+/// `[limits]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitSettings {
+    /// Most fluid particles one scene may have.
+    pub max_particles: usize,
+    /// Most time steps one scene may take.
+    pub max_steps: u64,
+    /// Most snapshot times one scene may ask for.
+    pub max_snapshots: usize,
+    /// Most points one sweep may expand into.
+    pub max_sweep_points: usize,
+}
+
+impl Settings {
+    /// The embedded defaults, then `file`, then the `CSPM_...` variables among `env`.
+    pub fn load(
+        file: Option<&Path>,
+        env: impl IntoIterator<Item = (String, String)>,
+    ) -> Result<Settings, UsageError> {
+        let mut table: toml::Table = toml::from_str(DEFAULTS)
+            .map_err(|e| UsageError(format!("embedded config/default.toml: {e}")))?;
+        if let Some(path) = file {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| UsageError(format!("--config {}: {e}", path.display())))?;
+            let layer: toml::Table = toml::from_str(&text).map_err(|e| {
+                UsageError(format!("--config {}: {}", path.display(), one_line(&e)))
+            })?;
+            merge(&mut table, layer);
+        }
+        let mut env: Vec<(String, String)> = env
+            .into_iter()
+            .filter(|(k, _)| k.starts_with(ENV_PREFIX))
+            .collect();
+        env.sort();
+        for (name, value) in env {
+            apply_env(&mut table, &name, &value)?;
+        }
+        let settings: Settings = serde_path_to_error::deserialize(toml::Value::Table(table))
+            .map_err(|e| UsageError(format!("config: {}: {}", e.path(), e.inner())))?;
+        settings.check()?;
+        Ok(settings)
+    }
+
+    fn check(&self) -> Result<(), UsageError> {
+        let w = &self.workers;
+        for (key, v) in [
+            ("workers.lease_s", w.lease_s),
+            ("workers.heartbeat_s", w.heartbeat_s),
+            ("server.request_timeout_s", self.server.request_timeout_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(UsageError(format!(
+                    "config: {key}: must be a positive number of seconds, got {v}"
+                )));
+            }
+        }
+        if !(w.heartbeat_s < w.lease_s) {
+            return Err(UsageError(format!(
+                "config: workers.heartbeat_s: must be shorter than workers.lease_s ({} >= {})",
+                w.heartbeat_s, w.lease_s
+            )));
+        }
+        if !(w.shutdown_grace_s.is_finite() && w.shutdown_grace_s >= 0.0) {
+            return Err(UsageError(format!(
+                "config: workers.shutdown_grace_s: must be zero or more seconds, got {}",
+                w.shutdown_grace_s
+            )));
+        }
+        if self.limits.max_sweep_points == 0 {
+            return Err(UsageError(
+                "config: limits.max_sweep_points: must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The scene limits.
+    pub fn scene_limits(&self) -> Limits {
+        Limits {
+            max_particles: self.limits.max_particles,
+            max_steps: self.limits.max_steps,
+            max_snapshots: self.limits.max_snapshots,
+        }
+    }
+
+    /// What the API enforces.
+    pub fn api_config(&self) -> ApiConfig {
+        ApiConfig {
+            limits: self.scene_limits(),
+            max_sweep_points: self.limits.max_sweep_points,
+            body_limit: self.server.body_limit_bytes,
+            request_timeout: Duration::from_secs_f64(self.server.request_timeout_s),
+        }
+    }
+
+    /// Worker count, with 0 meaning one per core.
+    pub fn worker_count(&self) -> usize {
+        match self.workers.count {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        }
+    }
+
+    /// How the workers of `cspm serve` run.
+    pub fn worker_options(&self) -> WorkerOptions {
+        let w = &self.workers;
+        WorkerOptions {
+            workers: self.worker_count(),
+            lease: Duration::from_secs_f64(w.lease_s),
+            heartbeat: Duration::from_secs_f64(w.heartbeat_s),
+            poll: Duration::from_millis(250),
+            shutdown_grace: Duration::from_secs_f64(w.shutdown_grace_s),
+            rescue_every: Duration::from_secs_f64(w.lease_s / 2.0),
+            ..WorkerOptions::default()
+        }
+    }
+
+    /// The URL a client on this machine reaches the server at: the bind address (a
+    /// loopback one in place of "any") and port.
+    pub fn server_url(&self) -> String {
+        let host = match self.server.bind.parse::<IpAddr>() {
+            Ok(ip) if ip.is_unspecified() && ip.is_ipv4() => "127.0.0.1".to_string(),
+            Ok(ip) if ip.is_unspecified() => "[::1]".to_string(),
+            Ok(IpAddr::V6(ip)) => format!("[{ip}]"),
+            _ => self.server.bind.clone(),
+        };
+        format!("http://{host}:{}", self.server.port)
+    }
+}
+
+/// Deep merge: tables merge key by key, anything else in `layer` replaces.
+fn merge(base: &mut toml::Table, layer: toml::Table) {
+    for (key, value) in layer {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(l)) => merge(b, l),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+/// Applies one `CSPM_<SECTION>_<KEY>` variable. Variables whose section is not one of
+/// the settings' are left alone; an unknown key of a known section is an error.
+fn apply_env(table: &mut toml::Table, name: &str, value: &str) -> Result<(), UsageError> {
+    let rest = name[ENV_PREFIX.len()..].to_ascii_lowercase();
+    let Some((section, key)) = table
+        .keys()
+        .find(|s| rest.starts_with(&format!("{s}_")))
+        .map(|s| (s.clone(), rest[s.len() + 1..].to_string()))
+    else {
+        return Ok(());
+    };
+    let Some(toml::Value::Table(entries)) = table.get_mut(&section) else {
+        return Ok(());
+    };
+    let Some(current) = entries.get(&key) else {
+        let known: Vec<String> = entries
+            .keys()
+            .map(|k| format!("{ENV_PREFIX}{}_{}", section, k).to_ascii_uppercase())
+            .collect();
+        return Err(UsageError(format!(
+            "{name}: no setting {section}.{key} (known: {})",
+            known.join(", ")
+        )));
+    };
+    let parsed = match current {
+        toml::Value::String(_) => toml::Value::String(value.to_string()),
+        _ => toml::from_str::<toml::Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .ok_or_else(|| {
+                UsageError(format!(
+                    "{name}: `{value}` is not a valid value for {section}.{key}"
+                ))
+            })?,
+    };
+    entries.insert(key, parsed);
+    Ok(())
+}
+
+fn one_line(e: &impl std::fmt::Display) -> String {
+    e.to_string()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn embedded_defaults_parse() {
+        let s = Settings::load(None, env(&[])).unwrap();
+        assert_eq!(s.server.bind, "127.0.0.1");
+        assert_eq!(s.server.port, 8080);
+        assert_eq!(s.database.path, PathBuf::from("cspm.db"));
+        assert_eq!(s.server_url(), "http://127.0.0.1:8080");
+        assert_eq!(s.scene_limits().max_particles, 2_000_000);
+        assert_eq!(s.api_config().max_sweep_points, 2000);
+    }
+
+    #[test]
+    fn env_overrides_the_file_which_overrides_the_defaults() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("c.toml");
+        std::fs::write(
+            &file,
+            "[server]\nport = 9000\nbind = \"0.0.0.0\"\n[workers]\ncount = 3\n",
+        )
+        .unwrap();
+        let s = Settings::load(Some(&file), env(&[])).unwrap();
+        assert_eq!((s.server.port, s.workers.count), (9000, 3));
+        assert_eq!(
+            s.server.request_timeout_s, 30.0,
+            "untouched keys keep their default"
+        );
+        assert_eq!(s.server_url(), "http://127.0.0.1:9000");
+        let s = Settings::load(
+            Some(&file),
+            env(&[
+                ("CSPM_SERVER_PORT", "9100"),
+                ("CSPM_DATABASE_PATH", "/tmp/x.db"),
+                ("CSPM_WORKERS_HEARTBEAT_S", "0.5"),
+                ("CSPM_LIMITS_MAX_SWEEP_POINTS", "10"),
+                ("OTHER_THING", "1"),
+                ("CSPM_UNRELATED", "ignored: not a section"),
+            ]),
+        )
+        .unwrap();
+        assert_eq!(s.server.port, 9100);
+        assert_eq!(s.database.path, PathBuf::from("/tmp/x.db"));
+        assert_eq!(s.workers.heartbeat_s, 0.5);
+        assert_eq!(s.limits.max_sweep_points, 10);
+        assert_eq!(s.workers.count, 3);
+    }
+
+    #[test]
+    fn bad_settings_name_the_key() {
+        for (vars, needle) in [
+            (&[("CSPM_SERVER_PORT", "eighty")][..], "CSPM_SERVER_PORT"),
+            (&[("CSPM_SERVER_PORT", "70000")][..], "server.port"),
+            (&[("CSPM_SERVER_PROT", "80")][..], "server.prot"),
+            (
+                &[("CSPM_WORKERS_HEARTBEAT_S", "60")][..],
+                "workers.heartbeat_s",
+            ),
+            (&[("CSPM_WORKERS_LEASE_S", "-1")][..], "workers.lease_s"),
+        ] {
+            let e = Settings::load(None, env(vars)).unwrap_err();
+            assert!(e.0.contains(needle), "{vars:?}: {}", e.0);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("c.toml");
+        std::fs::write(&file, "[server]\nprot = 1\n").unwrap();
+        let e = Settings::load(Some(&file), env(&[])).unwrap_err();
+        assert!(e.0.contains("server") && e.0.contains("prot"), "{}", e.0);
+    }
+}

@@ -1,0 +1,559 @@
+//! End-to-end tests of `cspm serve` and the `cspm sweep` client: the real binary on a
+//! free port (`--port 0`, the address read from its log) with a fresh database, driven
+//! over HTTP. The paper's convergence sweep against `cspm run`, CSV export, a rerun of
+//! the diverged subset, cancellation of long jobs, and a restart between submit and
+//! results.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+
+fn cspm() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cspm"))
+}
+
+/// A running `cspm serve`.
+struct Server {
+    child: Child,
+    url: String,
+    log: Arc<Mutex<Vec<String>>>,
+}
+
+impl Server {
+    /// Starts `cspm serve --port 0` on `db` with two workers and fast heartbeats, plus
+    /// the given `CSPM_...` settings, and waits for its `listening on` line.
+    fn start(db: &Path, env: &[(&str, &str)]) -> Server {
+        let mut child = cspm()
+            .args(["serve", "--port", "0", "--workers", "2", "--database"])
+            .arg(db)
+            .env("RUST_LOG", "info")
+            .env("CSPM_WORKERS_HEARTBEAT_S", "0.2")
+            .envs(env.iter().copied())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("cspm serve starts");
+        let stderr = child.stderr.take().unwrap();
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let (tx, rx) = mpsc::channel();
+        let lines = Arc::clone(&log);
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                if let Some(at) = line.find("listening on http://") {
+                    let url: String = line[at + "listening on ".len()..]
+                        .split_whitespace()
+                        .next()
+                        .unwrap()
+                        .to_string();
+                    let _ = tx.send(url);
+                }
+                lines.lock().unwrap().push(line);
+            }
+        });
+        let url = match rx.recv_timeout(Duration::from_secs(30)) {
+            Ok(url) => url,
+            Err(_) => {
+                let _ = child.kill();
+                panic!("no `listening on` line: {:?}", log.lock().unwrap());
+            }
+        };
+        Server { child, url, log }
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.url)
+    }
+
+    /// SIGTERM, then waits (at most 30 s) for a graceful exit.
+    fn stop(mut self) -> ExitStatus {
+        let pid = self.child.id().to_string();
+        assert!(Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success());
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "cspm serve did not stop within 30 s of SIGTERM"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn log_text(&self) -> String {
+        self.log.lock().unwrap().join("\n")
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if self.child.try_wait().ok().flatten().is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn http() -> reqwest::blocking::Client {
+    reqwest::blocking::Client::builder()
+        .no_proxy()
+        .timeout(Duration::from_secs(30))
+        .build()
+        .unwrap()
+}
+
+fn get(url: &str) -> (u16, String) {
+    let r = http().get(url).send().unwrap();
+    (r.status().as_u16(), r.text().unwrap())
+}
+
+fn get_json(url: &str) -> Value {
+    let (status, text) = get(url);
+    assert_eq!(status, 200, "GET {url}: {text}");
+    serde_json::from_str(&text).unwrap()
+}
+
+fn post_json(url: &str, body: &Value) -> (u16, Value) {
+    let r = http()
+        .post(url)
+        .header("content-type", "application/json")
+        .body(body.to_string())
+        .send()
+        .unwrap();
+    let status = r.status().as_u16();
+    (status, serde_json::from_str(&r.text().unwrap()).unwrap())
+}
+
+/// Submits `body`, expecting 201; returns the sweep id.
+fn submit(server: &Server, body: &Value) -> i64 {
+    let (status, created) = post_json(&server.url("/v1/sweeps"), body);
+    assert_eq!(status, 201, "{created}");
+    created["id"].as_i64().unwrap()
+}
+
+/// Polls the sweep until `done(status)` holds; returns that status.
+fn wait_for(server: &Server, id: i64, within: Duration, done: impl Fn(&Value) -> bool) -> Value {
+    let start = Instant::now();
+    loop {
+        let status = get_json(&server.url(&format!("/v1/sweeps/{id}")));
+        if done(&status) {
+            return status;
+        }
+        assert!(
+            start.elapsed() < within,
+            "sweep {id} not there after {within:?}: {status}\n{}",
+            server.log_text()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn wait_finished(server: &Server, id: i64) -> Value {
+    wait_for(server, id, Duration::from_secs(180), |s| {
+        s["finished"] == true
+    })
+}
+
+fn results(server: &Server, id: i64) -> Vec<Value> {
+    get_json(&server.url(&format!("/v1/sweeps/{id}/results")))["results"]
+        .as_array()
+        .unwrap()
+        .clone()
+}
+
+fn client(server: &Server, args: &[&str]) -> Output {
+    cspm()
+        .arg("sweep")
+        .args(args)
+        .args(["--server", &server.url])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(&dir.path().join("x.db"), &[]);
+    let body = json!({"case": "pulse",
+        "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1], "method": ["cspm", "sph"]}});
+    let r = http()
+        .post(server.url("/v1/sweeps"))
+        .header("content-type", "application/json")
+        .body(body.to_string())
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let created: Value = r.json().unwrap();
+    assert_eq!(
+        (created["jobs"].as_i64(), created["reused"].as_i64()),
+        (Some(10), Some(0))
+    );
+    let id = created["id"].as_i64().unwrap();
+    assert_eq!(location, format!("/v1/sweeps/{id}"));
+
+    let status = wait_finished(&server, id);
+    assert_eq!(status["counts"]["succeeded"], 10, "{status}");
+    assert_eq!(status["progress"], 1.0);
+
+    let rows = results(&server, id);
+    assert_eq!(rows.len(), 10);
+    for row in &rows {
+        assert_eq!(row["status"], "succeeded", "{row}");
+        for key in [
+            "job_id",
+            "params",
+            "l_error",
+            "m_error",
+            "wall_s",
+            "steps",
+            "particles",
+            "attempt",
+        ] {
+            assert!(!row[key].is_null(), "{key} in {row}");
+        }
+    }
+    // The stored errors are those of `cspm run` for the same point.
+    let run = cspm()
+        .args(["run", "--case", "pulse", "--dx", "0.04"])
+        .output()
+        .unwrap();
+    let run: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let stored = rows
+        .iter()
+        .find(|r| r["params"]["dx"] == 0.04 && r["params"]["method"] == "cspm")
+        .unwrap();
+    assert_eq!(stored["l_error"], run["l_error"]);
+    assert_eq!(stored["m_error"], run["m_error"]);
+    assert_eq!(stored["particles"], run["particles"]);
+    assert_eq!(stored["steps"], run["steps"]);
+
+    // Convergence: CSPM at second order, both estimates of both errors.
+    let conv = get_json(&server.url(&format!("/v1/sweeps/{id}/convergence")));
+    let groups = conv["convergence"].as_array().unwrap();
+    assert_eq!(groups.len(), 2);
+    let g = groups
+        .iter()
+        .find(|g| g["group"]["method"] == "cspm")
+        .unwrap();
+    assert_eq!(g["points"].as_array().unwrap().len(), 5);
+    for rate in ["rate_l", "rate_m"] {
+        for est in ["endpoints", "fit"] {
+            let v = g[rate][est].as_f64().unwrap();
+            assert!((1.95..=2.05).contains(&v), "cspm {rate}.{est} = {v}");
+        }
+    }
+    let sph = groups
+        .iter()
+        .find(|g| g["group"]["method"] == "sph")
+        .unwrap();
+    assert!(
+        sph["rate_l"]["endpoints"].as_f64().unwrap() < 1.9,
+        "SPH converges more slowly"
+    );
+
+    // CSV: a header row, then the same numbers as the JSON rows.
+    let (code, csv) = get(&server.url(&format!("/v1/sweeps/{id}/results?format=csv")));
+    assert_eq!(code, 200);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 11, "{csv}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    for col in [
+        "job_id",
+        "dx",
+        "cfl",
+        "method",
+        "status",
+        "l_error",
+        "m_error",
+        "wall_s",
+        "steps",
+        "particles",
+        "attempt",
+    ] {
+        assert!(header.contains(&col), "{col} in {}", lines[0]);
+    }
+    let at = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    for (line, row) in lines[1..].iter().zip(&rows) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells[at("job_id")], row["job_id"].to_string());
+        assert_eq!(
+            cells[at("method")],
+            row["params"]["method"].as_str().unwrap()
+        );
+        // (serde_json's default float parsing may be one ulp off Rust's exact one.)
+        let (csv_l, json_l) = (
+            cells[at("l_error")].parse::<f64>().unwrap(),
+            row["l_error"].as_f64().unwrap(),
+        );
+        assert!((csv_l / json_l - 1.0).abs() < 1e-15, "{csv_l} vs {json_l}");
+        assert_eq!(cells[at("status")], "succeeded");
+    }
+
+    // The client: status, results as CSV, resubmitting (everything reused), errors.
+    let out = client(&server, &["status", &id.to_string()]);
+    assert!(out.status.success());
+    let st: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(st["counts"]["succeeded"], 10);
+    let out = client(&server, &["results", &id.to_string(), "--csv"]);
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), csv);
+    let file = dir.path().join("paper.json");
+    std::fs::write(&file, body.to_string()).unwrap();
+    let out = client(&server, &["submit", file.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let again: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (again["jobs"].as_i64(), again["reused"].as_i64()),
+        (Some(10), Some(10))
+    );
+    let bad = dir.path().join("bad.json");
+    std::fs::write(
+        &bad,
+        json!({"case": "pulse", "grid": {"dx": [0.04, -0.1]}}).to_string(),
+    )
+    .unwrap();
+    for (args, needle) in [
+        (vec!["submit", bad.to_str().unwrap()], "grid.dx[1]"),
+        (vec!["status", "999"], "not_found"),
+        (
+            vec!["rerun", "999", "--select", "failed"],
+            "no sweep with id 999",
+        ),
+    ] {
+        let out = client(&server, &args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+
+    // Operations.
+    assert_eq!(get_json(&server.url("/healthz"))["status"], "ok");
+    let (_, metrics) = get(&server.url("/metrics"));
+    for line in [
+        "cspm_jobs{status=\"succeeded\"} 20",
+        "cspm_queue_depth 0",
+        "cspm_job_run_seconds_count{outcome=\"succeeded\"} 10",
+    ] {
+        assert!(
+            metrics.lines().any(|l| l == line),
+            "missing {line}:\n{metrics}"
+        );
+    }
+    let doc = get_json(&server.url("/openapi.json"));
+    assert!(doc["paths"]["/v1/sweeps/{id}/convergence"]["get"].is_object());
+    let list = get_json(&server.url("/v1/sweeps?limit=1"));
+    assert_eq!(list["sweeps"][0]["id"], again["id"], "newest first");
+
+    assert!(server.stop().success());
+}
+
+#[test]
+fn diverged_points_are_rerun_as_new_attempts_with_history_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(&dir.path().join("x.db"), &[]);
+    let id = submit(
+        &server,
+        &json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.05}, "output": {"times": [0.05]}},
+                "grid": {"cfl": [0.1, 4.0]}}),
+    );
+    let status = wait_finished(&server, id);
+    assert_eq!(
+        (
+            status["counts"]["succeeded"].as_i64(),
+            status["counts"]["diverged"].as_i64()
+        ),
+        (Some(1), Some(1)),
+        "{status}"
+    );
+    let before = results(&server, id);
+    let diverged = before
+        .iter()
+        .find(|r| r["status"] == "diverged")
+        .unwrap()
+        .clone();
+    assert!(
+        diverged["l_error"].is_null() && diverged["m_error"].is_null(),
+        "{diverged}"
+    );
+    assert_eq!(diverged["params"]["cfl"], 4.0);
+
+    // Nothing failed; the client reruns the diverged subset.
+    let (_, none) = post_json(
+        &server.url(&format!("/v1/sweeps/{id}/rerun")),
+        &json!({"select": "failed"}),
+    );
+    assert_eq!(none["queued"], 0);
+    let out = client(&server, &["rerun", &id.to_string(), "--select", "diverged"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rerun: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        rerun,
+        json!({"sweep_id": id, "select": "diverged", "queued": 1})
+    );
+    wait_finished(&server, id);
+
+    let after = results(&server, id);
+    let ok_before = before.iter().find(|r| r["status"] == "succeeded").unwrap();
+    let ok_after = after
+        .iter()
+        .find(|r| r["job_id"] == ok_before["job_id"])
+        .unwrap();
+    assert_eq!(ok_after, ok_before, "the succeeded point was left alone");
+    let again = after
+        .iter()
+        .find(|r| r["job_id"] == diverged["job_id"])
+        .unwrap();
+    assert_eq!(again["status"], "diverged");
+    assert_eq!(again["attempt"], 2);
+    let job = get_json(&server.url(&format!("/v1/jobs/{}", diverged["job_id"])));
+    let attempts = job["attempts"].as_array().unwrap();
+    assert_eq!(attempts.len(), 2, "{job}");
+    assert!(attempts.iter().all(|a| a["outcome"] == "diverged"), "{job}");
+    let history = job["history"].as_array().unwrap();
+    assert_eq!(history.len(), 2, "both results kept: {job}");
+    assert_eq!(
+        history
+            .iter()
+            .map(|h| h["attempt"].as_i64().unwrap())
+            .collect::<Vec<_>>(),
+        [1, 2]
+    );
+    assert_eq!(history[0]["current"], false);
+    assert_eq!(history[1]["current"], true);
+    assert_eq!(job["result"]["report"]["status"], "diverged");
+    assert!(
+        job["result"]["report"]["diverged_at_step"]
+            .as_i64()
+            .is_some(),
+        "{job}"
+    );
+    assert!(server.stop().success());
+}
+
+#[test]
+fn cancelling_a_sweep_stops_its_long_jobs() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(&dir.path().join("x.db"), &[]);
+    // Four points of 40,000 particles and 170,000 steps: many seconds each.
+    let id = submit(
+        &server,
+        &json!({"case": "pulse", "grid": {"dx": [0.005, 0.00501, 0.00502, 0.00503]}}),
+    );
+    wait_for(&server, id, Duration::from_secs(30), |s| {
+        s["counts"]["running"] == 2
+    });
+    let start = Instant::now();
+    let out = client(&server, &["cancel", &id.to_string()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cancel: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(cancel, json!({"sweep_id": id, "cancelled": 4}));
+    let status = wait_for(&server, id, Duration::from_secs(20), |s| {
+        s["finished"] == true
+    });
+    let took = start.elapsed();
+    assert_eq!(status["counts"]["cancelled"], 4, "{status}");
+    assert!(
+        took < Duration::from_secs(5),
+        "running jobs took {took:?} to stop"
+    );
+    let rows = results(&server, id);
+    assert!(
+        rows.iter()
+            .all(|r| r["status"] == "cancelled" && r["l_error"].is_null()),
+        "{rows:?}"
+    );
+    let ran: Vec<Value> = rows
+        .iter()
+        .filter(|r| r["attempt"] == 1)
+        .map(|r| get_json(&server.url(&format!("/v1/jobs/{}", r["job_id"]))))
+        .collect();
+    assert_eq!(ran.len(), 2, "the two running jobs: {rows:?}");
+    for job in &ran {
+        assert_eq!(job["attempts"][0]["outcome"], "cancelled", "{job}");
+        assert!(job["result"].is_null());
+    }
+    assert!(server.stop().success());
+}
+
+#[test]
+fn results_survive_a_restart_between_submit_and_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("x.db");
+    // No grace: jobs running at SIGTERM are stopped and handed back at once.
+    let env = [("CSPM_WORKERS_SHUTDOWN_GRACE_S", "0")];
+    let server = Server::start(&db, &env);
+    let id = submit(
+        &server,
+        &json!({"name": "restart", "case": "pulse",
+                "scene": {"numerics": {"t_end": 0.1}, "output": {"times": [0.1]}},
+                "grid": {"dx": [0.01, 0.012, 0.014, 0.016, 0.018, 0.02]}}),
+    );
+    wait_for(&server, id, Duration::from_secs(30), |s| {
+        s["counts"]["running"].as_i64() >= Some(1)
+    });
+    let stopped = server.stop();
+    assert!(stopped.success(), "{stopped:?}");
+
+    let server = Server::start(&db, &env);
+    let status = wait_finished(&server, id);
+    assert_eq!(status["counts"]["succeeded"], 6, "{status}");
+    assert_eq!(status["name"], "restart");
+    let rows = results(&server, id);
+    assert!(
+        rows.iter()
+            .all(|r| r["l_error"].as_f64().is_some_and(|e| e > 0.0)),
+        "{rows:?}"
+    );
+    let handed_back: Vec<Value> = rows
+        .iter()
+        .map(|r| get_json(&server.url(&format!("/v1/jobs/{}", r["job_id"]))))
+        .filter(|job| job["attempts"][0]["outcome"] == "shutdown")
+        .collect();
+    assert!(
+        !handed_back.is_empty(),
+        "a job running at SIGTERM was handed back: {rows:?}"
+    );
+    for job in &handed_back {
+        assert_eq!(job["attempt"], 2, "{job}");
+        assert_eq!(job["attempts"][1]["outcome"], "succeeded", "{job}");
+        assert_eq!(
+            job["history"].as_array().unwrap().len(),
+            1,
+            "one result: {job}"
+        );
+    }
+    assert!(server.stop().success());
+
+    // And once more: the stored results read back unchanged.
+    let server = Server::start(&db, &env);
+    assert_eq!(results(&server, id), rows);
+    let conv = get_json(&server.url(&format!("/v1/sweeps/{id}/convergence")));
+    assert_eq!(
+        conv["convergence"][0]["points"].as_array().unwrap().len(),
+        6
+    );
+    assert!(server.stop().success());
+}

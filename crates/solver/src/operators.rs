@@ -167,6 +167,36 @@ impl Banded {
         self.uniform.is_some()
     }
 
+    /// Sets `rows` of `self` to the negative adjoint of `grad` (same shape):
+    /// `D_ij = -(V_j / V_i) G_ji` where particle j has a row of `grad`, plain
+    /// `G_ij` where j is a virtual particle.
+    pub fn build_negative_adjoint(
+        &mut self,
+        grad: &Banded,
+        vol: &[f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        assert_eq!(
+            (self.half, self.first, self.rows),
+            (grad.half, grad.first, grad.rows)
+        );
+        let (half, n) = (self.half as isize, self.rows);
+        for i in rows {
+            let g = self.first + i;
+            for k in -half..=half {
+                let r = i as isize + k;
+                let c = if (0..n as isize).contains(&r) {
+                    -(vol[(g as isize + k) as usize] / vol[g]) * grad.coef(r as usize, -k)
+                } else {
+                    grad.coef(i, k)
+                };
+                self.coef[(k + half) as usize * n + i] = c;
+            }
+        }
+        self.uniform = None;
+        self.antisymmetric = None;
+    }
+
     /// `out[first + i] += alpha * (A f)_i` for every row.
     pub fn apply_add(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
         if self.has_fast_rows() {

@@ -207,7 +207,14 @@ impl<'s> System<'s> {
         if right.mirrors() {
             right.mirror_positions(&mut x);
         }
-        let vol = vec![dx; total];
+        let mut vol = vec![dx; total];
+        if s.numerics.method == Method::CspmAdjoint {
+            // The adjoint is a consistent derivative only with the particles' own
+            // volumes: half the distance between their neighbours.
+            for j in 1..total - 1 {
+                vol[j] = 0.5 * (x[j + 1] - x[j - 1]);
+            }
+        }
         let skips = s.numerics.skip.resolve();
         let (grad, div) = build_operators(
             s.numerics.method,
@@ -534,7 +541,7 @@ fn build_operators(
     let mut grad = Banded::zeros(half, first, n);
     let mut div = match method {
         Method::Cspm => None,
-        Method::Sph => Some(Banded::zeros(half, first, n)),
+        Method::Sph | Method::CspmAdjoint => Some(Banded::zeros(half, first, n)),
     };
     rebuild(method, kernel, x, vol, &mut grad, div.as_mut(), 0..n);
     if uniform {
@@ -557,6 +564,14 @@ fn rebuild(
 ) {
     match method {
         Method::Cspm => grad.build(Operator::Cspm, kernel, x, vol, rows),
+        Method::CspmAdjoint => {
+            grad.build(Operator::Cspm, kernel, x, vol, rows.clone());
+            // Row i of the adjoint reads rows i-K..=i+K of the gradient.
+            let k = grad.half();
+            let wider = rows.start.saturating_sub(k)..(rows.end + k).min(grad.rows());
+            div.expect("cspm-adjoint has a divergence operator")
+                .build_negative_adjoint(grad, vol, wider);
+        }
         Method::Sph => {
             grad.build(Operator::SphGradient, kernel, x, vol, rows.clone());
             div.expect("sph has a divergence operator").build(

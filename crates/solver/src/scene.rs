@@ -261,6 +261,16 @@ pub enum Method {
     Cspm,
     /// Standard SPH, eq. 17 (sign corrected) and eq. 19.
     Sph,
+    /// Not in the paper: the CSPM gradient in the momentum equation and its negative
+    /// adjoint (`D_ij = -(V_j/V_i) G_ji`) in the continuity equation, so the
+    /// discrete operator is skew-adjoint and conserves the acoustic energy on any
+    /// particle distribution. Equal to `cspm` on a lattice; rows next to virtual
+    /// particles keep plain CSPM, and volumes are the particles' own (half the
+    /// distance between their neighbours). Measured (README.md, "Stability"): the
+    /// interior conserves energy, but the adjoint of a consistent gradient is not
+    /// itself consistent on disordered particles (its rows do not sum to zero), so
+    /// errors are O(1) at jitter 0.1, and the plain-CSPM end rows still let it grow.
+    CspmAdjoint,
 }
 
 /// Time integrators.

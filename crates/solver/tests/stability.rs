@@ -147,3 +147,20 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn adjoint_pairing_equals_cspm_on_a_lattice() {
+    let a = solve(&scene("soft", &[("dx", json!(0.1))]));
+    let b = solve(&scene(
+        "soft",
+        &[("dx", json!(0.1)), ("method", json!("cspm-adjoint"))],
+    ));
+    for (x, y) in a.snapshots.iter().zip(&b.snapshots) {
+        assert!(
+            (x.m_error - y.m_error).abs() <= 1e-9 * x.m_error.max(1e-3),
+            "{} vs {}",
+            x.m_error,
+            y.m_error
+        );
+    }
+}

@@ -202,7 +202,20 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
     let id = created["id"].as_i64().unwrap();
     assert_eq!(location, format!("/v1/sweeps/{id}"));
 
-    let status = wait_finished(&server, id);
+    // `status --watch` polls (with a progress bar on a terminal) until the end.
+    let watch = client(
+        &server,
+        &["status", &id.to_string(), "--watch", "--interval", "0.1"],
+    );
+    assert!(
+        watch.status.success(),
+        "{}",
+        String::from_utf8_lossy(&watch.stderr)
+    );
+    let watched: Value = serde_json::from_slice(&watch.stdout).unwrap();
+    assert_eq!(watched["finished"], true, "{watched}");
+    let status = get_json(&server.url(&format!("/v1/sweeps/{id}")));
+    assert_eq!(status, watched);
     assert_eq!(status["counts"]["succeeded"], 10, "{status}");
     assert_eq!(status["progress"], 1.0);
 

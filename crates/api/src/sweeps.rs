@@ -189,8 +189,9 @@ pub async fn sweep_status(
         ("format" = Option<String>, Query, description = "`json` (default) or `csv`"),
     ),
     responses(
-        (status = 200, body = ResultsBody, content_type = "application/json"),
-        (status = 200, description = "With `?format=csv`: `job_id,ordinal,<grid keys>,status,l_error,...`", body = String, content_type = "text/csv"),
+        (status = 200, description = "Rows as JSON, or with `?format=csv` as CSV: \
+            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,attempt,reused`",
+            content((ResultsBody = "application/json"), (String = "text/csv"))),
         (status = 404, description = "No such sweep", body = ErrorBody),
         (status = 422, description = "Unknown format", body = ErrorBody),
     ))]

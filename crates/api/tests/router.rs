@@ -822,3 +822,72 @@ async fn health_and_openapi_describe_the_service() {
         assert!(error.get(key).is_some(), "{key}");
     }
 }
+
+#[tokio::test]
+async fn a_declared_body_over_the_limit_is_refused_before_it_is_read() {
+    let h = harness().await;
+    let body = format!(r#"{{"name": "{}", "case": "pulse"}}"#, "x".repeat(20_000));
+    let req = Request::builder()
+        .method(Method::POST)
+        .uri("/v1/sweeps")
+        .header(header::CONTENT_TYPE, "application/json")
+        .header(header::CONTENT_LENGTH, body.len())
+        .body(Body::from(body))
+        .unwrap();
+    let resp = h.app.clone().oneshot(req).await.unwrap();
+    assert_eq!(resp.status(), StatusCode::PAYLOAD_TOO_LARGE);
+    let bytes = axum::body::to_bytes(resp.into_body(), usize::MAX)
+        .await
+        .unwrap();
+    let v: Value = serde_json::from_slice(&bytes).unwrap();
+    assert_eq!(v["error"]["code"], "payload_too_large");
+    assert_eq!(v["error"]["field"], "body");
+}
+
+#[tokio::test]
+async fn a_request_past_the_timeout_gets_408_and_enqueues_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let queue = Queue::open(dir.path().join("t.db"), QueueOptions::default())
+        .await
+        .unwrap();
+    let state = AppState::new(
+        queue.clone(),
+        ApiConfig {
+            request_timeout: Duration::from_millis(1),
+            ..ApiConfig::default()
+        },
+    );
+    // 2000 points to resolve, validate and hash: far longer than 1 ms.
+    let dx: Vec<f64> = (0..40).map(|i| 0.05 + 0.001 * f64::from(i)).collect();
+    let cfl: Vec<f64> = (0..50).map(|i| 0.1 + 0.01 * f64::from(i)).collect();
+    let r = post_json(
+        &app(state),
+        "/v1/sweeps",
+        &json!({"case": "pulse", "grid": {"dx": dx, "cfl": cfl}}),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::REQUEST_TIMEOUT, "{}", r.text);
+    assert_eq!(r.json()["error"]["code"], "timeout");
+    // The abandoned request never reaches the queue.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    assert!(queue.list_sweeps(10, 0).await.unwrap().is_empty());
+}
+
+#[tokio::test]
+async fn openapi_documents_results_as_json_and_csv() {
+    let h = harness().await;
+    let doc = get(&h.app, "/openapi.json").await.json();
+    let ok = &doc["paths"]["/v1/sweeps/{id}/results"]["get"]["responses"]["200"]["content"];
+    assert_eq!(
+        ok["application/json"]["schema"]["$ref"], "#/components/schemas/ResultsBody",
+        "{ok}"
+    );
+    assert!(ok["text/csv"].is_object(), "{ok}");
+    let created = &doc["paths"]["/v1/sweeps"]["post"]["responses"];
+    for status in ["201", "400", "413", "415", "422"] {
+        assert!(
+            created.get(status).is_some(),
+            "POST /v1/sweeps documents {status}"
+        );
+    }
+}

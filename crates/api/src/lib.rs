@@ -17,9 +17,11 @@
 //! - [`metrics`] — Prometheus counters, the job run-time histogram and
 //!   [`MeteredExecutor`].
 //! - [`csv`] — results as CSV.
+//! - [`dashboard`] — `/` and `/assets/...`: the convergence dashboard, embedded.
 //! - [`openapi`] — the OpenAPI document generated from the handlers.
 
 pub mod csv;
+pub mod dashboard;
 pub mod error;
 pub mod extract;
 pub mod jobs;
@@ -118,6 +120,7 @@ pub fn app(state: AppState) -> Router {
         .route("/healthz", get(ops::healthz))
         .route("/metrics", get(ops::metrics))
         .route("/openapi.json", get(ops::openapi_json))
+        .merge(dashboard::routes())
         .fallback(error::unknown_route)
         // Each `layer` wraps the ones before it (the last is outermost) and turns its
         // response back into an axum response, so the layers compose whatever body

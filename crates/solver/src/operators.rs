@@ -282,15 +282,57 @@ impl Banded {
             }
             return;
         }
-        let cols: [&[f64]; B] = std::array::from_fn(|k| &self.coef[k * n..(k + 1) * n]);
-        let taps: [&[f64]; B] = std::array::from_fn(|k| &f[lo + k..lo + k + n]);
-        let out = &mut out[self.first..self.first + n];
-        for i in 0..n {
+        self.apply_add_rows_k::<B>(f, alpha, out, 0..n);
+    }
+
+    /// Per-row weights over `rows` only.
+    fn apply_add_rows_k<const B: usize>(
+        &self,
+        f: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        let (n, m) = (self.rows, rows.len());
+        let lo = self.first - self.half + rows.start;
+        let cols: [&[f64]; B] =
+            std::array::from_fn(|k| &self.coef[k * n + rows.start..k * n + rows.end]);
+        let taps: [&[f64]; B] = std::array::from_fn(|k| &f[lo + k..lo + k + m]);
+        let out = &mut out[self.first + rows.start..self.first + rows.end];
+        for i in 0..m {
             let mut s = 0.0;
             for k in 0..B {
                 s += cols[k][i] * taps[k][i];
             }
             out[i] += alpha * s;
+        }
+    }
+
+    /// `out[first + i] += alpha * (A f)_i` for `i` in `rows`, with per-row weights
+    /// (any operator). Lets a caller interleave two operators block by block.
+    pub fn apply_add_weights(
+        &self,
+        f: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        match self.half {
+            1 => self.apply_add_rows_k::<3>(f, alpha, out, rows),
+            2 => self.apply_add_rows_k::<5>(f, alpha, out, rows),
+            3 => self.apply_add_rows_k::<7>(f, alpha, out, rows),
+            4 => self.apply_add_rows_k::<9>(f, alpha, out, rows),
+            _ => {
+                let n = self.rows;
+                let lo = self.first - self.half;
+                for i in rows {
+                    let mut s = 0.0;
+                    for k in 0..(2 * self.half + 1) {
+                        s += self.coef[k * n + i] * f[lo + i + k];
+                    }
+                    out[self.first + i] += alpha * s;
+                }
+            }
         }
     }
 

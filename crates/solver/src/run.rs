@@ -440,6 +440,53 @@ impl<'s> System<'s> {
         grad.apply_add_rows(p, b, v, hi - k..hi);
     }
 
+    /// One staggered step with per-row weights, v first: `v^{n+1/2}` from `p^n`,
+    /// then `p^{n+1}` from `v^{n+1/2}`, both with the operators at `x^n`, block by
+    /// block (p of a block trails v by K rows, so its velocities are all new). The
+    /// ends get their v rule once their rows are final and before the p rows that
+    /// read the virtual velocities, their p rule at the end.
+    fn vp_step(&mut self, t_half: f64, t1: f64) {
+        let System {
+            p,
+            v,
+            x,
+            wave,
+            grad,
+            div,
+            left,
+            right,
+            n,
+            dt,
+            rho0,
+            c2,
+            ..
+        } = self;
+        let (n, k) = (*n, grad.half());
+        let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
+        let div = div.as_ref().unwrap_or(grad);
+        if n < 3 * k + 1 {
+            grad.apply_add_weights(p, b, v, 0..n);
+            left.apply(Field::V, v, Some(p), x, t_half, wave);
+            right.apply(Field::V, v, Some(p), x, t_half, wave);
+            div.apply_add_weights(v, a, p, 0..n);
+        } else {
+            grad.apply_add_weights(p, b, v, 0..2 * k);
+            left.apply(Field::V, v, Some(p), x, t_half, wave);
+            div.apply_add_weights(v, a, p, 0..k);
+            let mut i = 2 * k;
+            while i < n {
+                let e = (i + BLOCK).min(n);
+                grad.apply_add_weights(p, b, v, i..e);
+                div.apply_add_weights(v, a, p, i - k..e - k);
+                i = e;
+            }
+            right.apply(Field::V, v, Some(p), x, t_half, wave);
+            div.apply_add_weights(v, a, p, n - k..n);
+        }
+        left.apply(Field::P, p, None, x, t1, wave);
+        right.apply(Field::P, p, None, x, t1, wave);
+    }
+
     /// Rows that need updating over the next `CHECK_EVERY` steps: those within the
     /// stencil's reach (2K rows a step) of any particle, fluid or virtual, that is
     /// not quiet.
@@ -461,11 +508,13 @@ impl<'s> System<'s> {
         lo..hi.max(lo)
     }
 
-    /// Staggered form: v at the whole step of p, `v^{n} = v^{n+1/2} + dt/(2 rho0) Gp^n`.
-    fn whole_step_v(&self) -> Vec<f64> {
+    /// Staggered form: v at the whole step of p, from the v half a step `ahead`
+    /// (`v^{n+1/2} + dt/(2 rho0) Gp^n`) or behind (`v^{n-1/2} - dt/(2 rho0) Gp^n`).
+    fn whole_step_v(&self, ahead: bool) -> Vec<f64> {
         let mut v = self.v.clone();
+        let half = if ahead { 0.5 } else { -0.5 };
         self.grad
-            .apply_add(&self.p, 0.5 * self.dt / self.rho0, &mut v);
+            .apply_add(&self.p, half * self.dt / self.rho0, &mut v);
         v
     }
 
@@ -682,14 +731,20 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                     break;
                 }
                 while next_snap < snaps.len() && snaps[next_snap] == done {
-                    snapshots.push(sys.snapshot(&sys.p, &sys.whole_step_v(), t1, fields));
+                    snapshots.push(sys.snapshot(&sys.p, &sys.whole_step_v(true), t1, fields));
                     next_snap += 1;
                 }
                 continue;
             }
-            let div = sys.div.as_ref().unwrap_or(&sys.grad);
-            div.apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
-            sys.bound(Field::P, t1);
+            // Per-row weights: each step advances v, then p (see `vp_step`); the
+            // first only p, since the half kick already brought v to t_{1/2}.
+            if n == 0 {
+                let div = sys.div.as_ref().unwrap_or(&sys.grad);
+                div.apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
+                sys.bound(Field::P, t1);
+            } else {
+                sys.vp_step(t1 - 0.5 * dt, t1);
+            }
             if sys.lagrangian {
                 if let Err(reason) = sys.drift(n + 1) {
                     status = Status::Diverged {
@@ -702,15 +757,13 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                     break;
                 }
             }
-            sys.grad.apply_add(&sys.p, -dt / rho0, &mut sys.v);
-            sys.bound(Field::V, t1 + 0.5 * dt);
             done = n + 1;
             if let Some(st) = step_checks(&mut sys, &mut watch, done, steps, control) {
                 status = st;
                 break;
             }
             while next_snap < snaps.len() && snaps[next_snap] == done {
-                snapshots.push(sys.snapshot(&sys.p, &sys.whole_step_v(), t1, fields));
+                snapshots.push(sys.snapshot(&sys.p, &sys.whole_step_v(false), t1, fields));
                 next_snap += 1;
             }
         }

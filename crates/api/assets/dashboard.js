@@ -215,9 +215,10 @@
   // ---------- one sweep ----------
   async function refreshSweep() {
     const id = state.sweepId;
-    const [sweep, results, conv] = await Promise.all([
-      api(`/v1/sweeps/${id}`), api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`),
-    ]);
+    // Status first: once it says finished, the results read after it are complete
+    // (polling stops then).
+    const sweep = await api(`/v1/sweeps/${id}`);
+    const [results, conv] = await Promise.all([api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`)]);
     if (id !== state.sweepId) return;
     state.sweep = sweep;
     $("sweep-title").textContent = `#${sweep.id} ${sweep.name}`;
@@ -448,6 +449,11 @@
     const m = location.hash.match(/^#\/sweep\/(\d+)/);
     state.sweepId = m ? Number(m[1]) : null;
     state.lastKey = "";
+    state.sweep = null;
+    // Nothing of the previous sweep stays on screen (nor its data-finished flag).
+    $("sweep-status").textContent = "";
+    delete $("sweep-status").dataset.finished;
+    $("sweep-title").textContent = state.sweepId === null ? "" : `#${state.sweepId}`;
     $("home").hidden = state.sweepId !== null;
     $("sweep-view").hidden = state.sweepId === null;
     if (state.sweepId !== null) {

@@ -175,6 +175,22 @@ async function waitFinished(page, timeoutMs) {
     assert(foreign.length === 0, `requests outside the server: ${foreign.join(", ")}`);
   });
 
+  await check("pressure against the exact solution for a sweep that stores fields", async () => {
+    await page.goto(base + "/#/");
+    await page.check("#f-fields");
+    const id = await submitThroughForm(page, { name: "fields", case: "soft", dx: "0.2", cfl: "0.5", method: "cspm" });
+    const st = await getJson(`/v1/sweeps/${id}`);
+    assert(st.spec.scene && st.spec.scene.output && st.spec.scene.output.fields === true, `spec ${JSON.stringify(st.spec)}`);
+    await waitFinished(page, 60000);
+    await page.waitForSelector('#plot-fields path[data-kind="p"]', { timeout: 10000 });
+    const job = (await getJson(`/v1/sweeps/${id}/results`)).results[0];
+    const snaps = (await getJson(`/v1/jobs/${job.job_id}`)).result.report.snapshots;
+    const p = await page.locator('#plot-fields path[data-kind="p"]').count();
+    const exact = await page.locator('#plot-fields path[data-kind="exact"]').count();
+    assert(p === snaps.length && exact === snaps.length, `${p} p and ${exact} exact lines for ${snaps.length} snapshots`);
+    await page.locator("#plot-fields").screenshot({ path: path.join(artifacts, "fields-desktop.png") });
+  });
+
   if (process.env.SCREENSHOT_PAPER === "1") {
     await check("paper sweep convergence view (screenshot for docs/)", async () => {
       const id = await submitThroughForm(page, { name: "table1 convergence", case: "pulse", dx: "0.02,0.04,0.06,0.08,0.1", cfl: "0.1", method: "cspm,sph" });

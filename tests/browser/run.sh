@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Starts target/release/cspm serve on a free port with a fresh database, runs the
-# dashboard browser test against it, stops the server. Screenshots go to artifacts/.
+# Starts target/release/cspm serve (under $CARGO_TARGET_DIR if set) on a free port
+# with a fresh database, runs the dashboard browser test against it, stops the
+# server. Screenshots go to artifacts/.
 # Needs /usr/bin/chromium and `npm ci` done in tests/browser (.ci/run does both).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
 tmp=$(mktemp -d)
 log="$tmp/serve.log"
-target/release/cspm serve --port 0 --workers 2 --database "$tmp/b.db" 2>"$log" &
+"${CARGO_TARGET_DIR:-target}/release/cspm" serve --port 0 --workers 2 --database "$tmp/b.db" 2>"$log" &
 server=$!
 cleanup() {
   kill "$server" 2>/dev/null || true

@@ -191,6 +191,22 @@ async function waitFinished(page, timeoutMs) {
     await page.locator("#plot-fields").screenshot({ path: path.join(artifacts, "fields-desktop.png") });
   });
 
+  await check("stability map and rerun of the diverged points", async () => {
+    await page.goto(base + "/#/");
+    await page.uncheck("#f-fields");
+    const id = await submitThroughForm(page, { name: "stability", case: "pulse", dx: "0.1,0.2", cfl: "0.5,3.5", method: "cspm" });
+    await waitFinished(page, 60000);
+    const st = await getJson(`/v1/sweeps/${id}`);
+    assert(st.counts.diverged === 2 && st.counts.succeeded === 2, `counts ${JSON.stringify(st.counts)}`);
+    await page.waitForSelector("#stability-figure:not([hidden]) #plot-stability path.series-line", { state: "attached", timeout: 10000 });
+    await page.waitForSelector("#rerun-diverged:not([disabled])", { timeout: 10000 });
+    await page.click("#rerun-diverged");
+    await page.waitForFunction(() => /^2 diverged jobs queued again/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
+    await waitFinished(page, 60000);
+    const rows = (await getJson(`/v1/sweeps/${id}/results`)).results;
+    assert(rows.filter((r) => r.status === "diverged" && r.attempt === 2).length === 2, `after rerun ${JSON.stringify(rows.map((r) => [r.status, r.attempt]))}`);
+  });
+
   if (process.env.SCREENSHOT_PAPER === "1") {
     await check("paper sweep convergence view (screenshot for docs/)", async () => {
       const id = await submitThroughForm(page, { name: "table1 convergence", case: "pulse", dx: "0.02,0.04,0.06,0.08,0.1", cfl: "0.1", method: "cspm,sph" });

@@ -637,6 +637,7 @@ fn rebuild(
 /// Tracks max |p| between checks to report growth when a run blows up.
 struct Watch {
     bound: f64,
+    energy_bound: f64,
     last: f64,
     last_step: u64,
 }
@@ -658,9 +659,24 @@ impl Watch {
                 )
             }
             Some(m) => {
-                self.last = m;
-                self.last_step = step;
-                return None;
+                // Energy catches growth spread over many particles before any one
+                // of them reaches the pressure bound.
+                let e = sys.energy(&sys.p, &sys.v);
+                if !(e <= self.energy_bound) {
+                    let g = (m / self.last.max(f64::MIN_POSITIVE))
+                        .powf(1.0 / (step - self.last_step).max(1) as f64);
+                    (
+                        g,
+                        format!(
+                            "acoustic energy reached {e:.3e} J/m^2, over the bound {:.3e} J/m^2",
+                            self.energy_bound
+                        ),
+                    )
+                } else {
+                    self.last = m;
+                    self.last_step = step;
+                    return None;
+                }
             }
         };
         Some(Status::Diverged {
@@ -670,6 +686,18 @@ impl Watch {
             reason,
         })
     }
+}
+
+/// Energy of the whole free pulse, J/m^2: a travelling wave carries equal
+/// potential and kinetic parts, `int p^2 / (rho0 c0^2) dx`.
+fn free_pulse_energy(wave: &FreeWave, dx: f64, rho0: f64) -> f64 {
+    let reach = wave.reach();
+    let n = (2.0 * reach / dx).ceil() as usize;
+    let scale = dx / (rho0 * wave.c0 * wave.c0);
+    (0..=n)
+        .map(|i| wave.p(wave.x0 - reach + i as f64 * dx, 0.0).powi(2))
+        .sum::<f64>()
+        * scale
 }
 
 /// Runs a scene to t_end (or blow-up, or cancellation).
@@ -686,8 +714,15 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         .max_abs_p()
         .unwrap_or(0.0)
         .max(sys.wave.p(sys.wave.x0, 0.0).abs());
+    let energy0 = sys.energy(&sys.p, &sys.v);
     let mut watch = Watch {
         bound: BLOWUP_FACTOR * amplitude,
+        // Energy is quadratic in amplitude; an incident end may bring the whole
+        // pulse in later, so the scale is the larger of the initial energy and
+        // the free pulse's own.
+        energy_bound: BLOWUP_FACTOR
+            * BLOWUP_FACTOR
+            * energy0.max(free_pulse_energy(&sys.wave, s.numerics.dx, sys.rho0)),
         last: amplitude,
         last_step: 0,
     };
@@ -699,7 +734,6 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     sys.start_mur(Field::P, 0.0);
     let mut status = Status::Ok;
     let mut done = 0;
-    let energy0 = sys.energy(&sys.p, &sys.v);
     if snaps.first() == Some(&0) {
         snapshots.push(sys.snapshot(&sys.p, &sys.v, 0.0, fields));
         next_snap = 1;

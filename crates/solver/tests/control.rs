@@ -140,3 +140,25 @@ fn results_are_identical_for_one_and_two_threads() {
         .install(|| run(&no_skip, &Control::default()));
     assert_eq!(serial.snapshots, parallel.snapshots);
 }
+
+#[test]
+fn a_pulse_that_enters_later_is_not_mistaken_for_a_blow_up() {
+    // Nothing in the domain at t = 0: the energy bound is on the free pulse's scale.
+    let s = scene(
+        "pulse",
+        &[
+            ("wave.x0", json!(-250.0)),
+            ("t_end", json!(0.8)),
+            ("times", json!([0.8])),
+            ("dx", json!(0.1)),
+        ],
+    );
+    let out = run(&s, &Control::default());
+    assert_eq!(out.status, Status::Ok);
+    assert!(
+        out.energy0 < 1e-12 && out.snapshots[0].energy > 1e-4,
+        "{} {}",
+        out.energy0,
+        out.snapshots[0].energy
+    );
+}

@@ -169,6 +169,8 @@ async function waitFinished(page, timeoutMs) {
     await p2.screenshot({ path: path.join(artifacts, "convergence-phone.png"), fullPage: true });
     await p2.goto(`${base}/#/`);
     await p2.waitForSelector("tr.sweep-row");
+    const listOverflow = await p2.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+    assert(listOverflow <= 1, `sweeps list is ${listOverflow}px wider than the phone`);
     await p2.screenshot({ path: path.join(artifacts, "sweeps-phone.png"), fullPage: true });
     await phone.close();
     assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);

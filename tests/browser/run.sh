@@ -6,9 +6,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
+bin="${CARGO_TARGET_DIR:-target}/release/cspm"
+if [ ! -x "$bin" ]; then
+  echo "no $bin: run cargo build --release (or cargo test --release --workspace) first"; exit 1
+fi
 tmp=$(mktemp -d)
 log="$tmp/serve.log"
-"${CARGO_TARGET_DIR:-target}/release/cspm" serve --port 0 --workers 2 --database "$tmp/b.db" 2>"$log" &
+"$bin" serve --port 0 --workers 2 --database "$tmp/b.db" 2>"$log" &
 server=$!
 cleanup() {
   kill "$server" 2>/dev/null || true

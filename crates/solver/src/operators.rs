@@ -162,11 +162,6 @@ impl Banded {
         same
     }
 
-    /// Whether the constant stencil is in use.
-    pub fn is_uniform(&self) -> bool {
-        self.uniform.is_some()
-    }
-
     /// Sets `rows` of `self` to the negative adjoint of `grad` (same shape):
     /// `D_ij = -(V_j / V_i) G_ji` where particle j has a row of `grad`, plain
     /// `G_ij` where j is a virtual particle.

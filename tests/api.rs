@@ -570,3 +570,84 @@ fn results_survive_a_restart_between_submit_and_results() {
     );
     assert!(server.stop().success());
 }
+
+#[test]
+fn a_stability_search_runs_as_chained_jobs_and_its_map_is_served() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(&dir.path().join("s.db"), &[]);
+    let (lo, hi, tol) = (1.0, 3.5, 0.05);
+    let body = json!({"name": "limit", "case": "pulse",
+        "scene": {"numerics": {"dx": 0.1, "t_end": 0.1}, "output": {"times": [0.1]}},
+        "grid": {"method": ["cspm", "sph"]},
+        "search": {"lo": lo, "hi": hi, "tol": tol}});
+    let id = submit(&server, &body);
+    let status = wait_finished(&server, id);
+    let jobs = status["total"].as_i64().unwrap();
+    // Two chains of ceil(log2((hi - lo) / tol)) bisection steps each (no end needs
+    // confirming: the staggered limit, 2.8, is inside the range).
+    assert_eq!(jobs, 2 * 6, "{status}");
+
+    let map = get_json(&server.url(&format!("/v1/sweeps/{id}/stability")));
+    assert_eq!(map["key"], "numerics.cfl");
+    assert_eq!(map["search"]["tol"], tol);
+    let groups = map["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 2, "{map}");
+    for g in groups {
+        let (a, b) = (
+            g["largest_stable"].as_f64().unwrap(),
+            g["smallest_unstable"].as_f64().unwrap(),
+        );
+        assert!(b - a <= tol && (2.7..2.9).contains(&a), "{g}");
+        assert_eq!(
+            (g["resolved"].as_bool(), g["runs"].as_i64()),
+            (Some(true), Some(6)),
+            "{g}"
+        );
+        assert_eq!(
+            (g["dx"].as_f64(), g["integrator"].as_str()),
+            (Some(0.1), Some("leapfrog"))
+        );
+        assert!(g["l_error_at_stable"].as_f64().unwrap() > 0.0, "{g}");
+    }
+    // Each job shows the bracket it ran in.
+    let rows = results(&server, id);
+    let last = get_json(&server.url(&format!("/v1/jobs/{}", rows.last().unwrap()["job_id"])));
+    assert!(
+        last["chain"]["hi"].as_f64().unwrap() - last["chain"]["lo"].as_f64().unwrap() <= 2.0 * tol,
+        "{last}"
+    );
+
+    // A rerun walks the same steps: same jobs, same map, nothing queued twice.
+    let (code, rerun) = post_json(
+        &server.url(&format!("/v1/sweeps/{id}/rerun")),
+        &json!({"select": "all"}),
+    );
+    assert_eq!(
+        (code, rerun["queued"].as_i64()),
+        (200, Some(jobs)),
+        "{rerun}"
+    );
+    let again = wait_finished(&server, id);
+    assert_eq!(again["total"].as_i64(), Some(jobs), "{again}");
+    let out = client(&server, &["stability", &id.to_string()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let map_again: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(map_again["groups"], map["groups"]);
+
+    // Bad searches are refused naming the field; unknown sweeps are 404.
+    let mut bad = body.clone();
+    bad["search"]["hi"] = json!(0.5);
+    let (code, err) = post_json(&server.url("/v1/sweeps"), &bad);
+    assert_eq!(
+        (code, err["error"]["field"].as_str()),
+        (422, Some("search.hi")),
+        "{err}"
+    );
+    let (code, text) = get(&server.url("/v1/sweeps/999/stability"));
+    assert_eq!(code, 404, "{text}");
+    assert!(server.stop().success());
+}

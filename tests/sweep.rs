@@ -189,3 +189,93 @@ fn killed_twice_mid_sweep_every_point_ends_with_exactly_one_result() {
         assert_eq!(a["m_error"], b["m_error"]);
     }
 }
+
+/// The stability limit a brute-force scan of `cfl` values shows for the rows of one
+/// group: (largest stable value below the first unstable one, first unstable one).
+fn scan_limit(rows: &[&Value]) -> (f64, f64) {
+    let mut runs: Vec<(f64, bool)> = rows
+        .iter()
+        .map(|r| {
+            let cfl = r["params"]["cfl"].as_f64().unwrap();
+            let status = r["status"].as_str().unwrap();
+            assert!(matches!(status, "succeeded" | "diverged"), "{r}");
+            (cfl, status == "succeeded")
+        })
+        .collect();
+    runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let first_unstable = runs
+        .iter()
+        .position(|r| !r.1)
+        .expect("the scan reaches a limit");
+    assert!(first_unstable > 0, "the scan starts unstable: {runs:?}");
+    // Stability is monotone in cfl here: nothing above the limit is stable again.
+    assert!(runs[first_unstable..].iter().all(|r| !r.1), "{runs:?}");
+    (runs[first_unstable - 1].0, runs[first_unstable].0)
+}
+
+#[test]
+fn critical_cfl_search_agrees_with_a_brute_force_scan() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("s.db");
+    let (lo, hi, tol): (f64, f64, f64) = (0.3, 3.2, 0.02);
+    let base = json!({"numerics": {"dx": 0.1}});
+    let grid = json!({"integrator": ["leapfrog", "liu-leapfrog"], "method": ["cspm", "sph"]});
+
+    let scan_values: Vec<f64> = (0..=((hi - lo) / tol).round() as usize)
+        .map(|i| ((lo + i as f64 * tol) * 1e9).round() / 1e9)
+        .collect();
+    let mut scan_grid = grid.clone();
+    scan_grid["cfl"] = json!(scan_values);
+    let scan_file = dir.path().join("scan.json");
+    std::fs::write(
+        &scan_file,
+        json!({"name": "scan", "case": "pulse", "scene": base, "grid": scan_grid}).to_string(),
+    )
+    .unwrap();
+    let scan = sweep_json(&scan_file, &db);
+
+    let search_file = dir.path().join("search.json");
+    std::fs::write(
+        &search_file,
+        json!({"name": "search", "case": "pulse", "scene": base, "grid": grid,
+               "search": {"key": "cfl", "lo": lo, "hi": hi, "tol": tol}})
+        .to_string(),
+    )
+    .unwrap();
+    let search = sweep_json(&search_file, &db);
+    let groups = search["stability"]["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 4);
+    let max_runs = ((hi - lo) / tol).log2().ceil() as usize + 1;
+    assert!(
+        search["results"].as_array().unwrap().len() <= 4 * max_runs,
+        "{search}"
+    );
+
+    for g in groups {
+        let rows: Vec<&Value> = scan["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| {
+                r["params"]["integrator"] == g["group"]["integrator"]
+                    && r["params"]["method"] == g["group"]["method"]
+            })
+            .collect();
+        assert_eq!(rows.len(), scan_values.len());
+        let (scan_stable, scan_unstable) = scan_limit(&rows);
+        let stable = g["largest_stable"].as_f64().unwrap();
+        let unstable = g["smallest_unstable"].as_f64().unwrap();
+        assert_eq!(g["resolved"], true, "{g}");
+        assert_eq!(g["unstable_below"], 0, "{g}");
+        assert!(unstable - stable <= tol * (1.0 + 1e-9), "{g}");
+        // Both bracket the same limit, so their stable ends are within tol.
+        assert!(
+            (stable - scan_stable).abs() <= tol && stable < scan_unstable && scan_stable < unstable,
+            "search [{stable}, {unstable}] against scan [{scan_stable}, {scan_unstable}] for {g}"
+        );
+        eprintln!(
+            "{}: search [{stable}, {unstable}], scan [{scan_stable}, {scan_unstable}]",
+            g["group"]
+        );
+    }
+}

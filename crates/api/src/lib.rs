@@ -47,7 +47,7 @@ use tracing::Level;
 
 pub use error::ApiError;
 pub use metrics::{MeteredExecutor, Metrics};
-pub use sweeps::{convergence_of, new_sweep};
+pub use sweeps::{convergence_of, new_sweep, stability_runs};
 
 /// What the API enforces on requests.
 #[derive(Debug, Clone, PartialEq)]
@@ -114,6 +114,7 @@ pub fn app(state: AppState) -> Router {
             "/v1/sweeps/{id}/convergence",
             get(sweeps::sweep_convergence),
         )
+        .route("/v1/sweeps/{id}/stability", get(sweeps::sweep_stability))
         .route("/v1/sweeps/{id}/rerun", post(sweeps::rerun_sweep))
         .route("/v1/sweeps/{id}/cancel", post(sweeps::cancel_sweep))
         .route("/v1/jobs/{id}", get(jobs::job_detail))

@@ -185,7 +185,7 @@ impl<E: Executor> Executor for MeteredExecutor<E> {
         let start = Instant::now();
         let out = self.inner.execute(job, ctx);
         let outcome = match &out {
-            ExecOutcome::Done(o) => o.status.as_str(),
+            ExecOutcome::Done(o) | ExecOutcome::Chained { outcome: o, .. } => o.status.as_str(),
             ExecOutcome::Cancelled => "cancelled",
             ExecOutcome::Failed { .. } => "failed",
         };

@@ -7,6 +7,7 @@ use cspm_queue::{
     SweepSummary,
 };
 use cspm_solver::metrics::Rate;
+use cspm_solver::search::{Search, StabilityGroup, StabilityMap};
 use cspm_solver::sweep::{ConvergenceGroup, GroupPoint};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -40,6 +41,118 @@ pub struct SweepBody {
     /// Higher runs first. Default 0.
     #[serde(default)]
     pub priority: Option<i64>,
+    /// Instead of listing values of `key`, bisect on it for every point of the grid
+    /// until the stability limit is bracketed within `tol`: each bisection step is a
+    /// job, queued when the one before it finishes. Read the limits at
+    /// `GET /v1/sweeps/{id}/stability`.
+    #[serde(default)]
+    pub search: Option<SearchBody>,
+}
+
+/// A stability search: bisect on `key` in `[lo, hi]` to within `tol`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(example = json!({"key": "cfl", "lo": 0.1, "hi": 3.0, "tol": 0.01}))]
+pub struct SearchBody {
+    /// Scene key searched on (short name or dotted path; not also a grid key).
+    /// Default `cfl`.
+    #[serde(default)]
+    pub key: Option<String>,
+    /// Lower end of the range, > 0.
+    pub lo: f64,
+    /// Upper end of the range, > lo.
+    pub hi: f64,
+    /// Bracket width at which the search stops, > 0 (at most 40 runs per point).
+    pub tol: f64,
+}
+
+impl From<Search> for SearchBody {
+    fn from(s: Search) -> Self {
+        SearchBody {
+            key: Some(s.key),
+            lo: s.lo,
+            hi: s.hi,
+            tol: s.tol,
+        }
+    }
+}
+
+/// The stability limit of one group of runs (the runs that differ only in the key).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct StabilityGroupBody {
+    /// The params the runs share (every grid key but the searched one).
+    #[schema(value_type = Object)]
+    pub group: Map<String, Value>,
+    /// Particle spacing, m.
+    pub dx: f64,
+    /// h / dx.
+    pub h_ratio: f64,
+    /// `cspm`, `sph` or `cspm-adjoint`.
+    pub method: String,
+    /// `leapfrog` or `liu-leapfrog`.
+    pub integrator: String,
+    /// `fixed` or `lagrangian`.
+    pub kinematics: String,
+    /// Largest value of the key at which a run was stable (null: none was).
+    pub largest_stable: Option<f64>,
+    /// Smallest value above `largest_stable` at which a run diverged (null: none did).
+    pub smallest_unstable: Option<f64>,
+    /// l_error of the run at `largest_stable` (a run just below a limit can finish
+    /// without blowing up and still be far off).
+    pub l_error_at_stable: Option<f64>,
+    /// Diverged runs below `largest_stable`: stability is not monotone in the key.
+    pub unstable_below: usize,
+    /// Finished runs (succeeded or diverged).
+    pub runs: usize,
+    /// Runs still queued or running.
+    pub pending: usize,
+    /// Nothing pending and, for a search, the bracket is within `tol` (or an end of
+    /// the range was reached).
+    pub resolved: bool,
+}
+
+impl From<StabilityGroup> for StabilityGroupBody {
+    fn from(g: StabilityGroup) -> Self {
+        StabilityGroupBody {
+            group: g.group,
+            dx: g.dx,
+            h_ratio: g.h_ratio,
+            method: g.method,
+            integrator: g.integrator,
+            kinematics: g.kinematics,
+            largest_stable: g.largest_stable,
+            smallest_unstable: g.smallest_unstable,
+            l_error_at_stable: g.l_error_at_stable,
+            unstable_below: g.unstable_below,
+            runs: g.runs,
+            pending: g.pending,
+            resolved: g.resolved,
+        }
+    }
+}
+
+/// `GET /v1/sweeps/{id}/stability`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct StabilityBody {
+    /// The sweep.
+    pub sweep_id: i64,
+    /// The key the limits are of, as a dotted path (`numerics.cfl`).
+    pub key: String,
+    /// The sweep's search, if it has one.
+    pub search: Option<SearchBody>,
+    /// One group per combination of the other params, in sweep order.
+    pub groups: Vec<StabilityGroupBody>,
+}
+
+impl StabilityBody {
+    /// The body for `map` of sweep `sweep_id`.
+    pub fn new(sweep_id: i64, map: StabilityMap) -> Self {
+        StabilityBody {
+            sweep_id,
+            key: map.key,
+            search: map.search.map(Into::into),
+            groups: map.groups.into_iter().map(Into::into).collect(),
+        }
+    }
 }
 
 /// What `POST /v1/sweeps` created.
@@ -438,6 +551,10 @@ pub struct JobBody {
     pub scene: Value,
     /// Identity for reuse: hash of the scene and the solver version.
     pub hash: String,
+    /// In a search sweep, the bracket this job was run in: `{key, lo, hi, tol,
+    /// lo_stable, hi_unstable}`; null otherwise.
+    #[schema(value_type = Option<Object>)]
+    pub chain: Option<Value>,
     /// Current status.
     pub status: String,
     /// Current (or last) attempt number.
@@ -478,6 +595,7 @@ impl JobBody {
             params: job.params,
             scene: job.scene,
             hash: job.hash,
+            chain: job.chain,
             status: job.status.as_str().to_string(),
             attempt: job.attempt,
             max_attempts: job.max_attempts,

@@ -12,16 +12,17 @@ use axum::extract::{Query, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use cspm_queue::{NewJob, NewSweep, ResultRow, Select};
+use cspm_queue::{JobStatus, NewJob, NewSweep, ResultRow, Select};
 use cspm_solver::scene::{Limits, SceneError};
+use cspm_solver::search::{stability_map, StabilityRun};
 use cspm_solver::sweep::{convergence, ConvergenceGroup, ResultPoint, SweepSpec};
 use serde_json::Value;
 
 use crate::error::ApiError;
 use crate::extract::{Id, JsonBody};
 use crate::model::{
-    CancelResponse, ConvergenceBody, ErrorBody, RerunBody, RerunResponse, ResultsBody, SweepBody,
-    SweepCreatedBody, SweepListBody, SweepStatusBody,
+    CancelResponse, ConvergenceBody, ErrorBody, RerunBody, RerunResponse, ResultsBody,
+    StabilityBody, SweepBody, SweepCreatedBody, SweepListBody, SweepStatusBody,
 };
 use crate::AppState;
 
@@ -49,6 +50,7 @@ pub fn new_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<NewS
                 params: Value::Object(p.params),
                 scene: p.scene.scene().to_value(),
                 hash: p.hash,
+                chain: p.chain,
             })
             .collect(),
     })
@@ -243,6 +245,70 @@ pub async fn sweep_convergence(
         sweep_id: id,
         convergence: convergence_of(&rows).into_iter().map(Into::into).collect(),
     }))
+}
+
+/// Stability limits per group of runs that differ only in the searched key (the
+/// sweep's `search.key`, else `?key=`, default `cfl`): the largest value at which a
+/// run was stable and the smallest above it at which one diverged. For a search
+/// sweep these bracket the limit to within `search.tol` once `resolved`; for a plain
+/// grid they are what the listed values show.
+#[utoipa::path(get, path = "/v1/sweeps/{id}/stability", tag = "sweeps",
+    params(
+        ("id" = i64, Path, description = "Sweep id"),
+        ("key" = Option<String>, Query, description = "Key of a plain grid to read limits of (default `cfl`; a search sweep uses its own)"),
+    ),
+    responses(
+        (status = 200, body = StabilityBody),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 422, description = "The stored spec no longer expands (limits changed)", body = ErrorBody),
+    ))]
+pub async fn sweep_stability(
+    State(state): State<AppState>,
+    Id(id): Id,
+    query: Result<Query<HashMap<String, String>>, QueryRejection>,
+) -> Result<Json<StabilityBody>, ApiError> {
+    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
+    if let Some(unknown) = query.keys().find(|k| *k != "key") {
+        return Err(ApiError::invalid(
+            unknown.clone(),
+            "unknown query parameter",
+        ));
+    }
+    let Some(sweep) = state.queue.sweep(id).await? else {
+        return Err(ApiError::not_found("sweep", id));
+    };
+    let rows = state.queue.results(id).await?;
+    let config = std::sync::Arc::clone(&state.config);
+    let key = query.get("key").cloned();
+    let map = tokio::task::spawn_blocking(move || {
+        let spec = SweepSpec::from_value(sweep.spec)?;
+        stability_map(
+            &spec,
+            key.as_deref(),
+            &config.limits,
+            config.max_sweep_points,
+            &stability_runs(&rows),
+        )
+    })
+    .await
+    .map_err(ApiError::internal)??;
+    Ok(Json(StabilityBody::new(id, map)))
+}
+
+/// The rows of a sweep as the stability map reads them.
+pub fn stability_runs(rows: &[ResultRow]) -> Vec<StabilityRun> {
+    rows.iter()
+        .map(|r| StabilityRun {
+            params: r.params.as_object().cloned().unwrap_or_default(),
+            stable: match r.status {
+                JobStatus::Succeeded => Some(true),
+                JobStatus::Diverged => Some(false),
+                _ => None,
+            },
+            pending: matches!(r.status, JobStatus::Queued | JobStatus::Running),
+            l_error: r.l_error,
+        })
+        .collect()
 }
 
 /// The selection of a rerun body.

@@ -1,4 +1,4 @@
-//! `cspm sweep submit|status|results|convergence|list|rerun|cancel|job`: a thin client
+//! `cspm sweep submit|status|results|convergence|stability|list|rerun|cancel|job`: a thin client
 //! of the HTTP API, so scripts need no curl. Each command is one request; the
 //! server's JSON (or CSV) goes to stdout as it came. An error body is shown as one
 //! line on stderr: a 4xx (the request was wrong) exits 2, anything else 1.
@@ -62,6 +62,17 @@ pub enum ClientCommand {
         #[command(flatten)]
         server: ServerArg,
     },
+    /// A sweep's stability limits per group of points that differ only in the
+    /// searched key (its `search.key`, else `--key`, default cfl).
+    Stability {
+        /// Sweep id.
+        id: i64,
+        /// Key of a plain grid to read limits of (a search sweep uses its own).
+        #[arg(long)]
+        key: Option<String>,
+        #[command(flatten)]
+        server: ServerArg,
+    },
     /// Sweeps, newest first.
     List {
         /// Page size.
@@ -106,6 +117,7 @@ impl ClientCommand {
             | ClientCommand::Status { server, .. }
             | ClientCommand::Results { server, .. }
             | ClientCommand::Convergence { server, .. }
+            | ClientCommand::Stability { server, .. }
             | ClientCommand::List { server, .. }
             | ClientCommand::Rerun { server, .. }
             | ClientCommand::Cancel { server, .. }
@@ -149,6 +161,10 @@ pub fn run(command: &ClientCommand, default_server: &str) -> anyhow::Result<()> 
         }
         ClientCommand::Convergence { id, .. } => {
             client.get(&format!("/v1/sweeps/{id}/convergence"))?
+        }
+        ClientCommand::Stability { id, key, .. } => {
+            let query = key.as_ref().map_or(String::new(), |k| format!("?key={k}"));
+            client.get(&format!("/v1/sweeps/{id}/stability{query}"))?
         }
         ClientCommand::List { limit, offset, .. } => {
             client.get(&format!("/v1/sweeps?limit={limit}&offset={offset}"))?

@@ -3,10 +3,12 @@
 
 use std::time::Instant;
 
-use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, Outcome, ResultStatus};
+use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, NewJob, Outcome, ResultStatus};
 use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{Limits, Scene, ValidScene};
+use cspm_solver::search::follow_up;
+use serde_json::Value;
 
 /// Runs jobs with the CSPM solver under the given scene limits.
 #[derive(Debug, Clone, Default)]
@@ -58,7 +60,7 @@ impl Executor for SolverExecutor {
             Status::Cancelled { .. } => return ExecOutcome::Cancelled,
         };
         let report = RunReport::new(&scene, &out, wall);
-        ExecOutcome::Done(Outcome {
+        let outcome = Outcome {
             status,
             l_error: report.l_error,
             m_error: report.m_error,
@@ -66,6 +68,30 @@ impl Executor for SolverExecutor {
             steps: out.steps_done as i64,
             particles: out.particles as i64,
             report: serde_json::to_value(&report).expect("a report serialises"),
-        })
+        };
+        let Some(chain) = &job.chain else {
+            return ExecOutcome::Done(outcome);
+        };
+        let params = job.params.as_object().cloned().unwrap_or_default();
+        let stable = status == ResultStatus::Succeeded;
+        match follow_up(&job.scene, &params, chain, stable, &self.limits) {
+            Ok(next) => ExecOutcome::Chained {
+                outcome,
+                follow_ups: next
+                    .into_iter()
+                    .map(|f| NewJob {
+                        params: Value::Object(f.params),
+                        scene: f.scene.scene().to_value(),
+                        hash: f.hash,
+                        chain: Some(f.chain),
+                    })
+                    .collect(),
+            },
+            // The result stands; the chain stops here, and says why.
+            Err(e) => {
+                tracing::warn!(error = %e, "search chain stopped: no valid follow-up");
+                ExecOutcome::Done(outcome)
+            }
+        }
     }
 }

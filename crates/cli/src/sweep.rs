@@ -6,8 +6,9 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::Context;
-use cspm_queue::{NewJob, NewSweep, Queue, QueueOptions, WorkerOptions};
+use cspm_queue::{Queue, QueueOptions, WorkerOptions};
 use cspm_solver::scene::Limits;
+use cspm_solver::search::stability_map;
 use cspm_solver::sweep::SweepSpec;
 use serde_json::{json, Value};
 use tokio_util::sync::CancellationToken;
@@ -31,28 +32,14 @@ pub fn read_spec(path: &Path) -> Result<(Value, SweepSpec), UsageError> {
 /// Submits `spec` to `queue` unless the same spec is already there (then that sweep
 /// is resumed). Returns the sweep id.
 pub async fn submit(queue: &Queue, raw: &Value, spec: &SweepSpec) -> anyhow::Result<(i64, bool)> {
-    let points = spec
-        .expand(&Limits::default(), MAX_SWEEP_POINTS)
+    // The API's validation, so a file that runs here is a body the server accepts.
+    let sweep = cspm_api::new_sweep(raw.clone(), &Limits::default(), MAX_SWEEP_POINTS)
         .map_err(|e| UsageError(e.to_string()))?;
+    debug_assert_eq!(sweep.name, spec.name);
     if let Some(id) = queue.find_sweep_by_spec(raw).await? {
         return Ok((id, true));
     }
-    let jobs = points
-        .into_iter()
-        .map(|p| NewJob {
-            params: Value::Object(p.params),
-            scene: p.scene.scene().to_value(),
-            hash: p.hash,
-        })
-        .collect();
-    let created = queue
-        .create_sweep(NewSweep {
-            name: spec.name.clone(),
-            spec: raw.clone(),
-            priority: spec.priority,
-            jobs,
-        })
-        .await?;
+    let created = queue.create_sweep(sweep).await?;
     Ok((created.id, false))
 }
 
@@ -91,11 +78,25 @@ pub async fn run_file(
     cspm_queue::run_sweep_to_completion(queue.clone(), exec, opts, id, shutdown).await?;
     let rows = queue.results(id).await?;
     let groups = convergence_of(&rows);
+    let stability = match &spec.search {
+        Some(_) => Some(
+            stability_map(
+                &spec,
+                None,
+                &Limits::default(),
+                MAX_SWEEP_POINTS,
+                &cspm_api::stability_runs(&rows),
+            )
+            .map_err(|e| UsageError(e.to_string()))?,
+        ),
+        None => None,
+    };
     if as_json {
-        println!(
-            "{}",
-            json!({"sweep_id": id, "results": rows, "convergence": groups})
-        );
+        let mut out = json!({"sweep_id": id, "results": rows, "convergence": groups});
+        if let Some(map) = &stability {
+            out["stability"] = serde_json::to_value(map)?;
+        }
+        println!("{out}");
     } else {
         println!("sweep {id} ({}): {} points", spec.name, rows.len());
         println!(
@@ -125,6 +126,17 @@ pub async fn run_file(
                 Value::Object(g.group.clone()),
                 rate(g.rate_l),
                 rate(g.rate_m)
+            );
+        }
+        for g in stability.iter().flat_map(|m| &m.groups) {
+            let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
+            println!(
+                "stability {}: largest stable {}, smallest unstable {} ({} runs{})",
+                Value::Object(g.group.clone()),
+                v(g.largest_stable),
+                v(g.smallest_unstable),
+                g.runs,
+                if g.resolved { "" } else { ", unresolved" }
             );
         }
     }

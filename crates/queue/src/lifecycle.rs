@@ -15,7 +15,7 @@ use sqlx::{Sqlite, Transaction};
 use crate::error::{QueueError, Result};
 use crate::queue::{duration_ms, now_ms, Queue};
 use crate::types::{
-    AttemptOutcome, Claimed, Heartbeat, JobStatus, NewSweep, Outcome, ResultStatus, Select,
+    AttemptOutcome, Claimed, Heartbeat, JobStatus, NewJob, NewSweep, Outcome, ResultStatus, Select,
     SweepCreated,
 };
 
@@ -80,6 +80,7 @@ struct ClaimRow {
     attempt: i64,
     scene: String,
     params: String,
+    chain: Option<String>,
 }
 
 #[derive(sqlx::FromRow)]
@@ -98,7 +99,7 @@ UPDATE jobs SET status = 'running', attempt = attempt + 1, lease_owner = ?1,
 WHERE id = (SELECT id FROM jobs
             WHERE status = 'queued' AND not_before <= ?2 AND cancel_requested = 0
             ORDER BY priority DESC, sweep_id, ordinal LIMIT 1)
-RETURNING id, sweep_id, attempt, scene, params";
+RETURNING id, sweep_id, attempt, scene, params, chain";
 
 /// Claim restricted to one sweep (its jobs share the sweep's priority).
 const CLAIM_IN_SWEEP: &str = "\
@@ -108,7 +109,7 @@ WHERE id = (SELECT id FROM jobs
             WHERE status = 'queued' AND not_before <= ?2 AND cancel_requested = 0
               AND sweep_id = ?4
             ORDER BY ordinal LIMIT 1)
-RETURNING id, sweep_id, attempt, scene, params";
+RETURNING id, sweep_id, attempt, scene, params, chain";
 
 impl Queue {
     /// Enqueues a sweep and its jobs in one transaction.
@@ -137,31 +138,42 @@ impl Queue {
             let ordinal = i64::try_from(ordinal).unwrap_or(i64::MAX);
             let params = to_json(&job.params, "params")?;
             let scene = to_json(&job.scene, "scene")?;
-            // Prefer a result that was computed over one that was itself copied.
-            let source: Option<ReuseSource> = sqlx::query_as(
-                "SELECT r.id AS result_id, r.job_id, r.status
+            let chain = job
+                .chain
+                .as_ref()
+                .map(|c| to_json(c, "chain"))
+                .transpose()?;
+            // Prefer a result that was computed over one that was itself copied. A job
+            // with a chain is run whatever: its follow-ups come from running it.
+            let source: Option<ReuseSource> = if chain.is_some() {
+                None
+            } else {
+                sqlx::query_as(
+                    "SELECT r.id AS result_id, r.job_id, r.status
                  FROM jobs j JOIN results r ON r.job_id = j.id AND r.current = 1
                  WHERE j.hash = ?
                  ORDER BY r.attempt = 0, r.id DESC LIMIT 1",
-            )
-            .bind(&job.hash)
-            .fetch_optional(&mut *tx)
-            .await?;
+                )
+                .bind(&job.hash)
+                .fetch_optional(&mut *tx)
+                .await?
+            };
 
             let (status, reused_from, progress) = match &source {
                 Some(src) => (src.status.as_str(), Some(src.job_id), 1.0),
                 None => (JobStatus::Queued.as_str(), None, 0.0),
             };
             let job_id: i64 = sqlx::query_scalar(
-                "INSERT INTO jobs (sweep_id, ordinal, params, scene, hash, status, priority,
+                "INSERT INTO jobs (sweep_id, ordinal, params, scene, hash, chain, status, priority,
                                    max_attempts, progress, reused_from, created_at, updated_at)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
             )
             .bind(id)
             .bind(ordinal)
             .bind(&params)
             .bind(&scene)
             .bind(&job.hash)
+            .bind(&chain)
             .bind(status)
             .bind(sweep.priority)
             .bind(max_attempts)
@@ -255,6 +267,11 @@ impl Queue {
             attempt: row.attempt,
             scene: from_json(&row.scene, "jobs.scene")?,
             params: from_json(&row.params, "jobs.params")?,
+            chain: row
+                .chain
+                .as_deref()
+                .map(|c| from_json(c, "jobs.chain"))
+                .transpose()?,
             worker: worker.to_owned(),
         };
         tx.commit().await?;
@@ -316,25 +333,45 @@ impl Queue {
     /// yet rescued is still held (nobody else can have claimed it). A result that lands
     /// after a cancel request is kept: the work is done.
     pub async fn complete(&self, job_id: i64, attempt: i64, outcome: Outcome) -> Result<()> {
+        self.complete_with_follow_ups(job_id, attempt, outcome, Vec::new())
+            .await
+            .map(|_| ())
+    }
+
+    /// [`complete`](Queue::complete), and in the same transaction queues `follow_ups`
+    /// in the job's sweep (after its last job, with its priority): the next steps of a
+    /// chain, such as a bisection. A follow-up whose hash is already a job of the sweep
+    /// is not queued again (a rerun of a chain walks the same steps), and none is
+    /// queued when the job's cancel was requested. Returns how many were queued.
+    ///
+    /// Fenced like `complete`: a stale attempt writes neither its result nor its
+    /// follow-ups.
+    pub async fn complete_with_follow_ups(
+        &self,
+        job_id: i64,
+        attempt: i64,
+        outcome: Outcome,
+        follow_ups: Vec<NewJob>,
+    ) -> Result<usize> {
         let now = now_ms();
         let report = to_json(&outcome.report, "report")?;
         let status = outcome.status.job_status();
         let mut tx = self.begin_write().await?;
-        let updated = sqlx::query(
+        let finished: Option<(i64, i64, i64)> = sqlx::query_as(
             "UPDATE jobs SET status = ?, progress = 1, lease_owner = NULL, lease_expires_at = NULL,
                              last_error = NULL, reused_from = NULL, updated_at = ?
-             WHERE id = ? AND attempt = ? AND status = 'running'",
+             WHERE id = ? AND attempt = ? AND status = 'running'
+             RETURNING sweep_id, priority, cancel_requested",
         )
         .bind(status.as_str())
         .bind(now)
         .bind(job_id)
         .bind(attempt)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        if updated == 0 {
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some((sweep_id, priority, cancel_requested)) = finished else {
             return Err(stale_or_missing(&mut tx, job_id, attempt).await);
-        }
+        };
         sqlx::query("UPDATE results SET current = 0 WHERE job_id = ? AND current = 1")
             .bind(job_id)
             .execute(&mut *tx)
@@ -361,9 +398,26 @@ impl Queue {
             ResultStatus::Diverged => AttemptOutcome::Diverged,
         };
         finish_attempt(&mut tx, job_id, attempt, now, attempt_outcome, None).await?;
+        let mut queued = 0;
+        if cancel_requested == 0 {
+            for job in &follow_ups {
+                queued += insert_follow_up(
+                    &mut tx,
+                    sweep_id,
+                    priority,
+                    self.options.max_attempts,
+                    job,
+                    now,
+                )
+                .await?;
+            }
+        }
         tx.commit().await?;
-        tracing::debug!(job_id, attempt, status = %status, "completed");
-        Ok(())
+        tracing::debug!(job_id, attempt, status = %status, follow_ups = queued, "completed");
+        if queued > 0 {
+            self.wake_workers();
+        }
+        Ok(queued)
     }
 
     /// Records that a running attempt failed with `error`.
@@ -689,6 +743,44 @@ async fn running_row(
     .bind(attempt)
     .fetch_optional(&mut **tx)
     .await?)
+}
+
+/// Queues one follow-up job at the end of its sweep, unless the sweep already has a
+/// job with its hash. Returns 1 if queued, else 0.
+async fn insert_follow_up(
+    tx: &mut Transaction<'static, Sqlite>,
+    sweep_id: i64,
+    priority: i64,
+    max_attempts: i64,
+    job: &NewJob,
+    now: i64,
+) -> Result<usize> {
+    let params = to_json(&job.params, "params")?;
+    let scene = to_json(&job.scene, "scene")?;
+    let chain = job
+        .chain
+        .as_ref()
+        .map(|c| to_json(c, "chain"))
+        .transpose()?;
+    let inserted = sqlx::query(
+        "INSERT INTO jobs (sweep_id, ordinal, params, scene, hash, chain, status, priority,
+                           max_attempts, created_at, updated_at)
+         SELECT ?1, next, ?2, ?3, ?4, ?5, 'queued', ?6, ?7, ?8, ?8
+         FROM (SELECT COALESCE(MAX(ordinal), -1) + 1 AS next FROM jobs WHERE sweep_id = ?1)
+         WHERE NOT EXISTS (SELECT 1 FROM jobs WHERE sweep_id = ?1 AND hash = ?4)",
+    )
+    .bind(sweep_id)
+    .bind(&params)
+    .bind(&scene)
+    .bind(&job.hash)
+    .bind(&chain)
+    .bind(priority)
+    .bind(max_attempts)
+    .bind(now)
+    .execute(&mut **tx)
+    .await?
+    .rows_affected();
+    Ok(inserted as usize)
 }
 
 /// The error for a fenced write that matched nothing: `NotFound` for an unknown job,

@@ -83,6 +83,7 @@ struct JobRow {
     params: String,
     scene: String,
     hash: String,
+    chain: Option<String>,
     status: String,
     attempt: i64,
     max_attempts: i64,
@@ -252,7 +253,7 @@ impl Queue {
     /// `None` for an unknown id.
     pub async fn job(&self, job_id: i64) -> Result<Option<JobDetail>> {
         let row: Option<JobRow> = sqlx::query_as(
-            "SELECT id, sweep_id, ordinal, params, scene, hash, status, attempt, max_attempts,
+            "SELECT id, sweep_id, ordinal, params, scene, hash, chain, status, attempt, max_attempts,
                     progress, last_error, reused_from, not_before, cancel_requested, lease_owner,
                     lease_expires_at, created_at, updated_at
              FROM jobs WHERE id = ?",
@@ -297,6 +298,11 @@ impl Queue {
             params: from_json(&row.params, "jobs.params")?,
             scene: from_json(&row.scene, "jobs.scene")?,
             hash: row.hash,
+            chain: row
+                .chain
+                .as_deref()
+                .map(|c| from_json(c, "jobs.chain"))
+                .transpose()?,
             status: row.status.parse()?,
             attempt: row.attempt,
             max_attempts: row.max_attempts,

@@ -206,6 +206,12 @@ pub struct NewJob {
     pub scene: Value,
     /// Content hash of the scene and the solver version; jobs with equal hashes share results.
     pub hash: String,
+    /// Executor state the job hands to its follow-ups (see
+    /// [`Queue::complete_with_follow_ups`](crate::Queue::complete_with_follow_ups)).
+    /// A job with a chain is never finished by reuse: only running it decides what
+    /// follows it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chain: Option<Value>,
 }
 
 /// What [`Queue::create_sweep`](crate::Queue::create_sweep) did.
@@ -232,6 +238,8 @@ pub struct Claimed {
     pub scene: Value,
     /// The grid values of the point.
     pub params: Value,
+    /// The executor state the job carries, if it is part of a chain.
+    pub chain: Option<Value>,
     /// The worker that holds the lease.
     pub worker: String,
 }
@@ -460,6 +468,8 @@ pub struct JobDetail {
     pub scene: Value,
     /// Content hash (scene + solver version).
     pub hash: String,
+    /// The executor state it carries in a chain of jobs (e.g. a search's bracket).
+    pub chain: Option<Value>,
     /// Current status.
     pub status: JobStatus,
     /// Current (or last) attempt number.

@@ -19,7 +19,7 @@ use tracing::Instrument;
 
 use crate::error::{QueueError, Result};
 use crate::queue::Queue;
-use crate::types::{Claimed, JobStatus, Outcome, ResultStatus, SweepStatus};
+use crate::types::{Claimed, JobStatus, NewJob, Outcome, ResultStatus, SweepStatus};
 
 /// Runs one claimed job. Called on a blocking thread (inside the job's tracing span), so
 /// it may compute for a long time; it should poll [`JobContext::cancel_flag`] now and
@@ -34,6 +34,14 @@ pub trait Executor: Send + Sync + 'static {
 pub enum ExecOutcome {
     /// The run produced a result (succeeded or diverged).
     Done(Outcome),
+    /// The run produced a result, and these jobs follow it (queued in the same
+    /// transaction, see [`Queue::complete_with_follow_ups`]).
+    Chained {
+        /// The result.
+        outcome: Outcome,
+        /// The next jobs of the chain.
+        follow_ups: Vec<NewJob>,
+    },
     /// The run stopped because the cancel flag was raised.
     Cancelled,
     /// The run failed without a result.
@@ -408,11 +416,28 @@ async fn run_job(
                 tracing::error!(%error);
                 record_fail(queue, job_id, attempt, &error, false, stats).await;
             }
-            Some(Ok(ExecOutcome::Done(outcome))) => {
+            Some(Ok(done @ (ExecOutcome::Done(_) | ExecOutcome::Chained { .. }))) => {
+                let (outcome, follow_ups) = match done {
+                    ExecOutcome::Chained {
+                        outcome,
+                        follow_ups,
+                    } => (outcome, follow_ups),
+                    ExecOutcome::Done(outcome) => (outcome, Vec::new()),
+                    _ => unreachable!("matched above"),
+                };
                 let status = outcome.status;
-                match write_with_retry(|| queue.complete(job_id, attempt, outcome.clone())).await {
-                    Ok(()) => {
-                        tracing::info!(status = status.as_str(), "job finished");
+                match write_with_retry(|| {
+                    queue.complete_with_follow_ups(
+                        job_id,
+                        attempt,
+                        outcome.clone(),
+                        follow_ups.clone(),
+                    )
+                })
+                .await
+                {
+                    Ok(queued) => {
+                        tracing::info!(status = status.as_str(), follow_ups = queued, "job finished");
                         match status {
                             ResultStatus::Succeeded => stats.succeeded += 1,
                             ResultStatus::Diverged => stats.diverged += 1,

@@ -25,6 +25,7 @@ pub mod operators;
 pub mod report;
 pub mod run;
 pub mod scene;
+pub mod search;
 pub mod sweep;
 
 /// Identifies the numerical algorithm for result reuse: bump the revision whenever

@@ -86,7 +86,7 @@ pub struct RunReport {
     pub snapshots: Vec<SnapshotReport>,
 }
 
-fn name<T: Serialize>(v: &T) -> String {
+pub(crate) fn name<T: Serialize>(v: &T) -> String {
     match serde_json::to_value(v) {
         Ok(serde_json::Value::String(s)) => s,
         other => format!("{other:?}"),

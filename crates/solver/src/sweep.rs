@@ -13,6 +13,7 @@ use crate::metrics::{convergence_rate, Rate};
 use crate::scene::{
     case, expand_key, merge, set_path, Limits, Scene, SceneError, ValidScene, CASES,
 };
+use crate::search::{Bisection, Search};
 
 /// A sweep as submitted (the HTTP body of `POST /v1/sweeps`, or a sweep file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -33,6 +34,10 @@ pub struct SweepSpec {
     /// Higher runs first. Default 0.
     #[serde(default)]
     pub priority: i64,
+    /// Bisect on a key for every point of the grid instead of listing its values:
+    /// each point becomes a chain of jobs that brackets the stability limit.
+    #[serde(default)]
+    pub search: Option<Search>,
 }
 
 /// One point of an expanded sweep.
@@ -44,6 +49,8 @@ pub struct Point {
     pub scene: ValidScene,
     /// Identity for reuse: a hash of the resolved scene and the solver version.
     pub hash: String,
+    /// The search state the job carries (a [`Bisection`], as JSON) in a search sweep.
+    pub chain: Option<Value>,
 }
 
 impl SweepSpec {
@@ -103,6 +110,35 @@ impl SweepSpec {
                 format!("has {total} points, over the limit of {max_points}"),
             ));
         }
+        if let Some(search) = &self.search {
+            search.validate(&self.grid)?;
+            let path = expand_key(&search.key);
+            let current = path.split('.').try_fold(&base, |node, part| node.get(part));
+            if !current.is_some_and(Value::is_number) {
+                return Err(SceneError::new(
+                    "search.key",
+                    format!("`{}` is not a numeric scene field", search.key),
+                ));
+            }
+            // Every value a bisection runs lies between the ends: if both make valid
+            // scenes (particle and step limits are monotone in the key), all do.
+            for (field, end) in [("search.lo", search.lo), ("search.hi", search.hi)] {
+                let mut value = base.clone();
+                set_path(&mut value, &search.key, Value::from(end))
+                    .map_err(|e| SceneError::new("search.key", e.message))?;
+                Scene::from_value(value)
+                    .and_then(|s| ValidScene::new(s, limits))
+                    .map_err(|e| {
+                        let at = format!("{} = {end}", search.key);
+                        if e.field == path {
+                            SceneError::new(field, format!("at {at}: {}", e.message))
+                        } else {
+                            SceneError::new(field, format!("at {at}: {}: {}", e.field, e.message))
+                        }
+                    })?;
+            }
+        }
+        let start: Option<Bisection> = self.search.as_ref().map(Search::start);
         let keys: Vec<&String> = self.grid.keys().collect();
         let mut points = Vec::with_capacity(total);
         let mut index = vec![0usize; keys.len()];
@@ -115,6 +151,12 @@ impl SweepSpec {
                 set_path(&mut value, key, v.clone())
                     .map_err(|e| SceneError::new(&field, e.message))?;
                 params.insert((*key).clone(), v.clone());
+            }
+            if let Some(state) = &start {
+                let first = Value::from(state.first());
+                set_path(&mut value, &state.key, first.clone())
+                    .map_err(|e| SceneError::new("search.key", e.message))?;
+                params.insert(state.key.clone(), first);
             }
             let scene = Scene::from_value(value)
                 .and_then(|s| ValidScene::new(s, limits))
@@ -136,6 +178,9 @@ impl SweepSpec {
                 params,
                 scene,
                 hash,
+                chain: start
+                    .as_ref()
+                    .map(|s| serde_json::to_value(s).expect("a bisection serialises")),
             });
             // Odometer over the grid, last key fastest.
             for k in (0..keys.len()).rev() {
@@ -315,6 +360,34 @@ mod tests {
             (
                 json!({"case": "pulse", "grid": {"dx": [1e-7]}}),
                 "grid.dx[0]",
+            ),
+            (
+                json!({"case": "pulse", "search": {"lo": 1e-7, "hi": 1.0, "tol": 0.5}}),
+                "search.lo",
+            ),
+            (
+                json!({"case": "pulse", "search": {"lo": 0.1, "hi": 11.0, "tol": 0.5}}),
+                "search.hi",
+            ),
+            (
+                json!({"case": "pulse", "search": {"lo": 0.1, "hi": 1.0, "tol": 0.5, "bogus": 1}}),
+                "search.bogus",
+            ),
+            (
+                json!({"case": "pulse", "search": {"key": "method", "lo": 0.1, "hi": 1.0, "tol": 0.5}}),
+                "search.key",
+            ),
+            (
+                json!({"case": "pulse", "search": {"key": "numerics.nope", "lo": 0.1, "hi": 1.0, "tol": 0.5}}),
+                "search.key",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"cfl": [0.1]}, "search": {"lo": 0.1, "hi": 1.0, "tol": 0.5}}),
+                "search.key",
+            ),
+            (
+                json!({"case": "pulse", "search": {"lo": 0.1, "hi": 1.0}}),
+                "search",
             ),
         ];
         for (v, field) in cases {

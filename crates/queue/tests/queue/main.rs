@@ -1,5 +1,6 @@
 //! Integration tests for cspm-queue, on real SQLite files in temp dirs.
 
+mod chains;
 mod lifecycle;
 mod open;
 mod reads;

@@ -48,6 +48,7 @@ pub fn point(dx: f64, behaviour: Option<&str>, hash: &str) -> NewJob {
         scene: json!({ "name": "pulse", "numerics": { "dx": dx }, "behaviour": behaviour }),
         params,
         hash: hash.to_owned(),
+        chain: None,
     }
 }
 

@@ -1,0 +1,539 @@
+//! Stability limits: the bisection that finds, for one point of a sweep, the largest
+//! value of a scene key (CFL by default) at which a run stays stable, one run at a
+//! time; and the stability map that reads the limits back from stored results.
+//!
+//! The bisection is a chain of jobs. Each job carries its [`Bisection`] state (the
+//! bracket before it ran); when it finishes, [`Bisection::after`] says which value to
+//! run next, or that the limit is known. The queue stores the state and queues the
+//! follow-up in the transaction that stores the result, so an interrupted search
+//! resumes where it stopped. Pure functions: no I/O.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use crate::report::name;
+use crate::scene::{expand_key, set_path, Limits, Scene, SceneError, ValidScene};
+use crate::sweep::{identity, SweepSpec};
+
+/// Most runs one search may take (its bisection steps and at most one confirming
+/// run); bounds `(hi - lo) / tol`.
+pub const MAX_SEARCH_RUNS: u32 = 40;
+
+/// A sweep's search option: for every point of the rest of the grid, bisect on `key`
+/// in `[lo, hi]` until the stability limit is bracketed to within `tol`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Search {
+    /// Scene key searched on (short name or dotted path). Default `cfl`.
+    #[serde(default = "default_key")]
+    pub key: String,
+    /// Lower end of the range searched.
+    pub lo: f64,
+    /// Upper end of the range searched.
+    pub hi: f64,
+    /// The limit is known when the bracket is at most this wide.
+    pub tol: f64,
+}
+
+fn default_key() -> String {
+    "cfl".to_string()
+}
+
+impl Search {
+    /// Checks the numbers and the key; errors name the field under `search`.
+    pub fn validate(&self, grid: &BTreeMap<String, Vec<Value>>) -> Result<(), SceneError> {
+        let finite_positive = |field: &str, x: f64| {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(SceneError::new(
+                    format!("search.{field}"),
+                    format!("must be a positive number, got {x}"),
+                ))
+            }
+        };
+        finite_positive("lo", self.lo)?;
+        finite_positive("hi", self.hi)?;
+        finite_positive("tol", self.tol)?;
+        if self.hi <= self.lo {
+            return Err(SceneError::new(
+                "search.hi",
+                format!("must be above search.lo ({}), got {}", self.lo, self.hi),
+            ));
+        }
+        let runs = self.max_runs();
+        if runs > MAX_SEARCH_RUNS {
+            return Err(SceneError::new(
+                "search.tol",
+                format!(
+                    "needs {runs} runs to bracket [{}, {}], over the limit of {MAX_SEARCH_RUNS}",
+                    self.lo, self.hi
+                ),
+            ));
+        }
+        let path = expand_key(&self.key);
+        if let Some(k) = grid.keys().find(|k| expand_key(k) == path) {
+            return Err(SceneError::new(
+                "search.key",
+                format!(
+                    "`{}` is also a grid key (`grid.{k}`): search on it or list it, not both",
+                    self.key
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Most runs a search over this range takes: bisection steps until the bracket is
+    /// within `tol`, plus one run to confirm an end of the range never observed.
+    pub fn max_runs(&self) -> u32 {
+        let ratio = (self.hi - self.lo) / self.tol;
+        let halvings = if ratio <= 1.0 {
+            0.0
+        } else {
+            ratio.log2().ceil()
+        };
+        (halvings.min(1e6) as u32).saturating_add(1)
+    }
+
+    /// The state the first job of a search starts from.
+    pub fn start(&self) -> Bisection {
+        Bisection {
+            key: self.key.clone(),
+            lo: self.lo,
+            hi: self.hi,
+            tol: self.tol,
+            lo_stable: false,
+            hi_unstable: false,
+        }
+    }
+}
+
+/// The state of one search: the bracket and what has been observed at its ends.
+///
+/// The limit lies in `[lo, hi]`. An end moves only onto a value that was run
+/// (`lo` onto a stable one, `hi` onto an unstable one), so `lo_stable` and
+/// `hi_unstable` say whether that end is an observation or still the range given.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bisection {
+    /// The scene key searched on.
+    pub key: String,
+    /// Lower end of the bracket.
+    pub lo: f64,
+    /// Upper end of the bracket.
+    pub hi: f64,
+    /// Bracket width at which the search stops.
+    pub tol: f64,
+    /// A run at `lo` was stable.
+    pub lo_stable: bool,
+    /// A run at `hi` was unstable.
+    pub hi_unstable: bool,
+}
+
+/// What a search does after a run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Next {
+    /// Run `value` next, with this state.
+    Run {
+        /// The value of the key to run.
+        value: f64,
+        /// The state the run carries.
+        state: Bisection,
+    },
+    /// The search is over.
+    Done,
+}
+
+impl Bisection {
+    /// The value to run first: the middle of the bracket, or its lower end when the
+    /// bracket is already within the tolerance.
+    pub fn first(&self) -> f64 {
+        match self.next() {
+            Next::Run { value, .. } => value,
+            Next::Done => self.lo,
+        }
+    }
+
+    fn next(&self) -> Next {
+        let value = if self.hi - self.lo > self.tol {
+            tidy(0.5 * (self.lo + self.hi))
+        } else if !self.lo_stable {
+            // Every run so far was unstable: confirm the bottom of the range.
+            self.lo
+        } else if !self.hi_unstable {
+            // Every run so far was stable: confirm the top of the range.
+            self.hi
+        } else {
+            return Next::Done;
+        };
+        Next::Run {
+            value,
+            state: self.clone(),
+        }
+    }
+
+    /// Folds in the outcome of a run at `value` and says what to run next.
+    pub fn after(&self, value: f64, stable: bool) -> Next {
+        let mut s = self.clone();
+        if stable {
+            if value >= self.hi {
+                return Next::Done; // stable at the top of the range: limit >= hi
+            }
+            s.lo = value;
+            s.lo_stable = true;
+        } else {
+            if value <= self.lo {
+                return Next::Done; // unstable at the bottom: limit < lo
+            }
+            s.hi = value;
+            s.hi_unstable = true;
+        }
+        s.next()
+    }
+}
+
+/// The next job of a search chain, ready to queue.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FollowUp {
+    /// Its grid values: the finished job's, with the key's new value.
+    pub params: Map<String, Value>,
+    /// Its validated scene.
+    pub scene: ValidScene,
+    /// Its identity hash.
+    pub hash: String,
+    /// The state it carries, as JSON.
+    pub chain: Value,
+}
+
+/// After a job of a search chain finished (`stable`: it ran to the end without
+/// diverging), the job that follows it, or `None` when the limit is known. `scene`,
+/// `params` and `chain` are the finished job's as stored.
+pub fn follow_up(
+    scene: &Value,
+    params: &Map<String, Value>,
+    chain: &Value,
+    stable: bool,
+    limits: &Limits,
+) -> Result<Option<FollowUp>, SceneError> {
+    let state: Bisection = serde_json::from_value(chain.clone())
+        .map_err(|e| SceneError::new("chain", e.to_string()))?;
+    let value = params
+        .get(&state.key)
+        .and_then(Value::as_f64)
+        .ok_or_else(|| {
+            SceneError::new(
+                "chain",
+                format!("params lack the searched key `{}`", state.key),
+            )
+        })?;
+    let Next::Run { value, state } = state.after(value, stable) else {
+        return Ok(None);
+    };
+    let mut next_scene = scene.clone();
+    set_path(&mut next_scene, &state.key, Value::from(value))?;
+    let scene = Scene::from_value(next_scene).and_then(|s| ValidScene::new(s, limits))?;
+    let mut params = params.clone();
+    params.insert(state.key.clone(), Value::from(value));
+    Ok(Some(FollowUp {
+        params,
+        hash: identity(&scene),
+        scene,
+        chain: serde_json::to_value(&state).expect("a bisection serialises"),
+    }))
+}
+
+/// `x` to 10 significant digits, so the values a search runs read as they were
+/// meant (1.5503125, not 1.5503124999999999) in params and tables.
+fn tidy(x: f64) -> f64 {
+    format!("{x:.9e}").parse().unwrap_or(x)
+}
+
+/// One stored run, as the stability map needs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityRun {
+    /// The grid values of the run (the searched key included).
+    pub params: Map<String, Value>,
+    /// `Some(true)` stable (succeeded), `Some(false)` unstable (diverged), `None` not
+    /// finished or failed.
+    pub stable: Option<bool>,
+    /// Whether the job is still queued or running.
+    pub pending: bool,
+    /// Its l_error (eq. 40), when it has one.
+    pub l_error: Option<f64>,
+}
+
+/// The stability limit of one group of runs (those that differ only in the key).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StabilityGroup {
+    /// The params shared by the group (every grid key but the searched one).
+    pub group: Map<String, Value>,
+    /// Particle spacing of the group, m.
+    pub dx: f64,
+    /// h / dx.
+    pub h_ratio: f64,
+    /// `cspm`, `sph` or `cspm-adjoint`.
+    pub method: String,
+    /// `leapfrog` or `liu-leapfrog`.
+    pub integrator: String,
+    /// `fixed` or `lagrangian`.
+    pub kinematics: String,
+    /// Largest value at which a run was stable (`None`: none was).
+    pub largest_stable: Option<f64>,
+    /// Smallest value above `largest_stable` at which a run was unstable.
+    pub smallest_unstable: Option<f64>,
+    /// l_error of the run at `largest_stable`: "stable" means no blow-up was detected
+    /// by t_end, and just below a limit a run can be stable and still useless.
+    pub l_error_at_stable: Option<f64>,
+    /// Unstable runs below `largest_stable`: stability is not monotone in the key
+    /// here, so a bisection may have missed a lower limit.
+    pub unstable_below: usize,
+    /// Finished runs (stable or not).
+    pub runs: usize,
+    /// Runs still queued or running.
+    pub pending: usize,
+    /// Nothing is pending and, for a search, the bracket is within the tolerance or an
+    /// end of the range was reached.
+    pub resolved: bool,
+}
+
+/// Stability limits of a sweep, per group.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StabilityMap {
+    /// The key (dotted path) the limits are of.
+    pub key: String,
+    /// The sweep's search option, if it has one.
+    pub search: Option<Search>,
+    /// One entry per group, in order of first appearance.
+    pub groups: Vec<StabilityGroup>,
+}
+
+/// Reads the stability map of a sweep from its runs: runs are grouped by every param
+/// but the key (the sweep's `search.key`, else `key`, default `cfl`); each group's
+/// resolved numerics come from the sweep's own points.
+pub fn stability_map(
+    spec: &SweepSpec,
+    key: Option<&str>,
+    limits: &Limits,
+    max_points: usize,
+    runs: &[StabilityRun],
+) -> Result<StabilityMap, SceneError> {
+    let key = spec
+        .search
+        .as_ref()
+        .map(|s| s.key.clone())
+        .or_else(|| key.map(str::to_string))
+        .unwrap_or_else(default_key);
+    let path = expand_key(&key);
+    let strip = |params: &Map<String, Value>| {
+        let mut g = params.clone();
+        g.retain(|k, _| expand_key(k) != path);
+        g
+    };
+    let value_of = |params: &Map<String, Value>| {
+        params
+            .iter()
+            .find(|(k, _)| expand_key(k) == path)
+            .and_then(|(_, v)| v.as_f64())
+    };
+    // The numerics of each group, from the sweep's points (the key does not change them).
+    let points = spec.expand(limits, max_points)?;
+    let mut groups: Vec<StabilityGroup> = Vec::new();
+    for p in &points {
+        let group = strip(&p.params);
+        if groups.iter().any(|g| g.group == group) {
+            continue;
+        }
+        let n = &p.scene.scene().numerics;
+        groups.push(StabilityGroup {
+            group,
+            dx: n.dx,
+            h_ratio: n.h_ratio,
+            method: name(&n.method),
+            integrator: name(&n.integrator),
+            kinematics: name(&n.kinematics),
+            largest_stable: None,
+            smallest_unstable: None,
+            l_error_at_stable: None,
+            unstable_below: 0,
+            runs: 0,
+            pending: 0,
+            resolved: false,
+        });
+    }
+    for g in &mut groups {
+        let mine: Vec<&StabilityRun> = runs
+            .iter()
+            .filter(|r| strip(&r.params) == g.group)
+            .collect();
+        let observed: Vec<(f64, bool, Option<f64>)> = mine
+            .iter()
+            .filter_map(|r| Some((value_of(&r.params)?, r.stable?, r.l_error)))
+            .collect();
+        g.runs = observed.len();
+        g.pending = mine.iter().filter(|r| r.pending).count();
+        let best = observed
+            .iter()
+            .filter(|(_, stable, _)| *stable)
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        g.largest_stable = best.map(|b| b.0);
+        g.l_error_at_stable = best.and_then(|b| b.2);
+        let floor = g.largest_stable.unwrap_or(f64::NEG_INFINITY);
+        g.smallest_unstable = observed
+            .iter()
+            .filter(|(v, stable, _)| !*stable && *v > floor)
+            .map(|(v, _, _)| *v)
+            .min_by(f64::total_cmp);
+        g.unstable_below = observed
+            .iter()
+            .filter(|(v, stable, _)| !*stable && *v < floor)
+            .count();
+        g.resolved = g.pending == 0
+            && match &spec.search {
+                None => true,
+                Some(s) => match (g.largest_stable, g.smallest_unstable) {
+                    (Some(a), Some(b)) => b - a <= s.tol * (1.0 + 1e-9),
+                    (Some(a), None) => a >= s.hi,
+                    (None, Some(b)) => b <= s.lo,
+                    (None, None) => false,
+                },
+            };
+    }
+    Ok(StabilityMap {
+        key: path,
+        search: spec.search.clone(),
+        groups,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs a whole search against a sharp limit and returns the values run.
+    fn search_against(limit: f64, s: &Search) -> (Vec<f64>, Bisection) {
+        let mut state = s.start();
+        let mut value = state.first();
+        let mut runs = vec![];
+        loop {
+            runs.push(value);
+            assert!(runs.len() as u32 <= s.max_runs(), "{runs:?}");
+            match state.after(value, value <= limit) {
+                Next::Run {
+                    value: v,
+                    state: st,
+                } => {
+                    // The state a run carries is the bracket after the previous run.
+                    value = v;
+                    state = st;
+                }
+                Next::Done => return (runs, state),
+            }
+        }
+    }
+
+    #[test]
+    fn bisection_brackets_the_limit_within_tol() {
+        let s = Search {
+            key: "cfl".into(),
+            lo: 0.1,
+            hi: 3.0,
+            tol: 0.01,
+        };
+        for limit in [0.1, 0.55, 1.0, 2.79, 2.995] {
+            let (runs, state) = search_against(limit, &s);
+            let stable = runs
+                .iter()
+                .copied()
+                .filter(|v| *v <= limit)
+                .fold(f64::NAN, f64::max);
+            let unstable = runs
+                .iter()
+                .copied()
+                .filter(|v| *v > limit)
+                .fold(f64::NAN, f64::min);
+            assert!(stable <= limit && limit < unstable, "{limit}: {runs:?}");
+            assert!(unstable - stable <= s.tol, "{limit}: {runs:?}");
+            assert!(state.lo <= limit && limit < state.hi, "{limit}: {state:?}");
+        }
+    }
+
+    #[test]
+    fn bisection_confirms_the_ends_of_the_range() {
+        let s = Search {
+            key: "cfl".into(),
+            lo: 0.5,
+            hi: 1.0,
+            tol: 0.05,
+        };
+        // Unstable everywhere: the last run is at lo, and it is unstable.
+        let (runs, _) = search_against(0.1, &s);
+        assert_eq!(*runs.last().unwrap(), 0.5, "{runs:?}");
+        assert!(runs.iter().all(|v| *v > 0.1));
+        // Stable everywhere: the last run is at hi.
+        let (runs, _) = search_against(5.0, &s);
+        assert_eq!(*runs.last().unwrap(), 1.0, "{runs:?}");
+        assert_eq!(runs.len() as u32, s.max_runs());
+    }
+
+    #[test]
+    fn bad_searches_name_the_field() {
+        let grid: BTreeMap<String, Vec<Value>> =
+            [("cfl".to_string(), vec![Value::from(0.1)])].into();
+        let base = Search {
+            key: "dx".into(),
+            lo: 0.1,
+            hi: 1.0,
+            tol: 0.01,
+        };
+        let cases = [
+            (
+                Search {
+                    lo: -1.0,
+                    ..base.clone()
+                },
+                "search.lo",
+            ),
+            (
+                Search {
+                    hi: f64::NAN,
+                    ..base.clone()
+                },
+                "search.hi",
+            ),
+            (
+                Search {
+                    hi: 0.05,
+                    ..base.clone()
+                },
+                "search.hi",
+            ),
+            (
+                Search {
+                    tol: 0.0,
+                    ..base.clone()
+                },
+                "search.tol",
+            ),
+            (
+                Search {
+                    tol: 1e-15,
+                    ..base.clone()
+                },
+                "search.tol",
+            ),
+            (
+                Search {
+                    key: "numerics.cfl".into(),
+                    ..base.clone()
+                },
+                "search.key",
+            ),
+        ];
+        for (s, field) in cases {
+            assert_eq!(s.validate(&grid).unwrap_err().field, field, "{s:?}");
+        }
+        base.validate(&grid).unwrap();
+    }
+}

@@ -259,6 +259,72 @@ impl Banded {
         }
     }
 
+    /// `c_1..=c_K` of row `i` when the row is antisymmetric (`c_0 = 0`,
+    /// `c_-k = -c_k` within [`UNIFORM_TOLERANCE`]), as every row of a lattice is.
+    pub fn antisymmetric_row(&self, i: usize) -> Option<Vec<f64>> {
+        let (h, n) = (self.half, self.rows);
+        let c = |k: usize| self.coef[k * n + i];
+        let scale = (0..=2 * h).fold(0.0f64, |m, k| m.max(c(k).abs()));
+        let odd = c(h).abs() <= UNIFORM_TOLERANCE * scale
+            && (1..=h).all(|k| (c(h + k) + c(h - k)).abs() <= UNIFORM_TOLERANCE * scale);
+        (odd && scale > 0.0).then(|| (1..=h).map(|k| c(h + k)).collect())
+    }
+
+    /// Whether row `i` is the antisymmetric stencil `c` (within [`UNIFORM_TOLERANCE`]).
+    pub fn row_is(&self, i: usize, c: &[f64]) -> bool {
+        let (h, n) = (self.half, self.rows);
+        let scale = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let tol = UNIFORM_TOLERANCE * scale;
+        self.coef[h * n + i].abs() <= tol
+            && (1..=h).all(|k| {
+                (self.coef[(h + k) * n + i] - c[k - 1]).abs() <= tol
+                    && (self.coef[(h - k) * n + i] + c[k - 1]).abs() <= tol
+            })
+    }
+
+    /// Sets row `i` to the antisymmetric stencil `c` (`c_1..=c_K`).
+    pub fn set_row(&mut self, i: usize, c: &[f64]) {
+        let (h, n) = (self.half, self.rows);
+        self.coef[h * n + i] = 0.0;
+        for k in 1..=h {
+            self.coef[(h + k) * n + i] = c[k - 1];
+            self.coef[(h - k) * n + i] = -c[k - 1];
+        }
+        self.uniform = None;
+        self.antisymmetric = None;
+    }
+
+    /// `out[first + i] += alpha * (A f)_i` for `i` in `rows`, every one of which the
+    /// caller knows to be the antisymmetric stencil `c` ([`Banded::row_is`]): K
+    /// multiplies a row and no coefficient loads.
+    pub fn apply_add_stencil(
+        &self,
+        c: &[f64],
+        f: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        let g = self.first + rows.start;
+        let out = &mut out[g..g + rows.len()];
+        match self.half {
+            1 => Self::apply_add_odd::<1>(c, f, alpha, out, g),
+            2 => Self::apply_add_odd::<2>(c, f, alpha, out, g),
+            3 => Self::apply_add_odd::<3>(c, f, alpha, out, g),
+            4 => Self::apply_add_odd::<4>(c, f, alpha, out, g),
+            _ => {
+                let out_all_rows = rows.clone();
+                for (o, i) in out.iter_mut().zip(out_all_rows) {
+                    let j = self.first + i;
+                    *o += alpha
+                        * (1..=self.half)
+                            .map(|k| c[k - 1] * (f[j + k] - f[j - k]))
+                            .sum::<f64>();
+                }
+            }
+        }
+    }
+
     /// The stencil with its width `B = 2K+1` known at compile time, so the k-loop
     /// unrolls and the i-loop vectorises over contiguous columns.
     fn apply_add_k<const B: usize>(&self, f: &[f64], alpha: f64, out: &mut [f64]) {

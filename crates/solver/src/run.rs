@@ -165,10 +165,71 @@ struct System<'s> {
     /// Scratch: which rows are stale.
     stale: Vec<bool>,
     rows_rebuilt: u64,
+    /// Lagrangian: the rows whose weights are the lattice stencil.
+    lattice: Option<LatticeRows>,
     rho0: f64,
     c2: f64,
     dt: f64,
     skips: Skips,
+}
+
+/// Lagrangian runs keep track of the rows whose weights are those of the lattice
+/// (the particles around them are, to the reuse tolerance, where they started
+/// relative to each other): a block of such rows takes the constant-stencil path,
+/// so only the strained part of the domain pays for per-row weights.
+struct LatticeRows {
+    /// `c_1..=c_K` of the gradient's lattice rows, and of the divergence's (SPH).
+    grad: Vec<f64>,
+    div: Option<Vec<f64>>,
+    /// 1 for each row that is a lattice row in every operator, else 0 (bytes, so
+    /// a block is checked with one vectorised search).
+    is: Vec<u8>,
+}
+
+impl LatticeRows {
+    /// The lattice rows of freshly built operators: those equal to the stencil of
+    /// the middle row, if that row is antisymmetric (a lattice without jitter).
+    fn detect(grad: &Banded, div: Option<&Banded>) -> Option<LatticeRows> {
+        let mid = grad.rows() / 2;
+        let g = grad.antisymmetric_row(mid)?;
+        let d = match div {
+            Some(d) => Some(d.antisymmetric_row(mid)?),
+            None => None,
+        };
+        let is = (0..grad.rows())
+            .map(|i| {
+                u8::from(
+                    grad.row_is(i, &g)
+                        && div.zip(d.as_deref()).is_none_or(|(op, c)| op.row_is(i, c)),
+                )
+            })
+            .collect();
+        Some(LatticeRows {
+            grad: g,
+            div: d,
+            is,
+        })
+    }
+
+    fn all(&self, rows: &std::ops::Range<usize>) -> bool {
+        !self.is[rows.clone()].contains(&0)
+    }
+}
+
+/// `out += alpha A f` over `rows`: the constant stencil `c` when every row is a
+/// lattice row, else the per-row weights.
+fn apply_rows(
+    op: &Banded,
+    stencil: Option<(&[f64], &LatticeRows)>,
+    f: &[f64],
+    alpha: f64,
+    out: &mut [f64],
+    rows: std::ops::Range<usize>,
+) {
+    match stencil {
+        Some((c, lattice)) if lattice.all(&rows) => op.apply_add_stencil(c, f, alpha, out, rows),
+        _ => op.apply_add_weights(f, alpha, out, rows),
+    }
 }
 
 impl<'s> System<'s> {
@@ -228,7 +289,13 @@ impl<'s> System<'s> {
         );
         let exact = Exact::of(scene);
         let wave = *exact.free_wave();
+        // The adjoint's rows depend on its neighbours' gradient rows and on
+        // volumes: it keeps per-row weights everywhere.
+        let lattice = (lagrangian && s.numerics.method != Method::CspmAdjoint)
+            .then(|| LatticeRows::detect(&grad, div.as_ref()))
+            .flatten();
         Self {
+            lattice,
             scene,
             kernel,
             wave,
@@ -331,25 +398,30 @@ impl<'s> System<'s> {
                 *st |= ((xn - xb) - o).abs() > tol;
             }
         }
-        // Row ranges [a, b) to rebuild, merged as they are found.
+        // Row ranges [a, b) to rebuild (runs of stale rows; the searches vectorise).
         let mut dirty: Vec<(usize, usize)> = Vec::new();
-        for (i, &st) in self.stale.iter().enumerate() {
-            if st {
-                match dirty.last_mut() {
-                    Some(last) if last.1 == i => last.1 = i + 1,
-                    _ => dirty.push((i, i + 1)),
-                }
-            }
+        let mut i = 0;
+        while let Some(a) = self.stale[i..].iter().position(|&st| st) {
+            let a = i + a;
+            let b = self.stale[a..]
+                .iter()
+                .position(|&st| !st)
+                .map_or(n, |len| a + len);
+            dirty.push((a, b));
+            i = b;
         }
         if dirty.is_empty() {
             return Ok(());
         }
-        if self.x.windows(2).any(|w| !(w[1] > w[0])) {
-            return Err("particles crossed".into());
-        }
         let support = self.kernel.support();
         let method = s.numerics.method;
         for (a, b) in dirty {
+            // Two particles can only cross where offsets changed by dx or more,
+            // inside stale rows: only their neighbourhoods need looking at.
+            let around = &self.x[self.first + a - half..self.first + b + half];
+            if around.windows(2).any(|w| !(w[1] > w[0])) {
+                return Err("particles crossed".into());
+            }
             // A particle outside the band must stay outside the support.
             for g in self.first + a..self.first + b {
                 let right_ok = self
@@ -372,6 +444,29 @@ impl<'s> System<'s> {
             );
             record_offsets(&mut self.built_offsets, &self.x, self.first, n, half, a..b);
             self.rows_rebuilt += (b - a) as u64;
+            if let Some(lattice) = self.lattice.as_mut() {
+                let dx = s.numerics.dx;
+                for i in a..b {
+                    // Offsets back within the tolerance of the lattice's: the row's
+                    // weights are the lattice stencil, exactly as reuse would keep
+                    // weights built there.
+                    let on_lattice = reuse
+                        && (0..=2 * half).all(|k| {
+                            let o = self.built_offsets[k * n + i];
+                            (o - (k as f64 - half as f64) * dx).abs() <= tol
+                        });
+                    lattice.is[i] = u8::from(on_lattice);
+                    if on_lattice {
+                        self.grad.set_row(i, &lattice.grad);
+                        if let (Some(d), Some(c)) = (self.div.as_mut(), lattice.div.as_deref()) {
+                            d.set_row(i, c);
+                        }
+                        for k in 0..=2 * half {
+                            self.built_offsets[k * n + i] = (k as f64 - half as f64) * dx;
+                        }
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -459,29 +554,36 @@ impl<'s> System<'s> {
             dt,
             rho0,
             c2,
+            lattice,
+            skips,
             ..
         } = self;
         let (n, k) = (*n, grad.half());
         let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
+        let fast = lattice.as_ref().filter(|_| skips.uniform_stencil);
+        let g_st = fast.map(|l| (l.grad.as_slice(), l));
+        let d_st = fast.map(|l| (l.div.as_deref().unwrap_or(&l.grad), l));
         let div = div.as_ref().unwrap_or(grad);
+        let grad_rows = |p: &[f64], v: &mut [f64], r| apply_rows(grad, g_st, p, b, v, r);
+        let div_rows = |v: &[f64], p: &mut [f64], r| apply_rows(div, d_st, v, a, p, r);
         if n < 3 * k + 1 {
-            grad.apply_add_weights(p, b, v, 0..n);
+            grad_rows(p, v, 0..n);
             left.apply(Field::V, v, Some(p), x, t_half, wave);
             right.apply(Field::V, v, Some(p), x, t_half, wave);
-            div.apply_add_weights(v, a, p, 0..n);
+            div_rows(v, p, 0..n);
         } else {
-            grad.apply_add_weights(p, b, v, 0..2 * k);
+            grad_rows(p, v, 0..2 * k);
             left.apply(Field::V, v, Some(p), x, t_half, wave);
-            div.apply_add_weights(v, a, p, 0..k);
+            div_rows(v, p, 0..k);
             let mut i = 2 * k;
             while i < n {
                 let e = (i + BLOCK).min(n);
-                grad.apply_add_weights(p, b, v, i..e);
-                div.apply_add_weights(v, a, p, i - k..e - k);
+                grad_rows(p, v, i..e);
+                div_rows(v, p, i - k..e - k);
                 i = e;
             }
             right.apply(Field::V, v, Some(p), x, t_half, wave);
-            div.apply_add_weights(v, a, p, n - k..n);
+            div_rows(v, p, n - k..n);
         }
         left.apply(Field::P, p, None, x, t1, wave);
         right.apply(Field::P, p, None, x, t1, wave);

@@ -61,6 +61,29 @@ fn constant_stencil_matches_per_row_weights() {
 }
 
 #[test]
+fn lagrangian_lattice_rows_match_per_row_weights() {
+    // With moving particles the rows still on the lattice take the constant
+    // stencil; the rest keep their own weights. The two differ by rounding only;
+    // m_error gets 1e-8 because after the absorbing wall has taken the pulse it is
+    // a 6e-3 Pa residual, where rounding (1e-11 Pa measured) weighs more.
+    for name in ["pulse", "soft", "rigid", "absorbing"] {
+        for method in ["cspm", "sph"] {
+            compare_lm(
+                name,
+                &[
+                    ("dx", json!(0.08)),
+                    ("kinematics", json!("lagrangian")),
+                    ("method", json!(method)),
+                ],
+                json!({"uniform_stencil": false}),
+                1e-9,
+                1e-8,
+            );
+        }
+    }
+}
+
+#[test]
 fn active_region_matches_updating_every_particle() {
     // A long domain: most of it is quiet until the pulse gets there.
     let long = [("dx", json!(0.08)), ("domain.x_max", json!(600.0))];

@@ -1,32 +1,13 @@
 //! End-to-end tests of `cspm sweep run`: the paper's convergence sweep through the
 //! real binary and its SQLite queue, resuming, and surviving `kill -9`.
 
-use std::path::Path;
-use std::process::{Command, Stdio};
+mod common;
+
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
+use common::{cspm, db_check, sweep_run_json};
 use serde_json::{json, Value};
-
-fn cspm() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cspm"))
-}
-
-fn sweep_json(file: &Path, db: &Path) -> Value {
-    let out = cspm()
-        .args([
-            "sweep",
-            "run",
-            file.to_str().unwrap(),
-            "--database",
-            db.to_str().unwrap(),
-            "--json",
-        ])
-        .stderr(Stdio::null())
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    serde_json::from_slice(&out.stdout).unwrap()
-}
 
 #[test]
 fn paper_convergence_sweep_gives_second_order_rates() {
@@ -36,7 +17,7 @@ fn paper_convergence_sweep_gives_second_order_rates() {
     let body = json!({"name": "table1 convergence", "case": "pulse", "scene": {"numerics": {"h_ratio": 1.45}},
         "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1], "method": ["cspm", "sph"]}, "priority": 0});
     std::fs::write(&file, body.to_string()).unwrap();
-    let r = sweep_json(&file, &db);
+    let r = sweep_run_json(&file, &db);
     let results = r["results"].as_array().unwrap();
     assert_eq!(results.len(), 10);
     for row in results {
@@ -55,7 +36,7 @@ fn paper_convergence_sweep_gives_second_order_rates() {
         }
     }
     // The stored errors are those of `cspm run` for the same point.
-    let run = Command::new(env!("CARGO_BIN_EXE_cspm"))
+    let run = cspm()
         .args(["run", "--case", "pulse", "--dx", "0.04"])
         .output()
         .unwrap();
@@ -79,7 +60,7 @@ fn paper_convergence_sweep_gives_second_order_rates() {
         }
     }
     // Running the same file again recomputes nothing: same sweep, same attempts.
-    let again = sweep_json(&file, &db);
+    let again = sweep_run_json(&file, &db);
     assert_eq!(again["sweep_id"], r["sweep_id"]);
     assert_eq!(again["results"], r["results"]);
 }
@@ -100,35 +81,6 @@ fn bad_sweep_file_names_the_field() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("grid.dx[1]"));
-}
-
-/// Counts rows of the queue's database with the sqlite3 API through sqlx.
-fn current_results(db: &Path) -> (i64, i64, i64, String) {
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
-        use sqlx::Row;
-        let url = format!("sqlite://{}", db.display());
-        let pool = sqlx::SqlitePool::connect(&url).await.unwrap();
-        let jobs: i64 = sqlx::query("SELECT COUNT(*) FROM jobs").fetch_one(&pool).await.unwrap().get(0);
-        let with_one: i64 = sqlx::query(
-            "SELECT COUNT(*) FROM (SELECT job_id FROM results WHERE current = 1 GROUP BY job_id HAVING COUNT(*) = 1)",
-        )
-        .fetch_one(&pool)
-        .await
-        .unwrap()
-        .get(0);
-        let extra: i64 = sqlx::query("SELECT COUNT(*) FROM (SELECT job_id FROM results WHERE current = 1 GROUP BY job_id HAVING COUNT(*) > 1)")
-            .fetch_one(&pool)
-            .await
-            .unwrap()
-            .get(0);
-        let check: String = sqlx::query("PRAGMA integrity_check").fetch_one(&pool).await.unwrap().get(0);
-        pool.close().await;
-        (jobs, with_one, extra, check)
-    })
 }
 
 #[test]
@@ -163,12 +115,12 @@ fn killed_twice_mid_sweep_every_point_ends_with_exactly_one_result() {
         let _ = child.kill(); // SIGKILL on Unix
         child.wait().unwrap();
     }
-    let (jobs, _, extra, check) = current_results(&db);
-    assert_eq!(jobs, 36);
-    assert_eq!(extra, 0);
-    assert_eq!(check, "ok");
+    let check = db_check(&db);
+    assert_eq!(check.jobs, 36);
+    assert_eq!(check.with_several_current, 0);
+    assert_eq!(check.integrity, "ok");
     // Resume: the interrupted jobs' leases are rescued and everything finishes.
-    let r = sweep_json(&file, &db);
+    let r = sweep_run_json(&file, &db);
     let results = r["results"].as_array().unwrap();
     assert_eq!(results.len(), 36);
     assert!(
@@ -177,12 +129,19 @@ fn killed_twice_mid_sweep_every_point_ends_with_exactly_one_result() {
             .all(|row| row["status"] == "succeeded" || row["status"] == "diverged"),
         "{results:?}"
     );
-    let (jobs, with_one, extra, check) = current_results(&db);
-    assert_eq!((jobs, with_one, extra), (36, 36, 0));
-    assert_eq!(check, "ok");
+    let check = db_check(&db);
+    assert_eq!(
+        (
+            check.jobs,
+            check.with_one_current,
+            check.with_several_current
+        ),
+        (36, 36, 0)
+    );
+    assert_eq!(check.integrity, "ok");
     // Results equal those of an uninterrupted run of the same points.
     let fresh_db = dir.path().join("fresh.db");
-    let fresh = sweep_json(&file, &fresh_db);
+    let fresh = sweep_run_json(&file, &fresh_db);
     for (a, b) in results.iter().zip(fresh["results"].as_array().unwrap()) {
         assert_eq!(a["params"], b["params"]);
         assert_eq!(a["l_error"], b["l_error"]);

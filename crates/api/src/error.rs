@@ -5,7 +5,7 @@
 
 use std::fmt;
 
-use axum::http::{header, StatusCode};
+use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use cspm_queue::QueueError;
@@ -20,14 +20,24 @@ pub struct ApiError {
     pub status: StatusCode,
     /// A stable machine-readable name: `invalid`, `malformed_json`,
     /// `unsupported_media_type`, `not_found`, `payload_too_large`, `bad_request`,
-    /// `method_not_allowed`, `timeout`, `unavailable`, `internal`.
+    /// `method_not_allowed`, `timeout`, `unauthorized`, `too_many_requests`,
+    /// `unavailable`, `internal`.
     pub code: &'static str,
     /// The offending field as a dotted path (`grid.dx[2]`, `scene.numerics.dx`,
     /// `body`, `select`), when there is one.
     pub field: Option<String>,
     /// What is wrong, for a person.
     pub message: String,
+    /// The limit or guard that refused the request (`max_particles`,
+    /// `body_limit_bytes`, `max_in_flight`, `unauthorized`, `unavailable`, ...): the
+    /// `reason` label of `cspm_rejected_requests_total`. `None` for other errors.
+    pub reason: Option<&'static str>,
 }
+
+/// Put on a response's extensions by [`ApiError`]: what refused the request, for
+/// the request metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rejected(pub &'static str);
 
 impl ApiError {
     fn new(
@@ -36,12 +46,48 @@ impl ApiError {
         field: Option<String>,
         message: impl Into<String>,
     ) -> Self {
+        let reason = match status {
+            StatusCode::UNAUTHORIZED => Some("unauthorized"),
+            StatusCode::PAYLOAD_TOO_LARGE => Some("body_limit_bytes"),
+            StatusCode::TOO_MANY_REQUESTS => Some("max_in_flight"),
+            StatusCode::REQUEST_TIMEOUT => Some("request_timeout_s"),
+            StatusCode::SERVICE_UNAVAILABLE => Some("unavailable"),
+            _ => None,
+        };
         ApiError {
             status,
             code,
             field,
             message: message.into(),
+            reason,
         }
+    }
+
+    /// The same error, counted under the limit `reason` in the metrics.
+    pub fn with_reason(mut self, reason: &'static str) -> Self {
+        self.reason = Some(reason);
+        self
+    }
+
+    /// 401: a mutating request without the right bearer token. The message says
+    /// what was wrong, never what was sent.
+    pub fn unauthorized(message: impl Into<String>) -> Self {
+        Self::new(
+            StatusCode::UNAUTHORIZED,
+            "unauthorized",
+            Some("authorization".into()),
+            message,
+        )
+    }
+
+    /// 429: too many requests are being answered at once.
+    pub fn too_many_requests() -> Self {
+        Self::new(
+            StatusCode::TOO_MANY_REQUESTS,
+            "too_many_requests",
+            None,
+            "too many requests in flight; try again shortly",
+        )
     }
 
     /// 422: the request is well-formed but `field` has an unacceptable value.
@@ -104,14 +150,17 @@ impl ApiError {
         )
     }
 
-    /// 503: the service cannot answer now (the database is unreachable).
+    /// 503: the service cannot answer now (the database does not answer, is
+    /// read-only, full or locked). The detail is logged, not sent; trying again
+    /// later may work (`Retry-After`).
     pub fn unavailable(detail: impl fmt::Display) -> Self {
         tracing::error!(error = %detail, "service unavailable");
         Self::new(
             StatusCode::SERVICE_UNAVAILABLE,
             "unavailable",
             None,
-            "service unavailable",
+            "the database cannot take this request now (it may be read-only, full or busy); \
+             try again later",
         )
     }
 
@@ -151,7 +200,24 @@ impl std::error::Error for ApiError {}
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (self.status, Json(self.body())).into_response()
+        let mut response = (self.status, Json(self.body())).into_response();
+        let headers = response.headers_mut();
+        match self.status {
+            StatusCode::UNAUTHORIZED => {
+                headers.insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+            }
+            StatusCode::TOO_MANY_REQUESTS => {
+                headers.insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
+            }
+            StatusCode::SERVICE_UNAVAILABLE => {
+                headers.insert(header::RETRY_AFTER, HeaderValue::from_static("5"));
+            }
+            _ => {}
+        }
+        if let Some(reason) = self.reason {
+            response.extensions_mut().insert(Rejected(reason));
+        }
+        response
     }
 }
 
@@ -165,6 +231,7 @@ impl From<QueueError> for ApiError {
     fn from(e: QueueError) -> Self {
         match e {
             QueueError::NotFound { kind, id } => ApiError::not_found(kind, id),
+            other if other.is_unavailable() => ApiError::unavailable(other),
             other => ApiError::internal(other),
         }
     }
@@ -202,6 +269,12 @@ pub async fn json_error_bodies(response: Response) -> Response {
             "unsupported content type",
         ),
         StatusCode::NOT_FOUND => ("not_found", None, "not found"),
+        StatusCode::TOO_MANY_REQUESTS => (
+            "too_many_requests",
+            None,
+            "too many requests in flight; try again shortly",
+        ),
+        StatusCode::SERVICE_UNAVAILABLE => ("unavailable", None, "service unavailable"),
         s if s.is_server_error() => ("internal", None, "internal error"),
         _ => ("bad_request", None, "bad request"),
     };

@@ -14,16 +14,20 @@
 //! - [`model`] — the HTTP bodies (the contract of DESIGN.md), with OpenAPI schemas.
 //! - [`extract`] — the JSON body and id extractors, which reject with [`ApiError`].
 //! - [`error`] — [`ApiError`], the one error response.
+//! - [`auth`] — the bearer token mutating requests must carry when one is set.
+//! - [`inflight`] — the cap on requests in flight (429 past it).
 //! - [`metrics`] — Prometheus counters, the job run-time histogram and
 //!   [`MeteredExecutor`].
 //! - [`csv`] — results as CSV.
 //! - [`dashboard`] — `/` and `/assets/...`: the convergence dashboard, embedded.
 //! - [`openapi`] — the OpenAPI document generated from the handlers.
 
+pub mod auth;
 pub mod csv;
 pub mod dashboard;
 pub mod error;
 pub mod extract;
+pub mod inflight;
 pub mod jobs;
 pub mod metrics;
 pub mod model;
@@ -40,11 +44,13 @@ use axum::routing::{get, post};
 use axum::Router;
 use cspm_queue::Queue;
 use cspm_solver::scene::Limits;
+use tokio::sync::Semaphore;
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::{DefaultMakeSpan, DefaultOnResponse, TraceLayer};
 use tracing::Level;
 
+pub use auth::Token;
 pub use error::ApiError;
 pub use metrics::{MeteredExecutor, Metrics};
 pub use sweeps::{convergence_of, new_sweep};
@@ -62,6 +68,11 @@ pub struct ApiConfig {
     pub body_limit: usize,
     /// Longest a request may take before it is answered with 408. Default 30 s.
     pub request_timeout: Duration,
+    /// Most requests answered at once; one more is refused with 429. Default 512.
+    pub max_in_flight: usize,
+    /// When set, every mutating request (any method but GET, HEAD, OPTIONS) must
+    /// carry `Authorization: Bearer TOKEN` (401 otherwise). Default `None`: open.
+    pub token: Option<Token>,
 }
 
 impl Default for ApiConfig {
@@ -71,6 +82,8 @@ impl Default for ApiConfig {
             max_sweep_points: 2000,
             body_limit: 1 << 20,
             request_timeout: Duration::from_secs(30),
+            max_in_flight: 512,
+            token: None,
         }
     }
 }
@@ -99,9 +112,9 @@ impl AppState {
     }
 }
 
-/// The whole HTTP service: every route of DESIGN.md plus request tracing, the body
-/// limit, the timeout, request metrics, and JSON error bodies for whatever a layer
-/// rejects (413, 408, 405, unknown routes).
+/// The whole HTTP service: every route of DESIGN.md plus request tracing, the token
+/// check, the in-flight cap, the body limit, the timeout, request metrics, and JSON
+/// error bodies for whatever a layer rejects (413, 408, 405, 429, unknown routes).
 pub fn app(state: AppState) -> Router {
     Router::new()
         .route(
@@ -133,6 +146,16 @@ pub fn app(state: AppState) -> Router {
         .layer(TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,
             state.config.request_timeout,
+        ))
+        // Refused before the body is read: a request without the token, then one
+        // past the in-flight cap (which unauthenticated ones never get to occupy).
+        .layer(axum::middleware::from_fn_with_state(
+            state.config.token.clone().map(Arc::new),
+            auth::require_token,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            Arc::new(Semaphore::new(state.config.max_in_flight)),
+            inflight::shed_load,
         ))
         .layer(axum::middleware::map_response(error::json_error_bodies))
         .layer(axum::middleware::from_fn_with_state(

@@ -5,13 +5,17 @@
 //! - `cspm_job_run_seconds{outcome}` (histogram): wall time of the job runs of this
 //!   process, recorded by [`MeteredExecutor`] around the solver;
 //! - `cspm_http_requests_total{method,route,status}` (counter), recorded by
-//!   [`track_requests`] with the route template (`/v1/sweeps/{id}`), not the raw path.
+//!   [`track_requests`] with the route template (`/v1/sweeps/{id}`), not the raw path;
+//! - `cspm_rejected_requests_total{reason}` (counter): requests refused by a limit or
+//!   guard, one series per [`REJECTION_REASONS`] (the config key of the limit, or
+//!   `unauthorized`, `unavailable`), all present from the start.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
+use crate::error::Rejected;
 use axum::extract::{MatchedPath, Request, State};
 use axum::middleware::Next;
 use axum::response::Response;
@@ -20,6 +24,22 @@ use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, JobStatus, StatusCo
 /// Upper bounds of the job run-time buckets, s.
 pub const JOB_SECONDS_BUCKETS: [f64; 12] = [
     0.01, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 300.0,
+];
+
+/// The `reason` labels of `cspm_rejected_requests_total`: the config key of each
+/// limit (`server.body_limit_bytes`, `server.max_in_flight`, `limits.*`), then
+/// `unauthorized` (401) and `unavailable` (503: the database could not take it).
+pub const REJECTION_REASONS: [&str; 10] = [
+    "body_limit_bytes",
+    "request_timeout_s",
+    "max_in_flight",
+    "max_sweep_points",
+    "max_particles",
+    "max_steps",
+    "max_snapshots",
+    "max_field_values",
+    "unauthorized",
+    "unavailable",
 ];
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -49,6 +69,8 @@ pub struct Metrics {
     http: Mutex<BTreeMap<(String, String, u16), u64>>,
     /// Job run times by outcome.
     jobs: Mutex<BTreeMap<&'static str, Histogram>>,
+    /// Refused requests by reason.
+    rejected: Mutex<BTreeMap<&'static str, u64>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -62,6 +84,11 @@ impl Metrics {
         *lock(&self.http)
             .entry((method.to_string(), route.to_string(), status))
             .or_insert(0) += 1;
+    }
+
+    /// Counts one request refused for `reason` (one of [`REJECTION_REASONS`]).
+    pub fn observe_rejection(&self, reason: &'static str) {
+        *lock(&self.rejected).entry(reason).or_insert(0) += 1;
     }
 
     /// Records one job run of `seconds` that ended with `outcome` (`succeeded`,
@@ -138,6 +165,23 @@ impl Metrics {
                 label(route)
             );
         }
+
+        let _ = writeln!(
+            out,
+            "# HELP cspm_rejected_requests_total Requests refused by a limit, the token check \
+             or an unavailable database, by reason."
+        );
+        let _ = writeln!(out, "# TYPE cspm_rejected_requests_total counter");
+        let rejected = lock(&self.rejected);
+        let others = rejected.keys().filter(|r| !REJECTION_REASONS.contains(r));
+        for reason in REJECTION_REASONS.iter().chain(others) {
+            let _ = writeln!(
+                out,
+                "cspm_rejected_requests_total{{reason=\"{}\"}} {}",
+                label(reason),
+                rejected.get(reason).copied().unwrap_or(0)
+            );
+        }
         out
     }
 }
@@ -163,6 +207,9 @@ pub async fn track_requests(
         .map_or_else(|| "unmatched".to_string(), |p| p.as_str().to_string());
     let response = next.run(request).await;
     metrics.observe_request(&method, &route, response.status().as_u16());
+    if let Some(Rejected(reason)) = response.extensions().get::<Rejected>() {
+        metrics.observe_rejection(reason);
+    }
     response
 }
 
@@ -207,6 +254,8 @@ mod tests {
         }
         m.observe_request("GET", "/v1/sweeps/{id}", 200);
         m.observe_request("GET", "/v1/sweeps/{id}", 200);
+        m.observe_rejection("max_particles");
+        m.observe_rejection("max_particles");
         let text = m.render(&StatusCounts::default(), 4);
         for line in [
             "cspm_job_run_seconds_bucket{outcome=\"succeeded\",le=\"0.01\"} 1",
@@ -218,6 +267,8 @@ mod tests {
             "cspm_http_requests_total{method=\"GET\",route=\"/v1/sweeps/{id}\",status=\"200\"} 2",
             "cspm_queue_depth 4",
             "cspm_jobs{status=\"queued\"} 0",
+            "cspm_rejected_requests_total{reason=\"max_particles\"} 2",
+            "cspm_rejected_requests_total{reason=\"unauthorized\"} 0",
         ] {
             assert!(text.lines().any(|l| l == line), "missing {line} in\n{text}");
         }

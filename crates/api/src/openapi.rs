@@ -1,13 +1,38 @@
 //! The OpenAPI document, generated from the handlers' `#[utoipa::path]` attributes
 //! and the bodies of [`crate::model`].
 
-use utoipa::OpenApi;
+use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+use utoipa::{Modify, OpenApi};
 
 use crate::model;
+
+/// Declares the `bearer` scheme the mutating operations name: with `auth.token`
+/// set, they need `Authorization: Bearer TOKEN`; without it they are open.
+#[derive(Debug)]
+struct BearerScheme;
+
+impl Modify for BearerScheme {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some(
+                        "`auth.token` of the server; required by every mutating request \
+                         when set",
+                    ))
+                    .build(),
+            ),
+        );
+    }
+}
 
 /// The API's OpenAPI document (served at `/openapi.json`).
 #[derive(Debug, OpenApi)]
 #[openapi(
+    modifiers(&BearerScheme),
     info(
         title = "cspm-sweep",
         description = "Convergence sweeps of the corrective smoothed particle method \

@@ -54,6 +54,26 @@ pub fn new_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<NewS
     })
 }
 
+/// Which configured limit a validation error is about (`max_particles`, ...), for
+/// the rejection metrics; `None` for any other invalid value. The solver words each
+/// limit's refusal as "N <things>, over the limit of M".
+pub fn limit_of(e: &SceneError) -> Option<&'static str> {
+    let m = e.message.as_str();
+    if !m.contains("over the limit of") {
+        return None;
+    }
+    [
+        ("values (", "max_field_values"),
+        (" points, over", "max_sweep_points"),
+        (" particles, over", "max_particles"),
+        (" steps, over", "max_steps"),
+        (" times, over", "max_snapshots"),
+    ]
+    .into_iter()
+    .find(|(needle, _)| m.contains(needle))
+    .map(|(_, limit)| limit)
+}
+
 /// Convergence groups of a sweep's rows: the rows with a result and a grid `dx`
 /// (`dx` or `numerics.dx`), grouped by every other param.
 pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
@@ -87,10 +107,18 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
     responses(
         (status = 201, description = "Created; `Location` names the sweep", body = SweepCreatedBody),
         (status = 400, description = "Not JSON (NaN and Infinity included)", body = ErrorBody),
+        (status = 401, description = "A token is configured and the request lacks \
+            `Authorization: Bearer TOKEN`", body = ErrorBody),
         (status = 413, description = "Body over the limit", body = ErrorBody),
         (status = 415, description = "Not `application/json`", body = ErrorBody),
-        (status = 422, description = "A field is invalid; `field` names it", body = ErrorBody),
-    ))]
+        (status = 422, description = "A field is invalid, or a point is over a limit \
+            (particles, steps, snapshots, field values, sweep points); `field` names it",
+            body = ErrorBody),
+        (status = 429, description = "Too many requests in flight", body = ErrorBody),
+        (status = 503, description = "The database cannot take writes now (read-only, \
+            full, busy)", body = ErrorBody),
+    ),
+    security((), ("bearer" = [])))]
 pub async fn submit_sweep(
     State(state): State<AppState>,
     JsonBody(body): JsonBody,
@@ -101,7 +129,15 @@ pub async fn submit_sweep(
         new_sweep(body, &config.limits, config.max_sweep_points)
     })
     .await
-    .map_err(ApiError::internal)??;
+    .map_err(ApiError::internal)?
+    .map_err(|e| {
+        let limit = limit_of(&e);
+        let error = ApiError::from(e);
+        match limit {
+            Some(limit) => error.with_reason(limit),
+            None => error,
+        }
+    })?;
     let created = state.queue.create_sweep(sweep).await?;
     let location = format!("/v1/sweeps/{}", created.id);
     Ok((
@@ -288,9 +324,12 @@ fn parse_select(body: &Value) -> Result<(Select, String), ApiError> {
     request_body(content = RerunBody, content_type = "application/json"),
     responses(
         (status = 200, body = RerunResponse),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
         (status = 422, description = "Bad `select`", body = ErrorBody),
-    ))]
+        (status = 503, description = "The database cannot take writes now", body = ErrorBody),
+    ),
+    security((), ("bearer" = [])))]
 pub async fn rerun_sweep(
     State(state): State<AppState>,
     Id(id): Id,
@@ -311,8 +350,11 @@ pub async fn rerun_sweep(
     params(("id" = i64, Path, description = "Sweep id")),
     responses(
         (status = 200, body = CancelResponse),
+        (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
-    ))]
+        (status = 503, description = "The database cannot take writes now", body = ErrorBody),
+    ),
+    security((), ("bearer" = [])))]
 pub async fn cancel_sweep(
     State(state): State<AppState>,
     Id(id): Id,
@@ -346,6 +388,43 @@ mod tests {
             assert_eq!(e.status, StatusCode::UNPROCESSABLE_ENTITY);
             assert_eq!(e.field.as_deref(), Some(field), "{body}");
         }
+    }
+
+    #[test]
+    fn each_limit_refusal_names_its_limit() {
+        let limits = Limits {
+            max_particles: 6000,
+            max_steps: 100_000,
+            max_snapshots: 2,
+            max_field_values: 10_000,
+        };
+        for (body, limit) in [
+            (
+                json!({"case": "pulse", "grid": {"dx": [0.1, 0.2, 0.3]}}),
+                "max_sweep_points",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"dx": [0.01]}}),
+                "max_particles",
+            ),
+            (
+                json!({"case": "pulse", "scene": {"numerics": {"t_end": 100.0}}}),
+                "max_steps",
+            ),
+            (
+                json!({"case": "pulse", "scene": {"output": {"times": [0.1, 0.2, 0.25]}}}),
+                "max_snapshots",
+            ),
+            (
+                json!({"case": "pulse", "scene": {"output": {"fields": true}}}),
+                "max_field_values",
+            ),
+        ] {
+            let e = new_sweep(body.clone(), &limits, 2).unwrap_err();
+            assert_eq!(limit_of(&e), Some(limit), "{body}: {e}");
+        }
+        let e = new_sweep(json!({"case": "pulse", "grid": {"dx": [-1]}}), &limits, 2).unwrap_err();
+        assert_eq!(limit_of(&e), None);
     }
 
     #[test]

@@ -11,6 +11,8 @@ use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 
+use cspm_api::Token;
+
 use crate::UsageError;
 
 /// Where the server is.
@@ -20,6 +22,10 @@ pub struct ServerArg {
     /// config, i.e. http://127.0.0.1:8080).
     #[arg(long, value_name = "URL")]
     pub server: Option<String>,
+    /// Bearer token for a server that requires one (default: CSPM_TOKEN, or
+    /// auth.token of the config). Prefer the variable: arguments show up in `ps`.
+    #[arg(long, value_name = "TOKEN")]
+    pub token: Option<String>,
 }
 
 /// The client commands.
@@ -114,14 +120,26 @@ impl ClientCommand {
     }
 }
 
-/// Runs one client command against `--server` or `default_server`.
-pub fn run(command: &ClientCommand, default_server: &str) -> anyhow::Result<()> {
-    let base = command
-        .server()
+/// Runs one client command against `--server` or `default_server`, with `--token`
+/// or `default_token`.
+pub fn run(
+    command: &ClientCommand,
+    default_server: &str,
+    default_token: Option<Token>,
+) -> anyhow::Result<()> {
+    let args = command.server();
+    let base = args
         .server
         .clone()
         .unwrap_or_else(|| default_server.to_string());
-    let client = Client::new(&base)?;
+    let token = match &args.token {
+        Some(text) => Some(
+            Token::new(text.clone())
+                .ok_or_else(|| UsageError("--token: must not be empty".into()))?,
+        ),
+        None => default_token,
+    };
+    let client = Client::new(&base, token)?;
     let out = match command {
         ClientCommand::Submit { file, .. } => {
             let body =
@@ -209,10 +227,12 @@ fn watch_status(client: &Client, id: i64, interval: Duration) -> anyhow::Result<
 struct Client {
     base: String,
     http: reqwest::blocking::Client,
+    /// `Bearer TOKEN`, marked sensitive so it is never printed.
+    authorization: Option<reqwest::header::HeaderValue>,
 }
 
 impl Client {
-    fn new(base: &str) -> anyhow::Result<Self> {
+    fn new(base: &str, token: Option<Token>) -> anyhow::Result<Self> {
         if !(base.starts_with("http://") || base.starts_with("https://")) {
             return Err(UsageError(format!("--server {base}: expected an http:// URL")).into());
         }
@@ -222,9 +242,20 @@ impl Client {
             .no_proxy()
             .build()
             .context("building the HTTP client")?;
+        let authorization = match token {
+            Some(token) => {
+                let mut value =
+                    reqwest::header::HeaderValue::from_str(&format!("Bearer {}", token.expose()))
+                        .map_err(|_| UsageError("the token is not a valid header value".into()))?;
+                value.set_sensitive(true);
+                Some(value)
+            }
+            None => None,
+        };
         Ok(Client {
             base: base.trim_end_matches('/').to_string(),
             http,
+            authorization,
         })
     }
 
@@ -242,6 +273,10 @@ impl Client {
     }
 
     fn send(&self, request: reqwest::blocking::RequestBuilder) -> anyhow::Result<String> {
+        let request = match &self.authorization {
+            Some(value) => request.header(reqwest::header::AUTHORIZATION, value.clone()),
+            None => request,
+        };
         let response = request
             .send()
             .with_context(|| format!("cannot reach the server at {}", self.base))?;

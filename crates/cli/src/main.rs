@@ -110,7 +110,9 @@ fn main() -> ExitCode {
         Command::Sweep(SweepCommand::Client(command)) => {
             settings::Settings::load(None, std::env::vars())
                 .map_err(anyhow::Error::from)
-                .and_then(|settings| client::run(&command, &settings.server_url()))
+                .and_then(|settings| {
+                    client::run(&command, &settings.server_url(), settings.token())
+                })
         }
     };
     match result {
@@ -151,6 +153,7 @@ fn cmd_serve(args: &ServeArgs) -> anyhow::Result<()> {
     if let Some(workers) = args.workers {
         settings.workers.count = workers;
     }
+    settings.check_exposure()?;
     let rt = runtime()?;
     rt.block_on(async {
         let shutdown = tokio_util::sync::CancellationToken::new();

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use cspm_api::{app, AppState, MeteredExecutor};
-use cspm_queue::{Queue, QueueOptions};
+use cspm_queue::Queue;
 use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
@@ -19,7 +19,7 @@ use crate::settings::Settings;
 /// Runs the API and the workers until `shutdown` is cancelled.
 pub async fn serve(settings: &Settings, shutdown: CancellationToken) -> anyhow::Result<()> {
     let path = &settings.database.path;
-    let queue = Queue::open(path, QueueOptions::default())
+    let queue = Queue::open(path, settings.queue_options())
         .await
         .with_context(|| format!("opening the database {}", path.display()))?;
     let state = AppState::new(queue.clone(), settings.api_config());

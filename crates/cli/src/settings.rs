@@ -8,8 +8,8 @@ use std::net::IpAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use cspm_api::ApiConfig;
-use cspm_queue::WorkerOptions;
+use cspm_api::{ApiConfig, Token};
+use cspm_queue::{QueueOptions, WorkerOptions};
 use cspm_solver::scene::Limits;
 use serde::Deserialize;
 
@@ -21,6 +21,9 @@ pub const DEFAULTS: &str = include_str!("../../../config/default.toml");
 /// Prefix of the environment overrides.
 const ENV_PREFIX: &str = "CSPM_";
 
+/// The short name of `CSPM_AUTH_TOKEN`.
+const TOKEN_ENV: &str = "CSPM_TOKEN";
+
 /// Everything `config/default.toml` holds.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -31,6 +34,8 @@ pub struct Settings {
     pub server: ServerSettings,
     /// The workers of `cspm serve`.
     pub workers: WorkerSettings,
+    /// Who may change things.
+    pub auth: AuthSettings,
     /// Bounds on what one sweep may ask for.
     pub limits: LimitSettings,
 }
@@ -55,6 +60,29 @@ pub struct ServerSettings {
     pub body_limit_bytes: usize,
     /// Longest a request may take before it is answered 408, s.
     pub request_timeout_s: f64,
+    /// Most requests answered at once (429 past it).
+    pub max_in_flight: usize,
+}
+
+/// `[auth]`.
+#[derive(Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuthSettings {
+    /// Bearer token of mutating requests; empty for none (loopback only).
+    pub token: String,
+}
+
+impl std::fmt::Debug for AuthSettings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let token = if self.token.is_empty() {
+            "<none>"
+        } else {
+            "<redacted>"
+        };
+        f.debug_struct("AuthSettings")
+            .field("token", &token)
+            .finish()
+    }
 }
 
 /// `[workers]`.
@@ -67,6 +95,8 @@ pub struct WorkerSettings {
     pub lease_s: f64,
     /// Heartbeat interval (also how soon a cancel reaches a running job), s.
     pub heartbeat_s: f64,
+    /// Failed attempts (errors, expired leases) before a job is failed for good.
+    pub max_attempts: i64,
     /// On shutdown, how long running jobs may go on before they are stopped and
     /// handed back to the queue, s.
     pub shutdown_grace_s: f64,
@@ -84,6 +114,8 @@ pub struct LimitSettings {
     pub max_snapshots: usize,
     /// Most points one sweep may expand into.
     pub max_sweep_points: usize,
+    /// Most snapshot field values (x, p, exact p) one scene may store.
+    pub max_field_values: usize,
 }
 
 impl Settings {
@@ -108,7 +140,11 @@ impl Settings {
             .collect();
         env.sort();
         for (name, value) in env {
-            apply_env(&mut table, &name, &value)?;
+            if name == TOKEN_ENV {
+                apply_env(&mut table, "CSPM_AUTH_TOKEN", &value)?;
+            } else {
+                apply_env(&mut table, &name, &value)?;
+            }
         }
         let settings: Settings = serde_path_to_error::deserialize(toml::Value::Table(table))
             .map_err(|e| UsageError(format!("config: {}: {}", e.path(), e.inner())))?;
@@ -141,6 +177,28 @@ impl Settings {
                 w.shutdown_grace_s
             )));
         }
+        if w.max_attempts < 1 {
+            return Err(UsageError(format!(
+                "config: workers.max_attempts: must be at least 1, got {}",
+                w.max_attempts
+            )));
+        }
+        if self.server.max_in_flight == 0 {
+            return Err(UsageError(
+                "config: server.max_in_flight: must be at least 1".into(),
+            ));
+        }
+        if self
+            .auth
+            .token
+            .chars()
+            .any(|c| c.is_whitespace() || c.is_control())
+        {
+            // The value itself is not shown: it is a secret.
+            return Err(UsageError(
+                "config: auth.token: must not contain spaces or control characters".into(),
+            ));
+        }
         if self.limits.max_sweep_points == 0 {
             return Err(UsageError(
                 "config: limits.max_sweep_points: must be at least 1".into(),
@@ -155,7 +213,33 @@ impl Settings {
             max_particles: self.limits.max_particles,
             max_steps: self.limits.max_steps,
             max_snapshots: self.limits.max_snapshots,
+            max_field_values: self.limits.max_field_values,
         }
+    }
+
+    /// The bearer token, if one is configured.
+    pub fn token(&self) -> Option<Token> {
+        Token::new(self.auth.token.clone())
+    }
+
+    /// Refuses to serve without a token anywhere but on a loopback address: an open
+    /// API on a reachable address lets anyone submit and cancel work.
+    pub fn check_exposure(&self) -> Result<(), UsageError> {
+        let bind = self.server.bind.as_str();
+        let loopback = bind.eq_ignore_ascii_case("localhost")
+            || bind
+                .trim_start_matches('[')
+                .trim_end_matches(']')
+                .parse::<IpAddr>()
+                .is_ok_and(|ip| ip.is_loopback());
+        if loopback || self.token().is_some() {
+            return Ok(());
+        }
+        Err(UsageError(format!(
+            "refusing to listen on {bind} without a token: anyone who can reach it could \
+             submit and cancel sweeps. Set auth.token in the config or CSPM_TOKEN in the \
+             environment, or bind to 127.0.0.1"
+        )))
     }
 
     /// What the API enforces.
@@ -165,6 +249,8 @@ impl Settings {
             max_sweep_points: self.limits.max_sweep_points,
             body_limit: self.server.body_limit_bytes,
             request_timeout: Duration::from_secs_f64(self.server.request_timeout_s),
+            max_in_flight: self.server.max_in_flight,
+            token: self.token(),
         }
     }
 
@@ -173,6 +259,14 @@ impl Settings {
         match self.workers.count {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
+        }
+    }
+
+    /// How `cspm serve` opens the queue.
+    pub fn queue_options(&self) -> QueueOptions {
+        QueueOptions {
+            max_attempts: self.workers.max_attempts,
+            ..QueueOptions::default()
         }
     }
 
@@ -316,6 +410,54 @@ mod tests {
         assert_eq!(s.workers.heartbeat_s, 0.5);
         assert_eq!(s.limits.max_sweep_points, 10);
         assert_eq!(s.workers.count, 3);
+    }
+
+    #[test]
+    fn the_token_comes_from_the_config_or_cspm_token_and_is_never_printed() {
+        let s = Settings::load(None, env(&[])).unwrap();
+        assert!(s.token().is_none());
+        assert!(s.api_config().token.is_none());
+        let s = Settings::load(None, env(&[("CSPM_TOKEN", "tok-123")])).unwrap();
+        assert_eq!(s.auth.token, "tok-123");
+        assert_eq!(s.api_config().token, Token::new("tok-123"));
+        let s = Settings::load(None, env(&[("CSPM_AUTH_TOKEN", "tok-456")])).unwrap();
+        assert_eq!(s.auth.token, "tok-456");
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("c.toml");
+        std::fs::write(&file, "[auth]\ntoken = \"tok-789\"\n").unwrap();
+        let s = Settings::load(Some(&file), env(&[])).unwrap();
+        assert_eq!(s.auth.token, "tok-789");
+        assert!(!format!("{s:?}").contains("tok-789"), "{s:?}");
+        assert!(!format!("{:?}", s.api_config()).contains("tok-789"));
+        let e = Settings::load(None, env(&[("CSPM_TOKEN", "has space")])).unwrap_err();
+        assert!(
+            e.0.contains("auth.token") && !e.0.contains("has space"),
+            "{}",
+            e.0
+        );
+    }
+
+    #[test]
+    fn a_reachable_address_needs_a_token() {
+        for bind in ["127.0.0.1", "127.0.0.2", "::1", "[::1]", "localhost"] {
+            let s = Settings::load(None, env(&[("CSPM_SERVER_BIND", bind)])).unwrap();
+            assert!(s.check_exposure().is_ok(), "{bind}");
+        }
+        for bind in ["0.0.0.0", "::", "192.0.2.7", "example.org"] {
+            let s = Settings::load(None, env(&[("CSPM_SERVER_BIND", bind)])).unwrap();
+            let e = s.check_exposure().unwrap_err();
+            assert!(
+                e.0.contains("without a token") && e.0.contains(bind),
+                "{}",
+                e.0
+            );
+            let s = Settings::load(
+                None,
+                env(&[("CSPM_SERVER_BIND", bind), ("CSPM_TOKEN", "t0k")]),
+            )
+            .unwrap();
+            assert!(s.check_exposure().is_ok(), "{bind} with a token");
+        }
     }
 
     #[test]

@@ -53,5 +53,30 @@ pub enum QueueError {
     InvalidOptions(String),
 }
 
+impl QueueError {
+    /// Whether the database cannot serve the operation now but may later: it is
+    /// read-only, full (disk or `max_page_count`), locked past the busy timeout, out
+    /// of memory, failing I/O, cannot be opened, or no connection came free in time.
+    /// Callers answer "unavailable, try again" rather than "internal error", and
+    /// workers retry.
+    pub fn is_unavailable(&self) -> bool {
+        match self {
+            QueueError::Database(sqlx::Error::Database(e)) => {
+                // The extended result code; its low byte is the primary one.
+                let primary = e
+                    .code()
+                    .and_then(|c| c.parse::<i32>().ok())
+                    .map(|c| c & 0xff);
+                // BUSY, LOCKED, NOMEM, READONLY, IOERR, FULL, CANTOPEN, PROTOCOL.
+                matches!(primary, Some(5 | 6 | 7 | 8 | 10 | 13 | 14 | 15))
+            }
+            QueueError::Database(
+                sqlx::Error::Io(_) | sqlx::Error::PoolTimedOut | sqlx::Error::PoolClosed,
+            ) => true,
+            _ => false,
+        }
+    }
+}
+
 /// Result alias for queue operations.
 pub type Result<T, E = QueueError> = std::result::Result<T, E>;

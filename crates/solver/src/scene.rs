@@ -565,6 +565,10 @@ pub struct Limits {
     pub max_steps: u64,
     /// Most snapshot times. Default 1,000.
     pub max_snapshots: usize,
+    /// Most values the snapshot fields of one run may hold (`output.fields`: x, p
+    /// and exact p per fluid particle and snapshot), so one stored report stays a
+    /// bounded size. Default 3,000,000 (about 60 MB of JSON).
+    pub max_field_values: usize,
 }
 
 impl Default for Limits {
@@ -573,6 +577,7 @@ impl Default for Limits {
             max_particles: 2_000_000,
             max_steps: 50_000_000,
             max_snapshots: 1_000,
+            max_field_values: 3_000_000,
         }
     }
 }
@@ -745,6 +750,21 @@ impl ValidScene {
         snapshot_steps.push(steps);
         snapshot_steps.sort_unstable();
         snapshot_steps.dedup();
+        if scene.output.fields {
+            // x, p and exact p per fluid particle at every snapshot.
+            let values = 3.0 * particles as f64 * snapshot_steps.len() as f64;
+            if !(values <= limits.max_field_values as f64) {
+                return Err(SceneError::new(
+                    "output.fields",
+                    format!(
+                        "would store {values:.0} values ({particles} particles at {} snapshots), \
+                         over the limit of {}",
+                        snapshot_steps.len(),
+                        limits.max_field_values
+                    ),
+                ));
+            }
+        }
         Ok(Self {
             scene,
             particles,
@@ -840,6 +860,10 @@ mod tests {
             ),
             ("medium.c0", json!({"medium": {"c0": 0.0}})),
             ("numerics.dx", json!({"numerics": {"dx": 1e-6}})),
+            (
+                "output.fields",
+                json!({"numerics": {"dx": 0.0002}, "output": {"fields": true}}),
+            ),
             ("numerics.t_end", json!({"numerics": {"t_end": 1e6}})),
             ("output.times[1]", json!({"output": {"times": [0.1, 0.3]}})),
             ("numerics.method", json!({"numerics": {"method": "fem"}})),

@@ -1,0 +1,1 @@
+//! Faults (placeholder while written).

@@ -19,9 +19,14 @@ use crate::settings::Settings;
 /// Runs the API and the workers until `shutdown` is cancelled.
 pub async fn serve(settings: &Settings, shutdown: CancellationToken) -> anyhow::Result<()> {
     let path = &settings.database.path;
-    let queue = Queue::open(path, settings.queue_options())
-        .await
-        .with_context(|| format!("opening the database {}", path.display()))?;
+    let queue = match Queue::open(path, settings.queue_options()).await {
+        Ok(queue) => queue,
+        Err(e) => {
+            let why = why_not_writable(path).unwrap_or_default();
+            return Err(anyhow::Error::new(e)
+                .context(format!("opening the database {}{why}", path.display())));
+        }
+    };
     let state = AppState::new(queue.clone(), settings.api_config());
     let (bind, port) = (settings.server.bind.as_str(), settings.server.port);
     let listener = TcpListener::bind((bind, port))
@@ -65,6 +70,33 @@ pub async fn serve(settings: &Settings, shutdown: CancellationToken) -> anyhow::
     queue.close().await;
     served.context("the HTTP server failed")?;
     Ok(())
+}
+
+/// Why the database at `path` cannot be written, when a probe finds out: SQLite
+/// needs the file and its folder writable (it keeps `-wal` and `-shm` files beside
+/// it), and its own error ("unable to open database file") does not say which.
+fn why_not_writable(path: &std::path::Path) -> Option<String> {
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    if path.exists() {
+        if let Err(e) = std::fs::OpenOptions::new().append(true).open(path) {
+            return Some(format!(" (the file cannot be written: {e})"));
+        }
+    }
+    let probe = folder.join(format!(".cspm-write-probe-{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            None
+        }
+        Err(e) => Some(format!(
+            " (its folder {} cannot be written: {e}; SQLite keeps -wal and -shm files \
+             beside the database)",
+            folder.display()
+        )),
+    }
 }
 
 /// Cancels `shutdown` on the first SIGTERM or Ctrl-C (SIGINT); a second one exits at

@@ -891,3 +891,236 @@ async fn openapi_documents_results_as_json_and_csv() {
         );
     }
 }
+
+/// A state with every limit small enough to reach with a cheap request.
+async fn limited(dir: &tempfile::TempDir, config: ApiConfig) -> AppState {
+    let queue = Queue::open(dir.path().join("limits.db"), QueueOptions::default())
+        .await
+        .unwrap();
+    AppState::new(queue, config)
+}
+
+fn counter(metrics: &str, line_prefix: &str) -> Option<u64> {
+    metrics
+        .lines()
+        .find_map(|l| l.strip_prefix(line_prefix))
+        .and_then(|n| n.trim().parse().ok())
+}
+
+#[tokio::test]
+async fn every_limit_refuses_with_its_status_names_the_field_and_counts_in_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = limited(
+        &dir,
+        ApiConfig {
+            limits: Limits {
+                max_particles: 30_000,
+                max_steps: 100_000,
+                max_snapshots: 3,
+                max_field_values: 50_000,
+            },
+            max_sweep_points: 50,
+            body_limit: 16 * 1024,
+            ..ApiConfig::default()
+        },
+    )
+    .await;
+    let app = app(state.clone());
+    let big_grid: Vec<f64> = (1..=8).map(|i| 0.01 * f64::from(i)).collect();
+    let cases: Vec<(&str, String, StatusCode, &str)> = vec![
+        (
+            "body_limit_bytes",
+            format!(r#"{{"name": "{}", "case": "pulse"}}"#, "x".repeat(20_000)),
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "body",
+        ),
+        (
+            "max_sweep_points",
+            json!({"case": "pulse", "grid": {"dx": big_grid, "cfl": big_grid}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid",
+        ),
+        (
+            "max_particles",
+            json!({"case": "pulse", "grid": {"dx": [0.04, 0.005]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.dx[1]",
+        ),
+        (
+            "max_steps",
+            json!({"case": "pulse", "scene": {"numerics": {"t_end": 10.0}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.numerics.t_end",
+        ),
+        (
+            "max_snapshots",
+            json!({"case": "pulse", "scene": {"output": {"times": [0.1, 0.15, 0.2, 0.25]}}})
+                .to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.output.times",
+        ),
+        (
+            "max_field_values",
+            json!({"case": "pulse", "scene": {"output": {"fields": true}}, "grid": {"dx": [0.01]}})
+                .to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.output.fields",
+        ),
+    ];
+    for (limit, body, status, field) in &cases {
+        let r = send(
+            &app,
+            Method::POST,
+            "/v1/sweeps",
+            Some("application/json"),
+            body.clone(),
+        )
+        .await;
+        assert_eq!(r.status, *status, "{limit}: {}", r.text);
+        assert_eq!(
+            r.error_field().as_deref(),
+            Some(*field),
+            "{limit}: {}",
+            r.text
+        );
+        assert!(
+            r.json()["error"]["message"]
+                .as_str()
+                .unwrap()
+                .contains("limit"),
+            "{limit}: {}",
+            r.text
+        );
+    }
+    // The same points under the limits go through.
+    let ok = post_json(
+        &app,
+        "/v1/sweeps",
+        &json!({"case": "pulse", "scene": {"output": {"fields": true}}, "grid": {"dx": [0.04]}}),
+    )
+    .await;
+    assert_eq!(ok.status, StatusCode::CREATED, "{}", ok.text);
+
+    let metrics = get(&app, "/metrics").await.text;
+    for (limit, ..) in &cases {
+        let prefix = format!("cspm_rejected_requests_total{{reason=\"{limit}\"}} ");
+        assert_eq!(counter(&metrics, &prefix), Some(1), "{limit}:\n{metrics}");
+    }
+    let prefix = "cspm_rejected_requests_total{reason=\"max_in_flight\"} ";
+    assert_eq!(counter(&metrics, prefix), Some(0), "{metrics}");
+    assert_eq!(state.queue.list_sweeps(10, 0).await.unwrap().len(), 1);
+}
+
+/// A request body that never arrives: the request holds its place in flight.
+struct Stalled;
+
+impl http_body::Body for Stalled {
+    type Data = axum::body::Bytes;
+    type Error = std::convert::Infallible;
+
+    fn poll_frame(
+        self: std::pin::Pin<&mut Self>,
+        _: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Result<http_body::Frame<Self::Data>, Self::Error>>> {
+        std::task::Poll::Pending
+    }
+}
+
+#[tokio::test]
+async fn past_max_in_flight_a_request_gets_429_until_one_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = limited(
+        &dir,
+        ApiConfig {
+            max_in_flight: 2,
+            ..ApiConfig::default()
+        },
+    )
+    .await;
+    let app = app(state);
+    let stalled = || {
+        let req = Request::builder()
+            .method(Method::POST)
+            .uri("/v1/sweeps")
+            .header(header::CONTENT_TYPE, "application/json")
+            .body(Body::new(Stalled))
+            .unwrap();
+        tokio::spawn(app.clone().oneshot(req))
+    };
+    let held = [stalled(), stalled()];
+    // The test runtime has one thread: the stalled requests get as far as their
+    // body when this task yields. Ask until the third is refused.
+    let mut refused = None;
+    for _ in 0..1000 {
+        tokio::task::yield_now().await;
+        let r = get(&app, "/healthz").await;
+        if r.status == StatusCode::TOO_MANY_REQUESTS {
+            refused = Some(r);
+            break;
+        }
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    }
+    let r = refused.expect("a request past the cap is refused");
+    assert_eq!(r.json()["error"]["code"], "too_many_requests");
+    assert!(r.content_type.starts_with("application/json"));
+    assert_eq!(r.error_field(), None);
+    // One finishes (here: its client goes away): there is room again.
+    held[0].abort();
+    let [first, _second] = held;
+    let _ = first.await;
+    tokio::task::yield_now().await;
+    assert_eq!(get(&app, "/healthz").await.status, StatusCode::OK);
+    let metrics = get(&app, "/metrics").await.text;
+    let n = counter(
+        &metrics,
+        "cspm_rejected_requests_total{reason=\"max_in_flight\"} ",
+    );
+    assert!(n >= Some(1), "{metrics}");
+}
+
+#[tokio::test]
+async fn with_a_token_only_reads_are_open() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = limited(
+        &dir,
+        ApiConfig {
+            token: cspm_api::Token::new("in-process-token"),
+            ..ApiConfig::default()
+        },
+    )
+    .await;
+    let app = app(state.clone());
+    let body = json!({"case": "pulse", "grid": {"dx": [0.1]}}).to_string();
+    let post = |auth: Option<&'static str>| {
+        let mut req = Request::builder()
+            .method(Method::POST)
+            .uri("/v1/sweeps")
+            .header(header::CONTENT_TYPE, "application/json");
+        if let Some(a) = auth {
+            req = req.header(header::AUTHORIZATION, a);
+        }
+        app.clone()
+            .oneshot(req.body(Body::from(body.clone())).unwrap())
+    };
+    let r = post(None).await.unwrap();
+    assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
+    assert_eq!(r.headers()[header::WWW_AUTHENTICATE], "Bearer");
+    let r = post(Some("Bearer in-process-tokem")).await.unwrap();
+    assert_eq!(r.status(), StatusCode::UNAUTHORIZED);
+    assert!(state.queue.list_sweeps(10, 0).await.unwrap().is_empty());
+    let r = post(Some("Bearer in-process-token")).await.unwrap();
+    assert_eq!(r.status(), StatusCode::CREATED);
+    for uri in [
+        "/v1/sweeps",
+        "/v1/sweeps/1",
+        "/healthz",
+        "/metrics",
+        "/openapi.json",
+    ] {
+        assert_eq!(get(&app, uri).await.status, StatusCode::OK, "{uri}");
+    }
+    // Unknown routes and methods answer as before once the token is right, and a
+    // mutation without it is refused before the route is looked at.
+    let r = send(&app, Method::DELETE, "/v1/sweeps/1", None, Body::empty()).await;
+    assert_eq!(r.status, StatusCode::UNAUTHORIZED, "{}", r.text);
+}

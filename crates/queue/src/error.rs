@@ -80,3 +80,46 @@ impl QueueError {
 
 /// Result alias for queue operations.
 pub type Result<T, E = QueueError> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sqlx::sqlite::SqliteConnectOptions;
+    use sqlx::{ConnectOptions, Connection};
+
+    /// Runs `sql` on a fresh in-memory connection with `pragmas`, expecting an error.
+    async fn error_of(pragmas: &[(&str, &str)], sql: &'static str) -> QueueError {
+        let mut options = SqliteConnectOptions::new().in_memory(true);
+        for (k, v) in pragmas {
+            options = options.pragma(k.to_string(), v.to_string());
+        }
+        let mut conn = options.connect().await.unwrap();
+        sqlx::query("CREATE TABLE IF NOT EXISTS t (x BLOB)")
+            .execute(&mut conn)
+            .await
+            .ok();
+        let e = sqlx::query(sql).execute(&mut conn).await.unwrap_err();
+        conn.close().await.ok();
+        QueueError::Database(e)
+    }
+
+    #[tokio::test]
+    async fn read_only_and_full_databases_are_unavailable_other_errors_are_not() {
+        // SQLITE_READONLY, as a read-only file gives it.
+        let e = error_of(&[("query_only", "ON")], "CREATE TABLE u (x)").await;
+        assert!(e.is_unavailable(), "{e}");
+        // SQLITE_FULL, as a full disk gives it: the file may not grow past 2 pages.
+        let e = error_of(
+            &[("max_page_count", "2")],
+            "INSERT INTO t SELECT zeroblob(100000)",
+        )
+        .await;
+        assert!(e.to_string().contains("full"), "{e}");
+        assert!(e.is_unavailable(), "{e}");
+        // A bad statement is our bug, not the database's state.
+        let e = error_of(&[], "SELECT * FROM no_such_table").await;
+        assert!(!e.is_unavailable(), "{e}");
+        assert!(!QueueError::NotFound { kind: "job", id: 1 }.is_unavailable());
+        assert!(QueueError::Database(sqlx::Error::PoolTimedOut).is_unavailable());
+    }
+}

@@ -14,6 +14,7 @@ use crate::AppState;
     params(("id" = i64, Path, description = "Job id")),
     responses(
         (status = 200, body = JobBody),
+        (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such job", body = ErrorBody),
     ))]
 pub async fn job_detail(

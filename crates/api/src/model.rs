@@ -526,8 +526,8 @@ pub struct ErrorBody {
 pub struct ErrorDetail {
     /// Machine-readable kind: `invalid` (422), `malformed_json` (400), `bad_request`
     /// (400), `unsupported_media_type` (415), `not_found` (404), `payload_too_large`
-    /// (413), `method_not_allowed` (405), `timeout` (408), `unavailable` (503),
-    /// `internal` (500).
+    /// (413), `method_not_allowed` (405), `timeout` (408), `unauthorized` (401),
+    /// `too_many_requests` (429), `unavailable` (503), `internal` (500).
     pub code: String,
     /// The offending field as a dotted path (`grid.dx[2]`, `scene.numerics.dx`,
     /// `case`, `body`, `select`, `id`), or null.

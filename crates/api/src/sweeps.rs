@@ -203,6 +203,7 @@ fn int_param(
     params(("id" = i64, Path, description = "Sweep id")),
     responses(
         (status = 200, body = SweepStatusBody),
+        (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
     ))]
 pub async fn sweep_status(
@@ -228,6 +229,7 @@ pub async fn sweep_status(
         (status = 200, description = "Rows as JSON, or with `?format=csv` as CSV: \
             `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,attempt,reused`",
             content((ResultsBody = "application/json"), (String = "text/csv"))),
+        (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
         (status = 422, description = "Unknown format", body = ErrorBody),
     ))]
@@ -268,6 +270,7 @@ pub async fn sweep_results(
     params(("id" = i64, Path, description = "Sweep id")),
     responses(
         (status = 200, body = ConvergenceBody),
+        (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
     ))]
 pub async fn sweep_convergence(
@@ -324,8 +327,12 @@ fn parse_select(body: &Value) -> Result<(Select, String), ApiError> {
     request_body(content = RerunBody, content_type = "application/json"),
     responses(
         (status = 200, body = RerunResponse),
+        (status = 400, description = "The id is not an integer, or the body is not JSON",
+            body = ErrorBody),
         (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 413, description = "Body over the limit", body = ErrorBody),
+        (status = 415, description = "Not `application/json`", body = ErrorBody),
         (status = 422, description = "Bad `select`", body = ErrorBody),
         (status = 503, description = "The database cannot take writes now", body = ErrorBody),
     ),
@@ -350,6 +357,7 @@ pub async fn rerun_sweep(
     params(("id" = i64, Path, description = "Sweep id")),
     responses(
         (status = 200, body = CancelResponse),
+        (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 401, description = "Missing or wrong bearer token", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
         (status = 503, description = "The database cannot take writes now", body = ErrorBody),

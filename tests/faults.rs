@@ -1,8 +1,8 @@
 //! Faults of the storage under `cspm serve`: the disk filling up while jobs run, and
 //! a database on a read-only file system. Each needs a real file system in that
 //! state, made with `mount` (a size-limited tmpfs; a read-only bind mount), so these
-//! tests need root (CI runs as root); without it they say so on stderr and pass
-//! without checking anything.
+//! tests need root (CI runs as root); elsewhere without it they say so on stderr
+//! and pass without checking anything (under `CI` they fail instead).
 //!
 //! A database that turns read-only *while* the server has it open cannot be made
 //! here: the server's open files keep their write access after a chmod, and a
@@ -22,6 +22,21 @@ use common::{
     cspm, db_check, get, get_json, post_json, results, submit, wait_finished, wait_for, Server,
 };
 use serde_json::{json, Value};
+
+/// Whether the fault can be made here. Without root the tests pass without
+/// checking anything, except under CI (`CI` set), which runs as root: there a
+/// missing privilege is a failure, not a silent skip.
+fn can_mount(what: &str) -> bool {
+    if is_root() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{what} needs root, and CI runs as root"
+    );
+    eprintln!("skipped: {what} needs root");
+    false
+}
 
 fn is_root() -> bool {
     std::fs::read_to_string("/proc/self/status")
@@ -108,8 +123,7 @@ fn assert_error_shape(v: &Value) {
 
 #[test]
 fn a_full_disk_gets_503_workers_carry_on_and_all_recovers_once_space_is_freed() {
-    if !is_root() {
-        eprintln!("skipped: mounting a size-limited tmpfs needs root");
+    if !can_mount("mounting a size-limited tmpfs") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -194,8 +208,7 @@ fn a_full_disk_gets_503_workers_carry_on_and_all_recovers_once_space_is_freed() 
 
 #[test]
 fn a_database_on_a_read_only_file_system_is_refused_clearly_and_left_intact() {
-    if !is_root() {
-        eprintln!("skipped: a read-only bind mount needs root");
+    if !can_mount("a read-only bind mount") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

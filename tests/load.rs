@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use common::{jobs_per_sweep, Server};
+use common::{db_check, jobs_per_sweep, Server};
 use serde_json::{json, Value};
 
 const CLIENTS: usize = 50;
@@ -206,6 +206,11 @@ fn fifty_clients_for_thirty_seconds_get_no_5xx_and_lose_no_submission() {
 
     // Nothing lost: the database holds exactly the sweeps that were answered 201,
     // each with its jobs.
+    let done = db_check(&db).with_one_current;
+    eprintln!(
+        "load: the two workers finished {done} of the {} jobs during the run",
+        created.iter().map(|c| c.1).sum::<i64>()
+    );
     let stored = jobs_per_sweep(&db);
     let expected: std::collections::BTreeMap<i64, i64> = created.iter().copied().collect();
     assert_eq!(expected.len(), created.len(), "sweep ids are unique");

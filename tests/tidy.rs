@@ -62,3 +62,69 @@ fn solver_manifest_has_no_async_or_database() {
         );
     }
 }
+
+/// No query builds SQL from values: every statement in the queue is a string
+/// literal with `?` binds. The only text ever spliced into SQL is a constant column
+/// list (`SWEEP_AGGREGATES`, `RESULT_COLUMNS`: `const` string literals), and only
+/// with `sqlx::AssertSqlSafe`, which sqlx requires for any non-literal SQL.
+#[test]
+fn queue_sql_is_never_built_from_values() {
+    const SPLICEABLE: [&str; 2] = ["SWEEP_AGGREGATES", "RESULT_COLUMNS"];
+    let src = root().join("crates/queue/src");
+    let mut sql_formats = 0;
+    let mut assert_safe = 0;
+    for entry in std::fs::read_dir(&src).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_safe += text.matches("AssertSqlSafe(").count();
+        for name in SPLICEABLE {
+            if let Some(at) = text.find(&format!("const {name}: &str = ")) {
+                let rest = &text[at..];
+                let end = rest.find("\";").expect("a literal");
+                assert!(
+                    !rest[..end].contains('{'),
+                    "{name} in {} is a plain literal",
+                    path.display()
+                );
+            }
+        }
+        for (at, _) in text.match_indices("format!(") {
+            let rest = text[at + "format!(".len()..].trim_start();
+            let Some(literal) = rest.strip_prefix('"') else {
+                continue;
+            };
+            let end = literal.find('"').unwrap();
+            let (literal, after) = (&literal[..end], literal[end + 1..].trim_start());
+            let upper = literal.to_ascii_uppercase();
+            if !["SELECT ", "INSERT ", "UPDATE ", "DELETE "]
+                .iter()
+                .any(|k| upper.contains(k))
+            {
+                continue;
+            }
+            sql_formats += 1;
+            let unescaped = literal.replace("{{", "").replace("}}", "");
+            for name in unescaped
+                .split('{')
+                .skip(1)
+                .map(|p| p.split('}').next().unwrap())
+            {
+                assert!(
+                    SPLICEABLE.contains(&name),
+                    "{} splices `{name}` into SQL: {literal}",
+                    path.display()
+                );
+            }
+            assert!(
+                after.starts_with(')'),
+                "{}: SQL format! with arguments: {literal}",
+                path.display()
+            );
+        }
+    }
+    assert!(sql_formats >= 1, "the check found the SQL it is about");
+    assert_eq!(
+        assert_safe, sql_formats,
+        "every AssertSqlSafe is one of the audited format! statements"
+    );
+}

@@ -147,8 +147,9 @@ pub fn app(state: AppState) -> Router {
             StatusCode::REQUEST_TIMEOUT,
             state.config.request_timeout,
         ))
-        // Refused before the body is read: a request without the token, then one
-        // past the in-flight cap (which unauthenticated ones never get to occupy).
+        // Both refuse before the body is read. The in-flight cap is outside the
+        // token check: every request counts, a refused one for as long as its
+        // refusal takes.
         .layer(axum::middleware::from_fn_with_state(
             state.config.token.clone().map(Arc::new),
             auth::require_token,

@@ -298,6 +298,7 @@ pub async fn sweep_convergence(
     ),
     responses(
         (status = 200, body = StabilityBody),
+        (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
         (status = 422, description = "The stored spec no longer expands (limits changed)", body = ErrorBody),
     ))]

@@ -191,7 +191,7 @@ fn critical_cfl_search_agrees_with_a_brute_force_scan() {
         json!({"name": "scan", "case": "pulse", "scene": base, "grid": scan_grid}).to_string(),
     )
     .unwrap();
-    let scan = sweep_json(&scan_file, &db);
+    let scan = sweep_run_json(&scan_file, &db);
 
     let search_file = dir.path().join("search.json");
     std::fs::write(
@@ -201,7 +201,7 @@ fn critical_cfl_search_agrees_with_a_brute_force_scan() {
         .to_string(),
     )
     .unwrap();
-    let search = sweep_json(&search_file, &db);
+    let search = sweep_run_json(&search_file, &db);
     let groups = search["stability"]["groups"].as_array().unwrap();
     assert_eq!(groups.len(), 4);
     let max_runs = ((hi - lo) / tol).log2().ceil() as usize + 1;

@@ -3,10 +3,15 @@
 //
 //   node dashboard.test.js http://127.0.0.1:PORT [ARTIFACTS_DIR]
 //
-// Submits a small sweep through the form, waits for it to finish, checks the
-// convergence plot (one line per group, the API's rates in the legend), and saves
-// desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also submits the paper's
-// sweep and saves its convergence view as paper-convergence.png (for docs/).
+// Submits a small sweep through the form, waits for it to finish, and checks what
+// uPlot drew: the convergence plot has one line per group (read from the uPlot
+// instance, its legend rows and the lines' colours on the canvas) with the API's
+// rates in the legend and a slope-2 reference; the CFL, Pareto, stability (from
+// the stability route when the server has it, a stand-in for it, or the results)
+// and pressure plots; that a finished sweep's page still picks up a rerun started
+// elsewhere; cancel and rerun from the page; a phone viewport and a resize. Saves
+// desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also submits the
+// paper's sweep and saves its convergence view as paper-convergence.png (for docs/).
 // Exits non-zero on any failure; the last line is `browser: N passed, M failed`.
 "use strict";
 const fs = require("fs");
@@ -42,7 +47,65 @@ async function getJson(p) {
   if (!r.ok) throw new Error(`GET ${p}: ${r.status}`);
   return r.json();
 }
+async function postJson(p, body) {
+  const r = await fetch(base + p, { method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(body) });
+  if (!r.ok) throw new Error(`POST ${p}: ${r.status} ${await r.text()}`);
+  return r.json();
+}
 const fmtRate = (r) => r.toFixed(2);
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// The series of the uPlot plot in the container `id` (null while there is none):
+// label, colour, values (aligned with xs), its legend row's text and data-* attributes.
+function seriesOf(page, id) {
+  return page.evaluate((id) => {
+    const u = window.cspmDashboard && window.cspmDashboard.plots.get(id);
+    if (!u) return null;
+    const rows = [...u.root.querySelectorAll(".u-legend tr.u-series")];
+    const first = rows.length - (u.series.length - 1);
+    return u.series.slice(1).map((s, i) => {
+      const row = rows[first + i];
+      return {
+        label: s.label, show: s.show, xs: u.data[0], values: u.data[i + 1],
+        stroke: typeof s.stroke === "function" ? s.stroke(u, i + 1) : s.stroke,
+        legend: row ? row.textContent : null, attrs: row ? Object.assign({}, row.dataset) : {},
+      };
+    });
+  }, id);
+}
+// Polls the plot `id` until `pred(series)` holds (10 s), else fails saying `what`.
+async function waitSeries(page, id, pred, what) {
+  let last = null;
+  for (let i = 0; i < 100; i++) {
+    last = await seriesOf(page, id);
+    if (last && pred(last)) return last;
+    await sleep(100);
+  }
+  throw new Error(`${id}: ${what}; series ${JSON.stringify(last && last.map((s) => [s.label, s.attrs]))}`);
+}
+const ofKind = (series, kind) => series.filter((s) => s.attrs.kind === kind);
+const nonNull = (values) => values.filter((v) => v !== null && v !== undefined);
+// Opaque canvas pixels within 24 per channel of each colour, in the plot `id`.
+function pixelsOf(page, id, colors) {
+  return page.evaluate(({ id, colors }) => {
+    const u = window.cspmDashboard.plots.get(id);
+    const c = u.ctx.canvas;
+    const img = u.ctx.getImageData(0, 0, c.width, c.height).data;
+    return colors.map((hex) => {
+      const [r, g, b] = [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+      let n = 0;
+      for (let p = 0; p < img.length; p += 4) {
+        if (img[p + 3] > 200 && Math.abs(img[p] - r) < 24 && Math.abs(img[p + 1] - g) < 24 && Math.abs(img[p + 2] - b) < 24) n++;
+      }
+      return n;
+    });
+  }, { id, colors });
+}
+// Waits until the sweep's status line shows `count` jobs with `status`.
+async function waitCount(page, status, count, timeoutMs) {
+  await page.waitForSelector(`#sweep-status [data-status="${status}"][data-count="${count}"]`, { timeout: timeoutMs || 30000 })
+    .catch(async () => { throw new Error(`no "${count} ${status}"; the page shows "${await page.textContent("#sweep-status")}"`); });
+}
 
 async function submitThroughForm(page, spec) {
   await page.goto(base + "/#/");
@@ -52,6 +115,7 @@ async function submitThroughForm(page, spec) {
   await page.fill("#f-dx", spec.dx);
   await page.fill("#f-cfl", spec.cfl);
   await page.fill("#f-method", spec.method);
+  await page.fill("#f-t-end", spec.t_end || "");
   await page.click("#f-submit");
   await page.waitForFunction(() => /^#\/sweep\/\d+/.test(location.hash), null, { timeout: 10000 });
   return Number(page.url().match(/#\/sweep\/(\d+)/)[1]);
@@ -61,7 +125,7 @@ async function waitFinished(page, timeoutMs) {
   const t0 = Date.now();
   while (!(await getJson(`/v1/sweeps/${id}`)).finished) {
     if (Date.now() - t0 > timeoutMs) throw new Error(`sweep ${id} not finished after ${timeoutMs} ms`);
-    await new Promise((r) => setTimeout(r, 250));
+    await sleep(250);
   }
   // The page shows it finished on its next poll, with this sweep's title.
   await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
@@ -87,7 +151,16 @@ async function waitFinished(page, timeoutMs) {
   const page = desktop.pages()[0] || (await desktop.newPage());
   const pageErrors = [];
   page.on("pageerror", (e) => pageErrors.push(String(e)));
-  page.on("console", (m) => { if (m.type() === "error") pageErrors.push(m.text()); });
+  // A server without the stability route answers the page's one question for it
+  // with 404, which Chromium logs; nothing else may be logged as an error.
+  const stabilityUrl = /\/v1\/sweeps\/\d+\/stability$/;
+  const stabilityAsked = [];
+  page.on("request", (r) => { if (stabilityUrl.test(r.url())) stabilityAsked.push(r.url()); });
+  page.on("console", (m) => {
+    if (m.type() !== "error") return;
+    if (hasStabilityRoute === false && stabilityUrl.test(m.location().url) && / 404 /.test(m.text())) return;
+    pageErrors.push(m.text());
+  });
   // The page must need nothing but the server: any request elsewhere fails the test.
   const foreign = [];
   await page.route("**/*", (route) => {
@@ -96,16 +169,26 @@ async function waitFinished(page, timeoutMs) {
     foreign.push(url);
     return route.abort();
   });
+  // Whether this server has GET /v1/sweeps/{id}/stability (the page falls back to
+  // the results without it), asked once a sweep exists.
+  let hasStabilityRoute = null;
 
   let sweepId = null;
-  await check("dashboard loads with its assets and submits a sweep through the form", async () => {
+  await check("dashboard loads uPlot from the server (the npm package's file) and submits a sweep through the form", async () => {
+    const served = Buffer.from(await (await fetch(`${base}/assets/vendor/uPlot.iife.min.js`)).arrayBuffer());
+    const npm = fs.readFileSync(require.resolve("uplot/dist/uPlot.iife.min.js"));
+    assert(Buffer.compare(served, npm) === 0, `served uPlot (${served.length} B) is not node_modules/uplot's (${npm.length} B)`);
     await page.goto(base + "/");
     await page.waitForSelector("#sweep-list");
+    assert(await page.evaluate(() => typeof window.uPlot === "function"), "no uPlot in the page");
     sweepId = await submitThroughForm(page, { name: "browser test", case: "pulse", dx: "0.05,0.1,0.2", cfl: "0.5", method: "cspm,sph" });
     const st = await getJson(`/v1/sweeps/${sweepId}`);
     assert(st.total === 6, `expected 6 jobs, got ${st.total}`);
     const g = st.spec.grid;
     assert(JSON.stringify([g.dx, g.cfl, g.method]) === JSON.stringify([[0.05, 0.1, 0.2], [0.5], ["cspm", "sph"]]), `grid ${JSON.stringify(g)}`);
+    assert(st.spec.scene === undefined || st.spec.scene === null, `blank t_end and no fields sent a scene: ${JSON.stringify(st.spec.scene)}`);
+    hasStabilityRoute = (await fetch(`${base}/v1/sweeps/${sweepId}/stability`)).status !== 404;
+    console.log(`     this server ${hasStabilityRoute ? "has" : "has no"} GET /v1/sweeps/{id}/stability`);
     await waitFinished(page, 120000);
     const rows = await page.locator("#results-table tbody tr").count();
     assert(rows === 6, `results table has ${rows} rows`);
@@ -119,35 +202,72 @@ async function waitFinished(page, timeoutMs) {
     await page.screenshot({ path: path.join(artifacts, "sweeps-desktop.png"), fullPage: true });
   });
 
-  await check("convergence plot: one line per group, legend rates as the API computes them", async () => {
+  await check("convergence plot (uPlot): one line per group, legend rates as the API computes them, slope-2 reference", async () => {
     assert(sweepId !== null, "no sweep");
     await page.goto(`${base}/#/sweep/${sweepId}`);
     await waitFinished(page, 30000);
     const conv = (await getJson(`/v1/sweeps/${sweepId}/convergence`)).convergence;
     assert(conv.length === 2, `API has ${conv.length} groups`);
-    for (const [suffix, rateKey] of [["l", "rate_l"], ["m", "rate_m"]]) {
-      await page.waitForFunction((s) => document.querySelectorAll(`#plot-convergence-${s} path.series-line[data-group]`).length === 2, suffix, { timeout: 10000 });
-      const groups = await page.$$eval(`#plot-convergence-${suffix} path.series-line[data-group]`, (ps) => ps.map((p) => p.getAttribute("data-group")));
-      assert(new Set(groups).size === 2, `lines ${groups}`);
-      assert((await page.locator(`#plot-convergence-${suffix} [data-ref="slope-2"]`).count()) > 0, "no slope-2 reference line");
-      const legend = await page.$$eval(`#legend-convergence-${suffix} li[data-group]`, (lis) => lis.map((li) => [li.getAttribute("data-group"), li.textContent]));
+    for (const [suffix, rateKey, metric] of [["l", "rate_l", "l_error"], ["m", "rate_m", "m_error"]]) {
+      const id = `plot-convergence-${suffix}`;
+      const series = await waitSeries(page, id, (s) => ofKind(s, "group").length > 0, "no group lines");
+      const lines = ofKind(series, "group");
+      assert(lines.length === conv.length, `${lines.length} lines for ${conv.length} groups`);
+      assert(new Set(lines.map((s) => s.attrs.group)).size === conv.length, `lines ${lines.map((s) => s.attrs.group)}`);
+      assert(ofKind(series, "ref").length === 1 && ofKind(series, "ref")[0].attrs.ref === "slope-2", "no slope-2 reference line");
+      // What uPlot shows in its legend, row by row.
+      const legend = await page.$$eval(`#${id} .u-legend tr.u-series[data-kind="group"]`, (trs) => trs.map((tr) => [tr.dataset.group, tr.textContent]));
+      assert(legend.length === conv.length, `${legend.length} legend rows`);
       for (const g of conv) {
         const label = `method=${g.group.method}`;
         const cfl = `cfl=${g.group.cfl}`;
-        const entry = legend.find(([grp]) => grp.includes(label) && grp.includes(cfl));
-        assert(entry, `no legend entry for ${label} in ${JSON.stringify(legend)}`);
+        const line = lines.find((s) => s.attrs.group.includes(label) && s.attrs.group.includes(cfl));
+        assert(line, `no line for ${label}, ${cfl} in ${JSON.stringify(lines.map((s) => s.attrs.group))}`);
         const want = `fit ${fmtRate(g[rateKey].fit)}, eq.42 ${fmtRate(g[rateKey].endpoints)}`;
-        assert(entry[1].includes(want), `legend "${entry[1]}" lacks "${want}"`);
-        const points = await page.locator(`#plot-convergence-${suffix} g[data-group="${entry[0]}"] circle`).count();
-        assert(points === g.points.length, `${points} markers for ${g.points.length} points`);
+        const row = legend.find(([grp]) => grp === line.attrs.group);
+        assert(row && row[1].includes(want), `legend "${row && row[1]}" lacks "${want}"`);
+        // The line goes through the API's points.
+        const pts = line.xs.map((x, i) => [x, line.values[i]]).filter(([, v]) => v !== null);
+        assert(pts.length === g.points.length, `${pts.length} points for ${g.points.length}`);
+        for (const p of g.points) {
+          const at = pts.find(([x]) => x === p.dx);
+          assert(at && at[1] === p[metric], `dx ${p.dx}: plotted ${at && at[1]}, API ${p[metric]}`);
+        }
       }
+      // Each line is on the canvas in its own colour.
+      const px = await pixelsOf(page, id, lines.map((s) => s.stroke));
+      assert(px.every((n) => n > 30), `pixels per line colour ${px} (${lines.map((s) => s.stroke)})`);
     }
     const csv = await page.getAttribute("#csv-link", "href");
     assert(csv === `/v1/sweeps/${sweepId}/results?format=csv`, `csv link ${csv}`);
+    // One CFL per dx and nothing diverged: no CFL lines, no stability map.
+    assert((await page.locator("#plot-cfl-l .empty").count()) === 1, "CFL plot drawn from one CFL value");
+    assert(await page.locator("#stability-figure").isHidden(), "stability map shown for a sweep without one");
+    const pareto = await waitSeries(page, "plot-pareto", (s) => ofKind(s, "front").length === 1, "no Pareto front");
+    const front = ofKind(pareto, "front")[0], dominated = ofKind(pareto, "dominated")[0];
+    assert(nonNull(front.values).length >= 1 && nonNull(front.values).length + nonNull(dominated.values).length === 6,
+      `front ${nonNull(front.values).length}, dominated ${nonNull(dominated.values).length} of 6`);
     await page.screenshot({ path: path.join(artifacts, "convergence-desktop.png"), fullPage: true });
   });
 
-  await check("results table sorts and filters; the page works on a phone", async () => {
+  await check("a finished sweep's page keeps polling: a rerun started elsewhere shows up", async () => {
+    await page.goto(`${base}/#/sweep/${sweepId}`);
+    await waitFinished(page, 30000);
+    const before = await page.$$eval("#results-table tbody tr", (trs) => trs.map((tr) => tr.dataset.attempt));
+    assert(before.length === 6 && before.every((a) => a === "1"), `attempts before ${before}`);
+    const asked = stabilityAsked.length;
+    // Not through the page: as another client would.
+    const r = await postJson(`/v1/sweeps/${sweepId}/rerun`, { select: "all" });
+    assert(r.queued === 6, `queued ${r.queued}`);
+    await page.waitForFunction(() => {
+      const trs = [...document.querySelectorAll("#results-table tbody tr")];
+      return trs.length === 6 && trs.every((tr) => tr.dataset.attempt === "2");
+    }, null, { timeout: 60000 });
+    await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 30000 });
+    if (!hasStabilityRoute) assert(stabilityAsked.length === asked, `asked a missing route ${stabilityAsked.length - asked} more times`);
+  });
+
+  await check("results table sorts and filters; plots follow the window's width; the page works on a phone", async () => {
     await page.click('#results-table th[data-key="l_error"]');
     await page.click('#results-table th[data-key="l_error"]');
     const errs = await page.$$eval("#results-table tbody tr", (trs) => trs.map((tr) => Number(tr.cells[[...tr.closest("table").tHead.rows[0].cells].findIndex((th) => th.dataset.key === "l_error")].textContent)));
@@ -155,16 +275,29 @@ async function waitFinished(page, timeoutMs) {
     await page.fill("#results-filter", "sph");
     const n = await page.locator("#results-table tbody tr").count();
     assert(n === 3, `filter 'sph' left ${n} rows`);
-    assert((await page.locator("#plot-pareto circle.pareto").count()) >= 1, "no Pareto front");
+    await page.fill("#results-filter", "");
+
+    const widthOf = () => page.evaluate(() => {
+      const u = window.cspmDashboard.plots.get("plot-convergence-l");
+      return [u.width, document.getElementById("plot-convergence-l").clientWidth];
+    });
+    const [wide, wideBox] = await widthOf();
+    assert(wide === wideBox, `plot ${wide}px in a ${wideBox}px box`);
+    await page.setViewportSize({ width: 700, height: 900 });
+    await page.waitForFunction((w) => {
+      const u = window.cspmDashboard.plots.get("plot-convergence-l");
+      return u.width !== w && u.width === document.getElementById("plot-convergence-l").clientWidth;
+    }, wide, { timeout: 10000 }).catch(async () => { throw new Error(`after resize: ${await widthOf()} (was ${wide})`); });
+    await page.setViewportSize({ width: 1280, height: 900 });
 
     const phone = await launch({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
     const p2 = await phone.newPage();
     await p2.goto(`${base}/#/sweep/${sweepId}`);
     await waitFinished(p2, 30000);
-    await p2.waitForSelector("#plot-convergence-l path.series-line[data-group]");
+    await waitSeries(p2, "plot-convergence-l", (s) => ofKind(s, "group").length === 2, "no lines on the phone");
     const overflow = await p2.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
     assert(overflow <= 1, `page is ${overflow}px wider than the phone`);
-    const plotWidth = await p2.$eval("#plot-convergence-l svg", (s) => s.getBoundingClientRect().width);
+    const plotWidth = await p2.$eval("#plot-convergence-l .uplot", (s) => s.getBoundingClientRect().width);
     assert(plotWidth > 250 && plotWidth <= 390, `plot is ${plotWidth}px wide on the phone`);
     await p2.screenshot({ path: path.join(artifacts, "convergence-phone.png"), fullPage: true });
     await p2.goto(`${base}/#/`);
@@ -173,8 +306,6 @@ async function waitFinished(page, timeoutMs) {
     assert(listOverflow <= 1, `sweeps list is ${listOverflow}px wider than the phone`);
     await p2.screenshot({ path: path.join(artifacts, "sweeps-phone.png"), fullPage: true });
     await phone.close();
-    assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
-    assert(foreign.length === 0, `requests outside the server: ${foreign.join(", ")}`);
   });
 
   await check("pressure against the exact solution for a sweep that stores fields", async () => {
@@ -184,23 +315,51 @@ async function waitFinished(page, timeoutMs) {
     const st = await getJson(`/v1/sweeps/${id}`);
     assert(st.spec.scene && st.spec.scene.output && st.spec.scene.output.fields === true, `spec ${JSON.stringify(st.spec)}`);
     await waitFinished(page, 60000);
-    await page.waitForSelector('#plot-fields path[data-kind="p"]', { timeout: 10000 });
     const job = (await getJson(`/v1/sweeps/${id}/results`)).results[0];
     const snaps = (await getJson(`/v1/jobs/${job.job_id}`)).result.report.snapshots;
-    const p = await page.locator('#plot-fields path[data-kind="p"]').count();
-    const exact = await page.locator('#plot-fields path[data-kind="exact"]').count();
-    assert(p === snaps.length && exact === snaps.length, `${p} p and ${exact} exact lines for ${snaps.length} snapshots`);
+    assert(snaps.length > 1, `${snaps.length} snapshots`);
+    const series = await waitSeries(page, "plot-fields", (s) => ofKind(s, "p").length > 0, "no pressure lines");
+    const p = ofKind(series, "p"), exact = ofKind(series, "exact");
+    assert(p.length === snaps.length && exact.length === snaps.length, `${p.length} p and ${exact.length} exact lines for ${snaps.length} snapshots`);
+    for (const [i, s] of snaps.entries()) {
+      // Every particle's pressure, or every k-th above 2000 particles.
+      const want = Math.ceil(s.p.length / Math.ceil(s.p.length / 2000));
+      const got = nonNull(p[i].values);
+      assert(p[i].attrs.snapshot === String(s.t) && got.length === want && got[0] === s.p[0] && nonNull(exact[i].values)[0] === s.p_exact[0],
+        `snapshot ${s.t}: ${got.length} points for ${want}, first ${got[0]} for ${s.p[0]}`);
+    }
     await page.locator("#plot-fields").screenshot({ path: path.join(artifacts, "fields-desktop.png") });
   });
 
   await check("stability map and rerun of the diverged points", async () => {
     await page.goto(base + "/#/");
     await page.uncheck("#f-fields");
-    const id = await submitThroughForm(page, { name: "stability", case: "pulse", dx: "0.1,0.2", cfl: "0.5,3.5", method: "cspm" });
+    const id = await submitThroughForm(page, { name: "stability", case: "pulse", dx: "0.1,0.2", cfl: "0.25,0.5,3.5", method: "cspm" });
     await waitFinished(page, 60000);
     const st = await getJson(`/v1/sweeps/${id}`);
-    assert(st.counts.diverged === 2 && st.counts.succeeded === 2, `counts ${JSON.stringify(st.counts)}`);
-    await page.waitForSelector("#stability-figure:not([hidden]) #plot-stability path.series-line", { state: "attached", timeout: 10000 });
+    assert(st.counts.diverged === 2 && st.counts.succeeded === 4, `counts ${JSON.stringify(st.counts)}`);
+    await page.waitForSelector("#stability-figure:not([hidden])", { timeout: 10000 });
+    const source = await page.getAttribute("#stability-figure", "data-source");
+    assert(source === (hasStabilityRoute ? "endpoint" : "results"), `stability from ${source}`);
+    const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 1, "not one stable line");
+    const stable = ofKind(series, "stable")[0], unstable = ofKind(series, "unstable")[0];
+    assert(JSON.stringify(stable.xs) === "[0.1,0.2]", `dx ${stable.xs}`);
+    if (source === "results") {
+      assert(JSON.stringify(stable.values) === "[0.5,0.5]" && JSON.stringify(unstable.values) === "[3.5,3.5]", `stable ${stable.values}, unstable ${unstable.values}`);
+    }
+    // Error against CFL at each dx: one line (cspm) through the two stable points.
+    const rows0 = (await getJson(`/v1/sweeps/${id}/results`)).results;
+    for (const dx of [0.1, 0.2]) {
+      await page.selectOption("#cfl-dx", String(dx));
+      for (const metric of ["l_error", "m_error"]) {
+        const want = rows0.filter((r) => r.params.dx === dx && r.status === "succeeded").sort((a, b) => a.params.cfl - b.params.cfl).map((r) => [r.params.cfl, r[metric]]);
+        const plotId = `plot-cfl-${metric[0]}`;
+        const cfl = await waitSeries(page, plotId, (s) => ofKind(s, "group").length === 1 && JSON.stringify(s[0].xs) === JSON.stringify(want.map((w) => w[0])) &&
+          JSON.stringify(s[0].values) === JSON.stringify(want.map((w) => w[1])), `not the ${metric} of the stable points at dx ${dx} (${JSON.stringify(want)})`);
+        assert(ofKind(cfl, "group")[0].attrs.group === "method=cspm", `CFL line ${ofKind(cfl, "group")[0].attrs.group}`);
+      }
+    }
+    await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-desktop.png") });
     await page.waitForSelector("#rerun-diverged:not([disabled])", { timeout: 10000 });
     await page.click("#rerun-diverged");
     await page.waitForFunction(() => /^2 diverged jobs queued again/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
@@ -209,12 +368,83 @@ async function waitFinished(page, timeoutMs) {
     assert(rows.filter((r) => r.status === "diverged" && r.attempt === 2).length === 2, `after rerun ${JSON.stringify(rows.map((r) => [r.status, r.attempt]))}`);
   });
 
+  await check("stability map from GET /v1/sweeps/{id}/stability (a stand-in answer of its documented shape)", async () => {
+    const id = sweepId;
+    const group = (method, dx, stable, unstable) => ({
+      group: { dx, method }, dx, h_ratio: 1.45, method, integrator: "leapfrog",
+      largest_stable: stable, smallest_unstable: unstable, resolved: unstable !== null, runs: 9, pending: unstable === null ? 1 : 0,
+    });
+    const answer = { sweep_id: id, key: "numerics.cfl", search: { lo: 0.1, hi: 3.0, tol: 0.01 },
+      groups: [group("cspm", 0.05, 2.79, 2.81), group("cspm", 0.1, 2.78, 2.8), group("sph", 0.05, 2.7, 2.72), group("sph", 0.1, 2.69, null)] };
+    const pattern = new RegExp(`/v1/sweeps/${id}/stability$`);
+    let asked = 0;
+    await page.route(pattern, (route) => { asked++; return route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(answer) }); });
+    try {
+      await page.goto(`${base}/#/sweep/${id}`);
+      await page.reload();
+      await page.waitForSelector('#stability-figure:not([hidden])[data-source="endpoint"]', { timeout: 10000 });
+      assert(asked > 0, "the page did not ask for the stability map");
+      const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 2, "not two stable lines");
+      for (const s of ofKind(series, "stable")) {
+        const method = s.attrs.line.split(" ")[0];
+        const want = answer.groups.filter((g) => g.method === method).map((g) => g.largest_stable);
+        assert(s.attrs.line === `${method} leapfrog h/dx 1.45` && JSON.stringify(s.values) === JSON.stringify(want), `${s.attrs.line}: ${s.values}, want ${want}`);
+      }
+      const sphUnstable = ofKind(series, "unstable").find((s) => s.attrs.line.startsWith("sph"));
+      assert(JSON.stringify(sphUnstable.values) === "[2.72,null]", `sph smallest unstable ${sphUnstable.values}`);
+      const note = await page.textContent("#stability-note");
+      assert(note.includes("bisection on numerics.cfl in [0.1, 3] to 0.01") && note.includes("3 of 4 resolved") && note.includes("1 pending"), `note "${note}"`);
+      await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-endpoint.png") });
+      // Nothing to show (one CFL, nothing unstable, no search): the map stays hidden.
+      answer.search = null;
+      answer.groups = [group("cspm", 0.05, 0.5, null), group("cspm", 0.1, 0.5, null)];
+      await page.reload();
+      await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
+      await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 2, "page not drawn");
+      assert(await page.locator("#stability-figure").isHidden(), "stability map shown with nothing to show");
+    } finally {
+      await page.unroute(pattern);
+    }
+  });
+
+  await check("cancel from the page, then rerun all and cancel again", async () => {
+    await page.goto(base + "/#/");
+    // Four jobs of 15k to 20k particles and 0.5 M to 0.7 M steps (most of a minute
+    // each on a laptop core): two run, two wait.
+    const id = await submitThroughForm(page, { name: "cancel", case: "pulse", dx: "0.01,0.011,0.012,0.013", cfl: "0.5", method: "cspm", t_end: "10" });
+    const spec = (await getJson(`/v1/sweeps/${id}`)).spec;
+    assert(spec.scene && spec.scene.numerics && spec.scene.numerics.t_end === 10, `t_end not sent: ${JSON.stringify(spec.scene)}`);
+    await waitCount(page, "running", 2);
+    await page.click("#cancel-sweep");
+    await page.waitForFunction(() => /^4 jobs cancelled/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
+    // Queued jobs at once, running ones at their next heartbeat.
+    await waitCount(page, "cancelled", 4);
+    await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
+    assert(await page.isDisabled("#cancel-sweep"), "cancel still enabled");
+    const st = await getJson(`/v1/sweeps/${id}`);
+    assert(st.counts.cancelled === 4 && st.finished, `counts ${JSON.stringify(st.counts)}`);
+    const statuses = await page.$$eval("#results-table tbody tr td.st-cancelled", (tds) => tds.length);
+    assert(statuses === 4, `${statuses} cancelled rows in the table`);
+    await page.screenshot({ path: path.join(artifacts, "cancelled-desktop.png"), fullPage: true });
+
+    await page.click("#rerun-all");
+    await page.waitForFunction(() => /^4 jobs queued again/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
+    await waitCount(page, "running", 2);
+    await page.click("#cancel-sweep");
+    await waitCount(page, "cancelled", 4);
+    const again = await getJson(`/v1/sweeps/${id}`);
+    assert(again.counts.cancelled === 4 && again.finished, `counts after the second cancel ${JSON.stringify(again.counts)}`);
+    assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
+    assert(foreign.length === 0, `requests outside the server: ${foreign.join(", ")}`);
+  });
+
   if (process.env.SCREENSHOT_PAPER === "1") {
     await check("paper sweep convergence view (screenshot for docs/)", async () => {
-      const id = await submitThroughForm(page, { name: "table1 convergence", case: "pulse", dx: "0.02,0.04,0.06,0.08,0.1", cfl: "0.1", method: "cspm,sph" });
+      const id = await submitThroughForm(page, { name: "paper", case: "pulse", dx: "0.02,0.04,0.06,0.08,0.1", cfl: "0.1", method: "cspm,sph" });
       await waitFinished(page, 600000);
-      await page.waitForSelector("#plot-convergence-l path.series-line[data-group]");
+      await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 2, "no lines");
       await page.locator("#convergence-card").screenshot({ path: path.join(artifacts, "paper-convergence.png") });
+      console.log(`paper sweep ${id}`);
     });
   }
 

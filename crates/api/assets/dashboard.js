@@ -1,12 +1,24 @@
-// The cspm-sweep convergence dashboard: plain JS over the /v1 API, plots as SVG.
+// The cspm-sweep convergence dashboard: plain JS over the /v1 API; the plots are
+// drawn by uPlot (the global `uPlot`, /assets/vendor/uPlot.iife.min.js, vendored).
 // Routes: #/ (sweeps list and submit form), #/sweep/ID (one sweep).
+// window.cspmDashboard.plots maps each plot's container id to its uPlot instance
+// (tests/browser reads the series from it).
 "use strict";
 (function () {
+  // While something runs; a finished sweep (or a list of finished ones) is polled
+  // more slowly, so a rerun started elsewhere still shows up.
   const POLL_MS = 1500;
+  const IDLE_POLL_MS = 6000;
   const COLORS = ["#2f6fd6", "#d64545", "#2e9d5b", "#d69a2f", "#7b4fc9", "#1c9aa8", "#c4479a", "#6b7280"];
-  const SVGNS = "http://www.w3.org/2000/svg"; // the SVG namespace name; nothing is fetched
+  const REF_COLOR = "#98a2b3";
   const $ = (id) => document.getElementById(id);
-  const state = { sweepId: null, sweep: null, results: null, convergence: null, sort: { key: "job_id", dir: 1 }, filter: "", lastKey: "", jobId: null };
+  const state = {
+    sweepId: null, sweep: null, results: null, convergence: null, stability: null,
+    sort: { key: "job_id", dir: 1 }, filter: "", lastKey: "", jobId: null, listIdle: false,
+    // false once /v1/sweeps/{id}/stability answered 404: this server has no such
+    // route, so the map is derived from the results (asked once per page load).
+    stabilityRoute: true,
+  };
 
   // ---------- HTTP ----------
   async function api(path, opts) {
@@ -16,7 +28,9 @@
     try { body = text ? JSON.parse(text) : null; } catch (_) { body = null; }
     if (!r.ok) {
       const e = body && body.error;
-      throw new Error(e ? (e.field ? e.field + ": " : "") + e.message : "HTTP " + r.status);
+      const err = new Error(e ? (e.field ? e.field + ": " : "") + e.message : "HTTP " + r.status);
+      err.status = r.status;
+      throw err;
     }
     return body;
   }
@@ -30,6 +44,12 @@
     if (digits !== undefined) return v.toFixed(digits);
     if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential(3);
     return String(Number(v.toPrecision(4)));
+  }
+  // Axis ticks: short (5e-4, 0.02, 150).
+  function fmtTick(v) {
+    if (v === null || v === undefined || !isFinite(v)) return "";
+    if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential().replace(/\.?0+e/, "e").replace("e+", "e");
+    return String(Number(v.toPrecision(3)));
   }
   const fmtRate = (r) => (r === null || r === undefined || !isFinite(r) ? "n/a" : r.toFixed(2));
   function groupLabel(group) {
@@ -49,7 +69,7 @@
   function countsNode(counts) {
     const span = el("span", { class: "counts" });
     for (const k of ["succeeded", "diverged", "failed", "running", "queued", "cancelled"]) {
-      if (counts[k]) span.append(el("span", { class: "st-" + k, "data-status": k, text: counts[k] + " " + k }));
+      if (counts[k]) span.append(el("span", { class: "st-" + k, "data-status": k, "data-count": String(counts[k]), text: counts[k] + " " + k }));
     }
     return span;
   }
@@ -61,105 +81,142 @@
       [bar, el("span", { class: "label", text: pct + "%" + (s.finished ? " done" : "") })]);
   }
 
-  // ---------- SVG plots ----------
-  function svg(tag, attrs) {
-    const e = document.createElementNS(SVGNS, tag);
-    for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
-    return e;
+  // ---------- plots (uPlot) ----------
+  const plots = new Map();
+  window.cspmDashboard = { plots };
+
+  // As wide as its container (a phone's screen or a grid column), 3:2 up to 320 px tall.
+  function plotSize(container) {
+    const width = Math.max(200, Math.floor(container.clientWidth || 480));
+    return { width, height: Math.round(Math.min(320, Math.max(200, width * 0.62))) };
   }
-  function niceTicks(lo, hi, n) {
+  // uPlot draws at a fixed size: follow the container when the window (or the grid
+  // around it) changes width. A hidden container measures 0 and waits to be shown.
+  const resizer = new ResizeObserver((entries) => {
+    for (const e of entries) {
+      const u = plots.get(e.target.id);
+      if (!u || !e.target.clientWidth) continue;
+      const size = plotSize(e.target);
+      if (size.width !== u.width || size.height !== u.height) u.setSize(size);
+    }
+  });
+
+  function padRange(log) {
+    return (u, min, max) => {
+      if (min === null || max === null || !isFinite(min) || !isFinite(max)) return log ? [1, 10] : [0, 1];
+      if (log) {
+        if (min === max) { min /= 2; max *= 2; }
+        const pad = Math.pow(max / min, 0.06);
+        return [min / pad, max * pad];
+      }
+      if (min === max) { const d = Math.abs(min) * 0.5 || 1; min -= d; max += d; }
+      const pad = (max - min) * 0.05;
+      return [min - pad, max + pad];
+    };
+  }
+  // Log-axis ticks at 1, 2, 5 (or 1..9, or 1 per decade) times powers of ten, as
+  // dense as the plot's size allows. uPlot's own log splits start from the scale's
+  // minimum and assume it is a power of ten, which these padded ranges are not.
+  function logSplits(u, axisIdx, min, max) {
+    const horizontal = axisIdx === 0;
+    const dim = (horizontal ? u.bbox.width : u.bbox.height) / uPlot.pxRatio || (horizontal ? 400 : 240);
+    const lo = Math.log10(min), hi = Math.log10(max);
+    const per = dim / Math.max(hi - lo, 1e-9) * (horizontal ? 1 : 1.6); // px per decade
+    const mult = per >= 600 ? [1, 2, 3, 4, 5, 6, 7, 8, 9] : per >= 300 ? [1, 2, 3, 5, 7] : per >= 150 ? [1, 2, 5] : [1];
+    const every = per >= 50 ? 1 : Math.ceil(50 / per);
+    const out = [];
+    for (let e = Math.floor(lo); e <= Math.ceil(hi); e++) {
+      if (e % every) continue;
+      for (const m of mult) {
+        const v = Number((m * Math.pow(10, e)).toPrecision(12));
+        if (v >= min && v <= max) out.push(v);
+      }
+    }
+    return out.length >= 2 ? out : linearSplits(min, max, 4);
+  }
+  function linearSplits(lo, hi, n) {
     const span = hi - lo || 1;
-    const step0 = span / n;
-    const mag = Math.pow(10, Math.floor(Math.log10(step0)));
+    const mag = Math.pow(10, Math.floor(Math.log10(span / n)));
     const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => span / s <= n) || 10 * mag;
     const out = [];
     for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) out.push(Number(v.toPrecision(12)));
     return out;
   }
-  function logTicks(lo, hi) {
-    const out = [];
-    const decades = Math.log10(hi) - Math.log10(lo);
-    const mult = decades < 1.2 ? [1, 2, 3, 5, 7] : decades < 3 ? [1, 2, 5] : [1];
-    for (let e = Math.floor(Math.log10(lo)); e <= Math.ceil(Math.log10(hi)); e++) {
-      for (const m of mult) { const v = m * Math.pow(10, e); if (v >= lo * 0.999 && v <= hi * 1.001) out.push(v); }
-    }
-    return out;
+  function axisSize(u, values, axisIdx, cycleNum) {
+    if (!values || !values.length) return 40;
+    const longest = Math.max(...values.map((v) => String(v === null ? "" : v).length));
+    return Math.ceil(12 + 6.5 * longest);
   }
-  function extent(vals, log) {
-    let v = vals.filter((x) => isFinite(x) && (!log || x > 0));
-    if (!v.length) return null;
-    let lo = Math.min(...v), hi = Math.max(...v);
-    if (log) {
-      if (lo === hi) { lo /= 2; hi *= 2; }
-      const pad = Math.pow(hi / lo, 0.06);
-      return [lo / pad, hi * pad];
-    }
-    if (lo === hi) { lo -= Math.abs(lo) * 0.5 || 1; hi += Math.abs(hi) * 0.5 || 1; }
-    const pad = (hi - lo) * 0.05;
-    return [lo - pad, hi + pad];
-  }
-  // opts: {xlog, ylog, xlabel, ylabel, series: [{label, color, points: [[x,y]], cls, dash, markers, line, attrs, legend}], refs: [...same], legendEl}
-  function plot(container, opts) {
+
+  // Draws one plot into the element `id`, replacing what was there.
+  // spec: { xlog, ylog, xlabel, ylabel, xs: [ascending x], empty,
+  //         series: [{ label, values (aligned with xs, null where absent), stroke,
+  //                    width, dash, points, line, auto, attrs }],
+  //         bands: [[upper series index, lower series index, fill]] (0-based in series) }
+  // Each legend row carries its series' attrs as data-* attributes.
+  function chart(id, spec) {
+    const container = $(id);
+    const old = plots.get(id);
+    if (old) { old.destroy(); plots.delete(id); }
     container.textContent = "";
-    const all = opts.series.concat(opts.refs || []).filter((s) => !s.noExtent);
-    const xs = extent(all.flatMap((s) => s.points.map((p) => p[0])), opts.xlog);
-    const ys = extent(all.flatMap((s) => s.points.map((p) => p[1])), opts.ylog);
-    if (!xs || !ys) { container.append(el("div", { class: "empty", text: opts.empty || "no data" })); if (opts.legendEl) opts.legendEl.textContent = ""; return; }
-    const W = 480, H = 300, L = 58, R = 12, T = 10, B = 40;
-    const tx = opts.xlog ? Math.log10 : (v) => v, ty = opts.ylog ? Math.log10 : (v) => v;
-    const X = (v) => L + (tx(v) - tx(xs[0])) / (tx(xs[1]) - tx(xs[0])) * (W - L - R);
-    const Y = (v) => H - B - (ty(v) - ty(ys[0])) / (ty(ys[1]) - ty(ys[0])) * (H - T - B);
-    const root = svg("svg", { viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": opts.aria || "" });
-    const grid = svg("g", { class: "grid" }), axis = svg("g", { class: "axis" });
-    const xt = opts.xlog ? logTicks(xs[0], xs[1]) : niceTicks(xs[0], xs[1], 6);
-    const yt = opts.ylog ? logTicks(ys[0], ys[1]) : niceTicks(ys[0], ys[1], 6);
-    for (const v of xt) {
-      grid.append(svg("line", { x1: X(v), x2: X(v), y1: T, y2: H - B }));
-      const t = svg("text", { x: X(v), y: H - B + 14, "text-anchor": "middle" }); t.textContent = fmt(v); axis.append(t);
+    const ok = (v, log) => v !== null && v !== undefined && isFinite(v) && (!log || v > 0);
+    const xs = spec.xs.filter((x) => ok(x, spec.xlog));
+    const keep = spec.xs.map((x) => ok(x, spec.xlog));
+    const columns = spec.series.map((s) => s.values.filter((_, i) => keep[i]).map((v) => (ok(v, spec.ylog) ? v : null)));
+    const drawable = spec.series.some((s, i) => s.auto !== false && columns[i].some((v) => v !== null));
+    container.dataset.series = String(drawable ? spec.series.length : 0);
+    if (!drawable) {
+      container.append(el("div", { class: "empty", text: spec.empty || "no data" }));
+      resizer.unobserve(container);
+      return null;
     }
-    for (const v of yt) {
-      grid.append(svg("line", { x1: L, x2: W - R, y1: Y(v), y2: Y(v) }));
-      const t = svg("text", { x: L - 5, y: Y(v) + 4, "text-anchor": "end" }); t.textContent = fmt(v); axis.append(t);
-    }
-    axis.append(svg("path", { d: `M${L},${T}V${H - B}H${W - R}`, fill: "none" }));
-    const xl = svg("text", { x: (L + W - R) / 2, y: H - 6, "text-anchor": "middle" }); xl.textContent = opts.xlabel; axis.append(xl);
-    const yl = svg("text", { x: 12, y: (T + H - B) / 2, "text-anchor": "middle", transform: `rotate(-90 12 ${(T + H - B) / 2})` }); yl.textContent = opts.ylabel; axis.append(yl);
-    root.append(grid, axis);
-    const clip = svg("clipPath", { id: container.id + "-clip" });
-    clip.append(svg("rect", { x: L, y: T, width: W - L - R, height: H - T - B }));
-    root.append(clip);
-    const body = svg("g", { "clip-path": `url(#${container.id}-clip)` });
-    for (const s of (opts.refs || []).concat(opts.series)) {
-      const pts = s.points.filter((p) => isFinite(p[0]) && isFinite(p[1]) && (!opts.xlog || p[0] > 0) && (!opts.ylog || p[1] > 0));
-      const g = svg("g", Object.assign({ class: "series" }, s.attrs || {}));
-      if (s.line !== false && pts.length > 1) {
-        const d = pts.map((p, i) => (i ? "L" : "M") + X(p[0]).toFixed(1) + "," + Y(p[1]).toFixed(1)).join("");
-        const path = svg("path", Object.assign({ d, class: s.cls || "series-line" }, s.attrs || {}));
-        if (s.color) path.setAttribute("stroke", s.color);
-        if (s.dash) path.setAttribute("stroke-dasharray", s.dash);
-        g.append(path);
-      }
-      if (s.markers !== false && pts.length <= 200) {
-        for (const p of pts) {
-          const c = svg("circle", { cx: X(p[0]).toFixed(1), cy: Y(p[1]).toFixed(1), r: s.r || 3.5, fill: s.fill || s.color || "#333", class: s.markerCls || "marker" });
-          if (s.markerCls && s.color) c.setAttribute("stroke", "none");
-          if (p[2]) { const title = svg("title"); title.textContent = p[2]; c.append(title); }
-          g.append(c);
-        }
-      }
-      body.append(g);
-    }
-    root.append(body);
-    container.append(root);
-    if (opts.legendEl) {
-      opts.legendEl.textContent = "";
-      for (const s of opts.series.concat(opts.refs || [])) {
-        if (s.legend === false) continue;
-        const sw = el("span", { class: "swatch" }); sw.style.background = s.color || "#98a2b3";
-        const li = el("li", s.legendAttrs || {}, [sw, el("span", { class: "legend-text", text: s.legend || s.label })]);
-        opts.legendEl.append(li);
-      }
-    }
+    const value = (u, v) => (v === null || v === undefined ? "" : fmt(v));
+    const opts = Object.assign(plotSize(container), {
+      scales: {
+        x: { time: false, distr: spec.xlog ? 3 : 1, range: padRange(spec.xlog) },
+        y: { distr: spec.ylog ? 3 : 1, range: padRange(spec.ylog) },
+      },
+      axes: [spec.xlabel, spec.ylabel].map((label, i) => Object.assign({
+        label, values: (u, splits) => splits.map(fmtTick), stroke: "#475467", grid: { stroke: "#eceff3" }, ticks: { stroke: "#d0d5dd" },
+      }, i === 1 ? { size: axisSize } : {}, (i === 0 ? spec.xlog : spec.ylog) ? { splits: logSplits, filter: (u, splits) => splits } : {})),
+      series: [{ label: spec.xlabel, value }].concat(spec.series.map((s) => ({
+        label: s.label,
+        stroke: s.stroke,
+        width: s.width === undefined ? 2 : s.width,
+        dash: s.dash,
+        spanGaps: true,
+        auto: s.auto !== false,
+        value,
+        points: { show: s.points !== false, size: s.pointSize || 7, stroke: s.stroke, fill: s.pointFill || s.stroke },
+        paths: s.line === false ? () => null : undefined,
+      }))),
+      bands: (spec.bands || []).map(([hi, lo, fill]) => ({ series: [hi + 1, lo + 1], fill })),
+      legend: { live: true },
+      cursor: { focus: { prox: 16 } },
+      focus: { alpha: 0.35 },
+    });
+    const u = new uPlot(opts, [xs].concat(columns), container);
+    const rows = u.root.querySelectorAll(".u-legend tr.u-series");
+    const first = rows.length - spec.series.length; // the x row, when the legend is live
+    spec.series.forEach((s, i) => {
+      const row = rows[first + i];
+      if (!row) return;
+      for (const [k, v] of Object.entries(s.attrs || {})) row.setAttribute("data-" + k, v);
+    });
+    plots.set(id, u);
+    resizer.observe(container);
+    return u;
+  }
+  // One sorted x array for series whose points have their own x: [xs, valuesOf(series)].
+  function align(pointLists) {
+    const xs = [...new Set(pointLists.flatMap((pts) => pts.map((p) => p[0])))].sort((a, b) => a - b);
+    const at = new Map(xs.map((x, i) => [x, i]));
+    const values = pointLists.map((pts) => {
+      const col = new Array(xs.length).fill(null);
+      for (const [x, y] of pts) col[at.get(x)] = y === undefined ? null : y;
+      return col;
+    });
+    return [xs, values];
   }
 
   // ---------- sweeps list ----------
@@ -179,6 +236,7 @@
       tbody.append(tr);
     }
     $("sweep-list-empty").hidden = body.sweeps.length > 0;
+    state.listIdle = body.sweeps.every((s) => s.finished);
   }
 
   function parseList(text, numeric, field) {
@@ -198,7 +256,15 @@
       };
       const name = $("f-name").value.trim();
       if (name) body.name = name;
-      if ($("f-fields").checked) body.scene = { output: { fields: true } };
+      const scene = {};
+      const tEnd = $("f-t-end").value.trim();
+      if (tEnd) {
+        const v = Number(tEnd);
+        if (!isFinite(v)) throw new Error("t_end: `" + tEnd + "` is not a number");
+        scene.numerics = { t_end: v };
+      }
+      if ($("f-fields").checked) scene.output = { fields: true };
+      if (Object.keys(scene).length) body.scene = scene;
       $("f-submit").disabled = true;
       const created = await post("/v1/sweeps", body);
       status.textContent = `sweep ${created.id}: ${created.jobs} jobs (${created.reused} reused)`;
@@ -213,12 +279,20 @@
   }
 
   // ---------- one sweep ----------
+  async function fetchStability(id) {
+    if (!state.stabilityRoute) return null;
+    try {
+      return await api(`/v1/sweeps/${id}/stability`);
+    } catch (e) {
+      if (e.status === 404) state.stabilityRoute = false;
+      return null;
+    }
+  }
   async function refreshSweep() {
     const id = state.sweepId;
-    // Status first: once it says finished, the results read after it are complete
-    // (polling stops then).
+    // Status first: once it says finished, the results read after it are complete.
     const sweep = await api(`/v1/sweeps/${id}`);
-    const [results, conv] = await Promise.all([api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`)]);
+    const [results, conv, stability] = await Promise.all([api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`), fetchStability(id)]);
     if (id !== state.sweepId) return;
     state.sweep = sweep;
     $("sweep-title").textContent = `#${sweep.id} ${sweep.name}`;
@@ -226,14 +300,17 @@
     st.textContent = "";
     st.append(progressNode(sweep), countsNode(sweep.counts), el("span", { class: "muted", text: `${sweep.total} jobs, created ${new Date(sweep.created_at).toLocaleString()}` }));
     st.dataset.finished = String(sweep.finished);
+    const c = sweep.counts;
     $("cancel-sweep").disabled = sweep.finished;
-    $("rerun-failed").disabled = !sweep.counts.failed;
-    $("rerun-diverged").disabled = !sweep.counts.diverged;
-    const key = JSON.stringify([results, conv]);
+    $("rerun-failed").disabled = !c.failed;
+    $("rerun-diverged").disabled = !c.diverged;
+    $("rerun-all").disabled = !(c.succeeded || c.diverged || c.failed || c.cancelled);
+    const key = JSON.stringify([results, conv, stability]);
     if (key === state.lastKey) return;
     state.lastKey = key;
     state.results = results.results;
     state.convergence = conv.convergence;
+    state.stability = stability;
     renderResults();
     renderConvergence();
     renderCfl();
@@ -279,7 +356,7 @@
     const tbody = table.tBodies[0];
     tbody.textContent = "";
     for (const r of shown) {
-      const tr = el("tr", { "data-job-id": String(r.job_id) });
+      const tr = el("tr", { "data-job-id": String(r.job_id), "data-attempt": String(r.attempt) });
       for (const c of cols) {
         const v = cell(r, c);
         const td = el("td", { class: typeof v === "number" ? "num" : "", text: c === "status" ? v : fmt(v) });
@@ -294,33 +371,30 @@
   function renderConvergence() {
     const groups = (state.convergence || []).filter((g) => g.points.length);
     for (const [metric, rateKey, suffix] of [["l_error", "rate_l", "l"], ["m_error", "rate_m", "m"]]) {
+      const [xs, values] = align(groups.map((g) => g.points.map((p) => [p.dx, p[metric]])));
       const series = groups.map((g, i) => {
         const label = groupLabel(g.group);
         const r = g[rateKey];
         return {
-          label, color: COLORS[i % COLORS.length],
-          points: g.points.map((p) => [p.dx, p[metric], `${label}: dx ${p.dx}, ${metric} ${fmt(p[metric])}`]),
-          attrs: { "data-group": label, "data-metric": metric },
-          legend: `${label}: fit ${fmtRate(r && r.fit)}, eq.42 ${fmtRate(r && r.endpoints)}`,
-          legendAttrs: { "data-group": label, "data-rate-fit": r ? String(r.fit) : "", "data-rate-eq42": r ? String(r.endpoints) : "" },
+          label: `${label}: fit ${fmtRate(r && r.fit)}, eq.42 ${fmtRate(r && r.endpoints)}`,
+          stroke: COLORS[i % COLORS.length], values: values[i],
+          attrs: { kind: "group", group: label, metric, points: String(g.points.length), "rate-fit": r ? String(r.fit) : "", "rate-eq42": r ? String(r.endpoints) : "" },
         };
       });
-      const refs = [];
       const anchor = groups.find((g) => g.points.length > 1 && g.points.every((p) => p[metric] > 0));
       if (anchor) {
-        // slope 2 below the geometric middle of the first group's points (a factor 0.6,
-        // so it does not hide a line of slope 2)
+        // Slope 2 through 0.6 times the geometric middle of the first group's points
+        // (below it, so it does not hide a line of slope 2), over that group's dx.
         const dxs = anchor.points.map((p) => p.dx), es = anchor.points.map((p) => p[metric]);
         const gx = Math.exp(dxs.reduce((a, v) => a + Math.log(v), 0) / dxs.length);
         const gy = 0.6 * Math.exp(es.reduce((a, v) => a + Math.log(v), 0) / es.length);
         const lo = Math.min(...dxs), hi = Math.max(...dxs);
-        refs.push({ label: "slope 2", cls: "ref-line", markers: false, noExtent: true, legend: "reference slope 2",
-          points: [[lo, gy * Math.pow(lo / gx, 2)], [hi, gy * Math.pow(hi / gx, 2)]], attrs: { "data-ref": "slope-2" } });
+        series.push({
+          label: "reference slope 2", stroke: REF_COLOR, width: 1.5, dash: [6, 4], points: false, auto: false,
+          values: xs.map((x) => (x >= lo && x <= hi ? gy * Math.pow(x / gx, 2) : null)), attrs: { kind: "ref", ref: "slope-2" },
+        });
       }
-      plot($("plot-convergence-" + suffix), {
-        xlog: true, ylog: true, xlabel: "dx (m)", ylabel: metric, series, refs, legendEl: $("legend-convergence-" + suffix),
-        empty: "no finished points yet", aria: "convergence of " + metric,
-      });
+      chart("plot-convergence-" + suffix, { xlog: true, ylog: true, xlabel: "dx (m)", ylabel: metric, xs, series, empty: "no finished points yet" });
     }
   }
 
@@ -340,6 +414,7 @@
     select.textContent = "";
     for (const dx of dxs) select.append(el("option", { value: String(dx), text: String(dx) }));
     if (dxs.map(String).includes(prev)) select.value = prev;
+    select.disabled = !dxs.length;
     const dx = Number(select.value);
     const groups = new Map();
     for (const r of rows) {
@@ -347,54 +422,97 @@
       const rest = Object.assign({}, r.params); delete rest.dx; delete rest.cfl;
       const label = groupLabel(rest);
       if (!groups.has(label)) groups.set(label, []);
-      groups.get(label).push([r.params.cfl, r.l_error, `${label}: cfl ${r.params.cfl}, l_error ${fmt(r.l_error)}`]);
+      groups.get(label).push(r);
     }
-    const series = [...groups.entries()].map(([label, pts], i) => ({
-      label, color: COLORS[i % COLORS.length], points: pts.sort((a, b) => a[0] - b[0]), attrs: { "data-group": label },
-    }));
-    plot($("plot-cfl"), { xlog: false, ylog: true, xlabel: "CFL", ylabel: "l_error", series, legendEl: $("legend-cfl"),
-      empty: "needs several CFL values at one dx (the paper's Figure 5)" });
+    const labels = [...groups.keys()];
+    for (const [metric, suffix] of [["l_error", "l"], ["m_error", "m"]]) {
+      const [xs, values] = align(labels.map((l) => groups.get(l).map((r) => [r.params.cfl, r[metric]])));
+      const series = labels.map((label, i) => ({ label, stroke: COLORS[i % COLORS.length], values: values[i], attrs: { kind: "group", group: label, metric } }));
+      chart("plot-cfl-" + suffix, { xlog: false, ylog: true, xlabel: "CFL", ylabel: metric, xs, series,
+        empty: "needs several CFL values at one dx (the paper's Figure 5)" });
+    }
   }
 
   function renderPareto() {
     const rows = (state.results || []).filter((r) => done(r) && r.wall_s > 0 && r.l_error > 0);
-    const pts = rows.map((r) => [r.l_error, r.wall_s, `job ${r.job_id} ${groupLabel(r.params)}: l_error ${fmt(r.l_error)}, ${fmt(r.wall_s)} s`, r.job_id]);
     // Pareto front: no other point is both at least as accurate and at least as fast.
-    const sorted = pts.slice().sort((a, b) => a[0] - b[0] || a[1] - b[1]);
+    const sorted = rows.slice().sort((a, b) => a.l_error - b.l_error || a.wall_s - b.wall_s);
     const front = [];
     let best = Infinity;
-    for (const p of sorted) if (p[1] < best) { front.push(p); best = p[1]; }
-    const frontIds = new Set(front.map((p) => p[3]));
-    plot($("plot-pareto"), {
-      xlog: true, ylog: true, xlabel: "l_error", ylabel: "wall time (s)", legendEl: $("legend-pareto"), empty: "no finished points yet",
+    for (const r of sorted) if (r.wall_s < best) { front.push(r); best = r.wall_s; }
+    const onFront = new Set(front.map((r) => r.job_id));
+    const [xs, values] = align([rows.filter((r) => !onFront.has(r.job_id)), front].map((rs) => rs.map((r) => [r.l_error, r.wall_s])));
+    chart("plot-pareto", {
+      xlog: true, ylog: true, xlabel: "l_error", ylabel: "wall time (s)", xs, empty: "no finished points yet",
       series: [
-        { label: "points", color: "#98a2b3", line: false, points: pts.filter((p) => !frontIds.has(p[3])), legend: "dominated points" },
-        { label: "Pareto front", color: "#d64545", cls: "pareto-line", markerCls: "pareto", points: front, attrs: { "data-front": String(front.length) }, legend: `Pareto front (${front.length} points)` },
+        { label: "dominated points", stroke: "#98a2b3", line: false, pointSize: 6, values: values[0], attrs: { kind: "dominated" } },
+        { label: `Pareto front (${front.length} points)`, stroke: "#d64545", width: 2.5, pointSize: 8, values: values[1], attrs: { kind: "front", front: String(front.length) } },
       ],
     });
   }
 
-  function renderStability() {
-    const rows = (state.results || []).filter((r) => (r.status === "succeeded" || r.status === "diverged") && r.params && r.params.cfl !== undefined && r.params.dx !== undefined);
-    const fig = $("stability-figure");
-    const hasMap = rows.some((r) => r.status === "diverged") && new Set(rows.map((r) => r.params.cfl)).size > 1;
-    fig.hidden = !hasMap;
-    if (!hasMap) return;
-    const groups = new Map();
+  // The stability map as lines of [dx, largest stable CFL, smallest unstable CFL],
+  // from GET /v1/sweeps/{id}/stability.
+  const NOT_A_LINE = new Set(["dx", "cfl", "method", "integrator", "h_ratio"].flatMap((k) => [k, "numerics." + k]));
+  function stabilityFromEndpoint(body) {
+    const groups = body.groups || [];
+    if (!groups.some((g) => g.smallest_unstable !== null && g.smallest_unstable !== undefined) && !(body.search && groups.some((g) => g.largest_stable !== null))) return null;
+    const lines = new Map();
+    for (const g of groups) {
+      const extra = Object.fromEntries(Object.entries(g.group || {}).filter(([k]) => !NOT_A_LINE.has(k)));
+      const label = `${g.method} ${g.integrator} h/dx ${g.h_ratio}` + (Object.keys(extra).length ? ", " + groupLabel(extra) : "");
+      if (!lines.has(label)) lines.set(label, []);
+      lines.get(label).push({ dx: g.dx, stable: g.largest_stable, unstable: g.smallest_unstable });
+    }
+    const runs = groups.reduce((a, g) => a + (g.runs || 0), 0), pending = groups.reduce((a, g) => a + (g.pending || 0), 0);
+    const s = body.search;
+    const note = (s ? `bisection on ${body.key} in [${s.lo}, ${s.hi}] to ${s.tol}; ` : "") +
+      `${groups.filter((g) => g.resolved).length} of ${groups.length} resolved, ${runs} runs` + (pending ? `, ${pending} pending` : "");
+    return { source: "endpoint", lines, note };
+  }
+  // The same, derived from the results (a server without the stability route): per
+  // group of points that differ only in dx and CFL.
+  function stabilityFromResults(results) {
+    const rows = (results || []).filter((r) => (r.status === "succeeded" || r.status === "diverged") && r.params && r.params.cfl !== undefined && r.params.dx !== undefined);
+    if (!rows.some((r) => r.status === "diverged") || new Set(rows.map((r) => r.params.cfl)).size < 2) return null;
+    const byLine = new Map();
     for (const r of rows) {
       const rest = Object.assign({}, r.params); delete rest.dx; delete rest.cfl;
       const label = groupLabel(rest);
-      if (!groups.has(label)) groups.set(label, new Map());
-      const m = groups.get(label);
-      const cur = m.get(r.params.dx) || { stable: -Infinity };
-      if (r.status === "succeeded") cur.stable = Math.max(cur.stable, r.params.cfl);
-      m.set(r.params.dx, cur);
+      if (!byLine.has(label)) byLine.set(label, new Map());
+      const m = byLine.get(label);
+      if (!m.has(r.params.dx)) m.set(r.params.dx, { stable: [], unstable: [] });
+      m.get(r.params.dx)[r.status === "succeeded" ? "stable" : "unstable"].push(r.params.cfl);
     }
-    const series = [...groups.entries()].map(([label, m], i) => ({
-      label, color: COLORS[i % COLORS.length], attrs: { "data-group": label },
-      points: [...m.entries()].filter(([, v]) => isFinite(v.stable)).sort((a, b) => a[0] - b[0]).map(([dx, v]) => [dx, v.stable, `${label}: dx ${dx}, largest stable CFL ${v.stable}`]),
-    }));
-    plot($("plot-stability"), { xlog: true, ylog: false, xlabel: "dx (m)", ylabel: "largest stable CFL", series, legendEl: $("legend-stability") });
+    const lines = new Map();
+    for (const [label, m] of byLine) {
+      lines.set(label, [...m.entries()].map(([dx, v]) => {
+        const stable = v.stable.length ? Math.max(...v.stable) : null;
+        const above = v.unstable.filter((c) => stable === null || c > stable);
+        return { dx, stable, unstable: above.length ? Math.min(...above) : null };
+      }));
+    }
+    return { source: "results", lines, note: "from the results: largest CFL that ran, smallest above it that diverged" };
+  }
+  function renderStability() {
+    const map = state.stability ? stabilityFromEndpoint(state.stability) : stabilityFromResults(state.results);
+    const fig = $("stability-figure");
+    fig.hidden = !map;
+    if (!map) { chart("plot-stability", { xs: [], series: [] }); delete fig.dataset.source; return; }
+    fig.dataset.source = map.source;
+    $("stability-note").textContent = map.note;
+    const labels = [...map.lines.keys()];
+    const lists = labels.flatMap((l) => [map.lines.get(l).map((p) => [p.dx, p.stable]), map.lines.get(l).map((p) => [p.dx, p.unstable])]);
+    const [xs, values] = align(lists);
+    const series = [], bands = [];
+    labels.forEach((label, i) => {
+      const color = COLORS[i % COLORS.length];
+      series.push({ label: `${label}: largest stable`, stroke: color, values: values[2 * i], attrs: { kind: "stable", line: label } });
+      series.push({ label: `${label}: smallest unstable`, stroke: color, width: 1, dash: [4, 3], pointSize: 5, pointFill: "#fff", values: values[2 * i + 1], attrs: { kind: "unstable", line: label } });
+      // The stability limit lies in the band between the two.
+      bands.push([2 * i + 1, 2 * i, color + "22"]);
+    });
+    chart("plot-stability", { xlog: true, ylog: false, xlabel: "dx (m)", ylabel: "CFL", xs, series, bands });
   }
 
   function renderJobSelect() {
@@ -403,7 +521,7 @@
     const prev = state.jobId;
     select.textContent = "";
     for (const r of rows) select.append(el("option", { value: String(r.job_id), text: `${r.job_id}: ${groupLabel(r.params)}` }));
-    if (!rows.length) { state.jobId = null; plot($("plot-fields"), { series: [], empty: "no finished job yet", legendEl: $("legend-fields") }); return; }
+    if (!rows.length) { state.jobId = null; chart("plot-fields", { xs: [], series: [], empty: "no finished job yet" }); return; }
     state.jobId = rows.some((r) => r.job_id === prev) ? prev : rows[0].job_id;
     select.value = String(state.jobId);
     renderFields();
@@ -411,23 +529,30 @@
   async function renderFields() {
     const id = state.jobId;
     if (id === null) return;
-    const job = await api(`/v1/jobs/${id}`);
+    let job;
+    try { job = await api(`/v1/jobs/${id}`); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
     if (id !== state.jobId) return;
     const report = job.result && job.result.report;
     const snaps = ((report && report.snapshots) || []).filter((s) => s.x && s.p);
     if (!snaps.length) {
-      plot($("plot-fields"), { series: [], legendEl: $("legend-fields"), empty: "this job's report has no fields: submit the sweep with output.fields (the checkbox) to store x, p and the exact p per snapshot" });
+      chart("plot-fields", { xs: [], series: [], empty: "this job's report has no fields: submit the sweep with output.fields (the checkbox) to store x, p and the exact p per snapshot" });
       return;
     }
-    const series = [];
+    const lists = [], meta = [];
     snaps.forEach((s, i) => {
-      const color = COLORS[i % COLORS.length];
+      // At most about 2000 points a line: a canvas column holds one anyway.
       const step = Math.max(1, Math.ceil(s.x.length / 2000));
-      const pick = (arr) => s.x.filter((_, j) => j % step === 0).map((x, j) => [x, arr[j * step]]);
-      series.push({ label: `p at t=${s.t}`, color, markers: false, points: pick(s.p), attrs: { "data-snapshot": String(s.t), "data-kind": "p" } });
-      if (s.p_exact) series.push({ label: `exact at t=${s.t}`, color: "#111", dash: "4 3", markers: false, points: pick(s.p_exact), attrs: { "data-snapshot": String(s.t), "data-kind": "exact" }, legend: i === 0 ? "exact solution (dashed)" : false });
+      const pick = (arr) => s.x.map((x, j) => [x, arr[j]]).filter((_, j) => j % step === 0);
+      lists.push(pick(s.p)); meta.push({ t: s.t, kind: "p", color: COLORS[i % COLORS.length] });
+      if (s.p_exact) { lists.push(pick(s.p_exact)); meta.push({ t: s.t, kind: "exact", color: "#111" }); }
     });
-    plot($("plot-fields"), { xlog: false, ylog: false, xlabel: "x (m)", ylabel: "p (Pa)", series, legendEl: $("legend-fields") });
+    const [xs, values] = align(lists);
+    const series = meta.map((m, i) => ({
+      label: m.kind === "p" ? `p at t=${m.t}` : `exact at t=${m.t}`, stroke: m.kind === "p" ? m.color : "#1d2330",
+      width: m.kind === "p" ? 1.5 : 1, dash: m.kind === "p" ? undefined : [4, 3], points: false, values: values[i],
+      attrs: { kind: m.kind, snapshot: String(m.t) },
+    }));
+    chart("plot-fields", { xlog: false, ylog: false, xlabel: "x (m)", ylabel: "p (Pa)", xs, series });
   }
 
   async function action(path, body, what) {
@@ -437,7 +562,7 @@
       const r = await post(path, body);
       status.textContent = what(r);
       state.lastKey = "";
-      await refreshSweep();
+      await tick();
     } catch (e) {
       status.className = "status-line error";
       status.textContent = e.message;
@@ -461,20 +586,29 @@
       $("csv-link").setAttribute("download", `sweep-${state.sweepId}.csv`);
       $("action-status").textContent = "";
     }
-    tick();
+    schedule(0);
   }
-  let busy = false;
-  async function tick() {
-    if (busy) return;
-    busy = true;
+  async function refresh() {
     try {
       if (state.sweepId === null) await refreshList(); else await refreshSweep();
       $("conn").textContent = "updated " + new Date().toLocaleTimeString();
     } catch (e) {
       $("conn").textContent = "error: " + e.message;
-    } finally {
-      busy = false;
     }
+  }
+  // One refresh at a time, in order (polls, actions and route changes queue up).
+  let queue = Promise.resolve();
+  function tick() { queue = queue.then(refresh); return queue; }
+  function idle() {
+    if (state.sweepId === null) return state.listIdle;
+    return !!(state.sweep && state.sweep.id === state.sweepId && state.sweep.finished);
+  }
+  let timer = null, generation = 0;
+  function schedule(ms) {
+    clearTimeout(timer);
+    // A later schedule (a route change) supersedes a poll already under way.
+    const mine = ++generation;
+    timer = setTimeout(async () => { await tick(); if (mine === generation) schedule(idle() ? IDLE_POLL_MS : POLL_MS); }, ms);
   }
 
   $("submit-form").addEventListener("submit", submit);
@@ -483,8 +617,8 @@
   $("job-select").addEventListener("change", (e) => { state.jobId = Number(e.target.value); renderFields(); });
   $("rerun-failed").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "failed" }, (r) => `${r.queued} failed jobs queued again`));
   $("rerun-diverged").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "diverged" }, (r) => `${r.queued} diverged jobs queued again`));
+  $("rerun-all").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "all" }, (r) => `${r.queued} jobs queued again`));
   $("cancel-sweep").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/cancel`, {}, (r) => `${r.cancelled} jobs cancelled`));
   window.addEventListener("hashchange", route);
-  setInterval(() => { if (state.sweepId === null || !state.sweep || !state.sweep.finished || state.sweep.id !== state.sweepId) tick(); }, POLL_MS);
   route();
 })();

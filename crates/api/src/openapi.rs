@@ -26,6 +26,9 @@ use crate::model;
         crate::ops::healthz,
         crate::ops::metrics,
         crate::ops::openapi_json,
+        crate::dashboard::index,
+        crate::dashboard::asset,
+        crate::dashboard::vendor_asset,
     ),
     components(schemas(
         model::SweepBody,
@@ -54,6 +57,8 @@ use crate::model;
         (name = "sweeps", description = "Submit, watch, query, rerun and cancel sweeps"),
         (name = "jobs", description = "One point of a sweep"),
         (name = "ops", description = "Health, metrics and this document"),
+        (name = "dashboard", description = "The web page over this API and the files it loads, \
+                                             all embedded in the binary"),
     )
 )]
 pub struct ApiDoc;

@@ -793,6 +793,9 @@ async fn health_and_openapi_describe_the_service() {
         ("/healthz", "get"),
         ("/metrics", "get"),
         ("/openapi.json", "get"),
+        ("/", "get"),
+        ("/assets/{file}", "get"),
+        ("/assets/vendor/{file}", "get"),
     ] {
         assert!(
             paths.get(path).and_then(|p| p.get(method)).is_some(),
@@ -821,6 +824,23 @@ async fn health_and_openapi_describe_the_service() {
     for key in ["code", "field", "message"] {
         assert!(error.get(key).is_some(), "{key}");
     }
+}
+
+#[tokio::test]
+async fn the_whole_app_serves_the_dashboard_and_the_vendored_plotting_library() {
+    let h = harness().await;
+    let page = get(&h.app, "/").await;
+    assert_eq!(page.status, StatusCode::OK);
+    assert!(page.content_type.starts_with("text/html"), "{}", page.content_type);
+    assert!(page.text.contains("/assets/vendor/uPlot.iife.min.js"));
+    // Through every layer (JSON error bodies, metrics, body limit), byte for byte.
+    let js = get(&h.app, "/assets/vendor/uPlot.iife.min.js").await;
+    assert_eq!(js.status, StatusCode::OK);
+    assert!(js.content_type.starts_with("text/javascript"), "{}", js.content_type);
+    assert!(js.text == include_str!("../assets/vendor/uPlot.iife.min.js"));
+    let missing = get(&h.app, "/assets/vendor/d3.min.js").await;
+    assert_eq!(missing.status, StatusCode::NOT_FOUND);
+    assert_eq!(missing.json()["error"]["code"], "not_found");
 }
 
 #[tokio::test]

@@ -226,6 +226,9 @@ async function waitFinished(page, timeoutMs) {
         const want = `fit ${fmtRate(g[rateKey].fit)}, eq.42 ${fmtRate(g[rateKey].endpoints)}`;
         const row = legend.find(([grp]) => grp === line.attrs.group);
         assert(row && row[1].includes(want), `legend "${row && row[1]}" lacks "${want}"`);
+        // At full precision too (two decimals cannot tell fit from eq. 42 here).
+        assert(line.attrs.rateFit === String(g[rateKey].fit) && line.attrs.rateEq42 === String(g[rateKey].endpoints),
+          `legend rates ${line.attrs.rateFit} / ${line.attrs.rateEq42}, API ${g[rateKey].fit} / ${g[rateKey].endpoints}`);
         // The line goes through the API's points.
         const pts = line.xs.map((x, i) => [x, line.values[i]]).filter(([, v]) => v !== null);
         assert(pts.length === g.points.length, `${pts.length} points for ${g.points.length}`);

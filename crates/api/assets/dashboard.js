@@ -145,7 +145,8 @@
   function axisSize(u, values, axisIdx, cycleNum) {
     if (!values || !values.length) return 40;
     const longest = Math.max(...values.map((v) => String(v === null ? "" : v).length));
-    return Math.ceil(12 + 6.5 * longest);
+    // ticks (10 px), their gap (5 px) and about 7.5 px a character of 12 px type
+    return Math.ceil(18 + 7.5 * longest);
   }
 
   // Draws one plot into the element `id`, replacing what was there.
@@ -164,7 +165,6 @@
     const keep = spec.xs.map((x) => ok(x, spec.xlog));
     const columns = spec.series.map((s) => s.values.filter((_, i) => keep[i]).map((v) => (ok(v, spec.ylog) ? v : null)));
     const drawable = spec.series.some((s, i) => s.auto !== false && columns[i].some((v) => v !== null));
-    container.dataset.series = String(drawable ? spec.series.length : 0);
     if (!drawable) {
       container.append(el("div", { class: "empty", text: spec.empty || "no data" }));
       resizer.unobserve(container);
@@ -548,7 +548,7 @@
     });
     const [xs, values] = align(lists);
     const series = meta.map((m, i) => ({
-      label: m.kind === "p" ? `p at t=${m.t}` : `exact at t=${m.t}`, stroke: m.kind === "p" ? m.color : "#1d2330",
+      label: `${m.kind === "p" ? "p" : "exact"} at t=${fmt(m.t)} s`, stroke: m.kind === "p" ? m.color : "#1d2330",
       width: m.kind === "p" ? 1.5 : 1, dash: m.kind === "p" ? undefined : [4, 3], points: false, values: values[i],
       attrs: { kind: m.kind, snapshot: String(m.t) },
     }));

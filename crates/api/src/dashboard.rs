@@ -24,7 +24,11 @@ type Asset = (&'static str, &'static str, &'static str);
 /// The files under `/assets/`.
 const ASSETS: &[Asset] = &[
     ("dashboard.js", JS, include_str!("../assets/dashboard.js")),
-    ("dashboard.css", CSS, include_str!("../assets/dashboard.css")),
+    (
+        "dashboard.css",
+        CSS,
+        include_str!("../assets/dashboard.css"),
+    ),
 ];
 
 /// The files under `/assets/vendor/`: third-party code as published, byte for byte.
@@ -146,7 +150,11 @@ mod tests {
         ASSETS
             .iter()
             .map(|a| (format!("/assets/{}", a.0), a))
-            .chain(VENDOR.iter().map(|a| (format!("/assets/vendor/{}", a.0), a)))
+            .chain(
+                VENDOR
+                    .iter()
+                    .map(|a| (format!("/assets/vendor/{}", a.0), a)),
+            )
     }
 
     #[tokio::test]
@@ -161,7 +169,10 @@ mod tests {
             assert_eq!(status, StatusCode::OK, "{name}");
             assert_eq!(ty, *want_ty);
             assert!(!body.is_empty());
-            assert_eq!(asset_named(path.trim_start_matches("/assets/")).unwrap().0, ty);
+            assert_eq!(
+                asset_named(path.trim_start_matches("/assets/")).unwrap().0,
+                ty
+            );
         }
     }
 
@@ -172,7 +183,10 @@ mod tests {
             let on_disk = std::fs::read(dir.join(name)).unwrap();
             let (status, _, served) = get_path(&format!("/assets/vendor/{name}")).await;
             assert_eq!(status, StatusCode::OK, "{name}");
-            assert!(served == on_disk, "/assets/vendor/{name} is not assets/vendor/{name}");
+            assert!(
+                served == on_disk,
+                "/assets/vendor/{name} is not assets/vendor/{name}"
+            );
         }
     }
 
@@ -197,9 +211,10 @@ mod tests {
 
     #[tokio::test]
     async fn the_page_loads_nothing_from_elsewhere() {
-        for (path, (_, _, body)) in every_asset()
-            .chain(std::iter::once(("/".into(), &("index.html", "", INDEX_HTML))))
-        {
+        for (path, (_, _, body)) in every_asset().chain(std::iter::once((
+            "/".into(),
+            &("index.html", "", INDEX_HTML),
+        ))) {
             // uPlot names its home in a leading comment (the banner above); a name,
             // not a download.
             let body = match body.strip_prefix("/*!") {
@@ -210,14 +225,24 @@ mod tests {
                 !body.contains("http://") && !body.contains("https://"),
                 "{path} names a URL"
             );
-            assert!(!body.contains("src=\"//") && !body.contains("href=\"//"), "{path}");
-            assert!(!body.contains("url(//") && !body.contains("@import"), "{path}");
+            assert!(
+                !body.contains("src=\"//") && !body.contains("href=\"//"),
+                "{path}"
+            );
+            assert!(
+                !body.contains("url(//") && !body.contains("@import"),
+                "{path}"
+            );
         }
     }
 
     #[tokio::test]
     async fn an_unknown_asset_is_a_json_404() {
-        for path in ["/assets/nope.js", "/assets/vendor/nope.js", "/assets/vendor/dashboard.js"] {
+        for path in [
+            "/assets/nope.js",
+            "/assets/vendor/nope.js",
+            "/assets/vendor/dashboard.js",
+        ] {
             let (status, ty, body) = get_path(path).await;
             assert_eq!(status, StatusCode::NOT_FOUND, "{path}");
             assert!(ty.starts_with("application/json"), "{ty}");

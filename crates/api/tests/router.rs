@@ -831,12 +831,20 @@ async fn the_whole_app_serves_the_dashboard_and_the_vendored_plotting_library() 
     let h = harness().await;
     let page = get(&h.app, "/").await;
     assert_eq!(page.status, StatusCode::OK);
-    assert!(page.content_type.starts_with("text/html"), "{}", page.content_type);
+    assert!(
+        page.content_type.starts_with("text/html"),
+        "{}",
+        page.content_type
+    );
     assert!(page.text.contains("/assets/vendor/uPlot.iife.min.js"));
     // Through every layer (JSON error bodies, metrics, body limit), byte for byte.
     let js = get(&h.app, "/assets/vendor/uPlot.iife.min.js").await;
     assert_eq!(js.status, StatusCode::OK);
-    assert!(js.content_type.starts_with("text/javascript"), "{}", js.content_type);
+    assert!(
+        js.content_type.starts_with("text/javascript"),
+        "{}",
+        js.content_type
+    );
     assert!(js.text == include_str!("../assets/vendor/uPlot.iife.min.js"));
     let missing = get(&h.app, "/assets/vendor/d3.min.js").await;
     assert_eq!(missing.status, StatusCode::NOT_FOUND);

@@ -6,9 +6,10 @@
 // Submits a small sweep through the form, waits for it to finish, and checks what
 // uPlot drew: the convergence plot has one line per group (read from the uPlot
 // instance, its legend rows and the lines' colours on the canvas) with the API's
-// rates in the legend and a slope-2 reference; the CFL, Pareto, stability (from
-// the stability route when the server has it, a stand-in for it, or the results)
-// and pressure plots; that a finished sweep's page still picks up a rerun started
+// rates in the legend and a slope-2 reference; the CFL, Pareto, stability (of a
+// grid over CFL and of a search sweep, from the stability route, from a stand-in
+// answer of its shape, or from the results on a server without it) and pressure
+// plots; that a finished sweep's page still picks up a rerun started
 // elsewhere; cancel and rerun from the page; a phone viewport and a resize. Saves
 // desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also submits the
 // paper's sweep and saves its convergence view as paper-convergence.png (for docs/).
@@ -347,9 +348,7 @@ async function waitFinished(page, timeoutMs) {
     const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 1, "not one stable line");
     const stable = ofKind(series, "stable")[0], unstable = ofKind(series, "unstable")[0];
     assert(JSON.stringify(stable.xs) === "[0.1,0.2]", `dx ${stable.xs}`);
-    if (source === "results") {
-      assert(JSON.stringify(stable.values) === "[0.5,0.5]" && JSON.stringify(unstable.values) === "[3.5,3.5]", `stable ${stable.values}, unstable ${unstable.values}`);
-    }
+    assert(JSON.stringify(stable.values) === "[0.5,0.5]" && JSON.stringify(unstable.values) === "[3.5,3.5]", `stable ${stable.values}, unstable ${unstable.values}`);
     // Error against CFL at each dx: one line (cspm) through the two stable points.
     const rows0 = (await getJson(`/v1/sweeps/${id}/results`)).results;
     for (const dx of [0.1, 0.2]) {
@@ -374,7 +373,7 @@ async function waitFinished(page, timeoutMs) {
   await check("stability map from GET /v1/sweeps/{id}/stability (a stand-in answer of its documented shape)", async () => {
     const id = sweepId;
     const group = (method, dx, stable, unstable) => ({
-      group: { dx, method }, dx, h_ratio: 1.45, method, integrator: "leapfrog",
+      group: { dx, method }, dx, h_ratio: 1.45, method, integrator: "leapfrog", kinematics: "fixed",
       largest_stable: stable, smallest_unstable: unstable, resolved: unstable !== null, runs: 9, pending: unstable === null ? 1 : 0,
     });
     const answer = { sweep_id: id, key: "numerics.cfl", search: { lo: 0.1, hi: 3.0, tol: 0.01 },
@@ -408,6 +407,29 @@ async function waitFinished(page, timeoutMs) {
     } finally {
       await page.unroute(pattern);
     }
+  });
+
+  await check("stability map of a search sweep, as GET /v1/sweeps/{id}/stability answers", async () => {
+    assert(hasStabilityRoute, "this server has no stability route (the stand-in above covers the page's side)");
+    // Bisection on cfl per point, submitted as another client would (the form lists values).
+    const created = await postJson("/v1/sweeps", { name: "cfl limits", case: "pulse", grid: { dx: [0.1, 0.2], method: ["cspm", "sph"] }, search: { key: "cfl", lo: 0.1, hi: 4.5, tol: 0.05 } });
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const map = await getJson(`/v1/sweeps/${created.id}/stability`);
+    assert(map.groups.length === 4 && map.groups.every((g) => g.resolved && g.largest_stable !== null), `map ${JSON.stringify(map.groups)}`);
+    await page.waitForSelector('#stability-figure:not([hidden])[data-source="endpoint"]', { timeout: 10000 });
+    const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 2 && ofKind(s, "stable").every((l) => nonNull(l.values).length === 2), "not two stable lines of two points");
+    for (const line of ofKind(series, "stable")) {
+      const method = line.attrs.line.split(" ")[0];
+      const want = map.groups.filter((g) => g.method === method).sort((a, b) => a.dx - b.dx);
+      assert(JSON.stringify(line.xs) === JSON.stringify(want.map((g) => g.dx)) && JSON.stringify(line.values) === JSON.stringify(want.map((g) => g.largest_stable)),
+        `${line.attrs.line}: ${line.values} at ${line.xs}, API ${JSON.stringify(want.map((g) => [g.dx, g.largest_stable]))}`);
+      const upper = ofKind(series, "unstable").find((u) => u.attrs.line === line.attrs.line);
+      assert(JSON.stringify(upper.values) === JSON.stringify(want.map((g) => g.smallest_unstable)), `${line.attrs.line} unstable ${upper.values}`);
+    }
+    const note = await page.textContent("#stability-note");
+    assert(note.startsWith("bisection on numerics.cfl in [0.1, 4.5] to 0.05") && note.includes("4 of 4 resolved"), `note "${note}"`);
+    await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-search.png") });
   });
 
   await check("cancel from the page, then rerun all and cancel again", async () => {

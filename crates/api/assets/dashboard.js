@@ -453,14 +453,16 @@
 
   // The stability map as lines of [dx, largest stable CFL, smallest unstable CFL],
   // from GET /v1/sweeps/{id}/stability.
-  const NOT_A_LINE = new Set(["dx", "cfl", "method", "integrator", "h_ratio"].flatMap((k) => [k, "numerics." + k]));
+  const NOT_A_LINE = new Set(["dx", "cfl", "method", "integrator", "kinematics", "h_ratio"].flatMap((k) => [k, "numerics." + k]));
   function stabilityFromEndpoint(body) {
     const groups = body.groups || [];
     if (!groups.some((g) => g.smallest_unstable !== null && g.smallest_unstable !== undefined) && !(body.search && groups.some((g) => g.largest_stable !== null))) return null;
     const lines = new Map();
     for (const g of groups) {
       const extra = Object.fromEntries(Object.entries(g.group || {}).filter(([k]) => !NOT_A_LINE.has(k)));
-      const label = `${g.method} ${g.integrator} h/dx ${g.h_ratio}` + (Object.keys(extra).length ? ", " + groupLabel(extra) : "");
+      // One line per (method, integrator, h/dx), and kinematics when not the default.
+      const moving = g.kinematics && g.kinematics !== "fixed" ? " " + g.kinematics : "";
+      const label = `${g.method} ${g.integrator}${moving} h/dx ${g.h_ratio}` + (Object.keys(extra).length ? ", " + groupLabel(extra) : "");
       if (!lines.has(label)) lines.set(label, []);
       lines.get(label).push({ dx: g.dx, stable: g.largest_stable, unstable: g.smallest_unstable });
     }

@@ -787,6 +787,7 @@ async fn health_and_openapi_describe_the_service() {
         ("/v1/sweeps/{id}", "get"),
         ("/v1/sweeps/{id}/results", "get"),
         ("/v1/sweeps/{id}/convergence", "get"),
+        ("/v1/sweeps/{id}/stability", "get"),
         ("/v1/sweeps/{id}/rerun", "post"),
         ("/v1/sweeps/{id}/cancel", "post"),
         ("/v1/jobs/{id}", "get"),

@@ -52,6 +52,9 @@ impl Modify for BearerScheme {
         crate::ops::healthz,
         crate::ops::metrics,
         crate::ops::openapi_json,
+        crate::dashboard::index,
+        crate::dashboard::asset,
+        crate::dashboard::vendor_asset,
     ),
     components(schemas(
         model::SweepBody,
@@ -83,6 +86,8 @@ impl Modify for BearerScheme {
         (name = "sweeps", description = "Submit, watch, query, rerun and cancel sweeps"),
         (name = "jobs", description = "One point of a sweep"),
         (name = "ops", description = "Health, metrics and this document"),
+        (name = "dashboard", description = "The web page over this API and the files it loads, \
+                                             all embedded in the binary"),
     )
 )]
 pub struct ApiDoc;

@@ -3,7 +3,7 @@
 /// Everything that can go wrong in the queue.
 #[derive(Debug, thiserror::Error)]
 pub enum QueueError {
-    /// The SQLite database reported an error (I/O, busy past the timeout, constraint, ...).
+    /// The database (SQLite or PostgreSQL) reported an error (I/O, busy past the timeout, constraint, ...).
     #[error("database error: {0}")]
     Database(#[from] sqlx::Error),
 

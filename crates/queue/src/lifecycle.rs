@@ -2,7 +2,8 @@
 //! by hash), claim with a lease, heartbeat, complete with a result, fail with retry,
 //! cancel, hand back, rerun and rescue expired leases.
 //!
-//! Every function here is one `BEGIN IMMEDIATE` transaction on the writer connection.
+//! Every function here is one write transaction (`BEGIN IMMEDIATE` on SQLite's single
+//! writer connection; on PostgreSQL, rows the write depends on are locked first).
 //! Writes made on behalf of a running attempt are fenced: they apply only while the job
 //! is `running` with that attempt number, and otherwise fail with
 //! [`QueueError::Stale`] having written nothing.
@@ -10,10 +11,10 @@
 use std::time::Duration;
 
 use serde_json::Value;
-use sqlx::{Sqlite, Transaction};
+use sqlx::{Any, Transaction};
 
 use crate::error::{QueueError, Result};
-use crate::queue::{duration_ms, now_ms, Queue};
+use crate::queue::{duration_ms, now_ms, Backend, Queue};
 use crate::types::{
     AttemptOutcome, Claimed, Heartbeat, JobStatus, NewJob, NewSweep, Outcome, ResultStatus, Select,
     SweepCreated,
@@ -92,24 +93,26 @@ struct RunningRow {
     cancel_requested: i64,
 }
 
-/// Claim: the next claimable job by priority, then sweep, then position.
-const CLAIM_ANY: &str = "\
-UPDATE jobs SET status = 'running', attempt = attempt + 1, lease_owner = ?1,
-    lease_expires_at = ?2 + ?3, lease_ms = ?3, heartbeat_at = ?2, progress = 0, updated_at = ?2
+/// Claim: the next claimable job by priority, then sweep, then position; restricted
+/// to sweep `$4` when `in_sweep` (its jobs share the sweep's priority). On PostgreSQL
+/// the candidate row is locked with `SKIP LOCKED`, so concurrent claimers each take a
+/// different job instead of waiting for one another.
+fn claim_sql(backend: Backend, in_sweep: bool) -> String {
+    let (sweep, order) = if in_sweep {
+        ("AND sweep_id = $4", "ordinal")
+    } else {
+        ("", "priority DESC, sweep_id, ordinal")
+    };
+    let lock = backend.for_update_skip_locked();
+    format!(
+        "UPDATE jobs SET status = 'running', attempt = attempt + 1, lease_owner = $1,
+    lease_expires_at = $2 + $3, lease_ms = $3, heartbeat_at = $2, progress = 0, updated_at = $2
 WHERE id = (SELECT id FROM jobs
-            WHERE status = 'queued' AND not_before <= ?2 AND cancel_requested = 0
-            ORDER BY priority DESC, sweep_id, ordinal LIMIT 1)
-RETURNING id, sweep_id, attempt, scene, params, chain";
-
-/// Claim restricted to one sweep (its jobs share the sweep's priority).
-const CLAIM_IN_SWEEP: &str = "\
-UPDATE jobs SET status = 'running', attempt = attempt + 1, lease_owner = ?1,
-    lease_expires_at = ?2 + ?3, lease_ms = ?3, heartbeat_at = ?2, progress = 0, updated_at = ?2
-WHERE id = (SELECT id FROM jobs
-            WHERE status = 'queued' AND not_before <= ?2 AND cancel_requested = 0
-              AND sweep_id = ?4
-            ORDER BY ordinal LIMIT 1)
-RETURNING id, sweep_id, attempt, scene, params, chain";
+            WHERE status = 'queued' AND not_before <= $2 AND cancel_requested = 0 {sweep}
+            ORDER BY {order} LIMIT 1{lock})
+RETURNING id, sweep_id, attempt, scene, params, chain"
+    )
+}
 
 impl Queue {
     /// Enqueues a sweep and its jobs in one transaction.
@@ -124,7 +127,7 @@ impl Queue {
         let mut tx = self.begin_write().await?;
 
         let id: i64 = sqlx::query_scalar(
-            "INSERT INTO sweeps (name, spec, priority, created_at) VALUES (?, ?, ?, ?) RETURNING id",
+            "INSERT INTO sweeps (name, spec, priority, created_at) VALUES ($1, $2, $3, $4) RETURNING id",
         )
         .bind(&sweep.name)
         .bind(&spec)
@@ -151,7 +154,7 @@ impl Queue {
                 sqlx::query_as(
                     "SELECT r.id AS result_id, r.job_id, r.status
                  FROM jobs j JOIN results r ON r.job_id = j.id AND r.current = 1
-                 WHERE j.hash = ?
+                 WHERE j.hash = $1
                  ORDER BY r.attempt = 0, r.id DESC LIMIT 1",
                 )
                 .bind(&job.hash)
@@ -166,7 +169,7 @@ impl Queue {
             let job_id: i64 = sqlx::query_scalar(
                 "INSERT INTO jobs (sweep_id, ordinal, params, scene, hash, chain, status, priority,
                                    max_attempts, progress, reused_from, created_at, updated_at)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13) RETURNING id",
             )
             .bind(id)
             .bind(ordinal)
@@ -188,8 +191,8 @@ impl Queue {
                 sqlx::query(
                     "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s,
                                           steps, particles, report, created_at, current)
-                     SELECT ?, 0, status, l_error, m_error, wall_s, steps, particles, report, ?, 1
-                     FROM results WHERE id = ?",
+                     SELECT $1, 0, status, l_error, m_error, wall_s, steps, particles, report, $2, 1
+                     FROM results WHERE id = $3",
                 )
                 .bind(job_id)
                 .bind(now)
@@ -235,12 +238,8 @@ impl Queue {
         let now = now_ms();
         let lease_ms = duration_ms(lease).max(1);
         let mut tx = self.begin_write().await?;
-        let sql = if sweep_id.is_some() {
-            CLAIM_IN_SWEEP
-        } else {
-            CLAIM_ANY
-        };
-        let mut query = sqlx::query_as::<_, ClaimRow>(sql)
+        let sql = claim_sql(self.backend, sweep_id.is_some());
+        let mut query = sqlx::query_as::<_, ClaimRow>(sqlx::AssertSqlSafe(sql))
             .bind(worker)
             .bind(now)
             .bind(lease_ms);
@@ -253,7 +252,7 @@ impl Queue {
             return Ok(None);
         };
         sqlx::query(
-            "INSERT INTO attempts (job_id, attempt, worker, started_at) VALUES (?, ?, ?, ?)",
+            "INSERT INTO attempts (job_id, attempt, worker, started_at) VALUES ($1, $2, $3, $4)",
         )
         .bind(row.id)
         .bind(row.attempt)
@@ -299,9 +298,9 @@ impl Queue {
         };
         let mut tx = self.begin_write().await?;
         let cancel: Option<i64> = sqlx::query_scalar(
-            "UPDATE jobs SET lease_expires_at = ?1 + lease_ms, heartbeat_at = ?1,
-                             progress = ?2, updated_at = ?1
-             WHERE id = ?3 AND attempt = ?4 AND status = 'running'
+            "UPDATE jobs SET lease_expires_at = $1 + lease_ms, heartbeat_at = $1,
+                             progress = $2, updated_at = $1
+             WHERE id = $3 AND attempt = $4 AND status = 'running'
              RETURNING cancel_requested",
         )
         .bind(now)
@@ -358,9 +357,9 @@ impl Queue {
         let status = outcome.status.job_status();
         let mut tx = self.begin_write().await?;
         let finished: Option<(i64, i64, i64)> = sqlx::query_as(
-            "UPDATE jobs SET status = ?, progress = 1, lease_owner = NULL, lease_expires_at = NULL,
-                             last_error = NULL, reused_from = NULL, updated_at = ?
-             WHERE id = ? AND attempt = ? AND status = 'running'
+            "UPDATE jobs SET status = $1, progress = 1, lease_owner = NULL, lease_expires_at = NULL,
+                             last_error = NULL, reused_from = NULL, updated_at = $2
+             WHERE id = $3 AND attempt = $4 AND status = 'running'
              RETURNING sweep_id, priority, cancel_requested",
         )
         .bind(status.as_str())
@@ -372,14 +371,14 @@ impl Queue {
         let Some((sweep_id, priority, cancel_requested)) = finished else {
             return Err(stale_or_missing(&mut tx, job_id, attempt).await);
         };
-        sqlx::query("UPDATE results SET current = 0 WHERE job_id = ? AND current = 1")
+        sqlx::query("UPDATE results SET current = 0 WHERE job_id = $1 AND current = 1")
             .bind(job_id)
             .execute(&mut *tx)
             .await?;
         sqlx::query(
             "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s, steps,
                                   particles, report, created_at, current)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 1)",
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, 1)",
         )
         .bind(job_id)
         .bind(attempt)
@@ -399,7 +398,18 @@ impl Queue {
         };
         finish_attempt(&mut tx, job_id, attempt, now, attempt_outcome, None).await?;
         let mut queued = 0;
-        if cancel_requested == 0 {
+        if cancel_requested == 0 && !follow_ups.is_empty() {
+            // Follow-ups take the next ordinals of the sweep and skip hashes it already
+            // has: two jobs of one sweep completing at once (PostgreSQL) must not both
+            // read the same MAX(ordinal), so the sweep row is locked first.
+            let sql = format!(
+                "SELECT id FROM sweeps WHERE id = $1{}",
+                self.backend.for_update()
+            );
+            sqlx::query(sqlx::AssertSqlSafe(sql))
+                .bind(sweep_id)
+                .execute(&mut *tx)
+                .await?;
             for job in &follow_ups {
                 queued += insert_follow_up(
                     &mut tx,
@@ -438,7 +448,7 @@ impl Queue {
     ) -> Result<JobStatus> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let Some(job) = running_row(&mut tx, job_id, attempt).await? else {
+        let Some(job) = running_row(&mut tx, self.backend, job_id, attempt).await? else {
             return Err(stale_or_missing(&mut tx, job_id, attempt).await);
         };
         let failures = job.failures + 1;
@@ -455,10 +465,10 @@ impl Queue {
             0
         };
         sqlx::query(
-            "UPDATE jobs SET status = ?, failures = ?, last_error = ?, not_before = ?,
+            "UPDATE jobs SET status = $1, failures = $2, last_error = $3, not_before = $4,
                              lease_owner = NULL, lease_expires_at = NULL, progress = 0,
-                             updated_at = ?
-             WHERE id = ?",
+                             updated_at = $5
+             WHERE id = $6",
         )
         .bind(status.as_str())
         .bind(failures)
@@ -482,8 +492,8 @@ impl Queue {
         let mut tx = self.begin_write().await?;
         let updated = sqlx::query(
             "UPDATE jobs SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL,
-                             updated_at = ?
-             WHERE id = ? AND attempt = ? AND status = 'running'",
+                             updated_at = $1
+             WHERE id = $2 AND attempt = $3 AND status = 'running'",
         )
         .bind(now)
         .bind(job_id)
@@ -514,7 +524,7 @@ impl Queue {
     pub async fn release(&self, job_id: i64, attempt: i64) -> Result<JobStatus> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let Some(job) = running_row(&mut tx, job_id, attempt).await? else {
+        let Some(job) = running_row(&mut tx, self.backend, job_id, attempt).await? else {
             return Err(stale_or_missing(&mut tx, job_id, attempt).await);
         };
         let (status, outcome) = if job.cancel_requested != 0 {
@@ -523,9 +533,9 @@ impl Queue {
             (JobStatus::Queued, AttemptOutcome::Shutdown)
         };
         sqlx::query(
-            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL,
-                             progress = 0, not_before = 0, updated_at = ?
-             WHERE id = ?",
+            "UPDATE jobs SET status = $1, lease_owner = NULL, lease_expires_at = NULL,
+                             progress = 0, not_before = 0, updated_at = $2
+             WHERE id = $3",
         )
         .bind(status.as_str())
         .bind(now)
@@ -548,13 +558,17 @@ impl Queue {
     pub async fn rescue_expired(&self) -> Result<usize> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let expired: Vec<RunningRow> = sqlx::query_as(
+        // SKIP LOCKED: a job whose row a worker is writing right now (a late complete
+        // or heartbeat) is left for the next round instead of waited for.
+        let sql = format!(
             "SELECT id, attempt, failures, max_attempts, cancel_requested FROM jobs
-             WHERE status = 'running' AND lease_expires_at < ?",
-        )
-        .bind(now)
-        .fetch_all(&mut *tx)
-        .await?;
+             WHERE status = 'running' AND lease_expires_at < $1{}",
+            self.backend.for_update_skip_locked()
+        );
+        let expired: Vec<RunningRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
+            .bind(now)
+            .fetch_all(&mut *tx)
+            .await?;
         let mut requeued = false;
         for job in &expired {
             let failures = job.failures + 1;
@@ -573,10 +587,10 @@ impl Queue {
                 0
             };
             sqlx::query(
-                "UPDATE jobs SET status = ?, failures = ?, last_error = ?, not_before = ?,
+                "UPDATE jobs SET status = $1, failures = $2, last_error = $3, not_before = $4,
                                  lease_owner = NULL, lease_expires_at = NULL, progress = 0,
-                                 updated_at = ?
-                 WHERE id = ?",
+                                 updated_at = $5
+                 WHERE id = $6",
             )
             .bind(status.as_str())
             .bind(failures)
@@ -610,7 +624,7 @@ impl Queue {
     pub async fn cancel_sweep(&self, sweep_id: i64) -> Result<usize> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?")
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
             .bind(sweep_id)
             .fetch_optional(&mut *tx)
             .await?;
@@ -621,8 +635,8 @@ impl Queue {
             });
         }
         let cancelled = sqlx::query(
-            "UPDATE jobs SET status = 'cancelled', updated_at = ?
-             WHERE sweep_id = ? AND status = 'queued'",
+            "UPDATE jobs SET status = 'cancelled', updated_at = $1
+             WHERE sweep_id = $2 AND status = 'queued'",
         )
         .bind(now)
         .bind(sweep_id)
@@ -630,8 +644,8 @@ impl Queue {
         .await?
         .rows_affected();
         let requested = sqlx::query(
-            "UPDATE jobs SET cancel_requested = 1, updated_at = ?
-             WHERE sweep_id = ? AND status = 'running' AND cancel_requested = 0",
+            "UPDATE jobs SET cancel_requested = 1, updated_at = $1
+             WHERE sweep_id = $2 AND status = 'running' AND cancel_requested = 0",
         )
         .bind(now)
         .bind(sweep_id)
@@ -648,7 +662,7 @@ impl Queue {
     pub async fn cancel_job(&self, job_id: i64) -> Result<bool> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?")
+        let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = $1")
             .bind(job_id)
             .fetch_optional(&mut *tx)
             .await?;
@@ -663,10 +677,10 @@ impl Queue {
         };
         let sql = match status {
             JobStatus::Queued => {
-                "UPDATE jobs SET status = 'cancelled', updated_at = ? WHERE id = ? AND status = 'queued'"
+                "UPDATE jobs SET status = 'cancelled', updated_at = $1 WHERE id = $2 AND status = 'queued'"
             }
             JobStatus::Running => {
-                "UPDATE jobs SET cancel_requested = 1, updated_at = ? WHERE id = ? AND status = 'running'"
+                "UPDATE jobs SET cancel_requested = 1, updated_at = $1 WHERE id = $2 AND status = 'running'"
             }
             _ => return Ok(false),
         };
@@ -687,7 +701,7 @@ impl Queue {
     pub async fn rerun(&self, sweep_id: i64, select: Select) -> Result<usize> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?")
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
             .bind(sweep_id)
             .fetch_optional(&mut *tx)
             .await?;
@@ -700,19 +714,19 @@ impl Queue {
         let sql = match select {
             Select::All => {
                 "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
-                                 failures = 0, last_error = NULL, progress = 0, updated_at = ?
-                 WHERE sweep_id = ?
+                                 failures = 0, last_error = NULL, progress = 0, updated_at = $1
+                 WHERE sweep_id = $2
                    AND status IN ('succeeded', 'diverged', 'failed', 'cancelled')"
             }
             Select::Failed => {
                 "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
-                                 failures = 0, last_error = NULL, progress = 0, updated_at = ?
-                 WHERE sweep_id = ? AND status = 'failed'"
+                                 failures = 0, last_error = NULL, progress = 0, updated_at = $1
+                 WHERE sweep_id = $2 AND status = 'failed'"
             }
             Select::Diverged => {
                 "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
-                                 failures = 0, last_error = NULL, progress = 0, updated_at = ?
-                 WHERE sweep_id = ? AND status = 'diverged'"
+                                 failures = 0, last_error = NULL, progress = 0, updated_at = $1
+                 WHERE sweep_id = $2 AND status = 'diverged'"
             }
         };
         let queued = sqlx::query(sql)
@@ -731,24 +745,29 @@ impl Queue {
 }
 
 async fn running_row(
-    tx: &mut Transaction<'static, Sqlite>,
+    tx: &mut Transaction<'static, Any>,
+    backend: Backend,
     job_id: i64,
     attempt: i64,
 ) -> Result<Option<RunningRow>> {
-    Ok(sqlx::query_as(
+    // Locked on PostgreSQL: the caller's update depends on this row staying `running`
+    // with this attempt until it commits (a concurrent rescue must wait, then see it).
+    let sql = format!(
         "SELECT id, attempt, failures, max_attempts, cancel_requested FROM jobs
-         WHERE id = ? AND attempt = ? AND status = 'running'",
-    )
-    .bind(job_id)
-    .bind(attempt)
-    .fetch_optional(&mut **tx)
-    .await?)
+         WHERE id = $1 AND attempt = $2 AND status = 'running'{}",
+        backend.for_update()
+    );
+    Ok(sqlx::query_as(sqlx::AssertSqlSafe(sql))
+        .bind(job_id)
+        .bind(attempt)
+        .fetch_optional(&mut **tx)
+        .await?)
 }
 
 /// Queues one follow-up job at the end of its sweep, unless the sweep already has a
 /// job with its hash. Returns 1 if queued, else 0.
 async fn insert_follow_up(
-    tx: &mut Transaction<'static, Sqlite>,
+    tx: &mut Transaction<'static, Any>,
     sweep_id: i64,
     priority: i64,
     max_attempts: i64,
@@ -765,9 +784,9 @@ async fn insert_follow_up(
     let inserted = sqlx::query(
         "INSERT INTO jobs (sweep_id, ordinal, params, scene, hash, chain, status, priority,
                            max_attempts, created_at, updated_at)
-         SELECT ?1, next, ?2, ?3, ?4, ?5, 'queued', ?6, ?7, ?8, ?8
-         FROM (SELECT COALESCE(MAX(ordinal), -1) + 1 AS next FROM jobs WHERE sweep_id = ?1)
-         WHERE NOT EXISTS (SELECT 1 FROM jobs WHERE sweep_id = ?1 AND hash = ?4)",
+         SELECT $1, next, $2, $3, $4, $5, 'queued', $6, $7, $8, $8
+         FROM (SELECT COALESCE(MAX(ordinal), -1) + 1 AS next FROM jobs WHERE sweep_id = $1) AS n
+         WHERE NOT EXISTS (SELECT 1 FROM jobs WHERE sweep_id = $1 AND hash = $4)",
     )
     .bind(sweep_id)
     .bind(&params)
@@ -786,12 +805,12 @@ async fn insert_follow_up(
 /// The error for a fenced write that matched nothing: `NotFound` for an unknown job,
 /// otherwise `Stale`.
 async fn stale_or_missing(
-    tx: &mut Transaction<'static, Sqlite>,
+    tx: &mut Transaction<'static, Any>,
     job_id: i64,
     attempt: i64,
 ) -> QueueError {
     let exists: std::result::Result<Option<i64>, sqlx::Error> =
-        sqlx::query_scalar("SELECT id FROM jobs WHERE id = ?")
+        sqlx::query_scalar("SELECT id FROM jobs WHERE id = $1")
             .bind(job_id)
             .fetch_optional(&mut **tx)
             .await;
@@ -806,7 +825,7 @@ async fn stale_or_missing(
 }
 
 async fn finish_attempt(
-    tx: &mut Transaction<'static, Sqlite>,
+    tx: &mut Transaction<'static, Any>,
     job_id: i64,
     attempt: i64,
     now: i64,
@@ -814,8 +833,8 @@ async fn finish_attempt(
     error: Option<&str>,
 ) -> Result<()> {
     sqlx::query(
-        "UPDATE attempts SET finished_at = ?, outcome = ?, error = ?
-         WHERE job_id = ? AND attempt = ? AND finished_at IS NULL",
+        "UPDATE attempts SET finished_at = $1, outcome = $2, error = $3
+         WHERE job_id = $4 AND attempt = $5 AND finished_at IS NULL",
     )
     .bind(now)
     .bind(outcome.as_str())

@@ -1,34 +1,47 @@
-//! The [`Queue`] handle: opening the SQLite database (WAL, busy timeout, foreign keys,
-//! one writer connection plus a pool of read-only readers), applying the embedded
-//! migrations, and the helpers every operation shares (clock, IMMEDIATE write
+//! The [`Queue`] handle: opening the database named by a URL, applying the embedded
+//! migrations of its backend, and the helpers every operation shares (clock, write
 //! transactions, backoff).
+//!
+//! Two backends share one set of SQL through sqlx's `Any` driver: SQLite (one file,
+//! WAL, one writer connection plus read-only readers, `BEGIN IMMEDIATE`) and
+//! PostgreSQL (a pool of connections; claims take `FOR UPDATE SKIP LOCKED` row locks
+//! so many processes on many hosts can claim at once). Placeholders are `$N`, which
+//! both accept; the few statements whose dialects differ ask [`Backend`] for theirs.
 
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use sqlx::sqlite::{
-    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
-};
-use sqlx::{Sqlite, Transaction};
+use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
+use sqlx::{Any, AnyPool, Executor, Transaction};
 use tokio::sync::Notify;
 
 use crate::error::{QueueError, Result};
 
-/// The migrations in the workspace's `migrations/` folder, embedded at build time.
+/// The SQLite migrations in the workspace's `migrations/` folder, embedded at build
+/// time (subfolders, such as `postgres/`, are not part of it).
 ///
 /// (`sqlx::migrate!` lives behind sqlx's `macros` feature, which this workspace leaves
 /// off; the proc macro itself is the same one, re-exported by sqlx for its derives.)
-static MIGRATOR: sqlx::migrate::Migrator = sqlx::sqlx_macros::migrate!("../../migrations");
+static SQLITE_MIGRATOR: sqlx::migrate::Migrator = sqlx::sqlx_macros::migrate!("../../migrations");
+
+/// The PostgreSQL migrations in `migrations/postgres/`: the same tables, columns and
+/// indexes in PostgreSQL's dialect (BIGINT ids and times, DOUBLE PRECISION reals).
+static POSTGRES_MIGRATOR: sqlx::migrate::Migrator =
+    sqlx::sqlx_macros::migrate!("../../migrations/postgres");
 
 /// How the queue opens its database and schedules retries.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QueueOptions {
-    /// How long a connection waits for a lock before `SQLITE_BUSY`. Default 5 s.
+    /// How long a connection waits for a lock before `SQLITE_BUSY` (SQLite), and how
+    /// long acquiring a pooled connection may take is twice this. Default 5 s.
     pub busy_timeout: Duration,
-    /// Number of read-only connections for queries. Default 4.
+    /// Number of read-only connections for queries (SQLite); on PostgreSQL the one
+    /// pool has this many connections plus [`QueueOptions::writers`]. Default 4.
     pub readers: u32,
+    /// Connections for writes on PostgreSQL, where writes run concurrently (SQLite
+    /// always has exactly one writer). Default 4.
+    pub writers: u32,
     /// Failed attempts (errors and expired leases) a new job may have before it is
     /// `failed`. Default 3.
     pub max_attempts: i64,
@@ -43,6 +56,7 @@ impl Default for QueueOptions {
         QueueOptions {
             busy_timeout: Duration::from_secs(5),
             readers: 4,
+            writers: 4,
             max_attempts: 3,
             retry_backoff: Duration::from_secs(1),
             retry_backoff_max: Duration::from_secs(300),
@@ -50,43 +64,118 @@ impl Default for QueueOptions {
     }
 }
 
-/// A durable job queue in one SQLite file. Cheap to clone: clones share the pools.
+/// Which database engine a [`Queue`] runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// One SQLite file on this machine.
+    Sqlite,
+    /// A PostgreSQL server, shared by processes on any number of hosts.
+    Postgres,
+}
+
+impl Backend {
+    /// The backend a database URL names: `postgres://` or `postgresql://` is
+    /// PostgreSQL; `sqlite:` URLs and anything else (a file path) are SQLite.
+    pub fn of_url(url: &str) -> Backend {
+        if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+            Backend::Postgres
+        } else {
+            Backend::Sqlite
+        }
+    }
+
+    /// `"sqlite"` or `"postgres"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Backend::Sqlite => "sqlite",
+            Backend::Postgres => "postgres",
+        }
+    }
+
+    /// Appended to a `SELECT` whose rows the transaction goes on to update. On
+    /// PostgreSQL, where writers run concurrently, it locks them (waiting for a
+    /// concurrent writer, then re-checking the `WHERE`); SQLite's IMMEDIATE transaction
+    /// already holds the whole database.
+    pub(crate) fn for_update(self) -> &'static str {
+        match self {
+            Backend::Sqlite => "",
+            Backend::Postgres => " FOR UPDATE",
+        }
+    }
+
+    /// Like [`for_update`](Backend::for_update), but rows another transaction holds
+    /// are passed over instead of waited for: concurrent claims each get a different
+    /// job without queueing behind one another.
+    pub(crate) fn for_update_skip_locked(self) -> &'static str {
+        match self {
+            Backend::Sqlite => "",
+            Backend::Postgres => " FOR UPDATE SKIP LOCKED",
+        }
+    }
+}
+
+/// A durable job queue in one SQLite file or one PostgreSQL database. Cheap to clone:
+/// clones share the pools.
 ///
-/// All writes go through a single writer connection in `BEGIN IMMEDIATE` transactions,
-/// so they never deadlock on lock upgrades and concurrent callers are serialized; reads
-/// use a separate pool of read-only connections and never wait for the writer (WAL).
+/// On SQLite all writes go through a single writer connection in `BEGIN IMMEDIATE`
+/// transactions, so they never deadlock on lock upgrades and concurrent callers are
+/// serialized; reads use a separate pool of read-only connections and never wait for
+/// the writer (WAL). On PostgreSQL writes run concurrently in READ COMMITTED
+/// transactions; the rows a write depends on are locked first
+/// ([`Backend::for_update`]), and the fencing conditions (`status = 'running' AND
+/// attempt = N`) are re-checked on the locked row.
 #[derive(Debug, Clone)]
 pub struct Queue {
-    pub(crate) writer: SqlitePool,
-    pub(crate) reader: SqlitePool,
+    pub(crate) writer: AnyPool,
+    pub(crate) reader: AnyPool,
+    pub(crate) backend: Backend,
     pub(crate) options: Arc<QueueOptions>,
     notify: Arc<Notify>,
-    path: Arc<PathBuf>,
+    path: Option<Arc<PathBuf>>,
 }
 
 impl Queue {
-    /// Opens (creating it if missing) the database file at `path` and applies the
+    /// Opens (creating it if missing) the SQLite database file at `path` and applies the
     /// migrations. Re-opening an existing database is fine.
     ///
-    /// `path` is a file path, not a URL (see [`open_url`](Queue::open_url)); an in-memory
-    /// database is not supported, as the writer and the readers must share one file.
+    /// An in-memory database is not supported, as the writer and the readers must share
+    /// one file.
     pub async fn open(path: impl AsRef<Path>, options: QueueOptions) -> Result<Queue> {
-        let base = SqliteConnectOptions::new().filename(path.as_ref());
-        Queue::open_with(base, options).await
+        Queue::open_sqlite(path.as_ref().to_path_buf(), options).await
     }
 
-    /// Like [`open`](Queue::open), from a `sqlite:` URL (e.g. `sqlite://data/cspm.sqlite`
-    /// or `sqlite:cspm.sqlite`). The queue's own settings (WAL, busy timeout, foreign
-    /// keys, synchronous NORMAL, create if missing) override those of the URL.
+    /// Opens the database a URL names and applies its migrations:
+    /// `postgres://user:password@host:port/db` (or `postgresql://`) is PostgreSQL; a
+    /// `sqlite:` URL (`sqlite://data/cspm.sqlite`, `sqlite:cspm.sqlite`) or a plain
+    /// file path is SQLite, opened like [`open`](Queue::open). For SQLite the queue's
+    /// own settings (WAL, busy timeout, foreign keys, synchronous NORMAL, create if
+    /// missing) override those of the URL.
     pub async fn open_url(url: &str, options: QueueOptions) -> Result<Queue> {
-        let base = SqliteConnectOptions::from_str(url)?;
-        Queue::open_with(base, options).await
+        match Backend::of_url(url) {
+            Backend::Postgres => Queue::open_postgres(url, options).await,
+            Backend::Sqlite => {
+                let path = match url.strip_prefix("sqlite:") {
+                    Some(rest) => {
+                        let rest = rest.strip_prefix("//").unwrap_or(rest);
+                        let rest = rest.split_once('?').map_or(rest, |(path, _)| path);
+                        PathBuf::from(percent_decode(rest))
+                    }
+                    None => PathBuf::from(url),
+                };
+                Queue::open_sqlite(path, options).await
+            }
+        }
     }
 
-    async fn open_with(base: SqliteConnectOptions, options: QueueOptions) -> Result<Queue> {
+    fn check_options(options: &QueueOptions) -> Result<()> {
         if options.readers == 0 {
             return Err(QueueError::InvalidOptions(
                 "QueueOptions::readers must be at least 1".into(),
+            ));
+        }
+        if options.writers == 0 {
+            return Err(QueueError::InvalidOptions(
+                "QueueOptions::writers must be at least 1".into(),
             ));
         }
         if options.max_attempts < 1 {
@@ -94,47 +183,100 @@ impl Queue {
                 "QueueOptions::max_attempts must be at least 1".into(),
             ));
         }
-        let path = base.get_filename().to_path_buf();
-        let base = base
-            .busy_timeout(options.busy_timeout)
-            .foreign_keys(true)
-            .synchronous(SqliteSynchronous::Normal);
+        Ok(())
+    }
+
+    async fn open_sqlite(path: PathBuf, options: QueueOptions) -> Result<Queue> {
+        Queue::check_options(&options)?;
+        sqlx::any::install_default_drivers();
+        let url = format!(
+            "sqlite://{}?mode=rwc",
+            percent_encode(&path.to_string_lossy())
+        );
+        let connect: AnyConnectOptions = url.parse()?;
+        // The `Any` driver takes SQLite's settings from the URL only, so the ones a URL
+        // cannot carry are set on every new connection.
+        let pragmas = format!(
+            "PRAGMA busy_timeout = {}; PRAGMA foreign_keys = ON; PRAGMA synchronous = NORMAL;",
+            options.busy_timeout.as_millis()
+        );
 
         // The single writer. It stays open for the life of the queue, so the WAL and
         // shared-memory files persist for the readers.
-        let writer = SqlitePoolOptions::new()
+        let writer_pragmas = format!("{pragmas} PRAGMA journal_mode = WAL;");
+        let writer = AnyPoolOptions::new()
             .max_connections(1)
             .min_connections(1)
             .idle_timeout(None)
             .max_lifetime(None)
             .acquire_timeout(options.busy_timeout * 2)
-            .connect_with(
-                base.clone()
-                    .create_if_missing(true)
-                    .journal_mode(SqliteJournalMode::Wal),
-            )
+            .after_connect(move |conn, _| {
+                let sql = writer_pragmas.clone();
+                Box::pin(async move {
+                    conn.execute(sqlx::AssertSqlSafe(sql)).await?;
+                    Ok(())
+                })
+            })
+            .connect_with(connect.clone())
             .await?;
-        MIGRATOR.run(&writer).await?;
+        SQLITE_MIGRATOR.run(&writer).await?;
 
-        let reader = SqlitePoolOptions::new()
+        let reader_pragmas = format!("{pragmas} PRAGMA query_only = ON;");
+        let reader = AnyPoolOptions::new()
             .max_connections(options.readers)
             .acquire_timeout(options.busy_timeout * 2)
-            .connect_with(base.pragma("query_only", "ON"))
+            .after_connect(move |conn, _| {
+                let sql = reader_pragmas.clone();
+                Box::pin(async move {
+                    conn.execute(sqlx::AssertSqlSafe(sql)).await?;
+                    Ok(())
+                })
+            })
+            .connect_with(connect)
             .await?;
 
-        tracing::debug!(path = %path.display(), "queue opened");
+        tracing::debug!(path = %path.display(), "queue opened on SQLite");
         Ok(Queue {
             writer,
             reader,
+            backend: Backend::Sqlite,
             options: Arc::new(options),
             notify: Arc::new(Notify::new()),
-            path: Arc::new(path),
+            path: Some(Arc::new(path)),
         })
     }
 
-    /// The database file this queue was opened on.
-    pub fn path(&self) -> &Path {
-        &self.path
+    async fn open_postgres(url: &str, options: QueueOptions) -> Result<Queue> {
+        Queue::check_options(&options)?;
+        sqlx::any::install_default_drivers();
+        let connect: AnyConnectOptions = url.parse()?;
+        // Reads and writes share one pool: PostgreSQL has no single-writer rule to
+        // protect, and readers never block writers under MVCC.
+        let pool = AnyPoolOptions::new()
+            .max_connections(options.readers + options.writers)
+            .acquire_timeout(options.busy_timeout * 2)
+            .connect_with(connect)
+            .await?;
+        POSTGRES_MIGRATOR.run(&pool).await?;
+        tracing::debug!("queue opened on PostgreSQL");
+        Ok(Queue {
+            writer: pool.clone(),
+            reader: pool,
+            backend: Backend::Postgres,
+            options: Arc::new(options),
+            notify: Arc::new(Notify::new()),
+            path: None,
+        })
+    }
+
+    /// The SQLite database file this queue was opened on (`None` on PostgreSQL).
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref().map(PathBuf::as_path)
+    }
+
+    /// The backend this queue runs on.
+    pub fn backend(&self) -> Backend {
+        self.backend
     }
 
     /// The options the queue was opened with.
@@ -159,11 +301,14 @@ impl Queue {
         self.notify.notify_waiters();
     }
 
-    /// Begins a write transaction on the writer connection with `BEGIN IMMEDIATE`, so the
-    /// write lock is taken up front (waiting up to the busy timeout) instead of on the
-    /// first write.
-    pub(crate) async fn begin_write(&self) -> Result<Transaction<'static, Sqlite>> {
-        Ok(self.writer.begin_with("BEGIN IMMEDIATE").await?)
+    /// Begins a write transaction. On SQLite, on the writer connection with `BEGIN
+    /// IMMEDIATE`, so the write lock is taken up front (waiting up to the busy timeout)
+    /// instead of on the first write; on PostgreSQL a plain (READ COMMITTED) one.
+    pub(crate) async fn begin_write(&self) -> Result<Transaction<'static, Any>> {
+        Ok(match self.backend {
+            Backend::Sqlite => self.writer.begin_with("BEGIN IMMEDIATE").await?,
+            Backend::Postgres => self.writer.begin().await?,
+        })
     }
 
     /// Retry delay after the `failures`-th failure: `retry_backoff * 2^(failures-1)`,
@@ -175,6 +320,37 @@ impl Queue {
             failures,
         )
     }
+}
+
+/// `%`, `?` and `#` escaped, so a file name survives inside a `sqlite://` URL.
+fn percent_encode(path: &str) -> String {
+    path.replace('%', "%25")
+        .replace('?', "%3F")
+        .replace('#', "%23")
+}
+
+/// The inverse of [`percent_encode`] for any `%XX` escape.
+fn percent_decode(text: &str) -> String {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok())
+            .and_then(|h| u8::from_str_radix(h, 16).ok());
+        match (bytes[i], hex) {
+            (b'%', Some(byte)) => {
+                out.push(byte);
+                i += 3;
+            }
+            (byte, _) => {
+                out.push(byte);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// `base * 2^(failures-1)`, capped at `max`.
@@ -213,6 +389,24 @@ mod tests {
             .collect();
         assert_eq!(delays, [100, 200, 400, 800, 1000, 1000]);
         assert_eq!(backoff_delay(base, max, i64::MAX), max);
+    }
+
+    #[test]
+    fn file_names_survive_the_sqlite_url() {
+        let name = "/tmp/a 100%?#b.db";
+        assert_eq!(percent_decode(&percent_encode(name)), name);
+        assert_eq!(percent_decode("/tmp/x%20y"), "/tmp/x y");
+    }
+
+    #[test]
+    fn the_url_scheme_picks_the_backend() {
+        assert_eq!(
+            Backend::of_url("postgres://u@127.0.0.1/db"),
+            Backend::Postgres
+        );
+        assert_eq!(Backend::of_url("postgresql://u@h/db"), Backend::Postgres);
+        assert_eq!(Backend::of_url("sqlite://cspm.db"), Backend::Sqlite);
+        assert_eq!(Backend::of_url("data/cspm.db"), Backend::Sqlite);
     }
 
     #[test]

@@ -1,5 +1,8 @@
 //! The queries: sweeps with their counts and progress, result rows, one job in full,
-//! and metrics. All run on the read-only pool, never on the writer.
+//! and metrics. All run on the read-only pool, never on the writer. The SQL is the
+//! subset SQLite and PostgreSQL share (`COALESCE(SUM(..))`, not SQLite's `TOTAL`;
+//! integers, not booleans, since the `Any` driver decodes a PostgreSQL boolean as no
+//! integer).
 
 use serde_json::Value;
 
@@ -20,7 +23,7 @@ const SWEEP_AGGREGATES: &str = "
     COUNT(CASE WHEN j.status = 'diverged' THEN 1 END) AS diverged,
     COUNT(CASE WHEN j.status = 'failed' THEN 1 END) AS failed,
     COUNT(CASE WHEN j.status = 'cancelled' THEN 1 END) AS cancelled,
-    TOTAL(CASE WHEN j.status = 'running' THEN j.progress END) AS running_progress";
+    COALESCE(SUM(CASE WHEN j.status = 'running' THEN j.progress END), 0.0) AS running_progress";
 
 #[derive(sqlx::FromRow)]
 struct SweepRow {
@@ -153,9 +156,9 @@ impl Queue {
         let sql = format!(
             "SELECT s.id, s.name, '{{}}' AS spec, s.priority, s.created_at, {SWEEP_AGGREGATES}
              FROM (SELECT id, name, priority, created_at FROM sweeps
-                   ORDER BY id DESC LIMIT ? OFFSET ?) s
+                   ORDER BY id DESC LIMIT $1 OFFSET $2) s
              LEFT JOIN jobs j ON j.sweep_id = s.id
-             GROUP BY s.id ORDER BY s.id DESC"
+             GROUP BY s.id, s.name, s.priority, s.created_at ORDER BY s.id DESC"
         );
         let rows: Vec<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
             .bind(limit.max(0))
@@ -182,7 +185,7 @@ impl Queue {
         let sql = format!(
             "SELECT s.id, s.name, s.spec, s.priority, s.created_at, {SWEEP_AGGREGATES}
              FROM sweeps s LEFT JOIN jobs j ON j.sweep_id = s.id
-             WHERE s.id = ? GROUP BY s.id"
+             WHERE s.id = $1 GROUP BY s.id"
         );
         let row: Option<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
             .bind(sweep_id)
@@ -208,7 +211,7 @@ impl Queue {
     pub async fn find_sweep_by_spec(&self, spec: &Value) -> Result<Option<i64>> {
         let spec = to_canonical_json(spec, "spec")?;
         Ok(
-            sqlx::query_scalar("SELECT id FROM sweeps WHERE spec = ? ORDER BY id DESC LIMIT 1")
+            sqlx::query_scalar("SELECT id FROM sweeps WHERE spec = $1 ORDER BY id DESC LIMIT 1")
                 .bind(spec)
                 .fetch_optional(&self.reader)
                 .await?,
@@ -223,9 +226,9 @@ impl Queue {
         let rows: Vec<ResultRowDb> = sqlx::query_as(
             "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
                     r.wall_s, r.steps, r.particles, j.attempt,
-                    (j.reused_from IS NOT NULL AND r.id IS NOT NULL) AS reused
+                    CASE WHEN j.reused_from IS NOT NULL AND r.id IS NOT NULL THEN 1 ELSE 0 END AS reused
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
-             WHERE j.sweep_id = ? ORDER BY j.ordinal",
+             WHERE j.sweep_id = $1 ORDER BY j.ordinal",
         )
         .bind(sweep_id)
         .fetch_all(&self.reader)
@@ -256,7 +259,7 @@ impl Queue {
             "SELECT id, sweep_id, ordinal, params, scene, hash, chain, status, attempt, max_attempts,
                     progress, last_error, reused_from, not_before, cancel_requested, lease_owner,
                     lease_expires_at, created_at, updated_at
-             FROM jobs WHERE id = ?",
+             FROM jobs WHERE id = $1",
         )
         .bind(job_id)
         .fetch_optional(&self.reader)
@@ -266,13 +269,13 @@ impl Queue {
         };
         let attempts: Vec<AttemptRow> = sqlx::query_as(
             "SELECT attempt, worker, started_at, finished_at, outcome, error
-             FROM attempts WHERE job_id = ? ORDER BY attempt",
+             FROM attempts WHERE job_id = $1 ORDER BY attempt",
         )
         .bind(job_id)
         .fetch_all(&self.reader)
         .await?;
         let result: Option<StoredResultRow> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
-            "SELECT {RESULT_COLUMNS} FROM results WHERE job_id = ? AND current = 1"
+            "SELECT {RESULT_COLUMNS} FROM results WHERE job_id = $1 AND current = 1"
         )))
         .bind(job_id)
         .fetch_optional(&self.reader)
@@ -323,7 +326,7 @@ impl Queue {
     /// Every result a job ever had, oldest first (the current one has `current: true`).
     /// [`QueueError::NotFound`] for an unknown job.
     pub async fn result_history(&self, job_id: i64) -> Result<Vec<StoredResult>> {
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM jobs WHERE id = ?")
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM jobs WHERE id = $1")
             .bind(job_id)
             .fetch_optional(&self.reader)
             .await?;
@@ -334,7 +337,7 @@ impl Queue {
             });
         }
         let rows: Vec<StoredResultRow> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
-            "SELECT {RESULT_COLUMNS} FROM results WHERE job_id = ? ORDER BY id"
+            "SELECT {RESULT_COLUMNS} FROM results WHERE job_id = $1 ORDER BY id"
         )))
         .bind(job_id)
         .fetch_all(&self.reader)
@@ -365,7 +368,7 @@ impl Queue {
     }
 
     async fn require_sweep(&self, sweep_id: i64) -> Result<()> {
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?")
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
             .bind(sweep_id)
             .fetch_optional(&self.reader)
             .await?;

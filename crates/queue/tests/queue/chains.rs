@@ -33,7 +33,9 @@ fn one_job_sweep(job: NewJob, priority: i64) -> NewSweep {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn follow_ups_are_queued_with_the_result_and_carry_their_chain() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(one_job_sweep(chained(0.01, "c0", json!({ "step": 0 })), 7))
         .await
@@ -70,7 +72,9 @@ async fn follow_ups_are_queued_with_the_result_and_carry_their_chain() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_stale_or_cancelled_completion_queues_no_follow_ups() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(one_job_sweep(chained(0.01, "s0", json!(0)), 0))
         .await
@@ -108,7 +112,9 @@ async fn a_stale_or_cancelled_completion_queues_no_follow_ups() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_with_a_chain_is_run_even_when_its_hash_has_a_result() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     queue
         .create_sweep(plain_sweep("plain", 1, "h", 0))
         .await
@@ -149,7 +155,9 @@ impl Executor for CountDown {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_worker_loop_runs_a_chain_to_its_end_before_the_sweep_is_done() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let sweep = NewSweep {
         name: "two chains".into(),
         spec: json!({}),

@@ -17,7 +17,9 @@ const LEASE: Duration = Duration::from_secs(30);
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn complete_writes_the_result_and_finishes_the_attempt() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(plain_sweep("s", 1, "c", 0))
         .await
@@ -64,7 +66,9 @@ async fn complete_writes_the_result_and_finishes_the_attempt() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn expired_lease_is_rescued_then_finished_once_and_the_old_attempt_is_stale() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     queue
         .create_sweep(plain_sweep("s", 1, "lease", 0))
         .await
@@ -143,7 +147,9 @@ async fn expired_lease_on_the_last_attempt_fails_the_job() {
         max_attempts: 1,
         ..test_options()
     };
-    let (_dir, queue) = open_queue_with(options).await;
+    let Some((_db, queue)) = open_queue_with(options).await else {
+        return;
+    };
     queue
         .create_sweep(plain_sweep("s", 1, "last", 0))
         .await
@@ -162,7 +168,9 @@ async fn expired_lease_on_the_last_attempt_fails_the_job() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn heartbeat_extends_the_lease_records_progress_and_reports_cancel() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     queue
         .create_sweep(plain_sweep("s", 1, "hb", 0))
         .await
@@ -227,7 +235,9 @@ async fn retryable_failures_back_off_exponentially_then_fail_keeping_the_error()
         retry_backoff: Duration::from_millis(150),
         ..test_options()
     };
-    let (_dir, queue) = open_queue_with(options).await;
+    let Some((_db, queue)) = open_queue_with(options).await else {
+        return;
+    };
     queue
         .create_sweep(plain_sweep("s", 1, "retry", 0))
         .await
@@ -275,7 +285,9 @@ async fn retryable_failures_back_off_exponentially_then_fail_keeping_the_error()
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_non_retryable_failure_fails_at_once() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     queue
         .create_sweep(plain_sweep("s", 1, "fatal", 0))
         .await
@@ -302,7 +314,9 @@ async fn a_non_retryable_failure_fails_at_once() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_diverged_outcome_is_a_result_and_is_not_retried() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(plain_sweep("s", 1, "div", 0))
         .await
@@ -332,7 +346,9 @@ async fn a_diverged_outcome_is_a_result_and_is_not_retried() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let first = NewSweep {
         name: "first".into(),
         spec: json!({ "n": 1 }),
@@ -417,7 +433,9 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn cancel_cancels_queued_jobs_at_once_and_flags_running_ones() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(plain_sweep("s", 3, "cancel", 0))
         .await
@@ -470,7 +488,9 @@ async fn cancel_cancels_queued_jobs_at_once_and_flags_running_ones() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn rerun_queues_selected_jobs_again_and_keeps_history() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let sweep = NewSweep {
         name: "s".into(),
         spec: json!({}),
@@ -547,7 +567,9 @@ async fn rerun_queues_selected_jobs_again_and_keeps_history() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn higher_priority_sweeps_are_claimed_first_then_older_sweeps_in_order() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let low = queue
         .create_sweep(plain_sweep("low", 2, "low", 0))
         .await
@@ -580,7 +602,9 @@ async fn higher_priority_sweeps_are_claimed_first_then_older_sweeps_in_order() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn fenced_writes_on_unknown_jobs_are_not_found() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let outcome = expected_outcome(&json!({ "dx": 0.1 }));
     assert!(matches!(
         queue.complete(77, 1, outcome).await,

@@ -1,4 +1,5 @@
-//! Opening: migrations on an empty file, re-opening, connection settings.
+//! Opening: migrations on an empty file, re-opening, connection settings. SQLite only
+//! (file paths, WAL): the binary `postgres` leaves this module out.
 
 use std::str::FromStr;
 
@@ -6,7 +7,7 @@ use cspm_queue::{JobStatus, Queue};
 use sqlx::sqlite::SqliteConnectOptions;
 use sqlx::{ConnectOptions, Connection};
 
-use crate::support::{open_queue, plain_sweep, test_options};
+use crate::support::{plain_sweep, test_options};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn migrations_apply_to_an_empty_file_and_reopening_keeps_the_data() {
@@ -65,7 +66,10 @@ async fn migrations_apply_to_an_empty_file_and_reopening_keeps_the_data() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_handles_on_one_file_see_each_others_writes() {
-    let (dir, first) = open_queue().await;
+    let dir = tempfile::tempdir().unwrap();
+    let first = Queue::open(dir.path().join("queue.sqlite"), test_options())
+        .await
+        .unwrap();
     let second = Queue::open(dir.path().join("queue.sqlite"), test_options())
         .await
         .unwrap();
@@ -107,7 +111,7 @@ async fn a_sqlite_url_opens_the_same_file_as_its_path() {
     let by_url = Queue::open_url(&format!("sqlite://{}", path.display()), test_options())
         .await
         .unwrap();
-    assert_eq!(by_url.path(), path);
+    assert_eq!(by_url.path(), Some(path.as_path()));
     let created = by_url
         .create_sweep(plain_sweep("s", 1, "url", 0))
         .await

@@ -9,7 +9,9 @@ use crate::support::{expected_outcome, open_queue, plain_sweep};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sweeps_are_listed_newest_first_with_counts_and_progress() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let first = queue
         .create_sweep(plain_sweep("first", 4, "a", 0))
         .await
@@ -102,7 +104,9 @@ async fn sweeps_are_listed_newest_first_with_counts_and_progress() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn unknown_ids_are_none_or_not_found() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     assert!(queue.sweep(5).await.unwrap().is_none());
     assert!(queue.job(5).await.unwrap().is_none());
     assert!(matches!(
@@ -125,7 +129,9 @@ async fn unknown_ids_are_none_or_not_found() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn job_detail_serializes_with_lowercase_statuses() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(plain_sweep("s", 1, "ser", 0))
         .await

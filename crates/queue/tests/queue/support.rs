@@ -1,5 +1,6 @@
-//! Helpers: a fresh queue in a temp dir, sweeps of fake points, and a fake executor whose
-//! results are simple functions of the point's params.
+//! Helpers: a fresh queue (a SQLite file in a temp dir, or a fresh PostgreSQL schema in
+//! the test binary `postgres`), sweeps of fake points, and a fake executor whose results
+//! are simple functions of the point's params.
 
 use std::collections::{HashMap, HashSet};
 use std::future::Future;
@@ -23,18 +24,67 @@ pub fn test_options() -> QueueOptions {
     }
 }
 
-/// A fresh queue on a new file in a temp dir (keep the dir alive as long as the queue).
-pub async fn open_queue() -> (TempDir, Queue) {
+/// What a test's queue lives in; keep it alive as long as the queue.
+pub enum TestDb {
+    /// A temp dir holding the SQLite file.
+    Sqlite(#[allow(dead_code)] TempDir),
+    /// A schema of its own in the PostgreSQL database of `CSPM_TEST_POSTGRES_URL`
+    /// (left behind: CI's database is thrown away with its cluster).
+    Postgres(#[allow(dead_code)] String),
+}
+
+/// A fresh, empty queue on the backend of this test binary: a new SQLite file in a
+/// temp dir, or a new schema on PostgreSQL. `None` (after a notice on stderr) when the
+/// binary is the PostgreSQL one and `CSPM_TEST_POSTGRES_URL` is unset: the test skips.
+pub async fn open_queue() -> Option<(TestDb, Queue)> {
     open_queue_with(test_options()).await
 }
 
 /// Like [`open_queue`] with explicit options.
-pub async fn open_queue_with(options: QueueOptions) -> (TempDir, Queue) {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let queue = Queue::open(dir.path().join("queue.sqlite"), options)
+pub async fn open_queue_with(options: QueueOptions) -> Option<(TestDb, Queue)> {
+    if !crate::POSTGRES {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let queue = Queue::open(dir.path().join("queue.sqlite"), options)
+            .await
+            .expect("open queue");
+        return Some((TestDb::Sqlite(dir), queue));
+    }
+    let Ok(url) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
+        eprintln!("skipped: CSPM_TEST_POSTGRES_URL is not set (a postgres:// URL to test on)");
+        return None;
+    };
+    let (schema, url) = fresh_postgres_schema(&url).await;
+    let queue = Queue::open_url(&url, options).await.expect("open queue");
+    Some((TestDb::Postgres(schema), queue))
+}
+
+/// Creates a schema no other test uses and returns its name and `url` with the
+/// schema as the connection's search path, so the queue's migrations create its tables
+/// there: every test starts from an empty database, and tests run in parallel.
+async fn fresh_postgres_schema(url: &str) -> (String, String) {
+    use sqlx::Connection;
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos();
+    let schema = format!(
+        "t{}_{}_{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed),
+        nanos % 1_000_000_000
+    );
+    let mut conn = sqlx::PgConnection::connect(url)
         .await
-        .expect("open queue");
-    (dir, queue)
+        .expect("connect to CSPM_TEST_POSTGRES_URL");
+    sqlx::raw_sql(sqlx::AssertSqlSafe(format!("CREATE SCHEMA {schema}")))
+        .execute(&mut conn)
+        .await
+        .expect("create a test schema");
+    conn.close().await.ok();
+    let sep = if url.contains('?') { '&' } else { '?' };
+    let url = format!("{url}{sep}options=-c%20search_path%3D{schema}");
+    (schema, url)
 }
 
 /// A point with grid value `dx` and an optional behaviour for the fake executor

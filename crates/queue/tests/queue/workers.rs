@@ -18,7 +18,9 @@ use crate::support::{
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn concurrent_claimers_never_hold_the_same_job_and_each_completes_once() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(plain_sweep("s", 40, "conc", 0))
         .await
@@ -66,7 +68,9 @@ async fn concurrent_claimers_never_hold_the_same_job_and_each_completes_once() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn worker_pool_runs_every_job_exactly_once_with_results_from_the_executor() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(plain_sweep("s", 24, "pool", 0))
         .await
@@ -109,7 +113,9 @@ async fn worker_pool_runs_every_job_exactly_once_with_results_from_the_executor(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_whose_worker_died_is_rescued_by_the_loop_and_finished_once() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let created = queue
         .create_sweep(plain_sweep("s", 2, "died", 0))
         .await
@@ -154,7 +160,9 @@ async fn a_job_whose_worker_died_is_rescued_by_the_loop_and_finished_once() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn cancelling_a_running_job_raises_the_executors_flag() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let sweep = NewSweep {
         name: "s".into(),
         spec: json!({}),
@@ -207,7 +215,9 @@ async fn cancelling_a_running_job_raises_the_executors_flag() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn shutdown_hands_running_jobs_back_and_a_later_run_finishes_them() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let sweep = NewSweep {
         name: "s".into(),
         spec: json!({}),
@@ -259,7 +269,9 @@ async fn shutdown_hands_running_jobs_back_and_a_later_run_finishes_them() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_loop_retries_failures_keeps_divergence_and_stops_when_the_sweep_is_done() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let sweep = NewSweep {
         name: "s".into(),
         spec: json!({}),
@@ -307,7 +319,9 @@ async fn the_loop_retries_failures_keeps_divergence_and_stops_when_the_sweep_is_
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn idle_workers_wake_when_a_sweep_is_created() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let executor = FakeExecutor::with_work(Duration::ZERO);
     let shutdown = CancellationToken::new();
     let opts = WorkerOptions {
@@ -343,7 +357,9 @@ async fn idle_workers_wake_when_a_sweep_is_created() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn unusable_worker_options_are_refused() {
-    let (_dir, queue) = open_queue().await;
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
     let opts = WorkerOptions {
         heartbeat: Duration::from_secs(10),
         lease: Duration::from_secs(5),

@@ -8,6 +8,7 @@ mod scene_args;
 mod serve;
 mod settings;
 mod sweep;
+mod worker;
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -30,9 +31,12 @@ enum Command {
     Run(scene_args::SceneArgs),
     /// Time one scene over repeated runs: median wall time against its error.
     Bench(bench::BenchArgs),
-    /// The service: the HTTP API and the workers on the SQLite database, until
-    /// SIGTERM or Ctrl-C.
+    /// The service: the HTTP API and the workers on the database (SQLite file or
+    /// PostgreSQL URL), until SIGTERM or Ctrl-C.
     Serve(ServeArgs),
+    /// Only workers, no HTTP: run the queued jobs of a shared database (PostgreSQL)
+    /// until SIGTERM or Ctrl-C. Start any number, on any hosts.
+    Worker(WorkerArgs),
     /// Sweeps: run a sweep file in-process on the embedded database, or drive the
     /// service (submit, status, results, rerun, cancel, ...).
     #[command(subcommand)]
@@ -48,9 +52,28 @@ struct ServeArgs {
     /// TCP port (0 picks a free one; the log names it).
     #[arg(long)]
     port: Option<u16>,
-    /// SQLite database file (created if missing).
-    #[arg(long, value_name = "PATH")]
-    database: Option<std::path::PathBuf>,
+    /// Database: postgres://user:password@host:port/db, sqlite://FILE, or a SQLite
+    /// file path (created if missing).
+    #[arg(long, value_name = "URL|PATH")]
+    database: Option<String>,
+    /// Jobs run at once (0: one per core).
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Serve only the API: the jobs are run by `cspm worker` processes.
+    #[arg(long)]
+    no_workers: bool,
+}
+
+/// `cspm worker`: flags override the settings (config/default.toml, --config, CSPM_...).
+#[derive(Debug, clap::Args)]
+struct WorkerArgs {
+    /// A TOML file layered over the embedded config/default.toml.
+    #[arg(long, value_name = "FILE")]
+    config: Option<std::path::PathBuf>,
+    /// Database: postgres://user:password@host:port/db (shared with the API and the
+    /// other workers), sqlite://FILE or a SQLite file path.
+    #[arg(long, value_name = "URL|PATH")]
+    database: Option<String>,
     /// Jobs run at once (0: one per core).
     #[arg(long)]
     workers: Option<usize>,
@@ -63,10 +86,11 @@ enum SweepCommand {
     Run {
         /// The sweep file.
         file: std::path::PathBuf,
-        /// SQLite database file (created if missing; default: database.path of the
-        /// config, cspm.db).
-        #[arg(long)]
-        database: Option<std::path::PathBuf>,
+        /// Database: a SQLite file (created if missing), sqlite://FILE or
+        /// postgres://... (default: database.url or database.path of the config,
+        /// cspm.db).
+        #[arg(long, value_name = "URL|PATH")]
+        database: Option<String>,
         /// Print one JSON object {sweep_id, results, convergence}.
         #[arg(long)]
         json: bool,
@@ -89,6 +113,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cmd_run(&args),
         Command::Bench(args) => bench::cmd_bench(&args),
         Command::Serve(args) => cmd_serve(&args),
+        Command::Worker(args) => cmd_worker(&args),
         Command::Sweep(SweepCommand::Run {
             file,
             database,
@@ -97,7 +122,7 @@ fn main() -> ExitCode {
         }) => settings::Settings::load(None, std::env::vars())
             .map_err(anyhow::Error::from)
             .and_then(|settings| {
-                let database = database.unwrap_or_else(|| settings.database.path.clone());
+                let database = database.unwrap_or_else(|| settings.database.target());
                 let workers = workers.unwrap_or_else(|| settings.worker_count());
                 if workers == 0 {
                     Err(UsageError("--workers: must be at least 1".into()).into())
@@ -146,7 +171,7 @@ fn cmd_serve(args: &ServeArgs) -> anyhow::Result<()> {
         settings.server.port = port;
     }
     if let Some(database) = &args.database {
-        settings.database.path = database.clone();
+        settings.database.url = database.clone();
     }
     if let Some(workers) = args.workers {
         settings.workers.count = workers;
@@ -155,7 +180,24 @@ fn cmd_serve(args: &ServeArgs) -> anyhow::Result<()> {
     rt.block_on(async {
         let shutdown = tokio_util::sync::CancellationToken::new();
         serve::cancel_on_signals(shutdown.clone());
-        serve::serve(&settings, shutdown).await
+        serve::serve(&settings, !args.no_workers, shutdown).await
+    })
+}
+
+/// `cspm worker`: settings layered like `serve`, then workers until a signal.
+fn cmd_worker(args: &WorkerArgs) -> anyhow::Result<()> {
+    let mut settings = settings::Settings::load(args.config.as_deref(), std::env::vars())?;
+    if let Some(database) = &args.database {
+        settings.database.url = database.clone();
+    }
+    if let Some(workers) = args.workers {
+        settings.workers.count = workers;
+    }
+    let rt = runtime()?;
+    rt.block_on(async {
+        let shutdown = tokio_util::sync::CancellationToken::new();
+        serve::cancel_on_signals(shutdown.clone());
+        worker::run(&settings, shutdown).await
     })
 }
 

@@ -1,4 +1,5 @@
-//! `cspm serve`: the HTTP API and the workers in one process, on one SQLite file.
+//! `cspm serve`: the HTTP API and (unless `--no-workers`) the workers in one process,
+//! on the database the settings name (a SQLite file or PostgreSQL).
 //!
 //! Both stop when the shutdown token is cancelled ([`cancel_on_signals`] does that on
 //! SIGTERM or Ctrl-C): the server stops accepting and finishes the requests in
@@ -16,12 +17,13 @@ use tokio_util::sync::CancellationToken;
 use crate::executor::SolverExecutor;
 use crate::settings::Settings;
 
-/// Runs the API and the workers until `shutdown` is cancelled.
-pub async fn serve(settings: &Settings, shutdown: CancellationToken) -> anyhow::Result<()> {
-    let path = &settings.database.path;
-    let queue = Queue::open(path, QueueOptions::default())
-        .await
-        .with_context(|| format!("opening the database {}", path.display()))?;
+/// Runs the API, and the workers when `with_workers`, until `shutdown` is cancelled.
+pub async fn serve(
+    settings: &Settings,
+    with_workers: bool,
+    shutdown: CancellationToken,
+) -> anyhow::Result<()> {
+    let queue = open_queue(settings).await?;
     let state = AppState::new(queue.clone(), settings.api_config());
     let (bind, port) = (settings.server.bind.as_str(), settings.server.port);
     let listener = TcpListener::bind((bind, port))
@@ -36,35 +38,62 @@ pub async fn serve(settings: &Settings, shutdown: CancellationToken) -> anyhow::
         Arc::clone(&state.metrics),
     );
     let options = settings.worker_options();
-    let workers = options.workers;
-    let worker_loop = tokio::spawn(cspm_queue::run_workers(
-        queue.clone(),
-        Arc::new(executor),
-        options,
-        shutdown.clone(),
-    ));
+    // Without workers nothing here rescues expired leases either: the `cspm worker`
+    // processes do that for one another.
+    let workers = if with_workers { options.workers } else { 0 };
+    let worker_loop = with_workers.then(|| {
+        tokio::spawn(cspm_queue::run_workers(
+            queue.clone(),
+            Arc::new(executor),
+            options,
+            shutdown.clone(),
+        ))
+    });
     // Tests and scripts read the address from this line (with --port 0 it is the
     // only place the port is named).
-    tracing::info!(database = %path.display(), workers, "listening on http://{addr}");
+    let backend = queue.backend().as_str();
+    tracing::info!(backend, workers, "listening on http://{addr}");
 
     let served = axum::serve(listener, app(state))
         .with_graceful_shutdown(shutdown.clone().cancelled_owned())
         .await;
     // However the server ended, the workers stop too.
     shutdown.cancel();
-    tracing::info!("server stopped; waiting for the workers");
-    let stats = worker_loop
-        .await
-        .context("the worker loop panicked")?
-        .context("the worker loop failed")?;
-    tracing::info!(
-        claimed = stats.claimed,
-        handed_back = stats.handed_back,
-        "workers stopped"
-    );
+    if let Some(worker_loop) = worker_loop {
+        tracing::info!("server stopped; waiting for the workers");
+        let stats = worker_loop
+            .await
+            .context("the worker loop panicked")?
+            .context("the worker loop failed")?;
+        tracing::info!(
+            claimed = stats.claimed,
+            handed_back = stats.handed_back,
+            "workers stopped"
+        );
+    }
     queue.close().await;
     served.context("the HTTP server failed")?;
     Ok(())
+}
+
+/// Opens the queue on the database of the settings (a URL or a SQLite file path).
+pub async fn open_queue(settings: &Settings) -> anyhow::Result<Queue> {
+    let target = settings.database.target();
+    Queue::open_url(&target, QueueOptions::default())
+        .await
+        .with_context(|| format!("opening the database {}", redact(&target)))
+}
+
+/// A database URL without its password, for messages and logs.
+pub fn redact(target: &str) -> String {
+    match (target.find("://"), target.rfind('@')) {
+        (Some(scheme), Some(at)) if at > scheme => {
+            let userinfo = &target[scheme + 3..at];
+            let user = userinfo.split(':').next().unwrap_or("");
+            format!("{}{user}:***{}", &target[..scheme + 3], &target[at..])
+        }
+        _ => target.to_string(),
+    }
 }
 
 /// Cancels `shutdown` on the first SIGTERM or Ctrl-C (SIGINT); a second one exits at

@@ -41,6 +41,20 @@ pub struct Settings {
 pub struct DatabaseSettings {
     /// SQLite file, created on first start (relative paths from the working folder).
     pub path: PathBuf,
+    /// A database URL (`postgres://...` or `sqlite://...`) used instead of `path` when
+    /// not empty.
+    pub url: String,
+}
+
+impl DatabaseSettings {
+    /// What `cspm_queue::Queue::open_url` opens: the URL if set, else the file path.
+    pub fn target(&self) -> String {
+        if self.url.is_empty() {
+            self.path.display().to_string()
+        } else {
+            self.url.clone()
+        }
+    }
 }
 
 /// `[server]`.
@@ -313,6 +327,13 @@ mod tests {
         .unwrap();
         assert_eq!(s.server.port, 9100);
         assert_eq!(s.database.path, PathBuf::from("/tmp/x.db"));
+        assert_eq!(s.database.target(), "/tmp/x.db", "no URL: the path");
+        let s = Settings::load(None, env(&[("CSPM_DATABASE_URL", "postgres://u@h/db")])).unwrap();
+        assert_eq!(
+            s.database.target(),
+            "postgres://u@h/db",
+            "a URL wins over the path"
+        );
         assert_eq!(s.workers.heartbeat_s, 0.5);
         assert_eq!(s.limits.max_sweep_points, 10);
         assert_eq!(s.workers.count, 3);

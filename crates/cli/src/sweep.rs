@@ -50,14 +50,14 @@ pub use cspm_api::convergence_of;
 /// Runs the sweep file to completion and prints its results.
 pub async fn run_file(
     file: &Path,
-    database: &Path,
+    database: &str,
     workers: usize,
     as_json: bool,
 ) -> anyhow::Result<()> {
     let (raw, spec) = read_spec(file)?;
-    let queue = Queue::open(database, QueueOptions::default())
+    let queue = Queue::open_url(database, QueueOptions::default())
         .await
-        .with_context(|| format!("opening {}", database.display()))?;
+        .with_context(|| format!("opening {}", crate::serve::redact(database)))?;
     let (id, resumed) = submit(&queue, &raw, &spec).await?;
     tracing::info!(sweep = id, resumed, "running sweep");
     let opts = WorkerOptions {

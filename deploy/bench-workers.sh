@@ -18,7 +18,7 @@ import json, sys
 n = 200 if sys.argv[1] == "0.001" else 50
 cfl = [round(0.05 + 0.45 * i / n, 6) for i in range(n)]
 print(json.dumps({"name": "bench", "case": "pulse",
-  "scene": {"numerics": {"dx": 0.1, "t_end": float(sys.argv[1])}},
+  "scene": {"numerics": {"dx": 0.1, "t_end": float(sys.argv[1])}, "output": {"times": [float(sys.argv[1])]}},
   "grid": {"cfl": cfl, "method": ["cspm", "sph"]}}))
 PY
 }
@@ -32,11 +32,12 @@ run() { # backend t_end processes
   else
     db="$work/bench-$RANDOM.db"
   fi
-  "$cspm" serve --no-workers --port 0 --database "$db" 2>"$work/api.log" &
+  local log="$work/api-$1-$2-$3.log"
+  "$cspm" serve --no-workers --port 0 --database "$db" 2>"$log" &
   local api_pid=$!
   local url=""
   for _ in $(seq 300); do
-    url=$(grep -o 'http://[0-9.:]*' "$work/api.log" | head -n 1 || true)
+    url=$(grep -o 'http://[0-9.:]*' "$log" 2>/dev/null | head -n 1 || true)
     [ -n "$url" ] && break
     sleep 0.1
   done

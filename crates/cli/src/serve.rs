@@ -135,3 +135,18 @@ async fn wait_for_signal() {
 async fn wait_for_signal() {
     let _ = tokio::signal::ctrl_c().await;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::redact;
+
+    #[test]
+    fn database_urls_are_logged_without_their_password() {
+        assert_eq!(
+            redact("postgres://cspm:s3cret@127.0.0.1:5432/cspm"),
+            "postgres://cspm:***@127.0.0.1:5432/cspm"
+        );
+        assert_eq!(redact("cspm.db"), "cspm.db");
+        assert_eq!(redact("sqlite://data/cspm.db"), "sqlite://data/cspm.db");
+    }
+}

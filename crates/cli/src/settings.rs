@@ -328,9 +328,10 @@ mod tests {
         assert_eq!(s.server.port, 9100);
         assert_eq!(s.database.path, PathBuf::from("/tmp/x.db"));
         assert_eq!(s.database.target(), "/tmp/x.db", "no URL: the path");
-        let s = Settings::load(None, env(&[("CSPM_DATABASE_URL", "postgres://u@h/db")])).unwrap();
+        let by_url =
+            Settings::load(None, env(&[("CSPM_DATABASE_URL", "postgres://u@h/db")])).unwrap();
         assert_eq!(
-            s.database.target(),
+            by_url.database.target(),
             "postgres://u@h/db",
             "a URL wins over the path"
         );

@@ -1,4 +1,5 @@
-//! cspm-queue: a durable job queue in SQLite for parameter sweeps.
+//! cspm-queue: a durable job queue for parameter sweeps, in SQLite (one machine) or
+//! PostgreSQL (workers on many hosts), chosen by the database URL ([`Queue::open_url`]).
 //!
 //! A sweep is a list of jobs; each job carries opaque JSON (its grid `params` and the
 //! fully resolved `scene`) and a content `hash`. Workers claim jobs with a lease, renew
@@ -12,7 +13,7 @@
 //! The crate knows nothing of the solver: [`worker`] runs any [`Executor`].
 //!
 //! Modules:
-//! - [`queue`] — opening the database and the [`Queue`] handle.
+//! - [`queue`] — opening the database (either backend) and the [`Queue`] handle.
 //! - [`lifecycle`] — the writes (submit, claim, heartbeat, complete, fail, cancel, rerun, rescue).
 //! - [`read`] — the queries (sweeps, results, jobs, metrics), on the reader pool.
 //! - [`worker`] — the generic worker loop around an [`Executor`].
@@ -27,7 +28,7 @@ pub mod types;
 pub mod worker;
 
 pub use error::{QueueError, Result};
-pub use queue::{Queue, QueueOptions};
+pub use queue::{Backend, Queue, QueueOptions};
 pub use types::{
     AttemptOutcome, AttemptRecord, Claimed, Heartbeat, JobDetail, JobStatus, NewJob, NewSweep,
     Outcome, ResultRow, ResultStatus, Select, StatusCounts, StoredResult, SweepCreated,

@@ -120,7 +120,12 @@ async fn running_jobs_of(conn: &mut PgConnection, owner: &str) -> Vec<i64> {
 #[test]
 fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
     let Ok(base_url) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
-        eprintln!("skipped: CSPM_TEST_POSTGRES_URL is not set (a postgres:// URL to test on)");
+        // Past libtest's capture (which only sees `eprintln!`), so it shows.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: tests/distributed.rs needs CSPM_TEST_POSTGRES_URL (a postgres:// URL)"
+        );
         return;
     };
     let rt = tokio::runtime::Runtime::new().unwrap();

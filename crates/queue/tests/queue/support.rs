@@ -50,7 +50,16 @@ pub async fn open_queue_with(options: QueueOptions) -> Option<(TestDb, Queue)> {
         return Some((TestDb::Sqlite(dir), queue));
     }
     let Ok(url) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
-        eprintln!("skipped: CSPM_TEST_POSTGRES_URL is not set (a postgres:// URL to test on)");
+        // Once per binary, and past libtest's capture (which only sees `eprintln!`), so
+        // the notice shows in `cargo test`'s output.
+        static NOTICE: std::sync::Once = std::sync::Once::new();
+        NOTICE.call_once(|| {
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "skipped: the PostgreSQL queue tests need CSPM_TEST_POSTGRES_URL (a postgres:// URL)"
+            );
+        });
         return None;
     };
     let (schema, url) = fresh_postgres_schema(&url).await;

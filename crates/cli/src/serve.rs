@@ -1,4 +1,5 @@
-//! `cspm serve`: the HTTP API and the workers in one process, on one SQLite file.
+//! `cspm serve`: the HTTP API and (unless `--no-workers`) the workers in one process,
+//! on the database the settings name (a SQLite file or PostgreSQL).
 //!
 //! Both stop when the shutdown token is cancelled ([`cancel_on_signals`] does that on
 //! SIGTERM or Ctrl-C): the server stops accepting and finishes the requests in
@@ -16,17 +17,13 @@ use tokio_util::sync::CancellationToken;
 use crate::executor::SolverExecutor;
 use crate::settings::Settings;
 
-/// Runs the API and the workers until `shutdown` is cancelled.
-pub async fn serve(settings: &Settings, shutdown: CancellationToken) -> anyhow::Result<()> {
-    let path = &settings.database.path;
-    let queue = match Queue::open(path, settings.queue_options()).await {
-        Ok(queue) => queue,
-        Err(e) => {
-            let why = why_not_writable(path).unwrap_or_default();
-            return Err(anyhow::Error::new(e)
-                .context(format!("opening the database {}{why}", path.display())));
-        }
-    };
+/// Runs the API, and the workers when `with_workers`, until `shutdown` is cancelled.
+pub async fn serve(
+    settings: &Settings,
+    with_workers: bool,
+    shutdown: CancellationToken,
+) -> anyhow::Result<()> {
+    let queue = open_queue(settings).await?;
     let state = AppState::new(queue.clone(), settings.api_config());
     let (bind, port) = (settings.server.bind.as_str(), settings.server.port);
     let listener = TcpListener::bind((bind, port))
@@ -41,35 +38,72 @@ pub async fn serve(settings: &Settings, shutdown: CancellationToken) -> anyhow::
         Arc::clone(&state.metrics),
     );
     let options = settings.worker_options();
-    let workers = options.workers;
-    let worker_loop = tokio::spawn(cspm_queue::run_workers(
-        queue.clone(),
-        Arc::new(executor),
-        options,
-        shutdown.clone(),
-    ));
+    // Without workers nothing here rescues expired leases either: the `cspm worker`
+    // processes do that for one another.
+    let workers = if with_workers { options.workers } else { 0 };
+    let worker_loop = with_workers.then(|| {
+        tokio::spawn(cspm_queue::run_workers(
+            queue.clone(),
+            Arc::new(executor),
+            options,
+            shutdown.clone(),
+        ))
+    });
     // Tests and scripts read the address from this line (with --port 0 it is the
     // only place the port is named).
-    tracing::info!(database = %path.display(), workers, "listening on http://{addr}");
+    let backend = queue.backend().as_str();
+    tracing::info!(backend, workers, "listening on http://{addr}");
 
     let served = axum::serve(listener, app(state))
         .with_graceful_shutdown(shutdown.clone().cancelled_owned())
         .await;
     // However the server ended, the workers stop too.
     shutdown.cancel();
-    tracing::info!("server stopped; waiting for the workers");
-    let stats = worker_loop
-        .await
-        .context("the worker loop panicked")?
-        .context("the worker loop failed")?;
-    tracing::info!(
-        claimed = stats.claimed,
-        handed_back = stats.handed_back,
-        "workers stopped"
-    );
+    if let Some(worker_loop) = worker_loop {
+        tracing::info!("server stopped; waiting for the workers");
+        let stats = worker_loop
+            .await
+            .context("the worker loop panicked")?
+            .context("the worker loop failed")?;
+        tracing::info!(
+            claimed = stats.claimed,
+            handed_back = stats.handed_back,
+            "workers stopped"
+        );
+    }
     queue.close().await;
     served.context("the HTTP server failed")?;
     Ok(())
+}
+
+/// Opens the queue on the database of the settings (a URL or a SQLite file path).
+/// A SQLite file that cannot be opened gets the reason a write probe finds.
+pub async fn open_queue(settings: &Settings) -> anyhow::Result<Queue> {
+    let target = settings.database.target();
+    match Queue::open_url(&target, settings.queue_options()).await {
+        Ok(queue) => Ok(queue),
+        Err(e) => {
+            let sqlite_file = (!target.contains("://") || target.starts_with("sqlite://"))
+                .then(|| std::path::PathBuf::from(target.trim_start_matches("sqlite://")));
+            let why = sqlite_file
+                .and_then(|path| why_not_writable(&path))
+                .unwrap_or_default();
+            Err(anyhow::Error::new(e)
+                .context(format!("opening the database {}{why}", redact(&target))))
+        }
+    }
+}
+
+/// A database URL without its password, for messages and logs.
+pub fn redact(target: &str) -> String {
+    match (target.find("://"), target.rfind('@')) {
+        (Some(scheme), Some(at)) if at > scheme => {
+            let userinfo = &target[scheme + 3..at];
+            let user = userinfo.split(':').next().unwrap_or("");
+            format!("{}{user}:***{}", &target[..scheme + 3], &target[at..])
+        }
+        _ => target.to_string(),
+    }
 }
 
 /// Why the database at `path` cannot be written, when a probe finds out: SQLite
@@ -137,4 +171,19 @@ async fn wait_for_signal() {
 #[cfg(not(unix))]
 async fn wait_for_signal() {
     let _ = tokio::signal::ctrl_c().await;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::redact;
+
+    #[test]
+    fn database_urls_are_logged_without_their_password() {
+        assert_eq!(
+            redact("postgres://cspm:s3cret@127.0.0.1:5432/cspm"),
+            "postgres://cspm:***@127.0.0.1:5432/cspm"
+        );
+        assert_eq!(redact("cspm.db"), "cspm.db");
+        assert_eq!(redact("sqlite://data/cspm.db"), "sqlite://data/cspm.db");
+    }
 }

@@ -31,10 +31,13 @@ fn a_server_killed_ten_times_mid_sweep_loses_nothing_and_matches_an_uninterrupte
     let mut rng = SplitMix64(seed);
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("crash.db");
-    // 5 x 10 x 2 = 100 points of 0.05-0.9 s each (about 25 s of work).
+    // 5 x 10 x 2 = 100 points, sized so that the sweep outlasts the kill schedule
+    // (at most 15 s of server life) even on a fast, quiet machine: with dx 0.03-0.05
+    // a release build on an idle core finished all 100 before the last kill. About
+    // 30 s of work on two idle cores.
     let cfl: Vec<f64> = (0..10).map(|i| 0.1 + 0.02 * f64::from(i)).collect();
     let body = json!({"name": "crash", "case": "pulse",
-        "grid": {"dx": [0.03, 0.035, 0.04, 0.045, 0.05], "cfl": cfl, "method": ["cspm", "sph"]}});
+        "grid": {"dx": [0.015, 0.0175, 0.02, 0.0225, 0.025], "cfl": cfl, "method": ["cspm", "sph"]}});
     // A killed job's lease runs out after 1 s and it is rescued; enough attempts that
     // no job runs out of them however often the schedule interrupts it.
     let env = [

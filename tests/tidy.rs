@@ -69,7 +69,15 @@ fn solver_manifest_has_no_async_or_database() {
 /// with `sqlx::AssertSqlSafe`, which sqlx requires for any non-literal SQL.
 #[test]
 fn queue_sql_is_never_built_from_values() {
-    const SPLICEABLE: [&str; 2] = ["SWEEP_AGGREGATES", "RESULT_COLUMNS"];
+    // `sweep`, `order` and `lock` are the literal fragments `claim_sql` picks by
+    // backend and scope (`&'static str`s, never values).
+    const SPLICEABLE: [&str; 5] = [
+        "SWEEP_AGGREGATES",
+        "RESULT_COLUMNS",
+        "sweep",
+        "order",
+        "lock",
+    ];
     let src = root().join("crates/queue/src");
     let mut sql_formats = 0;
     let mut assert_safe = 0;

@@ -402,10 +402,8 @@ impl Queue {
             // Follow-ups take the next ordinals of the sweep and skip hashes it already
             // has: two jobs of one sweep completing at once (PostgreSQL) must not both
             // read the same MAX(ordinal), so the sweep row is locked first.
-            let sql = format!(
-                "SELECT id FROM sweeps WHERE id = $1{}",
-                self.backend.for_update()
-            );
+            let lock = self.backend.for_update();
+            let sql = format!("SELECT id FROM sweeps WHERE id = $1{lock}");
             sqlx::query(sqlx::AssertSqlSafe(sql))
                 .bind(sweep_id)
                 .execute(&mut *tx)

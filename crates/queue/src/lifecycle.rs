@@ -558,10 +558,10 @@ impl Queue {
         let mut tx = self.begin_write().await?;
         // SKIP LOCKED: a job whose row a worker is writing right now (a late complete
         // or heartbeat) is left for the next round instead of waited for.
+        let lock = self.backend.for_update_skip_locked();
         let sql = format!(
             "SELECT id, attempt, failures, max_attempts, cancel_requested FROM jobs
-             WHERE status = 'running' AND lease_expires_at < $1{}",
-            self.backend.for_update_skip_locked()
+             WHERE status = 'running' AND lease_expires_at < $1{lock}"
         );
         let expired: Vec<RunningRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
             .bind(now)
@@ -750,10 +750,10 @@ async fn running_row(
 ) -> Result<Option<RunningRow>> {
     // Locked on PostgreSQL: the caller's update depends on this row staying `running`
     // with this attempt until it commits (a concurrent rescue must wait, then see it).
+    let lock = backend.for_update();
     let sql = format!(
         "SELECT id, attempt, failures, max_attempts, cancel_requested FROM jobs
-         WHERE id = $1 AND attempt = $2 AND status = 'running'{}",
-        backend.for_update()
+         WHERE id = $1 AND attempt = $2 AND status = 'running'{lock}"
     );
     Ok(sqlx::query_as(sqlx::AssertSqlSafe(sql))
         .bind(job_id)

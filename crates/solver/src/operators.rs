@@ -214,8 +214,9 @@ impl Banded {
         let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + k + 1..g + k + 1 + n]);
         let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - k - 1..g - k - 1 + n]);
         for i in 0..n {
-            let mut s = 0.0;
-            for k in 0..K {
+            // Starting from the first term rather than 0.0 saves an add a row.
+            let mut s = c[0] * (plus[0][i] - minus[0][i]);
+            for k in 1..K {
                 s += c[k] * (plus[k][i] - minus[k][i]);
             }
             out[i] += s;
@@ -325,6 +326,50 @@ impl Banded {
         }
     }
 
+    /// `out[first + i] += alpha * (A f)_i` for `i` in `rows`, every one of which the
+    /// caller knows to be antisymmetric (`c_-k = -c_k`, `c_0 = 0`; see
+    /// [`odd_weights`]): K coefficient loads and multiplies a row instead of 2K+1.
+    pub fn apply_add_odd_rows(
+        &self,
+        f: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        match self.half {
+            1 => self.apply_add_odd_rows_k::<1>(f, alpha, out, rows),
+            2 => self.apply_add_odd_rows_k::<2>(f, alpha, out, rows),
+            3 => self.apply_add_odd_rows_k::<3>(f, alpha, out, rows),
+            4 => self.apply_add_odd_rows_k::<4>(f, alpha, out, rows),
+            _ => self.apply_add_weights(f, alpha, out, rows),
+        }
+    }
+
+    fn apply_add_odd_rows_k<const K: usize>(
+        &self,
+        f: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        let (n, m) = (self.rows, rows.len());
+        let g = self.first + rows.start;
+        let cols: [&[f64]; K] = std::array::from_fn(|k| {
+            let col = (K + k + 1) * n;
+            &self.coef[col + rows.start..col + rows.end]
+        });
+        let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + k + 1..g + k + 1 + m]);
+        let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - k - 1..g - k - 1 + m]);
+        let out = &mut out[g..g + m];
+        for i in 0..m {
+            let mut s = cols[0][i] * (plus[0][i] - minus[0][i]);
+            for k in 1..K {
+                s += cols[k][i] * (plus[k][i] - minus[k][i]);
+            }
+            out[i] += alpha * s;
+        }
+    }
+
     /// The stencil with its width `B = 2K+1` known at compile time, so the k-loop
     /// unrolls and the i-loop vectorises over contiguous columns.
     fn apply_add_k<const B: usize>(&self, f: &[f64], alpha: f64, out: &mut [f64]) {
@@ -361,8 +406,8 @@ impl Banded {
         let taps: [&[f64]; B] = std::array::from_fn(|k| &f[lo + k..lo + k + m]);
         let out = &mut out[self.first + rows.start..self.first + rows.end];
         for i in 0..m {
-            let mut s = 0.0;
-            for k in 0..B {
+            let mut s = cols[0][i] * taps[0][i];
+            for k in 1..B {
                 s += cols[k][i] * taps[k][i];
             }
             out[i] += alpha * s;
@@ -416,6 +461,26 @@ impl Banded {
         let mut out = vec![0.0; f.len()];
         self.apply_add(f, 1.0, &mut out);
         out[self.first..self.first + self.rows].to_vec()
+    }
+}
+
+/// `c_1..=c_K` of a row whose neighbours sit at the symmetric offsets `±s_k`, all
+/// with volume `vol`: since `grad W` is odd the row is antisymmetric (`c_-k = -c_k`,
+/// `c_0 = 0`) for every operator here, and SPH's gradient and divergence are the
+/// same row. Equal, up to rounding, to what [`Banded::build`] makes of such offsets.
+pub fn odd_weights(op: Operator, kernel: &CubicSpline, s: &[f64], vol: f64, c: &mut [f64]) {
+    let mut denom = 0.0;
+    for (ck, &sk) in c.iter_mut().zip(s) {
+        // The neighbour at +s_k: grad_i W_ij with x_i - x_j = -s_k.
+        let w = vol * kernel.grad(-sk);
+        *ck = w;
+        denom += 2.0 * w * sk;
+    }
+    if op == Operator::Cspm {
+        let inv = 1.0 / denom;
+        for ck in c {
+            *ck *= inv;
+        }
     }
 }
 
@@ -563,5 +628,67 @@ mod tests {
         for (p, q) in fast.iter().zip(&slow) {
             assert!((p - q).abs() <= 1e-15 * p.abs().max(1.0));
         }
+    }
+    /// A row whose neighbours sit at strained but symmetric offsets `±s_k`: the
+    /// weights `odd_weights` makes of `s` are those `build` makes of the positions.
+    #[test]
+    fn odd_weights_are_what_build_makes_of_symmetric_offsets() {
+        let dx = 0.04;
+        let kernel = CubicSpline::new(1.45 * dx);
+        // Five particles, the middle one's offsets symmetric and strained.
+        let s = [dx * (1.0 + 3e-5), 2.0 * dx * (1.0 - 2e-5)];
+        let x = [-s[1], -s[0], 0.0, s[0], s[1]];
+        let vol = [dx; 5];
+        for op in [
+            Operator::Cspm,
+            Operator::SphGradient,
+            Operator::SphDivergence,
+        ] {
+            let mut a = Banded::zeros(2, 2, 1);
+            a.build(op, &kernel, &x, &vol, 0..1);
+            let mut c = [0.0; 2];
+            odd_weights(op, &kernel, &s, dx, &mut c);
+            let scale = c[1].abs().max(c[0].abs());
+            assert!(
+                a.coef(0, 0).abs() <= 1e-12 * scale,
+                "{op:?}: c_0 {}",
+                a.coef(0, 0)
+            );
+            for k in 1..=2 {
+                let (plus, minus) = (a.coef(0, k as isize), a.coef(0, -(k as isize)));
+                assert!(
+                    (plus - c[k - 1]).abs() <= 1e-13 * scale,
+                    "{op:?} k {k}: {plus} vs {}",
+                    c[k - 1]
+                );
+                assert!(
+                    (minus + c[k - 1]).abs() <= 1e-13 * scale,
+                    "{op:?} k {k}: {minus}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn odd_rows_stencil_matches_the_per_row_weights() {
+        // Rows set to different antisymmetric stencils: the K-coefficient path and
+        // the 2K+1 one agree to rounding.
+        let (mut a, x) = build(Operator::Cspm, 0.05, 1.45, 0.0);
+        let k = a.half();
+        for i in 0..a.rows() {
+            let c: Vec<f64> = (1..=k)
+                .map(|m| (i * 7 + m) as f64 * 0.01 + 1.0 / m as f64)
+                .collect();
+            a.set_row(i, &c);
+        }
+        let f: Vec<f64> = x.iter().map(|x| (4.0 * x).sin() + x * x).collect();
+        let mut odd = vec![0.0; f.len()];
+        let mut full = vec![0.0; f.len()];
+        a.apply_add_odd_rows(&f, -0.7, &mut odd, 3..a.rows() - 2);
+        a.apply_add_weights(&f, -0.7, &mut full, 3..a.rows() - 2);
+        for (j, (p, q)) in odd.iter().zip(&full).enumerate() {
+            assert!((p - q).abs() <= 1e-13 * p.abs().max(1.0), "{j}: {p} vs {q}");
+        }
+        assert!(odd.iter().filter(|&&v| v != 0.0).count() == a.rows() - 5);
     }
 }

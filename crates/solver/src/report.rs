@@ -82,6 +82,10 @@ pub struct RunReport {
     /// leaves through open ends; between rigid walls it is the scheme's drift).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub energy_drift: Option<f64>,
+    /// Lagrangian: rows whose kernel weights were rebuilt, summed over the run
+    /// (every row every step without weight reuse).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub rows_rebuilt: Option<u64>,
     /// Snapshots reached.
     pub snapshots: Vec<SnapshotReport>,
 }
@@ -151,6 +155,8 @@ impl RunReport {
             reason,
             energy0: out.energy0,
             energy_drift: last.and_then(|s| finite(s.energy / out.energy0 - 1.0)),
+            rows_rebuilt: (s.numerics.kinematics == crate::scene::Kinematics::Lagrangian)
+                .then_some(out.rows_rebuilt),
             snapshots: snapshots
                 .into_iter()
                 .filter(|s| s.l_error.is_finite() && s.m_error.is_finite())

@@ -22,7 +22,7 @@ use crate::boundary::{End, Field, Side};
 use crate::exact::{Exact, FreeWave};
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error};
-use crate::operators::{half_bandwidth, Banded, Operator};
+use crate::operators::{half_bandwidth, odd_weights, Banded, Operator};
 use crate::scene::{Integrator, Kinematics, Method, Skips, ValidScene};
 
 /// How often (in steps) the run checks for blow-up.
@@ -47,8 +47,16 @@ const PARALLEL_MIN_ROWS: usize = 200_000;
 /// Rows per parallel task.
 const PARALLEL_CHUNK: usize = 32_768;
 /// Lagrangian weight reuse looks for stale rows every this many steps: offsets
-/// change by ~1e-9 dx a step in these scenes, far below the tolerance.
+/// change by at most 2.3e-7 dx a step in the Table 1 case (measured), so by a fifth
+/// of the tolerance between checks.
 const REUSE_CHECK_EVERY: u64 = 8;
+/// Rows whose offsets are symmetric to within this share of the reuse tolerance
+/// (`|o_k + o_-k| / 2`) take symmetric ones; the rest of the tolerance is left for
+/// the particles to move before the row is stale again. Half: in the Table 1 case
+/// every row then qualifies (its asymmetry stays under 3e-6 dx, measured) and the
+/// rebuilds grow by 5 %, while at a quarter a tenth of the tiles keep per-row
+/// weights.
+const SYMMETRIC_SHARE: f64 = 0.5;
 
 /// What a caller may ask of a running solver.
 #[derive(Default, Clone, Copy)]
@@ -162,73 +170,99 @@ struct System<'s> {
     /// Lagrangian: each row's neighbour offsets `x_{i+k} - x_i` when its weights
     /// were last built, column-major like the operator's coefficients.
     built_offsets: Vec<f64>,
-    /// Scratch: which rows are stale.
-    stale: Vec<bool>,
+    /// Scratch: which rows are stale (1) or not (0).
+    stale: Vec<u8>,
     rows_rebuilt: u64,
-    /// Lagrangian: the rows whose weights are the lattice stencil.
-    lattice: Option<LatticeRows>,
+    /// Lagrangian with weight reuse: what each row's weights are (see [`RowKinds`]).
+    kinds: Option<RowKinds>,
     rho0: f64,
     c2: f64,
     dt: f64,
     skips: Skips,
 }
 
-/// Lagrangian runs keep track of the rows whose weights are those of the lattice
-/// (the particles around them are, to the reuse tolerance, where they started
-/// relative to each other): a block of such rows takes the constant-stencil path,
-/// so only the strained part of the domain pays for per-row weights.
-struct LatticeRows {
-    /// `c_1..=c_K` of the gradient's lattice rows, and of the divergence's (SPH).
-    grad: Vec<f64>,
-    div: Option<Vec<f64>>,
-    /// 1 for each row that is a lattice row in every operator, else 0 (bytes, so
-    /// a block is checked with one vectorised search).
-    is: Vec<u8>,
+/// A row whose weights come from its particles' own offsets: 2K+1 per-row weights.
+const GENERAL: u8 = 0;
+/// A CSPM row whose offsets are, within the reuse tolerance, symmetric (`-s_k`,
+/// `+s_k`): its weights are built from those offsets, so the row is antisymmetric
+/// and K per-row weights do. Not SPH: its gradient of a constant is
+/// `sum_j grad_i W_ij`, which the asymmetry alone makes nonzero and an error of
+/// order `asymmetry / dx` times `wavelength / dx` (measured: 1e-2 relative in
+/// l_error at dx 0.08); CSPM's rows sum to zero whatever the offsets.
+const ODD: u8 = 1;
+/// A row whose offsets are, within the reuse tolerance, the lattice's: the constant
+/// stencil, with no weight loads at all.
+const LATTICE: u8 = 2;
+
+/// Lagrangian runs with weight reuse build each row's weights from offsets within
+/// the reuse tolerance of its particles' (the invariant reuse already keeps), and
+/// pick those offsets to make the row cheap: the lattice's where they are close
+/// enough, else (CSPM) a symmetric set where the offsets are nearly symmetric (a
+/// smooth strain: a linear-acoustic pulse leaves rows symmetric to ~3e-7 dx, the
+/// median at dx 0.04), else the offsets themselves. Row blocks then take the cheapest stencil all their rows
+/// allow, so only disordered rows pay for 2K+1 weights.
+struct RowKinds {
+    /// `c_1..=c_K` of a lattice row (the same for every operator, [`odd_weights`]).
+    lattice: Vec<f64>,
+    /// [`GENERAL`], [`ODD`] or [`LATTICE`] per row (bytes: a block's kind is one
+    /// vectorised min).
+    kind: Vec<u8>,
+    /// The least kind of each tile of [`TILE`] rows, kept up to date by every
+    /// rebuild: a step reads a byte per tile, never the rows' kinds.
+    tile: Vec<u8>,
+    /// Scratch for one row: offsets, symmetric offsets, weights.
+    offsets: Vec<f64>,
+    sym: Vec<f64>,
+    weights: Vec<f64>,
 }
 
-impl LatticeRows {
-    /// The lattice rows of freshly built operators: those equal to the stencil of
-    /// the middle row, if that row is antisymmetric (a lattice without jitter).
-    fn detect(grad: &Banded, div: Option<&Banded>) -> Option<LatticeRows> {
-        let mid = grad.rows() / 2;
-        let g = grad.antisymmetric_row(mid)?;
-        let d = match div {
-            Some(d) => Some(d.antisymmetric_row(mid)?),
-            None => None,
-        };
-        let is = (0..grad.rows())
-            .map(|i| {
-                u8::from(
-                    grad.row_is(i, &g)
-                        && div.zip(d.as_deref()).is_none_or(|(op, c)| op.row_is(i, c)),
-                )
-            })
-            .collect();
-        Some(LatticeRows {
-            grad: g,
-            div: d,
-            is,
-        })
-    }
+/// Rows per tile of [`RowKinds`]: short enough that a few disordered rows cost
+/// little, long enough that a call per tile does not show.
+const TILE: usize = 64;
 
-    fn all(&self, rows: &std::ops::Range<usize>) -> bool {
-        !self.is[rows.clone()].contains(&0)
+impl RowKinds {
+    /// Brings the tiles over `rows` up to date.
+    fn retile(&mut self, rows: std::ops::Range<usize>) {
+        if rows.is_empty() {
+            return;
+        }
+        for t in rows.start / TILE..=(rows.end - 1) / TILE {
+            let end = ((t + 1) * TILE).min(self.kind.len());
+            self.tile[t] = self.kind[t * TILE..end]
+                .iter()
+                .copied()
+                .min()
+                .unwrap_or(GENERAL);
+        }
     }
 }
 
-/// `out += alpha A f` over `rows`: the constant stencil `c` when every row is a
-/// lattice row, else the per-row weights.
+/// `out += alpha A f` over `rows`, each stretch of equal tiles with the cheapest
+/// stencil all its rows allow.
 fn apply_rows(
     op: &Banded,
-    stencil: Option<(&[f64], &LatticeRows)>,
+    kinds: Option<&RowKinds>,
     f: &[f64],
     alpha: f64,
     out: &mut [f64],
     rows: std::ops::Range<usize>,
 ) {
-    match stencil {
-        Some((c, lattice)) if lattice.all(&rows) => op.apply_add_stencil(c, f, alpha, out, rows),
-        _ => op.apply_add_weights(f, alpha, out, rows),
+    let Some(k) = kinds else {
+        return op.apply_add_weights(f, alpha, out, rows);
+    };
+    let mut i = rows.start;
+    while i < rows.end {
+        let kind = k.tile[i / TILE];
+        let mut e = ((i / TILE + 1) * TILE).min(rows.end);
+        while e < rows.end && k.tile[e / TILE] == kind {
+            e = (e + TILE).min(rows.end);
+        }
+        match kind {
+            LATTICE => op.apply_add_stencil(&k.lattice, f, alpha, out, i..e),
+            ODD => op.apply_add_odd_rows(f, alpha, out, i..e),
+            _ => op.apply_add_weights(f, alpha, out, i..e),
+        }
+        i = e;
     }
 }
 
@@ -291,11 +325,23 @@ impl<'s> System<'s> {
         let wave = *exact.free_wave();
         // The adjoint's rows depend on its neighbours' gradient rows and on
         // volumes: it keeps per-row weights everywhere.
-        let lattice = (lagrangian && s.numerics.method != Method::CspmAdjoint)
-            .then(|| LatticeRows::detect(&grad, div.as_ref()))
-            .flatten();
-        Self {
-            lattice,
+        let s_method = s.numerics.method;
+        let kinds =
+            (lagrangian && skips.weight_reuse && s_method != Method::CspmAdjoint).then(|| {
+                let mut lattice = vec![0.0; half];
+                let offsets: Vec<f64> = (1..=half).map(|k| k as f64 * dx).collect();
+                odd_weights(odd_op(s_method), &kernel, &offsets, dx, &mut lattice);
+                RowKinds {
+                    lattice,
+                    kind: vec![GENERAL; n],
+                    tile: vec![GENERAL; n.div_ceil(TILE)],
+                    offsets: vec![0.0; 2 * half + 1],
+                    sym: vec![0.0; half],
+                    weights: vec![0.0; half],
+                }
+            });
+        let mut sys = Self {
+            kinds,
             scene,
             kernel,
             wave,
@@ -324,7 +370,12 @@ impl<'s> System<'s> {
             c2: s.medium.c0 * s.medium.c0,
             dt: scene.dt(),
             skips,
+        };
+        if sys.kinds.is_some() {
+            // The rows are freshly built; this picks their kinds (not a rebuild).
+            sys.build_rows(0..n);
         }
+        sys
     }
 
     fn div(&self) -> &Banded {
@@ -386,7 +437,7 @@ impl<'s> System<'s> {
         // Staleness column by column (vectorises), then rows to ranges.
         let stale = &mut self.stale;
         stale.clear();
-        stale.resize(n, false);
+        stale.resize(n, 0);
         let base = &self.x[self.first..self.first + n];
         for k in 0..=2 * half {
             if k == half {
@@ -395,26 +446,36 @@ impl<'s> System<'s> {
             let nb = &self.x[self.first + k - half..self.first + k - half + n];
             let built = &self.built_offsets[k * n..(k + 1) * n];
             for (((st, xn), xb), o) in stale.iter_mut().zip(nb).zip(base).zip(built) {
-                *st |= ((xn - xb) - o).abs() > tol;
+                *st |= u8::from(((xn - xb) - o).abs() > tol);
             }
         }
-        // Row ranges [a, b) to rebuild (runs of stale rows; the searches vectorise).
+        // Row ranges [a, b) to rebuild: runs of stale rows, clean tiles skipped
+        // with one vectorised search each.
         let mut dirty: Vec<(usize, usize)> = Vec::new();
+        let stale = &self.stale;
         let mut i = 0;
-        while let Some(a) = self.stale[i..].iter().position(|&st| st) {
-            let a = i + a;
-            let b = self.stale[a..]
-                .iter()
-                .position(|&st| !st)
-                .map_or(n, |len| a + len);
-            dirty.push((a, b));
-            i = b;
+        while i < n {
+            let tile_end = ((i / TILE + 1) * TILE).min(n);
+            if !stale[i..tile_end].contains(&1) {
+                i = tile_end;
+                continue;
+            }
+            while i < tile_end {
+                if stale[i] == 0 {
+                    i += 1;
+                    continue;
+                }
+                let a = i;
+                while i < n && stale[i] == 1 {
+                    i += 1;
+                }
+                dirty.push((a, i));
+            }
         }
         if dirty.is_empty() {
             return Ok(());
         }
         let support = self.kernel.support();
-        let method = s.numerics.method;
         for (a, b) in dirty {
             // Two particles can only cross where offsets changed by dx or more,
             // inside stale rows: only their neighbourhoods need looking at.
@@ -433,6 +494,20 @@ impl<'s> System<'s> {
                     return Err("particles compressed beyond the neighbour band".into());
                 }
             }
+            self.rows_rebuilt += self.build_rows(a..b);
+        }
+        Ok(())
+    }
+
+    /// Rebuilds the weights of `rows` from the current positions and records the
+    /// offsets they were built from; returns the number of rows. With row kinds,
+    /// the offsets each row is built from are chosen within the reuse tolerance of
+    /// its particles' (see [`RowKinds`]).
+    fn build_rows(&mut self, rows: std::ops::Range<usize>) -> u64 {
+        let count = rows.len() as u64;
+        let s = self.scene.scene();
+        let (method, half, n, first) = (s.numerics.method, self.grad.half(), self.n, self.first);
+        let Some(mut kinds) = self.kinds.take() else {
             rebuild(
                 method,
                 &self.kernel,
@@ -440,35 +515,86 @@ impl<'s> System<'s> {
                 &self.vol,
                 &mut self.grad,
                 self.div.as_mut(),
-                a..b,
+                rows.clone(),
             );
-            record_offsets(&mut self.built_offsets, &self.x, self.first, n, half, a..b);
-            self.rows_rebuilt += (b - a) as u64;
-            if let Some(lattice) = self.lattice.as_mut() {
-                let dx = s.numerics.dx;
-                for i in a..b {
-                    // Offsets back within the tolerance of the lattice's: the row's
-                    // weights are the lattice stencil, exactly as reuse would keep
-                    // weights built there.
-                    let on_lattice = reuse
-                        && (0..=2 * half).all(|k| {
-                            let o = self.built_offsets[k * n + i];
-                            (o - (k as f64 - half as f64) * dx).abs() <= tol
-                        });
-                    lattice.is[i] = u8::from(on_lattice);
-                    if on_lattice {
-                        self.grad.set_row(i, &lattice.grad);
-                        if let (Some(d), Some(c)) = (self.div.as_mut(), lattice.div.as_deref()) {
-                            d.set_row(i, c);
+            record_offsets(&mut self.built_offsets, &self.x, first, n, half, rows);
+            return count;
+        };
+        let dx = s.numerics.dx;
+        let tol = s.numerics.reuse_tolerance * dx;
+        let op = odd_op(method);
+        let rows_all = rows.clone();
+        for i in rows {
+            let g = first + i;
+            let RowKinds {
+                lattice,
+                offsets: o,
+                sym,
+                weights: c,
+                ..
+            } = &mut kinds;
+            for (k, ok) in o.iter_mut().enumerate() {
+                *ok = self.x[g + k - half] - self.x[g];
+            }
+            let kind = if o
+                .iter()
+                .enumerate()
+                .all(|(k, ok)| (ok - (k as f64 - half as f64) * dx).abs() <= tol)
+            {
+                LATTICE
+            } else if method == Method::Cspm
+                && (1..=half)
+                    .all(|k| (o[half + k] + o[half - k]).abs() <= 2.0 * SYMMETRIC_SHARE * tol)
+                && self.vol[g - half..=g + half]
+                    .iter()
+                    .all(|&v| v == self.vol[g])
+            {
+                ODD
+            } else {
+                GENERAL
+            };
+            match kind {
+                GENERAL => {
+                    rebuild(
+                        method,
+                        &self.kernel,
+                        &self.x,
+                        &self.vol,
+                        &mut self.grad,
+                        self.div.as_mut(),
+                        i..i + 1,
+                    );
+                    record_offsets(&mut self.built_offsets, &self.x, first, n, half, i..i + 1);
+                }
+                _ => {
+                    let c: &[f64] = if kind == LATTICE {
+                        for k in 1..=half {
+                            sym[k - 1] = k as f64 * dx;
                         }
-                        for k in 0..=2 * half {
-                            self.built_offsets[k * n + i] = (k as f64 - half as f64) * dx;
+                        lattice
+                    } else {
+                        for k in 1..=half {
+                            sym[k - 1] = 0.5 * (o[half + k] - o[half - k]);
                         }
+                        odd_weights(op, &self.kernel, sym, self.vol[g], c);
+                        c
+                    };
+                    self.grad.set_row(i, c);
+                    if let Some(d) = self.div.as_mut() {
+                        d.set_row(i, c);
+                    }
+                    self.built_offsets[half * n + i] = 0.0;
+                    for k in 1..=half {
+                        self.built_offsets[(half + k) * n + i] = sym[k - 1];
+                        self.built_offsets[(half - k) * n + i] = -sym[k - 1];
                     }
                 }
             }
+            kinds.kind[i] = kind;
         }
-        Ok(())
+        kinds.retile(rows_all);
+        self.kinds = Some(kinds);
+        count
     }
 
     /// Whether the interleaved constant-stencil step applies.
@@ -554,18 +680,16 @@ impl<'s> System<'s> {
             dt,
             rho0,
             c2,
-            lattice,
+            kinds,
             skips,
             ..
         } = self;
         let (n, k) = (*n, grad.half());
         let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
-        let fast = lattice.as_ref().filter(|_| skips.uniform_stencil);
-        let g_st = fast.map(|l| (l.grad.as_slice(), l));
-        let d_st = fast.map(|l| (l.div.as_deref().unwrap_or(&l.grad), l));
+        let fast = kinds.as_ref().filter(|_| skips.uniform_stencil);
         let div = div.as_ref().unwrap_or(grad);
-        let grad_rows = |p: &[f64], v: &mut [f64], r| apply_rows(grad, g_st, p, b, v, r);
-        let div_rows = |v: &[f64], p: &mut [f64], r| apply_rows(div, d_st, v, a, p, r);
+        let grad_rows = |p: &[f64], v: &mut [f64], r| apply_rows(grad, fast, p, b, v, r);
+        let div_rows = |v: &[f64], p: &mut [f64], r| apply_rows(div, fast, v, a, p, r);
         if n < 3 * k + 1 {
             grad_rows(p, v, 0..n);
             left.apply(Field::V, v, Some(p), x, t_half, wave);
@@ -658,6 +782,15 @@ impl<'s> System<'s> {
             m = m.max(p.abs());
         }
         finite.then_some(m)
+    }
+}
+
+/// The operator whose antisymmetric rows both of `method`'s operators share.
+fn odd_op(method: Method) -> Operator {
+    match method {
+        Method::Cspm => Operator::Cspm,
+        // The adjoint never takes odd rows (see `System::new`).
+        Method::Sph | Method::CspmAdjoint => Operator::SphGradient,
     }
 }
 
@@ -1007,4 +1140,101 @@ fn step_checks(
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{case, resolve, Limits};
+    use serde_json::json;
+
+    fn lagrangian(method: &str) -> ValidScene {
+        // Table 1's spacing: at twice it the asymmetry of a strained row doubles
+        // (relative to dx) and a tenth of the rows keep general weights.
+        let sets = [
+            ("numerics.dx", json!(0.04)),
+            ("numerics.kinematics", json!("lagrangian")),
+            ("numerics.method", json!(method)),
+        ];
+        let sets: Vec<(String, serde_json::Value)> = sets
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect();
+        resolve(case("pulse").unwrap().to_value(), &sets, &Limits::default()).unwrap()
+    }
+
+    /// The invariant weight reuse rests on, with the offsets the row kinds choose:
+    /// right after a check every row's weights are built from offsets within the
+    /// tolerance of its particles', and a lattice or odd row's weights are exactly
+    /// those of its recorded offsets.
+    #[test]
+    fn row_kinds_keep_every_row_within_the_reuse_tolerance() {
+        for method in ["cspm", "sph"] {
+            let scene = lagrangian(method);
+            let mut sys = System::new(&scene);
+            let (dt, rho0) = (sys.dt, sys.rho0);
+            sys.grad.apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
+            let steps = 40 * REUSE_CHECK_EVERY;
+            for n in 1..=steps {
+                let t1 = n as f64 * dt;
+                sys.vp_step(t1 - 0.5 * dt, t1);
+                sys.drift(n).unwrap();
+            }
+            let s = scene.scene();
+            let tol = s.numerics.reuse_tolerance * s.numerics.dx;
+            let (half, n, first) = (sys.grad.half(), sys.n, sys.first);
+            let kinds = sys.kinds.as_ref().expect("row kinds with weight reuse");
+            let mut odd = 0;
+            for i in 0..n {
+                let g = first + i;
+                for k in 0..=2 * half {
+                    let now = sys.x[g + k - half] - sys.x[g];
+                    let built = sys.built_offsets[k * n + i];
+                    assert!((now - built).abs() <= tol, "{method} row {i} k {k}");
+                }
+                if kinds.kind[i] == GENERAL {
+                    continue;
+                }
+                odd += usize::from(kinds.kind[i] == ODD);
+                let s: Vec<f64> = (1..=half)
+                    .map(|k| sys.built_offsets[(half + k) * n + i])
+                    .collect();
+                let mut c = vec![0.0; half];
+                odd_weights(
+                    odd_op(s_method(&scene)),
+                    &sys.kernel,
+                    &s,
+                    sys.vol[g],
+                    &mut c,
+                );
+                for op in [Some(&sys.grad), sys.div.as_ref()].into_iter().flatten() {
+                    assert_eq!(op.coef(i, 0), 0.0);
+                    for k in 1..=half {
+                        let scale = c.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+                        assert!((op.coef(i, k as isize) - c[k - 1]).abs() <= 1e-13 * scale);
+                        assert_eq!(op.coef(i, -(k as isize)), -op.coef(i, k as isize));
+                    }
+                }
+            }
+            // The pulse strains CSPM's rows (odd ones) without disordering them;
+            // SPH's strained rows keep their own weights.
+            let general = kinds.kind.iter().filter(|&&c| c == GENERAL).count();
+            if method == "cspm" {
+                assert!(odd > n / 10, "{method}: {odd} odd rows of {n}");
+                assert!(general < n / 100, "{method}: {general} general rows of {n}");
+            } else {
+                assert_eq!(odd, 0);
+                assert!(general > n / 10, "{method}: {general} general rows of {n}");
+            }
+            // Tiles are the least kind of their rows.
+            for (t, &kind) in kinds.tile.iter().enumerate() {
+                let rows = &kinds.kind[t * TILE..((t + 1) * TILE).min(n)];
+                assert_eq!(kind, *rows.iter().min().unwrap());
+            }
+        }
+    }
+
+    fn s_method(scene: &ValidScene) -> Method {
+        scene.scene().numerics.method
+    }
 }

@@ -121,6 +121,18 @@ fn lagrangian_weight_reuse_matches_rebuilding_every_step() {
             1e-2,
         );
     }
+    // Walls (measured at most 9e-6 and 6e-4). Not `absorbing`: once the wall has
+    // taken the pulse its l_error is a ratio of residuals; not `bounce`: a minute
+    // of rebuilding every row every step (measured there: 7e-5 and 2e-3).
+    for name in ["soft", "rigid"] {
+        compare_lm(
+            name,
+            &[("dx", json!(0.08)), ("kinematics", json!("lagrangian"))],
+            json!({"weight_reuse": false}),
+            1e-3,
+            1e-2,
+        );
+    }
 }
 
 #[test]

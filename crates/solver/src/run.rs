@@ -410,10 +410,16 @@ impl<'s> System<'s> {
     /// only on the offsets `x_j - x_i` to its neighbours, so a row is stale once any
     /// offset has changed by more than the reuse tolerance since it was built: a
     /// pulse that carries a neighbourhood along without straining it costs nothing.
-    fn drift(&mut self, step: u64) -> Result<(), String> {
+    fn drift(&mut self, step: u64, rows: std::ops::Range<usize>) -> Result<(), String> {
         let dt = self.dt;
-        for (x, v) in self.x.iter_mut().zip(&self.v) {
-            *x += dt * v;
+        let (first, n) = (self.first, self.n);
+        let (lo, hi) = (rows.start, rows.end.min(n));
+        // The virtual particles and the active rows: a quiet particle's dt v is
+        // below the rounding of its position.
+        for r in [0..first, first + lo..first + hi, first + n..self.x.len()] {
+            for (x, v) in self.x[r.clone()].iter_mut().zip(&self.v[r]) {
+                *x += dt * v;
+            }
         }
         if self.left.mirrors() {
             self.left.mirror_positions(&mut self.x);
@@ -433,19 +439,19 @@ impl<'s> System<'s> {
             -1.0
         };
         let half = self.grad.half();
-        let n = self.n;
-        // Staleness column by column (vectorises), then rows to ranges.
+        // Staleness of the active rows column by column (vectorises), then rows to
+        // ranges.
         let stale = &mut self.stale;
         stale.clear();
         stale.resize(n, 0);
-        let base = &self.x[self.first..self.first + n];
+        let base = &self.x[first + lo..first + hi];
         for k in 0..=2 * half {
             if k == half {
                 continue;
             }
-            let nb = &self.x[self.first + k - half..self.first + k - half + n];
-            let built = &self.built_offsets[k * n..(k + 1) * n];
-            for (((st, xn), xb), o) in stale.iter_mut().zip(nb).zip(base).zip(built) {
+            let nb = &self.x[first + lo + k - half..first + hi + k - half];
+            let built = &self.built_offsets[k * n + lo..k * n + hi];
+            for (((st, xn), xb), o) in stale[lo..hi].iter_mut().zip(nb).zip(base).zip(built) {
                 *st |= u8::from(((xn - xb) - o).abs() > tol);
             }
         }
@@ -453,9 +459,9 @@ impl<'s> System<'s> {
         // with one vectorised search each.
         let mut dirty: Vec<(usize, usize)> = Vec::new();
         let stale = &self.stale;
-        let mut i = 0;
-        while i < n {
-            let tile_end = ((i / TILE + 1) * TILE).min(n);
+        let mut i = lo;
+        while i < hi {
+            let tile_end = ((i / TILE + 1) * TILE).min(hi);
             if !stale[i..tile_end].contains(&1) {
                 i = tile_end;
                 continue;
@@ -466,7 +472,7 @@ impl<'s> System<'s> {
                     continue;
                 }
                 let a = i;
-                while i < n && stale[i] == 1 {
+                while i < hi && stale[i] == 1 {
                     i += 1;
                 }
                 dirty.push((a, i));
@@ -666,7 +672,7 @@ impl<'s> System<'s> {
     /// block (p of a block trails v by K rows, so its velocities are all new). The
     /// ends get their v rule once their rows are final and before the p rows that
     /// read the virtual velocities, their p rule at the end.
-    fn vp_step(&mut self, t_half: f64, t1: f64) {
+    fn vp_step(&mut self, t_half: f64, t1: f64, rows: std::ops::Range<usize>) {
         let System {
             p,
             v,
@@ -684,30 +690,33 @@ impl<'s> System<'s> {
             skips,
             ..
         } = self;
-        let (n, k) = (*n, grad.half());
+        let k = grad.half();
+        let (lo, hi) = (rows.start, rows.end.min(*n));
         let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
         let fast = kinds.as_ref().filter(|_| skips.uniform_stencil);
         let div = div.as_ref().unwrap_or(grad);
         let grad_rows = |p: &[f64], v: &mut [f64], r| apply_rows(grad, fast, p, b, v, r);
         let div_rows = |v: &[f64], p: &mut [f64], r| apply_rows(div, fast, v, a, p, r);
-        if n < 3 * k + 1 {
-            grad_rows(p, v, 0..n);
+        // Rows outside lo..hi are quiet and stay as they are, so the end rules may
+        // read them at any point.
+        if hi < lo + 3 * k + 1 {
+            grad_rows(p, v, lo..hi);
             left.apply(Field::V, v, Some(p), x, t_half, wave);
             right.apply(Field::V, v, Some(p), x, t_half, wave);
-            div_rows(v, p, 0..n);
+            div_rows(v, p, lo..hi);
         } else {
-            grad_rows(p, v, 0..2 * k);
+            grad_rows(p, v, lo..lo + 2 * k);
             left.apply(Field::V, v, Some(p), x, t_half, wave);
-            div_rows(v, p, 0..k);
-            let mut i = 2 * k;
-            while i < n {
-                let e = (i + BLOCK).min(n);
+            div_rows(v, p, lo..lo + k);
+            let mut i = lo + 2 * k;
+            while i < hi {
+                let e = (i + BLOCK).min(hi);
                 grad_rows(p, v, i..e);
                 div_rows(v, p, i - k..e - k);
                 i = e;
             }
             right.apply(Field::V, v, Some(p), x, t_half, wave);
-            div_rows(v, p, n - k..n);
+            div_rows(v, p, hi - k..hi);
         }
         left.apply(Field::P, p, None, x, t1, wave);
         right.apply(Field::P, p, None, x, t1, wave);
@@ -980,7 +989,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         sys.bound(Field::V, 0.5 * dt);
         sys.start_mur(Field::V, 0.5 * dt);
         let fused = sys.can_fuse();
-        let track_active = fused && sys.skips.active_region;
+        let track_active = sys.skips.active_region;
         let mut active = if track_active {
             sys.active_rows(amplitude)
         } else {
@@ -1012,10 +1021,10 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                 div.apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
                 sys.bound(Field::P, t1);
             } else {
-                sys.vp_step(t1 - 0.5 * dt, t1);
+                sys.vp_step(t1 - 0.5 * dt, t1, active.clone());
             }
             if sys.lagrangian {
-                if let Err(reason) = sys.drift(n + 1) {
+                if let Err(reason) = sys.drift(n + 1, active.clone()) {
                     status = Status::Diverged {
                         step: n + 1,
                         t: t1,
@@ -1027,6 +1036,9 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                 }
             }
             done = n + 1;
+            if track_active && done % CHECK_EVERY == 0 {
+                active = sys.active_rows(amplitude);
+            }
             if let Some(st) = step_checks(&mut sys, &mut watch, done, steps, control) {
                 status = st;
                 break;
@@ -1069,7 +1081,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             if sys.lagrangian {
                 // Liu's form drifts with the new half-step velocity.
                 std::mem::swap(&mut sys.v, &mut v_half);
-                let r = sys.drift(n + 1);
+                let r = sys.drift(n + 1, 0..sys.n);
                 std::mem::swap(&mut sys.v, &mut v_half);
                 if let Err(reason) = r {
                     status = Status::Diverged {
@@ -1177,8 +1189,8 @@ mod tests {
             let steps = 40 * REUSE_CHECK_EVERY;
             for n in 1..=steps {
                 let t1 = n as f64 * dt;
-                sys.vp_step(t1 - 0.5 * dt, t1);
-                sys.drift(n).unwrap();
+                sys.vp_step(t1 - 0.5 * dt, t1, 0..sys.n);
+                sys.drift(n, 0..sys.n).unwrap();
             }
             let s = scene.scene();
             let tol = s.numerics.reuse_tolerance * s.numerics.dx;

@@ -85,9 +85,16 @@ fn lagrangian_lattice_rows_match_per_row_weights() {
 
 #[test]
 fn active_region_matches_updating_every_particle() {
-    // A long domain: most of it is quiet until the pulse gets there.
+    // A long domain: most of it is quiet until the pulse gets there; with fixed
+    // particles on the constant stencil, moving ones, and jittered ones (per-row
+    // weights).
     let long = [("dx", json!(0.08)), ("domain.x_max", json!(600.0))];
     compare("pulse", &long, json!({"active_region": false}), 1e-9);
+    for extra in [("kinematics", json!("lagrangian")), ("jitter", json!(0.1))] {
+        let mut sets = long.to_vec();
+        sets.push(extra);
+        compare("pulse", &sets, json!({"active_region": false}), 1e-9);
+    }
     // A wall, an incident end feeding the pulse in, and a left-going pulse.
     compare(
         "soft",

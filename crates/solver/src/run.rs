@@ -580,7 +580,17 @@ impl<'s> System<'s> {
                         lattice
                     } else {
                         for k in 1..=half {
-                            sym[k - 1] = 0.5 * (o[half + k] - o[half - k]);
+                            // Ahead of the particles by what the share leaves: the
+                            // row then lasts until its offsets have moved past the
+                            // built ones by the whole tolerance.
+                            let asym = 0.5 * (o[half + k] + o[half - k]).abs();
+                            let rate = self.v[g + k] - self.v[g - k];
+                            let lead = if rate == 0.0 {
+                                0.0
+                            } else {
+                                (SYMMETRIC_SHARE * tol - asym).max(0.0).copysign(rate)
+                            };
+                            sym[k - 1] = 0.5 * (o[half + k] - o[half - k]) + lead;
                         }
                         odd_weights(op, &self.kernel, sym, self.vol[g], c);
                         c

@@ -51,11 +51,11 @@ const PARALLEL_CHUNK: usize = 32_768;
 /// of the tolerance between checks.
 const REUSE_CHECK_EVERY: u64 = 8;
 /// Rows whose offsets are symmetric to within this share of the reuse tolerance
-/// (`|o_k + o_-k| / 2`) take symmetric ones; the rest of the tolerance is left for
-/// the particles to move before the row is stale again. Half: in the Table 1 case
-/// every row then qualifies (its asymmetry stays under 3e-6 dx, measured) and the
-/// rebuilds grow by 5 %, while at a quarter a tenth of the tiles keep per-row
-/// weights.
+/// (`|o_k + o_-k| / 2`) take symmetric ones, moved toward where the offsets are
+/// heading by what the share leaves; the rest of the tolerance is left for the
+/// particles to move before the row is stale again. Half: in the Table 1 case
+/// every row then qualifies (its asymmetry stays under 2.8e-6 dx, measured), while
+/// at a quarter a tenth of the tiles kept per-row weights.
 const SYMMETRIC_SHARE: f64 = 0.5;
 
 /// What a caller may ask of a running solver.
@@ -198,7 +198,7 @@ const LATTICE: u8 = 2;
 /// the reuse tolerance of its particles' (the invariant reuse already keeps), and
 /// pick those offsets to make the row cheap: the lattice's where they are close
 /// enough, else (CSPM) a symmetric set where the offsets are nearly symmetric (a
-/// smooth strain: a linear-acoustic pulse leaves rows symmetric to ~3e-7 dx, the
+/// smooth strain: a linear-acoustic pulse leaves rows symmetric to ~1.4e-7 dx, the
 /// median at dx 0.04), else the offsets themselves. Row blocks then take the cheapest stencil all their rows
 /// allow, so only disordered rows pay for 2K+1 weights.
 struct RowKinds {

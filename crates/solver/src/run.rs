@@ -505,6 +505,22 @@ impl<'s> System<'s> {
         Ok(())
     }
 
+    /// Weights of `rows` from the particles' own offsets, and those offsets.
+    fn build_from_positions(&mut self, rows: std::ops::Range<usize>) {
+        let method = self.scene.scene().numerics.method;
+        let (half, n, first) = (self.grad.half(), self.n, self.first);
+        rebuild(
+            method,
+            &self.kernel,
+            &self.x,
+            &self.vol,
+            &mut self.grad,
+            self.div.as_mut(),
+            rows.clone(),
+        );
+        record_offsets(&mut self.built_offsets, &self.x, first, n, half, rows);
+    }
+
     /// Rebuilds the weights of `rows` from the current positions and records the
     /// offsets they were built from; returns the number of rows. With row kinds,
     /// the offsets each row is built from are chosen within the reuse tolerance of
@@ -514,16 +530,7 @@ impl<'s> System<'s> {
         let s = self.scene.scene();
         let (method, half, n, first) = (s.numerics.method, self.grad.half(), self.n, self.first);
         let Some(mut kinds) = self.kinds.take() else {
-            rebuild(
-                method,
-                &self.kernel,
-                &self.x,
-                &self.vol,
-                &mut self.grad,
-                self.div.as_mut(),
-                rows.clone(),
-            );
-            record_offsets(&mut self.built_offsets, &self.x, first, n, half, rows);
+            self.build_from_positions(rows);
             return count;
         };
         let dx = s.numerics.dx;
@@ -560,18 +567,7 @@ impl<'s> System<'s> {
                 GENERAL
             };
             match kind {
-                GENERAL => {
-                    rebuild(
-                        method,
-                        &self.kernel,
-                        &self.x,
-                        &self.vol,
-                        &mut self.grad,
-                        self.div.as_mut(),
-                        i..i + 1,
-                    );
-                    record_offsets(&mut self.built_offsets, &self.x, first, n, half, i..i + 1);
-                }
+                GENERAL => self.build_from_positions(i..i + 1),
                 _ => {
                     let c: &[f64] = if kind == LATTICE {
                         for k in 1..=half {
@@ -1218,14 +1214,14 @@ mod tests {
                     continue;
                 }
                 odd += usize::from(kinds.kind[i] == ODD);
-                let s: Vec<f64> = (1..=half)
+                let sym: Vec<f64> = (1..=half)
                     .map(|k| sys.built_offsets[(half + k) * n + i])
                     .collect();
                 let mut c = vec![0.0; half];
                 odd_weights(
-                    odd_op(s_method(&scene)),
+                    odd_op(s.numerics.method),
                     &sys.kernel,
-                    &s,
+                    &sym,
                     sys.vol[g],
                     &mut c,
                 );
@@ -1254,9 +1250,5 @@ mod tests {
                 assert_eq!(kind, *rows.iter().min().unwrap());
             }
         }
-    }
-
-    fn s_method(scene: &ValidScene) -> Method {
-        scene.scene().numerics.method
     }
 }

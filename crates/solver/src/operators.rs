@@ -260,29 +260,6 @@ impl Banded {
         }
     }
 
-    /// `c_1..=c_K` of row `i` when the row is antisymmetric (`c_0 = 0`,
-    /// `c_-k = -c_k` within [`UNIFORM_TOLERANCE`]), as every row of a lattice is.
-    pub fn antisymmetric_row(&self, i: usize) -> Option<Vec<f64>> {
-        let (h, n) = (self.half, self.rows);
-        let c = |k: usize| self.coef[k * n + i];
-        let scale = (0..=2 * h).fold(0.0f64, |m, k| m.max(c(k).abs()));
-        let odd = c(h).abs() <= UNIFORM_TOLERANCE * scale
-            && (1..=h).all(|k| (c(h + k) + c(h - k)).abs() <= UNIFORM_TOLERANCE * scale);
-        (odd && scale > 0.0).then(|| (1..=h).map(|k| c(h + k)).collect())
-    }
-
-    /// Whether row `i` is the antisymmetric stencil `c` (within [`UNIFORM_TOLERANCE`]).
-    pub fn row_is(&self, i: usize, c: &[f64]) -> bool {
-        let (h, n) = (self.half, self.rows);
-        let scale = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let tol = UNIFORM_TOLERANCE * scale;
-        self.coef[h * n + i].abs() <= tol
-            && (1..=h).all(|k| {
-                (self.coef[(h + k) * n + i] - c[k - 1]).abs() <= tol
-                    && (self.coef[(h - k) * n + i] + c[k - 1]).abs() <= tol
-            })
-    }
-
     /// Sets row `i` to the antisymmetric stencil `c` (`c_1..=c_K`).
     pub fn set_row(&mut self, i: usize, c: &[f64]) {
         let (h, n) = (self.half, self.rows);
@@ -296,7 +273,7 @@ impl Banded {
     }
 
     /// `out[first + i] += alpha * (A f)_i` for `i` in `rows`, every one of which the
-    /// caller knows to be the antisymmetric stencil `c` ([`Banded::row_is`]): K
+    /// caller knows to be the antisymmetric stencil `c` ([`Banded::set_row`]): K
     /// multiplies a row and no coefficient loads.
     pub fn apply_add_stencil(
         &self,

@@ -254,6 +254,47 @@ async function waitFinished(page, timeoutMs) {
     await page.screenshot({ path: path.join(artifacts, "convergence-desktop.png"), fullPage: true });
   });
 
+  await check("results table and plot legends show integers whole (particles, steps above 10,000), other numbers to 4 figures", async () => {
+    // One short run at dx 0.01 (200 m of fluid: 20,001 particles) and CFL 0.1 to
+    // 0.0301 s (10,234 steps), submitted as another client would; 4 significant
+    // figures would show 20000 and 10230.
+    const created = await postJson("/v1/sweeps", { name: "integers", case: "pulse", grid: { dx: [0.01], cfl: [0.1] },
+      scene: { numerics: { t_end: 0.0301 }, output: { times: [0.0301] } } });
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 60000);
+    const rows = (await getJson(`/v1/sweeps/${created.id}/results`)).results;
+    assert(rows.length === 1 && rows[0].status === "succeeded", `rows ${JSON.stringify(rows)}`);
+    const r = rows[0];
+    assert(r.particles > 10000 && r.particles % 10 !== 0 && r.steps > 10000 && r.steps % 10 !== 0,
+      `this run has ${r.particles} particles and ${r.steps} steps: not integers 4 figures would round`);
+    const table = await page.$$eval("#results-table tr", (trs) => {
+      const keys = [...trs[0].cells].map((th) => th.dataset.key);
+      return trs.slice(1).map((tr) => Object.fromEntries([...tr.cells].map((td, i) => [keys[i], td.textContent])));
+    });
+    assert(table.length === 1, `${table.length} table rows`);
+    const shown = table[0];
+    const bad = [];
+    for (const [key, v] of [["job_id", r.job_id], ["params.dx", r.params.dx], ["params.cfl", r.params.cfl], ["steps", r.steps],
+      ["particles", r.particles], ["attempt", r.attempt], ["l_error", r.l_error], ["m_error", r.m_error], ["wall_s", r.wall_s]]) {
+      const text = shown[key];
+      assert(typeof v === "number" && text !== undefined, `${key}: API ${v}, table "${text}"`);
+      // An integer whole; any other number to at least 4 significant figures, compactly.
+      const fine = Number.isInteger(v) ? text === String(v) : Math.abs(Number(text) - v) <= 5e-4 * Math.abs(v) && text.length <= 10;
+      if (!fine) bad.push(`table ${key} "${text}" for ${v}`);
+    }
+    // uPlot's legend (the cursor's values) and axis ticks, through the functions the page gave it.
+    const legend = await page.evaluate(() => {
+      const u = window.cspmDashboard.plots.get("plot-convergence-l");
+      const y = u.series[1].value, x = u.series[0].value, ticks = u.axes[0].values;
+      return { y: [y(u, 10001), y(u, 21250), y(u, 0.0249213), y(u, 1.234e-5)], x: [x(u, 10001), x(u, 149.96)],
+        ticks: typeof ticks === "function" ? ticks(u, [10250, 0.02, 150]) : null };
+    });
+    if (JSON.stringify(legend.y) !== JSON.stringify(["10001", "21250", "0.02492", "1.234e-5"])) bad.push(`legend values ${JSON.stringify(legend.y)} for 10001, 21250, 0.0249213, 1.234e-5`);
+    if (JSON.stringify(legend.x) !== JSON.stringify(["10001", "149.96"])) bad.push(`legend x ${JSON.stringify(legend.x)} for 10001, 149.96`);
+    if (legend.ticks !== null && JSON.stringify(legend.ticks) !== JSON.stringify(["10250", "0.02", "150"])) bad.push(`ticks ${JSON.stringify(legend.ticks)} for 10250, 0.02, 150`);
+    assert(bad.length === 0, bad.join("; "));
+  });
+
   await check("a finished sweep's page keeps polling: a rerun started elsewhere shows up", async () => {
     await page.goto(`${base}/#/sweep/${sweepId}`);
     await waitFinished(page, 30000);

@@ -37,17 +37,23 @@
   const post = (path, body) => api(path, { method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(body || {}) });
 
   // ---------- formatting ----------
-  function fmt(v, digits) {
+  // A whole number (a count, an id, a step number, an exact 0) exactly as it is:
+  // 10001 particles are 10001, not 10000. Any other number to `sig` significant
+  // figures (4 unless told), in exponent form below 1e-3 and from 1e5 up. Integers
+  // beyond 2^53 are not counts (a double cannot hold every one): those are numbers.
+  function fmt(v, sig) {
     if (v === null || v === undefined) return "";
     if (typeof v !== "number") return String(v);
     if (!isFinite(v)) return String(v);
-    if (digits !== undefined) return v.toFixed(digits);
-    if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential(3);
-    return String(Number(v.toPrecision(4)));
+    if (Number.isSafeInteger(v)) return String(v);
+    const n = sig || 4;
+    if (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5) return v.toExponential(n - 1);
+    return String(Number(v.toPrecision(n)));
   }
-  // Axis ticks: short (5e-4, 0.02, 150).
+  // Axis ticks: short (5e-4, 0.02, 150); a whole tick below 1e5 whole (10250, not 10300).
   function fmtTick(v) {
     if (v === null || v === undefined || !isFinite(v)) return "";
+    if (Number.isSafeInteger(v) && Math.abs(v) < 1e5) return String(v);
     if (v !== 0 && (Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5)) return v.toExponential().replace(/\.?0+e/, "e").replace("e+", "e");
     return String(Number(v.toPrecision(3)));
   }
@@ -170,7 +176,10 @@
       resizer.unobserve(container);
       return null;
     }
+    // The legend (the cursor's values): integers whole, others to 4 figures; the x
+    // row to 6, so a particle at 149.96 m is not shown at 150.
     const value = (u, v) => (v === null || v === undefined ? "" : fmt(v));
+    const xValue = (u, v) => (v === null || v === undefined ? "" : fmt(v, 6));
     const opts = Object.assign(plotSize(container), {
       scales: {
         x: { time: false, distr: spec.xlog ? 3 : 1, range: padRange(spec.xlog) },
@@ -179,7 +188,7 @@
       axes: [spec.xlabel, spec.ylabel].map((label, i) => Object.assign({
         label, values: (u, splits) => splits.map(fmtTick), stroke: "#475467", grid: { stroke: "#eceff3" }, ticks: { stroke: "#d0d5dd" },
       }, i === 1 ? { size: axisSize } : {}, (i === 0 ? spec.xlog : spec.ylog) ? { splits: logSplits, filter: (u, splits) => splits } : {})),
-      series: [{ label: spec.xlabel, value }].concat(spec.series.map((s) => ({
+      series: [{ label: spec.xlabel, value: xValue }].concat(spec.series.map((s) => ({
         label: s.label,
         stroke: s.stroke,
         width: s.width === undefined ? 2 : s.width,

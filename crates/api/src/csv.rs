@@ -6,13 +6,15 @@ use cspm_queue::ResultRow;
 use serde_json::Value;
 
 /// The columns after the grid keys.
-const RESULT_COLUMNS: [&str; 8] = [
+const RESULT_COLUMNS: [&str; 10] = [
     "status",
     "l_error",
     "m_error",
     "wall_s",
     "steps",
     "particles",
+    "dx_run",
+    "cfl_run",
     "attempt",
     "reused",
 ];
@@ -50,6 +52,8 @@ pub fn results_csv(rows: &[ResultRow]) -> String {
             float(row.wall_s),
             int(row.steps),
             int(row.particles),
+            float(row.dx),
+            float(row.cfl),
             row.attempt.to_string(),
             row.reused.to_string(),
         ]);
@@ -108,6 +112,8 @@ mod tests {
             wall_s: Some(0.5),
             steps: Some(100),
             particles: Some(2001),
+            dx: Some(0.1).filter(|_| l.is_some()).or(Some(1e-7)),
+            cfl: Some(0.1),
             attempt: 1,
             reused: false,
         }
@@ -123,15 +129,15 @@ mod tests {
         let lines: Vec<&str> = text.split("\r\n").collect();
         assert_eq!(
             lines[0],
-            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,attempt,reused"
+            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused"
         );
         assert_eq!(
             lines[1],
-            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,1,false"
+            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,0.1,0.1,1,false"
         );
         assert_eq!(
             lines[2],
-            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1,false"
+            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1e-7,0.1,1,false"
         );
         assert_eq!(lines[3], "");
         assert_eq!(lines.len(), 4);

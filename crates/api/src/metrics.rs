@@ -29,7 +29,7 @@ pub const JOB_SECONDS_BUCKETS: [f64; 12] = [
 /// The `reason` labels of `cspm_rejected_requests_total`: the config key of each
 /// limit (`server.body_limit_bytes`, `server.max_in_flight`, `limits.*`), then
 /// `unauthorized` (401) and `unavailable` (503: the database could not take it).
-pub const REJECTION_REASONS: [&str; 10] = [
+pub const REJECTION_REASONS: [&str; 11] = [
     "body_limit_bytes",
     "request_timeout_s",
     "max_in_flight",
@@ -38,6 +38,7 @@ pub const REJECTION_REASONS: [&str; 10] = [
     "max_steps",
     "max_snapshots",
     "max_field_values",
+    "max_particle_steps",
     "unauthorized",
     "unavailable",
 ];

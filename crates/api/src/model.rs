@@ -82,7 +82,7 @@ pub struct StabilityGroupBody {
     /// The params the runs share (every grid key but the searched one).
     #[schema(value_type = Object)]
     pub group: Map<String, Value>,
-    /// Particle spacing, m.
+    /// Particle spacing run, m.
     pub dx: f64,
     /// h / dx.
     pub h_ratio: f64,
@@ -92,10 +92,17 @@ pub struct StabilityGroupBody {
     pub integrator: String,
     /// `fixed` or `lagrangian`.
     pub kinematics: String,
-    /// Largest value of the key at which a run was stable (null: none was).
+    /// Largest value of the key at which a run was stable (null: none was), as
+    /// run: for `cfl` the run's `c0 dt / dx`, for `dx` the spacing fitted to the
+    /// domain.
     pub largest_stable: Option<f64>,
-    /// Smallest value above `largest_stable` at which a run diverged (null: none did).
+    /// Smallest value above `largest_stable` at which a run diverged (null: none
+    /// did), as run.
     pub smallest_unstable: Option<f64>,
+    /// The value asked for (grid or bisection) of the `largest_stable` run.
+    pub largest_stable_requested: Option<f64>,
+    /// The value asked for of the `smallest_unstable` run.
+    pub smallest_unstable_requested: Option<f64>,
     /// l_error of the run at `largest_stable` (a run just below a limit can finish
     /// without blowing up and still be far off).
     pub l_error_at_stable: Option<f64>,
@@ -121,6 +128,8 @@ impl From<StabilityGroup> for StabilityGroupBody {
             kinematics: g.kinematics,
             largest_stable: g.largest_stable,
             smallest_unstable: g.smallest_unstable,
+            largest_stable_requested: g.largest_stable_requested,
+            smallest_unstable_requested: g.smallest_unstable_requested,
             l_error_at_stable: g.l_error_at_stable,
             unstable_below: g.unstable_below,
             runs: g.runs,
@@ -318,6 +327,11 @@ pub struct ResultRowBody {
     pub steps: Option<i64>,
     /// Fluid particles.
     pub particles: Option<i64>,
+    /// Particle spacing the run used, m: the grid's `dx` fitted to a whole number
+    /// of intervals of the domain (equal to it when it divides the domain).
+    pub dx_run: Option<f64>,
+    /// Courant number the run used, `c0 dt / dx` (dt shrinks to end on t_end).
+    pub cfl_run: Option<f64>,
     /// The job's current (or last) attempt number; 0 when never run (reused).
     pub attempt: i64,
     /// The result was copied from an earlier job with the same scene.
@@ -336,6 +350,8 @@ impl From<ResultRow> for ResultRowBody {
             wall_s: r.wall_s,
             steps: r.steps,
             particles: r.particles,
+            dx_run: r.dx,
+            cfl_run: r.cfl,
             attempt: r.attempt,
             reused: r.reused,
         }
@@ -372,7 +388,7 @@ impl From<Rate> for RateBody {
 /// One point of a convergence group.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct GroupPointBody {
-    /// Particle spacing, m.
+    /// Particle spacing run, m (the grid's dx fitted to the domain).
     pub dx: f64,
     /// Fluid particles.
     pub particles: f64,
@@ -405,6 +421,21 @@ pub struct ConvergenceGroupBody {
     pub rate_l: Option<RateBody>,
     /// Rate of m_error; null with fewer than two spacings.
     pub rate_m: Option<RateBody>,
+    /// The group's points left out of the fits (not finished, diverged, an error
+    /// with no finite positive value), each with its reason.
+    pub excluded: Vec<ExcludedPointBody>,
+}
+
+/// A point of a convergence group left out of its fits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ExcludedPointBody {
+    /// The point's grid values.
+    #[schema(value_type = Object)]
+    pub params: Map<String, Value>,
+    /// Particle spacing run, m.
+    pub dx: f64,
+    /// Why it is left out.
+    pub reason: String,
 }
 
 impl From<ConvergenceGroup> for ConvergenceGroupBody {
@@ -414,6 +445,15 @@ impl From<ConvergenceGroup> for ConvergenceGroupBody {
             points: g.points.into_iter().map(Into::into).collect(),
             rate_l: g.rate_l.map(Into::into),
             rate_m: g.rate_m.map(Into::into),
+            excluded: g
+                .excluded
+                .into_iter()
+                .map(|e| ExcludedPointBody {
+                    params: e.params,
+                    dx: e.dx,
+                    reason: e.reason,
+                })
+                .collect(),
         }
     }
 }

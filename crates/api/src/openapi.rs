@@ -68,6 +68,7 @@ impl Modify for BearerScheme {
         model::ConvergenceBody,
         model::ConvergenceGroupBody,
         model::GroupPointBody,
+        model::ExcludedPointBody,
         model::RateBody,
         model::SearchBody,
         model::StabilityBody,

@@ -66,6 +66,7 @@ pub fn limit_of(e: &SceneError) -> Option<&'static str> {
     }
     [
         ("values (", "max_field_values"),
+        ("particle-steps", "max_particle_steps"),
         (" points, over", "max_sweep_points"),
         (" particles, over", "max_particles"),
         (" steps, over", "max_steps"),
@@ -76,23 +77,35 @@ pub fn limit_of(e: &SceneError) -> Option<&'static str> {
     .map(|(_, limit)| limit)
 }
 
-/// Convergence groups of a sweep's rows: the rows with a result and a grid `dx`
-/// (`dx` or `numerics.dx`), grouped by every other param.
+/// Convergence groups of a sweep's rows: the rows with a grid `dx` (`dx` or
+/// `numerics.dx`), grouped by every other param, each at the spacing it ran (the
+/// result's `dx_run`; the grid's value for results stored before it was kept).
+/// Rows that cannot take part in a fit are listed in the group's `excluded`.
 pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
     let points: Vec<ResultPoint> = rows
         .iter()
         .filter_map(|r| {
             let params = r.params.as_object()?.clone();
-            let dx = params
+            let asked = params
                 .get("dx")
                 .or_else(|| params.get("numerics.dx"))
                 .and_then(Value::as_f64)?;
+            // A rerun job shows its previous result while it waits: that result is
+            // a run's, so it counts.
+            let unusable = if r.particles.is_none() {
+                Some(format!("{}: no result yet", r.status.as_str()))
+            } else if r.status == JobStatus::Diverged {
+                Some("diverged".to_string())
+            } else {
+                None
+            };
             Some(ResultPoint {
                 params,
-                dx,
-                particles: r.particles? as f64,
-                l_error: r.l_error?,
-                m_error: r.m_error?,
+                dx: r.dx.unwrap_or(asked),
+                particles: r.particles.unwrap_or(0) as f64,
+                l_error: r.l_error,
+                m_error: r.m_error,
+                unusable,
             })
         })
         .collect();
@@ -229,7 +242,7 @@ pub async fn sweep_status(
     ),
     responses(
         (status = 200, description = "Rows as JSON, or with `?format=csv` as CSV: \
-            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,attempt,reused`",
+            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused`",
             content((ResultsBody = "application/json"), (String = "text/csv"))),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
@@ -472,6 +485,7 @@ mod tests {
             max_steps: 100_000,
             max_snapshots: 2,
             max_field_values: 10_000,
+            max_particle_steps: 150_000_000,
         };
         for (body, limit) in [
             (
@@ -493,6 +507,10 @@ mod tests {
             (
                 json!({"case": "pulse", "scene": {"output": {"fields": true}}}),
                 "max_field_values",
+            ),
+            (
+                json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.5}}}),
+                "max_particle_steps",
             ),
         ] {
             let e = new_sweep(body.clone(), &limits, 2).unwrap_err();

@@ -523,6 +523,8 @@ impl Executor for FakeSolver {
             wall_s: 0.001,
             steps: 10,
             particles,
+            dx: Some(dx),
+            cfl: n["cfl"].as_f64(),
             report: json!({"fake": true}),
         })
     }
@@ -632,7 +634,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     assert_eq!(lines.len(), 13);
     assert_eq!(
         lines[0],
-        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,attempt,reused"
+        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused"
     );
     let first: Vec<&str> = lines[1].split(',').collect();
     assert_eq!(first[0], rows[0]["job_id"].to_string());
@@ -642,14 +644,25 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     );
 
     // Convergence: the two cfl 0.1 groups (one per method) with rate 2; the diverged
-    // points have no errors and no group.
+    // points have no errors: their groups fit nothing and list each point as
+    // excluded, with the reason.
     let conv = get(&h.app, &format!("/v1/sweeps/{id}/convergence"))
         .await
         .json();
     let groups = conv["convergence"].as_array().unwrap();
-    assert_eq!(groups.len(), 2, "{conv}");
-    for g in groups {
-        assert_eq!(g["group"]["cfl"], 0.1);
+    assert_eq!(groups.len(), 4, "{conv}");
+    let (fitted, diverged): (Vec<&Value>, Vec<&Value>) =
+        groups.iter().partition(|g| g["group"]["cfl"] == 0.1);
+    assert_eq!(fitted.len(), 2, "{conv}");
+    for g in &diverged {
+        assert!(g["points"].as_array().unwrap().is_empty(), "{g}");
+        assert!(g["rate_l"].is_null() && g["rate_m"].is_null(), "{g}");
+        let excluded = g["excluded"].as_array().unwrap();
+        assert_eq!(excluded.len(), 3, "{g}");
+        assert!(excluded.iter().all(|e| e["reason"] == "diverged"), "{g}");
+    }
+    for g in fitted {
+        assert!(g["excluded"].as_array().unwrap().is_empty(), "{g}");
         let points = g["points"].as_array().unwrap();
         assert_eq!(points.len(), 3);
         assert_eq!(points[0]["dx"], 0.08, "coarsest first");
@@ -947,6 +960,7 @@ async fn every_limit_refuses_with_its_status_names_the_field_and_counts_in_metri
                 max_steps: 100_000,
                 max_snapshots: 3,
                 max_field_values: 50_000,
+                max_particle_steps: 200_000_000,
             },
             max_sweep_points: 50,
             body_limit: 16 * 1024,
@@ -994,6 +1008,12 @@ async fn every_limit_refuses_with_its_status_names_the_field_and_counts_in_metri
                 .to_string(),
             StatusCode::UNPROCESSABLE_ENTITY,
             "scene.output.fields",
+        ),
+        (
+            "max_particle_steps",
+            json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.5}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.numerics.t_end",
         ),
     ];
     for (limit, body, status, field) in &cases {

@@ -67,6 +67,8 @@ impl Executor for SolverExecutor {
             wall_s: wall,
             steps: out.steps_done as i64,
             particles: out.particles as i64,
+            dx: Some(report.dx),
+            cfl: Some(report.cfl),
             report: serde_json::to_value(&report).expect("a report serialises"),
         };
         let Some(chain) = &job.chain else {

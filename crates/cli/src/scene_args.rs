@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use cspm_solver::scene::{case, parse_value, resolve, Limits, ValidScene, CASES};
+use cspm_solver::scene::{case, parse_value, resolve_scene, Limits, ValidScene, CASES};
 use serde_json::{json, Value};
 
 use crate::UsageError;
@@ -33,7 +33,8 @@ pub struct SceneArgs {
     /// Derivative operator: cspm or sph.
     #[arg(long)]
     pub method: Option<String>,
-    /// End time, s (snapshot times past it are dropped unless --times is given).
+    /// End time, s (a case's snapshot times past it are dropped; times given with
+    /// --times or in a scene file are kept, and one past t_end is an error).
     #[arg(long, allow_negative_numbers = true)]
     pub t_end: Option<f64>,
     /// Snapshot times, s, comma separated.
@@ -83,24 +84,25 @@ impl SceneArgs {
         push("numerics.h_ratio", self.h_ratio.map(|v| json!(v)));
         push("numerics.method", self.method.as_ref().map(|v| json!(v)));
         push("numerics.t_end", self.t_end.map(|v| json!(v)));
-        if let Some(times) = &self.times {
-            push("output.times", Some(json!(times)));
-        } else if let Some(t_end) = self.t_end {
-            let kept: Vec<f64> = base["output"]["times"]
-                .as_array()
-                .map(|a| {
-                    a.iter()
-                        .filter_map(Value::as_f64)
-                        .filter(|&t| t <= t_end)
-                        .collect()
-                })
-                .unwrap_or_default();
-            push("output.times", Some(json!(kept)));
-        }
+        push("output.times", self.times.as_ref().map(|t| json!(t)));
         if self.fields {
             push("output.fields", Some(json!(true)));
         }
-        resolve(base, &overrides, &Limits::default()).map_err(|e| UsageError(e.to_string()))
+        // A case's snapshot times follow t_end however it was set; times the user
+        // wrote (a scene file's, --times, --set output.times) are kept as given.
+        let times_given = self.file_gives_times()?;
+        resolve_scene(base, &overrides, &Limits::default(), times_given)
+            .map_err(|e| UsageError(e.to_string()))
+    }
+
+    /// Whether the scene file (if any) sets `output.times` itself.
+    fn file_gives_times(&self) -> Result<bool, UsageError> {
+        Ok(match &self.scene {
+            Some(path) if self.case.is_none() => {
+                read_toml(path)?.pointer("/output/times").is_some()
+            }
+            _ => false,
+        })
     }
 
     fn base(&self) -> Result<Value, UsageError> {
@@ -112,18 +114,7 @@ impl SceneArgs {
                 ))
             }),
             (None, Some(path)) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| UsageError(format!("--scene {}: {e}", path.display())))?;
-                let value: Value = toml::from_str(&text).map_err(|e| {
-                    UsageError(format!(
-                        "--scene {}: {}",
-                        path.display(),
-                        e.to_string()
-                            .split_whitespace()
-                            .collect::<Vec<_>>()
-                            .join(" ")
-                    ))
-                })?;
+                let value = read_toml(path)?;
                 // A scene file names only what differs from the defaults; `name`
                 // may also pick a built-in case to start from.
                 let mut base = value
@@ -143,4 +134,20 @@ impl SceneArgs {
             (None, None) => Err(UsageError("give --case NAME or --scene FILE".into())),
         }
     }
+}
+
+/// A scene file as a JSON value, its errors naming the file.
+fn read_toml(path: &std::path::Path) -> Result<Value, UsageError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("--scene {}: {e}", path.display())))?;
+    toml::from_str(&text).map_err(|e| {
+        UsageError(format!(
+            "--scene {}: {}",
+            path.display(),
+            e.to_string()
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .join(" ")
+        ))
+    })
 }

@@ -130,6 +130,8 @@ pub struct LimitSettings {
     pub max_sweep_points: usize,
     /// Most snapshot field values (x, p, exact p) one scene may store.
     pub max_field_values: usize,
+    /// Most particle-steps (fluid particles times steps) one scene may take.
+    pub max_particle_steps: u64,
 }
 
 impl Settings {
@@ -228,6 +230,7 @@ impl Settings {
             max_steps: self.limits.max_steps,
             max_snapshots: self.limits.max_snapshots,
             max_field_values: self.limits.max_field_values,
+            max_particle_steps: self.limits.max_particle_steps,
         }
     }
 

@@ -190,8 +190,9 @@ impl Queue {
             if let Some(src) = source {
                 sqlx::query(
                     "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s,
-                                          steps, particles, report, created_at, current)
-                     SELECT $1, 0, status, l_error, m_error, wall_s, steps, particles, report, $2, 1
+                                          steps, particles, dx, cfl, report, created_at, current)
+                     SELECT $1, 0, status, l_error, m_error, wall_s, steps, particles, dx, cfl,
+                            report, $2, 1
                      FROM results WHERE id = $3",
                 )
                 .bind(job_id)
@@ -377,8 +378,8 @@ impl Queue {
             .await?;
         sqlx::query(
             "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s, steps,
-                                  particles, report, created_at, current)
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, 1)",
+                                  particles, dx, cfl, report, created_at, current)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, 1)",
         )
         .bind(job_id)
         .bind(attempt)
@@ -388,6 +389,8 @@ impl Queue {
         .bind(outcome.wall_s)
         .bind(outcome.steps)
         .bind(outcome.particles)
+        .bind(finite(outcome.dx))
+        .bind(finite(outcome.cfl))
         .bind(&report)
         .bind(now)
         .execute(&mut *tx)

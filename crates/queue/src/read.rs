@@ -74,6 +74,8 @@ struct ResultRowDb {
     wall_s: Option<f64>,
     steps: Option<i64>,
     particles: Option<i64>,
+    dx: Option<f64>,
+    cfl: Option<f64>,
     attempt: i64,
     reused: i64,
 }
@@ -225,7 +227,7 @@ impl Queue {
         self.require_sweep(sweep_id).await?;
         let rows: Vec<ResultRowDb> = sqlx::query_as(
             "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
-                    r.wall_s, r.steps, r.particles, j.attempt,
+                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, j.attempt,
                     CASE WHEN j.reused_from IS NOT NULL AND r.id IS NOT NULL THEN 1 ELSE 0 END AS reused
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
              WHERE j.sweep_id = $1 ORDER BY j.ordinal",
@@ -245,6 +247,8 @@ impl Queue {
                     wall_s: row.wall_s,
                     steps: row.steps,
                     particles: row.particles,
+                    dx: row.dx,
+                    cfl: row.cfl,
                     attempt: row.attempt,
                     reused: row.reused != 0,
                 })

@@ -279,6 +279,12 @@ pub struct Outcome {
     pub steps: i64,
     /// Number of particles.
     pub particles: i64,
+    /// Particle spacing the run used, when the executor has one.
+    #[serde(default)]
+    pub dx: Option<f64>,
+    /// Courant number the run used, when the executor has one.
+    #[serde(default)]
+    pub cfl: Option<f64>,
     /// The full solver report.
     pub report: Value,
 }
@@ -401,6 +407,11 @@ pub struct ResultRow {
     pub steps: Option<i64>,
     /// Number of particles.
     pub particles: Option<i64>,
+    /// Particle spacing the run used (`None` without a result, or for a result
+    /// stored before the column existed).
+    pub dx: Option<f64>,
+    /// Courant number the run used.
+    pub cfl: Option<f64>,
     /// The job's current (or last) attempt number (0: never run, e.g. reused).
     pub attempt: i64,
     /// The current result was copied from another job with the same hash.

@@ -54,6 +54,8 @@ pub(crate) struct End {
     wall: f64,
     /// Mur: (c dt - dx) / (c dt + dx).
     mur: f64,
+    /// Mur over half a step (the staggered start's v): (c dt/2 - dx) / (c dt/2 + dx).
+    mur_half: f64,
     /// Literal soft: dt / (2 rho0 dx), for eq. 33.
     fdtd: f64,
     /// Mur: previous time level of the (scattered) field at the boundary particle
@@ -71,10 +73,12 @@ impl End {
         layers: usize,
     ) -> Self {
         let s = scene.scene();
-        let (c0, dx, dt) = (s.medium.c0, s.numerics.dx, scene.dt());
+        let (c0, dx, dt) = (s.medium.c0, scene.dx(), scene.dt());
+        // The spacing run divides the domain, so the boundary particles sit on the
+        // walls where the scene (and its exact solution) puts them.
         let wall = match side {
             Side::Left => s.domain.x_min,
-            Side::Right => s.domain.x_min + (scene.particles() - 1) as f64 * dx,
+            Side::Right => s.domain.x_max,
         };
         let variant = ValidScene::variant(spec);
         let mur_state = matches!(variant, BoundaryVariant::Mur);
@@ -86,6 +90,7 @@ impl End {
             layers,
             wall,
             mur: (c0 * dt - dx) / (c0 * dt + dx),
+            mur_half: (0.5 * c0 * dt - dx) / (0.5 * c0 * dt + dx),
             fdtd: dt / (2.0 * s.medium.rho0 * dx),
             prev_p: if mur_state {
                 vec![0.0; layers + 1]
@@ -141,11 +146,55 @@ impl End {
         }
     }
 
-    /// Starts the Mur history from the initial state (all fields already set).
-    pub(crate) fn start(&mut self, field: Field, f: &[f64], x: &[f64], t: f64, wave: &FreeWave) {
-        if self.variant != BoundaryVariant::Mur {
-            return;
+    /// Sets the virtual particles of `field` at the initial time `t`: the rules that
+    /// follow the fluid (images, literal walls, the exact wave) apply as at any step;
+    /// a Mur end keeps the initial field its virtual particles were given (the
+    /// scene's initial condition, which extends beyond the end) and starts its
+    /// history from it, since eq. 38 extrapolates from a previous level that at
+    /// t = 0 does not exist.
+    pub(crate) fn initial(
+        &mut self,
+        field: Field,
+        f: &mut [f64],
+        p: Option<&[f64]>,
+        x: &[f64],
+        t: f64,
+        wave: &FreeWave,
+    ) {
+        if self.variant == BoundaryVariant::Mur {
+            self.start(field, f, x, t, wave);
+        } else if !(self.kind == BoundaryKind::Soft
+            && self.variant == BoundaryVariant::Literal
+            && field == Field::V)
+        {
+            // (The literal soft wall's v is advanced by eq. 33 from its own previous
+            // value, the initial one here, not set.)
+            self.apply(field, f, p, x, t, wave);
         }
+    }
+
+    /// Sets the virtual particles of `field` after its first half step from the
+    /// initial level (the staggered start's v): Mur over dt/2, the rest as ever.
+    pub(crate) fn apply_half_step(
+        &mut self,
+        field: Field,
+        f: &mut [f64],
+        p: Option<&[f64]>,
+        x: &[f64],
+        t: f64,
+        wave: &FreeWave,
+    ) {
+        if self.variant == BoundaryVariant::Mur {
+            let coef = self.mur_half;
+            self.mur_with(coef, field, f, x, t, wave);
+        } else {
+            self.apply(field, f, p, x, t, wave);
+        }
+    }
+
+    /// Starts the Mur history from the current state of the boundary particle and
+    /// the virtual layers.
+    fn start(&mut self, field: Field, f: &[f64], x: &[f64], t: f64, wave: &FreeWave) {
         let incoming = self.kind == BoundaryKind::Incident;
         let vals: Vec<f64> = (0..=self.layers)
             .map(|k| {
@@ -221,13 +270,25 @@ impl End {
                     f[j] = free(wave, field, x[j], t);
                 }
             }
-            (Incident | Absorbing, Mur, _) => self.mur(field, f, x, t, wave),
+            (Incident | Absorbing, Mur, _) => {
+                let coef = self.mur;
+                self.mur_with(coef, field, f, x, t, wave)
+            }
             (kind, variant, _) => unreachable!("validation rejects {kind:?}/{variant:?}"),
         }
     }
 
-    /// eq. 38, cascaded outwards: layer k from layer k-1, on the scattered field.
-    fn mur(&mut self, field: Field, f: &mut [f64], x: &[f64], t: f64, wave: &FreeWave) {
+    /// eq. 38 with coefficient `coef`, cascaded outwards: layer k from layer k-1, on
+    /// the scattered field.
+    fn mur_with(
+        &mut self,
+        coef: f64,
+        field: Field,
+        f: &mut [f64],
+        x: &[f64],
+        t: f64,
+        wave: &FreeWave,
+    ) {
         let incoming = self.kind == BoundaryKind::Incident;
         let prev = match field {
             Field::P => &mut self.prev_p,
@@ -249,7 +310,7 @@ impl End {
                 Side::Left => self.b - k,
                 Side::Right => self.b + k,
             };
-            let now = inner_prev + self.mur * (inner_now - prev[k]);
+            let now = inner_prev + coef * (inner_now - prev[k]);
             inner_prev = prev[k];
             prev[k] = now;
             inner_now = now;

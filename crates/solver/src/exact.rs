@@ -5,11 +5,50 @@
 //! infinite reflection group of the interval; [`Exact`] enumerates the words of that
 //! group whose image pulses can reach the domain by the requested time.
 
-use crate::scene::{Direction, ValidScene};
+use crate::scene::{Direction, Scene, ValidScene};
 
 /// Below this, exp(-ln2/200 s^2) is under 1e-40: nothing a double can tell from 0
 /// next to a 10 Pa pulse. In units of k xi.
-const ENVELOPE_REACH: f64 = 260.0;
+pub(crate) const ENVELOPE_REACH: f64 = 260.0;
+
+/// Most wall images an exact solution may sum: each exact value costs this many
+/// pulse evaluations, so a pulse much wider than the domain between two walls
+/// (a tiny `wave.omega`) is refused rather than left to run for hours.
+pub(crate) const MAX_IMAGES: usize = 1000;
+
+/// Reflections in each of the two words of the reflection group (first at x_max,
+/// first at x_min) that can reach the domain by `t_end`.
+fn words(scene: &Scene, t_end: f64) -> [usize; 2] {
+    let (a, b) = (scene.domain.x_min, scene.domain.x_max);
+    let (ra, rb) = (
+        scene.boundary.left.kind.reflection(),
+        scene.boundary.right.kind.reflection(),
+    );
+    // Each reflection moves the image source by up to 2L further away; stop once it
+    // is further than the pulse can travel plus its envelope.
+    let l = b - a;
+    let reach = ENVELOPE_REACH * scene.medium.c0 / scene.wave.omega;
+    let x0 = scene.wave.x0;
+    let far = scene.medium.c0 * t_end + 2.0 * reach + (x0 - a).abs() + (x0 - b).abs() + l;
+    let max_len = (2.0 * (far / l).ceil() + 2.0).min(u32::MAX as f64) as usize;
+    let len = |first: f64, second: f64| {
+        if first == 0.0 {
+            0
+        } else if second == 0.0 {
+            1
+        } else {
+            max_len
+        }
+    };
+    [len(rb, ra), len(ra, rb)]
+}
+
+/// Number of terms (the free wave and its wall images) in the exact solution of a
+/// scene up to `t_end`, computed without building them.
+pub(crate) fn image_count(scene: &Scene, t_end: f64) -> usize {
+    let [from_b, from_a] = words(scene, t_end);
+    1usize.saturating_add(from_b).saturating_add(from_a)
+}
 
 /// The free wave of eq. 39 travelling in one direction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,20 +138,12 @@ impl Exact {
             shift: 0.0,
             coef: 1.0,
         }];
-        // Words of the reflection group alternate R_a and R_b. Each reflection moves
-        // the image source by up to 2L further away; stop once it is further than
-        // the pulse can travel plus its envelope.
-        let l = b - a;
-        let far = wave.c0 * s.numerics.t_end
-            + 2.0 * wave.reach()
-            + (wave.x0 - a).abs()
-            + (wave.x0 - b).abs()
-            + l;
-        let max_len = 2 * (far / l).ceil() as usize + 2;
-        for first_is_b in [true, false] {
+        // Words of the reflection group alternate R_a and R_b.
+        let lengths = words(s, s.numerics.t_end);
+        for (first_is_b, len) in [(true, lengths[0]), (false, lengths[1])] {
             let (mut sign, mut shift, mut coef) = (1.0, 0.0, 1.0);
             let mut at_b = first_is_b;
-            for _ in 0..max_len {
+            for _ in 0..len {
                 let (wall, r) = if at_b { (b, rb) } else { (a, ra) };
                 coef *= r;
                 if coef == 0.0 {

@@ -30,4 +30,4 @@ pub mod sweep;
 
 /// Identifies the numerical algorithm for result reuse: bump the revision whenever
 /// a change can alter any result bit.
-pub const SOLVER_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+r4");
+pub const SOLVER_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+r5");

@@ -1,6 +1,8 @@
 //! The serialisable result of a run: the `cspm run` JSON object of DESIGN.md, also
 //! what the queue stores per job.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use crate::run::{RunOutput, Status};
@@ -11,10 +13,14 @@ use crate::scene::ValidScene;
 pub struct SnapshotReport {
     /// Simulated time, s.
     pub t: f64,
-    /// eq. 40 at this time.
-    pub l_error: f64,
-    /// eq. 41 at this time, Pa.
-    pub m_error: f64,
+    /// eq. 40 at this time; null when it has no finite value (`notes` says why).
+    pub l_error: Option<f64>,
+    /// eq. 41 at this time, Pa; null when it has no finite value.
+    pub m_error: Option<f64>,
+    /// Why a metric of this snapshot is null, by metric name
+    /// (`{"l_error": "the exact field is zero"}`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
+    pub notes: BTreeMap<String, String>,
     /// Fluid particle positions, m (only with fields).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub x: Option<Vec<f64>>,
@@ -43,12 +49,18 @@ pub struct RunReport {
     pub integrator: String,
     /// `fixed` or `lagrangian`.
     pub kinematics: String,
-    /// Particle spacing, m.
+    /// Particle spacing run, m: `numerics.dx` fitted to a whole number of intervals
+    /// of the domain (the same value whenever it divides the domain).
     pub dx: f64,
-    /// Smoothing length, m.
+    /// The spacing asked for (`numerics.dx`), m.
+    pub dx_requested: f64,
+    /// Smoothing length run, `h_ratio * dx`, m.
     pub h: f64,
-    /// Courant number.
+    /// Courant number run, `c0 dt / dx`.
     pub cfl: f64,
+    /// The Courant number asked for (`numerics.cfl`); dt shrinks from it so that
+    /// t_end is a whole number of steps.
+    pub cfl_requested: f64,
     /// Time step, s.
     pub dt: f64,
     /// Steps to t_end.
@@ -101,22 +113,31 @@ impl RunReport {
     /// The report of a run of `scene`, with its wall time in seconds.
     pub fn new(scene: &ValidScene, out: &RunOutput, wall_s: f64) -> Self {
         let s = scene.scene();
+        let finite = |v: f64| v.is_finite().then_some(v);
         let snapshots: Vec<SnapshotReport> = out
             .snapshots
             .iter()
-            .map(|sn| SnapshotReport {
-                t: sn.t,
-                l_error: sn.l_error,
-                m_error: sn.m_error,
-                x: sn.x.clone(),
-                p: sn.p.clone(),
-                p_exact: sn.p_exact.clone(),
-                energy: sn.energy,
+            .map(|sn| {
+                let mut notes = BTreeMap::new();
+                for (metric, value) in [("l_error", sn.l_error), ("m_error", sn.m_error)] {
+                    if !value.is_finite() {
+                        notes.insert(metric.to_string(), why_not_finite(metric, value, sn));
+                    }
+                }
+                SnapshotReport {
+                    t: sn.t,
+                    l_error: finite(sn.l_error),
+                    m_error: finite(sn.m_error),
+                    notes,
+                    x: sn.x.clone(),
+                    p: sn.p.clone(),
+                    p_exact: sn.p_exact.clone(),
+                    energy: sn.energy,
+                }
             })
             .collect();
         let finished = out.status == Status::Ok;
         let last = snapshots.last().filter(|_| finished);
-        let finite = |v: f64| v.is_finite().then_some(v);
         let (status, step, t, growth, reason) = match &out.status {
             Status::Ok => ("ok", None, None, None, None),
             Status::Diverged {
@@ -139,16 +160,18 @@ impl RunReport {
             method: name(&s.numerics.method),
             integrator: name(&s.numerics.integrator),
             kinematics: name(&s.numerics.kinematics),
-            dx: s.numerics.dx,
+            dx: scene.dx(),
+            dx_requested: s.numerics.dx,
             h: out.h,
-            cfl: s.numerics.cfl,
+            cfl: scene.cfl(),
+            cfl_requested: s.numerics.cfl,
             dt: out.dt,
             steps: out.steps,
             steps_done: out.steps_done,
             particles: out.particles,
             wall_s,
-            l_error: last.and_then(|s| finite(s.l_error)),
-            m_error: last.and_then(|s| finite(s.m_error)),
+            l_error: last.and_then(|s| s.l_error),
+            m_error: last.and_then(|s| s.m_error),
             diverged_at_step: if status == "diverged" { step } else { None },
             diverged_at_t: t,
             growth_per_step: growth,
@@ -157,10 +180,21 @@ impl RunReport {
             energy_drift: last.and_then(|s| finite(s.energy / out.energy0 - 1.0)),
             rows_rebuilt: (s.numerics.kinematics == crate::scene::Kinematics::Lagrangian)
                 .then_some(out.rows_rebuilt),
-            snapshots: snapshots
-                .into_iter()
-                .filter(|s| s.l_error.is_finite() && s.m_error.is_finite())
-                .collect(),
+            snapshots,
         }
+    }
+}
+
+/// Why a snapshot's metric has no finite value.
+fn why_not_finite(metric: &str, value: f64, sn: &crate::run::Snapshot) -> String {
+    if value.is_nan() || !sn.energy.is_finite() {
+        "the computed field is not finite".to_string()
+    } else if metric == "l_error" {
+        // eq. 40 divides by the RMS of the exact field.
+        "the exact field is zero at every fluid particle (eq. 40 divides by its RMS); \
+         m_error is the absolute error"
+            .to_string()
+    } else {
+        "not a finite number".to_string()
     }
 }

@@ -29,9 +29,6 @@ use crate::scene::{Integrator, Kinematics, Method, Skips, ValidScene};
 const CHECK_EVERY: u64 = 32;
 /// How often (in steps) the run reports progress and looks at the cancel flag.
 const CONTROL_EVERY: u64 = 256;
-/// Pressure beyond this many times the initial amplitude means blow-up: walls can
-/// at most double a pulse, nothing physical in these scenes gets near it.
-const BLOWUP_FACTOR: f64 = 100.0;
 /// Lagrangian runs size the neighbour band for particles this much closer than dx
 /// (a strain far beyond any linear-acoustic pulse; the drift check reports a run
 /// that compresses further as diverged rather than silently dropping neighbours).
@@ -269,7 +266,7 @@ fn apply_rows(
 impl<'s> System<'s> {
     fn new(scene: &'s ValidScene) -> Self {
         let s = scene.scene();
-        let dx = s.numerics.dx;
+        let dx = scene.dx();
         let kernel = CubicSpline::new(scene.h());
         let lagrangian = s.numerics.kinematics == Kinematics::Lagrangian;
         // Jittered neighbours can be 2 * jitter * dx closer than dx.
@@ -283,6 +280,8 @@ impl<'s> System<'s> {
         for i in 0..n {
             x[first + i] = s.domain.x_min + i as f64 * dx;
         }
+        // The boundary particles sit on the walls exactly (dx divides the domain).
+        x[first + n - 1] = s.domain.x_max;
         if s.numerics.jitter > 0.0 {
             use rand_core::{Rng, SeedableRng};
             let mut rng = rand_xorshift::XorShiftRng::seed_from_u64(s.numerics.seed);
@@ -396,13 +395,27 @@ impl<'s> System<'s> {
         self.right.apply(field, f, p, &self.x, t, &self.wave);
     }
 
-    fn start_mur(&mut self, field: Field, t: f64) {
-        let f = match field {
-            Field::P => &self.p,
-            Field::V => &self.v,
+    /// Sets the virtual particles of `field` at t = 0 (see [`End::initial`]).
+    fn initial(&mut self, field: Field, t: f64) {
+        let (f, p) = match field {
+            Field::P => (&mut self.p, None),
+            Field::V => (&mut self.v, Some(&self.p[..])),
         };
-        self.left.start(field, f, &self.x, t, &self.wave);
-        self.right.start(field, f, &self.x, t, &self.wave);
+        self.left.initial(field, f, p, &self.x, t, &self.wave);
+        self.right.initial(field, f, p, &self.x, t, &self.wave);
+    }
+
+    /// Like [`Self::bound`] for a field that has advanced half a step from its
+    /// initial level (the staggered start's v).
+    fn bound_half_step(&mut self, field: Field, t: f64) {
+        let (f, p) = match field {
+            Field::P => (&mut self.p, None),
+            Field::V => (&mut self.v, Some(&self.p[..])),
+        };
+        self.left
+            .apply_half_step(field, f, p, &self.x, t, &self.wave);
+        self.right
+            .apply_half_step(field, f, p, &self.x, t, &self.wave);
     }
 
     /// Lagrangian drift `x += dt v` for every particle, mirrored virtual positions,
@@ -434,7 +447,7 @@ impl<'s> System<'s> {
             return Ok(());
         }
         let tol = if reuse {
-            s.numerics.reuse_tolerance * s.numerics.dx
+            s.numerics.reuse_tolerance * self.scene.dx()
         } else {
             -1.0
         };
@@ -533,7 +546,7 @@ impl<'s> System<'s> {
             self.build_from_positions(rows);
             return count;
         };
-        let dx = s.numerics.dx;
+        let dx = self.scene.dx();
         let tol = s.numerics.reuse_tolerance * dx;
         let op = odd_op(method);
         let rows_all = rows.clone();
@@ -788,6 +801,23 @@ impl<'s> System<'s> {
         }
     }
 
+    /// `(sum_i p_i^2, sum_i (p_{i+1} - 2 p_i + p_{i-1})^2)` over the fluid particles
+    /// (the second differences reach one particle beyond the ends), for the blow-up
+    /// watch.
+    fn roughness(&self) -> (f64, f64) {
+        let fl = self.fluid();
+        let p = &self.p[fl.start - 1..fl.end + 1];
+        let square: f64 = p[1..p.len() - 1].iter().map(|p| p * p).sum();
+        let rough: f64 = p
+            .windows(3)
+            .map(|w| {
+                let d = w[2] - 2.0 * w[1] + w[0];
+                d * d
+            })
+            .sum();
+        (square, rough)
+    }
+
     /// Largest |p| over the fluid, or None when any value is not finite.
     fn max_abs_p(&self) -> Option<f64> {
         let mut m = 0.0f64;
@@ -884,71 +914,190 @@ fn rebuild(
     }
 }
 
-/// Tracks max |p| between checks to report growth when a run blows up.
+/// Watches a run for blow-up, by three signs (any one is a divergence):
+///
+/// - a value that is not finite, or |p| beyond [`BLOWUP_FACTOR`] times the pulse
+///   amplitude (a blow-up already under way);
+/// - acoustic energy beyond [`ENERGY_FACTOR`] times the most the scene holds (the
+///   larger of the initial energy and the free pulse's: nothing in these scenes
+///   adds energy), which needs no exact solution;
+/// - sustained growth of the grid-scale content: the roughness
+///   `R = sum_i (p_{i+1} - 2 p_i + p_{i-1})^2` over the largest `sum_i p_i^2` seen
+///   so far, sampled [`GROWTH_SAMPLES`] times per window of an eighth of the
+///   run, rising at every sample of the last [`GROWTH_WINDOWS`] windows, by more
+///   than [`GROWTH_FACTOR`] in each, at a steady rate (the fastest window at most
+///   [`GROWTH_STEADY`] times the slowest, in log). A stable linear scheme keeps
+///   each mode's amplitude, so the ratio stays near its start (`(k dx)^4` for a
+///   resolved wave) whatever the pulse does; the modes that go unstable in
+///   particle methods (a wavelength of 2-3 dx, measured) raise it exponentially,
+///   at one rate, long before they reach the amplitude bound. Grid-scale content
+///   made by a pulse (a literal wall reading: 20,000-fold in 0.2 s as the pulse
+///   arrives, then flat; disordered particles: 30-fold over a run, ever slower)
+///   rises at a changing rate, and a ratio growing as a power of time up to t^2
+///   cannot keep one. Normalising by the largest energy seen keeps a pulse that
+///   leaves the domain from looking like growth.
 struct Watch {
     bound: f64,
     energy_bound: f64,
     last: f64,
     last_step: u64,
+    /// Steps between roughness samples (a multiple of [`CHECK_EVERY`]).
+    every: u64,
+    /// The last `GROWTH_WINDOWS * GROWTH_SAMPLES + 1` roughness ratios, oldest first.
+    rough: std::collections::VecDeque<f64>,
+    /// Largest `sum p^2` over the fluid seen so far.
+    peak_square: f64,
 }
 
+/// Pressure beyond this many times the initial amplitude means blow-up: walls can
+/// at most double a pulse, nothing physical in these scenes gets near it.
+const BLOWUP_FACTOR: f64 = 100.0;
+/// Energy beyond this many times the most the scene holds means blow-up (twice
+/// the amplitude everywhere).
+const ENERGY_FACTOR: f64 = 4.0;
+/// Roughness samples the watch keeps.
+const SAMPLES_KEPT: usize = GROWTH_WINDOWS * GROWTH_SAMPLES + 1;
+/// Roughness samples per window.
+const GROWTH_SAMPLES: usize = 8;
+/// Consecutive windows of growth that make a divergence.
+const GROWTH_WINDOWS: usize = 3;
+/// Growth of the roughness ratio in each window (1.4x in amplitude).
+const GROWTH_FACTOR: f64 = 2.0;
+/// Fastest over slowest window's log-growth that still counts as one rate. With
+/// the factor of 2, a ratio growing as t^2 from its start cannot pass (at best
+/// 1.34, measured over its possible starts), an exponential always does.
+const GROWTH_STEADY: f64 = 1.3;
+
 impl Watch {
+    fn new(steps: u64, amplitude: f64, energy_ref: f64) -> Self {
+        // The growth window is an eighth of the run, between 256 and 16384 steps:
+        // a mode that does not double its ratio in an eighth of the run cannot
+        // grow more than about 2.8-fold in amplitude in the three windows left.
+        let window = (steps / 8).clamp(256, 16_384);
+        let every = (window / GROWTH_SAMPLES as u64 / CHECK_EVERY).max(1) * CHECK_EVERY;
+        Self {
+            bound: BLOWUP_FACTOR * amplitude,
+            energy_bound: ENERGY_FACTOR * energy_ref,
+            last: amplitude,
+            last_step: 0,
+            every,
+            rough: std::collections::VecDeque::with_capacity(SAMPLES_KEPT),
+            peak_square: 0.0,
+        }
+    }
+
+    fn growth(&self, m: f64, step: u64) -> f64 {
+        (m / self.last.max(f64::MIN_POSITIVE)).powf(1.0 / (step - self.last_step).max(1) as f64)
+    }
+
     fn check(&mut self, sys: &System, step: u64) -> Option<Status> {
         let t = step as f64 * sys.dt;
-        let (growth, reason) = match sys.max_abs_p() {
-            None => (f64::INFINITY, "non-finite pressure".to_string()),
-            Some(m) if m > self.bound => {
-                let g = (m / self.last.max(f64::MIN_POSITIVE))
-                    .powf(1.0 / (step - self.last_step).max(1) as f64);
-                (
-                    g,
-                    format!(
-                        "|p| reached {m:.3e} Pa, over the bound {:.3e} Pa",
-                        self.bound
-                    ),
-                )
-            }
-            Some(m) => {
-                // Energy catches growth spread over many particles before any one
-                // of them reaches the pressure bound.
-                let e = sys.energy(&sys.p, &sys.v);
-                if !(e <= self.energy_bound) {
-                    let g = (m / self.last.max(f64::MIN_POSITIVE))
-                        .powf(1.0 / (step - self.last_step).max(1) as f64);
-                    (
-                        g,
-                        format!(
-                            "acoustic energy reached {e:.3e} J/m^2, over the bound {:.3e} J/m^2",
-                            self.energy_bound
-                        ),
-                    )
-                } else {
-                    self.last = m;
-                    self.last_step = step;
-                    return None;
-                }
-            }
+        let diverged = |growth_per_step: f64, reason: String| {
+            Some(Status::Diverged {
+                step,
+                t,
+                growth_per_step,
+                reason,
+            })
         };
+        let Some(m) = sys.max_abs_p() else {
+            return diverged(f64::INFINITY, "non-finite pressure".to_string());
+        };
+        if m > self.bound {
+            return diverged(
+                self.growth(m, step),
+                format!(
+                    "|p| reached {m:.3e} Pa, over the bound {:.3e} Pa",
+                    self.bound
+                ),
+            );
+        }
+        let e = sys.energy(&sys.p, &sys.v);
+        if !(e <= self.energy_bound) {
+            return diverged(
+                self.growth(m, step),
+                format!(
+                    "acoustic energy reached {e:.3e} J/m^2, over {ENERGY_FACTOR} times the \
+                     most the scene holds ({:.3e} J/m^2)",
+                    self.energy_bound / ENERGY_FACTOR
+                ),
+            );
+        }
+        if step % self.every == 0 {
+            if let Some(st) = self.sample_roughness(sys, step, t) {
+                return Some(st);
+            }
+        }
+        self.last = m;
+        self.last_step = step;
+        None
+    }
+
+    fn sample_roughness(&mut self, sys: &System, step: u64, t: f64) -> Option<Status> {
+        let (square, rough) = sys.roughness();
+        self.peak_square = self.peak_square.max(square);
+        if !(self.peak_square > 0.0) {
+            return None;
+        }
+        if self.rough.len() == SAMPLES_KEPT {
+            self.rough.pop_front();
+        }
+        self.rough.push_back(rough / self.peak_square);
+        if self.rough.len() < SAMPLES_KEPT {
+            return None;
+        }
+        let r = &self.rough;
+        if !(r[0] > 0.0 && r.iter().zip(r.iter().skip(1)).all(|(a, b)| b > a)) {
+            return None;
+        }
+        let logs: Vec<f64> = (0..GROWTH_WINDOWS)
+            .map(|w| (r[(w + 1) * GROWTH_SAMPLES] / r[w * GROWTH_SAMPLES]).ln())
+            .collect();
+        let (slow, fast) = logs.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &l| {
+            (lo.min(l), hi.max(l))
+        });
+        if !(slow > GROWTH_FACTOR.ln() && fast <= GROWTH_STEADY * slow) {
+            return None;
+        }
+        let window = self.every * GROWTH_SAMPLES as u64;
+        let (first, last) = (
+            r[(GROWTH_WINDOWS - 1) * GROWTH_SAMPLES],
+            r[SAMPLES_KEPT - 1],
+        );
         Some(Status::Diverged {
             step,
             t,
-            growth_per_step: growth,
-            reason,
+            // The ratio is quadratic in the growing mode's amplitude.
+            growth_per_step: (last / first).powf(0.5 / window as f64),
+            reason: format!(
+                "grid-scale content (roughness over energy) grew {:.1}-fold over the last \
+                 {window} steps, at one rate for {GROWTH_WINDOWS} such windows: an \
+                 unstable mode, now {:.2e} of the field",
+                last / first,
+                last.sqrt()
+            ),
         })
     }
 }
 
 /// Energy of the whole free pulse, J/m^2: a travelling wave carries equal
 /// potential and kinetic parts, `int p^2 / (rho0 c0^2) dx`.
+/// The sum runs at the particle spacing, or at most [`ENERGY_SAMPLES`] points over
+/// the envelope: a pulse that smooth is resolved many times over by them, and a
+/// wide pulse (small k) costs no more than a narrow one.
 fn free_pulse_energy(wave: &FreeWave, dx: f64, rho0: f64) -> f64 {
     let reach = wave.reach();
-    let n = (2.0 * reach / dx).ceil() as usize;
-    let scale = dx / (rho0 * wave.c0 * wave.c0);
+    let n = ((2.0 * reach / dx).ceil() as usize).clamp(1, ENERGY_SAMPLES);
+    let step = 2.0 * reach / n as f64;
+    let scale = step / (rho0 * wave.c0 * wave.c0);
     (0..=n)
-        .map(|i| wave.p(wave.x0 - reach + i as f64 * dx, 0.0).powi(2))
+        .map(|i| wave.p(wave.x0 - reach + i as f64 * step, 0.0).powi(2))
         .sum::<f64>()
         * scale
 }
+
+/// Most points the free pulse's energy is summed over (see [`free_pulse_energy`]).
+const ENERGY_SAMPLES: usize = 1 << 16;
 
 /// Runs a scene to t_end (or blow-up, or cancellation).
 pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
@@ -965,23 +1114,18 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         .unwrap_or(0.0)
         .max(sys.wave.p(sys.wave.x0, 0.0).abs());
     let energy0 = sys.energy(&sys.p, &sys.v);
-    let mut watch = Watch {
-        bound: BLOWUP_FACTOR * amplitude,
-        // Energy is quadratic in amplitude; an incident end may bring the whole
-        // pulse in later, so the scale is the larger of the initial energy and
-        // the free pulse's own.
-        energy_bound: BLOWUP_FACTOR
-            * BLOWUP_FACTOR
-            * energy0.max(free_pulse_energy(&sys.wave, s.numerics.dx, sys.rho0)),
-        last: amplitude,
-        last_step: 0,
-    };
+    // An incident end may bring the whole pulse in later, so the energy scale is
+    // the larger of the initial energy and the free pulse's own.
+    let energy_ref = energy0.max(free_pulse_energy(&sys.wave, scene.dx(), sys.rho0));
+    let mut watch = Watch::new(steps, amplitude, energy_ref);
     let (rho0, c2) = (sys.rho0, sys.c2);
     let liu = s.numerics.integrator == Integrator::LiuLeapfrog;
 
-    // Whole-step boundary values at t = 0 (p always; v too for Liu's form).
-    sys.bound(Field::P, 0.0);
-    sys.start_mur(Field::P, 0.0);
+    // Boundary values at t = 0: the rules that follow the fluid set their virtual
+    // particles; Mur ends keep the initial field they were given and start their
+    // history from it (eq. 38 needs the previous level, which at t = 0 is none).
+    sys.initial(Field::P, 0.0);
+    sys.initial(Field::V, 0.0);
     let mut status = Status::Ok;
     let mut done = 0;
     if snaps.first() == Some(&0) {
@@ -990,10 +1134,9 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     }
 
     if !liu {
-        // Half kick to v^{1/2}.
+        // Half kick to v^{1/2}; Mur ends step their v from t = 0 by half a step.
         sys.grad.apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
-        sys.bound(Field::V, 0.5 * dt);
-        sys.start_mur(Field::V, 0.5 * dt);
+        sys.bound_half_step(Field::V, 0.5 * dt);
         let fused = sys.can_fuse();
         let track_active = sys.skips.active_region;
         let mut active = if track_active {
@@ -1059,8 +1202,6 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         let (mut dp, mut dv) = (vec![0.0; total], vec![0.0; total]);
         let mut p_half = sys.p.clone();
         let mut v_half = sys.v.clone();
-        sys.bound(Field::V, 0.0);
-        sys.start_mur(Field::V, 0.0);
         for n in 0..steps {
             let t = n as f64 * dt;
             if n > 0 {
@@ -1199,7 +1340,7 @@ mod tests {
                 sys.drift(n, 0..sys.n).unwrap();
             }
             let s = scene.scene();
-            let tol = s.numerics.reuse_tolerance * s.numerics.dx;
+            let tol = s.numerics.reuse_tolerance * scene.dx();
             let (half, n, first) = (sys.grad.half(), sys.n, sys.first);
             let kinds = sys.kinds.as_ref().expect("row kinds with weight reuse");
             let mut odd = 0;

@@ -196,8 +196,12 @@ pub struct Numerics {
     pub skip: Skip,
 }
 
-/// `numerics.skip`: every shortcut on or off at once, or each on its own.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// `numerics.skip`: every shortcut on or off at once, or each on its own. It reads
+/// either form and always writes the table (the shortcuts in force), so a scene
+/// value has a table at `numerics.skip` that dotted paths can reach into
+/// (`numerics.skip.weight_reuse=false`), and two spellings of one set of
+/// shortcuts are one scene.
+#[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(untagged)]
 pub enum Skip {
     /// All shortcuts on (`true`) or off (`false`).
@@ -236,6 +240,20 @@ impl Default for Skips {
 impl Default for Skip {
     fn default() -> Self {
         Skip::All(true)
+    }
+}
+
+/// Two spellings of the same shortcuts are equal (`true` and the all-true table).
+impl PartialEq for Skip {
+    fn eq(&self, other: &Self) -> bool {
+        self.resolve() == other.resolve()
+    }
+}
+impl Eq for Skip {}
+
+impl Serialize for Skip {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.resolve().serialize(serializer)
     }
 }
 
@@ -569,6 +587,9 @@ pub struct Limits {
     /// and exact p per fluid particle and snapshot), so one stored report stays a
     /// bounded size. Default 3,000,000 (about 60 MB of JSON).
     pub max_field_values: usize,
+    /// Most particle-steps (fluid particles times steps) one scene may take, so no
+    /// valid scene asks for unbounded work. Default 2e11 (a few minutes on one core).
+    pub max_particle_steps: u64,
 }
 
 impl Default for Limits {
@@ -578,15 +599,21 @@ impl Default for Limits {
             max_steps: 50_000_000,
             max_snapshots: 1_000,
             max_field_values: 3_000_000,
+            max_particle_steps: 200_000_000_000,
         }
     }
 }
+
+/// What one evaluation of one exact-solution term (a pulse: an exp and a cos) costs,
+/// in particle-steps (a step is a few multiply-adds a particle), for the work limit.
+const EXACT_EVAL_COST: f64 = 16.0;
 
 /// A scene that passed validation, with the quantities derived from it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValidScene {
     scene: Scene,
     particles: usize,
+    dx: f64,
     steps: u64,
     dt: f64,
     snapshot_steps: Vec<u64>,
@@ -679,25 +706,28 @@ impl ValidScene {
                 format!("must be in [0, 0.4] (a fraction of dx), got {jitter}"),
             ));
         }
-        let cells = (d.x_max - d.x_min) / dx;
-        if !(cells + 1.0 <= limits.max_particles as f64) {
-            return Err(SceneError::new(
-                "numerics.dx",
-                format!(
-                    "gives {:.0} particles, over the limit of {}",
-                    cells.floor() + 1.0,
-                    limits.max_particles
-                ),
-            ));
-        }
-        // Snap the domain to a whole number of spacings when it is one up to
-        // rounding; otherwise the last particle sits short of x_max.
+        let length = d.x_max - d.x_min;
+        let cells = length / dx;
+        // The lattice meets the domain at both ends: the spacing run is the asked-for
+        // one shrunk (never grown) to a whole number of intervals, so the boundary
+        // particles, the walls and the exact solution's reflection points coincide
+        // for any dx. A spacing that divides the domain up to rounding is kept.
         let whole = cells.round();
         let intervals = if (cells - whole).abs() <= 1e-9 * cells.max(1.0) {
             whole
         } else {
-            cells.floor()
+            cells.ceil()
         };
+        if !(intervals + 1.0 <= limits.max_particles as f64) {
+            return Err(SceneError::new(
+                "numerics.dx",
+                format!(
+                    "gives {:.0} particles, over the limit of {}",
+                    intervals + 1.0,
+                    limits.max_particles
+                ),
+            ));
+        }
         let particles = intervals as usize + 1;
         if particles < 5 {
             return Err(SceneError::new(
@@ -705,7 +735,8 @@ impl ValidScene {
                 format!("leaves {particles} particles in the domain; at least 5 are needed"),
             ));
         }
-        let dt_cfl = cfl * dx / m.c0;
+        let dx_run = length / intervals;
+        let dt_cfl = cfl * dx_run / m.c0;
         let ratio = t_end / dt_cfl;
         if !(ratio <= limits.max_steps as f64) {
             return Err(SceneError::new(
@@ -765,9 +796,38 @@ impl ValidScene {
                 ));
             }
         }
+        let images = crate::exact::image_count(&scene, t_end);
+        if images > crate::exact::MAX_IMAGES {
+            return Err(SceneError::new(
+                "wave.omega",
+                format!(
+                    "makes the pulse {:.3e} m wide against a {length} m domain: its exact \
+                     solution between these walls needs {images} images, more than the {} \
+                     the solver sums (raise wave.omega or widen the domain)",
+                    2.0 * crate::exact::ENVELOPE_REACH * m.c0 / w.omega,
+                    crate::exact::MAX_IMAGES
+                ),
+            ));
+        }
+        // The work a run asks for, bounded whatever the scene: its steps, and the
+        // exact solution (every image at every particle) at each snapshot and at t = 0.
+        let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0);
+        let work = particles as f64 * steps as f64 + EXACT_EVAL_COST * exact_evals;
+        if !(work <= limits.max_particle_steps as f64) {
+            return Err(SceneError::new(
+                "numerics.t_end",
+                format!(
+                    "needs {work:.3e} particle-steps of work ({particles} particles, {steps} \
+                     steps, {images} exact-solution terms at {} snapshots), over the limit of {:.3e}",
+                    snapshot_steps.len(),
+                    limits.max_particle_steps as f64
+                ),
+            ));
+        }
         Ok(Self {
             scene,
             particles,
+            dx: dx_run,
             steps,
             dt,
             snapshot_steps,
@@ -790,9 +850,19 @@ impl ValidScene {
     pub fn dt(&self) -> f64 {
         self.dt
     }
-    /// Smoothing length h = h_ratio dx, m.
+    /// Particle spacing run, m: `numerics.dx` shrunk to a whole number of intervals
+    /// of the domain (equal to it whenever it divides the domain).
+    pub fn dx(&self) -> f64 {
+        self.dx
+    }
+    /// Courant number run, `c0 dt / dx` with the dt and dx of the run (at most
+    /// `numerics.cfl`: dt shrinks to end on t_end).
+    pub fn cfl(&self) -> f64 {
+        self.scene.medium.c0 * self.dt / self.dx
+    }
+    /// Smoothing length h = h_ratio dx, m, with the spacing run.
     pub fn h(&self) -> f64 {
-        self.scene.numerics.h_ratio * self.scene.numerics.dx
+        self.scene.numerics.h_ratio * self.dx
     }
     /// Steps at which snapshots are taken, ascending, t_end last.
     pub fn snapshot_steps(&self) -> &[u64] {
@@ -804,17 +874,54 @@ impl ValidScene {
     }
 }
 
-/// Builds a validated scene from a case name or base value, overrides, and limits.
+/// Builds a validated scene from a base value (a built-in case, a file merged onto
+/// one), overrides, and limits. Unless `times_given` (the user named
+/// `output.times`, in the base or the overrides), the base's snapshot times follow
+/// t_end: those after it are dropped (see [`follow_t_end`]).
+pub fn resolve_scene(
+    base: Value,
+    overrides: &[(String, Value)],
+    limits: &Limits,
+    times_given: bool,
+) -> Result<ValidScene, SceneError> {
+    // Through the schema once, so every table a path may reach into is a table
+    // (`numerics.skip = false` becomes the table it stands for).
+    let mut value = Scene::from_value(base)?.to_value();
+    for (k, v) in overrides {
+        set_path(&mut value, k, v.clone())?;
+    }
+    let times_given = times_given || overrides.iter().any(|(k, _)| names_times(k));
+    if !times_given {
+        follow_t_end(&mut value);
+    }
+    ValidScene::new(Scene::from_value(value)?, limits)
+}
+
+/// [`resolve_scene`] where the base's times are defaults (a built-in case).
 pub fn resolve(
     base: Value,
     overrides: &[(String, Value)],
     limits: &Limits,
 ) -> Result<ValidScene, SceneError> {
-    let mut value = base;
-    for (k, v) in overrides {
-        set_path(&mut value, k, v.clone())?;
+    resolve_scene(base, overrides, limits, false)
+}
+
+/// Whether a scene key (short name or dotted path) sets the snapshot times.
+pub fn names_times(key: &str) -> bool {
+    matches!(expand_key(key).as_str(), "output" | "output.times")
+}
+
+/// Drops the snapshot times after t_end from a scene value: a built-in case's
+/// snapshots are defaults that follow t_end (t_end itself is always one), however
+/// t_end was set (`--t-end`, `--set numerics.t_end`, a sweep's scene or grid).
+/// Times the user gave are never dropped: one after t_end stays an error.
+pub fn follow_t_end(value: &mut Value) {
+    let Some(t_end) = value.pointer("/numerics/t_end").and_then(Value::as_f64) else {
+        return;
+    };
+    if let Some(Value::Array(times)) = value.pointer_mut("/output/times") {
+        times.retain(|t| t.as_f64().is_none_or(|t| t <= t_end * (1.0 + 1e-12)));
     }
-    ValidScene::new(Scene::from_value(value)?, limits)
 }
 
 #[cfg(test)]

@@ -244,6 +244,24 @@ pub fn follow_up(
     }))
 }
 
+/// The value a run of `base` with `key` set to `value` uses: the Courant number
+/// and the spacing are fitted (dt to end on t_end, dx to the domain); any other
+/// key runs as set. `None` when that scene is not valid.
+pub fn value_run(base: &Value, key: &str, value: f64, limits: &Limits) -> Option<f64> {
+    let path = expand_key(key);
+    if path != "numerics.cfl" && path != "numerics.dx" {
+        return Some(value);
+    }
+    let mut scene = base.clone();
+    set_path(&mut scene, key, Value::from(value)).ok()?;
+    let scene = ValidScene::new(Scene::from_value(scene).ok()?, limits).ok()?;
+    Some(if path == "numerics.cfl" {
+        scene.cfl()
+    } else {
+        scene.dx()
+    })
+}
+
 /// `x` to 10 significant digits, so the values a search runs read as they were
 /// meant (1.5503125, not 1.5503124999999999) in params and tables.
 fn tidy(x: f64) -> f64 {
@@ -269,7 +287,7 @@ pub struct StabilityRun {
 pub struct StabilityGroup {
     /// The params shared by the group (every grid key but the searched one).
     pub group: Map<String, Value>,
-    /// Particle spacing of the group, m.
+    /// Particle spacing run by the group, m.
     pub dx: f64,
     /// h / dx.
     pub h_ratio: f64,
@@ -279,10 +297,17 @@ pub struct StabilityGroup {
     pub integrator: String,
     /// `fixed` or `lagrangian`.
     pub kinematics: String,
-    /// Largest value at which a run was stable (`None`: none was).
+    /// Largest value at which a run was stable (`None`: none was), as run: for
+    /// `cfl` the run's `c0 dt / dx` (dt shrinks so t_end is a whole number of
+    /// steps), for `dx` the spacing fitted to the domain, else the value set.
     pub largest_stable: Option<f64>,
-    /// Smallest value above `largest_stable` at which a run was unstable.
+    /// Smallest value above `largest_stable` at which a run was unstable, as run.
     pub smallest_unstable: Option<f64>,
+    /// The values asked for (the grid's or the bisection's) of those two runs: the
+    /// bracket the search narrows to `tol`.
+    pub largest_stable_requested: Option<f64>,
+    /// See `largest_stable_requested`.
+    pub smallest_unstable_requested: Option<f64>,
     /// l_error of the run at `largest_stable`: "stable" means no blow-up was detected
     /// by t_end, and just below a limit a run can be stable and still useless.
     pub l_error_at_stable: Option<f64>,
@@ -340,21 +365,25 @@ pub fn stability_map(
     // The numerics of each group, from the sweep's points (the key does not change them).
     let points = spec.expand(limits, max_points)?;
     let mut groups: Vec<StabilityGroup> = Vec::new();
+    let mut bases: Vec<Value> = Vec::new();
     for p in &points {
         let group = strip(&p.params);
         if groups.iter().any(|g| g.group == group) {
             continue;
         }
+        bases.push(p.scene.scene().to_value());
         let n = &p.scene.scene().numerics;
         groups.push(StabilityGroup {
             group,
-            dx: n.dx,
+            dx: p.scene.dx(),
             h_ratio: n.h_ratio,
             method: name(&n.method),
             integrator: name(&n.integrator),
             kinematics: name(&n.kinematics),
             largest_stable: None,
             smallest_unstable: None,
+            largest_stable_requested: None,
+            smallest_unstable_requested: None,
             l_error_at_stable: None,
             unstable_below: 0,
             runs: 0,
@@ -362,7 +391,7 @@ pub fn stability_map(
             resolved: false,
         });
     }
-    for g in &mut groups {
+    for (g, base) in groups.iter_mut().zip(&bases) {
         let mine: Vec<&StabilityRun> = runs
             .iter()
             .filter(|r| strip(&r.params) == g.group)
@@ -377,14 +406,17 @@ pub fn stability_map(
             .iter()
             .filter(|(_, stable, _)| *stable)
             .max_by(|a, b| a.0.total_cmp(&b.0));
-        g.largest_stable = best.map(|b| b.0);
+        g.largest_stable_requested = best.map(|b| b.0);
         g.l_error_at_stable = best.and_then(|b| b.2);
-        let floor = g.largest_stable.unwrap_or(f64::NEG_INFINITY);
-        g.smallest_unstable = observed
+        let floor = g.largest_stable_requested.unwrap_or(f64::NEG_INFINITY);
+        g.smallest_unstable_requested = observed
             .iter()
             .filter(|(v, stable, _)| !*stable && *v > floor)
             .map(|(v, _, _)| *v)
             .min_by(f64::total_cmp);
+        let run = |v: Option<f64>| v.map(|v| value_run(base, &key, v, limits).unwrap_or(v));
+        g.largest_stable = run(g.largest_stable_requested);
+        g.smallest_unstable = run(g.smallest_unstable_requested);
         g.unstable_below = observed
             .iter()
             .filter(|(v, stable, _)| !*stable && *v < floor)
@@ -392,7 +424,7 @@ pub fn stability_map(
         g.resolved = g.pending == 0
             && match &spec.search {
                 None => true,
-                Some(s) => match (g.largest_stable, g.smallest_unstable) {
+                Some(s) => match (g.largest_stable_requested, g.smallest_unstable_requested) {
                     (Some(a), Some(b)) => b - a <= s.tol * (1.0 + 1e-9),
                     (Some(a), None) => a >= s.hi,
                     (None, Some(b)) => b <= s.lo,

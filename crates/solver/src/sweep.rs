@@ -11,7 +11,8 @@ use sha2::{Digest, Sha256};
 
 use crate::metrics::{convergence_rate, Rate};
 use crate::scene::{
-    case, expand_key, merge, set_path, Limits, Scene, SceneError, ValidScene, CASES,
+    case, expand_key, follow_t_end, merge, names_times, set_path, Limits, Scene, SceneError,
+    ValidScene, CASES,
 };
 use crate::search::{Bisection, Search};
 
@@ -90,10 +91,19 @@ impl SweepSpec {
                 ));
             }
             merge(&mut base, patch);
-            // Check the base on its own first so its errors point into `scene`.
-            Scene::from_value(base.clone())
-                .map_err(|e| SceneError::new(format!("scene.{}", e.field), e.message))?;
+            // Check the base on its own first so its errors point into `scene`; its
+            // value through the schema has a table wherever a grid path may reach.
+            base = Scene::from_value(base)
+                .map_err(|e| SceneError::new(format!("scene.{}", e.field), e.message))?
+                .to_value();
         }
+        // A case's snapshot times follow each point's t_end unless the sweep gives
+        // times itself (in `scene` or the grid).
+        let times_given = self
+            .scene
+            .as_ref()
+            .is_some_and(|p| p.pointer("/output/times").is_some())
+            || self.grid.keys().any(|k| names_times(k));
         let mut total: usize = 1;
         for (key, values) in &self.grid {
             if values.is_empty() {
@@ -126,6 +136,9 @@ impl SweepSpec {
                 let mut value = base.clone();
                 set_path(&mut value, &search.key, Value::from(end))
                     .map_err(|e| SceneError::new("search.key", e.message))?;
+                if !times_given {
+                    follow_t_end(&mut value);
+                }
                 Scene::from_value(value)
                     .and_then(|s| ValidScene::new(s, limits))
                     .map_err(|e| {
@@ -157,6 +170,9 @@ impl SweepSpec {
                 set_path(&mut value, &state.key, first.clone())
                     .map_err(|e| SceneError::new("search.key", e.message))?;
                 params.insert(state.key.clone(), first);
+            }
+            if !times_given {
+                follow_t_end(&mut value);
             }
             let scene = Scene::from_value(value)
                 .and_then(|s| ValidScene::new(s, limits))
@@ -211,7 +227,24 @@ pub fn identity(scene: &ValidScene) -> String {
 pub struct ResultPoint {
     /// The grid values.
     pub params: Map<String, Value>,
-    /// Particle spacing, m.
+    /// Particle spacing run, m (the report's `dx`: the grid's value fitted to the
+    /// domain).
+    pub dx: f64,
+    /// Fluid particles.
+    pub particles: f64,
+    /// eq. 40; `None` when the run has none.
+    pub l_error: Option<f64>,
+    /// eq. 41, Pa; `None` when the run has none.
+    pub m_error: Option<f64>,
+    /// Why the point cannot take part in a fit, when it cannot (not finished,
+    /// diverged, ...); `None` for a finished run.
+    pub unusable: Option<String>,
+}
+
+/// One point of a convergence group.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupPoint {
+    /// Particle spacing run, m.
     pub dx: f64,
     /// Fluid particles.
     pub particles: f64,
@@ -221,17 +254,15 @@ pub struct ResultPoint {
     pub m_error: f64,
 }
 
-/// One point of a convergence group.
+/// A point of a group left out of its fits, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GroupPoint {
-    /// Particle spacing, m.
+pub struct ExcludedPoint {
+    /// The point's grid values.
+    pub params: Map<String, Value>,
+    /// Particle spacing run, m.
     pub dx: f64,
-    /// Fluid particles.
-    pub particles: f64,
-    /// eq. 40.
-    pub l_error: f64,
-    /// eq. 41, Pa.
-    pub m_error: f64,
+    /// Why it is left out.
+    pub reason: String,
 }
 
 /// Points that differ only in dx, with their rates.
@@ -239,34 +270,60 @@ pub struct GroupPoint {
 pub struct ConvergenceGroup {
     /// The params shared by the group (every grid key but dx).
     pub group: Map<String, Value>,
-    /// The points, coarsest first.
+    /// The points the fits use, coarsest first.
     pub points: Vec<GroupPoint>,
     /// Rate of l_error (null with fewer than two spacings).
     pub rate_l: Option<Rate>,
     /// Rate of m_error.
     pub rate_m: Option<Rate>,
+    /// The group's points left out of the fits, each with its reason.
+    pub excluded: Vec<ExcludedPoint>,
 }
 
-/// Groups finished results by every param but dx and computes eq. 42 and the
-/// least-squares rate for each group. Groups keep the order of first appearance.
+/// Groups results by every param but dx and computes eq. 42 and the least-squares
+/// rate for each group over its usable points (finished, with both errors finite
+/// and positive); the others are listed in `excluded` with their reason. Groups
+/// keep the order of first appearance.
 pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
     let mut groups: Vec<ConvergenceGroup> = Vec::new();
     for r in results {
         let mut key = r.params.clone();
         key.retain(|k, _| expand_key(k) != "numerics.dx");
-        let point = GroupPoint {
-            dx: r.dx,
-            particles: r.particles,
-            l_error: r.l_error,
-            m_error: r.m_error,
+        let g = match groups.iter().position(|g| g.group == key) {
+            Some(i) => &mut groups[i],
+            None => {
+                groups.push(ConvergenceGroup {
+                    group: key,
+                    points: Vec::new(),
+                    rate_l: None,
+                    rate_m: None,
+                    excluded: Vec::new(),
+                });
+                groups.last_mut().expect("just pushed")
+            }
         };
-        match groups.iter_mut().find(|g| g.group == key) {
-            Some(g) => g.points.push(point),
-            None => groups.push(ConvergenceGroup {
-                group: key,
-                points: vec![point],
-                rate_l: None,
-                rate_m: None,
+        let positive = |v: Option<f64>| v.filter(|v| v.is_finite() && *v > 0.0);
+        let reason = r.unusable.clone().or_else(|| {
+            let missing = |name: &str, v: Option<f64>| match v {
+                None => Some(format!("{name} is null (the job's snapshot notes say why)")),
+                Some(e) if !(e.is_finite() && e > 0.0) => Some(format!(
+                    "{name} is {e}: a log-log fit needs a positive error"
+                )),
+                Some(_) => None,
+            };
+            missing("l_error", r.l_error).or_else(|| missing("m_error", r.m_error))
+        });
+        match (reason, positive(r.l_error), positive(r.m_error)) {
+            (None, Some(l), Some(m)) => g.points.push(GroupPoint {
+                dx: r.dx,
+                particles: r.particles,
+                l_error: l,
+                m_error: m,
+            }),
+            (reason, _, _) => g.excluded.push(ExcludedPoint {
+                params: r.params.clone(),
+                dx: r.dx,
+                reason: reason.unwrap_or_else(|| "no usable error".into()),
             }),
         }
     }
@@ -408,8 +465,9 @@ mod tests {
             params: json!({"dx": dx, "method": m}).as_object().unwrap().clone(),
             dx,
             particles: 200.0 / dx + 1.0,
-            l_error: e * dx * dx,
-            m_error: 10.0 * e * dx * dx,
+            l_error: Some(e * dx * dx),
+            m_error: Some(10.0 * e * dx * dx),
+            unusable: None,
         };
         let rows = vec![
             mk(0.02, "cspm", 1.0),
@@ -432,5 +490,39 @@ mod tests {
             "{r:?}"
         );
         assert!(groups[1].rate_m.is_some());
+        assert!(groups.iter().all(|g| g.excluded.is_empty()));
+    }
+
+    /// Regression: a finished point whose l_error is null (the exact field is zero
+    /// at its last snapshot) used to vanish from its group without a word.
+    #[test]
+    fn points_left_out_of_a_group_are_listed_with_their_reason() {
+        let mk = |dx: f64, l: Option<f64>, unusable: Option<&str>| ResultPoint {
+            params: json!({"dx": dx}).as_object().unwrap().clone(),
+            dx,
+            particles: 200.0 / dx + 1.0,
+            l_error: l,
+            m_error: Some(dx * dx),
+            unusable: unusable.map(str::to_string),
+        };
+        let rows = vec![
+            mk(0.1, Some(0.01), None),
+            mk(0.05, None, None),
+            mk(0.04, None, Some("diverged")),
+            mk(0.02, Some(0.0004), None),
+            mk(0.01, Some(0.0), None),
+        ];
+        let g = &convergence(&rows)[0];
+        assert_eq!(g.points.len(), 2);
+        let reasons: Vec<(f64, &str)> = g
+            .excluded
+            .iter()
+            .map(|e| (e.dx, e.reason.as_str()))
+            .collect();
+        assert_eq!(reasons.len(), 3, "{reasons:?}");
+        assert!(reasons[0].1.starts_with("l_error is null"), "{reasons:?}");
+        assert_eq!(reasons[1], (0.04, "diverged"));
+        assert!(reasons[2].1.contains("positive"), "{reasons:?}");
+        assert!((g.rate_l.unwrap().endpoints - 2.0).abs() < 0.02);
     }
 }

@@ -139,6 +139,8 @@ pub fn expected_outcome(params: &Value) -> Outcome {
         wall_s: 0.001,
         steps: 10 * particles,
         particles,
+        dx: Some(dx),
+        cfl: None,
         report: json!({ "dx": dx, "echo": params }),
     }
 }

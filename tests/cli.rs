@@ -180,3 +180,54 @@ fn bad_input_names_the_field_and_exits_2() {
         assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
     }
 }
+
+/// Regression (issue "Every number a report carries..."): `--set` reaches a key
+/// inside `numerics.skip`, and `--set numerics.t_end` moves a case's snapshots as
+/// `--t-end` does; the report's dx and cfl are the run's, beside the asked-for ones.
+#[test]
+fn set_reaches_nested_tables_and_t_end_moves_case_snapshots() {
+    let r = json(&cspm(&[
+        "run",
+        "--case",
+        "pulse",
+        "--dx",
+        "0.5",
+        "--set",
+        "numerics.skip.weight_reuse=false",
+        "--set",
+        "numerics.t_end=0.1",
+    ]));
+    assert_eq!(r["status"], "ok");
+    let snaps = r["snapshots"].as_array().unwrap();
+    assert_eq!(snaps.len(), 1);
+    assert!((snaps[0]["t"].as_f64().unwrap() - 0.1).abs() < 1e-12);
+    let r = json(&cspm(&[
+        "run", "--case", "rigid", "--dx", "0.3", "--t-end", "0.01",
+    ]));
+    // 160 m / 0.3 is not whole: 534 intervals of 160/534 m.
+    assert_eq!(r["dx_requested"], 0.3);
+    assert!(
+        (r["dx"].as_f64().unwrap() - 160.0 / 534.0).abs() < 1e-12,
+        "{r}"
+    );
+    assert_eq!(r["particles"], 535);
+    assert_eq!(r["cfl_requested"], 0.1);
+    let (c, dt, dx) = (
+        r["cfl"].as_f64().unwrap(),
+        r["dt"].as_f64().unwrap(),
+        r["dx"].as_f64().unwrap(),
+    );
+    assert!((c - 340.0 * dt / dx).abs() < 1e-12, "{r}");
+    // An explicit time after t_end is still an error naming it.
+    let out = cspm(&[
+        "run",
+        "--case",
+        "pulse",
+        "--set",
+        "numerics.t_end=0.1",
+        "--times",
+        "0.2",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("output.times[0]"));
+}

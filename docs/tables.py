@@ -1,0 +1,197 @@
+#!/usr/bin/env python3
+"""Regenerates the solver tables of README.md ("What the solver reproduces") from
+`cspm run`, so every number there is the code's.
+
+    cargo build --release && python3 docs/tables.py target/release/cspm > tables.md
+
+Each table is printed under the README heading it belongs to; copy them over the
+old ones. Runs two `cspm run` at a time (the machine's two cores). Plain Python,
+no packages.
+"""
+
+import json
+import math
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+CSPM = sys.argv[1] if len(sys.argv) > 1 else "target/release/cspm"
+
+
+def run(*args):
+    out = subprocess.run([CSPM, "run", *args], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def runs(arglists):
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return list(pool.map(lambda a: run(*a), arglists))
+
+
+def g4(v):
+    """Four significant figures, as the tables print them."""
+    if v is None:
+        return "null"
+    if v == 0 or 1e-3 <= abs(v) < 1e4:
+        return f"{v:.4g}" if abs(v) >= 1e-2 else f"{v:.3e}"
+    return f"{v:.3e}"
+
+
+def rate(points):
+    """eq. 42 (end points) and the least-squares slope, both against particle count."""
+    pts = [(n, e) for n, e in points if e]
+    (n0, e0), (n1, e1) = min(pts), max(pts)
+    endpoints = abs((math.log(e1) - math.log(e0)) / (math.log(n1) - math.log(n0)))
+    xs = [math.log(n) for n, _ in pts]
+    ys = [math.log(e) for _, e in pts]
+    mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+    sxy = sum((x - mx) * (y - my) for x, y in zip(xs, ys))
+    sxx = sum((x - mx) ** 2 for x in xs)
+    return endpoints, -sxy / sxx
+
+
+def order(points):
+    """Least-squares slope of ln E against ln dx (the observed order)."""
+    xs = [math.log(d) for d, _ in points]
+    ys = [math.log(e) for _, e in points]
+    mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+
+
+def section4():
+    print("### Section 4: Table 1 and the convergence study (h/dx 1.45, CFL 0.1)\n")
+    dxs = ["0.02", "0.04", "0.06", "0.08", "0.1"]
+    methods = ["cspm", "sph", "sph-printed"]
+    res = runs([("--case", "pulse", "--dx", dx, "--method", m) for m in methods for dx in dxs])
+    by = {(r["method"], r["dx_requested"]): r for r in res}
+    print("| dx asked (m) | dx run (m) | particles | CSPM l_error | CSPM m_error "
+          "| SPH l_error | SPH m_error | SPH as printed l / m | paper (CSPM) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    paper = {"0.02": "1.5e-3 / 0.047", "0.04": "0.02 / 0.19", "0.1": "0.126 / 1.17"}
+    for dx in dxs:
+        c, s, p = (by[(m, float(dx))] for m in methods)
+        print(f"| {dx} | {c['dx']:.6g} | {c['particles']} | {g4(c['l_error'])} | {g4(c['m_error'])} "
+              f"| {g4(s['l_error'])} | {g4(s['m_error'])} | {g4(p['l_error'])} / {g4(p['m_error'])} "
+              f"| {paper.get(dx, '')} |")
+    cells = []
+    for m in methods:
+        for key in ["l_error", "m_error"]:
+            e, f = rate([(by[(m, float(dx))]["particles"], by[(m, float(dx))][key]) for dx in dxs])
+            cells.append(f"{e:.3f} / {f:.3f}")
+    print(f"| rate (eq. 42 / fit) | | | {cells[0]} | {cells[1]} | {cells[2]} | {cells[3]} "
+          f"| {cells[4]} ; {cells[5]} | 1.997 / 1.998 |\n")
+
+
+def kinematics():
+    print("### Kinematics\n")
+    dxs = ["0.02", "0.04", "0.1"]
+    cols = [("cspm", "fixed"), ("cspm", "lagrangian"), ("sph", "lagrangian")]
+    res = runs([("--case", "pulse", "--dx", dx, "--method", m, "--set", f"kinematics={k}")
+                for (m, k) in cols for dx in dxs])
+    by = {(r["method"], r["kinematics"], r["dx_requested"]): r for r in res}
+    print("| dx (m) | CSPM fixed | CSPM lagrangian | SPH lagrangian |")
+    print("|---|---|---|---|")
+    for dx in dxs:
+        row = [by[(m, k, float(dx))] for (m, k) in cols]
+        print(f"| {dx} | " + " | ".join(f"{g4(r['l_error'])} / {g4(r['m_error'])}" for r in row) + " |")
+    cells = []
+    for (m, k) in cols:
+        rl = rate([(by[(m, k, float(d))]["particles"], by[(m, k, float(d))]["l_error"]) for d in dxs])
+        rm = rate([(by[(m, k, float(d))]["particles"], by[(m, k, float(d))]["m_error"]) for d in dxs])
+        cells.append(f"{rl[0]:.3f} / {rm[0]:.3f}")
+    print("| rates l / m (eq. 42) | " + " | ".join(cells) + " |\n")
+
+
+def boundaries():
+    print("### Boundaries (section 5, dx 0.04, CFL 0.1)\n")
+    cols = [("soft", "image"), ("soft", "literal"), ("rigid", "image"), ("rigid", "literal"),
+            ("absorbing", None)]
+    res = runs([("--case", c) + (("--set", f"boundary.right.variant={v}") if v else ())
+                for c, v in cols])
+    times = sorted({round(s["t"], 4) for r in res for s in r["snapshots"] if s["t"] > 0})
+    print("| t (s) | soft image | soft literal | rigid image | rigid literal | absorbing (Mur) |")
+    print("|---|---|---|---|---|---|")
+    for t in times:
+        cells = []
+        for r in res:
+            s = next((s for s in r["snapshots"] if abs(s["t"] - t) < 1e-3), None)
+            if s is None:
+                cells.append("")
+            else:
+                l = g4(s["l_error"])
+                if s["l_error"] is not None and s["l_error"] > 1:
+                    l = f"({s['l_error']:.1f})"
+                cells.append(f"{l} / {g4(s['m_error'])}")
+        print(f"| {t:.2f} | " + " | ".join(cells) + " |")
+    print()
+
+
+def walls_convergence():
+    print("### Walls at every spacing (section 5 cases, h/dx 1.45, CFL 0.1)\n")
+    dxs = ["0.04", "0.05", "0.06", "0.07", "0.08"]
+    cases = [("soft", []), ("rigid", []), ("absorbing", ["--times", "0.45"])]
+    res = runs([("--case", c, "--dx", dx, *extra) for c, extra in cases for dx in dxs])
+    by = {(r["scene"], r["dx_requested"]): r for r in res}
+    print("| dx asked (m) | dx run (m) | particles | soft l / m at 0.8 s | rigid l / m at 0.8 s "
+          "| absorbing l / m at 0.45 s |")
+    print("|---|---|---|---|---|---|")
+    for dx in dxs:
+        row = [by[(c, float(dx))] for c, _ in cases]
+        absorbing = next(s for s in row[2]["snapshots"] if abs(s["t"] - 0.45) < 1e-3)
+        print(f"| {dx} | {row[0]['dx']:.6g} | {row[0]['particles']} | "
+              f"{g4(row[0]['l_error'])} / {g4(row[0]['m_error'])} | "
+              f"{g4(row[1]['l_error'])} / {g4(row[1]['m_error'])} | "
+              f"{g4(absorbing['l_error'])} / {g4(absorbing['m_error'])} |")
+    orders = []
+    for c, _ in cases:
+        pts = []
+        for dx in dxs:
+            r = by[(c, float(dx))]
+            e = r["l_error"] if c != "absorbing" else next(
+                s for s in r["snapshots"] if abs(s["t"] - 0.45) < 1e-3)["l_error"]
+            pts.append((r["dx"], e))
+        orders.append(order(pts))
+    print("| order of l_error in dx (least squares) | | | "
+          + " | ".join(f"{o:.3f}" for o in orders) + " |\n")
+
+
+def cfl_table():
+    print("### Errors against CFL (dx 0.04)\n")
+    cfls = ["0.05", "0.1", "0.2", "0.28", "0.32"]
+    res = runs([("--case", "pulse", "--cfl", c, "--set", f"integrator={i}")
+                for i in ["leapfrog", "liu-leapfrog"] for c in cfls])
+    by = {(r["integrator"], r["cfl_requested"]): r for r in res}
+    print("| CFL asked | CFL run | leapfrog | liu-leapfrog |")
+    print("|---|---|---|---|")
+    for c in cfls:
+        a, b = by[("leapfrog", float(c))], by[("liu-leapfrog", float(c))]
+        print(f"| {c} | {a['cfl']:.6g} | {g4(a['l_error'])} / {g4(a['m_error'])} "
+              f"| {g4(b['l_error'])} / {g4(b['m_error'])} |")
+    print()
+
+
+def jitter():
+    print("### Disorder (CSPM, dx 0.04, CFL 0.1, t 0.25 s)\n")
+    hs = ["1.0", "1.2", "1.45", "1.7", "2.0"]
+    js = ["0.05", "0.1", "0.2"]
+    res = runs([("--case", "pulse", "--h-ratio", h, "--set", f"numerics.jitter={j}")
+                for h in hs for j in js])
+    print("| h/dx | " + " | ".join(f"jitter {j}" for j in js) + " |")
+    print("|---|" + "---|" * len(js))
+    for i, h in enumerate(hs):
+        cells = []
+        for r in res[i * len(js):(i + 1) * len(js)]:
+            if r["status"] == "ok":
+                cells.append(f"ok, {g4(r['l_error'])}")
+            else:
+                kind = "growth" if r["reason"].startswith("grid-scale") else (
+                    "energy" if r["reason"].startswith("acoustic energy") else "bound")
+                cells.append(f"diverged at {r['diverged_at_t']:.3f} s ({kind})")
+        print(f"| {h} | " + " | ".join(cells) + " |")
+    print()
+
+
+if __name__ == "__main__":
+    for table in sys.argv[2:] or ["section4", "kinematics", "boundaries", "walls_convergence",
+                                   "cfl_table", "jitter"]:
+        globals()[table]()

@@ -191,7 +191,49 @@ def jitter():
     print()
 
 
+LIMITS = {
+    "name": "cfl limits", "case": "pulse",
+    "grid": {"h_ratio": [1.0, 1.2, 1.45, 1.7, 2.0], "method": ["cspm", "sph"],
+             "integrator": ["leapfrog", "liu-leapfrog"]},
+    "search": {"key": "cfl", "lo": 0.1, "hi": 4.5, "tol": 0.004},
+}
+
+
+def stability():
+    """README's `limits.json`, run in-process on a throwaway database."""
+    import os
+    import tempfile
+    import time
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = os.path.join(tmp, "limits.json")
+        with open(spec, "w") as f:
+            json.dump(LIMITS, f)
+        start = time.monotonic()
+        out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
+                              os.path.join(tmp, "cspm.db"), "--json"],
+                             check=True, capture_output=True, text=True)
+        elapsed = time.monotonic() - start
+    d = json.loads(out.stdout)
+    groups = {(g["h_ratio"], g["integrator"], g["method"]): g for g in d["stability"]["groups"]}
+    print(f"### Stability limits ({len(d['results'])} jobs, {elapsed:.1f} s)\n")
+    cols = [("leapfrog", "cspm"), ("leapfrog", "sph"), ("liu-leapfrog", "cspm"),
+            ("liu-leapfrog", "sph")]
+    print("| h/dx | " + " | ".join(f"{i}, {m}" for i, m in cols) + " |")
+    print("|---|" + "---|" * len(cols))
+    for h in LIMITS["grid"]["h_ratio"]:
+        cells = []
+        for i, m in cols:
+            g = groups[(h, i, m)]
+            cells.append(f"{g['largest_stable']:.3f} / {g['smallest_unstable']:.3f}")
+        print(f"| {h} | " + " | ".join(cells) + " |")
+    worst = max(g["l_error_at_stable"] for g in groups.values()
+                if g["integrator"] == "liu-leapfrog")
+    best = min(g["l_error_at_stable"] for g in groups.values()
+               if g["integrator"] == "liu-leapfrog")
+    print(f"\nliu-leapfrog l_error_at_stable: {best:.3g} to {worst:.3g}\n")
+
+
 if __name__ == "__main__":
     for table in sys.argv[2:] or ["section4", "kinematics", "boundaries", "walls_convergence",
-                                   "cfl_table", "jitter"]:
+                                   "cfl_table", "jitter", "stability"]:
         globals()[table]()

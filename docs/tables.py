@@ -29,12 +29,16 @@ def runs(arglists):
 
 
 def g4(v):
-    """Four significant figures, as the tables print them."""
+    """Four significant figures, as the tables print them (1.200, 5.198e-3)."""
     if v is None:
         return "null"
-    if v == 0 or 1e-3 <= abs(v) < 1e4:
-        return f"{v:.4g}" if abs(v) >= 1e-2 else f"{v:.3e}"
-    return f"{v:.3e}"
+    text = f"{v:#.4g}"
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        text = f"{mantissa}e{int(exponent)}"
+    elif abs(v) < 1e-2 and v != 0:
+        text = f"{v:.3e}".replace("e-0", "e-")
+    return text
 
 
 def rate(points):

@@ -52,8 +52,8 @@ pub fn results_csv(rows: &[ResultRow]) -> String {
             float(row.wall_s),
             int(row.steps),
             int(row.particles),
-            float(row.dx),
-            float(row.cfl),
+            float(row.dx_run),
+            float(row.cfl_run),
             row.attempt.to_string(),
             row.reused.to_string(),
         ]);
@@ -112,8 +112,8 @@ mod tests {
             wall_s: Some(0.5),
             steps: Some(100),
             particles: Some(2001),
-            dx: Some(0.1).filter(|_| l.is_some()).or(Some(1e-7)),
-            cfl: Some(0.1),
+            dx_run: Some(0.1).filter(|_| l.is_some()).or(Some(1e-7)),
+            cfl_run: Some(0.1),
             attempt: 1,
             reused: false,
         }

@@ -86,7 +86,7 @@ pub struct StabilityGroupBody {
     pub dx: f64,
     /// h / dx.
     pub h_ratio: f64,
-    /// `cspm`, `sph` or `cspm-adjoint`.
+    /// `cspm`, `sph`, `sph-printed` or `cspm-adjoint`.
     pub method: String,
     /// `leapfrog` or `liu-leapfrog`.
     pub integrator: String,
@@ -350,8 +350,8 @@ impl From<ResultRow> for ResultRowBody {
             wall_s: r.wall_s,
             steps: r.steps,
             particles: r.particles,
-            dx_run: r.dx,
-            cfl_run: r.cfl,
+            dx_run: r.dx_run,
+            cfl_run: r.cfl_run,
             attempt: r.attempt,
             reused: r.reused,
         }

@@ -101,7 +101,7 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
             };
             Some(ResultPoint {
                 params,
-                dx: r.dx.unwrap_or(asked),
+                dx: r.dx_run.unwrap_or(asked),
                 particles: r.particles.unwrap_or(0) as f64,
                 l_error: r.l_error,
                 m_error: r.m_error,

@@ -71,7 +71,8 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
         let params: serde_json::Map<String, Value> = point.into_iter().collect();
         configs.push(json!({
             "params": params, "scene": report.scene, "method": report.method, "integrator": report.integrator,
-            "kinematics": report.kinematics, "dx": report.dx, "cfl": report.cfl, "h": report.h,
+            "kinematics": report.kinematics, "dx": report.dx, "dx_requested": report.dx_requested,
+            "cfl": report.cfl, "cfl_requested": report.cfl_requested, "h": report.h,
             "particles": report.particles, "steps": report.steps, "status": report.status,
             "l_error": report.l_error, "m_error": report.m_error,
             "runs": times.len(), "median_s": median, "min_s": times[0], "max_s": times[times.len() - 1],

@@ -12,7 +12,7 @@ use crate::UsageError;
 /// Which scene to run and what to change in it.
 #[derive(Debug, Clone, Args)]
 pub struct SceneArgs {
-    /// A built-in case: pulse, soft, rigid, absorbing.
+    /// A built-in case: pulse, soft, rigid, absorbing, bounce.
     #[arg(long, conflicts_with = "scene")]
     pub case: Option<String>,
     /// A scene file (TOML).
@@ -30,7 +30,8 @@ pub struct SceneArgs {
     /// Smoothing length over spacing, h / dx.
     #[arg(long, allow_negative_numbers = true)]
     pub h_ratio: Option<f64>,
-    /// Derivative operator: cspm or sph.
+    /// Derivative operator: cspm, sph (linearised; alias sph-linear), sph-printed
+    /// (eq. 17/19 as printed) or cspm-adjoint.
     #[arg(long)]
     pub method: Option<String>,
     /// End time, s (a case's snapshot times past it are dropped; times given with

@@ -127,6 +127,14 @@ pub async fn run_file(
                 rate(g.rate_l),
                 rate(g.rate_m)
             );
+            for e in &g.excluded {
+                println!(
+                    "  left out: {} (dx {}): {}",
+                    Value::Object(e.params.clone()),
+                    e.dx,
+                    e.reason
+                );
+            }
         }
         for g in stability.iter().flat_map(|m| &m.groups) {
             let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));

@@ -247,8 +247,8 @@ impl Queue {
                     wall_s: row.wall_s,
                     steps: row.steps,
                     particles: row.particles,
-                    dx: row.dx,
-                    cfl: row.cfl,
+                    dx_run: row.dx,
+                    cfl_run: row.cfl,
                     attempt: row.attempt,
                     reused: row.reused != 0,
                 })

@@ -409,9 +409,9 @@ pub struct ResultRow {
     pub particles: Option<i64>,
     /// Particle spacing the run used (`None` without a result, or for a result
     /// stored before the column existed).
-    pub dx: Option<f64>,
+    pub dx_run: Option<f64>,
     /// Courant number the run used.
-    pub cfl: Option<f64>,
+    pub cfl_run: Option<f64>,
     /// The job's current (or last) attempt number (0: never run, e.g. reused).
     pub attempt: i64,
     /// The current result was copied from another job with the same hash.

@@ -19,6 +19,10 @@
 //!   convention `sum_j V_j (x_j - x_i) grad_i W_ij ~ +1`, so the continuity equation
 //!   `Drho/Dt = -rho0 dv/dx` reads `+sum_j m_j v_ij grad_i W_ij`. The test
 //!   `sph_divergence_sign` checks this; the printed sign makes the scheme grow.
+//! - Plain kernel-gradient sum: `sum_j V_j f_j grad_i W_ij`, with no `f_i` term.
+//!   Not a derivative on its own; `sph-printed` (see `printed`) builds eq. 17 and
+//!   eq. 19 as printed from it, since their weights `m_j / (rho_i rho_j)` change
+//!   with the state and cannot be stored.
 
 use crate::kernel::CubicSpline;
 
@@ -58,6 +62,8 @@ pub enum Operator {
     SphGradient,
     /// SPH divergence (eq. 17, sign corrected): `sum V_j (f_j - f_i) grad_i W_ij`.
     SphDivergence,
+    /// The plain sum `sum V_j f_j grad_i W_ij` (no diagonal).
+    KernelSum,
 }
 
 impl Banded {
@@ -135,6 +141,7 @@ impl Banded {
                 }
                 Operator::SphGradient => diag,
                 Operator::SphDivergence => -diag,
+                Operator::KernelSum => 0.0,
             };
             self.coef[half as usize * n + i] = c0;
         }
@@ -443,8 +450,8 @@ impl Banded {
 
 /// `c_1..=c_K` of a row whose neighbours sit at the symmetric offsets `±s_k`, all
 /// with volume `vol`: since `grad W` is odd the row is antisymmetric (`c_-k = -c_k`,
-/// `c_0 = 0`) for every operator here, and SPH's gradient and divergence are the
-/// same row. Equal, up to rounding, to what [`Banded::build`] makes of such offsets.
+/// `c_0 = 0`) for every operator here, and SPH's gradient, divergence and plain
+/// sum are the same row. Equal, up to rounding, to what [`Banded::build`] makes of such offsets.
 pub fn odd_weights(op: Operator, kernel: &CubicSpline, s: &[f64], vol: f64, c: &mut [f64]) {
     let mut denom = 0.0;
     for (ck, &sk) in c.iter_mut().zip(s) {
@@ -571,11 +578,26 @@ mod tests {
     }
 
     #[test]
+    fn kernel_sum_is_the_mean_of_sph_gradient_and_divergence() {
+        // (f_i + f_j) and (f_j - f_i) average to f_j, on any particles.
+        let (sum, x) = build(Operator::KernelSum, 0.05, 1.45, 0.2);
+        let (grad, _) = build(Operator::SphGradient, 0.05, 1.45, 0.2);
+        let (div, _) = build(Operator::SphDivergence, 0.05, 1.45, 0.2);
+        let f: Vec<f64> = x.iter().map(|x| (3.0 * x).cos() + 2.0).collect();
+        let (s, g, d) = (sum.apply(&f), grad.apply(&f), div.apply(&f));
+        for i in 0..s.len() {
+            let mean = 0.5 * (g[i] + d[i]);
+            assert!((s[i] - mean).abs() <= 1e-12 * mean.abs().max(1.0), "{i}");
+        }
+    }
+
+    #[test]
     fn lattice_operators_are_uniform_and_the_constant_stencil_agrees() {
         for op in [
             Operator::Cspm,
             Operator::SphGradient,
             Operator::SphDivergence,
+            Operator::KernelSum,
         ] {
             let (mut a, x) = build(op, 0.04, 1.45, 0.0);
             let f: Vec<f64> = x.iter().map(|x| (5.0 * x).sin()).collect();
@@ -620,6 +642,7 @@ mod tests {
             Operator::Cspm,
             Operator::SphGradient,
             Operator::SphDivergence,
+            Operator::KernelSum,
         ] {
             let mut a = Banded::zeros(2, 2, 1);
             a.build(op, &kernel, &x, &vol, 0..1);

@@ -6,7 +6,8 @@
 //! `p^{n+1} = p^n - dt rho0 c0^2 Dv^{n+1/2}` (eq. 12 with eq. 21: the density
 //! perturbation is drho = dp / c0^2 throughout, so only p is stored),
 //! `x^{n+1} = x^n + dt v^{n+1/2}` (lagrangian only), and
-//! `v^{n+3/2} = v^{n+1/2} - dt/rho0 Gp^{n+1}` (eq. 13).
+//! `v^{n+3/2} = v^{n+1/2} - dt/rho0 Gp^{n+1}` (eq. 13). `sph-printed` keeps these
+//! time levels with its own right-hand sides (see `printed`).
 //!
 //! **`liu-leapfrog`.** Liu & Liu's predictor form keeps p and v at half steps,
 //! predicts both to the whole step with the previous step's rates, evaluates the
@@ -23,6 +24,7 @@ use crate::exact::{Exact, FreeWave};
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error};
 use crate::operators::{half_bandwidth, odd_weights, Banded, Operator};
+use crate::printed::Printed;
 use crate::scene::{Integrator, Kinematics, Method, Skips, ValidScene};
 
 /// How often (in steps) the run checks for blow-up.
@@ -144,22 +146,22 @@ pub struct RunOutput {
 }
 
 /// The particle system of one run.
-struct System<'s> {
+pub(crate) struct System<'s> {
     scene: &'s ValidScene,
-    kernel: CubicSpline,
+    pub(crate) kernel: CubicSpline,
     exact: Exact,
     wave: FreeWave,
     /// All particles: left virtual layers, fluid, right virtual layers.
-    x: Vec<f64>,
-    p: Vec<f64>,
-    v: Vec<f64>,
-    vol: Vec<f64>,
+    pub(crate) x: Vec<f64>,
+    pub(crate) p: Vec<f64>,
+    pub(crate) v: Vec<f64>,
+    pub(crate) vol: Vec<f64>,
     /// Index of the first fluid particle and fluid count.
-    first: usize,
-    n: usize,
+    pub(crate) first: usize,
+    pub(crate) n: usize,
     /// Operator for the pressure gradient and for the velocity divergence (the same
     /// matrix for CSPM).
-    grad: Banded,
+    pub(crate) grad: Banded,
     div: Option<Banded>,
     left: End,
     right: End,
@@ -172,10 +174,10 @@ struct System<'s> {
     rows_rebuilt: u64,
     /// Lagrangian with weight reuse: what each row's weights are (see [`RowKinds`]).
     kinds: Option<RowKinds>,
-    rho0: f64,
-    c2: f64,
-    dt: f64,
-    skips: Skips,
+    pub(crate) rho0: f64,
+    pub(crate) c2: f64,
+    pub(crate) dt: f64,
+    pub(crate) skips: Skips,
 }
 
 /// A row whose weights come from its particles' own offsets: 2K+1 per-row weights.
@@ -386,7 +388,7 @@ impl<'s> System<'s> {
     }
 
     /// Sets the virtual particles of `field` at time t on both ends.
-    fn bound(&mut self, field: Field, t: f64) {
+    pub(crate) fn bound(&mut self, field: Field, t: f64) {
         let (f, p) = match field {
             Field::P => (&mut self.p, None),
             Field::V => (&mut self.v, Some(&self.p[..])),
@@ -407,7 +409,7 @@ impl<'s> System<'s> {
 
     /// Like [`Self::bound`] for a field that has advanced half a step from its
     /// initial level (the staggered start's v).
-    fn bound_half_step(&mut self, field: Field, t: f64) {
+    pub(crate) fn bound_half_step(&mut self, field: Field, t: f64) {
         let (f, p) = match field {
             Field::P => (&mut self.p, None),
             Field::V => (&mut self.v, Some(&self.p[..])),
@@ -834,8 +836,9 @@ impl<'s> System<'s> {
 fn odd_op(method: Method) -> Operator {
     match method {
         Method::Cspm => Operator::Cspm,
-        // The adjoint never takes odd rows (see `System::new`).
-        Method::Sph | Method::CspmAdjoint => Operator::SphGradient,
+        // The adjoint never takes odd rows (see `System::new`); sph-printed is
+        // never Lagrangian (`ValidScene::new`).
+        Method::Sph | Method::SphPrinted | Method::CspmAdjoint => Operator::SphGradient,
     }
 }
 
@@ -870,7 +873,9 @@ fn build_operators(
     let mut grad = Banded::zeros(half, first, n);
     let mut div = match method {
         Method::Cspm => None,
-        Method::Sph | Method::CspmAdjoint => Some(Banded::zeros(half, first, n)),
+        Method::Sph | Method::SphPrinted | Method::CspmAdjoint => {
+            Some(Banded::zeros(half, first, n))
+        }
     };
     rebuild(method, kernel, x, vol, &mut grad, div.as_mut(), 0..n);
     if uniform {
@@ -901,7 +906,9 @@ fn rebuild(
             div.expect("cspm-adjoint has a divergence operator")
                 .build_negative_adjoint(grad, vol, wider);
         }
-        Method::Sph => {
+        // sph-printed's step builds its own operator (`printed`); the linear ones
+        // serve the active region's reach and the checks of the shared loop.
+        Method::Sph | Method::SphPrinted => {
             grad.build(Operator::SphGradient, kernel, x, vol, rows.clone());
             div.expect("sph has a divergence operator").build(
                 Operator::SphDivergence,
@@ -1126,6 +1133,8 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     // history from it (eq. 38 needs the previous level, which at t = 0 is none).
     sys.initial(Field::P, 0.0);
     sys.initial(Field::V, 0.0);
+    // Its masses come from the initial density, virtual particles included.
+    let mut printed = (s.numerics.method == Method::SphPrinted).then(|| Printed::new(&sys));
     let mut status = Status::Ok;
     let mut done = 0;
     if snaps.first() == Some(&0) {
@@ -1135,9 +1144,13 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
 
     if !liu {
         // Half kick to v^{1/2}; Mur ends step their v from t = 0 by half a step.
-        sys.grad.apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
-        sys.bound_half_step(Field::V, 0.5 * dt);
-        let fused = sys.can_fuse();
+        if let Some(pr) = printed.as_mut() {
+            pr.half_kick(&mut sys);
+        } else {
+            sys.grad.apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
+            sys.bound_half_step(Field::V, 0.5 * dt);
+        }
+        let fused = printed.is_none() && sys.can_fuse();
         let track_active = sys.skips.active_region;
         let mut active = if track_active {
             sys.active_rows(amplitude)
@@ -1146,8 +1159,12 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         };
         for n in 0..steps {
             let t1 = (n + 1) as f64 * dt;
-            if fused {
-                sys.fused_step(t1, active.clone());
+            // sph-printed advances p then v like the fused step.
+            if fused || printed.is_some() {
+                match printed.as_mut() {
+                    Some(pr) => pr.step(&mut sys, t1, active.clone()),
+                    None => sys.fused_step(t1, active.clone()),
+                }
                 sys.bound(Field::V, t1 + 0.5 * dt);
                 done = n + 1;
                 if track_active && done % CHECK_EVERY == 0 {
@@ -1158,7 +1175,11 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
                     break;
                 }
                 while next_snap < snaps.len() && snaps[next_snap] == done {
-                    snapshots.push(sys.snapshot(&sys.p, &sys.whole_step_v(true), t1, fields));
+                    let v = match printed.as_mut() {
+                        Some(pr) => pr.whole_step_v(&sys),
+                        None => sys.whole_step_v(true),
+                    };
+                    snapshots.push(sys.snapshot(&sys.p, &v, t1, fields));
                     next_snap += 1;
                 }
                 continue;

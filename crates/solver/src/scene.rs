@@ -277,8 +277,24 @@ impl Skip {
 pub enum Method {
     /// Corrective smoothed particle method, eq. 29, for both gradients.
     Cspm,
-    /// Standard SPH, eq. 17 (sign corrected) and eq. 19.
+    /// Standard SPH, eq. 17 (sign corrected) and eq. 19, linearised: volumes
+    /// `m_j / rho0 = dx` and `rho_i rho_j -> rho0^2`, so
+    /// `Dp_i/Dt = -rho0 c0^2 sum_j dx (v_j - v_i) grad_i W_ij` and
+    /// `Dv_i/Dt = -(1/rho0) sum_j dx (p_i + p_j) grad_i W_ij`. Also accepted as
+    /// `sph-linear`.
+    #[serde(alias = "sph-linear")]
     Sph,
+    /// SPH as the paper prints it: eq. 19 kept whole,
+    /// `Dv_i/Dt = -sum_j m_j (p_i + p_j) / (rho_i rho_j) grad_i W_ij`, and eq. 17 with
+    /// its sign corrected as in `sph` (see `operators`),
+    /// `Drho_i/Dt = +sum_j m_j (v_i - v_j) grad_i W_ij`, with masses
+    /// `m_j = (rho0 + p_j(0)/c0^2) dx` fixed from the initial density (virtual
+    /// particles included), densities `rho_j = rho0 + p_j/c0^2` and `p = c0^2 drho`.
+    /// It differs from `sph` only at second order in the amplitude: the kept
+    /// densities with the sum form `p_i + p_j` carry the wave at about
+    /// `c0 (1 - 2 p/(rho0 c0^2))`, an amplitude-dependent speed the linear exact
+    /// solution does not have. Fixed particles and the staggered `leapfrog` only.
+    SphPrinted,
     /// Not in the paper: the CSPM gradient in the momentum equation and its negative
     /// adjoint (`D_ij = -(V_j/V_i) G_ji`) in the continuity equation, so the
     /// discrete operator is skew-adjoint and conserves the acoustic energy on any
@@ -676,6 +692,24 @@ impl ValidScene {
             }
         }
         let n = &scene.numerics;
+        if n.method == Method::SphPrinted {
+            // Its step (crate::printed) is written for the staggered time levels on
+            // fixed particles: moving particles would need their kernel gradients
+            // rebuilt, and the predictor form has no place for it.
+            if n.kinematics != Kinematics::Fixed {
+                return Err(SceneError::new(
+                    "numerics.kinematics",
+                    "method sph-printed runs on fixed particles only (kinematics = fixed)",
+                ));
+            }
+            if n.integrator != Integrator::Leapfrog {
+                return Err(SceneError::new(
+                    "numerics.integrator",
+                    "method sph-printed runs with the staggered leapfrog only \
+                     (integrator = leapfrog)",
+                ));
+            }
+        }
         let dx = positive("numerics.dx", n.dx)?;
         let h_ratio = positive("numerics.h_ratio", n.h_ratio)?;
         if !(0.55..=4.0).contains(&h_ratio) {

@@ -291,7 +291,7 @@ pub struct StabilityGroup {
     pub dx: f64,
     /// h / dx.
     pub h_ratio: f64,
-    /// `cspm`, `sph` or `cspm-adjoint`.
+    /// `cspm`, `sph`, `sph-printed` or `cspm-adjoint`.
     pub method: String,
     /// `leapfrog` or `liu-leapfrog`.
     pub integrator: String,

@@ -6,7 +6,8 @@
 //! sweep on SQLite (`cspm sweep run`).
 //!
 //! Needs `CSPM_TEST_POSTGRES_URL` (a `postgres://` URL on 127.0.0.1; `.ci/run` starts a
-//! server and sets it); without it the test prints a notice and passes without running.
+//! server and sets it); without it the test prints a notice and passes without running,
+//! except under CI (`CI` set), where it fails.
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
@@ -120,6 +121,12 @@ async fn running_jobs_of(conn: &mut PgConnection, owner: &str) -> Vec<i64> {
 #[test]
 fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
     let Ok(base_url) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
+        // CI starts a server and sets the URL: there a missing one is a failure,
+        // not a test that passes without running.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must set CSPM_TEST_POSTGRES_URL (.ci/run starts PostgreSQL)"
+        );
         // Past libtest's capture (which only sees `eprintln!`), so it shows.
         use std::io::Write;
         let _ = writeln!(

@@ -64,7 +64,7 @@ fn solver_manifest_has_no_async_or_database() {
 }
 
 /// No query builds SQL from values: every statement in the queue is a string
-/// literal with `?` binds. The only text ever spliced into SQL is a constant column
+/// literal with `$N` binds. The only text ever spliced into SQL is a constant column
 /// list (`SWEEP_AGGREGATES`, `RESULT_COLUMNS`: `const` string literals), and only
 /// with `sqlx::AssertSqlSafe`, which sqlx requires for any non-literal SQL.
 #[test]

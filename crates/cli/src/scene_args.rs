@@ -116,7 +116,7 @@ impl SceneArgs {
             }),
             (None, Some(path)) => {
                 let value = read_toml(path)?;
-                // A scene file names only what differs from the defaults; `name`
+                // A scene file names only what differs from the defaults; `case`
                 // may also pick a built-in case to start from.
                 let mut base = value
                     .get("case")

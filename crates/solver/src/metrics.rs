@@ -98,18 +98,21 @@ mod tests {
 
     #[test]
     fn fit_uses_every_point_while_eq42_uses_the_ends() {
-        // The middle point lies off the line: the fit moves, eq. 42 does not.
-        let pts = [(100.0, 1e-2), (1000.0, 1e-3), (10000.0, 1e-6)];
+        // Unevenly spaced counts: with three evenly spaced in log n the least-squares
+        // slope equals the end points' whatever the middle does, so `fit =
+        // endpoints` would pass. Here, in log10 units, x = (2, log10 200, 4) and
+        // y = (-2, -3, -6): eq. 42 is 4 / 2 = 2, while the fit is
+        // -sum dx dy / sum dx^2 = 1.92026847639727 (dx, dy about the means 2.7670,
+        // -3.6667), moved by the middle point lying off the end points' line.
+        let pts = [(100.0, 1e-2), (200.0, 1e-3), (10000.0, 1e-6)];
+        let r = convergence_rate(&pts).unwrap();
+        assert!((r.endpoints - 2.0).abs() < 1e-12, "{r:?}");
+        assert!((r.fit - 1.920_268_476_397_27).abs() < 1e-12, "{r:?}");
+        // The middle point moves the fit, not eq. 42.
+        let pts = [(100.0, 1e-2), (200.0, 1e-2), (10000.0, 1e-6)];
         let r = convergence_rate(&pts).unwrap();
         assert!((r.endpoints - 2.0).abs() < 1e-12);
-        // Slope of (0,-2),(1,-3),(2,-6) in log10 units: -2.
-        assert!((r.fit - 2.0).abs() < 1e-12);
-        let pts = [(100.0, 1e-2), (1000.0, 1e-5), (10000.0, 1e-6)];
-        let r = convergence_rate(&pts).unwrap();
-        assert!((r.endpoints - 2.0).abs() < 1e-12);
-        assert!((r.fit - 2.0).abs() < 1e-12);
-        let pts = [(100.0, 1e-2), (1000.0, 1e-3), (10000.0, 1e-5)];
-        assert!((convergence_rate(&pts).unwrap().fit - 1.5).abs() < 1e-12);
+        assert!(r.fit > 2.0 + 0.1, "{r:?}");
     }
 
     #[test]

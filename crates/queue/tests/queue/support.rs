@@ -69,8 +69,10 @@ pub async fn open_queue_with(options: QueueOptions) -> Option<(TestDb, Queue)> {
 
 /// Creates a schema no other test uses and returns its name and `url` with the
 /// schema as the connection's search path, so the queue's migrations create its tables
-/// there: every test starts from an empty database, and tests run in parallel.
-async fn fresh_postgres_schema(url: &str) -> (String, String) {
+/// there: every test starts from an empty database, and tests run in parallel. The URL
+/// ends in its `options` parameter, so more `%20-c%20name%3Dvalue` settings may be
+/// appended to it.
+pub async fn fresh_postgres_schema(url: &str) -> (String, String) {
     use sqlx::Connection;
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let nanos = std::time::SystemTime::now()

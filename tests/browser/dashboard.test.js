@@ -389,7 +389,13 @@ async function waitFinished(page, timeoutMs) {
     const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 1, "not one stable line");
     const stable = ofKind(series, "stable")[0], unstable = ofKind(series, "unstable")[0];
     assert(JSON.stringify(stable.xs) === "[0.1,0.2]", `dx ${stable.xs}`);
-    assert(JSON.stringify(stable.values) === "[0.5,0.5]" && JSON.stringify(unstable.values) === "[3.5,3.5]", `stable ${stable.values}, unstable ${unstable.values}`);
+    // The map is in the CFL each run used (`cfl_run`: dt shrinks to end on t_end),
+    // the largest stable and smallest unstable of the grid's 0.5 and 3.5 per dx.
+    const runRows = (await getJson(`/v1/sweeps/${id}/results`)).results;
+    const runCfl = (status, pick) => [0.1, 0.2].map((dx) => pick(...runRows.filter((r) => r.params.dx === dx && r.status === status).map((r) => r.cfl_run)));
+    const wantStable = runCfl("succeeded", Math.max), wantUnstable = runCfl("diverged", Math.min);
+    assert(wantStable.every((c) => Math.abs(c - 0.5) < 0.01) && wantUnstable.every((c) => Math.abs(c - 3.5) < 0.05), `run CFLs ${wantStable} ${wantUnstable}`);
+    assert(JSON.stringify(stable.values) === JSON.stringify(wantStable) && JSON.stringify(unstable.values) === JSON.stringify(wantUnstable), `stable ${stable.values}, unstable ${unstable.values}, want ${wantStable} / ${wantUnstable}`);
     // Error against CFL at each dx: one line (cspm) through the two stable points.
     const rows0 = (await getJson(`/v1/sweeps/${id}/results`)).results;
     for (const dx of [0.1, 0.2]) {

@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# Starts target/release/cspm serve (under $CARGO_TARGET_DIR if set) on a free port
+# Starts target/quick/cspm serve (under $CARGO_TARGET_DIR if set) on a free port
 # with a fresh database, runs the dashboard browser test against it, stops the
 # server. Screenshots go to artifacts/.
 # Needs /usr/bin/chromium and `npm ci` done in tests/browser (.ci/run does both).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
-bin="${CARGO_TARGET_DIR:-target}/release/cspm"
+# The quick profile's binary (README's commands and CI build it); CSPM_BIN picks
+# another, e.g. target/release/cspm.
+bin="${CSPM_BIN:-${CARGO_TARGET_DIR:-target}/quick/cspm}"
 if [ ! -x "$bin" ]; then
-  echo "no $bin: run cargo build --release (or cargo test --release --workspace) first"; exit 1
+  echo "no $bin: run cargo build --profile quick (or cargo test --profile quick --workspace) first"; exit 1
 fi
 tmp=$(mktemp -d)
 log="$tmp/serve.log"

@@ -9,7 +9,7 @@ use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use cspm_queue::QueueError;
-use cspm_solver::scene::SceneError;
+use cspm_solver::scene::{ErrorKind, Limit, SceneError};
 
 use crate::model::{ErrorBody, ErrorDetail};
 
@@ -28,16 +28,64 @@ pub struct ApiError {
     pub field: Option<String>,
     /// What is wrong, for a person.
     pub message: String,
-    /// The limit or guard that refused the request (`max_particles`,
-    /// `body_limit_bytes`, `max_in_flight`, `unauthorized`, `unavailable`, ...): the
-    /// `reason` label of `cspm_rejected_requests_total`. `None` for other errors.
-    pub reason: Option<&'static str>,
+    /// The limit or guard that refused the request: the `reason` label of
+    /// `cspm_rejected_requests_total`. `None` for other errors.
+    pub reason: Option<Reason>,
+}
+
+/// What refused a request: a limit or guard of the server, or a scene or sweep
+/// limit of the solver. [`Reason::as_str`] is the `reason` label of
+/// `cspm_rejected_requests_total`: the config key of the limit
+/// (`server.body_limit_bytes`, `server.request_timeout_s`, `server.max_in_flight`,
+/// `limits.*`), or `unauthorized` (401) and `unavailable` (503: the database could
+/// not take it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Reason {
+    /// 413: the body is over `body_limit_bytes`.
+    BodyLimitBytes,
+    /// 408: the request took longer than `request_timeout_s`.
+    RequestTimeoutS,
+    /// 429: `max_in_flight` requests were being answered.
+    MaxInFlight,
+    /// 422: a scene or sweep is over a configured limit.
+    Limit(Limit),
+    /// 401: a mutating request without the right token.
+    Unauthorized,
+    /// 503: the database cannot take the request now.
+    Unavailable,
+}
+
+impl Reason {
+    /// Every reason, in the order the metrics list them: the server's limits, the
+    /// solver's ([`Limit::ALL`]), then `unauthorized` and `unavailable`.
+    pub fn all() -> impl Iterator<Item = Reason> {
+        [
+            Reason::BodyLimitBytes,
+            Reason::RequestTimeoutS,
+            Reason::MaxInFlight,
+        ]
+        .into_iter()
+        .chain(Limit::ALL.map(Reason::Limit))
+        .chain([Reason::Unauthorized, Reason::Unavailable])
+    }
+
+    /// The metrics label.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Reason::BodyLimitBytes => "body_limit_bytes",
+            Reason::RequestTimeoutS => "request_timeout_s",
+            Reason::MaxInFlight => "max_in_flight",
+            Reason::Limit(limit) => limit.as_str(),
+            Reason::Unauthorized => "unauthorized",
+            Reason::Unavailable => "unavailable",
+        }
+    }
 }
 
 /// Put on a response's extensions by [`ApiError`]: what refused the request, for
 /// the request metrics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Rejected(pub &'static str);
+pub struct Rejected(pub Reason);
 
 impl ApiError {
     fn new(
@@ -47,11 +95,11 @@ impl ApiError {
         message: impl Into<String>,
     ) -> Self {
         let reason = match status {
-            StatusCode::UNAUTHORIZED => Some("unauthorized"),
-            StatusCode::PAYLOAD_TOO_LARGE => Some("body_limit_bytes"),
-            StatusCode::TOO_MANY_REQUESTS => Some("max_in_flight"),
-            StatusCode::REQUEST_TIMEOUT => Some("request_timeout_s"),
-            StatusCode::SERVICE_UNAVAILABLE => Some("unavailable"),
+            StatusCode::UNAUTHORIZED => Some(Reason::Unauthorized),
+            StatusCode::PAYLOAD_TOO_LARGE => Some(Reason::BodyLimitBytes),
+            StatusCode::TOO_MANY_REQUESTS => Some(Reason::MaxInFlight),
+            StatusCode::REQUEST_TIMEOUT => Some(Reason::RequestTimeoutS),
+            StatusCode::SERVICE_UNAVAILABLE => Some(Reason::Unavailable),
             _ => None,
         };
         ApiError {
@@ -64,7 +112,7 @@ impl ApiError {
     }
 
     /// The same error, counted under the limit `reason` in the metrics.
-    pub fn with_reason(mut self, reason: &'static str) -> Self {
+    pub fn with_reason(mut self, reason: Reason) -> Self {
         self.reason = Some(reason);
         self
     }
@@ -221,9 +269,18 @@ impl IntoResponse for ApiError {
     }
 }
 
+/// By kind: an invalid value is a 422 naming the field; one over a limit is the
+/// same 422, counted under that limit; stored state that does not decode is ours,
+/// a 500.
 impl From<SceneError> for ApiError {
     fn from(e: SceneError) -> Self {
-        ApiError::invalid(e.field, e.message)
+        match e.kind {
+            ErrorKind::Invalid => ApiError::invalid(e.field, e.message),
+            ErrorKind::OverLimit(limit) => {
+                ApiError::invalid(e.field, e.message).with_reason(Reason::Limit(limit))
+            }
+            ErrorKind::CorruptState => ApiError::internal(e),
+        }
     }
 }
 
@@ -284,4 +341,50 @@ pub async fn json_error_bodies(response: Response) -> Response {
         out.headers_mut().insert(header::ALLOW, allow);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reasons_are_the_config_keys_each_once() {
+        let names: Vec<&str> = Reason::all().map(Reason::as_str).collect();
+        assert_eq!(
+            names,
+            [
+                "body_limit_bytes",
+                "request_timeout_s",
+                "max_in_flight",
+                "max_sweep_points",
+                "max_particles",
+                "max_steps",
+                "max_snapshots",
+                "max_field_values",
+                "max_particle_steps",
+                "unauthorized",
+                "unavailable",
+            ]
+        );
+    }
+
+    #[test]
+    fn scene_errors_map_by_kind() {
+        let e = ApiError::from(SceneError::new("numerics.dx", "must be positive"));
+        assert_eq!(
+            (e.status, e.reason),
+            (StatusCode::UNPROCESSABLE_ENTITY, None)
+        );
+        let e = ApiError::from(SceneError::over_limit(
+            Limit::MaxSteps,
+            "numerics.t_end",
+            "needs 9 steps, over the limit of 8",
+        ));
+        assert_eq!(e.status, StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(e.reason, Some(Reason::Limit(Limit::MaxSteps)));
+        assert_eq!(e.field.as_deref(), Some("numerics.t_end"));
+        let e = ApiError::from(SceneError::corrupt("chain", "missing field `key`"));
+        assert_eq!(e.status, StatusCode::INTERNAL_SERVER_ERROR);
+        assert_eq!(e.message, "internal error");
+    }
 }

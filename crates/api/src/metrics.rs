@@ -7,7 +7,7 @@
 //! - `cspm_http_requests_total{method,route,status}` (counter), recorded by
 //!   [`track_requests`] with the route template (`/v1/sweeps/{id}`), not the raw path;
 //! - `cspm_rejected_requests_total{reason}` (counter): requests refused by a limit or
-//!   guard, one series per [`REJECTION_REASONS`] (the config key of the limit, or
+//!   guard, one series per [`Reason`] (the config key of the limit, or
 //!   `unauthorized`, `unavailable`), all present from the start.
 
 use std::collections::BTreeMap;
@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
-use crate::error::Rejected;
+use crate::error::{Reason, Rejected};
 use axum::extract::{MatchedPath, Request, State};
 use axum::middleware::Next;
 use axum::response::Response;
@@ -24,23 +24,6 @@ use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, JobStatus, StatusCo
 /// Upper bounds of the job run-time buckets, s.
 pub const JOB_SECONDS_BUCKETS: [f64; 12] = [
     0.01, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 300.0,
-];
-
-/// The `reason` labels of `cspm_rejected_requests_total`: the config key of each
-/// limit (`server.body_limit_bytes`, `server.max_in_flight`, `limits.*`), then
-/// `unauthorized` (401) and `unavailable` (503: the database could not take it).
-pub const REJECTION_REASONS: [&str; 11] = [
-    "body_limit_bytes",
-    "request_timeout_s",
-    "max_in_flight",
-    "max_sweep_points",
-    "max_particles",
-    "max_steps",
-    "max_snapshots",
-    "max_field_values",
-    "max_particle_steps",
-    "unauthorized",
-    "unavailable",
 ];
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -71,7 +54,7 @@ pub struct Metrics {
     /// Job run times by outcome.
     jobs: Mutex<BTreeMap<&'static str, Histogram>>,
     /// Refused requests by reason.
-    rejected: Mutex<BTreeMap<&'static str, u64>>,
+    rejected: Mutex<BTreeMap<Reason, u64>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -87,8 +70,8 @@ impl Metrics {
             .or_insert(0) += 1;
     }
 
-    /// Counts one request refused for `reason` (one of [`REJECTION_REASONS`]).
-    pub fn observe_rejection(&self, reason: &'static str) {
+    /// Counts one request refused for `reason`.
+    pub fn observe_rejection(&self, reason: Reason) {
         *lock(&self.rejected).entry(reason).or_insert(0) += 1;
     }
 
@@ -174,13 +157,12 @@ impl Metrics {
         );
         let _ = writeln!(out, "# TYPE cspm_rejected_requests_total counter");
         let rejected = lock(&self.rejected);
-        let others = rejected.keys().filter(|r| !REJECTION_REASONS.contains(r));
-        for reason in REJECTION_REASONS.iter().chain(others) {
+        for reason in Reason::all() {
             let _ = writeln!(
                 out,
                 "cspm_rejected_requests_total{{reason=\"{}\"}} {}",
-                label(reason),
-                rejected.get(reason).copied().unwrap_or(0)
+                reason.as_str(),
+                rejected.get(&reason).copied().unwrap_or(0)
             );
         }
         out
@@ -209,7 +191,7 @@ pub async fn track_requests(
     let response = next.run(request).await;
     metrics.observe_request(&method, &route, response.status().as_u16());
     if let Some(Rejected(reason)) = response.extensions().get::<Rejected>() {
-        metrics.observe_rejection(reason);
+        metrics.observe_rejection(*reason);
     }
     response
 }
@@ -255,8 +237,9 @@ mod tests {
         }
         m.observe_request("GET", "/v1/sweeps/{id}", 200);
         m.observe_request("GET", "/v1/sweeps/{id}", 200);
-        m.observe_rejection("max_particles");
-        m.observe_rejection("max_particles");
+        let max_particles = Reason::Limit(cspm_solver::scene::Limit::MaxParticles);
+        m.observe_rejection(max_particles);
+        m.observe_rejection(max_particles);
         let text = m.render(&StatusCounts::default(), 4);
         for line in [
             "cspm_job_run_seconds_bucket{outcome=\"succeeded\",le=\"0.01\"} 1",

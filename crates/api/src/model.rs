@@ -7,6 +7,7 @@ use cspm_queue::{
     SweepSummary,
 };
 use cspm_solver::metrics::Rate;
+use cspm_solver::scene::{Integrator, Kinematics, Method};
 use cspm_solver::search::{Search, StabilityGroup, StabilityMap};
 use cspm_solver::sweep::{ConvergenceGroup, GroupPoint};
 use serde::{Deserialize, Serialize};
@@ -87,11 +88,14 @@ pub struct StabilityGroupBody {
     /// h / dx.
     pub h_ratio: f64,
     /// `cspm`, `sph`, `sph-printed` or `cspm-adjoint`.
-    pub method: String,
+    #[schema(value_type = String)]
+    pub method: Method,
     /// `leapfrog` or `liu-leapfrog`.
-    pub integrator: String,
+    #[schema(value_type = String)]
+    pub integrator: Integrator,
     /// `fixed` or `lagrangian`.
-    pub kinematics: String,
+    #[schema(value_type = String)]
+    pub kinematics: Kinematics,
     /// Largest value of the key at which a run was stable (null: none was), as
     /// run: for `cfl` the run's `c0 dt / dx`, for `dx` the spacing fitted to the
     /// domain.

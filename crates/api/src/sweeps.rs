@@ -56,27 +56,6 @@ pub fn new_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<NewS
     })
 }
 
-/// Which configured limit a validation error is about (`max_particles`, ...), for
-/// the rejection metrics; `None` for any other invalid value. The solver words each
-/// limit's refusal as "N <things>, over the limit of M".
-pub fn limit_of(e: &SceneError) -> Option<&'static str> {
-    let m = e.message.as_str();
-    if !m.contains("over the limit of") {
-        return None;
-    }
-    [
-        ("values (", "max_field_values"),
-        ("particle-steps", "max_particle_steps"),
-        (" points, over", "max_sweep_points"),
-        (" particles, over", "max_particles"),
-        (" steps, over", "max_steps"),
-        (" times, over", "max_snapshots"),
-    ]
-    .into_iter()
-    .find(|(needle, _)| m.contains(needle))
-    .map(|(_, limit)| limit)
-}
-
 /// Convergence groups of a sweep's rows: the rows with a grid `dx` (`dx` or
 /// `numerics.dx`), grouped by every other param, each at the spacing it ran (the
 /// result's `dx_run`; the grid's value for results stored before it was kept).
@@ -144,15 +123,7 @@ pub async fn submit_sweep(
         new_sweep(body, &config.limits, config.max_sweep_points)
     })
     .await
-    .map_err(ApiError::internal)?
-    .map_err(|e| {
-        let limit = limit_of(&e);
-        let error = ApiError::from(e);
-        match limit {
-            Some(limit) => error.with_reason(limit),
-            None => error,
-        }
-    })?;
+    .map_err(ApiError::internal)??;
     let created = state.queue.create_sweep(sweep).await?;
     let location = format!("/v1/sweeps/{}", created.id);
     Ok((
@@ -457,6 +428,7 @@ pub async fn cancel_sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cspm_solver::scene::Limit;
     use serde_json::json;
 
     #[test]
@@ -514,10 +486,10 @@ mod tests {
             ),
         ] {
             let e = new_sweep(body.clone(), &limits, 2).unwrap_err();
-            assert_eq!(limit_of(&e), Some(limit), "{body}: {e}");
+            assert_eq!(e.limit().map(Limit::as_str), Some(limit), "{body}: {e}");
         }
         let e = new_sweep(json!({"case": "pulse", "grid": {"dx": [-1]}}), &limits, 2).unwrap_err();
-        assert_eq!(limit_of(&e), None);
+        assert_eq!(e.limit().map(Limit::as_str), None);
     }
 
     #[test]

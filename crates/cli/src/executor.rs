@@ -6,7 +6,7 @@ use std::time::Instant;
 use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, NewJob, Outcome, ResultStatus};
 use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control, Status};
-use cspm_solver::scene::{Limits, Scene, ValidScene};
+use cspm_solver::scene::{ErrorKind, Limits, Scene, ValidScene};
 use cspm_solver::search::follow_up;
 use serde_json::Value;
 
@@ -91,7 +91,11 @@ impl Executor for SolverExecutor {
             },
             // The result stands; the chain stops here, and says why.
             Err(e) => {
-                tracing::warn!(error = %e, "search chain stopped: no valid follow-up");
+                if e.kind == ErrorKind::CorruptState {
+                    tracing::error!(error = %e, "search chain stopped: its stored state is corrupt");
+                } else {
+                    tracing::warn!(error = %e, "search chain stopped: no valid follow-up");
+                }
                 ExecOutcome::Done(outcome)
             }
         }

@@ -6,7 +6,19 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::run::{RunOutput, Status};
-use crate::scene::ValidScene;
+use crate::scene::{Integrator, Kinematics, Method, ValidScene};
+
+/// How a run ended, as a report says it: `ok`, `diverged` or `cancelled`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunStatus {
+    /// It reached t_end.
+    Ok,
+    /// The blow-up detector stopped it.
+    Diverged,
+    /// It was cancelled before t_end.
+    Cancelled,
+}
 
 /// One snapshot in a report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,15 +52,15 @@ pub struct SnapshotReport {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunReport {
     /// `ok`, `diverged` or `cancelled`.
-    pub status: String,
+    pub status: RunStatus,
     /// Scene name.
     pub scene: String,
-    /// `cspm` or `sph`.
-    pub method: String,
-    /// Time integrator.
-    pub integrator: String,
+    /// `cspm`, `sph`, `sph-printed` or `cspm-adjoint`.
+    pub method: Method,
+    /// Time integrator: `leapfrog` or `liu-leapfrog`.
+    pub integrator: Integrator,
     /// `fixed` or `lagrangian`.
-    pub kinematics: String,
+    pub kinematics: Kinematics,
     /// Particle spacing run, m: `numerics.dx` fitted to a whole number of intervals
     /// of the domain (the same value whenever it divides the domain).
     pub dx: f64,
@@ -102,13 +114,6 @@ pub struct RunReport {
     pub snapshots: Vec<SnapshotReport>,
 }
 
-pub(crate) fn name<T: Serialize>(v: &T) -> String {
-    match serde_json::to_value(v) {
-        Ok(serde_json::Value::String(s)) => s,
-        other => format!("{other:?}"),
-    }
-}
-
 impl RunReport {
     /// The report of a run of `scene`, with its wall time in seconds.
     pub fn new(scene: &ValidScene, out: &RunOutput, wall_s: f64) -> Self {
@@ -139,27 +144,27 @@ impl RunReport {
         let finished = out.status == Status::Ok;
         let last = snapshots.last().filter(|_| finished);
         let (status, step, t, growth, reason) = match &out.status {
-            Status::Ok => ("ok", None, None, None, None),
+            Status::Ok => (RunStatus::Ok, None, None, None, None),
             Status::Diverged {
                 step,
                 t,
                 growth_per_step,
                 reason,
             } => (
-                "diverged",
+                RunStatus::Diverged,
                 Some(*step),
                 Some(*t),
                 finite(*growth_per_step),
                 Some(reason.clone()),
             ),
-            Status::Cancelled { step } => ("cancelled", Some(*step), None, None, None),
+            Status::Cancelled { step } => (RunStatus::Cancelled, Some(*step), None, None, None),
         };
         Self {
-            status: status.into(),
+            status,
             scene: s.name.clone(),
-            method: name(&s.numerics.method),
-            integrator: name(&s.numerics.integrator),
-            kinematics: name(&s.numerics.kinematics),
+            method: s.numerics.method,
+            integrator: s.numerics.integrator,
+            kinematics: s.numerics.kinematics,
             dx: scene.dx(),
             dx_requested: s.numerics.dx,
             h: out.h,
@@ -172,7 +177,11 @@ impl RunReport {
             wall_s,
             l_error: last.and_then(|s| s.l_error),
             m_error: last.and_then(|s| s.m_error),
-            diverged_at_step: if status == "diverged" { step } else { None },
+            diverged_at_step: if status == RunStatus::Diverged {
+                step
+            } else {
+                None
+            },
             diverged_at_t: t,
             growth_per_step: growth,
             reason,
@@ -196,5 +205,41 @@ fn why_not_finite(metric: &str, value: f64, sn: &crate::run::Snapshot) -> String
             .to_string()
     } else {
         "not a finite number".to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn enums_serialise_to_the_names_reports_have_always_carried() {
+        for (status, text) in [
+            (RunStatus::Ok, "ok"),
+            (RunStatus::Diverged, "diverged"),
+            (RunStatus::Cancelled, "cancelled"),
+        ] {
+            assert_eq!(serde_json::to_value(status).unwrap(), json!(text));
+            assert_eq!(
+                serde_json::from_value::<RunStatus>(json!(text)).unwrap(),
+                status
+            );
+        }
+        for (value, text) in [
+            (serde_json::to_value(Method::Cspm), "cspm"),
+            (serde_json::to_value(Method::Sph), "sph"),
+            (serde_json::to_value(Method::SphPrinted), "sph-printed"),
+            (serde_json::to_value(Method::CspmAdjoint), "cspm-adjoint"),
+            (serde_json::to_value(Integrator::Leapfrog), "leapfrog"),
+            (
+                serde_json::to_value(Integrator::LiuLeapfrog),
+                "liu-leapfrog",
+            ),
+            (serde_json::to_value(Kinematics::Fixed), "fixed"),
+            (serde_json::to_value(Kinematics::Lagrangian), "lagrangian"),
+        ] {
+            assert_eq!(value.unwrap(), json!(text));
+        }
     }
 }

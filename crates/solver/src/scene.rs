@@ -480,11 +480,70 @@ pub fn case(name: &str) -> Option<Scene> {
     })
 }
 
-/// A scene that failed to parse or validate, naming the offending field by its
-/// dotted path (`numerics.dx`, `output.times[2]`).
+/// A configured limit a scene or a sweep can be over: the bounds of [`Limits`] and
+/// the sweep size. [`Limit::as_str`] is its config key (`limits.max_particles`, ...),
+/// which the API answers and its rejection metrics count under.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Limit {
+    /// Points of one sweep (the size of the grid's Cartesian product).
+    MaxSweepPoints,
+    /// [`Limits::max_particles`].
+    MaxParticles,
+    /// [`Limits::max_steps`].
+    MaxSteps,
+    /// [`Limits::max_snapshots`].
+    MaxSnapshots,
+    /// [`Limits::max_field_values`].
+    MaxFieldValues,
+    /// [`Limits::max_particle_steps`].
+    MaxParticleSteps,
+}
+
+impl Limit {
+    /// Every limit, in the order the metrics list them.
+    pub const ALL: [Limit; 6] = [
+        Limit::MaxSweepPoints,
+        Limit::MaxParticles,
+        Limit::MaxSteps,
+        Limit::MaxSnapshots,
+        Limit::MaxFieldValues,
+        Limit::MaxParticleSteps,
+    ];
+
+    /// The limit's config key: `max_sweep_points`, `max_particles`, `max_steps`,
+    /// `max_snapshots`, `max_field_values`, `max_particle_steps`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Limit::MaxSweepPoints => "max_sweep_points",
+            Limit::MaxParticles => "max_particles",
+            Limit::MaxSteps => "max_steps",
+            Limit::MaxSnapshots => "max_snapshots",
+            Limit::MaxFieldValues => "max_field_values",
+            Limit::MaxParticleSteps => "max_particle_steps",
+        }
+    }
+}
+
+/// What kind of error a [`SceneError`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    /// The field has a value the schema or the solver does not accept.
+    Invalid,
+    /// The field's value is acceptable but asks for more than a configured limit.
+    OverLimit(Limit),
+    /// Stored state (a search chain, the job it belongs to) does not decode: the
+    /// database's fault, not an input's.
+    CorruptState,
+}
+
+/// A scene, sweep or search that failed to parse or validate, naming the offending
+/// field by its dotted path (`numerics.dx`, `output.times[2]`), and what kind of
+/// failure it is.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]
 pub struct SceneError {
+    /// Invalid, over a limit, or corrupt stored state.
+    pub kind: ErrorKind,
     /// Dotted path of the offending field.
     pub field: String,
     /// What is wrong with it.
@@ -492,11 +551,39 @@ pub struct SceneError {
 }
 
 impl SceneError {
-    /// An error about `field`.
+    /// An error about `field`: an invalid value.
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::with_kind(ErrorKind::Invalid, field, message)
+    }
+
+    /// `field` asks for more than `limit` allows.
+    pub fn over_limit(limit: Limit, field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::with_kind(ErrorKind::OverLimit(limit), field, message)
+    }
+
+    /// Stored state at `field` does not decode.
+    pub fn corrupt(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::with_kind(ErrorKind::CorruptState, field, message)
+    }
+
+    /// An error of `kind` about `field` (to re-word an error and keep its kind).
+    pub fn with_kind(
+        kind: ErrorKind,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
         Self {
+            kind,
             field: field.into(),
             message: message.into(),
+        }
+    }
+
+    /// The limit this error is over, if it is over one.
+    pub fn limit(&self) -> Option<Limit> {
+        match self.kind {
+            ErrorKind::OverLimit(limit) => Some(limit),
+            ErrorKind::Invalid | ErrorKind::CorruptState => None,
         }
     }
 }
@@ -753,7 +840,8 @@ impl ValidScene {
             cells.ceil()
         };
         if !(intervals + 1.0 <= limits.max_particles as f64) {
-            return Err(SceneError::new(
+            return Err(SceneError::over_limit(
+                Limit::MaxParticles,
                 "numerics.dx",
                 format!(
                     "gives {:.0} particles, over the limit of {}",
@@ -773,7 +861,8 @@ impl ValidScene {
         let dt_cfl = cfl * dx_run / m.c0;
         let ratio = t_end / dt_cfl;
         if !(ratio <= limits.max_steps as f64) {
-            return Err(SceneError::new(
+            return Err(SceneError::over_limit(
+                Limit::MaxSteps,
                 "numerics.t_end",
                 format!(
                     "needs {ratio:.0} steps, over the limit of {}",
@@ -791,7 +880,8 @@ impl ValidScene {
         let steps = steps.max(1);
         let dt = t_end / steps as f64;
         if scene.output.times.len() > limits.max_snapshots {
-            return Err(SceneError::new(
+            return Err(SceneError::over_limit(
+                Limit::MaxSnapshots,
                 "output.times",
                 format!(
                     "has {} times, over the limit of {}",
@@ -819,7 +909,8 @@ impl ValidScene {
             // x, p and exact p per fluid particle at every snapshot.
             let values = 3.0 * particles as f64 * snapshot_steps.len() as f64;
             if !(values <= limits.max_field_values as f64) {
-                return Err(SceneError::new(
+                return Err(SceneError::over_limit(
+                    Limit::MaxFieldValues,
                     "output.fields",
                     format!(
                         "would store {values:.0} values ({particles} particles at {} snapshots), \
@@ -848,7 +939,8 @@ impl ValidScene {
         let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0);
         let work = particles as f64 * steps as f64 + EXACT_EVAL_COST * exact_evals;
         if !(work <= limits.max_particle_steps as f64) {
-            return Err(SceneError::new(
+            return Err(SceneError::over_limit(
+                Limit::MaxParticleSteps,
                 "numerics.t_end",
                 format!(
                     "needs {work:.3e} particle-steps of work ({particles} particles, {steps} \

@@ -13,8 +13,9 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::report::name;
-use crate::scene::{expand_key, set_path, Limits, Scene, SceneError, ValidScene};
+use crate::scene::{
+    expand_key, set_path, Integrator, Kinematics, Limits, Method, Scene, SceneError, ValidScene,
+};
 use crate::sweep::{identity, SweepSpec};
 
 /// Most runs one search may take (its bisection steps and at most one confirming
@@ -209,7 +210,10 @@ pub struct FollowUp {
 
 /// After a job of a search chain finished (`stable`: it ran to the end without
 /// diverging), the job that follows it, or `None` when the limit is known. `scene`,
-/// `params` and `chain` are the finished job's as stored.
+/// `params` and `chain` are the finished job's as stored: when they do not decode
+/// (a chain that is no [`Bisection`], params without its key, a scene that does not
+/// parse) the error is [`ErrorKind::CorruptState`](crate::scene::ErrorKind); the
+/// next scene over today's limits is an over-limit error as at submission.
 pub fn follow_up(
     scene: &Value,
     params: &Map<String, Value>,
@@ -218,12 +222,12 @@ pub fn follow_up(
     limits: &Limits,
 ) -> Result<Option<FollowUp>, SceneError> {
     let state: Bisection = serde_json::from_value(chain.clone())
-        .map_err(|e| SceneError::new("chain", e.to_string()))?;
+        .map_err(|e| SceneError::corrupt("chain", e.to_string()))?;
     let value = params
         .get(&state.key)
         .and_then(Value::as_f64)
         .ok_or_else(|| {
-            SceneError::new(
+            SceneError::corrupt(
                 "chain",
                 format!("params lack the searched key `{}`", state.key),
             )
@@ -232,8 +236,9 @@ pub fn follow_up(
         return Ok(None);
     };
     let mut next_scene = scene.clone();
-    set_path(&mut next_scene, &state.key, Value::from(value))?;
-    let scene = Scene::from_value(next_scene).and_then(|s| ValidScene::new(s, limits))?;
+    let corrupt = |e: SceneError| SceneError::corrupt(e.field, e.message);
+    set_path(&mut next_scene, &state.key, Value::from(value)).map_err(corrupt)?;
+    let scene = ValidScene::new(Scene::from_value(next_scene).map_err(corrupt)?, limits)?;
     let mut params = params.clone();
     params.insert(state.key.clone(), Value::from(value));
     Ok(Some(FollowUp {
@@ -292,11 +297,11 @@ pub struct StabilityGroup {
     /// h / dx.
     pub h_ratio: f64,
     /// `cspm`, `sph`, `sph-printed` or `cspm-adjoint`.
-    pub method: String,
+    pub method: Method,
     /// `leapfrog` or `liu-leapfrog`.
-    pub integrator: String,
+    pub integrator: Integrator,
     /// `fixed` or `lagrangian`.
-    pub kinematics: String,
+    pub kinematics: Kinematics,
     /// Largest value at which a run was stable (`None`: none was), as run: for
     /// `cfl` the run's `c0 dt / dx` (dt shrinks so t_end is a whole number of
     /// steps), for `dx` the spacing fitted to the domain, else the value set.
@@ -377,9 +382,9 @@ pub fn stability_map(
             group,
             dx: p.scene.dx(),
             h_ratio: n.h_ratio,
-            method: name(&n.method),
-            integrator: name(&n.integrator),
-            kinematics: name(&n.kinematics),
+            method: n.method,
+            integrator: n.integrator,
+            kinematics: n.kinematics,
             largest_stable: None,
             smallest_unstable: None,
             largest_stable_requested: None,
@@ -567,5 +572,57 @@ mod tests {
             assert_eq!(s.validate(&grid).unwrap_err().field, field, "{s:?}");
         }
         base.validate(&grid).unwrap();
+    }
+
+    #[test]
+    fn a_chain_that_does_not_decode_is_corrupt_state_not_an_invalid_field() {
+        use crate::scene::{case, ErrorKind};
+        use serde_json::json;
+        let scene = case("pulse").unwrap().to_value();
+        let params: Map<String, Value> = [("cfl".to_string(), json!(0.5))].into_iter().collect();
+        let limits = Limits::default();
+        let chain = serde_json::to_value(
+            Search {
+                key: "cfl".into(),
+                lo: 0.1,
+                hi: 1.0,
+                tol: 0.01,
+            }
+            .start(),
+        )
+        .unwrap();
+        assert!(follow_up(&scene, &params, &chain, true, &limits)
+            .unwrap()
+            .is_some());
+        let e = follow_up(&scene, &params, &json!({"lo": 1}), true, &limits).unwrap_err();
+        assert_eq!(
+            (e.kind, e.field.as_str()),
+            (ErrorKind::CorruptState, "chain")
+        );
+        let e = follow_up(&scene, &Map::new(), &chain, true, &limits).unwrap_err();
+        assert_eq!(
+            (e.kind, e.field.as_str()),
+            (ErrorKind::CorruptState, "chain")
+        );
+        let e = follow_up(&json!({"numerics": 3}), &params, &chain, true, &limits).unwrap_err();
+        assert_eq!(e.kind, ErrorKind::CorruptState, "{e}");
+    }
+
+    #[test]
+    fn an_end_of_the_range_over_a_limit_keeps_the_limit() {
+        use crate::scene::Limit;
+        use serde_json::json;
+        let spec = SweepSpec::from_value(json!({
+            "case": "pulse",
+            "search": {"key": "cfl", "lo": 0.001, "hi": 1.0, "tol": 0.1},
+        }))
+        .unwrap();
+        let limits = Limits {
+            max_steps: 10_000,
+            ..Limits::default()
+        };
+        let e = spec.expand(&limits, 10).unwrap_err();
+        assert_eq!(e.field, "search.lo");
+        assert_eq!(e.limit(), Some(Limit::MaxSteps), "{e}");
     }
 }

@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 
 use crate::metrics::{convergence_rate, Rate};
 use crate::scene::{
-    case, expand_key, follow_t_end, merge, names_times, set_path, Limits, Scene, SceneError,
+    case, expand_key, follow_t_end, merge, names_times, set_path, Limit, Limits, Scene, SceneError,
     ValidScene, CASES,
 };
 use crate::search::{Bisection, Search};
@@ -94,7 +94,9 @@ impl SweepSpec {
             // Check the base on its own first so its errors point into `scene`; its
             // value through the schema has a table wherever a grid path may reach.
             base = Scene::from_value(base)
-                .map_err(|e| SceneError::new(format!("scene.{}", e.field), e.message))?
+                .map_err(|e| {
+                    SceneError::with_kind(e.kind, format!("scene.{}", e.field), e.message)
+                })?
                 .to_value();
         }
         // A case's snapshot times follow each point's t_end unless the sweep gives
@@ -115,7 +117,8 @@ impl SweepSpec {
             total = total.saturating_mul(values.len());
         }
         if total > max_points {
-            return Err(SceneError::new(
+            return Err(SceneError::over_limit(
+                Limit::MaxSweepPoints,
                 "grid",
                 format!("has {total} points, over the limit of {max_points}"),
             ));
@@ -135,7 +138,7 @@ impl SweepSpec {
             for (field, end) in [("search.lo", search.lo), ("search.hi", search.hi)] {
                 let mut value = base.clone();
                 set_path(&mut value, &search.key, Value::from(end))
-                    .map_err(|e| SceneError::new("search.key", e.message))?;
+                    .map_err(|e| SceneError::with_kind(e.kind, "search.key", e.message))?;
                 if !times_given {
                     follow_t_end(&mut value);
                 }
@@ -144,9 +147,10 @@ impl SweepSpec {
                     .map_err(|e| {
                         let at = format!("{} = {end}", search.key);
                         if e.field == path {
-                            SceneError::new(field, format!("at {at}: {}", e.message))
+                            SceneError::with_kind(e.kind, field, format!("at {at}: {}", e.message))
                         } else {
-                            SceneError::new(field, format!("at {at}: {}: {}", e.field, e.message))
+                            let message = format!("at {at}: {}: {}", e.field, e.message);
+                            SceneError::with_kind(e.kind, field, message)
                         }
                     })?;
             }
@@ -162,13 +166,13 @@ impl SweepSpec {
                 let v = &self.grid[*key][index[k]];
                 let field = format!("grid.{key}[{}]", index[k]);
                 set_path(&mut value, key, v.clone())
-                    .map_err(|e| SceneError::new(&field, e.message))?;
+                    .map_err(|e| SceneError::with_kind(e.kind, &field, e.message))?;
                 params.insert((*key).clone(), v.clone());
             }
             if let Some(state) = &start {
                 let first = Value::from(state.first());
                 set_path(&mut value, &state.key, first.clone())
-                    .map_err(|e| SceneError::new("search.key", e.message))?;
+                    .map_err(|e| SceneError::with_kind(e.kind, "search.key", e.message))?;
                 params.insert(state.key.clone(), first);
             }
             if !times_given {
@@ -183,10 +187,14 @@ impl SweepSpec {
                             || e.field.starts_with(&format!("{}.", expand_key(key)))
                             || e.field.starts_with(&format!("{}[", expand_key(key)))
                     }) {
-                        Some((k, key)) => {
-                            SceneError::new(format!("grid.{key}[{}]", index[k]), e.message)
+                        Some((k, key)) => SceneError::with_kind(
+                            e.kind,
+                            format!("grid.{key}[{}]", index[k]),
+                            e.message,
+                        ),
+                        None => {
+                            SceneError::with_kind(e.kind, format!("scene.{}", e.field), e.message)
                         }
-                        None => SceneError::new(format!("scene.{}", e.field), e.message),
                     }
                 })?;
             let hash = identity(&scene);

@@ -5,7 +5,7 @@
 mod common;
 
 use common::{scene, solve};
-use cspm_solver::report::RunReport;
+use cspm_solver::report::{RunReport, RunStatus};
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{case, resolve, set_path, Limits, Scene, ValidScene};
 use cspm_solver::sweep::SweepSpec;
@@ -42,7 +42,7 @@ fn walls_sit_on_the_domain_ends_for_every_spacing() {
             );
             assert!(s.dx() <= dx && s.dx() > dx * (1.0 - 1.0 / intervals));
             let r = report(&s);
-            assert_eq!(r.status, "ok");
+            assert_eq!(r.status, RunStatus::Ok);
             assert_eq!((r.dx, r.dx_requested), (s.dx(), dx));
             assert!((r.h - 1.45 * s.dx()).abs() < 1e-15);
             let x = r.snapshots.last().unwrap().x.as_ref().unwrap();
@@ -155,7 +155,7 @@ fn every_requested_snapshot_is_reported() {
         &[("t_end", json!(2.0)), ("times", json!([0.6, 2.0]))],
     );
     let r = report(&s);
-    assert_eq!(r.status, "ok");
+    assert_eq!(r.status, RunStatus::Ok);
     assert_eq!(r.snapshots.len(), 2);
     let last = &r.snapshots[1];
     assert_eq!(last.l_error, None);
@@ -188,7 +188,7 @@ fn a_steadily_growing_mode_is_a_divergence() {
         ],
     );
     let r = report(&s);
-    assert_eq!(r.status, "diverged", "{r:?}");
+    assert_eq!(r.status, RunStatus::Diverged, "{r:?}");
     let step = r.diverged_at_step.unwrap();
     assert!(step < r.steps, "caught at {step} of {}", r.steps);
     assert!(r.growth_per_step.unwrap() > 1.0);

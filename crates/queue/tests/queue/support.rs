@@ -35,7 +35,8 @@ pub enum TestDb {
 
 /// A fresh, empty queue on the backend of this test binary: a new SQLite file in a
 /// temp dir, or a new schema on PostgreSQL. `None` (after a notice on stderr) when the
-/// binary is the PostgreSQL one and `CSPM_TEST_POSTGRES_URL` is unset: the test skips.
+/// binary is the PostgreSQL one and `CSPM_TEST_POSTGRES_URL` is unset: the test skips
+/// (and fails under CI, `CI` set, which always has the URL).
 pub async fn open_queue() -> Option<(TestDb, Queue)> {
     open_queue_with(test_options()).await
 }
@@ -50,6 +51,12 @@ pub async fn open_queue_with(options: QueueOptions) -> Option<(TestDb, Queue)> {
         return Some((TestDb::Sqlite(dir), queue));
     }
     let Ok(url) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
+        // CI starts a server and sets the URL: there a missing one is a failure, not
+        // tests that pass without running.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must set CSPM_TEST_POSTGRES_URL (.ci/run starts PostgreSQL)"
+        );
         // Once per binary, and past libtest's capture (which only sees `eprintln!`), so
         // the notice shows in `cargo test`'s output.
         static NOTICE: std::sync::Once = std::sync::Once::new();

@@ -40,6 +40,17 @@ pub(crate) enum Field {
     V,
 }
 
+/// Which update the end rules follow (see [`End::apply_at`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Stage {
+    /// The initial state, t = 0.
+    Initial,
+    /// The first update of a field, half a step from its initial level.
+    HalfStep,
+    /// Any other update.
+    Step,
+}
+
 /// One end of the domain with the state its rule keeps between steps.
 #[derive(Debug, Clone)]
 pub(crate) struct End {
@@ -146,14 +157,20 @@ impl End {
         }
     }
 
-    /// Sets the virtual particles of `field` at the initial time `t`: the rules that
-    /// follow the fluid (images, literal walls, the exact wave) apply as at any step;
-    /// a Mur end keeps the initial field its virtual particles were given (the
-    /// scene's initial condition, which extends beyond the end) and starts its
-    /// history from it, since eq. 38 extrapolates from a previous level that at
-    /// t = 0 does not exist.
-    pub(crate) fn initial(
+    /// Sets the virtual particles of `field` at time `t` as `stage` asks:
+    /// - `Initial` (t = 0): the rules that follow the fluid (images, literal walls,
+    ///   the exact wave) apply as at any step; a Mur end keeps the initial field its
+    ///   virtual particles were given (the scene's initial condition, which extends
+    ///   beyond the end) and starts its history from it, since eq. 38 extrapolates
+    ///   from a previous level that at t = 0 does not exist; the literal soft wall's
+    ///   v is advanced by eq. 33 from its own previous value, not set;
+    /// - `HalfStep` (the staggered start's v, half a step from its initial level):
+    ///   Mur over dt/2, the rest as at any step;
+    /// - `Step`: [`Self::apply`].
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn apply_at(
         &mut self,
+        stage: Stage,
         field: Field,
         f: &mut [f64],
         p: Option<&[f64]>,
@@ -161,34 +178,18 @@ impl End {
         t: f64,
         wave: &FreeWave,
     ) {
-        if self.variant == BoundaryVariant::Mur {
-            self.start(field, f, x, t, wave);
-        } else if !(self.kind == BoundaryKind::Soft
-            && self.variant == BoundaryVariant::Literal
-            && field == Field::V)
-        {
-            // (The literal soft wall's v is advanced by eq. 33 from its own previous
-            // value, the initial one here, not set.)
-            self.apply(field, f, p, x, t, wave);
-        }
-    }
-
-    /// Sets the virtual particles of `field` after its first half step from the
-    /// initial level (the staggered start's v): Mur over dt/2, the rest as ever.
-    pub(crate) fn apply_half_step(
-        &mut self,
-        field: Field,
-        f: &mut [f64],
-        p: Option<&[f64]>,
-        x: &[f64],
-        t: f64,
-        wave: &FreeWave,
-    ) {
-        if self.variant == BoundaryVariant::Mur {
-            let coef = self.mur_half;
-            self.mur_with(coef, field, f, x, t, wave);
-        } else {
-            self.apply(field, f, p, x, t, wave);
+        let mur = self.variant == BoundaryVariant::Mur;
+        match stage {
+            Stage::Initial if mur => self.start(field, f, x, t, wave),
+            Stage::Initial
+                if self.kind == BoundaryKind::Soft
+                    && self.variant == BoundaryVariant::Literal
+                    && field == Field::V => {}
+            Stage::HalfStep if mur => {
+                let coef = self.mur_half;
+                self.mur_with(coef, field, f, x, t, wave);
+            }
+            _ => self.apply(field, f, p, x, t, wave),
         }
     }
 

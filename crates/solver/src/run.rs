@@ -19,7 +19,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::boundary::{End, Field, Side};
+use crate::boundary::{End, Field, Side, Stage};
 use crate::exact::{Exact, FreeWave};
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error};
@@ -389,35 +389,29 @@ impl<'s> System<'s> {
 
     /// Sets the virtual particles of `field` at time t on both ends.
     pub(crate) fn bound(&mut self, field: Field, t: f64) {
-        let (f, p) = match field {
-            Field::P => (&mut self.p, None),
-            Field::V => (&mut self.v, Some(&self.p[..])),
-        };
-        self.left.apply(field, f, p, &self.x, t, &self.wave);
-        self.right.apply(field, f, p, &self.x, t, &self.wave);
+        self.ends(Stage::Step, field, t);
     }
 
-    /// Sets the virtual particles of `field` at t = 0 (see [`End::initial`]).
+    /// Sets the virtual particles of `field` at t = 0 (see [`End::apply_at`]).
     fn initial(&mut self, field: Field, t: f64) {
-        let (f, p) = match field {
-            Field::P => (&mut self.p, None),
-            Field::V => (&mut self.v, Some(&self.p[..])),
-        };
-        self.left.initial(field, f, p, &self.x, t, &self.wave);
-        self.right.initial(field, f, p, &self.x, t, &self.wave);
+        self.ends(Stage::Initial, field, t);
     }
 
     /// Like [`Self::bound`] for a field that has advanced half a step from its
     /// initial level (the staggered start's v).
     pub(crate) fn bound_half_step(&mut self, field: Field, t: f64) {
+        self.ends(Stage::HalfStep, field, t);
+    }
+
+    /// Both ends' rules for `field` at `stage`.
+    fn ends(&mut self, stage: Stage, field: Field, t: f64) {
         let (f, p) = match field {
             Field::P => (&mut self.p, None),
             Field::V => (&mut self.v, Some(&self.p[..])),
         };
-        self.left
-            .apply_half_step(field, f, p, &self.x, t, &self.wave);
-        self.right
-            .apply_half_step(field, f, p, &self.x, t, &self.wave);
+        for end in [&mut self.left, &mut self.right] {
+            end.apply_at(stage, field, f, p, &self.x, t, &self.wave);
+        }
     }
 
     /// Lagrangian drift `x += dt v` for every particle, mirrored virtual positions,

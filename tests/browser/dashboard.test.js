@@ -7,8 +7,8 @@
 // uPlot drew: the convergence plot has one line per group (read from the uPlot
 // instance, its legend rows and the lines' colours on the canvas) with the API's
 // rates in the legend and a slope-2 reference; the CFL, Pareto, stability (of a
-// grid over CFL and of a search sweep, from the stability route, from a stand-in
-// answer of its shape, or from the results on a server without it) and pressure
+// grid over CFL and of a search sweep, from the stability route or a stand-in
+// answer of its shape) and pressure
 // plots; that a finished sweep's page still picks up a rerun started
 // elsewhere; cancel and rerun from the page; a phone viewport and a resize. Saves
 // desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also submits the
@@ -152,14 +152,9 @@ async function waitFinished(page, timeoutMs) {
   const page = desktop.pages()[0] || (await desktop.newPage());
   const pageErrors = [];
   page.on("pageerror", (e) => pageErrors.push(String(e)));
-  // A server without the stability route answers the page's one question for it
-  // with 404, which Chromium logs; nothing else may be logged as an error.
-  const stabilityUrl = /\/v1\/sweeps\/\d+\/stability$/;
-  const stabilityAsked = [];
-  page.on("request", (r) => { if (stabilityUrl.test(r.url())) stabilityAsked.push(r.url()); });
+  // Nothing may be logged as an error.
   page.on("console", (m) => {
     if (m.type() !== "error") return;
-    if (hasStabilityRoute === false && stabilityUrl.test(m.location().url) && / 404 /.test(m.text())) return;
     pageErrors.push(m.text());
   });
   // The page must need nothing but the server: any request elsewhere fails the test.
@@ -170,9 +165,6 @@ async function waitFinished(page, timeoutMs) {
     foreign.push(url);
     return route.abort();
   });
-  // Whether this server has GET /v1/sweeps/{id}/stability (the page falls back to
-  // the results without it), asked once a sweep exists.
-  let hasStabilityRoute = null;
 
   let sweepId = null;
   await check("dashboard loads uPlot from the server (the npm package's file) and submits a sweep through the form", async () => {
@@ -188,8 +180,6 @@ async function waitFinished(page, timeoutMs) {
     const g = st.spec.grid;
     assert(JSON.stringify([g.dx, g.cfl, g.method]) === JSON.stringify([[0.05, 0.1, 0.2], [0.5], ["cspm", "sph"]]), `grid ${JSON.stringify(g)}`);
     assert(st.spec.scene === undefined || st.spec.scene === null, `blank t_end and no fields sent a scene: ${JSON.stringify(st.spec.scene)}`);
-    hasStabilityRoute = (await fetch(`${base}/v1/sweeps/${sweepId}/stability`)).status !== 404;
-    console.log(`     this server ${hasStabilityRoute ? "has" : "has no"} GET /v1/sweeps/{id}/stability`);
     await waitFinished(page, 120000);
     const rows = await page.locator("#results-table tbody tr").count();
     assert(rows === 6, `results table has ${rows} rows`);
@@ -300,7 +290,6 @@ async function waitFinished(page, timeoutMs) {
     await waitFinished(page, 30000);
     const before = await page.$$eval("#results-table tbody tr", (trs) => trs.map((tr) => tr.dataset.attempt));
     assert(before.length === 6 && before.every((a) => a === "1"), `attempts before ${before}`);
-    const asked = stabilityAsked.length;
     // Not through the page: as another client would.
     const r = await postJson(`/v1/sweeps/${sweepId}/rerun`, { select: "all" });
     assert(r.queued === 6, `queued ${r.queued}`);
@@ -309,7 +298,6 @@ async function waitFinished(page, timeoutMs) {
       return trs.length === 6 && trs.every((tr) => tr.dataset.attempt === "2");
     }, null, { timeout: 60000 });
     await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 30000 });
-    if (!hasStabilityRoute) assert(stabilityAsked.length === asked, `asked a missing route ${stabilityAsked.length - asked} more times`);
   });
 
   await check("results table sorts and filters; plots follow the window's width; the page works on a phone", async () => {
@@ -385,7 +373,7 @@ async function waitFinished(page, timeoutMs) {
     assert(st.counts.diverged === 2 && st.counts.succeeded === 4, `counts ${JSON.stringify(st.counts)}`);
     await page.waitForSelector("#stability-figure:not([hidden])", { timeout: 10000 });
     const source = await page.getAttribute("#stability-figure", "data-source");
-    assert(source === (hasStabilityRoute ? "endpoint" : "results"), `stability from ${source}`);
+    assert(source === "endpoint", `stability from ${source}`);
     const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 1, "not one stable line");
     const stable = ofKind(series, "stable")[0], unstable = ofKind(series, "unstable")[0];
     assert(JSON.stringify(stable.xs) === "[0.1,0.2]", `dx ${stable.xs}`);
@@ -457,7 +445,6 @@ async function waitFinished(page, timeoutMs) {
   });
 
   await check("stability map of a search sweep, as GET /v1/sweeps/{id}/stability answers", async () => {
-    assert(hasStabilityRoute, "this server has no stability route (the stand-in above covers the page's side)");
     // Bisection on cfl per point, submitted as another client would (the form lists values).
     const created = await postJson("/v1/sweeps", { name: "cfl limits", case: "pulse", grid: { dx: [0.1, 0.2], method: ["cspm", "sph"] }, search: { key: "cfl", lo: 0.1, hi: 4.5, tol: 0.05 } });
     await page.goto(`${base}/#/sweep/${created.id}`);

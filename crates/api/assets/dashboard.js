@@ -15,9 +15,6 @@
   const state = {
     sweepId: null, sweep: null, results: null, convergence: null, stability: null,
     sort: { key: "job_id", dir: 1 }, filter: "", lastKey: "", jobId: null, listIdle: false,
-    // false once /v1/sweeps/{id}/stability answered 404: this server has no such
-    // route, so the map is derived from the results (asked once per page load).
-    stabilityRoute: true,
   };
 
   // ---------- HTTP ----------
@@ -288,20 +285,11 @@
   }
 
   // ---------- one sweep ----------
-  async function fetchStability(id) {
-    if (!state.stabilityRoute) return null;
-    try {
-      return await api(`/v1/sweeps/${id}/stability`);
-    } catch (e) {
-      if (e.status === 404) state.stabilityRoute = false;
-      return null;
-    }
-  }
   async function refreshSweep() {
     const id = state.sweepId;
     // Status first: once it says finished, the results read after it are complete.
     const sweep = await api(`/v1/sweeps/${id}`);
-    const [results, conv, stability] = await Promise.all([api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`), fetchStability(id)]);
+    const [results, conv, stability] = await Promise.all([api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`), api(`/v1/sweeps/${id}/stability`)]);
     if (id !== state.sweepId) return;
     state.sweep = sweep;
     $("sweep-title").textContent = `#${sweep.id} ${sweep.name}`;
@@ -481,32 +469,8 @@
       `${groups.filter((g) => g.resolved).length} of ${groups.length} resolved, ${runs} runs` + (pending ? `, ${pending} pending` : "");
     return { source: "endpoint", lines, note };
   }
-  // The same, derived from the results (a server without the stability route): per
-  // group of points that differ only in dx and CFL.
-  function stabilityFromResults(results) {
-    const rows = (results || []).filter((r) => (r.status === "succeeded" || r.status === "diverged") && r.params && r.params.cfl !== undefined && r.params.dx !== undefined);
-    if (!rows.some((r) => r.status === "diverged") || new Set(rows.map((r) => r.params.cfl)).size < 2) return null;
-    const byLine = new Map();
-    for (const r of rows) {
-      const rest = Object.assign({}, r.params); delete rest.dx; delete rest.cfl;
-      const label = groupLabel(rest);
-      if (!byLine.has(label)) byLine.set(label, new Map());
-      const m = byLine.get(label);
-      if (!m.has(r.params.dx)) m.set(r.params.dx, { stable: [], unstable: [] });
-      m.get(r.params.dx)[r.status === "succeeded" ? "stable" : "unstable"].push(r.params.cfl);
-    }
-    const lines = new Map();
-    for (const [label, m] of byLine) {
-      lines.set(label, [...m.entries()].map(([dx, v]) => {
-        const stable = v.stable.length ? Math.max(...v.stable) : null;
-        const above = v.unstable.filter((c) => stable === null || c > stable);
-        return { dx, stable, unstable: above.length ? Math.min(...above) : null };
-      }));
-    }
-    return { source: "results", lines, note: "from the results: largest CFL that ran, smallest above it that diverged" };
-  }
   function renderStability() {
-    const map = state.stability ? stabilityFromEndpoint(state.stability) : stabilityFromResults(state.results);
+    const map = state.stability && stabilityFromEndpoint(state.stability);
     const fig = $("stability-figure");
     fig.hidden = !map;
     if (!map) { chart("plot-stability", { xs: [], series: [] }); delete fig.dataset.source; return; }

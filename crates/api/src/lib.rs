@@ -53,7 +53,6 @@ use tracing::Level;
 pub use auth::Token;
 pub use error::ApiError;
 pub use metrics::{MeteredExecutor, Metrics};
-pub use sweeps::{convergence_of, new_sweep, stability_runs};
 
 /// What the API enforces on requests.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,17 +1,15 @@
 //! The HTTP bodies: the contract of DESIGN.md ("HTTP API"), each with its OpenAPI
-//! schema. They are built from the queue's read models and the solver's convergence
-//! groups, so the wire format stays fixed when those change.
+//! schema. Where the wire format is a domain type's serde form (the queue's read
+//! models, the solver's convergence groups and stability map), the body is that
+//! type, its schema derived on it (the `openapi` feature of `cspm-queue` and
+//! `cspm-solver`); this module holds only the envelopes and what has no domain
+//! type: the sweep body's documentation, a job with its history, health, errors.
 
-use cspm_queue::{
-    AttemptRecord, JobDetail, ResultRow, StatusCounts, StoredResult, SweepCreated, SweepStatus,
-    SweepSummary,
-};
-use cspm_solver::metrics::Rate;
-use cspm_solver::scene::{Integrator, Kinematics, Method};
+use cspm_queue::{AttemptRecord, JobDetail, ResultRow, StoredResult, SweepSummary};
 use cspm_solver::search::{Search, StabilityGroup, StabilityMap};
-use cspm_solver::sweep::{ConvergenceGroup, GroupPoint};
+use cspm_solver::sweep::ConvergenceGroup;
 use serde::{Deserialize, Serialize};
-use serde_json::{Map, Value};
+use serde_json::Value;
 use utoipa::ToSchema;
 
 /// A sweep as submitted: a case, scene overrides and a grid whose Cartesian product
@@ -47,100 +45,7 @@ pub struct SweepBody {
     /// job, queued when the one before it finishes. Read the limits at
     /// `GET /v1/sweeps/{id}/stability`.
     #[serde(default)]
-    pub search: Option<SearchBody>,
-}
-
-/// A stability search: bisect on `key` in `[lo, hi]` to within `tol`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[schema(example = json!({"key": "cfl", "lo": 0.1, "hi": 3.0, "tol": 0.01}))]
-pub struct SearchBody {
-    /// Scene key searched on (short name or dotted path; not also a grid key).
-    /// Default `cfl`.
-    #[serde(default)]
-    pub key: Option<String>,
-    /// Lower end of the range, > 0.
-    pub lo: f64,
-    /// Upper end of the range, > lo.
-    pub hi: f64,
-    /// Bracket width at which the search stops, > 0 (at most 40 runs per point).
-    pub tol: f64,
-}
-
-impl From<Search> for SearchBody {
-    fn from(s: Search) -> Self {
-        SearchBody {
-            key: Some(s.key),
-            lo: s.lo,
-            hi: s.hi,
-            tol: s.tol,
-        }
-    }
-}
-
-/// The stability limit of one group of runs (the runs that differ only in the key).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct StabilityGroupBody {
-    /// The params the runs share (every grid key but the searched one).
-    #[schema(value_type = Object)]
-    pub group: Map<String, Value>,
-    /// Particle spacing run, m.
-    pub dx: f64,
-    /// h / dx.
-    pub h_ratio: f64,
-    /// `cspm`, `sph`, `sph-printed` or `cspm-adjoint`.
-    #[schema(value_type = String)]
-    pub method: Method,
-    /// `leapfrog` or `liu-leapfrog`.
-    #[schema(value_type = String)]
-    pub integrator: Integrator,
-    /// `fixed` or `lagrangian`.
-    #[schema(value_type = String)]
-    pub kinematics: Kinematics,
-    /// Largest value of the key at which a run was stable (null: none was), as
-    /// run: for `cfl` the run's `c0 dt / dx`, for `dx` the spacing fitted to the
-    /// domain.
-    pub largest_stable: Option<f64>,
-    /// Smallest value above `largest_stable` at which a run diverged (null: none
-    /// did), as run.
-    pub smallest_unstable: Option<f64>,
-    /// The value asked for (grid or bisection) of the `largest_stable` run.
-    pub largest_stable_requested: Option<f64>,
-    /// The value asked for of the `smallest_unstable` run.
-    pub smallest_unstable_requested: Option<f64>,
-    /// l_error of the run at `largest_stable` (a run just below a limit can finish
-    /// without blowing up and still be far off).
-    pub l_error_at_stable: Option<f64>,
-    /// Diverged runs below `largest_stable`: stability is not monotone in the key.
-    pub unstable_below: usize,
-    /// Finished runs (succeeded or diverged).
-    pub runs: usize,
-    /// Runs still queued or running.
-    pub pending: usize,
-    /// Nothing pending and, for a search, the bracket is within `tol` (or an end of
-    /// the range was reached).
-    pub resolved: bool,
-}
-
-impl From<StabilityGroup> for StabilityGroupBody {
-    fn from(g: StabilityGroup) -> Self {
-        StabilityGroupBody {
-            group: g.group,
-            dx: g.dx,
-            h_ratio: g.h_ratio,
-            method: g.method,
-            integrator: g.integrator,
-            kinematics: g.kinematics,
-            largest_stable: g.largest_stable,
-            smallest_unstable: g.smallest_unstable,
-            largest_stable_requested: g.largest_stable_requested,
-            smallest_unstable_requested: g.smallest_unstable_requested,
-            l_error_at_stable: g.l_error_at_stable,
-            unstable_below: g.unstable_below,
-            runs: g.runs,
-            pending: g.pending,
-            resolved: g.resolved,
-        }
-    }
+    pub search: Option<Search>,
 }
 
 /// `GET /v1/sweeps/{id}/stability`.
@@ -151,9 +56,9 @@ pub struct StabilityBody {
     /// The key the limits are of, as a dotted path (`numerics.cfl`).
     pub key: String,
     /// The sweep's search, if it has one.
-    pub search: Option<SearchBody>,
+    pub search: Option<Search>,
     /// One group per combination of the other params, in sweep order.
-    pub groups: Vec<StabilityGroupBody>,
+    pub groups: Vec<StabilityGroup>,
 }
 
 impl StabilityBody {
@@ -162,96 +67,8 @@ impl StabilityBody {
         StabilityBody {
             sweep_id,
             key: map.key,
-            search: map.search.map(Into::into),
-            groups: map.groups.into_iter().map(Into::into).collect(),
-        }
-    }
-}
-
-/// What `POST /v1/sweeps` created.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-pub struct SweepCreatedBody {
-    /// The new sweep's id.
-    pub id: i64,
-    /// Number of jobs (points) in the sweep.
-    pub jobs: usize,
-    /// Jobs finished at once by reusing an earlier result of the same scene and
-    /// solver version.
-    pub reused: usize,
-}
-
-impl From<SweepCreated> for SweepCreatedBody {
-    fn from(c: SweepCreated) -> Self {
-        SweepCreatedBody {
-            id: c.id,
-            jobs: c.jobs,
-            reused: c.reused,
-        }
-    }
-}
-
-/// Number of jobs in each status.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-pub struct CountsBody {
-    /// Waiting to run.
-    pub queued: i64,
-    /// Running now.
-    pub running: i64,
-    /// Finished with a result.
-    pub succeeded: i64,
-    /// Finished with a result whose run blew up.
-    pub diverged: i64,
-    /// Gave up with an error.
-    pub failed: i64,
-    /// Cancelled before finishing.
-    pub cancelled: i64,
-}
-
-impl From<StatusCounts> for CountsBody {
-    fn from(c: StatusCounts) -> Self {
-        CountsBody {
-            queued: c.queued,
-            running: c.running,
-            succeeded: c.succeeded,
-            diverged: c.diverged,
-            failed: c.failed,
-            cancelled: c.cancelled,
-        }
-    }
-}
-
-/// One sweep of a listing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct SweepSummaryBody {
-    /// The sweep's id.
-    pub id: i64,
-    /// Display name.
-    pub name: String,
-    /// Claim priority of its jobs.
-    pub priority: i64,
-    /// Submitted at, unix ms.
-    pub created_at: i64,
-    /// Number of jobs.
-    pub total: i64,
-    /// Jobs per status.
-    pub counts: CountsBody,
-    /// 0..1: finished jobs plus the progress of running ones, over all jobs.
-    pub progress: f64,
-    /// No job is queued or running.
-    pub finished: bool,
-}
-
-impl From<SweepSummary> for SweepSummaryBody {
-    fn from(s: SweepSummary) -> Self {
-        SweepSummaryBody {
-            finished: s.counts.is_idle(),
-            id: s.id,
-            name: s.name,
-            priority: s.priority,
-            created_at: s.created_at,
-            total: s.total,
-            counts: s.counts.into(),
-            progress: s.progress,
+            search: map.search,
+            groups: map.groups,
         }
     }
 }
@@ -260,106 +77,11 @@ impl From<SweepSummary> for SweepSummaryBody {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SweepListBody {
     /// The sweeps of this page.
-    pub sweeps: Vec<SweepSummaryBody>,
+    pub sweeps: Vec<SweepSummary>,
     /// Page size asked for.
     pub limit: i64,
     /// Sweeps skipped.
     pub offset: i64,
-}
-
-/// `GET /v1/sweeps/{id}`: one sweep with its spec, counts and progress.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct SweepStatusBody {
-    /// The sweep's id.
-    pub id: i64,
-    /// Display name.
-    pub name: String,
-    /// The sweep body as submitted.
-    #[schema(value_type = Object)]
-    pub spec: Value,
-    /// Claim priority of its jobs.
-    pub priority: i64,
-    /// Submitted at, unix ms.
-    pub created_at: i64,
-    /// Number of jobs.
-    pub total: i64,
-    /// Jobs per status.
-    pub counts: CountsBody,
-    /// 0..1: finished jobs plus the progress of running ones, over all jobs.
-    pub progress: f64,
-    /// No job is queued or running.
-    pub finished: bool,
-}
-
-impl From<SweepStatus> for SweepStatusBody {
-    fn from(s: SweepStatus) -> Self {
-        SweepStatusBody {
-            finished: s.counts.is_idle(),
-            id: s.id,
-            name: s.name,
-            spec: s.spec,
-            priority: s.priority,
-            created_at: s.created_at,
-            total: s.total,
-            counts: s.counts.into(),
-            progress: s.progress,
-        }
-    }
-}
-
-/// One point of a sweep with its current result (result fields are null while it
-/// has none).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ResultRowBody {
-    /// The job.
-    pub job_id: i64,
-    /// Position of the point in its sweep.
-    pub ordinal: i64,
-    /// The grid values of the point.
-    #[schema(value_type = Object)]
-    pub params: Value,
-    /// `queued`, `running`, `succeeded`, `diverged`, `failed` or `cancelled` (a rerun
-    /// job is `queued` while its previous result is still shown).
-    pub status: String,
-    /// eq. 40 (relative RMS error) at the last snapshot; null when diverged.
-    pub l_error: Option<f64>,
-    /// eq. 41 (maximum error) at the last snapshot, Pa; null when diverged.
-    pub m_error: Option<f64>,
-    /// Wall time of the run, s.
-    pub wall_s: Option<f64>,
-    /// Time steps taken.
-    pub steps: Option<i64>,
-    /// Fluid particles.
-    pub particles: Option<i64>,
-    /// Particle spacing the run used, m: the grid's `dx` fitted to a whole number
-    /// of intervals of the domain (equal to it when it divides the domain).
-    pub dx_run: Option<f64>,
-    /// Courant number the run used, `c0 dt / dx` (dt shrinks to end on t_end).
-    pub cfl_run: Option<f64>,
-    /// The job's current (or last) attempt number; 0 when never run (reused).
-    pub attempt: i64,
-    /// The result was copied from an earlier job with the same scene.
-    pub reused: bool,
-}
-
-impl From<ResultRow> for ResultRowBody {
-    fn from(r: ResultRow) -> Self {
-        ResultRowBody {
-            job_id: r.job_id,
-            ordinal: r.ordinal,
-            params: r.params,
-            status: r.status.as_str().to_string(),
-            l_error: r.l_error,
-            m_error: r.m_error,
-            wall_s: r.wall_s,
-            steps: r.steps,
-            particles: r.particles,
-            dx_run: r.dx_run,
-            cfl_run: r.cfl_run,
-            attempt: r.attempt,
-            reused: r.reused,
-        }
-    }
 }
 
 /// `GET /v1/sweeps/{id}/results`: one row per point, in sweep order.
@@ -368,98 +90,7 @@ pub struct ResultsBody {
     /// The sweep.
     pub sweep_id: i64,
     /// The rows.
-    pub results: Vec<ResultRowBody>,
-}
-
-/// A convergence rate estimate.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct RateBody {
-    /// eq. 42 between the coarsest and the finest point.
-    pub endpoints: f64,
-    /// Least-squares slope of ln(error) against ln(particles) over all points, negated.
-    pub fit: f64,
-}
-
-impl From<Rate> for RateBody {
-    fn from(r: Rate) -> Self {
-        RateBody {
-            endpoints: r.endpoints,
-            fit: r.fit,
-        }
-    }
-}
-
-/// One point of a convergence group.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct GroupPointBody {
-    /// Particle spacing run, m (the grid's dx fitted to the domain).
-    pub dx: f64,
-    /// Fluid particles.
-    pub particles: f64,
-    /// eq. 40.
-    pub l_error: f64,
-    /// eq. 41, Pa.
-    pub m_error: f64,
-}
-
-impl From<GroupPoint> for GroupPointBody {
-    fn from(p: GroupPoint) -> Self {
-        GroupPointBody {
-            dx: p.dx,
-            particles: p.particles,
-            l_error: p.l_error,
-            m_error: p.m_error,
-        }
-    }
-}
-
-/// Points that differ only in dx, with their rates.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ConvergenceGroupBody {
-    /// The params the points share (every grid key but dx).
-    #[schema(value_type = Object)]
-    pub group: Map<String, Value>,
-    /// The points with a result, coarsest first.
-    pub points: Vec<GroupPointBody>,
-    /// Rate of l_error; null with fewer than two spacings.
-    pub rate_l: Option<RateBody>,
-    /// Rate of m_error; null with fewer than two spacings.
-    pub rate_m: Option<RateBody>,
-    /// The group's points left out of the fits (not finished, diverged, an error
-    /// with no finite positive value), each with its reason.
-    pub excluded: Vec<ExcludedPointBody>,
-}
-
-/// A point of a convergence group left out of its fits.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ExcludedPointBody {
-    /// The point's grid values.
-    #[schema(value_type = Object)]
-    pub params: Map<String, Value>,
-    /// Particle spacing run, m.
-    pub dx: f64,
-    /// Why it is left out.
-    pub reason: String,
-}
-
-impl From<ConvergenceGroup> for ConvergenceGroupBody {
-    fn from(g: ConvergenceGroup) -> Self {
-        ConvergenceGroupBody {
-            group: g.group,
-            points: g.points.into_iter().map(Into::into).collect(),
-            rate_l: g.rate_l.map(Into::into),
-            rate_m: g.rate_m.map(Into::into),
-            excluded: g
-                .excluded
-                .into_iter()
-                .map(|e| ExcludedPointBody {
-                    params: e.params,
-                    dx: e.dx,
-                    reason: e.reason,
-                })
-                .collect(),
-        }
-    }
+    pub results: Vec<ResultRow>,
 }
 
 /// `GET /v1/sweeps/{id}/convergence`.
@@ -468,7 +99,7 @@ pub struct ConvergenceBody {
     /// The sweep.
     pub sweep_id: i64,
     /// One group per combination of the non-dx params, in sweep order.
-    pub convergence: Vec<ConvergenceGroupBody>,
+    pub convergence: Vec<ConvergenceGroup>,
 }
 
 /// `POST /v1/sweeps/{id}/rerun` body.
@@ -498,37 +129,6 @@ pub struct CancelResponse {
     pub sweep_id: i64,
     /// Jobs cancelled (queued ones at once, running ones at their next heartbeat).
     pub cancelled: usize,
-}
-
-/// One attempt at a job.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-pub struct AttemptBody {
-    /// Attempt number.
-    pub attempt: i64,
-    /// The worker that ran it.
-    pub worker: String,
-    /// Claimed at, unix ms.
-    pub started_at: i64,
-    /// Ended at, unix ms; null while running.
-    pub finished_at: Option<i64>,
-    /// How it ended: `succeeded`, `diverged`, `failed`, `cancelled`, `error` (retried),
-    /// `lease-expired`, `shutdown` (handed back); null while running.
-    pub outcome: Option<String>,
-    /// The error, for failed and expired attempts.
-    pub error: Option<String>,
-}
-
-impl From<AttemptRecord> for AttemptBody {
-    fn from(a: AttemptRecord) -> Self {
-        AttemptBody {
-            attempt: a.attempt,
-            worker: a.worker,
-            started_at: a.started_at,
-            finished_at: a.finished_at,
-            outcome: a.outcome.map(|o| o.as_str().to_string()),
-            error: a.error,
-        }
-    }
 }
 
 /// A stored result of a job.
@@ -622,7 +222,7 @@ pub struct JobBody {
     /// Last changed at, unix ms.
     pub updated_at: i64,
     /// Every attempt, oldest first.
-    pub attempts: Vec<AttemptBody>,
+    pub attempts: Vec<AttemptRecord>,
     /// The current result, with the solver's report.
     pub result: Option<StoredResultBody>,
     /// Every result the job ever had, oldest first, without reports.
@@ -651,7 +251,7 @@ impl JobBody {
             lease_expires_at: job.lease_expires_at,
             created_at: job.created_at,
             updated_at: job.updated_at,
-            attempts: job.attempts.into_iter().map(Into::into).collect(),
+            attempts: job.attempts,
             result: job.result.map(|r| StoredResultBody::new(r, true)),
             history: history
                 .into_iter()

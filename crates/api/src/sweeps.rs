@@ -1,9 +1,10 @@
 //! `/v1/sweeps...`: submit, list, status, results, convergence, rerun, cancel.
 //!
-//! A submitted body is validated at the edge into a [`NewSweep`] ([`new_sweep`]):
-//! parsed as a `SweepSpec`, expanded into validated points under the configured
-//! limits and sweep size, each with its identity hash. Nothing invalid reaches the
-//! queue.
+//! A submitted body is validated at the edge into a `NewSweep`
+//! ([`plan_sweep`]): parsed as a `SweepSpec`, expanded into validated points under
+//! the configured limits and sweep size, each with its identity hash. Nothing
+//! invalid reaches the queue. The study glue (planning, convergence, stability)
+//! lives in `cspm-study`, which `cspm sweep run` uses too.
 
 use std::collections::HashMap;
 
@@ -12,17 +13,15 @@ use axum::extract::{Query, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use cspm_queue::{JobStatus, NewJob, NewSweep, ResultRow, Select};
-use cspm_solver::scene::{Limits, SceneError};
-use cspm_solver::search::{stability_map, StabilityRun};
-use cspm_solver::sweep::{convergence, ConvergenceGroup, ResultPoint, SweepSpec};
+use cspm_queue::{Select, SweepCreated, SweepStatus};
+use cspm_study::{convergence_of, plan_sweep, stability_of};
 use serde_json::Value;
 
 use crate::error::ApiError;
 use crate::extract::{Id, JsonBody};
 use crate::model::{
     CancelResponse, ConvergenceBody, ErrorBody, RerunBody, RerunResponse, ResultsBody,
-    StabilityBody, SweepBody, SweepCreatedBody, SweepListBody, SweepStatusBody,
+    StabilityBody, SweepBody, SweepListBody,
 };
 use crate::AppState;
 
@@ -30,66 +29,6 @@ use crate::AppState;
 pub const DEFAULT_PAGE: i64 = 50;
 /// Largest page size of `GET /v1/sweeps`.
 pub const MAX_PAGE: i64 = 1000;
-
-/// Validates a sweep body into the sweep to enqueue: its spec, and one job per point
-/// of the grid with the resolved scene and its identity hash. The error names the
-/// offending field (`case`, `grid.dx[2]`, `scene.numerics.cfl`, `grid`).
-pub fn new_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<NewSweep, SceneError> {
-    if !body.is_object() {
-        return Err(SceneError::new("sweep", "must be a JSON object"));
-    }
-    let spec = SweepSpec::from_value(body.clone())?;
-    let points = spec.expand(limits, max_points)?;
-    Ok(NewSweep {
-        name: spec.name,
-        spec: body,
-        priority: spec.priority,
-        jobs: points
-            .into_iter()
-            .map(|p| NewJob {
-                params: Value::Object(p.params),
-                scene: p.scene.scene().to_value(),
-                hash: p.hash,
-                chain: p.chain,
-            })
-            .collect(),
-    })
-}
-
-/// Convergence groups of a sweep's rows: the rows with a grid `dx` (`dx` or
-/// `numerics.dx`), grouped by every other param, each at the spacing it ran (the
-/// result's `dx_run`; the grid's value for results stored before it was kept).
-/// Rows that cannot take part in a fit are listed in the group's `excluded`.
-pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
-    let points: Vec<ResultPoint> = rows
-        .iter()
-        .filter_map(|r| {
-            let params = r.params.as_object()?.clone();
-            let asked = params
-                .get("dx")
-                .or_else(|| params.get("numerics.dx"))
-                .and_then(Value::as_f64)?;
-            // A rerun job shows its previous result while it waits: that result is
-            // a run's, so it counts.
-            let unusable = if r.particles.is_none() {
-                Some(format!("{}: no result yet", r.status.as_str()))
-            } else if r.status == JobStatus::Diverged {
-                Some("diverged".to_string())
-            } else {
-                None
-            };
-            Some(ResultPoint {
-                params,
-                dx: r.dx_run.unwrap_or(asked),
-                particles: r.particles.unwrap_or(0) as f64,
-                l_error: r.l_error,
-                m_error: r.m_error,
-                unusable,
-            })
-        })
-        .collect();
-    convergence(&points)
-}
 
 /// Submit a sweep.
 ///
@@ -99,7 +38,7 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
 #[utoipa::path(post, path = "/v1/sweeps", tag = "sweeps",
     request_body(content = SweepBody, content_type = "application/json"),
     responses(
-        (status = 201, description = "Created; `Location` names the sweep", body = SweepCreatedBody),
+        (status = 201, description = "Created; `Location` names the sweep", body = SweepCreated),
         (status = 400, description = "Not JSON (NaN and Infinity included)", body = ErrorBody),
         (status = 401, description = "A token is configured and the request lacks \
             `Authorization: Bearer TOKEN`", body = ErrorBody),
@@ -120,7 +59,7 @@ pub async fn submit_sweep(
     let config = std::sync::Arc::clone(&state.config);
     // Expanding a large grid resolves and hashes every point: off the async threads.
     let sweep = tokio::task::spawn_blocking(move || {
-        new_sweep(body, &config.limits, config.max_sweep_points)
+        plan_sweep(body, &config.limits, config.max_sweep_points)
     })
     .await
     .map_err(ApiError::internal)??;
@@ -129,7 +68,7 @@ pub async fn submit_sweep(
     Ok((
         StatusCode::CREATED,
         [(header::LOCATION, location)],
-        Json(SweepCreatedBody::from(created)),
+        Json(created),
     )
         .into_response())
 }
@@ -154,7 +93,7 @@ pub async fn list_sweeps(
     let offset = int_param(&query, "offset", 0, 0, i64::MAX)?;
     let sweeps = state.queue.list_sweeps(limit, offset).await?;
     Ok(Json(SweepListBody {
-        sweeps: sweeps.into_iter().map(Into::into).collect(),
+        sweeps,
         limit,
         offset,
     }))
@@ -188,20 +127,20 @@ fn int_param(
 #[utoipa::path(get, path = "/v1/sweeps/{id}", tag = "sweeps",
     params(("id" = i64, Path, description = "Sweep id")),
     responses(
-        (status = 200, body = SweepStatusBody),
+        (status = 200, body = SweepStatus),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
     ))]
 pub async fn sweep_status(
     State(state): State<AppState>,
     Id(id): Id,
-) -> Result<Json<SweepStatusBody>, ApiError> {
+) -> Result<Json<SweepStatus>, ApiError> {
     let status = state
         .queue
         .sweep(id)
         .await?
         .ok_or_else(|| ApiError::not_found("sweep", id))?;
-    Ok(Json(status.into()))
+    Ok(Json(status))
 }
 
 /// A sweep's results: one row per point, as JSON or (`?format=csv`) CSV with a
@@ -245,7 +184,7 @@ pub async fn sweep_results(
     }
     Ok(Json(ResultsBody {
         sweep_id: id,
-        results: rows.into_iter().map(Into::into).collect(),
+        results: rows,
     })
     .into_response())
 }
@@ -266,7 +205,7 @@ pub async fn sweep_convergence(
     let rows = state.queue.results(id).await?;
     Ok(Json(ConvergenceBody {
         sweep_id: id,
-        convergence: convergence_of(&rows).into_iter().map(Into::into).collect(),
+        convergence: convergence_of(&rows),
     }))
 }
 
@@ -284,7 +223,7 @@ pub async fn sweep_convergence(
         (status = 200, body = StabilityBody),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
-        (status = 422, description = "The stored spec no longer expands (limits changed)", body = ErrorBody),
+        (status = 422, description = "An unknown query parameter", body = ErrorBody),
     ))]
 pub async fn sweep_stability(
     State(state): State<AppState>,
@@ -298,41 +237,15 @@ pub async fn sweep_stability(
             "unknown query parameter",
         ));
     }
-    let Some(sweep) = state.queue.sweep(id).await? else {
+    let Some((spec, plan)) = state.queue.sweep_plan(id).await? else {
         return Err(ApiError::not_found("sweep", id));
     };
     let rows = state.queue.results(id).await?;
-    let config = std::sync::Arc::clone(&state.config);
     let key = query.get("key").cloned();
-    let map = tokio::task::spawn_blocking(move || {
-        let spec = SweepSpec::from_value(sweep.spec)?;
-        stability_map(
-            &spec,
-            key.as_deref(),
-            &config.limits,
-            config.max_sweep_points,
-            &stability_runs(&rows),
-        )
-    })
-    .await
-    .map_err(ApiError::internal)??;
+    let map = tokio::task::spawn_blocking(move || stability_of(spec, plan, key.as_deref(), &rows))
+        .await
+        .map_err(ApiError::internal)??;
     Ok(Json(StabilityBody::new(id, map)))
-}
-
-/// The rows of a sweep as the stability map reads them.
-pub fn stability_runs(rows: &[ResultRow]) -> Vec<StabilityRun> {
-    rows.iter()
-        .map(|r| StabilityRun {
-            params: r.params.as_object().cloned().unwrap_or_default(),
-            stable: match r.status {
-                JobStatus::Succeeded => Some(true),
-                JobStatus::Diverged => Some(false),
-                _ => None,
-            },
-            pending: matches!(r.status, JobStatus::Queued | JobStatus::Running),
-            l_error: r.l_error,
-        })
-        .collect()
 }
 
 /// The selection of a rerun body.
@@ -428,7 +341,6 @@ pub async fn cancel_sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cspm_solver::scene::Limit;
     use serde_json::json;
 
     #[test]
@@ -448,62 +360,5 @@ mod tests {
             assert_eq!(e.status, StatusCode::UNPROCESSABLE_ENTITY);
             assert_eq!(e.field.as_deref(), Some(field), "{body}");
         }
-    }
-
-    #[test]
-    fn each_limit_refusal_names_its_limit() {
-        let limits = Limits {
-            max_particles: 6000,
-            max_steps: 100_000,
-            max_snapshots: 2,
-            max_field_values: 10_000,
-            max_particle_steps: 150_000_000,
-        };
-        for (body, limit) in [
-            (
-                json!({"case": "pulse", "grid": {"dx": [0.1, 0.2, 0.3]}}),
-                "max_sweep_points",
-            ),
-            (
-                json!({"case": "pulse", "grid": {"dx": [0.01]}}),
-                "max_particles",
-            ),
-            (
-                json!({"case": "pulse", "scene": {"numerics": {"t_end": 100.0}}}),
-                "max_steps",
-            ),
-            (
-                json!({"case": "pulse", "scene": {"output": {"times": [0.1, 0.2, 0.25]}}}),
-                "max_snapshots",
-            ),
-            (
-                json!({"case": "pulse", "scene": {"output": {"fields": true}}}),
-                "max_field_values",
-            ),
-            (
-                json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.5}}}),
-                "max_particle_steps",
-            ),
-        ] {
-            let e = new_sweep(body.clone(), &limits, 2).unwrap_err();
-            assert_eq!(e.limit().map(Limit::as_str), Some(limit), "{body}: {e}");
-        }
-        let e = new_sweep(json!({"case": "pulse", "grid": {"dx": [-1]}}), &limits, 2).unwrap_err();
-        assert_eq!(e.limit().map(Limit::as_str), None);
-    }
-
-    #[test]
-    fn a_sweep_keeps_its_body_and_names_its_points() {
-        let body =
-            json!({"name": "n", "case": "pulse", "grid": {"dx": [0.05, 0.1]}, "priority": 3});
-        let sweep = new_sweep(body.clone(), &Limits::default(), 10).unwrap();
-        assert_eq!(sweep.spec, body);
-        assert_eq!((sweep.name.as_str(), sweep.priority), ("n", 3));
-        assert_eq!(sweep.jobs.len(), 2);
-        assert_eq!(sweep.jobs[1].params, json!({"dx": 0.1}));
-        assert_eq!(sweep.jobs[1].scene["numerics"]["dx"], json!(0.1));
-        assert_ne!(sweep.jobs[0].hash, sweep.jobs[1].hash);
-        let e = new_sweep(json!([1]), &Limits::default(), 10).unwrap_err();
-        assert_eq!(e.field, "sweep");
     }
 }

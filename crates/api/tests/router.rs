@@ -1173,3 +1173,48 @@ async fn with_a_token_only_reads_are_open() {
     let r = send(&app, Method::DELETE, "/v1/sweeps/1", None, Body::empty()).await;
     assert_eq!(r.status, StatusCode::UNAUTHORIZED, "{}", r.text);
 }
+
+#[tokio::test]
+async fn the_stability_map_reads_the_plan_stored_at_submission_not_todays_limits() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "grid": {"dx": [0.1, 0.07], "cfl": [0.2, 0.4]}});
+    let created = post_json(&h.app, "/v1/sweeps", &body).await;
+    assert_eq!(created.status, StatusCode::CREATED, "{}", created.text);
+    let id = created.json()["id"].as_i64().unwrap();
+    let before = get(&h.app, &format!("/v1/sweeps/{id}/stability")).await;
+    assert_eq!(before.status, StatusCode::OK, "{}", before.text);
+    let map = before.json();
+    let groups = map["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 2, "{map}");
+    // 0.07 does not divide the domain: the group's spacing is the one run.
+    let dx: Vec<f64> = groups.iter().map(|g| g["dx"].as_f64().unwrap()).collect();
+    assert_eq!(dx[0], 0.1);
+    assert!(dx[1] < 0.07 && dx[1] > 0.0699, "{dx:?}");
+    assert!(groups.iter().all(|g| g["pending"] == json!(2)), "{map}");
+
+    // The same database under limits that would refuse the sweep now.
+    let tight = AppState::new(
+        h.state.queue.clone(),
+        ApiConfig {
+            limits: Limits {
+                max_particles: 10,
+                ..Limits::default()
+            },
+            max_sweep_points: 1,
+            ..ApiConfig::default()
+        },
+    );
+    let refused = post_json(&app(tight.clone()), "/v1/sweeps", &body).await;
+    assert_eq!(refused.status, StatusCode::UNPROCESSABLE_ENTITY);
+    let after = get(&app(tight), &format!("/v1/sweeps/{id}/stability")).await;
+    assert_eq!(after.status, StatusCode::OK, "{}", after.text);
+    assert_eq!(after.json(), map);
+
+    // A sweep stored without a plan (before plans were kept) reads the same map.
+    let mut legacy = cspm_study::plan_sweep(body.clone(), &Limits::default(), 10).unwrap();
+    legacy.plan = None;
+    let legacy_id = h.state.queue.create_sweep(legacy).await.unwrap().id;
+    let old = get(&h.app, &format!("/v1/sweeps/{legacy_id}/stability")).await;
+    assert_eq!(old.status, StatusCode::OK, "{}", old.text);
+    assert_eq!(old.json()["groups"], map["groups"]);
+}

@@ -3,7 +3,6 @@
 
 mod bench;
 mod client;
-mod executor;
 mod scene_args;
 mod serve;
 mod settings;
@@ -43,40 +42,56 @@ enum Command {
     Sweep(SweepCommand),
 }
 
-/// `cspm serve`: flags override the settings (config/default.toml, --config, CSPM_...).
+/// The flags every command that opens the database shares; they override the
+/// settings (config/default.toml, then --config, then CSPM_... variables).
 #[derive(Debug, clap::Args)]
-struct ServeArgs {
+struct SettingsArgs {
     /// A TOML file layered over the embedded config/default.toml.
     #[arg(long, value_name = "FILE")]
     config: Option<std::path::PathBuf>,
-    /// TCP port (0 picks a free one; the log names it).
-    #[arg(long)]
-    port: Option<u16>,
     /// Database: postgres://user:password@host:port/db, sqlite://FILE, or a SQLite
-    /// file path (created if missing).
+    /// file path (created if missing). Default: database.url, else database.path
+    /// (cspm.db).
     #[arg(long, value_name = "URL|PATH")]
     database: Option<String>,
     /// Jobs run at once (0: one per core).
     #[arg(long)]
     workers: Option<usize>,
+}
+
+impl SettingsArgs {
+    /// The layered settings with these flags applied.
+    fn load(&self) -> Result<settings::Settings, UsageError> {
+        let mut settings = settings::Settings::load(self.config.as_deref(), std::env::vars())?;
+        if let Some(database) = &self.database {
+            settings.database.set(database);
+        }
+        if let Some(workers) = self.workers {
+            settings.workers.count = workers;
+        }
+        Ok(settings)
+    }
+}
+
+/// `cspm serve`.
+#[derive(Debug, clap::Args)]
+struct ServeArgs {
+    #[command(flatten)]
+    settings: SettingsArgs,
+    /// TCP port (0 picks a free one; the log names it).
+    #[arg(long)]
+    port: Option<u16>,
     /// Serve only the API: the jobs are run by `cspm worker` processes.
     #[arg(long)]
     no_workers: bool,
 }
 
-/// `cspm worker`: flags override the settings (config/default.toml, --config, CSPM_...).
+/// `cspm worker`: the database is the one the API and the other workers share
+/// (PostgreSQL).
 #[derive(Debug, clap::Args)]
 struct WorkerArgs {
-    /// A TOML file layered over the embedded config/default.toml.
-    #[arg(long, value_name = "FILE")]
-    config: Option<std::path::PathBuf>,
-    /// Database: postgres://user:password@host:port/db (shared with the API and the
-    /// other workers), sqlite://FILE or a SQLite file path.
-    #[arg(long, value_name = "URL|PATH")]
-    database: Option<String>,
-    /// Jobs run at once (0: one per core).
-    #[arg(long)]
-    workers: Option<usize>,
+    #[command(flatten)]
+    settings: SettingsArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -86,17 +101,11 @@ enum SweepCommand {
     Run {
         /// The sweep file.
         file: std::path::PathBuf,
-        /// Database: a SQLite file (created if missing), sqlite://FILE or
-        /// postgres://... (default: database.url or database.path of the config,
-        /// cspm.db).
-        #[arg(long, value_name = "URL|PATH")]
-        database: Option<String>,
+        #[command(flatten)]
+        settings: SettingsArgs,
         /// Print one JSON object {sweep_id, results, convergence}.
         #[arg(long)]
         json: bool,
-        /// Worker threads (default: one per core).
-        #[arg(long)]
-        workers: Option<usize>,
     },
     #[command(flatten)]
     Client(client::ClientCommand),
@@ -116,22 +125,9 @@ fn main() -> ExitCode {
         Command::Worker(args) => cmd_worker(&args),
         Command::Sweep(SweepCommand::Run {
             file,
-            database,
+            settings,
             json,
-            workers,
-        }) => settings::Settings::load(None, std::env::vars())
-            .map_err(anyhow::Error::from)
-            .and_then(|settings| {
-                let database = database.unwrap_or_else(|| settings.database.target());
-                let workers = workers.unwrap_or_else(|| settings.worker_count());
-                if workers == 0 {
-                    Err(UsageError("--workers: must be at least 1".into()).into())
-                } else {
-                    runtime().and_then(|rt| {
-                        rt.block_on(sweep::run_file(&file, &database, workers, json))
-                    })
-                }
-            }),
+        }) => cmd_sweep_run(&file, &settings, json),
         Command::Sweep(SweepCommand::Client(command)) => {
             settings::Settings::load(None, std::env::vars())
                 .map_err(anyhow::Error::from)
@@ -168,15 +164,9 @@ fn init_tracing() {
 /// `cspm serve`: settings layered once (embedded defaults, --config, CSPM_...,
 /// flags), then the API and the workers until a signal.
 fn cmd_serve(args: &ServeArgs) -> anyhow::Result<()> {
-    let mut settings = settings::Settings::load(args.config.as_deref(), std::env::vars())?;
+    let mut settings = args.settings.load()?;
     if let Some(port) = args.port {
         settings.server.port = port;
-    }
-    if let Some(database) = &args.database {
-        settings.database.url = database.clone();
-    }
-    if let Some(workers) = args.workers {
-        settings.workers.count = workers;
     }
     settings.check_exposure()?;
     let rt = runtime()?;
@@ -187,21 +177,22 @@ fn cmd_serve(args: &ServeArgs) -> anyhow::Result<()> {
     })
 }
 
-/// `cspm worker`: settings layered like `serve`, then workers until a signal.
 fn cmd_worker(args: &WorkerArgs) -> anyhow::Result<()> {
-    let mut settings = settings::Settings::load(args.config.as_deref(), std::env::vars())?;
-    if let Some(database) = &args.database {
-        settings.database.url = database.clone();
-    }
-    if let Some(workers) = args.workers {
-        settings.workers.count = workers;
-    }
+    let settings = args.settings.load()?;
     let rt = runtime()?;
     rt.block_on(async {
         let shutdown = tokio_util::sync::CancellationToken::new();
         serve::cancel_on_signals(shutdown.clone());
         worker::run(&settings, shutdown).await
     })
+}
+
+fn cmd_sweep_run(file: &std::path::Path, args: &SettingsArgs, json: bool) -> anyhow::Result<()> {
+    if args.workers == Some(0) {
+        return Err(UsageError("--workers: must be at least 1".into()).into());
+    }
+    let settings = args.load()?;
+    runtime()?.block_on(sweep::run_file(file, &settings, json))
 }
 
 fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {

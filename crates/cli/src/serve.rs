@@ -14,8 +14,8 @@ use cspm_queue::Queue;
 use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
-use crate::executor::SolverExecutor;
 use crate::settings::Settings;
+use cspm_study::SolverExecutor;
 
 /// Runs the API, and the workers when `with_workers`, until `shutdown` is cancelled.
 pub async fn serve(

@@ -46,19 +46,76 @@ pub struct Settings {
 pub struct DatabaseSettings {
     /// SQLite file, created on first start (relative paths from the working folder).
     pub path: PathBuf,
-    /// A database URL (`postgres://...` or `sqlite://...`) used instead of `path` when
-    /// not empty.
-    pub url: String,
+    /// A database URL (`postgres://...` or `sqlite:...`) used instead of `path`; the
+    /// file's empty string is none.
+    #[serde(deserialize_with = "database_url")]
+    pub url: Option<String>,
 }
 
 impl DatabaseSettings {
     /// What `cspm_queue::Queue::open_url` opens: the URL if set, else the file path.
     pub fn target(&self) -> String {
-        if self.url.is_empty() {
-            self.path.display().to_string()
-        } else {
-            self.url.clone()
+        match &self.url {
+            Some(url) => url.clone(),
+            None => self.path.display().to_string(),
         }
+    }
+
+    /// Applies a `--database` flag: a URL, or a file path (which then wins over a
+    /// configured URL).
+    pub fn set(&mut self, target: &str) {
+        if is_database_url(target) {
+            self.url = Some(target.to_string());
+        } else {
+            self.url = None;
+            self.path = PathBuf::from(target);
+        }
+    }
+}
+
+/// URL schemes `Queue::open_url` understands.
+fn is_database_url(s: &str) -> bool {
+    ["postgres://", "postgresql://", "sqlite:"]
+        .iter()
+        .any(|scheme| s.starts_with(scheme))
+}
+
+/// `""` as none; anything else must be a database URL.
+fn database_url<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
+    let s = String::deserialize(d)?;
+    if s.is_empty() {
+        Ok(None)
+    } else if is_database_url(&s) {
+        Ok(Some(s))
+    } else {
+        Err(serde::de::Error::custom(
+            "must be empty or a URL starting postgres://, postgresql:// or sqlite: \
+             (a file goes in database.path)",
+        ))
+    }
+}
+
+/// A positive, finite number of seconds.
+fn positive_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+    let v = f64::deserialize(d)?;
+    if v.is_finite() && v > 0.0 && v < 1e9 {
+        Ok(Duration::from_secs_f64(v))
+    } else {
+        Err(serde::de::Error::custom(format!(
+            "must be a positive number of seconds, got {v}"
+        )))
+    }
+}
+
+/// Zero or more seconds.
+fn seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+    let v = f64::deserialize(d)?;
+    if v.is_finite() && v >= 0.0 && v < 1e9 {
+        Ok(Duration::from_secs_f64(v))
+    } else {
+        Err(serde::de::Error::custom(format!(
+            "must be zero or more seconds, got {v}"
+        )))
     }
 }
 
@@ -72,8 +129,9 @@ pub struct ServerSettings {
     pub port: u16,
     /// Largest request body, bytes.
     pub body_limit_bytes: usize,
-    /// Longest a request may take before it is answered 408, s.
-    pub request_timeout_s: f64,
+    /// Longest a request may take before it is answered 408 (`request_timeout_s`).
+    #[serde(rename = "request_timeout_s", deserialize_with = "positive_seconds")]
+    pub request_timeout: Duration,
     /// Most requests answered at once (429 past it).
     pub max_in_flight: usize,
 }
@@ -105,15 +163,19 @@ impl std::fmt::Debug for AuthSettings {
 pub struct WorkerSettings {
     /// Jobs run at once; 0 means one per core.
     pub count: usize,
-    /// Lease a worker holds on a job, renewed by each heartbeat, s.
-    pub lease_s: f64,
-    /// Heartbeat interval (also how soon a cancel reaches a running job), s.
-    pub heartbeat_s: f64,
+    /// Lease a worker holds on a job, renewed by each heartbeat (`lease_s`).
+    #[serde(rename = "lease_s", deserialize_with = "positive_seconds")]
+    pub lease: Duration,
+    /// Heartbeat interval, also how soon a cancel reaches a running job
+    /// (`heartbeat_s`).
+    #[serde(rename = "heartbeat_s", deserialize_with = "positive_seconds")]
+    pub heartbeat: Duration,
     /// Failed attempts (errors, expired leases) before a job is failed for good.
     pub max_attempts: i64,
     /// On shutdown, how long running jobs may go on before they are stopped and
-    /// handed back to the queue, s.
-    pub shutdown_grace_s: f64,
+    /// handed back to the queue (`shutdown_grace_s`).
+    #[serde(rename = "shutdown_grace_s", deserialize_with = "seconds")]
+    pub shutdown_grace: Duration,
 }
 
 /// `[limits]`.
@@ -170,27 +232,11 @@ impl Settings {
 
     fn check(&self) -> Result<(), UsageError> {
         let w = &self.workers;
-        for (key, v) in [
-            ("workers.lease_s", w.lease_s),
-            ("workers.heartbeat_s", w.heartbeat_s),
-            ("server.request_timeout_s", self.server.request_timeout_s),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(UsageError(format!(
-                    "config: {key}: must be a positive number of seconds, got {v}"
-                )));
-            }
-        }
-        if !(w.heartbeat_s < w.lease_s) {
+        if w.heartbeat >= w.lease {
             return Err(UsageError(format!(
                 "config: workers.heartbeat_s: must be shorter than workers.lease_s ({} >= {})",
-                w.heartbeat_s, w.lease_s
-            )));
-        }
-        if !(w.shutdown_grace_s.is_finite() && w.shutdown_grace_s >= 0.0) {
-            return Err(UsageError(format!(
-                "config: workers.shutdown_grace_s: must be zero or more seconds, got {}",
-                w.shutdown_grace_s
+                w.heartbeat.as_secs_f64(),
+                w.lease.as_secs_f64()
             )));
         }
         if w.max_attempts < 1 {
@@ -265,7 +311,7 @@ impl Settings {
             limits: self.scene_limits(),
             max_sweep_points: self.limits.max_sweep_points,
             body_limit: self.server.body_limit_bytes,
-            request_timeout: Duration::from_secs_f64(self.server.request_timeout_s),
+            request_timeout: self.server.request_timeout,
             max_in_flight: self.server.max_in_flight,
             token: self.token(),
         }
@@ -287,16 +333,16 @@ impl Settings {
         }
     }
 
-    /// How the workers of `cspm serve` run.
+    /// How the workers of `cspm serve`, `cspm worker` and `cspm sweep run` run.
     pub fn worker_options(&self) -> WorkerOptions {
         let w = &self.workers;
         WorkerOptions {
             workers: self.worker_count(),
-            lease: Duration::from_secs_f64(w.lease_s),
-            heartbeat: Duration::from_secs_f64(w.heartbeat_s),
+            lease: w.lease,
+            heartbeat: w.heartbeat,
             poll: Duration::from_millis(250),
-            shutdown_grace: Duration::from_secs_f64(w.shutdown_grace_s),
-            rescue_every: Duration::from_secs_f64(w.lease_s / 2.0),
+            shutdown_grace: w.shutdown_grace,
+            rescue_every: w.lease / 2,
             ..WorkerOptions::default()
         }
     }
@@ -395,6 +441,25 @@ mod tests {
     }
 
     #[test]
+    fn the_libraries_defaults_are_the_embedded_ones() {
+        let s = Settings::load(None, env(&[])).unwrap();
+        let (api, ours) = (ApiConfig::default(), s.api_config());
+        assert_eq!(
+            (api.limits, api.max_sweep_points, api.body_limit),
+            (ours.limits, ours.max_sweep_points, ours.body_limit)
+        );
+        assert_eq!(
+            (api.request_timeout, api.max_in_flight),
+            (ours.request_timeout, ours.max_in_flight)
+        );
+        let (lib, ours) = (WorkerOptions::default(), s.worker_options());
+        assert_eq!(
+            (lib.lease, lib.heartbeat, lib.shutdown_grace, lib.poll),
+            (ours.lease, ours.heartbeat, ours.shutdown_grace, ours.poll)
+        );
+    }
+
+    #[test]
     fn env_overrides_the_file_which_overrides_the_defaults() {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("c.toml");
@@ -406,7 +471,8 @@ mod tests {
         let s = Settings::load(Some(&file), env(&[])).unwrap();
         assert_eq!((s.server.port, s.workers.count), (9000, 3));
         assert_eq!(
-            s.server.request_timeout_s, 30.0,
+            s.server.request_timeout,
+            Duration::from_secs(30),
             "untouched keys keep their default"
         );
         assert_eq!(s.server_url(), "http://127.0.0.1:9000");
@@ -432,7 +498,17 @@ mod tests {
             "postgres://u@h/db",
             "a URL wins over the path"
         );
-        assert_eq!(s.workers.heartbeat_s, 0.5);
+        assert_eq!(s.database.url, None, "the file's empty string is no URL");
+        let mut flagged = by_url.clone();
+        flagged.database.set("/tmp/y.db");
+        assert_eq!(
+            flagged.database.target(),
+            "/tmp/y.db",
+            "a --database path wins"
+        );
+        flagged.database.set("sqlite:/tmp/z.db");
+        assert_eq!(flagged.database.target(), "sqlite:/tmp/z.db");
+        assert_eq!(s.workers.heartbeat, Duration::from_millis(500));
         assert_eq!(s.limits.max_sweep_points, 10);
         assert_eq!(s.workers.count, 3);
     }
@@ -496,6 +572,16 @@ mod tests {
                 "workers.heartbeat_s",
             ),
             (&[("CSPM_WORKERS_LEASE_S", "-1")][..], "workers.lease_s"),
+            (&[("CSPM_WORKERS_LEASE_S", "nan")][..], "workers.lease_s"),
+            (
+                &[("CSPM_WORKERS_SHUTDOWN_GRACE_S", "-2")][..],
+                "workers.shutdown_grace_s",
+            ),
+            (
+                &[("CSPM_SERVER_REQUEST_TIMEOUT_S", "0")][..],
+                "server.request_timeout_s",
+            ),
+            (&[("CSPM_DATABASE_URL", "cspm.db")][..], "database.url"),
         ] {
             let e = Settings::load(None, env(vars)).unwrap_err();
             assert!(e.0.contains(needle), "{vars:?}: {}", e.0);

@@ -6,18 +6,14 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::Context;
-use cspm_queue::{Queue, QueueOptions, WorkerOptions};
-use cspm_solver::scene::Limits;
-use cspm_solver::search::stability_map;
+use cspm_queue::Queue;
 use cspm_solver::sweep::SweepSpec;
+use cspm_study::{convergence_of, plan_sweep, stability_of, SolverExecutor};
 use serde_json::{json, Value};
 use tokio_util::sync::CancellationToken;
 
-use crate::executor::SolverExecutor;
+use crate::settings::Settings;
 use crate::UsageError;
-
-/// Most points one sweep may expand into.
-pub const MAX_SWEEP_POINTS: usize = 2000;
 
 /// Reads and validates a sweep file (the HTTP sweep body, as JSON).
 pub fn read_spec(path: &Path) -> Result<(Value, SweepSpec), UsageError> {
@@ -29,13 +25,21 @@ pub fn read_spec(path: &Path) -> Result<(Value, SweepSpec), UsageError> {
     Ok((value, spec))
 }
 
-/// Submits `spec` to `queue` unless the same spec is already there (then that sweep
-/// is resumed). Returns the sweep id.
-pub async fn submit(queue: &Queue, raw: &Value, spec: &SweepSpec) -> anyhow::Result<(i64, bool)> {
-    // The API's validation, so a file that runs here is a body the server accepts.
-    let sweep = cspm_api::new_sweep(raw.clone(), &Limits::default(), MAX_SWEEP_POINTS)
-        .map_err(|e| UsageError(e.to_string()))?;
-    debug_assert_eq!(sweep.name, spec.name);
+/// Submits `raw` to `queue` unless the same spec is already there (then that sweep
+/// is resumed). Returns the sweep id and whether it was resumed.
+pub async fn submit(
+    queue: &Queue,
+    raw: &Value,
+    settings: &Settings,
+) -> anyhow::Result<(i64, bool)> {
+    // The API's validation under the same settings, so a file that runs here is a
+    // body the server accepts.
+    let sweep = plan_sweep(
+        raw.clone(),
+        &settings.scene_limits(),
+        settings.limits.max_sweep_points,
+    )
+    .map_err(|e| UsageError(e.to_string()))?;
     if let Some(id) = queue.find_sweep_by_spec(raw).await? {
         return Ok((id, true));
     }
@@ -43,29 +47,20 @@ pub async fn submit(queue: &Queue, raw: &Value, spec: &SweepSpec) -> anyhow::Res
     Ok((created.id, false))
 }
 
-/// Convergence groups of a sweep's finished results (the API's grouping, so `sweep
-/// run --json` and `GET /v1/sweeps/{id}/convergence` agree).
-pub use cspm_api::convergence_of;
-
-/// Runs the sweep file to completion and prints its results.
-pub async fn run_file(
-    file: &Path,
-    database: &str,
-    workers: usize,
-    as_json: bool,
-) -> anyhow::Result<()> {
+/// Runs the sweep file to completion on the settings' database and workers, and
+/// prints its results.
+pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow::Result<()> {
     let (raw, spec) = read_spec(file)?;
-    let queue = Queue::open_url(database, QueueOptions::default())
+    let database = settings.database.target();
+    let queue = Queue::open_url(&database, settings.queue_options())
         .await
-        .with_context(|| format!("opening {}", crate::serve::redact(database)))?;
-    let (id, resumed) = submit(&queue, &raw, &spec).await?;
+        .with_context(|| format!("opening {}", crate::serve::redact(&database)))?;
+    let (id, resumed) = submit(&queue, &raw, settings).await?;
     tracing::info!(sweep = id, resumed, "running sweep");
-    let opts = WorkerOptions {
-        workers,
-        lease: std::time::Duration::from_secs(30),
-        heartbeat: std::time::Duration::from_secs(2),
+    let opts = cspm_queue::WorkerOptions {
+        // In-process: nothing else claims these jobs, so a short poll costs nothing.
         poll: std::time::Duration::from_millis(100),
-        ..WorkerOptions::default()
+        ..settings.worker_options()
     };
     let shutdown = CancellationToken::new();
     let ctrl_c = shutdown.clone();
@@ -74,21 +69,20 @@ pub async fn run_file(
             ctrl_c.cancel();
         }
     });
-    let exec = Arc::new(SolverExecutor::default());
+    let exec = Arc::new(SolverExecutor {
+        limits: settings.scene_limits(),
+    });
     cspm_queue::run_sweep_to_completion(queue.clone(), exec, opts, id, shutdown).await?;
     let rows = queue.results(id).await?;
     let groups = convergence_of(&rows);
     let stability = match &spec.search {
-        Some(_) => Some(
-            stability_map(
-                &spec,
-                None,
-                &Limits::default(),
-                MAX_SWEEP_POINTS,
-                &cspm_api::stability_runs(&rows),
-            )
-            .map_err(|e| UsageError(e.to_string()))?,
-        ),
+        Some(_) => {
+            let (stored, plan) = queue
+                .sweep_plan(id)
+                .await?
+                .context("the sweep just run is gone")?;
+            Some(stability_of(stored, plan, None, &rows).map_err(|e| UsageError(e.to_string()))?)
+        }
         None => None,
     };
     if as_json {

@@ -8,9 +8,9 @@ use std::sync::Arc;
 use anyhow::Context;
 use tokio_util::sync::CancellationToken;
 
-use crate::executor::SolverExecutor;
 use crate::serve::{open_queue, redact};
 use crate::settings::Settings;
+use cspm_study::SolverExecutor;
 
 /// Runs `settings.worker_count()` workers until `shutdown` is cancelled; running jobs
 /// then get the grace period and are handed back.

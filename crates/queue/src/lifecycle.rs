@@ -123,16 +123,23 @@ impl Queue {
     pub async fn create_sweep(&self, sweep: NewSweep) -> Result<SweepCreated> {
         let now = now_ms();
         let spec = to_canonical_json(&sweep.spec, "spec")?;
+        let plan = sweep
+            .plan
+            .as_ref()
+            .map(|p| to_json(p, "plan"))
+            .transpose()?;
         let max_attempts = self.options.max_attempts;
         let mut tx = self.begin_write().await?;
 
         let id: i64 = sqlx::query_scalar(
-            "INSERT INTO sweeps (name, spec, priority, created_at) VALUES ($1, $2, $3, $4) RETURNING id",
+            "INSERT INTO sweeps (name, spec, priority, created_at, plan)
+             VALUES ($1, $2, $3, $4, $5) RETURNING id",
         )
         .bind(&sweep.name)
         .bind(&spec)
         .bind(sweep.priority)
         .bind(now)
+        .bind(&plan)
         .fetch_one(&mut *tx)
         .await?;
 

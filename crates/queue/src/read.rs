@@ -170,6 +170,7 @@ impl Queue {
         Ok(rows
             .into_iter()
             .map(|row| SweepSummary {
+                finished: row.counts().is_idle(),
                 counts: row.counts(),
                 progress: row.progress(),
                 id: row.id,
@@ -195,6 +196,7 @@ impl Queue {
             .await?;
         row.map(|row| {
             Ok(SweepStatus {
+                finished: row.counts().is_idle(),
                 counts: row.counts(),
                 progress: row.progress(),
                 spec: from_json(&row.spec, "sweeps.spec")?,
@@ -204,6 +206,23 @@ impl Queue {
                 created_at: row.created_at,
                 total: row.total,
             })
+        })
+        .transpose()
+    }
+
+    /// A sweep's stored spec and plan (the plan is `None` for a sweep stored without
+    /// one). `None` for an unknown id.
+    pub async fn sweep_plan(&self, sweep_id: i64) -> Result<Option<(Value, Option<Value>)>> {
+        let row: Option<(String, Option<String>)> =
+            sqlx::query_as("SELECT spec, plan FROM sweeps WHERE id = $1")
+                .bind(sweep_id)
+                .fetch_optional(&self.reader)
+                .await?;
+        row.map(|(spec, plan)| {
+            Ok((
+                from_json(&spec, "sweeps.spec")?,
+                plan.map(|p| from_json(&p, "sweeps.plan")).transpose()?,
+            ))
         })
         .transpose()
     }

@@ -15,6 +15,7 @@ use crate::error::QueueError;
 /// Where a job is in its life. Stored as the lowercase name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub enum JobStatus {
     /// Waiting to be claimed (possibly not before a retry backoff ends).
     Queued,
@@ -121,6 +122,7 @@ impl FromStr for ResultStatus {
 /// How one attempt at a job ended (the `attempts.outcome` column).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub enum AttemptOutcome {
     /// Completed with a succeeded result.
     Succeeded,
@@ -195,6 +197,10 @@ pub struct NewSweep {
     pub priority: i64,
     /// The points, in order (their index is the job's `ordinal`).
     pub jobs: Vec<NewJob>,
+    /// What the sweep's reads need, computed at submission (opaque to the queue;
+    /// read back with [`Queue::sweep_plan`](crate::Queue::sweep_plan)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan: Option<Value>,
 }
 
 /// One point of a [`NewSweep`].
@@ -216,6 +222,7 @@ pub struct NewJob {
 
 /// What [`Queue::create_sweep`](crate::Queue::create_sweep) did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepCreated {
     /// The new sweep's id.
     pub id: i64,
@@ -291,6 +298,7 @@ pub struct Outcome {
 
 /// Number of jobs in each status.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct StatusCounts {
     /// Jobs `queued`.
     pub queued: i64,
@@ -348,6 +356,7 @@ impl StatusCounts {
 
 /// A sweep in a listing (no spec).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepSummary {
     /// The sweep's id.
     pub id: i64,
@@ -363,16 +372,20 @@ pub struct SweepSummary {
     pub counts: StatusCounts,
     /// 0..1: finished jobs plus the progress of running ones, over all jobs (1 when empty).
     pub progress: f64,
+    /// No job is queued or running.
+    pub finished: bool,
 }
 
 /// One sweep with its spec, counts and progress.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepStatus {
     /// The sweep's id.
     pub id: i64,
     /// Display name.
     pub name: String,
     /// The submitted sweep body.
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub spec: Value,
     /// Claim priority of its jobs.
     pub priority: i64,
@@ -384,16 +397,20 @@ pub struct SweepStatus {
     pub counts: StatusCounts,
     /// 0..1: finished jobs plus the progress of running ones, over all jobs (1 when empty).
     pub progress: f64,
+    /// No job is queued or running.
+    pub finished: bool,
 }
 
 /// One point of a sweep with its current result (result fields are `None` while it has none).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ResultRow {
     /// The job.
     pub job_id: i64,
     /// Position of the point in its sweep.
     pub ordinal: i64,
     /// The grid values.
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub params: Value,
     /// The job's status (a rerun job is `queued` while its previous result is still shown).
     pub status: JobStatus,
@@ -420,6 +437,7 @@ pub struct ResultRow {
 
 /// One attempt at a job.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct AttemptRecord {
     /// Attempt number.
     pub attempt: i64,

@@ -104,18 +104,18 @@ impl JobContext {
 pub struct WorkerOptions {
     /// Number of concurrent workers (jobs running at once). Default: available cores.
     pub workers: usize,
-    /// Lease granted at claim and renewed by each heartbeat. Default 60 s.
+    /// Lease granted at claim and renewed by each heartbeat. Default 30 s.
     pub lease: Duration,
-    /// Heartbeat interval; must be shorter than `lease`. Default 10 s.
+    /// Heartbeat interval; must be shorter than `lease`. Default 2 s.
     pub heartbeat: Duration,
     /// How often an idle worker looks for work (it also wakes on
-    /// [`Queue::notifier`]). Default 1 s.
+    /// [`Queue::notifier`]). Default 250 ms.
     pub poll: Duration,
     /// Worker ids are `{worker_id_prefix}-{n}`. Default `cspm-{pid}`.
     pub worker_id_prefix: String,
     /// After shutdown is requested, how long running jobs may keep going before their
     /// cancel flag is raised, and then how long the loop waits for the executor to stop
-    /// before handing the job back anyway. Default 10 s.
+    /// before handing the job back anyway. Default 5 s.
     pub shutdown_grace: Duration,
     /// How often expired leases are rescued. Default 15 s.
     pub rescue_every: Duration,
@@ -127,11 +127,12 @@ impl Default for WorkerOptions {
     fn default() -> Self {
         WorkerOptions {
             workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
-            lease: Duration::from_secs(60),
-            heartbeat: Duration::from_secs(10),
-            poll: Duration::from_secs(1),
+            // The same as config/default.toml's [workers], which the binary reads.
+            lease: Duration::from_secs(30),
+            heartbeat: Duration::from_secs(2),
+            poll: Duration::from_millis(250),
             worker_id_prefix: format!("cspm-{}", std::process::id()),
-            shutdown_grace: Duration::from_secs(10),
+            shutdown_grace: Duration::from_secs(5),
             rescue_every: Duration::from_secs(15),
             only_sweep: None,
         }

@@ -29,6 +29,7 @@ pub fn m_error(p: &[f64], exact: &[f64]) -> f64 {
 
 /// Convergence rate of an error against particle count, by two estimates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Rate {
     /// eq. 42: `|ln E(NP_max) - ln E(NP_min)| / |ln NP_max - ln NP_min|`, from the
     /// finest and the coarsest point.

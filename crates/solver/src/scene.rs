@@ -274,6 +274,7 @@ impl Skip {
 /// Derivative operators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub enum Method {
     /// Corrective smoothed particle method, eq. 29, for both gradients.
     Cspm,
@@ -310,6 +311,7 @@ pub enum Method {
 /// Time integrators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub enum Integrator {
     /// Staggered leap-frog: p and x at whole steps, v at half steps.
     Leapfrog,
@@ -321,6 +323,7 @@ pub enum Integrator {
 /// Particle kinematics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub enum Kinematics {
     /// Particles stay where they start (consistent with the linearised equations).
     Fixed,

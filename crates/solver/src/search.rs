@@ -16,7 +16,7 @@ use serde_json::{Map, Value};
 use crate::scene::{
     expand_key, set_path, Integrator, Kinematics, Limits, Method, Scene, SceneError, ValidScene,
 };
-use crate::sweep::{identity, SweepSpec};
+use crate::sweep::{identity, Point, SweepSpec};
 
 /// Most runs one search may take (its bisection steps and at most one confirming
 /// run); bounds `(hi - lo) / tol`.
@@ -26,6 +26,7 @@ pub const MAX_SEARCH_RUNS: u32 = 40;
 /// in `[lo, hi]` until the stability limit is bracketed to within `tol`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Search {
     /// Scene key searched on (short name or dotted path). Default `cfl`.
     #[serde(default = "default_key")]
@@ -195,35 +196,17 @@ impl Bisection {
     }
 }
 
-/// The next job of a search chain, ready to queue.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FollowUp {
-    /// Its grid values: the finished job's, with the key's new value.
-    pub params: Map<String, Value>,
-    /// Its validated scene.
-    pub scene: ValidScene,
-    /// Its identity hash.
-    pub hash: String,
-    /// The state it carries, as JSON.
-    pub chain: Value,
-}
-
 /// After a job of a search chain finished (`stable`: it ran to the end without
-/// diverging), the job that follows it, or `None` when the limit is known. `scene`,
-/// `params` and `chain` are the finished job's as stored: when they do not decode
-/// (a chain that is no [`Bisection`], params without its key, a scene that does not
-/// parse) the error is [`ErrorKind::CorruptState`](crate::scene::ErrorKind); the
-/// next scene over today's limits is an over-limit error as at submission.
-pub fn follow_up(
-    scene: &Value,
-    params: &Map<String, Value>,
-    chain: &Value,
-    stable: bool,
-    limits: &Limits,
-) -> Result<Option<FollowUp>, SceneError> {
-    let state: Bisection = serde_json::from_value(chain.clone())
-        .map_err(|e| SceneError::corrupt("chain", e.to_string()))?;
-    let value = params
+/// diverging), the job that follows it, or `None` when the limit is known or the
+/// job is no search's. `job` is the finished job as decoded from the queue: params
+/// without the searched key are [`ErrorKind::CorruptState`](crate::scene::ErrorKind);
+/// the next scene over today's limits is an over-limit error as at submission.
+pub fn follow_up(job: &Point, stable: bool, limits: &Limits) -> Result<Option<Point>, SceneError> {
+    let Some(state) = &job.chain else {
+        return Ok(None);
+    };
+    let value = job
+        .params
         .get(&state.key)
         .and_then(Value::as_f64)
         .ok_or_else(|| {
@@ -235,36 +218,19 @@ pub fn follow_up(
     let Next::Run { value, state } = state.after(value, stable) else {
         return Ok(None);
     };
-    let mut next_scene = scene.clone();
+    // The scene's dotted-path override works on its JSON form, as a sweep's grid does.
+    let mut next_scene = job.scene.scene().to_value();
     let corrupt = |e: SceneError| SceneError::corrupt(e.field, e.message);
     set_path(&mut next_scene, &state.key, Value::from(value)).map_err(corrupt)?;
     let scene = ValidScene::new(Scene::from_value(next_scene).map_err(corrupt)?, limits)?;
-    let mut params = params.clone();
+    let mut params = job.params.clone();
     params.insert(state.key.clone(), Value::from(value));
-    Ok(Some(FollowUp {
+    Ok(Some(Point {
         params,
         hash: identity(&scene),
         scene,
-        chain: serde_json::to_value(&state).expect("a bisection serialises"),
+        chain: Some(state),
     }))
-}
-
-/// The value a run of `base` with `key` set to `value` uses: the Courant number
-/// and the spacing are fitted (dt to end on t_end, dx to the domain); any other
-/// key runs as set. `None` when that scene is not valid.
-pub fn value_run(base: &Value, key: &str, value: f64, limits: &Limits) -> Option<f64> {
-    let path = expand_key(key);
-    if path != "numerics.cfl" && path != "numerics.dx" {
-        return Some(value);
-    }
-    let mut scene = base.clone();
-    set_path(&mut scene, key, Value::from(value)).ok()?;
-    let scene = ValidScene::new(Scene::from_value(scene).ok()?, limits).ok()?;
-    Some(if path == "numerics.cfl" {
-        scene.cfl()
-    } else {
-        scene.dx()
-    })
 }
 
 /// `x` to 10 significant digits, so the values a search runs read as they were
@@ -285,12 +251,70 @@ pub struct StabilityRun {
     pub pending: bool,
     /// Its l_error (eq. 40), when it has one.
     pub l_error: Option<f64>,
+    /// The spacing it ran (the grid's dx fitted to the domain), when stored.
+    pub dx_run: Option<f64>,
+    /// The Courant number it ran (dt shrinks so t_end is a whole number of steps),
+    /// when stored.
+    pub cfl_run: Option<f64>,
+}
+
+/// What the stability map needs of a sweep, computed once when it is submitted
+/// ([`StabilityPlan::new`]) and stored beside it, so reading the map never expands
+/// the sweep again (nor under limits changed since).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StabilityPlan {
+    /// The sweep's search option, if it has one.
+    pub search: Option<Search>,
+    /// The sweep's points, in order.
+    pub points: Vec<PlannedPoint>,
+}
+
+/// The resolved numerics of one point of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedPoint {
+    /// The point's grid values.
+    pub params: Map<String, Value>,
+    /// Particle spacing run, m.
+    pub dx: f64,
+    /// h / dx.
+    pub h_ratio: f64,
+    /// The method.
+    pub method: Method,
+    /// The time integrator.
+    pub integrator: Integrator,
+    /// Fixed or moving particles.
+    pub kinematics: Kinematics,
+}
+
+impl StabilityPlan {
+    /// The plan of a sweep expanded into `points`.
+    pub fn new(spec: &SweepSpec, points: &[Point]) -> Self {
+        Self {
+            search: spec.search.clone(),
+            points: points
+                .iter()
+                .map(|p| {
+                    let n = &p.scene.scene().numerics;
+                    PlannedPoint {
+                        params: p.params.clone(),
+                        dx: p.scene.dx(),
+                        h_ratio: n.h_ratio,
+                        method: n.method,
+                        integrator: n.integrator,
+                        kinematics: n.kinematics,
+                    }
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The stability limit of one group of runs (those that differ only in the key).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct StabilityGroup {
     /// The params shared by the group (every grid key but the searched one).
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub group: Map<String, Value>,
     /// Particle spacing run by the group, m.
     pub dx: f64,
@@ -330,6 +354,7 @@ pub struct StabilityGroup {
 
 /// Stability limits of a sweep, per group.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct StabilityMap {
     /// The key (dotted path) the limits are of.
     pub key: String,
@@ -341,15 +366,14 @@ pub struct StabilityMap {
 
 /// Reads the stability map of a sweep from its runs: runs are grouped by every param
 /// but the key (the sweep's `search.key`, else `key`, default `cfl`); each group's
-/// resolved numerics come from the sweep's own points.
+/// resolved numerics come from the sweep's plan, and the limits are the values the
+/// runs used (`cfl_run`, `dx_run`; the value asked for where a run did not store it).
 pub fn stability_map(
-    spec: &SweepSpec,
+    plan: &StabilityPlan,
     key: Option<&str>,
-    limits: &Limits,
-    max_points: usize,
     runs: &[StabilityRun],
-) -> Result<StabilityMap, SceneError> {
-    let key = spec
+) -> StabilityMap {
+    let key = plan
         .search
         .as_ref()
         .map(|s| s.key.clone())
@@ -367,24 +391,24 @@ pub fn stability_map(
             .find(|(k, _)| expand_key(k) == path)
             .and_then(|(_, v)| v.as_f64())
     };
-    // The numerics of each group, from the sweep's points (the key does not change them).
-    let points = spec.expand(limits, max_points)?;
+    let as_run = |r: &StabilityRun| match path.as_str() {
+        "numerics.cfl" => r.cfl_run,
+        "numerics.dx" => r.dx_run,
+        _ => None,
+    };
     let mut groups: Vec<StabilityGroup> = Vec::new();
-    let mut bases: Vec<Value> = Vec::new();
-    for p in &points {
+    for p in &plan.points {
         let group = strip(&p.params);
         if groups.iter().any(|g| g.group == group) {
             continue;
         }
-        bases.push(p.scene.scene().to_value());
-        let n = &p.scene.scene().numerics;
         groups.push(StabilityGroup {
             group,
-            dx: p.scene.dx(),
-            h_ratio: n.h_ratio,
-            method: n.method,
-            integrator: n.integrator,
-            kinematics: n.kinematics,
+            dx: p.dx,
+            h_ratio: p.h_ratio,
+            method: p.method,
+            integrator: p.integrator,
+            kinematics: p.kinematics,
             largest_stable: None,
             smallest_unstable: None,
             largest_stable_requested: None,
@@ -396,38 +420,45 @@ pub fn stability_map(
             resolved: false,
         });
     }
-    for (g, base) in groups.iter_mut().zip(&bases) {
+    for g in &mut groups {
         let mine: Vec<&StabilityRun> = runs
             .iter()
             .filter(|r| strip(&r.params) == g.group)
             .collect();
-        let observed: Vec<(f64, bool, Option<f64>)> = mine
+        let observed: Vec<Observed> = mine
             .iter()
-            .filter_map(|r| Some((value_of(&r.params)?, r.stable?, r.l_error)))
+            .filter_map(|r| {
+                let asked = value_of(&r.params)?;
+                Some(Observed {
+                    asked,
+                    stable: r.stable?,
+                    l_error: r.l_error,
+                    run: as_run(r).unwrap_or(asked),
+                })
+            })
             .collect();
         g.runs = observed.len();
         g.pending = mine.iter().filter(|r| r.pending).count();
         let best = observed
             .iter()
-            .filter(|(_, stable, _)| *stable)
-            .max_by(|a, b| a.0.total_cmp(&b.0));
-        g.largest_stable_requested = best.map(|b| b.0);
-        g.l_error_at_stable = best.and_then(|b| b.2);
+            .filter(|o| o.stable)
+            .max_by(|a, b| a.asked.total_cmp(&b.asked));
+        g.largest_stable_requested = best.map(|o| o.asked);
+        g.largest_stable = best.map(|o| o.run);
+        g.l_error_at_stable = best.and_then(|o| o.l_error);
         let floor = g.largest_stable_requested.unwrap_or(f64::NEG_INFINITY);
-        g.smallest_unstable_requested = observed
+        let first_unstable = observed
             .iter()
-            .filter(|(v, stable, _)| !*stable && *v > floor)
-            .map(|(v, _, _)| *v)
-            .min_by(f64::total_cmp);
-        let run = |v: Option<f64>| v.map(|v| value_run(base, &key, v, limits).unwrap_or(v));
-        g.largest_stable = run(g.largest_stable_requested);
-        g.smallest_unstable = run(g.smallest_unstable_requested);
+            .filter(|o| !o.stable && o.asked > floor)
+            .min_by(|a, b| a.asked.total_cmp(&b.asked));
+        g.smallest_unstable_requested = first_unstable.map(|o| o.asked);
+        g.smallest_unstable = first_unstable.map(|o| o.run);
         g.unstable_below = observed
             .iter()
-            .filter(|(v, stable, _)| !*stable && *v < floor)
+            .filter(|o| !o.stable && o.asked < floor)
             .count();
         g.resolved = g.pending == 0
-            && match &spec.search {
+            && match &plan.search {
                 None => true,
                 Some(s) => match (g.largest_stable_requested, g.smallest_unstable_requested) {
                     (Some(a), Some(b)) => b - a <= s.tol * (1.0 + 1e-9),
@@ -437,11 +468,21 @@ pub fn stability_map(
                 },
             };
     }
-    Ok(StabilityMap {
+    StabilityMap {
         key: path,
-        search: spec.search.clone(),
+        search: plan.search.clone(),
         groups,
-    })
+    }
+}
+
+/// A finished run of a group, as the map reads it.
+struct Observed {
+    /// The key's value asked for (the grid's or the bisection's).
+    asked: f64,
+    stable: bool,
+    l_error: Option<f64>,
+    /// The key's value as run.
+    run: f64,
 }
 
 #[cfg(test)]
@@ -575,37 +616,44 @@ mod tests {
     }
 
     #[test]
-    fn a_chain_that_does_not_decode_is_corrupt_state_not_an_invalid_field() {
+    fn a_job_without_its_searched_key_is_corrupt_state_not_an_invalid_field() {
         use crate::scene::{case, ErrorKind};
         use serde_json::json;
-        let scene = case("pulse").unwrap().to_value();
-        let params: Map<String, Value> = [("cfl".to_string(), json!(0.5))].into_iter().collect();
         let limits = Limits::default();
-        let chain = serde_json::to_value(
-            Search {
-                key: "cfl".into(),
-                lo: 0.1,
-                hi: 1.0,
-                tol: 0.01,
-            }
-            .start(),
+        let scene = ValidScene::new(case("pulse").unwrap(), &limits).unwrap();
+        let job = Point {
+            params: [("cfl".to_string(), json!(0.5))].into_iter().collect(),
+            hash: identity(&scene),
+            scene,
+            chain: Some(
+                Search {
+                    key: "cfl".into(),
+                    lo: 0.1,
+                    hi: 1.0,
+                    tol: 0.01,
+                }
+                .start(),
+            ),
+        };
+        let next = follow_up(&job, true, &limits).unwrap().unwrap();
+        assert_eq!(next.params["cfl"], json!(0.75));
+        assert_eq!(next.scene.scene().numerics.cfl, 0.75);
+        assert_eq!(next.hash, identity(&next.scene));
+        let e = follow_up(
+            &Point {
+                params: Map::new(),
+                ..job.clone()
+            },
+            true,
+            &limits,
         )
-        .unwrap();
-        assert!(follow_up(&scene, &params, &chain, true, &limits)
-            .unwrap()
-            .is_some());
-        let e = follow_up(&scene, &params, &json!({"lo": 1}), true, &limits).unwrap_err();
+        .unwrap_err();
         assert_eq!(
             (e.kind, e.field.as_str()),
             (ErrorKind::CorruptState, "chain")
         );
-        let e = follow_up(&scene, &Map::new(), &chain, true, &limits).unwrap_err();
-        assert_eq!(
-            (e.kind, e.field.as_str()),
-            (ErrorKind::CorruptState, "chain")
-        );
-        let e = follow_up(&json!({"numerics": 3}), &params, &chain, true, &limits).unwrap_err();
-        assert_eq!(e.kind, ErrorKind::CorruptState, "{e}");
+        let plain = Point { chain: None, ..job };
+        assert_eq!(follow_up(&plain, true, &limits).unwrap(), None);
     }
 
     #[test]

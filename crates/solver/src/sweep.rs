@@ -41,7 +41,8 @@ pub struct SweepSpec {
     pub search: Option<Search>,
 }
 
-/// One point of an expanded sweep.
+/// One planned run: a point of an expanded sweep, or the next job of a search
+/// chain ([`follow_up`](crate::search::follow_up)). What a job of the queue holds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
     /// The grid values of this point, by the keys as given.
@@ -50,8 +51,8 @@ pub struct Point {
     pub scene: ValidScene,
     /// Identity for reuse: a hash of the resolved scene and the solver version.
     pub hash: String,
-    /// The search state the job carries (a [`Bisection`], as JSON) in a search sweep.
-    pub chain: Option<Value>,
+    /// The search state the job carries, in a search sweep.
+    pub chain: Option<Bisection>,
 }
 
 impl SweepSpec {
@@ -202,9 +203,7 @@ impl SweepSpec {
                 params,
                 scene,
                 hash,
-                chain: start
-                    .as_ref()
-                    .map(|s| serde_json::to_value(s).expect("a bisection serialises")),
+                chain: start.clone(),
             });
             // Odometer over the grid, last key fastest.
             for k in (0..keys.len()).rev() {
@@ -251,6 +250,7 @@ pub struct ResultPoint {
 
 /// One point of a convergence group.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct GroupPoint {
     /// Particle spacing run, m.
     pub dx: f64,
@@ -264,8 +264,10 @@ pub struct GroupPoint {
 
 /// A point of a group left out of its fits, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ExcludedPoint {
     /// The point's grid values.
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub params: Map<String, Value>,
     /// Particle spacing run, m.
     pub dx: f64,
@@ -275,8 +277,10 @@ pub struct ExcludedPoint {
 
 /// Points that differ only in dx, with their rates.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ConvergenceGroup {
     /// The params shared by the group (every grid key but dx).
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub group: Map<String, Value>,
     /// The points the fits use, coarsest first.
     pub points: Vec<GroupPoint>,

@@ -24,6 +24,7 @@ fn chained(dx: f64, hash: &str, chain: Value) -> NewJob {
 
 fn one_job_sweep(job: NewJob, priority: i64) -> NewSweep {
     NewSweep {
+        plan: None,
         name: "chain".into(),
         spec: json!({ "chain": job.hash }),
         priority,
@@ -159,6 +160,7 @@ async fn the_worker_loop_runs_a_chain_to_its_end_before_the_sweep_is_done() {
         return;
     };
     let sweep = NewSweep {
+        plan: None,
         name: "two chains".into(),
         spec: json!({}),
         priority: 0,

@@ -350,6 +350,7 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
         return;
     };
     let first = NewSweep {
+        plan: None,
         name: "first".into(),
         spec: json!({ "n": 1 }),
         priority: 0,
@@ -386,6 +387,7 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
     assert_eq!(first_jobs.len(), 3);
 
     let second = NewSweep {
+        plan: None,
         name: "second".into(),
         spec: json!({ "n": 2 }),
         priority: 0,
@@ -492,6 +494,7 @@ async fn rerun_queues_selected_jobs_again_and_keeps_history() {
         return;
     };
     let sweep = NewSweep {
+        plan: None,
         name: "s".into(),
         spec: json!({}),
         priority: 0,

@@ -123,6 +123,7 @@ pub fn point(dx: f64, behaviour: Option<&str>, hash: &str) -> NewJob {
 /// A sweep of `n` plain points with dx = 0.01 * (i + 1) and hashes `{tag}-{i}`.
 pub fn plain_sweep(name: &str, n: usize, tag: &str, priority: i64) -> NewSweep {
     NewSweep {
+        plan: None,
         name: name.to_owned(),
         spec: json!({ "name": name, "tag": tag, "n": n }),
         priority,

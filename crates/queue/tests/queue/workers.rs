@@ -164,6 +164,7 @@ async fn cancelling_a_running_job_raises_the_executors_flag() {
         return;
     };
     let sweep = NewSweep {
+        plan: None,
         name: "s".into(),
         spec: json!({}),
         priority: 0,
@@ -219,6 +220,7 @@ async fn shutdown_hands_running_jobs_back_and_a_later_run_finishes_them() {
         return;
     };
     let sweep = NewSweep {
+        plan: None,
         name: "s".into(),
         spec: json!({}),
         priority: 0,
@@ -273,6 +275,7 @@ async fn the_loop_retries_failures_keeps_divergence_and_stops_when_the_sweep_is_
         return;
     };
     let sweep = NewSweep {
+        plan: None,
         name: "s".into(),
         spec: json!({}),
         priority: 0,

@@ -1,0 +1,98 @@
+//! Reads: a sweep's stored rows as convergence groups and as the stability map.
+
+use cspm_queue::{JobStatus, ResultRow};
+use cspm_solver::scene::{Limits, SceneError};
+use cspm_solver::search::{stability_map, StabilityMap, StabilityPlan, StabilityRun};
+use cspm_solver::sweep::{convergence, ConvergenceGroup, ResultPoint, SweepSpec};
+use serde_json::Value;
+
+/// Convergence groups of a sweep's rows: the rows with a grid `dx` (`dx` or
+/// `numerics.dx`), grouped by every other param, each at the spacing it ran (the
+/// result's `dx_run`; the grid's value for results stored before it was kept).
+/// Rows that cannot take part in a fit are listed in the group's `excluded`.
+pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
+    let points: Vec<ResultPoint> = rows
+        .iter()
+        .filter_map(|r| {
+            let params = r.params.as_object()?.clone();
+            let asked = params
+                .get("dx")
+                .or_else(|| params.get("numerics.dx"))
+                .and_then(Value::as_f64)?;
+            // A rerun job shows its previous result while it waits: that result is
+            // a run's, so it counts.
+            let unusable = if r.particles.is_none() {
+                Some(format!("{}: no result yet", r.status.as_str()))
+            } else if r.status == JobStatus::Diverged {
+                Some("diverged".to_string())
+            } else {
+                None
+            };
+            Some(ResultPoint {
+                params,
+                dx: r.dx_run.unwrap_or(asked),
+                particles: r.particles.unwrap_or(0) as f64,
+                l_error: r.l_error,
+                m_error: r.m_error,
+                unusable,
+            })
+        })
+        .collect();
+    convergence(&points)
+}
+
+/// The stability map of a sweep from its stored spec, its plan and its rows. `key`
+/// is the grid key a plain grid is read on (default `cfl`; a search uses its own).
+///
+/// A sweep stored before plans were kept has none: its plan is made again from the
+/// spec without limits (the spec was accepted once; today's limits must not turn a
+/// read into a refusal). A stored spec or plan that does not decode is
+/// [`ErrorKind::CorruptState`](cspm_solver::scene::ErrorKind).
+pub fn stability_of(
+    spec: Value,
+    plan: Option<Value>,
+    key: Option<&str>,
+    rows: &[ResultRow],
+) -> Result<StabilityMap, SceneError> {
+    let corrupt = |field: &str, e: String| SceneError::corrupt(field, e);
+    let plan: StabilityPlan = match plan {
+        Some(plan) => serde_json::from_value(plan).map_err(|e| corrupt("plan", e.to_string()))?,
+        None => {
+            let spec = SweepSpec::from_value(spec).map_err(|e| corrupt("spec", e.to_string()))?;
+            let points = spec
+                .expand(&unbounded(), usize::MAX)
+                .map_err(|e| corrupt("spec", e.to_string()))?;
+            StabilityPlan::new(&spec, &points)
+        }
+    };
+    Ok(stability_map(&plan, key, &stability_runs(rows)))
+}
+
+/// No limit at all: only for plans of specs accepted before.
+fn unbounded() -> Limits {
+    Limits {
+        max_particles: usize::MAX,
+        max_steps: u64::MAX,
+        max_snapshots: usize::MAX,
+        max_field_values: usize::MAX,
+        max_particle_steps: u64::MAX,
+    }
+}
+
+/// The rows of a sweep as the stability map reads them.
+fn stability_runs(rows: &[ResultRow]) -> Vec<StabilityRun> {
+    rows.iter()
+        .map(|r| StabilityRun {
+            params: r.params.as_object().cloned().unwrap_or_default(),
+            stable: match r.status {
+                JobStatus::Succeeded => Some(true),
+                JobStatus::Diverged => Some(false),
+                _ => None,
+            },
+            pending: matches!(r.status, JobStatus::Queued | JobStatus::Running),
+            l_error: r.l_error,
+            dx_run: r.dx_run,
+            cfl_run: r.cfl_run,
+        })
+        .collect()
+}

@@ -110,7 +110,7 @@ fn positive_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Duration, 
 /// Zero or more seconds.
 fn seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
     let v = f64::deserialize(d)?;
-    if v.is_finite() && v >= 0.0 && v < 1e9 {
+    if (0.0..1e9).contains(&v) {
         Ok(Duration::from_secs_f64(v))
     } else {
         Err(serde::de::Error::custom(format!(

@@ -66,13 +66,13 @@ impl Printed {
     /// Fixes the masses from the state at t = 0: call it once the virtual
     /// particles have their initial pressure (`System::initial`).
     pub(crate) fn new(sys: &System) -> Self {
-        let total = sys.x.len();
-        let (first, n) = (sys.first, sys.n);
-        let mut g = Banded::zeros(sys.grad.half(), first, n);
+        let total = sys.layout.x.len();
+        let (first, n) = (sys.layout.first, sys.layout.n);
+        let mut g = Banded::zeros(sys.ops.half(), first, n);
         g.build(
             Operator::KernelSum,
             &sys.kernel,
-            &sys.x,
+            &sys.layout.x,
             &vec![1.0; total],
             0..n,
         );
@@ -82,14 +82,18 @@ impl Printed {
         let drho0: Vec<f64> = sys.p.iter().map(|p| p / sys.c2).collect();
         let m: Vec<f64> = drho0
             .iter()
-            .zip(&sys.vol)
+            .zip(&sys.layout.vol)
             .map(|(d, vol)| (sys.rho0 + d) * vol)
             .collect();
         let mut gv = vec![0.0; total];
-        sum_rows(&g, &sys.vol, &mut gv, 0..n);
+        sum_rows(&g, &sys.layout.vol, &mut gv, 0..n);
         // G m = rho0 G V + G (drho0 V): the second term is the one that matters,
         // and applying G to it alone keeps its digits (m itself is rho0 V to 1e-4).
-        let share: Vec<f64> = drho0.iter().zip(&sys.vol).map(|(d, v)| d * v).collect();
+        let share: Vec<f64> = drho0
+            .iter()
+            .zip(&sys.layout.vol)
+            .map(|(d, v)| d * v)
+            .collect();
         let mut gm = vec![0.0; total];
         sum_rows(&g, &share, &mut gm, 0..n);
         for (gm, gv) in gm.iter_mut().zip(&gv) {
@@ -113,10 +117,10 @@ impl Printed {
     /// The staggered start: `v^{1/2} = v^0 + dt/2 (Dv/Dt)(p^0)`, and the v end
     /// rules half a step on, as `run` does for the linear methods.
     pub(crate) fn half_kick(&mut self, sys: &mut System) {
-        let rows = 0..sys.n;
+        let rows = 0..sys.layout.n;
         self.accel(sys, rows.clone());
         let k = 0.5 * sys.dt;
-        for i in span(sys.first, &rows) {
+        for i in span(sys.layout.first, &rows) {
             sys.v[i] += k * self.acc[i];
         }
         sys.bound_half_step(Field::V, 0.5 * sys.dt);
@@ -128,9 +132,9 @@ impl Printed {
     /// at `t1`. The caller then sets the v end rules at `t1 + dt/2`, as after the
     /// linear methods' fused step.
     pub(crate) fn step(&mut self, sys: &mut System, t1: f64, rows: Range<usize>) {
-        let rows = rows.start..rows.end.min(sys.n);
+        let rows = rows.start..rows.end.min(sys.layout.n);
         let dt = sys.dt;
-        let (first, half) = (sys.first, self.g.half());
+        let (first, half) = (sys.layout.first, self.g.half());
         // Continuity: drho_i += dt [v_i (G m)_i - (G (m v))_i], in p = c0^2 drho.
         // (Loops over zipped slices: no bounds checks, so they vectorise.)
         let reach = first + rows.start - half..first + rows.end + half;
@@ -160,23 +164,23 @@ impl Printed {
         }
     }
 
-    /// v at the whole step of p, from the v half a step ahead:
+    /// v at the whole step of p into `v`, from the v half a step ahead:
     /// `v^{n+1} = v^{n+3/2} - dt/2 (Dv/Dt)(p^{n+1})` over the fluid (the snapshots'
     /// energy), virtual particles as they are.
-    pub(crate) fn whole_step_v(&mut self, sys: &System) -> Vec<f64> {
-        let rows = 0..sys.n;
+    pub(crate) fn whole_step_v(&mut self, sys: &System, v: &mut Vec<f64>) {
+        let rows = 0..sys.layout.n;
         self.accel(sys, rows.clone());
-        let mut v = sys.v.clone();
-        for i in span(sys.first, &rows) {
+        v.clear();
+        v.extend_from_slice(&sys.v);
+        for i in span(sys.layout.first, &rows) {
             v[i] -= 0.5 * sys.dt * self.acc[i];
         }
-        v
     }
 
     /// `acc_i = -(1/rho_i) [p_i (G q)_i + (G r)_i]` for the fluid rows `rows`, at
     /// the current pressures (virtual ones included, as the end rules left them).
     fn accel(&mut self, sys: &System, rows: Range<usize>) {
-        let (first, half) = (sys.first, self.g.half());
+        let (first, half) = (sys.layout.first, self.g.half());
         let (rho0, c2) = (sys.rho0, sys.c2);
         // q_j = m_j / rho_j = V_j + V_j (drho_j(0) - drho_j) / rho_j. G is applied
         // to the second part only: q is V to 1e-4, and G V is known (`gv`), so the
@@ -189,7 +193,7 @@ impl Printed {
             .zip(&mut self.r[reach.clone()])
             .zip(&mut self.inv_rho[reach.clone()])
             .zip(&sys.p[reach.clone()])
-            .zip(&sys.vol[reach.clone()])
+            .zip(&sys.layout.vol[reach.clone()])
             .zip(&self.drho0[reach])
         {
             let drho = p * inv_c2;

@@ -1,0 +1,273 @@
+//! The staggered leap-frog (see the time levels in `run`): p and x at whole steps,
+//! v at half steps, after a half kick. Three forms of one step, by what the
+//! operators allow: fixed particles on a lattice interleave the p and v updates in
+//! cache-sized blocks ([`fused_step`]); per-row weights (moving or disordered
+//! particles) advance v, then p ([`vp_step`]); `sph-printed` takes its own
+//! right-hand sides (`printed`).
+
+use std::ops::Range;
+
+use crate::boundary::Field;
+use crate::printed::Printed;
+use crate::scene::Method;
+
+use super::lagrangian::apply_rows;
+use super::layout::Layout;
+use super::watch::CHECK_EVERY;
+use super::{Drifted, Stepper, System};
+
+/// Rows per block when the p and v updates are interleaved (2 KiB per array).
+const BLOCK: usize = 256;
+/// Active rows from which a step is split over the current rayon pool: below it a
+/// step is too short (tens of microseconds) for the fork-join to pay (BENCHMARKS.md).
+const PARALLEL_MIN_ROWS: usize = 200_000;
+/// Rows per parallel task.
+const PARALLEL_CHUNK: usize = 32_768;
+
+/// Which form of the step a run takes.
+enum Form {
+    /// [`fused_step`]: p then v, one constant stencil each. After it v is half a
+    /// step ahead of p.
+    Fused,
+    /// [`vp_step`]: v then p, per-row weights. After it v is half a step behind p.
+    PerRow,
+    /// `sph-printed`: p then v, as the fused step.
+    Printed(Box<Printed>),
+}
+
+/// The staggered leap-frog's own state.
+pub(super) struct Leapfrog {
+    form: Form,
+    /// Whether only the active region is updated (`numerics.skip.active_region`).
+    track_active: bool,
+    /// Pulse amplitude, Pa: what quiet is measured against.
+    amplitude: f64,
+    /// The fluid rows updated until the next check.
+    active: Range<usize>,
+    /// Scratch for the snapshots' whole-step v.
+    v_whole: Vec<f64>,
+}
+
+impl Leapfrog {
+    /// The half kick to `v^{1/2}` (Mur ends step their v from t = 0 by half a
+    /// step), from the state at t = 0 with the end rules applied.
+    pub(super) fn start(sys: &mut System, amplitude: f64) -> Self {
+        let mut form = if sys.scene().scene().numerics.method == Method::SphPrinted {
+            // Its masses come from the initial density, virtual particles included.
+            Form::Printed(Box::new(Printed::new(sys)))
+        } else if can_fuse(sys) {
+            Form::Fused
+        } else {
+            Form::PerRow
+        };
+        match &mut form {
+            Form::Printed(pr) => pr.half_kick(sys),
+            Form::Fused | Form::PerRow => {
+                let (dt, rho0) = (sys.dt, sys.rho0);
+                sys.ops
+                    .grad()
+                    .apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
+                sys.bound_half_step(Field::V, 0.5 * dt);
+            }
+        }
+        let track_active = sys.skips.active_region;
+        let active = if track_active {
+            sys.active_rows(amplitude)
+        } else {
+            0..sys.layout.n
+        };
+        Self {
+            form,
+            track_active,
+            amplitude,
+            active,
+            v_whole: Vec::new(),
+        }
+    }
+}
+
+impl Stepper for Leapfrog {
+    fn step(&mut self, sys: &mut System, n: u64) -> Result<(), Drifted> {
+        let dt = sys.dt;
+        let t1 = (n + 1) as f64 * dt;
+        let rows = self.active.clone();
+        match &mut self.form {
+            Form::Printed(pr) => {
+                pr.step(sys, t1, rows);
+                sys.bound(Field::V, t1 + 0.5 * dt);
+            }
+            Form::Fused => {
+                fused_step(sys, t1, rows);
+                sys.bound(Field::V, t1 + 0.5 * dt);
+            }
+            Form::PerRow => {
+                // The first step only advances p: the half kick already brought v
+                // to t_{1/2}.
+                if n == 0 {
+                    let (rho0, c2) = (sys.rho0, sys.c2);
+                    sys.ops.div().apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
+                    sys.bound(Field::P, t1);
+                } else {
+                    vp_step(sys, t1 - 0.5 * dt, t1, rows.clone());
+                }
+                sys.drift(n + 1, rows)
+                    .map_err(|error| Drifted { t: t1, error })?;
+            }
+        }
+        Ok(())
+    }
+
+    fn settle(&mut self, sys: &mut System, done: u64, _looked_at: bool) {
+        if self.track_active && done % CHECK_EVERY == 0 {
+            self.active = sys.active_rows(self.amplitude);
+        }
+    }
+
+    fn whole_step_v(&mut self, sys: &System) -> &[f64] {
+        match &mut self.form {
+            Form::Printed(pr) => pr.whole_step_v(sys, &mut self.v_whole),
+            Form::Fused => sys.whole_step_v(true, &mut self.v_whole),
+            Form::PerRow => sys.whole_step_v(false, &mut self.v_whole),
+        }
+        &self.v_whole
+    }
+}
+
+/// Whether the interleaved constant-stencil step applies.
+fn can_fuse(sys: &System) -> bool {
+    let (grad, div) = (sys.ops.grad(), sys.ops.div());
+    sys.skips.uniform_stencil
+        && sys.lagrangian.is_none()
+        && grad.has_fast_rows()
+        && div.has_fast_rows()
+        && div.half() == grad.half()
+}
+
+/// One staggered step over the active rows `lo..hi` with both operators applied
+/// block by block: p of a block, then v of the block K rows behind it, whose
+/// pressures are all new by then. The ends get their p rule as soon as their
+/// rows are final, before the v rows that read the virtual pressures.
+fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
+    let System {
+        p,
+        v,
+        layout,
+        ops,
+        exact,
+        dt,
+        rho0,
+        c2,
+        ..
+    } = sys;
+    let Layout {
+        x,
+        first,
+        left,
+        right,
+        ..
+    } = layout;
+    let (x, wave) = (&x[..], exact.free_wave());
+    let (grad, div) = (ops.grad(), ops.div());
+    let k = grad.half();
+    let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
+    let (lo, hi) = (rows.start, rows.end);
+    if hi - lo >= PARALLEL_MIN_ROWS && rayon::current_num_threads() > 1 {
+        // Two passes, each row computed exactly as in the serial path: results
+        // are bit-for-bit the same whatever the pool size.
+        use rayon::prelude::*;
+        let g = *first;
+        p[g + lo..g + hi]
+            .par_chunks_mut(PARALLEL_CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                div.apply_add_rows_into(v, a, out, lo + c * PARALLEL_CHUNK);
+            });
+        left.apply(Field::P, p, None, x, t1, wave);
+        right.apply(Field::P, p, None, x, t1, wave);
+        let p = &*p;
+        v[g + lo..g + hi]
+            .par_chunks_mut(PARALLEL_CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                grad.apply_add_rows_into(p, b, out, lo + c * PARALLEL_CHUNK);
+            });
+        return;
+    }
+    if hi - lo < 3 * k {
+        div.apply_add_rows(v, a, p, lo..hi);
+        left.apply(Field::P, p, None, x, t1, wave);
+        right.apply(Field::P, p, None, x, t1, wave);
+        grad.apply_add_rows(p, b, v, lo..hi);
+        return;
+    }
+    div.apply_add_rows(v, a, p, lo..lo + 2 * k);
+    left.apply(Field::P, p, None, x, t1, wave);
+    grad.apply_add_rows(p, b, v, lo..lo + k);
+    let mut i = lo + 2 * k;
+    while i < hi {
+        let e = (i + BLOCK).min(hi);
+        div.apply_add_rows(v, a, p, i..e);
+        grad.apply_add_rows(p, b, v, i - k..e - k);
+        i = e;
+    }
+    right.apply(Field::P, p, None, x, t1, wave);
+    grad.apply_add_rows(p, b, v, hi - k..hi);
+}
+
+/// One staggered step with per-row weights, v first: `v^{n+1/2}` from `p^n`,
+/// then `p^{n+1}` from `v^{n+1/2}`, both with the operators at `x^n`, block by
+/// block (p of a block trails v by K rows, so its velocities are all new). The
+/// ends get their v rule once their rows are final and before the p rows that
+/// read the virtual velocities, their p rule at the end.
+pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>) {
+    let System {
+        p,
+        v,
+        layout,
+        ops,
+        exact,
+        lagrangian,
+        dt,
+        rho0,
+        c2,
+        skips,
+        ..
+    } = sys;
+    let Layout {
+        x, n, left, right, ..
+    } = layout;
+    let (x, wave) = (&x[..], exact.free_wave());
+    let (grad, div) = (ops.grad(), ops.div());
+    let k = grad.half();
+    let (lo, hi) = (rows.start, rows.end.min(*n));
+    let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
+    let fast = lagrangian
+        .as_ref()
+        .and_then(|l| l.row_kinds())
+        .filter(|_| skips.uniform_stencil);
+    let grad_rows = |p: &[f64], v: &mut [f64], r| apply_rows(grad, fast, p, b, v, r);
+    let div_rows = |v: &[f64], p: &mut [f64], r| apply_rows(div, fast, v, a, p, r);
+    // Rows outside lo..hi are quiet and stay as they are, so the end rules may
+    // read them at any point.
+    if hi < lo + 3 * k + 1 {
+        grad_rows(p, v, lo..hi);
+        left.apply(Field::V, v, Some(p), x, t_half, wave);
+        right.apply(Field::V, v, Some(p), x, t_half, wave);
+        div_rows(v, p, lo..hi);
+    } else {
+        grad_rows(p, v, lo..lo + 2 * k);
+        left.apply(Field::V, v, Some(p), x, t_half, wave);
+        div_rows(v, p, lo..lo + k);
+        let mut i = lo + 2 * k;
+        while i < hi {
+            let e = (i + BLOCK).min(hi);
+            grad_rows(p, v, i..e);
+            div_rows(v, p, i - k..e - k);
+            i = e;
+        }
+        right.apply(Field::V, v, Some(p), x, t_half, wave);
+        div_rows(v, p, hi - k..hi);
+    }
+    left.apply(Field::P, p, None, x, t1, wave);
+    right.apply(Field::P, p, None, x, t1, wave);
+}

@@ -1,0 +1,290 @@
+//! One solver run: particles, operators, boundaries and the time loop.
+//!
+//! **Time levels (staggered `leapfrog`).** Pressure p and positions x live at whole
+//! steps t_n = n dt; velocity v at half steps t_{n+1/2}. The start is a half kick,
+//! `v^{1/2} = v^0 - dt/(2 rho0) Gp^0`; each step is then
+//! `p^{n+1} = p^n - dt rho0 c0^2 Dv^{n+1/2}` (eq. 12 with eq. 21: the density
+//! perturbation is drho = dp / c0^2 throughout, so only p is stored),
+//! `x^{n+1} = x^n + dt v^{n+1/2}` (lagrangian only), and
+//! `v^{n+3/2} = v^{n+1/2} - dt/rho0 Gp^{n+1}` (eq. 13). `sph-printed` keeps these
+//! time levels with its own right-hand sides (see `printed`).
+//!
+//! **`liu-leapfrog`.** Liu & Liu's predictor form keeps p and v at half steps,
+//! predicts both to the whole step with the previous step's rates, evaluates the
+//! rates there and advances from the half step. Snapshots take the predicted
+//! whole-step pressure.
+//!
+//! The solver does no I/O: it takes a validated scene and a [`Control`] (cancel
+//! flag and progress callback) and returns a [`RunOutput`].
+//!
+//! One module per job: `layout` builds the particles and their operators (the one
+//! place the dimension enters), `system` is the state they make up, `leapfrog`
+//! and `liu` are the two integrators, `lagrangian` moves the particles and keeps
+//! their weights fresh, `watch` looks for blow-up. This module is the loop both
+//! integrators share (checks, hooks, snapshots) and the public API.
+
+mod lagrangian;
+mod layout;
+mod leapfrog;
+mod liu;
+mod system;
+mod watch;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::scene::{Integrator, ValidScene};
+
+use lagrangian::DriftError;
+use leapfrog::Leapfrog;
+use liu::Liu;
+pub(crate) use system::System;
+use watch::{Watch, CHECK_EVERY};
+
+/// How often (in steps) the run reports progress and looks at the cancel flag.
+const CONTROL_EVERY: u64 = 256;
+
+/// What a caller may ask of a running solver.
+#[derive(Default, Clone, Copy)]
+pub struct Control<'a> {
+    /// Set it to stop the run early; it is checked every few hundred steps.
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called every few hundred steps with (step, steps).
+    pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+}
+
+impl std::fmt::Debug for Control<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Control")
+            .field("cancel", &self.cancel)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    /// Reached t_end.
+    Ok,
+    /// Blew up: a non-finite value or pressure beyond the bound.
+    Diverged {
+        /// First step at which the blow-up was seen.
+        step: u64,
+        /// Its time, s.
+        t: f64,
+        /// Observed growth of max |p| per step over the last check interval
+        /// (a factor; infinite when a value was not finite).
+        growth_per_step: f64,
+        /// What was seen.
+        reason: String,
+    },
+    /// Stopped by the cancel flag.
+    Cancelled {
+        /// Step at which it stopped.
+        step: u64,
+    },
+}
+
+/// Errors and, when asked, fields at one snapshot time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Simulated time, s.
+    pub t: f64,
+    /// eq. 40: relative RMS error of p over the fluid particles.
+    pub l_error: f64,
+    /// eq. 41: largest absolute error of p, Pa.
+    pub m_error: f64,
+    /// Fluid particle positions, m (when `output.fields`).
+    pub x: Option<Vec<f64>>,
+    /// Sound pressure at those particles, Pa (when `output.fields`).
+    pub p: Option<Vec<f64>>,
+    /// Exact sound pressure there, Pa (when `output.fields`).
+    pub p_exact: Option<Vec<f64>>,
+    /// Acoustic energy of the fluid particles per unit cross-section,
+    /// `sum_i V_i (p_i^2 / (2 rho0 c0^2) + rho0 v_i^2 / 2)`, J/m^2, with v taken at
+    /// the same whole step as p.
+    pub energy: f64,
+}
+
+/// What one run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutput {
+    /// How it ended.
+    pub status: Status,
+    /// Steps planned to t_end.
+    pub steps: u64,
+    /// Steps taken.
+    pub steps_done: u64,
+    /// Time step, s.
+    pub dt: f64,
+    /// Fluid particles.
+    pub particles: usize,
+    /// Virtual particles (both ends).
+    pub virtual_particles: usize,
+    /// Smoothing length, m.
+    pub h: f64,
+    /// Snapshots reached, in time order.
+    pub snapshots: Vec<Snapshot>,
+    /// Times the Lagrangian run rebuilt kernel weights (rows rebuilt, summed).
+    pub rows_rebuilt: u64,
+    /// Acoustic energy at t = 0, J/m^2.
+    pub energy0: f64,
+}
+
+/// A step that ended the run: the particles drifted where the operators cannot
+/// follow them.
+struct Drifted {
+    /// Time the integrator reached, s (each integrator sums its own way, and the
+    /// report keeps its bits).
+    t: f64,
+    error: DriftError,
+}
+
+/// A time integrator as the shared loop drives it.
+trait Stepper {
+    /// Takes step `n` to `n + 1`.
+    fn step(&mut self, sys: &mut System, n: u64) -> Result<(), Drifted>;
+    /// After step `done`: brings the state up to date for what reads it next.
+    /// `looked_at`: whether the checks, the caller's hooks or a snapshot do at this
+    /// step (state only they read need not be kept up to date otherwise).
+    fn settle(&mut self, sys: &mut System, done: u64, looked_at: bool);
+    /// v at the whole step of p (the snapshots' energy), over every particle.
+    fn whole_step_v(&mut self, sys: &System) -> &[f64];
+}
+
+/// What the loop does after every step whatever the integrator: the blow-up
+/// watch, the caller's hooks and the snapshots.
+struct Monitor<'a> {
+    watch: Watch,
+    control: &'a Control<'a>,
+    steps: u64,
+    /// Steps at which snapshots are taken (sorted, each once: `ValidScene`).
+    snapshot_steps: &'a [u64],
+    /// Index of the next snapshot step.
+    next: usize,
+    fields: bool,
+    snapshots: Vec<Snapshot>,
+}
+
+impl Monitor<'_> {
+    /// Whether anything reads the state after step `done`.
+    fn looks_at(&self, done: u64) -> bool {
+        done % CHECK_EVERY == 0
+            || done % CONTROL_EVERY == 0
+            || done == self.steps
+            || self.snapshot_due(done)
+    }
+
+    fn snapshot_due(&self, done: u64) -> bool {
+        self.snapshot_steps.get(self.next) == Some(&done)
+    }
+
+    /// Blow-up check, progress and cancellation at their intervals.
+    fn checks(&mut self, sys: &System, done: u64) -> Option<Status> {
+        let steps = self.steps;
+        if done % CHECK_EVERY == 0 || done == steps {
+            if let Some(st) = self.watch.check(sys, done) {
+                return Some(st);
+            }
+        }
+        if done % CONTROL_EVERY == 0 || done == steps {
+            if let Some(progress) = self.control.progress {
+                progress(done, steps);
+            }
+            let cancel = self.control.cancel;
+            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) && done < steps {
+                return Some(Status::Cancelled { step: done });
+            }
+        }
+        None
+    }
+
+    /// Takes the snapshot due at step `done` (time `t`), with v at that step.
+    fn record(&mut self, sys: &System, v: &[f64], done: u64, t: f64) {
+        while self.snapshot_due(done) {
+            self.snapshots.push(sys.snapshot(&sys.p, v, t, self.fields));
+            self.next += 1;
+        }
+    }
+}
+
+/// The loop: steps to t_end, or to blow-up or cancellation. Returns how it ended
+/// and the steps taken.
+fn drive(sys: &mut System, stepper: &mut impl Stepper, monitor: &mut Monitor) -> (Status, u64) {
+    let dt = sys.dt;
+    for n in 0..monitor.steps {
+        let done = n + 1;
+        if let Err(Drifted { t, error }) = stepper.step(sys, n) {
+            let status = Status::Diverged {
+                step: done,
+                t,
+                growth_per_step: f64::NAN,
+                reason: error.to_string(),
+            };
+            return (status, done);
+        }
+        stepper.settle(sys, done, monitor.looks_at(done));
+        if let Some(status) = monitor.checks(sys, done) {
+            return (status, done);
+        }
+        if monitor.snapshot_due(done) {
+            let v = stepper.whole_step_v(sys);
+            monitor.record(sys, v, done, done as f64 * dt);
+        }
+    }
+    (Status::Ok, monitor.steps)
+}
+
+/// Runs a scene to t_end (or blow-up, or cancellation).
+pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
+    let mut sys = System::new(scene);
+    let s = scene.scene();
+    let steps = scene.steps();
+    let amplitude = sys
+        .max_abs_p()
+        .unwrap_or(0.0)
+        .max(sys.wave().p(sys.wave().x0, 0.0).abs());
+    let energy0 = sys.energy(&sys.p, &sys.v);
+    // An incident end may bring the whole pulse in later, so the energy scale is
+    // the larger of the initial energy and the free pulse's own.
+    let energy_ref = energy0.max(watch::free_pulse_energy(sys.wave(), scene.dx(), sys.rho0));
+    let snapshot_steps = scene.snapshot_steps();
+    let mut monitor = Monitor {
+        watch: Watch::new(steps, amplitude, energy_ref),
+        control,
+        steps,
+        snapshot_steps,
+        next: 0,
+        fields: s.output.fields,
+        snapshots: Vec::with_capacity(snapshot_steps.len()),
+    };
+
+    // Boundary values at t = 0: the rules that follow the fluid set their virtual
+    // particles; Mur ends keep the initial field they were given and start their
+    // history from it (eq. 38 needs the previous level, which at t = 0 is none).
+    sys.initial();
+    monitor.record(&sys, &sys.v, 0, 0.0);
+    let (status, done) = match s.numerics.integrator {
+        Integrator::Leapfrog => {
+            let mut stepper = Leapfrog::start(&mut sys, amplitude);
+            drive(&mut sys, &mut stepper, &mut monitor)
+        }
+        Integrator::LiuLeapfrog => {
+            let mut stepper = Liu::start(&sys);
+            drive(&mut sys, &mut stepper, &mut monitor)
+        }
+    };
+
+    RunOutput {
+        status,
+        steps,
+        steps_done: done,
+        dt: scene.dt(),
+        particles: sys.layout.n,
+        virtual_particles: sys.layout.x.len() - sys.layout.n,
+        h: scene.h(),
+        snapshots: monitor.snapshots,
+        rows_rebuilt: sys.rows_rebuilt(),
+        energy0,
+    }
+}

@@ -1,0 +1,234 @@
+//! The state of one run: the layout and its operators, the fields p and v over
+//! every particle, the medium's constants, and what reads the state whatever the
+//! integrator (end rules by stage, energy, snapshots, the active region).
+
+use std::ops::Range;
+
+use crate::boundary::{Field, Stage};
+use crate::exact::{Exact, FreeWave};
+use crate::kernel::CubicSpline;
+use crate::metrics::{l_error, m_error};
+use crate::scene::{Kinematics, Skips, ValidScene};
+
+use super::lagrangian::{DriftError, Lagrangian};
+use super::layout::{Layout, Operators};
+use super::watch::CHECK_EVERY;
+use super::Snapshot;
+
+/// Active region: a particle is quiet while |p| (and rho0 c0 |v|) stays below this
+/// fraction of the pulse amplitude.
+const QUIET: f64 = 1e-30;
+
+/// The particle system of one run.
+pub(crate) struct System<'s> {
+    scene: &'s ValidScene,
+    pub(crate) kernel: CubicSpline,
+    /// The exact solution the snapshots are measured against; its free wave feeds
+    /// the incident ends.
+    pub(super) exact: Exact,
+    pub(crate) layout: Layout,
+    /// Sound pressure of every particle (virtual ones as the end rules set it), Pa.
+    pub(crate) p: Vec<f64>,
+    /// Particle velocity of every particle, m/s.
+    pub(crate) v: Vec<f64>,
+    pub(crate) ops: Operators,
+    /// What moving particles need; `None` for fixed particles.
+    pub(super) lagrangian: Option<Lagrangian>,
+    /// Density at rest, kg/m^3.
+    pub(crate) rho0: f64,
+    /// Speed of sound squared, m^2/s^2.
+    pub(crate) c2: f64,
+    /// Time step, s.
+    pub(crate) dt: f64,
+    /// The shortcuts in force.
+    pub(crate) skips: Skips,
+}
+
+impl<'s> System<'s> {
+    /// The particles, operators and initial fields (the exact solution at t = 0
+    /// everywhere; [`Self::initial`] then applies the end rules).
+    pub(super) fn new(scene: &'s ValidScene) -> Self {
+        let s = scene.scene();
+        let kernel = CubicSpline::new(scene.h());
+        let lagrangian = s.numerics.kinematics == Kinematics::Lagrangian;
+        let skips = s.numerics.skip.resolve();
+        let (layout, half) = Layout::new(scene, &kernel);
+        let mut ops = Operators::new(
+            s.numerics.method,
+            &kernel,
+            &layout,
+            half,
+            skips.uniform_stencil && !lagrangian,
+        );
+        let exact = Exact::of(scene);
+        let p: Vec<f64> = layout.x.iter().map(|&x| exact.p(x, 0.0)).collect();
+        let v: Vec<f64> = layout.x.iter().map(|&x| exact.v(x, 0.0)).collect();
+        let lagrangian = lagrangian.then(|| Lagrangian::new(scene, kernel, &layout, &mut ops, &v));
+        Self {
+            scene,
+            kernel,
+            exact,
+            layout,
+            p,
+            v,
+            ops,
+            lagrangian,
+            rho0: s.medium.rho0,
+            c2: s.medium.c0 * s.medium.c0,
+            dt: scene.dt(),
+            skips,
+        }
+    }
+
+    pub(crate) fn scene(&self) -> &ValidScene {
+        self.scene
+    }
+
+    /// The free wave of the scene (the incident ends' input).
+    pub(crate) fn wave(&self) -> &FreeWave {
+        self.exact.free_wave()
+    }
+
+    /// Sets the virtual particles of `field` at time t on both ends.
+    pub(crate) fn bound(&mut self, field: Field, t: f64) {
+        self.ends(Stage::Step, field, t);
+    }
+
+    /// Sets the virtual particles of p, then v, at t = 0 (see
+    /// [`crate::boundary::End::apply_at`]).
+    pub(super) fn initial(&mut self) {
+        self.ends(Stage::Initial, Field::P, 0.0);
+        self.ends(Stage::Initial, Field::V, 0.0);
+    }
+
+    /// Like [`Self::bound`] for a field that has advanced half a step from its
+    /// initial level (the staggered start's v).
+    pub(crate) fn bound_half_step(&mut self, field: Field, t: f64) {
+        self.ends(Stage::HalfStep, field, t);
+    }
+
+    /// Both ends' rules for `field` at `stage`.
+    fn ends(&mut self, stage: Stage, field: Field, t: f64) {
+        let (f, p) = match field {
+            Field::P => (&mut self.p, None),
+            Field::V => (&mut self.v, Some(&self.p[..])),
+        };
+        let wave = self.exact.free_wave();
+        let Layout { x, left, right, .. } = &mut self.layout;
+        for end in [left, right] {
+            end.apply_at(stage, field, f, p, x, t, wave);
+        }
+    }
+
+    /// Lagrangian: moves the particles with their own v (see
+    /// [`Lagrangian::drift`]); fixed particles stay.
+    pub(super) fn drift(&mut self, step: u64, rows: Range<usize>) -> Result<(), DriftError> {
+        let Self {
+            lagrangian,
+            layout,
+            ops,
+            v,
+            ..
+        } = self;
+        match lagrangian {
+            Some(lag) => lag.drift(step, rows, layout, ops, v),
+            None => Ok(()),
+        }
+    }
+
+    /// As [`Self::drift`] with the velocity `v` (an integrator's own level).
+    pub(super) fn drift_with(
+        &mut self,
+        step: u64,
+        rows: Range<usize>,
+        v: &[f64],
+    ) -> Result<(), DriftError> {
+        let Self {
+            lagrangian,
+            layout,
+            ops,
+            ..
+        } = self;
+        match lagrangian {
+            Some(lag) => lag.drift(step, rows, layout, ops, v),
+            None => Ok(()),
+        }
+    }
+
+    /// Rows rebuilt by the Lagrangian drift so far (0 for fixed particles).
+    pub(super) fn rows_rebuilt(&self) -> u64 {
+        self.lagrangian.as_ref().map_or(0, Lagrangian::rows_rebuilt)
+    }
+
+    /// Rows that need updating over the next `CHECK_EVERY` steps: those within the
+    /// stencil's reach (2K rows a step) of any particle, fluid or virtual, that is
+    /// not quiet.
+    pub(super) fn active_rows(&self, amplitude: f64) -> Range<usize> {
+        let thr = QUIET * amplitude;
+        let zv = self.rho0 * self.c2.sqrt();
+        let loud = |j: &usize| self.p[*j].abs() > thr || zv * self.v[*j].abs() > thr;
+        let total = self.layout.x.len();
+        let (Some(first_loud), Some(last_loud)) =
+            ((0..total).find(loud), (0..total).rev().find(loud))
+        else {
+            return 0..0;
+        };
+        let (first, n) = (self.layout.first, self.layout.n);
+        let reach = 2 * self.ops.half() * CHECK_EVERY as usize;
+        let lo = first_loud.saturating_sub(reach).saturating_sub(first);
+        let hi = (last_loud + reach + 1).saturating_sub(first).min(n);
+        lo..hi.max(lo)
+    }
+
+    /// Staggered form: v at the whole step of p into `out`, from the v half a step
+    /// `ahead` (`v^{n+1/2} + dt/(2 rho0) Gp^n`) or behind
+    /// (`v^{n-1/2} - dt/(2 rho0) Gp^n`).
+    pub(super) fn whole_step_v(&self, ahead: bool, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend_from_slice(&self.v);
+        let half = if ahead { 0.5 } else { -0.5 };
+        self.ops
+            .grad()
+            .apply_add(&self.p, half * self.dt / self.rho0, out);
+    }
+
+    /// Acoustic energy of the fluid particles, J/m^2.
+    pub(super) fn energy(&self, p: &[f64], v: &[f64]) -> f64 {
+        let fl = self.layout.fluid();
+        let (kp, kv) = (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0);
+        p[fl.clone()]
+            .iter()
+            .zip(&v[fl.clone()])
+            .zip(&self.layout.vol[fl])
+            .map(|((p, v), vol)| vol * (kp * p * p + kv * v * v))
+            .sum()
+    }
+
+    pub(super) fn snapshot(&self, p: &[f64], v: &[f64], t: f64, fields: bool) -> Snapshot {
+        let energy = self.energy(p, v);
+        let fl = self.layout.fluid();
+        let x = &self.layout.x[fl.clone()];
+        let p = &p[fl];
+        let exact: Vec<f64> = x.iter().map(|&x| self.exact.p(x, t)).collect();
+        Snapshot {
+            energy,
+            t,
+            l_error: l_error(p, &exact),
+            m_error: m_error(p, &exact),
+            x: fields.then(|| x.to_vec()),
+            p: fields.then(|| p.to_vec()),
+            p_exact: fields.then_some(exact),
+        }
+    }
+
+    /// Largest |p| over the fluid, or None when any value is not finite.
+    pub(super) fn max_abs_p(&self) -> Option<f64> {
+        let mut m = 0.0f64;
+        let mut finite = true;
+        for &p in &self.p[self.layout.fluid()] {
+            finite &= p.is_finite();
+            m = m.max(p.abs());
+        }
+        finite.then_some(m)
+    }
+}

@@ -28,6 +28,7 @@ pub mod run;
 pub mod scene;
 pub mod search;
 pub mod sweep;
+pub mod verify;
 
 /// Identifies the numerical algorithm for result reuse: bump the revision whenever
 /// a change can alter any result bit.

@@ -112,6 +112,24 @@ pub struct RunReport {
     pub rows_rebuilt: Option<u64>,
     /// Snapshots reached.
     pub snapshots: Vec<SnapshotReport>,
+    /// The scene's probes (`output.probes`), in order: p interpolated at fourth
+    /// order in space and time, null when the run stopped before the probe's time.
+    pub probes: Vec<ProbeReport>,
+}
+
+/// One probe in a report.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ProbeReport {
+    /// Position, m.
+    pub x: f64,
+    /// Time, s.
+    pub t: f64,
+    /// Sound pressure there, Pa (null: the run stopped before t, or it is not
+    /// finite).
+    pub p: Option<f64>,
+    /// Exact sound pressure there, Pa.
+    pub p_exact: Option<f64>,
 }
 
 impl RunReport {
@@ -165,6 +183,16 @@ impl RunReport {
             method: s.numerics.method,
             integrator: s.numerics.integrator,
             kinematics: s.numerics.kinematics,
+            probes: out
+                .probes
+                .iter()
+                .map(|pr| ProbeReport {
+                    x: pr.x,
+                    t: pr.t,
+                    p: pr.p.and_then(finite),
+                    p_exact: finite(pr.p_exact),
+                })
+                .collect(),
             dx: scene.dx(),
             dx_requested: s.numerics.dx,
             h: out.h,

@@ -347,6 +347,22 @@ pub struct Output {
     pub times: Vec<f64>,
     /// Whether snapshots carry the fields x and p (fluid particles).
     pub fields: bool,
+    /// Points in space and time at which the run reports p (and the exact p),
+    /// interpolated at fourth order (see `run`): the functionals of a GCI study.
+    /// Left out of the scene's JSON when empty, so scenes without probes keep
+    /// their identity.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub probes: Vec<Probe>,
+}
+
+/// A point in space and time (`output.probes[i]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Probe {
+    /// Position, m, in [x_min, x_max].
+    pub x: f64,
+    /// Time, s, in [0, t_end].
+    pub t: f64,
 }
 
 impl Default for Medium {
@@ -407,6 +423,7 @@ impl Default for Output {
         Self {
             times: vec![0.25],
             fields: false,
+            probes: Vec::new(),
         }
     }
 }
@@ -619,7 +636,7 @@ pub fn expand_key(key: &str) -> String {
         "c0" | "rho0" => format!("medium.{key}"),
         "x_min" | "x_max" => format!("domain.{key}"),
         "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),
-        "times" | "fields" => format!("output.{key}"),
+        "times" | "fields" | "probes" => format!("output.{key}"),
         other => other.to_string(),
     }
 }
@@ -892,6 +909,39 @@ impl ValidScene {
                     limits.max_snapshots
                 ),
             ));
+        }
+        if scene.output.probes.len() > limits.max_snapshots {
+            return Err(SceneError::over_limit(
+                Limit::MaxSnapshots,
+                "output.probes",
+                format!(
+                    "has {} probes, over the limit of {}",
+                    scene.output.probes.len(),
+                    limits.max_snapshots
+                ),
+            ));
+        }
+        let d = &scene.domain;
+        for (i, probe) in scene.output.probes.iter().enumerate() {
+            let x = format!("output.probes[{i}].x");
+            finite(&x, probe.x)?;
+            if probe.x < d.x_min || probe.x > d.x_max {
+                return Err(SceneError::new(
+                    x,
+                    format!(
+                        "must be in [x_min, x_max] = [{}, {}], got {}",
+                        d.x_min, d.x_max, probe.x
+                    ),
+                ));
+            }
+            let t = format!("output.probes[{i}].t");
+            finite(&t, probe.t)?;
+            if probe.t < 0.0 || probe.t > t_end {
+                return Err(SceneError::new(
+                    t,
+                    format!("must be in [0, t_end = {t_end}], got {}", probe.t),
+                ));
+            }
         }
         let mut snapshot_steps = Vec::with_capacity(scene.output.times.len() + 1);
         for (i, &t) in scene.output.times.iter().enumerate() {

@@ -15,6 +15,7 @@ use crate::scene::{
     ValidScene, CASES,
 };
 use crate::search::{Bisection, Search};
+use crate::verify::{asymptotic, observed_order, Asymptotic, Order};
 
 /// A sweep as submitted (the HTTP body of `POST /v1/sweeps`, or a sweep file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -288,6 +289,13 @@ pub struct ConvergenceGroup {
     pub rate_l: Option<Rate>,
     /// Rate of m_error.
     pub rate_m: Option<Rate>,
+    /// Observed order of l_error against the spacing run, with its 95 % interval
+    /// (null with fewer than two spacings).
+    pub order_l: Option<Order>,
+    /// Observed order of m_error against the spacing run.
+    pub order_m: Option<Order>,
+    /// Whether the finest points are in the asymptotic range (of l_error).
+    pub asymptotic: Asymptotic,
     /// The group's points left out of the fits, each with its reason.
     pub excluded: Vec<ExcludedPoint>,
 }
@@ -309,6 +317,9 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
                     points: Vec::new(),
                     rate_l: None,
                     rate_m: None,
+                    order_l: None,
+                    order_m: None,
+                    asymptotic: asymptotic(&[], &[], None),
                     excluded: Vec::new(),
                 });
                 groups.last_mut().expect("just pushed")
@@ -345,6 +356,12 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
         let m: Vec<(f64, f64)> = g.points.iter().map(|p| (p.particles, p.m_error)).collect();
         g.rate_l = convergence_rate(&l);
         g.rate_m = convergence_rate(&m);
+        let h: Vec<f64> = g.points.iter().map(|p| p.dx).collect();
+        let el: Vec<f64> = g.points.iter().map(|p| p.l_error).collect();
+        let em: Vec<f64> = g.points.iter().map(|p| p.m_error).collect();
+        g.order_l = observed_order(&h, &el);
+        g.order_m = observed_order(&h, &em);
+        g.asymptotic = asymptotic(&h, &el, g.order_l.as_ref());
     }
     groups
 }

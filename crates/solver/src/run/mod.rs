@@ -27,6 +27,7 @@ mod lagrangian;
 mod layout;
 mod leapfrog;
 mod liu;
+mod probe;
 mod system;
 mod watch;
 
@@ -37,6 +38,8 @@ use crate::scene::{Integrator, ValidScene};
 use lagrangian::DriftError;
 use leapfrog::Leapfrog;
 use liu::Liu;
+pub use probe::ProbeValue;
+use probe::Probes;
 pub(crate) use system::System;
 use watch::{Watch, CHECK_EVERY};
 
@@ -129,6 +132,8 @@ pub struct RunOutput {
     pub rows_rebuilt: u64,
     /// Acoustic energy at t = 0, J/m^2.
     pub energy0: f64,
+    /// The scene's probes (`output.probes`), in order.
+    pub probes: Vec<ProbeValue>,
 }
 
 /// A step that ended the run: the particles drifted where the operators cannot
@@ -164,6 +169,7 @@ struct Monitor<'a> {
     next: usize,
     fields: bool,
     snapshots: Vec<Snapshot>,
+    probes: Probes,
 }
 
 impl Monitor<'_> {
@@ -173,6 +179,7 @@ impl Monitor<'_> {
             || done % CONTROL_EVERY == 0
             || done == self.steps
             || self.snapshot_due(done)
+            || self.probes.due(done)
     }
 
     fn snapshot_due(&self, done: u64) -> bool {
@@ -201,6 +208,9 @@ impl Monitor<'_> {
 
     /// Takes the snapshot due at step `done` (time `t`), with v at that step.
     fn record(&mut self, sys: &System, v: &[f64], done: u64, t: f64) {
+        let fl = sys.layout.fluid();
+        self.probes
+            .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
         while self.snapshot_due(done) {
             self.snapshots.push(sys.snapshot(&sys.p, v, t, self.fields));
             self.next += 1;
@@ -230,6 +240,11 @@ fn drive(sys: &mut System, stepper: &mut impl Stepper, monitor: &mut Monitor) ->
         if monitor.snapshot_due(done) {
             let v = stepper.whole_step_v(sys);
             monitor.record(sys, v, done, done as f64 * dt);
+        } else if monitor.probes.due(done) {
+            let fl = sys.layout.fluid();
+            monitor
+                .probes
+                .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
         }
     }
     (Status::Ok, monitor.steps)
@@ -257,6 +272,12 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         next: 0,
         fields: s.output.fields,
         snapshots: Vec::with_capacity(snapshot_steps.len()),
+        probes: Probes::new(
+            &s.output.probes,
+            &sys.layout.x[sys.layout.fluid()],
+            steps,
+            scene.dt(),
+        ),
     };
 
     // Boundary values at t = 0: the rules that follow the fluid set their virtual
@@ -286,5 +307,6 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         snapshots: monitor.snapshots,
         rows_rebuilt: sys.rows_rebuilt(),
         energy0,
+        probes: monitor.probes.finish(|x, t| sys.exact.p(x, t)),
     }
 }

@@ -14,7 +14,7 @@ use serde_json::Value;
 use sqlx::{Any, Transaction};
 
 use crate::error::{QueueError, Result};
-use crate::queue::{duration_ms, now_ms, Backend, Queue};
+use crate::queue::{duration_ms, from_row, now_ms, Backend, Queue};
 use crate::types::{
     AttemptOutcome, Claimed, Heartbeat, JobStatus, NewJob, NewSweep, Outcome, ResultStatus, Select,
     SweepCreated,
@@ -67,14 +67,15 @@ fn finite(x: Option<f64>) -> Option<f64> {
     x.filter(|v| v.is_finite())
 }
 
-#[derive(sqlx::FromRow)]
 struct ReuseSource {
     result_id: i64,
     job_id: i64,
     status: String,
 }
+from_row! {
+    ReuseSource: result_id, job_id, status
+}
 
-#[derive(sqlx::FromRow)]
 struct ClaimRow {
     id: i64,
     sweep_id: i64,
@@ -83,14 +84,19 @@ struct ClaimRow {
     params: String,
     chain: Option<String>,
 }
+from_row! {
+    ClaimRow: id, sweep_id, attempt, scene, params, chain
+}
 
-#[derive(sqlx::FromRow)]
 struct RunningRow {
     id: i64,
     attempt: i64,
     failures: i64,
     max_attempts: i64,
     cancel_requested: i64,
+}
+from_row! {
+    RunningRow: id, attempt, failures, max_attempts, cancel_requested
 }
 
 /// Claim: the next claimable job by priority, then sweep, then position; restricted

@@ -13,22 +13,80 @@ use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use sqlx::any::{AnyConnectOptions, AnyPoolOptions};
-use sqlx::{Any, AnyPool, Executor, Transaction};
+use sqlx::migrate::{Migration, MigrationType, Migrator};
+use sqlx::{Any, AnyPool, Executor, SqlSafeStr, Transaction};
 use tokio::sync::Notify;
 
 use crate::error::{QueueError, Result};
 
-/// The SQLite migrations in the workspace's `migrations/` folder, embedded at build
-/// time (subfolders, such as `postgres/`, are not part of it).
-///
-/// (`sqlx::migrate!` lives behind sqlx's `macros` feature, which this workspace leaves
-/// off; the proc macro itself is the same one, re-exported by sqlx for its derives.)
-static SQLITE_MIGRATOR: sqlx::migrate::Migrator = sqlx::sqlx_macros::migrate!("../../migrations");
+/// The SQL of a file in the workspace's `migrations/` folder, compiled in.
+macro_rules! sql {
+    ($file:literal) => {
+        include_str!(concat!("../../../migrations/", $file))
+    };
+}
 
-/// The PostgreSQL migrations in `migrations/postgres/`: the same tables, columns and
+/// The SQLite migrations, `migrations/*.sql`: version and description as sqlx names
+/// them after the file (`0003_run_numerics.sql`: 3, "run numerics"), and the SQL. A
+/// new file there is listed here too: a test checks that these are what sqlx resolves
+/// from the folder.
+const SQLITE_MIGRATIONS: &[(i64, &str, &str)] = &[
+    (1, "init", sql!("0001_init.sql")),
+    (2, "chains", sql!("0002_chains.sql")),
+    (3, "run numerics", sql!("0003_run_numerics.sql")),
+];
+
+/// The PostgreSQL migrations, `migrations/postgres/*.sql`: the same tables, columns and
 /// indexes in PostgreSQL's dialect (BIGINT ids and times, DOUBLE PRECISION reals).
-static POSTGRES_MIGRATOR: sqlx::migrate::Migrator =
-    sqlx::sqlx_macros::migrate!("../../migrations/postgres");
+const POSTGRES_MIGRATIONS: &[(i64, &str, &str)] = &[
+    (1, "init", sql!("postgres/0001_init.sql")),
+    (2, "chains", sql!("postgres/0002_chains.sql")),
+    (3, "run numerics", sql!("postgres/0003_run_numerics.sql")),
+];
+
+/// The migrator of one backend's migrations, built at run time rather than by
+/// `sqlx::migrate!`, whose proc macro compiles SQLite and PostgreSQL drivers a second
+/// time for the build host. [`Migration::new`] checksums the SQL (SHA-384 of the
+/// text) as the macro does, so databases migrated by either open with the other.
+fn migrator(backend: Backend) -> Migrator {
+    let files = match backend {
+        Backend::Sqlite => SQLITE_MIGRATIONS,
+        Backend::Postgres => POSTGRES_MIGRATIONS,
+    };
+    Migrator::with_migrations(
+        files
+            .iter()
+            .map(|&(version, description, sql)| {
+                let no_tx = sql.starts_with("-- no-transaction");
+                Migration::new(
+                    version,
+                    description.into(),
+                    MigrationType::Simple,
+                    sql.into_sql_str(),
+                    no_tx,
+                )
+            })
+            .collect(),
+    )
+}
+
+/// `sqlx::FromRow` for a struct of columns, each field read from the column of its
+/// name: what `#[derive(sqlx::FromRow)]` writes, without sqlx's proc macro (see
+/// [`migrator`]). The call names the fields again, and the compiler checks that they
+/// are the struct's.
+macro_rules! from_row {
+    ($name:ident: $($field:ident),* $(,)?) => {
+        impl sqlx::FromRow<'_, sqlx::any::AnyRow> for $name {
+            fn from_row(row: &sqlx::any::AnyRow) -> sqlx::Result<Self> {
+                use sqlx::Row;
+                Ok($name {
+                    $($field: row.try_get(stringify!($field))?),*
+                })
+            }
+        }
+    };
+}
+pub(crate) use from_row;
 
 /// How the queue opens its database and schedules retries.
 #[derive(Debug, Clone, PartialEq)]
@@ -219,7 +277,7 @@ impl Queue {
             })
             .connect_with(connect.clone())
             .await?;
-        SQLITE_MIGRATOR.run(&writer).await?;
+        migrator(Backend::Sqlite).run(&writer).await?;
 
         let reader_pragmas = format!("{pragmas} PRAGMA query_only = ON;");
         let reader = AnyPoolOptions::new()
@@ -257,7 +315,7 @@ impl Queue {
             .acquire_timeout(options.busy_timeout * 2)
             .connect_with(connect)
             .await?;
-        POSTGRES_MIGRATOR.run(&pool).await?;
+        migrator(Backend::Postgres).run(&pool).await?;
         tracing::debug!("queue opened on PostgreSQL");
         Ok(Queue {
             writer: pool.clone(),

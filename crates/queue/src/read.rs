@@ -8,7 +8,7 @@ use serde_json::Value;
 
 use crate::error::{QueueError, Result};
 use crate::lifecycle::{from_json, to_canonical_json};
-use crate::queue::Queue;
+use crate::queue::{from_row, Queue};
 use crate::types::{
     AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult, SweepStatus,
     SweepSummary,
@@ -25,7 +25,6 @@ const SWEEP_AGGREGATES: &str = "
     COUNT(CASE WHEN j.status = 'cancelled' THEN 1 END) AS cancelled,
     COALESCE(SUM(CASE WHEN j.status = 'running' THEN j.progress END), 0.0) AS running_progress";
 
-#[derive(sqlx::FromRow)]
 struct SweepRow {
     id: i64,
     name: String,
@@ -40,6 +39,10 @@ struct SweepRow {
     failed: i64,
     cancelled: i64,
     running_progress: f64,
+}
+from_row! {
+    SweepRow: id, name, spec, priority, created_at, total, queued, running, succeeded, diverged,
+    failed, cancelled, running_progress
 }
 
 impl SweepRow {
@@ -63,7 +66,6 @@ impl SweepRow {
     }
 }
 
-#[derive(sqlx::FromRow)]
 struct ResultRowDb {
     job_id: i64,
     ordinal: i64,
@@ -79,8 +81,11 @@ struct ResultRowDb {
     attempt: i64,
     reused: i64,
 }
+from_row! {
+    ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
+    cfl, attempt, reused
+}
 
-#[derive(sqlx::FromRow)]
 struct JobRow {
     id: i64,
     sweep_id: i64,
@@ -102,8 +107,12 @@ struct JobRow {
     created_at: i64,
     updated_at: i64,
 }
+from_row! {
+    JobRow: id, sweep_id, ordinal, params, scene, hash, chain, status, attempt, max_attempts,
+    progress, last_error, reused_from, not_before, cancel_requested, lease_owner, lease_expires_at,
+    created_at, updated_at
+}
 
-#[derive(sqlx::FromRow)]
 struct AttemptRow {
     attempt: i64,
     worker: String,
@@ -112,8 +121,10 @@ struct AttemptRow {
     outcome: Option<String>,
     error: Option<String>,
 }
+from_row! {
+    AttemptRow: attempt, worker, started_at, finished_at, outcome, error
+}
 
-#[derive(sqlx::FromRow)]
 struct StoredResultRow {
     id: i64,
     job_id: i64,
@@ -127,6 +138,10 @@ struct StoredResultRow {
     report: String,
     created_at: i64,
     current: i64,
+}
+from_row! {
+    StoredResultRow: id, job_id, attempt, status, l_error, m_error, wall_s, steps, particles,
+    report, created_at, current
 }
 
 impl StoredResultRow {

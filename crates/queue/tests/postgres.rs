@@ -13,6 +13,8 @@ const POSTGRES: bool = true;
 mod chains;
 #[path = "queue/lifecycle.rs"]
 mod lifecycle;
+#[path = "queue/migrations.rs"]
+mod migrations;
 #[path = "queue/reads.rs"]
 mod reads;
 #[path = "queue/support.rs"]

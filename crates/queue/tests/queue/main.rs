@@ -7,6 +7,7 @@ const POSTGRES: bool = false;
 
 mod chains;
 mod lifecycle;
+mod migrations;
 mod open;
 mod reads;
 mod support;

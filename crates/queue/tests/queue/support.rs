@@ -43,12 +43,20 @@ pub async fn open_queue() -> Option<(TestDb, Queue)> {
 
 /// Like [`open_queue`] with explicit options.
 pub async fn open_queue_with(options: QueueOptions) -> Option<(TestDb, Queue)> {
+    let (db, url) = fresh_database().await?;
+    let queue = Queue::open_url(&url, options).await.expect("open queue");
+    Some((db, queue))
+}
+
+/// A place for a new database on the backend of this test binary, and the URL that
+/// names it for [`Queue::open_url`]: a file path in a new temp dir (SQLite), or a new
+/// schema on PostgreSQL. `None` as for [`open_queue`].
+pub async fn fresh_database() -> Option<(TestDb, String)> {
     if !crate::POSTGRES {
         let dir = tempfile::tempdir().expect("temp dir");
-        let queue = Queue::open(dir.path().join("queue.sqlite"), options)
-            .await
-            .expect("open queue");
-        return Some((TestDb::Sqlite(dir), queue));
+        let path = dir.path().join("queue.sqlite");
+        let path = path.to_str().expect("a UTF-8 temp dir").to_owned();
+        return Some((TestDb::Sqlite(dir), path));
     }
     let Ok(url) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
         // CI starts a server and sets the URL: there a missing one is a failure, not
@@ -70,8 +78,7 @@ pub async fn open_queue_with(options: QueueOptions) -> Option<(TestDb, Queue)> {
         return None;
     };
     let (schema, url) = fresh_postgres_schema(&url).await;
-    let queue = Queue::open_url(&url, options).await.expect("open queue");
-    Some((TestDb::Postgres(schema), queue))
+    Some((TestDb::Postgres(schema), url))
 }
 
 /// Creates a schema no other test uses and returns its name and `url` with the

@@ -14,7 +14,7 @@ use serde_json::Value;
 use sqlx::{Any, Transaction};
 
 use crate::error::{QueueError, Result};
-use crate::queue::{duration_ms, from_row, now_ms, Backend, Queue};
+use crate::queue::{duration_ms, from_row, now_ms, require, Backend, Queue, Record};
 use crate::types::{
     AttemptOutcome, Claimed, Heartbeat, JobStatus, NewJob, NewSweep, Outcome, ResultStatus, Select,
     SweepCreated,
@@ -60,6 +60,18 @@ pub(crate) fn to_canonical_json(value: &Value, column: &'static str) -> Result<S
 
 pub(crate) fn from_json(text: &str, column: &'static str) -> Result<Value> {
     serde_json::from_str(text).map_err(|source| QueueError::Json { column, source })
+}
+
+/// A new job's JSON columns as stored: `params`, `scene` and `chain` (if any).
+fn job_columns(job: &NewJob) -> Result<(String, String, Option<String>)> {
+    let params = to_json(&job.params, "params")?;
+    let scene = to_json(&job.scene, "scene")?;
+    let chain = job
+        .chain
+        .as_ref()
+        .map(|c| to_json(c, "chain"))
+        .transpose()?;
+    Ok((params, scene, chain))
 }
 
 /// NaN and infinities are stored as NULL (never NaN in the results).
@@ -145,13 +157,7 @@ impl Queue {
         let mut reused = 0;
         for (ordinal, job) in sweep.jobs.iter().enumerate() {
             let ordinal = i64::try_from(ordinal).unwrap_or(i64::MAX);
-            let params = to_json(&job.params, "params")?;
-            let scene = to_json(&job.scene, "scene")?;
-            let chain = job
-                .chain
-                .as_ref()
-                .map(|c| to_json(c, "chain"))
-                .transpose()?;
+            let (params, scene, chain) = job_columns(job)?;
             // Prefer a result that was computed over one that was itself copied. A job
             // with a chain is run whatever: its follow-ups come from running it.
             let source: Option<ReuseSource> = if chain.is_some() {
@@ -458,33 +464,14 @@ impl Queue {
         let Some(job) = running_row(&mut tx, self.backend, job_id, attempt).await? else {
             return Err(stale_or_missing(&mut tx, job_id, attempt).await);
         };
-        let failures = job.failures + 1;
-        let (status, outcome) = if job.cancel_requested != 0 {
-            (JobStatus::Cancelled, AttemptOutcome::Cancelled)
-        } else if retryable && failures < job.max_attempts {
-            (JobStatus::Queued, AttemptOutcome::Error)
-        } else {
-            (JobStatus::Failed, AttemptOutcome::Failed)
+        let status = self
+            .record_failure(&mut tx, &job, error, retryable, now)
+            .await?;
+        let outcome = match status {
+            JobStatus::Cancelled => AttemptOutcome::Cancelled,
+            JobStatus::Queued => AttemptOutcome::Error,
+            _ => AttemptOutcome::Failed,
         };
-        let not_before = if status == JobStatus::Queued {
-            now.saturating_add(duration_ms(self.backoff(failures)))
-        } else {
-            0
-        };
-        sqlx::query(
-            "UPDATE jobs SET status = $1, failures = $2, last_error = $3, not_before = $4,
-                             lease_owner = NULL, lease_expires_at = NULL, progress = 0,
-                             updated_at = $5
-             WHERE id = $6",
-        )
-        .bind(status.as_str())
-        .bind(failures)
-        .bind(error)
-        .bind(not_before)
-        .bind(now)
-        .bind(job_id)
-        .execute(&mut *tx)
-        .await?;
         finish_attempt(&mut tx, job_id, attempt, now, outcome, Some(error)).await?;
         tx.commit().await?;
         tracing::debug!(job_id, attempt, status = %status, error, "attempt failed");
@@ -578,35 +565,9 @@ impl Queue {
             .await?;
         let mut requeued = false;
         for job in &expired {
-            let failures = job.failures + 1;
             let error = format!("lease expired (attempt {})", job.attempt);
-            let status = if job.cancel_requested != 0 {
-                JobStatus::Cancelled
-            } else if failures < job.max_attempts {
-                JobStatus::Queued
-            } else {
-                JobStatus::Failed
-            };
-            let not_before = if status == JobStatus::Queued {
-                requeued = true;
-                now.saturating_add(duration_ms(self.backoff(failures)))
-            } else {
-                0
-            };
-            sqlx::query(
-                "UPDATE jobs SET status = $1, failures = $2, last_error = $3, not_before = $4,
-                                 lease_owner = NULL, lease_expires_at = NULL, progress = 0,
-                                 updated_at = $5
-                 WHERE id = $6",
-            )
-            .bind(status.as_str())
-            .bind(failures)
-            .bind(&error)
-            .bind(not_before)
-            .bind(now)
-            .bind(job.id)
-            .execute(&mut *tx)
-            .await?;
+            let status = self.record_failure(&mut tx, job, &error, true, now).await?;
+            requeued |= status == JobStatus::Queued;
             finish_attempt(
                 &mut tx,
                 job.id,
@@ -631,16 +592,7 @@ impl Queue {
     pub async fn cancel_sweep(&self, sweep_id: i64) -> Result<usize> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
-            .bind(sweep_id)
-            .fetch_optional(&mut *tx)
-            .await?;
-        if exists.is_none() {
-            return Err(QueueError::NotFound {
-                kind: "sweep",
-                id: sweep_id,
-            });
-        }
+        require(&mut *tx, Record::Sweep(sweep_id)).await?;
         let cancelled = sqlx::query(
             "UPDATE jobs SET status = 'cancelled', updated_at = $1
              WHERE sweep_id = $2 AND status = 'queued'",
@@ -708,46 +660,77 @@ impl Queue {
     pub async fn rerun(&self, sweep_id: i64, select: Select) -> Result<usize> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
-            .bind(sweep_id)
-            .fetch_optional(&mut *tx)
-            .await?;
-        if exists.is_none() {
-            return Err(QueueError::NotFound {
-                kind: "sweep",
-                id: sweep_id,
-            });
-        }
-        let sql = match select {
-            Select::All => {
-                "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
-                                 failures = 0, last_error = NULL, progress = 0, updated_at = $1
-                 WHERE sweep_id = $2
-                   AND status IN ('succeeded', 'diverged', 'failed', 'cancelled')"
-            }
-            Select::Failed => {
-                "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
-                                 failures = 0, last_error = NULL, progress = 0, updated_at = $1
-                 WHERE sweep_id = $2 AND status = 'failed'"
-            }
-            Select::Diverged => {
-                "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
-                                 failures = 0, last_error = NULL, progress = 0, updated_at = $1
-                 WHERE sweep_id = $2 AND status = 'diverged'"
-            }
+        require(&mut *tx, Record::Sweep(sweep_id)).await?;
+        // Every finished job, or only those of the one status selected.
+        let only = match select {
+            Select::All => None,
+            Select::Failed => Some(JobStatus::Failed.as_str()),
+            Select::Diverged => Some(JobStatus::Diverged.as_str()),
         };
-        let queued = sqlx::query(sql)
-            .bind(now)
-            .bind(sweep_id)
-            .execute(&mut *tx)
-            .await?
-            .rows_affected();
+        let queued = sqlx::query(
+            "UPDATE jobs SET status = 'queued', cancel_requested = 0, not_before = 0,
+                             failures = 0, last_error = NULL, progress = 0, updated_at = $1
+             WHERE sweep_id = $2
+               AND status IN ('succeeded', 'diverged', 'failed', 'cancelled')
+               AND ($3 IS NULL OR status = $3)",
+        )
+        .bind(now)
+        .bind(sweep_id)
+        .bind(only)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
         tx.commit().await?;
         tracing::info!(sweep_id, ?select, queued, "rerun");
         if queued > 0 {
             self.wake_workers();
         }
         Ok(usize::try_from(queued).unwrap_or(usize::MAX))
+    }
+}
+
+impl Queue {
+    /// Counts one more failure of `job`'s running attempt, in `tx`, and decides what
+    /// becomes of the job: `cancelled` if a cancel was requested; else `queued` again
+    /// after the retry backoff if `retryable` and it has failed fewer than its
+    /// `max_attempts` times; else `failed`. The lease is dropped and `last_error` keeps
+    /// `error`. Returns the new status; the caller closes the attempt.
+    async fn record_failure(
+        &self,
+        tx: &mut Transaction<'static, Any>,
+        job: &RunningRow,
+        error: &str,
+        retryable: bool,
+        now: i64,
+    ) -> Result<JobStatus> {
+        let failures = job.failures + 1;
+        let status = if job.cancel_requested != 0 {
+            JobStatus::Cancelled
+        } else if retryable && failures < job.max_attempts {
+            JobStatus::Queued
+        } else {
+            JobStatus::Failed
+        };
+        let not_before = if status == JobStatus::Queued {
+            now.saturating_add(duration_ms(self.backoff(failures)))
+        } else {
+            0
+        };
+        sqlx::query(
+            "UPDATE jobs SET status = $1, failures = $2, last_error = $3, not_before = $4,
+                             lease_owner = NULL, lease_expires_at = NULL, progress = 0,
+                             updated_at = $5
+             WHERE id = $6",
+        )
+        .bind(status.as_str())
+        .bind(failures)
+        .bind(error)
+        .bind(not_before)
+        .bind(now)
+        .bind(job.id)
+        .execute(&mut **tx)
+        .await?;
+        Ok(status)
     }
 }
 
@@ -781,13 +764,7 @@ async fn insert_follow_up(
     job: &NewJob,
     now: i64,
 ) -> Result<usize> {
-    let params = to_json(&job.params, "params")?;
-    let scene = to_json(&job.scene, "scene")?;
-    let chain = job
-        .chain
-        .as_ref()
-        .map(|c| to_json(c, "chain"))
-        .transpose()?;
+    let (params, scene, chain) = job_columns(job)?;
     let inserted = sqlx::query(
         "INSERT INTO jobs (sweep_id, ordinal, params, scene, hash, chain, status, priority,
                            max_attempts, created_at, updated_at)
@@ -816,18 +793,9 @@ async fn stale_or_missing(
     job_id: i64,
     attempt: i64,
 ) -> QueueError {
-    let exists: std::result::Result<Option<i64>, sqlx::Error> =
-        sqlx::query_scalar("SELECT id FROM jobs WHERE id = $1")
-            .bind(job_id)
-            .fetch_optional(&mut **tx)
-            .await;
-    match exists {
-        Ok(None) => QueueError::NotFound {
-            kind: "job",
-            id: job_id,
-        },
-        Ok(Some(_)) => QueueError::Stale { job_id, attempt },
-        Err(e) => QueueError::Database(e),
+    match require(&mut **tx, Record::Job(job_id)).await {
+        Ok(()) => QueueError::Stale { job_id, attempt },
+        Err(e) => e,
     }
 }
 

@@ -380,6 +380,33 @@ impl Queue {
     }
 }
 
+/// A sweep or a job, by id: what [`require`] looks for.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Record {
+    Sweep(i64),
+    Job(i64),
+}
+
+/// `Ok` if the sweep or job exists, else [`QueueError::NotFound`]: on the reader pool,
+/// or inside a write transaction.
+pub(crate) async fn require<'e>(
+    executor: impl Executor<'e, Database = Any>,
+    record: Record,
+) -> Result<()> {
+    let (kind, id, sql) = match record {
+        Record::Sweep(id) => ("sweep", id, "SELECT id FROM sweeps WHERE id = $1"),
+        Record::Job(id) => ("job", id, "SELECT id FROM jobs WHERE id = $1"),
+    };
+    let found: Option<i64> = sqlx::query_scalar(sql)
+        .bind(id)
+        .fetch_optional(executor)
+        .await?;
+    match found {
+        Some(_) => Ok(()),
+        None => Err(QueueError::NotFound { kind, id }),
+    }
+}
+
 /// `%`, `?` and `#` escaped, so a file name survives inside a `sqlite://` URL.
 fn percent_encode(path: &str) -> String {
     path.replace('%', "%25")

@@ -6,9 +6,9 @@
 
 use serde_json::Value;
 
-use crate::error::{QueueError, Result};
+use crate::error::Result;
 use crate::lifecycle::{from_json, to_canonical_json};
-use crate::queue::{from_row, Queue};
+use crate::queue::{from_row, require, Queue, Record};
 use crate::types::{
     AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult, SweepStatus,
     SweepSummary,
@@ -236,8 +236,8 @@ impl Queue {
     }
 
     /// One row per job of the sweep, in ordinal order, with the job's current result
-    /// (result fields are `None` for jobs without one). [`QueueError::NotFound`] for an
-    /// unknown sweep.
+    /// (result fields are `None` for jobs without one).
+    /// [`QueueError::NotFound`](crate::QueueError::NotFound) for an unknown sweep.
     pub async fn results(&self, sweep_id: i64) -> Result<Vec<ResultRow>> {
         self.require_sweep(sweep_id).await?;
         let rows: Vec<ResultRowDb> = sqlx::query_as(
@@ -343,18 +343,9 @@ impl Queue {
     }
 
     /// Every result a job ever had, oldest first (the current one has `current: true`).
-    /// [`QueueError::NotFound`] for an unknown job.
+    /// [`QueueError::NotFound`](crate::QueueError::NotFound) for an unknown job.
     pub async fn result_history(&self, job_id: i64) -> Result<Vec<StoredResult>> {
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM jobs WHERE id = $1")
-            .bind(job_id)
-            .fetch_optional(&self.reader)
-            .await?;
-        if exists.is_none() {
-            return Err(QueueError::NotFound {
-                kind: "job",
-                id: job_id,
-            });
-        }
+        require(&self.reader, Record::Job(job_id)).await?;
         let rows: Vec<StoredResultRow> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
             "SELECT {RESULT_COLUMNS} FROM results WHERE job_id = $1 ORDER BY id"
         )))
@@ -387,16 +378,6 @@ impl Queue {
     }
 
     async fn require_sweep(&self, sweep_id: i64) -> Result<()> {
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = $1")
-            .bind(sweep_id)
-            .fetch_optional(&self.reader)
-            .await?;
-        match exists {
-            Some(_) => Ok(()),
-            None => Err(QueueError::NotFound {
-                kind: "sweep",
-                id: sweep_id,
-            }),
-        }
+        require(&self.reader, Record::Sweep(sweep_id)).await
     }
 }

@@ -9,7 +9,7 @@ use cspm_queue::{
 use serde_json::json;
 
 use crate::support::{
-    claim_eventually, expected_outcome, open_queue, open_queue_with, plain_sweep, point,
+    claim_eventually, expected_outcome, open_queue, open_queue_with, plain_sweep, point, sweep_of,
     test_options,
 };
 
@@ -491,16 +491,11 @@ async fn rerun_queues_selected_jobs_again_and_keeps_history() {
     let Some((_db, queue)) = open_queue().await else {
         return;
     };
-    let sweep = NewSweep {
-        name: "s".into(),
-        spec: json!({}),
-        priority: 0,
-        jobs: vec![
-            point(0.01, None, "r-ok"),
-            point(0.02, Some("fatal"), "r-fail"),
-            point(0.03, None, "r-running"),
-        ],
-    };
+    let sweep = sweep_of(vec![
+        point(0.01, None, "r-ok"),
+        point(0.02, Some("fatal"), "r-fail"),
+        point(0.03, None, "r-running"),
+    ]);
     let created = queue.create_sweep(sweep).await.unwrap();
     let ok = queue.claim("w", LEASE).await.unwrap().unwrap();
     queue
@@ -563,6 +558,49 @@ async fn rerun_queues_selected_jobs_again_and_keeps_history() {
         queue.rerun(424242, Select::All).await,
         Err(QueueError::NotFound { .. })
     ));
+}
+
+/// `rerun` is one statement for every selection: `Select::Diverged` queues the
+/// diverged jobs again, not the failed or succeeded ones.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn rerun_of_diverged_queues_only_the_diverged_jobs() {
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
+    let created = queue
+        .create_sweep(plain_sweep("s", 3, "rd", 0))
+        .await
+        .unwrap();
+    let diverged = queue.claim("w", LEASE).await.unwrap().unwrap();
+    let outcome = Outcome {
+        status: ResultStatus::Diverged,
+        l_error: None,
+        m_error: None,
+        ..expected_outcome(&diverged.params)
+    };
+    queue
+        .complete(diverged.job_id, diverged.attempt, outcome)
+        .await
+        .unwrap();
+    let failed = queue.claim("w", LEASE).await.unwrap().unwrap();
+    queue
+        .fail(failed.job_id, failed.attempt, "bad", false)
+        .await
+        .unwrap();
+    let ok = queue.claim("w", LEASE).await.unwrap().unwrap();
+    queue
+        .complete(ok.job_id, ok.attempt, expected_outcome(&ok.params))
+        .await
+        .unwrap();
+
+    assert_eq!(queue.rerun(created.id, Select::Diverged).await.unwrap(), 1);
+    let status = |id| {
+        let queue = queue.clone();
+        async move { queue.job(id).await.unwrap().unwrap().status }
+    };
+    assert_eq!(status(diverged.job_id).await, JobStatus::Queued);
+    assert_eq!(status(failed.job_id).await, JobStatus::Failed);
+    assert_eq!(status(ok.job_id).await, JobStatus::Succeeded);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

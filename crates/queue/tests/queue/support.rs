@@ -139,6 +139,16 @@ pub fn plain_sweep(name: &str, n: usize, tag: &str, priority: i64) -> NewSweep {
     }
 }
 
+/// A sweep of these jobs, named "s", with an empty spec and priority 0.
+pub fn sweep_of(jobs: Vec<NewJob>) -> NewSweep {
+    NewSweep {
+        name: "s".into(),
+        spec: json!({}),
+        priority: 0,
+        jobs,
+    }
+}
+
 /// The dx of point `i` in a [`plain_sweep`].
 pub fn dx_of(i: usize) -> f64 {
     0.01 * (i as f64 + 1.0)

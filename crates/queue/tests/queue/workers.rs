@@ -6,14 +6,14 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use cspm_queue::{
-    run_sweep_to_completion, run_workers, AttemptOutcome, Executor, JobStatus, NewSweep,
-    WorkerOptions,
+    run_sweep_to_completion, run_workers, AttemptOutcome, Executor, JobStatus, WorkerOptions,
 };
 use serde_json::json;
 use tokio_util::sync::CancellationToken;
 
 use crate::support::{
-    dx_of, expected_outcome, fast_workers, open_queue, plain_sweep, point, wait_until, FakeExecutor,
+    dx_of, expected_outcome, fast_workers, open_queue, plain_sweep, point, sweep_of, wait_until,
+    FakeExecutor,
 };
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -163,15 +163,10 @@ async fn cancelling_a_running_job_raises_the_executors_flag() {
     let Some((_db, queue)) = open_queue().await else {
         return;
     };
-    let sweep = NewSweep {
-        name: "s".into(),
-        spec: json!({}),
-        priority: 0,
-        jobs: vec![
-            point(0.01, Some("block"), "blocker"),
-            point(0.02, None, "after"),
-        ],
-    };
+    let sweep = sweep_of(vec![
+        point(0.01, Some("block"), "blocker"),
+        point(0.02, None, "after"),
+    ]);
     let created = queue.create_sweep(sweep).await.unwrap();
     let executor = FakeExecutor::with_work(Duration::ZERO);
     let shutdown = CancellationToken::new();
@@ -218,12 +213,7 @@ async fn shutdown_hands_running_jobs_back_and_a_later_run_finishes_them() {
     let Some((_db, queue)) = open_queue().await else {
         return;
     };
-    let sweep = NewSweep {
-        name: "s".into(),
-        spec: json!({}),
-        priority: 0,
-        jobs: vec![point(0.01, Some("block"), "long")],
-    };
+    let sweep = sweep_of(vec![point(0.01, Some("block"), "long")]);
     let created = queue.create_sweep(sweep).await.unwrap();
     let executor = FakeExecutor::with_work(Duration::ZERO);
     let shutdown = CancellationToken::new();
@@ -272,17 +262,12 @@ async fn the_loop_retries_failures_keeps_divergence_and_stops_when_the_sweep_is_
     let Some((_db, queue)) = open_queue().await else {
         return;
     };
-    let sweep = NewSweep {
-        name: "s".into(),
-        spec: json!({}),
-        priority: 0,
-        jobs: vec![
-            point(0.01, None, "ok"),
-            point(0.02, Some("retryable"), "flaky"),
-            point(0.03, Some("diverge"), "div"),
-            point(0.04, Some("fatal"), "fatal"),
-        ],
-    };
+    let sweep = sweep_of(vec![
+        point(0.01, None, "ok"),
+        point(0.02, Some("retryable"), "flaky"),
+        point(0.03, Some("diverge"), "div"),
+        point(0.04, Some("fatal"), "fatal"),
+    ]);
     let created = queue.create_sweep(sweep).await.unwrap();
     // Another sweep's job must not be touched by a run restricted to `created`.
     let other = queue

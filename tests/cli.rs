@@ -1,15 +1,15 @@
 //! End-to-end tests of `cspm run`: the real binary, its one JSON object on stdout,
 //! and its one-line errors with exit status 2.
 
-use std::process::{Command, Output};
+mod common;
+
+use std::process::Output;
 
 use serde_json::Value;
 
+/// `cspm ARGS`, run to its end.
 fn cspm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cspm"))
-        .args(args)
-        .output()
-        .expect("cspm runs")
+    common::cspm().args(args).output().expect("cspm runs")
 }
 
 fn json(out: &Output) -> Value {

@@ -9,66 +9,18 @@
 //! server and sets it); without it the test prints a notice and passes without running,
 //! except under CI (`CI` set), where it fails.
 
+mod common;
+
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use common::{get_json, post_json, results, sweep_run_json, wait_for, Process, Server};
 use serde_json::{json, Value};
 use sqlx::{Connection, PgConnection, Row};
 
-fn cspm() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cspm"))
-}
-
-/// A child process, killed when dropped (a failing test leaves none behind).
-struct Proc(Child);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if self.0.try_wait().ok().flatten().is_none() {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-}
-
-/// Spawns `cspm ARGS` with fast heartbeats and a short lease, returning the process
-/// and the first stderr line containing `needle`.
-fn spawn_waiting_for(args: &[&str], needle: &'static str) -> (Proc, String) {
-    let mut child = cspm()
-        .args(args)
-        .env("RUST_LOG", "info")
-        .env("CSPM_WORKERS_LEASE_S", "1.5")
-        .env("CSPM_WORKERS_HEARTBEAT_S", "0.2")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("cspm starts");
-    let stderr = child.stderr.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains(needle) {
-                let _ = tx.send(line.clone());
-            }
-        }
-    });
-    let line = rx
-        .recv_timeout(Duration::from_secs(30))
-        .unwrap_or_else(|_| panic!("cspm {args:?}: no `{needle}` line"));
-    (Proc(child), line)
-}
-
-fn signal(proc: &Proc, sig: &str) {
-    let pid = proc.0.id().to_string();
-    assert!(Command::new("kill")
-        .args([sig, &pid])
-        .status()
-        .unwrap()
-        .success());
-}
+/// Fast heartbeats (the default of [`common::spawn`]) and a short lease, for the API
+/// and the workers.
+const ENV: [(&str, &str); 1] = [("CSPM_WORKERS_LEASE_S", "1.5")];
 
 /// A schema of its own on the test server, and a URL whose connections use it.
 async fn fresh_schema(url: &str) -> String {
@@ -82,20 +34,6 @@ async fn fresh_schema(url: &str) -> String {
     .unwrap();
     let sep = if url.contains('?') { '&' } else { '?' };
     format!("{url}{sep}options=-c%20search_path%3D{schema}")
-}
-
-fn http() -> reqwest::blocking::Client {
-    reqwest::blocking::Client::builder()
-        .no_proxy()
-        .timeout(Duration::from_secs(30))
-        .build()
-        .unwrap()
-}
-
-fn get_json(url: &str) -> Value {
-    let r = http().get(url).send().unwrap();
-    assert_eq!(r.status().as_u16(), 200, "GET {url}");
-    serde_json::from_str(&r.text().unwrap()).unwrap()
 }
 
 /// 25 CFL numbers x 2 methods x 2 smoothing lengths = 100 points of the pulse at dx
@@ -139,19 +77,22 @@ fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
     let url = rt.block_on(fresh_schema(&base_url));
     let mut db = rt.block_on(PgConnection::connect(&url)).unwrap();
 
-    let (_api, line) = spawn_waiting_for(
-        &["serve", "--no-workers", "--port", "0", "--database", &url],
-        "listening on http://",
+    let api = Server::start_with(
+        [
+            "serve",
+            "--no-workers",
+            "--port",
+            "0",
+            "--database",
+            url.as_str(),
+        ],
+        &ENV,
     );
-    let api = line[line.find("http://").unwrap()..]
-        .split_whitespace()
-        .next()
-        .unwrap()
-        .to_string();
-    let mut workers: Vec<(Proc, String)> = (0..3)
+    let mut workers: Vec<(Process, String)> = (0..3)
         .map(|_| {
-            let (proc, line) = spawn_waiting_for(
-                &["worker", "--workers", "1", "--database", &url],
+            let (proc, line) = Process::start(
+                ["worker", "--workers", "1", "--database", url.as_str()],
+                &ENV,
                 "workers started",
             );
             // The log names the worker-id prefix: `id=HOST-PID`.
@@ -164,18 +105,13 @@ fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
         })
         .collect();
     assert!(
-        line.contains("workers=0"),
-        "the API runs no workers: {line}"
+        api.listening.contains("workers=0"),
+        "the API runs no workers: {}",
+        api.listening
     );
 
-    let r = http()
-        .post(format!("{api}/v1/sweeps"))
-        .header("content-type", "application/json")
-        .body(sweep_body().to_string())
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201);
-    let created: Value = serde_json::from_str(&r.text().unwrap()).unwrap();
+    let (status, created) = post_json(&api.url("/v1/sweeps"), &sweep_body());
+    assert_eq!(status, 201);
     let (sweep_id, total) = (
         created["id"].as_i64().unwrap(),
         created["jobs"].as_i64().unwrap(),
@@ -186,7 +122,7 @@ fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
     // holding a job, then SIGKILL it: what it held stays `running` under its name.
     let (victim, victim_id) = workers.remove(0);
     let deadline = Instant::now() + Duration::from_secs(60);
-    while get_json(&format!("{api}/v1/sweeps/{sweep_id}"))["counts"]["succeeded"]
+    while get_json(&api.url(&format!("/v1/sweeps/{sweep_id}")))["counts"]["succeeded"]
         .as_i64()
         .unwrap()
         < 10
@@ -196,26 +132,20 @@ fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
     }
     let orphaned = loop {
         assert!(Instant::now() < deadline, "the worker never held a job");
-        signal(&victim, "-STOP");
+        victim.signal("-STOP");
         let held = rt.block_on(running_jobs_of(&mut db, &victim_id));
         if !held.is_empty() {
-            signal(&victim, "-KILL");
+            victim.signal("-KILL");
             break held;
         }
-        signal(&victim, "-CONT");
+        victim.signal("-CONT");
         std::thread::sleep(Duration::from_millis(3));
     };
     drop(victim);
 
-    let deadline = Instant::now() + Duration::from_secs(120);
-    let status = loop {
-        let status = get_json(&format!("{api}/v1/sweeps/{sweep_id}"));
-        if status["finished"] == json!(true) {
-            break status;
-        }
-        assert!(Instant::now() < deadline, "not finished: {status}");
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let status = wait_for(&api, sweep_id, Duration::from_secs(120), |s| {
+        s["finished"] == json!(true)
+    });
     let counts = &status["counts"];
     let done = counts["succeeded"].as_i64().unwrap() + counts["diverged"].as_i64().unwrap();
     assert_eq!(done, total, "every job succeeded or diverged: {status}");
@@ -268,20 +198,7 @@ fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("sweep.json");
     std::fs::write(&file, sweep_body().to_string()).unwrap();
-    let out = cspm()
-        .args([
-            "sweep",
-            "run",
-            file.to_str().unwrap(),
-            "--json",
-            "--database",
-        ])
-        .arg(dir.path().join("reference.db"))
-        .stderr(Stdio::null())
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let reference: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let reference = sweep_run_json(&file, &dir.path().join("reference.db"));
     let key = |row: &Value| row["params"].to_string();
     let expected: HashMap<String, &Value> = reference["results"]
         .as_array()
@@ -289,24 +206,17 @@ fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
         .iter()
         .map(|row| (key(row), row))
         .collect();
-    let results = get_json(&format!("{api}/v1/sweeps/{sweep_id}/results"));
-    let rows = results["results"].as_array().unwrap();
+    let rows = results(&api, sweep_id);
     assert_eq!(rows.len() as i64, total);
     assert_eq!(expected.len(), rows.len());
-    for row in rows {
+    for row in &rows {
         let want = expected[&key(row)];
         for field in ["status", "l_error", "m_error", "steps", "particles"] {
             assert_eq!(row[field], want[field], "{field} of {}", row["params"]);
         }
     }
 
-    for (worker, _) in &workers {
-        signal(worker, "-TERM");
-    }
-    for (mut worker, _) in workers {
-        assert!(
-            worker.0.wait().unwrap().success(),
-            "a worker stops cleanly on SIGTERM"
-        );
+    for (worker, _) in workers {
+        assert!(worker.stop().success(), "a worker stops cleanly on SIGTERM");
     }
 }

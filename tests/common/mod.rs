@@ -1,10 +1,12 @@
 //! Helpers the end-to-end tests share: the real `cspm serve` on a free port
-//! ([`Server`], the address read from its `listening on` log line), HTTP calls, a
-//! seeded random generator, and a look into the SQLite file ([`db_check`]).
+//! ([`Server`], the address read from its `listening on` log line) and any other `cspm`
+//! process ([`Process`]), HTTP calls, a seeded random generator, and a look into the
+//! SQLite file ([`db_check`]).
 //!
 //! Each test binary uses some of them only.
 #![allow(dead_code)]
 
+use std::ffi::OsStr;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -19,44 +21,34 @@ pub fn cspm() -> Command {
     Command::new(env!("CARGO_BIN_EXE_cspm"))
 }
 
-/// A running `cspm serve`.
-pub struct Server {
-    child: Child,
-    /// Base URL, `http://127.0.0.1:PORT`.
-    pub url: String,
-    log: Arc<Mutex<Vec<String>>>,
-}
+/// What a process wrote to stderr, line by line.
+pub type Log = Arc<Mutex<Vec<String>>>;
 
-/// Spawns `cspm serve --port 0 --workers 2` on `db` with fast heartbeats, plus the
-/// given `CSPM_...` settings (which may override those), and collects its stderr.
-/// Returns the child, its log and a channel that receives the URL once it listens.
-pub fn spawn_serve(
-    db: &Path,
+/// Spawns `cspm ARGS` with `RUST_LOG=info` and fast heartbeats, plus the given
+/// `CSPM_...` settings (which may override those), and collects its stderr. Returns the
+/// child, its log and a channel that receives every line containing `ready`.
+pub fn spawn(
+    args: impl IntoIterator<Item = impl AsRef<OsStr>>,
     env: &[(&str, &str)],
-) -> (Child, Arc<Mutex<Vec<String>>>, mpsc::Receiver<String>) {
+    ready: &'static str,
+) -> (Child, Log, mpsc::Receiver<String>) {
     let mut child = cspm()
-        .args(["serve", "--port", "0", "--workers", "2", "--database"])
-        .arg(db)
+        .args(args)
         .env("RUST_LOG", "info")
         .env("CSPM_WORKERS_HEARTBEAT_S", "0.2")
         .envs(env.iter().copied())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("cspm serve starts");
+        .expect("cspm starts");
     let stderr = child.stderr.take().unwrap();
     let log = Arc::new(Mutex::new(Vec::new()));
     let (tx, rx) = mpsc::channel();
     let lines = Arc::clone(&log);
     std::thread::spawn(move || {
         for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(at) = line.find("listening on http://") {
-                let url: String = line[at + "listening on ".len()..]
-                    .split_whitespace()
-                    .next()
-                    .unwrap()
-                    .to_string();
-                let _ = tx.send(url);
+            if line.contains(ready) {
+                let _ = tx.send(line.clone());
             }
             lines.lock().unwrap().push(line);
         }
@@ -64,36 +56,65 @@ pub fn spawn_serve(
     (child, log, rx)
 }
 
-impl Server {
-    /// Starts `cspm serve` (see [`spawn_serve`]) and waits for its `listening on` line.
-    pub fn start(db: &Path, env: &[(&str, &str)]) -> Server {
-        let (mut child, log, rx) = spawn_serve(db, env);
-        let url = match rx.recv_timeout(Duration::from_secs(30)) {
-            Ok(url) => url,
+/// Spawns `cspm serve --port 0 --workers 2` on `db` (see [`spawn`]); the channel
+/// receives its `listening on` line.
+pub fn spawn_serve(db: &Path, env: &[(&str, &str)]) -> (Child, Log, mpsc::Receiver<String>) {
+    spawn(serve_args(db), env, LISTENING)
+}
+
+/// `serve --port 0 --workers 2 --database DB`.
+fn serve_args(db: &Path) -> Vec<&OsStr> {
+    let mut args = ["serve", "--port", "0", "--workers", "2", "--database"]
+        .map(OsStr::new)
+        .to_vec();
+    args.push(db.as_os_str());
+    args
+}
+
+/// The log line of `cspm serve` that names its address.
+const LISTENING: &str = "listening on http://";
+
+/// A running `cspm` process, killed when dropped (a failing test leaves none behind).
+pub struct Process {
+    child: Child,
+    log: Log,
+}
+
+impl Process {
+    /// Starts `cspm ARGS` (see [`spawn`]) and waits (at most 30 s) for a stderr line
+    /// containing `ready`, which it returns.
+    pub fn start(
+        args: impl IntoIterator<Item = impl AsRef<OsStr>>,
+        env: &[(&str, &str)],
+        ready: &'static str,
+    ) -> (Process, String) {
+        let (child, log, rx) = spawn(args, env, ready);
+        let process = Process { child, log };
+        match rx.recv_timeout(Duration::from_secs(30)) {
+            Ok(line) => (process, line),
             Err(_) => {
-                let _ = child.kill();
-                let _ = child.wait();
+                let log = Arc::clone(&process.log);
+                process.kill();
                 // Give the reader thread a moment to collect the last lines.
                 std::thread::sleep(Duration::from_millis(100));
-                panic!("no `listening on` line: {:?}", log.lock().unwrap());
+                panic!("no `{ready}` line: {:?}", log.lock().unwrap());
             }
-        };
-        Server { child, url, log }
+        }
     }
 
-    /// `path` under the server's base URL.
-    pub fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.url)
+    /// Sends `sig` (`-STOP`, `-CONT`, `-TERM`, `-KILL`, ...) with `kill`.
+    pub fn signal(&self, sig: &str) {
+        let pid = self.child.id().to_string();
+        assert!(Command::new("kill")
+            .args([sig, &pid])
+            .status()
+            .unwrap()
+            .success());
     }
 
     /// SIGTERM, then waits (at most 30 s) for a graceful exit.
     pub fn stop(mut self) -> ExitStatus {
-        let pid = self.child.id().to_string();
-        assert!(Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .unwrap()
-            .success());
+        self.signal("-TERM");
         let start = Instant::now();
         loop {
             if let Some(status) = self.child.try_wait().unwrap() {
@@ -101,7 +122,7 @@ impl Server {
             }
             assert!(
                 start.elapsed() < Duration::from_secs(30),
-                "cspm serve did not stop within 30 s of SIGTERM"
+                "cspm did not stop within 30 s of SIGTERM"
             );
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -118,18 +139,79 @@ impl Server {
         let _ = self.child.wait();
     }
 
-    /// Everything the server wrote to stderr so far.
+    /// Everything the process wrote to stderr so far.
     pub fn log_text(&self) -> String {
         self.log.lock().unwrap().join("\n")
     }
 }
 
-impl Drop for Server {
+impl Drop for Process {
     fn drop(&mut self) {
         if self.child.try_wait().ok().flatten().is_none() {
             let _ = self.child.kill();
             let _ = self.child.wait();
         }
+    }
+}
+
+/// A running `cspm serve`.
+pub struct Server {
+    process: Process,
+    /// Base URL, `http://127.0.0.1:PORT`.
+    pub url: String,
+    /// Its `listening on` log line (which also names the backend and the workers).
+    pub listening: String,
+}
+
+impl Server {
+    /// Starts `cspm serve --port 0 --workers 2` on `db` (see [`spawn`]) and waits for
+    /// its `listening on` line.
+    pub fn start(db: &Path, env: &[(&str, &str)]) -> Server {
+        Server::start_with(serve_args(db), env)
+    }
+
+    /// Starts `cspm ARGS`, a `serve` command line of the caller's, and waits for its
+    /// `listening on` line.
+    pub fn start_with(
+        args: impl IntoIterator<Item = impl AsRef<OsStr>>,
+        env: &[(&str, &str)],
+    ) -> Server {
+        let (process, listening) = Process::start(args, env, LISTENING);
+        let url = listening[listening.find(LISTENING).unwrap() + "listening on ".len()..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .to_string();
+        Server {
+            process,
+            url,
+            listening,
+        }
+    }
+
+    /// `path` under the server's base URL.
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.url)
+    }
+
+    /// SIGTERM, then waits (at most 30 s) for a graceful exit.
+    pub fn stop(self) -> ExitStatus {
+        self.process.stop()
+    }
+
+    /// Whether the process is still running.
+    pub fn is_running(&mut self) -> bool {
+        self.process.is_running()
+    }
+
+    /// SIGKILL: no chance to clean up.
+    pub fn kill(self) {
+        self.process.kill()
+    }
+
+    /// Everything the server wrote to stderr so far.
+    pub fn log_text(&self) -> String {
+        self.process.log_text()
     }
 }
 

@@ -150,14 +150,21 @@ fn main() -> ExitCode {
     }
 }
 
-/// Logs go to stderr (stdout is for results), filtered by RUST_LOG (default info).
+/// Logs go to stderr (stdout is for results), filtered by RUST_LOG (default info):
+/// `target=level` directives (`warn,cspm::serve=info`). `Targets` rather than
+/// `EnvFilter`: no span or field filters, and no regex engine to build.
 fn init_tracing() {
-    let filter =
-        tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
+    use tracing_subscriber::filter::{LevelFilter, Targets};
+    use tracing_subscriber::prelude::*;
+    let filter = std::env::var("RUST_LOG")
+        .ok()
+        .and_then(|v| v.parse::<Targets>().ok())
+        .unwrap_or_else(|| Targets::new().with_default(LevelFilter::INFO));
     let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .finish()
+        .with(filter)
         .try_init();
 }
 

@@ -1,9 +1,82 @@
 //! Results as CSV (`GET /v1/sweeps/{id}/results?format=csv`): a header row, then one
 //! row per point. The grid keys become columns between `ordinal` and `status`;
 //! numbers are written as in the JSON (shortest round-trip form), null as empty.
+//! The convergence table (`GET /v1/sweeps/{id}/convergence?format=csv`) likewise:
+//! one row per group, its keys as columns, then the orders with their intervals.
 
 use cspm_queue::ResultRow;
+use cspm_solver::sweep::ConvergenceGroup;
+use cspm_solver::verify::Order;
 use serde_json::Value;
+
+/// The columns of the convergence table after the group's keys.
+const CONVERGENCE_COLUMNS: [&str; 15] = [
+    "points",
+    "excluded",
+    "order_l",
+    "order_l_ci95_lo",
+    "order_l_ci95_hi",
+    "order_l_endpoints",
+    "order_m",
+    "order_m_ci95_lo",
+    "order_m_ci95_hi",
+    "order_m_endpoints",
+    "rate_l_fit",
+    "rate_l_endpoints",
+    "rate_m_fit",
+    "rate_m_endpoints",
+    "asymptotic",
+];
+
+/// The convergence groups as CSV text with a header row.
+pub fn convergence_csv(groups: &[ConvergenceGroup]) -> String {
+    let mut keys: Vec<String> = Vec::new();
+    for g in groups {
+        for key in g.group.keys() {
+            if !keys.contains(key) {
+                keys.push(key.clone());
+            }
+        }
+    }
+    let mut out = String::new();
+    let header: Vec<&str> = keys
+        .iter()
+        .map(String::as_str)
+        .chain(CONVERGENCE_COLUMNS)
+        .collect();
+    push_record(&mut out, header.iter().map(|s| field(s)));
+    let float = |v: Option<f64>| v.map(json_number).unwrap_or_default();
+    let order = |o: &Option<Order>| {
+        let ci = o.as_ref().and_then(|o| o.ci95);
+        [
+            float(o.as_ref().map(|o| o.fit)),
+            float(ci.map(|c| c[0])),
+            float(ci.map(|c| c[1])),
+            float(o.as_ref().map(|o| o.endpoints)),
+        ]
+    };
+    for g in groups {
+        let mut record: Vec<String> = keys
+            .iter()
+            .map(|k| g.group.get(k).map(param).unwrap_or_default())
+            .collect();
+        record.push(g.points.len().to_string());
+        record.push(g.excluded.len().to_string());
+        record.extend(order(&g.order_l));
+        record.extend(order(&g.order_m));
+        record.extend([
+            float(g.rate_l.map(|r| r.fit)),
+            float(g.rate_l.map(|r| r.endpoints)),
+            float(g.rate_m.map(|r| r.fit)),
+            float(g.rate_m.map(|r| r.endpoints)),
+            g.asymptotic
+                .in_range
+                .map_or(String::new(), |b| b.to_string()),
+        ]);
+        push_record(&mut out, record.iter().map(|s| field(s)));
+    }
+    out
+}
 
 /// The columns after the grid keys.
 const RESULT_COLUMNS: [&str; 10] = [
@@ -141,5 +214,41 @@ mod tests {
         );
         assert_eq!(lines[3], "");
         assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn the_convergence_table_has_one_row_per_group_with_its_orders() {
+        // E = dx^2 exactly on three spacings: order 2 with a zero-width interval.
+        let rows: Vec<ResultRow> = [0.1, 0.05, 0.025]
+            .iter()
+            .enumerate()
+            .map(|(i, &dx)| {
+                let mut r = row(
+                    i as i64 + 1,
+                    json!({"dx": dx, "method": "cspm"}),
+                    Some(dx * dx),
+                );
+                r.dx_run = Some(dx);
+                r
+            })
+            .collect();
+        let groups = cspm_study::convergence_of(&rows);
+        let text = convergence_csv(&groups);
+        let lines: Vec<&str> = text.split("\r\n").collect();
+        assert_eq!(
+            lines[0],
+            format!("method,{}", CONVERGENCE_COLUMNS.join(","))
+        );
+        let cells: Vec<&str> = lines[1].split(',').collect();
+        assert_eq!(&cells[..3], &["cspm", "3", "0"]);
+        for c in [3, 4, 5, 6] {
+            let v: f64 = cells[c].parse().unwrap();
+            assert!(
+                (v - 2.0).abs() < 1e-9,
+                "column {}: {v}",
+                CONVERGENCE_COLUMNS[c - 1]
+            );
+        }
+        assert_eq!(lines.len(), 3);
     }
 }

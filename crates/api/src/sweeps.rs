@@ -163,17 +163,7 @@ pub async fn sweep_results(
     Id(id): Id,
     query: Result<Query<HashMap<String, String>>, QueryRejection>,
 ) -> Result<Response, ApiError> {
-    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
-    let csv = match query.get("format").map(String::as_str) {
-        None | Some("json") => false,
-        Some("csv") => true,
-        Some(other) => {
-            return Err(ApiError::invalid(
-                "format",
-                format!("must be `json` or `csv`, got `{other}`"),
-            ))
-        }
-    };
+    let csv = wants_csv(query)?;
     let rows = state.queue.results(id).await?;
     if csv {
         return Ok((
@@ -189,24 +179,59 @@ pub async fn sweep_results(
     .into_response())
 }
 
-/// Convergence rates per group of points that differ only in dx: eq. 42 between the
-/// coarsest and finest point, and the least-squares slope, for l_error and m_error.
+/// `?format=` of a route that serves JSON or CSV: whether CSV was asked for.
+fn wants_csv(
+    query: Result<Query<HashMap<String, String>>, QueryRejection>,
+) -> Result<bool, ApiError> {
+    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
+    match query.get("format").map(String::as_str) {
+        None | Some("json") => Ok(false),
+        Some("csv") => Ok(true),
+        Some(other) => Err(ApiError::invalid(
+            "format",
+            format!("must be `json` or `csv`, got `{other}`"),
+        )),
+    }
+}
+
+/// Convergence per group of points that differ only in dx: the observed orders of
+/// l_error and m_error against the spacing run with their 95 % intervals, whether
+/// the finest points are in the asymptotic range, and eq. 42's rates against
+/// particle count; as JSON or (`?format=csv`) one CSV row per group.
 #[utoipa::path(get, path = "/v1/sweeps/{id}/convergence", tag = "sweeps",
-    params(("id" = i64, Path, description = "Sweep id")),
+    params(
+        ("id" = i64, Path, description = "Sweep id"),
+        ("format" = Option<String>, Query, description = "`json` (default) or `csv`"),
+    ),
     responses(
-        (status = 200, body = ConvergenceBody),
+        (status = 200, description = "Groups as JSON, or with `?format=csv` as CSV: \
+            a header row, then one row per group (its keys, points, excluded, the orders \
+            with ci95 ends, the rates, asymptotic)",
+            content((ConvergenceBody = "application/json"), (String = "text/csv"))),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 422, description = "Unknown format", body = ErrorBody),
     ))]
 pub async fn sweep_convergence(
     State(state): State<AppState>,
     Id(id): Id,
-) -> Result<Json<ConvergenceBody>, ApiError> {
+    query: Result<Query<HashMap<String, String>>, QueryRejection>,
+) -> Result<Response, ApiError> {
+    let csv = wants_csv(query)?;
     let rows = state.queue.results(id).await?;
+    let convergence = convergence_of(&rows);
+    if csv {
+        return Ok((
+            [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
+            crate::csv::convergence_csv(&convergence),
+        )
+            .into_response());
+    }
     Ok(Json(ConvergenceBody {
         sweep_id: id,
-        convergence: convergence_of(&rows),
-    }))
+        convergence,
+    })
+    .into_response())
 }
 
 /// Stability limits per group of runs that differ only in the searched key (the

@@ -672,7 +672,47 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
                 assert!((v - 2.0).abs() < 0.01, "{rate}.{est} = {v}");
             }
         }
+        // The stand-in's errors are C dx^2: the observed order against dx is 2,
+        // inside its interval, on the three points.
+        for order in ["order_l", "order_m"] {
+            let o = &g[order];
+            let fit = o["fit"].as_f64().unwrap();
+            let (lo, hi) = (
+                o["ci95"][0].as_f64().unwrap(),
+                o["ci95"][1].as_f64().unwrap(),
+            );
+            assert!(
+                (fit - 2.0).abs() < 1e-6 && lo <= fit && fit <= hi,
+                "{order}: {o}"
+            );
+            assert!(hi - lo < 1e-3, "{order}: {o}");
+            assert_eq!(o["points"], 3, "{o}");
+        }
+        assert_eq!(g["asymptotic"]["in_range"], true, "{g}");
     }
+    for g in &diverged {
+        assert!(
+            g["order_l"].is_null() && g["asymptotic"]["in_range"].is_null(),
+            "{g}"
+        );
+    }
+    // The same table as CSV: a header and one row per group.
+    let csv = get(&h.app, &format!("/v1/sweeps/{id}/convergence?format=csv")).await;
+    assert_eq!(csv.status, StatusCode::OK);
+    assert!(
+        csv.content_type.starts_with("text/csv"),
+        "{}",
+        csv.content_type
+    );
+    let lines: Vec<&str> = csv.text.lines().collect();
+    assert_eq!(lines.len(), 1 + groups.len(), "{}", csv.text);
+    assert!(
+        lines[0].starts_with("cfl,method,points,excluded,order_l,"),
+        "{}",
+        lines[0]
+    );
+    let bad = get(&h.app, &format!("/v1/sweeps/{id}/convergence?format=xml")).await;
+    assert_eq!(bad.status, StatusCode::UNPROCESSABLE_ENTITY);
 
     // Rerun the diverged subset: new attempts, history kept.
     let r = post_json(

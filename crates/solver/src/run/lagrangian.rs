@@ -241,7 +241,7 @@ impl Lagrangian {
         }
         layout.mirror();
         // Without reuse every row counts as stale: all rebuilt every step.
-        if self.reuse && step % REUSE_CHECK_EVERY != 0 {
+        if self.reuse && !step.is_multiple_of(REUSE_CHECK_EVERY) {
             return Ok(());
         }
         let tol = if self.reuse { self.tolerance } else { -1.0 };

@@ -118,7 +118,7 @@ impl Stepper for Leapfrog {
     }
 
     fn settle(&mut self, sys: &mut System, done: u64, _looked_at: bool) {
-        if self.track_active && done % CHECK_EVERY == 0 {
+        if self.track_active && done.is_multiple_of(CHECK_EVERY) {
             self.active = sys.active_rows(self.amplitude);
         }
     }

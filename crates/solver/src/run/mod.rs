@@ -175,8 +175,8 @@ struct Monitor<'a> {
 impl Monitor<'_> {
     /// Whether anything reads the state after step `done`.
     fn looks_at(&self, done: u64) -> bool {
-        done % CHECK_EVERY == 0
-            || done % CONTROL_EVERY == 0
+        done.is_multiple_of(CHECK_EVERY)
+            || done.is_multiple_of(CONTROL_EVERY)
             || done == self.steps
             || self.snapshot_due(done)
             || self.probes.due(done)
@@ -189,12 +189,12 @@ impl Monitor<'_> {
     /// Blow-up check, progress and cancellation at their intervals.
     fn checks(&mut self, sys: &System, done: u64) -> Option<Status> {
         let steps = self.steps;
-        if done % CHECK_EVERY == 0 || done == steps {
+        if done.is_multiple_of(CHECK_EVERY) || done == steps {
             if let Some(st) = self.watch.check(sys, done) {
                 return Some(st);
             }
         }
-        if done % CONTROL_EVERY == 0 || done == steps {
+        if done.is_multiple_of(CONTROL_EVERY) || done == steps {
             if let Some(progress) = self.control.progress {
                 progress(done, steps);
             }

@@ -117,7 +117,7 @@ impl Watch {
                 ),
             );
         }
-        if step % self.every == 0 {
+        if step.is_multiple_of(self.every) {
             if let Some(st) = self.sample_roughness(sys, step, t) {
                 return Some(st);
             }

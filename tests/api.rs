@@ -117,6 +117,37 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
         sph["rate_l"]["endpoints"].as_f64().unwrap() < 1.9,
         "SPH converges more slowly"
     );
+    // The observed order against dx with its 95 % interval: second order, and a
+    // narrow interval on the paper's five spacings (issue 17: about 0.004 wide).
+    for order in ["order_l", "order_m"] {
+        let o = &g[order];
+        let fit = o["fit"].as_f64().unwrap();
+        let (lo, hi) = (
+            o["ci95"][0].as_f64().unwrap(),
+            o["ci95"][1].as_f64().unwrap(),
+        );
+        assert!(
+            (1.95..=2.05).contains(&fit) && lo < fit && fit < hi,
+            "cspm {order}: {o}"
+        );
+        assert!(hi - lo < 0.05, "cspm {order}: {o}");
+        assert_eq!(o["points"], 5);
+    }
+    // The client prints the same numbers as a table, or the body with --json.
+    let table = client(&server, &["convergence", &id.to_string()]);
+    assert!(table.status.success());
+    let text = String::from_utf8(table.stdout).unwrap();
+    let want = format!("  order_l {:.3} [", g["order_l"]["fit"].as_f64().unwrap());
+    assert!(text.contains(&want), "{want} in\n{text}");
+    assert!(
+        text.contains("rate_l") && text.contains("asymptotic"),
+        "{text}"
+    );
+    let raw = client(&server, &["convergence", &id.to_string(), "--json"]);
+    let printed: Value = serde_json::from_slice(&raw.stdout).unwrap();
+    assert_eq!(printed, conv);
+    let csv = client(&server, &["convergence", &id.to_string(), "--csv"]);
+    assert_eq!(String::from_utf8(csv.stdout).unwrap().lines().count(), 3);
 
     // CSV: a header row, then the same numbers as the JSON rows.
     let (code, csv) = get(&server.url(&format!("/v1/sweeps/{id}/results?format=csv")));

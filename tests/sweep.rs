@@ -65,6 +65,55 @@ fn paper_convergence_sweep_gives_second_order_rates() {
     assert_eq!(again["results"], r["results"]);
 }
 
+/// Issue 17: two probes of the Table 1 pulse through Celik's GCI on the paper's
+/// spacings. The extrapolated values are closer to the exact solution than the
+/// finest grid's (the exact one is never used by the extrapolation), each GCI
+/// bounds the finest grid's actual error, and the observed order of l_error is 2
+/// within a narrow interval.
+#[test]
+fn richardson_extrapolation_of_two_probes_beats_the_finest_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("gci.json");
+    let db = dir.path().join("g.db");
+    let body = json!({"name": "gci", "case": "pulse",
+        "scene": {"numerics": {"h_ratio": 1.45},
+                  "output": {"probes": [{"x": 83.0, "t": 0.25}, {"x": 88.5, "t": 0.25}]}},
+        "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1]}});
+    std::fs::write(&file, body.to_string()).unwrap();
+    let r = sweep_run_json(&file, &db);
+    let g = &r["convergence"][0];
+    let o = &g["order_l"];
+    let (lo, hi) = (
+        o["ci95"][0].as_f64().unwrap(),
+        o["ci95"][1].as_f64().unwrap(),
+    );
+    assert!(lo < 2.0 + 1e-3 && hi > 2.0 - 1e-2 && hi - lo < 0.02, "{o}");
+    assert_eq!(g["asymptotic"]["in_range"], true, "{g}");
+    let gci = g["gci"].as_array().unwrap();
+    assert_eq!(gci.len(), 2, "{g}");
+    for p in gci {
+        let f = |k: &str| p[k].as_f64().unwrap();
+        let exact = f("p_exact");
+        let (fine_err, ext_err) = (
+            (f("finest") - exact).abs(),
+            (f("extrapolated") - exact).abs(),
+        );
+        assert!(ext_err < 0.25 * fine_err, "{p}");
+        assert!(
+            fine_err / exact.abs() < f("gci_fine"),
+            "the GCI bounds the error: {p}"
+        );
+        assert!((1.8..2.4).contains(&f("p")), "{p}");
+        assert!(p["flags"].as_array().unwrap().is_empty(), "{p}");
+        assert_eq!(p["least_squares"]["grids"], 5, "{p}");
+        assert_eq!(p["grids"], 5);
+    }
+    // Every row carries its run's probes.
+    for row in r["results"].as_array().unwrap() {
+        assert_eq!(row["probes"].as_array().unwrap().len(), 2, "{row}");
+    }
+}
+
 #[test]
 fn bad_sweep_file_names_the_field() {
     let dir = tempfile::tempdir().unwrap();

@@ -187,6 +187,7 @@ mod tests {
             particles: Some(2001),
             dx_run: Some(0.1).filter(|_| l.is_some()).or(Some(1e-7)),
             cfl_run: Some(0.1),
+            probes: None,
             attempt: 1,
             reused: false,
         }

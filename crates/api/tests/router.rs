@@ -525,6 +525,7 @@ impl Executor for FakeSolver {
             particles,
             dx: Some(dx),
             cfl: n["cfl"].as_f64(),
+            probes: None,
             report: json!({"fake": true}),
         })
     }

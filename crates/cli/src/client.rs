@@ -61,10 +61,17 @@ pub enum ClientCommand {
         #[command(flatten)]
         server: ServerArg,
     },
-    /// A sweep's convergence rates per group of points that differ only in dx.
+    /// A sweep's convergence per group of points that differ only in dx: observed
+    /// orders with their 95 % intervals, eq. 42's rates, the asymptotic range.
     Convergence {
         /// Sweep id.
         id: i64,
+        /// Print the JSON body instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Print the CSV table (one row per group).
+        #[arg(long, conflicts_with = "json")]
+        csv: bool,
         #[command(flatten)]
         server: ServerArg,
     },
@@ -177,8 +184,23 @@ pub fn run(
             let format = if *csv { "?format=csv" } else { "" };
             client.get(&format!("/v1/sweeps/{id}/results{format}"))?
         }
-        ClientCommand::Convergence { id, .. } => {
-            client.get(&format!("/v1/sweeps/{id}/convergence"))?
+        ClientCommand::Convergence { id, json, csv, .. } => {
+            if *csv {
+                client.get(&format!("/v1/sweeps/{id}/convergence?format=csv"))?
+            } else {
+                let text = client.get(&format!("/v1/sweeps/{id}/convergence"))?;
+                if *json {
+                    text
+                } else {
+                    #[derive(serde::Deserialize)]
+                    struct Body {
+                        convergence: Vec<cspm_solver::sweep::ConvergenceGroup>,
+                    }
+                    let body: Body = serde_json::from_str(&text)
+                        .context("the server sent a convergence body this client cannot read")?;
+                    crate::sweep::convergence_table(&body.convergence)
+                }
+            }
         }
         ClientCommand::Stability { id, key, .. } => {
             let query = key.as_ref().map_or(String::new(), |k| format!("?key={k}"));

@@ -7,7 +7,9 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use cspm_queue::Queue;
-use cspm_solver::sweep::SweepSpec;
+use cspm_solver::metrics::Rate;
+use cspm_solver::sweep::{ConvergenceGroup, SweepSpec};
+use cspm_solver::verify::Order;
 use cspm_study::{convergence_of, plan_sweep, stability_of, SolverExecutor};
 use serde_json::{json, Value};
 use tokio_util::sync::CancellationToken;
@@ -109,27 +111,7 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
                 r.wall_s.map_or("-".into(), |w| format!("{w:.3}"))
             );
         }
-        for g in &groups {
-            let rate = |r: Option<cspm_solver::metrics::Rate>| {
-                r.map_or("-".to_string(), |r| {
-                    format!("{:.3} (fit {:.3})", r.endpoints, r.fit)
-                })
-            };
-            println!(
-                "group {}: rate_l {}, rate_m {}",
-                Value::Object(g.group.clone()),
-                rate(g.rate_l),
-                rate(g.rate_m)
-            );
-            for e in &g.excluded {
-                println!(
-                    "  left out: {} (dx {}): {}",
-                    Value::Object(e.params.clone()),
-                    e.dx,
-                    e.reason
-                );
-            }
-        }
+        print!("{}", convergence_table(&groups));
         for g in stability.iter().flat_map(|m| &m.groups) {
             let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
             println!(
@@ -144,4 +126,58 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
     }
     queue.close().await;
     Ok(())
+}
+
+/// The convergence groups as text a person reads: per group its observed orders
+/// with their 95 % intervals, eq. 42's rates, the asymptotic-range verdict and the
+/// points left out. `cspm sweep run` and `cspm sweep convergence` print it.
+pub fn convergence_table(groups: &[ConvergenceGroup]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let order = |o: &Option<Order>| match o {
+        None => "-".to_string(),
+        Some(o) => match (o.ci95, &o.reason) {
+            (Some([lo, hi]), _) => {
+                format!("{:.3} [{lo:.3}, {hi:.3}] over {} points", o.fit, o.points)
+            }
+            (None, reason) => format!(
+                "{:.3} over {} points ({})",
+                o.fit,
+                o.points,
+                reason.as_deref().unwrap_or("no interval")
+            ),
+        },
+    };
+    let rate = |r: Option<Rate>| {
+        r.map_or("-".to_string(), |r| {
+            format!("{:.3} (fit {:.3})", r.endpoints, r.fit)
+        })
+    };
+    for g in groups {
+        let _ = writeln!(out, "group {}:", Value::Object(g.group.clone()));
+        let _ = writeln!(out, "  order_l {}", order(&g.order_l));
+        let _ = writeln!(out, "  order_m {}", order(&g.order_m));
+        let _ = writeln!(
+            out,
+            "  rate_l {}, rate_m {} (eq. 42, against particles)",
+            rate(g.rate_l),
+            rate(g.rate_m)
+        );
+        let verdict = match g.asymptotic.in_range {
+            Some(true) => "in the asymptotic range",
+            Some(false) => "NOT in the asymptotic range",
+            None => "asymptotic range unknown",
+        };
+        let _ = writeln!(out, "  {verdict}: {}", g.asymptotic.reason);
+        for e in &g.excluded {
+            let _ = writeln!(
+                out,
+                "  left out: {} (dx {}): {}",
+                Value::Object(e.params.clone()),
+                e.dx,
+                e.reason
+            );
+        }
+    }
+    out
 }

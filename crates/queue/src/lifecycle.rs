@@ -209,9 +209,10 @@ impl Queue {
             if let Some(src) = source {
                 sqlx::query(
                     "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s,
-                                          steps, particles, dx, cfl, report, created_at, current)
+                                          steps, particles, dx, cfl, probes, report, created_at,
+                                          current)
                      SELECT $1, 0, status, l_error, m_error, wall_s, steps, particles, dx, cfl,
-                            report, $2, 1
+                            probes, report, $2, 1
                      FROM results WHERE id = $3",
                 )
                 .bind(job_id)
@@ -374,6 +375,11 @@ impl Queue {
     ) -> Result<usize> {
         let now = now_ms();
         let report = to_json(&outcome.report, "report")?;
+        let probes = outcome
+            .probes
+            .as_ref()
+            .map(|p| to_json(p, "probes"))
+            .transpose()?;
         let status = outcome.status.job_status();
         let mut tx = self.begin_write().await?;
         let finished: Option<(i64, i64, i64)> = sqlx::query_as(
@@ -397,8 +403,8 @@ impl Queue {
             .await?;
         sqlx::query(
             "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s, steps,
-                                  particles, dx, cfl, report, created_at, current)
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, 1)",
+                                  particles, dx, cfl, probes, report, created_at, current)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, 1)",
         )
         .bind(job_id)
         .bind(attempt)
@@ -410,6 +416,7 @@ impl Queue {
         .bind(outcome.particles)
         .bind(finite(outcome.dx))
         .bind(finite(outcome.cfl))
+        .bind(&probes)
         .bind(&report)
         .bind(now)
         .execute(&mut *tx)

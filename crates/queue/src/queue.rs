@@ -34,7 +34,7 @@ const SQLITE_MIGRATIONS: &[(i64, &str, &str)] = &[
     (1, "init", sql!("0001_init.sql")),
     (2, "chains", sql!("0002_chains.sql")),
     (3, "run numerics", sql!("0003_run_numerics.sql")),
-    (4, "sweep plan", sql!("0004_sweep_plan.sql")),
+    (4, "plan and probes", sql!("0004_plan_and_probes.sql")),
 ];
 
 /// The PostgreSQL migrations, `migrations/postgres/*.sql`: the same tables, columns and
@@ -43,7 +43,11 @@ const POSTGRES_MIGRATIONS: &[(i64, &str, &str)] = &[
     (1, "init", sql!("postgres/0001_init.sql")),
     (2, "chains", sql!("postgres/0002_chains.sql")),
     (3, "run numerics", sql!("postgres/0003_run_numerics.sql")),
-    (4, "sweep plan", sql!("postgres/0004_sweep_plan.sql")),
+    (
+        4,
+        "plan and probes",
+        sql!("postgres/0004_plan_and_probes.sql"),
+    ),
 ];
 
 /// The migrator of one backend's migrations, built at run time rather than by

@@ -78,12 +78,13 @@ struct ResultRowDb {
     particles: Option<i64>,
     dx: Option<f64>,
     cfl: Option<f64>,
+    probes: Option<String>,
     attempt: i64,
     reused: i64,
 }
 from_row! {
     ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
-    cfl, attempt, reused
+    cfl, probes, attempt, reused
 }
 
 struct JobRow {
@@ -261,7 +262,7 @@ impl Queue {
         self.require_sweep(sweep_id).await?;
         let rows: Vec<ResultRowDb> = sqlx::query_as(
             "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
-                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, j.attempt,
+                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes, j.attempt,
                     CASE WHEN j.reused_from IS NOT NULL AND r.id IS NOT NULL THEN 1 ELSE 0 END AS reused
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
              WHERE j.sweep_id = $1 ORDER BY j.ordinal",
@@ -283,6 +284,10 @@ impl Queue {
                     particles: row.particles,
                     dx_run: row.dx,
                     cfl_run: row.cfl,
+                    probes: row
+                        .probes
+                        .map(|p| from_json(&p, "results.probes"))
+                        .transpose()?,
                     attempt: row.attempt,
                     reused: row.reused != 0,
                 })

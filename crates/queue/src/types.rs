@@ -292,6 +292,9 @@ pub struct Outcome {
     /// Courant number the run used, when the executor has one.
     #[serde(default)]
     pub cfl: Option<f64>,
+    /// The run's probes (opaque JSON; `None` when it had none).
+    #[serde(default)]
+    pub probes: Option<Value>,
     /// The full solver report.
     pub report: Value,
 }
@@ -429,6 +432,10 @@ pub struct ResultRow {
     pub dx_run: Option<f64>,
     /// Courant number the run used.
     pub cfl_run: Option<f64>,
+    /// The run's probes, as the executor stored them (`None` without).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(value_type = Option<Vec<Object>>))]
+    pub probes: Option<Value>,
     /// The job's current (or last) attempt number (0: never run, e.g. reused).
     pub attempt: i64,
     /// The current result was copied from another job with the same hash.

@@ -10,12 +10,13 @@ use serde_json::{Map, Value};
 use sha2::{Digest, Sha256};
 
 use crate::metrics::{convergence_rate, Rate};
+use crate::report::ProbeReport;
 use crate::scene::{
     case, expand_key, follow_t_end, merge, names_times, set_path, Limit, Limits, Scene, SceneError,
     ValidScene, CASES,
 };
 use crate::search::{Bisection, Search};
-use crate::verify::{asymptotic, observed_order, Asymptotic, Order};
+use crate::verify::{asymptotic, gci, observed_order, Asymptotic, Gci, Order};
 
 /// A sweep as submitted (the HTTP body of `POST /v1/sweeps`, or a sweep file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -247,6 +248,30 @@ pub struct ResultPoint {
     /// Why the point cannot take part in a fit, when it cannot (not finished,
     /// diverged, ...); `None` for a finished run.
     pub unusable: Option<String>,
+    /// The run's probes (empty without).
+    pub probes: Vec<ProbeReport>,
+}
+
+/// Celik et al. (2008)'s GCI of one probe over a group's grids.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ProbeGci {
+    /// The probe's index in `output.probes`.
+    pub probe: usize,
+    /// Its position, m.
+    pub x: f64,
+    /// Its time, s.
+    pub t: f64,
+    /// The finest grid's value, Pa.
+    pub finest: f64,
+    /// The exact value where the scene has one, Pa: for checking the
+    /// extrapolation, which never uses it.
+    pub p_exact: Option<f64>,
+    /// Grids with a value for the probe.
+    pub grids: usize,
+    /// The procedure on the three finest of them.
+    #[serde(flatten)]
+    pub gci: Gci,
 }
 
 /// One point of a convergence group.
@@ -296,8 +321,46 @@ pub struct ConvergenceGroup {
     pub order_m: Option<Order>,
     /// Whether the finest points are in the asymptotic range (of l_error).
     pub asymptotic: Asymptotic,
+    /// Per probe, in probe order, the GCI over the group's grids (three or more
+    /// with a value for it; empty without probes).
+    pub gci: Vec<ProbeGci>,
     /// The group's points left out of the fits, each with its reason.
     pub excluded: Vec<ExcludedPoint>,
+}
+
+/// The GCI of each probe of the finest point over the points that have it (same
+/// position and time, a finite value).
+fn probe_gci(points: &[(f64, &[ProbeReport])]) -> Vec<ProbeGci> {
+    let Some(&(_, reference)) = points.iter().min_by(|a, b| a.0.total_cmp(&b.0)) else {
+        return Vec::new();
+    };
+    reference
+        .iter()
+        .enumerate()
+        .filter_map(|(k, probe)| {
+            let mut grids: Vec<(f64, f64)> = points
+                .iter()
+                .filter_map(|(dx, probes)| {
+                    let other = probes.get(k)?;
+                    (other.x == probe.x && other.t == probe.t)
+                        .then_some(())
+                        .and(other.p)
+                        .map(|p| (*dx, p))
+                })
+                .collect();
+            grids.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (h, v): (Vec<f64>, Vec<f64>) = grids.iter().copied().unzip();
+            Some(ProbeGci {
+                probe: k,
+                x: probe.x,
+                t: probe.t,
+                finest: *v.first()?,
+                p_exact: probe.p_exact,
+                grids: grids.len(),
+                gci: gci(&h, &v)?,
+            })
+        })
+        .collect()
 }
 
 /// Groups results by every param but dx and computes eq. 42 and the least-squares
@@ -306,10 +369,13 @@ pub struct ConvergenceGroup {
 /// keep the order of first appearance.
 pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
     let mut groups: Vec<ConvergenceGroup> = Vec::new();
+    // Per group, the usable points' (dx, probes).
+    let mut probes: Vec<Vec<(f64, &[ProbeReport])>> = Vec::new();
     for r in results {
         let mut key = r.params.clone();
         key.retain(|k, _| expand_key(k) != "numerics.dx");
-        let g = match groups.iter().position(|g| g.group == key) {
+        let index = groups.iter().position(|g| g.group == key);
+        let g = match index {
             Some(i) => &mut groups[i],
             None => {
                 groups.push(ConvergenceGroup {
@@ -320,8 +386,10 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
                     order_l: None,
                     order_m: None,
                     asymptotic: asymptotic(&[], &[], None),
+                    gci: Vec::new(),
                     excluded: Vec::new(),
                 });
+                probes.push(Vec::new());
                 groups.last_mut().expect("just pushed")
             }
         };
@@ -337,12 +405,16 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
             missing("l_error", r.l_error).or_else(|| missing("m_error", r.m_error))
         });
         match (reason, positive(r.l_error), positive(r.m_error)) {
-            (None, Some(l), Some(m)) => g.points.push(GroupPoint {
-                dx: r.dx,
-                particles: r.particles,
-                l_error: l,
-                m_error: m,
-            }),
+            (None, Some(l), Some(m)) => {
+                let at = index.unwrap_or(probes.len() - 1);
+                probes[at].push((r.dx, &r.probes));
+                g.points.push(GroupPoint {
+                    dx: r.dx,
+                    particles: r.particles,
+                    l_error: l,
+                    m_error: m,
+                });
+            }
             (reason, _, _) => g.excluded.push(ExcludedPoint {
                 params: r.params.clone(),
                 dx: r.dx,
@@ -362,6 +434,9 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
         g.order_l = observed_order(&h, &el);
         g.order_m = observed_order(&h, &em);
         g.asymptotic = asymptotic(&h, &el, g.order_l.as_ref());
+    }
+    for (g, points) in groups.iter_mut().zip(&probes) {
+        g.gci = probe_gci(points);
     }
     groups
 }
@@ -497,6 +572,19 @@ mod tests {
             l_error: Some(e * dx * dx),
             m_error: Some(10.0 * e * dx * dx),
             unusable: None,
+            // A probe converging as 1 + 3 e dx^2, and one the coarsest grid lacks.
+            probes: [
+                (50.0, Some(1.0 + 3.0 * e * dx * dx)),
+                (60.0, Some(2.0).filter(|_| dx < 0.1)),
+            ]
+            .into_iter()
+            .map(|(x, p)| ProbeReport {
+                x,
+                t: 0.5,
+                p,
+                p_exact: Some(1.0),
+            })
+            .collect(),
         };
         let rows = vec![
             mk(0.02, "cspm", 1.0),
@@ -520,6 +608,18 @@ mod tests {
         );
         assert!(groups[1].rate_m.is_some());
         assert!(groups.iter().all(|g| g.excluded.is_empty()));
+        // The observed order against dx, and the probe's GCI over three grids:
+        // Richardson recovers the exact 1 from values that converge to it.
+        let o = groups[0].order_l.as_ref().unwrap();
+        assert!((o.fit - 2.0).abs() < 1e-9 && o.points == 3, "{o:?}");
+        let gci = &groups[0].gci;
+        assert_eq!(gci.len(), 1, "only the probe three grids have: {gci:?}");
+        let g = &gci[0];
+        assert_eq!((g.probe, g.x, g.grids), (0, 50.0, 3));
+        assert!((g.gci.p - 2.0).abs() < 1e-6, "{g:?}");
+        assert!((g.gci.extrapolated - 1.0).abs() < 1e-9, "{g:?}");
+        assert!((g.finest - (1.0 + 3.0 * 0.02 * 0.02)).abs() < 1e-12);
+        assert!(groups[1].gci.is_empty(), "two grids: no GCI");
     }
 
     /// Regression: a finished point whose l_error is null (the exact field is zero
@@ -533,6 +633,7 @@ mod tests {
             l_error: l,
             m_error: Some(dx * dx),
             unusable: unusable.map(str::to_string),
+            probes: Vec::new(),
         };
         let rows = vec![
             mk(0.1, Some(0.01), None),

@@ -94,6 +94,8 @@ impl Executor for SolverExecutor {
             particles: out.particles as i64,
             dx: Some(report.dx),
             cfl: Some(report.cfl),
+            probes: (!report.probes.is_empty())
+                .then(|| serde_json::to_value(&report.probes).expect("probes serialise")),
             report: serde_json::to_value(&report).expect("a report serialises"),
         };
         if point.chain.is_none() {

@@ -35,6 +35,13 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
                 l_error: r.l_error,
                 m_error: r.m_error,
                 unusable,
+                // Probes that do not decode are none: they were stored by this
+                // crate's executor, and a convergence read must not fail over them.
+                probes: r
+                    .probes
+                    .clone()
+                    .and_then(|p| serde_json::from_value(p).ok())
+                    .unwrap_or_default(),
             })
         })
         .collect();

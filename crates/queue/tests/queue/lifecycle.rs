@@ -420,6 +420,11 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
     let reused: Vec<_> = rows.iter().map(|r| r.reused).collect();
     assert_eq!(reused, [false, true, true, false]);
     assert_eq!(rows[1].l_error, Some(0.01 * 0.01));
+    assert_eq!(
+        rows[1].probes,
+        Some(json!([{ "x": 0.01, "t": 0.1, "p": 0.01 * 3.0 }])),
+        "a reused result keeps the run's probes"
+    );
     assert_eq!(rows[1].attempt, 0, "never run");
 
     let copy = queue.job(rows[1].job_id).await.unwrap().unwrap();

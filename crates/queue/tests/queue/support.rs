@@ -169,6 +169,7 @@ pub fn expected_outcome(params: &Value) -> Outcome {
         particles,
         dx: Some(dx),
         cfl: None,
+        probes: Some(json!([{ "x": dx, "t": 0.1, "p": dx * 3.0 }])),
         report: json!({ "dx": dx, "echo": params }),
     }
 }

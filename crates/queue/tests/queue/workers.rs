@@ -98,6 +98,7 @@ async fn worker_pool_runs_every_job_exactly_once_with_results_from_the_executor(
         let dx = dx_of(i);
         assert_eq!(row.params["dx"], json!(dx));
         assert_eq!(row.l_error, Some(dx * dx));
+        assert_eq!(row.probes, expected_outcome(&row.params).probes);
         assert_eq!(row.particles, Some((1.0 / dx).round() as i64));
     }
     let workers: HashSet<String> = {

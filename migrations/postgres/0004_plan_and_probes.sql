@@ -3,3 +3,6 @@
 -- spec again under limits changed since. Opaque JSON to the queue; NULL for
 -- sweeps stored before.
 ALTER TABLE sweeps ADD COLUMN plan TEXT;
+-- The run's probes (`output.probes`: p at points in space and time, JSON), which
+-- the convergence groups' GCI reads; NULL for runs without probes.
+ALTER TABLE results ADD COLUMN probes TEXT;

@@ -10,9 +10,11 @@ no packages.
 """
 
 import json
+import os
 import math
 import subprocess
 import sys
+import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
 CSPM = sys.argv[1] if len(sys.argv) > 1 else "target/release/cspm"
@@ -235,6 +237,52 @@ def stability():
     best = min(g["l_error_at_stable"] for g in groups.values()
                if g["integrator"] == "liu-leapfrog")
     print(f"\nliu-leapfrog l_error_at_stable: {best:.3g} to {worst:.3g}\n")
+
+
+GCI_SWEEP = {"name": "table1 verification", "case": "pulse",
+             "scene": {"numerics": {"h_ratio": 1.45},
+                       "output": {"probes": [{"x": 83.0, "t": 0.25}, {"x": 88.5, "t": 0.25}]}},
+             "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1], "method": ["cspm", "sph"]}}
+
+
+def verification():
+    """The paper's sweep with its orders and intervals, and Celik's GCI of two
+    probes (README "Convergence with uncertainty")."""
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = os.path.join(tmp, "gci.json")
+        with open(spec, "w") as f:
+            json.dump(GCI_SWEEP, f)
+        out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
+                              os.path.join(tmp, "g.db"), "--json"],
+                             check=True, capture_output=True, text=True)
+    d = json.loads(out.stdout)
+    print("### Observed orders against dx, 95 % intervals\n")
+    print("| method | error | order (fit) | ci95 | end points | eq. 42 fit | asymptotic |")
+    print("|---|---|---|---|---|---|---|")
+    for g in d["convergence"]:
+        for e in ["l", "m"]:
+            o = g[f"order_{e}"]
+            lo, hi = o["ci95"]
+            verdict = {True: "yes", False: "no", None: "-"}[g["asymptotic"]["in_range"]]
+            print(f"| {g['group']['method']} | {e}_error | {o['fit']:.4f} | "
+                  f"[{lo:.4f}, {hi:.4f}] | {o['endpoints']:.4f} | {g[f'rate_{e}']['fit']:.4f} | "
+                  f"{verdict} |")
+    print("\n### GCI of two probes (Celik et al. 2008, three finest grids)\n")
+    print("| method | probe (x, t) | finest | extrapolated | exact | p | GCI_fine | "
+          "error of finest | error of extrapolated | least squares p, extrapolated |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for g in d["convergence"]:
+        for p in g["gci"]:
+            ls = p["least_squares"] or {}
+            exact = p["p_exact"]
+            rel = lambda v: abs(v - exact) / abs(exact)
+            flags = f" ({', '.join(p['flags'])})" if p["flags"] else ""
+            print(f"| {g['group']['method']} | ({p['x']}, {p['t']}) | {p['finest']:.5f} | "
+                  f"{p['extrapolated']:.5f} | {exact:.5f} | {p['p']:.3f}{flags} | "
+                  f"{100 * p['gci_fine']:.2f} % | {100 * rel(p['finest']):.2f} % | "
+                  f"{100 * rel(p['extrapolated']):.3f} % | "
+                  f"{ls.get('p', float('nan')):.3f}, {ls.get('extrapolated', float('nan')):.5f} |")
+    print()
 
 
 if __name__ == "__main__":

@@ -59,6 +59,17 @@ impl Reply {
         serde_json::from_str(&self.text).unwrap_or_else(|e| panic!("{e}: {}", self.text))
     }
 
+    /// The lines of a CSV answer, checking its status and type.
+    fn csv_lines(&self) -> Vec<&str> {
+        assert_eq!(self.status, StatusCode::OK, "{}", self.text);
+        assert!(
+            self.content_type.starts_with("text/csv"),
+            "{}",
+            self.content_type
+        );
+        self.text.lines().collect()
+    }
+
     /// The `field` of an error body, checking its shape.
     fn error_field(&self) -> Option<String> {
         let v = self.json();
@@ -625,13 +636,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
 
     // CSV: a header row and one row per point, the same numbers as the JSON.
     let csv = get(&h.app, &format!("/v1/sweeps/{id}/results?format=csv")).await;
-    assert_eq!(csv.status, StatusCode::OK);
-    assert!(
-        csv.content_type.starts_with("text/csv"),
-        "{}",
-        csv.content_type
-    );
-    let lines: Vec<&str> = csv.text.lines().collect();
+    let lines = csv.csv_lines();
     assert_eq!(lines.len(), 13);
     assert_eq!(
         lines[0],
@@ -699,13 +704,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     }
     // The same table as CSV: a header and one row per group.
     let csv = get(&h.app, &format!("/v1/sweeps/{id}/convergence?format=csv")).await;
-    assert_eq!(csv.status, StatusCode::OK);
-    assert!(
-        csv.content_type.starts_with("text/csv"),
-        "{}",
-        csv.content_type
-    );
-    let lines: Vec<&str> = csv.text.lines().collect();
+    let lines = csv.csv_lines();
     assert_eq!(lines.len(), 1 + groups.len(), "{}", csv.text);
     assert!(
         lines[0].starts_with("cfl,method,points,excluded,order_l,"),

@@ -26,6 +26,33 @@
 
 use crate::kernel::CubicSpline;
 
+/// Dispatches on a stencil's half width to the kernel monomorphised for it: in
+/// `$fast`, `$k` is the width as a constant (1 to 4, the widths the specialised
+/// kernels cover: one list of them); any other width runs `$slow`.
+macro_rules! by_half_width {
+    ($half:expr, $k:ident => $fast:expr, _ => $slow:expr $(,)?) => {
+        match $half {
+            1 => {
+                const $k: usize = 1;
+                $fast
+            }
+            2 => {
+                const $k: usize = 2;
+                $fast
+            }
+            3 => {
+                const $k: usize = 3;
+                $fast
+            }
+            4 => {
+                const $k: usize = 4;
+                $fast
+            }
+            _ => $slow,
+        }
+    };
+}
+
 /// A banded operator: `out[i] = sum_{k=-K..=K} c_k[i] f[first + i + k]` for
 /// `i in 0..rows`.
 #[derive(Debug, Clone, PartialEq)]
@@ -204,11 +231,9 @@ impl Banded {
         if self.has_fast_rows() {
             return self.apply_add_rows(f, alpha, out, 0..self.rows);
         }
-        match self.half {
-            1 => self.apply_add_k::<3>(f, alpha, out),
-            2 => self.apply_add_k::<5>(f, alpha, out),
-            3 => self.apply_add_k::<7>(f, alpha, out),
-            4 => self.apply_add_k::<9>(f, alpha, out),
+        by_half_width! {
+            self.half,
+            K => self.apply_add_k::<{ 2 * K + 1 }>(f, alpha, out),
             _ => self.apply_add_any(f, alpha, out),
         }
     }
@@ -258,11 +283,9 @@ impl Banded {
             .as_deref()
             .expect("apply_add_rows needs a constant antisymmetric stencil");
         let g = self.first + start;
-        match self.half {
-            1 => Self::apply_add_odd::<1>(c, f, alpha, out, g),
-            2 => Self::apply_add_odd::<2>(c, f, alpha, out, g),
-            3 => Self::apply_add_odd::<3>(c, f, alpha, out, g),
-            4 => Self::apply_add_odd::<4>(c, f, alpha, out, g),
+        by_half_width! {
+            self.half,
+            K => Self::apply_add_odd::<K>(c, f, alpha, out, g),
             _ => unreachable!("has_fast_rows checks the half width"),
         }
     }
@@ -292,11 +315,9 @@ impl Banded {
     ) {
         let g = self.first + rows.start;
         let out = &mut out[g..g + rows.len()];
-        match self.half {
-            1 => Self::apply_add_odd::<1>(c, f, alpha, out, g),
-            2 => Self::apply_add_odd::<2>(c, f, alpha, out, g),
-            3 => Self::apply_add_odd::<3>(c, f, alpha, out, g),
-            4 => Self::apply_add_odd::<4>(c, f, alpha, out, g),
+        by_half_width! {
+            self.half,
+            K => Self::apply_add_odd::<K>(c, f, alpha, out, g),
             _ => {
                 let out_all_rows = rows.clone();
                 for (o, i) in out.iter_mut().zip(out_all_rows) {
@@ -320,11 +341,9 @@ impl Banded {
         out: &mut [f64],
         rows: std::ops::Range<usize>,
     ) {
-        match self.half {
-            1 => self.apply_add_odd_rows_k::<1>(f, alpha, out, rows),
-            2 => self.apply_add_odd_rows_k::<2>(f, alpha, out, rows),
-            3 => self.apply_add_odd_rows_k::<3>(f, alpha, out, rows),
-            4 => self.apply_add_odd_rows_k::<4>(f, alpha, out, rows),
+        by_half_width! {
+            self.half,
+            K => self.apply_add_odd_rows_k::<K>(f, alpha, out, rows),
             _ => self.apply_add_weights(f, alpha, out, rows),
         }
     }
@@ -407,11 +426,9 @@ impl Banded {
         out: &mut [f64],
         rows: std::ops::Range<usize>,
     ) {
-        match self.half {
-            1 => self.apply_add_rows_k::<3>(f, alpha, out, rows),
-            2 => self.apply_add_rows_k::<5>(f, alpha, out, rows),
-            3 => self.apply_add_rows_k::<7>(f, alpha, out, rows),
-            4 => self.apply_add_rows_k::<9>(f, alpha, out, rows),
+        by_half_width! {
+            self.half,
+            K => self.apply_add_rows_k::<{ 2 * K + 1 }>(f, alpha, out, rows),
             _ => {
                 let n = self.rows;
                 let lo = self.first - self.half;

@@ -285,6 +285,27 @@ def verification():
     print()
 
 
+def self_convergence():
+    """Self-convergence of the Table 1 pulse on 31 common points at t_end, against
+    its order from the exact solution (README "Convergence with uncertainty")."""
+    probes = [{"x": 70.0 + i, "t": 0.25} for i in range(31)]
+    body = {"name": "self", "case": "pulse",
+            "scene": {"numerics": {"h_ratio": 1.45}, "output": {"probes": probes}},
+            "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1]}}
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = os.path.join(tmp, "self.json")
+        with open(spec, "w") as f:
+            json.dump(body, f)
+        out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
+                              os.path.join(tmp, "s.db"), "--json"],
+                             check=True, capture_output=True, text=True)
+    g = json.loads(out.stdout)["convergence"][0]
+    s, o = g["self"], g["order_l"]
+    print(f"self-convergence order {s['order']:.4f} [{s['ci95'][0]:.4f}, {s['ci95'][1]:.4f}] "
+          f"over {s['points']} grids and {s['probes']} common points; against the exact "
+          f"solution {o['fit']:.4f} [{o['ci95'][0]:.4f}, {o['ci95'][1]:.4f}]\n")
+
+
 if __name__ == "__main__":
     for table in sys.argv[2:] or ["section4", "kinematics", "boundaries", "walls_convergence",
                                    "cfl_table", "jitter", "stability"]:

@@ -114,6 +114,42 @@ fn richardson_extrapolation_of_two_probes_beats_the_finest_grid() {
     }
 }
 
+/// Issue 17: self-convergence, the only convergence a scene without an exact
+/// solution has: the pulse's field at t_end on 31 common points (probes), each
+/// coarser grid against the finest, fitted as C (h^p - h1^p). It must give the
+/// order the exact solution shows, about 2.
+#[test]
+fn self_convergence_of_the_pulse_is_second_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("self.json");
+    let db = dir.path().join("s.db");
+    let probes: Vec<Value> = (0..31)
+        .map(|i| json!({"x": 70.0 + i as f64, "t": 0.25}))
+        .collect();
+    let body = json!({"name": "self", "case": "pulse",
+        "scene": {"numerics": {"h_ratio": 1.45}, "output": {"probes": probes}},
+        "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1]}});
+    std::fs::write(&file, body.to_string()).unwrap();
+    let r = sweep_run_json(&file, &db);
+    let g = &r["convergence"][0];
+    let s = &g["self"];
+    let order = s["order"].as_f64().unwrap();
+    assert!((order - 2.0).abs() < 0.1, "{s}");
+    assert_eq!(
+        (s["points"].clone(), s["probes"].clone()),
+        (json!(5), json!(31)),
+        "{s}"
+    );
+    let (lo, hi) = (
+        s["ci95"][0].as_f64().unwrap(),
+        s["ci95"][1].as_f64().unwrap(),
+    );
+    assert!(lo < order && order < hi, "{s}");
+    // It agrees with the order against the exact solution within the intervals.
+    let exact = g["order_l"]["fit"].as_f64().unwrap();
+    assert!((order - exact).abs() < 0.1, "self {order}, exact {exact}");
+}
+
 #[test]
 fn bad_sweep_file_names_the_field() {
     let dir = tempfile::tempdir().unwrap();

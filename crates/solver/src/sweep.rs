@@ -16,7 +16,7 @@ use crate::scene::{
     ValidScene, CASES,
 };
 use crate::search::{Bisection, Search};
-use crate::verify::{asymptotic, gci, observed_order, Asymptotic, Gci, Order};
+use crate::verify::{asymptotic, gci, observed_order, self_order, Asymptotic, Gci, Order};
 
 /// A sweep as submitted (the HTTP body of `POST /v1/sweeps`, or a sweep file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -324,6 +324,9 @@ pub struct ConvergenceGroup {
     /// Per probe, in probe order, the GCI over the group's grids (three or more
     /// with a value for it; empty without probes).
     pub gci: Vec<ProbeGci>,
+    /// Self-convergence over the probes (null without probes on three grids).
+    #[serde(rename = "self")]
+    pub self_convergence: Option<SelfConvergence>,
     /// The group's points left out of the fits, each with its reason.
     pub excluded: Vec<ExcludedPoint>,
 }
@@ -363,6 +366,77 @@ fn probe_gci(points: &[(f64, &[ProbeReport])]) -> Vec<ProbeGci> {
         .collect()
 }
 
+/// The order at which a group's grids converge to one another, for scenes with or
+/// without an exact solution: the probes are the common points (each grid's field
+/// interpolated there at fourth order), `differences[i]` the RMS over them of grid
+/// i minus the finest grid, fitted as `C (h_i^p - h_1^p)` ([`self_order`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SelfConvergence {
+    /// The fitted order.
+    pub order: f64,
+    /// Its 95 % interval (null with three grids, where the fit is exact).
+    pub ci95: Option<[f64; 2]>,
+    /// The order through the coarsest and the finest difference alone.
+    pub endpoints: f64,
+    /// Grids used, the finest included.
+    pub points: usize,
+    /// Probes every grid has (the common points).
+    pub probes: usize,
+    /// Spacing of each coarser grid, m, finest first.
+    pub dx: Vec<f64>,
+    /// RMS difference of each from the finest grid, Pa.
+    pub differences: Vec<f64>,
+    /// Why there is no interval, when there is none.
+    pub reason: Option<String>,
+}
+
+/// Self-convergence over the probes every usable point has.
+fn self_convergence(points: &[(f64, &[ProbeReport])]) -> Option<SelfConvergence> {
+    let mut grids: Vec<(f64, &[ProbeReport])> = points.to_vec();
+    grids.sort_by(|a, b| a.0.total_cmp(&b.0));
+    grids.dedup_by(|a, b| a.0 == b.0);
+    let (h1, finest) = *grids.first()?;
+    if grids.len() < 3 {
+        return None;
+    }
+    // The probes every grid has, at the same place and time, with a value.
+    let common: Vec<usize> = (0..finest.len())
+        .filter(|&k| {
+            grids.iter().all(|(_, probes)| {
+                probes.get(k).is_some_and(|p| {
+                    p.x == finest[k].x && p.t == finest[k].t && p.p.is_some_and(f64::is_finite)
+                })
+            })
+        })
+        .collect();
+    if common.is_empty() {
+        return None;
+    }
+    let value = |probes: &[ProbeReport], k: usize| probes[k].p.unwrap_or(f64::NAN);
+    let (dx, differences): (Vec<f64>, Vec<f64>) = grids[1..]
+        .iter()
+        .map(|(h, probes)| {
+            let ss: f64 = common
+                .iter()
+                .map(|&k| (value(probes, k) - value(finest, k)).powi(2))
+                .sum();
+            (*h, (ss / common.len() as f64).sqrt())
+        })
+        .unzip();
+    let o = self_order(h1, &dx, &differences)?;
+    Some(SelfConvergence {
+        order: o.fit,
+        ci95: o.ci95,
+        endpoints: o.endpoints,
+        points: o.points,
+        probes: common.len(),
+        dx,
+        differences,
+        reason: o.reason,
+    })
+}
+
 /// Groups results by every param but dx and computes eq. 42 and the least-squares
 /// rate for each group over its usable points (finished, with both errors finite
 /// and positive); the others are listed in `excluded` with their reason. Groups
@@ -387,6 +461,7 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
                     order_m: None,
                     asymptotic: asymptotic(&[], &[], None),
                     gci: Vec::new(),
+                    self_convergence: None,
                     excluded: Vec::new(),
                 });
                 probes.push(Vec::new());
@@ -437,6 +512,7 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
     }
     for (g, points) in groups.iter_mut().zip(&probes) {
         g.gci = probe_gci(points);
+        g.self_convergence = self_convergence(points);
     }
     groups
 }
@@ -620,6 +696,13 @@ mod tests {
         assert!((g.gci.extrapolated - 1.0).abs() < 1e-9, "{g:?}");
         assert!((g.finest - (1.0 + 3.0 * 0.02 * 0.02)).abs() < 1e-12);
         assert!(groups[1].gci.is_empty(), "two grids: no GCI");
+        // Self-convergence over the probe the three grids share: differences from
+        // the finest are 3 (dx^2 - 0.02^2), order 2 exactly (three grids: no interval).
+        let s = groups[0].self_convergence.as_ref().unwrap();
+        assert!((s.order - 2.0).abs() < 1e-6, "{s:?}");
+        assert_eq!((s.points, s.probes, s.ci95), (3, 1, None));
+        assert!((s.differences[0] - 3.0 * (0.04f64.powi(2) - 0.02f64.powi(2))).abs() < 1e-12);
+        assert!(groups[1].self_convergence.is_none());
     }
 
     /// Regression: a finished point whose l_error is null (the exact field is zero

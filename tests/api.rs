@@ -178,12 +178,12 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
             cells[at("method")],
             row["params"]["method"].as_str().unwrap()
         );
-        // (serde_json's default float parsing may be one ulp off Rust's exact one.)
+        // To the bit: serde_json parses floats exactly (`float_roundtrip`).
         let (csv_l, json_l) = (
             cells[at("l_error")].parse::<f64>().unwrap(),
             row["l_error"].as_f64().unwrap(),
         );
-        assert!((csv_l / json_l - 1.0).abs() < 1e-15, "{csv_l} vs {json_l}");
+        assert_eq!(csv_l.to_bits(), json_l.to_bits(), "{csv_l} vs {json_l}");
         assert_eq!(cells[at("status")], "succeeded");
     }
 

@@ -109,6 +109,7 @@ pub enum GciFlag {
     /// The differences between successive grids change sign.
     Oscillatory,
     /// A refinement ratio is below 1.3.
+    #[serde(rename = "ratio-below-1.3")]
     RatioBelow13,
     /// The two finer grids give the same value: no order can be observed.
     NoChange,
@@ -487,6 +488,9 @@ mod tests {
         let g = gci(&[1.0, 1.2, 2.0], &[1.0, 1.1, 1.05]).unwrap();
         assert!(g.flags.contains(&GciFlag::Oscillatory), "{:?}", g.flags);
         assert!(g.flags.contains(&GciFlag::RatioBelow13), "{:?}", g.flags);
+        let names = serde_json::to_value(&g.flags).unwrap();
+        assert_eq!(names[0], "ratio-below-1.3", "{names}");
+        assert_eq!(names[1], "oscillatory", "{names}");
         let g = gci(&[1.0, 2.0, 4.0], &[1.0, 1.0, 1.5]).unwrap();
         assert!(g.flags.contains(&GciFlag::NoChange));
         assert!(gci(&[1.0, 2.0], &[1.0, 2.0]).is_none());

@@ -217,6 +217,15 @@ async function waitFinished(page, timeoutMs) {
         const want = `fit ${fmtRate(g[rateKey].fit)}, eq.42 ${fmtRate(g[rateKey].endpoints)}`;
         const row = legend.find(([grp]) => grp === line.attrs.group);
         assert(row && row[1].includes(want), `legend "${row && row[1]}" lacks "${want}"`);
+        // The observed order against dx with its 95 % interval, as the API gives it
+        // (three spacings: an interval), and the asymptotic verdict.
+        const o = g["order_" + suffix];
+        const wantOrder = `order ${fmtRate(o.fit)} [${fmtRate(o.ci95[0])}, ${fmtRate(o.ci95[1])}]`;
+        assert(row[1].includes(wantOrder), `legend "${row[1]}" lacks "${wantOrder}"`);
+        assert(line.attrs.order === String(o.fit) && line.attrs.orderLo === String(o.ci95[0]) && line.attrs.orderHi === String(o.ci95[1]),
+          `legend order ${line.attrs.order} [${line.attrs.orderLo}, ${line.attrs.orderHi}], API ${JSON.stringify(o)}`);
+        assert(line.attrs.asymptotic === String(g.asymptotic.in_range), `asymptotic ${line.attrs.asymptotic}, API ${g.asymptotic.in_range}`);
+        assert(row[1].includes("not in the asymptotic range") === (g.asymptotic.in_range === false), `legend "${row[1]}" and asymptotic ${g.asymptotic.in_range}`);
         // At full precision too (two decimals cannot tell fit from eq. 42 here).
         assert(line.attrs.rateFit === String(g[rateKey].fit) && line.attrs.rateEq42 === String(g[rateKey].endpoints),
           `legend rates ${line.attrs.rateFit} / ${line.attrs.rateEq42}, API ${g[rateKey].fit} / ${g[rateKey].endpoints}`);

@@ -372,10 +372,19 @@
       const series = groups.map((g, i) => {
         const label = groupLabel(g.group);
         const r = g[rateKey];
+        // The observed order against dx with its 95 % interval (null below three
+        // points), then eq. 42's rates against particles; a group whose finest points
+        // are not in the asymptotic range says so.
+        const o = g["order_" + suffix];
+        const ci = o && o.ci95 ? ` [${fmtRate(o.ci95[0])}, ${fmtRate(o.ci95[1])}]` : "";
+        const order = o ? `order ${fmtRate(o.fit)}${ci}; ` : "";
+        const off = g.asymptotic && g.asymptotic.in_range === false ? " (not in the asymptotic range)" : "";
         return {
-          label: `${label}: fit ${fmtRate(r && r.fit)}, eq.42 ${fmtRate(r && r.endpoints)}`,
+          label: `${label}: ${order}rate fit ${fmtRate(r && r.fit)}, eq.42 ${fmtRate(r && r.endpoints)}${off}`,
           stroke: COLORS[i % COLORS.length], values: values[i],
-          attrs: { kind: "group", group: label, metric, points: String(g.points.length), "rate-fit": r ? String(r.fit) : "", "rate-eq42": r ? String(r.endpoints) : "" },
+          attrs: { kind: "group", group: label, metric, points: String(g.points.length), "rate-fit": r ? String(r.fit) : "", "rate-eq42": r ? String(r.endpoints) : "",
+            order: o ? String(o.fit) : "", "order-lo": o && o.ci95 ? String(o.ci95[0]) : "", "order-hi": o && o.ci95 ? String(o.ci95[1]) : "",
+            asymptotic: g.asymptotic ? String(g.asymptotic.in_range) : "" },
         };
       });
       const anchor = groups.find((g) => g.points.length > 1 && g.points.every((p) => p[metric] > 0));

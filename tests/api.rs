@@ -103,6 +103,15 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
         .find(|g| g["group"]["method"] == "cspm")
         .unwrap();
     assert_eq!(g["points"].as_array().unwrap().len(), 5);
+    // Particle counts are integers on the wire (2001, not 2001.0), as the results' are.
+    for p in g["points"].as_array().unwrap() {
+        assert!(p["particles"].is_u64(), "{p}");
+        let row = rows
+            .iter()
+            .find(|r| r["params"]["method"] == "cspm" && r["dx_run"] == p["dx"])
+            .unwrap();
+        assert_eq!(p["particles"], row["particles"], "{p}");
+    }
     for rate in ["rate_l", "rate_m"] {
         for est in ["endpoints", "fit"] {
             let v = g[rate][est].as_f64().unwrap();
@@ -190,6 +199,19 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
     // The client: status, results as CSV, resubmitting (everything reused), errors.
     let out = client(&server, &["status", &id.to_string()]);
     assert!(out.status.success());
+    // CSPM_URL names the service for a client command without --server.
+    let by_env = cspm()
+        .args(["sweep", "status", &id.to_string()])
+        .env("CSPM_URL", &server.url)
+        .env("CSPM_SERVER_PORT", "1")
+        .output()
+        .unwrap();
+    assert!(
+        by_env.status.success(),
+        "{}",
+        String::from_utf8_lossy(&by_env.stderr)
+    );
+    assert_eq!(by_env.stdout, out.stdout);
     let st: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(st["counts"]["succeeded"], 10);
     let out = client(&server, &["results", &id.to_string(), "--csv"]);

@@ -18,8 +18,8 @@ use crate::UsageError;
 /// Where the server is.
 #[derive(Debug, Clone, Args)]
 pub struct ServerArg {
-    /// Base URL of the service (default: http://<server.bind>:<server.port> of the
-    /// config, i.e. http://127.0.0.1:8080).
+    /// Base URL of the service (default: CSPM_URL, else
+    /// http://<server.bind>:<server.port> of the config, i.e. http://127.0.0.1:8080).
     #[arg(long, value_name = "URL")]
     pub server: Option<String>,
     /// Bearer token for a server that requires one (default: CSPM_TOKEN, or

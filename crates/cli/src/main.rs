@@ -132,7 +132,13 @@ fn main() -> ExitCode {
             settings::Settings::load(None, std::env::vars())
                 .map_err(anyhow::Error::from)
                 .and_then(|settings| {
-                    client::run(&command, &settings.server_url(), settings.token())
+                    // CSPM_URL names the service for every client command; the
+                    // server's own CSPM_SERVER_* settings are only the fallback.
+                    let url = std::env::var("CSPM_URL")
+                        .ok()
+                        .filter(|u| !u.is_empty())
+                        .unwrap_or_else(|| settings.server_url());
+                    client::run(&command, &url, settings.token())
                 })
         }
     };

@@ -240,7 +240,7 @@ pub struct ResultPoint {
     /// domain).
     pub dx: f64,
     /// Fluid particles.
-    pub particles: f64,
+    pub particles: u64,
     /// eq. 40; `None` when the run has none.
     pub l_error: Option<f64>,
     /// eq. 41, Pa; `None` when the run has none.
@@ -281,7 +281,7 @@ pub struct GroupPoint {
     /// Particle spacing run, m.
     pub dx: f64,
     /// Fluid particles.
-    pub particles: f64,
+    pub particles: u64,
     /// eq. 40.
     pub l_error: f64,
     /// eq. 41, Pa.
@@ -499,8 +499,16 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
     }
     for g in &mut groups {
         g.points.sort_by(|a, b| b.dx.total_cmp(&a.dx));
-        let l: Vec<(f64, f64)> = g.points.iter().map(|p| (p.particles, p.l_error)).collect();
-        let m: Vec<(f64, f64)> = g.points.iter().map(|p| (p.particles, p.m_error)).collect();
+        let l: Vec<(f64, f64)> = g
+            .points
+            .iter()
+            .map(|p| (p.particles as f64, p.l_error))
+            .collect();
+        let m: Vec<(f64, f64)> = g
+            .points
+            .iter()
+            .map(|p| (p.particles as f64, p.m_error))
+            .collect();
         g.rate_l = convergence_rate(&l);
         g.rate_m = convergence_rate(&m);
         let h: Vec<f64> = g.points.iter().map(|p| p.dx).collect();
@@ -644,7 +652,7 @@ mod tests {
         let mk = |dx: f64, m: &str, e: f64| ResultPoint {
             params: json!({"dx": dx, "method": m}).as_object().unwrap().clone(),
             dx,
-            particles: 200.0 / dx + 1.0,
+            particles: (200.0 / dx).round() as u64 + 1,
             l_error: Some(e * dx * dx),
             m_error: Some(10.0 * e * dx * dx),
             unusable: None,
@@ -712,7 +720,7 @@ mod tests {
         let mk = |dx: f64, l: Option<f64>, unusable: Option<&str>| ResultPoint {
             params: json!({"dx": dx}).as_object().unwrap().clone(),
             dx,
-            particles: 200.0 / dx + 1.0,
+            particles: (200.0 / dx).round() as u64 + 1,
             l_error: l,
             m_error: Some(dx * dx),
             unusable: unusable.map(str::to_string),

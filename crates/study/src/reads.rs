@@ -31,7 +31,7 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
             Some(ResultPoint {
                 params,
                 dx: r.dx_run.unwrap_or(asked),
-                particles: r.particles.unwrap_or(0) as f64,
+                particles: r.particles.and_then(|n| u64::try_from(n).ok()).unwrap_or(0),
                 l_error: r.l_error,
                 m_error: r.m_error,
                 unusable,

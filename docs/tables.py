@@ -239,6 +239,18 @@ def stability():
     print(f"\nliu-leapfrog l_error_at_stable: {best:.3g} to {worst:.3g}\n")
 
 
+def sweep_json(body, name="sweep"):
+    """`cspm sweep run --json` of a sweep body on a throwaway database."""
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = os.path.join(tmp, name + ".json")
+        with open(spec, "w") as f:
+            json.dump(body, f)
+        out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
+                              os.path.join(tmp, name + ".db"), "--json"],
+                             check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
 GCI_SWEEP = {"name": "table1 verification", "case": "pulse",
              "scene": {"numerics": {"h_ratio": 1.45},
                        "output": {"probes": [{"x": 83.0, "t": 0.25}, {"x": 88.5, "t": 0.25}]}},
@@ -248,14 +260,7 @@ GCI_SWEEP = {"name": "table1 verification", "case": "pulse",
 def verification():
     """The paper's sweep with its orders and intervals, and Celik's GCI of two
     probes (README "Convergence with uncertainty")."""
-    with tempfile.TemporaryDirectory() as tmp:
-        spec = os.path.join(tmp, "gci.json")
-        with open(spec, "w") as f:
-            json.dump(GCI_SWEEP, f)
-        out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
-                              os.path.join(tmp, "g.db"), "--json"],
-                             check=True, capture_output=True, text=True)
-    d = json.loads(out.stdout)
+    d = sweep_json(GCI_SWEEP, "gci")
     print("### Observed orders against dx, 95 % intervals\n")
     print("| method | error | order (fit) | ci95 | end points | eq. 42 fit | asymptotic |")
     print("|---|---|---|---|---|---|---|")
@@ -292,14 +297,7 @@ def self_convergence():
     body = {"name": "self", "case": "pulse",
             "scene": {"numerics": {"h_ratio": 1.45}, "output": {"probes": probes}},
             "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1]}}
-    with tempfile.TemporaryDirectory() as tmp:
-        spec = os.path.join(tmp, "self.json")
-        with open(spec, "w") as f:
-            json.dump(body, f)
-        out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
-                              os.path.join(tmp, "s.db"), "--json"],
-                             check=True, capture_output=True, text=True)
-    g = json.loads(out.stdout)["convergence"][0]
+    g = sweep_json(body, "self")["convergence"][0]
     s, o = g["self"], g["order_l"]
     print(f"self-convergence order {s['order']:.4f} [{s['ci95'][0]:.4f}, {s['ci95'][1]:.4f}] "
           f"over {s['points']} grids and {s['probes']} common points; against the exact "

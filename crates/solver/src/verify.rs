@@ -235,9 +235,30 @@ pub fn gci(spacings: &[f64], values: &[f64]) -> Option<Gci> {
     })
 }
 
+/// The p in `[lo, hi]` that minimises `f`: a scan over `cells` cells, then a
+/// golden-section search in the cells beside the best point (orders are smooth
+/// and the scan keeps a search off a far local minimum). `None` where `f` is.
+fn minimise(f: impl Fn(f64) -> Option<f64>, lo: f64, hi: f64, cells: usize) -> Option<f64> {
+    let at = |i: usize| lo + (hi - lo) * i as f64 / cells as f64;
+    let best = (0..=cells)
+        .filter_map(|i| f(at(i)).map(|v| (i, v)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?
+        .0;
+    let (mut a, mut b) = (at(best.saturating_sub(1)), at((best + 1).min(cells)));
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..100 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if f(c)? < f(d)? {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    Some(0.5 * (a + b))
+}
+
 /// phi = phi0 + alpha h^p over `grids` (finest first) by least squares: for each p
-/// the best phi0 and alpha are linear; p minimises the residual (a scan, then a
-/// golden-section search around the best cell).
+/// the best phi0 and alpha are linear; p minimises the residual ([`minimise`]).
 fn least_squares(grids: &[(f64, f64)]) -> Option<LeastSquaresGci> {
     let residual = |p: f64| -> Option<(f64, f64, f64)> {
         let xs: Vec<f64> = grids.iter().map(|g| g.0.powf(p)).collect();
@@ -250,24 +271,7 @@ fn least_squares(grids: &[(f64, f64)]) -> Option<LeastSquaresGci> {
             .sum();
         Some((ssr, phi0, alpha))
     };
-    let (lo, hi, cells) = (0.05_f64, 8.0_f64, 160);
-    let at = |i: usize| lo + (hi - lo) * i as f64 / cells as f64;
-    let best = (0..=cells)
-        .filter_map(|i| residual(at(i)).map(|r| (i, r.0)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))?
-        .0;
-    let (mut a, mut b) = (at(best.saturating_sub(1)), at((best + 1).min(cells)));
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    for _ in 0..100 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        let (rc, rd) = (residual(c)?.0, residual(d)?.0);
-        if rc < rd {
-            b = d;
-        } else {
-            a = c;
-        }
-    }
-    let p = 0.5 * (a + b);
+    let p = minimise(|p| residual(p).map(|r| r.0), 0.05, 8.0, 160)?;
     let (ssr, phi0, _) = residual(p)?;
     let f1 = grids[0].1;
     Some(LeastSquaresGci {
@@ -306,22 +310,7 @@ pub fn self_order(h_finest: f64, spacings: &[f64], differences: &[f64]) -> Optio
         let ssr = ys.iter().zip(&f).map(|(y, f)| (y - c - f).powi(2)).sum();
         (ssr, c)
     };
-    let (lo, hi, cells) = (0.05_f64, 10.0_f64, 400);
-    let at = |i: usize| lo + (hi - lo) * i as f64 / cells as f64;
-    let best = (0..=cells)
-        .min_by(|&a, &b| fit(at(a)).0.total_cmp(&fit(at(b)).0))
-        .unwrap_or(0);
-    let (mut a, mut b) = (at(best.saturating_sub(1)), at((best + 1).min(cells)));
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    for _ in 0..100 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if fit(c).0 < fit(d).0 {
-            b = d;
-        } else {
-            a = c;
-        }
-    }
-    let p = 0.5 * (a + b);
+    let p = minimise(|p| Some(fit(p).0), 0.05, 10.0, 400)?;
     let n = spacings.len();
     let fine = (0..n).min_by(|&i, &j| spacings[i].total_cmp(&spacings[j]))?;
     let coarse = (0..n).max_by(|&i, &j| spacings[i].total_cmp(&spacings[j]))?;

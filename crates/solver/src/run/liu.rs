@@ -68,7 +68,7 @@ impl Stepper for Liu {
             v_half[i] += k * dt * dv[i];
         }
         // Liu's form drifts with the new half-step velocity.
-        sys.drift_with(n + 1, 0..sys.layout.n, v_half)
+        sys.drift_by(n + 1, 0..sys.layout.n, Some(v_half))
             .map_err(|error| Drifted { t: t + dt, error })
     }
 

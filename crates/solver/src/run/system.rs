@@ -123,34 +123,26 @@ impl<'s> System<'s> {
     /// Lagrangian: moves the particles with their own v (see
     /// [`Lagrangian::drift`]); fixed particles stay.
     pub(super) fn drift(&mut self, step: u64, rows: Range<usize>) -> Result<(), DriftError> {
-        let Self {
-            lagrangian,
-            layout,
-            ops,
-            v,
-            ..
-        } = self;
-        match lagrangian {
-            Some(lag) => lag.drift(step, rows, layout, ops, v),
-            None => Ok(()),
-        }
+        self.drift_by(step, rows, None)
     }
 
-    /// As [`Self::drift`] with the velocity `v` (an integrator's own level).
-    pub(super) fn drift_with(
+    /// As [`Self::drift`] with the velocity `v` (an integrator's own level) when
+    /// given, else the state's.
+    pub(super) fn drift_by(
         &mut self,
         step: u64,
         rows: Range<usize>,
-        v: &[f64],
+        v: Option<&[f64]>,
     ) -> Result<(), DriftError> {
         let Self {
             lagrangian,
             layout,
             ops,
+            v: own,
             ..
         } = self;
         match lagrangian {
-            Some(lag) => lag.drift(step, rows, layout, ops, v),
+            Some(lag) => lag.drift(step, rows, layout, ops, v.unwrap_or(own)),
             None => Ok(()),
         }
     }

@@ -65,15 +65,18 @@ fn solver_manifest_has_no_async_or_database() {
 
 /// No query builds SQL from values: every statement in the queue is a string
 /// literal with `$N` binds. The only text ever spliced into SQL is a constant column
-/// list (`SWEEP_AGGREGATES`, `RESULT_COLUMNS`: `const` string literals), and only
+/// list or expression (`SWEEP_AGGREGATES`, `RESULT_COLUMNS`, `CANCELLED_STATUS`,
+/// `CANCELLED_PROGRESS`: `const` string literals), and only
 /// with `sqlx::AssertSqlSafe`, which sqlx requires for any non-literal SQL.
 #[test]
 fn queue_sql_is_never_built_from_values() {
     // `sweep`, `order` and `lock` are the literal fragments `claim_sql` picks by
     // backend and scope (`&'static str`s, never values).
-    const SPLICEABLE: [&str; 5] = [
+    const SPLICEABLE: [&str; 7] = [
         "SWEEP_AGGREGATES",
         "RESULT_COLUMNS",
+        "CANCELLED_STATUS",
+        "CANCELLED_PROGRESS",
         "sweep",
         "order",
         "lock",

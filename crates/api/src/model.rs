@@ -15,37 +15,89 @@ use utoipa::ToSchema;
 /// A sweep as submitted: a case, scene overrides and a grid whose Cartesian product
 /// is the set of points. (Documentation of the body `POST /v1/sweeps` parses with
 /// the solver's `SweepSpec`; unknown fields are rejected.)
+///
+/// Limits the schema cannot state, each checked at submission and refused with 422
+/// naming the field: the grid's product is at most `limits.max_sweep_points` (2000)
+/// points; every grid key is a scene field and every value valid there; every
+/// point's scene is within `limits.max_particles` (2,000,000: the domain over dx),
+/// `limits.max_steps` (50,000,000: t_end / dt), `limits.max_snapshots` (1000),
+/// `limits.max_field_values` (3,000,000) and `limits.max_particle_steps` (2e11);
+/// h_ratio within the solver's range; `search.hi` above `search.lo`, at most 40 runs
+/// per point (ceil(log2((hi - lo) / tol)) + 1), and `search.key` a scene key that is
+/// not in the grid. The server's own values are in its `config/default.toml`.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 #[schema(example = json!({"name": "table1 convergence", "case": "pulse",
     "scene": {"numerics": {"h_ratio": 1.45}},
     "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1], "method": ["cspm", "sph"]},
     "priority": 0}))]
 pub struct SweepBody {
-    /// Free-text name.
+    /// Free-text name (default empty).
     #[serde(default)]
-    pub name: Option<String>,
-    /// Built-in case to start from: `pulse`, `soft`, `rigid`, `absorbing`. Without it
-    /// `scene` is the whole scene.
+    pub name: String,
+    /// Built-in case to start from. Without it `scene` is the whole scene.
     #[serde(default)]
+    #[schema(schema_with = case_schema)]
     pub case: Option<String>,
     /// Scene fields to change (nested objects, as in a scene file).
     #[serde(default)]
     #[schema(value_type = Option<Object>)]
     pub scene: Option<Value>,
     /// Scene keys (short names `dx`, `cfl`, `h_ratio`, `method`, or dotted paths such
-    /// as `numerics.kinematics`) to lists of values.
+    /// as `numerics.kinematics`) to lists of values, each list non-empty. Default:
+    /// no grid, one point.
     #[serde(default)]
-    #[schema(value_type = Option<Object>)]
-    pub grid: Option<Value>,
+    #[schema(schema_with = grid_schema)]
+    pub grid: Value,
     /// Higher runs first. Default 0.
     #[serde(default)]
-    pub priority: Option<i64>,
+    pub priority: i64,
     /// Instead of listing values of `key`, bisect on it for every point of the grid
     /// until the stability limit is bracketed within `tol`: each bisection step is a
     /// job, queued when the one before it finishes. Read the limits at
     /// `GET /v1/sweeps/{id}/stability`.
     #[serde(default)]
     pub search: Option<Search>,
+}
+
+/// The built-in case names (the solver's `CASES`), or null.
+fn case_schema() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{ObjectBuilder, SchemaType, Type};
+    let mut names: Vec<Option<&str>> =
+        cspm_solver::scene::CASES.iter().map(|c| Some(*c)).collect();
+    names.push(None);
+    ObjectBuilder::new()
+        .schema_type(SchemaType::from_iter([Type::String, Type::Null]))
+        .enum_values(Some(names))
+        .description(Some(format!(
+            "Built-in case to start from: {}. Without it `scene` is the whole scene.",
+            cspm_solver::scene::CASES.join(", ")
+        )))
+        .build()
+}
+
+/// An object of non-empty arrays (never null: an absent grid is one point).
+fn grid_schema() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
+    ObjectBuilder::new()
+        .schema_type(Type::Object)
+        .additional_properties(Some(ArrayBuilder::new().min_items(Some(1))))
+        .description(Some(
+            "Scene keys (short names `dx`, `cfl`, `h_ratio`, `method`, or dotted paths \
+             such as `numerics.kinematics`) to lists of values, each list non-empty; the \
+             sweep is their Cartesian product, at most `limits.max_sweep_points` points.",
+        ))
+        .build()
+}
+
+/// `?format=` of the routes that serve JSON or CSV.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// JSON (the default).
+    Json,
+    /// CSV with a header row.
+    Csv,
 }
 
 /// `GET /v1/sweeps/{id}/stability`.
@@ -104,10 +156,23 @@ pub struct ConvergenceBody {
 
 /// `POST /v1/sweeps/{id}/rerun` body.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
 pub struct RerunBody {
-    /// Which finished jobs to queue again: `all`, `failed` or `diverged`.
+    /// Which finished jobs to queue again.
     #[schema(example = "diverged")]
-    pub select: String,
+    pub select: SelectName,
+}
+
+/// A rerun's selection: `all` (every finished job), `failed` or `diverged`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum SelectName {
+    /// Every finished job (succeeded, diverged, failed, cancelled).
+    All,
+    /// Jobs that failed.
+    Failed,
+    /// Jobs that diverged.
+    Diverged,
 }
 
 /// What a rerun queued.

@@ -74,6 +74,8 @@ impl Modify for BearerScheme {
         model::StabilityBody,
         cspm_solver::search::StabilityGroup,
         model::RerunBody,
+        model::SelectName,
+        model::Format,
         model::RerunResponse,
         model::CancelResponse,
         model::JobBody,

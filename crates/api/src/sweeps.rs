@@ -20,7 +20,7 @@ use serde_json::Value;
 use crate::error::ApiError;
 use crate::extract::{Id, JsonBody};
 use crate::model::{
-    CancelResponse, ConvergenceBody, ErrorBody, RerunBody, RerunResponse, ResultsBody,
+    CancelResponse, ConvergenceBody, ErrorBody, Format, RerunBody, RerunResponse, ResultsBody,
     StabilityBody, SweepBody, SweepListBody,
 };
 use crate::AppState;
@@ -76,8 +76,10 @@ pub async fn submit_sweep(
 /// List sweeps, newest first.
 #[utoipa::path(get, path = "/v1/sweeps", tag = "sweeps",
     params(
-        ("limit" = Option<i64>, Query, description = "Page size, 1..1000 (default 50)"),
-        ("offset" = Option<i64>, Query, description = "Sweeps to skip (default 0)"),
+        ("limit" = Option<i64>, Query, minimum = 1, maximum = 1000,
+            description = "Page size, 1..1000 (default 50)"),
+        ("offset" = Option<i64>, Query, minimum = 0,
+            description = "Sweeps to skip (default 0)"),
     ),
     responses(
         (status = 200, body = SweepListBody),
@@ -148,7 +150,7 @@ pub async fn sweep_status(
 #[utoipa::path(get, path = "/v1/sweeps/{id}/results", tag = "sweeps",
     params(
         ("id" = i64, Path, description = "Sweep id"),
-        ("format" = Option<String>, Query, description = "`json` (default) or `csv`"),
+        ("format" = Option<Format>, Query, description = "`json` (default) or `csv`"),
     ),
     responses(
         (status = 200, description = "Rows as JSON, or with `?format=csv` as CSV: \
@@ -201,7 +203,7 @@ fn wants_csv(
 #[utoipa::path(get, path = "/v1/sweeps/{id}/convergence", tag = "sweeps",
     params(
         ("id" = i64, Path, description = "Sweep id"),
-        ("format" = Option<String>, Query, description = "`json` (default) or `csv`"),
+        ("format" = Option<Format>, Query, description = "`json` (default) or `csv`"),
     ),
     responses(
         (status = 200, description = "Groups as JSON, or with `?format=csv` as CSV: \

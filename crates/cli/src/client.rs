@@ -8,7 +8,6 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 
 use cspm_api::Token;
@@ -31,7 +30,8 @@ pub struct ServerArg {
 /// The client commands.
 #[derive(Debug, Subcommand)]
 pub enum ClientCommand {
-    /// Submit a sweep file (the HTTP sweep body, JSON); prints {"id", "jobs", "reused"}.
+    /// Submit a sweep file (the HTTP sweep body, JSON); prints {"id", "points", "jobs",
+    /// "reused", "max_jobs"}.
     Submit {
         /// The sweep file.
         file: PathBuf,
@@ -226,37 +226,20 @@ pub fn run(
     Ok(())
 }
 
-/// Polls a sweep's status with a progress bar (on stderr, when it is a terminal)
-/// until no job is queued or running; returns the last status.
+/// Polls a sweep's status until no job is queued or running, showing its progress
+/// on stderr (a bar on a terminal, a plain line per change otherwise); returns the
+/// last status.
 fn watch_status(client: &Client, id: i64, interval: Duration) -> anyhow::Result<String> {
-    let bar = ProgressBar::new(1000);
-    bar.set_style(
-        ProgressStyle::with_template("sweep {prefix} [{bar:40}] {percent:>3}% {msg} ({elapsed})")
-            .expect("a valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(id.to_string());
+    let mut progress = crate::progress::Progress::new(format!("sweep {id}"), 1);
     loop {
         let text = client.get(&format!("/v1/sweeps/{id}"))?;
-        let status: Value = serde_json::from_str(&text).context("the server sent invalid JSON")?;
-        let counts = &status["counts"];
-        let n = |k: &str| counts[k].as_i64().unwrap_or(0);
-        bar.set_position((status["progress"].as_f64().unwrap_or(0.0) * 1000.0).round() as u64);
-        bar.set_message(format!(
-            "{} of {} done, {} running, {} queued (succeeded {}, diverged {}, failed {}, cancelled {})",
-            n("succeeded") + n("diverged") + n("failed") + n("cancelled"),
-            status["total"].as_i64().unwrap_or(0),
-            n("running"),
-            n("queued"),
-            n("succeeded"),
-            n("diverged"),
-            n("failed"),
-            n("cancelled"),
-        ));
-        if n("queued") == 0 && n("running") == 0 {
-            bar.finish();
+        let status: cspm_queue::SweepStatus =
+            serde_json::from_str(&text).context("the server sent a status this client cannot read")?;
+        if status.counts.is_idle() {
+            progress.finish(&status);
             return Ok(text);
         }
+        progress.update(&status);
         std::thread::sleep(interval);
     }
 }

@@ -3,6 +3,7 @@
 
 mod bench;
 mod client;
+mod progress;
 mod scene_args;
 mod serve;
 mod settings;
@@ -117,7 +118,14 @@ pub struct UsageError(pub String);
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    init_tracing();
+    // The service logs what it does (a line per request); commands that print a
+    // result log only warnings and errors unless RUST_LOG asks for more, so their
+    // output is not buried in a line per job.
+    let default_level = match &cli.command {
+        Command::Serve(_) | Command::Worker(_) => tracing_subscriber::filter::LevelFilter::INFO,
+        _ => tracing_subscriber::filter::LevelFilter::WARN,
+    };
+    init_tracing(default_level);
     let result = match cli.command {
         Command::Run(args) => cmd_run(&args),
         Command::Bench(args) => bench::cmd_bench(&args),
@@ -156,16 +164,16 @@ fn main() -> ExitCode {
     }
 }
 
-/// Logs go to stderr (stdout is for results), filtered by RUST_LOG (default info):
-/// `target=level` directives (`warn,cspm::serve=info`). `Targets` rather than
-/// `EnvFilter`: no span or field filters, and no regex engine to build.
-fn init_tracing() {
+/// Logs go to stderr (stdout is for results), filtered by RUST_LOG (default
+/// `default_level`): `target=level` directives (`warn,cspm::serve=info`). `Targets`
+/// rather than `EnvFilter`: no span or field filters, and no regex engine to build.
+fn init_tracing(default_level: tracing_subscriber::filter::LevelFilter) {
     use tracing_subscriber::filter::{LevelFilter, Targets};
     use tracing_subscriber::prelude::*;
     let filter = std::env::var("RUST_LOG")
         .ok()
         .and_then(|v| v.parse::<Targets>().ok())
-        .unwrap_or_else(|| Targets::new().with_default(LevelFilter::INFO));
+        .unwrap_or_else(|| Targets::new().with_default(default_level));
     let _ = tracing_subscriber::fmt()
         // The builder's own filter stops at INFO; `filter` decides instead.
         .with_max_level(LevelFilter::TRACE)

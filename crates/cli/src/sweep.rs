@@ -58,6 +58,10 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
         .await
         .with_context(|| format!("opening {}", crate::serve::redact(&database)))?;
     let (id, resumed) = submit(&queue, &raw, settings).await?;
+    if resumed {
+        // Said even at the quiet default: the run continues an earlier one.
+        eprintln!("sweep {id}: resuming the sweep this file started before");
+    }
     tracing::info!(sweep = id, resumed, "running sweep");
     let opts = cspm_queue::WorkerOptions {
         // In-process: nothing else claims these jobs, so a short poll costs nothing.
@@ -74,7 +78,32 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
     let exec = Arc::new(SolverExecutor {
         limits: settings.scene_limits(),
     });
-    cspm_queue::run_sweep_to_completion(queue.clone(), exec, opts, id, shutdown).await?;
+    // The bar reads the sweep's status as the API serves it, on its own task: a
+    // poll a fifth of a second apart costs a read on the reader pool.
+    let stop_watching = CancellationToken::new();
+    let watcher = {
+        let queue = queue.clone();
+        let stop = stop_watching.clone();
+        let label = format!("sweep {id}");
+        tokio::spawn(async move {
+            // Plain lines (stderr not a terminal) at every tenth of the way.
+            let mut progress = crate::progress::Progress::new(label, 10);
+            loop {
+                if let Ok(Some(status)) = queue.sweep(id).await {
+                    progress.update(&status);
+                }
+                tokio::select! {
+                    _ = stop.cancelled() => return progress,
+                    _ = tokio::time::sleep(std::time::Duration::from_millis(200)) => {}
+                }
+            }
+        })
+    };
+    let ran = cspm_queue::run_sweep_to_completion(queue.clone(), exec, opts, id, shutdown).await;
+    stop_watching.cancel();
+    let mut progress = watcher.await.context("the progress display panicked")?;
+    let status = ran?;
+    progress.finish(&status);
     let rows = queue.results(id).await?;
     let groups = convergence_of(&rows);
     let stability = match &spec.search {
@@ -88,29 +117,15 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
         None => None,
     };
     if as_json {
-        let mut out = json!({"sweep_id": id, "results": rows, "convergence": groups});
+        let mut out = json!({"sweep_id": id, "points": status.points, "jobs": status.total,
+                             "results": rows, "convergence": groups});
         if let Some(map) = &stability {
             out["stability"] = serde_json::to_value(map)?;
         }
         println!("{out}");
     } else {
-        println!("sweep {id} ({}): {} points", spec.name, rows.len());
-        println!(
-            "{:>6} {:<40} {:>10} {:>12} {:>12} {:>9}",
-            "job", "params", "status", "l_error", "m_error", "wall_s"
-        );
-        for r in &rows {
-            let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4e}"));
-            println!(
-                "{:>6} {:<40} {:>10} {:>12} {:>12} {:>9}",
-                r.job_id,
-                r.params.to_string(),
-                r.status.as_str(),
-                f(r.l_error),
-                f(r.m_error),
-                r.wall_s.map_or("-".into(), |w| format!("{w:.3}"))
-            );
-        }
+        println!("{}", headline(id, &spec.name, &status));
+        print!("{}", results_table(&rows));
         print!("{}", convergence_table(&groups));
         for g in stability.iter().flat_map(|m| &m.groups) {
             let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
@@ -126,6 +141,49 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
     }
     queue.close().await;
     Ok(())
+}
+
+/// The first line of `sweep run`'s table: points (the grid's) and jobs (a search's
+/// follow-ups included) counted apart.
+pub fn headline(id: i64, name: &str, status: &cspm_queue::SweepStatus) -> String {
+    let follow_ups = status.total - status.points;
+    let jobs = if follow_ups > 0 {
+        format!(
+            "{} jobs ({} follow-ups of the search)",
+            status.total, follow_ups
+        )
+    } else {
+        format!("{} jobs", status.total)
+    };
+    format!("sweep {id} ({name}): {} points, {jobs}", status.points)
+}
+
+/// One line per job, the params column as wide as its widest value so the columns
+/// after it stay aligned.
+pub fn results_table(rows: &[cspm_queue::ResultRow]) -> String {
+    use std::fmt::Write;
+    let params: Vec<String> = rows.iter().map(|r| r.params.to_string()).collect();
+    let width = params.iter().map(|p| p.chars().count()).max().unwrap_or(0).max(6);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:>6} {:<width$} {:>10} {:>12} {:>12} {:>9}",
+        "job", "params", "status", "l_error", "m_error", "wall_s"
+    );
+    for (r, p) in rows.iter().zip(&params) {
+        let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4e}"));
+        let _ = writeln!(
+            out,
+            "{:>6} {:<width$} {:>10} {:>12} {:>12} {:>9}",
+            r.job_id,
+            p,
+            r.status.as_str(),
+            f(r.l_error),
+            f(r.m_error),
+            r.wall_s.map_or("-".into(), |w| format!("{w:.3}"))
+        );
+    }
+    out
 }
 
 /// The convergence groups as text a person reads: per group its observed orders

@@ -81,12 +81,28 @@ fn finite(x: Option<f64>) -> Option<f64> {
 
 struct ReuseSource {
     result_id: i64,
+    /// The job that computed the result (the source's own source for a copy).
     job_id: i64,
+    /// The attempt of `job_id` that computed it.
+    origin_attempt: Option<i64>,
     status: String,
 }
 from_row! {
-    ReuseSource: result_id, job_id, status
+    ReuseSource: result_id, job_id, origin_attempt, status
 }
+
+/// The status a job takes when it is cancelled (queued, or stopped on a cancel
+/// request): that of the result it still shows, if a rerun was cancelled, else
+/// `cancelled`. So a job's status always matches its current result, and
+/// `cancelled` counts only jobs that never got one. `jobs.id` is the row updated.
+const CANCELLED_STATUS: &str = "COALESCE((SELECT r.status FROM results r
+                                          WHERE r.job_id = jobs.id AND r.current = 1),
+                                         'cancelled')";
+/// The progress that goes with [`CANCELLED_STATUS`]: 1 for a job that goes back to
+/// its result, else what it had.
+const CANCELLED_PROGRESS: &str = "CASE WHEN EXISTS (SELECT 1 FROM results r
+                                                   WHERE r.job_id = jobs.id AND r.current = 1)
+                                      THEN 1 ELSE progress END";
 
 struct ClaimRow {
     id: i64,
@@ -149,15 +165,19 @@ impl Queue {
         let max_attempts = self.options.max_attempts;
         let mut tx = self.begin_write().await?;
 
+        let points = sweep.jobs.len();
+        let max_jobs = sweep.max_jobs.unwrap_or(points).max(points);
         let id: i64 = sqlx::query_scalar(
-            "INSERT INTO sweeps (name, spec, priority, created_at, plan)
-             VALUES ($1, $2, $3, $4, $5) RETURNING id",
+            "INSERT INTO sweeps (name, spec, priority, created_at, plan, points, max_jobs)
+             VALUES ($1, $2, $3, $4, $5, $6, $7) RETURNING id",
         )
         .bind(&sweep.name)
         .bind(&spec)
         .bind(sweep.priority)
         .bind(now)
         .bind(&plan)
+        .bind(i64::try_from(points).unwrap_or(i64::MAX))
+        .bind(i64::try_from(max_jobs).unwrap_or(i64::MAX))
         .fetch_one(&mut *tx)
         .await?;
 
@@ -170,8 +190,15 @@ impl Queue {
             let source: Option<ReuseSource> = if chain.is_some() {
                 None
             } else {
+                // A copy's origin is its source's: the job and attempt that ran it
+                // (a current copy's job still names its source in `reused_from`).
                 sqlx::query_as(
-                    "SELECT r.id AS result_id, r.job_id, r.status
+                    "SELECT r.id AS result_id,
+                        CASE WHEN r.attempt = 0 THEN COALESCE(j.reused_from, j.id)
+                             ELSE j.id END AS job_id,
+                        COALESCE(r.origin_attempt, CASE WHEN r.attempt > 0 THEN r.attempt END)
+                            AS origin_attempt,
+                        r.status
                  FROM jobs j JOIN results r ON r.job_id = j.id AND r.current = 1
                  WHERE j.hash = $1
                  ORDER BY r.attempt = 0, r.id DESC LIMIT 1",
@@ -210,14 +237,15 @@ impl Queue {
                 sqlx::query(
                     "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s,
                                           steps, particles, dx, cfl, probes, report, created_at,
-                                          current)
+                                          current, origin_attempt)
                      SELECT $1, 0, status, l_error, m_error, wall_s, steps, particles, dx, cfl,
-                            probes, report, $2, 1
+                            probes, report, $2, 1, $4
                      FROM results WHERE id = $3",
                 )
                 .bind(job_id)
                 .bind(now)
                 .bind(src.result_id)
+                .bind(src.origin_attempt)
                 .execute(&mut *tx)
                 .await?;
                 reused += 1;
@@ -226,11 +254,17 @@ impl Queue {
         tx.commit().await?;
 
         let jobs = sweep.jobs.len();
-        tracing::info!(sweep_id = id, jobs, reused, "sweep created");
+        tracing::info!(sweep_id = id, jobs, reused, max_jobs, "sweep created");
         if reused < jobs {
             self.wake_workers();
         }
-        Ok(SweepCreated { id, jobs, reused })
+        Ok(SweepCreated {
+            id,
+            points,
+            jobs,
+            reused,
+            max_jobs,
+        })
     }
 
     /// Claims the next claimable job (queued, past its backoff, not cancelled; highest
@@ -403,8 +437,9 @@ impl Queue {
             .await?;
         sqlx::query(
             "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s, steps,
-                                  particles, dx, cfl, probes, report, created_at, current)
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, 1)",
+                                  particles, dx, cfl, probes, report, created_at, current,
+                                  origin_attempt)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, 1, $2)",
         )
         .bind(job_id)
         .bind(attempt)
@@ -481,10 +516,14 @@ impl Queue {
         let status = self
             .record_failure(&mut tx, &job, error, retryable, now)
             .await?;
-        let outcome = match status {
-            JobStatus::Cancelled => AttemptOutcome::Cancelled,
-            JobStatus::Queued => AttemptOutcome::Error,
-            _ => AttemptOutcome::Failed,
+        // A cancelled rerun takes its result's status back, so the outcome follows
+        // the cancel request, not the status.
+        let outcome = if job.cancel_requested != 0 {
+            AttemptOutcome::Cancelled
+        } else if status == JobStatus::Queued {
+            AttemptOutcome::Error
+        } else {
+            AttemptOutcome::Failed
         };
         finish_attempt(&mut tx, job_id, attempt, now, outcome, Some(error)).await?;
         tx.commit().await?;
@@ -498,11 +537,13 @@ impl Queue {
     pub async fn mark_cancelled(&self, job_id: i64, attempt: i64) -> Result<()> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
-        let updated = sqlx::query(
-            "UPDATE jobs SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL,
-                             updated_at = $1
-             WHERE id = $2 AND attempt = $3 AND status = 'running'",
-        )
+        let sql = format!(
+            "UPDATE jobs SET status = {CANCELLED_STATUS}, progress = {CANCELLED_PROGRESS},
+                             lease_owner = NULL,
+                             lease_expires_at = NULL, updated_at = $1
+             WHERE id = $2 AND attempt = $3 AND status = 'running'"
+        );
+        let updated = sqlx::query(sqlx::AssertSqlSafe(sql))
         .bind(now)
         .bind(job_id)
         .bind(attempt)
@@ -550,6 +591,11 @@ impl Queue {
         .bind(job_id)
         .execute(&mut *tx)
         .await?;
+        let status = if status == JobStatus::Cancelled {
+            settle_cancelled(&mut tx, job_id).await?
+        } else {
+            status
+        };
         finish_attempt(&mut tx, job_id, attempt, now, outcome, None).await?;
         tx.commit().await?;
         if status == JobStatus::Queued {
@@ -607,10 +653,12 @@ impl Queue {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
         require(&mut *tx, Record::Sweep(sweep_id)).await?;
-        let cancelled = sqlx::query(
-            "UPDATE jobs SET status = 'cancelled', updated_at = $1
-             WHERE sweep_id = $2 AND status = 'queued'",
-        )
+        let sql = format!(
+            "UPDATE jobs SET status = {CANCELLED_STATUS}, progress = {CANCELLED_PROGRESS},
+                             updated_at = $1
+             WHERE sweep_id = $2 AND status = 'queued'"
+        );
+        let cancelled = sqlx::query(sqlx::AssertSqlSafe(sql))
         .bind(now)
         .bind(sweep_id)
         .execute(&mut *tx)
@@ -649,15 +697,18 @@ impl Queue {
             }
         };
         let sql = match status {
-            JobStatus::Queued => {
-                "UPDATE jobs SET status = 'cancelled', updated_at = $1 WHERE id = $2 AND status = 'queued'"
-            }
+            JobStatus::Queued => format!(
+                "UPDATE jobs SET status = {CANCELLED_STATUS}, progress = {CANCELLED_PROGRESS},
+                                 updated_at = $1
+                 WHERE id = $2 AND status = 'queued'"
+            ),
             JobStatus::Running => {
                 "UPDATE jobs SET cancel_requested = 1, updated_at = $1 WHERE id = $2 AND status = 'running'"
+                    .to_string()
             }
             _ => return Ok(false),
         };
-        let changed = sqlx::query(sql)
+        let changed = sqlx::query(sqlx::AssertSqlSafe(sql))
             .bind(now)
             .bind(job_id)
             .execute(&mut *tx)
@@ -744,8 +795,25 @@ impl Queue {
         .bind(job.id)
         .execute(&mut **tx)
         .await?;
+        if status == JobStatus::Cancelled {
+            return settle_cancelled(tx, job.id).await;
+        }
         Ok(status)
     }
+}
+
+/// A job just set `cancelled` takes the status of the result it still shows, if
+/// any ([`CANCELLED_STATUS`]). Returns its status.
+async fn settle_cancelled(tx: &mut Transaction<'static, Any>, job_id: i64) -> Result<JobStatus> {
+    let sql = format!(
+        "UPDATE jobs SET status = {CANCELLED_STATUS}, progress = {CANCELLED_PROGRESS}
+         WHERE id = $1 RETURNING status"
+    );
+    let status: String = sqlx::query_scalar(sqlx::AssertSqlSafe(sql))
+        .bind(job_id)
+        .fetch_one(&mut **tx)
+        .await?;
+    status.parse()
 }
 
 async fn running_row(

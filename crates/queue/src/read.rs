@@ -31,6 +31,8 @@ struct SweepRow {
     spec: String,
     priority: i64,
     created_at: i64,
+    points: i64,
+    max_jobs: i64,
     total: i64,
     queued: i64,
     running: i64,
@@ -41,8 +43,8 @@ struct SweepRow {
     running_progress: f64,
 }
 from_row! {
-    SweepRow: id, name, spec, priority, created_at, total, queued, running, succeeded, diverged,
-    failed, cancelled, running_progress
+    SweepRow: id, name, spec, priority, created_at, points, max_jobs, total, queued, running,
+    succeeded, diverged, failed, cancelled, running_progress
 }
 
 impl SweepRow {
@@ -57,12 +59,21 @@ impl SweepRow {
         }
     }
 
+    /// Done jobs (succeeded, diverged, failed) plus the running ones' fractions, over
+    /// all jobs. Cancelled ones are finished but not done: counting them as done put
+    /// a cancelled sweep at 100 % beside its `cancelled` count.
     fn progress(&self) -> f64 {
         if self.total == 0 {
             return 1.0;
         }
-        let done = self.counts().finished() as f64 + self.running_progress;
+        let done = (self.succeeded + self.diverged + self.failed) as f64 + self.running_progress;
         (done / self.total as f64).clamp(0.0, 1.0)
+    }
+
+    /// `max_jobs` as stored, never below the jobs there are (a sweep stored before
+    /// the column has 0 there until backfilled).
+    fn max_jobs(&self) -> i64 {
+        self.max_jobs.max(self.total)
     }
 }
 
@@ -80,11 +91,11 @@ struct ResultRowDb {
     cfl: Option<f64>,
     probes: Option<String>,
     attempt: i64,
-    reused: i64,
+    reused_from: Option<i64>,
 }
 from_row! {
     ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
-    cfl, probes, attempt, reused
+    cfl, probes, attempt, reused_from
 }
 
 struct JobRow {
@@ -172,11 +183,13 @@ impl Queue {
     /// counts and progress.
     pub async fn list_sweeps(&self, limit: i64, offset: i64) -> Result<Vec<SweepSummary>> {
         let sql = format!(
-            "SELECT s.id, s.name, '{{}}' AS spec, s.priority, s.created_at, {SWEEP_AGGREGATES}
-             FROM (SELECT id, name, priority, created_at FROM sweeps
+            "SELECT s.id, s.name, '{{}}' AS spec, s.priority, s.created_at, s.points, s.max_jobs,
+                    {SWEEP_AGGREGATES}
+             FROM (SELECT id, name, priority, created_at, points, max_jobs FROM sweeps
                    ORDER BY id DESC LIMIT $1 OFFSET $2) s
              LEFT JOIN jobs j ON j.sweep_id = s.id
-             GROUP BY s.id, s.name, s.priority, s.created_at ORDER BY s.id DESC"
+             GROUP BY s.id, s.name, s.priority, s.created_at, s.points, s.max_jobs
+             ORDER BY s.id DESC"
         );
         let rows: Vec<SweepRow> = sqlx::query_as(sqlx::AssertSqlSafe(sql))
             .bind(limit.max(0))
@@ -189,10 +202,12 @@ impl Queue {
                 finished: row.counts().is_idle(),
                 counts: row.counts(),
                 progress: row.progress(),
+                max_jobs: row.max_jobs(),
                 id: row.id,
                 name: row.name,
                 priority: row.priority,
                 created_at: row.created_at,
+                points: row.points,
                 total: row.total,
             })
             .collect())
@@ -202,7 +217,8 @@ impl Queue {
     /// progress of running ones, over all jobs). `None` for an unknown id.
     pub async fn sweep(&self, sweep_id: i64) -> Result<Option<SweepStatus>> {
         let sql = format!(
-            "SELECT s.id, s.name, s.spec, s.priority, s.created_at, {SWEEP_AGGREGATES}
+            "SELECT s.id, s.name, s.spec, s.priority, s.created_at, s.points, s.max_jobs,
+                    {SWEEP_AGGREGATES}
              FROM sweeps s LEFT JOIN jobs j ON j.sweep_id = s.id
              WHERE s.id = $1 GROUP BY s.id"
         );
@@ -215,11 +231,13 @@ impl Queue {
                 finished: row.counts().is_idle(),
                 counts: row.counts(),
                 progress: row.progress(),
+                max_jobs: row.max_jobs(),
                 spec: from_json(&row.spec, "sweeps.spec")?,
                 id: row.id,
                 name: row.name,
                 priority: row.priority,
                 created_at: row.created_at,
+                points: row.points,
                 total: row.total,
             })
         })
@@ -262,8 +280,10 @@ impl Queue {
         self.require_sweep(sweep_id).await?;
         let rows: Vec<ResultRowDb> = sqlx::query_as(
             "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
-                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes, j.attempt,
-                    CASE WHEN j.reused_from IS NOT NULL AND r.id IS NOT NULL THEN 1 ELSE 0 END AS reused
+                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes,
+                    CASE WHEN r.id IS NULL THEN j.attempt
+                         ELSE COALESCE(r.origin_attempt, r.attempt) END AS attempt,
+                    CASE WHEN r.id IS NOT NULL THEN j.reused_from END AS reused_from
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
              WHERE j.sweep_id = $1 ORDER BY j.ordinal",
         )
@@ -289,7 +309,8 @@ impl Queue {
                         .map(|p| from_json(&p, "results.probes"))
                         .transpose()?,
                     attempt: row.attempt,
-                    reused: row.reused != 0,
+                    reused: row.reused_from.is_some(),
+                    reused_from: row.reused_from,
                 })
             })
             .collect()

@@ -201,6 +201,10 @@ pub struct NewSweep {
     /// read back with [`Queue::sweep_plan`](crate::Queue::sweep_plan)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan: Option<Value>,
+    /// The most jobs the sweep can grow to by follow-ups (a search's chains); `None`:
+    /// just its points (`jobs.len()`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_jobs: Option<usize>,
 }
 
 /// One point of a [`NewSweep`].
@@ -221,15 +225,28 @@ pub struct NewJob {
 }
 
 /// What [`Queue::create_sweep`](crate::Queue::create_sweep) did.
+///
+/// A point is one element of the grid's Cartesian product; a job is one solver run
+/// the queue holds. A plain grid has one job per point. A search sweep starts with
+/// one job per point and queues follow-up jobs (the bisection's next steps) as jobs
+/// finish, up to `max_jobs`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SweepCreated {
     /// The new sweep's id.
     pub id: i64,
-    /// Number of jobs created (reused ones included).
+    /// Grid points of the sweep (one job each at submission).
+    #[serde(default)]
+    pub points: usize,
+    /// Jobs created now, one per point (reused ones included); a search sweep adds
+    /// follow-ups later (`total` of `GET /v1/sweeps/{id}`).
     pub jobs: usize,
     /// Jobs that were finished at once by reusing an earlier result with the same hash.
     pub reused: usize,
+    /// The most jobs the sweep can grow to: `points` for a plain grid; for a search,
+    /// `points` times its most runs per point (ceil(log2((hi - lo) / tol)) + 1).
+    #[serde(default)]
+    pub max_jobs: usize,
 }
 
 /// A job a worker has claimed: the lease is held by `(job_id, attempt)`.
@@ -369,13 +386,26 @@ pub struct SweepSummary {
     pub priority: i64,
     /// When it was submitted, unix ms.
     pub created_at: i64,
-    /// Number of jobs.
+    /// Grid points (the jobs the submission created).
+    #[serde(default)]
+    pub points: i64,
+    /// Jobs so far: the points' jobs plus a search's follow-ups (at most `max_jobs`).
     pub total: i64,
-    /// Jobs per status.
+    /// The most jobs the sweep can grow to (`total` for a plain grid).
+    #[serde(default)]
+    pub max_jobs: i64,
+    /// Jobs per status. A job is counted once, by its status now: a rerun job is
+    /// `queued` or `running` until its new attempt ends; a cancelled rerun goes back
+    /// to the status of the result it still shows (`succeeded`, `diverged`), so
+    /// `cancelled` counts only jobs stopped before they had any result.
     pub counts: StatusCounts,
-    /// 0..1: finished jobs plus the progress of running ones, over all jobs (1 when empty).
+    /// 0..1: the share of the jobs so far that are done, i.e. `succeeded`,
+    /// `diverged` or `failed`, plus the fraction run of `running` ones, over `total`.
+    /// `cancelled` jobs count as not done, so a cancelled sweep stays below 1 (and
+    /// is `finished`). A search sweep's progress can step back when follow-ups are
+    /// queued. 1 when the sweep has no jobs.
     pub progress: f64,
-    /// No job is queued or running.
+    /// No job is queued or running: nothing more will run unless rerun.
     pub finished: bool,
 }
 
@@ -394,13 +424,26 @@ pub struct SweepStatus {
     pub priority: i64,
     /// When it was submitted, unix ms.
     pub created_at: i64,
-    /// Number of jobs.
+    /// Grid points (the jobs the submission created).
+    #[serde(default)]
+    pub points: i64,
+    /// Jobs so far: the points' jobs plus a search's follow-ups (at most `max_jobs`).
     pub total: i64,
-    /// Jobs per status.
+    /// The most jobs the sweep can grow to (`total` for a plain grid).
+    #[serde(default)]
+    pub max_jobs: i64,
+    /// Jobs per status. A job is counted once, by its status now: a rerun job is
+    /// `queued` or `running` until its new attempt ends; a cancelled rerun goes back
+    /// to the status of the result it still shows (`succeeded`, `diverged`), so
+    /// `cancelled` counts only jobs stopped before they had any result.
     pub counts: StatusCounts,
-    /// 0..1: finished jobs plus the progress of running ones, over all jobs (1 when empty).
+    /// 0..1: the share of the jobs so far that are done, i.e. `succeeded`,
+    /// `diverged` or `failed`, plus the fraction run of `running` ones, over `total`.
+    /// `cancelled` jobs count as not done, so a cancelled sweep stays below 1 (and
+    /// is `finished`). A search sweep's progress can step back when follow-ups are
+    /// queued. 1 when the sweep has no jobs.
     pub progress: f64,
-    /// No job is queued or running.
+    /// No job is queued or running: nothing more will run unless rerun.
     pub finished: bool,
 }
 
@@ -415,7 +458,8 @@ pub struct ResultRow {
     /// The grid values.
     #[cfg_attr(feature = "openapi", schema(value_type = Object))]
     pub params: Value,
-    /// The job's status (a rerun job is `queued` while its previous result is still shown).
+    /// The job's status (a rerun job is `queued` or `running` while its previous
+    /// result is still shown).
     pub status: JobStatus,
     /// eq. 40, relative RMS error.
     pub l_error: Option<f64>,
@@ -436,10 +480,17 @@ pub struct ResultRow {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(value_type = Option<Vec<Object>>))]
     pub probes: Option<Value>,
-    /// The job's current (or last) attempt number (0: never run, e.g. reused).
+    /// The attempt that computed the row's result, counted in the job that ran it:
+    /// this job, or for a reused result the job `reused_from` (so a reused result
+    /// says `attempt: 1` of the job it came from). Without a result, the job's
+    /// attempts so far (0: not yet claimed). 0 only for results reused before
+    /// migration 0005 recorded where they came from.
     pub attempt: i64,
     /// The current result was copied from another job with the same hash.
     pub reused: bool,
+    /// The job that computed the reused result (null unless `reused`).
+    #[serde(default)]
+    pub reused_from: Option<i64>,
 }
 
 /// One attempt at a job.

@@ -23,8 +23,15 @@ pub enum RunStatus {
 /// One snapshot in a report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SnapshotReport {
-    /// Simulated time, s.
+    /// Simulated time the snapshot's step reached (step times dt), s, rounded to the
+    /// decimals dt resolves (a tenth of dt or finer), so 60000 steps of 1e-5 s read
+    /// 0.6, not 0.6000000000000001; the errors are those at the step's own time.
     pub t: f64,
+    /// The time asked for that this snapshot answers (`output.times`, or t_end), s:
+    /// the step nearest to it. Several times that round to one step share it; this
+    /// is the first of them.
+    #[serde(default)]
+    pub t_requested: f64,
     /// eq. 40 at this time; null when it has no finite value (`notes` says why).
     pub l_error: Option<f64>,
     /// eq. 41 at this time, Pa; null when it has no finite value.
@@ -137,10 +144,23 @@ impl RunReport {
     pub fn new(scene: &ValidScene, out: &RunOutput, wall_s: f64) -> Self {
         let s = scene.scene();
         let finite = |v: f64| v.is_finite().then_some(v);
+        // Snapshot i is taken at step snapshot_steps[i] (sorted, each once), the
+        // step nearest to each time asked for.
+        let dt = scene.dt();
+        let steps = scene.steps();
+        let asked_at = |step: u64| {
+            s.output
+                .times
+                .iter()
+                .copied()
+                .find(|&t| ((t / dt).round() as u64).min(steps) == step)
+                .unwrap_or(s.numerics.t_end)
+        };
         let snapshots: Vec<SnapshotReport> = out
             .snapshots
             .iter()
-            .map(|sn| {
+            .zip(scene.snapshot_steps())
+            .map(|(sn, &step)| {
                 let mut notes = BTreeMap::new();
                 for (metric, value) in [("l_error", sn.l_error), ("m_error", sn.m_error)] {
                     if !value.is_finite() {
@@ -148,7 +168,8 @@ impl RunReport {
                     }
                 }
                 SnapshotReport {
-                    t: sn.t,
+                    t: round_to_step(sn.t, dt),
+                    t_requested: asked_at(step),
                     l_error: finite(sn.l_error),
                     m_error: finite(sn.m_error),
                     notes,
@@ -222,6 +243,27 @@ impl RunReport {
     }
 }
 
+/// `t` rounded to the decimals a step of `dt` resolves: the first decimal place
+/// below a tenth of dt, so rounding moves a time by at most dt / 20 and distinct
+/// steps stay distinct. Dividing the rounded integer by a power of ten gives the
+/// double nearest to the decimal (0.6, not 0.6000000000000001).
+pub fn round_to_step(t: f64, dt: f64) -> f64 {
+    if !(t.is_finite() && dt.is_finite() && dt > 0.0) {
+        return t;
+    }
+    let decimals = (-dt.log10()).ceil() + 1.0;
+    if !(0.0..=22.0).contains(&decimals) {
+        return t;
+    }
+    let scale = 10f64.powi(decimals as i32);
+    let scaled = (t * scale).round();
+    // Past 2^53 the product is no longer an exact integer: leave t as it is.
+    if scaled.abs() > 9.0e15 {
+        return t;
+    }
+    scaled / scale
+}
+
 /// Why a snapshot's metric has no finite value.
 fn why_not_finite(metric: &str, value: f64, sn: &crate::run::Snapshot) -> String {
     if value.is_nan() || !sn.energy.is_finite() {
@@ -240,6 +282,26 @@ fn why_not_finite(metric: &str, value: f64, sn: &crate::run::Snapshot) -> String
 mod tests {
     use super::*;
     use serde_json::json;
+
+    #[test]
+    fn snapshot_times_are_rounded_to_what_dt_resolves() {
+        assert_eq!(60000.0 * 1e-5, 0.6000000000000001);
+        assert_eq!(round_to_step(60000.0 * 1e-5, 1e-5), 0.6);
+        assert_eq!(round_to_step(21250.0 * 1.176470588235294e-5, 1.176470588235294e-5), 0.25);
+        // A time that is not round keeps the digits dt gives it.
+        let dt = 1.176470588235294e-5;
+        assert_eq!(round_to_step(7.0 * dt, dt), 0.000082);
+        // Neighbouring steps stay apart.
+        for k in [1u32, 2, 3, 1000, 21249] {
+            let (a, b) = (
+                round_to_step(f64::from(k) * dt, dt),
+                round_to_step(f64::from(k + 1) * dt, dt),
+            );
+            assert!(b > a, "{k}: {a} {b}");
+            assert!((a - f64::from(k) * dt).abs() <= dt / 20.0);
+        }
+        assert_eq!(round_to_step(0.0, dt), 0.0);
+    }
 
     #[test]
     fn enums_serialise_to_the_names_reports_have_always_carried() {

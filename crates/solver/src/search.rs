@@ -31,11 +31,15 @@ pub struct Search {
     /// Scene key searched on (short name or dotted path). Default `cfl`.
     #[serde(default = "default_key")]
     pub key: String,
-    /// Lower end of the range searched.
+    /// Lower end of the range searched (positive).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub lo: f64,
-    /// Upper end of the range searched.
+    /// Upper end of the range searched: above `lo`.
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub hi: f64,
-    /// The limit is known when the bracket is at most this wide.
+    /// The limit is known when the bracket is at most this wide (positive; at most
+    /// 40 runs per point: ceil(log2((hi - lo) / tol)) + 1).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub tol: f64,
 }
 

@@ -17,12 +17,18 @@ pub fn plan_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<New
     let spec = SweepSpec::from_value(body.clone())?;
     let points = spec.expand(limits, max_points)?;
     let plan = StabilityPlan::new(&spec, &points);
+    // A search's chains grow each point by at most its most runs.
+    let max_jobs = spec
+        .search
+        .as_ref()
+        .map(|s| points.len().saturating_mul(s.max_runs() as usize));
     Ok(NewSweep {
         name: spec.name,
         spec: body,
         priority: spec.priority,
         jobs: points.into_iter().map(job_of).collect(),
         plan: Some(serde_json::to_value(plan).expect("a plan serialises")),
+        max_jobs,
     })
 }
 

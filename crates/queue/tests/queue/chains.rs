@@ -25,6 +25,7 @@ fn chained(dx: f64, hash: &str, chain: Value) -> NewJob {
 fn one_job_sweep(job: NewJob, priority: i64) -> NewSweep {
     NewSweep {
         plan: None,
+        max_jobs: None,
         name: "chain".into(),
         spec: json!({ "chain": job.hash }),
         priority,
@@ -161,6 +162,7 @@ async fn the_worker_loop_runs_a_chain_to_its_end_before_the_sweep_is_done() {
     };
     let sweep = NewSweep {
         plan: None,
+        max_jobs: None,
         name: "two chains".into(),
         spec: json!({}),
         priority: 0,

@@ -351,6 +351,7 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
     };
     let first = NewSweep {
         plan: None,
+        max_jobs: None,
         name: "first".into(),
         spec: json!({ "n": 1 }),
         priority: 0,
@@ -388,6 +389,7 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
 
     let second = NewSweep {
         plan: None,
+        max_jobs: None,
         name: "second".into(),
         spec: json!({ "n": 2 }),
         priority: 0,
@@ -425,11 +427,16 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
         Some(json!([{ "x": 0.01, "t": 0.1, "p": 0.01 * 3.0 }])),
         "a reused result keeps the run's probes"
     );
-    assert_eq!(rows[1].attempt, 0, "never run");
+    // A reused row names the attempt that computed it, of the job it came from (it
+    // said `attempt: 0` before, which read as a result no attempt produced).
+    assert_eq!(rows[1].attempt, 1, "attempt 1 of the job it came from");
+    assert_eq!(rows[1].reused_from, Some(first_jobs[0]));
+    assert_eq!((rows[0].attempt, rows[0].reused_from), (0, None), "not yet claimed");
 
     let copy = queue.job(rows[1].job_id).await.unwrap().unwrap();
     assert_eq!(copy.reused_from, Some(first_jobs[0]));
-    assert!(copy.attempts.is_empty());
+    assert!(copy.attempts.is_empty(), "the copy's own job never ran");
+    assert_eq!(copy.attempt, 0);
     let original = queue.job(first_jobs[0]).await.unwrap().unwrap();
     let (copied, from) = (copy.result.unwrap(), original.result.unwrap());
     assert_ne!(copied.id, from.id, "a new result row");
@@ -659,4 +666,81 @@ async fn fenced_writes_on_unknown_jobs_are_not_found() {
         })
     ));
     assert!(!queue.heartbeat(77, 1, 0.0).await.unwrap().held);
+}
+
+/// A rerun that is cancelled before its new attempt finishes leaves the job with
+/// the status of the result it still shows (not `cancelled` beside succeeded
+/// numbers), and `progress` counts cancelled jobs as not done: a sweep half
+/// cancelled is finished at 0.5, not 1.0.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cancelled_rerun_keeps_its_result_and_progress_counts_cancelled_as_not_done() {
+    let Some((_db, queue)) = open_queue().await else {
+        return;
+    };
+    let created = queue
+        .create_sweep(plain_sweep("cancel", 4, "cr", 0))
+        .await
+        .unwrap();
+    assert_eq!(
+        (created.points, created.jobs, created.max_jobs),
+        (4, 4, 4),
+        "a plain grid: one job per point"
+    );
+    // Two jobs run to a result; then the other two are cancelled before running.
+    for _ in 0..2 {
+        let c = queue.claim("w", LEASE).await.unwrap().unwrap();
+        queue
+            .complete(c.job_id, c.attempt, expected_outcome(&c.params))
+            .await
+            .unwrap();
+    }
+    queue.cancel_sweep(created.id).await.unwrap();
+    let st = queue.sweep(created.id).await.unwrap().unwrap();
+    assert_eq!((st.counts.succeeded, st.counts.cancelled), (2, 2));
+    assert!(st.finished);
+    assert_eq!(st.progress, 0.5, "cancelled jobs are not done");
+    assert_eq!((st.points, st.total, st.max_jobs), (4, 4, 4));
+
+    // Rerun all: the two with results are queued again (their results still shown),
+    // one of them starts; then cancel.
+    assert_eq!(queue.rerun(created.id, Select::All).await.unwrap(), 4);
+    let running = queue.claim("w", LEASE).await.unwrap().unwrap();
+    queue.cancel_sweep(created.id).await.unwrap();
+    let st = queue.sweep(created.id).await.unwrap().unwrap();
+    assert_eq!(
+        (st.counts.succeeded, st.counts.cancelled, st.counts.running),
+        (1, 2, 1),
+        "the queued rerun went back to succeeded; the running one waits for its heartbeat"
+    );
+    // The running rerun sees the cancel and stops: back to its result too.
+    assert!(queue
+        .heartbeat(running.job_id, running.attempt, 0.3)
+        .await
+        .unwrap()
+        .cancel_requested);
+    queue
+        .mark_cancelled(running.job_id, running.attempt)
+        .await
+        .unwrap();
+    let st = queue.sweep(created.id).await.unwrap().unwrap();
+    assert_eq!((st.counts.succeeded, st.counts.cancelled), (2, 2));
+    assert_eq!(st.progress, 0.5);
+    let rows = queue.results(created.id).await.unwrap();
+    for r in &rows {
+        match r.status {
+            JobStatus::Succeeded => assert!(r.l_error.is_some(), "{r:?}"),
+            JobStatus::Cancelled => assert!(r.l_error.is_none(), "{r:?}"),
+            other => panic!("{other:?}"),
+        }
+    }
+    let job = queue.job(running.job_id).await.unwrap().unwrap();
+    assert_eq!(job.status, JobStatus::Succeeded);
+    assert_eq!(job.progress, 1.0);
+    assert_eq!(
+        job.attempts.last().unwrap().outcome,
+        Some(AttemptOutcome::Cancelled),
+        "the stopped attempt is in the history as cancelled"
+    );
+    let row = rows.iter().find(|r| r.job_id == running.job_id).unwrap();
+    assert_eq!(row.attempt, 1, "the attempt whose result the row shows");
 }

@@ -131,6 +131,7 @@ pub fn point(dx: f64, behaviour: Option<&str>, hash: &str) -> NewJob {
 pub fn plain_sweep(name: &str, n: usize, tag: &str, priority: i64) -> NewSweep {
     NewSweep {
         plan: None,
+        max_jobs: None,
         name: name.to_owned(),
         spec: json!({ "name": name, "tag": tag, "n": n }),
         priority,
@@ -144,6 +145,7 @@ pub fn plain_sweep(name: &str, n: usize, tag: &str, priority: i64) -> NewSweep {
 pub fn sweep_of(jobs: Vec<NewJob>) -> NewSweep {
     NewSweep {
         plan: None,
+        max_jobs: None,
         name: "s".into(),
         spec: json!({}),
         priority: 0,

@@ -42,6 +42,10 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
         (created["jobs"].as_i64(), created["reused"].as_i64()),
         (Some(10), Some(0))
     );
+    assert_eq!(
+        (created["points"].as_i64(), created["max_jobs"].as_i64()),
+        (Some(10), Some(10))
+    );
     let id = created["id"].as_i64().unwrap();
     assert_eq!(location, format!("/v1/sweeps/{id}"));
 
@@ -57,6 +61,24 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
     );
     let watched: Value = serde_json::from_slice(&watch.stdout).unwrap();
     assert_eq!(watched["finished"], true, "{watched}");
+    // stderr is a pipe here, not a terminal: plain progress lines, the last one the
+    // finished state, every number from the same status (issue 21 item 3: it printed
+    // nothing until the end).
+    let stderr = String::from_utf8_lossy(&watch.stderr);
+    let lines: Vec<&str> = stderr.lines().collect();
+    let prefix = format!("sweep {id}: ");
+    assert!(
+        !lines.is_empty() && lines.iter().all(|l| l.starts_with(&prefix)),
+        "{stderr}"
+    );
+    assert_eq!(
+        *lines.last().unwrap(),
+        format!(
+            "sweep {id}: 100% 10 of 10 jobs done, 0 running, 0 queued; succeeded 10, diverged 0, failed 0"
+        ),
+        "{stderr}"
+    );
+    assert!(!stderr.contains('\r') && !stderr.contains('\u{1b}'), "no bar redraws: {stderr:?}");
     let status = get_json(&server.url(&format!("/v1/sweeps/{id}")));
     assert_eq!(status, watched);
     assert_eq!(status["counts"]["succeeded"], 10, "{status}");

@@ -323,3 +323,68 @@ fn critical_cfl_search_agrees_with_a_brute_force_scan() {
         );
     }
 }
+
+/// `cspm sweep run` without --json: quiet stderr (no log line per job, one progress
+/// line per tenth of the way off a terminal), a headline that counts points and jobs
+/// apart (a search's follow-ups are jobs, not points), and the table's columns
+/// aligned whatever the length of the params (issue 21 items 1 and 4).
+#[test]
+fn sweep_run_counts_points_and_jobs_apart_and_aligns_its_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("limits.json");
+    let db = dir.path().join("s.db");
+    let body = json!({"name": "short limits", "case": "pulse",
+        "scene": {"numerics": {"t_end": 0.01}},
+        "grid": {"h_ratio": [1.0, 2.0], "numerics.kinematics": ["fixed"]},
+        "search": {"key": "cfl", "lo": 0.1, "hi": 4.5, "tol": 0.2}});
+    std::fs::write(&file, body.to_string()).unwrap();
+    let out = cspm()
+        .args(["sweep", "run", file.to_str().unwrap(), "--database"])
+        .arg(&db)
+        .env_remove("RUST_LOG")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("INFO"), "quiet by default: {stderr}");
+    assert!(stderr.lines().count() <= 12, "a line per tenth at most: {stderr}");
+    assert!(
+        stderr.lines().last().unwrap().starts_with("sweep 1: 100% "),
+        "{stderr}"
+    );
+    let json_run = sweep_run_json(&file, &db);
+    let jobs = json_run["results"].as_array().unwrap().len();
+    assert_eq!(json_run["points"], 2);
+    assert_eq!(json_run["jobs"], jobs);
+    assert!(jobs > 2, "the search queued follow-ups");
+    let mut lines = stdout.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        format!(
+            "sweep 1 (short limits): 2 points, {jobs} jobs ({} follow-ups of the search)",
+            jobs - 2
+        )
+    );
+    let header = lines.next().unwrap();
+    let status_at = header.find("    status").unwrap() + "    status".len();
+    let table: Vec<&str> = lines.take(jobs).collect();
+    assert_eq!(table.len(), jobs);
+    for row in &table {
+        // Right-aligned status: each row's status ends where the header's does.
+        let end = ["succeeded", "diverged"]
+            .iter()
+            .find_map(|s| row.find(s).map(|at| at + s.len()))
+            .unwrap_or_else(|| panic!("no status in {row}"));
+        assert_eq!(end, status_at, "misaligned:\n{header}\n{row}");
+    }
+
+    // With RUST_LOG the logs are back.
+    let verbose = cspm()
+        .args(["sweep", "run", file.to_str().unwrap(), "--database"])
+        .arg(&db)
+        .env("RUST_LOG", "info")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&verbose.stderr).contains("INFO"));
+}

@@ -79,7 +79,7 @@ pub fn convergence_csv(groups: &[ConvergenceGroup]) -> String {
 }
 
 /// The columns after the grid keys.
-const RESULT_COLUMNS: [&str; 10] = [
+const RESULT_COLUMNS: [&str; 11] = [
     "status",
     "l_error",
     "m_error",
@@ -90,6 +90,7 @@ const RESULT_COLUMNS: [&str; 10] = [
     "cfl_run",
     "attempt",
     "reused",
+    "reused_from",
 ];
 
 /// The rows as CSV text with a header row.
@@ -129,6 +130,7 @@ pub fn results_csv(rows: &[ResultRow]) -> String {
             float(row.cfl_run),
             row.attempt.to_string(),
             row.reused.to_string(),
+            int(row.reused_from),
         ]);
         push_record(&mut out, record.iter().map(|s| field(s)));
     }
@@ -190,6 +192,7 @@ mod tests {
             probes: None,
             attempt: 1,
             reused: false,
+            reused_from: None,
         }
     }
 
@@ -203,15 +206,15 @@ mod tests {
         let lines: Vec<&str> = text.split("\r\n").collect();
         assert_eq!(
             lines[0],
-            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused"
+            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from"
         );
         assert_eq!(
             lines[1],
-            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,0.1,0.1,1,false"
+            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,0.1,0.1,1,false,"
         );
         assert_eq!(
             lines[2],
-            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1e-7,0.1,1,false"
+            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1e-7,0.1,1,false,"
         );
         assert_eq!(lines[3], "");
         assert_eq!(lines.len(), 4);

@@ -590,6 +590,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     let created = r.json();
     assert_eq!(created["jobs"], 12);
     assert_eq!(created["reused"], 0);
+    assert_eq!((&created["points"], &created["max_jobs"]), (&json!(12), &json!(12)));
     let id = created["id"].as_i64().unwrap();
 
     let status = wait_finished(&h.app, id).await;
@@ -640,7 +641,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     assert_eq!(lines.len(), 13);
     assert_eq!(
         lines[0],
-        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused"
+        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from"
     );
     let first: Vec<&str> = lines[1].split(',').collect();
     assert_eq!(first[0], rows[0]["job_id"].to_string());
@@ -1257,4 +1258,108 @@ async fn the_stability_map_reads_the_plan_stored_at_submission_not_todays_limits
     let old = get(&h.app, &format!("/v1/sweeps/{legacy_id}/stability")).await;
     assert_eq!(old.status, StatusCode::OK, "{}", old.text);
     assert_eq!(old.json()["groups"], map["groups"]);
+}
+
+/// What the server checks that OpenAPI can state is in the document (issue 21
+/// item 8: schemathesis found four requests the spec called valid that the server
+/// refused), and each stated bound is the one the server enforces.
+#[tokio::test]
+async fn the_openapi_document_states_the_bounds_the_server_checks() {
+    let h = harness().await;
+    let doc = get(&h.app, "/openapi.json").await.json();
+    let param = |path: &str, method: &str, name: &str| -> Value {
+        doc["paths"][path][method]["parameters"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap_or_else(|| panic!("{method} {path} has no {name}"))["schema"]
+            .clone()
+    };
+    let limit = param("/v1/sweeps", "get", "limit");
+    assert_eq!((&limit["minimum"], &limit["maximum"]), (&json!(1), &json!(1000)));
+    assert_eq!(param("/v1/sweeps", "get", "offset")["minimum"], 0);
+    let schemas = &doc["components"]["schemas"];
+    for path in ["/v1/sweeps/{id}/results", "/v1/sweeps/{id}/convergence"] {
+        let format = param(path, "get", "format");
+        let name = format.to_string();
+        assert!(name.contains("Format"), "{path}: {format}");
+    }
+    assert_eq!(schemas["Format"]["enum"], json!(["json", "csv"]));
+    assert_eq!(schemas["SelectName"]["enum"], json!(["all", "failed", "diverged"]));
+    assert_eq!(schemas["RerunBody"]["additionalProperties"], false);
+    assert_eq!(schemas["RerunBody"]["required"], json!(["select"]));
+    let body = &schemas["SweepBody"];
+    assert_eq!(body["additionalProperties"], false);
+    assert_eq!(body["properties"]["grid"]["type"], "object", "never null");
+    assert_eq!(
+        body["properties"]["grid"]["additionalProperties"]["minItems"],
+        1
+    );
+    assert_eq!(body["properties"]["name"]["type"], "string");
+    assert_eq!(body["properties"]["priority"]["type"], "integer");
+    let cases = body["properties"]["case"]["enum"].as_array().unwrap();
+    for case in cspm_solver::scene::CASES {
+        assert!(cases.contains(&json!(case)), "{case}");
+    }
+    assert!(cases.contains(&Value::Null));
+    for key in ["lo", "hi", "tol"] {
+        assert_eq!(schemas["Search"]["properties"][key]["exclusiveMinimum"], 0.0, "{key}");
+    }
+    let description = body["description"].as_str().unwrap();
+    for limit in ["max_sweep_points", "max_particles", "max_steps", "max_particle_steps"] {
+        assert!(description.contains(limit), "{limit} in {description}");
+    }
+
+    // Each bound is where the server refuses: just past it is a 422 naming the
+    // field, at it is accepted.
+    for (uri, status) in [
+        ("/v1/sweeps?offset=-1", StatusCode::UNPROCESSABLE_ENTITY),
+        ("/v1/sweeps?offset=0", StatusCode::OK),
+        ("/v1/sweeps?limit=0", StatusCode::UNPROCESSABLE_ENTITY),
+        ("/v1/sweeps?limit=1000", StatusCode::OK),
+        ("/v1/sweeps?limit=1001", StatusCode::UNPROCESSABLE_ENTITY),
+    ] {
+        assert_eq!(get(&h.app, uri).await.status, status, "{uri}");
+    }
+    for (body, field) in [
+        (json!({"case": "pulse", "grid": null}), "grid"),
+        (json!({"case": "pulse", "name": null}), "name"),
+        (json!({"case": "pulse", "grid": {"dx": []}}), "grid.dx"),
+        (json!({"case": "pulse", "search": {"lo": 0.0, "hi": 1.0, "tol": 0.1}}), "search.lo"),
+        (json!({"case": "nope"}), "case"),
+    ] {
+        let r = post_json(&h.app, "/v1/sweeps", &body).await;
+        assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}: {}", r.text);
+        assert_eq!(r.json()["error"]["field"], field, "{body}");
+    }
+}
+
+/// A search sweep's submit answer counts points and jobs apart and says how far
+/// its jobs can grow (issue 21 item 1: `{"jobs": 12}` for a sweep that grew to 132).
+#[tokio::test]
+async fn a_search_sweeps_answer_counts_points_jobs_and_the_most_jobs_apart() {
+    let h = harness().await;
+    let body = json!({"name": "limits", "case": "pulse",
+        "scene": {"numerics": {"t_end": 0.01}},
+        "grid": {"h_ratio": [1.0, 1.45, 2.0]},
+        "search": {"key": "cfl", "lo": 0.1, "hi": 4.5, "tol": 0.004}});
+    let r = post_json(&h.app, "/v1/sweeps", &body).await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text);
+    let created = r.json();
+    // ceil(log2(4.4 / 0.004)) + 1 = 12 runs per point at most.
+    assert_eq!(
+        (&created["points"], &created["jobs"], &created["max_jobs"]),
+        (&json!(3), &json!(3), &json!(36)),
+        "{created}"
+    );
+    let id = created["id"].as_i64().unwrap();
+    let status = get(&h.app, &format!("/v1/sweeps/{id}")).await.json();
+    assert_eq!(
+        (&status["points"], &status["total"], &status["max_jobs"]),
+        (&json!(3), &json!(3), &json!(36))
+    );
+    let listed = get(&h.app, "/v1/sweeps").await.json();
+    assert_eq!(listed["sweeps"][0]["points"], 3);
+    assert_eq!(listed["sweeps"][0]["max_jobs"], 36);
 }

@@ -197,23 +197,23 @@ def jitter():
     print()
 
 
-LIMITS = {
-    "name": "cfl limits", "case": "pulse",
-    "grid": {"h_ratio": [1.0, 1.2, 1.45, 1.7, 2.0], "method": ["cspm", "sph"],
-             "integrator": ["leapfrog", "liu-leapfrog"]},
-    "search": {"key": "cfl", "lo": 0.1, "hi": 4.5, "tol": 0.004},
-}
+def readme_sweep(name):
+    """The sweep file README.md writes with `cat > NAME <<'JSON'`, so the table
+    printed from it is the example's own."""
+    readme = open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "README.md")).read()
+    start = readme.index(f"cat > {name} <<'JSON'\n") + len(f"cat > {name} <<'JSON'\n")
+    return json.loads(readme[start:readme.index("\nJSON\n", start)])
 
 
 def stability():
-    """README's `limits.json`, run in-process on a throwaway database."""
-    import os
-    import tempfile
+    """README's `limits.json`, as README prints it, run in-process on a throwaway
+    database; the numbers the text quotes about it are printed below the table."""
     import time
+    limits = readme_sweep("limits.json")
     with tempfile.TemporaryDirectory() as tmp:
         spec = os.path.join(tmp, "limits.json")
         with open(spec, "w") as f:
-            json.dump(LIMITS, f)
+            json.dump(limits, f)
         start = time.monotonic()
         out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
                               os.path.join(tmp, "cspm.db"), "--json"],
@@ -221,22 +221,32 @@ def stability():
         elapsed = time.monotonic() - start
     d = json.loads(out.stdout)
     groups = {(g["h_ratio"], g["integrator"], g["method"]): g for g in d["stability"]["groups"]}
-    print(f"### Stability limits ({len(d['results'])} jobs, {elapsed:.1f} s)\n")
+    print(f"### Stability limits ({d['points']} points, {len(d['results'])} jobs, "
+          f"{elapsed:.1f} s on {os.cpu_count()} cores)\n")
     cols = [("leapfrog", "cspm"), ("leapfrog", "sph"), ("liu-leapfrog", "cspm"),
             ("liu-leapfrog", "sph")]
     print("| h/dx | " + " | ".join(f"{i}, {m}" for i, m in cols) + " |")
     print("|---|" + "---|" * len(cols))
-    for h in LIMITS["grid"]["h_ratio"]:
+    for h in limits["grid"]["h_ratio"]:
         cells = []
         for i, m in cols:
             g = groups[(h, i, m)]
             cells.append(f"{g['largest_stable']:.3f} / {g['smallest_unstable']:.3f}")
         print(f"| {h} | " + " | ".join(cells) + " |")
-    worst = max(g["l_error_at_stable"] for g in groups.values()
-                if g["integrator"] == "liu-leapfrog")
-    best = min(g["l_error_at_stable"] for g in groups.values()
-               if g["integrator"] == "liu-leapfrog")
-    print(f"\nliu-leapfrog l_error_at_stable: {best:.3g} to {worst:.3g}\n")
+    liu = [g for g in groups.values() if g["integrator"] == "liu-leapfrog"]
+    staggered = [g for g in groups.values() if g["integrator"] == "leapfrog"]
+    at_stable = lambda gs: (min(g["l_error_at_stable"] for g in gs),
+                            max(g["l_error_at_stable"] for g in gs))
+    # How far the CFL run sits below the CFL the bisection asked for (dt shrinks to
+    # end on t_end), absolute and relative, over every bracket end.
+    below = [(g[f"{end}_requested"] - g[end], (g[f"{end}_requested"] - g[end]) / g[f"{end}_requested"])
+             for g in groups.values() for end in ["largest_stable", "smallest_unstable"]]
+    print(f"\nl_error_at_stable: liu-leapfrog {at_stable(liu)[0]:.2g} to {at_stable(liu)[1]:.2g}; "
+          + "; ".join(f"leapfrog {m} {at_stable(gs)[0]:.1g} to {at_stable(gs)[1]:.1g}"
+                      for m in ["cspm", "sph"]
+                      for gs in [[g for g in staggered if g["method"] == m]]))
+    print(f"CFL run below the CFL asked: up to {max(b[0] for b in below):.3f} "
+          f"({100 * max(b[1] for b in below):.2f} %)\n")
 
 
 def sweep_json(body, name="sweep"):

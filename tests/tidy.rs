@@ -143,3 +143,54 @@ fn queue_sql_is_never_built_from_values() {
         "every AssertSqlSafe is one of the audited format! statements"
     );
 }
+
+/// README's own examples are what the code serves and runs (issue 21 item 2): every
+/// route of the OpenAPI document but the dashboard's is a row of README's route
+/// table, and the `limits.json` README prints is the sweep of the stability table
+/// and of the counts quoted beside it (docs/tables.py runs that very file).
+#[test]
+fn readme_lists_every_route_and_its_limits_example_is_its_table() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let doc = tokio::runtime::Runtime::new()
+        .unwrap()
+        .block_on(cspm_api::ops::openapi_json())
+        .0;
+    let doc = serde_json::to_value(&doc).unwrap();
+    let mut checked = 0;
+    for (path, ops) in doc["paths"].as_object().unwrap() {
+        if path == "/" || path.starts_with("/assets") {
+            continue;
+        }
+        for method in ops.as_object().unwrap().keys() {
+            let row = format!("| `{} {path}", method.to_ascii_uppercase());
+            assert!(readme.contains(&row), "README's route table lacks {row}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 11, "{checked} routes");
+
+    let start = readme.find("cat > limits.json <<'JSON'\n").expect("limits.json") + 27;
+    let end = start + readme[start..].find("\nJSON\n").unwrap();
+    let limits: serde_json::Value = serde_json::from_str(&readme[start..end]).unwrap();
+    let grid = limits["grid"].as_object().unwrap();
+    let points: usize = grid.values().map(|v| v.as_array().unwrap().len()).product();
+    let h: Vec<f64> = grid["h_ratio"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let section = &readme[readme.find("### Stability (issue").unwrap()..];
+    assert!(
+        section.contains(&format!("{points} points")),
+        "the text quotes the example's {points} points"
+    );
+    let rows: Vec<f64> = section
+        .lines()
+        .skip_while(|l| !l.starts_with("| h/dx |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| l.split('|').nth(1).unwrap().trim().parse().unwrap())
+        .collect();
+    assert_eq!(rows, h, "one table row per h/dx of limits.json");
+}

@@ -14,6 +14,39 @@ use common::{
 };
 use serde_json::{json, Value};
 
+/// `cspm sweep status ID --watch` on a terminal (util-linux `script` gives it a
+/// pseudo-terminal): the bar's last state is left as a plain line and the status
+/// JSON starts a line of its own (issue 21 item 3: it landed on the bar's line).
+/// Skipped, with a notice, where `script` is missing.
+fn watch_on_a_terminal_leaves_the_json_on_its_own_line(server: &Server, id: i64) {
+    let command = format!(
+        "{} sweep status {id} --watch --server {}",
+        env!("CARGO_BIN_EXE_cspm"),
+        server.url
+    );
+    let Ok(out) = std::process::Command::new("script")
+        .args(["-qec", &command, "/dev/null"])
+        .output()
+    else {
+        eprintln!("no `script` here: the terminal case of --watch is not checked");
+        return;
+    };
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.split("\r\n").filter(|l| !l.is_empty()).collect();
+    let json_line = lines.last().unwrap();
+    let status: Value = serde_json::from_str(json_line)
+        .unwrap_or_else(|e| panic!("the last line is not the JSON alone ({e}): {text:?}"));
+    assert_eq!(status["finished"], true);
+    let before = lines[lines.len() - 2];
+    assert!(
+        before.ends_with(&format!(
+            "sweep {id}: 100% 10 of 10 jobs done, 0 running, 0 queued; succeeded 10, diverged 0, failed 0"
+        )),
+        "{text:?}"
+    );
+}
+
 fn client(server: &Server, args: &[&str]) -> Output {
     cspm()
         .arg("sweep")
@@ -79,6 +112,7 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
         "{stderr}"
     );
     assert!(!stderr.contains('\r') && !stderr.contains('\u{1b}'), "no bar redraws: {stderr:?}");
+    watch_on_a_terminal_leaves_the_json_on_its_own_line(&server, id);
     let status = get_json(&server.url(&format!("/v1/sweeps/{id}")));
     assert_eq!(status, watched);
     assert_eq!(status["counts"]["succeeded"], 10, "{status}");

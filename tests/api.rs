@@ -31,7 +31,11 @@ fn watch_on_a_terminal_leaves_the_json_on_its_own_line(server: &Server, id: i64)
         eprintln!("no `script` here: the terminal case of --watch is not checked");
         return;
     };
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<&str> = text.split("\r\n").filter(|l| !l.is_empty()).collect();
     let json_line = lines.last().unwrap();
@@ -111,7 +115,10 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
         ),
         "{stderr}"
     );
-    assert!(!stderr.contains('\r') && !stderr.contains('\u{1b}'), "no bar redraws: {stderr:?}");
+    assert!(
+        !stderr.contains('\r') && !stderr.contains('\u{1b}'),
+        "no bar redraws: {stderr:?}"
+    );
     watch_on_a_terminal_leaves_the_json_on_its_own_line(&server, id);
     let status = get_json(&server.url(&format!("/v1/sweeps/{id}")));
     assert_eq!(status, watched);

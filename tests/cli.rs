@@ -245,18 +245,36 @@ fn snapshot_times_read_as_asked_and_say_what_was_asked() {
         .collect();
     assert_eq!(
         times,
-        [(0.0, 0.0), (0.2, 0.2), (0.4, 0.4), (0.5, 0.5), (0.6, 0.6), (0.8, 0.8)]
+        [
+            (0.0, 0.0),
+            (0.2, 0.2),
+            (0.4, 0.4),
+            (0.5, 0.5),
+            (0.6, 0.6),
+            (0.8, 0.8)
+        ]
     );
     // A time between steps: t is the step's time (dt 1e-4 here), t_requested the ask.
     let r = json(&cspm(&[
-        "run", "--case", "pulse", "--dx", "0.1", "--t-end", "0.01", "--times", "0.00123456",
+        "run",
+        "--case",
+        "pulse",
+        "--dx",
+        "0.1",
+        "--t-end",
+        "0.01",
+        "--times",
+        "0.00123456",
     ]));
     let dt = r["dt"].as_f64().unwrap();
     let first = &r["snapshots"][0];
     assert_eq!(first["t_requested"], 0.00123456);
     let t = first["t"].as_f64().unwrap();
     let step = (0.00123456 / dt).round();
-    assert!((t - step * dt).abs() <= dt / 20.0, "the step's time: {t}, dt {dt}");
+    assert!(
+        (t - step * dt).abs() <= dt / 20.0,
+        "the step's time: {t}, dt {dt}"
+    );
     assert!((t - 0.00123456).abs() <= dt / 2.0 + dt / 20.0, "{t} {dt}");
     assert_eq!(r["snapshots"][1]["t"], 0.01);
 }

@@ -348,7 +348,10 @@ fn sweep_run_counts_points_and_jobs_apart_and_aligns_its_table() {
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(out.status.success(), "{stderr}");
     assert!(!stderr.contains("INFO"), "quiet by default: {stderr}");
-    assert!(stderr.lines().count() <= 12, "a line per tenth at most: {stderr}");
+    assert!(
+        stderr.lines().count() <= 12,
+        "a line per tenth at most: {stderr}"
+    );
     assert!(
         stderr.lines().last().unwrap().starts_with("sweep 1: 100% "),
         "{stderr}"

@@ -169,7 +169,10 @@ fn readme_lists_every_route_and_its_limits_example_is_its_table() {
     }
     assert!(checked >= 11, "{checked} routes");
 
-    let start = readme.find("cat > limits.json <<'JSON'\n").expect("limits.json") + 27;
+    let start = readme
+        .find("cat > limits.json <<'JSON'\n")
+        .expect("limits.json")
+        + 27;
     let end = start + readme[start..].find("\nJSON\n").unwrap();
     let limits: serde_json::Value = serde_json::from_str(&readme[start..end]).unwrap();
     let grid = limits["grid"].as_object().unwrap();

@@ -63,8 +63,7 @@ pub struct SweepBody {
 /// The built-in case names (the solver's `CASES`), or null.
 fn case_schema() -> utoipa::openapi::schema::Object {
     use utoipa::openapi::schema::{ObjectBuilder, SchemaType, Type};
-    let mut names: Vec<Option<&str>> =
-        cspm_solver::scene::CASES.iter().map(|c| Some(*c)).collect();
+    let mut names: Vec<Option<&str>> = cspm_solver::scene::CASES.iter().map(|c| Some(*c)).collect();
     names.push(None);
     ObjectBuilder::new()
         .schema_type(SchemaType::from_iter([Type::String, Type::Null]))

@@ -590,7 +590,10 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     let created = r.json();
     assert_eq!(created["jobs"], 12);
     assert_eq!(created["reused"], 0);
-    assert_eq!((&created["points"], &created["max_jobs"]), (&json!(12), &json!(12)));
+    assert_eq!(
+        (&created["points"], &created["max_jobs"]),
+        (&json!(12), &json!(12))
+    );
     let id = created["id"].as_i64().unwrap();
 
     let status = wait_finished(&h.app, id).await;
@@ -1277,7 +1280,10 @@ async fn the_openapi_document_states_the_bounds_the_server_checks() {
             .clone()
     };
     let limit = param("/v1/sweeps", "get", "limit");
-    assert_eq!((&limit["minimum"], &limit["maximum"]), (&json!(1), &json!(1000)));
+    assert_eq!(
+        (&limit["minimum"], &limit["maximum"]),
+        (&json!(1), &json!(1000))
+    );
     assert_eq!(param("/v1/sweeps", "get", "offset")["minimum"], 0);
     let schemas = &doc["components"]["schemas"];
     for path in ["/v1/sweeps/{id}/results", "/v1/sweeps/{id}/convergence"] {
@@ -1286,7 +1292,10 @@ async fn the_openapi_document_states_the_bounds_the_server_checks() {
         assert!(name.contains("Format"), "{path}: {format}");
     }
     assert_eq!(schemas["Format"]["enum"], json!(["json", "csv"]));
-    assert_eq!(schemas["SelectName"]["enum"], json!(["all", "failed", "diverged"]));
+    assert_eq!(
+        schemas["SelectName"]["enum"],
+        json!(["all", "failed", "diverged"])
+    );
     assert_eq!(schemas["RerunBody"]["additionalProperties"], false);
     assert_eq!(schemas["RerunBody"]["required"], json!(["select"]));
     let body = &schemas["SweepBody"];
@@ -1304,10 +1313,18 @@ async fn the_openapi_document_states_the_bounds_the_server_checks() {
     }
     assert!(cases.contains(&Value::Null));
     for key in ["lo", "hi", "tol"] {
-        assert_eq!(schemas["Search"]["properties"][key]["exclusiveMinimum"], 0.0, "{key}");
+        assert_eq!(
+            schemas["Search"]["properties"][key]["exclusiveMinimum"], 0.0,
+            "{key}"
+        );
     }
     let description = body["description"].as_str().unwrap();
-    for limit in ["max_sweep_points", "max_particles", "max_steps", "max_particle_steps"] {
+    for limit in [
+        "max_sweep_points",
+        "max_particles",
+        "max_steps",
+        "max_particle_steps",
+    ] {
         assert!(description.contains(limit), "{limit} in {description}");
     }
 
@@ -1326,11 +1343,19 @@ async fn the_openapi_document_states_the_bounds_the_server_checks() {
         (json!({"case": "pulse", "grid": null}), "grid"),
         (json!({"case": "pulse", "name": null}), "name"),
         (json!({"case": "pulse", "grid": {"dx": []}}), "grid.dx"),
-        (json!({"case": "pulse", "search": {"lo": 0.0, "hi": 1.0, "tol": 0.1}}), "search.lo"),
+        (
+            json!({"case": "pulse", "search": {"lo": 0.0, "hi": 1.0, "tol": 0.1}}),
+            "search.lo",
+        ),
         (json!({"case": "nope"}), "case"),
     ] {
         let r = post_json(&h.app, "/v1/sweeps", &body).await;
-        assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{body}: {}", r.text);
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{body}: {}",
+            r.text
+        );
         assert_eq!(r.json()["error"]["field"], field, "{body}");
     }
 }

@@ -233,8 +233,8 @@ fn watch_status(client: &Client, id: i64, interval: Duration) -> anyhow::Result<
     let mut progress = crate::progress::Progress::new(format!("sweep {id}"), 1);
     loop {
         let text = client.get(&format!("/v1/sweeps/{id}"))?;
-        let status: cspm_queue::SweepStatus =
-            serde_json::from_str(&text).context("the server sent a status this client cannot read")?;
+        let status: cspm_queue::SweepStatus = serde_json::from_str(&text)
+            .context("the server sent a status this client cannot read")?;
         if status.counts.is_idle() {
             progress.finish(&status);
             return Ok(text);

@@ -163,7 +163,12 @@ pub fn headline(id: i64, name: &str, status: &cspm_queue::SweepStatus) -> String
 pub fn results_table(rows: &[cspm_queue::ResultRow]) -> String {
     use std::fmt::Write;
     let params: Vec<String> = rows.iter().map(|r| r.params.to_string()).collect();
-    let width = params.iter().map(|p| p.chars().count()).max().unwrap_or(0).max(6);
+    let width = params
+        .iter()
+        .map(|p| p.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(6);
     let mut out = String::new();
     let _ = writeln!(
         out,

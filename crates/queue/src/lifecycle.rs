@@ -544,12 +544,12 @@ impl Queue {
              WHERE id = $2 AND attempt = $3 AND status = 'running'"
         );
         let updated = sqlx::query(sqlx::AssertSqlSafe(sql))
-        .bind(now)
-        .bind(job_id)
-        .bind(attempt)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
+            .bind(now)
+            .bind(job_id)
+            .bind(attempt)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
         if updated == 0 {
             return Err(stale_or_missing(&mut tx, job_id, attempt).await);
         }
@@ -659,11 +659,11 @@ impl Queue {
              WHERE sweep_id = $2 AND status = 'queued'"
         );
         let cancelled = sqlx::query(sqlx::AssertSqlSafe(sql))
-        .bind(now)
-        .bind(sweep_id)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
+            .bind(now)
+            .bind(sweep_id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
         let requested = sqlx::query(
             "UPDATE jobs SET cancel_requested = 1, updated_at = $1
              WHERE sweep_id = $2 AND status = 'running' AND cancel_requested = 0",

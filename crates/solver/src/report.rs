@@ -287,7 +287,10 @@ mod tests {
     fn snapshot_times_are_rounded_to_what_dt_resolves() {
         assert_eq!(60000.0 * 1e-5, 0.6000000000000001);
         assert_eq!(round_to_step(60000.0 * 1e-5, 1e-5), 0.6);
-        assert_eq!(round_to_step(21250.0 * 1.176470588235294e-5, 1.176470588235294e-5), 0.25);
+        assert_eq!(
+            round_to_step(21250.0 * 1.176470588235294e-5, 1.176470588235294e-5),
+            0.25
+        );
         // A time that is not round keeps the digits dt gives it.
         let dt = 1.176470588235294e-5;
         assert_eq!(round_to_step(7.0 * dt, dt), 0.000082);

@@ -431,7 +431,11 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
     // said `attempt: 0` before, which read as a result no attempt produced).
     assert_eq!(rows[1].attempt, 1, "attempt 1 of the job it came from");
     assert_eq!(rows[1].reused_from, Some(first_jobs[0]));
-    assert_eq!((rows[0].attempt, rows[0].reused_from), (0, None), "not yet claimed");
+    assert_eq!(
+        (rows[0].attempt, rows[0].reused_from),
+        (0, None),
+        "not yet claimed"
+    );
 
     let copy = queue.job(rows[1].job_id).await.unwrap().unwrap();
     assert_eq!(copy.reused_from, Some(first_jobs[0]));
@@ -713,11 +717,13 @@ async fn a_cancelled_rerun_keeps_its_result_and_progress_counts_cancelled_as_not
         "the queued rerun went back to succeeded; the running one waits for its heartbeat"
     );
     // The running rerun sees the cancel and stops: back to its result too.
-    assert!(queue
-        .heartbeat(running.job_id, running.attempt, 0.3)
-        .await
-        .unwrap()
-        .cancel_requested);
+    assert!(
+        queue
+            .heartbeat(running.job_id, running.attempt, 0.3)
+            .await
+            .unwrap()
+            .cancel_requested
+    );
     queue
         .mark_cancelled(running.job_id, running.attempt)
         .await

@@ -191,7 +191,8 @@ pub struct RerunResponse {
 pub struct CancelResponse {
     /// The sweep.
     pub sweep_id: i64,
-    /// Jobs cancelled (queued ones at once, running ones at their next heartbeat).
+    /// Jobs cancelled (queued ones at once, running ones at their next heartbeat;
+    /// a cancelled rerun goes back to the status of the result it still shows).
     pub cancelled: usize,
 }
 

@@ -343,7 +343,9 @@ pub async fn rerun_sweep(
 }
 
 /// Cancel what has not finished: queued jobs at once, running ones at their next
-/// heartbeat (the solver stops within 256 steps of seeing it).
+/// heartbeat (the solver stops within 256 steps of seeing it). A job that still
+/// shows a result (a rerun not yet finished) goes back to that result's status;
+/// the others become `cancelled`, which `progress` counts as not done.
 #[utoipa::path(post, path = "/v1/sweeps/{id}/cancel", tag = "sweeps",
     params(("id" = i64, Path, description = "Sweep id")),
     responses(

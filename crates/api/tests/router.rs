@@ -1388,3 +1388,84 @@ async fn a_search_sweeps_answer_counts_points_jobs_and_the_most_jobs_apart() {
     assert_eq!(listed["sweeps"][0]["points"], 3);
     assert_eq!(listed["sweeps"][0]["max_jobs"], 36);
 }
+
+/// "Rerun all", then "Cancel" before the reruns ran (issue 21 item 1): the jobs go
+/// back to the results they still show, so the body says 4 succeeded, not
+/// `cancelled` beside succeeded numbers; and a sweep cancelled before its jobs ran
+/// is finished with progress 0, not 1.
+#[tokio::test]
+async fn rerun_then_cancel_leaves_counts_and_progress_that_match_the_rows() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.01}},
+        "grid": {"dx": [0.1, 0.2, 0.4, 0.5]}});
+    let id = post_json(&h.app, "/v1/sweeps", &body).await.json()["id"]
+        .as_i64()
+        .unwrap();
+    let (stop, workers) = start_workers(&h.state);
+    wait_finished(&h.app, id).await;
+    stop.cancel();
+    workers.await.unwrap();
+
+    let r = post_json(
+        &h.app,
+        &format!("/v1/sweeps/{id}/rerun"),
+        &json!({"select": "all"}),
+    )
+    .await;
+    assert_eq!(r.json()["queued"], 4);
+    let queued = get(&h.app, &format!("/v1/sweeps/{id}")).await.json();
+    assert_eq!(queued["counts"]["queued"], 4);
+    assert_eq!(
+        queued["progress"], 0.0,
+        "rerun jobs are not done until they run again"
+    );
+    let r = post_json(&h.app, &format!("/v1/sweeps/{id}/cancel"), &json!({})).await;
+    assert_eq!(r.json()["cancelled"], 4);
+    let status = get(&h.app, &format!("/v1/sweeps/{id}")).await.json();
+    assert_eq!(
+        status["counts"],
+        json!({"queued": 0, "running": 0, "succeeded": 4, "diverged": 0, "failed": 0, "cancelled": 0}),
+        "{status}"
+    );
+    assert_eq!(
+        (&status["progress"], &status["finished"]),
+        (&json!(1.0), &json!(true))
+    );
+    let rows = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json();
+    for row in rows["results"].as_array().unwrap() {
+        assert_eq!(row["status"], "succeeded", "{row}");
+        assert!(row["l_error"].is_number() && row["attempt"] == 1, "{row}");
+    }
+
+    // A sweep cancelled before anything ran: finished, nothing done.
+    let other = json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.02}},
+        "grid": {"dx": [0.1, 0.2]}});
+    let id = post_json(&h.app, "/v1/sweeps", &other).await.json()["id"]
+        .as_i64()
+        .unwrap();
+    post_json(&h.app, &format!("/v1/sweeps/{id}/cancel"), &json!({})).await;
+    let status = get(&h.app, &format!("/v1/sweeps/{id}")).await.json();
+    assert_eq!(status["counts"]["cancelled"], 2);
+    assert_eq!(
+        (&status["progress"], &status["finished"]),
+        (&json!(0.0), &json!(true))
+    );
+
+    // A point computed before is reused: done at once, its row naming the attempt
+    // and the job that computed it.
+    let again = post_json(&h.app, "/v1/sweeps", &body).await.json();
+    assert_eq!((&again["jobs"], &again["reused"]), (&json!(4), &json!(4)));
+    let rows = get(&h.app, &format!("/v1/sweeps/{}/results", again["id"]))
+        .await
+        .json();
+    for row in rows["results"].as_array().unwrap() {
+        assert_eq!(
+            (&row["reused"], &row["attempt"]),
+            (&json!(true), &json!(1)),
+            "{row}"
+        );
+        assert!(row["reused_from"].is_i64(), "{row}");
+    }
+}

@@ -98,13 +98,16 @@ struct WorkerArgs {
 #[derive(Debug, Subcommand)]
 enum SweepCommand {
     /// Run a sweep file (the HTTP sweep body, JSON) to completion on a SQLite file;
-    /// running it again resumes it and recomputes nothing already done.
+    /// running it again resumes it and recomputes nothing already done. Progress
+    /// goes to stderr (a bar on a terminal); logs only warnings and errors unless
+    /// RUST_LOG asks for more (RUST_LOG=info: a line per job).
     Run {
         /// The sweep file.
         file: std::path::PathBuf,
         #[command(flatten)]
         settings: SettingsArgs,
-        /// Print one JSON object {sweep_id, results, convergence}.
+        /// Print one JSON object {sweep_id, points, jobs, results, convergence}
+        /// (and stability, for a search).
         #[arg(long)]
         json: bool,
     },

@@ -50,9 +50,14 @@ done
 seed=()
 if [ -n "${SCHEMATHESIS_SEED:-}" ]; then seed=(--seed "$SCHEMATHESIS_SEED"); fi
 status=0
-"$venv/bin/schemathesis" --config-file tests/schemathesis/schemathesis.toml --no-color \
+# Run from the temporary folder: schemathesis keeps its cache (.schemathesis/) in
+# the current one.
+config=$PWD/tests/schemathesis/schemathesis.toml
+st=$PWD/$venv/bin/schemathesis
+case "$venv" in /*) st=$venv/bin/schemathesis ;; esac
+(cd "$tmp" && "$st" --config-file "$config" --no-color \
   run "$url/openapi.json" --checks all --workers 2 \
-  --max-time "${SCHEMATHESIS_MAX_TIME:-60}" "${seed[@]}" || status=$?
+  --max-time "${SCHEMATHESIS_MAX_TIME:-60}" "${seed[@]}") || status=$?
 if grep -q "panicked" "$tmp/serve.log"; then
   echo "the server panicked:"; grep -A5 "panicked" "$tmp/serve.log"; status=1
 fi

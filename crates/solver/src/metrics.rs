@@ -27,6 +27,28 @@ pub fn m_error(p: &[f64], exact: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The signed shift of the computed field against the exact one, m: the distance
+/// s by which the exact field, translated, best explains the error to first order,
+/// `p - p_exact ~ -s dp_exact/dx`, so `s = -sum (p - p_exact) g / sum g^2` with
+/// `g = dp_exact/dx`. For a travelling pulse it is how far the computed pulse runs
+/// ahead (positive) or lags (negative); for any field it is a linear functional
+/// of the error, so its leading terms keep their signs (time and space
+/// dispersion of the leap-frog show as terms of opposite sign, where a norm adds
+/// them). NaN when the exact field has no slope.
+pub fn shift(p: &[f64], exact: &[f64], slope: &[f64]) -> f64 {
+    assert!(p.len() == exact.len() && p.len() == slope.len());
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((a, e), g) in p.iter().zip(exact).zip(slope) {
+        num += (a - e) * g;
+        den += g * g;
+    }
+    if den > 0.0 {
+        -num / den
+    } else {
+        f64::NAN
+    }
+}
+
 /// Convergence rate of an error against particle count, by two estimates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]

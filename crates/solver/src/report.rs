@@ -29,6 +29,10 @@ pub struct SnapshotReport {
     pub l_error: Option<f64>,
     /// eq. 41 at this time, Pa; null when it has no finite value.
     pub m_error: Option<f64>,
+    /// Signed shift of p against the exact field, m (`metrics::shift`: positive
+    /// ahead, negative behind); left out where the exact field has no slope.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub shift: Option<f64>,
     /// Why a metric of this snapshot is null, by metric name
     /// (`{"l_error": "the exact field is zero"}`).
     #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
@@ -87,6 +91,10 @@ pub struct RunReport {
     pub l_error: Option<f64>,
     /// eq. 41 at the last snapshot, Pa.
     pub m_error: Option<f64>,
+    /// The last snapshot's signed shift, m (the signed error that separates
+    /// space and time orders; left out where there is none).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub shift: Option<f64>,
     /// Step at which blow-up was detected.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub diverged_at_step: Option<u64>,
@@ -115,6 +123,25 @@ pub struct RunReport {
     /// The scene's probes (`output.probes`), in order: p interpolated at fourth
     /// order in space and time, null when the run stopped before the probe's time.
     pub probes: Vec<ProbeReport>,
+    /// The field samples (`output.samples`); left out without.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub samples: Option<Samples>,
+}
+
+/// Field samples in a report: p at the same points at each time, the common
+/// points on which self-convergence compares grids.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct Samples {
+    /// Sample times, s, ascending.
+    pub t: Vec<f64>,
+    /// Sample points, m, evenly spaced over [x_min, x_max].
+    pub x: Vec<f64>,
+    /// p, Pa, one row per time, one value per point (null: not reached, or not
+    /// finite).
+    pub p: Vec<Vec<Option<f64>>>,
+    /// The exact p there, Pa (null where not finite).
+    pub p_exact: Vec<Vec<Option<f64>>>,
 }
 
 /// One probe in a report.
@@ -151,6 +178,7 @@ impl RunReport {
                     t: sn.t,
                     l_error: finite(sn.l_error),
                     m_error: finite(sn.m_error),
+                    shift: finite(sn.shift),
                     notes,
                     x: sn.x.clone(),
                     p: sn.p.clone(),
@@ -193,6 +221,7 @@ impl RunReport {
                     p_exact: finite(pr.p_exact),
                 })
                 .collect(),
+            samples: samples(scene, &out.samples),
             dx: scene.dx(),
             dx_requested: s.numerics.dx,
             h: out.h,
@@ -205,6 +234,7 @@ impl RunReport {
             wall_s,
             l_error: last.and_then(|s| s.l_error),
             m_error: last.and_then(|s| s.m_error),
+            shift: last.and_then(|s| s.shift),
             diverged_at_step: if status == RunStatus::Diverged {
                 step
             } else {
@@ -220,6 +250,27 @@ impl RunReport {
             snapshots,
         }
     }
+}
+
+/// The run's samples laid out by time and point.
+fn samples(scene: &ValidScene, values: &[crate::run::ProbeValue]) -> Option<Samples> {
+    let (t, x) = scene.sample_grid();
+    if x.is_empty() {
+        return None;
+    }
+    let finite = |v: f64| v.is_finite().then_some(v);
+    let rows = |f: &dyn Fn(&crate::run::ProbeValue) -> Option<f64>| {
+        values
+            .chunks(x.len())
+            .map(|row| row.iter().map(f).collect())
+            .collect()
+    };
+    Some(Samples {
+        p: rows(&|v| v.p.and_then(finite)),
+        p_exact: rows(&|v| finite(v.p_exact)),
+        t,
+        x,
+    })
 }
 
 /// Why a snapshot's metric has no finite value.

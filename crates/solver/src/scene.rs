@@ -353,6 +353,21 @@ pub struct Output {
     /// their identity.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub probes: Vec<Probe>,
+    /// Field samples for self-convergence: p at this many points evenly spaced
+    /// over [x_min, x_max] (ends included) at every snapshot time as asked
+    /// (`times` and t_end), interpolated as probes are. The points depend on the
+    /// domain alone, so every grid of a sweep samples the same ones. 0 (the
+    /// default, left out of the scene's JSON) for none, else 2 to
+    /// [`MAX_SAMPLES`].
+    #[serde(skip_serializing_if = "is_zero")]
+    pub samples: usize,
+}
+
+/// Most field samples per snapshot time (`output.samples`).
+pub const MAX_SAMPLES: usize = 4096;
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A point in space and time (`output.probes[i]`).
@@ -424,6 +439,7 @@ impl Default for Output {
             times: vec![0.25],
             fields: false,
             probes: Vec::new(),
+            samples: 0,
         }
     }
 }
@@ -636,7 +652,7 @@ pub fn expand_key(key: &str) -> String {
         "c0" | "rho0" => format!("medium.{key}"),
         "x_min" | "x_max" => format!("domain.{key}"),
         "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),
-        "times" | "fields" | "probes" => format!("output.{key}"),
+        "times" | "fields" | "probes" | "samples" => format!("output.{key}"),
         other => other.to_string(),
     }
 }
@@ -943,6 +959,15 @@ impl ValidScene {
                 ));
             }
         }
+        if scene.output.samples == 1 || scene.output.samples > MAX_SAMPLES {
+            return Err(SceneError::new(
+                "output.samples",
+                format!(
+                    "must be 0 (none) or 2 to {MAX_SAMPLES} points, got {}",
+                    scene.output.samples
+                ),
+            ));
+        }
         let mut snapshot_steps = Vec::with_capacity(scene.output.times.len() + 1);
         for (i, &t) in scene.output.times.iter().enumerate() {
             let field = format!("output.times[{i}]");
@@ -1046,6 +1071,26 @@ impl ValidScene {
     /// Steps at which snapshots are taken, ascending, t_end last.
     pub fn snapshot_steps(&self) -> &[u64] {
         &self.snapshot_steps
+    }
+    /// Where and when the field is sampled (`output.samples`): the times as asked
+    /// (each snapshot's requested time and t_end, ascending, each once), and the
+    /// points evenly spaced over the domain, ends included. Empty without samples.
+    pub fn sample_grid(&self) -> (Vec<f64>, Vec<f64>) {
+        let o = &self.scene.output;
+        if o.samples < 2 {
+            return (Vec::new(), Vec::new());
+        }
+        let t_end = self.scene.numerics.t_end;
+        let mut times: Vec<f64> = o.times.iter().map(|&t| t.min(t_end)).collect();
+        times.push(t_end);
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        let d = &self.scene.domain;
+        let last = (o.samples - 1) as f64;
+        let xs = (0..o.samples)
+            .map(|k| d.x_min + (d.x_max - d.x_min) * k as f64 / last)
+            .collect();
+        (times, xs)
     }
     /// Variant in force at an end (the kind's default when none was given).
     pub fn variant(b: &Boundary) -> BoundaryVariant {

@@ -10,13 +10,16 @@ use serde_json::{Map, Value};
 use sha2::{Digest, Sha256};
 
 use crate::metrics::{convergence_rate, Rate};
-use crate::report::ProbeReport;
+use crate::report::{ProbeReport, Samples};
 use crate::scene::{
     case, expand_key, follow_t_end, merge, names_times, set_path, Limit, Limits, Scene, SceneError,
     ValidScene, CASES,
 };
 use crate::search::{Bisection, Search};
-use crate::verify::{asymptotic, gci, observed_order, self_order, Asymptotic, Gci, Order};
+use crate::verify::{
+    asymptotic, gci, observed_order, self_order, space_time_orders, Asymptotic, Gci, Order,
+    SpaceTime,
+};
 
 /// A sweep as submitted (the HTTP body of `POST /v1/sweeps`, or a sweep file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -232,7 +235,7 @@ pub fn identity(scene: &ValidScene) -> String {
 }
 
 /// One stored result, as convergence grouping needs it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ResultPoint {
     /// The grid values.
     pub params: Map<String, Value>,
@@ -250,6 +253,12 @@ pub struct ResultPoint {
     pub unusable: Option<String>,
     /// The run's probes (empty without).
     pub probes: Vec<ProbeReport>,
+    /// Courant number run (`None` for results stored before it was kept).
+    pub cfl: Option<f64>,
+    /// The run's signed shift at t_end, m (`metrics::shift`).
+    pub shift: Option<f64>,
+    /// The run's field samples (`output.samples`).
+    pub samples: Option<Samples>,
 }
 
 /// Celik et al. (2008)'s GCI of one probe over a group's grids.
@@ -324,7 +333,8 @@ pub struct ConvergenceGroup {
     /// Per probe, in probe order, the GCI over the group's grids (three or more
     /// with a value for it; empty without probes).
     pub gci: Vec<ProbeGci>,
-    /// Self-convergence over the probes (null without probes on three grids).
+    /// Self-convergence over the field samples or the probes (null without either
+    /// on three grids).
     #[serde(rename = "self")]
     pub self_convergence: Option<SelfConvergence>,
     /// The group's points left out of the fits, each with its reason.
@@ -367,9 +377,11 @@ fn probe_gci(points: &[(f64, &[ProbeReport])]) -> Vec<ProbeGci> {
 }
 
 /// The order at which a group's grids converge to one another, for scenes with or
-/// without an exact solution: the probes are the common points (each grid's field
-/// interpolated there at fourth order), `differences[i]` the RMS over them of grid
-/// i minus the finest grid, fitted as `C (h_i^p - h_1^p)` ([`self_order`]).
+/// without an exact solution: each grid's field at common points (the field
+/// samples of `output.samples` when every grid has the same ones, else the
+/// probes), interpolated there at fourth order; `differences[i]` the RMS over
+/// them of grid i minus the finest grid, fitted as `C (h_i^p - h_1^p)`
+/// ([`self_order`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SelfConvergence {
@@ -381,7 +393,10 @@ pub struct SelfConvergence {
     pub endpoints: f64,
     /// Grids used, the finest included.
     pub points: usize,
-    /// Probes every grid has (the common points).
+    /// What the common points are: `samples` (the field sampled over the domain
+    /// at every snapshot time) or `probes`.
+    pub over: String,
+    /// Common points every grid has (sample points times sample times, or probes).
     pub probes: usize,
     /// Spacing of each coarser grid, m, finest first.
     pub dx: Vec<f64>,
@@ -391,50 +406,157 @@ pub struct SelfConvergence {
     pub reason: Option<String>,
 }
 
-/// Self-convergence over the probes every usable point has.
-fn self_convergence(points: &[(f64, &[ProbeReport])]) -> Option<SelfConvergence> {
-    let mut grids: Vec<(f64, &[ProbeReport])> = points.to_vec();
-    grids.sort_by(|a, b| a.0.total_cmp(&b.0));
-    grids.dedup_by(|a, b| a.0 == b.0);
-    let (h1, finest) = *grids.first()?;
+/// A usable point's values at the common points of self-convergence.
+#[derive(Clone, Copy)]
+struct Fields<'a> {
+    dx: f64,
+    probes: &'a [ProbeReport],
+    samples: Option<&'a Samples>,
+}
+
+/// Self-convergence over the samples every usable point has, else its probes.
+fn self_convergence(points: &[Fields]) -> Option<SelfConvergence> {
+    let mut grids: Vec<Fields> = points.to_vec();
+    grids.sort_by(|a, b| a.dx.total_cmp(&b.dx));
+    grids.dedup_by(|a, b| a.dx == b.dx);
     if grids.len() < 3 {
         return None;
     }
-    // The probes every grid has, at the same place and time, with a value.
-    let common: Vec<usize> = (0..finest.len())
-        .filter(|&k| {
-            grids.iter().all(|(_, probes)| {
-                probes.get(k).is_some_and(|p| {
-                    p.x == finest[k].x && p.t == finest[k].t && p.p.is_some_and(f64::is_finite)
-                })
-            })
+    let finest = grids[0];
+    // The common points, as (grid -> value) readers, with their name.
+    let same_samples = finest.samples.filter(|f| {
+        grids.iter().all(|g| {
+            g.samples
+                .is_some_and(|s| s.t == f.t && s.x == f.x && s.p.len() == f.p.len())
         })
-        .collect();
-    if common.is_empty() {
+    });
+    let values: Vec<Vec<f64>> = match same_samples {
+        Some(reference) => {
+            let finite = |s: &Samples, i: usize, j: usize| {
+                s.p.get(i)
+                    .and_then(|row| row.get(j).copied().flatten())
+                    .filter(|v| v.is_finite())
+            };
+            let common: Vec<(usize, usize)> = (0..reference.t.len())
+                .flat_map(|i| (0..reference.x.len()).map(move |j| (i, j)))
+                .filter(|&(i, j)| {
+                    grids
+                        .iter()
+                        .all(|g| finite(g.samples.unwrap(), i, j).is_some())
+                })
+                .collect();
+            grids
+                .iter()
+                .map(|g| {
+                    let s = g.samples.expect("every grid has samples");
+                    common
+                        .iter()
+                        .map(|&(i, j)| finite(s, i, j).unwrap_or(f64::NAN))
+                        .collect()
+                })
+                .collect()
+        }
+        None => {
+            let reference = finest.probes;
+            let common: Vec<usize> = (0..reference.len())
+                .filter(|&k| {
+                    grids.iter().all(|g| {
+                        g.probes.get(k).is_some_and(|p| {
+                            p.x == reference[k].x
+                                && p.t == reference[k].t
+                                && p.p.is_some_and(f64::is_finite)
+                        })
+                    })
+                })
+                .collect();
+            grids
+                .iter()
+                .map(|g| {
+                    common
+                        .iter()
+                        .map(|&k| g.probes[k].p.unwrap_or(f64::NAN))
+                        .collect()
+                })
+                .collect()
+        }
+    };
+    let count = values[0].len();
+    if count == 0 {
         return None;
     }
-    let value = |probes: &[ProbeReport], k: usize| probes[k].p.unwrap_or(f64::NAN);
     let (dx, differences): (Vec<f64>, Vec<f64>) = grids[1..]
         .iter()
-        .map(|(h, probes)| {
-            let ss: f64 = common
-                .iter()
-                .map(|&k| (value(probes, k) - value(finest, k)).powi(2))
-                .sum();
-            (*h, (ss / common.len() as f64).sqrt())
+        .zip(&values[1..])
+        .map(|(g, v)| {
+            let ss: f64 = v.iter().zip(&values[0]).map(|(a, b)| (a - b).powi(2)).sum();
+            (g.dx, (ss / count as f64).sqrt())
         })
         .unzip();
-    let o = self_order(h1, &dx, &differences)?;
+    let o = self_order(finest.dx, &dx, &differences)?;
     Some(SelfConvergence {
         order: o.fit,
         ci95: o.ci95,
         endpoints: o.endpoints,
         points: o.points,
-        probes: common.len(),
+        over: if same_samples.is_some() {
+            "samples"
+        } else {
+            "probes"
+        }
+        .to_string(),
+        probes: count,
         dx,
         differences,
         reason: o.reason,
     })
+}
+
+/// Space and time orders of the points that differ only in dx and cfl.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SpaceTimeGroup {
+    /// The params shared (every grid key but dx and cfl).
+    #[cfg_attr(feature = "openapi", schema(value_type = Object))]
+    pub group: Map<String, Value>,
+    /// The signed error fitted: `shift`, the run's signed shift against the
+    /// exact field at t_end, m (`metrics::shift`).
+    pub functional: String,
+    /// The fit `shift = A dx^p + B (cfl dx)^q`: `space` is p, `time` q (cfl dx
+    /// is c0 dt, so q is the order in dt).
+    #[serde(flatten)]
+    pub orders: SpaceTime,
+}
+
+/// Space and time orders for each set of finished points that differ only in dx
+/// and cfl, where both vary (see [`space_time_orders`]); in order of first
+/// appearance. Points without a shift (no exact solution) or a run CFL take no
+/// part.
+pub fn space_time(results: &[ResultPoint]) -> Vec<SpaceTimeGroup> {
+    let mut groups: Vec<(Map<String, Value>, Vec<(f64, f64, f64)>)> = Vec::new();
+    for r in results {
+        let mut key = r.params.clone();
+        key.retain(|k, _| !matches!(expand_key(k).as_str(), "numerics.dx" | "numerics.cfl"));
+        let at = match groups.iter().position(|g| g.0 == key) {
+            Some(i) => i,
+            None => {
+                groups.push((key, Vec::new()));
+                groups.len() - 1
+            }
+        };
+        if let (None, Some(cfl), Some(shift)) = (&r.unusable, r.cfl, r.shift) {
+            groups[at].1.push((r.dx, cfl * r.dx, shift));
+        }
+    }
+    groups
+        .into_iter()
+        .filter_map(|(group, grids)| {
+            Some(SpaceTimeGroup {
+                group,
+                functional: "shift".to_string(),
+                orders: space_time_orders(&grids)?,
+            })
+        })
+        .collect()
 }
 
 /// Groups results by every param but dx and computes eq. 42 and the least-squares
@@ -443,8 +565,8 @@ fn self_convergence(points: &[(f64, &[ProbeReport])]) -> Option<SelfConvergence>
 /// keep the order of first appearance.
 pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
     let mut groups: Vec<ConvergenceGroup> = Vec::new();
-    // Per group, the usable points' (dx, probes).
-    let mut probes: Vec<Vec<(f64, &[ProbeReport])>> = Vec::new();
+    // Per group, the usable points' common-point values.
+    let mut fields: Vec<Vec<Fields>> = Vec::new();
     for r in results {
         let mut key = r.params.clone();
         key.retain(|k, _| expand_key(k) != "numerics.dx");
@@ -464,7 +586,7 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
                     self_convergence: None,
                     excluded: Vec::new(),
                 });
-                probes.push(Vec::new());
+                fields.push(Vec::new());
                 groups.last_mut().expect("just pushed")
             }
         };
@@ -481,8 +603,12 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
         });
         match (reason, positive(r.l_error), positive(r.m_error)) {
             (None, Some(l), Some(m)) => {
-                let at = index.unwrap_or(probes.len() - 1);
-                probes[at].push((r.dx, &r.probes));
+                let at = index.unwrap_or(fields.len() - 1);
+                fields[at].push(Fields {
+                    dx: r.dx,
+                    probes: &r.probes,
+                    samples: r.samples.as_ref(),
+                });
                 g.points.push(GroupPoint {
                     dx: r.dx,
                     particles: r.particles,
@@ -518,8 +644,9 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
         g.order_m = observed_order(&h, &em);
         g.asymptotic = asymptotic(&h, &el, g.order_l.as_ref());
     }
-    for (g, points) in groups.iter_mut().zip(&probes) {
-        g.gci = probe_gci(points);
+    for (g, points) in groups.iter_mut().zip(&fields) {
+        let probes: Vec<(f64, &[ProbeReport])> = points.iter().map(|f| (f.dx, f.probes)).collect();
+        g.gci = probe_gci(&probes);
         g.self_convergence = self_convergence(points);
     }
     groups
@@ -669,6 +796,7 @@ mod tests {
                 p_exact: Some(1.0),
             })
             .collect(),
+            ..ResultPoint::default()
         };
         let rows = vec![
             mk(0.02, "cspm", 1.0),
@@ -709,6 +837,7 @@ mod tests {
         let s = groups[0].self_convergence.as_ref().unwrap();
         assert!((s.order - 2.0).abs() < 1e-6, "{s:?}");
         assert_eq!((s.points, s.probes, s.ci95), (3, 1, None));
+        assert_eq!(s.over, "probes");
         assert!((s.differences[0] - 3.0 * (0.04f64.powi(2) - 0.02f64.powi(2))).abs() < 1e-12);
         assert!(groups[1].self_convergence.is_none());
     }
@@ -724,7 +853,7 @@ mod tests {
             l_error: l,
             m_error: Some(dx * dx),
             unusable: unusable.map(str::to_string),
-            probes: Vec::new(),
+            ..ResultPoint::default()
         };
         let rows = vec![
             mk(0.1, Some(0.01), None),
@@ -745,5 +874,89 @@ mod tests {
         assert_eq!(reasons[1], (0.04, "diverged"));
         assert!(reasons[2].1.contains("positive"), "{reasons:?}");
         assert!((g.rate_l.unwrap().endpoints - 2.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn self_convergence_reads_the_field_samples_when_every_grid_has_them() {
+        // u_h(x, t) = sin(x) t + 3 dx^2 cos(x): the samples differ from the finest
+        // grid's by 3 (dx^2 - dx_1^2) RMS(cos), order 2.
+        let xs: Vec<f64> = (0..9).map(|k| k as f64 * 0.5).collect();
+        let ts = vec![0.1, 0.2];
+        let mk = |dx: f64| ResultPoint {
+            params: json!({"dx": dx}).as_object().unwrap().clone(),
+            dx,
+            particles: 100,
+            l_error: Some(dx * dx),
+            m_error: Some(dx * dx),
+            samples: Some(Samples {
+                p: ts
+                    .iter()
+                    .map(|t| {
+                        xs.iter()
+                            .map(|x| Some(x.sin() * t + 3.0 * dx * dx * x.cos()))
+                            .collect()
+                    })
+                    .collect(),
+                p_exact: vec![vec![None; xs.len()]; ts.len()],
+                t: ts.clone(),
+                x: xs.clone(),
+            }),
+            ..ResultPoint::default()
+        };
+        let groups = convergence(&[mk(0.1), mk(0.05), mk(0.025), mk(0.08)]);
+        let s = groups[0].self_convergence.as_ref().unwrap();
+        assert_eq!((s.over.as_str(), s.probes, s.points), ("samples", 18, 4));
+        assert!((s.order - 2.0).abs() < 1e-6, "{s:?}");
+        let rms_cos = (xs.iter().map(|x| x.cos().powi(2)).sum::<f64>() / 9.0).sqrt();
+        let want = 3.0 * (0.05f64.powi(2) - 0.025f64.powi(2)) * rms_cos;
+        assert!((s.differences[0] - want).abs() < 1e-12, "{s:?}");
+        // One grid sampled elsewhere: the samples are not common; no probes either.
+        let mut other = mk(0.2);
+        other.samples.as_mut().unwrap().x[3] = 1.4;
+        assert!(convergence(&[mk(0.1), mk(0.05), other])[0]
+            .self_convergence
+            .is_none());
+    }
+
+    #[test]
+    fn space_and_time_orders_per_set_of_points_that_differ_in_dx_and_cfl() {
+        let mk = |dx: f64, cfl: f64, method: &str| ResultPoint {
+            params: json!({"dx": dx, "cfl": cfl, "method": method})
+                .as_object()
+                .unwrap()
+                .clone(),
+            dx,
+            particles: 100,
+            l_error: Some(dx * dx),
+            m_error: Some(dx * dx),
+            cfl: Some(cfl),
+            shift: Some(-30.0 * dx * dx + 3.3 * (cfl * dx).powi(2) + 50.0 * dx.powi(4)),
+            ..ResultPoint::default()
+        };
+        let mut rows = Vec::new();
+        for dx in [0.02, 0.04, 0.06, 0.08, 0.1] {
+            for cfl in [0.1, 0.5, 0.9] {
+                rows.push(mk(dx, cfl, "cspm"));
+            }
+            // A second method at one CFL: its time order is not determined.
+            rows.push(mk(dx, 0.5, "sph"));
+        }
+        rows.push(ResultPoint {
+            unusable: Some("diverged".into()),
+            shift: Some(1e9),
+            ..mk(0.03, 0.3, "cspm")
+        });
+        let orders = space_time(&rows);
+        assert_eq!(orders.len(), 1, "{orders:?}");
+        let o = &orders[0];
+        assert_eq!(o.group, *json!({"method": "cspm"}).as_object().unwrap());
+        assert_eq!(o.orders.space.points, 15);
+        let (space, time) = (&o.orders.space, &o.orders.time);
+        // The dx^4 term is what the model leaves out: it pulls the space order
+        // to 1.98 (the interval, about the fit alone, does not cover that bias).
+        assert!((space.fit - 2.0).abs() < 0.05, "{space:?}");
+        assert!((time.fit - 2.0).abs() < 0.1, "{time:?}");
+        assert!(space.ci95.is_some() && time.ci95.is_some());
+        assert!(o.orders.space_coefficient < 0.0 && o.orders.time_coefficient > 0.0);
     }
 }

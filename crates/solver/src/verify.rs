@@ -382,6 +382,166 @@ fn two_point_self_order(h1: f64, a: (f64, f64), b: (f64, f64)) -> Option<f64> {
     Some(0.5 * (lo + hi))
 }
 
+/// Space and time orders apart, from a signed error `s` over grids that vary the
+/// spacing and the time step together.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SpaceTime {
+    /// The order in the spacing, `p` of `A h^p`.
+    pub space: Order,
+    /// The order in the time step, `q` of `B tau^q`.
+    pub time: Order,
+    /// `A`, in the unit of the error per m^p.
+    pub space_coefficient: f64,
+    /// `B`, in the unit of the error per m^q.
+    pub time_coefficient: f64,
+    /// RMS of the fit's residuals over the RMS of the errors.
+    pub residual: f64,
+}
+
+/// Solves the symmetric positive definite system `a x = b` in place by Cholesky;
+/// `None` when `a` is not positive definite (the parameters are not determined).
+fn cholesky_solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    for j in 0..N {
+        let d = a[j][j] - (0..j).map(|k| a[j][k] * a[j][k]).sum::<f64>();
+        if !(d > 0.0) {
+            return None;
+        }
+        a[j][j] = d.sqrt();
+        for i in j + 1..N {
+            a[i][j] = (a[i][j] - (0..j).map(|k| a[i][k] * a[j][k]).sum::<f64>()) / a[j][j];
+        }
+    }
+    for i in 0..N {
+        b[i] = (b[i] - (0..i).map(|k| a[i][k] * b[k]).sum::<f64>()) / a[i][i];
+    }
+    for i in (0..N).rev() {
+        b[i] = (b[i] - (i + 1..N).map(|k| a[k][i] * b[k]).sum::<f64>()) / a[i][i];
+    }
+    Some(b)
+}
+
+/// Separate orders of space and time from a signed error over grids `(h, tau, s)`:
+/// `h` the spacing, `tau` the time step in any unit (c0 dt, or CFL times h: a
+/// constant factor only rescales `B`), `s` a signed error (a linear functional of
+/// the error field, such as the shift of a pulse), fitted by least squares as
+/// `s = A h^p + B tau^q`. Signed, because in the staggered leap-frog the time
+/// and space terms have opposite signs and partly cancel: a norm of the error
+/// would add them. For each (p, q) the best A and B are linear; p and q minimise
+/// the residual (a nested [`minimise`]); the intervals are the linearised fit's
+/// (Student t, n - 4 degrees of freedom), so they need five grids or more.
+/// `None` unless both h and tau take at least two values apart from each other
+/// (four grids, two spacings, two time steps per spacing at least somewhere).
+pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    if grids.len() < 4
+        || !grids
+            .iter()
+            .all(|&(h, tau, s)| ok(h) && ok(tau) && s.is_finite())
+    {
+        return None;
+    }
+    // Time steps must vary at a fixed spacing, else tau^q and h^p cannot be told
+    // apart (tau is proportional to h at a fixed CFL).
+    let varies_at_some_h = grids.iter().any(|a| {
+        grids
+            .iter()
+            .any(|b| a.0 == b.0 && (a.1 / b.1 - 1.0).abs() > 1e-9)
+    });
+    let spacings_vary = grids.iter().any(|a| a.0 != grids[0].0);
+    if !varies_at_some_h || !spacings_vary {
+        return None;
+    }
+    let fit = |p: f64, q: f64| -> Option<(f64, f64, f64)> {
+        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &(h, tau, s) in grids {
+            let (x, y) = (h.powf(p), tau.powf(q));
+            a11 += x * x;
+            a12 += x * y;
+            a22 += y * y;
+            b1 += x * s;
+            b2 += y * s;
+        }
+        let [a, b] = cholesky_solve([[a11, a12], [a12, a22]], [b1, b2])?;
+        let ssr = grids
+            .iter()
+            .map(|&(h, tau, s)| (s - a * h.powf(p) - b * tau.powf(q)).powi(2))
+            .sum();
+        Some((ssr, a, b))
+    };
+    let (lo, hi, cells) = (0.25, 8.0, 62);
+    let best_q = |p: f64| minimise(|q| fit(p, q).map(|f| f.0), lo, hi, cells);
+    let p = minimise(
+        |p| best_q(p).and_then(|q| fit(p, q)).map(|f| f.0),
+        lo,
+        hi,
+        cells,
+    )?;
+    let q = best_q(p)?;
+    let (ssr, a, b) = fit(p, q)?;
+    let n = grids.len();
+    let rms = |v: f64| (v / n as f64).sqrt();
+    let scale = rms(grids.iter().map(|g| g.2 * g.2).sum());
+    // Local orders through the extreme points of each part, with the other part
+    // taken off the data: the same model, read on the two ends of each axis.
+    let ends = |key: fn(&(f64, f64, f64)) -> f64, other: &dyn Fn(&(f64, f64, f64)) -> f64| {
+        let lo = grids.iter().min_by(|x, y| key(x).total_cmp(&key(y)))?;
+        let hi = grids.iter().max_by(|x, y| key(x).total_cmp(&key(y)))?;
+        let part = |g: &(f64, f64, f64)| g.2 - other(g);
+        Some((part(hi) / part(lo)).ln() / (key(hi) / key(lo)).ln())
+    };
+    let space_ends = ends(|g| g.0, &|g| b * g.1.powf(q)).unwrap_or(f64::NAN);
+    let time_ends = ends(|g| g.1, &|g| a * g.0.powf(p)).unwrap_or(f64::NAN);
+    // Gauss-Newton covariance of (A, B, p, q): s^2 (J^T J)^-1, with J's columns
+    // the model's derivatives. Only the diagonal entries for p and q are needed:
+    // solve J^T J x = e_k for k = p, q.
+    let (ci, reason) = if n > 4 {
+        let mut jtj = [[0.0; 4]; 4];
+        for &(h, tau, _) in grids {
+            let (x, y) = (h.powf(p), tau.powf(q));
+            let j = [x, y, a * x * h.ln(), b * y * tau.ln()];
+            for r in 0..4 {
+                for c in 0..4 {
+                    jtj[r][c] += j[r] * j[c];
+                }
+            }
+        }
+        let var = ssr / (n - 4) as f64;
+        let t = t95(n - 4);
+        let half = |k: usize| {
+            let mut e = [0.0; 4];
+            e[k] = 1.0;
+            cholesky_solve(jtj, e).map(|x| t * (var * x[k]).sqrt())
+        };
+        match (half(2), half(3)) {
+            (Some(hp), Some(hq)) => (Some((hp, hq)), None),
+            _ => (
+                None,
+                Some("the grids do not determine both orders".to_string()),
+            ),
+        }
+    } else {
+        (
+            None,
+            Some("four grids: the fit is exact, with no interval; five or more give one".into()),
+        )
+    };
+    let order = |fit: f64, half: Option<f64>, endpoints: f64| Order {
+        fit,
+        ci95: half.map(|h| [fit - h, fit + h]),
+        endpoints,
+        points: n,
+        reason: reason.clone(),
+    };
+    Some(SpaceTime {
+        space: order(p, ci.map(|c| c.0), space_ends),
+        time: order(q, ci.map(|c| c.1), time_ends),
+        space_coefficient: a,
+        time_coefficient: b,
+        residual: if scale > 0.0 { rms(ssr) / scale } else { 0.0 },
+    })
+}
+
 /// Whether the finest grids of a study are in the asymptotic range.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -554,5 +714,50 @@ mod tests {
         assert_eq!(a.in_range, Some(false), "{a:?}");
         let a = asymptotic(&h[..2], &e[..2], None);
         assert_eq!(a.in_range, None);
+    }
+
+    #[test]
+    fn space_and_time_orders_come_apart_on_signed_errors() {
+        // s = -30 h^2 + 3.3 tau^2 exactly, tau = cfl h: the fit recovers both.
+        let mut grids = Vec::new();
+        for h in [0.02, 0.04, 0.06, 0.08, 0.1] {
+            for cfl in [0.1, 0.5, 0.9] {
+                let tau: f64 = cfl * h;
+                grids.push((h, tau, -30.0 * h * h + 3.3 * tau.powi(3)));
+            }
+        }
+        let st = space_time_orders(&grids).unwrap();
+        assert!((st.space.fit - 2.0).abs() < 1e-6, "{st:?}");
+        assert!((st.time.fit - 3.0).abs() < 1e-4, "{st:?}");
+        assert!((st.space_coefficient + 30.0).abs() < 1e-4, "{st:?}");
+        assert!((st.time_coefficient - 3.3).abs() < 1e-2, "{st:?}");
+        assert!(st.residual < 1e-6);
+        // Each end's local order: space from h 0.02 to 0.1, time likewise.
+        assert!((st.space.endpoints - 2.0).abs() < 1e-4, "{st:?}");
+        assert!((st.time.endpoints - 3.0).abs() < 1e-3, "{st:?}");
+        // Noise of 0.1 % of the largest term: the 95 % intervals hold the truth
+        // and are narrow.
+        let noisy: Vec<(f64, f64, f64)> = grids
+            .iter()
+            .enumerate()
+            .map(|(i, &(h, tau, s))| (h, tau, s + 3e-4 * ((i * 7919) % 13) as f64 / 13.0 - 1.5e-4))
+            .collect();
+        let st = space_time_orders(&noisy).unwrap();
+        let [lo, hi] = st.space.ci95.unwrap();
+        assert!(lo < 2.0 && 2.0 < hi && hi - lo < 0.1, "{st:?}");
+        let [lo, hi] = st.time.ci95.unwrap();
+        assert!(lo < 3.0 && 3.0 < hi, "{st:?}");
+        // A magnitude model would not do: |s| adds what the signed errors cancel.
+        // One CFL only: tau is proportional to h, the two parts cannot be told apart.
+        let one_cfl: Vec<_> = grids
+            .iter()
+            .copied()
+            .filter(|g| (g.1 / g.0 - 0.5).abs() < 1e-12)
+            .collect();
+        assert!(space_time_orders(&one_cfl).is_none());
+        // Four grids: an exact fit, no interval.
+        let four = [grids[0], grids[2], grids[12], grids[14]];
+        let st = space_time_orders(&four).unwrap();
+        assert!(st.space.ci95.is_none() && st.space.reason.is_some());
     }
 }

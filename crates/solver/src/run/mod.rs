@@ -33,7 +33,7 @@ mod watch;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::scene::{Integrator, ValidScene};
+use crate::scene::{Integrator, Probe, ValidScene};
 
 use lagrangian::DriftError;
 use leapfrog::Leapfrog;
@@ -97,6 +97,9 @@ pub struct Snapshot {
     pub l_error: f64,
     /// eq. 41: largest absolute error of p, Pa.
     pub m_error: f64,
+    /// Signed shift of p against the exact field, m ([`crate::metrics::shift`]);
+    /// NaN where the exact field has no slope.
+    pub shift: f64,
     /// Fluid particle positions, m (when `output.fields`).
     pub x: Option<Vec<f64>>,
     /// Sound pressure at those particles, Pa (when `output.fields`).
@@ -134,6 +137,9 @@ pub struct RunOutput {
     pub energy0: f64,
     /// The scene's probes (`output.probes`), in order.
     pub probes: Vec<ProbeValue>,
+    /// The field samples (`output.samples`), time by time, each time's points in
+    /// order ([`ValidScene::sample_grid`]); empty without samples.
+    pub samples: Vec<ProbeValue>,
 }
 
 /// A step that ended the run: the particles drifted where the operators cannot
@@ -264,6 +270,14 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     // the larger of the initial energy and the free pulse's own.
     let energy_ref = energy0.max(watch::free_pulse_energy(sys.wave(), scene.dx(), sys.rho0));
     let snapshot_steps = scene.snapshot_steps();
+    // Samples are probes recorded by the same machinery, after the scene's own.
+    let (sample_times, sample_xs) = scene.sample_grid();
+    let mut probes = s.output.probes.clone();
+    probes.extend(
+        sample_times
+            .iter()
+            .flat_map(|&t| sample_xs.iter().map(move |&x| Probe { x, t })),
+    );
     let mut monitor = Monitor {
         watch: Watch::new(steps, amplitude, energy_ref),
         control,
@@ -273,7 +287,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         fields: s.output.fields,
         snapshots: Vec::with_capacity(snapshot_steps.len()),
         probes: Probes::new(
-            &s.output.probes,
+            &probes,
             &sys.layout.x[sys.layout.fluid()],
             steps,
             scene.dt(),
@@ -296,6 +310,8 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         }
     };
 
+    let mut values = monitor.probes.finish(|x, t| sys.exact.p(x, t));
+    let samples = values.split_off(s.output.probes.len());
     RunOutput {
         status,
         steps,
@@ -307,6 +323,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         snapshots: monitor.snapshots,
         rows_rebuilt: sys.rows_rebuilt(),
         energy0,
-        probes: monitor.probes.finish(|x, t| sys.exact.p(x, t)),
+        samples,
+        probes: values,
     }
 }

@@ -7,7 +7,7 @@ use std::ops::Range;
 use crate::boundary::{Field, Stage};
 use crate::exact::{Exact, FreeWave};
 use crate::kernel::CubicSpline;
-use crate::metrics::{l_error, m_error};
+use crate::metrics::{l_error, m_error, shift};
 use crate::scene::{Kinematics, Skips, ValidScene};
 
 use super::lagrangian::{DriftError, Lagrangian};
@@ -202,9 +202,17 @@ impl<'s> System<'s> {
         let x = &self.layout.x[fl.clone()];
         let p = &p[fl];
         let exact: Vec<f64> = x.iter().map(|&x| self.exact.p(x, t)).collect();
+        // The exact slope by central differences: a step of dx / 1000 leaves a
+        // relative error near 1e-7 (dx / wave scale)^2, far below the shift's own.
+        let eps = 1e-3 * self.scene.dx();
+        let slope: Vec<f64> = x
+            .iter()
+            .map(|&x| (self.exact.p(x + eps, t) - self.exact.p(x - eps, t)) / (2.0 * eps))
+            .collect();
         Snapshot {
             energy,
             t,
+            shift: shift(p, &exact, &slope),
             l_error: l_error(p, &exact),
             m_error: m_error(p, &exact),
             x: fields.then(|| x.to_vec()),

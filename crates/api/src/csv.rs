@@ -188,6 +188,8 @@ mod tests {
             dx_run: Some(0.1).filter(|_| l.is_some()).or(Some(1e-7)),
             cfl_run: Some(0.1),
             probes: None,
+            shift: None,
+            samples: None,
             attempt: 1,
             reused: false,
         }

@@ -7,7 +7,7 @@
 
 use cspm_queue::{AttemptRecord, JobDetail, ResultRow, StoredResult, SweepSummary};
 use cspm_solver::search::{Search, StabilityGroup, StabilityMap};
-use cspm_solver::sweep::ConvergenceGroup;
+use cspm_solver::sweep::{ConvergenceGroup, SpaceTimeGroup};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use utoipa::ToSchema;
@@ -100,6 +100,13 @@ pub struct ConvergenceBody {
     pub sweep_id: i64,
     /// One group per combination of the non-dx params, in sweep order.
     pub convergence: Vec<ConvergenceGroup>,
+    /// Space and time orders apart, when the sweep varies dx and cfl together and
+    /// every other key is fixed (one set of points): the fit of the runs' signed
+    /// shift as `A dx^p + B (cfl dx)^q`. Null otherwise; see `orders_by_group`.
+    pub orders: Option<SpaceTimeGroup>,
+    /// The same, one entry per combination of the keys other than dx and cfl
+    /// whose points vary both (empty when none does).
+    pub orders_by_group: Vec<SpaceTimeGroup>,
 }
 
 /// `POST /v1/sweeps/{id}/rerun` body.

@@ -67,6 +67,7 @@ impl Modify for BearerScheme {
         cspm_queue::ResultRow,
         model::ConvergenceBody,
         cspm_solver::sweep::ConvergenceGroup,
+        cspm_solver::sweep::SpaceTimeGroup,
         cspm_solver::sweep::GroupPoint,
         cspm_solver::sweep::ExcludedPoint,
         cspm_solver::metrics::Rate,

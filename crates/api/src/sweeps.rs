@@ -14,7 +14,7 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use cspm_queue::{Select, SweepCreated, SweepStatus};
-use cspm_study::{convergence_of, plan_sweep, stability_of};
+use cspm_study::{convergence_of, orders_of, plan_sweep, stability_of};
 use serde_json::Value;
 
 use crate::error::ApiError;
@@ -227,9 +227,12 @@ pub async fn sweep_convergence(
         )
             .into_response());
     }
+    let orders_by_group = orders_of(&rows);
     Ok(Json(ConvergenceBody {
         sweep_id: id,
         convergence,
+        orders: only(&orders_by_group),
+        orders_by_group,
     })
     .into_response())
 }
@@ -361,6 +364,14 @@ pub async fn cancel_sweep(
         sweep_id: id,
         cancelled,
     }))
+}
+
+/// The one entry of a list that has exactly one (the sweep-wide `orders`).
+fn only<T: Clone>(items: &[T]) -> Option<T> {
+    match items {
+        [one] => Some(one.clone()),
+        _ => None,
+    }
 }
 
 #[cfg(test)]

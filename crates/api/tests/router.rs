@@ -537,6 +537,8 @@ impl Executor for FakeSolver {
             dx: Some(dx),
             cfl: n["cfl"].as_f64(),
             probes: None,
+            shift: None,
+            samples: None,
             report: json!({"fake": true}),
         })
     }

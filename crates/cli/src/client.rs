@@ -195,10 +195,13 @@ pub fn run(
                     #[derive(serde::Deserialize)]
                     struct Body {
                         convergence: Vec<cspm_solver::sweep::ConvergenceGroup>,
+                        #[serde(default)]
+                        orders_by_group: Vec<cspm_solver::sweep::SpaceTimeGroup>,
                     }
                     let body: Body = serde_json::from_str(&text)
                         .context("the server sent a convergence body this client cannot read")?;
                     crate::sweep::convergence_table(&body.convergence)
+                        + &crate::sweep::orders_table(&body.orders_by_group)
                 }
             }
         }

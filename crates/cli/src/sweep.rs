@@ -8,9 +8,9 @@ use std::sync::Arc;
 use anyhow::Context;
 use cspm_queue::Queue;
 use cspm_solver::metrics::Rate;
-use cspm_solver::sweep::{ConvergenceGroup, SweepSpec};
+use cspm_solver::sweep::{ConvergenceGroup, SpaceTimeGroup, SweepSpec};
 use cspm_solver::verify::Order;
-use cspm_study::{convergence_of, plan_sweep, stability_of, SolverExecutor};
+use cspm_study::{convergence_of, orders_of, plan_sweep, stability_of, SolverExecutor};
 use serde_json::{json, Value};
 use tokio_util::sync::CancellationToken;
 
@@ -77,6 +77,7 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
     cspm_queue::run_sweep_to_completion(queue.clone(), exec, opts, id, shutdown).await?;
     let rows = queue.results(id).await?;
     let groups = convergence_of(&rows);
+    let orders = orders_of(&rows);
     let stability = match &spec.search {
         Some(_) => {
             let (stored, plan) = queue
@@ -88,7 +89,8 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
         None => None,
     };
     if as_json {
-        let mut out = json!({"sweep_id": id, "results": rows, "convergence": groups});
+        let mut out = json!({"sweep_id": id, "results": rows, "convergence": groups,
+            "orders": (orders.len() == 1).then(|| &orders[0]), "orders_by_group": orders});
         if let Some(map) = &stability {
             out["stability"] = serde_json::to_value(map)?;
         }
@@ -112,6 +114,7 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
             );
         }
         print!("{}", convergence_table(&groups));
+        print!("{}", orders_table(&orders));
         for g in stability.iter().flat_map(|m| &m.groups) {
             let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
             println!(
@@ -169,6 +172,41 @@ pub fn convergence_table(groups: &[ConvergenceGroup]) -> String {
             None => "asymptotic range unknown",
         };
         let _ = writeln!(out, "  {verdict}: {}", g.asymptotic.reason);
+        if let Some(s) = &g.self_convergence {
+            let ci = s
+                .ci95
+                .map_or(String::new(), |[lo, hi]| format!(" [{lo:.3}, {hi:.3}]"));
+            let _ = writeln!(
+                out,
+                "  self-convergence {:.3}{ci} over {} grids, {} common points ({})",
+                s.order, s.points, s.probes, s.over
+            );
+        }
+        for p in &g.gci {
+            let c = &p.gci;
+            let flags: Vec<String> = c
+                .flags
+                .iter()
+                .map(|f| {
+                    serde_json::to_value(f).map_or(String::new(), |v| {
+                        v.as_str().unwrap_or_default().to_string()
+                    })
+                })
+                .collect();
+            let _ = writeln!(
+                out,
+                "  GCI probe {} (x {}, t {}): p {:.3}, finest {:.6e}, extrapolated {:.6e}{}, GCI_fine {:.3}%{}",
+                p.probe,
+                p.x,
+                p.t,
+                c.p,
+                p.finest,
+                c.extrapolated,
+                p.p_exact.map_or(String::new(), |e| format!(", exact {e:.6e}")),
+                100.0 * c.gci_fine,
+                if flags.is_empty() { String::new() } else { format!(" [{}]", flags.join(", ")) }
+            );
+        }
         for e in &g.excluded {
             let _ = writeln!(
                 out,
@@ -178,6 +216,36 @@ pub fn convergence_table(groups: &[ConvergenceGroup]) -> String {
                 e.reason
             );
         }
+    }
+    out
+}
+
+/// Space and time orders apart, as text: per set of points that differ only in
+/// dx and cfl, the fitted orders with their intervals.
+pub fn orders_table(orders: &[SpaceTimeGroup]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let order = |o: &Order| match o.ci95 {
+        Some([lo, hi]) => format!("{:.3} [{lo:.3}, {hi:.3}]", o.fit),
+        None => format!(
+            "{:.3} ({})",
+            o.fit,
+            o.reason.as_deref().unwrap_or("no interval")
+        ),
+    };
+    for g in orders {
+        let o = &g.orders;
+        let _ = writeln!(
+            out,
+            "orders {} ({} = A dx^p + B (cfl dx)^q over {} points): space {}, time {}; A {:.4e}, B {:.4e}",
+            Value::Object(g.group.clone()),
+            g.functional,
+            o.space.points,
+            order(&o.space),
+            order(&o.time),
+            o.space_coefficient,
+            o.time_coefficient
+        );
     }
     out
 }

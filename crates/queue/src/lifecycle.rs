@@ -209,10 +209,10 @@ impl Queue {
             if let Some(src) = source {
                 sqlx::query(
                     "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s,
-                                          steps, particles, dx, cfl, probes, report, created_at,
-                                          current)
+                                          steps, particles, dx, cfl, probes, shift, samples, report,
+                                          created_at, current)
                      SELECT $1, 0, status, l_error, m_error, wall_s, steps, particles, dx, cfl,
-                            probes, report, $2, 1
+                            probes, shift, samples, report, $2, 1
                      FROM results WHERE id = $3",
                 )
                 .bind(job_id)
@@ -380,6 +380,11 @@ impl Queue {
             .as_ref()
             .map(|p| to_json(p, "probes"))
             .transpose()?;
+        let samples = outcome
+            .samples
+            .as_ref()
+            .map(|s| to_json(s, "samples"))
+            .transpose()?;
         let status = outcome.status.job_status();
         let mut tx = self.begin_write().await?;
         let finished: Option<(i64, i64, i64)> = sqlx::query_as(
@@ -403,8 +408,9 @@ impl Queue {
             .await?;
         sqlx::query(
             "INSERT INTO results (job_id, attempt, status, l_error, m_error, wall_s, steps,
-                                  particles, dx, cfl, probes, report, created_at, current)
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, 1)",
+                                  particles, dx, cfl, probes, shift, samples, report,
+                                  created_at, current)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, 1)",
         )
         .bind(job_id)
         .bind(attempt)
@@ -417,6 +423,8 @@ impl Queue {
         .bind(finite(outcome.dx))
         .bind(finite(outcome.cfl))
         .bind(&probes)
+        .bind(finite(outcome.shift))
+        .bind(&samples)
         .bind(&report)
         .bind(now)
         .execute(&mut *tx)

@@ -35,6 +35,7 @@ const SQLITE_MIGRATIONS: &[(i64, &str, &str)] = &[
     (2, "chains", sql!("0002_chains.sql")),
     (3, "run numerics", sql!("0003_run_numerics.sql")),
     (4, "plan and probes", sql!("0004_plan_and_probes.sql")),
+    (5, "shift and samples", sql!("0005_shift_and_samples.sql")),
 ];
 
 /// The PostgreSQL migrations, `migrations/postgres/*.sql`: the same tables, columns and
@@ -47,6 +48,11 @@ const POSTGRES_MIGRATIONS: &[(i64, &str, &str)] = &[
         4,
         "plan and probes",
         sql!("postgres/0004_plan_and_probes.sql"),
+    ),
+    (
+        5,
+        "shift and samples",
+        sql!("postgres/0005_shift_and_samples.sql"),
     ),
 ];
 

@@ -79,12 +79,14 @@ struct ResultRowDb {
     dx: Option<f64>,
     cfl: Option<f64>,
     probes: Option<String>,
+    shift: Option<f64>,
+    samples: Option<String>,
     attempt: i64,
     reused: i64,
 }
 from_row! {
     ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
-    cfl, probes, attempt, reused
+    cfl, probes, shift, samples, attempt, reused
 }
 
 struct JobRow {
@@ -262,7 +264,8 @@ impl Queue {
         self.require_sweep(sweep_id).await?;
         let rows: Vec<ResultRowDb> = sqlx::query_as(
             "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
-                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes, j.attempt,
+                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes, r.shift,
+                    r.samples, j.attempt,
                     CASE WHEN j.reused_from IS NOT NULL AND r.id IS NOT NULL THEN 1 ELSE 0 END AS reused
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
              WHERE j.sweep_id = $1 ORDER BY j.ordinal",
@@ -287,6 +290,11 @@ impl Queue {
                     probes: row
                         .probes
                         .map(|p| from_json(&p, "results.probes"))
+                        .transpose()?,
+                    shift: row.shift,
+                    samples: row
+                        .samples
+                        .map(|s| from_json(&s, "results.samples"))
                         .transpose()?,
                     attempt: row.attempt,
                     reused: row.reused != 0,

@@ -295,6 +295,12 @@ pub struct Outcome {
     /// The run's probes (opaque JSON; `None` when it had none).
     #[serde(default)]
     pub probes: Option<Value>,
+    /// The run's signed shift against the exact field, when it has one.
+    #[serde(default)]
+    pub shift: Option<f64>,
+    /// The run's field samples (opaque JSON; `None` without).
+    #[serde(default)]
+    pub samples: Option<Value>,
     /// The full solver report.
     pub report: Value,
 }
@@ -436,6 +442,14 @@ pub struct ResultRow {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(value_type = Option<Vec<Object>>))]
     pub probes: Option<Value>,
+    /// The run's signed shift against the exact field at t_end, m (`None`
+    /// without a result or an exact solution).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift: Option<f64>,
+    /// The run's field samples, as the executor stored them: read for
+    /// self-convergence, never listed (they are in the job's report).
+    #[serde(skip)]
+    pub samples: Option<Value>,
     /// The job's current (or last) attempt number (0: never run, e.g. reused).
     pub attempt: i64,
     /// The current result was copied from another job with the same hash.

@@ -532,7 +532,9 @@ pub struct SpaceTimeGroup {
 /// appearance. Points without a shift (no exact solution) or a run CFL take no
 /// part.
 pub fn space_time(results: &[ResultPoint]) -> Vec<SpaceTimeGroup> {
-    let mut groups: Vec<(Map<String, Value>, Vec<(f64, f64, f64)>)> = Vec::new();
+    // Per set of points, its shared params and its grids (dx, cfl dx, shift).
+    type Grids = Vec<(f64, f64, f64)>;
+    let mut groups: Vec<(Map<String, Value>, Grids)> = Vec::new();
     for r in results {
         let mut key = r.params.clone();
         key.retain(|k, _| !matches!(expand_key(k).as_str(), "numerics.dx" | "numerics.cfl"));

@@ -246,12 +246,18 @@ fn minimise(f: impl Fn(f64) -> Option<f64>, lo: f64, hi: f64, cells: usize) -> O
         .0;
     let (mut a, mut b) = (at(best.saturating_sub(1)), at((best + 1).min(cells)));
     let g = (5f64.sqrt() - 1.0) / 2.0;
-    for _ in 0..100 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if f(c)? < f(d)? {
-            b = d;
+    // Each step keeps one of the two inner points, so it costs one evaluation.
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c)?, f(d)?);
+    while b - a > 1e-13 * a.abs().max(1.0) {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - g * (b - a);
+            fc = f(c)?;
         } else {
-            a = c;
+            (a, c, fc) = (c, d, fd);
+            d = a + g * (b - a);
+            fd = f(d)?;
         }
     }
     Some(0.5 * (a + b))
@@ -395,7 +401,7 @@ pub struct SpaceTime {
     pub space_coefficient: f64,
     /// `B`, in the unit of the error per m^q.
     pub time_coefficient: f64,
-    /// RMS of the fit's residuals over the RMS of the errors.
+    /// RMS of the fit's relative residuals, (s - fit) / s.
     pub residual: f64,
 }
 
@@ -427,8 +433,9 @@ fn cholesky_solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Opti
 /// the error field, such as the shift of a pulse), fitted by least squares as
 /// `s = A h^p + B tau^q`. Signed, because in the staggered leap-frog the time
 /// and space terms have opposite signs and partly cancel: a norm of the error
-/// would add them. For each (p, q) the best A and B are linear; p and q minimise
-/// the residual (a nested [`minimise`]); the intervals are the linearised fit's
+/// would add them. Residuals are relative (see the weights below). For each
+/// (p, q) the best A and B are linear; p and q minimise the residual (a nested
+/// [`minimise`]); the intervals are the linearised fit's
 /// (Student t, n - 4 degrees of freedom), so they need five grids or more.
 /// `None` unless both h and tau take at least two values apart from each other
 /// (four grids, two spacings, two time steps per spacing at least somewhere).
@@ -452,36 +459,50 @@ pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
     if !varies_at_some_h || !spacings_vary {
         return None;
     }
-    let fit = |p: f64, q: f64| -> Option<(f64, f64, f64)> {
-        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for &(h, tau, s) in grids {
-            let (x, y) = (h.powf(p), tau.powf(q));
-            a11 += x * x;
-            a12 += x * y;
-            a22 += y * y;
-            b1 += x * s;
-            b2 += y * s;
-        }
-        let [a, b] = cholesky_solve([[a11, a12], [a12, a22]], [b1, b2])?;
-        let ssr = grids
+    // Relative residuals (each weighted by 1 / s^2), as a fit of ln E is for one
+    // power law: the errors span decades, and unweighted the coarsest grids, where
+    // the higher-order terms are largest, would set both orders. `r` is the
+    // square root of the weight and `sign` the weighted s (= s / |s|).
+    let r: Vec<f64> = grids.iter().map(|g| 1.0 / g.2.abs()).collect();
+    if !r.iter().all(|r| r.is_finite()) {
+        return None;
+    }
+    let sign: Vec<f64> = grids.iter().map(|g| g.2.signum()).collect();
+    let (ln_h, ln_tau): (Vec<f64>, Vec<f64>) = grids.iter().map(|g| (g.0.ln(), g.1.ln())).unzip();
+    // The weighted columns h^p and tau^q. The nested search evaluates the fit some
+    // 15,000 times: h^p is made once per p for all its q.
+    let column = |ln: &[f64], p: f64| -> Vec<f64> {
+        ln.iter().zip(&r).map(|(l, r)| r * (p * l).exp()).collect()
+    };
+    // (weighted residual sum of squares, A, B) for the columns xs, ys.
+    let solve = |xs: &[f64], ys: &[f64]| -> Option<(f64, f64, f64)> {
+        let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+        let [a, b] = cholesky_solve(
+            [[dot(xs, xs), dot(xs, ys)], [dot(xs, ys), dot(ys, ys)]],
+            [dot(xs, &sign), dot(ys, &sign)],
+        )?;
+        let ssr = xs
             .iter()
-            .map(|&(h, tau, s)| (s - a * h.powf(p) - b * tau.powf(q)).powi(2))
+            .zip(ys)
+            .zip(&sign)
+            .map(|((x, y), s)| (s - a * x - b * y).powi(2))
             .sum();
         Some((ssr, a, b))
     };
     let (lo, hi, cells) = (0.25, 8.0, 62);
-    let best_q = |p: f64| minimise(|q| fit(p, q).map(|f| f.0), lo, hi, cells);
-    let p = minimise(
-        |p| best_q(p).and_then(|q| fit(p, q)).map(|f| f.0),
-        lo,
-        hi,
-        cells,
-    )?;
-    let q = best_q(p)?;
-    let (ssr, a, b) = fit(p, q)?;
+    let best_q = |p: f64| {
+        let xs = column(&ln_h, p);
+        let q = minimise(
+            |q| solve(&xs, &column(&ln_tau, q)).map(|f| f.0),
+            lo,
+            hi,
+            cells,
+        )?;
+        Some((q, solve(&xs, &column(&ln_tau, q))?))
+    };
+    let p = minimise(|p| best_q(p).map(|(_, f)| f.0), lo, hi, cells)?;
+    let (q, (ssr, a, b)) = best_q(p)?;
     let n = grids.len();
-    let rms = |v: f64| (v / n as f64).sqrt();
-    let scale = rms(grids.iter().map(|g| g.2 * g.2).sum());
     // Local orders through the extreme points of each part, with the other part
     // taken off the data: the same model, read on the two ends of each axis.
     let ends = |key: fn(&(f64, f64, f64)) -> f64, other: &dyn Fn(&(f64, f64, f64)) -> f64| {
@@ -497,9 +518,10 @@ pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
     // solve J^T J x = e_k for k = p, q.
     let (ci, reason) = if n > 4 {
         let mut jtj = [[0.0; 4]; 4];
-        for &(h, tau, _) in grids {
-            let (x, y) = (h.powf(p), tau.powf(q));
-            let j = [x, y, a * x * h.ln(), b * y * tau.ln()];
+        let (xs, ys) = (column(&ln_h, p), column(&ln_tau, q));
+        for i in 0..n {
+            let (x, y) = (xs[i], ys[i]);
+            let j = [x, y, a * x * ln_h[i], b * y * ln_tau[i]];
             for r in 0..4 {
                 for c in 0..4 {
                     jtj[r][c] += j[r] * j[c];
@@ -538,7 +560,7 @@ pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
         time: order(q, ci.map(|c| c.1), time_ends),
         space_coefficient: a,
         time_coefficient: b,
-        residual: if scale > 0.0 { rms(ssr) / scale } else { 0.0 },
+        residual: (ssr / n as f64).sqrt(),
     })
 }
 
@@ -718,36 +740,37 @@ mod tests {
 
     #[test]
     fn space_and_time_orders_come_apart_on_signed_errors() {
-        // s = -30 h^2 + 3.3 tau^2 exactly, tau = cfl h: the fit recovers both.
+        // s = -30 h^2 + 300 tau^3 exactly, tau = cfl h: the fit recovers both.
         let mut grids = Vec::new();
         for h in [0.02, 0.04, 0.06, 0.08, 0.1] {
             for cfl in [0.1, 0.5, 0.9] {
                 let tau: f64 = cfl * h;
-                grids.push((h, tau, -30.0 * h * h + 3.3 * tau.powi(3)));
+                grids.push((h, tau, -30.0 * h * h + 300.0 * tau.powi(3)));
             }
         }
         let st = space_time_orders(&grids).unwrap();
         assert!((st.space.fit - 2.0).abs() < 1e-6, "{st:?}");
         assert!((st.time.fit - 3.0).abs() < 1e-4, "{st:?}");
         assert!((st.space_coefficient + 30.0).abs() < 1e-4, "{st:?}");
-        assert!((st.time_coefficient - 3.3).abs() < 1e-2, "{st:?}");
+        assert!((st.time_coefficient - 300.0).abs() < 1e-2, "{st:?}");
         assert!(st.residual < 1e-6);
         // Each end's local order: space from h 0.02 to 0.1, time likewise.
         assert!((st.space.endpoints - 2.0).abs() < 1e-4, "{st:?}");
         assert!((st.time.endpoints - 3.0).abs() < 1e-3, "{st:?}");
-        // Noise of 0.1 % of the largest term: the 95 % intervals hold the truth
-        // and are narrow.
+        // Relative noise of up to 0.5 %: the 95 % intervals hold the truth.
         let noisy: Vec<(f64, f64, f64)> = grids
             .iter()
             .enumerate()
-            .map(|(i, &(h, tau, s))| (h, tau, s + 3e-4 * ((i * 7919) % 13) as f64 / 13.0 - 1.5e-4))
+            .map(|(i, &(h, tau, s))| {
+                let u = ((i * 7919) % 13) as f64 / 6.0 - 1.0;
+                (h, tau, s * (1.0 + 5e-3 * u))
+            })
             .collect();
         let st = space_time_orders(&noisy).unwrap();
         let [lo, hi] = st.space.ci95.unwrap();
-        assert!(lo < 2.0 && 2.0 < hi && hi - lo < 0.1, "{st:?}");
+        assert!(lo < 2.0 && 2.0 < hi && hi - lo < 0.05, "{st:?}");
         let [lo, hi] = st.time.ci95.unwrap();
         assert!(lo < 3.0 && 3.0 < hi, "{st:?}");
-        // A magnitude model would not do: |s| adds what the signed errors cancel.
         // One CFL only: tau is proportional to h, the two parts cannot be told apart.
         let one_cfl: Vec<_> = grids
             .iter()

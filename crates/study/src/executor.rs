@@ -96,6 +96,11 @@ impl Executor for SolverExecutor {
             cfl: Some(report.cfl),
             probes: (!report.probes.is_empty())
                 .then(|| serde_json::to_value(&report.probes).expect("probes serialise")),
+            shift: report.shift,
+            samples: report
+                .samples
+                .as_ref()
+                .map(|s| serde_json::to_value(s).expect("samples serialise")),
             report: serde_json::to_value(&report).expect("a report serialises"),
         };
         if point.chain.is_none() {

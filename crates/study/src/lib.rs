@@ -19,4 +19,4 @@ pub mod reads;
 
 pub use executor::SolverExecutor;
 pub use plan::{job_of, plan_sweep};
-pub use reads::{convergence_of, stability_of};
+pub use reads::{convergence_of, orders_of, stability_of};

@@ -3,7 +3,9 @@
 use cspm_queue::{JobStatus, ResultRow};
 use cspm_solver::scene::{Limits, SceneError};
 use cspm_solver::search::{stability_map, StabilityMap, StabilityPlan, StabilityRun};
-use cspm_solver::sweep::{convergence, ConvergenceGroup, ResultPoint, SweepSpec};
+use cspm_solver::sweep::{
+    convergence, space_time, ConvergenceGroup, ResultPoint, SpaceTimeGroup, SweepSpec,
+};
 use serde_json::Value;
 
 /// Convergence groups of a sweep's rows: the rows with a grid `dx` (`dx` or
@@ -11,8 +13,19 @@ use serde_json::Value;
 /// result's `dx_run`; the grid's value for results stored before it was kept).
 /// Rows that cannot take part in a fit are listed in the group's `excluded`.
 pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
-    let points: Vec<ResultPoint> = rows
-        .iter()
+    convergence(&points_of(rows))
+}
+
+/// Space and time orders of a sweep's rows: one entry per set of rows that
+/// differ only in dx and cfl where both vary (see
+/// [`space_time`](cspm_solver::sweep::space_time)).
+pub fn orders_of(rows: &[ResultRow]) -> Vec<SpaceTimeGroup> {
+    space_time(&points_of(rows))
+}
+
+/// The rows with a grid dx, as the solver's verification reads them.
+fn points_of(rows: &[ResultRow]) -> Vec<ResultPoint> {
+    rows.iter()
         .filter_map(|r| {
             let params = r.params.as_object()?.clone();
             let asked = params
@@ -42,10 +55,16 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
                     .clone()
                     .and_then(|p| serde_json::from_value(p).ok())
                     .unwrap_or_default(),
+                cfl: r.cfl_run,
+                shift: r.shift,
+                // Likewise samples.
+                samples: r
+                    .samples
+                    .clone()
+                    .and_then(|s| serde_json::from_value(s).ok()),
             })
         })
-        .collect();
-    convergence(&points)
+        .collect()
 }
 
 /// The stability map of a sweep from its stored spec, its plan and its rows. `key`

@@ -425,6 +425,14 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
         Some(json!([{ "x": 0.01, "t": 0.1, "p": 0.01 * 3.0 }])),
         "a reused result keeps the run's probes"
     );
+    assert_eq!(
+        (rows[1].shift, rows[1].samples.clone()),
+        (
+            Some(-0.01 * 0.01),
+            Some(json!({"t": [0.1], "x": [0.0, 1.0], "p": [[0.01, 0.02]]}))
+        ),
+        "and its shift and samples"
+    );
     assert_eq!(rows[1].attempt, 0, "never run");
 
     let copy = queue.job(rows[1].job_id).await.unwrap().unwrap();

@@ -170,6 +170,8 @@ pub fn expected_outcome(params: &Value) -> Outcome {
         dx: Some(dx),
         cfl: None,
         probes: Some(json!([{ "x": dx, "t": 0.1, "p": dx * 3.0 }])),
+        shift: Some(-dx * dx),
+        samples: Some(json!({"t": [0.1], "x": [0.0, 1.0], "p": [[dx, 2.0 * dx]]})),
         report: json!({ "dx": dx, "echo": params }),
     }
 }

@@ -98,7 +98,12 @@ async fn worker_pool_runs_every_job_exactly_once_with_results_from_the_executor(
         let dx = dx_of(i);
         assert_eq!(row.params["dx"], json!(dx));
         assert_eq!(row.l_error, Some(dx * dx));
-        assert_eq!(row.probes, expected_outcome(&row.params).probes);
+        let expected = expected_outcome(&row.params);
+        assert_eq!(row.probes, expected.probes);
+        assert_eq!(
+            (&row.shift, &row.samples),
+            (&expected.shift, &expected.samples)
+        );
         assert_eq!(row.particles, Some((1.0 / dx).round() as i64));
     }
     let workers: HashSet<String> = {

@@ -303,6 +303,36 @@ def self_convergence():
           f"over {s['points']} grids and {s['probes']} common points; against the exact "
           f"solution {o['fit']:.4f} [{o['ci95'][0]:.4f}, {o['ci95'][1]:.4f}]\n")
 
+    # The same sweep with field samples instead of probes: 101 points over the
+    # whole domain at t_end.
+    body = {"name": "self samples", "case": "pulse",
+            "scene": {"numerics": {"h_ratio": 1.45}, "output": {"samples": 101}},
+            "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1]}}
+    s = sweep_json(body, "samples")["convergence"][0]["self"]
+    print(f"on field samples (output.samples = 101): {s['order']:.4f} "
+          f"[{s['ci95'][0]:.4f}, {s['ci95'][1]:.4f}] over {s['points']} grids and "
+          f"{s['probes']} common points\n")
+
+
+def space_time():
+    """Space and time orders apart from a dx x CFL sweep of the Table 1 pulse, per
+    method and integrator (README "Convergence with uncertainty")."""
+    body = {"name": "space and time", "case": "pulse",
+            "scene": {"numerics": {"h_ratio": 1.45}},
+            "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1, 0.3, 0.5, 0.7, 0.9],
+                     "method": ["cspm", "sph"], "integrator": ["leapfrog", "liu-leapfrog"]}}
+    r = sweep_json(body, "space_time")
+    print("| method | integrator | points | space order | ci95 | time order | ci95 | A (m per m^p) | B | relative residual |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for o in r["orders_by_group"]:
+        g, sp, ti = o["group"], o["space"], o["time"]
+        ci = lambda x: f"[{x['ci95'][0]:.3f}, {x['ci95'][1]:.3f}]" if x["ci95"] else "-"
+        print(f"| {g['method']} | {g['integrator']} | {sp['points']} | {sp['fit']:.3f} | {ci(sp)} "
+              f"| {ti['fit']:.3f} | {ci(ti)} | {o['space_coefficient']:.4g} "
+              f"| {o['time_coefficient']:.4g} | {o['residual']:.2e} |")
+    bad = [x for x in r["results"] if x["status"] != "succeeded"]
+    print(f"\n{len(r['results'])} runs, {len(bad)} not succeeded\n")
+
 
 if __name__ == "__main__":
     for table in sys.argv[2:] or ["section4", "kinematics", "boundaries", "walls_convergence",

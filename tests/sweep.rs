@@ -150,6 +150,97 @@ fn self_convergence_of_the_pulse_is_second_order() {
     assert!((order - exact).abs() < 0.1, "self {order}, exact {exact}");
 }
 
+/// Issue 17: space and time orders apart, from a dx x CFL sweep. The leap-frog's
+/// time error and CSPM's space error have opposite signs, so they are fitted on
+/// the runs' signed shift against the exact pulse, not on a norm; and the field
+/// samples give self-convergence without probes, with the samples' own error
+/// against the exact field falling at second order too.
+#[test]
+fn space_and_time_orders_of_the_leapfrog_come_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("st.json");
+    let db = dir.path().join("s.db");
+    let body = json!({"name": "space and time", "case": "pulse",
+        "scene": {"numerics": {"h_ratio": 1.45}, "output": {"samples": 41}},
+        "grid": {"dx": [0.04, 0.06, 0.08, 0.1], "cfl": [0.1, 0.5, 0.9]}});
+    std::fs::write(&file, body.to_string()).unwrap();
+    let r = sweep_run_json(&file, &db);
+    let o = &r["orders"];
+    assert_eq!(r["orders_by_group"].as_array().unwrap().len(), 1, "{r}");
+    assert_eq!(
+        (o["functional"].clone(), o["space"]["points"].clone()),
+        (json!("shift"), json!(12))
+    );
+    for (part, tol) in [("space", 0.05), ("time", 0.2)] {
+        let fit = o[part]["fit"].as_f64().unwrap();
+        assert!((fit - 2.0).abs() < tol, "{part}: {o}");
+        let ci = o[part]["ci95"].as_array().unwrap();
+        assert!(
+            ci[0].as_f64().unwrap() < fit && fit < ci[1].as_f64().unwrap(),
+            "{o}"
+        );
+    }
+    // CSPM's pulse lags; the leap-frog's time error pushes it ahead.
+    assert!(o["space_coefficient"].as_f64().unwrap() < 0.0, "{o}");
+    assert!(o["time_coefficient"].as_f64().unwrap() > 0.0, "{o}");
+    // Every row's shift is its report's.
+    for row in r["results"].as_array().unwrap() {
+        assert!(row["shift"].as_f64().unwrap() < 0.0, "{row}");
+    }
+    // Self-convergence on the samples, per CFL.
+    for g in r["convergence"].as_array().unwrap() {
+        let s = &g["self"];
+        assert_eq!(
+            (s["over"].clone(), s["probes"].clone()),
+            (json!("samples"), json!(41)),
+            "{s}"
+        );
+        assert!((s["order"].as_f64().unwrap() - 2.0).abs() < 0.1, "{s}");
+    }
+    // The samples themselves converge to the exact field: RMS error at CFL 0.1.
+    let job = |dx: f64| {
+        let row = r["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|row| row["params"] == json!({"dx": dx, "cfl": 0.1}))
+            .unwrap()
+            .clone();
+        let out = cspm()
+            .args([
+                "run",
+                "--case",
+                "pulse",
+                "--set",
+                "numerics.h_ratio=1.45",
+                "--set",
+                "output.samples=41",
+                "--dx",
+            ])
+            .arg(dx.to_string())
+            .output()
+            .unwrap();
+        let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(
+            report["shift"], row["shift"],
+            "the stored shift is the run's"
+        );
+        let s = &report["samples"];
+        let (p, e) = (
+            s["p"][0].as_array().unwrap(),
+            s["p_exact"][0].as_array().unwrap(),
+        );
+        let ss: f64 = p
+            .iter()
+            .zip(e)
+            .map(|(p, e)| (p.as_f64().unwrap() - e.as_f64().unwrap()).powi(2))
+            .sum();
+        (ss / p.len() as f64).sqrt()
+    };
+    let order = (job(0.08) / job(0.04)).log2();
+    assert!((order - 2.0).abs() < 0.1, "samples' own order {order}");
+}
+
 #[test]
 fn bad_sweep_file_names_the_field() {
     let dir = tempfile::tempdir().unwrap();

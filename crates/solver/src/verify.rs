@@ -535,8 +535,13 @@ pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
             e[k] = 1.0;
             cholesky_solve(jtj, e).map(|x| t * (var * x[k]).sqrt())
         };
-        match (half(2), half(3)) {
-            (Some(hp), Some(hq)) => (Some((hp, hq)), None),
+        match (half(0), half(1), half(2), half(3)) {
+            (Some(ha), Some(hb), Some(hp), Some(hq)) => {
+                // A term whose coefficient is not told from zero has no order to
+                // speak of (its power is then free).
+                let seen = |c: f64, h: f64| c.abs() > h;
+                (Some((hp, hq, seen(a, ha), seen(b, hb))), None)
+            }
             _ => (
                 None,
                 Some("the grids do not determine both orders".to_string()),
@@ -548,16 +553,33 @@ pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
             Some("four grids: the fit is exact, with no interval; five or more give one".into()),
         )
     };
-    let order = |fit: f64, half: Option<f64>, endpoints: f64| Order {
-        fit,
-        ci95: half.map(|h| [fit - h, fit + h]),
-        endpoints,
-        points: n,
-        reason: reason.clone(),
+    // An order the search left at an end of its range, or whose term is not told
+    // from zero, is no estimate: no interval, and the reason.
+    let at_edge = |v: f64| (v - lo).abs() < 1e-6 || (hi - v).abs() < 1e-6;
+    let order = |fit: f64, half: Option<(f64, bool)>, endpoints: f64| {
+        let why_not = if at_edge(fit) {
+            Some(format!(
+                "at the end of the searched range [{lo}, {hi}]: the signed errors do not \
+                 follow A h^p + B tau^q"
+            ))
+        } else if half.is_some_and(|(_, seen)| !seen) {
+            Some("its term's coefficient is within its 95 % interval of zero".to_string())
+        } else {
+            reason.clone()
+        };
+        Order {
+            fit,
+            ci95: half
+                .filter(|_| why_not.is_none())
+                .map(|(h, _)| [fit - h, fit + h]),
+            endpoints,
+            points: n,
+            reason: why_not,
+        }
     };
     Some(SpaceTime {
-        space: order(p, ci.map(|c| c.0), space_ends),
-        time: order(q, ci.map(|c| c.1), time_ends),
+        space: order(p, ci.map(|c| (c.0, c.2)), space_ends),
+        time: order(q, ci.map(|c| (c.1, c.3)), time_ends),
         space_coefficient: a,
         time_coefficient: b,
         residual: (ssr / n as f64).sqrt(),
@@ -778,6 +800,14 @@ mod tests {
             .filter(|g| (g.1 / g.0 - 0.5).abs() < 1e-12)
             .collect();
         assert!(space_time_orders(&one_cfl).is_none());
+        // A time part too small to see: its order runs to the end of the range
+        // and is said to be no estimate.
+        let flat: Vec<_> = grids
+            .iter()
+            .map(|&(h, tau, _)| (h, tau, -30.0 * h * h))
+            .collect();
+        let st = space_time_orders(&flat).unwrap();
+        assert!(st.time.ci95.is_none() && st.time.reason.is_some(), "{st:?}");
         // Four grids: an exact fit, no interval.
         let four = [grids[0], grids[2], grids[12], grids[14]];
         let st = space_time_orders(&four).unwrap();

@@ -1,0 +1,103 @@
+"""Side by side in one session: cspm-sweep (`cspm bench`, release build) against
+Devito (peer.py) on the Table 1 pulse, as issue 20 asks.
+
+1. Table 1 (dx 0.04, CFL 0.1, t 0.25 s): median solve times and their ratio.
+2. Time to an l_error target: each code's fastest configuration that reaches it,
+   over a grid of dx and CFL (ours also h/dx; Devito's space order 2 and 4).
+
+    python compare.py CSPM_BIN DEVITO_PYTHON [--repeat N] [--quick]
+
+Prints Markdown tables for BENCHMARKS.md; the raw configurations go to
+artifacts/devito-compare.json. Solve time only on both sides: our `median_s`
+(the solver's run, no I/O) and Devito's `op.apply` (its JIT compile excluded).
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+TARGETS = [0.1, 1e-2, 3e-3, 1e-3, 3e-4]
+
+
+def ours(cspm, repeat, grid):
+    args = [cspm, "bench", "--case", "pulse", "--repeat", str(repeat)]
+    for key, values in grid.items():
+        args += ["--grid", f"{key}={','.join(str(v) for v in values)}"]
+    out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+    return json.loads(out)["configs"]
+
+
+def devito(python, repeat, dx, cfl, orders):
+    args = [python, os.path.join(HERE, "peer.py"), "--dx", ",".join(map(str, dx)),
+            "--cfl", ",".join(map(str, cfl)), "--space-order", ",".join(map(str, orders)),
+            "--repeat", str(repeat)]
+    out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+    return [json.loads(line) for line in out.splitlines() if line.strip()]
+
+
+def best(configs, target):
+    ok = [c for c in configs if c.get("l_error") is not None and c["l_error"] <= target
+          and c.get("status", "ok") == "ok"]
+    return min(ok, key=lambda c: c["median_s"]) if ok else None
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("cspm")
+    ap.add_argument("python")
+    ap.add_argument("--repeat", type=int, default=11)
+    ap.add_argument("--quick", action="store_true", help="a small front, for a smoke run")
+    a = ap.parse_args()
+
+    # 1. Table 1, alternating the two codes so that drift of the machine hits both.
+    rounds = 3
+    t_ours, t_dev2, t_dev4 = [], [], []
+    for _ in range(rounds):
+        t_ours.append(ours(a.cspm, a.repeat, {})[0])
+        d = devito(a.python, a.repeat, [0.04], [0.1], [2, 4])
+        t_dev2.append(d[0])
+        t_dev4.append(d[1])
+    med = lambda cs: sorted(c["median_s"] for c in cs)[len(cs) // 2]
+    o, d2, d4 = med(t_ours), med(t_dev2), med(t_dev4)
+    print("### Table 1 (dx 0.04, CFL 0.1, t 0.25 s), solve time\n")
+    print("| code | median s | l_error | ratio to cspm |")
+    print("|---|---|---|---|")
+    print(f"| cspm-sweep `cspm run --case pulse` | {o:.4f} | {t_ours[0]['l_error']:.3e} | 1 |")
+    print(f"| Devito space order 2 | {d2:.4f} | {t_dev2[0]['l_error']:.3e} | {d2 / o:.2f} |")
+    print(f"| Devito space order 4 | {d4:.4f} | {t_dev4[0]['l_error']:.3e} | {d4 / o:.2f} |")
+    print(f"\nmedian of {rounds} rounds of {a.repeat} runs each, alternating the codes; "
+          f"ours / Devito so2 = {o / d2:.2f}\n")
+
+    # 2. The time-to-error front.
+    if a.quick:
+        g_ours = {"dx": [0.04, 0.08], "cfl": [0.5, 1.0], "numerics.h_ratio": [1.0, 1.45]}
+        dev_dx, dev_cfl = [0.04, 0.08], [0.5, 0.9]
+    else:
+        g_ours = {"dx": [0.01, 0.02, 0.04, 0.08, 0.16],
+                  "cfl": [0.5, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5],
+                  "numerics.h_ratio": [1.0, 1.2, 1.45]}
+        dev_dx, dev_cfl = [0.005, 0.01, 0.02, 0.04, 0.08, 0.16], [0.3, 0.5, 0.7, 0.9, 0.99]
+    c_ours = ours(a.cspm, max(3, a.repeat // 3), g_ours)
+    c_dev = devito(a.python, max(3, a.repeat // 3), dev_dx, dev_cfl, [2, 4])
+    print("### Time to reach an l_error target (each code's fastest configuration)\n")
+    print("| l_error <= | cspm-sweep s | its dx, CFL, h/dx, l_error | Devito s | its dx, CFL, order, l_error | ours / Devito |")
+    print("|---|---|---|---|---|---|")
+    for t in TARGETS:
+        b_o, b_d = best(c_ours, t), best(c_dev, t)
+        fo = (f"{b_o['median_s'] * 1e3:.2f} ms | {b_o['dx']:g}, {b_o['cfl']:.3g}, "
+              f"{b_o['h'] / b_o['dx']:.3g}, {b_o['l_error']:.2e}") if b_o else "- | -"
+        fd = (f"{b_d['median_s'] * 1e3:.2f} ms | {b_d['dx']:g}, {b_d['cfl']:.3g}, "
+              f"so{b_d['space_order']}, {b_d['l_error']:.2e}") if b_d else "- | -"
+        ratio = f"{b_o['median_s'] / b_d['median_s']:.2f}" if b_o and b_d else "-"
+        print(f"| {t:g} | {fo} | {fd} | {ratio} |")
+    os.makedirs(os.path.join(ROOT, "artifacts"), exist_ok=True)
+    with open(os.path.join(ROOT, "artifacts", "devito-compare.json"), "w") as f:
+        json.dump({"table1": {"cspm": t_ours, "devito_so2": t_dev2, "devito_so4": t_dev4},
+                   "front": {"cspm": c_ours, "devito": c_dev}}, f)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -159,6 +159,12 @@ async function waitFinished(page, timeoutMs) {
   });
   // The page must need nothing but the server: any request elsewhere fails the test.
   const foreign = [];
+  // The page's own files as the server sent them: path -> content type.
+  const assets = new Map();
+  page.on("response", (r) => {
+    const url = new URL(r.url());
+    if (url.pathname.startsWith("/assets/")) assets.set(url.pathname, r.headers()["content-type"] || "");
+  });
   await page.route("**/*", (route) => {
     const url = route.request().url();
     if (url.startsWith(base)) return route.continue();
@@ -174,6 +180,16 @@ async function waitFinished(page, timeoutMs) {
     await page.goto(base + "/");
     await page.waitForSelector("#sweep-list");
     assert(await page.evaluate(() => typeof window.uPlot === "function"), "no uPlot in the page");
+    // The script is ES modules served as they are: the entry module and what it
+    // imports, each as JavaScript (a module served otherwise does not run).
+    const entry = await page.$$eval("script[src]", (ss) => ss.map((s) => [s.getAttribute("src"), s.type]));
+    assert(JSON.stringify(entry) === JSON.stringify([["/assets/vendor/uPlot.iife.min.js", ""], ["/assets/router.js", "module"]]), `scripts ${JSON.stringify(entry)}`);
+    await page.waitForSelector("tr.sweep-row, #sweep-list-empty:not([hidden])");
+    const modules = [...assets.keys()].filter((p) => p.endsWith(".js") && !p.includes("/vendor/"));
+    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "stability"]) {
+      assert(modules.includes(`/assets/${m}.js`), `/assets/${m}.js not loaded (loaded: ${modules})`);
+    }
+    for (const m of modules) assert(assets.get(m).startsWith("text/javascript"), `${m} served as ${assets.get(m)}`);
     sweepId = await submitThroughForm(page, { name: "browser test", case: "pulse", dx: "0.05,0.1,0.2", cfl: "0.5", method: "cspm,sph" });
     const st = await getJson(`/v1/sweeps/${sweepId}`);
     assert(st.total === 6, `expected 6 jobs, got ${st.total}`);

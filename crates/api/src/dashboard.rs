@@ -1,8 +1,10 @@
 //! The convergence dashboard: `GET /` serves one HTML page, `GET /assets/{file}` its
-//! script and style sheet, and `GET /assets/vendor/{file}` the plotting library
-//! (uPlot, vendored unchanged from npm with its licence: `assets/vendor/README.md`),
-//! all compiled into the binary (`include_str!`), so the page works offline with
-//! nothing but `cspm serve`. The page reads the same `/v1` API as the clients.
+//! ES modules (one per job: `router.js`, the entry point, imports the rest) and
+//! style sheet, and `GET /assets/vendor/{file}` the plotting library (uPlot,
+//! vendored unchanged from npm with its licence: `assets/vendor/README.md`), all
+//! compiled into the binary (`include_str!`) and served as they are (no bundler),
+//! so the page works offline with nothing but `cspm serve`. The page reads the same
+//! `/v1` API as the clients.
 
 use axum::extract::Path;
 use axum::http::header;
@@ -21,14 +23,29 @@ const TEXT: &str = "text/plain; charset=utf-8";
 /// An embedded file: its name under its route, content type and content.
 type Asset = (&'static str, &'static str, &'static str);
 
-/// The files under `/assets/`.
+/// `(name, type, the file assets/<name>)`.
+macro_rules! asset {
+    ($name:literal, $ty:expr) => {
+        ($name, $ty, include_str!(concat!("../assets/", $name)))
+    };
+}
+
+/// The files under `/assets/`: the page's script, one ES module per job
+/// (`router.js` is the one `index.html` loads; it imports the rest), each served
+/// with a JavaScript type (a module with another type does not run), and its style
+/// sheet.
 const ASSETS: &[Asset] = &[
-    ("dashboard.js", JS, include_str!("../assets/dashboard.js")),
-    (
-        "dashboard.css",
-        CSS,
-        include_str!("../assets/dashboard.css"),
-    ),
+    asset!("router.js", JS),
+    asset!("api.js", JS),
+    asset!("format.js", JS),
+    asset!("dom.js", JS),
+    asset!("status.js", JS),
+    asset!("plots.js", JS),
+    asset!("sweeps.js", JS),
+    asset!("sweep.js", JS),
+    asset!("convergence.js", JS),
+    asset!("stability.js", JS),
+    asset!("dashboard.css", CSS),
 ];
 
 /// The files under `/assets/vendor/`: third-party code as published, byte for byte.
@@ -58,7 +75,7 @@ pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
         .route("/assets/vendor/{file}", get(vendor_asset))
 }
 
-/// The content type and content of the asset `name` (`dashboard.js`, or
+/// The content type and content of the asset `name` (`router.js`, or
 /// `vendor/uPlot.iife.min.js` for a vendored file), if there is one.
 pub fn asset_named(name: &str) -> Option<(&'static str, &'static str)> {
     let (list, name) = match name.strip_prefix("vendor/") {
@@ -78,9 +95,12 @@ pub async fn index() -> Response {
     page("text/html; charset=utf-8", INDEX_HTML)
 }
 
-/// The dashboard's own script and style sheet.
+/// The dashboard's own script (ES modules: `router.js` imports the others) and style
+/// sheet.
 #[utoipa::path(get, path = "/assets/{file}", tag = "dashboard",
-    params(("file" = String, Path, description = "`dashboard.js` or `dashboard.css`")),
+    params(("file" = String, Path, description = "`router.js` (the page's entry module), \
+        `api.js`, `format.js`, `dom.js`, `status.js`, `plots.js`, `sweeps.js`, `sweep.js`, \
+        `convergence.js`, `stability.js` or `dashboard.css`")),
     responses(
         (status = 200, description = "The file", content((String = "text/javascript"), (String = "text/css"))),
         (status = 404, description = "No such asset", body = ErrorBody),
@@ -157,22 +177,61 @@ mod tests {
             )
     }
 
+    /// The `./x.js` files a module imports (`import ... from "./x.js"`).
+    fn imports(module: &str) -> Vec<&str> {
+        module
+            .split("from \"./")
+            .skip(1)
+            .filter_map(|rest| rest.split_once('"').map(|(name, _)| name))
+            .collect()
+    }
+
     #[tokio::test]
     async fn the_page_and_every_asset_it_names_are_served() {
         let (status, ty, _) = get_path("/").await;
         assert_eq!(status, StatusCode::OK);
         assert!(ty.starts_with("text/html"));
-        for (path, (name, want_ty, _)) in every_asset() {
-            // The licence is linked from the page's footer like the rest.
-            assert!(INDEX_HTML.contains(&path), "{path} not linked");
-            let (status, ty, body) = get_path(&path).await;
+        assert!(INDEX_HTML.contains(r#"<script type="module" src="/assets/router.js">"#));
+        for (path, (name, want_ty, body)) in every_asset() {
+            // Linked from the page (the licence from its footer), or a module that
+            // another module imports.
+            let imported = ASSETS.iter().any(|(_, _, m)| imports(m).contains(name));
+            assert!(
+                INDEX_HTML.contains(&path) || (!path.contains("/vendor/") && imported),
+                "{path} is neither linked nor imported"
+            );
+            let (status, ty, body_served) = get_path(&path).await;
             assert_eq!(status, StatusCode::OK, "{name}");
             assert_eq!(ty, *want_ty);
-            assert!(!body.is_empty());
+            assert!(!body_served.is_empty());
             assert_eq!(
                 asset_named(path.trim_start_matches("/assets/")).unwrap().0,
                 ty
             );
+            // Every module it imports is served, as JavaScript.
+            for import in imports(body) {
+                let (ty, _) = asset_named(import)
+                    .unwrap_or_else(|| panic!("{name} imports {import}, which is not served"));
+                assert_eq!(ty, JS, "{import}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_module_is_imported_from_the_entry_point() {
+        let mut seen = vec!["router.js"];
+        let mut next = 0;
+        while let Some(&name) = seen.get(next) {
+            let (_, body) = asset_named(name).unwrap();
+            for import in imports(body) {
+                if !seen.contains(&import) {
+                    seen.push(import);
+                }
+            }
+            next += 1;
+        }
+        for (name, ty, _) in ASSETS {
+            assert!(*ty != JS || seen.contains(name), "{name} is never loaded");
         }
     }
 

@@ -269,6 +269,159 @@ async function waitFinished(page, timeoutMs) {
     await page.screenshot({ path: path.join(artifacts, "convergence-desktop.png"), fullPage: true });
   });
 
+  // The page's number formats, restated: what the tables must show for the API's values.
+  const fmt6 = (v) => (Number.isSafeInteger(v) ? String(v) : Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5 ? v.toExponential(5) : String(Number(v.toPrecision(6))));
+  const fmt4 = (v) => (Number.isSafeInteger(v) ? String(v) : Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5 ? v.toExponential(3) : String(Number(v.toPrecision(4))));
+  const order3 = (v) => (v === null || v === undefined ? "n/a" : v.toFixed(3));
+  const orderCi = (v, ci) => order3(v) + (ci ? ` [${order3(ci[0])}, ${order3(ci[1])}]` : "");
+  const pct = (v) => (v === null || v === undefined ? "n/a" : (100 * v).toPrecision(3) + " %");
+  // The convergence card's tables as shown: rows of {key: [text, data-value, data-ci95]} with the row's data-*.
+  const tableOf = (page, id) => page.$$eval(`#${id} tbody tr`, (trs) => trs.map((tr) => ({
+    attrs: Object.assign({}, tr.dataset),
+    cells: Object.fromEntries([...tr.cells].map((td) => [td.dataset.key, { text: td.textContent, value: td.dataset.value, ci95: td.dataset.ci95 }])),
+  })));
+
+  let verifyId = null;
+  await check("convergence with uncertainty: least-squares line and 95 % band per group, orders, self-convergence and a GCI table per probe as the API gives them", async () => {
+    // Two probes of the Table 1 pulse on four spacings (r21 = 1.2: a flagged ratio),
+    // submitted as another client would (the form has no probes).
+    const created = await postJson("/v1/sweeps", { name: "verification", case: "pulse",
+      scene: { output: { probes: [{ x: 83.0, t: 0.25 }, { x: 88.5, t: 0.25 }] } },
+      grid: { dx: [0.05, 0.06, 0.08, 0.12], cfl: [0.5], method: ["cspm", "sph"] } });
+    verifyId = created.id;
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const conv = (await getJson(`/v1/sweeps/${created.id}/convergence`)).convergence;
+    assert(conv.length === 2 && conv.every((g) => g.points.length === 4 && g.gci.length === 2 && g.self && g.order_l.ci95), `API groups ${JSON.stringify(conv.map((g) => [g.group, g.points.length, g.gci.length]))}`);
+    for (const [suffix, metric] of [["l", "l_error"], ["m", "m_error"]]) {
+      const id = `plot-convergence-${suffix}`;
+      const series = await waitSeries(page, id, (s) => ofKind(s, "group").length === 2 && ofKind(s, "ci-hi").length === 2, "no group lines with bands");
+      const bands = await page.evaluate((id) => window.cspmDashboard.plots.get(id).cspmBands, id);
+      for (const g of conv) {
+        const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+        const o = g["order_" + suffix];
+        const byKind = (kind) => series.find((s) => s.attrs.kind === kind && s.attrs.group === label);
+        const [line, fit, hi, lo] = ["group", "fit", "ci-hi", "ci-lo"].map(byKind);
+        assert(line && fit && hi && lo, `${label}: series ${JSON.stringify(series.map((s) => [s.attrs.kind, s.attrs.group]))}`);
+        // Companions of the line: no legend entry of their own.
+        for (const c of [fit, hi, lo]) assert(c.attrs.legend === "hidden", `${c.label} has a legend entry`);
+        const at = (s) => g.points.map((p) => s.values[s.xs.indexOf(p.dx)]);
+        const f = at(fit), u = at(hi), l = at(lo);
+        assert(f.every((v) => v > 0) && u.every((v) => v > 0) && l.every((v) => v > 0), `${label} ${metric}: fit ${f}, band ${l} .. ${u}`);
+        // The line has the API's order as its slope and is the least-squares line
+        // through the API's points (its residuals in ln E sum to zero).
+        const n = g.points.length, lx = g.points.map((p) => Math.log(p.dx));
+        const slope = Math.log(f[n - 1] / f[0]) / (lx[n - 1] - lx[0]);
+        assert(Math.abs(slope - o.fit) < 1e-9, `${label} ${metric}: line slope ${slope}, API order ${o.fit}`);
+        const resid = g.points.reduce((a, p, i) => a + Math.log(p[metric] / f[i]), 0);
+        assert(Math.abs(resid) < 1e-9, `${label} ${metric}: residuals sum to ${resid}`);
+        // The band: the mean response's 95 % interval, whose half-width in ln E is
+        // (half the order's interval) sqrt(Sxx / n + (ln dx - mean)^2).
+        const mx = lx.reduce((a, v) => a + v, 0) / n, sxx = lx.reduce((a, v) => a + (v - mx) ** 2, 0), half = (o.ci95[1] - o.ci95[0]) / 2;
+        g.points.forEach((p, i) => {
+          const w = half * Math.sqrt(sxx / n + (lx[i] - mx) ** 2);
+          assert(Math.abs(Math.log(u[i] / f[i]) - w) < 1e-9 && Math.abs(Math.log(f[i] / l[i]) - w) < 1e-9,
+            `${label} ${metric} dx ${p.dx}: band ${l[i]} .. ${u[i]} around ${f[i]}, want half-width ${w} in ln E`);
+        });
+        const si = series.indexOf(hi), sl = series.indexOf(lo), sg = series.indexOf(line);
+        assert(bands.some((b) => b.hi === si && b.lo === sl && b.follows === sg), `no band between ${si} and ${sl}: ${JSON.stringify(bands)}`);
+      }
+      // The bands are filled: pixels of each group's fill (its colour at alpha 0x2e over white).
+      const fills = ofKind(series, "group").map((s) => {
+        const [r, gg, b] = [1, 3, 5].map((i) => parseInt(s.stroke.slice(i, i + 2), 16));
+        return "#" + [r, gg, b].map((c) => Math.round(255 + (c - 255) * 0x2e / 255).toString(16).padStart(2, "0")).join("");
+      });
+      const px = await pixelsOf(page, id, fills);
+      assert(px.some((n) => n > 100), `band fill pixels ${px} (${fills})`);
+      // Hiding a line hides its fit and band with it.
+      await page.click(`#${id} .u-legend tr.u-series[data-kind="group"] >> nth=1`);
+      const after = await seriesOf(page, id);
+      const hidden = after.filter((s) => s.attrs.group === ofKind(series, "group")[1].attrs.group);
+      assert(hidden.length === 4 && hidden.every((s) => s.show === false), `after hiding: ${JSON.stringify(hidden.map((s) => [s.attrs.kind, s.show]))}`);
+      await page.click(`#${id} .u-legend tr.u-series[data-kind="group"] >> nth=1`);
+    }
+    // Orders per group, with self-convergence.
+    const orders = await tableOf(page, "orders-table");
+    assert(orders.length === conv.length, `${orders.length} order rows for ${conv.length} groups`);
+    for (const g of conv) {
+      const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+      const row = orders.find((r) => r.attrs.group === label);
+      assert(row, `no orders row for ${label}`);
+      for (const s of ["l", "m"]) {
+        const o = g["order_" + s], c = row.cells["order_" + s];
+        assert(c.value === String(o.fit) && c.ci95 === JSON.stringify(o.ci95) && c.text === orderCi(o.fit, o.ci95), `${label} order_${s}: "${c.text}" (${c.value}, ${c.ci95}), API ${JSON.stringify(o)}`);
+      }
+      const self = row.cells.self;
+      assert(self.value === String(g.self.order) && self.ci95 === JSON.stringify(g.self.ci95) &&
+        self.text.startsWith(`${orderCi(g.self.order, g.self.ci95)} over ${g.self.points} grids, ${g.self.probes} common points`), `${label} self: "${self.text}", API ${JSON.stringify(g.self)}`);
+      assert(row.cells.asymptotic.value === String(g.asymptotic.in_range) && row.cells.asymptotic.text.includes(g.asymptotic.reason), `${label} asymptotic "${row.cells.asymptotic.text}"`);
+    }
+    // The GCI per probe: every field the API gives, shown and kept at full precision.
+    const gci = await tableOf(page, "gci-table");
+    assert(gci.length === 4, `${gci.length} GCI rows`);
+    const heads = await page.$$eval("#gci-table thead th", (ths) => ths.map((th) => th.dataset.key).filter(Boolean));
+    assert(JSON.stringify(heads) === JSON.stringify(["x", "t", "finest", "extrapolated", "p_exact", "p", "e_a", "e_ext", "gci_fine", "r21", "r32", "flags", "least_squares"]), `GCI columns ${heads}`);
+    let flagged = 0;
+    for (const g of conv) {
+      const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+      for (const p of g.gci) {
+        const row = gci.find((r) => r.attrs.group === label && r.attrs.probe === String(p.probe));
+        assert(row, `no GCI row for ${label} probe ${p.probe}`);
+        const want = { x: fmt6(p.x), t: fmt6(p.t), finest: fmt6(p.finest), extrapolated: fmt6(p.extrapolated), p_exact: fmt6(p.p_exact), p: order3(p.p),
+          e_a: pct(p.e_a), e_ext: pct(p.e_ext), gci_fine: pct(p.gci_fine), r21: fmt4(p.r21), r32: fmt4(p.r32), flags: p.flags.length ? p.flags.join(", ") : "none" };
+        for (const [k, text] of Object.entries(want)) {
+          const c = row.cells[k];
+          const raw = k === "flags" ? JSON.stringify(p.flags) : String(p[k]);
+          assert(c && c.text === text && c.value === raw, `${label} probe ${p.probe} ${k}: "${c && c.text}" (${c && c.value}), want "${text}" (${raw})`);
+        }
+        const ls = p.least_squares;
+        assert(ls && row.cells.least_squares.text === `${order3(ls.p)}, ${fmt6(ls.extrapolated)}, ${pct(ls.gci_fine)} (${ls.grids} grids)`, `least squares "${row.cells.least_squares.text}", API ${JSON.stringify(ls)}`);
+        if (p.flags.includes("ratio-below-1.3")) flagged++;
+      }
+    }
+    assert(flagged === 4, `${flagged} GCI rows flagged for r21 = 1.2`);
+    assert(await page.locator("#gci-table tbody tr.doubtful").count() === 4, "flagged rows not marked doubtful");
+    // Both groups are in the asymptotic range here: no warning.
+    assert(conv.every((g) => g.asymptotic.in_range === true), `verdicts ${conv.map((g) => g.asymptotic.in_range)}`);
+    assert(await page.locator("#asymptotic-warning").isHidden(), "asymptotic warning shown for groups in range");
+    await page.locator("#convergence-card").screenshot({ path: path.join(artifacts, "verification-desktop.png") });
+  });
+
+  await check("a group outside the asymptotic range is warned about; no exact value, no exact column (a stand-in answer of the API's shape)", async () => {
+    assert(verifyId !== null, "no verification sweep");
+    const answer = await getJson(`/v1/sweeps/${verifyId}/convergence`);
+    const g = answer.convergence[1];
+    g.asymptotic = { in_range: false, local_orders: [1.2, 1.9], reason: "stand-in: local orders 1.2 and 1.9 disagree" };
+    for (const grp of answer.convergence) for (const p of grp.gci) p.p_exact = null;
+    g.self = null;
+    g.order_l.ci95 = null;
+    g.order_l.reason = "stand-in: no interval";
+    const pattern = new RegExp(`/v1/sweeps/${verifyId}/convergence$`);
+    await page.route(pattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(answer) }));
+    try {
+      await page.goto(`${base}/#/sweep/${verifyId}`);
+      await page.reload();
+      await page.waitForSelector("#asymptotic-warning:not([hidden])", { timeout: 10000 });
+      const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+      const items = await page.$$eval("#asymptotic-warning li", (lis) => lis.map((li) => [li.dataset.group, li.textContent]));
+      assert(items.length === 1 && items[0][0] === label && items[0][1].includes(g.asymptotic.reason), `warning ${JSON.stringify(items)}`);
+      const series = await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 2, "no lines");
+      const line = ofKind(series, "group").find((s) => s.attrs.group === label);
+      assert(line.legend.includes("not in the asymptotic range") && line.attrs.asymptotic === "false", `legend "${line.legend}"`);
+      // No interval: a line but no band for that group's l_error.
+      assert(series.some((s) => s.attrs.kind === "fit" && s.attrs.group === label) && !series.some((s) => s.attrs.kind === "ci-hi" && s.attrs.group === label), "band drawn without an interval");
+      const heads = await page.$$eval("#gci-table thead th", (ths) => ths.map((th) => th.dataset.key).filter(Boolean));
+      assert(!heads.includes("p_exact"), `exact column without exact values: ${heads}`);
+      const orders = await tableOf(page, "orders-table");
+      const row = orders.find((r) => r.attrs.group === label);
+      assert(row.cells.self.value === "null" && row.cells.self.text.startsWith("n/a"), `self "${row.cells.self.text}"`);
+      assert(row.cells.order_l.ci95 === "null" && row.cells.order_l.text.includes("stand-in: no interval"), `order_l "${row.cells.order_l.text}"`);
+      assert(row.cells.asymptotic.text.startsWith("no: "), `asymptotic "${row.cells.asymptotic.text}"`);
+    } finally {
+      await page.unroute(pattern);
+    }
+  });
+
   await check("results table and plot legends show integers whole (particles, steps above 10,000), other numbers to 4 figures", async () => {
     // One short run at dx 0.01 (200 m of fluid: 20,001 particles) and CFL 0.1 to
     // 0.0301 s (10,234 steps), submitted as another client would; 4 significant

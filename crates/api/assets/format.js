@@ -34,3 +34,16 @@ export function groupLabel(group) {
   if (!keys.length) return "all points";
   return keys.map((k) => k + "=" + fmtValue(group[k])).join(", ");
 }
+
+// An order in a table: three decimals.
+export const fmtOrder = (v) => (v === null || v === undefined || !isFinite(v) ? "n/a" : v.toFixed(3));
+
+// An order with its 95 % interval: "1.997 [1.993, 2.001]" (the interval only when
+// there is one).
+export function fmtOrderCi(order, ci95) {
+  if (order === null || order === undefined) return "n/a";
+  return fmtOrder(order) + (ci95 ? ` [${fmtOrder(ci95[0])}, ${fmtOrder(ci95[1])}]` : "");
+}
+
+// A fraction as a percentage to three figures: 0.0217 -> "2.17 %".
+export const fmtPct = (v) => (v === null || v === undefined || !isFinite(v) ? "n/a" : (100 * v).toPrecision(3) + " %");

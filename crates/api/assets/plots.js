@@ -79,9 +79,16 @@ function axisSize(u, values, axisIdx, cycleNum) {
 // Draws one plot into the element `id`, replacing what was there.
 // spec: { xlog, ylog, xlabel, ylabel, xs: [ascending x], empty,
 //         series: [{ label, values (aligned with xs, null where absent), stroke,
-//                    width, dash, points, line, auto, attrs }],
-//         bands: [[upper series index, lower series index, fill]] (0-based in series) }
-// Each legend row carries its series' attrs as data-* attributes.
+//                    width, dash, points, line, auto, attrs,
+//                    legend (false: no legend row of its own),
+//                    follows (index of the series it is shown and hidden with) }],
+//         bands: [{ hi, lo (series indices), fill, minPx, whiskers, follows }] }
+// Indices are 0-based in `series`. Each legend row carries its series' attrs as
+// data-* attributes (a row with legend: false is there, hidden, with
+// data-legend="hidden"). A band fills between two series where both have a value
+// (spanning gaps as the lines do), at least `minPx` CSS pixels tall, so a limit
+// bracketed to 0.1 % still shows; `whiskers` adds a bar at each point (error bars).
+// The uPlot instance keeps the spec's bands as `u.cspmBands` (tests read them).
 export function chart(id, spec) {
   const container = $(id);
   const old = plots.get(id);
@@ -120,23 +127,86 @@ export function chart(id, spec) {
       points: { show: s.points !== false, size: s.pointSize || 7, stroke: s.stroke, fill: s.pointFill || s.stroke },
       paths: s.line === false ? () => null : undefined,
     }))),
-    bands: (spec.bands || []).map(([hi, lo, fill]) => ({ series: [hi + 1, lo + 1], fill })),
     legend: { live: true },
     cursor: { focus: { prox: 16 } },
     focus: { alpha: 0.35 },
+    hooks: {
+      // Bands under the lines, after the axes and grid.
+      drawAxes: [(u) => drawBands(u, spec.bands || [])],
+      // A series' companions (its fit, its interval) are shown and hidden with it.
+      setSeries: [(u, sidx, o) => {
+        if (!o || o.show === undefined || !sidx) return;
+        spec.series.forEach((s, j) => {
+          if (s.follows === sidx - 1 && u.series[j + 1].show !== o.show) u.setSeries(j + 1, { show: o.show });
+        });
+      }],
+    },
   });
   const u = new uPlot(opts, [xs].concat(columns), container);
+  u.cspmBands = spec.bands || [];
   const rows = u.root.querySelectorAll(".u-legend tr.u-series");
   const first = rows.length - spec.series.length; // the x row, when the legend is live
   spec.series.forEach((s, i) => {
     const row = rows[first + i];
     if (!row) return;
     for (const [k, v] of Object.entries(s.attrs || {})) row.setAttribute("data-" + k, v);
+    if (s.legend === false) row.setAttribute("data-legend", "hidden");
   });
   plots.set(id, u);
   resizer.observe(container);
   return u;
 }
+// Fills each band between its two series (canvas pixels; uPlot's own bands follow
+// the series' paths, and a bracket of 0.002 in CFL would be thinner than a pixel).
+function drawBands(u, bands) {
+  if (!bands.length) return;
+  const ctx = u.ctx, r = uPlot.pxRatio;
+  const { left, top, width, height } = u.bbox;
+  ctx.save();
+  ctx.beginPath();
+  ctx.rect(left, top, width, height);
+  ctx.clip();
+  for (const b of bands) {
+    const lead = b.follows === undefined ? b.hi : b.follows;
+    if (!u.series[lead + 1].show) continue;
+    const hi = u.data[b.hi + 1], lo = u.data[b.lo + 1], xs = u.data[0];
+    const pts = [];
+    for (let i = 0; i < xs.length; i++) {
+      if (hi[i] === null || lo[i] === null || hi[i] === undefined || lo[i] === undefined) continue;
+      const x = u.valToPos(xs[i], "x", true);
+      let y1 = u.valToPos(hi[i], "y", true), y2 = u.valToPos(lo[i], "y", true);
+      const min = (b.minPx || 0) * r;
+      if (Math.abs(y2 - y1) < min) { const mid = (y1 + y2) / 2; y1 = mid - min / 2; y2 = mid + min / 2; }
+      pts.push([x, Math.min(y1, y2), Math.max(y1, y2)]);
+    }
+    if (!pts.length) continue;
+    ctx.fillStyle = b.fill;
+    ctx.beginPath();
+    if (pts.length === 1) {
+      const [x, y1, y2] = pts[0];
+      ctx.rect(x - 5 * r, y1, 10 * r, y2 - y1);
+    } else {
+      ctx.moveTo(pts[0][0], pts[0][1]);
+      for (const [x, y1] of pts) ctx.lineTo(x, y1);
+      for (let i = pts.length - 1; i >= 0; i--) ctx.lineTo(pts[i][0], pts[i][2]);
+      ctx.closePath();
+    }
+    ctx.fill();
+    if (b.whiskers) {
+      ctx.strokeStyle = b.whiskers;
+      ctx.lineWidth = 1.5 * r;
+      ctx.beginPath();
+      for (const [x, y1, y2] of pts) {
+        ctx.moveTo(x, y1); ctx.lineTo(x, y2);
+        ctx.moveTo(x - 4 * r, y1); ctx.lineTo(x + 4 * r, y1);
+        ctx.moveTo(x - 4 * r, y2); ctx.lineTo(x + 4 * r, y2);
+      }
+      ctx.stroke();
+    }
+  }
+  ctx.restore();
+}
+
 // One sorted x array for series whose points have their own x: [xs, valuesOf(series)].
 export function align(pointLists) {
   const xs = [...new Set(pointLists.flatMap((pts) => pts.map((p) => p[0])))].sort((a, b) => a - b);

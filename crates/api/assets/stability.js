@@ -42,7 +42,7 @@ export function renderStability(body) {
     series.push({ label: `${label}: largest stable`, stroke: color, values: values[2 * i], attrs: { kind: "stable", line: label } });
     series.push({ label: `${label}: smallest unstable`, stroke: color, width: 1, dash: [4, 3], pointSize: 5, pointFill: "#fff", values: values[2 * i + 1], attrs: { kind: "unstable", line: label } });
     // The stability limit lies in the band between the two.
-    bands.push([2 * i + 1, 2 * i, color + "22"]);
+    bands.push({ hi: 2 * i + 1, lo: 2 * i, fill: color + "22", follows: 2 * i });
   });
   chart("plot-stability", { xlog: true, ylog: false, xlabel: "dx (m)", ylabel: "CFL", xs, series, bands });
 }

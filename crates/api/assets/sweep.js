@@ -59,7 +59,7 @@ export async function refreshSweep() {
   state.convergence = conv.convergence;
   state.stability = stability;
   renderResults();
-  renderConvergence(state.convergence);
+  renderConvergence(state.convergence, state.results);
   renderCfl();
   renderPareto();
   renderStability(state.stability);

@@ -644,6 +644,60 @@ async function waitFinished(page, timeoutMs) {
     await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-search.png") });
   });
 
+  await check("a search sweep over one dx (README's limits.json, smaller): convergence says it needs several dx; the stability map is against h/dx, one line per group, with a visible band", async () => {
+    const created = await postJson("/v1/sweeps", { name: "limits at one dx", case: "pulse", scene: { numerics: { dx: 0.1 } },
+      grid: { h_ratio: [1.0, 1.45, 2.0], method: ["cspm", "sph"], integrator: ["leapfrog", "liu-leapfrog"] }, search: { key: "cfl", lo: 0.1, hi: 4.5, tol: 0.05 } });
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const rows = (await getJson(`/v1/sweeps/${created.id}/results`)).results;
+    const ran = rows.filter((r) => r.dx_run !== null);
+    assert(ran.length > 12 && new Set(ran.map((r) => r.dx_run)).size === 1, `runs ${ran.length} at dx ${[...new Set(ran.map((r) => r.dx_run))]}`);
+    // The convergence card: not "no finished points yet", but what a convergence needs.
+    const note = await page.textContent("#convergence-note");
+    assert(await page.isVisible("#convergence-note") && note.includes("a convergence needs several dx") && note.includes(`${ran.length} runs`) && note.includes(`dx = ${ran[0].dx_run} m`), `note "${note}"`);
+    for (const id of ["plot-convergence-l", "plot-convergence-m"]) {
+      const empty = await page.textContent(`#${id}`);
+      assert(!empty.includes("no finished points yet") && empty.includes("a convergence needs several dx"), `${id} says "${empty}"`);
+    }
+    // The stability map: against h/dx (the key that varies), one line per method and integrator.
+    const map = await getJson(`/v1/sweeps/${created.id}/stability`);
+    assert(map.groups.length === 12 && map.groups.every((g) => g.resolved), `map ${JSON.stringify(map.groups.map((g) => [g.h_ratio, g.method, g.integrator, g.resolved]))}`);
+    await page.waitForSelector('#stability-figure:not([hidden])[data-axis="h_ratio"]', { timeout: 10000 });
+    const caption = await page.textContent("#stability-caption");
+    assert(caption.includes("against h/dx"), `caption "${caption}"`);
+    const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 4, "not four stable lines");
+    const dx = map.groups[0].dx;
+    for (const line of ofKind(series, "stable")) {
+      const want = map.groups.filter((g) => line.attrs.line === `${g.method} ${g.integrator} dx ${dx}`).sort((a, b) => a.h_ratio - b.h_ratio);
+      assert(want.length === 3, `line "${line.attrs.line}" matches ${want.length} groups`);
+      const pts = line.xs.map((x, i) => [x, line.values[i]]).filter(([, v]) => v !== null);
+      assert(JSON.stringify(pts) === JSON.stringify(want.map((g) => [g.h_ratio, g.largest_stable])), `${line.attrs.line}: ${JSON.stringify(pts)}, API ${JSON.stringify(want.map((g) => [g.h_ratio, g.largest_stable]))}`);
+      const upper = ofKind(series, "unstable").find((u) => u.attrs.line === line.attrs.line);
+      assert(JSON.stringify(nonNull(upper.values)) === JSON.stringify(want.map((g) => g.smallest_unstable)), `${line.attrs.line} unstable ${upper.values}`);
+      assert(upper.attrs.legend === "hidden" && !line.attrs.legend, "not one legend entry per line");
+    }
+    const legendRows = await page.$$eval('#plot-stability .u-legend tr.u-series[data-kind]', (trs) => trs.filter((tr) => getComputedStyle(tr).display !== "none").length);
+    assert(legendRows === 4, `${legendRows} legend entries for 4 lines`);
+    // The bracket (0.05 wide in CFL here, 0.004 and under a pixel for README's
+    // search) is drawn at least 6 px tall at each of its line's points, and filled.
+    const { bands, drawn, gaps } = await page.evaluate(() => {
+      const u = window.cspmDashboard.plots.get("plot-stability");
+      const gaps = u.cspmBands.map((b) => u.data[0].map((x, i) => (u.data[b.hi + 1][i] === null ? null : Math.abs(u.valToPos(u.data[b.hi + 1][i], "y") - u.valToPos(u.data[b.lo + 1][i], "y")))).filter((v) => v !== null));
+      return { bands: u.cspmBands, drawn: u.cspmBandsDrawn, gaps };
+    });
+    assert(bands.length === 4 && bands.every((b) => b.minPx >= 6), `bands ${JSON.stringify(bands)}`);
+    assert(gaps.flat().some((g) => g < 6), `every bracket is over 6 px already (${JSON.stringify(gaps)}): this sweep does not test the minimum`);
+    assert(drawn.length === 4 && drawn.every((pts) => pts.length === 3 && pts.every(([, y1, y2]) => y2 - y1 >= 6 - 1e-9)), `drawn ${JSON.stringify(drawn)}`);
+    // Pixels of the fill: where the lines' bands overlap, the last one drawn shows.
+    const fills = ofKind(series, "stable").map((s) => {
+      const [r, g, b] = [1, 3, 5].map((i) => parseInt(s.stroke.slice(i, i + 2), 16));
+      return "#" + [r, g, b].map((c) => Math.round(255 + (c - 255) * 0x44 / 255).toString(16).padStart(2, "0")).join("");
+    });
+    const px = await pixelsOf(page, "plot-stability", fills);
+    assert(px.filter((n) => n > 100).length >= 2, `band pixels per line ${px} (${fills})`);
+    await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-one-dx.png") });
+  });
+
   await check("cancel from the page, then rerun all and cancel again", async () => {
     await page.goto(base + "/#/");
     // Four jobs of 15k to 20k particles and 0.5 M to 0.7 M steps (most of a minute

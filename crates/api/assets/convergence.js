@@ -33,12 +33,14 @@ export function fitLine(points, metric, order) {
 
 // What the plots say when there is nothing to draw: no finished run yet, or runs
 // that cannot make a convergence (one dx).
+export const NOTHING_YET = "no finished points yet";
 function emptyText(results) {
-  const finished = (results || []).filter((r) => r.l_error !== null && r.l_error !== undefined);
-  if (!finished.length) return "no finished points yet";
-  const dxs = [...new Set(finished.map((r) => r.dx_run !== null && r.dx_run !== undefined ? r.dx_run : (r.params || {}).dx).filter((d) => d !== undefined && d !== null))];
+  // The runs that ran (a result, diverged or not), at the spacing they ran at.
+  const ran = (results || []).filter((r) => r.dx_run !== null && r.dx_run !== undefined);
+  if (!ran.some((r) => r.l_error !== null && r.l_error !== undefined)) return NOTHING_YET;
+  const dxs = [...new Set(ran.map((r) => r.dx_run))];
   if (dxs.length > 1) return "each group has finished at one dx so far: a convergence needs several";
-  return `a convergence needs several dx: the ${finished.length} finished run${finished.length === 1 ? " is" : "s are all"} at dx = ${fmt(dxs[0], 6)} m; put several values of dx in the grid`;
+  return `a convergence needs several dx: the ${ran.length} run${ran.length === 1 ? " that has" : "s that have"} finished ${ran.length === 1 ? "is" : "are all"} at dx = ${fmt(dxs[0], 6)} m; put several values of dx in the grid`;
 }
 
 function drawLogLog(groups, colorOf, empty) {
@@ -209,8 +211,9 @@ export function renderConvergence(convergence, results) {
   const several = groups.some((g) => g.points.length > 1);
   const why = emptyText(results);
   const note = $("convergence-note");
-  note.hidden = several || why === "no finished points yet";
+  note.hidden = several || why === NOTHING_YET;
   note.textContent = note.hidden ? "" : why;
+  $("verification").hidden = !several;
   drawLogLog(groups, (g) => color.get(g), why);
   renderWarning(groups);
   renderOrders(groups);

@@ -88,7 +88,8 @@ function axisSize(u, values, axisIdx, cycleNum) {
 // data-legend="hidden"). A band fills between two series where both have a value
 // (spanning gaps as the lines do), at least `minPx` CSS pixels tall, so a limit
 // bracketed to 0.1 % still shows; `whiskers` adds a bar at each point (error bars).
-// The uPlot instance keeps the spec's bands as `u.cspmBands` (tests read them).
+// The uPlot instance keeps the spec's bands as `u.cspmBands` and what it drew of
+// them as `u.cspmBandsDrawn` (tests read them).
 export function chart(id, spec) {
   const container = $(id);
   const old = plots.get(id);
@@ -162,11 +163,13 @@ function drawBands(u, bands) {
   if (!bands.length) return;
   const ctx = u.ctx, r = uPlot.pxRatio;
   const { left, top, width, height } = u.bbox;
+  // What was drawn, per band: [x, top, bottom] in CSS pixels of the canvas.
+  u.cspmBandsDrawn = bands.map(() => []);
   ctx.save();
   ctx.beginPath();
   ctx.rect(left, top, width, height);
   ctx.clip();
-  for (const b of bands) {
+  for (const [k, b] of bands.entries()) {
     const lead = b.follows === undefined ? b.hi : b.follows;
     if (!u.series[lead + 1].show) continue;
     const hi = u.data[b.hi + 1], lo = u.data[b.lo + 1], xs = u.data[0];
@@ -180,6 +183,7 @@ function drawBands(u, bands) {
       pts.push([x, Math.min(y1, y2), Math.max(y1, y2)]);
     }
     if (!pts.length) continue;
+    u.cspmBandsDrawn[k] = pts.map(([x, y1, y2]) => [x / r, y1 / r, y2 / r]);
     ctx.fillStyle = b.fill;
     ctx.beginPath();
     if (pts.length === 1) {

@@ -186,7 +186,7 @@ async function waitFinished(page, timeoutMs) {
     assert(JSON.stringify(entry) === JSON.stringify([["/assets/vendor/uPlot.iife.min.js", ""], ["/assets/router.js", "module"]]), `scripts ${JSON.stringify(entry)}`);
     await page.waitForSelector("tr.sweep-row, #sweep-list-empty:not([hidden])");
     const modules = [...assets.keys()].filter((p) => p.endsWith(".js") && !p.includes("/vendor/"));
-    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "stability"]) {
+    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "orders", "stability"]) {
       assert(modules.includes(`/assets/${m}.js`), `/assets/${m}.js not loaded (loaded: ${modules})`);
     }
     for (const m of modules) assert(assets.get(m).startsWith("text/javascript"), `${m} served as ${assets.get(m)}`);
@@ -419,6 +419,115 @@ async function waitFinished(page, timeoutMs) {
       assert(row.cells.asymptotic.text.startsWith("no: "), `asymptotic "${row.cells.asymptotic.text}"`);
     } finally {
       await page.unroute(pattern);
+    }
+  });
+
+  await check("a sweep of many groups: a picker chooses the groups the log-log plot draws (first 8 by default); the observed order with its interval against CFL, one line per method", async () => {
+    const id = await submitThroughForm(page, { name: "many groups", case: "pulse", dx: "0.1,0.14,0.2", cfl: "0.2,0.3,0.4,0.5,0.6", method: "cspm,sph" });
+    await waitFinished(page, 120000);
+    const conv = (await getJson(`/v1/sweeps/${id}/convergence`)).convergence;
+    assert(conv.length === 10 && conv.every((g) => g.points.length === 3 && g.order_l.ci95), `API groups ${conv.length}`);
+    const labels = conv.map((g) => Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", "));
+    const lines = async () => ofKind((await seriesOf(page, "plot-convergence-l")) || [], "group").map((s) => s.attrs.group);
+    const picker = () => page.$$eval("#group-picker-list input", (bs) => bs.map((b) => [b.dataset.group, b.checked]));
+    const boxes = await picker();
+    assert(JSON.stringify(boxes) === JSON.stringify(labels.map((l, i) => [l, i < 8])), `picker ${JSON.stringify(boxes)}`);
+    assert((await page.textContent("#group-picker-summary")).startsWith("groups drawn: 8 of 10"), "summary");
+    await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 8, "not 8 lines by default");
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels.slice(0, 8)), `lines ${await lines()}`);
+    await page.click("#group-picker summary");
+    await page.click("#pick-all");
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels), `after "all": ${await lines()}`);
+    await page.uncheck(`#group-picker-list input[data-group="${labels[2]}"]`);
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels.filter((_, i) => i !== 2)), `after unchecking ${labels[2]}: ${await lines()}`);
+    for (const suffix of ["l", "m"]) {
+      const s = await seriesOf(page, `plot-convergence-${suffix}`);
+      assert(!s.some((x) => x.attrs.group === labels[2]), `plot-convergence-${suffix} still draws ${labels[2]}`);
+    }
+    await page.click("#pick-none");
+    assert(await page.evaluate(() => !window.cspmDashboard.plots.get("plot-convergence-l")), "a plot with nothing picked");
+    assert((await page.textContent("#plot-convergence-l")).includes("no group picked"), "no word on an empty pick");
+    await page.click("#pick-first");
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels.slice(0, 8)), `after "first 8": ${await lines()}`);
+    // The order against CFL: one line per method through each group's order, with its interval.
+    await page.waitForSelector("#orders-card:not([hidden])", { timeout: 10000 });
+    const keys = await page.$$eval("#order-plots figure", (fs) => fs.map((f) => f.dataset.key));
+    assert(JSON.stringify(keys) === '["cfl"]', `order plots against ${keys}`);
+    for (const suffix of ["l", "m"]) {
+      await page.selectOption("#order-metric", suffix);
+      const series = await waitSeries(page, "plot-order-cfl", (s) => ofKind(s, "order").length === 2 && s[0].attrs.metric === `${suffix}_error`, `no ${suffix}_error order lines`);
+      const bands = await page.evaluate(() => window.cspmDashboard.plots.get("plot-order-cfl").cspmBands);
+      for (const method of ["cspm", "sph"]) {
+        const want = conv.filter((g) => g.group.method === method).sort((a, b) => a.group.cfl - b.group.cfl).map((g) => g["order_" + suffix]);
+        const cfls = conv.filter((g) => g.group.method === method).map((g) => g.group.cfl).sort((a, b) => a - b);
+        const pick = (kind) => series.find((x) => x.attrs.kind === kind && x.attrs.line === `method=${method}`);
+        const [line, hi, lo] = ["order", "ci-hi", "ci-lo"].map(pick);
+        assert(line && hi && lo, `method=${method}: ${JSON.stringify(series.map((x) => [x.attrs.kind, x.attrs.line]))}`);
+        const at = (x) => cfls.map((c) => x.values[x.xs.indexOf(c)]);
+        assert(JSON.stringify(at(line)) === JSON.stringify(want.map((o) => o.fit)), `${method} ${suffix}: order ${at(line)}, API ${want.map((o) => o.fit)}`);
+        assert(JSON.stringify(at(hi)) === JSON.stringify(want.map((o) => o.ci95[1])) && JSON.stringify(at(lo)) === JSON.stringify(want.map((o) => o.ci95[0])), `${method} ${suffix}: interval ${at(lo)} .. ${at(hi)}`);
+        assert(bands.some((b) => b.hi === series.indexOf(hi) && b.lo === series.indexOf(lo) && b.whiskers), `no error bars for ${method}`);
+      }
+    }
+    await page.selectOption("#order-metric", "l");
+    await page.locator("#orders-card").screenshot({ path: path.join(artifacts, "orders-desktop.png") });
+  });
+
+  await check("a 2,000-point sweep of 40 groups (stand-in answers of the API's shapes) is drawn within 4 s: 8 groups on the log-log plot, the order against CFL per method, every row in the table", async () => {
+    const id = 424242;
+    const dxs = Array.from({ length: 50 }, (_, i) => Number((0.02 * Math.pow(10, i / 49)).toPrecision(6)));
+    const cfls = Array.from({ length: 20 }, (_, i) => Number((0.05 * (i + 1)).toFixed(2)));
+    const methods = ["cspm", "sph"];
+    const err = (dx, cfl, m) => (m === "cspm" ? 5 : 6) * dx * dx * (1 + 0.1 * cfl);
+    const rows = [];
+    for (const dx of dxs) for (const cfl of cfls) for (const method of methods) {
+      const n = rows.length;
+      rows.push({ job_id: 1000000 + n, ordinal: n, params: { cfl, dx, method }, status: "succeeded", l_error: err(dx, cfl, method), m_error: 10 * err(dx, cfl, method),
+        wall_s: 0.001 / dx, steps: 1000, particles: Math.round(200 / dx) + 1, dx_run: dx, cfl_run: cfl, attempt: 1, reused: false });
+    }
+    const order = (p) => ({ fit: p, ci95: [p - 0.01, p + 0.01], endpoints: p, points: 50, reason: null });
+    const groups = [];
+    for (const cfl of cfls) for (const method of methods) {
+      const p = method === "cspm" ? 2 - cfl / 10 : 1.8 + cfl / 10;
+      groups.push({ group: { cfl, method }, points: dxs.slice().reverse().map((dx) => ({ dx, particles: Math.round(200 / dx) + 1, l_error: err(dx, cfl, method), m_error: 10 * err(dx, cfl, method) })),
+        rate_l: { fit: p, endpoints: p }, rate_m: { fit: p, endpoints: p }, order_l: order(p), order_m: order(p + 0.001),
+        asymptotic: { in_range: true, local_orders: [], reason: "stand-in" }, gci: [], self: null, excluded: [] });
+    }
+    const bodies = {
+      "": { id, name: "2000 points", spec: { case: "pulse", grid: { dx: dxs, cfl: cfls, method: methods } }, priority: 0, created_at: Date.now(), total: 2000,
+        counts: { queued: 0, running: 0, succeeded: 2000, diverged: 0, failed: 0, cancelled: 0 }, progress: 1, finished: true },
+      "/results": { sweep_id: id, results: rows },
+      "/convergence": { sweep_id: id, convergence: groups },
+      "/stability": { sweep_id: id, key: "numerics.cfl", search: null, groups: [] },
+    };
+    const sweepPattern = new RegExp(`/v1/sweeps/${id}(/[a-z]+)?(\\?.*)?$`), jobPattern = /\/v1\/jobs\/1\d{6}$/;
+    await page.route(sweepPattern, (route) => {
+      const m = new URL(route.request().url()).pathname.match(/\/v1\/sweeps\/\d+(\/[a-z]+)?$/);
+      return route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(bodies[m[1] || ""]) });
+    });
+    await page.route(jobPattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify({ id: 1000000, status: "succeeded", result: { report: { snapshots: [] } } }) }));
+    try {
+      await page.goto(base + "/#/");
+      await page.waitForSelector("#sweep-list");
+      const t0 = Date.now();
+      await page.goto(`${base}/#/sweep/${id}`);
+      await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 8, "not 8 lines");
+      await waitSeries(page, "plot-order-cfl", (s) => ofKind(s, "order").length === 2 && ofKind(s, "order").every((l) => nonNull(l.values).length === 20), "not two order lines of 20 points");
+      await page.waitForFunction(() => document.querySelectorAll("#results-table tbody tr").length === 2000, null, { timeout: 10000 });
+      const ms = Date.now() - t0;
+      console.log(`     2,000-point page drawn in ${ms} ms`);
+      assert(ms < 4000, `the 2,000-point page took ${ms} ms`);
+      assert(await page.locator("#group-picker-list input").count() === 40 && await page.locator("#group-picker-list input:checked").count() === 8, "picker not 40 groups, 8 picked");
+      const filterStart = Date.now();
+      await page.fill("#results-filter", "sph");
+      await page.waitForFunction(() => document.querySelectorAll("#results-table tbody tr").length === 1000, null, { timeout: 10000 });
+      const filterMs = Date.now() - filterStart;
+      console.log(`     filtered 2,000 rows in ${filterMs} ms`);
+      assert(filterMs < 2000, `filtering took ${filterMs} ms`);
+      await page.fill("#results-filter", "");
+    } finally {
+      await page.unroute(sweepPattern);
+      await page.unroute(jobPattern);
     }
   });
 

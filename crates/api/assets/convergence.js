@@ -79,7 +79,8 @@ function drawLogLog(groups, colorOf, empty) {
         values: values[base + 1], attrs: { kind: "ci-hi", group: label, metric } });
       series.push({ label: `${label}: 95 % band, lower`, stroke: color + "66", width: 0.5, points: false, legend: false, follows: lead,
         values: values[base + 2], attrs: { kind: "ci-lo", group: label, metric } });
-      bands.push({ hi: at + 1, lo: at + 2, fill: color + "2e", follows: lead });
+      // Fainter when many overlap.
+      bands.push({ hi: at + 1, lo: at + 2, fill: color + (groups.length > 3 ? "14" : "2e"), follows: lead });
     });
     const anchor = groups.find((g) => g.points.length > 1 && g.points.every((p) => p[metric] > 0));
     if (anchor) {
@@ -119,7 +120,7 @@ function td(key, text, raw, cls) {
   return el("td", attrs);
 }
 
-function renderOrders(groups) {
+function renderOrderTable(groups) {
   const table = $("orders-table");
   table.tHead.textContent = "";
   table.tHead.append(el("tr", {}, ["group", "points", "order of l_error (95 %)", "order of m_error (95 %)", "eq. 42 fit, l / m", "asymptotic", "self-convergence (95 %)", "excluded"]
@@ -200,12 +201,61 @@ function renderGci(groups) {
     : "a GCI needs three grids (dx values) with the probe";
 }
 
+// Which groups the log-log plots draw: the first DEFAULT_PICK until the user picks.
+export const DEFAULT_PICK = 8;
+const picker = { sweep: null, touched: false, chosen: new Set() };
+// What the card shows now (the picker redraws from it).
+const shown = { groups: [], color: new Map(), why: "" };
+
+function picked() {
+  return shown.groups.filter((g) => picker.chosen.has(groupLabel(g.group)));
+}
+
+function drawPicked() {
+  const groups = picked();
+  const why = shown.groups.length && !groups.length ? "no group picked: choose some under \u201cgroups drawn\u201d above" : shown.why;
+  drawLogLog(groups, (g) => shown.color.get(g), why);
+  $("group-picker-summary").textContent = `groups drawn: ${groups.length} of ${shown.groups.length}` +
+    (groups.length < shown.groups.length ? " (pick which)" : "");
+  for (const box of $("group-picker-list").querySelectorAll("input")) box.checked = picker.chosen.has(box.dataset.group);
+}
+
+function renderPicker() {
+  const list = $("group-picker-list");
+  list.textContent = "";
+  $("group-picker").hidden = shown.groups.length < 2;
+  for (const g of shown.groups) {
+    const label = groupLabel(g.group);
+    const box = el("input", { type: "checkbox", "data-group": label });
+    box.addEventListener("change", () => {
+      picker.touched = true;
+      if (box.checked) picker.chosen.add(label); else picker.chosen.delete(label);
+      drawPicked();
+    });
+    const swatch = el("span", { class: "swatch" });
+    swatch.style.background = shown.color.get(g);
+    list.append(el("label", { "data-group": label }, [box, swatch, document.createTextNode(`${label} (${g.points.length} dx)`)]));
+  }
+}
+
+function pick(labels) {
+  picker.touched = true;
+  picker.chosen = new Set(labels);
+  drawPicked();
+}
+
+export function initConvergence() {
+  $("pick-first").textContent = `first ${DEFAULT_PICK}`;
+  $("pick-first").addEventListener("click", () => pick(shown.groups.slice(0, DEFAULT_PICK).map((g) => groupLabel(g.group))));
+  $("pick-all").addEventListener("click", () => pick(shown.groups.map((g) => groupLabel(g.group))));
+  $("pick-none").addEventListener("click", () => pick([]));
+}
+
 // Draws the card for `convergence` (the API's groups) and `results` (its rows, for
-// saying why there is nothing to draw).
-export function renderConvergence(convergence, results) {
+// saying why there is nothing to draw) of sweep `sweepId`.
+export function renderConvergence(convergence, results, sweepId) {
   const all = convergence || [];
   const groups = all.filter((g) => g.points.length);
-  const color = new Map(all.map((g, i) => [g, COLORS[i % COLORS.length]]));
   // One dx per group (a search over one dx, a grid without dx): what is drawn is
   // single points, and the card says what a convergence needs.
   const several = groups.some((g) => g.points.length > 1);
@@ -214,8 +264,12 @@ export function renderConvergence(convergence, results) {
   note.hidden = several || why === NOTHING_YET;
   note.textContent = note.hidden ? "" : why;
   $("verification").hidden = !several;
-  drawLogLog(groups, (g) => color.get(g), why);
+  if (picker.sweep !== sweepId) Object.assign(picker, { sweep: sweepId, touched: false, chosen: new Set() });
+  if (!picker.touched) picker.chosen = new Set(groups.slice(0, DEFAULT_PICK).map((g) => groupLabel(g.group)));
+  Object.assign(shown, { groups, color: new Map(all.map((g, i) => [g, COLORS[i % COLORS.length]])), why });
+  renderPicker();
+  drawPicked();
   renderWarning(groups);
-  renderOrders(groups);
+  renderOrderTable(groups);
   renderGci(groups);
 }

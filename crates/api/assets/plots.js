@@ -157,6 +157,15 @@ export function chart(id, spec) {
   resizer.observe(container);
   return u;
 }
+// Removes the plot in `id` (its container is going away).
+export function dropPlot(id) {
+  const u = plots.get(id);
+  if (!u) return;
+  resizer.unobserve(u.root.parentElement);
+  u.destroy();
+  plots.delete(id);
+}
+
 // Fills each band between its two series (canvas pixels; uPlot's own bands follow
 // the series' paths, and a bracket of 0.002 in CFL would be thinner than a pixel).
 function drawBands(u, bands) {

@@ -1,13 +1,14 @@
 // One sweep's page (#/sweep/ID): its status, counts and actions (rerun, cancel),
-// the results table, and the plots: convergence (convergence.js), error against
-// CFL, run time against l_error, the stability map (stability.js) and a job's
-// pressure field.
+// the results table, and the plots: convergence (convergence.js), orders against
+// the other grid keys (orders.js), error against CFL, run time against l_error,
+// the stability map (stability.js) and a job's pressure field.
 import { api, post } from "./api.js";
 import { $, el } from "./dom.js";
 import { fmt, fmtValue, groupLabel } from "./format.js";
 import { COLORS, align, chart } from "./plots.js";
 import { countsNode, progressNode } from "./status.js";
-import { renderConvergence } from "./convergence.js";
+import { initConvergence, renderConvergence } from "./convergence.js";
+import { initOrderPlots, renderOrderPlots } from "./orders.js";
 import { renderStability } from "./stability.js";
 
 const state = {
@@ -59,7 +60,8 @@ export async function refreshSweep() {
   state.convergence = conv.convergence;
   state.stability = stability;
   renderResults();
-  renderConvergence(state.convergence, state.results);
+  renderConvergence(state.convergence, state.results, state.sweepId);
+  renderOrderPlots(state.convergence);
   renderCfl();
   renderPareto();
   renderStability(state.stability);
@@ -224,6 +226,8 @@ async function action(path, body, what) {
 
 export function initSweep(refresh) {
   refreshNow = refresh;
+  initConvergence();
+  initOrderPlots();
   $("results-filter").addEventListener("input", (e) => { state.filter = e.target.value; renderResults(); });
   $("cfl-dx").addEventListener("change", renderCfl);
   $("job-select").addEventListener("change", (e) => { state.jobId = Number(e.target.value); renderFields(); });

@@ -44,6 +44,7 @@ const ASSETS: &[Asset] = &[
     asset!("sweeps.js", JS),
     asset!("sweep.js", JS),
     asset!("convergence.js", JS),
+    asset!("orders.js", JS),
     asset!("stability.js", JS),
     asset!("dashboard.css", CSS),
 ];
@@ -100,7 +101,7 @@ pub async fn index() -> Response {
 #[utoipa::path(get, path = "/assets/{file}", tag = "dashboard",
     params(("file" = String, Path, description = "`router.js` (the page's entry module), \
         `api.js`, `format.js`, `dom.js`, `status.js`, `plots.js`, `sweeps.js`, `sweep.js`, \
-        `convergence.js`, `stability.js` or `dashboard.css`")),
+        `convergence.js`, `orders.js`, `stability.js` or `dashboard.css`")),
     responses(
         (status = 200, description = "The file", content((String = "text/javascript"), (String = "text/css"))),
         (status = 404, description = "No such asset", body = ErrorBody),

@@ -108,6 +108,29 @@ async function waitCount(page, status, count, timeoutMs) {
     .catch(async () => { throw new Error(`no "${count} ${status}"; the page shows "${await page.textContent("#sweep-status")}"`); });
 }
 
+// The progress bar and counts inside `scope` show the API's sweep `st` as it is:
+// the bar at its progress, each status count as given, and a finished sweep with
+// cancelled jobs "stopped" (never "done"), one without "done".
+async function assertProgressAsApi(page, scope, st) {
+  const shown = await page.$eval(scope, (root) => {
+    const bar = root.querySelector(".progress");
+    return { now: bar.getAttribute("aria-valuenow"), progress: bar.dataset.progress, state: bar.dataset.state, label: bar.textContent,
+      width: bar.querySelector(".bar").style.width,
+      counts: Object.fromEntries([...root.querySelectorAll(".counts [data-status]")].map((s) => [s.dataset.status, Number(s.dataset.count)])) };
+  });
+  const pct = Math.round(100 * st.progress);
+  assert(shown.now === String(pct) && shown.width === pct + "%" && shown.progress === String(st.progress), `${scope}: bar at ${shown.now} (${shown.width}, ${shown.progress}), API progress ${st.progress}`);
+  const want = Object.fromEntries(Object.entries(st.counts).filter(([, v]) => v));
+  assert(JSON.stringify(Object.entries(shown.counts).sort()) === JSON.stringify(Object.entries(want).sort()), `${scope}: counts ${JSON.stringify(shown.counts)}, API ${JSON.stringify(st.counts)}`);
+  if (st.finished && st.counts.cancelled) {
+    assert(shown.state === "stopped" && !/done/.test(shown.label) && shown.label.includes(`${st.counts.cancelled} of ${st.total} cancelled`), `${scope}: "${shown.label}" (${shown.state}) beside ${JSON.stringify(st.counts)}`);
+  } else if (st.finished) {
+    assert(shown.state === "done" && shown.label === `${pct}% done`, `${scope}: "${shown.label}"`);
+  } else {
+    assert(shown.state === "running" && shown.label === `${pct}%`, `${scope}: "${shown.label}"`);
+  }
+}
+
 async function submitThroughForm(page, spec) {
   await page.goto(base + "/#/");
   await page.waitForSelector("#submit-form");
@@ -807,6 +830,32 @@ async function waitFinished(page, timeoutMs) {
     await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-one-dx.png") });
   });
 
+  await check("a finished sweep with cancelled jobs is \"stopped\", never \"100% done\"; counts and progress are the API's (stand-in answers: today's progress 1.0 and a progress of 0.2)", async () => {
+    assert(sweepId !== null, "no sweep");
+    const real = await getJson(`/v1/sweeps/${sweepId}`);
+    // README's issue: "Rerun all" then "Cancel" left 2 succeeded and 8 cancelled.
+    const counts = { queued: 0, running: 0, succeeded: 2, diverged: 0, failed: 0, cancelled: 8 };
+    for (const progress of [1.0, 0.2]) {
+      const status = Object.assign({}, real, { total: 10, counts, progress, finished: true });
+      const list = { sweeps: [Object.assign({}, status, { spec: undefined })], limit: 50, offset: 0 };
+      const one = new RegExp(`/v1/sweeps/${sweepId}$`), many = /\/v1\/sweeps\?limit=50$/;
+      await page.route(one, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(status) }));
+      await page.route(many, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(list) }));
+      try {
+        await page.goto(`${base}/#/sweep/${sweepId}`);
+        await page.reload();
+        await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
+        await assertProgressAsApi(page, "#sweep-status", status);
+        await page.goto(`${base}/#/`);
+        await page.waitForSelector(`tr.sweep-row[data-sweep-id="${sweepId}"] .progress`);
+        await assertProgressAsApi(page, `tr.sweep-row[data-sweep-id="${sweepId}"]`, status);
+      } finally {
+        await page.unroute(one);
+        await page.unroute(many);
+      }
+    }
+  });
+
   await check("cancel from the page, then rerun all and cancel again", async () => {
     await page.goto(base + "/#/");
     // Four jobs of 15k to 20k particles and 0.5 M to 0.7 M steps (most of a minute
@@ -825,6 +874,8 @@ async function waitFinished(page, timeoutMs) {
     assert(st.counts.cancelled === 4 && st.finished, `counts ${JSON.stringify(st.counts)}`);
     const statuses = await page.$$eval("#results-table tbody tr td.st-cancelled", (tds) => tds.length);
     assert(statuses === 4, `${statuses} cancelled rows in the table`);
+    // Not "done": stopped, with the API's counts and progress as they are.
+    await assertProgressAsApi(page, "#sweep-status", st);
     await page.screenshot({ path: path.join(artifacts, "cancelled-desktop.png"), fullPage: true });
 
     await page.click("#rerun-all");
@@ -834,6 +885,11 @@ async function waitFinished(page, timeoutMs) {
     await waitCount(page, "cancelled", 4);
     const again = await getJson(`/v1/sweeps/${id}`);
     assert(again.counts.cancelled === 4 && again.finished, `counts after the second cancel ${JSON.stringify(again.counts)}`);
+    await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
+    await assertProgressAsApi(page, "#sweep-status", await getJson(`/v1/sweeps/${id}`));
+    await page.goto(base + "/#/");
+    await page.waitForSelector(`tr.sweep-row[data-sweep-id="${id}"]`);
+    await assertProgressAsApi(page, `tr.sweep-row[data-sweep-id="${id}"]`, (await getJson("/v1/sweeps?limit=50")).sweeps.find((x) => x.id === id));
     assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
     assert(foreign.length === 0, `requests outside the server: ${foreign.join(", ")}`);
   });

@@ -6,13 +6,19 @@
 // Submits a small sweep through the form, waits for it to finish, and checks what
 // uPlot drew: the convergence plot has one line per group (read from the uPlot
 // instance, its legend rows and the lines' colours on the canvas) with the API's
-// rates in the legend and a slope-2 reference; the CFL, Pareto, stability (of a
-// grid over CFL and of a search sweep, from the stability route or a stand-in
-// answer of its shape) and pressure
-// plots; that a finished sweep's page still picks up a rerun started
-// elsewhere; cancel and rerun from the page; a phone viewport and a resize. Saves
-// desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also submits the
-// paper's sweep and saves its convergence view as paper-convergence.png (for docs/).
+// rates and orders in the legend and a slope-2 reference; each group's
+// least-squares line and 95 % band, the orders table with self-convergence, the
+// GCI table per probe and the asymptotic-range warning against the API's
+// convergence (real and stand-in); the group picker and the order against CFL of a
+// sweep of many groups, and the time a 2,000-point stand-in takes to draw; the
+// CFL, Pareto, stability (of a grid over CFL, of a search sweep, of a search over
+// one dx against h/dx, from the stability route or a stand-in answer of its shape)
+// and pressure plots; progress and counts as the API gives them ("stopped", never
+// "done", beside cancelled jobs); that a finished sweep's page still picks up a
+// rerun started elsewhere; cancel and rerun from the page; a phone viewport and a
+// resize. Saves desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also
+// submits the paper's sweep and saves its convergence view as
+// paper-convergence.png (for docs/).
 // Exits non-zero on any failure; the last line is `browser: N passed, M failed`.
 "use strict";
 const fs = require("fs");

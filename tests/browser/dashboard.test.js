@@ -413,10 +413,11 @@ async function waitFinished(page, timeoutMs) {
     // Both groups are in the asymptotic range here: no warning.
     assert(conv.every((g) => g.asymptotic.in_range === true), `verdicts ${conv.map((g) => g.asymptotic.in_range)}`);
     assert(await page.locator("#asymptotic-warning").isHidden(), "asymptotic warning shown for groups in range");
+    assert((await getJson(`/v1/sweeps/${created.id}/convergence`)).orders !== undefined || await page.locator("#space-time").isHidden(), "space and time orders shown without any");
     await page.locator("#convergence-card").screenshot({ path: path.join(artifacts, "verification-desktop.png") });
   });
 
-  await check("a group outside the asymptotic range is warned about; no exact value, no exact column (a stand-in answer of the API's shape)", async () => {
+  await check("a group outside the asymptotic range is warned about; no exact value, no exact column; space and time orders when the body has them (a stand-in answer of the API's shape)", async () => {
     assert(verifyId !== null, "no verification sweep");
     const answer = await getJson(`/v1/sweeps/${verifyId}/convergence`);
     const g = answer.convergence[1];
@@ -425,6 +426,9 @@ async function waitFinished(page, timeoutMs) {
     g.self = null;
     g.order_l.ci95 = null;
     g.order_l.reason = "stand-in: no interval";
+    // DESIGN.md's orders in space and in time, beside the groups (not served yet).
+    answer.orders = { space: { fit: 2.0012, ci95: [1.9911, 2.0113], endpoints: 2.001, points: 12, reason: null },
+      time: { fit: 1.9876, ci95: null, endpoints: 1.98, points: 2, reason: "stand-in: two points" } };
     const pattern = new RegExp(`/v1/sweeps/${verifyId}/convergence$`);
     await page.route(pattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(answer) }));
     try {
@@ -446,6 +450,10 @@ async function waitFinished(page, timeoutMs) {
       assert(row.cells.self.value === "null" && row.cells.self.text.startsWith("n/a"), `self "${row.cells.self.text}"`);
       assert(row.cells.order_l.ci95 === "null" && row.cells.order_l.text.includes("stand-in: no interval"), `order_l "${row.cells.order_l.text}"`);
       assert(row.cells.asymptotic.text.startsWith("no: "), `asymptotic "${row.cells.asymptotic.text}"`);
+      const st = await page.$$eval("#space-time [data-key]", (ss) => ss.map((x) => [x.dataset.key, x.dataset.value, x.dataset.ci95, x.textContent]));
+      assert(await page.isVisible("#space-time") && JSON.stringify(st) === JSON.stringify([
+        ["space", "2.0012", "[1.9911,2.0113]", "order in space 2.001 [1.991, 2.011], 12 points"],
+        ["time", "1.9876", "null", "order in time 1.988 (stand-in: two points), 2 points"]]), `space and time ${JSON.stringify(st)}`);
     } finally {
       await page.unroute(pattern);
     }

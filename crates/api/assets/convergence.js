@@ -251,9 +251,30 @@ export function initConvergence() {
   $("pick-none").addEventListener("click", () => pick([]));
 }
 
+// A sweep over dx and CFL together: the separate orders in space and in time
+// (`orders: {space, time}` beside the groups, each in the shape of order_l), when
+// the API gives them.
+function renderSpaceTime(orders) {
+  const p = $("space-time");
+  const ok = orders && typeof orders === "object" && (orders.space || orders.time);
+  p.hidden = !ok;
+  p.textContent = "";
+  if (!ok) return;
+  p.append(el("strong", { text: "Space and time apart (the whole dx \u00d7 CFL grid): " }));
+  for (const [k, name] of [["space", "order in space"], ["time", "order in time"]]) {
+    const o = orders[k];
+    const text = o ? fmtOrderCi(o.fit, o.ci95) + (o.ci95 ? "" : ` (${o.reason || "no interval"})`) + `, ${o.points} points` : "n/a";
+    const span = el("span", { "data-key": k, "data-value": o ? String(o.fit) : "null", text: `${name} ${text}` });
+    if (o) span.dataset.ci95 = JSON.stringify(o.ci95);
+    if (k === "time") p.append(document.createTextNode("; "));
+    p.append(span);
+  }
+}
+
 // Draws the card for `convergence` (the API's groups) and `results` (its rows, for
-// saying why there is nothing to draw) of sweep `sweepId`.
-export function renderConvergence(convergence, results, sweepId) {
+// saying why there is nothing to draw) of sweep `sweepId`; `orders` is the
+// body's space and time orders, if it has them.
+export function renderConvergence(convergence, results, sweepId, orders) {
   const all = convergence || [];
   const groups = all.filter((g) => g.points.length);
   // One dx per group (a search over one dx, a grid without dx): what is drawn is
@@ -270,6 +291,7 @@ export function renderConvergence(convergence, results, sweepId) {
   renderPicker();
   drawPicked();
   renderWarning(groups);
+  renderSpaceTime(orders);
   renderOrderTable(groups);
   renderGci(groups);
 }

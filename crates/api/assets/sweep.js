@@ -12,7 +12,7 @@ import { initOrderPlots, renderOrderPlots } from "./orders.js";
 import { renderStability } from "./stability.js";
 
 const state = {
-  sweepId: null, sweep: null, results: null, convergence: null, stability: null,
+  sweepId: null, sweep: null, results: null, convergence: null, orders: null, stability: null,
   sort: { key: "job_id", dir: 1 }, filter: "", lastKey: "", jobId: null,
 };
 // What the page does after an action: the router's refresh, in its queue.
@@ -58,9 +58,10 @@ export async function refreshSweep() {
   state.lastKey = key;
   state.results = results.results;
   state.convergence = conv.convergence;
+  state.orders = conv.orders;
   state.stability = stability;
   renderResults();
-  renderConvergence(state.convergence, state.results, state.sweepId);
+  renderConvergence(state.convergence, state.results, state.sweepId, state.orders);
   renderOrderPlots(state.convergence);
   renderCfl();
   renderPareto();

@@ -6,13 +6,19 @@
 // Submits a small sweep through the form, waits for it to finish, and checks what
 // uPlot drew: the convergence plot has one line per group (read from the uPlot
 // instance, its legend rows and the lines' colours on the canvas) with the API's
-// rates in the legend and a slope-2 reference; the CFL, Pareto, stability (of a
-// grid over CFL and of a search sweep, from the stability route or a stand-in
-// answer of its shape) and pressure
-// plots; that a finished sweep's page still picks up a rerun started
-// elsewhere; cancel and rerun from the page; a phone viewport and a resize. Saves
-// desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also submits the
-// paper's sweep and saves its convergence view as paper-convergence.png (for docs/).
+// rates and orders in the legend and a slope-2 reference; each group's
+// least-squares line and 95 % band, the orders table with self-convergence, the
+// GCI table per probe and the asymptotic-range warning against the API's
+// convergence (real and stand-in); the group picker and the order against CFL of a
+// sweep of many groups, and the time a 2,000-point stand-in takes to draw; the
+// CFL, Pareto, stability (of a grid over CFL, of a search sweep, of a search over
+// one dx against h/dx, from the stability route or a stand-in answer of its shape)
+// and pressure plots; progress and counts as the API gives them ("stopped", never
+// "done", beside cancelled jobs); that a finished sweep's page still picks up a
+// rerun started elsewhere; cancel and rerun from the page; a phone viewport and a
+// resize. Saves desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also
+// submits the paper's sweep and saves its convergence view as
+// paper-convergence.png (for docs/).
 // Exits non-zero on any failure; the last line is `browser: N passed, M failed`.
 "use strict";
 const fs = require("fs");
@@ -108,6 +114,29 @@ async function waitCount(page, status, count, timeoutMs) {
     .catch(async () => { throw new Error(`no "${count} ${status}"; the page shows "${await page.textContent("#sweep-status")}"`); });
 }
 
+// The progress bar and counts inside `scope` show the API's sweep `st` as it is:
+// the bar at its progress, each status count as given, and a finished sweep with
+// cancelled jobs "stopped" (never "done"), one without "done".
+async function assertProgressAsApi(page, scope, st) {
+  const shown = await page.$eval(scope, (root) => {
+    const bar = root.querySelector(".progress");
+    return { now: bar.getAttribute("aria-valuenow"), progress: bar.dataset.progress, state: bar.dataset.state, label: bar.textContent,
+      width: bar.querySelector(".bar").style.width,
+      counts: Object.fromEntries([...root.querySelectorAll(".counts [data-status]")].map((s) => [s.dataset.status, Number(s.dataset.count)])) };
+  });
+  const pct = Math.round(100 * st.progress);
+  assert(shown.now === String(pct) && shown.width === pct + "%" && shown.progress === String(st.progress), `${scope}: bar at ${shown.now} (${shown.width}, ${shown.progress}), API progress ${st.progress}`);
+  const want = Object.fromEntries(Object.entries(st.counts).filter(([, v]) => v));
+  assert(JSON.stringify(Object.entries(shown.counts).sort()) === JSON.stringify(Object.entries(want).sort()), `${scope}: counts ${JSON.stringify(shown.counts)}, API ${JSON.stringify(st.counts)}`);
+  if (st.finished && st.counts.cancelled) {
+    assert(shown.state === "stopped" && !/done/.test(shown.label) && shown.label.includes(`${st.counts.cancelled} of ${st.total} cancelled`), `${scope}: "${shown.label}" (${shown.state}) beside ${JSON.stringify(st.counts)}`);
+  } else if (st.finished) {
+    assert(shown.state === "done" && shown.label === `${pct}% done`, `${scope}: "${shown.label}"`);
+  } else {
+    assert(shown.state === "running" && shown.label === `${pct}%`, `${scope}: "${shown.label}"`);
+  }
+}
+
 async function submitThroughForm(page, spec) {
   await page.goto(base + "/#/");
   await page.waitForSelector("#submit-form");
@@ -159,6 +188,12 @@ async function waitFinished(page, timeoutMs) {
   });
   // The page must need nothing but the server: any request elsewhere fails the test.
   const foreign = [];
+  // The page's own files as the server sent them: path -> content type.
+  const assets = new Map();
+  page.on("response", (r) => {
+    const url = new URL(r.url());
+    if (url.pathname.startsWith("/assets/")) assets.set(url.pathname, r.headers()["content-type"] || "");
+  });
   await page.route("**/*", (route) => {
     const url = route.request().url();
     if (url.startsWith(base)) return route.continue();
@@ -174,6 +209,16 @@ async function waitFinished(page, timeoutMs) {
     await page.goto(base + "/");
     await page.waitForSelector("#sweep-list");
     assert(await page.evaluate(() => typeof window.uPlot === "function"), "no uPlot in the page");
+    // The script is ES modules served as they are: the entry module and what it
+    // imports, each as JavaScript (a module served otherwise does not run).
+    const entry = await page.$$eval("script[src]", (ss) => ss.map((s) => [s.getAttribute("src"), s.type]));
+    assert(JSON.stringify(entry) === JSON.stringify([["/assets/vendor/uPlot.iife.min.js", ""], ["/assets/router.js", "module"]]), `scripts ${JSON.stringify(entry)}`);
+    await page.waitForSelector("tr.sweep-row, #sweep-list-empty:not([hidden])");
+    const modules = [...assets.keys()].filter((p) => p.endsWith(".js") && !p.includes("/vendor/"));
+    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "orders", "stability"]) {
+      assert(modules.includes(`/assets/${m}.js`), `/assets/${m}.js not loaded (loaded: ${modules})`);
+    }
+    for (const m of modules) assert(assets.get(m).startsWith("text/javascript"), `${m} served as ${assets.get(m)}`);
     sweepId = await submitThroughForm(page, { name: "browser test", case: "pulse", dx: "0.05,0.1,0.2", cfl: "0.5", method: "cspm,sph" });
     const st = await getJson(`/v1/sweeps/${sweepId}`);
     assert(st.total === 6, `expected 6 jobs, got ${st.total}`);
@@ -251,6 +296,286 @@ async function waitFinished(page, timeoutMs) {
     assert(nonNull(front.values).length >= 1 && nonNull(front.values).length + nonNull(dominated.values).length === 6,
       `front ${nonNull(front.values).length}, dominated ${nonNull(dominated.values).length} of 6`);
     await page.screenshot({ path: path.join(artifacts, "convergence-desktop.png"), fullPage: true });
+  });
+
+  // The page's number formats, restated: what the tables must show for the API's values.
+  const fmt6 = (v) => (Number.isSafeInteger(v) ? String(v) : Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5 ? v.toExponential(5) : String(Number(v.toPrecision(6))));
+  const fmt4 = (v) => (Number.isSafeInteger(v) ? String(v) : Math.abs(v) < 1e-3 || Math.abs(v) >= 1e5 ? v.toExponential(3) : String(Number(v.toPrecision(4))));
+  const order3 = (v) => (v === null || v === undefined ? "n/a" : v.toFixed(3));
+  const orderCi = (v, ci) => order3(v) + (ci ? ` [${order3(ci[0])}, ${order3(ci[1])}]` : "");
+  const pct = (v) => (v === null || v === undefined ? "n/a" : (100 * v).toPrecision(3) + " %");
+  // The convergence card's tables as shown: rows of {key: [text, data-value, data-ci95]} with the row's data-*.
+  const tableOf = (page, id) => page.$$eval(`#${id} tbody tr`, (trs) => trs.map((tr) => ({
+    attrs: Object.assign({}, tr.dataset),
+    cells: Object.fromEntries([...tr.cells].map((td) => [td.dataset.key, { text: td.textContent, value: td.dataset.value, ci95: td.dataset.ci95 }])),
+  })));
+
+  let verifyId = null;
+  await check("convergence with uncertainty: least-squares line and 95 % band per group, orders, self-convergence and a GCI table per probe as the API gives them", async () => {
+    // Two probes of the Table 1 pulse on four spacings (r21 = 1.2: a flagged ratio),
+    // submitted as another client would (the form has no probes).
+    const created = await postJson("/v1/sweeps", { name: "verification", case: "pulse",
+      scene: { output: { probes: [{ x: 83.0, t: 0.25 }, { x: 88.5, t: 0.25 }] } },
+      grid: { dx: [0.05, 0.06, 0.08, 0.12], cfl: [0.5], method: ["cspm", "sph"] } });
+    verifyId = created.id;
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const conv = (await getJson(`/v1/sweeps/${created.id}/convergence`)).convergence;
+    assert(conv.length === 2 && conv.every((g) => g.points.length === 4 && g.gci.length === 2 && g.self && g.order_l.ci95), `API groups ${JSON.stringify(conv.map((g) => [g.group, g.points.length, g.gci.length]))}`);
+    for (const [suffix, metric] of [["l", "l_error"], ["m", "m_error"]]) {
+      const id = `plot-convergence-${suffix}`;
+      const series = await waitSeries(page, id, (s) => ofKind(s, "group").length === 2 && ofKind(s, "ci-hi").length === 2, "no group lines with bands");
+      const bands = await page.evaluate((id) => window.cspmDashboard.plots.get(id).cspmBands, id);
+      for (const g of conv) {
+        const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+        const o = g["order_" + suffix];
+        const byKind = (kind) => series.find((s) => s.attrs.kind === kind && s.attrs.group === label);
+        const [line, fit, hi, lo] = ["group", "fit", "ci-hi", "ci-lo"].map(byKind);
+        assert(line && fit && hi && lo, `${label}: series ${JSON.stringify(series.map((s) => [s.attrs.kind, s.attrs.group]))}`);
+        // Companions of the line: no legend entry of their own.
+        for (const c of [fit, hi, lo]) assert(c.attrs.legend === "hidden", `${c.label} has a legend entry`);
+        const at = (s) => g.points.map((p) => s.values[s.xs.indexOf(p.dx)]);
+        const f = at(fit), u = at(hi), l = at(lo);
+        assert(f.every((v) => v > 0) && u.every((v) => v > 0) && l.every((v) => v > 0), `${label} ${metric}: fit ${f}, band ${l} .. ${u}`);
+        // The line has the API's order as its slope and is the least-squares line
+        // through the API's points (its residuals in ln E sum to zero).
+        const n = g.points.length, lx = g.points.map((p) => Math.log(p.dx));
+        const slope = Math.log(f[n - 1] / f[0]) / (lx[n - 1] - lx[0]);
+        assert(Math.abs(slope - o.fit) < 1e-9, `${label} ${metric}: line slope ${slope}, API order ${o.fit}`);
+        const resid = g.points.reduce((a, p, i) => a + Math.log(p[metric] / f[i]), 0);
+        assert(Math.abs(resid) < 1e-9, `${label} ${metric}: residuals sum to ${resid}`);
+        // The band: the mean response's 95 % interval, whose half-width in ln E is
+        // (half the order's interval) sqrt(Sxx / n + (ln dx - mean)^2).
+        const mx = lx.reduce((a, v) => a + v, 0) / n, sxx = lx.reduce((a, v) => a + (v - mx) ** 2, 0), half = (o.ci95[1] - o.ci95[0]) / 2;
+        g.points.forEach((p, i) => {
+          const w = half * Math.sqrt(sxx / n + (lx[i] - mx) ** 2);
+          assert(Math.abs(Math.log(u[i] / f[i]) - w) < 1e-9 && Math.abs(Math.log(f[i] / l[i]) - w) < 1e-9,
+            `${label} ${metric} dx ${p.dx}: band ${l[i]} .. ${u[i]} around ${f[i]}, want half-width ${w} in ln E`);
+        });
+        const si = series.indexOf(hi), sl = series.indexOf(lo), sg = series.indexOf(line);
+        assert(bands.some((b) => b.hi === si && b.lo === sl && b.follows === sg), `no band between ${si} and ${sl}: ${JSON.stringify(bands)}`);
+      }
+      // The bands are filled: pixels of each group's fill (its colour at alpha 0x2e over white).
+      const fills = ofKind(series, "group").map((s) => {
+        const [r, gg, b] = [1, 3, 5].map((i) => parseInt(s.stroke.slice(i, i + 2), 16));
+        return "#" + [r, gg, b].map((c) => Math.round(255 + (c - 255) * 0x2e / 255).toString(16).padStart(2, "0")).join("");
+      });
+      const px = await pixelsOf(page, id, fills);
+      assert(px.some((n) => n > 100), `band fill pixels ${px} (${fills})`);
+      // Hiding a line hides its fit and band with it.
+      await page.click(`#${id} .u-legend tr.u-series[data-kind="group"] >> nth=1`);
+      const after = await seriesOf(page, id);
+      const hidden = after.filter((s) => s.attrs.group === ofKind(series, "group")[1].attrs.group);
+      assert(hidden.length === 4 && hidden.every((s) => s.show === false), `after hiding: ${JSON.stringify(hidden.map((s) => [s.attrs.kind, s.show]))}`);
+      await page.click(`#${id} .u-legend tr.u-series[data-kind="group"] >> nth=1`);
+    }
+    // Orders per group, with self-convergence.
+    const orders = await tableOf(page, "orders-table");
+    assert(orders.length === conv.length, `${orders.length} order rows for ${conv.length} groups`);
+    for (const g of conv) {
+      const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+      const row = orders.find((r) => r.attrs.group === label);
+      assert(row, `no orders row for ${label}`);
+      for (const s of ["l", "m"]) {
+        const o = g["order_" + s], c = row.cells["order_" + s];
+        assert(c.value === String(o.fit) && c.ci95 === JSON.stringify(o.ci95) && c.text === orderCi(o.fit, o.ci95), `${label} order_${s}: "${c.text}" (${c.value}, ${c.ci95}), API ${JSON.stringify(o)}`);
+      }
+      const self = row.cells.self;
+      assert(self.value === String(g.self.order) && self.ci95 === JSON.stringify(g.self.ci95) &&
+        self.text.startsWith(`${orderCi(g.self.order, g.self.ci95)} over ${g.self.points} grids, ${g.self.probes} common points`), `${label} self: "${self.text}", API ${JSON.stringify(g.self)}`);
+      assert(row.cells.asymptotic.value === String(g.asymptotic.in_range) && row.cells.asymptotic.text.includes(g.asymptotic.reason), `${label} asymptotic "${row.cells.asymptotic.text}"`);
+    }
+    // The GCI per probe: every field the API gives, shown and kept at full precision.
+    const gci = await tableOf(page, "gci-table");
+    assert(gci.length === 4, `${gci.length} GCI rows`);
+    const heads = await page.$$eval("#gci-table thead th", (ths) => ths.map((th) => th.dataset.key).filter(Boolean));
+    assert(JSON.stringify(heads) === JSON.stringify(["x", "t", "finest", "extrapolated", "p_exact", "p", "e_a", "e_ext", "gci_fine", "r21", "r32", "flags", "least_squares"]), `GCI columns ${heads}`);
+    let flagged = 0;
+    for (const g of conv) {
+      const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+      for (const p of g.gci) {
+        const row = gci.find((r) => r.attrs.group === label && r.attrs.probe === String(p.probe));
+        assert(row, `no GCI row for ${label} probe ${p.probe}`);
+        const want = { x: fmt6(p.x), t: fmt6(p.t), finest: fmt6(p.finest), extrapolated: fmt6(p.extrapolated), p_exact: fmt6(p.p_exact), p: order3(p.p),
+          e_a: pct(p.e_a), e_ext: pct(p.e_ext), gci_fine: pct(p.gci_fine), r21: fmt4(p.r21), r32: fmt4(p.r32), flags: p.flags.length ? p.flags.join(", ") : "none" };
+        for (const [k, text] of Object.entries(want)) {
+          const c = row.cells[k];
+          const raw = k === "flags" ? JSON.stringify(p.flags) : String(p[k]);
+          assert(c && c.text === text && c.value === raw, `${label} probe ${p.probe} ${k}: "${c && c.text}" (${c && c.value}), want "${text}" (${raw})`);
+        }
+        const ls = p.least_squares;
+        assert(ls && row.cells.least_squares.text === `${order3(ls.p)}, ${fmt6(ls.extrapolated)}, ${pct(ls.gci_fine)} (${ls.grids} grids)`, `least squares "${row.cells.least_squares.text}", API ${JSON.stringify(ls)}`);
+        if (p.flags.includes("ratio-below-1.3")) flagged++;
+      }
+    }
+    assert(flagged === 4, `${flagged} GCI rows flagged for r21 = 1.2`);
+    assert(await page.locator("#gci-table tbody tr.doubtful").count() === 4, "flagged rows not marked doubtful");
+    // Both groups are in the asymptotic range here: no warning.
+    assert(conv.every((g) => g.asymptotic.in_range === true), `verdicts ${conv.map((g) => g.asymptotic.in_range)}`);
+    assert(await page.locator("#asymptotic-warning").isHidden(), "asymptotic warning shown for groups in range");
+    assert((await getJson(`/v1/sweeps/${created.id}/convergence`)).orders !== undefined || await page.locator("#space-time").isHidden(), "space and time orders shown without any");
+    await page.locator("#convergence-card").screenshot({ path: path.join(artifacts, "verification-desktop.png") });
+  });
+
+  await check("a group outside the asymptotic range is warned about; no exact value, no exact column; space and time orders when the body has them (a stand-in answer of the API's shape)", async () => {
+    assert(verifyId !== null, "no verification sweep");
+    const answer = await getJson(`/v1/sweeps/${verifyId}/convergence`);
+    const g = answer.convergence[1];
+    g.asymptotic = { in_range: false, local_orders: [1.2, 1.9], reason: "stand-in: local orders 1.2 and 1.9 disagree" };
+    for (const grp of answer.convergence) for (const p of grp.gci) p.p_exact = null;
+    g.self = null;
+    g.order_l.ci95 = null;
+    g.order_l.reason = "stand-in: no interval";
+    // DESIGN.md's orders in space and in time, beside the groups.
+    answer.orders_by_group = [];
+    answer.orders = { space: { fit: 2.0012, ci95: [1.9911, 2.0113], endpoints: 2.001, points: 12, reason: null },
+      time: { fit: 1.9876, ci95: null, endpoints: 1.98, points: 2, reason: "stand-in: two points" } };
+    const pattern = new RegExp(`/v1/sweeps/${verifyId}/convergence$`);
+    await page.route(pattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(answer) }));
+    try {
+      await page.goto(`${base}/#/sweep/${verifyId}`);
+      await page.reload();
+      await page.waitForSelector("#asymptotic-warning:not([hidden])", { timeout: 10000 });
+      const label = Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", ");
+      const items = await page.$$eval("#asymptotic-warning li", (lis) => lis.map((li) => [li.dataset.group, li.textContent]));
+      assert(items.length === 1 && items[0][0] === label && items[0][1].includes(g.asymptotic.reason), `warning ${JSON.stringify(items)}`);
+      const series = await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 2, "no lines");
+      const line = ofKind(series, "group").find((s) => s.attrs.group === label);
+      assert(line.legend.includes("not in the asymptotic range") && line.attrs.asymptotic === "false", `legend "${line.legend}"`);
+      // No interval: a line but no band for that group's l_error.
+      assert(series.some((s) => s.attrs.kind === "fit" && s.attrs.group === label) && !series.some((s) => s.attrs.kind === "ci-hi" && s.attrs.group === label), "band drawn without an interval");
+      const heads = await page.$$eval("#gci-table thead th", (ths) => ths.map((th) => th.dataset.key).filter(Boolean));
+      assert(!heads.includes("p_exact"), `exact column without exact values: ${heads}`);
+      const orders = await tableOf(page, "orders-table");
+      const row = orders.find((r) => r.attrs.group === label);
+      assert(row.cells.self.value === "null" && row.cells.self.text.startsWith("n/a"), `self "${row.cells.self.text}"`);
+      assert(row.cells.order_l.ci95 === "null" && row.cells.order_l.text.includes("stand-in: no interval"), `order_l "${row.cells.order_l.text}"`);
+      assert(row.cells.asymptotic.text.startsWith("no: "), `asymptotic "${row.cells.asymptotic.text}"`);
+      const st = await page.$$eval("#space-time [data-key]", (ss) => ss.map((x) => [x.dataset.key, x.dataset.value, x.dataset.ci95, x.textContent]));
+      assert(await page.isVisible("#space-time") && JSON.stringify(st) === JSON.stringify([
+        ["space", "2.0012", "[1.9911,2.0113]", "order in space 2.001 [1.991, 2.011], 12 points"],
+        ["time", "1.9876", "null", "order in time 1.988 (stand-in: two points), 2 points"]]), `space and time ${JSON.stringify(st)}`);
+    } finally {
+      await page.unroute(pattern);
+    }
+  });
+
+  await check("a sweep of many groups: a picker chooses the groups the log-log plot draws (first 8 by default); the observed order with its interval against CFL, one line per method", async () => {
+    const id = await submitThroughForm(page, { name: "many groups", case: "pulse", dx: "0.1,0.14,0.2", cfl: "0.2,0.3,0.4,0.5,0.6", method: "cspm,sph" });
+    await waitFinished(page, 120000);
+    const conv = (await getJson(`/v1/sweeps/${id}/convergence`)).convergence;
+    assert(conv.length === 10 && conv.every((g) => g.points.length === 3 && g.order_l.ci95), `API groups ${conv.length}`);
+    const labels = conv.map((g) => Object.keys(g.group).sort().map((k) => `${k}=${g.group[k]}`).join(", "));
+    const lines = async () => ofKind((await seriesOf(page, "plot-convergence-l")) || [], "group").map((s) => s.attrs.group);
+    const picker = () => page.$$eval("#group-picker-list input", (bs) => bs.map((b) => [b.dataset.group, b.checked]));
+    const boxes = await picker();
+    assert(JSON.stringify(boxes) === JSON.stringify(labels.map((l, i) => [l, i < 8])), `picker ${JSON.stringify(boxes)}`);
+    assert((await page.textContent("#group-picker-summary")).startsWith("groups drawn: 8 of 10"), "summary");
+    await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 8, "not 8 lines by default");
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels.slice(0, 8)), `lines ${await lines()}`);
+    await page.click("#group-picker summary");
+    await page.click("#pick-all");
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels), `after "all": ${await lines()}`);
+    await page.uncheck(`#group-picker-list input[data-group="${labels[2]}"]`);
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels.filter((_, i) => i !== 2)), `after unchecking ${labels[2]}: ${await lines()}`);
+    for (const suffix of ["l", "m"]) {
+      const s = await seriesOf(page, `plot-convergence-${suffix}`);
+      assert(!s.some((x) => x.attrs.group === labels[2]), `plot-convergence-${suffix} still draws ${labels[2]}`);
+    }
+    await page.click("#pick-none");
+    assert(await page.evaluate(() => !window.cspmDashboard.plots.get("plot-convergence-l")), "a plot with nothing picked");
+    assert((await page.textContent("#plot-convergence-l")).includes("no group picked"), "no word on an empty pick");
+    await page.click("#pick-first");
+    assert(JSON.stringify(await lines()) === JSON.stringify(labels.slice(0, 8)), `after "first 8": ${await lines()}`);
+    // Space and time orders apart, one line per method, as the API fits them.
+    const body = await getJson(`/v1/sweeps/${id}/convergence`);
+    assert(body.orders === null && body.orders_by_group.length === 2, `orders ${JSON.stringify(body.orders_by_group)}`);
+    await page.waitForSelector("#space-time:not([hidden])", { timeout: 10000 });
+    const shown = await page.$$eval("#space-time .space-time-entry", (es) => es.map((e) =>
+      [e.dataset.group, ...[...e.querySelectorAll("[data-key]")].map((s) => [s.dataset.key, Number(s.dataset.value), s.dataset.ci95 || "null"])]));
+    const want = body.orders_by_group.map((o) => [Object.keys(o.group).sort().map((k) => `${k}=${o.group[k]}`).join(", "),
+      ["space", o.space.fit, JSON.stringify(o.space.ci95)], ["time", o.time.fit, JSON.stringify(o.time.ci95)]]);
+    assert(JSON.stringify(shown) === JSON.stringify(want), `space and time shown ${JSON.stringify(shown)}, API ${JSON.stringify(want)}`);
+    // The order against CFL: one line per method through each group's order, with its interval.
+    await page.waitForSelector("#orders-card:not([hidden])", { timeout: 10000 });
+    const keys = await page.$$eval("#order-plots figure", (fs) => fs.map((f) => f.dataset.key));
+    assert(JSON.stringify(keys) === '["cfl"]', `order plots against ${keys}`);
+    for (const suffix of ["l", "m"]) {
+      await page.selectOption("#order-metric", suffix);
+      const series = await waitSeries(page, "plot-order-cfl", (s) => ofKind(s, "order").length === 2 && s[0].attrs.metric === `${suffix}_error`, `no ${suffix}_error order lines`);
+      const bands = await page.evaluate(() => window.cspmDashboard.plots.get("plot-order-cfl").cspmBands);
+      for (const method of ["cspm", "sph"]) {
+        const want = conv.filter((g) => g.group.method === method).sort((a, b) => a.group.cfl - b.group.cfl).map((g) => g["order_" + suffix]);
+        const cfls = conv.filter((g) => g.group.method === method).map((g) => g.group.cfl).sort((a, b) => a - b);
+        const pick = (kind) => series.find((x) => x.attrs.kind === kind && x.attrs.line === `method=${method}`);
+        const [line, hi, lo] = ["order", "ci-hi", "ci-lo"].map(pick);
+        assert(line && hi && lo, `method=${method}: ${JSON.stringify(series.map((x) => [x.attrs.kind, x.attrs.line]))}`);
+        const at = (x) => cfls.map((c) => x.values[x.xs.indexOf(c)]);
+        assert(JSON.stringify(at(line)) === JSON.stringify(want.map((o) => o.fit)), `${method} ${suffix}: order ${at(line)}, API ${want.map((o) => o.fit)}`);
+        assert(JSON.stringify(at(hi)) === JSON.stringify(want.map((o) => o.ci95[1])) && JSON.stringify(at(lo)) === JSON.stringify(want.map((o) => o.ci95[0])), `${method} ${suffix}: interval ${at(lo)} .. ${at(hi)}`);
+        assert(bands.some((b) => b.hi === series.indexOf(hi) && b.lo === series.indexOf(lo) && b.whiskers), `no error bars for ${method}`);
+      }
+    }
+    await page.selectOption("#order-metric", "l");
+    await page.locator("#orders-card").screenshot({ path: path.join(artifacts, "orders-desktop.png") });
+  });
+
+  await check("a 2,000-point sweep of 40 groups (stand-in answers of the API's shapes) is drawn within 4 s: 8 groups on the log-log plot, the order against CFL per method, every row in the table", async () => {
+    const id = 424242;
+    const dxs = Array.from({ length: 50 }, (_, i) => Number((0.02 * Math.pow(10, i / 49)).toPrecision(6)));
+    const cfls = Array.from({ length: 20 }, (_, i) => Number((0.05 * (i + 1)).toFixed(2)));
+    const methods = ["cspm", "sph"];
+    const err = (dx, cfl, m) => (m === "cspm" ? 5 : 6) * dx * dx * (1 + 0.1 * cfl);
+    const rows = [];
+    for (const dx of dxs) for (const cfl of cfls) for (const method of methods) {
+      const n = rows.length;
+      rows.push({ job_id: 1000000 + n, ordinal: n, params: { cfl, dx, method }, status: "succeeded", l_error: err(dx, cfl, method), m_error: 10 * err(dx, cfl, method),
+        wall_s: 0.001 / dx, steps: 1000, particles: Math.round(200 / dx) + 1, dx_run: dx, cfl_run: cfl, attempt: 1, reused: false });
+    }
+    const order = (p) => ({ fit: p, ci95: [p - 0.01, p + 0.01], endpoints: p, points: 50, reason: null });
+    const groups = [];
+    for (const cfl of cfls) for (const method of methods) {
+      const p = method === "cspm" ? 2 - cfl / 10 : 1.8 + cfl / 10;
+      groups.push({ group: { cfl, method }, points: dxs.slice().reverse().map((dx) => ({ dx, particles: Math.round(200 / dx) + 1, l_error: err(dx, cfl, method), m_error: 10 * err(dx, cfl, method) })),
+        rate_l: { fit: p, endpoints: p }, rate_m: { fit: p, endpoints: p }, order_l: order(p), order_m: order(p + 0.001),
+        asymptotic: { in_range: true, local_orders: [], reason: "stand-in" }, gci: [], self: null, excluded: [] });
+    }
+    const bodies = {
+      "": { id, name: "2000 points", spec: { case: "pulse", grid: { dx: dxs, cfl: cfls, method: methods } }, priority: 0, created_at: Date.now(), total: 2000,
+        counts: { queued: 0, running: 0, succeeded: 2000, diverged: 0, failed: 0, cancelled: 0 }, progress: 1, finished: true },
+      "/results": { sweep_id: id, results: rows },
+      "/convergence": { sweep_id: id, convergence: groups },
+      "/stability": { sweep_id: id, key: "numerics.cfl", search: null, groups: [] },
+    };
+    const sweepPattern = new RegExp(`/v1/sweeps/${id}(/[a-z]+)?(\\?.*)?$`), jobPattern = /\/v1\/jobs\/1\d{6}$/;
+    await page.route(sweepPattern, (route) => {
+      const m = new URL(route.request().url()).pathname.match(/\/v1\/sweeps\/\d+(\/[a-z]+)?$/);
+      return route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(bodies[m[1] || ""]) });
+    });
+    await page.route(jobPattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify({ id: 1000000, status: "succeeded", result: { report: { snapshots: [] } } }) }));
+    try {
+      await page.goto(base + "/#/");
+      await page.waitForSelector("#sweep-list");
+      const t0 = Date.now();
+      await page.goto(`${base}/#/sweep/${id}`);
+      await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 8, "not 8 lines");
+      await waitSeries(page, "plot-order-cfl", (s) => ofKind(s, "order").length === 2 && ofKind(s, "order").every((l) => nonNull(l.values).length === 20), "not two order lines of 20 points");
+      await page.waitForFunction(() => document.querySelectorAll("#results-table tbody tr").length === 2000, null, { timeout: 10000 });
+      const ms = Date.now() - t0;
+      console.log(`     2,000-point page drawn in ${ms} ms`);
+      assert(ms < 4000, `the 2,000-point page took ${ms} ms`);
+      assert(await page.locator("#group-picker-list input").count() === 40 && await page.locator("#group-picker-list input:checked").count() === 8, "picker not 40 groups, 8 picked");
+      const filterStart = Date.now();
+      await page.fill("#results-filter", "sph");
+      await page.waitForFunction(() => document.querySelectorAll("#results-table tbody tr").length === 1000, null, { timeout: 10000 });
+      const filterMs = Date.now() - filterStart;
+      console.log(`     filtered 2,000 rows in ${filterMs} ms`);
+      assert(filterMs < 2000, `filtering took ${filterMs} ms`);
+      await page.fill("#results-filter", "");
+    } finally {
+      await page.unroute(sweepPattern);
+      await page.unroute(jobPattern);
+    }
   });
 
   await check("results table and plot legends show integers whole (particles, steps above 10,000), other numbers to 4 figures", async () => {
@@ -475,6 +800,86 @@ async function waitFinished(page, timeoutMs) {
     await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-search.png") });
   });
 
+  await check("a search sweep over one dx (README's limits.json, smaller): convergence says it needs several dx; the stability map is against h/dx, one line per group, with a visible band", async () => {
+    const created = await postJson("/v1/sweeps", { name: "limits at one dx", case: "pulse", scene: { numerics: { dx: 0.1 } },
+      grid: { h_ratio: [1.0, 1.45, 2.0], method: ["cspm", "sph"], integrator: ["leapfrog", "liu-leapfrog"] }, search: { key: "cfl", lo: 0.1, hi: 4.5, tol: 0.05 } });
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const rows = (await getJson(`/v1/sweeps/${created.id}/results`)).results;
+    const ran = rows.filter((r) => r.dx_run !== null);
+    assert(ran.length > 12 && new Set(ran.map((r) => r.dx_run)).size === 1, `runs ${ran.length} at dx ${[...new Set(ran.map((r) => r.dx_run))]}`);
+    // The convergence card: not "no finished points yet", but what a convergence needs.
+    const note = await page.textContent("#convergence-note");
+    assert(await page.isVisible("#convergence-note") && note.includes("a convergence needs several dx") && note.includes(`${ran.length} runs`) && note.includes(`dx = ${ran[0].dx_run} m`), `note "${note}"`);
+    for (const id of ["plot-convergence-l", "plot-convergence-m"]) {
+      const empty = await page.textContent(`#${id}`);
+      assert(!empty.includes("no finished points yet") && empty.includes("a convergence needs several dx"), `${id} says "${empty}"`);
+    }
+    // The stability map: against h/dx (the key that varies), one line per method and integrator.
+    const map = await getJson(`/v1/sweeps/${created.id}/stability`);
+    assert(map.groups.length === 12 && map.groups.every((g) => g.resolved), `map ${JSON.stringify(map.groups.map((g) => [g.h_ratio, g.method, g.integrator, g.resolved]))}`);
+    await page.waitForSelector('#stability-figure:not([hidden])[data-axis="h_ratio"]', { timeout: 10000 });
+    const caption = await page.textContent("#stability-caption");
+    assert(caption.includes("against h/dx"), `caption "${caption}"`);
+    const series = await waitSeries(page, "plot-stability", (s) => ofKind(s, "stable").length === 4, "not four stable lines");
+    const dx = map.groups[0].dx;
+    for (const line of ofKind(series, "stable")) {
+      const want = map.groups.filter((g) => line.attrs.line === `${g.method} ${g.integrator} dx ${dx}`).sort((a, b) => a.h_ratio - b.h_ratio);
+      assert(want.length === 3, `line "${line.attrs.line}" matches ${want.length} groups`);
+      const pts = line.xs.map((x, i) => [x, line.values[i]]).filter(([, v]) => v !== null);
+      assert(JSON.stringify(pts) === JSON.stringify(want.map((g) => [g.h_ratio, g.largest_stable])), `${line.attrs.line}: ${JSON.stringify(pts)}, API ${JSON.stringify(want.map((g) => [g.h_ratio, g.largest_stable]))}`);
+      const upper = ofKind(series, "unstable").find((u) => u.attrs.line === line.attrs.line);
+      assert(JSON.stringify(nonNull(upper.values)) === JSON.stringify(want.map((g) => g.smallest_unstable)), `${line.attrs.line} unstable ${upper.values}`);
+      assert(upper.attrs.legend === "hidden" && !line.attrs.legend, "not one legend entry per line");
+    }
+    const legendRows = await page.$$eval('#plot-stability .u-legend tr.u-series[data-kind]', (trs) => trs.filter((tr) => getComputedStyle(tr).display !== "none").length);
+    assert(legendRows === 4, `${legendRows} legend entries for 4 lines`);
+    // The bracket (0.05 wide in CFL here, 0.004 and under a pixel for README's
+    // search) is drawn at least 6 px tall at each of its line's points, and filled.
+    const { bands, drawn, gaps } = await page.evaluate(() => {
+      const u = window.cspmDashboard.plots.get("plot-stability");
+      const gaps = u.cspmBands.map((b) => u.data[0].map((x, i) => (u.data[b.hi + 1][i] === null ? null : Math.abs(u.valToPos(u.data[b.hi + 1][i], "y") - u.valToPos(u.data[b.lo + 1][i], "y")))).filter((v) => v !== null));
+      return { bands: u.cspmBands, drawn: u.cspmBandsDrawn, gaps };
+    });
+    assert(bands.length === 4 && bands.every((b) => b.minPx >= 6), `bands ${JSON.stringify(bands)}`);
+    assert(gaps.flat().some((g) => g < 6), `every bracket is over 6 px already (${JSON.stringify(gaps)}): this sweep does not test the minimum`);
+    assert(drawn.length === 4 && drawn.every((pts) => pts.length === 3 && pts.every(([, y1, y2]) => y2 - y1 >= 6 - 1e-9)), `drawn ${JSON.stringify(drawn)}`);
+    // Pixels of the fill: where the lines' bands overlap, the last one drawn shows.
+    const fills = ofKind(series, "stable").map((s) => {
+      const [r, g, b] = [1, 3, 5].map((i) => parseInt(s.stroke.slice(i, i + 2), 16));
+      return "#" + [r, g, b].map((c) => Math.round(255 + (c - 255) * 0x44 / 255).toString(16).padStart(2, "0")).join("");
+    });
+    const px = await pixelsOf(page, "plot-stability", fills);
+    assert(px.filter((n) => n > 100).length >= 2, `band pixels per line ${px} (${fills})`);
+    await page.locator("#plot-stability").screenshot({ path: path.join(artifacts, "stability-one-dx.png") });
+  });
+
+  await check("a finished sweep with cancelled jobs is \"stopped\", never \"100% done\"; counts and progress are the API's (stand-in answers: today's progress 1.0 and a progress of 0.2)", async () => {
+    assert(sweepId !== null, "no sweep");
+    const real = await getJson(`/v1/sweeps/${sweepId}`);
+    // README's issue: "Rerun all" then "Cancel" left 2 succeeded and 8 cancelled.
+    const counts = { queued: 0, running: 0, succeeded: 2, diverged: 0, failed: 0, cancelled: 8 };
+    for (const progress of [1.0, 0.2]) {
+      const status = Object.assign({}, real, { total: 10, counts, progress, finished: true });
+      const list = { sweeps: [Object.assign({}, status, { spec: undefined })], limit: 50, offset: 0 };
+      const one = new RegExp(`/v1/sweeps/${sweepId}$`), many = /\/v1\/sweeps\?limit=50$/;
+      await page.route(one, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(status) }));
+      await page.route(many, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(list) }));
+      try {
+        await page.goto(`${base}/#/sweep/${sweepId}`);
+        await page.reload();
+        await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
+        await assertProgressAsApi(page, "#sweep-status", status);
+        await page.goto(`${base}/#/`);
+        await page.waitForSelector(`tr.sweep-row[data-sweep-id="${sweepId}"] .progress`);
+        await assertProgressAsApi(page, `tr.sweep-row[data-sweep-id="${sweepId}"]`, status);
+      } finally {
+        await page.unroute(one);
+        await page.unroute(many);
+      }
+    }
+  });
+
   await check("cancel from the page, then rerun all and cancel again", async () => {
     await page.goto(base + "/#/");
     // Four jobs of 15k to 20k particles and 0.5 M to 0.7 M steps (most of a minute
@@ -493,6 +898,8 @@ async function waitFinished(page, timeoutMs) {
     assert(st.counts.cancelled === 4 && st.finished, `counts ${JSON.stringify(st.counts)}`);
     const statuses = await page.$$eval("#results-table tbody tr td.st-cancelled", (tds) => tds.length);
     assert(statuses === 4, `${statuses} cancelled rows in the table`);
+    // Not "done": stopped, with the API's counts and progress as they are.
+    await assertProgressAsApi(page, "#sweep-status", st);
     await page.screenshot({ path: path.join(artifacts, "cancelled-desktop.png"), fullPage: true });
 
     await page.click("#rerun-all");
@@ -502,6 +909,11 @@ async function waitFinished(page, timeoutMs) {
     await waitCount(page, "cancelled", 4);
     const again = await getJson(`/v1/sweeps/${id}`);
     assert(again.counts.cancelled === 4 && again.finished, `counts after the second cancel ${JSON.stringify(again.counts)}`);
+    await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
+    await assertProgressAsApi(page, "#sweep-status", await getJson(`/v1/sweeps/${id}`));
+    await page.goto(base + "/#/");
+    await page.waitForSelector(`tr.sweep-row[data-sweep-id="${id}"]`);
+    await assertProgressAsApi(page, `tr.sweep-row[data-sweep-id="${id}"]`, (await getJson("/v1/sweeps?limit=50")).sweeps.find((x) => x.id === id));
     assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
     assert(foreign.length === 0, `requests outside the server: ${foreign.join(", ")}`);
   });

@@ -629,14 +629,13 @@ pub fn asymptotic(spacings: &[f64], errors: &[f64], order: Option<&Order>) -> As
     Asymptotic {
         in_range: Some(agree),
         local_orders,
-        reason: format!(
-            "the finest pairs' local orders {a:.3} and {b:.3} {} within {half:.3}",
-            if agree {
-                "agree"
-            } else {
-                "differ by more than"
-            }
-        ),
+        reason: if agree {
+            format!("the finest pairs' local orders {a:.3} and {b:.3} agree within {half:.3}")
+        } else {
+            format!(
+                "the finest pairs' local orders {a:.3} and {b:.3} differ by more than {half:.3}"
+            )
+        },
     }
 }
 

@@ -142,6 +142,11 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
         assert!(hi - lo < 0.05, "cspm {order}: {o}");
         assert_eq!(o["points"], 5);
     }
+    // One CFL: space and time cannot be told apart, so there are no orders.
+    assert!(
+        conv["orders"].is_null() && conv["orders_by_group"] == json!([]),
+        "{conv}"
+    );
     // The client prints the same numbers as a table, or the body with --json.
     let table = client(&server, &["convergence", &id.to_string()]);
     assert!(table.status.success());

@@ -180,6 +180,18 @@ fn space_and_time_orders_of_the_leapfrog_come_apart() {
             "{o}"
         );
     }
+    // The table a person reads says the same (the sweep is resumed: nothing reruns).
+    let text = cspm()
+        .args(["sweep", "run", file.to_str().unwrap(), "--database"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(text.stdout).unwrap();
+    let want = format!(
+        "orders {{}} (shift = A dx^p + B (cfl dx)^q over 12 points): space {:.3} [",
+        o["space"]["fit"].as_f64().unwrap()
+    );
+    assert!(text.contains(&want), "{want} in\n{text}");
     // CSPM's pulse lags; the leap-frog's time error pushes it ahead.
     assert!(o["space_coefficient"].as_f64().unwrap() < 0.0, "{o}");
     assert!(o["time_coefficient"].as_f64().unwrap() > 0.0, "{o}");

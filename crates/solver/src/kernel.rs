@@ -1,4 +1,5 @@
-//! The cubic spline smoothing kernel (paper eq. 3) in one dimension.
+//! The cubic spline smoothing kernel (paper eq. 3) in one dimension, and in the
+//! plane ([`CubicSpline::plane`], normalised with 10 / (7 pi h^2)).
 //!
 //! **Normalisation.** The paper prints `alpha_D = 1/h` for 1D. The integral of the
 //! bracket over the real line is `2 * (int_0^1 (1 - 3/2 q^2 + 3/4 q^3) dq +
@@ -28,6 +29,26 @@ impl CubicSpline {
             h,
             alpha: 2.0 / (3.0 * h),
         }
+    }
+
+    /// The 2D kernel with smoothing length `h`: the same bracket, normalised with
+    /// `10 / (7 pi h^2)` so that it integrates to one over the plane (tested).
+    pub fn plane(h: f64) -> Self {
+        debug_assert!(h > 0.0 && h.is_finite());
+        Self {
+            h,
+            alpha: 10.0 / (7.0 * std::f64::consts::PI * h * h),
+        }
+    }
+
+    /// grad_i W_ij in the plane for `(x_i - x_j, y_i - y_j)`, 1/m^3 (a 2D kernel).
+    pub fn grad2(&self, xij: f64, yij: f64) -> (f64, f64) {
+        let r = xij.hypot(yij);
+        if r == 0.0 {
+            return (0.0, 0.0);
+        }
+        let d = self.dw_dr(r) / r;
+        (d * xij, d * yij)
     }
 
     /// Smoothing length h, m.
@@ -98,6 +119,25 @@ mod tests {
                 2.0 * (simpson(|r| k.w(r), 0.0, h, 64) + simpson(|r| k.w(r), h, 2.0 * h, 64));
             assert!((total - 1.0).abs() < 1e-12, "h={h}: integral {total}");
         }
+    }
+
+    #[test]
+    fn integrates_to_one_in_the_plane() {
+        for h in [0.05, 0.29, 2.0] {
+            let k = CubicSpline::plane(h);
+            // Over the plane: 2 pi int r W(r) dr, each piece separately.
+            let f = |r: f64| 2.0 * std::f64::consts::PI * r * k.w(r);
+            // r W(r) is a quartic in each piece: Simpson's error, O(n^-4), is
+            // below 1e-13 at 4096 intervals.
+            let total = simpson(f, 0.0, h, 4096) + simpson(f, h, 2.0 * h, 4096);
+            assert!((total - 1.0).abs() < 1e-12, "h={h}: integral {total}");
+        }
+        // The gradient points from j to i with dW/dr's magnitude.
+        let k = CubicSpline::plane(0.3);
+        let (gx, gy) = k.grad2(0.12, -0.16);
+        let r: f64 = 0.2;
+        assert!((gx - k.dw_dr(r) * 0.6).abs() < 1e-12 && (gy + k.dw_dr(r) * 0.8).abs() < 1e-12);
+        assert_eq!(k.grad2(0.0, 0.0), (0.0, 0.0));
     }
 
     #[test]

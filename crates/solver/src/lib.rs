@@ -22,6 +22,7 @@ pub mod exact;
 pub mod kernel;
 pub mod metrics;
 pub mod operators;
+pub mod plane;
 mod printed;
 pub mod report;
 pub mod run;

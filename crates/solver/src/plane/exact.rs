@@ -1,0 +1,327 @@
+//! Exact solutions in the plane: the CAA workshop's Gaussian pulse in free field
+//! (Tam & Webb 1993), its images about straight rigid or soft walls (a duct, a
+//! rectangle), tabulated once per time in the distance to each image.
+//!
+//! With alpha = ln 2 / b^2, the pulse `p0 = A exp(-alpha r^2)`, `v0 = 0` spreads as
+//! `p(r, t) = A / (2 alpha) int_0^inf exp(-xi^2 / (4 alpha)) cos(c0 xi t) J0(xi r) xi dxi`
+//! and, from `rho0 dv/dt = -grad p`, the radial velocity is
+//! `v_r(r, t) = A / (2 alpha rho0 c0) int_0^inf exp(-xi^2 / (4 alpha)) sin(c0 xi t) J1(xi r) xi dxi`.
+//! The integrals are evaluated by composite Gauss-Legendre quadrature up to where
+//! the Gaussian factor falls below 1e-17, with panels of about two radians of the
+//! oscillating factors, so the quadrature error is far below the solver's.
+
+/// Gauss-Legendre nodes and weights on [-1, 1] with `n` points (Newton on the
+/// Legendre polynomial from Tricomi's first guess).
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut dp = 0.0;
+        for _ in 0..100 {
+            // P_n(x) and P_n'(x) by the three-term recurrence.
+            let (mut p0, mut p1) = (1.0, x);
+            for k in 2..=n {
+                let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+            let step = p1 / dp;
+            x -= step;
+            if step.abs() < 1e-16 {
+                break;
+            }
+        }
+        out.push((x, 2.0 / ((1.0 - x * x) * dp * dp)));
+    }
+    out
+}
+
+/// Nodes per panel of the composite rule.
+const NODES: usize = 8;
+
+/// The free Gaussian pulse of the plane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaussianPulse {
+    /// Peak pressure at t = 0, Pa.
+    pub amplitude: f64,
+    /// Half width b, m: p0 falls to half the amplitude at r = b.
+    pub half_width: f64,
+    /// Speed of sound, m/s.
+    pub c0: f64,
+    /// Density at rest, kg/m^3.
+    pub rho0: f64,
+}
+
+impl GaussianPulse {
+    fn alpha(&self) -> f64 {
+        std::f64::consts::LN_2 / (self.half_width * self.half_width)
+    }
+
+    /// `(p, v_r)` at distance `r` from the centre at time `t`, by quadrature.
+    pub fn at(&self, r: f64, t: f64) -> (f64, f64) {
+        let alpha = self.alpha();
+        if t == 0.0 {
+            return (self.amplitude * (-alpha * r * r).exp(), 0.0);
+        }
+        // exp(-xi^2 / (4 alpha)) < 1e-17 beyond xi_max.
+        let xi_max = (4.0 * alpha * 39.2).sqrt();
+        let omega = self.c0 * t.abs() + r;
+        let panels = ((xi_max * omega / 2.0).ceil() as usize).max(8);
+        let rule = gauss_legendre(NODES);
+        let width = xi_max / panels as f64;
+        let (mut p, mut v) = (0.0, 0.0);
+        for k in 0..panels {
+            let mid = (k as f64 + 0.5) * width;
+            for &(x, w) in &rule {
+                let xi = mid + 0.5 * width * x;
+                let g = w * (-xi * xi / (4.0 * alpha)).exp() * xi;
+                let (s, c) = (self.c0 * xi * t).sin_cos();
+                p += g * c * libm::j0(xi * r);
+                v += g * s * libm::j1(xi * r);
+            }
+        }
+        let scale = 0.5 * width * self.amplitude / (2.0 * alpha);
+        (scale * p, scale * v / (self.rho0 * self.c0))
+    }
+
+    /// The distance beyond which p and v are below 1e-10 of the amplitude up to
+    /// time t (the pulse's reach: its front plus six half widths).
+    pub fn reach(&self, t: f64) -> f64 {
+        self.c0 * t.abs() + 6.0 * self.half_width
+    }
+}
+
+/// `(p, v_r)` of a pulse at one time, tabulated in r and read by cubic Lagrange
+/// interpolation (fourth order: at the default spacing of b / 200 the
+/// interpolation error is below 1e-9 of the amplitude, tested).
+#[derive(Debug, Clone)]
+pub struct RadialTable {
+    dr: f64,
+    p: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl RadialTable {
+    /// The pulse at time `t` on [0, r_max] at spacing `dr`.
+    pub fn new(pulse: &GaussianPulse, t: f64, r_max: f64, dr: f64) -> Self {
+        let n = (r_max / dr).ceil() as usize + 4;
+        let (p, v) = (0..n).map(|i| pulse.at(i as f64 * dr, t)).unzip();
+        Self { dr, p, v }
+    }
+
+    /// `(p, v_r)` at r (zero beyond the table: the pulse has not reached there).
+    pub fn at(&self, r: f64) -> (f64, f64) {
+        let u = r / self.dr;
+        let i = u.floor() as usize;
+        if i + 2 >= self.p.len() {
+            return (0.0, 0.0);
+        }
+        // Nodes i-1..=i+2, mirrored about r = 0 (p is even in r, v_r odd).
+        let start = i as isize - 1;
+        let s = u - start as f64;
+        let w = [
+            -(s - 1.0) * (s - 2.0) * (s - 3.0) / 6.0,
+            s * (s - 2.0) * (s - 3.0) / 2.0,
+            -s * (s - 1.0) * (s - 3.0) / 2.0,
+            s * (s - 1.0) * (s - 2.0) / 6.0,
+        ];
+        let (mut p, mut v) = (0.0, 0.0);
+        for (k, wk) in w.iter().enumerate() {
+            let j = start + k as isize;
+            let (pj, vj) = if j < 0 {
+                (self.p[(-j) as usize], -self.v[(-j) as usize])
+            } else {
+                (self.p[j as usize], self.v[j as usize])
+            };
+            p += wk * pj;
+            v += wk * vj;
+        }
+        (p, v)
+    }
+}
+
+/// A wall's parity for the images: rigid walls reflect p with the same sign, soft
+/// walls with the opposite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mirror {
+    /// p even, normal velocity odd.
+    Rigid,
+    /// p odd, normal velocity even.
+    Soft,
+}
+
+impl Mirror {
+    fn sign(self) -> f64 {
+        match self {
+            Mirror::Rigid => 1.0,
+            Mirror::Soft => -1.0,
+        }
+    }
+}
+
+/// Images of a point source at `c` between walls at `lo` and `hi` on one axis
+/// (either wall may be absent), out to `reach` beyond the interval: `(position,
+/// sign, flips)` with `flips` whether the image is mirrored (its velocity along
+/// the axis reversed).
+pub fn images_1d(
+    c: f64,
+    lo: Option<(f64, Mirror)>,
+    hi: Option<(f64, Mirror)>,
+    reach: f64,
+) -> Vec<(f64, f64, bool)> {
+    let mut out = vec![(c, 1.0, false)];
+    match (lo, hi) {
+        (None, None) => {}
+        (Some((a, m)), None) | (None, Some((a, m))) => out.push((2.0 * a - c, m.sign(), true)),
+        (Some((a, ma)), Some((b, mb))) => {
+            // Reflections about a then b translate by 2 (b - a) with sign
+            // sa sb; every image is T^k c or T^k R_a c.
+            let period = 2.0 * (b - a);
+            let s = ma.sign() * mb.sign();
+            let far = |y: f64| y < a - reach || y > b + reach;
+            for k in 1.. {
+                let mut any = false;
+                for kk in [k as f64, -(k as f64)] {
+                    let sign = s.powi(k);
+                    let y = c + kk * period;
+                    if !far(y) {
+                        out.push((y, sign, false));
+                        any = true;
+                    }
+                }
+                if !any && k > 1 {
+                    break;
+                }
+            }
+            for k in 0i32.. {
+                let mut any = false;
+                let ks: &[i32] = if k == 0 { &[0] } else { &[k, -k] };
+                for &kk in ks {
+                    let y = 2.0 * a - c + kk as f64 * period;
+                    if !far(y) {
+                        out.push((y, ma.sign() * s.powi(kk.abs()), true));
+                        any = true;
+                    }
+                }
+                if !any && k > 1 {
+                    break;
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pulse() -> GaussianPulse {
+        GaussianPulse {
+            amplitude: 1.0,
+            half_width: 2.0,
+            c0: 340.0,
+            rho0: 1.2,
+        }
+    }
+
+    #[test]
+    fn the_quadrature_gives_the_initial_pulse() {
+        // The t = 0 shortcut aside, the quadrature at a tiny t is the Gaussian.
+        let p = pulse();
+        for r in [0.0, 0.7, 2.0, 5.0] {
+            let (q, v) = p.at(r, 1e-12);
+            let want = (-std::f64::consts::LN_2 * r * r / 4.0).exp();
+            assert!((q - want).abs() < 1e-12, "r {r}: {q} against {want}");
+            assert!(v.abs() < 1e-9);
+        }
+        assert!(
+            (p.at(2.0, 0.0).0 - 0.5).abs() < 1e-15,
+            "half the amplitude at r = b"
+        );
+    }
+
+    #[test]
+    fn it_satisfies_the_wave_equations() {
+        // p_t = -rho0 c0^2 (v_r' + v_r / r), rho0 v_t = -p_r, by central
+        // differences at a few points behind and on the front.
+        let g = pulse();
+        let (c2, rho0) = (g.c0 * g.c0, g.rho0);
+        let (e, et) = (1e-3, 1e-3 / g.c0);
+        for (r, t) in [(3.0, 0.01), (6.8, 0.02), (1.5, 0.015)] {
+            let p = |r: f64, t: f64| g.at(r, t).0;
+            let v = |r: f64, t: f64| g.at(r, t).1;
+            let p_t = (p(r, t + et) - p(r, t - et)) / (2.0 * et);
+            let div = (v(r + e, t) - v(r - e, t)) / (2.0 * e) + v(r, t) / r;
+            let v_t = (v(r, t + et) - v(r, t - et)) / (2.0 * et);
+            let p_r = (p(r + e, t) - p(r - e, t)) / (2.0 * e);
+            let scale = p_r.abs().max(1e-3) * g.c0;
+            assert!(
+                (p_t + rho0 * c2 * div).abs() < 1e-4 * scale,
+                "continuity at r {r}, t {t}"
+            );
+            assert!(
+                (rho0 * v_t + p_r).abs() < 1e-4 * p_r.abs().max(1e-3),
+                "momentum at r {r}, t {t}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_table_reads_the_pulse_to_a_billionth() {
+        let g = pulse();
+        let t = 0.02;
+        let table = RadialTable::new(&g, t, 20.0, g.half_width / 200.0);
+        for r in [0.0, 0.003, 1.234, 6.8, 9.87, 19.5] {
+            let (p, v) = table.at(r);
+            let (pe, ve) = g.at(r, t);
+            assert!(
+                (p - pe).abs() < 1e-9 && (v - ve).abs() < 1e-9,
+                "r {r}: {p} {pe}"
+            );
+        }
+        assert_eq!(table.at(25.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn images_between_two_walls_alternate_as_the_walls_say() {
+        let far = 100.0;
+        let (a, b) = (0.0, 10.0);
+        let rigid = images_1d(3.0, Some((a, Mirror::Rigid)), Some((b, Mirror::Rigid)), far);
+        let soft = images_1d(3.0, Some((a, Mirror::Soft)), Some((b, Mirror::Soft)), far);
+        let mixed = images_1d(3.0, Some((a, Mirror::Rigid)), Some((b, Mirror::Soft)), far);
+        let find = |set: &[(f64, f64, bool)], y: f64| {
+            set.iter().find(|i| (i.0 - y).abs() < 1e-12).map(|i| i.1)
+        };
+        // The first images: -3 (about a), 17 (about b), 23 (about b then a).
+        assert_eq!(
+            (find(&rigid, -3.0), find(&rigid, 17.0), find(&rigid, 23.0)),
+            (Some(1.0), Some(1.0), Some(1.0))
+        );
+        assert_eq!(
+            (find(&soft, -3.0), find(&soft, 17.0), find(&soft, 23.0)),
+            (Some(-1.0), Some(-1.0), Some(1.0))
+        );
+        assert_eq!(
+            (find(&mixed, -3.0), find(&mixed, 17.0), find(&mixed, 23.0)),
+            (Some(1.0), Some(-1.0), Some(-1.0))
+        );
+        // Out to the reach, each once.
+        assert!(rigid.iter().all(|i| i.0 >= a - far && i.0 <= b + far));
+        let mut ys: Vec<i64> = rigid.iter().map(|i| (i.0 * 1e6).round() as i64).collect();
+        ys.sort_unstable();
+        ys.dedup();
+        assert_eq!(ys.len(), rigid.len());
+        // 3 + 20k and -3 + 20k within [-100, 110]: k = -5..=5 and -4..=5.
+        assert_eq!(rigid.len(), 21);
+        // The wall condition: a rigid wall's images make p even about it.
+        let p = |set: &[(f64, f64, bool)], y: f64| -> f64 {
+            set.iter()
+                .map(|(c, s, _)| s * (-(y - c) * (y - c)).exp())
+                .sum()
+        };
+        assert!((p(&rigid, 0.5) - p(&rigid, -0.5)).abs() < 1e-12);
+        assert!(p(&soft, 10.0).abs() < 1e-12, "p vanishes on a soft wall");
+    }
+}

@@ -1,0 +1,475 @@
+//! First derivatives in the plane over a cloud of particles: neighbour lists from
+//! cell lists (never all pairs), the weights of each row in compressed rows, and
+//! the constant stencil every row shares on an undisturbed lattice.
+//!
+//! Under `grad_i W_ij = dW(r_i - r_j)/dr_i` (see `kernel`), with volumes `V_j`:
+//!
+//! - `cspm` (eq. 29 applied per direction, the diagonal form of Chen et al.):
+//!   `f_x,i = sum_j V_j (f_j - f_i) W_x / sum_j V_j (x_j - x_i) W_x`, and likewise
+//!   in y. Exact for linear f on a lattice; on disordered particles the cross
+//!   moments it leaves out make it inconsistent.
+//! - `cspm-full` (the full corrective matrix): `[f_x, f_y] = A^-1 sum_j V_j (f_j -
+//!   f_i) grad W` with `A = sum_j V_j grad W (r_j - r_i)^T`: exact for linear f on
+//!   any distribution (first-order consistent), one 2x2 inverse per row.
+//! - `sph`: the gradient `sum_j V_j (f_i + f_j) grad W` (eq. 19 linearised) and the
+//!   divergence `sum_j V_j (v_j - v_i) . grad W` (eq. 17, sign as in 1D).
+
+use crate::kernel::CubicSpline;
+
+/// The derivative a method takes in the plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Derivative {
+    /// CSPM per direction (diagonal correction).
+    Cspm,
+    /// CSPM with the full 2x2 corrective matrix.
+    CspmFull,
+    /// SPH's symmetric gradient.
+    SphGradient,
+    /// SPH's divergence (difference form).
+    SphDivergence,
+}
+
+/// Particles in the plane: positions, m, and volumes, m^2.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Cloud {
+    /// x of every particle, m.
+    pub x: Vec<f64>,
+    /// y of every particle, m.
+    pub y: Vec<f64>,
+    /// Volume of every particle, m^2.
+    pub vol: Vec<f64>,
+}
+
+/// A uniform grid of square cells over a cloud: the particles within a radius of
+/// a point are in the 3 x 3 cells around it when the cell is at least that radius.
+pub struct CellList {
+    cell: f64,
+    x0: f64,
+    y0: f64,
+    nx: usize,
+    ny: usize,
+    /// Particles by cell, cell-major.
+    start: Vec<usize>,
+    items: Vec<usize>,
+}
+
+impl CellList {
+    /// Bins the cloud's particles in cells of side `cell`.
+    pub fn new(cloud: &Cloud, cell: f64) -> Self {
+        let fold = |v: &[f64], f: fn(f64, f64) -> f64, init| v.iter().copied().fold(init, f);
+        let (x0, x1) = (
+            fold(&cloud.x, f64::min, f64::INFINITY),
+            fold(&cloud.x, f64::max, f64::NEG_INFINITY),
+        );
+        let (y0, y1) = (
+            fold(&cloud.y, f64::min, f64::INFINITY),
+            fold(&cloud.y, f64::max, f64::NEG_INFINITY),
+        );
+        let nx = ((x1 - x0) / cell).floor() as usize + 1;
+        let ny = ((y1 - y0) / cell).floor() as usize + 1;
+        let at = |i: usize| {
+            let cx = (((cloud.x[i] - x0) / cell).floor() as usize).min(nx - 1);
+            let cy = (((cloud.y[i] - y0) / cell).floor() as usize).min(ny - 1);
+            cy * nx + cx
+        };
+        let mut count = vec![0usize; nx * ny + 1];
+        for i in 0..cloud.x.len() {
+            count[at(i) + 1] += 1;
+        }
+        for c in 1..count.len() {
+            count[c] += count[c - 1];
+        }
+        let start = count.clone();
+        let mut fill = count;
+        let mut items = vec![0; cloud.x.len()];
+        for i in 0..cloud.x.len() {
+            let c = at(i);
+            items[fill[c]] = i;
+            fill[c] += 1;
+        }
+        Self {
+            cell,
+            x0,
+            y0,
+            nx,
+            ny,
+            start,
+            items,
+        }
+    }
+
+    /// Every particle in the cells around (x, y) (a superset of those within one
+    /// cell side), in index order.
+    pub fn around(&self, x: f64, y: f64, out: &mut Vec<usize>) {
+        out.clear();
+        let cx = ((x - self.x0) / self.cell).floor() as isize;
+        let cy = ((y - self.y0) / self.cell).floor() as isize;
+        for j in cy - 1..=cy + 1 {
+            for i in cx - 1..=cx + 1 {
+                if i < 0 || j < 0 || i as usize >= self.nx || j as usize >= self.ny {
+                    continue;
+                }
+                let c = j as usize * self.nx + i as usize;
+                out.extend_from_slice(&self.items[self.start[c]..self.start[c + 1]]);
+            }
+        }
+        out.sort_unstable();
+    }
+}
+
+/// The weights of one derivative over a set of rows, in compressed rows:
+/// `(D_x f)_r = sum_k wx[k] f[col[k]]` for k in `start[r]..start[r+1]`, and
+/// likewise in y. Row r is particle `rows[r]`; the diagonal is an entry like any.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Weights {
+    /// The particle of each row.
+    pub rows: Vec<usize>,
+    start: Vec<usize>,
+    col: Vec<usize>,
+    wx: Vec<f64>,
+    wy: Vec<f64>,
+}
+
+/// A constant stencil: every row's weights at the same index offsets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stencil {
+    /// Index offsets from the row's particle.
+    pub offsets: Vec<isize>,
+    /// x weights at those offsets.
+    pub wx: Vec<f64>,
+    /// y weights.
+    pub wy: Vec<f64>,
+}
+
+/// Rows whose weights differ by less than this (relative to the row's largest)
+/// share a stencil.
+const UNIFORM_TOLERANCE: f64 = 1e-12;
+
+impl Weights {
+    /// The weights of `op` for the particles `rows` of `cloud`, with neighbours
+    /// from `cells` (cells at least the kernel's support wide).
+    pub fn build(
+        op: Derivative,
+        kernel: &CubicSpline,
+        cloud: &Cloud,
+        cells: &CellList,
+        rows: &[usize],
+    ) -> Self {
+        let support = kernel.support();
+        let mut out = Self {
+            rows: rows.to_vec(),
+            start: Vec::with_capacity(rows.len() + 1),
+            col: Vec::new(),
+            wx: Vec::new(),
+            wy: Vec::new(),
+        };
+        let mut near = Vec::new();
+        out.start.push(0);
+        for &i in rows {
+            let (xi, yi) = (cloud.x[i], cloud.y[i]);
+            cells.around(xi, yi, &mut near);
+            // Raw kernel gradients and the moments of the corrective matrix.
+            let first = out.col.len();
+            let (mut axx, mut axy, mut ayx, mut ayy) = (0.0, 0.0, 0.0, 0.0);
+            let (mut sx, mut sy) = (0.0, 0.0);
+            let mut diag_at = None;
+            for &j in &near {
+                if j == i {
+                    diag_at = Some(out.col.len());
+                    out.col.push(i);
+                    out.wx.push(0.0);
+                    out.wy.push(0.0);
+                    continue;
+                }
+                let (dx, dy) = (cloud.x[j] - xi, cloud.y[j] - yi);
+                if dx.hypot(dy) >= support {
+                    continue;
+                }
+                let (gx, gy) = kernel.grad2(-dx, -dy);
+                let (gx, gy) = (cloud.vol[j] * gx, cloud.vol[j] * gy);
+                axx += gx * dx;
+                axy += gx * dy;
+                ayx += gy * dx;
+                ayy += gy * dy;
+                sx += gx;
+                sy += gy;
+                out.col.push(j);
+                out.wx.push(gx);
+                out.wy.push(gy);
+            }
+            let diag_at = diag_at.expect("a row's own particle is among its neighbours");
+            let range = first..out.col.len();
+            match op {
+                Derivative::Cspm => {
+                    let (ix, iy) = (1.0 / axx, 1.0 / ayy);
+                    for k in range.clone() {
+                        out.wx[k] *= ix;
+                        out.wy[k] *= iy;
+                    }
+                    out.wx[diag_at] = -sx * ix;
+                    out.wy[diag_at] = -sy * iy;
+                }
+                Derivative::CspmFull => {
+                    // [f_x; f_y] = A^-1 b with A = [[axx, axy], [ayx, ayy]] and b the
+                    // raw sums: each neighbour's weight pair is A^-1 (gx, gy).
+                    let det = axx * ayy - axy * ayx;
+                    let inv = [[ayy / det, -axy / det], [-ayx / det, axx / det]];
+                    for k in range.clone() {
+                        let (gx, gy) = (out.wx[k], out.wy[k]);
+                        out.wx[k] = inv[0][0] * gx + inv[0][1] * gy;
+                        out.wy[k] = inv[1][0] * gx + inv[1][1] * gy;
+                    }
+                    out.wx[diag_at] = -(inv[0][0] * sx + inv[0][1] * sy);
+                    out.wy[diag_at] = -(inv[1][0] * sx + inv[1][1] * sy);
+                }
+                Derivative::SphGradient => {
+                    out.wx[diag_at] = sx;
+                    out.wy[diag_at] = sy;
+                }
+                Derivative::SphDivergence => {
+                    out.wx[diag_at] = -sx;
+                    out.wy[diag_at] = -sy;
+                }
+            }
+            out.start.push(out.col.len());
+        }
+        out
+    }
+
+    /// Rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// `out_x[r] += alpha (D_x f)_r` and `out_y[r] += alpha (D_y f)_r`.
+    pub fn grad_add(&self, f: &[f64], alpha: f64, out_x: &mut [f64], out_y: &mut [f64]) {
+        for r in 0..self.rows.len() {
+            let (mut gx, mut gy) = (0.0, 0.0);
+            for k in self.start[r]..self.start[r + 1] {
+                let v = f[self.col[k]];
+                gx += self.wx[k] * v;
+                gy += self.wy[k] * v;
+            }
+            out_x[r] += alpha * gx;
+            out_y[r] += alpha * gy;
+        }
+    }
+
+    /// `out[r] += alpha (D_x vx + D_y vy)_r`.
+    pub fn div_add(&self, vx: &[f64], vy: &[f64], alpha: f64, out: &mut [f64]) {
+        for (r, o) in out.iter_mut().enumerate().take(self.rows.len()) {
+            let mut d = 0.0;
+            for k in self.start[r]..self.start[r + 1] {
+                d += self.wx[k] * vx[self.col[k]] + self.wy[k] * vy[self.col[k]];
+            }
+            *o += alpha * d;
+        }
+    }
+
+    /// The stencil every row shares, if every row has its neighbours at the same
+    /// index offsets with the same weights (an undisturbed lattice away from
+    /// anything that breaks it).
+    pub fn uniform(&self) -> Option<Stencil> {
+        let r0 = *self.rows.first()?;
+        let first = self.start[0]..self.start[1];
+        let offsets: Vec<isize> = self.col[first.clone()]
+            .iter()
+            .map(|&j| j as isize - r0 as isize)
+            .collect();
+        let scale = self.wx[first.clone()]
+            .iter()
+            .chain(&self.wy[first.clone()])
+            .fold(0.0f64, |m, w| m.max(w.abs()));
+        for r in 1..self.rows.len() {
+            let range = self.start[r]..self.start[r + 1];
+            if range.len() != offsets.len() {
+                return None;
+            }
+            for (n, k) in range.enumerate() {
+                let same = self.col[k] as isize - self.rows[r] as isize == offsets[n]
+                    && (self.wx[k] - self.wx[first.start + n]).abs() <= UNIFORM_TOLERANCE * scale
+                    && (self.wy[k] - self.wy[first.start + n]).abs() <= UNIFORM_TOLERANCE * scale;
+                if !same {
+                    return None;
+                }
+            }
+        }
+        Some(Stencil {
+            offsets,
+            wx: self.wx[first.clone()].to_vec(),
+            wy: self.wy[first].to_vec(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A square lattice of spacing `dx` over [0, 1]^2 (plus `pad` rows of margin
+    /// so that the interior rows have full supports), optionally jittered.
+    fn lattice(dx: f64, pad: usize, jitter: f64) -> (Cloud, Vec<usize>, usize) {
+        let n = (1.0 / dx).round() as usize + 1 + 2 * pad;
+        let mut c = Cloud::default();
+        let mut state = 12345u64;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = ((i as f64 - pad as f64) * dx, (j as f64 - pad as f64) * dx);
+                c.x.push(x + jitter * dx * rnd());
+                c.y.push(y + jitter * dx * rnd());
+                c.vol.push(dx * dx);
+            }
+        }
+        let rows = (pad..n - pad)
+            .flat_map(|j| (pad..n - pad).map(move |i| j * n + i))
+            .collect();
+        (c, rows, n)
+    }
+
+    fn weights(op: Derivative, dx: f64, jitter: f64) -> (Weights, Cloud) {
+        let kernel = CubicSpline::plane(1.45 * dx);
+        let (cloud, rows, _) = lattice(dx, 3, jitter);
+        let cells = CellList::new(&cloud, kernel.support());
+        (Weights::build(op, &kernel, &cloud, &cells, &rows), cloud)
+    }
+
+    fn derivative(w: &Weights, cloud: &Cloud, f: impl Fn(f64, f64) -> f64) -> (Vec<f64>, Vec<f64>) {
+        let values: Vec<f64> = cloud
+            .x
+            .iter()
+            .zip(&cloud.y)
+            .map(|(&x, &y)| f(x, y))
+            .collect();
+        let (mut gx, mut gy) = (vec![0.0; w.len()], vec![0.0; w.len()]);
+        w.grad_add(&values, 1.0, &mut gx, &mut gy);
+        (gx, gy)
+    }
+
+    #[test]
+    fn the_full_correction_is_exact_for_linear_fields_on_disordered_particles() {
+        let f = |x: f64, y: f64| 1.5 + 2.0 * x - 3.0 * y;
+        let (w, cloud) = weights(Derivative::CspmFull, 0.1, 0.2);
+        let (gx, gy) = derivative(&w, &cloud, f);
+        assert!(gx.iter().all(|g| (g - 2.0).abs() < 1e-11), "{gx:?}");
+        assert!(gy.iter().all(|g| (g + 3.0).abs() < 1e-11));
+        // The diagonal form misses the cross moments there...
+        let (w, cloud) = weights(Derivative::Cspm, 0.1, 0.2);
+        let (gx, _) = derivative(&w, &cloud, f);
+        let worst = gx.iter().map(|g| (g - 2.0).abs()).fold(0.0, f64::max);
+        assert!(worst > 1e-3, "diagonal CSPM exact on disorder? {worst}");
+        // ...and is exact on the lattice, as SPH's gradient nearly is.
+        for op in [Derivative::Cspm, Derivative::CspmFull] {
+            let (w, cloud) = weights(op, 0.1, 0.0);
+            let (gx, gy) = derivative(&w, &cloud, f);
+            assert!(
+                gx.iter().all(|g| (g - 2.0).abs() < 1e-11)
+                    && gy.iter().all(|g| (g + 3.0).abs() < 1e-11),
+                "{op:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn derivatives_converge_at_second_order_on_the_lattice() {
+        let f = |x: f64, y: f64| (3.0 * x).sin() * (2.0 * y).cos();
+        let fx = |x: f64, y: f64| 3.0 * (3.0 * x).cos() * (2.0 * y).cos();
+        for op in [
+            Derivative::Cspm,
+            Derivative::CspmFull,
+            Derivative::SphGradient,
+            Derivative::SphDivergence,
+        ] {
+            let err = |dx: f64| {
+                let (w, cloud) = weights(op, dx, 0.0);
+                let (gx, _) = derivative(&w, &cloud, f);
+                w.rows
+                    .iter()
+                    .zip(&gx)
+                    .map(|(&i, g)| (g - fx(cloud.x[i], cloud.y[i])).abs())
+                    .fold(0.0, f64::max)
+            };
+            if matches!(op, Derivative::Cspm | Derivative::CspmFull) {
+                let order = (err(0.1) / err(0.05)).log2();
+                assert!((order - 2.0).abs() < 0.05, "{op:?}: order {order}");
+                continue;
+            }
+            // SPH's lattice sums miss the kernel's first moment: at h = 1.45 dx,
+            // sum_j V_j (x_j - x_i) W_x = 1.0131, so its derivative is 1.3 % off
+            // however fine the lattice, and the error stops falling (down to
+            // 0.0065 at dx 0.05 where it crosses the h^2 term, then 0.031 at 0.025,
+            // near 0.0131 max |f_x| = 0.039).
+            let (w, cloud) = weights(op, 0.1, 0.0);
+            let (gx, _) = derivative(&w, &cloud, |x, _| x);
+            assert!(
+                gx.iter().all(|g| (g - 1.013_130_557).abs() < 1e-8),
+                "{op:?}: {}",
+                gx[0]
+            );
+            assert!(err(0.025) > err(0.05), "{op:?} converges?");
+        }
+    }
+
+    #[test]
+    fn every_row_of_an_undisturbed_lattice_shares_one_stencil() {
+        let (w, cloud) = weights(Derivative::Cspm, 0.1, 0.0);
+        let s = w.uniform().expect("a uniform stencil");
+        // h = 1.45 dx: the neighbours within 2.9 dx, the row itself included.
+        let within = (-3i32..=3)
+            .flat_map(|a| (-3i32..=3).map(move |b| (a, b)))
+            .filter(|&(a, b)| ((a * a + b * b) as f64).sqrt() < 2.9)
+            .count();
+        assert_eq!(s.offsets.len(), within);
+        // Applying the stencil by offsets gives the compressed rows' result.
+        let values: Vec<f64> = cloud
+            .x
+            .iter()
+            .zip(&cloud.y)
+            .map(|(x, y)| (x * 1.7).sin() + y * y)
+            .collect();
+        let (mut gx, mut gy) = (vec![0.0; w.len()], vec![0.0; w.len()]);
+        w.grad_add(&values, 1.0, &mut gx, &mut gy);
+        for (r, &i) in w.rows.iter().enumerate() {
+            let at = |k: usize| values[(i as isize + s.offsets[k]) as usize];
+            let sx: f64 = (0..s.offsets.len()).map(|k| s.wx[k] * at(k)).sum();
+            let sy: f64 = (0..s.offsets.len()).map(|k| s.wy[k] * at(k)).sum();
+            assert!((sx - gx[r]).abs() < 1e-9 && (sy - gy[r]).abs() < 1e-9);
+        }
+        // Jitter breaks it.
+        assert!(weights(Derivative::Cspm, 0.1, 0.1).0.uniform().is_none());
+    }
+
+    #[test]
+    fn the_divergence_is_the_sum_of_the_two_derivatives() {
+        let (w, cloud) = weights(Derivative::CspmFull, 0.1, 0.15);
+        let vx: Vec<f64> = cloud.x.iter().map(|x| 2.0 * x).collect();
+        let vy: Vec<f64> = cloud.y.iter().map(|y| -0.5 * y).collect();
+        let mut div = vec![0.0; w.len()];
+        w.div_add(&vx, &vy, 1.0, &mut div);
+        assert!(div.iter().all(|d| (d - 1.5).abs() < 1e-11), "{div:?}");
+    }
+
+    #[test]
+    fn a_cell_list_finds_every_neighbour() {
+        let (cloud, _, _) = lattice(0.1, 0, 0.3);
+        let cells = CellList::new(&cloud, 0.29);
+        let mut near = Vec::new();
+        for i in (0..cloud.x.len()).step_by(7) {
+            cells.around(cloud.x[i], cloud.y[i], &mut near);
+            let brute: Vec<usize> = (0..cloud.x.len())
+                .filter(|&j| (cloud.x[j] - cloud.x[i]).hypot(cloud.y[j] - cloud.y[i]) < 0.29)
+                .collect();
+            assert!(brute.iter().all(|j| near.contains(j)), "row {i}");
+        }
+    }
+}

@@ -231,3 +231,72 @@ fn set_reaches_nested_tables_and_t_end_moves_case_snapshots() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("output.times[0]"));
 }
+
+/// Issue 20: `cspm bench --target` finds a configuration that reaches the target
+/// by itself, and what it says of it is what `cspm run` of that configuration
+/// gives.
+#[test]
+fn bench_finds_the_cheapest_configuration_for_a_target() {
+    let out = cspm(&[
+        "bench", "--case", "pulse", "--target", "1e-2", "--repeat", "1",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&out);
+    let trials = r["trials"].as_array().unwrap();
+    assert_eq!(r["runs"].as_u64().unwrap() as usize, trials.len());
+    let pick = &r["pick"];
+    let l = pick["l_error"].as_f64().unwrap();
+    assert!(l <= 1e-2, "{pick}");
+    let margin = r["margin"].as_f64().unwrap();
+    assert!((0.0..0.5).contains(&margin), "{margin}");
+    // Every h/dx has its limit bracketed, and the pick sits below its own.
+    for lim in r["limits"].as_array().unwrap() {
+        assert!(
+            lim["largest_stable"].as_f64().unwrap() < lim["smallest_unstable"].as_f64().unwrap(),
+            "{lim}"
+        );
+    }
+    // No trial that reached the target did it with less work.
+    let work = pick["work"].as_f64().unwrap();
+    for t in trials {
+        if t["l_error"].as_f64().is_some_and(|e| e <= 1e-2) {
+            assert!(
+                t["work"].as_f64().unwrap() >= work,
+                "{t} is cheaper than {pick}"
+            );
+        }
+    }
+    let run = cspm(&[
+        "run",
+        "--case",
+        "pulse",
+        "--set",
+        &format!("numerics.h_ratio={}", pick["h_ratio"]),
+        "--cfl",
+        &pick["cfl_requested"].to_string(),
+        "--dx",
+        &pick["dx_requested"].to_string(),
+    ]);
+    let run = json(&run);
+    assert_eq!(run["l_error"], pick["l_error"]);
+    assert_eq!(run["cfl"], pick["cfl"]);
+    // Bad input: a message naming the flag, status 2.
+    for (args, flag) in [
+        (vec!["--target", "-1"], "--target"),
+        (
+            vec!["--target", "1e-3", "--cfl-range", "2,1"],
+            "--cfl-range",
+        ),
+    ] {
+        let out = cspm(&[&["bench", "--case", "pulse"][..], &args[..]].concat());
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(flag),
+            "{args:?}"
+        );
+    }
+}

@@ -24,6 +24,21 @@ pub struct BenchArgs {
     /// the configurations are the Cartesian product).
     #[arg(long = "grid", value_name = "KEY=V1,V2,..")]
     pub grid: Vec<String>,
+    /// Instead of a grid: search dx, CFL and h/dx for the least work that reaches
+    /// this l_error (the stability limit per h/dx, the CFL of least error below
+    /// it, dx from the observed order); prints the pick, its stability margin,
+    /// the limits and every run.
+    #[arg(long, conflicts_with = "grid", allow_negative_numbers = true)]
+    pub target: Option<f64>,
+    /// With --target: the h/dx values to try.
+    #[arg(long, value_delimiter = ',', default_values_t = [1.0, 1.2, 1.45])]
+    pub h_ratios: Vec<f64>,
+    /// With --target: the CFL range searched, `lo,hi`.
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0.5, 3.0])]
+    pub cfl_range: Vec<f64>,
+    /// With --target: the coarse spacing of the stability and CFL stages, m.
+    #[arg(long, default_value_t = 0.08)]
+    pub coarse_dx: f64,
 }
 
 fn grid_points(grid: &[String]) -> Result<Vec<Vec<(String, Value)>>, UsageError> {
@@ -50,6 +65,9 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
         return Err(UsageError("--repeat: must be at least 1".into()).into());
     }
     let base = args.scene.resolve()?.scene().to_value();
+    if let Some(target) = args.target {
+        return cheapest_for(args, base, target);
+    }
     let mut configs = Vec::new();
     for point in grid_points(&args.grid)? {
         let scene = resolve(base.clone(), &point, &Limits::default())
@@ -81,6 +99,113 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
     }
     mark_pareto(&mut configs);
     println!("{}", json!({ "configs": configs }));
+    Ok(())
+}
+
+/// `cspm bench --target`: the search of `cspm_solver::cheapest`, each run timed
+/// once and the pick `--repeat` times.
+fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()> {
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(UsageError(format!(
+                "{name}: must be a positive number, got {v}"
+            )))
+        }
+    };
+    positive("--target", target)?;
+    positive("--coarse-dx", args.coarse_dx)?;
+    for &h in &args.h_ratios {
+        positive("--h-ratios", h)?;
+    }
+    let (lo, hi) = (
+        positive("--cfl-range", args.cfl_range[0])?,
+        positive("--cfl-range", args.cfl_range[1])?,
+    );
+    if lo >= hi {
+        return Err(UsageError(format!("--cfl-range: lo {lo} must be below hi {hi}")).into());
+    }
+    let search = cspm_solver::cheapest::Search {
+        target,
+        h_ratios: args.h_ratios.clone(),
+        cfl: (lo, hi),
+        cfl_tol: 0.005,
+        dx: args.coarse_dx,
+        dx_min: args.coarse_dx / 64.0,
+    };
+    let scene_of = |h: f64, cfl: f64, dx: f64| {
+        let set = [
+            ("numerics.h_ratio".to_string(), json!(h)),
+            ("numerics.cfl".to_string(), json!(cfl)),
+            ("numerics.dx".to_string(), json!(dx)),
+        ];
+        resolve(base.clone(), &set, &Limits::default())
+    };
+    let mut wall = Vec::new();
+    let mut refused = None;
+    let found = cspm_solver::cheapest::cheapest(&search, &mut |h, cfl, dx| {
+        let scene = match scene_of(h, cfl, dx) {
+            Ok(s) => s,
+            Err(e) => {
+                // A configuration the limits refuse counts as unreachable.
+                refused.get_or_insert_with(|| e.to_string());
+                wall.push(f64::NAN);
+                return cspm_solver::cheapest::Evaluated {
+                    l_error: None,
+                    work: f64::INFINITY,
+                    dx,
+                    cfl,
+                };
+            }
+        };
+        let start = Instant::now();
+        let out = run(&scene, &Control::default());
+        wall.push(start.elapsed().as_secs_f64());
+        let report = cspm_solver::report::RunReport::new(&scene, &out, 0.0);
+        cspm_solver::cheapest::Evaluated {
+            l_error: report.l_error,
+            work: out.particles as f64 * out.steps_done as f64,
+            dx: report.dx,
+            cfl: report.cfl,
+        }
+    });
+    let mut trials: Vec<Value> = found
+        .trials
+        .iter()
+        .zip(&wall)
+        .map(|(t, w)| {
+            let mut v = serde_json::to_value(t).expect("a trial serialises");
+            v["median_s"] = json!(w);
+            v
+        })
+        .collect();
+    mark_pareto(&mut trials);
+    let pick = match &found.pick {
+        Some(p) => {
+            let scene = scene_of(p.h_ratio, p.cfl_requested, p.dx_requested)
+                .map_err(|e| UsageError(e.to_string()))?;
+            let mut times: Vec<f64> = (0..args.repeat)
+                .map(|_| {
+                    let start = Instant::now();
+                    let _ = run(&scene, &Control::default());
+                    start.elapsed().as_secs_f64()
+                })
+                .collect();
+            times.sort_by(f64::total_cmp);
+            let mut v = serde_json::to_value(p).expect("a trial serialises");
+            v["median_s"] = json!(times[times.len() / 2]);
+            v["runs"] = json!(times.len());
+            v["steps"] = json!(scene.steps());
+            v
+        }
+        None => Value::Null,
+    };
+    println!(
+        "{}",
+        json!({"target": target, "pick": pick, "margin": found.margin, "limits": found.limits,
+               "runs": trials.len(), "refused": refused, "trials": trials})
+    );
     Ok(())
 }
 

@@ -2,8 +2,9 @@
 Devito (peer.py) on the Table 1 pulse, as issue 20 asks.
 
 1. Table 1 (dx 0.04, CFL 0.1, t 0.25 s): median solve times and their ratio.
-2. Time to an l_error target: each code's fastest configuration that reaches it,
-   over a grid of dx and CFL (ours also h/dx; Devito's space order 2 and 4).
+2. Time to an l_error target: ours as `cspm bench --target` finds it by itself,
+   and the fastest of a grid over dx, CFL and h/dx beside it; Devito's fastest
+   over a grid of dx, CFL and space order 2 and 4.
 
     python compare.py CSPM_BIN DEVITO_PYTHON [--repeat N] [--quick]
 
@@ -36,6 +37,13 @@ def devito(python, repeat, dx, cfl, orders):
             "--repeat", str(repeat)]
     out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
     return [json.loads(line) for line in out.splitlines() if line.strip()]
+
+
+def found(cspm, repeat, target):
+    """`cspm bench --target`: the configuration the tool finds, timed."""
+    out = subprocess.run([cspm, "bench", "--case", "pulse", "--target", str(target),
+                          "--repeat", str(repeat)], check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
 
 
 def best(configs, target):
@@ -82,21 +90,25 @@ def main():
         dev_dx, dev_cfl = [0.005, 0.01, 0.02, 0.04, 0.08, 0.16], [0.3, 0.5, 0.7, 0.9, 0.99]
     c_ours = ours(a.cspm, max(3, a.repeat // 3), g_ours)
     c_dev = devito(a.python, max(3, a.repeat // 3), dev_dx, dev_cfl, [2, 4])
+    c_found = {t: found(a.cspm, a.repeat, t) for t in TARGETS}
     print("### Time to reach an l_error target (each code's fastest configuration)\n")
-    print("| l_error <= | cspm-sweep s | its dx, CFL, h/dx, l_error | Devito s | its dx, CFL, order, l_error | ours / Devito |")
-    print("|---|---|---|---|---|---|")
+    print("| l_error <= | ours, found (`--target`) | its h/dx, CFL, dx, l_error, margin, runs | ours, grid best | Devito, grid best | its dx, CFL, order, l_error | found / Devito |")
+    print("|---|---|---|---|---|---|---|")
     for t in TARGETS:
-        b_o, b_d = best(c_ours, t), best(c_dev, t)
-        fo = (f"{b_o['median_s'] * 1e3:.2f} ms | {b_o['dx']:g}, {b_o['cfl']:.3g}, "
-              f"{b_o['h'] / b_o['dx']:.3g}, {b_o['l_error']:.2e}") if b_o else "- | -"
+        f, b_o, b_d = c_found[t], best(c_ours, t), best(c_dev, t)
+        p = f["pick"]
+        ff = (f"{p['median_s'] * 1e3:.2f} ms | {p['h_ratio']:g}, {p['cfl']:.4g}, {p['dx']:.4g}, "
+              f"{p['l_error']:.2e}, {f['margin']:.4f}, {f['runs']}") if p else "- | -"
+        fo = f"{b_o['median_s'] * 1e3:.2f} ms" if b_o else "-"
         fd = (f"{b_d['median_s'] * 1e3:.2f} ms | {b_d['dx']:g}, {b_d['cfl']:.3g}, "
               f"so{b_d['space_order']}, {b_d['l_error']:.2e}") if b_d else "- | -"
-        ratio = f"{b_o['median_s'] / b_d['median_s']:.2f}" if b_o and b_d else "-"
-        print(f"| {t:g} | {fo} | {fd} | {ratio} |")
+        ratio = f"{p['median_s'] / b_d['median_s']:.2f}" if p and b_d else "-"
+        print(f"| {t:g} | {ff} | {fo} | {fd} | {ratio} |")
     os.makedirs(os.path.join(ROOT, "artifacts"), exist_ok=True)
     with open(os.path.join(ROOT, "artifacts", "devito-compare.json"), "w") as f:
         json.dump({"table1": {"cspm": t_ours, "devito_so2": t_dev2, "devito_so4": t_dev4},
-                   "front": {"cspm": c_ours, "devito": c_dev}}, f)
+                   "front": {"cspm": c_ours, "devito": c_dev},
+                   "found": {str(t): v for t, v in c_found.items()}}, f)
 
 
 if __name__ == "__main__":

@@ -190,6 +190,8 @@ mod tests {
             dx_run: Some(0.1).filter(|_| l.is_some()).or(Some(1e-7)),
             cfl_run: Some(0.1),
             probes: None,
+            shift: None,
+            samples: None,
             attempt: 1,
             reused: false,
             reused_from: None,

@@ -90,12 +90,14 @@ struct ResultRowDb {
     dx: Option<f64>,
     cfl: Option<f64>,
     probes: Option<String>,
+    shift: Option<f64>,
+    samples: Option<String>,
     attempt: i64,
     reused_from: Option<i64>,
 }
 from_row! {
     ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
-    cfl, probes, attempt, reused_from
+    cfl, probes, shift, samples, attempt, reused_from
 }
 
 struct JobRow {
@@ -280,7 +282,8 @@ impl Queue {
         self.require_sweep(sweep_id).await?;
         let rows: Vec<ResultRowDb> = sqlx::query_as(
             "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
-                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes,
+                    r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes, r.shift,
+                    r.samples,
                     CASE WHEN r.id IS NULL THEN j.attempt
                          ELSE COALESCE(r.origin_attempt, r.attempt) END AS attempt,
                     CASE WHEN r.id IS NOT NULL THEN j.reused_from END AS reused_from
@@ -307,6 +310,11 @@ impl Queue {
                     probes: row
                         .probes
                         .map(|p| from_json(&p, "results.probes"))
+                        .transpose()?,
+                    shift: row.shift,
+                    samples: row
+                        .samples
+                        .map(|s| from_json(&s, "results.samples"))
                         .transpose()?,
                     attempt: row.attempt,
                     reused: row.reused_from.is_some(),

@@ -312,6 +312,12 @@ pub struct Outcome {
     /// The run's probes (opaque JSON; `None` when it had none).
     #[serde(default)]
     pub probes: Option<Value>,
+    /// The run's signed shift against the exact field, when it has one.
+    #[serde(default)]
+    pub shift: Option<f64>,
+    /// The run's field samples (opaque JSON; `None` without).
+    #[serde(default)]
+    pub samples: Option<Value>,
     /// The full solver report.
     pub report: Value,
 }
@@ -480,11 +486,19 @@ pub struct ResultRow {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(value_type = Option<Vec<Object>>))]
     pub probes: Option<Value>,
+    /// The run's signed shift against the exact field at t_end, m (`None`
+    /// without a result or an exact solution).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift: Option<f64>,
+    /// The run's field samples, as the executor stored them: read for
+    /// self-convergence, never listed (they are in the job's report).
+    #[serde(skip)]
+    pub samples: Option<Value>,
     /// The attempt that computed the row's result, counted in the job that ran it:
     /// this job, or for a reused result the job `reused_from` (so a reused result
     /// says `attempt: 1` of the job it came from). Without a result, the job's
     /// attempts so far (0: not yet claimed). 0 only for results reused before
-    /// migration 0005 recorded where they came from.
+    /// migration 0006 recorded where they came from.
     pub attempt: i64,
     /// The current result was copied from another job with the same hash.
     pub reused: bool,

@@ -18,10 +18,12 @@
 //! ```
 
 mod boundary;
+pub mod cheapest;
 pub mod exact;
 pub mod kernel;
 pub mod metrics;
 pub mod operators;
+pub mod plane;
 mod printed;
 pub mod report;
 pub mod run;

@@ -246,12 +246,18 @@ fn minimise(f: impl Fn(f64) -> Option<f64>, lo: f64, hi: f64, cells: usize) -> O
         .0;
     let (mut a, mut b) = (at(best.saturating_sub(1)), at((best + 1).min(cells)));
     let g = (5f64.sqrt() - 1.0) / 2.0;
-    for _ in 0..100 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if f(c)? < f(d)? {
-            b = d;
+    // Each step keeps one of the two inner points, so it costs one evaluation.
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c)?, f(d)?);
+    while b - a > 1e-13 * a.abs().max(1.0) {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - g * (b - a);
+            fc = f(c)?;
         } else {
-            a = c;
+            (a, c, fc) = (c, d, fd);
+            d = a + g * (b - a);
+            fd = f(d)?;
         }
     }
     Some(0.5 * (a + b))
@@ -382,6 +388,204 @@ fn two_point_self_order(h1: f64, a: (f64, f64), b: (f64, f64)) -> Option<f64> {
     Some(0.5 * (lo + hi))
 }
 
+/// Space and time orders apart, from a signed error `s` over grids that vary the
+/// spacing and the time step together.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SpaceTime {
+    /// The order in the spacing, `p` of `A h^p`.
+    pub space: Order,
+    /// The order in the time step, `q` of `B tau^q`.
+    pub time: Order,
+    /// `A`, in the unit of the error per m^p.
+    pub space_coefficient: f64,
+    /// `B`, in the unit of the error per m^q.
+    pub time_coefficient: f64,
+    /// RMS of the fit's relative residuals, (s - fit) / s.
+    pub residual: f64,
+}
+
+/// Solves the symmetric positive definite system `a x = b` in place by Cholesky;
+/// `None` when `a` is not positive definite (the parameters are not determined).
+fn cholesky_solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    for j in 0..N {
+        let d = a[j][j] - (0..j).map(|k| a[j][k] * a[j][k]).sum::<f64>();
+        if !(d > 0.0) {
+            return None;
+        }
+        a[j][j] = d.sqrt();
+        for i in j + 1..N {
+            a[i][j] = (a[i][j] - (0..j).map(|k| a[i][k] * a[j][k]).sum::<f64>()) / a[j][j];
+        }
+    }
+    for i in 0..N {
+        b[i] = (b[i] - (0..i).map(|k| a[i][k] * b[k]).sum::<f64>()) / a[i][i];
+    }
+    for i in (0..N).rev() {
+        b[i] = (b[i] - (i + 1..N).map(|k| a[k][i] * b[k]).sum::<f64>()) / a[i][i];
+    }
+    Some(b)
+}
+
+/// Separate orders of space and time from a signed error over grids `(h, tau, s)`:
+/// `h` the spacing, `tau` the time step in any unit (c0 dt, or CFL times h: a
+/// constant factor only rescales `B`), `s` a signed error (a linear functional of
+/// the error field, such as the shift of a pulse), fitted by least squares as
+/// `s = A h^p + B tau^q`. Signed, because in the staggered leap-frog the time
+/// and space terms have opposite signs and partly cancel: a norm of the error
+/// would add them. Residuals are relative (see the weights below). For each
+/// (p, q) the best A and B are linear; p and q minimise the residual (a nested
+/// [`minimise`]); the intervals are the linearised fit's
+/// (Student t, n - 4 degrees of freedom), so they need five grids or more.
+/// `None` unless both h and tau take at least two values apart from each other
+/// (four grids, two spacings, two time steps per spacing at least somewhere).
+pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    if grids.len() < 4
+        || !grids
+            .iter()
+            .all(|&(h, tau, s)| ok(h) && ok(tau) && s.is_finite())
+    {
+        return None;
+    }
+    // Time steps must vary at a fixed spacing, else tau^q and h^p cannot be told
+    // apart (tau is proportional to h at a fixed CFL).
+    let varies_at_some_h = grids.iter().any(|a| {
+        grids
+            .iter()
+            .any(|b| a.0 == b.0 && (a.1 / b.1 - 1.0).abs() > 1e-9)
+    });
+    let spacings_vary = grids.iter().any(|a| a.0 != grids[0].0);
+    if !varies_at_some_h || !spacings_vary {
+        return None;
+    }
+    // Relative residuals (each weighted by 1 / s^2), as a fit of ln E is for one
+    // power law: the errors span decades, and unweighted the coarsest grids, where
+    // the higher-order terms are largest, would set both orders. `r` is the
+    // square root of the weight and `sign` the weighted s (= s / |s|).
+    let r: Vec<f64> = grids.iter().map(|g| 1.0 / g.2.abs()).collect();
+    if !r.iter().all(|r| r.is_finite()) {
+        return None;
+    }
+    let sign: Vec<f64> = grids.iter().map(|g| g.2.signum()).collect();
+    let (ln_h, ln_tau): (Vec<f64>, Vec<f64>) = grids.iter().map(|g| (g.0.ln(), g.1.ln())).unzip();
+    // The weighted columns h^p and tau^q. The nested search evaluates the fit some
+    // 15,000 times: h^p is made once per p for all its q.
+    let column = |ln: &[f64], p: f64| -> Vec<f64> {
+        ln.iter().zip(&r).map(|(l, r)| r * (p * l).exp()).collect()
+    };
+    // (weighted residual sum of squares, A, B) for the columns xs, ys.
+    let solve = |xs: &[f64], ys: &[f64]| -> Option<(f64, f64, f64)> {
+        let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+        let [a, b] = cholesky_solve(
+            [[dot(xs, xs), dot(xs, ys)], [dot(xs, ys), dot(ys, ys)]],
+            [dot(xs, &sign), dot(ys, &sign)],
+        )?;
+        let ssr = xs
+            .iter()
+            .zip(ys)
+            .zip(&sign)
+            .map(|((x, y), s)| (s - a * x - b * y).powi(2))
+            .sum();
+        Some((ssr, a, b))
+    };
+    let (lo, hi, cells) = (0.25, 8.0, 62);
+    let best_q = |p: f64| {
+        let xs = column(&ln_h, p);
+        let q = minimise(
+            |q| solve(&xs, &column(&ln_tau, q)).map(|f| f.0),
+            lo,
+            hi,
+            cells,
+        )?;
+        Some((q, solve(&xs, &column(&ln_tau, q))?))
+    };
+    let p = minimise(|p| best_q(p).map(|(_, f)| f.0), lo, hi, cells)?;
+    let (q, (ssr, a, b)) = best_q(p)?;
+    let n = grids.len();
+    // Local orders through the extreme points of each part, with the other part
+    // taken off the data: the same model, read on the two ends of each axis.
+    let ends = |key: fn(&(f64, f64, f64)) -> f64, other: &dyn Fn(&(f64, f64, f64)) -> f64| {
+        let lo = grids.iter().min_by(|x, y| key(x).total_cmp(&key(y)))?;
+        let hi = grids.iter().max_by(|x, y| key(x).total_cmp(&key(y)))?;
+        let part = |g: &(f64, f64, f64)| g.2 - other(g);
+        Some((part(hi) / part(lo)).ln() / (key(hi) / key(lo)).ln())
+    };
+    let space_ends = ends(|g| g.0, &|g| b * g.1.powf(q)).unwrap_or(f64::NAN);
+    let time_ends = ends(|g| g.1, &|g| a * g.0.powf(p)).unwrap_or(f64::NAN);
+    // Gauss-Newton covariance of (A, B, p, q): s^2 (J^T J)^-1, with J's columns
+    // the model's derivatives. Only the diagonal entries for p and q are needed:
+    // solve J^T J x = e_k for k = p, q.
+    let (ci, reason) = if n > 4 {
+        let mut jtj = [[0.0; 4]; 4];
+        let (xs, ys) = (column(&ln_h, p), column(&ln_tau, q));
+        for i in 0..n {
+            let (x, y) = (xs[i], ys[i]);
+            let j = [x, y, a * x * ln_h[i], b * y * ln_tau[i]];
+            for r in 0..4 {
+                for c in 0..4 {
+                    jtj[r][c] += j[r] * j[c];
+                }
+            }
+        }
+        let var = ssr / (n - 4) as f64;
+        let t = t95(n - 4);
+        let half = |k: usize| {
+            let mut e = [0.0; 4];
+            e[k] = 1.0;
+            cholesky_solve(jtj, e).map(|x| t * (var * x[k]).sqrt())
+        };
+        match (half(0), half(1), half(2), half(3)) {
+            (Some(ha), Some(hb), Some(hp), Some(hq)) => {
+                // A term whose coefficient is not told from zero has no order to
+                // speak of (its power is then free).
+                let seen = |c: f64, h: f64| c.abs() > h;
+                (Some((hp, hq, seen(a, ha), seen(b, hb))), None)
+            }
+            _ => (
+                None,
+                Some("the grids do not determine both orders".to_string()),
+            ),
+        }
+    } else {
+        (
+            None,
+            Some("four grids: the fit is exact, with no interval; five or more give one".into()),
+        )
+    };
+    // An order the search left at an end of its range, or whose term is not told
+    // from zero, is no estimate: no interval, and the reason.
+    let at_edge = |v: f64| (v - lo).abs() < 1e-6 || (hi - v).abs() < 1e-6;
+    let order = |fit: f64, half: Option<(f64, bool)>, endpoints: f64| {
+        let why_not = if at_edge(fit) {
+            Some(format!(
+                "at the end of the searched range [{lo}, {hi}]: the signed errors do not \
+                 follow A h^p + B tau^q"
+            ))
+        } else if half.is_some_and(|(_, seen)| !seen) {
+            Some("its term's coefficient is within its 95 % interval of zero".to_string())
+        } else {
+            reason.clone()
+        };
+        Order {
+            fit,
+            ci95: half
+                .filter(|_| why_not.is_none())
+                .map(|(h, _)| [fit - h, fit + h]),
+            endpoints,
+            points: n,
+            reason: why_not,
+        }
+    };
+    Some(SpaceTime {
+        space: order(p, ci.map(|c| (c.0, c.2)), space_ends),
+        time: order(q, ci.map(|c| (c.1, c.3)), time_ends),
+        space_coefficient: a,
+        time_coefficient: b,
+        residual: (ssr / n as f64).sqrt(),
+    })
+}
+
 /// Whether the finest grids of a study are in the asymptotic range.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -425,14 +629,13 @@ pub fn asymptotic(spacings: &[f64], errors: &[f64], order: Option<&Order>) -> As
     Asymptotic {
         in_range: Some(agree),
         local_orders,
-        reason: format!(
-            "the finest pairs' local orders {a:.3} and {b:.3} {} within {half:.3}",
-            if agree {
-                "agree"
-            } else {
-                "differ by more than"
-            }
-        ),
+        reason: if agree {
+            format!("the finest pairs' local orders {a:.3} and {b:.3} agree within {half:.3}")
+        } else {
+            format!(
+                "the finest pairs' local orders {a:.3} and {b:.3} differ by more than {half:.3}"
+            )
+        },
     }
 }
 
@@ -554,5 +757,59 @@ mod tests {
         assert_eq!(a.in_range, Some(false), "{a:?}");
         let a = asymptotic(&h[..2], &e[..2], None);
         assert_eq!(a.in_range, None);
+    }
+
+    #[test]
+    fn space_and_time_orders_come_apart_on_signed_errors() {
+        // s = -30 h^2 + 300 tau^3 exactly, tau = cfl h: the fit recovers both.
+        let mut grids = Vec::new();
+        for h in [0.02, 0.04, 0.06, 0.08, 0.1] {
+            for cfl in [0.1, 0.5, 0.9] {
+                let tau: f64 = cfl * h;
+                grids.push((h, tau, -30.0 * h * h + 300.0 * tau.powi(3)));
+            }
+        }
+        let st = space_time_orders(&grids).unwrap();
+        assert!((st.space.fit - 2.0).abs() < 1e-6, "{st:?}");
+        assert!((st.time.fit - 3.0).abs() < 1e-4, "{st:?}");
+        assert!((st.space_coefficient + 30.0).abs() < 1e-4, "{st:?}");
+        assert!((st.time_coefficient - 300.0).abs() < 1e-2, "{st:?}");
+        assert!(st.residual < 1e-6);
+        // Each end's local order: space from h 0.02 to 0.1, time likewise.
+        assert!((st.space.endpoints - 2.0).abs() < 1e-4, "{st:?}");
+        assert!((st.time.endpoints - 3.0).abs() < 1e-3, "{st:?}");
+        // Relative noise of up to 0.5 %: the 95 % intervals hold the truth.
+        let noisy: Vec<(f64, f64, f64)> = grids
+            .iter()
+            .enumerate()
+            .map(|(i, &(h, tau, s))| {
+                let u = ((i * 7919) % 13) as f64 / 6.0 - 1.0;
+                (h, tau, s * (1.0 + 5e-3 * u))
+            })
+            .collect();
+        let st = space_time_orders(&noisy).unwrap();
+        let [lo, hi] = st.space.ci95.unwrap();
+        assert!(lo < 2.0 && 2.0 < hi && hi - lo < 0.05, "{st:?}");
+        let [lo, hi] = st.time.ci95.unwrap();
+        assert!(lo < 3.0 && 3.0 < hi, "{st:?}");
+        // One CFL only: tau is proportional to h, the two parts cannot be told apart.
+        let one_cfl: Vec<_> = grids
+            .iter()
+            .copied()
+            .filter(|g| (g.1 / g.0 - 0.5).abs() < 1e-12)
+            .collect();
+        assert!(space_time_orders(&one_cfl).is_none());
+        // A time part too small to see: its order runs to the end of the range
+        // and is said to be no estimate.
+        let flat: Vec<_> = grids
+            .iter()
+            .map(|&(h, tau, _)| (h, tau, -30.0 * h * h))
+            .collect();
+        let st = space_time_orders(&flat).unwrap();
+        assert!(st.time.ci95.is_none() && st.time.reason.is_some(), "{st:?}");
+        // Four grids: an exact fit, no interval.
+        let four = [grids[0], grids[2], grids[12], grids[14]];
+        let st = space_time_orders(&four).unwrap();
+        assert!(st.space.ci95.is_none() && st.space.reason.is_some());
     }
 }

@@ -427,6 +427,14 @@ async fn results_are_reused_by_hash_across_sweeps_but_failures_are_not() {
         Some(json!([{ "x": 0.01, "t": 0.1, "p": 0.01 * 3.0 }])),
         "a reused result keeps the run's probes"
     );
+    assert_eq!(
+        (rows[1].shift, rows[1].samples.clone()),
+        (
+            Some(-0.01 * 0.01),
+            Some(json!({"t": [0.1], "x": [0.0, 1.0], "p": [[0.01, 0.02]]}))
+        ),
+        "and its shift and samples"
+    );
     // A reused row names the attempt that computed it, of the job it came from (it
     // said `attempt: 0` before, which read as a result no attempt produced).
     assert_eq!(rows[1].attempt, 1, "attempt 1 of the job it came from");

@@ -51,12 +51,14 @@ seed=()
 if [ -n "${SCHEMATHESIS_SEED:-}" ]; then seed=(--seed "$SCHEMATHESIS_SEED"); fi
 status=0
 # Run from the temporary folder: schemathesis keeps its cache (.schemathesis/) in
-# the current one.
+# the current one. One worker: with two, hypothesis's lambda descriptions parse
+# source concurrently and CPython 3.11's ast raised "AST constructor recursion depth
+# mismatch" inside schemathesis once (a runtime error of the tool, not a finding).
 config=$PWD/tests/schemathesis/schemathesis.toml
 st=$PWD/$venv/bin/schemathesis
 case "$venv" in /*) st=$venv/bin/schemathesis ;; esac
 (cd "$tmp" && "$st" --config-file "$config" --no-color \
-  run "$url/openapi.json" --checks all --workers 2 \
+  run "$url/openapi.json" --checks all --workers 1 \
   --max-time "${SCHEMATHESIS_MAX_TIME:-60}" "${seed[@]}") || status=$?
 if grep -q "panicked" "$tmp/serve.log"; then
   echo "the server panicked:"; grep -A5 "panicked" "$tmp/serve.log"; status=1

@@ -56,7 +56,9 @@ async function submit(ev) {
     if (Object.keys(scene).length) body.scene = scene;
     $("f-submit").disabled = true;
     const created = await post("/v1/sweeps", body);
-    status.textContent = `sweep ${created.id}: ${created.jobs} jobs (${created.reused} reused)`;
+    // Points are the grid's; a search adds follow-up jobs up to max_jobs.
+    const more = created.max_jobs > created.jobs ? `, up to ${created.max_jobs} with the search's follow-ups` : "";
+    status.textContent = `sweep ${created.id}: ${created.points} points, ${created.jobs} jobs queued${more} (${created.reused} reused)`;
     status.dataset.sweepId = String(created.id);
     location.hash = "#/sweep/" + created.id;
   } catch (e) {

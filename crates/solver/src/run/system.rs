@@ -223,12 +223,55 @@ impl<'s> System<'s> {
 
     /// Largest |p| over the fluid, or None when any value is not finite.
     pub(super) fn max_abs_p(&self) -> Option<f64> {
-        let mut m = 0.0f64;
-        let mut finite = true;
-        for &p in &self.p[self.layout.fluid()] {
-            finite &= p.is_finite();
-            m = m.max(p.abs());
+        max_abs(&self.p[self.layout.fluid()])
+    }
+}
+
+/// Largest |p| of `p`, or None when any value is not finite. Eight lanes of plain
+/// comparisons, which vectorise where `f64::max` (with its NaN rule) and a
+/// running `is_finite` do not: the blow-up watch reads the whole fluid every
+/// `CHECK_EVERY` steps, and this was a tenth of the Table 1 run (BENCHMARKS.md).
+/// A value is caught as not finite by `0 * p`, NaN exactly for infinities and
+/// NaNs. The maximum is the same whatever the order, so nothing reported changes.
+fn max_abs(p: &[f64]) -> Option<f64> {
+    const L: usize = 8;
+    let (mut m, mut z) = ([0.0f64; L], [0.0f64; L]);
+    let chunks = p.chunks_exact(L);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..L {
+            let a = c[k].abs();
+            m[k] = if a > m[k] { a } else { m[k] };
+            z[k] += 0.0 * c[k];
         }
-        finite.then_some(m)
+    }
+    for (k, &v) in tail.iter().enumerate() {
+        let a = v.abs();
+        m[k] = if a > m[k] { a } else { m[k] };
+        z[k] += 0.0 * v;
+    }
+    let finite = z.iter().all(|z| *z == 0.0);
+    finite.then(|| m.iter().fold(0.0f64, |a, &b| if b > a { b } else { a }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::max_abs;
+
+    #[test]
+    fn the_vectorised_maximum_is_the_plain_one_and_sees_every_non_finite_value() {
+        let p: Vec<f64> = (0..1003)
+            .map(|i| ((i * 7919) % 1000) as f64 * if i % 3 == 0 { -1.0 } else { 1e-3 })
+            .collect();
+        let plain = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert_eq!(max_abs(&p), Some(plain));
+        assert_eq!(max_abs(&[]), Some(0.0));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in [0, 5, 1000, 1002] {
+                let mut q = p.clone();
+                q[at] = bad;
+                assert_eq!(max_abs(&q), None, "{bad} at {at}");
+            }
+        }
     }
 }

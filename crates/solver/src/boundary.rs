@@ -22,7 +22,7 @@
 //! on the free-propagation error line while the literal readings add error at the
 //! wall; that is why the images are the defaults.
 
-use crate::exact::FreeWave;
+use crate::exact::Free;
 use crate::scene::{Boundary, BoundaryKind, BoundaryVariant, ValidScene};
 
 /// Which end.
@@ -176,7 +176,7 @@ impl End {
         p: Option<&[f64]>,
         x: &[f64],
         t: f64,
-        wave: &FreeWave,
+        wave: &Free,
     ) {
         let mur = self.variant == BoundaryVariant::Mur;
         match stage {
@@ -195,7 +195,7 @@ impl End {
 
     /// Starts the Mur history from the current state of the boundary particle and
     /// the virtual layers.
-    fn start(&mut self, field: Field, f: &[f64], x: &[f64], t: f64, wave: &FreeWave) {
+    fn start(&mut self, field: Field, f: &[f64], x: &[f64], t: f64, wave: &Free) {
         let incoming = self.kind == BoundaryKind::Incident;
         let vals: Vec<f64> = (0..=self.layers)
             .map(|k| {
@@ -223,7 +223,7 @@ impl End {
         p: Option<&[f64]>,
         x: &[f64],
         t: f64,
-        wave: &FreeWave,
+        wave: &Free,
     ) {
         use BoundaryKind::*;
         use BoundaryVariant::*;
@@ -281,15 +281,7 @@ impl End {
 
     /// eq. 38 with coefficient `coef`, cascaded outwards: layer k from layer k-1, on
     /// the scattered field.
-    fn mur_with(
-        &mut self,
-        coef: f64,
-        field: Field,
-        f: &mut [f64],
-        x: &[f64],
-        t: f64,
-        wave: &FreeWave,
-    ) {
+    fn mur_with(&mut self, coef: f64, field: Field, f: &mut [f64], x: &[f64], t: f64, wave: &Free) {
         let incoming = self.kind == BoundaryKind::Incident;
         let prev = match field {
             Field::P => &mut self.prev_p,
@@ -321,7 +313,7 @@ impl End {
 }
 
 #[inline]
-fn free(wave: &FreeWave, field: Field, x: f64, t: f64) -> f64 {
+fn free(wave: &Free, field: Field, x: f64, t: f64) -> f64 {
     match field {
         Field::P => wave.p(x, t),
         Field::V => wave.v(x, t),

@@ -68,6 +68,10 @@ pub struct RunReport {
     pub dx_requested: f64,
     /// Smoothing length run, `h_ratio * dx`, m.
     pub h: f64,
+    /// Particles per wavelength at the spacing run, for scenes with one
+    /// (`wave.kind = packet`): the dispersion test's abscissa.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub points_per_wavelength: Option<f64>,
     /// Courant number run, `c0 dt / dx`.
     pub cfl: f64,
     /// The Courant number asked for (`numerics.cfl`); dt shrinks from it so that
@@ -196,6 +200,7 @@ impl RunReport {
             dx: scene.dx(),
             dx_requested: s.numerics.dx,
             h: out.h,
+            points_per_wavelength: scene.wavelength().map(|l| l / scene.dx()),
             cfl: scene.cfl(),
             cfl_requested: s.numerics.cfl,
             dt: out.dt,

@@ -47,38 +47,189 @@ pub struct Domain {
     pub x_max: f64,
 }
 
-/// The travelling wave of eq. 39.
+/// The initial wave (and with it the free-field exact solution): eq. 39 by
+/// default, or one of the shapes of ../shared/DESIGN.md "More scenes in 1D".
+/// Each shape's own fields are optional, left out of the scene's JSON unless
+/// given (so scenes that predate them keep their identity), and refused on a
+/// shape they do not belong to.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Wave {
-    /// Shape of the wave. Only eq. 39's Gaussian-modulated pulse.
+    /// Shape of the wave. Default `gaussian-modulated` (eq. 39).
     pub kind: WaveKind,
-    /// Angular frequency omega, rad/s; wavenumber k = omega / c0. Default 340.
+    /// `gaussian-modulated` only: angular frequency omega, rad/s; wavenumber
+    /// k = omega / c0 (of the layer where the wave starts). Default 340.
     pub omega: f64,
     /// Direction of travel. Default right.
     pub direction: Direction,
-    /// Dimensionless factor on eq. 39's pressure (peak 10 Pa at k = 1). Default 1.
+    /// `gaussian-modulated` only: dimensionless factor on eq. 39's pressure
+    /// (peak 10 Pa at k = 1). Default 1.
     pub scale: f64,
     /// Centre of the pulse at t = 0, m. Default 0.
     pub x0: f64,
+    /// `gaussian`, `packet`, `ricker`: peak pressure, Pa (the packet's envelope
+    /// peak). Default 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// `gaussian`: half width at half maximum b, m
+    /// (`p0 = amplitude exp(-ln2 (x - x0)^2 / b^2)`). Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_width: Option<f64>,
+    /// `packet`: wavelength of the carrier, m (physical, so a dx sweep converges to
+    /// one wave; the report gives the points per wavelength). Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wavelength: Option<f64>,
+    /// `packet`: full width at half maximum of the Gaussian envelope, in
+    /// wavelengths. Default 4.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<f64>,
+    /// `ricker`: peak wavenumber k_p, rad/m
+    /// (`p0 = amplitude (1 - k_p^2 xi^2 / 2) exp(-k_p^2 xi^2 / 4)`). Default 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_wavenumber: Option<f64>,
 }
 
-/// Wave shapes.
+/// Wave shapes (xi = x - x0 at t = 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WaveKind {
-    /// Eq. 39: `2k^2 [3 + 2 cos(k xi)] exp(-ln2/200 (k xi)^2)`, xi = x - x0 -/+ c0 t.
+    /// Eq. 39: `2k^2 [3 + 2 cos(k xi)] exp(-ln2/200 (k xi)^2)`, times `scale`.
     GaussianModulated,
+    /// `amplitude exp(-ln2 xi^2 / half_width^2)`.
+    Gaussian,
+    /// A Gaussian-windowed sine, `amplitude sin(2 pi xi / wavelength)
+    /// exp(-4 ln2 xi^2 / (cycles wavelength)^2)`: the classic dispersion test.
+    Packet,
+    /// The Ricker wavelet (Mexican hat) in space,
+    /// `amplitude (1 - k_p^2 xi^2 / 2) exp(-k_p^2 xi^2 / 4)`.
+    Ricker,
+    /// No wave: the fluid at rest (for a source end).
+    None,
 }
 
 /// Direction of travel along x.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Direction {
-    /// Towards +x.
+    /// Towards +x (v = p / (rho0 c0)).
     Right,
-    /// Towards -x.
+    /// Towards -x (v = -p / (rho0 c0)).
     Left,
+    /// At rest at t = 0 (v = 0): the pulse splits into two halves, one each way.
+    Standing,
+}
+
+impl Wave {
+    /// `wave.amplitude` in force (default 1 Pa).
+    pub fn amplitude(&self) -> f64 {
+        self.amplitude.unwrap_or(1.0)
+    }
+    /// `wave.half_width` in force (default 2 m).
+    pub fn half_width(&self) -> f64 {
+        self.half_width.unwrap_or(2.0)
+    }
+    /// `wave.wavelength` in force (default 2 m).
+    pub fn wavelength(&self) -> f64 {
+        self.wavelength.unwrap_or(2.0)
+    }
+    /// `wave.cycles` in force (default 4).
+    pub fn cycles(&self) -> f64 {
+        self.cycles.unwrap_or(4.0)
+    }
+    /// `wave.peak_wavenumber` in force (default 1 rad/m).
+    pub fn peak_wavenumber(&self) -> f64 {
+        self.peak_wavenumber.unwrap_or(1.0)
+    }
+
+    /// The field that sets the width of this shape (what a too-wide pulse is
+    /// refused under).
+    pub(crate) fn width_field(&self) -> &'static str {
+        match self.kind {
+            WaveKind::GaussianModulated => "wave.omega",
+            WaveKind::Gaussian => "wave.half_width",
+            WaveKind::Packet => "wave.cycles",
+            WaveKind::Ricker => "wave.peak_wavenumber",
+            WaveKind::None => "wave.kind",
+        }
+    }
+
+    /// Checks the fields of the shape and refuses those of other shapes.
+    fn validate(&self) -> Result<(), SceneError> {
+        use WaveKind as K;
+        let defaults = Wave::default();
+        positive("wave.omega", self.omega)?;
+        positive("wave.scale", self.scale)?;
+        finite("wave.x0", self.x0)?;
+        let kind = serde_json::to_value(self.kind).expect("a kind serialises");
+        let kind = kind.as_str().unwrap_or_default();
+        let only = |field: &str, value: bool, shapes: &str| {
+            if value {
+                Err(SceneError::new(
+                    field,
+                    format!("applies to wave.kind = {shapes} only, not {kind}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let gm = self.kind == K::GaussianModulated;
+        only(
+            "wave.omega",
+            !gm && self.omega != defaults.omega,
+            "gaussian-modulated",
+        )?;
+        only(
+            "wave.scale",
+            !gm && self.scale != defaults.scale,
+            "gaussian-modulated",
+        )?;
+        let sized = matches!(self.kind, K::Gaussian | K::Packet | K::Ricker);
+        only(
+            "wave.amplitude",
+            !sized && self.amplitude.is_some(),
+            "gaussian, packet or ricker",
+        )?;
+        only(
+            "wave.half_width",
+            self.kind != K::Gaussian && self.half_width.is_some(),
+            "gaussian",
+        )?;
+        only(
+            "wave.wavelength",
+            self.kind != K::Packet && self.wavelength.is_some(),
+            "packet",
+        )?;
+        only(
+            "wave.cycles",
+            self.kind != K::Packet && self.cycles.is_some(),
+            "packet",
+        )?;
+        only(
+            "wave.peak_wavenumber",
+            self.kind != K::Ricker && self.peak_wavenumber.is_some(),
+            "ricker",
+        )?;
+        for (field, value) in [
+            ("wave.amplitude", self.amplitude),
+            ("wave.half_width", self.half_width),
+            ("wave.wavelength", self.wavelength),
+            ("wave.cycles", self.cycles),
+            ("wave.peak_wavenumber", self.peak_wavenumber),
+        ] {
+            if let Some(v) = value {
+                positive(field, v)?;
+                // Far beyond any acoustic scene, and keeps every derived length
+                // (reach, wavenumber) a finite, nonzero double.
+                if !(1e-9..=1e9).contains(&v) {
+                    return Err(SceneError::new(
+                        field,
+                        format!("must be in [1e-9, 1e9], got {v}"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The two ends.
@@ -389,6 +540,11 @@ impl Default for Wave {
             direction: Direction::Right,
             scale: 1.0,
             x0: 0.0,
+            amplitude: None,
+            half_width: None,
+            wavelength: None,
+            cycles: None,
+            peak_wavenumber: None,
         }
     }
 }
@@ -442,7 +598,7 @@ impl Default for Scene {
 }
 
 /// Names of the built-in cases.
-pub const CASES: [&str; 5] = ["pulse", "soft", "rigid", "absorbing", "bounce"];
+pub const CASES: [&str; 6] = ["pulse", "soft", "rigid", "absorbing", "bounce", "packet"];
 
 /// A built-in case from the paper, or `None` for an unknown name.
 ///
@@ -450,6 +606,11 @@ pub const CASES: [&str; 5] = ["pulse", "soft", "rigid", "absorbing", "bounce"];
 /// fluid from -10 m to the wall at 150 m, the part of the pulse left of -10 m
 /// entering through an incident left end, snapshots at the times of figures 6-8.
 /// `bounce` is a stress case: rigid walls at both ends, 20 crossings.
+///
+/// Beyond the paper (../shared/DESIGN.md "More scenes in 1D"): `packet`, the
+/// dispersion test, a Gaussian-windowed sine of 2 m wavelength (50 points per
+/// wavelength at the default dx) and four cycles at half maximum, travelling 51 m
+/// between open ends.
 pub fn case(name: &str) -> Option<Scene> {
     let wall = |kind: BoundaryKind, times: &[f64]| {
         let mut s = Scene {
@@ -494,6 +655,26 @@ pub fn case(name: &str) -> Option<Scene> {
                 kind: BoundaryKind::Rigid,
                 variant: None,
             };
+            s
+        }
+        "packet" => {
+            let mut s = Scene {
+                name: name.to_string(),
+                ..Scene::default()
+            };
+            s.domain = Domain {
+                x_min: -20.0,
+                x_max: 80.0,
+            };
+            s.wave = Wave {
+                kind: WaveKind::Packet,
+                amplitude: Some(1.0),
+                wavelength: Some(2.0),
+                cycles: Some(4.0),
+                ..Wave::default()
+            };
+            s.numerics.t_end = 0.15;
+            s.output.times = vec![0.05, 0.1, 0.15];
             s
         }
         _ => return None,
@@ -781,10 +962,7 @@ impl ValidScene {
                 format!("must exceed domain.x_min ({} >= {})", d.x_min, d.x_max),
             ));
         }
-        let w = &scene.wave;
-        positive("wave.omega", w.omega)?;
-        positive("wave.scale", w.scale)?;
-        finite("wave.x0", w.x0)?;
+        scene.wave.validate()?;
         for (side, b) in [
             ("left", &scene.boundary.left),
             ("right", &scene.boundary.right),
@@ -976,13 +1154,14 @@ impl ValidScene {
         }
         let images = crate::exact::image_count(&scene, t_end);
         if images > crate::exact::MAX_IMAGES {
+            let field = scene.wave.width_field();
             return Err(SceneError::new(
-                "wave.omega",
+                field,
                 format!(
                     "makes the pulse {:.3e} m wide against a {length} m domain: its exact \
                      solution between these walls needs {images} images, more than the {} \
-                     the solver sums (raise wave.omega or widen the domain)",
-                    2.0 * crate::exact::ENVELOPE_REACH * m.c0 / w.omega,
+                     the solver sums (narrow the pulse with {field} or widen the domain)",
+                    2.0 * crate::exact::pulse_reach(&scene),
                     crate::exact::MAX_IMAGES
                 ),
             ));
@@ -1038,6 +1217,11 @@ impl ValidScene {
     /// `numerics.cfl`: dt shrinks to end on t_end).
     pub fn cfl(&self) -> f64 {
         self.scene.medium.c0 * self.dt / self.dx
+    }
+    /// The scene's physical wavelength, m, where it has one (`wave.kind =
+    /// packet`), for the report's points per wavelength.
+    pub fn wavelength(&self) -> Option<f64> {
+        (self.scene.wave.kind == WaveKind::Packet).then(|| self.scene.wave.wavelength())
     }
     /// Smoothing length h = h_ratio dx, m, with the spacing run.
     pub fn h(&self) -> f64 {
@@ -1162,6 +1346,51 @@ mod tests {
             (
                 "boundary.left.kind",
                 json!({"boundary": {"left": {"kind": "sticky"}}}),
+            ),
+            ("wave.kind", json!({"wave": {"kind": "sine"}})),
+            ("wave.direction", json!({"wave": {"direction": "up"}})),
+            (
+                "wave.half_width",
+                json!({"wave": {"kind": "packet", "half_width": 1.0}}),
+            ),
+            (
+                "wave.omega",
+                json!({"wave": {"kind": "gaussian", "omega": 100.0}}),
+            ),
+            (
+                "wave.scale",
+                json!({"wave": {"kind": "ricker", "scale": 2.0}}),
+            ),
+            (
+                "wave.amplitude",
+                json!({"wave": {"kind": "gaussian-modulated", "amplitude": 2.0}}),
+            ),
+            (
+                "wave.amplitude",
+                json!({"wave": {"kind": "none", "amplitude": 2.0}}),
+            ),
+            (
+                "wave.wavelength",
+                json!({"wave": {"kind": "packet", "wavelength": -1.0}}),
+            ),
+            (
+                "wave.cycles",
+                json!({"wave": {"kind": "packet", "cycles": 1e12}}),
+            ),
+            (
+                "wave.peak_wavenumber",
+                json!({"wave": {"kind": "ricker", "peak_wavenumber": 0.0}}),
+            ),
+            (
+                "wave.half_width",
+                json!({"wave": {"kind": "gaussian", "half_width": "wide"}}),
+            ),
+            // Between two walls a pulse far wider than the domain needs too many
+            // images: refused under the field that sets its width.
+            (
+                "wave.half_width",
+                json!({"wave": {"kind": "gaussian", "half_width": 1e6},
+                       "boundary": {"left": {"kind": "rigid"}, "right": {"kind": "soft"}}}),
             ),
         ];
         for (field, value) in cases {

@@ -166,7 +166,7 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
         right,
         ..
     } = layout;
-    let (x, wave) = (&x[..], exact.free_wave());
+    let (x, wave) = (&x[..], exact.free());
     let (grad, div) = (ops.grad(), ops.div());
     let k = grad.half();
     let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
@@ -236,7 +236,7 @@ pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>
     let Layout {
         x, n, left, right, ..
     } = layout;
-    let (x, wave) = (&x[..], exact.free_wave());
+    let (x, wave) = (&x[..], exact.free());
     let (grad, div) = (ops.grad(), ops.div());
     let k = grad.half();
     let (lo, hi) = (rows.start, rows.end.min(*n));

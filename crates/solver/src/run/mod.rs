@@ -255,14 +255,13 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     let mut sys = System::new(scene);
     let s = scene.scene();
     let steps = scene.steps();
-    let amplitude = sys
-        .max_abs_p()
-        .unwrap_or(0.0)
-        .max(sys.wave().p(sys.wave().x0, 0.0).abs());
+    let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
     let energy0 = sys.energy(&sys.p, &sys.v);
     // An incident end may bring the whole pulse in later, so the energy scale is
     // the larger of the initial energy and the free pulse's own.
-    let energy_ref = energy0.max(watch::free_pulse_energy(sys.wave(), scene.dx(), sys.rho0));
+    let energy_ref = sys.exact.waves().fold(energy0, |e, wave| {
+        e.max(watch::free_pulse_energy(wave, scene.dx(), sys.rho0))
+    });
     let snapshot_steps = scene.snapshot_steps();
     let mut monitor = Monitor {
         watch: Watch::new(steps, amplitude, energy_ref),

@@ -5,7 +5,7 @@
 use std::ops::Range;
 
 use crate::boundary::{Field, Stage};
-use crate::exact::{Exact, FreeWave};
+use crate::exact::Exact;
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error};
 use crate::scene::{Kinematics, Skips, ValidScene};
@@ -84,11 +84,6 @@ impl<'s> System<'s> {
         self.scene
     }
 
-    /// The free wave of the scene (the incident ends' input).
-    pub(crate) fn wave(&self) -> &FreeWave {
-        self.exact.free_wave()
-    }
-
     /// Sets the virtual particles of `field` at time t on both ends.
     pub(crate) fn bound(&mut self, field: Field, t: f64) {
         self.ends(Stage::Step, field, t);
@@ -113,7 +108,7 @@ impl<'s> System<'s> {
             Field::P => (&mut self.p, None),
             Field::V => (&mut self.v, Some(&self.p[..])),
         };
-        let wave = self.exact.free_wave();
+        let wave = self.exact.free();
         let Layout { x, left, right, .. } = &mut self.layout;
         for end in [left, right] {
             end.apply_at(stage, field, f, p, x, t, wave);

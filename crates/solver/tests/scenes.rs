@@ -1,0 +1,201 @@
+//! Scenes beyond the paper's one pulse (issue 18, ../shared/DESIGN.md "More scenes
+//! in 1D"): wave shapes and directions run against their exact solutions, every
+//! shortcut against its switched-off path on them, and the scenes that were
+//! there before keep their identity.
+
+mod common;
+
+use common::{scene, solve};
+use cspm_solver::report::RunReport;
+use cspm_solver::scene::{case, Limits, Scene, ValidScene, CASES};
+use cspm_solver::sweep::identity;
+use serde_json::{json, Value};
+
+/// l_error at the last snapshot of a built-in case with fields changed.
+fn l_error(name: &str, sets: &[(&str, Value)]) -> f64 {
+    solve(&scene(name, sets)).snapshots.last().unwrap().l_error
+}
+
+/// Observed order of l_error between dx and dx / 2.
+fn order(name: &str, sets: &[(&str, Value)], dx: f64) -> (f64, f64) {
+    let with = |dx: f64| {
+        let mut s = sets.to_vec();
+        s.push(("dx", json!(dx)));
+        l_error(name, &s)
+    };
+    let (coarse, fine) = (with(dx), with(dx / 2.0));
+    ((coarse / fine).log2(), fine)
+}
+
+/// The scenes that were there before these fields keep their identity hash: the
+/// hashes below are those of the built-in cases before issue 18 (`sweep::identity`
+/// at commit 75ec30e), so every stored result stays reusable.
+#[test]
+fn existing_scenes_keep_their_identity() {
+    let before = [
+        (
+            "pulse",
+            "0f4b6434419e36790d96e6ed7dcef6ba26d6ea1cbf11040fa11ebcd070256d8c",
+        ),
+        (
+            "soft",
+            "21cd339900e855fd9e232d7a2a79ac0c5155022038e98a7c522a42ae5986f96a",
+        ),
+        (
+            "rigid",
+            "1364c48ca7d2f89b002f0dec07555108c9c858f23e79ef4c37a3c9d1d56e0713",
+        ),
+        (
+            "absorbing",
+            "8a320817f08514b6b163cccfa32e035d7d1d830bdc03e457b4a33cb32e7af5d7",
+        ),
+        (
+            "bounce",
+            "ab74753d48893b3256075643b9f2754a9dab714408c108b36289465156f88ebc",
+        ),
+    ];
+    for (name, hash) in before {
+        let s = ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap();
+        assert_eq!(identity(&s), hash, "{name}");
+    }
+    // New fields at their defaults are not written, whichever way they were
+    // spelled (absent, or given as an empty list).
+    let mut v = case("pulse").unwrap().to_value();
+    v["output"]["probes"] = json!([]);
+    let s = ValidScene::new(Scene::from_value(v).unwrap(), &Limits::default()).unwrap();
+    assert_eq!(identity(&s), before[0].1);
+    assert!(CASES.len() > before.len());
+}
+
+#[test]
+fn the_packet_converges_at_second_order_and_reports_points_per_wavelength() {
+    // 40 and 80 points per wavelength over 3.4 m of travel (at 20 points per
+    // wavelength CSPM's phase error is already 3.7 % of the field per millisecond).
+    let sets = [("t_end", json!(0.01))];
+    let (p, fine) = order("packet", &sets, 0.05);
+    assert!((1.8..2.2).contains(&p), "order {p} (l_error {fine})");
+    let s = scene("packet", &[("dx", json!(0.1)), ("t_end", json!(0.01))]);
+    let r = RunReport::new(&s, &solve(&s), 0.0);
+    assert!((r.points_per_wavelength.unwrap() - 20.0).abs() < 1e-9);
+    let j = serde_json::to_value(&r).unwrap();
+    assert_eq!(j["points_per_wavelength"], json!(20.0));
+    let s = scene("pulse", &[("dx", json!(0.5)), ("t_end", json!(0.01))]);
+    let j = serde_json::to_value(RunReport::new(&s, &solve(&s), 0.0)).unwrap();
+    assert!(j.get("points_per_wavelength").is_none());
+}
+
+/// The shapes and directions, short runs onto walls: each converges to its exact
+/// solution (images included) at about second order.
+#[test]
+fn every_shape_converges_to_its_exact_solution() {
+    let cases: [(&str, Value); 4] = [
+        (
+            "rigid",
+            json!({"kind": "gaussian", "amplitude": 2.0, "half_width": 1.5, "x0": 145.0, "direction": "standing"}),
+        ),
+        (
+            "soft",
+            json!({"kind": "ricker", "amplitude": 1.0, "peak_wavenumber": 1.0, "x0": 145.0}),
+        ),
+        (
+            "soft",
+            json!({"kind": "packet", "wavelength": 3.0, "cycles": 2.0, "x0": 140.0, "direction": "standing"}),
+        ),
+        (
+            "rigid",
+            json!({"kind": "gaussian-modulated", "omega": 680.0, "x0": 135.0, "direction": "standing"}),
+        ),
+    ];
+    for (name, wave) in cases {
+        // Short runs (6.8 m of travel, each onto its wall) at 0.05 and 0.025 m.
+        let sets = [
+            ("wave", wave.clone()),
+            ("t_end", json!(0.02)),
+            ("domain.x_min", json!(100.0)),
+        ];
+        let (p, fine) = order(name, &sets, 0.05);
+        assert!(
+            (1.8..2.3).contains(&p),
+            "{name} {wave}: order {p} (l_error {fine})"
+        );
+        assert!(fine < 0.02, "{name} {wave}: l_error {fine}");
+    }
+}
+
+/// `wave.kind = none` is the fluid at rest: nothing moves (eq. 40 is 0 when both
+/// fields are).
+#[test]
+fn no_wave_is_the_fluid_at_rest() {
+    let s = scene(
+        "pulse",
+        &[
+            ("wave", json!({"kind": "none"})),
+            ("dx", json!(0.5)),
+            ("t_end", json!(0.01)),
+        ],
+    );
+    let out = solve(&s);
+    let last = out.snapshots.last().unwrap();
+    assert_eq!((last.l_error, last.m_error, last.energy), (0.0, 0.0, 0.0));
+}
+
+/// Shortcut on against off on a scene, at `tol` relative in both errors.
+fn same(name: &str, sets: &[(&str, Value)], off: Value, tol: f64) {
+    let mut with_off = sets.to_vec();
+    with_off.push(("numerics.skip", off.clone()));
+    let a = solve(&scene(name, sets));
+    let b = solve(&scene(name, &with_off));
+    assert_eq!(a.snapshots.len(), b.snapshots.len());
+    for (x, y) in a.snapshots.iter().zip(&b.snapshots) {
+        for (u, w) in [(x.l_error, y.l_error), (x.m_error, y.m_error)] {
+            assert!(
+                (u - w).abs() <= tol * w.abs().max(1e-300),
+                "{name} {sets:?} {off}: {u} vs {w}"
+            );
+        }
+    }
+}
+
+/// Every shortcut against its switched-off path on the new shapes: the constant
+/// stencil, the active region (a long quiet domain ahead of the pulse), the
+/// Lagrangian lattice rows and weight reuse (at their stated tolerances).
+#[test]
+fn shortcuts_hold_on_the_new_shapes() {
+    let scenes: [(&str, Vec<(&str, Value)>); 3] = [
+        ("packet", vec![("dx", json!(0.1)), ("t_end", json!(0.05))]),
+        (
+            "rigid",
+            vec![
+                ("dx", json!(0.1)),
+                ("t_end", json!(0.08)),
+                ("domain.x_min", json!(0.0)),
+                (
+                    "wave",
+                    json!({"kind": "gaussian", "half_width": 1.5, "x0": 130.0, "direction": "standing"}),
+                ),
+            ],
+        ),
+        (
+            "soft",
+            vec![
+                ("dx", json!(0.1)),
+                ("t_end", json!(0.08)),
+                ("domain.x_min", json!(0.0)),
+                (
+                    "wave",
+                    json!({"kind": "ricker", "peak_wavenumber": 2.0, "x0": 130.0}),
+                ),
+            ],
+        ),
+    ];
+    for (name, sets) in &scenes {
+        same(name, sets, json!({"uniform_stencil": false}), 1e-9);
+        same(name, sets, json!({"active_region": false}), 1e-9);
+        same(name, sets, json!(false), 1e-9);
+        let mut lag = sets.clone();
+        lag.push(("kinematics", json!("lagrangian")));
+        same(name, &lag, json!({"uniform_stencil": false}), 1e-9);
+        same(name, &lag, json!({"active_region": false}), 1e-9);
+        same(name, &lag, json!({"weight_reuse": false}), 1e-3);
+    }
+}

@@ -84,13 +84,16 @@ impl End {
         layers: usize,
     ) -> Self {
         let s = scene.scene();
-        let (c0, dx, dt) = (s.medium.c0, scene.dx(), scene.dt());
+        let (dx, dt) = (scene.dx(), scene.dt());
         // The spacing run divides the domain, so the boundary particles sit on the
         // walls where the scene (and its exact solution) puts them.
         let wall = match side {
             Side::Left => s.domain.x_min,
             Side::Right => s.domain.x_max,
         };
+        // An end takes the properties of the layer it is in (medium.c0 and rho0
+        // without layers).
+        let (c0, rho0) = s.medium.at(wall);
         let variant = ValidScene::variant(spec);
         let mur_state = matches!(variant, BoundaryVariant::Mur);
         Self {
@@ -102,7 +105,7 @@ impl End {
             wall,
             mur: (c0 * dt - dx) / (c0 * dt + dx),
             mur_half: (0.5 * c0 * dt - dx) / (0.5 * c0 * dt + dx),
-            fdtd: dt / (2.0 * s.medium.rho0 * dx),
+            fdtd: dt / (2.0 * rho0 * dx),
             prev_p: if mur_state {
                 vec![0.0; layers + 1]
             } else {

@@ -7,8 +7,15 @@
 //! infinite reflection group of the interval; [`Exact`] enumerates the words of that
 //! group whose image pulses can reach the domain by the requested time. Images
 //! are of the whole free wave, so they hold for every shape and direction.
+//!
+//! In a layered medium (`medium.layers`) the solution is a sum of [`Rays`]: in
+//! each layer, d'Alembert waves `a f(m (x - d c t) + q)`; every wave that reaches
+//! an interface by t_end spawns a reflected (R = (Z2 - Z1)/(Z2 + Z1)) and a
+//! transmitted (T = 1 + R, argument stretched by c2/c1) one, every wave that
+//! reaches a wall its reflection, so p and v are continuous at every interface
+//! and multiple reflections between interfaces are all there, exactly.
 
-use crate::scene::{Direction, Scene, ValidScene, WaveKind};
+use crate::scene::{Direction, Scene, SceneError, ValidScene, WaveKind};
 
 /// Below this, exp(-ln2/200 s^2) is under 1e-40: nothing a double can tell from 0
 /// next to a 10 Pa pulse. In units of k xi.
@@ -195,6 +202,8 @@ pub struct FreeWave {
     pub shape: Shape,
     /// Speed of sound, m/s.
     pub c0: f64,
+    /// Density at rest, kg/m^3.
+    pub rho0: f64,
     /// Impedance rho0 c0, kg/(m^2 s).
     pub impedance: f64,
     /// Centre at t = 0, m.
@@ -213,6 +222,7 @@ impl FreeWave {
         Some(Self {
             shape,
             c0: s.medium.c0,
+            rho0: s.medium.rho0,
             impedance: s.medium.rho0 * s.medium.c0,
             x0: s.wave.x0,
             dir: match s.wave.direction {
@@ -259,12 +269,17 @@ impl FreeWave {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Free {
     waves: Vec<FreeWave>,
+    /// In a layered medium: the rays without the walls.
+    rays: Option<Rays>,
 }
 
 impl Free {
     /// Free sound pressure, Pa.
     #[inline]
     pub fn p(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.p(x, t);
+        }
         match self.waves.as_slice() {
             [w] => w.p(x, t),
             waves => waves.iter().map(|w| w.p(x, t)).sum(),
@@ -274,6 +289,9 @@ impl Free {
     /// Free particle velocity, m/s.
     #[inline]
     pub fn v(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.v(x, t);
+        }
         match self.waves.as_slice() {
             [w] => w.v(x, t),
             waves => waves.iter().map(|w| w.v(x, t)).sum(),
@@ -313,11 +331,16 @@ impl Part {
     }
 }
 
-/// The exact solution of a scene: free waves plus wall images.
+/// The exact solution of a scene: free waves plus wall images, or in a layered
+/// medium its rays.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Exact {
     parts: Vec<Part>,
     free: Free,
+    /// In a layered medium: the rays, walls included (and `parts` empty).
+    rays: Option<Rays>,
+    /// The free waves as they start (for the amplitude and energy scales).
+    waves: Vec<FreeWave>,
 }
 
 /// The images of `wave` between the scene's walls, words of up to `lengths`
@@ -357,18 +380,41 @@ impl Exact {
     /// The exact solution of a scene, valid for `0 <= t <= t_end`.
     pub fn of(scene: &ValidScene) -> Self {
         let s = scene.scene();
+        let t_end = s.numerics.t_end;
+        if !s.medium.layers.is_empty() {
+            let build =
+                |walls| Rays::build(s, t_end, walls, usize::MAX).expect("no cap, no overflow");
+            let (rays, free) = (build(true), build(false));
+            let waves = rays.starting_waves(s);
+            return Self {
+                parts: Vec::new(),
+                free: Free {
+                    waves: Vec::new(),
+                    rays: Some(free),
+                },
+                rays: Some(rays),
+                waves,
+            };
+        }
         let mut parts = Vec::new();
         if let Some(wave) = FreeWave::of(scene) {
-            let lengths = words(s, s.numerics.t_end, s.wave.x0, pulse_reach(s));
+            let lengths = words(s, t_end, s.wave.x0, pulse_reach(s));
             parts.push(Part {
                 wave,
                 images: images_of(s, lengths),
             });
         }
+        let waves: Vec<FreeWave> = parts.iter().map(|p| p.wave).collect();
         let free = Free {
-            waves: parts.iter().map(|p| p.wave).collect(),
+            waves: waves.clone(),
+            rays: None,
         };
-        Self { parts, free }
+        Self {
+            parts,
+            free,
+            rays: None,
+            waves,
+        }
     }
 
     /// The free field the incident ends carry.
@@ -378,6 +424,9 @@ impl Exact {
 
     /// Exact sound pressure, Pa.
     pub fn p(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.p(x, t);
+        }
         match self.parts.as_slice() {
             [part] => part.p(x, t),
             parts => parts.iter().map(|part| part.p(x, t)).sum(),
@@ -386,6 +435,9 @@ impl Exact {
 
     /// Exact particle velocity, m/s.
     pub fn v(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.v(x, t);
+        }
         match self.parts.as_slice() {
             [part] => part.v(x, t),
             parts => parts.iter().map(|part| part.v(x, t)).sum(),
@@ -395,19 +447,266 @@ impl Exact {
     /// The pulse amplitude the blow-up watch and the active region measure
     /// against, Pa: the largest free wave's peak.
     pub fn amplitude(&self) -> f64 {
-        self.parts
+        let peak = self
+            .waves
             .iter()
-            .map(|part| match part.wave.shape {
+            .map(|wave| match wave.shape {
                 // Eq. 39's peak as it was always taken: p at the centre at t = 0.
-                Shape::GaussianModulated { .. } => part.wave.p(part.wave.x0, 0.0).abs(),
+                Shape::GaussianModulated { .. } => wave.p(wave.x0, 0.0).abs(),
                 shape => shape.peak(),
             })
+            .fold(0.0, f64::max);
+        // Rays add up where they overlap (transmission alone can double a pulse).
+        match &self.rays {
+            Some(rays) => peak * rays.gain().max(1.0),
+            None => peak,
+        }
+    }
+
+    /// The free waves as they start.
+    pub(crate) fn waves(&self) -> impl Iterator<Item = &FreeWave> {
+        self.waves.iter()
+    }
+}
+
+/// Checks a layered scene's exact solution can be built: the wave starts inside
+/// one layer, and its rays that reach the domain by `t_end` number at most
+/// [`MAX_IMAGES`]. Returns their number (`None` without layers).
+pub(crate) fn check_layers(scene: &Scene, t_end: f64) -> Result<Option<usize>, SceneError> {
+    if scene.medium.layers.is_empty() {
+        return Ok(None);
+    }
+    if let Some(shape) = Shape::of(scene, scene.medium.at(scene.wave.x0).0) {
+        let (x0, reach) = (scene.wave.x0, shape.reach());
+        let (lo, hi) = (x0 - reach, x0 + reach);
+        let crosses = scene
+            .medium
+            .layers
+            .iter()
+            .find(|l| lo < l.x_start && l.x_start < hi);
+        if let Some(l) = crosses {
+            return Err(SceneError::new(
+                "wave.x0",
+                format!(
+                    "the pulse ({lo:.4} to {hi:.4} m, where it has fallen to 2e-22 of its \
+                     peak) must start inside one layer; the interface at {} m cuts it \
+                     (move wave.x0 or narrow the pulse)",
+                    l.x_start
+                ),
+            ));
+        }
+    }
+    match Rays::build(scene, t_end, true, MAX_IMAGES) {
+        Ok(rays) => Ok(Some(rays.count())),
+        Err(n) => Err(SceneError::new(
+            "medium.layers",
+            format!(
+                "the exact solution needs more than {n} reflected and transmitted waves \
+                 by t_end = {t_end} s (the solver sums at most {MAX_IMAGES}): fewer \
+                 layers, a shorter t_end or open ends"
+            ),
+        )),
+    }
+}
+
+/// One d'Alembert wave of a layered solution, in its layer:
+/// `p = a f(m (x - d c t) + q)`, `v = d p / Z`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ray {
+    /// Index of its shape in [`Rays::shapes`].
+    shape: usize,
+    a: f64,
+    m: f64,
+    q: f64,
+    /// +1 right-going, -1 left-going.
+    d: f64,
+}
+
+/// The exact solution in a layered medium: waves per layer (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rays {
+    /// Interface positions, ascending: layer j lies between `bounds[j-1]` and
+    /// `bounds[j]`.
+    bounds: Vec<f64>,
+    /// Sound speed and impedance of each layer.
+    media: Vec<(f64, f64)>,
+    shapes: Vec<Shape>,
+    /// The waves of each layer.
+    rays: Vec<Vec<Ray>>,
+}
+
+impl Rays {
+    /// The rays of a scene up to `t_end`, with the walls' reflections (`walls`) or
+    /// without (the free field the incident ends carry); `Err(count)` once more
+    /// than `cap` would be needed.
+    fn build(scene: &Scene, t_end: f64, walls: bool, cap: usize) -> Result<Self, usize> {
+        let m = &scene.medium;
+        let bounds: Vec<f64> = m.layers.iter().map(|l| l.x_start).collect();
+        let mut media = vec![(m.c0, m.rho0 * m.c0)];
+        media.extend(m.layers.iter().map(|l| (l.c0, l.rho0 * l.c0)));
+        let mut out = Self {
+            rays: vec![Vec::new(); media.len()],
+            bounds,
+            media,
+            shapes: Vec::new(),
+        };
+        let mut queue: Vec<(usize, Ray)> = Vec::new();
+        let x0 = scene.wave.x0;
+        let j0 = out.layer(x0);
+        if let Some(shape) = Shape::of(scene, out.media[j0].0) {
+            out.shapes.push(shape);
+            let start = |a, d| Ray {
+                shape: 0,
+                a,
+                m: 1.0,
+                q: -x0,
+                d,
+            };
+            match scene.wave.direction {
+                Direction::Right => queue.push((j0, start(1.0, 1.0))),
+                Direction::Left => queue.push((j0, start(1.0, -1.0))),
+                Direction::Standing => {
+                    queue.push((j0, start(0.5, 1.0)));
+                    queue.push((j0, start(0.5, -1.0)));
+                }
+            }
+        }
+        let (a_wall, b_wall) = (scene.domain.x_min, scene.domain.x_max);
+        let r_wall = |kind: crate::scene::BoundaryKind| if walls { kind.reflection() } else { 0.0 };
+        let (ra, rb) = (
+            r_wall(scene.boundary.left.kind),
+            r_wall(scene.boundary.right.kind),
+        );
+        let mut count = 0usize;
+        while let Some((j, ray)) = queue.pop() {
+            count += 1;
+            if count > cap {
+                return Err(cap);
+            }
+            out.rays[j].push(ray);
+            let (c, z) = out.media[j];
+            let reach = out.shapes[ray.shape].reach();
+            // The leading edge of the wave's support at t = 0, in its direction.
+            let ends = [(-reach - ray.q) / ray.m, (reach - ray.q) / ray.m];
+            let edge = if ray.d > 0.0 {
+                ends[0].max(ends[1])
+            } else {
+                ends[0].min(ends[1])
+            };
+            // What it meets next: an interface, or the wall at the domain's end.
+            let (xb, next) = if ray.d > 0.0 {
+                match out.bounds.get(j) {
+                    Some(&b) => (b, Some(j + 1)),
+                    None => (b_wall, None),
+                }
+            } else if j > 0 {
+                (out.bounds[j - 1], Some(j - 1))
+            } else {
+                (a_wall, None)
+            };
+            let t_hit = (xb - edge) * ray.d / c;
+            if t_hit > t_end {
+                continue;
+            }
+            // Reflected: the same layer, the other way, mirrored about xb.
+            let reflected = |coef: f64| Ray {
+                a: ray.a * coef,
+                m: -ray.m,
+                q: ray.q + 2.0 * ray.m * xb,
+                d: -ray.d,
+                ..ray
+            };
+            match next {
+                None => {
+                    let r = if ray.d > 0.0 { rb } else { ra };
+                    if r != 0.0 {
+                        queue.push((j, reflected(r)));
+                    }
+                }
+                Some(k) => {
+                    let (c2, z2) = out.media[k];
+                    let r = (z2 - z) / (z2 + z);
+                    if r != 0.0 {
+                        queue.push((j, reflected(r)));
+                    }
+                    // Transmitted: the argument matches at xb for all t, so it is
+                    // stretched by c2 / c.
+                    let m2 = ray.m * c / c2;
+                    queue.push((
+                        k,
+                        Ray {
+                            a: ray.a * (1.0 + r),
+                            m: m2,
+                            q: ray.q + (ray.m - m2) * xb,
+                            ..ray
+                        },
+                    ));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The layer of `x` (an interface belongs to the layer it starts).
+    fn layer(&self, x: f64) -> usize {
+        self.bounds.partition_point(|&b| b <= x)
+    }
+
+    /// Number of waves.
+    fn count(&self) -> usize {
+        self.rays.iter().map(Vec::len).sum()
+    }
+
+    /// The largest sum of |a| over one layer's waves: a bound on how much they add.
+    fn gain(&self) -> f64 {
+        self.rays
+            .iter()
+            .map(|rays| rays.iter().map(|r| r.a.abs()).sum::<f64>())
             .fold(0.0, f64::max)
     }
 
-    /// The free waves.
-    pub(crate) fn waves(&self) -> impl Iterator<Item = &FreeWave> {
-        self.parts.iter().map(|p| &p.wave)
+    /// The wave as it starts, in its layer (for the energy scale).
+    fn starting_waves(&self, scene: &Scene) -> Vec<FreeWave> {
+        let x0 = scene.wave.x0;
+        let (c0, rho0) = scene.medium.at(x0);
+        self.shapes
+            .first()
+            .map(|&shape| FreeWave {
+                shape,
+                c0,
+                rho0,
+                impedance: rho0 * c0,
+                x0,
+                dir: if scene.wave.direction == Direction::Left {
+                    -1.0
+                } else {
+                    1.0
+                },
+                standing: scene.wave.direction == Direction::Standing,
+            })
+            .into_iter()
+            .collect()
+    }
+
+    /// Sound pressure, Pa.
+    pub fn p(&self, x: f64, t: f64) -> f64 {
+        let j = self.layer(x);
+        let c = self.media[j].0;
+        self.rays[j]
+            .iter()
+            .map(|r| r.a * self.shapes[r.shape].at(r.m * (x - r.d * c * t) + r.q))
+            .sum()
+    }
+
+    /// Particle velocity, m/s.
+    pub fn v(&self, x: f64, t: f64) -> f64 {
+        let j = self.layer(x);
+        let (c, z) = self.media[j];
+        self.rays[j]
+            .iter()
+            .map(|r| r.d * r.a * self.shapes[r.shape].at(r.m * (x - r.d * c * t) + r.q))
+            .sum::<f64>()
+            / z
     }
 }
 
@@ -487,6 +786,10 @@ mod tests {
     /// A scene from a built-in case with fields changed.
     fn scene_with(name: &str, patch: serde_json::Value) -> ValidScene {
         let mut v = case(name).unwrap().to_value();
+        // A wave given is the whole wave (as `--set wave=...`), not merged.
+        if let Some(wave) = patch.get("wave") {
+            v["wave"] = wave.clone();
+        }
         crate::scene::merge(&mut v, &patch);
         ValidScene::new(
             crate::scene::Scene::from_value(v).unwrap(),
@@ -605,5 +908,124 @@ mod tests {
                 assert!(dpdx.abs() < 1e-6 * scale, "{wave} {t}");
             }
         }
+    }
+
+    /// A layered scene: a Gaussian pulse from x0 = 20 m crossing the `layers`.
+    fn layered(layers: serde_json::Value, right: &str, t_end: f64) -> Exact {
+        Exact::of(&scene_with(
+            "interface",
+            serde_json::json!({
+                "medium": {"layers": layers},
+                "wave": {"kind": "gaussian", "amplitude": 1.0, "half_width": 1.0, "x0": 20.0},
+                "boundary": {"right": {"kind": right}},
+                "numerics": {"t_end": t_end},
+                "output": {"times": [t_end]},
+            }),
+        ))
+    }
+
+    fn two_layers() -> serde_json::Value {
+        serde_json::json!([{"x_start": 50.0, "c0": 680.0, "rho0": 2.0}])
+    }
+
+    fn three_layers() -> serde_json::Value {
+        serde_json::json!([
+            {"x_start": 40.0, "c0": 680.0, "rho0": 2.0},
+            {"x_start": 60.0, "c0": 200.0, "rho0": 0.5},
+        ])
+    }
+
+    #[test]
+    fn an_interface_reflects_and_transmits_by_the_impedances() {
+        let e = layered(two_layers(), "incident", 0.15);
+        let (z1, z2): (f64, f64) = (340.0, 1360.0);
+        let (r, t) = ((z2 - z1) / (z2 + z1), 2.0 * z2 / (z1 + z2));
+        assert!((r - 0.6).abs() < 1e-15 && (t - 1.6).abs() < 1e-15);
+        // The pulse reaches the interface at 30 / 340 s; 0.05 s later the reflected
+        // peak is 17 m back, the transmitted one 34 m on, twice as wide.
+        let t1 = 30.0 / 340.0 + 0.05;
+        assert!((e.p(50.0 - 17.0, t1) - r).abs() < 1e-12);
+        assert!((e.p(50.0 + 34.0, t1) - t).abs() < 1e-12);
+        let half = e.p(50.0 + 34.0 + 2.0, t1) / t;
+        assert!((half - 0.5).abs() < 1e-12, "stretched by c2/c1: {half}");
+        // Each travels with v = +-p / Z of its layer.
+        assert!((e.v(50.0 - 17.0, t1) + r / z1).abs() < 1e-15);
+        assert!((e.v(50.0 + 34.0, t1) - t / z2).abs() < 1e-15);
+    }
+
+    /// p and v continuous at every interface, the wave equations with each
+    /// layer's c0 and rho0 everywhere else, a rigid wall's v = 0: the rays are the
+    /// exact solution, multiple reflections included.
+    #[test]
+    fn layered_solutions_hold_the_interface_and_wave_equations() {
+        for (layers, bounds) in [
+            (two_layers(), vec![50.0]),
+            (three_layers(), vec![40.0, 60.0]),
+        ] {
+            let e = layered(layers.clone(), "rigid", 0.6);
+            let media = |x: f64| {
+                let j = bounds.iter().filter(|&&b| b <= x).count();
+                let l = layers.as_array().unwrap();
+                if j == 0 {
+                    (340.0, 1.0)
+                } else {
+                    (
+                        l[j - 1]["c0"].as_f64().unwrap(),
+                        l[j - 1]["rho0"].as_f64().unwrap(),
+                    )
+                }
+            };
+            let eps = 1e-7;
+            for i in 0..120 {
+                let t = 0.005 * i as f64;
+                for &b in &bounds {
+                    let (pl, pr) = (e.p(b - eps, t), e.p(b + eps, t));
+                    let (vl, vr) = (e.v(b - eps, t), e.v(b + eps, t));
+                    assert!((pl - pr).abs() < 1e-6, "p jumps at {b}, t {t}: {pl} {pr}");
+                    assert!((vl - vr).abs() < 1e-8, "v jumps at {b}, t {t}: {vl} {vr}");
+                }
+                assert!(e.v(100.0, t).abs() < 1e-15, "rigid wall at t {t}");
+                for x in [10.0, 33.0, 45.5, 55.0, 71.0, 95.0] {
+                    let (c, rho) = media(x);
+                    let h = 1e-4;
+                    let dt = h / c;
+                    let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
+                    let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
+                    let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
+                    let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
+                    assert!(
+                        (dpdt + rho * c * c * dvdx).abs() < 1e-5 * rho * c * c,
+                        "{x} {t}"
+                    );
+                    assert!((dvdt + dpdx / rho).abs() < 1e-5, "{x} {t}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_rays_start_as_the_initial_wave_and_are_refused_past_their_bound() {
+        let e = layered(three_layers(), "rigid", 0.3);
+        let g = |x: f64| (-std::f64::consts::LN_2 * (x - 20.0) * (x - 20.0)).exp();
+        for x in [15.0, 19.0, 20.0, 22.5, 45.0, 80.0] {
+            assert!((e.p(x, 0.0) - g(x)).abs() < 1e-15, "{x}");
+            assert!((e.v(x, 0.0) - g(x) / 340.0).abs() < 1e-15, "{x}");
+        }
+        // Between two rigid walls and two interfaces the waves double with every
+        // crossing: a long run needs more than the solver sums.
+        let mut v = case("interface").unwrap().to_value();
+        v["wave"] = serde_json::json!({"kind": "gaussian", "half_width": 1.0, "x0": 20.0});
+        crate::scene::merge(
+            &mut v,
+            &serde_json::json!({"medium": {"layers": three_layers()},
+                "boundary": {"left": {"kind": "rigid"}, "right": {"kind": "rigid"}},
+                "numerics": {"t_end": 5.0, "dx": 0.5}, "output": {"times": [5.0]}}),
+        );
+        let err = ValidScene::new(
+            crate::scene::Scene::from_value(v).unwrap(),
+            &Limits::default(),
+        )
+        .unwrap_err();
+        assert_eq!(err.field, "medium.layers", "{err}");
     }
 }

@@ -27,14 +27,84 @@ pub struct Scene {
     pub output: Output,
 }
 
-/// The medium at rest.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The medium at rest: uniform, or piecewise in layers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Medium {
-    /// Speed of sound c0, m/s. Default 340.
+    /// Speed of sound c0, m/s (of the first layer when there are layers).
+    /// Default 340.
     pub c0: f64,
-    /// Density at rest rho0, kg/m^3. Default 1.0.
+    /// Density at rest rho0, kg/m^3 (of the first layer). Default 1.0.
     pub rho0: f64,
+    /// Further layers, each from its `x_start` to the next one's (the last to the
+    /// right end), ascending and strictly inside the domain; the first layer, from
+    /// the left end, is `c0` and `rho0`. Interfaces reflect and transmit exactly
+    /// (R = (Z2 - Z1)/(Z2 + Z1), T = 2 Z2/(Z1 + Z2), Z = rho0 c0). Left out of the
+    /// scene's JSON when empty, so uniform scenes keep their identity.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub layers: Vec<Layer>,
+}
+
+/// One layer of a piecewise medium (`medium.layers[i]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Layer {
+    /// Where the layer starts, m (it ends where the next starts).
+    pub x_start: f64,
+    /// Speed of sound, m/s.
+    pub c0: f64,
+    /// Density at rest, kg/m^3.
+    pub rho0: f64,
+}
+
+/// Most layers a medium may have.
+pub const MAX_LAYERS: usize = 100;
+
+impl Medium {
+    /// Sound speed and density at `x`: the layer whose `x_start` is the last at or
+    /// before it (the first layer, `c0` and `rho0`, before any).
+    pub fn at(&self, x: f64) -> (f64, f64) {
+        let i = self.layers.partition_point(|l| l.x_start <= x);
+        match i {
+            0 => (self.c0, self.rho0),
+            i => (self.layers[i - 1].c0, self.layers[i - 1].rho0),
+        }
+    }
+
+    /// The largest sound speed, m/s: what the time step is set by.
+    pub fn c_max(&self) -> f64 {
+        self.layers.iter().fold(self.c0, |c, l| c.max(l.c0))
+    }
+
+    fn validate(&self, domain: &Domain) -> Result<(), SceneError> {
+        positive("medium.c0", self.c0)?;
+        positive("medium.rho0", self.rho0)?;
+        if self.layers.len() > MAX_LAYERS {
+            return Err(SceneError::new(
+                "medium.layers",
+                format!("has {} layers, more than {MAX_LAYERS}", self.layers.len()),
+            ));
+        }
+        let mut last = domain.x_min;
+        for (i, l) in self.layers.iter().enumerate() {
+            let field = format!("medium.layers[{i}].x_start");
+            finite(&field, l.x_start)?;
+            if !(l.x_start > last && l.x_start < domain.x_max) {
+                return Err(SceneError::new(
+                    field,
+                    format!(
+                        "must lie inside the domain ({}, {}) and after the layer before it \
+                         ({last}), got {}",
+                        domain.x_min, domain.x_max, l.x_start
+                    ),
+                ));
+            }
+            last = l.x_start;
+            positive(&format!("medium.layers[{i}].c0"), l.c0)?;
+            positive(&format!("medium.layers[{i}].rho0"), l.rho0)?;
+        }
+        Ok(())
+    }
 }
 
 /// The 1D domain: particles fill `[x_min, x_max]` at spacing `numerics.dx`.
@@ -521,6 +591,7 @@ impl Default for Medium {
         Self {
             c0: 340.0,
             rho0: 1.0,
+            layers: Vec::new(),
         }
     }
 }
@@ -598,7 +669,15 @@ impl Default for Scene {
 }
 
 /// Names of the built-in cases.
-pub const CASES: [&str; 6] = ["pulse", "soft", "rigid", "absorbing", "bounce", "packet"];
+pub const CASES: [&str; 7] = [
+    "pulse",
+    "soft",
+    "rigid",
+    "absorbing",
+    "bounce",
+    "packet",
+    "interface",
+];
 
 /// A built-in case from the paper, or `None` for an unknown name.
 ///
@@ -610,7 +689,10 @@ pub const CASES: [&str; 6] = ["pulse", "soft", "rigid", "absorbing", "bounce", "
 /// Beyond the paper (../shared/DESIGN.md "More scenes in 1D"): `packet`, the
 /// dispersion test, a Gaussian-windowed sine of 2 m wavelength (50 points per
 /// wavelength at the default dx) and four cycles at half maximum, travelling 51 m
-/// between open ends.
+/// between open ends. `interface`: that packet (two cycles) crossing from air-like
+/// fluid (340 m/s, 1 kg/m^3) into a layer of twice the sound speed and density at
+/// x = 50 m (Z2 / Z1 = 4: R = 0.6, T = 1.6, the transmitted packet twice as long),
+/// until both halves are 12 m clear of the interface.
 pub fn case(name: &str) -> Option<Scene> {
     let wall = |kind: BoundaryKind, times: &[f64]| {
         let mut s = Scene {
@@ -666,15 +748,39 @@ pub fn case(name: &str) -> Option<Scene> {
                 x_min: -20.0,
                 x_max: 80.0,
             };
+            // The shape's own defaults: 1 Pa, 2 m, 4 cycles.
             s.wave = Wave {
                 kind: WaveKind::Packet,
-                amplitude: Some(1.0),
-                wavelength: Some(2.0),
-                cycles: Some(4.0),
                 ..Wave::default()
             };
             s.numerics.t_end = 0.15;
             s.output.times = vec![0.05, 0.1, 0.15];
+            s
+        }
+        "interface" => {
+            let mut s = Scene {
+                name: name.to_string(),
+                ..Scene::default()
+            };
+            s.domain = Domain {
+                x_min: 0.0,
+                x_max: 100.0,
+            };
+            s.medium.layers = vec![Layer {
+                x_start: 50.0,
+                c0: 680.0,
+                rho0: 2.0,
+            }];
+            s.wave = Wave {
+                kind: WaveKind::Packet,
+                amplitude: Some(1.0),
+                wavelength: Some(2.0),
+                cycles: Some(2.0),
+                x0: 25.0,
+                ..Wave::default()
+            };
+            s.numerics.t_end = 0.11;
+            s.output.times = vec![0.0735, 0.11];
             s
         }
         _ => return None,
@@ -962,6 +1068,7 @@ impl ValidScene {
                 format!("must exceed domain.x_min ({} >= {})", d.x_min, d.x_max),
             ));
         }
+        m.validate(d)?;
         scene.wave.validate()?;
         for (side, b) in [
             ("left", &scene.boundary.left),
@@ -992,6 +1099,13 @@ impl ValidScene {
                     "numerics.integrator",
                     "method sph-printed runs with the staggered leapfrog only \
                      (integrator = leapfrog)",
+                ));
+            }
+            // Its masses and densities are written for one rho0 and c0.
+            if !scene.medium.layers.is_empty() {
+                return Err(SceneError::new(
+                    "medium.layers",
+                    "method sph-printed runs in a uniform medium only (no layers)",
                 ));
             }
         }
@@ -1056,7 +1170,8 @@ impl ValidScene {
             ));
         }
         let dx_run = length / intervals;
-        let dt_cfl = cfl * dx_run / m.c0;
+        // The Courant number is that of the fastest layer (c0 without layers).
+        let dt_cfl = cfl * dx_run / m.c_max();
         let ratio = t_end / dt_cfl;
         if !(ratio <= limits.max_steps as f64) {
             return Err(SceneError::over_limit(
@@ -1152,7 +1267,11 @@ impl ValidScene {
                 ));
             }
         }
-        let images = crate::exact::image_count(&scene, t_end);
+        // A layered medium's exact solution is a sum of rays (exact::Rays): the
+        // pulse must start inside one layer and the rays reaching the domain by
+        // t_end be countable; its terms count as images do.
+        let rays = crate::exact::check_layers(&scene, t_end)?;
+        let images = rays.unwrap_or_else(|| crate::exact::image_count(&scene, t_end));
         if images > crate::exact::MAX_IMAGES {
             let field = scene.wave.width_field();
             return Err(SceneError::new(
@@ -1213,10 +1332,11 @@ impl ValidScene {
     pub fn dx(&self) -> f64 {
         self.dx
     }
-    /// Courant number run, `c0 dt / dx` with the dt and dx of the run (at most
-    /// `numerics.cfl`: dt shrinks to end on t_end).
+    /// Courant number run, `c_max dt / dx` with the dt and dx of the run and the
+    /// largest sound speed (c0 without layers); at most `numerics.cfl`: dt shrinks
+    /// to end on t_end.
     pub fn cfl(&self) -> f64 {
-        self.scene.medium.c0 * self.dt / self.dx
+        self.scene.medium.c_max() * self.dt / self.dx
     }
     /// The scene's physical wavelength, m, where it has one (`wave.kind =
     /// packet`), for the report's points per wavelength.
@@ -1384,6 +1504,34 @@ mod tests {
             (
                 "wave.half_width",
                 json!({"wave": {"kind": "gaussian", "half_width": "wide"}}),
+            ),
+            (
+                "medium.layers[0].x_start",
+                json!({"medium": {"layers": [{"x_start": 200.0, "c0": 1.0, "rho0": 1.0}]}}),
+            ),
+            (
+                "medium.layers[1].x_start",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0, "rho0": 1.0},
+                                             {"x_start": 10.0, "c0": 1.0, "rho0": 1.0}]}}),
+            ),
+            (
+                "medium.layers[0].c0",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": -1.0, "rho0": 1.0}]}}),
+            ),
+            // A missing field is named by its table, the message names the field.
+            (
+                "medium.layers[0]",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0}]}}),
+            ),
+            (
+                "medium.layers",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0, "rho0": 1.0}]},
+                       "numerics": {"method": "sph-printed"}}),
+            ),
+            // The pulse (eq. 39 at k = 1 reaches 260 m) may not straddle an interface.
+            (
+                "wave.x0",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0, "rho0": 1.0}]}}),
             ),
             // Between two walls a pulse far wider than the domain needs too many
             // images: refused under the field that sets its width.

@@ -199,3 +199,77 @@ fn shortcuts_hold_on_the_new_shapes() {
         same(name, &lag, json!({"weight_reuse": false}), 1e-3);
     }
 }
+
+/// Errors of the `interface` case at each snapshot: (t, l_error over the domain,
+/// RMS and largest |p - p_exact| within two wavelengths (4 m) of the interface).
+fn interface_errors(sets: &[(&str, Value)]) -> Vec<(f64, f64, f64, f64)> {
+    let mut sets = sets.to_vec();
+    sets.push(("fields", json!(true)));
+    let out = solve(&scene("interface", &sets));
+    out.snapshots
+        .iter()
+        .map(|s| {
+            let (x, p, e) = (
+                s.x.as_ref().unwrap(),
+                s.p.as_ref().unwrap(),
+                s.p_exact.as_ref().unwrap(),
+            );
+            let near: Vec<f64> = (0..x.len())
+                .filter(|&i| (x[i] - 50.0).abs() <= 4.0)
+                .map(|i| p[i] - e[i])
+                .collect();
+            let rms = (near.iter().map(|d| d * d).sum::<f64>() / near.len() as f64).sqrt();
+            let max = near.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+            (s.t, s.l_error, rms, max)
+        })
+        .collect()
+}
+
+/// The `interface` case converges through its interface (on a particle: x = 50 m
+/// is on the lattice at these spacings). Measured (README.md, "More scenes"):
+/// l_error 0.7495 -> 0.2187 -> 0.0561 at dx 0.05, 0.025, 0.0125, and the largest
+/// error within two wavelengths of the interface once the packet has passed 0.0223
+/// -> 0.00686 -> 0.00172 Pa; here the two coarser, at honest bounds.
+#[test]
+fn the_interface_case_converges_through_its_interface() {
+    let coarse = interface_errors(&[("dx", json!(0.05))]);
+    let fine = interface_errors(&[("dx", json!(0.025))]);
+    let order = |a: f64, b: f64| (a / b).log2();
+    let (l, near) = (order(coarse[1].1, fine[1].1), order(coarse[1].3, fine[1].3));
+    assert!(l > 1.6, "l_error order {l}: {coarse:?} {fine:?}");
+    assert!(
+        near > 1.5,
+        "order near the interface {near}: {coarse:?} {fine:?}"
+    );
+    assert!(fine[1].3 < 0.01, "{fine:?}");
+}
+
+/// Every shortcut against its switched-off path through an interface (and a
+/// layered scene with a rigid wall and two interfaces), and the predictor
+/// integrator on the same scenes.
+#[test]
+fn shortcuts_hold_in_layered_media() {
+    let two = vec![("dx", json!(0.1))];
+    let three = vec![
+        ("dx", json!(0.1)),
+        ("t_end", json!(0.2)),
+        ("boundary.right.kind", json!("rigid")),
+        (
+            "medium.layers",
+            json!([{"x_start": 45.0, "c0": 680.0, "rho0": 2.0}, {"x_start": 70.0, "c0": 200.0, "rho0": 0.5}]),
+        ),
+    ];
+    for sets in [two, three] {
+        same("interface", &sets, json!({"uniform_stencil": false}), 1e-9);
+        same("interface", &sets, json!({"active_region": false}), 1e-9);
+        same("interface", &sets, json!(false), 1e-9);
+        let mut lag = sets.clone();
+        lag.push(("kinematics", json!("lagrangian")));
+        same("interface", &lag, json!({"uniform_stencil": false}), 1e-9);
+        same("interface", &lag, json!({"weight_reuse": false}), 1e-3);
+        let mut liu = sets.clone();
+        liu.push(("integrator", json!("liu-leapfrog")));
+        liu.push(("cfl", json!(0.05)));
+        same("interface", &liu, json!(false), 1e-9);
+    }
+}

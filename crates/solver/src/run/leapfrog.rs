@@ -8,11 +8,13 @@
 use std::ops::Range;
 
 use crate::boundary::Field;
+use crate::operators::Banded;
 use crate::printed::Printed;
 use crate::scene::Method;
 
 use super::lagrangian::apply_rows;
 use super::layout::Layout;
+use super::system::scaled;
 use super::watch::CHECK_EVERY;
 use super::{Drifted, Stepper, System};
 
@@ -63,10 +65,8 @@ impl Leapfrog {
         match &mut form {
             Form::Printed(pr) => pr.half_kick(sys),
             Form::Fused | Form::PerRow => {
-                let (dt, rho0) = (sys.dt, sys.rho0);
-                sys.ops
-                    .grad()
-                    .apply_add(&sys.p, -0.5 * dt / rho0, &mut sys.v);
+                let dt = sys.dt;
+                kick_v(sys, 0.5 * dt);
                 sys.bound_half_step(Field::V, 0.5 * dt);
             }
         }
@@ -104,8 +104,7 @@ impl Stepper for Leapfrog {
                 // The first step only advances p: the half kick already brought v
                 // to t_{1/2}.
                 if n == 0 {
-                    let (rho0, c2) = (sys.rho0, sys.c2);
-                    sys.ops.div().apply_add(&sys.v, -dt * rho0 * c2, &mut sys.p);
+                    advance_p(sys, dt);
                     sys.bound(Field::P, t1);
                 } else {
                     vp_step(sys, t1 - 0.5 * dt, t1, rows.clone());
@@ -133,10 +132,67 @@ impl Stepper for Leapfrog {
     }
 }
 
-/// Whether the interleaved constant-stencil step applies.
+/// `v += -dt (1/rho0) G p` over every fluid row (the half kick, with half a step).
+fn kick_v(sys: &mut System, dt: f64) {
+    let System {
+        ops,
+        p,
+        v,
+        media,
+        scratch,
+        rho0,
+        layout,
+        ..
+    } = sys;
+    let grad = ops.grad();
+    match media {
+        None => grad.apply_add(p, -dt / *rho0, v),
+        Some(m) => scaled(
+            |f, a, out| grad.apply_add(f, a, out),
+            p,
+            -dt,
+            Some(&m.inv_rho),
+            scratch,
+            v,
+            layout.fluid(),
+        ),
+    }
+}
+
+/// `p += -dt rho0 c0^2 D v` over every fluid row.
+fn advance_p(sys: &mut System, dt: f64) {
+    let System {
+        ops,
+        p,
+        v,
+        media,
+        scratch,
+        rho0,
+        c2,
+        layout,
+        ..
+    } = sys;
+    let div = ops.div();
+    match media {
+        None => div.apply_add(v, -dt * *rho0 * *c2, p),
+        Some(m) => scaled(
+            |f, a, out| div.apply_add(f, a, out),
+            v,
+            -dt,
+            Some(&m.k),
+            scratch,
+            p,
+            layout.fluid(),
+        ),
+    }
+}
+
+/// Whether the interleaved constant-stencil step applies (not in a layered
+/// medium, whose per-particle scales take [`vp_step`]).
 fn can_fuse(sys: &System) -> bool {
     let (grad, div) = (sys.ops.grad(), sys.ops.div());
     sys.skips.uniform_stencil
+        && sys.media.is_none()
         && sys.lagrangian.is_none()
         && grad.has_fast_rows()
         && div.has_fast_rows()
@@ -231,42 +287,77 @@ pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>
         rho0,
         c2,
         skips,
+        media,
+        scratch,
         ..
     } = sys;
     let Layout {
-        x, n, left, right, ..
+        x,
+        n,
+        first,
+        left,
+        right,
+        ..
     } = layout;
-    let (x, wave) = (&x[..], exact.free());
+    let (x, wave, first) = (&x[..], exact.free(), *first);
     let (grad, div) = (ops.grad(), ops.div());
     let k = grad.half();
     let (lo, hi) = (rows.start, rows.end.min(*n));
-    let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
+    // A layered medium scales each row by its own K and 1/rho0 (`scaled`).
+    let (a, b, sp, sv) = match media {
+        None => (-*dt * *rho0 * *c2, -*dt / *rho0, None, None),
+        Some(m) => (-*dt, -*dt, Some(&m.k[..]), Some(&m.inv_rho[..])),
+    };
     let fast = lagrangian
         .as_ref()
         .and_then(|l| l.row_kinds())
         .filter(|_| skips.uniform_stencil);
-    let grad_rows = |p: &[f64], v: &mut [f64], r| apply_rows(grad, fast, p, b, v, r);
-    let div_rows = |v: &[f64], p: &mut [f64], r| apply_rows(div, fast, v, a, p, r);
+    // The constant stencil where the operator has one (fixed particles on a
+    // lattice in a layered medium: uniform ones take the fused step instead).
+    let rows_of = move |op: &Banded, f: &[f64], alpha: f64, out: &mut [f64], r: Range<usize>| {
+        if op.has_fast_rows() {
+            op.apply_add_rows(f, alpha, out, r)
+        } else {
+            apply_rows(op, fast, f, alpha, out, r)
+        }
+    };
+    let grad_rows = |p: &[f64], v: &mut [f64], s: &mut [f64], r: Range<usize>| {
+        let at = first + r.start..first + r.end;
+        scaled(
+            |f, al, out| rows_of(grad, f, al, out, r),
+            p,
+            b,
+            sv,
+            s,
+            v,
+            at,
+        )
+    };
+    let div_rows = |v: &[f64], p: &mut [f64], s: &mut [f64], r: Range<usize>| {
+        let at = first + r.start..first + r.end;
+        scaled(|f, al, out| rows_of(div, f, al, out, r), v, a, sp, s, p, at)
+    };
+    let s = &mut scratch[..];
     // Rows outside lo..hi are quiet and stay as they are, so the end rules may
     // read them at any point.
     if hi < lo + 3 * k + 1 {
-        grad_rows(p, v, lo..hi);
+        grad_rows(p, v, s, lo..hi);
         left.apply(Field::V, v, Some(p), x, t_half, wave);
         right.apply(Field::V, v, Some(p), x, t_half, wave);
-        div_rows(v, p, lo..hi);
+        div_rows(v, p, s, lo..hi);
     } else {
-        grad_rows(p, v, lo..lo + 2 * k);
+        grad_rows(p, v, s, lo..lo + 2 * k);
         left.apply(Field::V, v, Some(p), x, t_half, wave);
-        div_rows(v, p, lo..lo + k);
+        div_rows(v, p, s, lo..lo + k);
         let mut i = lo + 2 * k;
         while i < hi {
             let e = (i + BLOCK).min(hi);
-            grad_rows(p, v, i..e);
-            div_rows(v, p, i - k..e - k);
+            grad_rows(p, v, s, i..e);
+            div_rows(v, p, s, i - k..e - k);
             i = e;
         }
         right.apply(Field::V, v, Some(p), x, t_half, wave);
-        div_rows(v, p, hi - k..hi);
+        div_rows(v, p, s, hi - k..hi);
     }
     left.apply(Field::P, p, None, x, t1, wave);
     right.apply(Field::P, p, None, x, t1, wave);

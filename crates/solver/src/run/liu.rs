@@ -58,8 +58,21 @@ impl Stepper for Liu {
         }
         dp.fill(0.0);
         dv.fill(0.0);
-        sys.ops.div().apply_add(&sys.v, -rho0 * c2, dp);
-        sys.ops.grad().apply_add(&sys.p, -1.0 / rho0, dv);
+        match &sys.media {
+            None => {
+                sys.ops.div().apply_add(&sys.v, -rho0 * c2, dp);
+                sys.ops.grad().apply_add(&sys.p, -1.0 / rho0, dv);
+            }
+            Some(m) => {
+                // A layered medium: each row by its own K and 1/rho0.
+                sys.ops.div().apply_add(&sys.v, -1.0, dp);
+                sys.ops.grad().apply_add(&sys.p, -1.0, dv);
+                for i in fluid.clone() {
+                    dp[i] *= m.k[i];
+                    dv[i] *= m.inv_rho[i];
+                }
+            }
+        }
         // From the half step by a whole step; at first from t = 0 (which the
         // half-step levels still hold) by half a step.
         let k = if n == 0 { 0.5 } else { 1.0 };

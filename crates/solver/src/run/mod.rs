@@ -260,7 +260,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     // An incident end may bring the whole pulse in later, so the energy scale is
     // the larger of the initial energy and the free pulse's own.
     let energy_ref = sys.exact.waves().fold(energy0, |e, wave| {
-        e.max(watch::free_pulse_energy(wave, scene.dx(), sys.rho0))
+        e.max(watch::free_pulse_energy(wave, scene.dx(), wave.rho0))
     });
     let snapshot_steps = scene.snapshot_steps();
     let mut monitor = Monitor {

@@ -19,6 +19,80 @@ use super::Snapshot;
 /// fraction of the pulse amplitude.
 const QUIET: f64 = 1e-30;
 
+/// A layered medium's properties per particle (`medium.layers`), over every
+/// particle: the virtual ones take their end's layer. A particle on an interface
+/// (within 1e-9 dx) stands for half of each side: its compressibility 1/K is the
+/// mean of theirs, its density too (the finite-volume averages).
+pub(crate) struct Media {
+    /// Bulk modulus K = rho0 c0^2, Pa.
+    pub(crate) k: Vec<f64>,
+    /// 1 / rho0, m^3/kg.
+    pub(crate) inv_rho: Vec<f64>,
+    /// rho0, kg/m^3.
+    pub(crate) rho: Vec<f64>,
+    /// The largest impedance, kg/(m^2 s).
+    pub(crate) z_max: f64,
+}
+
+impl Media {
+    fn new(scene: &ValidScene, x: &[f64]) -> Option<Self> {
+        let m = &scene.scene().medium;
+        if m.layers.is_empty() {
+            return None;
+        }
+        let tol = 1e-9 * scene.dx();
+        let (mut k, mut rho) = (Vec::with_capacity(x.len()), Vec::with_capacity(x.len()));
+        for &xi in x {
+            let (c, r) = m.at(xi);
+            let on = m.layers.iter().find(|l| (xi - l.x_start).abs() <= tol);
+            let (ki, ri) = match on {
+                Some(l) => {
+                    let (c1, r1) = m.at(l.x_start - 2.0 * tol);
+                    let (c2, r2) = (l.c0, l.rho0);
+                    let inv = 0.5 * (1.0 / (r1 * c1 * c1) + 1.0 / (r2 * c2 * c2));
+                    (1.0 / inv, 0.5 * (r1 + r2))
+                }
+                None => (r * c * c, r),
+            };
+            k.push(ki);
+            rho.push(ri);
+        }
+        let z_max = std::iter::once(m.rho0 * m.c0)
+            .chain(m.layers.iter().map(|l| l.rho0 * l.c0))
+            .fold(0.0, f64::max);
+        Some(Self {
+            k,
+            inv_rho: rho.iter().map(|r| 1.0 / r).collect(),
+            rho,
+            z_max,
+        })
+    }
+}
+
+/// `out[g] += alpha scale[g] (A f)_g` over the particles `at`, where `apply(f,
+/// alpha, out)` adds `alpha A f` over them: with no `scale` (a uniform medium)
+/// `apply` itself, bit for bit the uniform path; with one, through `scratch`.
+pub(crate) fn scaled(
+    apply: impl FnOnce(&[f64], f64, &mut [f64]),
+    f: &[f64],
+    alpha: f64,
+    scale: Option<&[f64]>,
+    scratch: &mut [f64],
+    out: &mut [f64],
+    at: Range<usize>,
+) {
+    match scale {
+        None => apply(f, alpha, out),
+        Some(s) => {
+            scratch[at.clone()].fill(0.0);
+            apply(f, 1.0, scratch);
+            for g in at {
+                out[g] += alpha * s[g] * scratch[g];
+            }
+        }
+    }
+}
+
 /// The particle system of one run.
 pub(crate) struct System<'s> {
     scene: &'s ValidScene,
@@ -42,6 +116,10 @@ pub(crate) struct System<'s> {
     pub(crate) dt: f64,
     /// The shortcuts in force.
     pub(crate) skips: Skips,
+    /// A layered medium's per-particle properties (`None`: uniform, rho0 and c2).
+    pub(crate) media: Option<Media>,
+    /// Scratch over every particle for the layered updates ([`scaled`]).
+    pub(crate) scratch: Vec<f64>,
 }
 
 impl<'s> System<'s> {
@@ -64,7 +142,15 @@ impl<'s> System<'s> {
         let p: Vec<f64> = layout.x.iter().map(|&x| exact.p(x, 0.0)).collect();
         let v: Vec<f64> = layout.x.iter().map(|&x| exact.v(x, 0.0)).collect();
         let lagrangian = lagrangian.then(|| Lagrangian::new(scene, kernel, &layout, &mut ops, &v));
+        let media = Media::new(scene, &layout.x);
+        let scratch = if media.is_some() {
+            vec![0.0; layout.x.len()]
+        } else {
+            Vec::new()
+        };
         Self {
+            media,
+            scratch,
             scene,
             kernel,
             exact,
@@ -152,7 +238,10 @@ impl<'s> System<'s> {
     /// not quiet.
     pub(super) fn active_rows(&self, amplitude: f64) -> Range<usize> {
         let thr = QUIET * amplitude;
-        let zv = self.rho0 * self.c2.sqrt();
+        let zv = match &self.media {
+            Some(m) => m.z_max,
+            None => self.rho0 * self.c2.sqrt(),
+        };
         let loud = |j: &usize| self.p[*j].abs() > thr || zv * self.v[*j].abs() > thr;
         let total = self.layout.x.len();
         let (Some(first_loud), Some(last_loud)) =
@@ -174,14 +263,30 @@ impl<'s> System<'s> {
         out.clear();
         out.extend_from_slice(&self.v);
         let half = if ahead { 0.5 } else { -0.5 };
-        self.ops
-            .grad()
-            .apply_add(&self.p, half * self.dt / self.rho0, out);
+        let grad = self.ops.grad();
+        match &self.media {
+            None => grad.apply_add(&self.p, half * self.dt / self.rho0, out),
+            Some(m) => {
+                let mut w = vec![0.0; out.len()];
+                grad.apply_add(&self.p, 1.0, &mut w);
+                for g in self.layout.fluid() {
+                    out[g] += half * self.dt * m.inv_rho[g] * w[g];
+                }
+            }
+        }
     }
 
     /// Acoustic energy of the fluid particles, J/m^2.
     pub(super) fn energy(&self, p: &[f64], v: &[f64]) -> f64 {
         let fl = self.layout.fluid();
+        if let Some(m) = &self.media {
+            return fl
+                .map(|i| {
+                    let (p, v) = (p[i], v[i]);
+                    self.layout.vol[i] * (0.5 * p * p / m.k[i] + 0.5 * m.rho[i] * v * v)
+                })
+                .sum();
+        }
         let (kp, kv) = (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0);
         p[fl.clone()]
             .iter()

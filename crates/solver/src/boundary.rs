@@ -17,12 +17,16 @@
 //! - `soft/literal`: eq. 31 (p = 0 on every layer) and eq. 33 (v advanced by the
 //!   FDTD momentum equation, p beyond the last layer taken as 0).
 //! - `rigid/literal`: eq. 36 (p = p of the boundary particle on every layer, v = 0).
+//! - `source/image`: the boundary particle's p is the end's signal; the virtual
+//!   particles carry the wave it launches plus the soft-wall images of the rest
+//!   (total minus launched wave: odd in p, even in v), so what comes back to a
+//!   source is reflected as by a soft wall, as its exact solution has it.
 //!
 //! Measured against the exact solutions (README.md, "Boundaries"), the images stay
 //! on the free-propagation error line while the literal readings add error at the
 //! wall; that is why the images are the defaults.
 
-use crate::exact::Free;
+use crate::exact::{Free, FreeWave};
 use crate::scene::{Boundary, BoundaryKind, BoundaryVariant, ValidScene};
 
 /// Which end.
@@ -73,6 +77,8 @@ pub(crate) struct End {
     /// and each layer, for p and for v.
     prev_p: Vec<f64>,
     prev_v: Vec<f64>,
+    /// Source: the wave it launches.
+    launch: Option<FreeWave>,
 }
 
 impl End {
@@ -116,7 +122,19 @@ impl End {
             } else {
                 Vec::new()
             },
+            launch: crate::exact::launched(s, side == Side::Left),
         }
+    }
+
+    /// Whether the end drives the fluid (a source): its boundary particle is
+    /// never quiet.
+    pub(crate) fn drives(&self) -> bool {
+        self.launch.is_some()
+    }
+
+    /// Index of the boundary particle.
+    pub(crate) fn index(&self) -> usize {
+        self.b
     }
 
     /// Index of virtual layer `k` (1 = next to the boundary particle).
@@ -268,6 +286,21 @@ impl End {
                     f[j] -= self.fdtd * (right - left);
                 }
             }
+            (Source, Image, field) => {
+                let g = self.launch.as_ref().expect("a source end has its wave");
+                let launched = |i: usize| free_wave(g, field, x[i], t);
+                // The rest (total minus launched) is imaged as by a soft wall.
+                let odd = if field == Field::P {
+                    f[self.b] = launched(self.b);
+                    -1.0
+                } else {
+                    1.0
+                };
+                for k in 1..=self.layers {
+                    let (i, j) = (self.inner(k), self.virt(k));
+                    f[j] = launched(j) + odd * (f[i] - launched(i));
+                }
+            }
             (Incident, Exact, _) => {
                 for k in 1..=self.layers {
                     let j = self.virt(k);
@@ -312,6 +345,14 @@ impl End {
             inner_now = now;
             f[j] = now + inc(j);
         }
+    }
+}
+
+#[inline]
+fn free_wave(wave: &FreeWave, field: Field, x: f64, t: f64) -> f64 {
+    match field {
+        Field::P => wave.p(x, t),
+        Field::V => wave.v(x, t),
     }
 }
 

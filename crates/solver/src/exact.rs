@@ -15,7 +15,9 @@
 //! reaches a wall its reflection, so p and v are continuous at every interface
 //! and multiple reflections between interfaces are all there, exactly.
 
-use crate::scene::{Direction, Scene, SceneError, ValidScene, WaveKind};
+use crate::scene::{
+    BoundaryKind, Direction, Scene, SceneError, Signal, SignalKind, ValidScene, WaveKind,
+};
 
 /// Below this, exp(-ln2/200 s^2) is under 1e-40: nothing a double can tell from 0
 /// next to a 10 Pa pulse. In units of k xi.
@@ -64,6 +66,103 @@ pub enum Shape {
         /// k_p^2 / 4, 1/m^2.
         q: f64,
     },
+    /// A source's launched wave: its signal at the time `slow * xi` (the wave
+    /// `s(t - |x - wall| / c)` as `f(x - wall -/+ c t)`, slow = -/+ 1/c).
+    Signal {
+        /// The signal.
+        signal: Source,
+        /// -d / c, s/m.
+        slow: f64,
+    },
+}
+
+/// A source signal as a function of time, its parameters resolved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Source {
+    /// `a sin(w t) (1 - exp(-(t / tau)^4))`.
+    Harmonic {
+        /// Pa.
+        a: f64,
+        /// Angular frequency, rad/s.
+        w: f64,
+        /// Ramp time, s.
+        tau: f64,
+    },
+    /// `a (1 - 2 u) exp(-u)`, u = (pi f (t - delay))^2.
+    Ricker {
+        /// Pa.
+        a: f64,
+        /// pi f, 1/s.
+        pf: f64,
+        /// s.
+        delay: f64,
+    },
+    /// `a exp(-alpha (t - delay)^2)`.
+    Gaussian {
+        /// Pa.
+        a: f64,
+        /// ln2 / w^2, 1/s^2.
+        alpha: f64,
+        /// s.
+        delay: f64,
+    },
+}
+
+impl Source {
+    /// The resolved signal of a scene's `signal` table.
+    pub fn of(signal: &Signal) -> Self {
+        let a = signal.amplitude();
+        match signal.kind {
+            SignalKind::Harmonic => Source::Harmonic {
+                a,
+                w: 2.0 * std::f64::consts::PI * signal.frequency(),
+                tau: signal.ramp() / signal.frequency(),
+            },
+            SignalKind::Ricker => Source::Ricker {
+                a,
+                pf: std::f64::consts::PI * signal.frequency(),
+                delay: signal.delay(),
+            },
+            SignalKind::Gaussian => Source::Gaussian {
+                a,
+                alpha: std::f64::consts::LN_2 / (signal.half_width() * signal.half_width()),
+                delay: signal.delay(),
+            },
+        }
+    }
+
+    /// The pressure at time `t`, Pa: zero before t = 0.
+    #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        if !(t > 0.0) {
+            return 0.0;
+        }
+        match *self {
+            Source::Harmonic { a, w, tau } => {
+                let r = t / tau;
+                let r2 = r * r;
+                a * (w * t).sin() * -(-r2 * r2).exp_m1()
+            }
+            Source::Ricker { a, pf, delay } => {
+                let u = pf * (t - delay);
+                let u = u * u;
+                a * (1.0 - 2.0 * u) * (-u).exp()
+            }
+            Source::Gaussian { a, alpha, delay } => {
+                let d = t - delay;
+                a * (-alpha * d * d).exp()
+            }
+        }
+    }
+
+    /// The largest |s|, Pa.
+    pub fn peak(&self) -> f64 {
+        match *self {
+            Source::Harmonic { a, .. } | Source::Ricker { a, .. } | Source::Gaussian { a, .. } => {
+                a.abs()
+            }
+        }
+    }
 }
 
 impl Shape {
@@ -122,6 +221,17 @@ impl Shape {
                 let e = q * xi * xi;
                 amplitude * (1.0 - 2.0 * e) * (-e).exp()
             }
+            Shape::Signal { signal, slow } => signal.at(slow * xi),
+        }
+    }
+
+    /// Where `f` is not negligible, in xi: `[-reach, reach]` for a pulse; a
+    /// source's wave is the half line behind its front (xi = 0 at t = 0).
+    pub fn support(&self) -> (f64, f64) {
+        match *self {
+            Shape::Signal { slow, .. } if slow < 0.0 => (f64::NEG_INFINITY, 0.0),
+            Shape::Signal { .. } => (0.0, f64::INFINITY),
+            _ => (-self.reach(), self.reach()),
         }
     }
 
@@ -132,6 +242,8 @@ impl Shape {
             Shape::Gaussian { alpha, .. } => (ENVELOPE_EXPONENT / alpha).sqrt(),
             Shape::Packet { beta, .. } => (ENVELOPE_EXPONENT / beta).sqrt(),
             Shape::Ricker { q, .. } => (ENVELOPE_EXPONENT / q).sqrt(),
+            // A source's wave starts at its wall (see `support`).
+            Shape::Signal { .. } => 0.0,
         }
     }
 
@@ -142,6 +254,7 @@ impl Shape {
             Shape::Gaussian { amplitude, .. }
             | Shape::Packet { amplitude, .. }
             | Shape::Ricker { amplitude, .. } => amplitude.abs(),
+            Shape::Signal { signal, .. } => signal.peak(),
         }
     }
 }
@@ -162,6 +275,12 @@ pub(crate) fn pulse_reach(scene: &Scene) -> f64 {
 /// first at x_min) that can reach the domain by `t_end`, for a wave centred at
 /// `x0` with half-width `reach`.
 fn words(scene: &Scene, t_end: f64, x0: f64, reach: f64) -> [usize; 2] {
+    words_from(scene, t_end, x0, reach, None)
+}
+
+/// [`words`], with no word starting at the end `from` (a source's own wave
+/// leaves its wall: it is first reflected at the other one).
+fn words_from(scene: &Scene, t_end: f64, x0: f64, reach: f64, from: Option<End>) -> [usize; 2] {
     let (a, b) = (scene.domain.x_min, scene.domain.x_max);
     let (ra, rb) = (
         scene.boundary.left.kind.reflection(),
@@ -181,17 +300,77 @@ fn words(scene: &Scene, t_end: f64, x0: f64, reach: f64) -> [usize; 2] {
             max_len
         }
     };
-    [len(rb, ra), len(ra, rb)]
+    let [from_b, from_a] = [len(rb, ra), len(ra, rb)];
+    match from {
+        None => [from_b, from_a],
+        Some(End::Left) => [from_b, 0],
+        Some(End::Right) => [0, from_a],
+    }
+}
+
+/// An end of the domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum End {
+    Left,
+    Right,
+}
+
+/// The source ends of a scene: which end, its wall, and the wave it launches
+/// (in the layer the end is in).
+fn sources(scene: &Scene) -> Vec<(End, FreeWave)> {
+    let mut out = Vec::new();
+    for (end, b, wall, dir) in [
+        (End::Left, &scene.boundary.left, scene.domain.x_min, 1.0),
+        (End::Right, &scene.boundary.right, scene.domain.x_max, -1.0),
+    ] {
+        if b.kind != BoundaryKind::Source {
+            continue;
+        }
+        let (c0, rho0) = scene.medium.at(wall);
+        out.push((
+            end,
+            FreeWave {
+                shape: Shape::Signal {
+                    signal: Source::of(&b.signal.unwrap_or_default()),
+                    slow: -dir / c0,
+                },
+                c0,
+                rho0,
+                impedance: rho0 * c0,
+                x0: wall,
+                dir,
+                standing: false,
+            },
+        ));
+    }
+    out
+}
+
+/// The wave a source end launches, for its boundary rule.
+pub(crate) fn launched(scene: &Scene, left: bool) -> Option<FreeWave> {
+    let want = if left { End::Left } else { End::Right };
+    sources(scene)
+        .into_iter()
+        .find(|(end, _)| *end == want)
+        .map(|(_, w)| w)
 }
 
 /// Number of terms (the free wave and its wall images) in the exact solution of a
 /// scene up to `t_end`, computed without building them.
 pub(crate) fn image_count(scene: &Scene, t_end: f64) -> usize {
-    if scene.wave.kind == WaveKind::None {
-        return 0;
+    let mut count = 0usize;
+    if scene.wave.kind != WaveKind::None {
+        let [from_b, from_a] = words(scene, t_end, scene.wave.x0, pulse_reach(scene));
+        count = 1usize.saturating_add(from_b).saturating_add(from_a);
     }
-    let [from_b, from_a] = words(scene, t_end, scene.wave.x0, pulse_reach(scene));
-    1usize.saturating_add(from_b).saturating_add(from_a)
+    for (end, wave) in sources(scene) {
+        let [from_b, from_a] = words_from(scene, t_end, wave.x0, 0.0, Some(end));
+        count = count
+            .saturating_add(1)
+            .saturating_add(from_b)
+            .saturating_add(from_a);
+    }
+    count
 }
 
 /// The free wave of a shape: travelling in one direction, or standing (two
@@ -376,6 +555,40 @@ fn images_of(scene: &Scene, lengths: [usize; 2]) -> Vec<Image> {
     images
 }
 
+/// The images of a source's wave: it leaves its own wall, so every reflection
+/// sequence starts at the other one (b, a, b, ... for a left source), up to `len`
+/// reflections. The free wave is evaluated at `R_w1(R_w2(... R_wn(x)))` for the
+/// sequence w1, w2, ..., wn, so each further reflection is applied to x first.
+/// (A pulse's images, [`images_of`], need no such care: both orders of every
+/// word are summed.)
+fn source_images(scene: &Scene, from: End, len: usize) -> Vec<Image> {
+    let (a, b) = (scene.domain.x_min, scene.domain.x_max);
+    let (ra, rb) = (
+        scene.boundary.left.kind.reflection(),
+        scene.boundary.right.kind.reflection(),
+    );
+    let mut images = vec![Image {
+        sign: 1.0,
+        shift: 0.0,
+        coef: 1.0,
+    }];
+    let (mut sign, mut shift, mut coef) = (1.0, 0.0, 1.0);
+    let mut at_b = from == End::Left;
+    for _ in 0..len {
+        let (wall, r) = if at_b { (b, rb) } else { (a, ra) };
+        coef *= r;
+        if coef == 0.0 {
+            break;
+        }
+        // y(x) -> y(2 wall - x).
+        shift += 2.0 * sign * wall;
+        sign = -sign;
+        images.push(Image { sign, shift, coef });
+        at_b = !at_b;
+    }
+    images
+}
+
 impl Exact {
     /// The exact solution of a scene, valid for `0 <= t <= t_end`.
     pub fn of(scene: &ValidScene) -> Self {
@@ -402,6 +615,13 @@ impl Exact {
             parts.push(Part {
                 wave,
                 images: images_of(s, lengths),
+            });
+        }
+        for (end, wave) in sources(s) {
+            let [from_b, from_a] = words_from(s, t_end, wave.x0, 0.0, Some(end));
+            parts.push(Part {
+                wave,
+                images: source_images(s, end, from_b.max(from_a)),
             });
         }
         let waves: Vec<FreeWave> = parts.iter().map(|p| p.wave).collect();
@@ -456,6 +676,15 @@ impl Exact {
                 shape => shape.peak(),
             })
             .fold(0.0, f64::max);
+        // A source keeps sending while its images come back: between two walls
+        // they can add up (a resonance grows), at most one peak per image.
+        let sources = self
+            .parts
+            .iter()
+            .filter(|part| matches!(part.wave.shape, Shape::Signal { .. }))
+            .map(|part| part.wave.shape.peak() * part.images.len() as f64)
+            .fold(0.0, f64::max);
+        let peak = peak.max(sources);
         // Rays add up where they overlap (transmission alone can double a pulse).
         match &self.rays {
             Some(rays) => peak * rays.gain().max(1.0),
@@ -571,6 +800,20 @@ impl Rays {
                 }
             }
         }
+        for (_, wave) in sources(scene) {
+            let j = out.layer(wave.x0);
+            out.shapes.push(wave.shape);
+            queue.push((
+                j,
+                Ray {
+                    shape: out.shapes.len() - 1,
+                    a: 1.0,
+                    m: 1.0,
+                    q: -wave.x0,
+                    d: wave.dir,
+                },
+            ));
+        }
         let (a_wall, b_wall) = (scene.domain.x_min, scene.domain.x_max);
         let r_wall = |kind: crate::scene::BoundaryKind| if walls { kind.reflection() } else { 0.0 };
         let (ra, rb) = (
@@ -585,9 +828,9 @@ impl Rays {
             }
             out.rays[j].push(ray);
             let (c, z) = out.media[j];
-            let reach = out.shapes[ray.shape].reach();
+            let (lo, hi) = out.shapes[ray.shape].support();
             // The leading edge of the wave's support at t = 0, in its direction.
-            let ends = [(-reach - ray.q) / ray.m, (reach - ray.q) / ray.m];
+            let ends = [(lo - ray.q) / ray.m, (hi - ray.q) / ray.m];
             let edge = if ray.d > 0.0 {
                 ends[0].max(ends[1])
             } else {
@@ -669,23 +912,23 @@ impl Rays {
     fn starting_waves(&self, scene: &Scene) -> Vec<FreeWave> {
         let x0 = scene.wave.x0;
         let (c0, rho0) = scene.medium.at(x0);
-        self.shapes
-            .first()
-            .map(|&shape| FreeWave {
-                shape,
-                c0,
-                rho0,
-                impedance: rho0 * c0,
-                x0,
-                dir: if scene.wave.direction == Direction::Left {
-                    -1.0
-                } else {
-                    1.0
-                },
-                standing: scene.wave.direction == Direction::Standing,
-            })
-            .into_iter()
-            .collect()
+        let wave = (scene.wave.kind != WaveKind::None).then_some(self.shapes[0]);
+        wave.map(|shape| FreeWave {
+            shape,
+            c0,
+            rho0,
+            impedance: rho0 * c0,
+            x0,
+            dir: if scene.wave.direction == Direction::Left {
+                -1.0
+            } else {
+                1.0
+            },
+            standing: scene.wave.direction == Direction::Standing,
+        })
+        .into_iter()
+        .chain(sources(scene).into_iter().map(|(_, w)| w))
+        .collect()
     }
 
     /// Sound pressure, Pa.
@@ -1027,5 +1270,52 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(err.field, "medium.layers", "{err}");
+    }
+
+    /// A source's exact solution is the wave it launches: the signal at the wall,
+    /// the wave equations everywhere, a rigid far wall's v = 0, its images; the
+    /// same through an interface (rays).
+    #[test]
+    fn a_source_launches_its_signal() {
+        use serde_json::json;
+        for signal in [
+            json!({"kind": "harmonic", "frequency": 100.0, "ramp": 1.5}),
+            json!({"kind": "ricker", "frequency": 85.0}),
+            json!({"kind": "gaussian", "half_width": 0.003}),
+        ] {
+            for layers in [
+                json!([]),
+                json!([{"x_start": 30.0, "c0": 680.0, "rho0": 2.0}]),
+            ] {
+                let scene = scene_with(
+                    "source",
+                    json!({"boundary": {"left": {"kind": "source", "signal": signal},
+                                        "right": {"kind": "rigid"}},
+                           "domain": {"x_max": 50.0}, "medium": {"layers": layers},
+                           "numerics": {"t_end": 0.4}, "output": {"times": [0.4]}}),
+                );
+                let e = Exact::of(&scene);
+                let source = Source::of(&scene.scene().boundary.left.signal.unwrap());
+                for i in 0..80 {
+                    let t = 0.005 * i as f64;
+                    assert!((e.p(0.0, t) - source.at(t)).abs() < 1e-12, "{signal} {t}");
+                    assert!(e.v(50.0, t).abs() < 1e-14, "{signal} {t}");
+                    for x in [3.0, 17.0, 41.0] {
+                        let (c, rho) = scene.scene().medium.at(x);
+                        let h = 1e-4;
+                        let dt = h / c;
+                        let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
+                        let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
+                        let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
+                        let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
+                        let k = rho * c * c;
+                        assert!((dpdt + k * dvdx).abs() < 1e-4 * k, "{signal} {x} {t}");
+                        assert!((dvdt + dpdx / rho).abs() < 1e-4, "{signal} {x} {t}");
+                    }
+                }
+                // Before its front arrives the fluid is at rest.
+                assert_eq!(e.p(40.0, 0.01), 0.0);
+            }
+        }
     }
 }

@@ -322,6 +322,157 @@ pub struct Boundary {
     /// How it is built; `None` picks the kind's best measured variant.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub variant: Option<BoundaryVariant>,
+    /// `source` ends only: the pressure the boundary particle is driven with
+    /// (default: a 1 Pa, 170 Hz harmonic signal started over two periods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub signal: Option<Signal>,
+}
+
+/// What a source end drives its boundary particle's pressure with
+/// (`boundary.left.signal`), as a function of time; zero before t = 0 and
+/// started smoothly (its value and first four derivatives are continuous there).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Signal {
+    /// Its form. Default harmonic.
+    pub kind: SignalKind,
+    /// Peak pressure, Pa. Default 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// `harmonic`: frequency; `ricker`: peak frequency; Hz. Default 170 (a 2 m
+    /// wavelength at 340 m/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<f64>,
+    /// `harmonic`: periods of the smooth start, tau = ramp / frequency in
+    /// `amplitude sin(2 pi f t) (1 - exp(-(t / tau)^4))`. Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ramp: Option<f64>,
+    /// `gaussian`: half width at half maximum w, s,
+    /// `amplitude exp(-ln2 (t - delay)^2 / w^2)`. Default 0.0025.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_width: Option<f64>,
+    /// `ricker`, `gaussian`: time of the peak, s; long enough that the signal at
+    /// t = 0 is below 1e-12 of its peak (ricker: delay f >= 1.7; gaussian: delay
+    /// >= 6.3 w). Default 2 / f (ricker), 8 w (gaussian).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delay: Option<f64>,
+}
+
+/// Forms of a source signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SignalKind {
+    /// A sine of `frequency`, ramped up over `ramp` periods.
+    Harmonic,
+    /// The Ricker wavelet in time: `amplitude (1 - 2 (pi f tau)^2)
+    /// exp(-(pi f tau)^2)`, tau = t - delay.
+    Ricker,
+    /// A Gaussian pulse in time.
+    Gaussian,
+}
+
+impl Default for Signal {
+    fn default() -> Self {
+        Self {
+            kind: SignalKind::Harmonic,
+            amplitude: None,
+            frequency: None,
+            ramp: None,
+            half_width: None,
+            delay: None,
+        }
+    }
+}
+
+impl Signal {
+    /// `amplitude` in force, Pa.
+    pub fn amplitude(&self) -> f64 {
+        self.amplitude.unwrap_or(1.0)
+    }
+    /// `frequency` in force, Hz.
+    pub fn frequency(&self) -> f64 {
+        self.frequency.unwrap_or(170.0)
+    }
+    /// `ramp` in force, periods.
+    pub fn ramp(&self) -> f64 {
+        self.ramp.unwrap_or(2.0)
+    }
+    /// `half_width` in force, s.
+    pub fn half_width(&self) -> f64 {
+        self.half_width.unwrap_or(0.0025)
+    }
+    /// `delay` in force, s.
+    pub fn delay(&self) -> f64 {
+        self.delay.unwrap_or(match self.kind {
+            SignalKind::Ricker => 2.0 / self.frequency(),
+            SignalKind::Gaussian => 8.0 * self.half_width(),
+            SignalKind::Harmonic => 0.0,
+        })
+    }
+
+    fn validate(&self, at: &str) -> Result<(), SceneError> {
+        use SignalKind as K;
+        let field = |name: &str| format!("{at}.{name}");
+        let only = |name: &str, given: bool, kinds: &[K]| {
+            if given && !kinds.contains(&self.kind) {
+                let kind = serde_json::to_value(self.kind).expect("a kind serialises");
+                Err(SceneError::new(
+                    field(name),
+                    format!("does not apply to a {} signal", kind.as_str().unwrap_or("")),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        only(
+            "frequency",
+            self.frequency.is_some(),
+            &[K::Harmonic, K::Ricker],
+        )?;
+        only("ramp", self.ramp.is_some(), &[K::Harmonic])?;
+        only("half_width", self.half_width.is_some(), &[K::Gaussian])?;
+        only("delay", self.delay.is_some(), &[K::Ricker, K::Gaussian])?;
+        for (name, value) in [
+            ("amplitude", self.amplitude),
+            ("frequency", self.frequency),
+            ("ramp", self.ramp),
+            ("half_width", self.half_width),
+            ("delay", self.delay),
+        ] {
+            if let Some(v) = value {
+                positive(&field(name), v)?;
+                if !(1e-9..=1e9).contains(&v) {
+                    return Err(SceneError::new(
+                        field(name),
+                        format!("must be in [1e-9, 1e9], got {v}"),
+                    ));
+                }
+            }
+        }
+        // Started smoothly: the signal at t = 0 below 1e-12 of its peak, so the
+        // fluid at rest and the launched wave agree there.
+        match self.kind {
+            K::Ricker if self.delay() * self.frequency() < 1.7 => Err(SceneError::new(
+                field("delay"),
+                format!(
+                    "must be at least 1.7 / frequency = {:.4e} s (the wavelet at t = 0 is \
+                     then below 1e-12 of its peak), got {}",
+                    1.7 / self.frequency(),
+                    self.delay()
+                ),
+            )),
+            K::Gaussian if self.delay() < 6.3 * self.half_width() => Err(SceneError::new(
+                field("delay"),
+                format!(
+                    "must be at least 6.3 half widths = {:.4e} s (the pulse at t = 0 is then \
+                     below 1e-12 of its peak), got {}",
+                    6.3 * self.half_width(),
+                    self.delay()
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Kinds of end.
@@ -337,6 +488,10 @@ pub enum BoundaryKind {
     Rigid,
     /// First-order Mur absorbing boundary (eq. 37-38).
     Absorbing,
+    /// A source: the boundary particle's pressure is the end's `signal`, and the
+    /// wave it launches is carried by the virtual particles; what comes back is
+    /// reflected as by a soft wall (the pressure there is prescribed).
+    Source,
 }
 
 /// How a boundary kind is realised by its virtual particles.
@@ -359,7 +514,9 @@ impl BoundaryKind {
     pub fn default_variant(self) -> BoundaryVariant {
         match self {
             BoundaryKind::Incident | BoundaryKind::Absorbing => BoundaryVariant::Mur,
-            BoundaryKind::Soft | BoundaryKind::Rigid => BoundaryVariant::Image,
+            BoundaryKind::Soft | BoundaryKind::Rigid | BoundaryKind::Source => {
+                BoundaryVariant::Image
+            }
         }
     }
 
@@ -369,13 +526,14 @@ impl BoundaryKind {
             BoundaryKind::Incident => matches!(v, Mur | Exact),
             BoundaryKind::Soft | BoundaryKind::Rigid => matches!(v, Image | Literal),
             BoundaryKind::Absorbing => matches!(v, Mur),
+            BoundaryKind::Source => matches!(v, Image),
         }
     }
 
     /// Reflection coefficient of the exact solution: -1 soft, +1 rigid, 0 open.
     pub fn reflection(self) -> f64 {
         match self {
-            BoundaryKind::Soft => -1.0,
+            BoundaryKind::Soft | BoundaryKind::Source => -1.0,
             BoundaryKind::Rigid => 1.0,
             BoundaryKind::Incident | BoundaryKind::Absorbing => 0.0,
         }
@@ -624,6 +782,7 @@ impl Default for Boundary {
         Self {
             kind: BoundaryKind::Incident,
             variant: None,
+            signal: None,
         }
     }
 }
@@ -669,7 +828,7 @@ impl Default for Scene {
 }
 
 /// Names of the built-in cases.
-pub const CASES: [&str; 7] = [
+pub const CASES: [&str; 8] = [
     "pulse",
     "soft",
     "rigid",
@@ -677,6 +836,7 @@ pub const CASES: [&str; 7] = [
     "bounce",
     "packet",
     "interface",
+    "source",
 ];
 
 /// A built-in case from the paper, or `None` for an unknown name.
@@ -692,7 +852,9 @@ pub const CASES: [&str; 7] = [
 /// between open ends. `interface`: that packet (two cycles) crossing from air-like
 /// fluid (340 m/s, 1 kg/m^3) into a layer of twice the sound speed and density at
 /// x = 50 m (Z2 / Z1 = 4: R = 0.6, T = 1.6, the transmitted packet twice as long),
-/// until both halves are 12 m clear of the interface.
+/// until both halves are 12 m clear of the interface. `source`: the fluid at rest
+/// and a harmonic source at the left end (1 Pa, 170 Hz: 2 m wavelength, started
+/// over two periods), its wave 68 m into a 100 m pipe with an open right end.
 pub fn case(name: &str) -> Option<Scene> {
     let wall = |kind: BoundaryKind, times: &[f64]| {
         let mut s = Scene {
@@ -705,7 +867,7 @@ pub fn case(name: &str) -> Option<Scene> {
         };
         s.boundary.right = Boundary {
             kind,
-            variant: None,
+            ..Boundary::default()
         };
         s.numerics.t_end = times.iter().copied().fold(0.0, f64::max);
         s.output.times = times.to_vec();
@@ -735,7 +897,7 @@ pub fn case(name: &str) -> Option<Scene> {
             };
             s.boundary.left = Boundary {
                 kind: BoundaryKind::Rigid,
-                variant: None,
+                ..Boundary::default()
             };
             s
         }
@@ -781,6 +943,28 @@ pub fn case(name: &str) -> Option<Scene> {
             };
             s.numerics.t_end = 0.11;
             s.output.times = vec![0.0735, 0.11];
+            s
+        }
+        "source" => {
+            let mut s = Scene {
+                name: name.to_string(),
+                ..Scene::default()
+            };
+            s.domain = Domain {
+                x_min: 0.0,
+                x_max: 100.0,
+            };
+            s.wave = Wave {
+                kind: WaveKind::None,
+                ..Wave::default()
+            };
+            s.boundary.left = Boundary {
+                kind: BoundaryKind::Source,
+                signal: Some(Signal::default()),
+                ..Boundary::default()
+            };
+            s.numerics.t_end = 0.2;
+            s.output.times = vec![0.1, 0.2];
             s
         }
         _ => return None,
@@ -1082,6 +1266,15 @@ impl ValidScene {
                     ));
                 }
             }
+            if let Some(signal) = &b.signal {
+                if b.kind != BoundaryKind::Source {
+                    return Err(SceneError::new(
+                        format!("boundary.{side}.signal"),
+                        "applies to a source end (kind = \"source\") only",
+                    ));
+                }
+                signal.validate(&format!("boundary.{side}.signal"))?;
+            }
         }
         let n = &scene.numerics;
         if n.method == Method::SphPrinted {
@@ -1341,7 +1534,22 @@ impl ValidScene {
     /// The scene's physical wavelength, m, where it has one (`wave.kind =
     /// packet`), for the report's points per wavelength.
     pub fn wavelength(&self) -> Option<f64> {
-        (self.scene.wave.kind == WaveKind::Packet).then(|| self.scene.wave.wavelength())
+        let s = &self.scene;
+        if s.wave.kind == WaveKind::Packet {
+            return Some(s.wave.wavelength());
+        }
+        // A harmonic source's wavelength in its end's layer.
+        [
+            (&s.boundary.left, s.domain.x_min),
+            (&s.boundary.right, s.domain.x_max),
+        ]
+        .into_iter()
+        .find_map(|(b, wall)| match (b.kind, b.signal.unwrap_or_default()) {
+            (BoundaryKind::Source, sig) if sig.kind == SignalKind::Harmonic => {
+                Some(s.medium.at(wall).0 / sig.frequency())
+            }
+            _ => None,
+        })
     }
     /// Smoothing length h = h_ratio dx, m, with the spacing run.
     pub fn h(&self) -> f64 {
@@ -1532,6 +1740,31 @@ mod tests {
             (
                 "wave.x0",
                 json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0, "rho0": 1.0}]}}),
+            ),
+            (
+                "boundary.right.signal",
+                json!({"boundary": {"right": {"kind": "rigid", "signal": {"kind": "ricker"}}}}),
+            ),
+            (
+                "boundary.left.signal.delay",
+                json!({"boundary": {"left": {"kind": "source",
+                    "signal": {"kind": "ricker", "frequency": 100.0, "delay": 0.01}}}}),
+            ),
+            (
+                "boundary.left.signal.ramp",
+                json!({"boundary": {"left": {"kind": "source", "signal": {"kind": "gaussian", "ramp": 2.0}}}}),
+            ),
+            (
+                "boundary.left.signal.frequency",
+                json!({"boundary": {"left": {"kind": "source", "signal": {"frequency": -3.0}}}}),
+            ),
+            (
+                "boundary.left.signal.kind",
+                json!({"boundary": {"left": {"kind": "source", "signal": {"kind": "chirp"}}}}),
+            ),
+            (
+                "boundary.left.variant",
+                json!({"boundary": {"left": {"kind": "source", "variant": "literal"}}}),
             ),
             // Between two walls a pulse far wider than the domain needs too many
             // images: refused under the field that sets its width.

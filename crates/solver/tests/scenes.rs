@@ -273,3 +273,83 @@ fn shortcuts_hold_in_layered_media() {
         same("interface", &liu, json!(false), 1e-9);
     }
 }
+
+/// The `source` case: a harmonic source launches its wave into the fluid at rest,
+/// converging to it (the exact solution is the launched wave, started smoothly).
+#[test]
+fn a_source_launches_its_wave() {
+    let sets = [("t_end", json!(0.03)), ("times", json!([0.015, 0.03]))];
+    let (p, fine) = order("source", &sets, 0.05);
+    assert!((1.8..2.3).contains(&p), "order {p} (l_error {fine})");
+    let s = scene("source", &[("dx", json!(0.1)), ("t_end", json!(0.01))]);
+    let r = RunReport::new(&s, &solve(&s), 0.0);
+    assert!((r.points_per_wavelength.unwrap() - 20.0).abs() < 1e-9);
+}
+
+/// Each signal, onto each kind of far end (10 m away: reflections come back to the
+/// source, which reflects them as a soft wall), in a uniform and a layered medium:
+/// about second order against the exact launched wave with its images (rays).
+#[test]
+fn every_signal_converges_onto_every_far_end() {
+    let signals = [
+        json!({"kind": "harmonic"}),
+        json!({"kind": "ricker", "frequency": 85.0}),
+        json!({"kind": "gaussian", "amplitude": 2.0}),
+    ];
+    let layers = [
+        json!([]),
+        json!([{"x_start": 4.0, "c0": 680.0, "rho0": 2.0}]),
+    ];
+    for signal in &signals {
+        for right in ["incident", "rigid", "soft"] {
+            for layer in &layers {
+                let sets = [
+                    ("boundary.left.signal", signal.clone()),
+                    ("boundary.right.kind", json!(right)),
+                    ("domain.x_max", json!(10.0)),
+                    ("medium.layers", layer.clone()),
+                    ("t_end", json!(0.05)),
+                    ("times", json!([0.025, 0.05])),
+                ];
+                let (p, fine) = order("source", &sets, 0.05);
+                assert!(
+                    (1.7..2.4).contains(&p),
+                    "{signal} {right} {layer}: order {p} (l_error {fine})"
+                );
+            }
+        }
+    }
+}
+
+/// Every shortcut against its switched-off path on source scenes: the active
+/// region above all (the fluid starts at rest, and the source is loud from the
+/// first step whatever the threshold says).
+#[test]
+fn shortcuts_hold_with_a_source() {
+    let scenes = [
+        vec![("dx", json!(0.1)), ("t_end", json!(0.1))],
+        vec![
+            ("dx", json!(0.1)),
+            ("t_end", json!(0.1)),
+            ("domain.x_max", json!(20.0)),
+            ("boundary.right.kind", json!("rigid")),
+            (
+                "boundary.left.signal",
+                json!({"kind": "ricker", "frequency": 85.0}),
+            ),
+            (
+                "medium.layers",
+                json!([{"x_start": 8.0, "c0": 680.0, "rho0": 2.0}]),
+            ),
+        ],
+    ];
+    for sets in scenes {
+        same("source", &sets, json!({"active_region": false}), 1e-9);
+        same("source", &sets, json!({"uniform_stencil": false}), 1e-9);
+        same("source", &sets, json!(false), 1e-9);
+        let mut lag = sets.clone();
+        lag.push(("kinematics", json!("lagrangian")));
+        same("source", &lag, json!({"active_region": false}), 1e-9);
+        same("source", &lag, json!({"weight_reuse": false}), 1e-3);
+    }
+}

@@ -262,6 +262,19 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     let energy_ref = sys.exact.waves().fold(energy0, |e, wave| {
         e.max(watch::free_pulse_energy(wave, scene.dx(), wave.rho0))
     });
+    // A source adds energy as it runs: the most it can hold is the domain full of
+    // the amplitude bound (`Exact::amplitude`, its images included).
+    let energy_ref = if sys.layout.left.drives() || sys.layout.right.drives() {
+        let m = &s.medium;
+        let k_min = m
+            .layers
+            .iter()
+            .fold(m.rho0 * m.c0 * m.c0, |k, l| k.min(l.rho0 * l.c0 * l.c0));
+        let length = s.domain.x_max - s.domain.x_min;
+        energy_ref.max(length * amplitude * amplitude / k_min)
+    } else {
+        energy_ref
+    };
     let snapshot_steps = scene.snapshot_steps();
     let mut monitor = Monitor {
         watch: Watch::new(steps, amplitude, energy_ref),

@@ -244,9 +244,19 @@ impl<'s> System<'s> {
         };
         let loud = |j: &usize| self.p[*j].abs() > thr || zv * self.v[*j].abs() > thr;
         let total = self.layout.x.len();
-        let (Some(first_loud), Some(last_loud)) =
-            ((0..total).find(loud), (0..total).rev().find(loud))
-        else {
+        // A source's boundary particle is never quiet: it drives the fluid from
+        // rest, below any threshold at first.
+        let driven = [&self.layout.left, &self.layout.right]
+            .into_iter()
+            .filter(|end| end.drives())
+            .map(|end| end.index());
+        let first = (0..total)
+            .find(loud)
+            .into_iter()
+            .chain(driven.clone())
+            .min();
+        let last = (0..total).rev().find(loud).into_iter().chain(driven).max();
+        let (Some(first_loud), Some(last_loud)) = (first, last) else {
             return 0..0;
         };
         let (first, n) = (self.layout.first, self.layout.n);

@@ -119,6 +119,27 @@ pub struct RunReport {
     /// The scene's probes (`output.probes`), in order: p interpolated at fourth
     /// order in space and time, null when the run stopped before the probe's time.
     pub probes: Vec<ProbeReport>,
+    /// The scene's receivers (`output.receivers`), in order: each point's p and
+    /// exact p every `every` steps (up to where the run stopped). Left out when
+    /// the scene has none.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub receivers: Vec<ReceiverReport>,
+}
+
+/// One receiver's time series in a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ReceiverReport {
+    /// Position, m.
+    pub x: f64,
+    /// Steps between samples.
+    pub every: u64,
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// Sound pressure, Pa (null where not finite).
+    pub p: Vec<Option<f64>>,
+    /// Exact sound pressure, Pa.
+    pub p_exact: Vec<Option<f64>>,
 }
 
 /// One probe in a report.
@@ -222,6 +243,17 @@ impl RunReport {
             energy_drift: last.and_then(|s| finite(s.energy / out.energy0 - 1.0)),
             rows_rebuilt: (s.numerics.kinematics == crate::scene::Kinematics::Lagrangian)
                 .then_some(out.rows_rebuilt),
+            receivers: out
+                .receivers
+                .iter()
+                .map(|r| ReceiverReport {
+                    x: r.x,
+                    every: r.every,
+                    t: r.t.clone(),
+                    p: r.p.iter().map(|&p| finite(p)).collect(),
+                    p_exact: r.p_exact.iter().map(|&p| finite(p)).collect(),
+                })
+                .collect(),
             snapshots,
         }
     }

@@ -726,12 +726,27 @@ pub struct Output {
     pub times: Vec<f64>,
     /// Whether snapshots carry the fields x and p (fluid particles).
     pub fields: bool,
+    /// Points in space whose pressure history the run reports (and the exact
+    /// one), every `every` steps from t = 0, interpolated as the probes are. Left
+    /// out of the scene's JSON when empty.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub receivers: Vec<Receiver>,
     /// Points in space and time at which the run reports p (and the exact p),
     /// interpolated at fourth order (see `run`): the functionals of a GCI study.
     /// Left out of the scene's JSON when empty, so scenes without probes keep
     /// their identity.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub probes: Vec<Probe>,
+}
+
+/// A point in space recorded over time (`output.receivers[i]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Receiver {
+    /// Position, m, in [x_min, x_max].
+    pub x: f64,
+    /// Steps between samples (at least 1); the first at t = 0.
+    pub every: u64,
 }
 
 /// A point in space and time (`output.probes[i]`).
@@ -809,6 +824,7 @@ impl Default for Output {
         Self {
             times: vec![0.25],
             fields: false,
+            receivers: Vec::new(),
             probes: Vec::new(),
         }
     }
@@ -1107,7 +1123,7 @@ pub fn expand_key(key: &str) -> String {
         "c0" | "rho0" => format!("medium.{key}"),
         "x_min" | "x_max" => format!("domain.{key}"),
         "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),
-        "times" | "fields" | "probes" => format!("output.{key}"),
+        "times" | "fields" | "probes" | "receivers" => format!("output.{key}"),
         other => other.to_string(),
     }
 }
@@ -1429,6 +1445,49 @@ impl ValidScene {
                 ));
             }
         }
+        if scene.output.receivers.len() > limits.max_snapshots {
+            return Err(SceneError::over_limit(
+                Limit::MaxSnapshots,
+                "output.receivers",
+                format!(
+                    "has {} receivers, over the limit of {}",
+                    scene.output.receivers.len(),
+                    limits.max_snapshots
+                ),
+            ));
+        }
+        // Each receiver sample holds t, p and the exact p: counted with the
+        // snapshot fields against the same bound.
+        let mut receiver_values = 0.0;
+        for (i, r) in scene.output.receivers.iter().enumerate() {
+            let x = format!("output.receivers[{i}].x");
+            finite(&x, r.x)?;
+            if r.x < d.x_min || r.x > d.x_max {
+                return Err(SceneError::new(
+                    x,
+                    format!(
+                        "must be in [x_min, x_max] = [{}, {}], got {}",
+                        d.x_min, d.x_max, r.x
+                    ),
+                ));
+            }
+            let every = format!("output.receivers[{i}].every");
+            if r.every == 0 {
+                return Err(SceneError::new(every, "must be at least 1 (steps)"));
+            }
+            receiver_values += 3.0 * (steps / r.every + 1) as f64;
+            if !(receiver_values <= limits.max_field_values as f64) {
+                return Err(SceneError::over_limit(
+                    Limit::MaxFieldValues,
+                    every,
+                    format!(
+                        "would store {receiver_values:.0} values with the receivers before \
+                         it ({steps} steps), over the limit of {}",
+                        limits.max_field_values
+                    ),
+                ));
+            }
+        }
         let mut snapshot_steps = Vec::with_capacity(scene.output.times.len() + 1);
         for (i, &t) in scene.output.times.iter().enumerate() {
             let field = format!("output.times[{i}]");
@@ -1480,7 +1539,8 @@ impl ValidScene {
         }
         // The work a run asks for, bounded whatever the scene: its steps, and the
         // exact solution (every image at every particle) at each snapshot and at t = 0.
-        let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0);
+        let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0)
+            + images as f64 * receiver_values / 3.0;
         let work = particles as f64 * steps as f64 + EXACT_EVAL_COST * exact_evals;
         if !(work <= limits.max_particle_steps as f64) {
             return Err(SceneError::over_limit(
@@ -1765,6 +1825,19 @@ mod tests {
             (
                 "boundary.left.variant",
                 json!({"boundary": {"left": {"kind": "source", "variant": "literal"}}}),
+            ),
+            (
+                "output.receivers[1].every",
+                json!({"output": {"receivers": [{"x": 1.0, "every": 3}, {"x": 2.0, "every": 0}]}}),
+            ),
+            (
+                "output.receivers[0].x",
+                json!({"output": {"receivers": [{"x": 1000.0, "every": 3}]}}),
+            ),
+            (
+                "output.receivers[0].every",
+                json!({"output": {"receivers": [{"x": 1.0, "every": 1}]},
+                       "numerics": {"t_end": 20.0}}),
             ),
             // Between two walls a pulse far wider than the domain needs too many
             // images: refused under the field that sets its width.

@@ -62,6 +62,8 @@ fn existing_scenes_keep_their_identity() {
     // spelled (absent, or given as an empty list).
     let mut v = case("pulse").unwrap().to_value();
     v["output"]["probes"] = json!([]);
+    v["output"]["receivers"] = json!([]);
+    v["medium"]["layers"] = json!([]);
     let s = ValidScene::new(Scene::from_value(v).unwrap(), &Limits::default()).unwrap();
     assert_eq!(identity(&s), before[0].1);
     assert!(CASES.len() > before.len());
@@ -352,4 +354,65 @@ fn shortcuts_hold_with_a_source() {
         same("source", &lag, json!({"active_region": false}), 1e-9);
         same("source", &lag, json!({"weight_reuse": false}), 1e-3);
     }
+}
+
+/// Receivers: a point's pressure history every few steps with the exact one, as
+/// the probes interpolate it; converging as the run does, changing nothing else,
+/// and absent from reports of scenes without them.
+#[test]
+fn receivers_record_the_signal_and_the_exact_one() {
+    let record = |dx: f64| {
+        let s = scene(
+            "source",
+            &[
+                ("dx", json!(dx)),
+                ("t_end", json!(0.03)),
+                (
+                    "receivers",
+                    json!([{"x": 5.013, "every": 7}, {"x": 0.0, "every": 50}]),
+                ),
+            ],
+        );
+        let out = solve(&s);
+        (RunReport::new(&s, &out, 0.0), out)
+    };
+    let (coarse, _) = record(0.05);
+    let (fine, out) = record(0.025);
+    let r = &fine.receivers[0];
+    assert_eq!((r.x, r.every), (5.013, 7));
+    assert_eq!(r.t.len() as u64, fine.steps / 7 + 1);
+    assert_eq!((r.t[0], r.t[1]), (0.0, 7.0 * fine.dt));
+    let err = |rep: &RunReport| {
+        let r = &rep.receivers[0];
+        r.p.iter()
+            .zip(&r.p_exact)
+            .map(|(p, e)| (p.unwrap() - e.unwrap()).abs())
+            .fold(0.0, f64::max)
+    };
+    let order = (err(&coarse) / err(&fine)).log2();
+    assert!(
+        order > 1.7,
+        "receiver order {order}: {} -> {}",
+        err(&coarse),
+        err(&fine)
+    );
+    // At the source the receiver reads the signal itself.
+    let at_source = &fine.receivers[1];
+    for (p, e) in at_source.p.iter().zip(&at_source.p_exact) {
+        assert!((p.unwrap() - e.unwrap()).abs() < 1e-12);
+    }
+    // Receivers only read the run.
+    let plain = solve(&scene(
+        "source",
+        &[("dx", json!(0.025)), ("t_end", json!(0.03))],
+    ));
+    assert_eq!(plain.snapshots, out.snapshots);
+    let j = serde_json::to_value(RunReport::new(
+        &scene("source", &[("dx", json!(0.025)), ("t_end", json!(0.03))]),
+        &plain,
+        0.0,
+    ))
+    .unwrap();
+    assert!(j.get("receivers").is_none());
+    assert!(serde_json::to_value(&fine).unwrap()["receivers"][0]["p_exact"].is_array());
 }

@@ -38,8 +38,8 @@ use crate::scene::{Integrator, ValidScene};
 use lagrangian::DriftError;
 use leapfrog::Leapfrog;
 use liu::Liu;
-pub use probe::ProbeValue;
-use probe::Probes;
+pub use probe::{ProbeValue, ReceiverSeries};
+use probe::{Probes, Receivers};
 pub(crate) use system::System;
 use watch::{Watch, CHECK_EVERY};
 
@@ -134,6 +134,8 @@ pub struct RunOutput {
     pub energy0: f64,
     /// The scene's probes (`output.probes`), in order.
     pub probes: Vec<ProbeValue>,
+    /// The scene's receivers (`output.receivers`), in order.
+    pub receivers: Vec<ReceiverSeries>,
 }
 
 /// A step that ended the run: the particles drifted where the operators cannot
@@ -170,6 +172,7 @@ struct Monitor<'a> {
     fields: bool,
     snapshots: Vec<Snapshot>,
     probes: Probes,
+    receivers: Receivers,
 }
 
 impl Monitor<'_> {
@@ -180,6 +183,7 @@ impl Monitor<'_> {
             || done == self.steps
             || self.snapshot_due(done)
             || self.probes.due(done)
+            || self.receivers.due(done)
     }
 
     fn snapshot_due(&self, done: u64) -> bool {
@@ -206,11 +210,21 @@ impl Monitor<'_> {
         None
     }
 
+    /// The receivers' samples of step `done`, when due.
+    fn sample(&mut self, sys: &System, done: u64) {
+        if self.receivers.due(done) {
+            let fl = sys.layout.fluid();
+            self.receivers
+                .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+        }
+    }
+
     /// Takes the snapshot due at step `done` (time `t`), with v at that step.
     fn record(&mut self, sys: &System, v: &[f64], done: u64, t: f64) {
         let fl = sys.layout.fluid();
         self.probes
-            .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+            .record(done, &sys.layout.x[fl.clone()], &sys.p[fl.clone()]);
+        self.sample(sys, done);
         while self.snapshot_due(done) {
             self.snapshots.push(sys.snapshot(&sys.p, v, t, self.fields));
             self.next += 1;
@@ -240,11 +254,14 @@ fn drive(sys: &mut System, stepper: &mut impl Stepper, monitor: &mut Monitor) ->
         if monitor.snapshot_due(done) {
             let v = stepper.whole_step_v(sys);
             monitor.record(sys, v, done, done as f64 * dt);
-        } else if monitor.probes.due(done) {
-            let fl = sys.layout.fluid();
-            monitor
-                .probes
-                .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+        } else {
+            if monitor.probes.due(done) {
+                let fl = sys.layout.fluid();
+                monitor
+                    .probes
+                    .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+            }
+            monitor.sample(sys, done);
         }
     }
     (Status::Ok, monitor.steps)
@@ -290,6 +307,11 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             steps,
             scene.dt(),
         ),
+        receivers: Receivers::new(
+            &s.output.receivers,
+            &sys.layout.x[sys.layout.fluid()],
+            scene.dt(),
+        ),
     };
 
     // Boundary values at t = 0: the rules that follow the fluid set their virtual
@@ -320,5 +342,6 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         rows_rebuilt: sys.rows_rebuilt(),
         energy0,
         probes: monitor.probes.finish(|x, t| sys.exact.p(x, t)),
+        receivers: monitor.receivers.finish(|x, t| sys.exact.p(x, t)),
     }
 }

@@ -1,5 +1,7 @@
 //! Probes: p at given points in space and time (`output.probes`), the scalar
-//! functionals verification works on (Richardson extrapolation, the GCI).
+//! functionals verification works on (Richardson extrapolation, the GCI); and
+//! receivers (`output.receivers`): p at a point over time, every few steps, the
+//! way acousticians look at a signal, with the exact one beside it.
 //!
 //! A probe's value is interpolated at fourth order in both directions: cubic
 //! Lagrange through the four fluid particles nearest x (their positions at each
@@ -11,7 +13,7 @@
 
 use std::ops::Range;
 
-use crate::scene::Probe;
+use crate::scene::{Probe, Receiver};
 
 /// A probe's result.
 #[derive(Debug, Clone, PartialEq)]
@@ -141,6 +143,90 @@ impl Probes {
                     p,
                     p_exact: exact(r.probe.x, r.probe.t),
                 }
+            })
+            .collect()
+    }
+}
+
+/// A receiver's time series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReceiverSeries {
+    /// Position, m.
+    pub x: f64,
+    /// Steps between samples.
+    pub every: u64,
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// Sound pressure there, Pa (cubic Lagrange through the four nearest fluid
+    /// particles, at their positions of the step).
+    pub p: Vec<f64>,
+    /// Exact sound pressure, Pa.
+    pub p_exact: Vec<f64>,
+}
+
+/// Records every receiver of a run.
+#[derive(Debug)]
+pub(super) struct Receivers {
+    series: Vec<ReceiverSeries>,
+    /// The fluid particles each interpolates from.
+    particles: Vec<Range<usize>>,
+    dt: f64,
+}
+
+impl Receivers {
+    /// `x0` the fluid particles' positions at t = 0.
+    pub(super) fn new(receivers: &[Receiver], x0: &[f64], dt: f64) -> Self {
+        let particles = receivers
+            .iter()
+            .map(|r| {
+                window(
+                    x0.partition_point(|&x| x <= r.x).saturating_sub(1),
+                    x0.len(),
+                )
+            })
+            .collect();
+        let series = receivers
+            .iter()
+            .map(|r| ReceiverSeries {
+                x: r.x,
+                every: r.every,
+                t: Vec::new(),
+                p: Vec::new(),
+                p_exact: Vec::new(),
+            })
+            .collect();
+        Self {
+            series,
+            particles,
+            dt,
+        }
+    }
+
+    /// Whether a receiver samples step `done`.
+    pub(super) fn due(&self, done: u64) -> bool {
+        self.series.iter().any(|s| done.is_multiple_of(s.every))
+    }
+
+    /// Samples step `done`, with `x` and `p` the fluid's positions and pressure.
+    pub(super) fn record(&mut self, done: u64, x: &[f64], p: &[f64]) {
+        let t = done as f64 * self.dt;
+        for (s, particles) in self.series.iter_mut().zip(&self.particles) {
+            if done.is_multiple_of(s.every) {
+                let w = lagrange(&x[particles.clone()], s.x);
+                let value = p[particles.clone()].iter().zip(w).map(|(p, w)| p * w).sum();
+                s.t.push(t);
+                s.p.push(value);
+            }
+        }
+    }
+
+    /// The series, with the exact pressure from `exact`.
+    pub(super) fn finish(self, exact: impl Fn(f64, f64) -> f64) -> Vec<ReceiverSeries> {
+        self.series
+            .into_iter()
+            .map(|mut s| {
+                s.p_exact = s.t.iter().map(|&t| exact(s.x, t)).collect();
+                s
             })
             .collect()
     }

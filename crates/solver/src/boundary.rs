@@ -137,6 +137,13 @@ impl End {
         self.b
     }
 
+    /// A source: its boundary particle's p set to the signal at `t`.
+    pub(crate) fn drive(&self, p: &mut [f64], x: &[f64], t: f64) {
+        if let Some(g) = &self.launch {
+            p[self.b] = g.p(x[self.b], t);
+        }
+    }
+
     /// Index of virtual layer `k` (1 = next to the boundary particle).
     #[inline]
     fn virt(&self, k: usize) -> usize {

@@ -18,6 +18,7 @@
 //! ```
 
 mod boundary;
+pub mod dispersion;
 pub mod exact;
 pub mod kernel;
 pub mod metrics;

@@ -124,6 +124,26 @@ pub struct RunReport {
     /// the scene has none.
     #[serde(skip_serializing_if = "Vec::is_empty", default)]
     pub receivers: Vec<ReceiverReport>,
+    /// A packet in a uniform medium that finished: the carrier's phase speed and
+    /// amplitude as run, beside the von Neumann prediction. Left out otherwise.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub dispersion: Option<DispersionReport>,
+}
+
+/// Dispersion and dissipation of a packet run (`crate::dispersion`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct DispersionReport {
+    /// Particles per wavelength.
+    pub points_per_wavelength: f64,
+    /// The carrier's numerical phase speed over c0, measured at t_end.
+    pub c_ratio: f64,
+    /// Its amplitude over the exact one (1: no dissipation).
+    pub amplitude: f64,
+    /// The staggered leap-frog's von Neumann prediction of `c_ratio` (fixed
+    /// particles on a lattice only; null otherwise, and where the mode is
+    /// unstable).
+    pub c_ratio_predicted: Option<f64>,
 }
 
 /// One receiver's time series in a report.
@@ -243,6 +263,27 @@ impl RunReport {
             energy_drift: last.and_then(|s| finite(s.energy / out.energy0 - 1.0)),
             rows_rebuilt: (s.numerics.kinematics == crate::scene::Kinematics::Lagrangian)
                 .then_some(out.rows_rebuilt),
+            dispersion: out.dispersion.map(|m| {
+                let ppw = s.wave.wavelength() / scene.dx();
+                let lattice = s.numerics.integrator == Integrator::Leapfrog
+                    && s.numerics.kinematics == Kinematics::Fixed
+                    && s.numerics.jitter == 0.0;
+                DispersionReport {
+                    points_per_wavelength: ppw,
+                    c_ratio: m.c_ratio,
+                    amplitude: m.amplitude,
+                    c_ratio_predicted: lattice
+                        .then(|| {
+                            crate::dispersion::von_neumann(
+                                s.numerics.method,
+                                s.numerics.h_ratio,
+                                scene.cfl(),
+                                ppw,
+                            )
+                        })
+                        .flatten(),
+                }
+            }),
             receivers: out
                 .receivers
                 .iter()

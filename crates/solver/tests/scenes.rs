@@ -396,9 +396,22 @@ fn receivers_record_the_signal_and_the_exact_one() {
         err(&coarse),
         err(&fine)
     );
-    // At the source the receiver reads the signal itself.
+    // At the source the receiver reads the signal itself, whatever the integrator.
     let at_source = &fine.receivers[1];
     for (p, e) in at_source.p.iter().zip(&at_source.p_exact) {
+        assert!((p.unwrap() - e.unwrap()).abs() < 1e-12);
+    }
+    let s = scene(
+        "source",
+        &[
+            ("dx", json!(0.1)),
+            ("t_end", json!(0.01)),
+            ("integrator", json!("liu-leapfrog")),
+            ("receivers", json!([{"x": 0.0, "every": 3}])),
+        ],
+    );
+    let liu = RunReport::new(&s, &solve(&s), 0.0);
+    for (p, e) in liu.receivers[0].p.iter().zip(&liu.receivers[0].p_exact) {
         assert!((p.unwrap() - e.unwrap()).abs() < 1e-12);
     }
     // Receivers only read the run.
@@ -415,4 +428,34 @@ fn receivers_record_the_signal_and_the_exact_one() {
     .unwrap();
     assert!(j.get("receivers").is_none());
     assert!(serde_json::to_value(&fine).unwrap()["receivers"][0]["p_exact"].is_array());
+}
+
+/// Dispersion: a packet run's measured phase speed against the von Neumann
+/// prediction of the staggered leap-frog on the lattice, from 5 to 40 points per
+/// wavelength (short runs, a third of a wavelength of travel: the phase lag stays
+/// under pi, where it can be read unambiguously).
+#[test]
+fn packet_runs_measure_the_predicted_phase_speed() {
+    for method in ["cspm", "sph"] {
+        for dx in [0.4, 0.2, 0.1, 0.05] {
+            let s = scene(
+                "packet",
+                &[
+                    ("dx", json!(dx)),
+                    ("t_end", json!(0.002)),
+                    ("method", json!(method)),
+                ],
+            );
+            let r = RunReport::new(&s, &solve(&s), 0.0);
+            let d = r.dispersion.unwrap();
+            let predicted = d.c_ratio_predicted.unwrap();
+            println!("{method} {dx}: {d:?}");
+            assert!(
+                (d.c_ratio - predicted).abs() <= 0.02 * (1.0 - predicted).abs() + 1e-6,
+                "{method} dx {dx}: measured {} predicted {predicted}",
+                d.c_ratio
+            );
+            assert!((d.amplitude - 1.0).abs() < 1e-3, "{method} dx {dx}: {d:?}");
+        }
+    }
 }

@@ -85,13 +85,15 @@ impl Stepper for Liu {
             .map_err(|error| Drifted { t: t + dt, error })
     }
 
-    fn settle(&mut self, sys: &mut System, _done: u64, looked_at: bool) {
-        // What reads the state at t_{n+1} wants the predicted whole-step pressure.
+    fn settle(&mut self, sys: &mut System, done: u64, looked_at: bool) {
+        // What reads the state at t_{n+1} wants the predicted whole-step pressure
+        // (a source's boundary particle: its signal, as the next step sets it).
         if looked_at {
             let dt = sys.dt;
             for i in sys.layout.fluid() {
                 sys.p[i] = self.p_half[i] + 0.5 * dt * self.dp[i];
             }
+            sys.drive_sources(done as f64 * dt);
         }
     }
 

@@ -136,6 +136,9 @@ pub struct RunOutput {
     pub probes: Vec<ProbeValue>,
     /// The scene's receivers (`output.receivers`), in order.
     pub receivers: Vec<ReceiverSeries>,
+    /// A packet in a uniform medium that finished: its carrier's phase speed and
+    /// amplitude at t_end, measured ([`crate::dispersion::measure`]).
+    pub dispersion: Option<crate::dispersion::Measured>,
 }
 
 /// A step that ended the run: the particles drifted where the operators cannot
@@ -330,7 +333,18 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         }
     };
 
+    let dispersion = (status == Status::Ok
+        && s.wave.kind == crate::scene::WaveKind::Packet
+        && s.medium.layers.is_empty())
+    .then(|| {
+        let fl = sys.layout.fluid();
+        let x = &sys.layout.x[fl.clone()];
+        let t = steps as f64 * scene.dt();
+        let exact: Vec<f64> = x.iter().map(|&x| sys.exact.p(x, t)).collect();
+        crate::dispersion::measure(x, &sys.p[fl], &exact, s.wave.wavelength(), s.medium.c0, t)
+    });
     RunOutput {
+        dispersion,
         status,
         steps,
         steps_done: done,

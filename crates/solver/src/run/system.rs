@@ -201,6 +201,15 @@ impl<'s> System<'s> {
         }
     }
 
+    /// Sets the boundary particle of each source end to its signal at `t` (what
+    /// its p rule does; nothing else changes).
+    pub(super) fn drive_sources(&mut self, t: f64) {
+        let Layout { x, left, right, .. } = &self.layout;
+        for end in [left, right] {
+            end.drive(&mut self.p, x, t);
+        }
+    }
+
     /// Lagrangian: moves the particles with their own v (see
     /// [`Lagrangian::drift`]); fixed particles stay.
     pub(super) fn drift(&mut self, step: u64, rows: Range<usize>) -> Result<(), DriftError> {

@@ -717,7 +717,7 @@ pub(crate) fn check_layers(scene: &Scene, t_end: f64) -> Result<Option<usize>, S
             return Err(SceneError::new(
                 "wave.x0",
                 format!(
-                    "the pulse ({lo:.4} to {hi:.4} m, where it has fallen to 2e-22 of its \
+                    "the pulse ({lo:.4} to {hi:.4} m, beyond which it is below 2e-22 of its \
                      peak) must start inside one layer; the interface at {} m cuts it \
                      (move wave.x0 or narrow the pulse)",
                     l.x_start

@@ -459,3 +459,27 @@ fn packet_runs_measure_the_predicted_phase_speed() {
         }
     }
 }
+
+/// A pulse running into a source end while it sends: the source reflects the pulse
+/// as a soft wall (its pressure is prescribed) and the exact solution is the sum
+/// of the two, each with its own images.
+#[test]
+fn a_pulse_meets_a_source() {
+    let sets = [
+        (
+            "wave",
+            json!({"kind": "gaussian", "half_width": 0.5, "x0": 5.0, "direction": "left"}),
+        ),
+        ("domain.x_max", json!(10.0)),
+        ("boundary.right.kind", json!("rigid")),
+        (
+            "boundary.left.signal",
+            json!({"kind": "gaussian", "amplitude": 2.0}),
+        ),
+        ("t_end", json!(0.04)),
+        ("times", json!([0.02, 0.04])),
+    ];
+    let (p, fine) = order("source", &sets, 0.05);
+    assert!((1.7..2.4).contains(&p), "order {p} (l_error {fine})");
+    assert!(fine < 0.05, "l_error {fine}");
+}

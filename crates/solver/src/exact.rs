@@ -912,7 +912,7 @@ impl Rays {
     fn starting_waves(&self, scene: &Scene) -> Vec<FreeWave> {
         let x0 = scene.wave.x0;
         let (c0, rho0) = scene.medium.at(x0);
-        let wave = (scene.wave.kind != WaveKind::None).then_some(self.shapes[0]);
+        let wave = (scene.wave.kind != WaveKind::None).then(|| self.shapes[0]);
         wave.map(|shape| FreeWave {
             shape,
             c0,

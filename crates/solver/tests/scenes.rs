@@ -483,3 +483,93 @@ fn a_pulse_meets_a_source() {
     assert!((1.7..2.4).contains(&p), "order {p} (l_error {fine})");
     assert!(fine < 0.05, "l_error {fine}");
 }
+
+/// Random scenes over the new fields (shapes, directions, layers, sources,
+/// receivers), within and beyond their valid ranges: validation answers with a
+/// named field or a scene that runs to `ok` (finite errors) or `diverged`, never
+/// a panic.
+mod random {
+    use super::*;
+    use cspm_solver::run::{run, Control, Status};
+    use proptest::prelude::*;
+
+    fn arb_scene() -> impl Strategy<Value = Value> {
+        let kind = prop_oneof![
+            Just("gaussian-modulated"),
+            Just("gaussian"),
+            Just("packet"),
+            Just("ricker"),
+            Just("none")
+        ];
+        let direction = prop_oneof![Just("right"), Just("left"), Just("standing")];
+        let end = prop_oneof![
+            Just("incident"),
+            Just("soft"),
+            Just("rigid"),
+            Just("absorbing"),
+            Just("source")
+        ];
+        let signal = prop_oneof![Just("harmonic"), Just("ricker"), Just("gaussian")];
+        (
+            (kind, direction, -5.0f64..25.0, -1.0f64..8.0),
+            (end.clone(), end, signal, 10.0f64..400.0),
+            (0u8..3, 0.5f64..19.5, 50.0f64..2000.0, 0.1f64..5.0),
+            (0.1f64..0.5, 0.05f64..1.5, 0u64..40),
+        )
+            .prop_map(
+                |((kind, dir, x0, width), (left, right, sig, freq), (nl, xs, c, rho), (dx, cfl, every))| {
+                    let mut wave = json!({"kind": kind, "direction": dir, "x0": x0});
+                    match kind {
+                        "gaussian" => wave["half_width"] = json!(width),
+                        "packet" => wave["wavelength"] = json!(width),
+                        "ricker" => wave["peak_wavenumber"] = json!(width),
+                        "gaussian-modulated" => wave["omega"] = json!(340.0 * width.abs().max(0.5)),
+                        _ => {}
+                    }
+                    let layers: Vec<Value> = (0..nl)
+                        .map(|i| json!({"x_start": xs + i as f64 * 0.3, "c0": c / (i as f64 + 1.0), "rho0": rho}))
+                        .collect();
+                    let mut boundary = json!({"left": {"kind": left}, "right": {"kind": right}});
+                    if left == "source" {
+                        boundary["left"]["signal"] = json!({"kind": sig});
+                        if sig != "gaussian" {
+                            boundary["left"]["signal"]["frequency"] = json!(freq);
+                        }
+                    }
+                    json!({
+                        "domain": {"x_min": 0.0, "x_max": 20.0},
+                        "medium": {"layers": layers},
+                        "wave": wave,
+                        "boundary": boundary,
+                        "numerics": {"dx": dx, "cfl": cfl, "t_end": 0.02},
+                        "output": {"times": [0.01], "receivers": [{"x": 3.3, "every": every}]},
+                    })
+                },
+            )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        #[test]
+        fn new_fields_validate_or_run_without_panic(v in arb_scene()) {
+            match ValidScene::new(Scene::from_value(v).unwrap(), &Limits::default()) {
+                Err(e) => prop_assert!(!e.field.is_empty() && !e.message.is_empty()),
+                Ok(scene) => {
+                    let out = run(&scene, &Control::default());
+                    match out.status {
+                        Status::Ok => {
+                            for s in &out.snapshots {
+                                prop_assert!(s.m_error.is_finite() && s.energy.is_finite());
+                            }
+                            let r = RunReport::new(&scene, &out, 0.0);
+                            prop_assert!(serde_json::to_string(&r).is_ok());
+                        }
+                        Status::Diverged { step, .. } => prop_assert!(step >= 1),
+                        Status::Cancelled { .. } => prop_assert!(false, "nothing cancelled it"),
+                    }
+                }
+            }
+        }
+    }
+}

@@ -20,9 +20,15 @@ use super::Snapshot;
 const QUIET: f64 = 1e-30;
 
 /// A layered medium's properties per particle (`medium.layers`), over every
-/// particle: the virtual ones take their end's layer. A particle on an interface
-/// (within 1e-9 dx) stands for half of each side: its compressibility 1/K is the
-/// mean of theirs, its density too (the finite-volume averages).
+/// particle: the virtual ones take their end's layer. A particle stands for its
+/// cell `[x - dx/2, x + dx/2]`: where an interface cuts the cell, its
+/// compressibility 1/K and its density are the means over the cell (the
+/// finite-volume averages; half of each side for a particle on the interface).
+/// Measured (README.md "Second order at an interface"): with the interface on a
+/// particle the scheme stays second order; between particles what the pulse
+/// leaves behind converges at first order whatever the averaging (nearest
+/// particle's layer or these means), the means making the rest of the field
+/// closer to second order (1.74 against 1.51 at a third of a cell).
 pub(crate) struct Media {
     /// Bulk modulus K = rho0 c0^2, Pa.
     pub(crate) k: Vec<f64>,
@@ -40,22 +46,30 @@ impl Media {
         if m.layers.is_empty() {
             return None;
         }
-        let tol = 1e-9 * scene.dx();
+        let dx = scene.dx();
+        // Layer j spans [starts[j], starts[j + 1]).
+        let starts: Vec<f64> = std::iter::once(f64::NEG_INFINITY)
+            .chain(m.layers.iter().map(|l| l.x_start))
+            .chain(std::iter::once(f64::INFINITY))
+            .collect();
+        let props: Vec<(f64, f64)> = std::iter::once((m.c0, m.rho0))
+            .chain(m.layers.iter().map(|l| (l.c0, l.rho0)))
+            .collect();
         let (mut k, mut rho) = (Vec::with_capacity(x.len()), Vec::with_capacity(x.len()));
         for &xi in x {
-            let (c, r) = m.at(xi);
-            let on = m.layers.iter().find(|l| (xi - l.x_start).abs() <= tol);
-            let (ki, ri) = match on {
-                Some(l) => {
-                    let (c1, r1) = m.at(l.x_start - 2.0 * tol);
-                    let (c2, r2) = (l.c0, l.rho0);
-                    let inv = 0.5 * (1.0 / (r1 * c1 * c1) + 1.0 / (r2 * c2 * c2));
-                    (1.0 / inv, 0.5 * (r1 + r2))
+            // The particle's cell [x - dx/2, x + dx/2]: 1/K and rho0 averaged
+            // over the layers it overlaps, by length.
+            let (lo, hi) = (xi - 0.5 * dx, xi + 0.5 * dx);
+            let (mut inv_k, mut r) = (0.0, 0.0);
+            for (j, &(c, rj)) in props.iter().enumerate() {
+                let f = (hi.min(starts[j + 1]) - lo.max(starts[j])).max(0.0) / dx;
+                if f > 0.0 {
+                    inv_k += f / (rj * c * c);
+                    r += f * rj;
                 }
-                None => (r * c * c, r),
-            };
-            k.push(ki);
-            rho.push(ri);
+            }
+            k.push(1.0 / inv_k);
+            rho.push(r);
         }
         let z_max = std::iter::once(m.rho0 * m.c0)
             .chain(m.layers.iter().map(|l| l.rho0 * l.c0))

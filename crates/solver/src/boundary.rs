@@ -17,12 +17,16 @@
 //! - `soft/literal`: eq. 31 (p = 0 on every layer) and eq. 33 (v advanced by the
 //!   FDTD momentum equation, p beyond the last layer taken as 0).
 //! - `rigid/literal`: eq. 36 (p = p of the boundary particle on every layer, v = 0).
+//! - `source/image`: the boundary particle's p is the end's signal; the virtual
+//!   particles carry the wave it launches plus the soft-wall images of the rest
+//!   (total minus launched wave: odd in p, even in v), so what comes back to a
+//!   source is reflected as by a soft wall, as its exact solution has it.
 //!
 //! Measured against the exact solutions (README.md, "Boundaries"), the images stay
 //! on the free-propagation error line while the literal readings add error at the
 //! wall; that is why the images are the defaults.
 
-use crate::exact::FreeWave;
+use crate::exact::{Free, FreeWave};
 use crate::scene::{Boundary, BoundaryKind, BoundaryVariant, ValidScene};
 
 /// Which end.
@@ -73,6 +77,8 @@ pub(crate) struct End {
     /// and each layer, for p and for v.
     prev_p: Vec<f64>,
     prev_v: Vec<f64>,
+    /// Source: the wave it launches.
+    launch: Option<FreeWave>,
 }
 
 impl End {
@@ -84,13 +90,16 @@ impl End {
         layers: usize,
     ) -> Self {
         let s = scene.scene();
-        let (c0, dx, dt) = (s.medium.c0, scene.dx(), scene.dt());
+        let (dx, dt) = (scene.dx(), scene.dt());
         // The spacing run divides the domain, so the boundary particles sit on the
         // walls where the scene (and its exact solution) puts them.
         let wall = match side {
             Side::Left => s.domain.x_min,
             Side::Right => s.domain.x_max,
         };
+        // An end takes the properties of the layer it is in (medium.c0 and rho0
+        // without layers).
+        let (c0, rho0) = s.medium.at(wall);
         let variant = ValidScene::variant(spec);
         let mur_state = matches!(variant, BoundaryVariant::Mur);
         Self {
@@ -102,7 +111,7 @@ impl End {
             wall,
             mur: (c0 * dt - dx) / (c0 * dt + dx),
             mur_half: (0.5 * c0 * dt - dx) / (0.5 * c0 * dt + dx),
-            fdtd: dt / (2.0 * s.medium.rho0 * dx),
+            fdtd: dt / (2.0 * rho0 * dx),
             prev_p: if mur_state {
                 vec![0.0; layers + 1]
             } else {
@@ -113,6 +122,25 @@ impl End {
             } else {
                 Vec::new()
             },
+            launch: crate::exact::launched(s, side == Side::Left),
+        }
+    }
+
+    /// Whether the end drives the fluid (a source): its boundary particle is
+    /// never quiet.
+    pub(crate) fn drives(&self) -> bool {
+        self.launch.is_some()
+    }
+
+    /// Index of the boundary particle.
+    pub(crate) fn index(&self) -> usize {
+        self.b
+    }
+
+    /// A source: its boundary particle's p set to the signal at `t`.
+    pub(crate) fn drive(&self, p: &mut [f64], x: &[f64], t: f64) {
+        if let Some(g) = &self.launch {
+            p[self.b] = g.p(x[self.b], t);
         }
     }
 
@@ -176,7 +204,7 @@ impl End {
         p: Option<&[f64]>,
         x: &[f64],
         t: f64,
-        wave: &FreeWave,
+        wave: &Free,
     ) {
         let mur = self.variant == BoundaryVariant::Mur;
         match stage {
@@ -195,7 +223,7 @@ impl End {
 
     /// Starts the Mur history from the current state of the boundary particle and
     /// the virtual layers.
-    fn start(&mut self, field: Field, f: &[f64], x: &[f64], t: f64, wave: &FreeWave) {
+    fn start(&mut self, field: Field, f: &[f64], x: &[f64], t: f64, wave: &Free) {
         let incoming = self.kind == BoundaryKind::Incident;
         let vals: Vec<f64> = (0..=self.layers)
             .map(|k| {
@@ -223,7 +251,7 @@ impl End {
         p: Option<&[f64]>,
         x: &[f64],
         t: f64,
-        wave: &FreeWave,
+        wave: &Free,
     ) {
         use BoundaryKind::*;
         use BoundaryVariant::*;
@@ -265,6 +293,21 @@ impl End {
                     f[j] -= self.fdtd * (right - left);
                 }
             }
+            (Source, Image, field) => {
+                let g = self.launch.as_ref().expect("a source end has its wave");
+                let launched = |i: usize| free_wave(g, field, x[i], t);
+                // The rest (total minus launched) is imaged as by a soft wall.
+                let odd = if field == Field::P {
+                    f[self.b] = launched(self.b);
+                    -1.0
+                } else {
+                    1.0
+                };
+                for k in 1..=self.layers {
+                    let (i, j) = (self.inner(k), self.virt(k));
+                    f[j] = launched(j) + odd * (f[i] - launched(i));
+                }
+            }
             (Incident, Exact, _) => {
                 for k in 1..=self.layers {
                     let j = self.virt(k);
@@ -281,15 +324,7 @@ impl End {
 
     /// eq. 38 with coefficient `coef`, cascaded outwards: layer k from layer k-1, on
     /// the scattered field.
-    fn mur_with(
-        &mut self,
-        coef: f64,
-        field: Field,
-        f: &mut [f64],
-        x: &[f64],
-        t: f64,
-        wave: &FreeWave,
-    ) {
+    fn mur_with(&mut self, coef: f64, field: Field, f: &mut [f64], x: &[f64], t: f64, wave: &Free) {
         let incoming = self.kind == BoundaryKind::Incident;
         let prev = match field {
             Field::P => &mut self.prev_p,
@@ -321,7 +356,15 @@ impl End {
 }
 
 #[inline]
-fn free(wave: &FreeWave, field: Field, x: f64, t: f64) -> f64 {
+fn free_wave(wave: &FreeWave, field: Field, x: f64, t: f64) -> f64 {
+    match field {
+        Field::P => wave.p(x, t),
+        Field::V => wave.v(x, t),
+    }
+}
+
+#[inline]
+fn free(wave: &Free, field: Field, x: f64, t: f64) -> f64 {
     match field {
         Field::P => wave.p(x, t),
         Field::V => wave.v(x, t),

@@ -1,24 +1,286 @@
-//! Exact solutions: the free travelling pulse of eq. 39 and, with walls, its images.
+//! Exact solutions: the free wave of the scene's shape (eq. 39, a Gaussian, a
+//! sine packet, a Ricker wavelet; travelling, or standing as two halves) and,
+//! with walls, its images.
 //!
 //! A soft wall reflects with inverted sign, a rigid one with the same sign, an
 //! absorbing or open end not at all. With walls at both ends the images form the
 //! infinite reflection group of the interval; [`Exact`] enumerates the words of that
-//! group whose image pulses can reach the domain by the requested time.
+//! group whose image pulses can reach the domain by the requested time. Images
+//! are of the whole free wave, so they hold for every shape and direction.
+//!
+//! In a layered medium (`medium.layers`) the solution is a sum of [`Rays`]: in
+//! each layer, d'Alembert waves `a f(m (x - d c t) + q)`; every wave that reaches
+//! an interface by t_end spawns a reflected (R = (Z2 - Z1)/(Z2 + Z1)) and a
+//! transmitted (T = 1 + R, argument stretched by c2/c1) one, every wave that
+//! reaches a wall its reflection, so p and v are continuous at every interface
+//! and multiple reflections between interfaces are all there, exactly.
 
-use crate::scene::{Direction, Scene, ValidScene};
+use crate::scene::{
+    BoundaryKind, Direction, Scene, SceneError, Signal, SignalKind, ValidScene, WaveKind,
+};
 
 /// Below this, exp(-ln2/200 s^2) is under 1e-40: nothing a double can tell from 0
 /// next to a 10 Pa pulse. In units of k xi.
 pub(crate) const ENVELOPE_REACH: f64 = 260.0;
+
+/// The other shapes' reach: where their Gaussian envelope `exp(-e)` has fallen to
+/// `e = 50` (2e-22 of the peak, below the rounding of any field it is summed into).
+const ENVELOPE_EXPONENT: f64 = 50.0;
 
 /// Most wall images an exact solution may sum: each exact value costs this many
 /// pulse evaluations, so a pulse much wider than the domain between two walls
 /// (a tiny `wave.omega`) is refused rather than left to run for hours.
 pub(crate) const MAX_IMAGES: usize = 1000;
 
+/// A pulse shape `f(xi)`, xi the distance from its centre along the direction
+/// of travel at t = 0 (the free wave is `f(x - x0 -/+ c0 t)`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// Eq. 39 with wavenumber `k`, times `scale`.
+    GaussianModulated {
+        /// Wavenumber omega / c0, 1/m.
+        k: f64,
+        /// Dimensionless factor.
+        scale: f64,
+    },
+    /// `amplitude exp(-alpha xi^2)`, alpha = ln2 / b^2.
+    Gaussian {
+        /// Peak, Pa.
+        amplitude: f64,
+        /// ln2 / half_width^2, 1/m^2.
+        alpha: f64,
+    },
+    /// `amplitude sin(kw xi) exp(-beta xi^2)`.
+    Packet {
+        /// Envelope peak, Pa.
+        amplitude: f64,
+        /// Carrier wavenumber 2 pi / wavelength, 1/m.
+        kw: f64,
+        /// 4 ln2 / (cycles wavelength)^2, 1/m^2.
+        beta: f64,
+    },
+    /// `amplitude (1 - 2 q xi^2) exp(-q xi^2)`, q = k_p^2 / 4.
+    Ricker {
+        /// Peak, Pa.
+        amplitude: f64,
+        /// k_p^2 / 4, 1/m^2.
+        q: f64,
+    },
+    /// A source's launched wave: its signal at the time `slow * xi` (the wave
+    /// `s(t - |x - wall| / c)` as `f(x - wall -/+ c t)`, slow = -/+ 1/c).
+    Signal {
+        /// The signal.
+        signal: Source,
+        /// -d / c, s/m.
+        slow: f64,
+    },
+}
+
+/// A source signal as a function of time, its parameters resolved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Source {
+    /// `a sin(w t) (1 - exp(-(t / tau)^4))`.
+    Harmonic {
+        /// Pa.
+        a: f64,
+        /// Angular frequency, rad/s.
+        w: f64,
+        /// Ramp time, s.
+        tau: f64,
+    },
+    /// `a (1 - 2 u) exp(-u)`, u = (pi f (t - delay))^2.
+    Ricker {
+        /// Pa.
+        a: f64,
+        /// pi f, 1/s.
+        pf: f64,
+        /// s.
+        delay: f64,
+    },
+    /// `a exp(-alpha (t - delay)^2)`.
+    Gaussian {
+        /// Pa.
+        a: f64,
+        /// ln2 / w^2, 1/s^2.
+        alpha: f64,
+        /// s.
+        delay: f64,
+    },
+}
+
+impl Source {
+    /// The resolved signal of a scene's `signal` table.
+    pub fn of(signal: &Signal) -> Self {
+        let a = signal.amplitude();
+        match signal.kind {
+            SignalKind::Harmonic => Source::Harmonic {
+                a,
+                w: 2.0 * std::f64::consts::PI * signal.frequency(),
+                tau: signal.ramp() / signal.frequency(),
+            },
+            SignalKind::Ricker => Source::Ricker {
+                a,
+                pf: std::f64::consts::PI * signal.frequency(),
+                delay: signal.delay(),
+            },
+            SignalKind::Gaussian => Source::Gaussian {
+                a,
+                alpha: std::f64::consts::LN_2 / (signal.half_width() * signal.half_width()),
+                delay: signal.delay(),
+            },
+        }
+    }
+
+    /// The pressure at time `t`, Pa: zero before t = 0.
+    #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        if !(t > 0.0) {
+            return 0.0;
+        }
+        match *self {
+            Source::Harmonic { a, w, tau } => {
+                let r = t / tau;
+                let r2 = r * r;
+                a * (w * t).sin() * -(-r2 * r2).exp_m1()
+            }
+            Source::Ricker { a, pf, delay } => {
+                let u = pf * (t - delay);
+                let u = u * u;
+                a * (1.0 - 2.0 * u) * (-u).exp()
+            }
+            Source::Gaussian { a, alpha, delay } => {
+                let d = t - delay;
+                a * (-alpha * d * d).exp()
+            }
+        }
+    }
+
+    /// The largest |s|, Pa.
+    pub fn peak(&self) -> f64 {
+        match *self {
+            Source::Harmonic { a, .. } | Source::Ricker { a, .. } | Source::Gaussian { a, .. } => {
+                a.abs()
+            }
+        }
+    }
+}
+
+impl Shape {
+    /// The shape of a scene's wave in a medium of sound speed `c0` (`None` for
+    /// `wave.kind = none`).
+    pub fn of(scene: &Scene, c0: f64) -> Option<Self> {
+        let w = &scene.wave;
+        Some(match w.kind {
+            WaveKind::GaussianModulated => Shape::GaussianModulated {
+                k: w.omega / c0,
+                scale: w.scale,
+            },
+            WaveKind::Gaussian => Shape::Gaussian {
+                amplitude: w.amplitude(),
+                alpha: std::f64::consts::LN_2 / (w.half_width() * w.half_width()),
+            },
+            WaveKind::Packet => {
+                let width = w.cycles() * w.wavelength();
+                Shape::Packet {
+                    amplitude: w.amplitude(),
+                    kw: 2.0 * std::f64::consts::PI / w.wavelength(),
+                    beta: 4.0 * std::f64::consts::LN_2 / (width * width),
+                }
+            }
+            WaveKind::Ricker => {
+                let kp = w.peak_wavenumber();
+                Shape::Ricker {
+                    amplitude: w.amplitude(),
+                    q: 0.25 * kp * kp,
+                }
+            }
+            WaveKind::None => return None,
+        })
+    }
+
+    /// `f(xi)`, Pa.
+    #[inline]
+    pub fn at(&self, xi: f64) -> f64 {
+        match *self {
+            Shape::GaussianModulated { k, scale } => {
+                let s = k * xi;
+                scale
+                    * 2.0
+                    * k
+                    * k
+                    * (3.0 + 2.0 * s.cos())
+                    * (-std::f64::consts::LN_2 / 200.0 * s * s).exp()
+            }
+            Shape::Gaussian { amplitude, alpha } => amplitude * (-alpha * xi * xi).exp(),
+            Shape::Packet {
+                amplitude,
+                kw,
+                beta,
+            } => amplitude * (kw * xi).sin() * (-beta * xi * xi).exp(),
+            Shape::Ricker { amplitude, q } => {
+                let e = q * xi * xi;
+                amplitude * (1.0 - 2.0 * e) * (-e).exp()
+            }
+            Shape::Signal { signal, slow } => signal.at(slow * xi),
+        }
+    }
+
+    /// Where `f` is not negligible, in xi: `[-reach, reach]` for a pulse; a
+    /// source's wave is the half line behind its front (xi = 0 at t = 0).
+    pub fn support(&self) -> (f64, f64) {
+        match *self {
+            Shape::Signal { slow, .. } if slow < 0.0 => (f64::NEG_INFINITY, 0.0),
+            Shape::Signal { .. } => (0.0, f64::INFINITY),
+            _ => (-self.reach(), self.reach()),
+        }
+    }
+
+    /// Half-width of the non-negligible part, m.
+    pub fn reach(&self) -> f64 {
+        match *self {
+            Shape::GaussianModulated { k, .. } => ENVELOPE_REACH / k,
+            Shape::Gaussian { alpha, .. } => (ENVELOPE_EXPONENT / alpha).sqrt(),
+            Shape::Packet { beta, .. } => (ENVELOPE_EXPONENT / beta).sqrt(),
+            Shape::Ricker { q, .. } => (ENVELOPE_EXPONENT / q).sqrt(),
+            // A source's wave starts at its wall (see `support`).
+            Shape::Signal { .. } => 0.0,
+        }
+    }
+
+    /// The largest |f|, Pa (an upper bound for the packet: its envelope's peak).
+    pub fn peak(&self) -> f64 {
+        match *self {
+            Shape::GaussianModulated { .. } => self.at(0.0).abs(),
+            Shape::Gaussian { amplitude, .. }
+            | Shape::Packet { amplitude, .. }
+            | Shape::Ricker { amplitude, .. } => amplitude.abs(),
+            Shape::Signal { signal, .. } => signal.peak(),
+        }
+    }
+}
+
+/// Reach of a scene's wave for counting its images, m: eq. 39's written as it
+/// always was (the count decides which images are summed, so it keeps its bits).
+pub(crate) fn pulse_reach(scene: &Scene) -> f64 {
+    match Shape::of(scene, scene.medium.c0) {
+        Some(Shape::GaussianModulated { .. }) => {
+            ENVELOPE_REACH * scene.medium.c0 / scene.wave.omega
+        }
+        Some(shape) => shape.reach(),
+        None => 0.0,
+    }
+}
+
 /// Reflections in each of the two words of the reflection group (first at x_max,
-/// first at x_min) that can reach the domain by `t_end`.
-fn words(scene: &Scene, t_end: f64) -> [usize; 2] {
+/// first at x_min) that can reach the domain by `t_end`, for a wave centred at
+/// `x0` with half-width `reach`.
+fn words(scene: &Scene, t_end: f64, x0: f64, reach: f64) -> [usize; 2] {
+    words_from(scene, t_end, x0, reach, None)
+}
+
+/// [`words`], with no word starting at the end `from` (a source's own wave
+/// leaves its wall: it is first reflected at the other one).
+fn words_from(scene: &Scene, t_end: f64, x0: f64, reach: f64, from: Option<End>) -> [usize; 2] {
     let (a, b) = (scene.domain.x_min, scene.domain.x_max);
     let (ra, rb) = (
         scene.boundary.left.kind.reflection(),
@@ -27,8 +289,6 @@ fn words(scene: &Scene, t_end: f64) -> [usize; 2] {
     // Each reflection moves the image source by up to 2L further away; stop once it
     // is further than the pulse can travel plus its envelope.
     let l = b - a;
-    let reach = ENVELOPE_REACH * scene.medium.c0 / scene.wave.omega;
-    let x0 = scene.wave.x0;
     let far = scene.medium.c0 * t_end + 2.0 * reach + (x0 - a).abs() + (x0 - b).abs() + l;
     let max_len = (2.0 * (far / l).ceil() + 2.0).min(u32::MAX as f64) as usize;
     let len = |first: f64, second: f64| {
@@ -40,71 +300,181 @@ fn words(scene: &Scene, t_end: f64) -> [usize; 2] {
             max_len
         }
     };
-    [len(rb, ra), len(ra, rb)]
+    let [from_b, from_a] = [len(rb, ra), len(ra, rb)];
+    match from {
+        None => [from_b, from_a],
+        Some(End::Left) => [from_b, 0],
+        Some(End::Right) => [0, from_a],
+    }
+}
+
+/// An end of the domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum End {
+    Left,
+    Right,
+}
+
+/// The source ends of a scene: which end, its wall, and the wave it launches
+/// (in the layer the end is in).
+fn sources(scene: &Scene) -> Vec<(End, FreeWave)> {
+    let mut out = Vec::new();
+    for (end, b, wall, dir) in [
+        (End::Left, &scene.boundary.left, scene.domain.x_min, 1.0),
+        (End::Right, &scene.boundary.right, scene.domain.x_max, -1.0),
+    ] {
+        if b.kind != BoundaryKind::Source {
+            continue;
+        }
+        let (c0, rho0) = scene.medium.at(wall);
+        out.push((
+            end,
+            FreeWave {
+                shape: Shape::Signal {
+                    signal: Source::of(&b.signal.unwrap_or_default()),
+                    slow: -dir / c0,
+                },
+                c0,
+                rho0,
+                impedance: rho0 * c0,
+                x0: wall,
+                dir,
+                standing: false,
+            },
+        ));
+    }
+    out
+}
+
+/// The wave a source end launches, for its boundary rule.
+pub(crate) fn launched(scene: &Scene, left: bool) -> Option<FreeWave> {
+    let want = if left { End::Left } else { End::Right };
+    sources(scene)
+        .into_iter()
+        .find(|(end, _)| *end == want)
+        .map(|(_, w)| w)
 }
 
 /// Number of terms (the free wave and its wall images) in the exact solution of a
 /// scene up to `t_end`, computed without building them.
 pub(crate) fn image_count(scene: &Scene, t_end: f64) -> usize {
-    let [from_b, from_a] = words(scene, t_end);
-    1usize.saturating_add(from_b).saturating_add(from_a)
+    let mut count = 0usize;
+    if scene.wave.kind != WaveKind::None {
+        let [from_b, from_a] = words(scene, t_end, scene.wave.x0, pulse_reach(scene));
+        count = 1usize.saturating_add(from_b).saturating_add(from_a);
+    }
+    for (end, wave) in sources(scene) {
+        let [from_b, from_a] = words_from(scene, t_end, wave.x0, 0.0, Some(end));
+        count = count
+            .saturating_add(1)
+            .saturating_add(from_b)
+            .saturating_add(from_a);
+    }
+    count
 }
 
-/// The free wave of eq. 39 travelling in one direction.
+/// The free wave of a shape: travelling in one direction, or standing (two
+/// halves, one each way).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FreeWave {
-    /// Wavenumber k = omega / c0, 1/m.
-    pub k: f64,
+    /// The pulse.
+    pub shape: Shape,
     /// Speed of sound, m/s.
     pub c0: f64,
+    /// Density at rest, kg/m^3.
+    pub rho0: f64,
     /// Impedance rho0 c0, kg/(m^2 s).
     pub impedance: f64,
-    /// Dimensionless amplitude factor.
-    pub scale: f64,
     /// Centre at t = 0, m.
     pub x0: f64,
-    /// +1 right-going, -1 left-going.
+    /// +1 right-going, -1 left-going (standing: +1, its halves go both ways).
     pub dir: f64,
+    /// Whether the wave starts at rest (v = 0) and splits in two.
+    pub standing: bool,
 }
 
 impl FreeWave {
-    /// The scene's free wave.
-    pub fn of(scene: &ValidScene) -> Self {
+    /// The scene's free wave (`None` for `wave.kind = none`).
+    pub fn of(scene: &ValidScene) -> Option<Self> {
         let s = scene.scene();
-        Self {
-            k: s.wave.omega / s.medium.c0,
+        let shape = Shape::of(s, s.medium.c0)?;
+        Some(Self {
+            shape,
             c0: s.medium.c0,
+            rho0: s.medium.rho0,
             impedance: s.medium.rho0 * s.medium.c0,
-            scale: s.wave.scale,
             x0: s.wave.x0,
             dir: match s.wave.direction {
-                Direction::Right => 1.0,
+                Direction::Right | Direction::Standing => 1.0,
                 Direction::Left => -1.0,
             },
+            standing: s.wave.direction == Direction::Standing,
+        })
+    }
+
+    /// Sound pressure, Pa.
+    #[inline]
+    pub fn p(&self, x: f64, t: f64) -> f64 {
+        if self.standing {
+            let xi = x - self.x0;
+            let ct = self.c0 * t;
+            0.5 * (self.shape.at(xi - ct) + self.shape.at(xi + ct))
+        } else {
+            self.shape.at(x - self.x0 - self.dir * self.c0 * t)
         }
     }
 
-    /// Sound pressure of eq. 39, Pa.
-    #[inline]
-    pub fn p(&self, x: f64, t: f64) -> f64 {
-        let s = self.k * (x - self.x0 - self.dir * self.c0 * t);
-        self.scale
-            * 2.0
-            * self.k
-            * self.k
-            * (3.0 + 2.0 * s.cos())
-            * (-std::f64::consts::LN_2 / 200.0 * s * s).exp()
-    }
-
-    /// Particle velocity, m/s: p / (rho0 c0) along the direction of travel.
+    /// Particle velocity, m/s: p / (rho0 c0) along the direction of travel (the
+    /// standing wave's halves each carry their own).
     #[inline]
     pub fn v(&self, x: f64, t: f64) -> f64 {
-        self.dir * self.p(x, t) / self.impedance
+        if self.standing {
+            let xi = x - self.x0;
+            let ct = self.c0 * t;
+            0.5 * (self.shape.at(xi - ct) - self.shape.at(xi + ct)) / self.impedance
+        } else {
+            self.dir * self.p(x, t) / self.impedance
+        }
     }
 
     /// Half-width of the pulse's non-negligible envelope, m.
     pub fn reach(&self) -> f64 {
-        ENVELOPE_REACH / self.k
+        self.shape.reach()
+    }
+}
+
+/// The free field an end carries (an incident end's input): the scene's free
+/// waves, summed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Free {
+    waves: Vec<FreeWave>,
+    /// In a layered medium: the rays without the walls.
+    rays: Option<Rays>,
+}
+
+impl Free {
+    /// Free sound pressure, Pa.
+    #[inline]
+    pub fn p(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.p(x, t);
+        }
+        match self.waves.as_slice() {
+            [w] => w.p(x, t),
+            waves => waves.iter().map(|w| w.p(x, t)).sum(),
+        }
+    }
+
+    /// Free particle velocity, m/s.
+    #[inline]
+    pub fn v(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.v(x, t);
+        }
+        match self.waves.as_slice() {
+            [w] => w.v(x, t),
+            waves => waves.iter().map(|w| w.v(x, t)).sum(),
+        }
     }
 }
 
@@ -116,68 +486,470 @@ struct Image {
     coef: f64,
 }
 
-/// The exact solution of a scene: free wave plus wall images.
+/// A free wave with its wall images.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Exact {
+struct Part {
     wave: FreeWave,
     images: Vec<Image>,
 }
 
-impl Exact {
-    /// The exact solution of a scene, valid for `0 <= t <= t_end`.
-    pub fn of(scene: &ValidScene) -> Self {
-        let s = scene.scene();
-        let wave = FreeWave::of(scene);
-        let (a, b) = (s.domain.x_min, s.domain.x_max);
-        let (ra, rb) = (
-            s.boundary.left.kind.reflection(),
-            s.boundary.right.kind.reflection(),
-        );
-        let mut images = vec![Image {
-            sign: 1.0,
-            shift: 0.0,
-            coef: 1.0,
-        }];
-        // Words of the reflection group alternate R_a and R_b.
-        let lengths = words(s, s.numerics.t_end);
-        for (first_is_b, len) in [(true, lengths[0]), (false, lengths[1])] {
-            let (mut sign, mut shift, mut coef) = (1.0, 0.0, 1.0);
-            let mut at_b = first_is_b;
-            for _ in 0..len {
-                let (wall, r) = if at_b { (b, rb) } else { (a, ra) };
-                coef *= r;
-                if coef == 0.0 {
-                    break;
-                }
-                // Applying x -> 2w - x after the current map y = sign*x + shift.
-                sign = -sign;
-                shift = 2.0 * wall - shift;
-                images.push(Image { sign, shift, coef });
-                at_b = !at_b;
-            }
-        }
-        Self { wave, images }
-    }
-
-    /// The free wave this solution is built from.
-    pub fn free_wave(&self) -> &FreeWave {
-        &self.wave
-    }
-
-    /// Exact sound pressure, Pa.
-    pub fn p(&self, x: f64, t: f64) -> f64 {
+impl Part {
+    fn p(&self, x: f64, t: f64) -> f64 {
         self.images
             .iter()
             .map(|im| im.coef * self.wave.p(im.sign * x + im.shift, t))
             .sum()
     }
 
-    /// Exact particle velocity, m/s (a mirrored image travels the other way).
-    pub fn v(&self, x: f64, t: f64) -> f64 {
+    /// A mirrored image travels the other way.
+    fn v(&self, x: f64, t: f64) -> f64 {
         self.images
             .iter()
             .map(|im| im.coef * im.sign * self.wave.v(im.sign * x + im.shift, t))
             .sum()
+    }
+}
+
+/// The exact solution of a scene: free waves plus wall images, or in a layered
+/// medium its rays.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Exact {
+    parts: Vec<Part>,
+    free: Free,
+    /// In a layered medium: the rays, walls included (and `parts` empty).
+    rays: Option<Rays>,
+    /// The free waves as they start (for the amplitude and energy scales).
+    waves: Vec<FreeWave>,
+}
+
+/// The images of `wave` between the scene's walls, words of up to `lengths`
+/// reflections (first at x_max, first at x_min).
+fn images_of(scene: &Scene, lengths: [usize; 2]) -> Vec<Image> {
+    let (a, b) = (scene.domain.x_min, scene.domain.x_max);
+    let (ra, rb) = (
+        scene.boundary.left.kind.reflection(),
+        scene.boundary.right.kind.reflection(),
+    );
+    let mut images = vec![Image {
+        sign: 1.0,
+        shift: 0.0,
+        coef: 1.0,
+    }];
+    // Words of the reflection group alternate R_a and R_b.
+    for (first_is_b, len) in [(true, lengths[0]), (false, lengths[1])] {
+        let (mut sign, mut shift, mut coef) = (1.0, 0.0, 1.0);
+        let mut at_b = first_is_b;
+        for _ in 0..len {
+            let (wall, r) = if at_b { (b, rb) } else { (a, ra) };
+            coef *= r;
+            if coef == 0.0 {
+                break;
+            }
+            // Applying x -> 2w - x after the current map y = sign*x + shift.
+            sign = -sign;
+            shift = 2.0 * wall - shift;
+            images.push(Image { sign, shift, coef });
+            at_b = !at_b;
+        }
+    }
+    images
+}
+
+/// The images of a source's wave: it leaves its own wall, so every reflection
+/// sequence starts at the other one (b, a, b, ... for a left source), up to `len`
+/// reflections. The free wave is evaluated at `R_w1(R_w2(... R_wn(x)))` for the
+/// sequence w1, w2, ..., wn, so each further reflection is applied to x first.
+/// (A pulse's images, [`images_of`], need no such care: both orders of every
+/// word are summed.)
+fn source_images(scene: &Scene, from: End, len: usize) -> Vec<Image> {
+    let (a, b) = (scene.domain.x_min, scene.domain.x_max);
+    let (ra, rb) = (
+        scene.boundary.left.kind.reflection(),
+        scene.boundary.right.kind.reflection(),
+    );
+    let mut images = vec![Image {
+        sign: 1.0,
+        shift: 0.0,
+        coef: 1.0,
+    }];
+    let (mut sign, mut shift, mut coef) = (1.0, 0.0, 1.0);
+    let mut at_b = from == End::Left;
+    for _ in 0..len {
+        let (wall, r) = if at_b { (b, rb) } else { (a, ra) };
+        coef *= r;
+        if coef == 0.0 {
+            break;
+        }
+        // y(x) -> y(2 wall - x).
+        shift += 2.0 * sign * wall;
+        sign = -sign;
+        images.push(Image { sign, shift, coef });
+        at_b = !at_b;
+    }
+    images
+}
+
+impl Exact {
+    /// The exact solution of a scene, valid for `0 <= t <= t_end`.
+    pub fn of(scene: &ValidScene) -> Self {
+        let s = scene.scene();
+        let t_end = s.numerics.t_end;
+        if !s.medium.layers.is_empty() {
+            let build =
+                |walls| Rays::build(s, t_end, walls, usize::MAX).expect("no cap, no overflow");
+            let (rays, free) = (build(true), build(false));
+            let waves = rays.starting_waves(s);
+            return Self {
+                parts: Vec::new(),
+                free: Free {
+                    waves: Vec::new(),
+                    rays: Some(free),
+                },
+                rays: Some(rays),
+                waves,
+            };
+        }
+        let mut parts = Vec::new();
+        if let Some(wave) = FreeWave::of(scene) {
+            let lengths = words(s, t_end, s.wave.x0, pulse_reach(s));
+            parts.push(Part {
+                wave,
+                images: images_of(s, lengths),
+            });
+        }
+        for (end, wave) in sources(s) {
+            let [from_b, from_a] = words_from(s, t_end, wave.x0, 0.0, Some(end));
+            parts.push(Part {
+                wave,
+                images: source_images(s, end, from_b.max(from_a)),
+            });
+        }
+        let waves: Vec<FreeWave> = parts.iter().map(|p| p.wave).collect();
+        let free = Free {
+            waves: waves.clone(),
+            rays: None,
+        };
+        Self {
+            parts,
+            free,
+            rays: None,
+            waves,
+        }
+    }
+
+    /// The free field the incident ends carry.
+    pub fn free(&self) -> &Free {
+        &self.free
+    }
+
+    /// Exact sound pressure, Pa.
+    pub fn p(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.p(x, t);
+        }
+        match self.parts.as_slice() {
+            [part] => part.p(x, t),
+            parts => parts.iter().map(|part| part.p(x, t)).sum(),
+        }
+    }
+
+    /// Exact particle velocity, m/s.
+    pub fn v(&self, x: f64, t: f64) -> f64 {
+        if let Some(rays) = &self.rays {
+            return rays.v(x, t);
+        }
+        match self.parts.as_slice() {
+            [part] => part.v(x, t),
+            parts => parts.iter().map(|part| part.v(x, t)).sum(),
+        }
+    }
+
+    /// The pulse amplitude the blow-up watch and the active region measure
+    /// against, Pa: the largest free wave's peak.
+    pub fn amplitude(&self) -> f64 {
+        let peak = self
+            .waves
+            .iter()
+            .map(|wave| match wave.shape {
+                // Eq. 39's peak as it was always taken: p at the centre at t = 0.
+                Shape::GaussianModulated { .. } => wave.p(wave.x0, 0.0).abs(),
+                shape => shape.peak(),
+            })
+            .fold(0.0, f64::max);
+        // A source keeps sending while its images come back: between two walls
+        // they can add up (a resonance grows), at most one peak per image.
+        let sources = self
+            .parts
+            .iter()
+            .filter(|part| matches!(part.wave.shape, Shape::Signal { .. }))
+            .map(|part| part.wave.shape.peak() * part.images.len() as f64)
+            .fold(0.0, f64::max);
+        let peak = peak.max(sources);
+        // Rays add up where they overlap (transmission alone can double a pulse).
+        match &self.rays {
+            Some(rays) => peak * rays.gain().max(1.0),
+            None => peak,
+        }
+    }
+
+    /// The free waves as they start.
+    pub(crate) fn waves(&self) -> impl Iterator<Item = &FreeWave> {
+        self.waves.iter()
+    }
+}
+
+/// Checks a layered scene's exact solution can be built: the wave starts inside
+/// one layer, and its rays that reach the domain by `t_end` number at most
+/// [`MAX_IMAGES`]. Returns their number (`None` without layers).
+pub(crate) fn check_layers(scene: &Scene, t_end: f64) -> Result<Option<usize>, SceneError> {
+    if scene.medium.layers.is_empty() {
+        return Ok(None);
+    }
+    if let Some(shape) = Shape::of(scene, scene.medium.at(scene.wave.x0).0) {
+        let (x0, reach) = (scene.wave.x0, shape.reach());
+        let (lo, hi) = (x0 - reach, x0 + reach);
+        let crosses = scene
+            .medium
+            .layers
+            .iter()
+            .find(|l| lo < l.x_start && l.x_start < hi);
+        if let Some(l) = crosses {
+            return Err(SceneError::new(
+                "wave.x0",
+                format!(
+                    "the pulse ({lo:.4} to {hi:.4} m, beyond which it is below 2e-22 of its \
+                     peak) must start inside one layer; the interface at {} m cuts it \
+                     (move wave.x0 or narrow the pulse)",
+                    l.x_start
+                ),
+            ));
+        }
+    }
+    match Rays::build(scene, t_end, true, MAX_IMAGES) {
+        Ok(rays) => Ok(Some(rays.count())),
+        Err(n) => Err(SceneError::new(
+            "medium.layers",
+            format!(
+                "the exact solution needs more than {n} reflected and transmitted waves \
+                 by t_end = {t_end} s (the solver sums at most {MAX_IMAGES}): fewer \
+                 layers, a shorter t_end or open ends"
+            ),
+        )),
+    }
+}
+
+/// One d'Alembert wave of a layered solution, in its layer:
+/// `p = a f(m (x - d c t) + q)`, `v = d p / Z`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ray {
+    /// Index of its shape in [`Rays::shapes`].
+    shape: usize,
+    a: f64,
+    m: f64,
+    q: f64,
+    /// +1 right-going, -1 left-going.
+    d: f64,
+}
+
+/// The exact solution in a layered medium: waves per layer (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rays {
+    /// Interface positions, ascending: layer j lies between `bounds[j-1]` and
+    /// `bounds[j]`.
+    bounds: Vec<f64>,
+    /// Sound speed and impedance of each layer.
+    media: Vec<(f64, f64)>,
+    shapes: Vec<Shape>,
+    /// The waves of each layer.
+    rays: Vec<Vec<Ray>>,
+}
+
+impl Rays {
+    /// The rays of a scene up to `t_end`, with the walls' reflections (`walls`) or
+    /// without (the free field the incident ends carry); `Err(count)` once more
+    /// than `cap` would be needed.
+    fn build(scene: &Scene, t_end: f64, walls: bool, cap: usize) -> Result<Self, usize> {
+        let m = &scene.medium;
+        let bounds: Vec<f64> = m.layers.iter().map(|l| l.x_start).collect();
+        let mut media = vec![(m.c0, m.rho0 * m.c0)];
+        media.extend(m.layers.iter().map(|l| (l.c0, l.rho0 * l.c0)));
+        let mut out = Self {
+            rays: vec![Vec::new(); media.len()],
+            bounds,
+            media,
+            shapes: Vec::new(),
+        };
+        let mut queue: Vec<(usize, Ray)> = Vec::new();
+        let x0 = scene.wave.x0;
+        let j0 = out.layer(x0);
+        if let Some(shape) = Shape::of(scene, out.media[j0].0) {
+            out.shapes.push(shape);
+            let start = |a, d| Ray {
+                shape: 0,
+                a,
+                m: 1.0,
+                q: -x0,
+                d,
+            };
+            match scene.wave.direction {
+                Direction::Right => queue.push((j0, start(1.0, 1.0))),
+                Direction::Left => queue.push((j0, start(1.0, -1.0))),
+                Direction::Standing => {
+                    queue.push((j0, start(0.5, 1.0)));
+                    queue.push((j0, start(0.5, -1.0)));
+                }
+            }
+        }
+        for (_, wave) in sources(scene) {
+            let j = out.layer(wave.x0);
+            out.shapes.push(wave.shape);
+            queue.push((
+                j,
+                Ray {
+                    shape: out.shapes.len() - 1,
+                    a: 1.0,
+                    m: 1.0,
+                    q: -wave.x0,
+                    d: wave.dir,
+                },
+            ));
+        }
+        let (a_wall, b_wall) = (scene.domain.x_min, scene.domain.x_max);
+        let r_wall = |kind: crate::scene::BoundaryKind| if walls { kind.reflection() } else { 0.0 };
+        let (ra, rb) = (
+            r_wall(scene.boundary.left.kind),
+            r_wall(scene.boundary.right.kind),
+        );
+        let mut count = 0usize;
+        while let Some((j, ray)) = queue.pop() {
+            count += 1;
+            if count > cap {
+                return Err(cap);
+            }
+            out.rays[j].push(ray);
+            let (c, z) = out.media[j];
+            let (lo, hi) = out.shapes[ray.shape].support();
+            // The leading edge of the wave's support at t = 0, in its direction.
+            let ends = [(lo - ray.q) / ray.m, (hi - ray.q) / ray.m];
+            let edge = if ray.d > 0.0 {
+                ends[0].max(ends[1])
+            } else {
+                ends[0].min(ends[1])
+            };
+            // What it meets next: an interface, or the wall at the domain's end.
+            let (xb, next) = if ray.d > 0.0 {
+                match out.bounds.get(j) {
+                    Some(&b) => (b, Some(j + 1)),
+                    None => (b_wall, None),
+                }
+            } else if j > 0 {
+                (out.bounds[j - 1], Some(j - 1))
+            } else {
+                (a_wall, None)
+            };
+            let t_hit = (xb - edge) * ray.d / c;
+            if t_hit > t_end {
+                continue;
+            }
+            // Reflected: the same layer, the other way, mirrored about xb.
+            let reflected = |coef: f64| Ray {
+                a: ray.a * coef,
+                m: -ray.m,
+                q: ray.q + 2.0 * ray.m * xb,
+                d: -ray.d,
+                ..ray
+            };
+            match next {
+                None => {
+                    let r = if ray.d > 0.0 { rb } else { ra };
+                    if r != 0.0 {
+                        queue.push((j, reflected(r)));
+                    }
+                }
+                Some(k) => {
+                    let (c2, z2) = out.media[k];
+                    let r = (z2 - z) / (z2 + z);
+                    if r != 0.0 {
+                        queue.push((j, reflected(r)));
+                    }
+                    // Transmitted: the argument matches at xb for all t, so it is
+                    // stretched by c2 / c.
+                    let m2 = ray.m * c / c2;
+                    queue.push((
+                        k,
+                        Ray {
+                            a: ray.a * (1.0 + r),
+                            m: m2,
+                            q: ray.q + (ray.m - m2) * xb,
+                            ..ray
+                        },
+                    ));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The layer of `x` (an interface belongs to the layer it starts).
+    fn layer(&self, x: f64) -> usize {
+        self.bounds.partition_point(|&b| b <= x)
+    }
+
+    /// Number of waves.
+    fn count(&self) -> usize {
+        self.rays.iter().map(Vec::len).sum()
+    }
+
+    /// The largest sum of |a| over one layer's waves: a bound on how much they add.
+    fn gain(&self) -> f64 {
+        self.rays
+            .iter()
+            .map(|rays| rays.iter().map(|r| r.a.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
+    /// The wave as it starts, in its layer (for the energy scale).
+    fn starting_waves(&self, scene: &Scene) -> Vec<FreeWave> {
+        let x0 = scene.wave.x0;
+        let (c0, rho0) = scene.medium.at(x0);
+        let wave = (scene.wave.kind != WaveKind::None).then(|| self.shapes[0]);
+        wave.map(|shape| FreeWave {
+            shape,
+            c0,
+            rho0,
+            impedance: rho0 * c0,
+            x0,
+            dir: if scene.wave.direction == Direction::Left {
+                -1.0
+            } else {
+                1.0
+            },
+            standing: scene.wave.direction == Direction::Standing,
+        })
+        .into_iter()
+        .chain(sources(scene).into_iter().map(|(_, w)| w))
+        .collect()
+    }
+
+    /// Sound pressure, Pa.
+    pub fn p(&self, x: f64, t: f64) -> f64 {
+        let j = self.layer(x);
+        let c = self.media[j].0;
+        self.rays[j]
+            .iter()
+            .map(|r| r.a * self.shapes[r.shape].at(r.m * (x - r.d * c * t) + r.q))
+            .sum()
+    }
+
+    /// Particle velocity, m/s.
+    pub fn v(&self, x: f64, t: f64) -> f64 {
+        let j = self.layer(x);
+        let (c, z) = self.media[j];
+        self.rays[j]
+            .iter()
+            .map(|r| r.d * r.a * self.shapes[r.shape].at(r.m * (x - r.d * c * t) + r.q))
+            .sum::<f64>()
+            / z
     }
 }
 
@@ -197,7 +969,7 @@ mod tests {
         assert!((e.p(0.0, 0.0) - 10.0).abs() < 1e-12);
         assert!((e.p(85.0, 0.25) - 10.0).abs() < 1e-12);
         assert!((e.v(85.0, 0.25) - 10.0 / 340.0).abs() < 1e-15);
-        assert_eq!(e.images.len(), 1);
+        assert_eq!(e.parts[0].images.len(), 1);
     }
 
     #[test]
@@ -251,6 +1023,299 @@ mod tests {
         let period = 2.0 * 210.0 / 340.0;
         for x in [-40.0, 0.0, 77.0, 149.0] {
             assert!((e.p(x, 0.3) - e.p(x, 0.3 + 3.0 * period)).abs() < 1e-9);
+        }
+    }
+
+    /// A scene from a built-in case with fields changed.
+    fn scene_with(name: &str, patch: serde_json::Value) -> ValidScene {
+        let mut v = case(name).unwrap().to_value();
+        // A wave given is the whole wave (as `--set wave=...`), not merged.
+        if let Some(wave) = patch.get("wave") {
+            v["wave"] = wave.clone();
+        }
+        crate::scene::merge(&mut v, &patch);
+        ValidScene::new(
+            crate::scene::Scene::from_value(v).unwrap(),
+            &Limits::default(),
+        )
+        .unwrap()
+    }
+
+    /// Every shape with its own fields (widths a few metres, so 1e-4 m differences
+    /// resolve it), in every direction.
+    fn shapes() -> Vec<serde_json::Value> {
+        use serde_json::json;
+        let mut out = Vec::new();
+        for wave in [
+            json!({"kind": "gaussian-modulated"}),
+            json!({"kind": "gaussian", "amplitude": 2.0, "half_width": 3.0}),
+            json!({"kind": "packet", "amplitude": 1.5, "wavelength": 4.0, "cycles": 3.0}),
+            json!({"kind": "ricker", "amplitude": 0.7, "peak_wavenumber": 0.8}),
+        ] {
+            for direction in ["right", "left", "standing"] {
+                let mut w = wave.clone();
+                w["direction"] = json!(direction);
+                w["x0"] = json!(60.0);
+                out.push(w);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_shape_starts_as_its_formula() {
+        use std::f64::consts::{LN_2, PI};
+        let z = 340.0;
+        for wave in shapes() {
+            let e = Exact::of(&scene_with("pulse", serde_json::json!({ "wave": wave })));
+            let xi: f64 = 1.3;
+            let want = match wave["kind"].as_str().unwrap() {
+                "gaussian-modulated" => {
+                    2.0 * (3.0 + 2.0 * xi.cos()) * (-LN_2 / 200.0 * xi * xi).exp()
+                }
+                "gaussian" => 2.0 * (-LN_2 * xi * xi / 9.0).exp(),
+                "packet" => {
+                    1.5 * (2.0 * PI * xi / 4.0).sin() * (-4.0 * LN_2 * xi * xi / 144.0).exp()
+                }
+                "ricker" => {
+                    let k2 = 0.64 * xi * xi;
+                    0.7 * (1.0 - k2 / 2.0) * (-k2 / 4.0).exp()
+                }
+                other => panic!("{other}"),
+            };
+            let p = e.p(60.0 + xi, 0.0);
+            assert!(
+                (p - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{wave}: {p} vs {want}"
+            );
+            let v = e.v(60.0 + xi, 0.0);
+            let v_want = match wave["direction"].as_str().unwrap() {
+                "right" => want / z,
+                "left" => -want / z,
+                _ => 0.0,
+            };
+            assert!((v - v_want).abs() < 1e-15, "{wave}: v {v} vs {v_want}");
+        }
+        // Standing: two halves, one each way.
+        let mut w = shapes()[5].clone();
+        w["direction"] = serde_json::json!("standing");
+        let e = Exact::of(&scene_with("pulse", serde_json::json!({ "wave": w })));
+        let g = scene_with(
+            "pulse",
+            serde_json::json!({"wave": {"kind": "gaussian", "amplitude": 2.0, "half_width": 3.0, "x0": 60.0}}),
+        );
+        let right = Exact::of(&g);
+        let t = 0.05;
+        for x in [40.0, 43.0, 60.0, 77.0, 80.0] {
+            let half = 0.5 * (right.p(x, t) + right.p(2.0 * 60.0 - x, t));
+            assert!((e.p(x, t) - half).abs() < 1e-12, "{x}");
+        }
+    }
+
+    #[test]
+    fn every_shape_satisfies_the_wave_equations() {
+        // dp/dt = -rho0 c0^2 dv/dx and dv/dt = -(1/rho0) dp/dx, by central
+        // differences, in free field and between walls.
+        let (c2, h) = (340.0f64 * 340.0, 1e-4);
+        for name in ["pulse", "soft", "rigid"] {
+            for wave in shapes() {
+                let e = Exact::of(&scene_with(name, serde_json::json!({ "wave": wave })));
+                for &(x, t) in &[(63.0, 0.01), (140.0, 0.25), (149.0, 0.3), (120.0, 0.33)] {
+                    let dt = h / 340.0;
+                    let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
+                    let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
+                    let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
+                    let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
+                    let scale = e.amplitude();
+                    assert!(
+                        (dpdt + c2 * dvdx).abs() < 1e-5 * c2 * scale,
+                        "{name} {wave} {x} {t}"
+                    );
+                    assert!((dvdt + dpdx).abs() < 1e-5 * scale, "{name} {wave} {x} {t}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_shape_holds_the_wall_conditions() {
+        for wave in shapes() {
+            let soft = Exact::of(&scene_with("soft", serde_json::json!({ "wave": wave })));
+            let rigid = Exact::of(&scene_with("rigid", serde_json::json!({ "wave": wave })));
+            let scale = soft.amplitude();
+            for t in [0.2, 0.25, 0.27, 0.3] {
+                assert!(soft.p(150.0, t).abs() < 1e-12 * scale, "{wave} {t}");
+                assert!(rigid.v(150.0, t).abs() < 1e-14 * scale, "{wave} {t}");
+                let h = 1e-5;
+                let dpdx = (rigid.p(150.0 + h, t) - rigid.p(150.0 - h, t)) / (2.0 * h);
+                assert!(dpdx.abs() < 1e-6 * scale, "{wave} {t}");
+            }
+        }
+    }
+
+    /// A layered scene: a Gaussian pulse from x0 = 20 m crossing the `layers`.
+    fn layered(layers: serde_json::Value, right: &str, t_end: f64) -> Exact {
+        Exact::of(&scene_with(
+            "interface",
+            serde_json::json!({
+                "medium": {"layers": layers},
+                "wave": {"kind": "gaussian", "amplitude": 1.0, "half_width": 1.0, "x0": 20.0},
+                "boundary": {"right": {"kind": right}},
+                "numerics": {"t_end": t_end},
+                "output": {"times": [t_end]},
+            }),
+        ))
+    }
+
+    fn two_layers() -> serde_json::Value {
+        serde_json::json!([{"x_start": 50.0, "c0": 680.0, "rho0": 2.0}])
+    }
+
+    fn three_layers() -> serde_json::Value {
+        serde_json::json!([
+            {"x_start": 40.0, "c0": 680.0, "rho0": 2.0},
+            {"x_start": 60.0, "c0": 200.0, "rho0": 0.5},
+        ])
+    }
+
+    #[test]
+    fn an_interface_reflects_and_transmits_by_the_impedances() {
+        let e = layered(two_layers(), "incident", 0.15);
+        let (z1, z2): (f64, f64) = (340.0, 1360.0);
+        let (r, t) = ((z2 - z1) / (z2 + z1), 2.0 * z2 / (z1 + z2));
+        assert!((r - 0.6).abs() < 1e-15 && (t - 1.6).abs() < 1e-15);
+        // The pulse reaches the interface at 30 / 340 s; 0.05 s later the reflected
+        // peak is 17 m back, the transmitted one 34 m on, twice as wide.
+        let t1 = 30.0 / 340.0 + 0.05;
+        assert!((e.p(50.0 - 17.0, t1) - r).abs() < 1e-12);
+        assert!((e.p(50.0 + 34.0, t1) - t).abs() < 1e-12);
+        let half = e.p(50.0 + 34.0 + 2.0, t1) / t;
+        assert!((half - 0.5).abs() < 1e-12, "stretched by c2/c1: {half}");
+        // Each travels with v = +-p / Z of its layer.
+        assert!((e.v(50.0 - 17.0, t1) + r / z1).abs() < 1e-15);
+        assert!((e.v(50.0 + 34.0, t1) - t / z2).abs() < 1e-15);
+    }
+
+    /// p and v continuous at every interface, the wave equations with each
+    /// layer's c0 and rho0 everywhere else, a rigid wall's v = 0: the rays are the
+    /// exact solution, multiple reflections included.
+    #[test]
+    fn layered_solutions_hold_the_interface_and_wave_equations() {
+        for (layers, bounds) in [
+            (two_layers(), vec![50.0]),
+            (three_layers(), vec![40.0, 60.0]),
+        ] {
+            let e = layered(layers.clone(), "rigid", 0.6);
+            let media = |x: f64| {
+                let j = bounds.iter().filter(|&&b| b <= x).count();
+                let l = layers.as_array().unwrap();
+                if j == 0 {
+                    (340.0, 1.0)
+                } else {
+                    (
+                        l[j - 1]["c0"].as_f64().unwrap(),
+                        l[j - 1]["rho0"].as_f64().unwrap(),
+                    )
+                }
+            };
+            let eps = 1e-7;
+            for i in 0..120 {
+                let t = 0.005 * i as f64;
+                for &b in &bounds {
+                    let (pl, pr) = (e.p(b - eps, t), e.p(b + eps, t));
+                    let (vl, vr) = (e.v(b - eps, t), e.v(b + eps, t));
+                    assert!((pl - pr).abs() < 1e-6, "p jumps at {b}, t {t}: {pl} {pr}");
+                    assert!((vl - vr).abs() < 1e-8, "v jumps at {b}, t {t}: {vl} {vr}");
+                }
+                assert!(e.v(100.0, t).abs() < 1e-15, "rigid wall at t {t}");
+                for x in [10.0, 33.0, 45.5, 55.0, 71.0, 95.0] {
+                    let (c, rho) = media(x);
+                    let h = 1e-4;
+                    let dt = h / c;
+                    let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
+                    let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
+                    let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
+                    let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
+                    assert!(
+                        (dpdt + rho * c * c * dvdx).abs() < 1e-5 * rho * c * c,
+                        "{x} {t}"
+                    );
+                    assert!((dvdt + dpdx / rho).abs() < 1e-5, "{x} {t}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_rays_start_as_the_initial_wave_and_are_refused_past_their_bound() {
+        let e = layered(three_layers(), "rigid", 0.3);
+        let g = |x: f64| (-std::f64::consts::LN_2 * (x - 20.0) * (x - 20.0)).exp();
+        for x in [15.0, 19.0, 20.0, 22.5, 45.0, 80.0] {
+            assert!((e.p(x, 0.0) - g(x)).abs() < 1e-15, "{x}");
+            assert!((e.v(x, 0.0) - g(x) / 340.0).abs() < 1e-15, "{x}");
+        }
+        // Between two rigid walls and two interfaces the waves double with every
+        // crossing: a long run needs more than the solver sums.
+        let mut v = case("interface").unwrap().to_value();
+        v["wave"] = serde_json::json!({"kind": "gaussian", "half_width": 1.0, "x0": 20.0});
+        crate::scene::merge(
+            &mut v,
+            &serde_json::json!({"medium": {"layers": three_layers()},
+                "boundary": {"left": {"kind": "rigid"}, "right": {"kind": "rigid"}},
+                "numerics": {"t_end": 5.0, "dx": 0.5}, "output": {"times": [5.0]}}),
+        );
+        let err = ValidScene::new(
+            crate::scene::Scene::from_value(v).unwrap(),
+            &Limits::default(),
+        )
+        .unwrap_err();
+        assert_eq!(err.field, "medium.layers", "{err}");
+    }
+
+    /// A source's exact solution is the wave it launches: the signal at the wall,
+    /// the wave equations everywhere, a rigid far wall's v = 0, its images; the
+    /// same through an interface (rays).
+    #[test]
+    fn a_source_launches_its_signal() {
+        use serde_json::json;
+        for signal in [
+            json!({"kind": "harmonic", "frequency": 100.0, "ramp": 1.5}),
+            json!({"kind": "ricker", "frequency": 85.0}),
+            json!({"kind": "gaussian", "half_width": 0.003}),
+        ] {
+            for layers in [
+                json!([]),
+                json!([{"x_start": 30.0, "c0": 680.0, "rho0": 2.0}]),
+            ] {
+                let scene = scene_with(
+                    "source",
+                    json!({"boundary": {"left": {"kind": "source", "signal": signal},
+                                        "right": {"kind": "rigid"}},
+                           "domain": {"x_max": 50.0}, "medium": {"layers": layers},
+                           "numerics": {"t_end": 0.4}, "output": {"times": [0.4]}}),
+                );
+                let e = Exact::of(&scene);
+                let source = Source::of(&scene.scene().boundary.left.signal.unwrap());
+                for i in 0..80 {
+                    let t = 0.005 * i as f64;
+                    assert!((e.p(0.0, t) - source.at(t)).abs() < 1e-12, "{signal} {t}");
+                    assert!(e.v(50.0, t).abs() < 1e-14, "{signal} {t}");
+                    for x in [3.0, 17.0, 41.0] {
+                        let (c, rho) = scene.scene().medium.at(x);
+                        let h = 1e-4;
+                        let dt = h / c;
+                        let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
+                        let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
+                        let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
+                        let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
+                        let k = rho * c * c;
+                        assert!((dpdt + k * dvdx).abs() < 1e-4 * k, "{signal} {x} {t}");
+                        assert!((dvdt + dpdx / rho).abs() < 1e-4, "{signal} {x} {t}");
+                    }
+                }
+                // Before its front arrives the fluid is at rest.
+                assert_eq!(e.p(40.0, 0.01), 0.0);
+            }
         }
     }
 }

@@ -19,6 +19,7 @@
 
 mod boundary;
 pub mod cheapest;
+pub mod dispersion;
 pub mod exact;
 pub mod kernel;
 pub mod metrics;

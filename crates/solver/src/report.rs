@@ -79,6 +79,10 @@ pub struct RunReport {
     pub dx_requested: f64,
     /// Smoothing length run, `h_ratio * dx`, m.
     pub h: f64,
+    /// Particles per wavelength at the spacing run, for scenes with one
+    /// (`wave.kind = packet`): the dispersion test's abscissa.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub points_per_wavelength: Option<f64>,
     /// Courant number run, `c0 dt / dx`.
     pub cfl: f64,
     /// The Courant number asked for (`numerics.cfl`); dt shrinks from it so that
@@ -133,6 +137,15 @@ pub struct RunReport {
     /// The field samples (`output.samples`); left out without.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub samples: Option<Samples>,
+    /// The scene's receivers (`output.receivers`), in order: each point's p and
+    /// exact p every `every` steps (up to where the run stopped). Left out when
+    /// the scene has none.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub receivers: Vec<ReceiverReport>,
+    /// A packet in a uniform medium that finished: the carrier's phase speed and
+    /// amplitude as run, beside the von Neumann prediction. Left out otherwise.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub dispersion: Option<DispersionReport>,
 }
 
 /// Field samples in a report: p at the same points at each time, the common
@@ -149,6 +162,38 @@ pub struct Samples {
     pub p: Vec<Vec<Option<f64>>>,
     /// The exact p there, Pa (null where not finite).
     pub p_exact: Vec<Vec<Option<f64>>>,
+}
+
+/// Dispersion and dissipation of a packet run (`crate::dispersion`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct DispersionReport {
+    /// Particles per wavelength.
+    pub points_per_wavelength: f64,
+    /// The carrier's numerical phase speed over c0, measured at t_end.
+    pub c_ratio: f64,
+    /// Its amplitude over the exact one (1: no dissipation).
+    pub amplitude: f64,
+    /// The staggered leap-frog's von Neumann prediction of `c_ratio` (fixed
+    /// particles on a lattice only; null otherwise, and where the mode is
+    /// unstable).
+    pub c_ratio_predicted: Option<f64>,
+}
+
+/// One receiver's time series in a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ReceiverReport {
+    /// Position, m.
+    pub x: f64,
+    /// Steps between samples.
+    pub every: u64,
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// Sound pressure, Pa (null where not finite).
+    pub p: Vec<Option<f64>>,
+    /// Exact sound pressure, Pa.
+    pub p_exact: Vec<Option<f64>>,
 }
 
 /// One probe in a report.
@@ -246,6 +291,7 @@ impl RunReport {
             dx: scene.dx(),
             dx_requested: s.numerics.dx,
             h: out.h,
+            points_per_wavelength: scene.wavelength().map(|l| l / scene.dx()),
             cfl: scene.cfl(),
             cfl_requested: s.numerics.cfl,
             dt: out.dt,
@@ -268,6 +314,38 @@ impl RunReport {
             energy_drift: last.and_then(|s| finite(s.energy / out.energy0 - 1.0)),
             rows_rebuilt: (s.numerics.kinematics == crate::scene::Kinematics::Lagrangian)
                 .then_some(out.rows_rebuilt),
+            dispersion: out.dispersion.map(|m| {
+                let ppw = s.wave.wavelength() / scene.dx();
+                let lattice = s.numerics.integrator == Integrator::Leapfrog
+                    && s.numerics.kinematics == Kinematics::Fixed
+                    && s.numerics.jitter == 0.0;
+                DispersionReport {
+                    points_per_wavelength: ppw,
+                    c_ratio: m.c_ratio,
+                    amplitude: m.amplitude,
+                    c_ratio_predicted: lattice
+                        .then(|| {
+                            crate::dispersion::von_neumann(
+                                s.numerics.method,
+                                s.numerics.h_ratio,
+                                scene.cfl(),
+                                ppw,
+                            )
+                        })
+                        .flatten(),
+                }
+            }),
+            receivers: out
+                .receivers
+                .iter()
+                .map(|r| ReceiverReport {
+                    x: r.x,
+                    every: r.every,
+                    t: r.t.clone(),
+                    p: r.p.iter().map(|&p| finite(p)).collect(),
+                    p_exact: r.p_exact.iter().map(|&p| finite(p)).collect(),
+                })
+                .collect(),
             snapshots,
         }
     }

@@ -27,14 +27,84 @@ pub struct Scene {
     pub output: Output,
 }
 
-/// The medium at rest.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The medium at rest: uniform, or piecewise in layers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Medium {
-    /// Speed of sound c0, m/s. Default 340.
+    /// Speed of sound c0, m/s (of the first layer when there are layers).
+    /// Default 340.
     pub c0: f64,
-    /// Density at rest rho0, kg/m^3. Default 1.0.
+    /// Density at rest rho0, kg/m^3 (of the first layer). Default 1.0.
     pub rho0: f64,
+    /// Further layers, each from its `x_start` to the next one's (the last to the
+    /// right end), ascending and strictly inside the domain; the first layer, from
+    /// the left end, is `c0` and `rho0`. Interfaces reflect and transmit exactly
+    /// (R = (Z2 - Z1)/(Z2 + Z1), T = 2 Z2/(Z1 + Z2), Z = rho0 c0). Left out of the
+    /// scene's JSON when empty, so uniform scenes keep their identity.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub layers: Vec<Layer>,
+}
+
+/// One layer of a piecewise medium (`medium.layers[i]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Layer {
+    /// Where the layer starts, m (it ends where the next starts).
+    pub x_start: f64,
+    /// Speed of sound, m/s.
+    pub c0: f64,
+    /// Density at rest, kg/m^3.
+    pub rho0: f64,
+}
+
+/// Most layers a medium may have.
+pub const MAX_LAYERS: usize = 100;
+
+impl Medium {
+    /// Sound speed and density at `x`: the layer whose `x_start` is the last at or
+    /// before it (the first layer, `c0` and `rho0`, before any).
+    pub fn at(&self, x: f64) -> (f64, f64) {
+        let i = self.layers.partition_point(|l| l.x_start <= x);
+        match i {
+            0 => (self.c0, self.rho0),
+            i => (self.layers[i - 1].c0, self.layers[i - 1].rho0),
+        }
+    }
+
+    /// The largest sound speed, m/s: what the time step is set by.
+    pub fn c_max(&self) -> f64 {
+        self.layers.iter().fold(self.c0, |c, l| c.max(l.c0))
+    }
+
+    fn validate(&self, domain: &Domain) -> Result<(), SceneError> {
+        positive("medium.c0", self.c0)?;
+        positive("medium.rho0", self.rho0)?;
+        if self.layers.len() > MAX_LAYERS {
+            return Err(SceneError::new(
+                "medium.layers",
+                format!("has {} layers, more than {MAX_LAYERS}", self.layers.len()),
+            ));
+        }
+        let mut last = domain.x_min;
+        for (i, l) in self.layers.iter().enumerate() {
+            let field = format!("medium.layers[{i}].x_start");
+            finite(&field, l.x_start)?;
+            if !(l.x_start > last && l.x_start < domain.x_max) {
+                return Err(SceneError::new(
+                    field,
+                    format!(
+                        "must lie inside the domain ({}, {}) and after the layer before it \
+                         ({last}), got {}",
+                        domain.x_min, domain.x_max, l.x_start
+                    ),
+                ));
+            }
+            last = l.x_start;
+            positive(&format!("medium.layers[{i}].c0"), l.c0)?;
+            positive(&format!("medium.layers[{i}].rho0"), l.rho0)?;
+        }
+        Ok(())
+    }
 }
 
 /// The 1D domain: particles fill `[x_min, x_max]` at spacing `numerics.dx`.
@@ -47,38 +117,189 @@ pub struct Domain {
     pub x_max: f64,
 }
 
-/// The travelling wave of eq. 39.
+/// The initial wave (and with it the free-field exact solution): eq. 39 by
+/// default, or one of the shapes of ../shared/DESIGN.md "More scenes in 1D".
+/// Each shape's own fields are optional, left out of the scene's JSON unless
+/// given (so scenes that predate them keep their identity), and refused on a
+/// shape they do not belong to.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Wave {
-    /// Shape of the wave. Only eq. 39's Gaussian-modulated pulse.
+    /// Shape of the wave. Default `gaussian-modulated` (eq. 39).
     pub kind: WaveKind,
-    /// Angular frequency omega, rad/s; wavenumber k = omega / c0. Default 340.
+    /// `gaussian-modulated` only: angular frequency omega, rad/s; wavenumber
+    /// k = omega / c0 (of the layer where the wave starts). Default 340.
     pub omega: f64,
     /// Direction of travel. Default right.
     pub direction: Direction,
-    /// Dimensionless factor on eq. 39's pressure (peak 10 Pa at k = 1). Default 1.
+    /// `gaussian-modulated` only: dimensionless factor on eq. 39's pressure
+    /// (peak 10 Pa at k = 1). Default 1.
     pub scale: f64,
     /// Centre of the pulse at t = 0, m. Default 0.
     pub x0: f64,
+    /// `gaussian`, `packet`, `ricker`: peak pressure, Pa (the packet's envelope
+    /// peak). Default 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// `gaussian`: half width at half maximum b, m
+    /// (`p0 = amplitude exp(-ln2 (x - x0)^2 / b^2)`). Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_width: Option<f64>,
+    /// `packet`: wavelength of the carrier, m (physical, so a dx sweep converges to
+    /// one wave; the report gives the points per wavelength). Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wavelength: Option<f64>,
+    /// `packet`: full width at half maximum of the Gaussian envelope, in
+    /// wavelengths. Default 4.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<f64>,
+    /// `ricker`: peak wavenumber k_p, rad/m
+    /// (`p0 = amplitude (1 - k_p^2 xi^2 / 2) exp(-k_p^2 xi^2 / 4)`). Default 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_wavenumber: Option<f64>,
 }
 
-/// Wave shapes.
+/// Wave shapes (xi = x - x0 at t = 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WaveKind {
-    /// Eq. 39: `2k^2 [3 + 2 cos(k xi)] exp(-ln2/200 (k xi)^2)`, xi = x - x0 -/+ c0 t.
+    /// Eq. 39: `2k^2 [3 + 2 cos(k xi)] exp(-ln2/200 (k xi)^2)`, times `scale`.
     GaussianModulated,
+    /// `amplitude exp(-ln2 xi^2 / half_width^2)`.
+    Gaussian,
+    /// A Gaussian-windowed sine, `amplitude sin(2 pi xi / wavelength)
+    /// exp(-4 ln2 xi^2 / (cycles wavelength)^2)`: the classic dispersion test.
+    Packet,
+    /// The Ricker wavelet (Mexican hat) in space,
+    /// `amplitude (1 - k_p^2 xi^2 / 2) exp(-k_p^2 xi^2 / 4)`.
+    Ricker,
+    /// No wave: the fluid at rest (for a source end).
+    None,
 }
 
 /// Direction of travel along x.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Direction {
-    /// Towards +x.
+    /// Towards +x (v = p / (rho0 c0)).
     Right,
-    /// Towards -x.
+    /// Towards -x (v = -p / (rho0 c0)).
     Left,
+    /// At rest at t = 0 (v = 0): the pulse splits into two halves, one each way.
+    Standing,
+}
+
+impl Wave {
+    /// `wave.amplitude` in force (default 1 Pa).
+    pub fn amplitude(&self) -> f64 {
+        self.amplitude.unwrap_or(1.0)
+    }
+    /// `wave.half_width` in force (default 2 m).
+    pub fn half_width(&self) -> f64 {
+        self.half_width.unwrap_or(2.0)
+    }
+    /// `wave.wavelength` in force (default 2 m).
+    pub fn wavelength(&self) -> f64 {
+        self.wavelength.unwrap_or(2.0)
+    }
+    /// `wave.cycles` in force (default 4).
+    pub fn cycles(&self) -> f64 {
+        self.cycles.unwrap_or(4.0)
+    }
+    /// `wave.peak_wavenumber` in force (default 1 rad/m).
+    pub fn peak_wavenumber(&self) -> f64 {
+        self.peak_wavenumber.unwrap_or(1.0)
+    }
+
+    /// The field that sets the width of this shape (what a too-wide pulse is
+    /// refused under).
+    pub(crate) fn width_field(&self) -> &'static str {
+        match self.kind {
+            WaveKind::GaussianModulated => "wave.omega",
+            WaveKind::Gaussian => "wave.half_width",
+            WaveKind::Packet => "wave.cycles",
+            WaveKind::Ricker => "wave.peak_wavenumber",
+            WaveKind::None => "wave.kind",
+        }
+    }
+
+    /// Checks the fields of the shape and refuses those of other shapes.
+    fn validate(&self) -> Result<(), SceneError> {
+        use WaveKind as K;
+        let defaults = Wave::default();
+        positive("wave.omega", self.omega)?;
+        positive("wave.scale", self.scale)?;
+        finite("wave.x0", self.x0)?;
+        let kind = serde_json::to_value(self.kind).expect("a kind serialises");
+        let kind = kind.as_str().unwrap_or_default();
+        let only = |field: &str, value: bool, shapes: &str| {
+            if value {
+                Err(SceneError::new(
+                    field,
+                    format!("applies to wave.kind = {shapes} only, not {kind}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let gm = self.kind == K::GaussianModulated;
+        only(
+            "wave.omega",
+            !gm && self.omega != defaults.omega,
+            "gaussian-modulated",
+        )?;
+        only(
+            "wave.scale",
+            !gm && self.scale != defaults.scale,
+            "gaussian-modulated",
+        )?;
+        let sized = matches!(self.kind, K::Gaussian | K::Packet | K::Ricker);
+        only(
+            "wave.amplitude",
+            !sized && self.amplitude.is_some(),
+            "gaussian, packet or ricker",
+        )?;
+        only(
+            "wave.half_width",
+            self.kind != K::Gaussian && self.half_width.is_some(),
+            "gaussian",
+        )?;
+        only(
+            "wave.wavelength",
+            self.kind != K::Packet && self.wavelength.is_some(),
+            "packet",
+        )?;
+        only(
+            "wave.cycles",
+            self.kind != K::Packet && self.cycles.is_some(),
+            "packet",
+        )?;
+        only(
+            "wave.peak_wavenumber",
+            self.kind != K::Ricker && self.peak_wavenumber.is_some(),
+            "ricker",
+        )?;
+        for (field, value) in [
+            ("wave.amplitude", self.amplitude),
+            ("wave.half_width", self.half_width),
+            ("wave.wavelength", self.wavelength),
+            ("wave.cycles", self.cycles),
+            ("wave.peak_wavenumber", self.peak_wavenumber),
+        ] {
+            if let Some(v) = value {
+                positive(field, v)?;
+                // Far beyond any acoustic scene, and keeps every derived length
+                // (reach, wavenumber) a finite, nonzero double.
+                if !(1e-9..=1e9).contains(&v) {
+                    return Err(SceneError::new(
+                        field,
+                        format!("must be in [1e-9, 1e9], got {v}"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The two ends.
@@ -101,6 +322,157 @@ pub struct Boundary {
     /// How it is built; `None` picks the kind's best measured variant.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub variant: Option<BoundaryVariant>,
+    /// `source` ends only: the pressure the boundary particle is driven with
+    /// (default: a 1 Pa, 170 Hz harmonic signal started over two periods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub signal: Option<Signal>,
+}
+
+/// What a source end drives its boundary particle's pressure with
+/// (`boundary.left.signal`), as a function of time; zero before t = 0 and
+/// started smoothly (its value and first four derivatives are continuous there).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Signal {
+    /// Its form. Default harmonic.
+    pub kind: SignalKind,
+    /// Peak pressure, Pa. Default 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// `harmonic`: frequency; `ricker`: peak frequency; Hz. Default 170 (a 2 m
+    /// wavelength at 340 m/s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<f64>,
+    /// `harmonic`: periods of the smooth start, tau = ramp / frequency in
+    /// `amplitude sin(2 pi f t) (1 - exp(-(t / tau)^4))`. Default 2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ramp: Option<f64>,
+    /// `gaussian`: half width at half maximum w, s,
+    /// `amplitude exp(-ln2 (t - delay)^2 / w^2)`. Default 0.0025.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_width: Option<f64>,
+    /// `ricker`, `gaussian`: time of the peak, s; long enough that the signal at
+    /// t = 0 is below 1e-12 of its peak (ricker: delay f >= 1.7; gaussian: delay
+    /// >= 6.3 w). Default 2 / f (ricker), 8 w (gaussian).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delay: Option<f64>,
+}
+
+/// Forms of a source signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SignalKind {
+    /// A sine of `frequency`, ramped up over `ramp` periods.
+    Harmonic,
+    /// The Ricker wavelet in time: `amplitude (1 - 2 (pi f tau)^2)
+    /// exp(-(pi f tau)^2)`, tau = t - delay.
+    Ricker,
+    /// A Gaussian pulse in time.
+    Gaussian,
+}
+
+impl Default for Signal {
+    fn default() -> Self {
+        Self {
+            kind: SignalKind::Harmonic,
+            amplitude: None,
+            frequency: None,
+            ramp: None,
+            half_width: None,
+            delay: None,
+        }
+    }
+}
+
+impl Signal {
+    /// `amplitude` in force, Pa.
+    pub fn amplitude(&self) -> f64 {
+        self.amplitude.unwrap_or(1.0)
+    }
+    /// `frequency` in force, Hz.
+    pub fn frequency(&self) -> f64 {
+        self.frequency.unwrap_or(170.0)
+    }
+    /// `ramp` in force, periods.
+    pub fn ramp(&self) -> f64 {
+        self.ramp.unwrap_or(2.0)
+    }
+    /// `half_width` in force, s.
+    pub fn half_width(&self) -> f64 {
+        self.half_width.unwrap_or(0.0025)
+    }
+    /// `delay` in force, s.
+    pub fn delay(&self) -> f64 {
+        self.delay.unwrap_or(match self.kind {
+            SignalKind::Ricker => 2.0 / self.frequency(),
+            SignalKind::Gaussian => 8.0 * self.half_width(),
+            SignalKind::Harmonic => 0.0,
+        })
+    }
+
+    fn validate(&self, at: &str) -> Result<(), SceneError> {
+        use SignalKind as K;
+        let field = |name: &str| format!("{at}.{name}");
+        let only = |name: &str, given: bool, kinds: &[K]| {
+            if given && !kinds.contains(&self.kind) {
+                let kind = serde_json::to_value(self.kind).expect("a kind serialises");
+                Err(SceneError::new(
+                    field(name),
+                    format!("does not apply to a {} signal", kind.as_str().unwrap_or("")),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        only(
+            "frequency",
+            self.frequency.is_some(),
+            &[K::Harmonic, K::Ricker],
+        )?;
+        only("ramp", self.ramp.is_some(), &[K::Harmonic])?;
+        only("half_width", self.half_width.is_some(), &[K::Gaussian])?;
+        only("delay", self.delay.is_some(), &[K::Ricker, K::Gaussian])?;
+        for (name, value) in [
+            ("amplitude", self.amplitude),
+            ("frequency", self.frequency),
+            ("ramp", self.ramp),
+            ("half_width", self.half_width),
+            ("delay", self.delay),
+        ] {
+            if let Some(v) = value {
+                positive(&field(name), v)?;
+                if !(1e-9..=1e9).contains(&v) {
+                    return Err(SceneError::new(
+                        field(name),
+                        format!("must be in [1e-9, 1e9], got {v}"),
+                    ));
+                }
+            }
+        }
+        // Started smoothly: the signal at t = 0 below 1e-12 of its peak, so the
+        // fluid at rest and the launched wave agree there.
+        match self.kind {
+            K::Ricker if self.delay() * self.frequency() < 1.7 => Err(SceneError::new(
+                field("delay"),
+                format!(
+                    "must be at least 1.7 / frequency = {:.4e} s (the wavelet at t = 0 is \
+                     then below 1e-12 of its peak), got {}",
+                    1.7 / self.frequency(),
+                    self.delay()
+                ),
+            )),
+            K::Gaussian if self.delay() < 6.3 * self.half_width() => Err(SceneError::new(
+                field("delay"),
+                format!(
+                    "must be at least 6.3 half widths = {:.4e} s (the pulse at t = 0 is then \
+                     below 1e-12 of its peak), got {}",
+                    6.3 * self.half_width(),
+                    self.delay()
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Kinds of end.
@@ -116,6 +488,10 @@ pub enum BoundaryKind {
     Rigid,
     /// First-order Mur absorbing boundary (eq. 37-38).
     Absorbing,
+    /// A source: the boundary particle's pressure is the end's `signal`, and the
+    /// wave it launches is carried by the virtual particles; what comes back is
+    /// reflected as by a soft wall (the pressure there is prescribed).
+    Source,
 }
 
 /// How a boundary kind is realised by its virtual particles.
@@ -138,7 +514,9 @@ impl BoundaryKind {
     pub fn default_variant(self) -> BoundaryVariant {
         match self {
             BoundaryKind::Incident | BoundaryKind::Absorbing => BoundaryVariant::Mur,
-            BoundaryKind::Soft | BoundaryKind::Rigid => BoundaryVariant::Image,
+            BoundaryKind::Soft | BoundaryKind::Rigid | BoundaryKind::Source => {
+                BoundaryVariant::Image
+            }
         }
     }
 
@@ -148,13 +526,14 @@ impl BoundaryKind {
             BoundaryKind::Incident => matches!(v, Mur | Exact),
             BoundaryKind::Soft | BoundaryKind::Rigid => matches!(v, Image | Literal),
             BoundaryKind::Absorbing => matches!(v, Mur),
+            BoundaryKind::Source => matches!(v, Image),
         }
     }
 
     /// Reflection coefficient of the exact solution: -1 soft, +1 rigid, 0 open.
     pub fn reflection(self) -> f64 {
         match self {
-            BoundaryKind::Soft => -1.0,
+            BoundaryKind::Soft | BoundaryKind::Source => -1.0,
             BoundaryKind::Rigid => 1.0,
             BoundaryKind::Incident | BoundaryKind::Absorbing => 0.0,
         }
@@ -347,6 +726,11 @@ pub struct Output {
     pub times: Vec<f64>,
     /// Whether snapshots carry the fields x and p (fluid particles).
     pub fields: bool,
+    /// Points in space whose pressure history the run reports (and the exact
+    /// one), every `every` steps from t = 0, interpolated as the probes are. Left
+    /// out of the scene's JSON when empty.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub receivers: Vec<Receiver>,
     /// Points in space and time at which the run reports p (and the exact p),
     /// interpolated at fourth order (see `run`): the functionals of a GCI study.
     /// Left out of the scene's JSON when empty, so scenes without probes keep
@@ -370,6 +754,16 @@ fn is_zero(n: &usize) -> bool {
     *n == 0
 }
 
+/// A point in space recorded over time (`output.receivers[i]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Receiver {
+    /// Position, m, in [x_min, x_max].
+    pub x: f64,
+    /// Steps between samples (at least 1); the first at t = 0.
+    pub every: u64,
+}
+
 /// A point in space and time (`output.probes[i]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -385,6 +779,7 @@ impl Default for Medium {
         Self {
             c0: 340.0,
             rho0: 1.0,
+            layers: Vec::new(),
         }
     }
 }
@@ -404,6 +799,11 @@ impl Default for Wave {
             direction: Direction::Right,
             scale: 1.0,
             x0: 0.0,
+            amplitude: None,
+            half_width: None,
+            wavelength: None,
+            cycles: None,
+            peak_wavenumber: None,
         }
     }
 }
@@ -412,6 +812,7 @@ impl Default for Boundary {
         Self {
             kind: BoundaryKind::Incident,
             variant: None,
+            signal: None,
         }
     }
 }
@@ -438,6 +839,7 @@ impl Default for Output {
         Self {
             times: vec![0.25],
             fields: false,
+            receivers: Vec::new(),
             probes: Vec::new(),
             samples: 0,
         }
@@ -458,7 +860,16 @@ impl Default for Scene {
 }
 
 /// Names of the built-in cases.
-pub const CASES: [&str; 5] = ["pulse", "soft", "rigid", "absorbing", "bounce"];
+pub const CASES: [&str; 8] = [
+    "pulse",
+    "soft",
+    "rigid",
+    "absorbing",
+    "bounce",
+    "packet",
+    "interface",
+    "source",
+];
 
 /// A built-in case from the paper, or `None` for an unknown name.
 ///
@@ -466,6 +877,16 @@ pub const CASES: [&str; 5] = ["pulse", "soft", "rigid", "absorbing", "bounce"];
 /// fluid from -10 m to the wall at 150 m, the part of the pulse left of -10 m
 /// entering through an incident left end, snapshots at the times of figures 6-8.
 /// `bounce` is a stress case: rigid walls at both ends, 20 crossings.
+///
+/// Beyond the paper (../shared/DESIGN.md "More scenes in 1D"): `packet`, the
+/// dispersion test, a Gaussian-windowed sine of 2 m wavelength (50 points per
+/// wavelength at the default dx) and four cycles at half maximum, travelling 51 m
+/// between open ends. `interface`: that packet (two cycles) crossing from air-like
+/// fluid (340 m/s, 1 kg/m^3) into a layer of twice the sound speed and density at
+/// x = 50 m (Z2 / Z1 = 4: R = 0.6, T = 1.6, the transmitted packet twice as long),
+/// until both halves are 12 m clear of the interface. `source`: the fluid at rest
+/// and a harmonic source at the left end (1 Pa, 170 Hz: 2 m wavelength, started
+/// over two periods), its wave 68 m into a 100 m pipe with an open right end.
 pub fn case(name: &str) -> Option<Scene> {
     let wall = |kind: BoundaryKind, times: &[f64]| {
         let mut s = Scene {
@@ -478,7 +899,7 @@ pub fn case(name: &str) -> Option<Scene> {
         };
         s.boundary.right = Boundary {
             kind,
-            variant: None,
+            ..Boundary::default()
         };
         s.numerics.t_end = times.iter().copied().fold(0.0, f64::max);
         s.output.times = times.to_vec();
@@ -508,8 +929,74 @@ pub fn case(name: &str) -> Option<Scene> {
             };
             s.boundary.left = Boundary {
                 kind: BoundaryKind::Rigid,
-                variant: None,
+                ..Boundary::default()
             };
+            s
+        }
+        "packet" => {
+            let mut s = Scene {
+                name: name.to_string(),
+                ..Scene::default()
+            };
+            s.domain = Domain {
+                x_min: -20.0,
+                x_max: 80.0,
+            };
+            // The shape's own defaults: 1 Pa, 2 m, 4 cycles.
+            s.wave = Wave {
+                kind: WaveKind::Packet,
+                ..Wave::default()
+            };
+            s.numerics.t_end = 0.15;
+            s.output.times = vec![0.05, 0.1, 0.15];
+            s
+        }
+        "interface" => {
+            let mut s = Scene {
+                name: name.to_string(),
+                ..Scene::default()
+            };
+            s.domain = Domain {
+                x_min: 0.0,
+                x_max: 100.0,
+            };
+            s.medium.layers = vec![Layer {
+                x_start: 50.0,
+                c0: 680.0,
+                rho0: 2.0,
+            }];
+            s.wave = Wave {
+                kind: WaveKind::Packet,
+                amplitude: Some(1.0),
+                wavelength: Some(2.0),
+                cycles: Some(2.0),
+                x0: 25.0,
+                ..Wave::default()
+            };
+            s.numerics.t_end = 0.11;
+            s.output.times = vec![0.0735, 0.11];
+            s
+        }
+        "source" => {
+            let mut s = Scene {
+                name: name.to_string(),
+                ..Scene::default()
+            };
+            s.domain = Domain {
+                x_min: 0.0,
+                x_max: 100.0,
+            };
+            s.wave = Wave {
+                kind: WaveKind::None,
+                ..Wave::default()
+            };
+            s.boundary.left = Boundary {
+                kind: BoundaryKind::Source,
+                signal: Some(Signal::default()),
+                ..Boundary::default()
+            };
+            s.numerics.t_end = 0.2;
+            s.output.times = vec![0.1, 0.2];
             s
         }
         _ => return None,
@@ -652,7 +1139,7 @@ pub fn expand_key(key: &str) -> String {
         "c0" | "rho0" => format!("medium.{key}"),
         "x_min" | "x_max" => format!("domain.{key}"),
         "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),
-        "times" | "fields" | "probes" | "samples" => format!("output.{key}"),
+        "times" | "fields" | "probes" | "samples" | "receivers" => format!("output.{key}"),
         other => other.to_string(),
     }
 }
@@ -797,10 +1284,8 @@ impl ValidScene {
                 format!("must exceed domain.x_min ({} >= {})", d.x_min, d.x_max),
             ));
         }
-        let w = &scene.wave;
-        positive("wave.omega", w.omega)?;
-        positive("wave.scale", w.scale)?;
-        finite("wave.x0", w.x0)?;
+        m.validate(d)?;
+        scene.wave.validate()?;
         for (side, b) in [
             ("left", &scene.boundary.left),
             ("right", &scene.boundary.right),
@@ -812,6 +1297,15 @@ impl ValidScene {
                         format!("{v:?} is not a variant of {:?}", b.kind).to_lowercase(),
                     ));
                 }
+            }
+            if let Some(signal) = &b.signal {
+                if b.kind != BoundaryKind::Source {
+                    return Err(SceneError::new(
+                        format!("boundary.{side}.signal"),
+                        "applies to a source end (kind = \"source\") only",
+                    ));
+                }
+                signal.validate(&format!("boundary.{side}.signal"))?;
             }
         }
         let n = &scene.numerics;
@@ -830,6 +1324,13 @@ impl ValidScene {
                     "numerics.integrator",
                     "method sph-printed runs with the staggered leapfrog only \
                      (integrator = leapfrog)",
+                ));
+            }
+            // Its masses and densities are written for one rho0 and c0.
+            if !scene.medium.layers.is_empty() {
+                return Err(SceneError::new(
+                    "medium.layers",
+                    "method sph-printed runs in a uniform medium only (no layers)",
                 ));
             }
         }
@@ -894,7 +1395,8 @@ impl ValidScene {
             ));
         }
         let dx_run = length / intervals;
-        let dt_cfl = cfl * dx_run / m.c0;
+        // The Courant number is that of the fastest layer (c0 without layers).
+        let dt_cfl = cfl * dx_run / m.c_max();
         let ratio = t_end / dt_cfl;
         if !(ratio <= limits.max_steps as f64) {
             return Err(SceneError::over_limit(
@@ -968,6 +1470,49 @@ impl ValidScene {
                 ),
             ));
         }
+        if scene.output.receivers.len() > limits.max_snapshots {
+            return Err(SceneError::over_limit(
+                Limit::MaxSnapshots,
+                "output.receivers",
+                format!(
+                    "has {} receivers, over the limit of {}",
+                    scene.output.receivers.len(),
+                    limits.max_snapshots
+                ),
+            ));
+        }
+        // Each receiver sample holds t, p and the exact p: counted with the
+        // snapshot fields against the same bound.
+        let mut receiver_values = 0.0;
+        for (i, r) in scene.output.receivers.iter().enumerate() {
+            let x = format!("output.receivers[{i}].x");
+            finite(&x, r.x)?;
+            if r.x < d.x_min || r.x > d.x_max {
+                return Err(SceneError::new(
+                    x,
+                    format!(
+                        "must be in [x_min, x_max] = [{}, {}], got {}",
+                        d.x_min, d.x_max, r.x
+                    ),
+                ));
+            }
+            let every = format!("output.receivers[{i}].every");
+            if r.every == 0 {
+                return Err(SceneError::new(every, "must be at least 1 (steps)"));
+            }
+            receiver_values += 3.0 * (steps / r.every + 1) as f64;
+            if !(receiver_values <= limits.max_field_values as f64) {
+                return Err(SceneError::over_limit(
+                    Limit::MaxFieldValues,
+                    every,
+                    format!(
+                        "would store {receiver_values:.0} values with the receivers before \
+                         it ({steps} steps), over the limit of {}",
+                        limits.max_field_values
+                    ),
+                ));
+            }
+        }
         let mut snapshot_steps = Vec::with_capacity(scene.output.times.len() + 1);
         for (i, &t) in scene.output.times.iter().enumerate() {
             let field = format!("output.times[{i}]");
@@ -999,22 +1544,28 @@ impl ValidScene {
                 ));
             }
         }
-        let images = crate::exact::image_count(&scene, t_end);
+        // A layered medium's exact solution is a sum of rays (exact::Rays): the
+        // pulse must start inside one layer and the rays reaching the domain by
+        // t_end be countable; its terms count as images do.
+        let rays = crate::exact::check_layers(&scene, t_end)?;
+        let images = rays.unwrap_or_else(|| crate::exact::image_count(&scene, t_end));
         if images > crate::exact::MAX_IMAGES {
+            let field = scene.wave.width_field();
             return Err(SceneError::new(
-                "wave.omega",
+                field,
                 format!(
                     "makes the pulse {:.3e} m wide against a {length} m domain: its exact \
                      solution between these walls needs {images} images, more than the {} \
-                     the solver sums (raise wave.omega or widen the domain)",
-                    2.0 * crate::exact::ENVELOPE_REACH * m.c0 / w.omega,
+                     the solver sums (narrow the pulse with {field} or widen the domain)",
+                    2.0 * crate::exact::pulse_reach(&scene),
                     crate::exact::MAX_IMAGES
                 ),
             ));
         }
         // The work a run asks for, bounded whatever the scene: its steps, and the
         // exact solution (every image at every particle) at each snapshot and at t = 0.
-        let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0);
+        let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0)
+            + images as f64 * receiver_values / 3.0;
         let work = particles as f64 * steps as f64 + EXACT_EVAL_COST * exact_evals;
         if !(work <= limits.max_particle_steps as f64) {
             return Err(SceneError::over_limit(
@@ -1059,10 +1610,31 @@ impl ValidScene {
     pub fn dx(&self) -> f64 {
         self.dx
     }
-    /// Courant number run, `c0 dt / dx` with the dt and dx of the run (at most
-    /// `numerics.cfl`: dt shrinks to end on t_end).
+    /// Courant number run, `c_max dt / dx` with the dt and dx of the run and the
+    /// largest sound speed (c0 without layers); at most `numerics.cfl`: dt shrinks
+    /// to end on t_end.
     pub fn cfl(&self) -> f64 {
-        self.scene.medium.c0 * self.dt / self.dx
+        self.scene.medium.c_max() * self.dt / self.dx
+    }
+    /// The scene's physical wavelength, m, where it has one (`wave.kind =
+    /// packet`), for the report's points per wavelength.
+    pub fn wavelength(&self) -> Option<f64> {
+        let s = &self.scene;
+        if s.wave.kind == WaveKind::Packet {
+            return Some(s.wave.wavelength());
+        }
+        // A harmonic source's wavelength in its end's layer.
+        [
+            (&s.boundary.left, s.domain.x_min),
+            (&s.boundary.right, s.domain.x_max),
+        ]
+        .into_iter()
+        .find_map(|(b, wall)| match (b.kind, b.signal.unwrap_or_default()) {
+            (BoundaryKind::Source, sig) if sig.kind == SignalKind::Harmonic => {
+                Some(s.medium.at(wall).0 / sig.frequency())
+            }
+            _ => None,
+        })
     }
     /// Smoothing length h = h_ratio dx, m, with the spacing run.
     pub fn h(&self) -> f64 {
@@ -1207,6 +1779,117 @@ mod tests {
             (
                 "boundary.left.kind",
                 json!({"boundary": {"left": {"kind": "sticky"}}}),
+            ),
+            ("wave.kind", json!({"wave": {"kind": "sine"}})),
+            ("wave.direction", json!({"wave": {"direction": "up"}})),
+            (
+                "wave.half_width",
+                json!({"wave": {"kind": "packet", "half_width": 1.0}}),
+            ),
+            (
+                "wave.omega",
+                json!({"wave": {"kind": "gaussian", "omega": 100.0}}),
+            ),
+            (
+                "wave.scale",
+                json!({"wave": {"kind": "ricker", "scale": 2.0}}),
+            ),
+            (
+                "wave.amplitude",
+                json!({"wave": {"kind": "gaussian-modulated", "amplitude": 2.0}}),
+            ),
+            (
+                "wave.amplitude",
+                json!({"wave": {"kind": "none", "amplitude": 2.0}}),
+            ),
+            (
+                "wave.wavelength",
+                json!({"wave": {"kind": "packet", "wavelength": -1.0}}),
+            ),
+            (
+                "wave.cycles",
+                json!({"wave": {"kind": "packet", "cycles": 1e12}}),
+            ),
+            (
+                "wave.peak_wavenumber",
+                json!({"wave": {"kind": "ricker", "peak_wavenumber": 0.0}}),
+            ),
+            (
+                "wave.half_width",
+                json!({"wave": {"kind": "gaussian", "half_width": "wide"}}),
+            ),
+            (
+                "medium.layers[0].x_start",
+                json!({"medium": {"layers": [{"x_start": 200.0, "c0": 1.0, "rho0": 1.0}]}}),
+            ),
+            (
+                "medium.layers[1].x_start",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0, "rho0": 1.0},
+                                             {"x_start": 10.0, "c0": 1.0, "rho0": 1.0}]}}),
+            ),
+            (
+                "medium.layers[0].c0",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": -1.0, "rho0": 1.0}]}}),
+            ),
+            // A missing field is named by its table, the message names the field.
+            (
+                "medium.layers[0]",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0}]}}),
+            ),
+            (
+                "medium.layers",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0, "rho0": 1.0}]},
+                       "numerics": {"method": "sph-printed"}}),
+            ),
+            // The pulse (eq. 39 at k = 1 reaches 260 m) may not straddle an interface.
+            (
+                "wave.x0",
+                json!({"medium": {"layers": [{"x_start": 20.0, "c0": 1.0, "rho0": 1.0}]}}),
+            ),
+            (
+                "boundary.right.signal",
+                json!({"boundary": {"right": {"kind": "rigid", "signal": {"kind": "ricker"}}}}),
+            ),
+            (
+                "boundary.left.signal.delay",
+                json!({"boundary": {"left": {"kind": "source",
+                    "signal": {"kind": "ricker", "frequency": 100.0, "delay": 0.01}}}}),
+            ),
+            (
+                "boundary.left.signal.ramp",
+                json!({"boundary": {"left": {"kind": "source", "signal": {"kind": "gaussian", "ramp": 2.0}}}}),
+            ),
+            (
+                "boundary.left.signal.frequency",
+                json!({"boundary": {"left": {"kind": "source", "signal": {"frequency": -3.0}}}}),
+            ),
+            (
+                "boundary.left.signal.kind",
+                json!({"boundary": {"left": {"kind": "source", "signal": {"kind": "chirp"}}}}),
+            ),
+            (
+                "boundary.left.variant",
+                json!({"boundary": {"left": {"kind": "source", "variant": "literal"}}}),
+            ),
+            (
+                "output.receivers[1].every",
+                json!({"output": {"receivers": [{"x": 1.0, "every": 3}, {"x": 2.0, "every": 0}]}}),
+            ),
+            (
+                "output.receivers[0].x",
+                json!({"output": {"receivers": [{"x": 1000.0, "every": 3}]}}),
+            ),
+            (
+                "output.receivers[0].every",
+                json!({"output": {"receivers": [{"x": 1.0, "every": 1}]},
+                       "numerics": {"t_end": 20.0}}),
+            ),
+            // Between two walls a pulse far wider than the domain needs too many
+            // images: refused under the field that sets its width.
+            (
+                "wave.half_width",
+                json!({"wave": {"kind": "gaussian", "half_width": 1e6},
+                       "boundary": {"left": {"kind": "rigid"}, "right": {"kind": "soft"}}}),
             ),
         ];
         for (field, value) in cases {

@@ -58,8 +58,21 @@ impl Stepper for Liu {
         }
         dp.fill(0.0);
         dv.fill(0.0);
-        sys.ops.div().apply_add(&sys.v, -rho0 * c2, dp);
-        sys.ops.grad().apply_add(&sys.p, -1.0 / rho0, dv);
+        match &sys.media {
+            None => {
+                sys.ops.div().apply_add(&sys.v, -rho0 * c2, dp);
+                sys.ops.grad().apply_add(&sys.p, -1.0 / rho0, dv);
+            }
+            Some(m) => {
+                // A layered medium: each row by its own K and 1/rho0.
+                sys.ops.div().apply_add(&sys.v, -1.0, dp);
+                sys.ops.grad().apply_add(&sys.p, -1.0, dv);
+                for i in fluid.clone() {
+                    dp[i] *= m.k[i];
+                    dv[i] *= m.inv_rho[i];
+                }
+            }
+        }
         // From the half step by a whole step; at first from t = 0 (which the
         // half-step levels still hold) by half a step.
         let k = if n == 0 { 0.5 } else { 1.0 };
@@ -72,13 +85,15 @@ impl Stepper for Liu {
             .map_err(|error| Drifted { t: t + dt, error })
     }
 
-    fn settle(&mut self, sys: &mut System, _done: u64, looked_at: bool) {
-        // What reads the state at t_{n+1} wants the predicted whole-step pressure.
+    fn settle(&mut self, sys: &mut System, done: u64, looked_at: bool) {
+        // What reads the state at t_{n+1} wants the predicted whole-step pressure
+        // (a source's boundary particle: its signal, as the next step sets it).
         if looked_at {
             let dt = sys.dt;
             for i in sys.layout.fluid() {
                 sys.p[i] = self.p_half[i] + 0.5 * dt * self.dp[i];
             }
+            sys.drive_sources(done as f64 * dt);
         }
     }
 

@@ -38,8 +38,8 @@ use crate::scene::{Integrator, Probe, ValidScene};
 use lagrangian::DriftError;
 use leapfrog::Leapfrog;
 use liu::Liu;
-pub use probe::ProbeValue;
-use probe::Probes;
+pub use probe::{ProbeValue, ReceiverSeries};
+use probe::{Probes, Receivers};
 pub(crate) use system::System;
 use watch::{Watch, CHECK_EVERY};
 
@@ -140,6 +140,11 @@ pub struct RunOutput {
     /// The field samples (`output.samples`), time by time, each time's points in
     /// order ([`ValidScene::sample_grid`]); empty without samples.
     pub samples: Vec<ProbeValue>,
+    /// The scene's receivers (`output.receivers`), in order.
+    pub receivers: Vec<ReceiverSeries>,
+    /// A packet in a uniform medium that finished: its carrier's phase speed and
+    /// amplitude at t_end, measured ([`crate::dispersion::measure`]).
+    pub dispersion: Option<crate::dispersion::Measured>,
 }
 
 /// A step that ended the run: the particles drifted where the operators cannot
@@ -176,6 +181,7 @@ struct Monitor<'a> {
     fields: bool,
     snapshots: Vec<Snapshot>,
     probes: Probes,
+    receivers: Receivers,
 }
 
 impl Monitor<'_> {
@@ -186,6 +192,7 @@ impl Monitor<'_> {
             || done == self.steps
             || self.snapshot_due(done)
             || self.probes.due(done)
+            || self.receivers.due(done)
     }
 
     fn snapshot_due(&self, done: u64) -> bool {
@@ -212,11 +219,21 @@ impl Monitor<'_> {
         None
     }
 
+    /// The receivers' samples of step `done`, when due.
+    fn sample(&mut self, sys: &System, done: u64) {
+        if self.receivers.due(done) {
+            let fl = sys.layout.fluid();
+            self.receivers
+                .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+        }
+    }
+
     /// Takes the snapshot due at step `done` (time `t`), with v at that step.
     fn record(&mut self, sys: &System, v: &[f64], done: u64, t: f64) {
         let fl = sys.layout.fluid();
         self.probes
-            .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+            .record(done, &sys.layout.x[fl.clone()], &sys.p[fl.clone()]);
+        self.sample(sys, done);
         while self.snapshot_due(done) {
             self.snapshots.push(sys.snapshot(&sys.p, v, t, self.fields));
             self.next += 1;
@@ -246,11 +263,14 @@ fn drive(sys: &mut System, stepper: &mut impl Stepper, monitor: &mut Monitor) ->
         if monitor.snapshot_due(done) {
             let v = stepper.whole_step_v(sys);
             monitor.record(sys, v, done, done as f64 * dt);
-        } else if monitor.probes.due(done) {
-            let fl = sys.layout.fluid();
-            monitor
-                .probes
-                .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+        } else {
+            if monitor.probes.due(done) {
+                let fl = sys.layout.fluid();
+                monitor
+                    .probes
+                    .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+            }
+            monitor.sample(sys, done);
         }
     }
     (Status::Ok, monitor.steps)
@@ -261,14 +281,26 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     let mut sys = System::new(scene);
     let s = scene.scene();
     let steps = scene.steps();
-    let amplitude = sys
-        .max_abs_p()
-        .unwrap_or(0.0)
-        .max(sys.wave().p(sys.wave().x0, 0.0).abs());
+    let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
     let energy0 = sys.energy(&sys.p, &sys.v);
     // An incident end may bring the whole pulse in later, so the energy scale is
     // the larger of the initial energy and the free pulse's own.
-    let energy_ref = energy0.max(watch::free_pulse_energy(sys.wave(), scene.dx(), sys.rho0));
+    let energy_ref = sys.exact.waves().fold(energy0, |e, wave| {
+        e.max(watch::free_pulse_energy(wave, scene.dx(), wave.rho0))
+    });
+    // A source adds energy as it runs: the most it can hold is the domain full of
+    // the amplitude bound (`Exact::amplitude`, its images included).
+    let energy_ref = if sys.layout.left.drives() || sys.layout.right.drives() {
+        let m = &s.medium;
+        let k_min = m
+            .layers
+            .iter()
+            .fold(m.rho0 * m.c0 * m.c0, |k, l| k.min(l.rho0 * l.c0 * l.c0));
+        let length = s.domain.x_max - s.domain.x_min;
+        energy_ref.max(length * amplitude * amplitude / k_min)
+    } else {
+        energy_ref
+    };
     let snapshot_steps = scene.snapshot_steps();
     // Samples are probes recorded by the same machinery, after the scene's own.
     let (sample_times, sample_xs) = scene.sample_grid();
@@ -292,6 +324,11 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             steps,
             scene.dt(),
         ),
+        receivers: Receivers::new(
+            &s.output.receivers,
+            &sys.layout.x[sys.layout.fluid()],
+            scene.dt(),
+        ),
     };
 
     // Boundary values at t = 0: the rules that follow the fluid set their virtual
@@ -312,7 +349,18 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
 
     let mut values = monitor.probes.finish(|x, t| sys.exact.p(x, t));
     let samples = values.split_off(s.output.probes.len());
+    let dispersion = (status == Status::Ok
+        && s.wave.kind == crate::scene::WaveKind::Packet
+        && s.medium.layers.is_empty())
+    .then(|| {
+        let fl = sys.layout.fluid();
+        let x = &sys.layout.x[fl.clone()];
+        let t = steps as f64 * scene.dt();
+        let exact: Vec<f64> = x.iter().map(|&x| sys.exact.p(x, t)).collect();
+        crate::dispersion::measure(x, &sys.p[fl], &exact, s.wave.wavelength(), s.medium.c0, t)
+    });
     RunOutput {
+        dispersion,
         status,
         steps,
         steps_done: done,
@@ -325,5 +373,6 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         energy0,
         samples,
         probes: values,
+        receivers: monitor.receivers.finish(|x, t| sys.exact.p(x, t)),
     }
 }

@@ -5,7 +5,7 @@
 use std::ops::Range;
 
 use crate::boundary::{Field, Stage};
-use crate::exact::{Exact, FreeWave};
+use crate::exact::Exact;
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error, shift};
 use crate::scene::{Kinematics, Skips, ValidScene};
@@ -18,6 +18,94 @@ use super::Snapshot;
 /// Active region: a particle is quiet while |p| (and rho0 c0 |v|) stays below this
 /// fraction of the pulse amplitude.
 const QUIET: f64 = 1e-30;
+
+/// A layered medium's properties per particle (`medium.layers`), over every
+/// particle: the virtual ones take their end's layer. A particle stands for its
+/// cell `[x - dx/2, x + dx/2]`: where an interface cuts the cell, its
+/// compressibility 1/K and its density are the means over the cell (the
+/// finite-volume averages; half of each side for a particle on the interface).
+/// Measured (README.md "Second order at an interface"): with the interface on a
+/// particle the scheme stays second order; between particles what the pulse
+/// leaves behind converges at first order whatever the averaging (nearest
+/// particle's layer or these means), the means making the rest of the field
+/// closer to second order (1.74 against 1.51 at a third of a cell).
+pub(crate) struct Media {
+    /// Bulk modulus K = rho0 c0^2, Pa.
+    pub(crate) k: Vec<f64>,
+    /// 1 / rho0, m^3/kg.
+    pub(crate) inv_rho: Vec<f64>,
+    /// rho0, kg/m^3.
+    pub(crate) rho: Vec<f64>,
+    /// The largest impedance, kg/(m^2 s).
+    pub(crate) z_max: f64,
+}
+
+impl Media {
+    fn new(scene: &ValidScene, x: &[f64]) -> Option<Self> {
+        let m = &scene.scene().medium;
+        if m.layers.is_empty() {
+            return None;
+        }
+        let dx = scene.dx();
+        // Layer j spans [starts[j], starts[j + 1]).
+        let starts: Vec<f64> = std::iter::once(f64::NEG_INFINITY)
+            .chain(m.layers.iter().map(|l| l.x_start))
+            .chain(std::iter::once(f64::INFINITY))
+            .collect();
+        let props: Vec<(f64, f64)> = std::iter::once((m.c0, m.rho0))
+            .chain(m.layers.iter().map(|l| (l.c0, l.rho0)))
+            .collect();
+        let (mut k, mut rho) = (Vec::with_capacity(x.len()), Vec::with_capacity(x.len()));
+        for &xi in x {
+            // The particle's cell [x - dx/2, x + dx/2]: 1/K and rho0 averaged
+            // over the layers it overlaps, by length.
+            let (lo, hi) = (xi - 0.5 * dx, xi + 0.5 * dx);
+            let (mut inv_k, mut r) = (0.0, 0.0);
+            for (j, &(c, rj)) in props.iter().enumerate() {
+                let f = (hi.min(starts[j + 1]) - lo.max(starts[j])).max(0.0) / dx;
+                if f > 0.0 {
+                    inv_k += f / (rj * c * c);
+                    r += f * rj;
+                }
+            }
+            k.push(1.0 / inv_k);
+            rho.push(r);
+        }
+        let z_max = std::iter::once(m.rho0 * m.c0)
+            .chain(m.layers.iter().map(|l| l.rho0 * l.c0))
+            .fold(0.0, f64::max);
+        Some(Self {
+            k,
+            inv_rho: rho.iter().map(|r| 1.0 / r).collect(),
+            rho,
+            z_max,
+        })
+    }
+}
+
+/// `out[g] += alpha scale[g] (A f)_g` over the particles `at`, where `apply(f,
+/// alpha, out)` adds `alpha A f` over them: with no `scale` (a uniform medium)
+/// `apply` itself, bit for bit the uniform path; with one, through `scratch`.
+pub(crate) fn scaled(
+    apply: impl FnOnce(&[f64], f64, &mut [f64]),
+    f: &[f64],
+    alpha: f64,
+    scale: Option<&[f64]>,
+    scratch: &mut [f64],
+    out: &mut [f64],
+    at: Range<usize>,
+) {
+    match scale {
+        None => apply(f, alpha, out),
+        Some(s) => {
+            scratch[at.clone()].fill(0.0);
+            apply(f, 1.0, scratch);
+            for g in at {
+                out[g] += alpha * s[g] * scratch[g];
+            }
+        }
+    }
+}
 
 /// The particle system of one run.
 pub(crate) struct System<'s> {
@@ -42,6 +130,10 @@ pub(crate) struct System<'s> {
     pub(crate) dt: f64,
     /// The shortcuts in force.
     pub(crate) skips: Skips,
+    /// A layered medium's per-particle properties (`None`: uniform, rho0 and c2).
+    pub(crate) media: Option<Media>,
+    /// Scratch over every particle for the layered updates ([`scaled`]).
+    pub(crate) scratch: Vec<f64>,
 }
 
 impl<'s> System<'s> {
@@ -64,7 +156,15 @@ impl<'s> System<'s> {
         let p: Vec<f64> = layout.x.iter().map(|&x| exact.p(x, 0.0)).collect();
         let v: Vec<f64> = layout.x.iter().map(|&x| exact.v(x, 0.0)).collect();
         let lagrangian = lagrangian.then(|| Lagrangian::new(scene, kernel, &layout, &mut ops, &v));
+        let media = Media::new(scene, &layout.x);
+        let scratch = if media.is_some() {
+            vec![0.0; layout.x.len()]
+        } else {
+            Vec::new()
+        };
         Self {
+            media,
+            scratch,
             scene,
             kernel,
             exact,
@@ -82,11 +182,6 @@ impl<'s> System<'s> {
 
     pub(crate) fn scene(&self) -> &ValidScene {
         self.scene
-    }
-
-    /// The free wave of the scene (the incident ends' input).
-    pub(crate) fn wave(&self) -> &FreeWave {
-        self.exact.free_wave()
     }
 
     /// Sets the virtual particles of `field` at time t on both ends.
@@ -113,10 +208,19 @@ impl<'s> System<'s> {
             Field::P => (&mut self.p, None),
             Field::V => (&mut self.v, Some(&self.p[..])),
         };
-        let wave = self.exact.free_wave();
+        let wave = self.exact.free();
         let Layout { x, left, right, .. } = &mut self.layout;
         for end in [left, right] {
             end.apply_at(stage, field, f, p, x, t, wave);
+        }
+    }
+
+    /// Sets the boundary particle of each source end to its signal at `t` (what
+    /// its p rule does; nothing else changes).
+    pub(super) fn drive_sources(&mut self, t: f64) {
+        let Layout { x, left, right, .. } = &self.layout;
+        for end in [left, right] {
+            end.drive(&mut self.p, x, t);
         }
     }
 
@@ -157,12 +261,25 @@ impl<'s> System<'s> {
     /// not quiet.
     pub(super) fn active_rows(&self, amplitude: f64) -> Range<usize> {
         let thr = QUIET * amplitude;
-        let zv = self.rho0 * self.c2.sqrt();
+        let zv = match &self.media {
+            Some(m) => m.z_max,
+            None => self.rho0 * self.c2.sqrt(),
+        };
         let loud = |j: &usize| self.p[*j].abs() > thr || zv * self.v[*j].abs() > thr;
         let total = self.layout.x.len();
-        let (Some(first_loud), Some(last_loud)) =
-            ((0..total).find(loud), (0..total).rev().find(loud))
-        else {
+        // A source's boundary particle is never quiet: it drives the fluid from
+        // rest, below any threshold at first.
+        let driven = [&self.layout.left, &self.layout.right]
+            .into_iter()
+            .filter(|end| end.drives())
+            .map(|end| end.index());
+        let first = (0..total)
+            .find(loud)
+            .into_iter()
+            .chain(driven.clone())
+            .min();
+        let last = (0..total).rev().find(loud).into_iter().chain(driven).max();
+        let (Some(first_loud), Some(last_loud)) = (first, last) else {
             return 0..0;
         };
         let (first, n) = (self.layout.first, self.layout.n);
@@ -179,14 +296,30 @@ impl<'s> System<'s> {
         out.clear();
         out.extend_from_slice(&self.v);
         let half = if ahead { 0.5 } else { -0.5 };
-        self.ops
-            .grad()
-            .apply_add(&self.p, half * self.dt / self.rho0, out);
+        let grad = self.ops.grad();
+        match &self.media {
+            None => grad.apply_add(&self.p, half * self.dt / self.rho0, out),
+            Some(m) => {
+                let mut w = vec![0.0; out.len()];
+                grad.apply_add(&self.p, 1.0, &mut w);
+                for g in self.layout.fluid() {
+                    out[g] += half * self.dt * m.inv_rho[g] * w[g];
+                }
+            }
+        }
     }
 
     /// Acoustic energy of the fluid particles, J/m^2.
     pub(super) fn energy(&self, p: &[f64], v: &[f64]) -> f64 {
         let fl = self.layout.fluid();
+        if let Some(m) = &self.media {
+            return fl
+                .map(|i| {
+                    let (p, v) = (p[i], v[i]);
+                    self.layout.vol[i] * (0.5 * p * p / m.k[i] + 0.5 * m.rho[i] * v * v)
+                })
+                .sum();
+        }
         let (kp, kv) = (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0);
         p[fl.clone()]
             .iter()

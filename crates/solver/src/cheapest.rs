@@ -177,35 +177,56 @@ pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluate
         let order = e1
             .filter(|e1| *e1 > 0.0 && e0 > 0.0)
             .map_or(2.0, |e1| (e0 / e1).log2().clamp(0.5, 6.0));
+        // Start from the coarser of the two that meets the target (then coarsen),
+        // else from the finer (then refine).
         let (mut dx, mut e) = match e1 {
-            Some(e1) if e1 <= search.target || e0 > search.target => (0.5 * dx0, e1),
+            Some(e1) if e0 > search.target => (0.5 * dx0, e1),
             _ => (dx0, e0),
         };
-        let mut met = (e <= search.target).then_some((dx, e));
-        for _ in 0..6 {
+        // The coarsest spacing known to meet the target, and the finest known not
+        // to: steps of the observed order, bisected (geometrically) once both
+        // are known, until they are within 5 %.
+        let mut met = (e <= search.target).then_some(dx);
+        let mut missed = (e > search.target).then_some(dx);
+        for _ in 0..8 {
             // Aim 3 % below the target, so that one more step rarely is needed.
-            let next = (dx * (0.97 * search.target / e).powf(1.0 / order)).max(search.dx_min);
-            if (next - dx).abs() < 1e-3 * dx || (met.is_some() && next <= dx) {
+            let mut next = (dx * (0.97 * search.target / e).powf(1.0 / order)).max(search.dx_min);
+            if let (Some(ok), Some(bad)) = (met, missed) {
+                if bad / ok < 1.05 {
+                    break;
+                }
+                if !(next > ok && next < bad) {
+                    next = (ok * bad).sqrt();
+                }
+            }
+            if (next - dx).abs() < 1e-3 * dx {
                 break;
             }
             let r = run(h, cfl, next, "dx", &mut trials);
             match r.l_error {
-                Some(en) if en <= search.target => {
-                    met = Some((next, en));
-                    dx = next;
-                    e = en;
-                }
                 Some(en) => {
-                    if met.is_some() {
-                        break;
+                    if en <= search.target {
+                        met = Some(met.map_or(next, |m: f64| m.max(next)));
+                    } else {
+                        missed = Some(missed.map_or(next, |m: f64| m.min(next)));
                     }
                     dx = next;
                     e = en;
                 }
-                None => break,
+                // Unstable at this spacing: coarser ones are not to be trusted.
+                None => {
+                    missed = Some(missed.map_or(next, |m: f64| m.min(next)));
+                    match met {
+                        Some(ok) => {
+                            dx = ok;
+                            e = search.target;
+                        }
+                        None => break,
+                    }
+                }
             }
         }
-        if let Some((dx, _)) = met {
+        if let Some(dx) = met {
             let trial = *trials
                 .iter()
                 .find(|t| t.h_ratio == h && t.cfl_requested == cfl && t.dx_requested == dx)
@@ -298,6 +319,24 @@ mod tests {
         assert_eq!(calls, found.trials.len());
         let l = &found.limits[0];
         assert!(l.largest_stable.unwrap() <= 2.15 && l.smallest_unstable.unwrap() > 2.15);
+    }
+
+    #[test]
+    fn a_loose_target_coarsens_from_the_start() {
+        // Met at the coarse spacing already: the pick is coarser still, never
+        // the finer spacing the order was measured on.
+        let search = Search {
+            target: 0.05,
+            h_ratios: vec![1.0],
+            cfl: (0.5, 3.0),
+            cfl_tol: 0.01,
+            dx: 0.02,
+            dx_min: 0.002,
+        };
+        let found = cheapest(&search, &mut |h, c, dx| model(h, c, dx));
+        let pick = found.pick.unwrap();
+        assert!(pick.dx_requested > 0.02, "{pick:?}");
+        assert!(pick.result.l_error.unwrap() <= 0.05);
     }
 
     #[test]

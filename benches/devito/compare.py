@@ -87,7 +87,7 @@ def main():
         g_ours = {"dx": [0.01, 0.02, 0.04, 0.08, 0.16],
                   "cfl": [0.5, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5],
                   "numerics.h_ratio": [1.0, 1.2, 1.45]}
-        dev_dx, dev_cfl = [0.005, 0.01, 0.02, 0.04, 0.08, 0.16], [0.3, 0.5, 0.7, 0.9, 0.99]
+        dev_dx, dev_cfl = [0.005, 0.01, 0.02, 0.04, 0.08, 0.16, 0.32, 0.64, 1.28], [0.3, 0.5, 0.7, 0.9, 0.99]
     c_ours = ours(a.cspm, max(3, a.repeat // 3), g_ours)
     c_dev = devito(a.python, max(3, a.repeat // 3), dev_dx, dev_cfl, [2, 4])
     c_found = {t: found(a.cspm, a.repeat, t) for t in TARGETS}

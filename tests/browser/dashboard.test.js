@@ -698,6 +698,43 @@ async function waitFinished(page, timeoutMs) {
     await page.locator("#plot-fields").screenshot({ path: path.join(artifacts, "fields-desktop.png") });
   });
 
+  await check("receivers: p(t) against the exact p(t); packet runs: c_num / c0 against points per wavelength beside von Neumann", async () => {
+    const created = await postJson("/v1/sweeps", { name: "signals", case: "packet",
+      scene: { output: { receivers: [{ x: 20.0, every: 40 }, { x: 30.0, every: 40 }] } },
+      grid: { dx: [0.1, 0.2], method: ["cspm", "sph"] } });
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 60000);
+    const rows = (await getJson(`/v1/sweeps/${created.id}/results`)).results;
+    // The receivers of the job the pressure plot shows (the first finished one).
+    const job = (await getJson(`/v1/jobs/${rows[0].job_id}`)).result.report;
+    await page.waitForSelector("#receivers-figure:not([hidden])", { timeout: 10000 });
+    const rec = await waitSeries(page, "plot-receivers", (s) => ofKind(s, "p").length === 2, "no receiver lines");
+    for (const [i, r] of job.receivers.entries()) {
+      const p = ofKind(rec, "p")[i], e = ofKind(rec, "exact")[i];
+      assert(p.attrs.x === String(r.x) && JSON.stringify(nonNull(p.values)) === JSON.stringify(r.p) && JSON.stringify(nonNull(e.values)) === JSON.stringify(r.p_exact),
+        `receiver ${r.x}: ${nonNull(p.values).length} values for ${r.p.length}`);
+    }
+    // Dispersion: each run's measured ratio at its points per wavelength, one
+    // series per method, and the prediction beside it.
+    await page.waitForSelector("#dispersion-figure:not([hidden])", { timeout: 10000 });
+    const disp = await waitSeries(page, "plot-dispersion", (s) => ofKind(s, "measured").length === 2, "no dispersion series");
+    for (const method of ["cspm", "sph"]) {
+      const want = [];
+      for (const r of rows.filter((r) => r.params.method === method)) {
+        const d = (await getJson(`/v1/jobs/${r.job_id}`)).result.report.dispersion;
+        want.push([d.points_per_wavelength, d.c_ratio, d.c_ratio_predicted]);
+      }
+      want.sort((a, b) => a[0] - b[0]);
+      const m = ofKind(disp, "measured").find((s) => s.attrs.group === `method=${method}`);
+      const pr = ofKind(disp, "predicted").find((s) => s.attrs.group === `method=${method}`);
+      const got = m.xs.map((x, j) => [x, m.values[j], pr.values[j]]).filter((v) => v[1] !== null && v[1] !== undefined);
+      assert(JSON.stringify(got) === JSON.stringify(want), `${method}: plotted ${JSON.stringify(got)}, API ${JSON.stringify(want)}`);
+      // At 10 and 20 points per wavelength CSPM and SPH lag (c_num < c0), as predicted.
+      assert(want.every((w) => w[1] < 1 && Math.abs(w[1] - w[2]) < 1e-3), `${method}: ${JSON.stringify(want)}`);
+    }
+    await page.locator("#dispersion-figure").screenshot({ path: path.join(artifacts, "dispersion-desktop.png") });
+  });
+
   await check("stability map and rerun of the diverged points", async () => {
     await page.goto(base + "/#/");
     await page.uncheck("#f-fields");

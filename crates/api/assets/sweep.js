@@ -1,7 +1,8 @@
 // One sweep's page (#/sweep/ID): its status, counts and actions (rerun, cancel),
 // the results table, and the plots: convergence (convergence.js), orders against
 // the other grid keys (orders.js), error against CFL, run time against l_error,
-// the stability map (stability.js) and a job's pressure field.
+// the stability map (stability.js), a job's pressure field, its receivers and the
+// packet runs' dispersion (signals.js).
 import { api, post } from "./api.js";
 import { $, el } from "./dom.js";
 import { fmt, fmtValue, groupLabel } from "./format.js";
@@ -10,6 +11,7 @@ import { countsNode, progressNode } from "./status.js";
 import { initConvergence, renderConvergence } from "./convergence.js";
 import { initOrderPlots, renderOrderPlots } from "./orders.js";
 import { renderStability } from "./stability.js";
+import { renderDispersion, renderReceivers } from "./signals.js";
 
 const state = {
   sweepId: null, sweep: null, results: null, convergence: null, orders: null, stability: null,
@@ -69,6 +71,7 @@ export async function refreshSweep() {
   renderPareto();
   renderStability(state.stability);
   renderJobSelect();
+  renderDispersion(state.results, state.sweepId, (id) => id === state.sweepId);
 }
 
 function paramKeys(rows) {
@@ -191,6 +194,7 @@ async function renderFields() {
   try { job = await api(`/v1/jobs/${id}`); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
   if (id !== state.jobId) return;
   const report = job.result && job.result.report;
+  renderReceivers(report, id);
   const snaps = ((report && report.snapshots) || []).filter((s) => s.x && s.p);
   if (!snaps.length) {
     chart("plot-fields", { xs: [], series: [], empty: "this job's report has no fields: submit the sweep with output.fields (the checkbox) to store x, p and the exact p per snapshot" });

@@ -46,6 +46,7 @@ const ASSETS: &[Asset] = &[
     asset!("convergence.js", JS),
     asset!("orders.js", JS),
     asset!("stability.js", JS),
+    asset!("signals.js", JS),
     asset!("dashboard.css", CSS),
 ];
 

@@ -54,6 +54,8 @@ pub struct Measured {
     pub c_ratio: f64,
     /// Amplitude over the exact one (1: no dissipation).
     pub amplitude: f64,
+    /// Whole turns of phase added to the principal value (from the hint).
+    pub turns: i64,
 }
 
 /// Measures the phase speed and amplitude of the wavenumber `2 pi / wavelength`
@@ -61,8 +63,21 @@ pub struct Measured {
 /// against the exact field there: the ratio of their discrete Fourier components
 /// at that wavenumber, `Z = sum_i p_i exp(-i kappa x_i)`. For a packet away from
 /// the ends a linear scheme moves each Fourier component on its own, so the phase
-/// of `Z / Z_exact` is `-kappa (c_num - c0) t` (valid while under pi).
-pub fn measure(x: &[f64], p: &[f64], exact: &[f64], wavelength: f64, c0: f64, t: f64) -> Measured {
+/// of `Z / Z_exact` is `-kappa (c_num - c0) t`, known modulo 2 pi: with a
+/// `hint` of the ratio (the von Neumann prediction), the branch nearest it is
+/// taken (a coarse packet that has travelled far slips whole turns: at 20 points
+/// per wavelength CSPM's 3.4 % lag is a turn in 30 wavelengths), else the
+/// principal one (valid while the phase is under pi). `turns` says how many
+/// whole turns were added.
+pub fn measure(
+    x: &[f64],
+    p: &[f64],
+    exact: &[f64],
+    wavelength: f64,
+    c0: f64,
+    t: f64,
+    hint: Option<f64>,
+) -> Measured {
     let kappa = 2.0 * std::f64::consts::PI / wavelength;
     let component = |f: &[f64]| {
         x.iter().zip(f).fold((0.0, 0.0), |(re, im), (&x, &f)| {
@@ -74,10 +89,16 @@ pub fn measure(x: &[f64], p: &[f64], exact: &[f64], wavelength: f64, c0: f64, t:
     // Z / Z_exact = a / b.
     let den = b.0 * b.0 + b.1 * b.1;
     let ratio = ((a.0 * b.0 + a.1 * b.1) / den, (a.1 * b.0 - a.0 * b.1) / den);
-    let phase = ratio.1.atan2(ratio.0);
+    let principal = ratio.1.atan2(ratio.0);
+    let tau = 2.0 * std::f64::consts::PI;
+    let turns = hint.map_or(0.0, |c| {
+        ((-kappa * (c - 1.0) * c0 * t - principal) / tau).round()
+    });
+    let phase = principal + tau * turns;
     Measured {
         c_ratio: 1.0 - phase / (kappa * c0 * t),
         amplitude: (ratio.0 * ratio.0 + ratio.1 * ratio.1).sqrt(),
+        turns: turns as i64,
     }
 }
 

@@ -174,6 +174,10 @@ pub struct DispersionReport {
     pub c_ratio: f64,
     /// Its amplitude over the exact one (1: no dissipation).
     pub amplitude: f64,
+    /// Whole turns of phase the measurement added to its principal value, on the
+    /// branch nearest the prediction (0 where there is none): the phase of a
+    /// coarse packet that has travelled far is known modulo a turn.
+    pub phase_turns: i64,
     /// The staggered leap-frog's von Neumann prediction of `c_ratio` (fixed
     /// particles on a lattice only; null otherwise, and where the mode is
     /// unstable).
@@ -323,6 +327,7 @@ impl RunReport {
                     points_per_wavelength: ppw,
                     c_ratio: m.c_ratio,
                     amplitude: m.amplitude,
+                    phase_turns: m.turns,
                     c_ratio_predicted: lattice
                         .then(|| {
                             crate::dispersion::von_neumann(

@@ -460,6 +460,21 @@ fn packet_runs_measure_the_predicted_phase_speed() {
     }
 }
 
+/// The built-in packet at 20 points per wavelength travels 85 m: CSPM's 3.4 % lag
+/// slips more than half a turn of phase, which the principal value would read as
+/// a lead (c 1.005). The branch nearest the prediction reads it right, and says it
+/// added a turn.
+#[test]
+fn a_packet_that_slips_whole_turns_is_measured_on_the_right_branch() {
+    let s = scene("packet", &[("dx", json!(0.1))]);
+    let r = RunReport::new(&s, &solve(&s), 0.0);
+    let d = r.dispersion.unwrap();
+    let predicted = d.c_ratio_predicted.unwrap();
+    assert_eq!(d.phase_turns, 1, "{d:?}");
+    assert!((d.c_ratio - predicted).abs() < 1e-6, "{d:?}");
+    assert!(d.c_ratio < 0.97, "a lag, not a lead: {d:?}");
+}
+
 /// A pulse running into a source end while it sends: the source reflects the pulse
 /// as a soft wall (its pressure is prescribed) and the exact solution is the sum
 /// of the two, each with its own images.

@@ -357,7 +357,29 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         let x = &sys.layout.x[fl.clone()];
         let t = steps as f64 * scene.dt();
         let exact: Vec<f64> = x.iter().map(|&x| sys.exact.p(x, t)).collect();
-        crate::dispersion::measure(x, &sys.p[fl], &exact, s.wave.wavelength(), s.medium.c0, t)
+        let lattice = s.numerics.integrator == Integrator::Leapfrog
+            && s.numerics.kinematics == crate::scene::Kinematics::Fixed
+            && s.numerics.jitter == 0.0;
+        let ppw = s.wave.wavelength() / scene.dx();
+        let hint = lattice
+            .then(|| {
+                crate::dispersion::von_neumann(
+                    s.numerics.method,
+                    s.numerics.h_ratio,
+                    scene.cfl(),
+                    ppw,
+                )
+            })
+            .flatten();
+        crate::dispersion::measure(
+            x,
+            &sys.p[fl],
+            &exact,
+            s.wave.wavelength(),
+            s.medium.c0,
+            t,
+            hint,
+        )
     });
     RunOutput {
         dispersion,

@@ -332,14 +332,17 @@ def space_time():
             "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1, 0.3, 0.5, 0.7, 0.9],
                      "method": ["cspm", "sph"], "integrator": ["leapfrog", "liu-leapfrog"]}}
     r = sweep_json(body, "space_time")
-    print("| method | integrator | points | space order | ci95 | time order | ci95 | A (m per m^p) | B | relative residual |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| method | integrator | points | space order | ci95 | time order | ci95 | A (m per m^p) | B | relative residual | asymptotic |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for o in r["orders_by_group"]:
         g, sp, ti = o["group"], o["space"], o["time"]
         ci = lambda x: f"[{x['ci95'][0]:.3f}, {x['ci95'][1]:.3f}]" if x["ci95"] else "-"
         print(f"| {g['method']} | {g['integrator']} | {sp['points']} | {sp['fit']:.3f} | {ci(sp)} "
               f"| {ti['fit']:.3f} | {ci(ti)} | {o['space_coefficient']:.4g} "
-              f"| {o['time_coefficient']:.4g} | {o['residual']:.2e} |")
+              f"| {o['time_coefficient']:.4g} | {o['residual']:.2e} "
+              f"| {dict([(True, 'yes'), (False, 'no'), (None, 'unknown')])[o['asymptotic']['in_range']]} |")
+    for o in r["orders_by_group"]:
+        print(f"\n- {o['group']['method']}, {o['group']['integrator']}: {o['asymptotic']['reason']}")
     bad = [x for x in r["results"] if x["status"] != "succeeded"]
     print(f"\n{len(r['results'])} runs, {len(bad)} not succeeded\n")
 

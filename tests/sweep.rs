@@ -192,6 +192,7 @@ fn space_and_time_orders_of_the_leapfrog_come_apart() {
         o["space"]["fit"].as_f64().unwrap()
     );
     assert!(text.contains(&want), "{want} in\n{text}");
+    assert_eq!(o["asymptotic"]["in_range"], json!(true), "{o}");
     // CSPM's pulse lags; the leap-frog's time error pushes it ahead.
     assert!(o["space_coefficient"].as_f64().unwrap() < 0.0, "{o}");
     assert!(o["time_coefficient"].as_f64().unwrap() > 0.0, "{o}");
@@ -251,6 +252,22 @@ fn space_and_time_orders_of_the_leapfrog_come_apart() {
     };
     let order = (job(0.08) / job(0.04)).log2();
     assert!((order - 2.0).abs() < 0.1, "samples' own order {order}");
+    // Coarse grids: the two terms trade places, and the verdict says so.
+    let coarse = dir.path().join("coarse.json");
+    std::fs::write(
+        &coarse,
+        json!({"name": "coarse", "case": "pulse",
+            "grid": {"dx": [0.08, 0.1, 0.12, 0.16], "cfl": [0.3, 0.6, 0.9]}})
+        .to_string(),
+    )
+    .unwrap();
+    let r = sweep_run_json(&coarse, &dir.path().join("c.db"));
+    assert_eq!(
+        r["orders"]["asymptotic"]["in_range"],
+        json!(false),
+        "{}",
+        r["orders"]
+    );
 }
 
 #[test]

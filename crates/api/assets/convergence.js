@@ -275,6 +275,8 @@ function renderSpaceTime(orders) {
       if (k === "time") line.append(document.createTextNode("; "));
       line.append(span);
     }
+    const a = entry.asymptotic;
+    if (a && a.in_range === false) line.append(el("span", { class: "warn", "data-asymptotic": "false", text: ` (not in the asymptotic range: ${a.reason})` }));
     p.append(line, el("br"));
   }
 }

@@ -309,6 +309,12 @@ pub fn orders_table(orders: &[SpaceTimeGroup]) -> String {
             o.space_coefficient,
             o.time_coefficient
         );
+        let verdict = match o.asymptotic.in_range {
+            Some(true) => "in the asymptotic range",
+            Some(false) => "NOT in the asymptotic range",
+            None => "asymptotic range unknown",
+        };
+        let _ = writeln!(out, "  {verdict}: {}", o.asymptotic.reason);
     }
     out
 }

@@ -403,6 +403,13 @@ pub struct SpaceTime {
     pub time_coefficient: f64,
     /// RMS of the fit's relative residuals, (s - fit) / s.
     pub residual: f64,
+    /// Whether the grids are in the asymptotic range for this model: not when an
+    /// order's interval is wider than a quarter of it; unknown when an order has
+    /// none; else the fit again without the coarsest spacing (`local_orders`: its
+    /// space and time orders) must give orders within the first fit's 95 %
+    /// intervals (or 10 %). On coarse grids a two-term model with free powers can
+    /// trade one term for the other and still fit closely; this is what says so.
+    pub asymptotic: Asymptotic,
 }
 
 /// Solves the symmetric positive definite system `a x = b` in place by Cholesky;
@@ -440,6 +447,71 @@ fn cholesky_solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Opti
 /// `None` unless both h and tau take at least two values apart from each other
 /// (four grids, two spacings, two time steps per spacing at least somewhere).
 pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
+    let mut st = fit_space_time(grids)?;
+    let coarsest = grids.iter().map(|g| g.0).fold(f64::NEG_INFINITY, f64::max);
+    let finer: Vec<(f64, f64, f64)> = grids.iter().copied().filter(|g| g.0 < coarsest).collect();
+    let half = |o: &Order| o.ci95.map(|[lo, hi]| 0.5 * (hi - lo));
+    let wide = [("space", &st.space), ("time", &st.time)]
+        .into_iter()
+        .find(|(_, o)| half(o).is_some_and(|h| h > 0.25 * o.fit.abs()));
+    let open = [("space", &st.space), ("time", &st.time)]
+        .into_iter()
+        .find(|(_, o)| o.ci95.is_none());
+    st.asymptotic = if let Some((part, o)) = wide {
+        Asymptotic {
+            in_range: Some(false),
+            local_orders: Vec::new(),
+            reason: format!(
+                "the {part} order {:.3} has an interval wider than a quarter of it: the grids do not pin the model down",
+                o.fit
+            ),
+        }
+    } else if let Some((part, o)) = open {
+        Asymptotic {
+            in_range: None,
+            local_orders: Vec::new(),
+            reason: format!(
+                "the {part} order has no interval ({})",
+                o.reason.as_deref().unwrap_or("none")
+            ),
+        }
+    } else {
+        match fit_space_time(&finer) {
+            None => Asymptotic {
+                in_range: None,
+                local_orders: Vec::new(),
+                reason: "too few grids without the coarsest spacing to fit again".to_string(),
+            },
+            Some(f) => {
+                let agrees = |a: &Order, b: &Order| {
+                    (a.fit - b.fit).abs() <= half(a).unwrap_or(0.0).max(0.1 * a.fit.abs())
+                };
+                let in_range = agrees(&st.space, &f.space) && agrees(&st.time, &f.time);
+                Asymptotic {
+                    in_range: Some(in_range),
+                    local_orders: vec![f.space.fit, f.time.fit],
+                    reason: format!(
+                        "without the coarsest spacing the orders are {:.3} (space) and {:.3} \
+                         (time), {} {:.3} and {:.3}",
+                        f.space.fit,
+                        f.time.fit,
+                        if in_range {
+                            "agreeing with"
+                        } else {
+                            "not within the intervals of"
+                        },
+                        st.space.fit,
+                        st.time.fit
+                    ),
+                }
+            }
+        }
+    };
+    Some(st)
+}
+
+/// The fit of [`space_time_orders`], without the asymptotic verdict.
+fn fit_space_time(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
     let ok = |v: f64| v.is_finite() && v > 0.0;
     if grids.len() < 4
         || !grids
@@ -583,6 +655,11 @@ pub fn space_time_orders(grids: &[(f64, f64, f64)]) -> Option<SpaceTime> {
         space_coefficient: a,
         time_coefficient: b,
         residual: (ssr / n as f64).sqrt(),
+        asymptotic: Asymptotic {
+            in_range: None,
+            local_orders: Vec::new(),
+            reason: String::new(),
+        },
     })
 }
 
@@ -775,6 +852,7 @@ mod tests {
         assert!((st.space_coefficient + 30.0).abs() < 1e-4, "{st:?}");
         assert!((st.time_coefficient - 300.0).abs() < 1e-2, "{st:?}");
         assert!(st.residual < 1e-6);
+        assert_eq!(st.asymptotic.in_range, Some(true), "{st:?}");
         // Each end's local order: space from h 0.02 to 0.1, time likewise.
         assert!((st.space.endpoints - 2.0).abs() < 1e-4, "{st:?}");
         assert!((st.time.endpoints - 3.0).abs() < 1e-3, "{st:?}");
@@ -807,6 +885,20 @@ mod tests {
             .collect();
         let st = space_time_orders(&flat).unwrap();
         assert!(st.time.ci95.is_none() && st.time.reason.is_some(), "{st:?}");
+        // A model that trades its terms on coarse grids: a strong dx^4 term
+        // fitted by two free powers is told by the refit without the coarsest
+        // spacing.
+        let coarse: Vec<(f64, f64, f64)> = [0.08, 0.1, 0.12, 0.16]
+            .iter()
+            .flat_map(|&h: &f64| {
+                [0.3, 0.6, 0.9].map(|c: f64| {
+                    let tau = c * h;
+                    (h, tau, -30.0 * h * h + 3.0 * tau * tau + 400.0 * h.powi(4))
+                })
+            })
+            .collect();
+        let st = space_time_orders(&coarse).unwrap();
+        assert_eq!(st.asymptotic.in_range, Some(false), "{st:?}");
         // Four grids: an exact fit, no interval.
         let four = [grids[0], grids[2], grids[12], grids[14]];
         let st = space_time_orders(&four).unwrap();

@@ -130,6 +130,18 @@ fn bad_input_names_the_field_and_exits_2() {
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["run", "--case", "pulse", "--dx", "0"], "numerics.dx"),
         (
+            vec!["run", "--case", "pulse", "--set", "output.samples=1"],
+            "output.samples",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--set", "output.samples=5000"],
+            "output.samples",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--set", "output.samples=-3"],
+            "output.samples",
+        ),
+        (
             vec!["run", "--case", "pulse", "--dx", "-0.1"],
             "numerics.dx",
         ),

@@ -5,12 +5,16 @@
 //!   `cspm-full` with the 2x2 corrective matrix, `sph`), neighbours from cell
 //!   lists, the constant stencil of an undisturbed lattice;
 //! - `exact`: the CAA workshop's Gaussian pulse (tabulated per time in r) and its
-//!   images about straight rigid or soft walls.
+//!   images about straight rigid or soft walls;
+//! - `lattice`: the square lattice with virtual rows beyond each side and the
+//!   sides' image rules (p, normal and tangential velocity; corners by double
+//!   images).
 //!
 //! The 2D run (lattice layout with image and incident sides, the leap-frog on
 //! vector velocities) plugs these into `run`'s layout (see `run::layout`).
 
 pub mod exact;
+pub mod lattice;
 pub mod operators;
 
 #[cfg(test)]

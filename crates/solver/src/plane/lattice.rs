@@ -1,0 +1,217 @@
+//! A square lattice in the plane with `pad` rows of virtual particles beyond each
+//! side, stored row by row, and the sides' image rules: the layout a 2D run
+//! steps. A side on a wall mirrors the fluid about the wall particles' row (the
+//! boundary rows sit on the walls): rigid, p even, normal velocity odd,
+//! tangential even; soft, p odd, normal velocity even, tangential odd. Left and
+//! right are filled first over the fluid's rows, then bottom and top over every
+//! column, so a corner between two walls takes the double image.
+
+use super::exact::Mirror;
+use super::operators::Cloud;
+
+/// What a side's virtual particles hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SideRule {
+    /// Images of the fluid about a wall.
+    Image(Mirror),
+    /// Values the caller sets (an incident end's exact wave, or quiet).
+    Given,
+}
+
+/// The lattice: `nx` by `ny` fluid particles at spacing `dx` from `(x_min,
+/// y_min)`, boundary rows on the sides, and `pad` virtual rows beyond each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lattice {
+    /// Fluid particles along x (walls included).
+    pub nx: usize,
+    /// Fluid particles along y.
+    pub ny: usize,
+    /// Virtual rows beyond each side.
+    pub pad: usize,
+    /// Spacing, m.
+    pub dx: f64,
+    /// The first fluid column's x, m.
+    pub x_min: f64,
+    /// The first fluid row's y, m.
+    pub y_min: f64,
+}
+
+impl Lattice {
+    /// Particles per stored row (fluid and virtual).
+    pub fn width(&self) -> usize {
+        self.nx + 2 * self.pad
+    }
+
+    /// Stored rows.
+    pub fn height(&self) -> usize {
+        self.ny + 2 * self.pad
+    }
+
+    /// The index of fluid column `ix`, row `iy` (negative and past the end for
+    /// virtual particles, down to `-pad`).
+    pub fn index(&self, ix: isize, iy: isize) -> usize {
+        let p = self.pad as isize;
+        ((iy + p) * self.width() as isize + ix + p) as usize
+    }
+
+    /// Every particle's position and volume.
+    pub fn cloud(&self) -> Cloud {
+        let mut c = Cloud::default();
+        let p = self.pad as isize;
+        for iy in -p..self.ny as isize + p {
+            for ix in -p..self.nx as isize + p {
+                c.x.push(self.x_min + ix as f64 * self.dx);
+                c.y.push(self.y_min + iy as f64 * self.dx);
+                c.vol.push(self.dx * self.dx);
+            }
+        }
+        c
+    }
+
+    /// The fluid particles, row by row.
+    pub fn fluid(&self) -> Vec<usize> {
+        (0..self.ny as isize)
+            .flat_map(|iy| (0..self.nx as isize).map(move |ix| self.index(ix, iy)))
+            .collect()
+    }
+
+    /// Fills the virtual particles of the image sides (`[left, right, bottom,
+    /// top]`) from the fluid: p, and the velocity (vx, vy).
+    pub fn mirror(&self, sides: [SideRule; 4], p: &mut [f64], vx: &mut [f64], vy: &mut [f64]) {
+        let (nx, ny, pad) = (self.nx as isize, self.ny as isize, self.pad as isize);
+        let sign = |m: Mirror| match m {
+            Mirror::Rigid => 1.0,
+            Mirror::Soft => -1.0,
+        };
+        // About a vertical wall: vx is normal, vy tangential.
+        for (side, wall) in [(sides[0], 0isize), (sides[1], nx - 1)] {
+            let SideRule::Image(m) = side else { continue };
+            let s = sign(m);
+            let out = if wall == 0 { -1 } else { 1 };
+            for iy in 0..ny {
+                for a in 1..=pad {
+                    let (g, f) = (
+                        self.index(wall + out * a, iy),
+                        self.index(wall - out * a, iy),
+                    );
+                    p[g] = s * p[f];
+                    vx[g] = -s * vx[f];
+                    vy[g] = s * vy[f];
+                }
+            }
+        }
+        // About a horizontal wall, over every column (the corners included).
+        for (side, wall) in [(sides[2], 0isize), (sides[3], ny - 1)] {
+            let SideRule::Image(m) = side else { continue };
+            let s = sign(m);
+            let out = if wall == 0 { -1 } else { 1 };
+            for ix in -pad..nx + pad {
+                for a in 1..=pad {
+                    let (g, f) = (
+                        self.index(ix, wall + out * a),
+                        self.index(ix, wall - out * a),
+                    );
+                    p[g] = s * p[f];
+                    vx[g] = s * vx[f];
+                    vy[g] = -s * vy[f];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plane::exact::images_1d;
+
+    fn lattice() -> Lattice {
+        Lattice {
+            nx: 11,
+            ny: 7,
+            pad: 3,
+            dx: 0.5,
+            x_min: 0.0,
+            y_min: 0.0,
+        }
+    }
+
+    #[test]
+    fn indices_and_positions_agree() {
+        let l = lattice();
+        let c = l.cloud();
+        assert_eq!(c.x.len(), l.width() * l.height());
+        let i = l.index(4, 2);
+        assert_eq!((c.x[i], c.y[i]), (2.0, 1.0));
+        let g = l.index(-3, 9);
+        assert_eq!((c.x[g], c.y[g]), (-1.5, 4.5));
+        assert_eq!(l.fluid().len(), 77);
+    }
+
+    /// The image rules reproduce what the exact images say: a field built as a
+    /// sum of image sources about the walls is its own mirror, corners included.
+    #[test]
+    fn mirrored_fields_are_the_image_sums_corners_included() {
+        let l = lattice();
+        let c = l.cloud();
+        let (w, h) = (5.0, 3.0);
+        for (mx, my) in [
+            (Mirror::Rigid, Mirror::Rigid),
+            (Mirror::Soft, Mirror::Rigid),
+            (Mirror::Soft, Mirror::Soft),
+        ] {
+            let xs = images_1d(1.3, Some((0.0, mx)), Some((w, mx)), 10.0);
+            let ys = images_1d(1.1, Some((0.0, my)), Some((h, my)), 10.0);
+            // A pulse with a radial velocity away from each image's centre (an
+            // outgoing wave): the image sum is what the walls make of it.
+            let field = |x: f64, y: f64| {
+                let (mut p, mut u, mut v) = (0.0, 0.0, 0.0);
+                for &(cx, sx, _) in &xs {
+                    for &(cy, sy, _) in &ys {
+                        let (dx, dy) = (x - cx, y - cy);
+                        let g = sx * sy * (-(dx * dx + dy * dy)).exp();
+                        p += g;
+                        u += g * dx;
+                        v += g * dy;
+                    }
+                }
+                (p, u, v)
+            };
+            let n = c.x.len();
+            let (mut p, mut vx, mut vy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let mut want = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            for i in 0..n {
+                let f = field(c.x[i], c.y[i]);
+                (want.0[i], want.1[i], want.2[i]) = f;
+            }
+            for &i in &l.fluid() {
+                (p[i], vx[i], vy[i]) = (want.0[i], want.1[i], want.2[i]);
+            }
+            l.mirror(
+                [
+                    SideRule::Image(mx),
+                    SideRule::Image(mx),
+                    SideRule::Image(my),
+                    SideRule::Image(my),
+                ],
+                &mut p,
+                &mut vx,
+                &mut vy,
+            );
+            for i in 0..n {
+                assert!(
+                    (p[i] - want.0[i]).abs() < 1e-12,
+                    "{mx:?}/{my:?} p at ({}, {})",
+                    c.x[i],
+                    c.y[i]
+                );
+                assert!(
+                    (vx[i] - want.1[i]).abs() < 1e-12 && (vy[i] - want.2[i]).abs() < 1e-12,
+                    "{mx:?}/{my:?} v at ({}, {})",
+                    c.x[i],
+                    c.y[i]
+                );
+            }
+        }
+    }
+}

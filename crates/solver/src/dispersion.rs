@@ -56,6 +56,8 @@ pub struct Measured {
     pub amplitude: f64,
     /// Whole turns of phase added to the principal value (from the hint).
     pub turns: i64,
+    /// The hint: the von Neumann prediction, where there is one.
+    pub predicted: Option<f64>,
 }
 
 /// Measures the phase speed and amplitude of the wavenumber `2 pi / wavelength`
@@ -99,6 +101,7 @@ pub fn measure(
         c_ratio: 1.0 - phase / (kappa * c0 * t),
         amplitude: (ratio.0 * ratio.0 + ratio.1 * ratio.1).sqrt(),
         turns: turns as i64,
+        predicted: hint,
     }
 }
 

@@ -318,27 +318,12 @@ impl RunReport {
             energy_drift: last.and_then(|s| finite(s.energy / out.energy0 - 1.0)),
             rows_rebuilt: (s.numerics.kinematics == crate::scene::Kinematics::Lagrangian)
                 .then_some(out.rows_rebuilt),
-            dispersion: out.dispersion.map(|m| {
-                let ppw = s.wave.wavelength() / scene.dx();
-                let lattice = s.numerics.integrator == Integrator::Leapfrog
-                    && s.numerics.kinematics == Kinematics::Fixed
-                    && s.numerics.jitter == 0.0;
-                DispersionReport {
-                    points_per_wavelength: ppw,
-                    c_ratio: m.c_ratio,
-                    amplitude: m.amplitude,
-                    phase_turns: m.turns,
-                    c_ratio_predicted: lattice
-                        .then(|| {
-                            crate::dispersion::von_neumann(
-                                s.numerics.method,
-                                s.numerics.h_ratio,
-                                scene.cfl(),
-                                ppw,
-                            )
-                        })
-                        .flatten(),
-                }
+            dispersion: out.dispersion.map(|m| DispersionReport {
+                points_per_wavelength: s.wave.wavelength() / scene.dx(),
+                c_ratio: m.c_ratio,
+                amplitude: m.amplitude,
+                phase_turns: m.turns,
+                c_ratio_predicted: m.predicted,
             }),
             receivers: out
                 .receivers

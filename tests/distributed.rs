@@ -133,6 +133,9 @@ fn three_workers_on_postgres_one_killed_every_job_has_one_result() {
     let orphaned = loop {
         assert!(Instant::now() < deadline, "the worker never held a job");
         victim.signal("-STOP");
+        // A COMMIT the worker sent just before it stopped still lands on the
+        // server: let it, so that a job read as held is not finished after all.
+        std::thread::sleep(Duration::from_millis(100));
         let held = rt.block_on(running_jobs_of(&mut db, &victim_id));
         if !held.is_empty() {
             victim.signal("-KILL");

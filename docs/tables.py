@@ -345,6 +345,13 @@ def space_time():
         print(f"\n- {o['group']['method']}, {o['group']['integrator']}: {o['asymptotic']['reason']}")
     bad = [x for x in r["results"] if x["status"] != "succeeded"]
     print(f"\n{len(r['results'])} runs, {len(bad)} not succeeded\n")
+    # Coarse grids, where the two free powers trade terms (the verdict's case).
+    coarse = {"name": "coarse", "case": "pulse",
+              "grid": {"dx": [0.08, 0.1, 0.12, 0.16], "cfl": [0.3, 0.6, 0.9]}}
+    o = sweep_json(coarse, "coarse")["orders"]
+    ci = lambda x: f"[{x['ci95'][0]:.2f}, {x['ci95'][1]:.2f}]" if x["ci95"] else "(no interval)"
+    print(f"coarse grids (dx 0.08..0.16 x CFL 0.3..0.9): space {o['space']['fit']:.2f} {ci(o['space'])}, "
+          f"time {o['time']['fit']:.2f} {ci(o['time'])}, in range: {o['asymptotic']['in_range']}\n")
 
 
 if __name__ == "__main__":

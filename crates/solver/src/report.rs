@@ -44,9 +44,13 @@ pub struct SnapshotReport {
     /// (`{"l_error": "the exact field is zero"}`).
     #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
     pub notes: BTreeMap<String, String>,
-    /// Fluid particle positions, m (only with fields).
+    /// Fluid particle positions, m (only with fields); in 2D the particles row by
+    /// row (`grid.nx` a row, from y_min up), as `y`, `p` and `p_exact`.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub x: Option<Vec<f64>>,
+    /// 2D: the particles' y, m (only with fields).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub y: Option<Vec<f64>>,
     /// Sound pressure, Pa (only with fields).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub p: Option<Vec<f64>>,
@@ -58,10 +62,29 @@ pub struct SnapshotReport {
     pub energy: f64,
 }
 
+/// A 2D run's lattice of fluid particles (walls included).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct GridReport {
+    /// Particles along x (a row).
+    pub nx: usize,
+    /// Particles along y (rows).
+    pub ny: usize,
+    /// The first column's x and the first row's y, m.
+    pub x_min: f64,
+    /// See `x_min`.
+    pub y_min: f64,
+    /// Spacing in both directions, m.
+    pub dx: f64,
+}
+
 /// A run's report. `l_error`/`m_error` are the last snapshot's, `null` unless the
 /// run finished: never NaN.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunReport {
+    /// 2D runs: the lattice (`None`, left out, in 1D).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub grid: Option<GridReport>,
     /// `ok`, `diverged` or `cancelled`.
     pub status: RunStatus,
     /// Scene name.
@@ -251,6 +274,7 @@ impl RunReport {
                     shift: finite(sn.shift),
                     notes,
                     x: sn.x.clone(),
+                    y: sn.y.clone(),
                     p: sn.p.clone(),
                     p_exact: sn.p_exact.clone(),
                     energy: sn.energy,
@@ -276,6 +300,13 @@ impl RunReport {
             Status::Cancelled { step } => (RunStatus::Cancelled, Some(*step), None, None, None),
         };
         Self {
+            grid: scene.plane().map(|g| GridReport {
+                nx: g.nx,
+                ny: g.ny,
+                x_min: s.domain.x_min,
+                y_min: s.domain.y_min(),
+                dx: scene.dx(),
+            }),
             status,
             scene: s.name.clone(),
             method: s.numerics.method,

@@ -107,7 +107,9 @@ impl Medium {
     }
 }
 
-/// The 1D domain: particles fill `[x_min, x_max]` at spacing `numerics.dx`.
+/// The domain: in 1D particles fill `[x_min, x_max]` at spacing `numerics.dx`;
+/// with `dims = 2` they fill `[x_min, x_max] x [y_min, y_max]` on a lattice of
+/// that spacing in both directions (../shared/DESIGN.md "Two dimensions").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Domain {
@@ -115,6 +117,31 @@ pub struct Domain {
     pub x_min: f64,
     /// Right end, m. Default 150.
     pub x_max: f64,
+    /// 1 (default, left out of the scene's JSON so 1D scenes keep their
+    /// identity) or 2.
+    #[serde(skip_serializing_if = "is_one")]
+    pub dims: u8,
+    /// 2D only: bottom side, m. Default `x_min` (a square).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub y_min: Option<f64>,
+    /// 2D only: top side, m. Default `x_max`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub y_max: Option<f64>,
+}
+
+fn is_one(n: &u8) -> bool {
+    *n == 1
+}
+
+impl Domain {
+    /// The bottom side in force, m (2D).
+    pub fn y_min(&self) -> f64 {
+        self.y_min.unwrap_or(self.x_min)
+    }
+    /// The top side in force, m (2D).
+    pub fn y_max(&self) -> f64 {
+        self.y_max.unwrap_or(self.x_max)
+    }
 }
 
 /// The initial wave (and with it the free-field exact solution): eq. 39 by
@@ -157,6 +184,14 @@ pub struct Wave {
     /// (`p0 = amplitude (1 - k_p^2 xi^2 / 2) exp(-k_p^2 xi^2 / 4)`). Default 1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub peak_wavenumber: Option<f64>,
+    /// 2D only: the centre's y at t = 0, m (the `gaussian` pulse's centre; a plane
+    /// wave's reference point with `x0`). Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub y0: Option<f64>,
+    /// 2D only, plane waves (every kind but `gaussian`, which is the radial CAA
+    /// pulse): direction of travel, degrees from +x towards +y. Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub direction_deg: Option<f64>,
 }
 
 /// Wave shapes (xi = x - x0 at t = 0).
@@ -224,7 +259,7 @@ impl Wave {
     }
 
     /// Checks the fields of the shape and refuses those of other shapes.
-    fn validate(&self) -> Result<(), SceneError> {
+    pub(crate) fn validate(&self) -> Result<(), SceneError> {
         use WaveKind as K;
         let defaults = Wave::default();
         positive("wave.omega", self.omega)?;
@@ -302,7 +337,7 @@ impl Wave {
     }
 }
 
-/// The two ends.
+/// The two ends (and in 2D the bottom and top sides).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Boundaries {
@@ -310,6 +345,12 @@ pub struct Boundaries {
     pub left: Boundary,
     /// The end at x_max.
     pub right: Boundary,
+    /// 2D only: the side at y_min. Default absorbing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bottom: Option<Boundary>,
+    /// 2D only: the side at y_max. Default absorbing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub top: Option<Boundary>,
 }
 
 /// One end of the domain. A wall sits on the end particle (the boundary particle),
@@ -573,6 +614,17 @@ pub struct Numerics {
     /// Work-skipping shortcuts: `true` (default) or `false` for all of them, or a
     /// table switching each one (`[numerics.skip] active_region = false`).
     pub skip: Skip,
+    /// 2D only: how the particles are placed. Default (and only) `square`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<LatticeKind>,
+}
+
+/// Particle lattices in the plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LatticeKind {
+    /// A square lattice of spacing dx.
+    Square,
 }
 
 /// `numerics.skip`: every shortcut on or off at once, or each on its own. It reads
@@ -675,6 +727,10 @@ pub enum Method {
     /// `c0 (1 - 2 p/(rho0 c0^2))`, an amplitude-dependent speed the linear exact
     /// solution does not have. Fixed particles and the staggered `leapfrog` only.
     SphPrinted,
+    /// 2D only: the corrected gradient with the full 2x2 corrective matrix (a 2x2
+    /// inverse per particle: first-order consistent on disordered particles). In
+    /// 1D it would be `cspm` itself.
+    CspmFull,
     /// Not in the paper: the CSPM gradient in the momentum equation and its negative
     /// adjoint (`D_ij = -(V_j/V_i) G_ji`) in the continuity equation, so the
     /// discrete operator is skew-adjoint and conserves the acoustic energy on any
@@ -788,6 +844,9 @@ impl Default for Domain {
         Self {
             x_min: -50.0,
             x_max: 150.0,
+            dims: 1,
+            y_min: None,
+            y_max: None,
         }
     }
 }
@@ -804,6 +863,8 @@ impl Default for Wave {
             wavelength: None,
             cycles: None,
             peak_wavenumber: None,
+            y0: None,
+            direction_deg: None,
         }
     }
 }
@@ -831,6 +892,7 @@ impl Default for Numerics {
             jitter: 0.0,
             seed: 1,
             skip: Skip::default(),
+            lattice: None,
         }
     }
 }
@@ -860,7 +922,7 @@ impl Default for Scene {
 }
 
 /// Names of the built-in cases.
-pub const CASES: [&str; 8] = [
+pub const CASES: [&str; 11] = [
     "pulse",
     "soft",
     "rigid",
@@ -869,6 +931,9 @@ pub const CASES: [&str; 8] = [
     "packet",
     "interface",
     "source",
+    "pulse2d",
+    "duct2d",
+    "plane2d",
 ];
 
 /// A built-in case from the paper, or `None` for an unknown name.
@@ -887,6 +952,9 @@ pub const CASES: [&str; 8] = [
 /// until both halves are 12 m clear of the interface. `source`: the fluid at rest
 /// and a harmonic source at the left end (1 Pa, 170 Hz: 2 m wavelength, started
 /// over two periods), its wave 68 m into a 100 m pipe with an open right end.
+///
+/// In 2D (../shared/DESIGN.md "Two dimensions"; `plane::scene::case`): `pulse2d`,
+/// `duct2d` and `plane2d`.
 pub fn case(name: &str) -> Option<Scene> {
     let wall = |kind: BoundaryKind, times: &[f64]| {
         let mut s = Scene {
@@ -896,6 +964,7 @@ pub fn case(name: &str) -> Option<Scene> {
         s.domain = Domain {
             x_min: -10.0,
             x_max: 150.0,
+            ..Domain::default()
         };
         s.boundary.right = Boundary {
             kind,
@@ -907,6 +976,7 @@ pub fn case(name: &str) -> Option<Scene> {
     };
     Some(match name {
         "pulse" => Scene::default(),
+        "pulse2d" | "duct2d" | "plane2d" => crate::plane::scene::case(name)?,
         "soft" => wall(BoundaryKind::Soft, &[0.0, 0.2, 0.4, 0.5, 0.6, 0.8]),
         "rigid" => wall(BoundaryKind::Rigid, &[0.4, 0.8]),
         "absorbing" => wall(BoundaryKind::Absorbing, &[0.4, 0.45, 0.5, 0.6]),
@@ -926,6 +996,7 @@ pub fn case(name: &str) -> Option<Scene> {
             s.domain = Domain {
                 x_min: -100.0,
                 x_max: 100.0,
+                ..Domain::default()
             };
             s.boundary.left = Boundary {
                 kind: BoundaryKind::Rigid,
@@ -941,6 +1012,7 @@ pub fn case(name: &str) -> Option<Scene> {
             s.domain = Domain {
                 x_min: -20.0,
                 x_max: 80.0,
+                ..Domain::default()
             };
             // The shape's own defaults: 1 Pa, 2 m, 4 cycles.
             s.wave = Wave {
@@ -959,6 +1031,7 @@ pub fn case(name: &str) -> Option<Scene> {
             s.domain = Domain {
                 x_min: 0.0,
                 x_max: 100.0,
+                ..Domain::default()
             };
             s.medium.layers = vec![Layer {
                 x_start: 50.0,
@@ -985,6 +1058,7 @@ pub fn case(name: &str) -> Option<Scene> {
             s.domain = Domain {
                 x_min: 0.0,
                 x_max: 100.0,
+                ..Domain::default()
             };
             s.wave = Wave {
                 kind: WaveKind::None,
@@ -1243,9 +1317,21 @@ pub struct ValidScene {
     steps: u64,
     dt: f64,
     snapshot_steps: Vec<u64>,
+    /// 2D scenes: the lattice's fluid particles per row and rows.
+    plane: Option<PlaneGrid>,
 }
 
-fn positive(field: &str, v: f64) -> Result<f64, SceneError> {
+/// A 2D scene's lattice of fluid particles (walls included), row by row from
+/// `(x_min, y_min)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlaneGrid {
+    /// Particles along x.
+    pub nx: usize,
+    /// Particles along y.
+    pub ny: usize,
+}
+
+pub(crate) fn positive(field: &str, v: f64) -> Result<f64, SceneError> {
     if !v.is_finite() {
         Err(SceneError::new(
             field,
@@ -1258,7 +1344,72 @@ fn positive(field: &str, v: f64) -> Result<f64, SceneError> {
     }
 }
 
-fn finite(field: &str, v: f64) -> Result<f64, SceneError> {
+/// The steps to `t_end` at most `dt_cfl` apart, and the step: a whole number of
+/// steps ends exactly at t_end, dt shrinking (never growing) to make it so.
+pub(crate) fn time_steps(
+    t_end: f64,
+    dt_cfl: f64,
+    limits: &Limits,
+) -> Result<(u64, f64), SceneError> {
+    let ratio = t_end / dt_cfl;
+    if !(ratio <= limits.max_steps as f64) {
+        return Err(SceneError::over_limit(
+            Limit::MaxSteps,
+            "numerics.t_end",
+            format!(
+                "needs {ratio:.0} steps, over the limit of {}",
+                limits.max_steps
+            ),
+        ));
+    }
+    let steps = if (ratio - ratio.round()).abs() <= 1e-6 {
+        ratio.round()
+    } else {
+        ratio.ceil()
+    } as u64;
+    let steps = steps.max(1);
+    Ok((steps, t_end / steps as f64))
+}
+
+/// The steps of the snapshots `times` asks for (each in [0, t_end]), t_end's
+/// last, ascending, each once.
+pub(crate) fn snapshot_steps(
+    times: &[f64],
+    t_end: f64,
+    steps: u64,
+    dt: f64,
+    limits: &Limits,
+) -> Result<Vec<u64>, SceneError> {
+    if times.len() > limits.max_snapshots {
+        return Err(SceneError::over_limit(
+            Limit::MaxSnapshots,
+            "output.times",
+            format!(
+                "has {} times, over the limit of {}",
+                times.len(),
+                limits.max_snapshots
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(times.len() + 1);
+    for (i, &t) in times.iter().enumerate() {
+        let field = format!("output.times[{i}]");
+        finite(&field, t)?;
+        if t < 0.0 || t > t_end * (1.0 + 1e-12) {
+            return Err(SceneError::new(
+                field,
+                format!("must be in [0, t_end = {t_end}], got {t}"),
+            ));
+        }
+        out.push(((t / dt).round() as u64).min(steps));
+    }
+    out.push(steps);
+    out.sort_unstable();
+    out.dedup();
+    Ok(out)
+}
+
+pub(crate) fn finite(field: &str, v: f64) -> Result<f64, SceneError> {
     if v.is_finite() {
         Ok(v)
     } else {
@@ -1272,6 +1423,27 @@ fn finite(field: &str, v: f64) -> Result<f64, SceneError> {
 impl ValidScene {
     /// Validates a scene under the given limits.
     pub fn new(scene: Scene, limits: &Limits) -> Result<Self, SceneError> {
+        match scene.domain.dims {
+            1 => crate::plane::scene::refuse_in_1d(&scene)?,
+            2 => {
+                let v = crate::plane::scene::validate(&scene, limits)?;
+                return Ok(Self {
+                    scene,
+                    particles: v.grid.nx * v.grid.ny,
+                    dx: v.dx,
+                    steps: v.steps,
+                    dt: v.dt,
+                    snapshot_steps: v.snapshot_steps,
+                    plane: Some(v.grid),
+                });
+            }
+            d => {
+                return Err(SceneError::new(
+                    "domain.dims",
+                    format!("must be 1 or 2, got {d}"),
+                ))
+            }
+        }
         let m = &scene.medium;
         positive("medium.c0", m.c0)?;
         positive("medium.rho0", m.rho0)?;
@@ -1396,38 +1568,7 @@ impl ValidScene {
         }
         let dx_run = length / intervals;
         // The Courant number is that of the fastest layer (c0 without layers).
-        let dt_cfl = cfl * dx_run / m.c_max();
-        let ratio = t_end / dt_cfl;
-        if !(ratio <= limits.max_steps as f64) {
-            return Err(SceneError::over_limit(
-                Limit::MaxSteps,
-                "numerics.t_end",
-                format!(
-                    "needs {ratio:.0} steps, over the limit of {}",
-                    limits.max_steps
-                ),
-            ));
-        }
-        // A whole number of steps ends exactly at t_end; dt shrinks (never grows)
-        // to make it so.
-        let steps = if (ratio - ratio.round()).abs() <= 1e-6 {
-            ratio.round()
-        } else {
-            ratio.ceil()
-        } as u64;
-        let steps = steps.max(1);
-        let dt = t_end / steps as f64;
-        if scene.output.times.len() > limits.max_snapshots {
-            return Err(SceneError::over_limit(
-                Limit::MaxSnapshots,
-                "output.times",
-                format!(
-                    "has {} times, over the limit of {}",
-                    scene.output.times.len(),
-                    limits.max_snapshots
-                ),
-            ));
-        }
+        let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c_max(), limits)?;
         if scene.output.probes.len() > limits.max_snapshots {
             return Err(SceneError::over_limit(
                 Limit::MaxSnapshots,
@@ -1513,21 +1654,7 @@ impl ValidScene {
                 ));
             }
         }
-        let mut snapshot_steps = Vec::with_capacity(scene.output.times.len() + 1);
-        for (i, &t) in scene.output.times.iter().enumerate() {
-            let field = format!("output.times[{i}]");
-            finite(&field, t)?;
-            if t < 0.0 || t > t_end * (1.0 + 1e-12) {
-                return Err(SceneError::new(
-                    field,
-                    format!("must be in [0, t_end = {t_end}], got {t}"),
-                ));
-            }
-            snapshot_steps.push(((t / dt).round() as u64).min(steps));
-        }
-        snapshot_steps.push(steps);
-        snapshot_steps.sort_unstable();
-        snapshot_steps.dedup();
+        let snapshot_steps = snapshot_steps(&scene.output.times, t_end, steps, dt, limits)?;
         if scene.output.fields {
             // x, p and exact p per fluid particle at every snapshot.
             let values = 3.0 * particles as f64 * snapshot_steps.len() as f64;
@@ -1586,7 +1713,13 @@ impl ValidScene {
             steps,
             dt,
             snapshot_steps,
+            plane: None,
         })
+    }
+
+    /// A 2D scene's lattice (`None` in 1D).
+    pub fn plane(&self) -> Option<PlaneGrid> {
+        self.plane
     }
 
     /// The scene as given.

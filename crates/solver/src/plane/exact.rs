@@ -9,6 +9,11 @@
 //! The integrals are evaluated by composite Gauss-Legendre quadrature up to where
 //! the Gaussian factor falls below 1e-17, with panels of about two radians of the
 //! oscillating factors, so the quadrature error is far below the solver's.
+//!
+//! [`Field`] is a 2D scene's exact solution: that pulse with its images, or a
+//! plane wave (the 1D shapes of `crate::exact` along a direction).
+
+use crate::scene::{BoundaryKind, Direction, Scene, ValidScene, WaveKind};
 
 /// Gauss-Legendre nodes and weights on [-1, 1] with `n` points (Newton on the
 /// Legendre polynomial from Tricomi's first guess).
@@ -211,6 +216,232 @@ pub fn images_1d(
         }
     }
     out
+}
+
+/// A 2D scene's exact solution: the radial pulse and its images about the walls,
+/// or a plane wave (any 1D shape along `wave.direction_deg`).
+#[derive(Debug, Clone)]
+pub(crate) enum Field {
+    /// `wave.kind = gaussian`: the CAA pulse, summed over its images `(x, y,
+    /// sign)` (the pulse itself first).
+    Pulse {
+        pulse: GaussianPulse,
+        images: Vec<(f64, f64, f64)>,
+    },
+    /// The 1D free wave along the unit vector `dir`, its coordinate `s = x
+    /// dir.0 + y dir.1`.
+    Plane {
+        wave: crate::exact::FreeWave,
+        dir: (f64, f64),
+    },
+}
+
+/// The distance beyond which the pulse is below 1e-19 of its amplitude by time t
+/// (eight half widths beyond the front): images farther than this from the
+/// domain are left out of the sum.
+fn quiet_reach(pulse: &GaussianPulse, t: f64) -> f64 {
+    pulse.c0 * t + 8.0 * pulse.half_width
+}
+
+/// The walls of a 2D scene as `[(x_min, left), (x_max, right), (y_min, bottom),
+/// (y_max, top)]` image rules, `None` for a side that is not a wall.
+fn walls(s: &Scene) -> [Option<(f64, Mirror)>; 4] {
+    let d = &s.domain;
+    let at = [d.x_min, d.x_max, d.y_min(), d.y_max()];
+    let sides = super::scene::sides(s);
+    std::array::from_fn(|k| match sides[k].1.kind {
+        BoundaryKind::Rigid => Some((at[k], Mirror::Rigid)),
+        BoundaryKind::Soft => Some((at[k], Mirror::Soft)),
+        _ => None,
+    })
+}
+
+fn pulse_of(s: &Scene) -> GaussianPulse {
+    GaussianPulse {
+        amplitude: s.wave.amplitude(),
+        half_width: s.wave.half_width(),
+        c0: s.medium.c0,
+        rho0: s.medium.rho0,
+    }
+}
+
+/// The images of the scene's pulse that reach the domain by `t_end`.
+fn pulse_images(s: &Scene, t_end: f64) -> Vec<(f64, f64, f64)> {
+    let reach = quiet_reach(&pulse_of(s), t_end);
+    let w = walls(s);
+    let xs = images_1d(s.wave.x0, w[0], w[1], reach);
+    let ys = images_1d(s.wave.y0.unwrap_or(0.0), w[2], w[3], reach);
+    let mut out = Vec::with_capacity(xs.len() * ys.len());
+    for &(x, sx, _) in &xs {
+        for &(y, sy, _) in &ys {
+            out.push((x, y, sx * sy));
+        }
+    }
+    out
+}
+
+/// Terms of a 2D scene's exact solution by `t_end` (1 for a plane wave).
+pub(crate) fn image_count(s: &Scene, t_end: f64) -> usize {
+    if s.wave.kind != WaveKind::Gaussian {
+        return 1;
+    }
+    // Counted per axis first, so that a pulse with millions of images is refused
+    // without listing them.
+    let reach = quiet_reach(&pulse_of(s), t_end);
+    let w = walls(s);
+    let count = |c: f64, lo: Option<(f64, Mirror)>, hi: Option<(f64, Mirror)>, a: f64, b: f64| {
+        match (lo, hi) {
+            (Some(_), Some(_)) => ((b - a + 2.0 * reach) / (b - a)).ceil() as usize * 2 + 2,
+            (None, None) => 1,
+            _ => 2,
+        }
+        .max(if c.is_finite() { 1 } else { 0 })
+    };
+    let d = &s.domain;
+    count(s.wave.x0, w[0], w[1], d.x_min, d.x_max).saturating_mul(count(
+        s.wave.y0.unwrap_or(0.0),
+        w[2],
+        w[3],
+        d.y_min(),
+        d.y_max(),
+    ))
+}
+
+impl Field {
+    /// The exact solution of a validated 2D scene up to its t_end.
+    pub(crate) fn of(scene: &ValidScene) -> Self {
+        let s = scene.scene();
+        if s.wave.kind == WaveKind::Gaussian {
+            return Field::Pulse {
+                pulse: pulse_of(s),
+                images: pulse_images(s, s.numerics.t_end),
+            };
+        }
+        let a = s.wave.direction_deg.unwrap_or(0.0).to_radians();
+        let dir = (a.cos(), a.sin());
+        let shape =
+            crate::exact::Shape::of(s, s.medium.c0).expect("a 2D scene has a wave (validated)");
+        Field::Plane {
+            wave: crate::exact::FreeWave {
+                shape,
+                c0: s.medium.c0,
+                rho0: s.medium.rho0,
+                impedance: s.medium.rho0 * s.medium.c0,
+                x0: s.wave.x0 * dir.0 + s.wave.y0.unwrap_or(0.0) * dir.1,
+                dir: if s.wave.direction == Direction::Left {
+                    -1.0
+                } else {
+                    1.0
+                },
+                standing: s.wave.direction == Direction::Standing,
+            },
+            dir,
+        }
+    }
+
+    /// The largest |p| the field reaches at t = 0 (the amplitude the blow-up watch
+    /// measures against).
+    pub(crate) fn amplitude(&self) -> f64 {
+        match self {
+            Field::Pulse { pulse, images } => pulse.amplitude * images.len().min(4) as f64,
+            Field::Plane { wave, .. } => wave.shape.peak(),
+        }
+    }
+
+    /// The field at time `t` over points within `r_max` of every image's centre
+    /// (a pulse is tabulated once in r for the frame).
+    pub(crate) fn frame(&self, t: f64, r_max: f64) -> Frame<'_> {
+        match self {
+            Field::Pulse { pulse, images } => {
+                let table = (t != 0.0).then(|| {
+                    let r = r_max.min(quiet_reach(pulse, t));
+                    RadialTable::new(pulse, t, r, pulse.half_width / 200.0)
+                });
+                Frame::Pulse {
+                    pulse,
+                    images,
+                    table,
+                }
+            }
+            Field::Plane { wave, dir } => Frame::Plane { wave, dir: *dir, t },
+        }
+    }
+}
+
+/// The exact field at one time.
+pub(crate) enum Frame<'a> {
+    Pulse {
+        pulse: &'a GaussianPulse,
+        images: &'a [(f64, f64, f64)],
+        /// `None` at t = 0, where the pulse is the Gaussian itself.
+        table: Option<RadialTable>,
+    },
+    Plane {
+        wave: &'a crate::exact::FreeWave,
+        dir: (f64, f64),
+        t: f64,
+    },
+}
+
+impl Frame<'_> {
+    /// `(p, v_x, v_y)` at `(x, y)`.
+    pub(crate) fn at(&self, x: f64, y: f64) -> (f64, f64, f64) {
+        match self {
+            Frame::Pulse {
+                pulse,
+                images,
+                table,
+            } => {
+                let (mut p, mut vx, mut vy) = (0.0, 0.0, 0.0);
+                for &(cx, cy, sign) in *images {
+                    let (ex, ey) = (x - cx, y - cy);
+                    let r = ex.hypot(ey);
+                    let (pr, vr) = match table {
+                        Some(t) => t.at(r),
+                        None => pulse.at(r, 0.0),
+                    };
+                    p += sign * pr;
+                    if r > 0.0 {
+                        vx += sign * vr * ex / r;
+                        vy += sign * vr * ey / r;
+                    }
+                }
+                (p, vx, vy)
+            }
+            Frame::Plane { wave, dir, t } => {
+                let s = x * dir.0 + y * dir.1;
+                let v = wave.v(s, *t);
+                (wave.p(s, *t), v * dir.0, v * dir.1)
+            }
+        }
+    }
+
+    /// The slope of p along the way the wave travels at `(x, y)`: radially out
+    /// from each image's centre, or along a plane wave's direction (what the
+    /// report's signed shift is measured along), by central differences of `eps`.
+    pub(crate) fn slope(&self, x: f64, y: f64, eps: f64) -> f64 {
+        match self {
+            Frame::Pulse {
+                pulse,
+                images,
+                table,
+            } => images
+                .iter()
+                .map(|&(cx, cy, sign)| {
+                    let r = (x - cx).hypot(y - cy);
+                    let p = |r: f64| match table {
+                        Some(t) => t.at(r.abs()).0,
+                        None => pulse.at(r.abs(), 0.0).0,
+                    };
+                    sign * (p(r + eps) - p(r - eps)) / (2.0 * eps)
+                })
+                .sum(),
+            Frame::Plane { wave, dir, t } => {
+                let s = x * dir.0 + y * dir.1;
+                (wave.p(s + eps, *t) - wave.p(s - eps, *t)) / (2.0 * eps)
+            }
+        }
+    }
 }
 
 #[cfg(test)]

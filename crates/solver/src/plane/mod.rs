@@ -10,12 +10,15 @@
 //!   sides' image rules (p, normal and tangential velocity; corners by double
 //!   images).
 //!
-//! The 2D run (lattice layout with image and incident sides, the leap-frog on
-//! vector velocities) plugs these into `run`'s layout (see `run::layout`).
+//! - `scene`: the 2D cases and the validation of a 2D scene;
+//! - `run`: the 2D run (the lattice's sides by field, the operators, the
+//!   leap-frog on (p, v_x, v_y)) driven by `run`'s shared loop.
 
 pub mod exact;
 pub mod lattice;
 pub mod operators;
+pub(crate) mod run;
+pub(crate) mod scene;
 
 #[cfg(test)]
 mod tests {

@@ -260,6 +260,54 @@ impl Weights {
         }
     }
 
+    /// `out_x[k] += alpha (D_x f)_r` and likewise in y, for the rows `r` of
+    /// `rows`, `k = r - rows.start` (a block of rows, as a parallel step takes).
+    pub fn grad_rows(
+        &self,
+        rows: std::ops::Range<usize>,
+        f: &[f64],
+        alpha: f64,
+        out_x: &mut [f64],
+        out_y: &mut [f64],
+    ) {
+        let first = rows.start;
+        for r in rows {
+            let (mut gx, mut gy) = (0.0, 0.0);
+            for k in self.start[r]..self.start[r + 1] {
+                let v = f[self.col[k]];
+                gx += self.wx[k] * v;
+                gy += self.wy[k] * v;
+            }
+            out_x[r - first] += alpha * gx;
+            out_y[r - first] += alpha * gy;
+        }
+    }
+
+    /// `out[k] += alpha (D_x vx + D_y vy)_r` for the rows `r` of `rows`, `k = r -
+    /// rows.start`.
+    pub fn div_rows(
+        &self,
+        rows: std::ops::Range<usize>,
+        vx: &[f64],
+        vy: &[f64],
+        alpha: f64,
+        out: &mut [f64],
+    ) {
+        let first = rows.start;
+        for r in rows {
+            let mut d = 0.0;
+            for k in self.start[r]..self.start[r + 1] {
+                d += self.wx[k] * vx[self.col[k]] + self.wy[k] * vy[self.col[k]];
+            }
+            out[r - first] += alpha * d;
+        }
+    }
+
+    /// Stored weights (entries over all rows).
+    pub fn entries(&self) -> usize {
+        self.col.len()
+    }
+
     /// `out[r] += alpha (D_x vx + D_y vy)_r`.
     pub fn div_add(&self, vx: &[f64], vy: &[f64], alpha: f64, out: &mut [f64]) {
         for (r, o) in out.iter_mut().enumerate().take(self.rows.len()) {

@@ -166,7 +166,8 @@ impl Operators {
     ) -> Self {
         let zeros = || Banded::zeros(half, layout.first, layout.n);
         let mut ops = match method {
-            Method::Cspm => Self::Cspm(zeros()),
+            // The full 2x2 matrix is the 1x1 one on a line (refused in 1D scenes).
+            Method::Cspm | Method::CspmFull => Self::Cspm(zeros()),
             Method::Sph | Method::SphPrinted => Self::Sph {
                 grad: zeros(),
                 div: zeros(),

@@ -86,7 +86,7 @@ impl Leapfrog {
     }
 }
 
-impl Stepper for Leapfrog {
+impl Stepper<System<'_>> for Leapfrog {
     fn step(&mut self, sys: &mut System, n: u64) -> Result<(), Drifted> {
         let dt = sys.dt;
         let t1 = (n + 1) as f64 * dt;

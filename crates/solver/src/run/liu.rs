@@ -35,7 +35,7 @@ impl Liu {
     }
 }
 
-impl Stepper for Liu {
+impl Stepper<System<'_>> for Liu {
     fn step(&mut self, sys: &mut System, n: u64) -> Result<(), Drifted> {
         let Self {
             p_half,

@@ -40,7 +40,7 @@ use leapfrog::Leapfrog;
 use liu::Liu;
 pub use probe::{ProbeValue, ReceiverSeries};
 use probe::{Probes, Receivers};
-pub(crate) use system::System;
+pub(crate) use system::{max_abs, System};
 use watch::{Watch, CHECK_EVERY};
 
 /// How often (in steps) the run reports progress and looks at the cancel flag.
@@ -102,6 +102,8 @@ pub struct Snapshot {
     pub shift: f64,
     /// Fluid particle positions, m (when `output.fields`).
     pub x: Option<Vec<f64>>,
+    /// 2D: their y, m (when `output.fields`), the particles row by row.
+    pub y: Option<Vec<f64>>,
     /// Sound pressure at those particles, Pa (when `output.fields`).
     pub p: Option<Vec<f64>>,
     /// Exact sound pressure there, Pa (when `output.fields`).
@@ -149,28 +151,73 @@ pub struct RunOutput {
 
 /// A step that ended the run: the particles drifted where the operators cannot
 /// follow them.
-struct Drifted {
+pub(crate) struct Drifted {
     /// Time the integrator reached, s (each integrator sums its own way, and the
     /// report keeps its bits).
     t: f64,
     error: DriftError,
 }
 
+/// What the shared loop, the blow-up watch and the snapshots read of a run's
+/// state, whatever its dimension: the 1D [`System`] and the plane's
+/// (`crate::plane::run`).
+pub(crate) trait State {
+    /// The velocity a snapshot is taken with (1D: one value a particle).
+    type V: ?Sized;
+    /// Time step, s.
+    fn dt(&self) -> f64;
+    /// Largest |p| over the fluid, or None when any value is not finite.
+    fn max_abs_p(&self) -> Option<f64>;
+    /// Acoustic energy of the fluid as stored (v at its own time level).
+    fn watch_energy(&self) -> f64;
+    /// `(sum p^2, sum of squared second differences of p)` over the fluid: the
+    /// watch's grid-scale content.
+    fn roughness(&self) -> (f64, f64);
+    /// The snapshot at time `t` with `v` at the whole step of p.
+    fn snapshot(&self, v: &Self::V, t: f64, fields: bool) -> Snapshot;
+    /// The fluid's positions and p along the line, for probes and receivers
+    /// (`None` in 2D, which validation gives none).
+    fn line(&self) -> Option<(&[f64], &[f64])>;
+}
+
 /// A time integrator as the shared loop drives it.
-trait Stepper {
+pub(crate) trait Stepper<S: State + ?Sized> {
     /// Takes step `n` to `n + 1`.
-    fn step(&mut self, sys: &mut System, n: u64) -> Result<(), Drifted>;
+    fn step(&mut self, sys: &mut S, n: u64) -> Result<(), Drifted>;
     /// After step `done`: brings the state up to date for what reads it next.
     /// `looked_at`: whether the checks, the caller's hooks or a snapshot do at this
     /// step (state only they read need not be kept up to date otherwise).
-    fn settle(&mut self, sys: &mut System, done: u64, looked_at: bool);
+    fn settle(&mut self, sys: &mut S, done: u64, looked_at: bool);
     /// v at the whole step of p (the snapshots' energy), over every particle.
-    fn whole_step_v(&mut self, sys: &System) -> &[f64];
+    fn whole_step_v(&mut self, sys: &S) -> &S::V;
+}
+
+impl State for System<'_> {
+    type V = [f64];
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+    fn max_abs_p(&self) -> Option<f64> {
+        System::max_abs_p(self)
+    }
+    fn watch_energy(&self) -> f64 {
+        self.energy(&self.p, &self.v)
+    }
+    fn roughness(&self) -> (f64, f64) {
+        self.layout.roughness(&self.p)
+    }
+    fn snapshot(&self, v: &[f64], t: f64, fields: bool) -> Snapshot {
+        System::snapshot(self, &self.p, v, t, fields)
+    }
+    fn line(&self) -> Option<(&[f64], &[f64])> {
+        let fl = self.layout.fluid();
+        Some((&self.layout.x[fl.clone()], &self.p[fl]))
+    }
 }
 
 /// What the loop does after every step whatever the integrator: the blow-up
 /// watch, the caller's hooks and the snapshots.
-struct Monitor<'a> {
+pub(crate) struct Monitor<'a> {
     watch: Watch,
     control: &'a Control<'a>,
     steps: u64,
@@ -184,7 +231,7 @@ struct Monitor<'a> {
     receivers: Receivers,
 }
 
-impl Monitor<'_> {
+impl<'a> Monitor<'a> {
     /// Whether anything reads the state after step `done`.
     fn looks_at(&self, done: u64) -> bool {
         done.is_multiple_of(CHECK_EVERY)
@@ -199,8 +246,34 @@ impl Monitor<'_> {
         self.snapshot_steps.get(self.next) == Some(&done)
     }
 
+    /// The monitor of a run of `scene`: no probes or receivers (2D).
+    pub(crate) fn plain(
+        scene: &'a ValidScene,
+        control: &'a Control<'a>,
+        amplitude: f64,
+        energy_ref: f64,
+    ) -> Self {
+        let steps = scene.steps();
+        Monitor {
+            watch: Watch::new(steps, amplitude, energy_ref),
+            control,
+            steps,
+            snapshot_steps: scene.snapshot_steps(),
+            next: 0,
+            fields: scene.scene().output.fields,
+            snapshots: Vec::with_capacity(scene.snapshot_steps().len()),
+            probes: Probes::new(&[], &[], steps, scene.dt()),
+            receivers: Receivers::new(&[], &[], scene.dt()),
+        }
+    }
+
+    /// The snapshots taken, in time order.
+    pub(crate) fn into_snapshots(self) -> Vec<Snapshot> {
+        self.snapshots
+    }
+
     /// Blow-up check, progress and cancellation at their intervals.
-    fn checks(&mut self, sys: &System, done: u64) -> Option<Status> {
+    fn checks<S: State + ?Sized>(&mut self, sys: &S, done: u64) -> Option<Status> {
         let steps = self.steps;
         if done.is_multiple_of(CHECK_EVERY) || done == steps {
             if let Some(st) = self.watch.check(sys, done) {
@@ -219,23 +292,30 @@ impl Monitor<'_> {
         None
     }
 
+    /// The probes' values of step `done`, when due.
+    fn probe<S: State + ?Sized>(&mut self, sys: &S, done: u64) {
+        if self.probes.due(done) {
+            if let Some((x, p)) = sys.line() {
+                self.probes.record(done, x, p);
+            }
+        }
+    }
+
     /// The receivers' samples of step `done`, when due.
-    fn sample(&mut self, sys: &System, done: u64) {
+    fn sample<S: State + ?Sized>(&mut self, sys: &S, done: u64) {
         if self.receivers.due(done) {
-            let fl = sys.layout.fluid();
-            self.receivers
-                .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
+            if let Some((x, p)) = sys.line() {
+                self.receivers.record(done, x, p);
+            }
         }
     }
 
     /// Takes the snapshot due at step `done` (time `t`), with v at that step.
-    fn record(&mut self, sys: &System, v: &[f64], done: u64, t: f64) {
-        let fl = sys.layout.fluid();
-        self.probes
-            .record(done, &sys.layout.x[fl.clone()], &sys.p[fl.clone()]);
+    pub(crate) fn record<S: State + ?Sized>(&mut self, sys: &S, v: &S::V, done: u64, t: f64) {
+        self.probe(sys, done);
         self.sample(sys, done);
         while self.snapshot_due(done) {
-            self.snapshots.push(sys.snapshot(&sys.p, v, t, self.fields));
+            self.snapshots.push(sys.snapshot(v, t, self.fields));
             self.next += 1;
         }
     }
@@ -243,8 +323,12 @@ impl Monitor<'_> {
 
 /// The loop: steps to t_end, or to blow-up or cancellation. Returns how it ended
 /// and the steps taken.
-fn drive(sys: &mut System, stepper: &mut impl Stepper, monitor: &mut Monitor) -> (Status, u64) {
-    let dt = sys.dt;
+pub(crate) fn drive<S: State + ?Sized>(
+    sys: &mut S,
+    stepper: &mut impl Stepper<S>,
+    monitor: &mut Monitor,
+) -> (Status, u64) {
+    let dt = sys.dt();
     for n in 0..monitor.steps {
         let done = n + 1;
         if let Err(Drifted { t, error }) = stepper.step(sys, n) {
@@ -264,12 +348,7 @@ fn drive(sys: &mut System, stepper: &mut impl Stepper, monitor: &mut Monitor) ->
             let v = stepper.whole_step_v(sys);
             monitor.record(sys, v, done, done as f64 * dt);
         } else {
-            if monitor.probes.due(done) {
-                let fl = sys.layout.fluid();
-                monitor
-                    .probes
-                    .record(done, &sys.layout.x[fl.clone()], &sys.p[fl]);
-            }
+            monitor.probe(sys, done);
             monitor.sample(sys, done);
         }
     }
@@ -278,6 +357,9 @@ fn drive(sys: &mut System, stepper: &mut impl Stepper, monitor: &mut Monitor) ->
 
 /// Runs a scene to t_end (or blow-up, or cancellation).
 pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
+    if scene.plane().is_some() {
+        return crate::plane::run::run(scene, control);
+    }
     let mut sys = System::new(scene);
     let s = scene.scene();
     let steps = scene.steps();
@@ -335,7 +417,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     // particles; Mur ends keep the initial field they were given and start their
     // history from it (eq. 38 needs the previous level, which at t = 0 is none).
     sys.initial();
-    monitor.record(&sys, &sys.v, 0, 0.0);
+    monitor.record(&sys, &sys.v[..], 0, 0.0);
     let (status, done) = match s.numerics.integrator {
         Integrator::Leapfrog => {
             let mut stepper = Leapfrog::start(&mut sys, amplitude);

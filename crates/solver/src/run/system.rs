@@ -349,6 +349,7 @@ impl<'s> System<'s> {
             l_error: l_error(p, &exact),
             m_error: m_error(p, &exact),
             x: fields.then(|| x.to_vec()),
+            y: None,
             p: fields.then(|| p.to_vec()),
             p_exact: fields.then_some(exact),
         }
@@ -366,7 +367,7 @@ impl<'s> System<'s> {
 /// `CHECK_EVERY` steps, and this was a tenth of the Table 1 run (BENCHMARKS.md).
 /// A value is caught as not finite by `0 * p`, NaN exactly for infinities and
 /// NaNs. The maximum is the same whatever the order, so nothing reported changes.
-fn max_abs(p: &[f64]) -> Option<f64> {
+pub(crate) fn max_abs(p: &[f64]) -> Option<f64> {
     const L: usize = 8;
     let (mut m, mut z) = ([0.0f64; L], [0.0f64; L]);
     let chunks = p.chunks_exact(L);

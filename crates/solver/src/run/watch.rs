@@ -3,7 +3,7 @@
 
 use crate::exact::FreeWave;
 
-use super::{Status, System};
+use super::{State, Status};
 
 /// How often (in steps) the run checks for blow-up.
 pub(super) const CHECK_EVERY: u64 = 32;
@@ -84,8 +84,8 @@ impl Watch {
         (m / self.last.max(f64::MIN_POSITIVE)).powf(1.0 / (step - self.last_step).max(1) as f64)
     }
 
-    pub(super) fn check(&mut self, sys: &System, step: u64) -> Option<Status> {
-        let t = step as f64 * sys.dt;
+    pub(super) fn check<S: State + ?Sized>(&mut self, sys: &S, step: u64) -> Option<Status> {
+        let t = step as f64 * sys.dt();
         let diverged = |growth_per_step: f64, reason: String| {
             Some(Status::Diverged {
                 step,
@@ -106,7 +106,7 @@ impl Watch {
                 ),
             );
         }
-        let e = sys.energy(&sys.p, &sys.v);
+        let e = sys.watch_energy();
         if !(e <= self.energy_bound) {
             return diverged(
                 self.growth(m, step),
@@ -127,8 +127,13 @@ impl Watch {
         None
     }
 
-    fn sample_roughness(&mut self, sys: &System, step: u64, t: f64) -> Option<Status> {
-        let (square, rough) = sys.layout.roughness(&sys.p);
+    fn sample_roughness<S: State + ?Sized>(
+        &mut self,
+        sys: &S,
+        step: u64,
+        t: f64,
+    ) -> Option<Status> {
+        let (square, rough) = sys.roughness();
         self.peak_square = self.peak_square.max(square);
         if !(self.peak_square > 0.0) {
             return None;

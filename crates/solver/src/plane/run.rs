@@ -1,0 +1,671 @@
+//! The 2D run: the lattice with its virtual rows, the sides' rules by field, the
+//! derivative operators (the lattice's constant stencil, or per-row weights on
+//! jittered particles), and the staggered leap-frog on (p, v_x, v_y), driven by
+//! `run`'s shared loop ([`crate::run::drive`]: the blow-up watch, the caller's
+//! hooks, the snapshots) through its `State` and `Stepper` traits.
+//!
+//! Time levels as in 1D (`run` module doc): p at whole steps, v at half steps
+//! after a half kick; `p^{n+1} = p^n - dt rho0 c0^2 (D_x v_x + D_y v_y)^{n+1/2}`,
+//! `v^{n+3/2} = v^{n+1/2} - dt / rho0 G p^{n+1}`. After each field's update the
+//! sides set its virtual rows: images (soft and rigid), the exact wave (incident)
+//! or first-order Mur (absorbing), left and right over the fluid's rows first,
+//! then bottom and top over every column, so a corner takes the double image.
+
+use rayon::prelude::*;
+
+use crate::kernel::CubicSpline;
+use crate::metrics::{l_error, m_error, shift};
+use crate::run::{drive, max_abs, Control, Drifted, Monitor, RunOutput, Snapshot, State, Stepper};
+use crate::scene::{BoundaryKind, Method, ValidScene};
+
+use super::exact::{Field, Mirror};
+use super::lattice::Lattice;
+use super::operators::{CellList, Cloud, Derivative, Weights};
+
+/// Fluid particles from which a step is split over the caller's rayon pool, by
+/// lattice rows (BENCHMARKS.md "2D: one and two threads").
+const PARALLEL_MIN_FLUID: usize = 40_000;
+
+/// Weights below this fraction of a stencil's largest are its exact zeros (a
+/// lattice's cancelled moments, 1e-17 of the rest) and are not stored.
+const ZERO_WEIGHT: f64 = 1e-14;
+
+/// What a side's virtual rows hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rule {
+    /// Images of the fluid about the wall row.
+    Image(Mirror),
+    /// The exact wave (a plane wave's incident side).
+    Exact,
+    /// First-order Mur, outward row by row.
+    Mur,
+}
+
+/// One side: its rule and its lines, each `2 pad + 1` particle indices across
+/// the wall from the innermost fluid row (`line[0]`) through the wall row
+/// (`line[pad]`) to the outermost virtual one (`line[2 pad]`).
+struct Side {
+    rule: Rule,
+    lines: Vec<usize>,
+    /// Mur: the lines' values before the field's last update, by field.
+    old: [Vec<f64>; 3],
+}
+
+/// The derivatives: one constant stencil per component on an undisturbed
+/// lattice, else per-row weights over the fluid rows.
+enum Ops {
+    Uniform {
+        /// `(offset, weight)` of the gradient's x and y parts and the divergence's.
+        grad: [Vec<(isize, f64)>; 2],
+        div: [Vec<(isize, f64)>; 2],
+    },
+    Rows {
+        grad: Weights,
+        /// `None`: the gradient's weights serve (cspm, cspm-full).
+        div: Option<Weights>,
+    },
+}
+
+/// The state of a 2D run.
+pub(crate) struct Plane {
+    lat: Lattice,
+    cloud: Cloud,
+    /// The fluid particles, row by row.
+    fluid: Vec<usize>,
+    sides: [Side; 4],
+    ops: Ops,
+    field: Field,
+    /// Sound pressure and velocity of every particle, Pa and m/s.
+    p: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    rho0: f64,
+    /// Bulk modulus rho0 c0^2, Pa.
+    k: f64,
+    c0: f64,
+    dt: f64,
+    /// What every exact frame must cover: the farthest particle from an image's
+    /// centre, m.
+    r_max: f64,
+    parallel: bool,
+    /// Each fluid particle's share of its cell inside the domain: 1, a half on
+    /// a wall row, a quarter in a wall corner.
+    weight: Vec<f64>,
+    /// Scratch of one lattice row.
+    scratch: Vec<f64>,
+}
+
+/// The two velocity components at one time level.
+pub(crate) struct Velocity {
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+}
+
+impl Plane {
+    fn new(scene: &ValidScene) -> Self {
+        let s = scene.scene();
+        let grid = scene.plane().expect("a 2D scene");
+        let dx = scene.dx();
+        let h = scene.h();
+        let kernel = CubicSpline::plane(h);
+        let pad = (kernel.support() / dx).ceil() as usize;
+        let lat = Lattice {
+            nx: grid.nx,
+            ny: grid.ny,
+            pad,
+            dx,
+            x_min: s.domain.x_min,
+            y_min: s.domain.y_min(),
+        };
+        let mut cloud = lat.cloud();
+        let jitter = s.numerics.jitter;
+        if jitter > 0.0 {
+            use rand_core::{Rng, SeedableRng};
+            let mut rng = rand_xorshift::XorShiftRng::seed_from_u64(s.numerics.seed);
+            let mut u = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            // The boundary rows stay on the walls, as the 1D end particles do.
+            for iy in 1..grid.ny as isize - 1 {
+                for ix in 1..grid.nx as isize - 1 {
+                    let i = lat.index(ix, iy);
+                    cloud.x[i] += jitter * dx * u();
+                    cloud.y[i] += jitter * dx * u();
+                }
+            }
+        }
+        let fluid = lat.fluid();
+        let method = s.numerics.method;
+        let (g_op, d_op) = match method {
+            Method::Cspm => (Derivative::Cspm, None),
+            Method::CspmFull => (Derivative::CspmFull, None),
+            _ => (Derivative::SphGradient, Some(Derivative::SphDivergence)),
+        };
+        let cells = CellList::new(&cloud, kernel.support());
+        let skips = s.numerics.skip.resolve();
+        let ops = if skips.uniform_stencil && jitter == 0.0 {
+            // Every fluid row of an undisturbed lattice has the same neighbours
+            // (the virtual rows complete each support): one row's weights are
+            // every row's.
+            let one = [fluid[fluid.len() / 2]];
+            let g = Weights::build(g_op, &kernel, &cloud, &cells, &one);
+            let d = Weights::build(d_op.unwrap_or(g_op), &kernel, &cloud, &cells, &one);
+            let (g, d) = (g.uniform().expect("one row"), d.uniform().expect("one row"));
+            let nonzero = |o: &[isize], w: &[f64]| {
+                let scale = w.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+                o.iter()
+                    .zip(w)
+                    .filter(|(_, w)| w.abs() > ZERO_WEIGHT * scale)
+                    .map(|(&o, &w)| (o, w))
+                    .collect::<Vec<_>>()
+            };
+            Ops::Uniform {
+                grad: [nonzero(&g.offsets, &g.wx), nonzero(&g.offsets, &g.wy)],
+                div: [nonzero(&d.offsets, &d.wx), nonzero(&d.offsets, &d.wy)],
+            }
+        } else {
+            Ops::Rows {
+                grad: Weights::build(g_op, &kernel, &cloud, &cells, &fluid),
+                div: d_op.map(|op| Weights::build(op, &kernel, &cloud, &cells, &fluid)),
+            }
+        };
+        let sides = make_sides(scene, &lat);
+        let wall = |k: usize| matches!(sides[k].rule, Rule::Image(_));
+        let weight = (0..grid.ny)
+            .flat_map(|iy| (0..grid.nx).map(move |ix| (ix, iy)))
+            .map(|(ix, iy)| {
+                let half = |on: bool| if on { 0.5 } else { 1.0 };
+                half((ix == 0 && wall(0)) || (ix + 1 == grid.nx && wall(1)))
+                    * half((iy == 0 && wall(2)) || (iy + 1 == grid.ny && wall(3)))
+            })
+            .collect();
+        let field = Field::of(scene);
+        let d = &s.domain;
+        let margin = pad as f64 * dx;
+        let corners = [
+            (d.x_min - margin, d.y_min() - margin),
+            (d.x_max + margin, d.y_min() - margin),
+            (d.x_min - margin, d.y_max() + margin),
+            (d.x_max + margin, d.y_max() + margin),
+        ];
+        let r_max = match &field {
+            Field::Pulse { images, .. } => images
+                .iter()
+                .flat_map(|&(cx, cy, _)| corners.iter().map(move |&(x, y)| (x - cx).hypot(y - cy)))
+                .fold(0.0, f64::max),
+            Field::Plane { .. } => 0.0,
+        };
+        let total = cloud.x.len();
+        let m = &s.medium;
+        Self {
+            parallel: fluid.len() >= PARALLEL_MIN_FLUID && rayon::current_num_threads() > 1,
+            weight,
+            scratch: vec![0.0; lat.nx],
+            lat,
+            cloud,
+            fluid,
+            sides,
+            ops,
+            field,
+            p: vec![0.0; total],
+            vx: vec![0.0; total],
+            vy: vec![0.0; total],
+            rho0: m.rho0,
+            k: m.rho0 * m.c0 * m.c0,
+            c0: m.c0,
+            dt: scene.dt(),
+            r_max,
+        }
+    }
+
+    /// The exact field at t = 0 on every particle, then the sides' rules.
+    fn initial(&mut self) {
+        let frame = self.field.frame(0.0, self.r_max);
+        for i in 0..self.cloud.x.len() {
+            let (p, vx, vy) = frame.at(self.cloud.x[i], self.cloud.y[i]);
+            self.p[i] = p;
+            self.vx[i] = vx;
+            self.vy[i] = vy;
+        }
+        // Mur sides start from the exact field they were given; images follow
+        // the fluid.
+        self.bound(Part::P, 0.0, None);
+        self.bound(Part::V, 0.0, None);
+    }
+
+    /// Keeps what Mur sides need of `part` before its update.
+    fn remember(&mut self, part: Part) {
+        for side in &mut self.sides {
+            if side.rule != Rule::Mur {
+                continue;
+            }
+            let fields: &[(usize, &Vec<f64>)] = match part {
+                Part::P => &[(0, &self.p)],
+                Part::V => &[(1, &self.vx), (2, &self.vy)],
+            };
+            for &(k, f) in fields {
+                side.old[k].clear();
+                side.old[k].extend(side.lines.iter().map(|&i| f[i]));
+            }
+        }
+    }
+
+    /// Sets the virtual rows of `part` at time `t`; `step` is the time it advanced
+    /// by (Mur's coefficient), `None` at t = 0 (Mur sides keep the initial field).
+    fn bound(&mut self, part: Part, t: f64, step: Option<f64>) {
+        let width = 2 * self.lat.pad + 1;
+        let pad = self.lat.pad;
+        let exact = self
+            .sides
+            .iter()
+            .any(|s| s.rule == Rule::Exact)
+            .then(|| self.field.frame(t, self.r_max));
+        let dx = self.lat.dx;
+        for (k, side) in self.sides.iter().enumerate() {
+            // Left and right: x is normal; bottom and top: y is.
+            let normal_x = k < 2;
+            match side.rule {
+                Rule::Image(m) => {
+                    let s = match m {
+                        Mirror::Rigid => 1.0,
+                        Mirror::Soft => -1.0,
+                    };
+                    for line in side.lines.chunks_exact(width) {
+                        for a in 1..=pad {
+                            let (g, f) = (line[pad + a], line[pad - a]);
+                            match part {
+                                Part::P => self.p[g] = s * self.p[f],
+                                Part::V => {
+                                    let (n, t) = if normal_x {
+                                        (&mut self.vx, &mut self.vy)
+                                    } else {
+                                        (&mut self.vy, &mut self.vx)
+                                    };
+                                    n[g] = -s * n[f];
+                                    t[g] = s * t[f];
+                                }
+                            }
+                        }
+                    }
+                }
+                Rule::Exact => {
+                    let frame = exact.as_ref().expect("made above");
+                    for line in side.lines.chunks_exact(width) {
+                        for &g in &line[pad + 1..] {
+                            let (p, vx, vy) = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                            match part {
+                                Part::P => self.p[g] = p,
+                                Part::V => {
+                                    self.vx[g] = vx;
+                                    self.vy[g] = vy;
+                                }
+                            }
+                        }
+                    }
+                }
+                Rule::Mur => {
+                    let Some(step) = step else { continue };
+                    let c = self.c0 * step;
+                    let coeff = (c - dx) / (c + dx);
+                    let fields: Vec<(usize, &mut Vec<f64>)> = match part {
+                        Part::P => vec![(0, &mut self.p)],
+                        Part::V => vec![(1, &mut self.vx), (2, &mut self.vy)],
+                    };
+                    for (kf, f) in fields {
+                        let old = &side.old[kf];
+                        for (line, old) in
+                            side.lines.chunks_exact(width).zip(old.chunks_exact(width))
+                        {
+                            for a in pad + 1..width {
+                                f[line[a]] = old[a - 1] + coeff * (f[line[a - 1]] - old[a]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// `v += -scale / rho0 G p` over the fluid (scale: the step).
+    fn kick(&mut self, scale: f64) {
+        let (mut vx, mut vy) = (std::mem::take(&mut self.vx), std::mem::take(&mut self.vy));
+        self.kick_into(scale, &mut vx, &mut vy);
+        self.vx = vx;
+        self.vy = vy;
+    }
+
+    /// `(vx, vy) += -scale / rho0 G p` over the fluid rows of the given arrays.
+    fn kick_into(&self, scale: f64, vx: &mut [f64], vy: &mut [f64]) {
+        let alpha = -scale / self.rho0;
+        let w = self.lat.width();
+        let (nx, pad) = (self.lat.nx, self.lat.pad);
+        let rows = pad..pad + self.lat.ny;
+        let p = &self.p;
+        let ops = &self.ops;
+        let row = |iy: usize, vx: &mut [f64], vy: &mut [f64], acc: &mut [f64]| {
+            let (ax, ay) = acc.split_at_mut(nx);
+            match ops {
+                Ops::Uniform { grad, .. } => {
+                    let base = iy * w + pad;
+                    stencil_row(&grad[0], p, base, ax);
+                    stencil_row(&grad[1], p, base, ay);
+                    for (v, a) in vx[pad..pad + nx].iter_mut().zip(ax.iter()) {
+                        *v += alpha * a;
+                    }
+                    for (v, a) in vy[pad..pad + nx].iter_mut().zip(ay.iter()) {
+                        *v += alpha * a;
+                    }
+                }
+                Ops::Rows { grad, .. } => {
+                    ax.fill(0.0);
+                    ay.fill(0.0);
+                    let r0 = (iy - pad) * nx;
+                    grad.grad_rows(r0..r0 + nx, p, alpha, ax, ay);
+                    for (v, a) in vx[pad..pad + nx].iter_mut().zip(ax.iter()) {
+                        *v += a;
+                    }
+                    for (v, a) in vy[pad..pad + nx].iter_mut().zip(ay.iter()) {
+                        *v += a;
+                    }
+                }
+            }
+        };
+        if self.parallel {
+            vx.par_chunks_mut(w)
+                .zip(vy.par_chunks_mut(w))
+                .enumerate()
+                .filter(|(iy, _)| rows.contains(iy))
+                .for_each_init(
+                    || vec![0.0; 2 * nx],
+                    |acc, (iy, (vx, vy))| row(iy, vx, vy, acc),
+                );
+        } else {
+            let mut acc = vec![0.0; 2 * nx];
+            for iy in rows {
+                row(
+                    iy,
+                    &mut vx[iy * w..(iy + 1) * w],
+                    &mut vy[iy * w..(iy + 1) * w],
+                    &mut acc,
+                );
+            }
+        }
+    }
+
+    /// `p += -dt K D v` over the fluid.
+    fn advance_p(&mut self) {
+        let alpha = -self.dt * self.k;
+        let w = self.lat.width();
+        let (nx, pad) = (self.lat.nx, self.lat.pad);
+        let rows = pad..pad + self.lat.ny;
+        let (vx, vy) = (&self.vx, &self.vy);
+        let ops = &self.ops;
+        let row = |iy: usize, p: &mut [f64], acc: &mut [f64]| {
+            let acc = &mut acc[..nx];
+            match ops {
+                Ops::Uniform { div, .. } => {
+                    let base = iy * w + pad;
+                    stencil_row(&div[0], vx, base, acc);
+                    stencil_add(&div[1], vy, base, acc);
+                    for (q, a) in p[pad..pad + nx].iter_mut().zip(acc.iter()) {
+                        *q += alpha * a;
+                    }
+                }
+                Ops::Rows { grad, div } => {
+                    acc.fill(0.0);
+                    let r0 = (iy - pad) * nx;
+                    div.as_ref()
+                        .unwrap_or(grad)
+                        .div_rows(r0..r0 + nx, vx, vy, alpha, acc);
+                    for (q, a) in p[pad..pad + nx].iter_mut().zip(acc.iter()) {
+                        *q += a;
+                    }
+                }
+            }
+        };
+        if self.parallel {
+            self.p
+                .par_chunks_mut(w)
+                .enumerate()
+                .filter(|(iy, _)| rows.contains(iy))
+                .for_each_init(|| vec![0.0; nx], |acc, (iy, p)| row(iy, p, acc));
+        } else {
+            let acc = &mut self.scratch;
+            for iy in rows {
+                row(iy, &mut self.p[iy * w..(iy + 1) * w], acc);
+            }
+        }
+    }
+
+    /// Acoustic energy of the fluid, J/m: `sum_i V_i (p^2 / (2 K) + rho0 |v|^2 / 2)`
+    /// with the trapezoidal volumes (`weight`): a wall row's particle stands for
+    /// the half of its cell inside the domain.
+    fn energy_of(&self, vx: &[f64], vy: &[f64]) -> f64 {
+        let vol = self.lat.dx * self.lat.dx;
+        let (kp, kv) = (0.5 / self.k, 0.5 * self.rho0);
+        vol * self
+            .fluid
+            .iter()
+            .zip(&self.weight)
+            .map(|(&i, w)| w * (kp * self.p[i] * self.p[i] + kv * (vx[i] * vx[i] + vy[i] * vy[i])))
+            .sum::<f64>()
+    }
+}
+
+/// `acc[i] = sum_k w_k f[base + i + o_k]` over a row of `acc.len()` particles.
+fn stencil_row(st: &[(isize, f64)], f: &[f64], base: usize, acc: &mut [f64]) {
+    acc.fill(0.0);
+    stencil_add(st, f, base, acc);
+}
+
+/// `acc[i] += sum_k w_k f[base + i + o_k]`.
+fn stencil_add(st: &[(isize, f64)], f: &[f64], base: usize, acc: &mut [f64]) {
+    let n = acc.len();
+    for &(o, w) in st {
+        let src = &f[(base as isize + o) as usize..][..n];
+        for (a, s) in acc.iter_mut().zip(src) {
+            *a += w * s;
+        }
+    }
+}
+
+/// Which fields a side rule sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Part {
+    P,
+    V,
+}
+
+fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
+    let sides = super::scene::sides(scene.scene());
+    let (nx, ny, pad) = (lat.nx as isize, lat.ny as isize, lat.pad as isize);
+    std::array::from_fn(|k| {
+        let rule = match sides[k].1.kind {
+            BoundaryKind::Rigid => Rule::Image(Mirror::Rigid),
+            BoundaryKind::Soft => Rule::Image(Mirror::Soft),
+            BoundaryKind::Incident => Rule::Exact,
+            BoundaryKind::Absorbing | BoundaryKind::Source => Rule::Mur,
+        };
+        let mut lines = Vec::new();
+        // Across the wall: from pad rows inside to pad rows outside.
+        let across = |out: isize| (-pad..=pad).map(move |a| a * out);
+        match k {
+            0 | 1 => {
+                let (wall, out) = if k == 0 { (0, -1) } else { (nx - 1, 1) };
+                for iy in 0..ny {
+                    lines.extend(across(out).map(|a| lat.index(wall + a, iy)));
+                }
+            }
+            _ => {
+                let (wall, out) = if k == 2 { (0, -1) } else { (ny - 1, 1) };
+                for ix in -pad..nx + pad {
+                    lines.extend(across(out).map(|a| lat.index(ix, wall + a)));
+                }
+            }
+        }
+        Side {
+            rule,
+            lines,
+            old: Default::default(),
+        }
+    })
+}
+
+impl State for Plane {
+    type V = Velocity;
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn max_abs_p(&self) -> Option<f64> {
+        let (w, nx, pad) = (self.lat.width(), self.lat.nx, self.lat.pad);
+        let mut m = 0.0f64;
+        for iy in pad..pad + self.lat.ny {
+            let row = max_abs(&self.p[iy * w + pad..iy * w + pad + nx])?;
+            m = if row > m { row } else { m };
+        }
+        Some(m)
+    }
+
+    fn watch_energy(&self) -> f64 {
+        self.energy_of(&self.vx, &self.vy)
+    }
+
+    fn roughness(&self) -> (f64, f64) {
+        let w = self.lat.width() as isize;
+        let (mut square, mut rough) = (0.0, 0.0);
+        for &i in &self.fluid {
+            let p = &self.p;
+            let c = p[i];
+            let at = |o: isize| p[(i as isize + o) as usize];
+            let (ddx, ddy) = (at(1) - 2.0 * c + at(-1), at(w) - 2.0 * c + at(-w));
+            square += c * c;
+            rough += ddx * ddx + ddy * ddy;
+        }
+        (square, rough)
+    }
+
+    fn snapshot(&self, v: &Velocity, t: f64, fields: bool) -> Snapshot {
+        let frame = self.field.frame(t, self.r_max);
+        let eps = 1e-3 * self.lat.dx;
+        let n = self.fluid.len();
+        let (mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let (mut p, mut exact, mut slope) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for &i in &self.fluid {
+            let (xi, yi) = (self.cloud.x[i], self.cloud.y[i]);
+            x.push(xi);
+            y.push(yi);
+            p.push(self.p[i]);
+            exact.push(frame.at(xi, yi).0);
+            slope.push(frame.slope(xi, yi, eps));
+        }
+        Snapshot {
+            t,
+            l_error: l_error(&p, &exact),
+            m_error: m_error(&p, &exact),
+            shift: shift(&p, &exact, &slope),
+            energy: self.energy_of(&v.vx, &v.vy),
+            x: fields.then_some(x),
+            y: fields.then_some(y),
+            p: fields.then_some(p),
+            p_exact: fields.then_some(exact),
+        }
+    }
+
+    fn line(&self) -> Option<(&[f64], &[f64])> {
+        None
+    }
+}
+
+/// The staggered leap-frog in the plane: after each step v is half a step ahead
+/// of p.
+struct Leapfrog2 {
+    whole: Velocity,
+}
+
+impl Leapfrog2 {
+    /// The half kick to `v^{1/2}` from the state at t = 0 with its sides set.
+    fn start(sys: &mut Plane) -> Self {
+        let half = 0.5 * sys.dt;
+        sys.remember(Part::V);
+        sys.kick(half);
+        sys.bound(Part::V, half, Some(half));
+        Self {
+            whole: Velocity {
+                vx: Vec::new(),
+                vy: Vec::new(),
+            },
+        }
+    }
+}
+
+impl Stepper<Plane> for Leapfrog2 {
+    fn step(&mut self, sys: &mut Plane, n: u64) -> Result<(), Drifted> {
+        let dt = sys.dt;
+        let t1 = (n + 1) as f64 * dt;
+        sys.remember(Part::P);
+        sys.advance_p();
+        sys.bound(Part::P, t1, Some(dt));
+        sys.remember(Part::V);
+        sys.kick(dt);
+        sys.bound(Part::V, t1 + 0.5 * dt, Some(dt));
+        Ok(())
+    }
+
+    fn settle(&mut self, _sys: &mut Plane, _done: u64, _looked_at: bool) {}
+
+    fn whole_step_v(&mut self, sys: &Plane) -> &Velocity {
+        // v^{n+1/2} + dt / (2 rho0) G p^n over the fluid.
+        let w = &mut self.whole;
+        w.vx.clear();
+        w.vx.extend_from_slice(&sys.vx);
+        w.vy.clear();
+        w.vy.extend_from_slice(&sys.vy);
+        sys.kick_into(-0.5 * sys.dt, &mut w.vx, &mut w.vy);
+        &self.whole
+    }
+}
+
+/// Runs a validated 2D scene (see [`crate::run::run`], which calls it).
+pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
+    let mut sys = Plane::new(scene);
+    sys.initial();
+    let s = scene.scene();
+    let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.field.amplitude());
+    let energy0 = sys.watch_energy();
+    // Incident sides may bring a plane wave in later: the most the domain can
+    // hold is then its area full of the amplitude.
+    let area = (s.domain.x_max - s.domain.x_min) * (s.domain.y_max() - s.domain.y_min());
+    let energy_ref = match sys.field {
+        Field::Pulse { .. } => energy0,
+        Field::Plane { .. } => energy0.max(area * amplitude * amplitude / sys.k),
+    };
+    let mut monitor = Monitor::plain(scene, control, amplitude, energy_ref);
+    let v0 = Velocity {
+        vx: sys.vx.clone(),
+        vy: sys.vy.clone(),
+    };
+    monitor.record(&sys, &v0, 0, 0.0);
+    drop(v0);
+    let mut stepper = Leapfrog2::start(&mut sys);
+    let (status, done) = drive(&mut sys, &mut stepper, &mut monitor);
+    RunOutput {
+        status,
+        steps: scene.steps(),
+        steps_done: done,
+        dt: scene.dt(),
+        particles: sys.fluid.len(),
+        virtual_particles: sys.cloud.x.len() - sys.fluid.len(),
+        h: scene.h(),
+        snapshots: monitor.into_snapshots(),
+        rows_rebuilt: 0,
+        energy0,
+        probes: Vec::new(),
+        samples: Vec::new(),
+        receivers: Vec::new(),
+        dispersion: None,
+    }
+}

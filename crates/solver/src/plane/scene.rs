@@ -1,0 +1,423 @@
+//! 2D scenes (`domain.dims = 2`): the built-in cases, the fields only they take,
+//! and their validation into what `ValidScene` keeps (the lattice, dx, dt, the
+//! snapshot steps). The scene schema itself is `crate::scene`'s: a 2D scene is a
+//! scene with a second extent, two more sides and a direction.
+
+use crate::scene::{
+    finite, positive, snapshot_steps, time_steps, Boundary, BoundaryKind, BoundaryVariant,
+    Direction, Domain, Integrator, Kinematics, Limit, Limits, Method, PlaneGrid, Scene, SceneError,
+    Wave, WaveKind,
+};
+
+/// Fluid particles per axis at least (walls included): the kernel's support
+/// reaches three rows.
+const MIN_PER_AXIS: usize = 5;
+
+/// What validation derives from a 2D scene.
+pub(crate) struct Derived {
+    pub(crate) grid: PlaneGrid,
+    pub(crate) dx: f64,
+    pub(crate) steps: u64,
+    pub(crate) dt: f64,
+    pub(crate) snapshot_steps: Vec<u64>,
+}
+
+/// The built-in 2D cases (../shared/DESIGN.md "Two dimensions"):
+///
+/// - `pulse2d`: the CAA workshop's Gaussian pulse (1 Pa, b = 2 m) at the centre
+///   of [-25, 25]^2, absorbing sides, to t = 0.03 s: the front reaches 10 m, and
+///   the field at the sides stays below 1e-15 of the amplitude, so it is the free
+///   field throughout.
+/// - `duct2d`: the same pulse off-centre (y0 = 1.5 m) in a duct 10 m wide, rigid
+///   walls at y = -5 and 5 m and absorbing ends at x = -25 and 25 m that nothing
+///   reaches by t_end: the exact solution is the sum of the wall images.
+/// - `plane2d`: eq. 39 as a plane wave travelling at 30 degrees across
+///   [-20, 20]^2, every side incident (its virtual rows carry the exact wave).
+pub(crate) fn case(name: &str) -> Option<Scene> {
+    let side = |kind| Boundary {
+        kind,
+        ..Boundary::default()
+    };
+    let mut s = Scene {
+        name: name.to_string(),
+        ..Scene::default()
+    };
+    s.domain = Domain {
+        x_min: -25.0,
+        x_max: 25.0,
+        dims: 2,
+        y_min: Some(-25.0),
+        y_max: Some(25.0),
+    };
+    s.wave = Wave {
+        kind: WaveKind::Gaussian,
+        amplitude: Some(1.0),
+        half_width: Some(2.0),
+        x0: 0.0,
+        y0: Some(0.0),
+        ..Wave::default()
+    };
+    s.numerics.dx = 0.1;
+    s.numerics.cfl = 0.3;
+    s.numerics.t_end = 0.03;
+    s.output.times = vec![0.03];
+    let absorbing = side(BoundaryKind::Absorbing);
+    s.boundary.left = absorbing;
+    s.boundary.right = absorbing;
+    s.boundary.bottom = Some(absorbing);
+    s.boundary.top = Some(absorbing);
+    match name {
+        "pulse2d" => {}
+        "duct2d" => {
+            s.domain.y_min = Some(-5.0);
+            s.domain.y_max = Some(5.0);
+            s.wave.y0 = Some(1.5);
+            s.boundary.bottom = Some(side(BoundaryKind::Rigid));
+            s.boundary.top = Some(side(BoundaryKind::Rigid));
+        }
+        "plane2d" => {
+            s.domain = Domain {
+                x_min: -20.0,
+                x_max: 20.0,
+                dims: 2,
+                y_min: Some(-20.0),
+                y_max: Some(20.0),
+            };
+            s.wave = Wave {
+                direction_deg: Some(30.0),
+                y0: Some(0.0),
+                ..Wave::default()
+            };
+            s.numerics.dx = 0.2;
+            s.numerics.t_end = 0.05;
+            s.output.times = vec![0.05];
+            let incident = side(BoundaryKind::Incident);
+            s.boundary.left = incident;
+            s.boundary.right = incident;
+            s.boundary.bottom = Some(incident);
+            s.boundary.top = Some(incident);
+        }
+        _ => return None,
+    }
+    Some(s)
+}
+
+fn only_2d(field: &str, given: bool) -> Result<(), SceneError> {
+    if given {
+        Err(SceneError::new(
+            field,
+            "applies to 2D scenes only (domain.dims = 2)",
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// A 1D scene must not carry the fields of the plane.
+pub(crate) fn refuse_in_1d(s: &Scene) -> Result<(), SceneError> {
+    only_2d("domain.y_min", s.domain.y_min.is_some())?;
+    only_2d("domain.y_max", s.domain.y_max.is_some())?;
+    only_2d("boundary.bottom", s.boundary.bottom.is_some())?;
+    only_2d("boundary.top", s.boundary.top.is_some())?;
+    only_2d("wave.y0", s.wave.y0.is_some())?;
+    only_2d("wave.direction_deg", s.wave.direction_deg.is_some())?;
+    only_2d("numerics.lattice", s.numerics.lattice.is_some())?;
+    if s.numerics.method == Method::CspmFull {
+        return Err(SceneError::new(
+            "numerics.method",
+            "cspm-full (the full 2x2 corrective matrix) is a 2D method; in 1D it is cspm",
+        ));
+    }
+    Ok(())
+}
+
+/// What is not built in 2D yet, or has no meaning there.
+fn refuse_in_2d(field: &str, given: bool, why: &str) -> Result<(), SceneError> {
+    if given {
+        Err(SceneError::new(field, format!("not in 2D scenes: {why}")))
+    } else {
+        Ok(())
+    }
+}
+
+/// The four sides as `(field, boundary)`; bottom and top default to absorbing.
+pub(crate) fn sides(s: &Scene) -> [(&'static str, Boundary); 4] {
+    let absorbing = Boundary {
+        kind: BoundaryKind::Absorbing,
+        ..Boundary::default()
+    };
+    [
+        ("boundary.left", s.boundary.left),
+        ("boundary.right", s.boundary.right),
+        ("boundary.bottom", s.boundary.bottom.unwrap_or(absorbing)),
+        ("boundary.top", s.boundary.top.unwrap_or(absorbing)),
+    ]
+}
+
+/// Validates a 2D scene under `limits`.
+pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError> {
+    let m = &s.medium;
+    positive("medium.c0", m.c0)?;
+    positive("medium.rho0", m.rho0)?;
+    refuse_in_2d(
+        "medium.layers",
+        !m.layers.is_empty(),
+        "layered media are 1D only",
+    )?;
+    let d = &s.domain;
+    let extent = |lo_field: &str, hi_field: &str, lo: f64, hi: f64| {
+        finite(lo_field, lo)?;
+        finite(hi_field, hi)?;
+        if lo >= hi {
+            return Err(SceneError::new(
+                hi_field,
+                format!("must exceed {lo_field} ({hi} <= {lo}): the rectangle is empty"),
+            ));
+        }
+        Ok(hi - lo)
+    };
+    let width = extent("domain.x_min", "domain.x_max", d.x_min, d.x_max)?;
+    let height = extent("domain.y_min", "domain.y_max", d.y_min(), d.y_max())?;
+    validate_wave(s)?;
+    for (field, b) in sides(s) {
+        validate_side(s, field, &b)?;
+    }
+    let n = &s.numerics;
+    match n.method {
+        Method::Cspm | Method::CspmFull | Method::Sph => {}
+        Method::SphPrinted | Method::CspmAdjoint => {
+            return Err(SceneError::new(
+                "numerics.method",
+                "in 2D the methods are cspm, cspm-full and sph",
+            ))
+        }
+    }
+    refuse_in_2d(
+        "numerics.integrator",
+        n.integrator != Integrator::Leapfrog,
+        "the 2D run takes the staggered leapfrog only",
+    )?;
+    refuse_in_2d(
+        "numerics.kinematics",
+        n.kinematics != Kinematics::Fixed,
+        "particles are fixed in 2D (the linear equations' own frame)",
+    )?;
+    refuse_in_2d(
+        "output.probes",
+        !s.output.probes.is_empty(),
+        "probes take a 1D position",
+    )?;
+    refuse_in_2d(
+        "output.receivers",
+        !s.output.receivers.is_empty(),
+        "receivers take a 1D position",
+    )?;
+    refuse_in_2d(
+        "output.samples",
+        s.output.samples != 0,
+        "field samples lie on a 1D line",
+    )?;
+    let dx = positive("numerics.dx", n.dx)?;
+    let h_ratio = positive("numerics.h_ratio", n.h_ratio)?;
+    if !(0.55..=4.0).contains(&h_ratio) {
+        return Err(SceneError::new(
+            "numerics.h_ratio",
+            format!("must be in [0.55, 4] (2h must reach a neighbour), got {h_ratio}"),
+        ));
+    }
+    let cfl = positive("numerics.cfl", n.cfl)?;
+    if cfl > 10.0 {
+        return Err(SceneError::new(
+            "numerics.cfl",
+            format!("must be at most 10, got {cfl}"),
+        ));
+    }
+    let t_end = positive("numerics.t_end", n.t_end)?;
+    let jitter = finite("numerics.jitter", n.jitter)?;
+    if !(0.0..=0.4).contains(&jitter) {
+        return Err(SceneError::new(
+            "numerics.jitter",
+            format!("must be in [0, 0.4] (a fraction of dx), got {jitter}"),
+        ));
+    }
+    // One spacing in both directions, with the boundary rows on the walls: both
+    // extents must be whole multiples of it (in 1D dx shrinks to fit; in 2D one
+    // dx cannot fit two extents in general, so the scene must).
+    let whole = |extent: f64, field: &str| {
+        let cells = extent / dx;
+        let r = cells.round();
+        if (cells - r).abs() > 1e-9 * cells.max(1.0) {
+            return Err(SceneError::new(
+                "numerics.dx",
+                format!(
+                    "{dx} does not divide the {field} extent {extent} m ({cells:.6} spacings): \
+                     in 2D both extents must be whole multiples of dx"
+                ),
+            ));
+        }
+        Ok(r)
+    };
+    let (cx, cy) = (whole(width, "x")?, whole(height, "y")?);
+    let particles = (cx + 1.0) * (cy + 1.0);
+    if !(particles <= limits.max_particles as f64) {
+        return Err(SceneError::over_limit(
+            Limit::MaxParticles,
+            "numerics.dx",
+            format!(
+                "gives {particles:.0} particles ({:.0} x {:.0}), over the limit of {}",
+                cx + 1.0,
+                cy + 1.0,
+                limits.max_particles
+            ),
+        ));
+    }
+    let (nx, ny) = (cx as usize + 1, cy as usize + 1);
+    if nx.min(ny) < MIN_PER_AXIS {
+        return Err(SceneError::new(
+            "numerics.dx",
+            format!(
+                "leaves {nx} x {ny} particles; at least {MIN_PER_AXIS} are needed along each axis"
+            ),
+        ));
+    }
+    let dx_run = width / cx;
+    let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c0, limits)?;
+    let snapshot_steps = snapshot_steps(&s.output.times, t_end, steps, dt, limits)?;
+    let fluid = nx * ny;
+    if s.output.fields {
+        // x, y, p and exact p per fluid particle at every snapshot.
+        let values = 4.0 * fluid as f64 * snapshot_steps.len() as f64;
+        if !(values <= limits.max_field_values as f64) {
+            return Err(SceneError::over_limit(
+                Limit::MaxFieldValues,
+                "output.fields",
+                format!(
+                    "would store {values:.0} values ({fluid} particles at {} snapshots), \
+                     over the limit of {}",
+                    snapshot_steps.len(),
+                    limits.max_field_values
+                ),
+            ));
+        }
+    }
+    let images = super::exact::image_count(s, t_end);
+    if images > crate::exact::MAX_IMAGES {
+        return Err(SceneError::new(
+            "wave.half_width",
+            format!(
+                "its exact solution between these walls needs {images} image pulses by t_end, \
+                 more than the {} the solver sums (narrow the pulse, shorten t_end or widen \
+                 the domain)",
+                crate::exact::MAX_IMAGES
+            ),
+        ));
+    }
+    // The work: the steps (a 2D step costs about five 1D particle-steps: three
+    // fields over twice the neighbours), and the exact solution at each snapshot.
+    let work = 5.0 * fluid as f64 * steps as f64
+        + 16.0 * (fluid as f64 * images as f64) * (snapshot_steps.len() as f64 + 1.0);
+    if !(work <= limits.max_particle_steps as f64) {
+        return Err(SceneError::over_limit(
+            Limit::MaxParticleSteps,
+            "numerics.t_end",
+            format!(
+                "needs {work:.3e} particle-steps of work ({fluid} particles, {steps} steps, \
+                 {images} exact-solution terms), over the limit of {:.3e}",
+                limits.max_particle_steps as f64
+            ),
+        ));
+    }
+    Ok(Derived {
+        grid: PlaneGrid { nx, ny },
+        dx: dx_run,
+        steps,
+        dt,
+        snapshot_steps,
+    })
+}
+
+fn validate_wave(s: &Scene) -> Result<(), SceneError> {
+    let w = &s.wave;
+    finite("wave.x0", w.x0)?;
+    if let Some(y0) = w.y0 {
+        finite("wave.y0", y0)?;
+    }
+    match w.kind {
+        WaveKind::None => {
+            return Err(SceneError::new(
+                "wave.kind",
+                "a 2D scene needs a wave (there are no source sides in 2D)",
+            ))
+        }
+        WaveKind::Gaussian => {
+            if w.direction_deg.is_some() {
+                return Err(SceneError::new(
+                    "wave.direction_deg",
+                    "the gaussian pulse in 2D is radial (it starts at rest and spreads); a \
+                     direction applies to plane waves (gaussian-modulated, packet, ricker)",
+                ));
+            }
+            if w.direction != Direction::Right {
+                return Err(SceneError::new(
+                    "wave.direction",
+                    "the gaussian pulse in 2D starts at rest and spreads radially",
+                ));
+            }
+        }
+        WaveKind::GaussianModulated | WaveKind::Packet | WaveKind::Ricker => {
+            if let Some(a) = w.direction_deg {
+                finite("wave.direction_deg", a)?;
+                if !(-360.0..=360.0).contains(&a) {
+                    return Err(SceneError::new(
+                        "wave.direction_deg",
+                        format!("must be in [-360, 360] degrees, got {a}"),
+                    ));
+                }
+            }
+        }
+    }
+    // The shape's own fields, as in 1D.
+    w.validate()
+}
+
+fn validate_side(s: &Scene, field: &str, b: &Boundary) -> Result<(), SceneError> {
+    if let Some(v) = b.variant {
+        let ok = match b.kind {
+            BoundaryKind::Incident => v == BoundaryVariant::Exact,
+            BoundaryKind::Soft | BoundaryKind::Rigid => v == BoundaryVariant::Image,
+            BoundaryKind::Absorbing => v == BoundaryVariant::Mur,
+            BoundaryKind::Source => false,
+        };
+        if !ok {
+            return Err(SceneError::new(
+                format!("{field}.variant"),
+                "in 2D a side takes its kind's one variant (incident: exact, soft and rigid: \
+                 image, absorbing: mur)",
+            ));
+        }
+    }
+    if b.signal.is_some() {
+        return Err(SceneError::new(
+            format!("{field}.signal"),
+            "there are no source sides in 2D",
+        ));
+    }
+    let pulse = s.wave.kind == WaveKind::Gaussian;
+    match b.kind {
+        BoundaryKind::Source => Err(SceneError::new(
+            format!("{field}.kind"),
+            "there are no source sides in 2D (kinds: incident, soft, rigid, absorbing)",
+        )),
+        BoundaryKind::Incident if pulse => Err(SceneError::new(
+            format!("{field}.kind"),
+            "an incident side carries a plane wave's exact values; for the gaussian pulse \
+             take absorbing (the free field leaves) or a wall",
+        )),
+        BoundaryKind::Soft | BoundaryKind::Rigid if !pulse => Err(SceneError::new(
+            format!("{field}.kind"),
+            "walls in 2D take the gaussian pulse, whose exact solution is its images; a plane \
+             wave's sides are incident or absorbing",
+        )),
+        _ => Ok(()),
+    }
+}

@@ -1,0 +1,337 @@
+//! The 2D solver against its exact solutions (the CAA pulse, its images between
+//! walls, plane waves), its shortcuts against their switched-off paths, its
+//! determinism over thread counts, and its validation. Coarse grids, short runs.
+
+mod common;
+
+use common::{scene, solve};
+use cspm_solver::run::{run, Control, Status};
+use cspm_solver::scene::{case, resolve, ErrorKind, Limit, Limits, Scene, ValidScene};
+use serde_json::{json, Value};
+
+/// A small pulse2d: [-8, 8]^2 to t = 0.01 s (the front at 3.4 m, nothing reaches
+/// the sides), with more overrides.
+fn small_pulse(dx: f64, sets: &[(&str, Value)]) -> ValidScene {
+    let mut all = vec![
+        ("domain.x_min", json!(-8.0)),
+        ("domain.x_max", json!(8.0)),
+        ("domain.y_min", json!(-8.0)),
+        ("domain.y_max", json!(8.0)),
+        ("t_end", json!(0.01)),
+        ("dx", json!(dx)),
+    ];
+    all.extend(sets.iter().cloned());
+    scene("pulse2d", &all)
+}
+
+fn order(coarse: f64, fine: f64) -> f64 {
+    (coarse / fine).log2()
+}
+
+#[test]
+fn the_caa_pulse_converges_at_second_order_with_both_corrected_gradients() {
+    for method in ["cspm", "cspm-full"] {
+        let m = [("method", json!(method))];
+        let (a, b) = (solve(&small_pulse(0.4, &m)), solve(&small_pulse(0.2, &m)));
+        let (ea, eb) = (
+            a.snapshots.last().unwrap().l_error,
+            b.snapshots.last().unwrap().l_error,
+        );
+        let p = order(ea, eb);
+        assert!((p - 2.0).abs() < 0.1, "{method}: {ea} -> {eb}, order {p}");
+        // The pulse lags (a numerical phase speed below c0), by less at dx / 2.
+        let (sa, sb) = (
+            a.snapshots.last().unwrap().shift,
+            b.snapshots.last().unwrap().shift,
+        );
+        assert!(
+            sa < 0.0 && sb < 0.0 && sb.abs() < sa.abs() / 3.0,
+            "{sa} {sb}"
+        );
+    }
+}
+
+#[test]
+fn sph_on_the_lattice_stops_converging() {
+    // Its lattice first moment is 1.0131 at h = 1.45 dx: a 1.3 % speed error
+    // that no refinement removes.
+    let m = [("method", json!("sph"))];
+    let (a, b) = (solve(&small_pulse(0.2, &m)), solve(&small_pulse(0.1, &m)));
+    let p = order(
+        a.snapshots.last().unwrap().l_error,
+        b.snapshots.last().unwrap().l_error,
+    );
+    assert!(p < 1.0, "sph order {p}");
+}
+
+#[test]
+fn a_duct_and_a_closed_box_converge_to_their_image_sums() {
+    // The pulse off-centre reflects off both walls (rigid, then soft) by t_end.
+    for (walls, kind) in [("duct", "rigid"), ("duct", "soft"), ("box", "rigid")] {
+        let errors: Vec<f64> = [0.4, 0.2]
+            .iter()
+            .map(|&dx| {
+                let side = json!({"kind": kind});
+                let mut sets = vec![
+                    ("domain.x_min", json!(-12.0)),
+                    ("domain.x_max", json!(12.0)),
+                    ("domain.y_min", json!(-4.0)),
+                    ("domain.y_max", json!(4.0)),
+                    ("wave.x0", json!(1.2)),
+                    ("wave.y0", json!(1.6)),
+                    ("boundary.bottom", side.clone()),
+                    ("boundary.top", side.clone()),
+                    ("t_end", json!(0.02)),
+                    ("dx", json!(dx)),
+                ];
+                if walls == "box" {
+                    sets.push(("boundary.left", side.clone()));
+                    sets.push(("boundary.right", side.clone()));
+                }
+                let out = solve(&scene("duct2d", &sets));
+                // Energy: the walls neither add nor take any.
+                let last = out.snapshots.last().unwrap();
+                assert!(
+                    (last.energy / out.energy0 - 1.0).abs() < 2e-3,
+                    "{walls} {kind} dx {dx}: energy {} -> {}",
+                    out.energy0,
+                    last.energy
+                );
+                last.l_error
+            })
+            .collect();
+        let p = order(errors[0], errors[1]);
+        assert!(
+            (p - 2.0).abs() < 0.15,
+            "{walls} {kind}: {errors:?}, order {p}"
+        );
+    }
+}
+
+#[test]
+fn a_plane_wave_at_an_angle_converges_through_incident_sides() {
+    for angle in [0.0, 30.0, 45.0] {
+        let errors: Vec<f64> = [0.4, 0.2]
+            .iter()
+            .map(|&dx| {
+                let s = scene(
+                    "plane2d",
+                    &[
+                        ("wave.direction_deg", json!(angle)),
+                        ("t_end", json!(0.02)),
+                        ("dx", json!(dx)),
+                    ],
+                );
+                solve(&s).snapshots.last().unwrap().l_error
+            })
+            .collect();
+        let p = order(errors[0], errors[1]);
+        assert!((p - 2.0).abs() < 0.15, "{angle} deg: {errors:?}, order {p}");
+    }
+}
+
+#[test]
+fn the_lattice_stencil_is_the_per_row_path() {
+    let off = [("numerics.skip", json!({"uniform_stencil": false}))];
+    for (name, method) in [("pulse2d", "cspm"), ("pulse2d", "sph"), ("duct2d", "cspm")] {
+        let base = [
+            ("method", json!(method)),
+            ("t_end", json!(0.005)),
+            ("dx", json!(0.25)),
+        ];
+        let mut sets = base.to_vec();
+        let fast = solve(&scene(name, &sets));
+        sets.extend(off.iter().cloned());
+        let plain = solve(&scene(name, &sets));
+        for (a, b) in fast.snapshots.iter().zip(&plain.snapshots) {
+            assert!(
+                (a.l_error - b.l_error).abs() <= 1e-12 * b.l_error,
+                "{name} {method}: {} against {}",
+                a.l_error,
+                b.l_error
+            );
+        }
+    }
+}
+
+#[test]
+fn results_are_identical_for_one_and_two_threads_in_2d() {
+    // 201 x 201 fluid particles: above the size from which a step is split.
+    let s = scene(
+        "pulse2d",
+        &[
+            ("domain.x_min", json!(-10.0)),
+            ("domain.x_max", json!(10.0)),
+            ("domain.y_min", json!(-10.0)),
+            ("domain.y_max", json!(10.0)),
+            ("dx", json!(0.1)),
+            ("t_end", json!(0.0005)),
+        ],
+    );
+    assert!(s.particles() > 40_000);
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| run(&s, &Control::default()))
+    };
+    let (one, two) = (on(1), on(2));
+    assert_eq!(one.status, Status::Ok);
+    assert_eq!(one, two);
+}
+
+#[test]
+fn jittered_particles_keep_cspm_full_consistent() {
+    // On disordered particles the full matrix keeps the gradient exact for linear
+    // fields, so the error stays near the lattice's; the per-direction form does
+    // not.
+    let j = |method: &str| {
+        let s = small_pulse(
+            0.2,
+            &[("method", json!(method)), ("numerics.jitter", json!(0.2))],
+        );
+        let out = run(&s, &Control::default());
+        (out.status.clone(), out.snapshots.last().map(|s| s.l_error))
+    };
+    let lattice = solve(&small_pulse(0.2, &[]))
+        .snapshots
+        .last()
+        .unwrap()
+        .l_error;
+    let (status, full) = j("cspm-full");
+    assert_eq!(status, Status::Ok);
+    let full = full.unwrap();
+    assert!(full < 3.0 * lattice, "cspm-full {full} against {lattice}");
+}
+
+#[test]
+fn a_courant_number_past_the_limit_is_a_divergence_with_its_step() {
+    let s = small_pulse(0.4, &[("cfl", json!(3.0)), ("t_end", json!(0.5))]);
+    let out = run(&s, &Control::default());
+    match out.status {
+        Status::Diverged { step, .. } => assert!(step > 0 && step <= s.steps()),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn fields_come_row_by_row_with_their_exact_values() {
+    let s = small_pulse(0.4, &[("output.fields", json!(true))]);
+    let out = solve(&s);
+    let grid = s.plane().unwrap();
+    let snap = out.snapshots.last().unwrap();
+    let (x, y, p) = (
+        snap.x.as_ref().unwrap(),
+        snap.y.as_ref().unwrap(),
+        snap.p_exact.as_ref().unwrap(),
+    );
+    assert_eq!(x.len(), grid.nx * grid.ny);
+    assert!((x[1] - x[0] - 0.4).abs() < 1e-12 && (y[grid.nx] - y[0] - 0.4).abs() < 1e-12);
+    assert!(y[1] == y[0] && x[grid.nx] == x[0], "row by row");
+    // The exact field at t = 0.01 s is the CAA pulse: radial, so the row and the
+    // column through the centre agree.
+    let c = grid.ny / 2 * grid.nx + grid.nx / 2;
+    assert!((p[c + 3] - p[c + 3 * grid.nx]).abs() < 1e-12);
+    // Behind the front the 2D pulse leaves a negative wake at the centre.
+    assert!(p[c] < 0.0 && snap.p.as_ref().unwrap()[c] < 0.0);
+}
+
+fn refused(scene: Value) -> (String, ErrorKind) {
+    let base = case("pulse").unwrap().to_value();
+    let mut v = base;
+    cspm_solver::scene::merge(&mut v, &scene);
+    let s = match Scene::from_value(v) {
+        Ok(s) => s,
+        Err(e) => return (e.field, e.kind),
+    };
+    let e = ValidScene::new(s, &Limits::default()).expect_err("refused");
+    (e.field, e.kind)
+}
+
+fn refused_2d(sets: &[(&str, Value)]) -> (String, ErrorKind) {
+    let base = case("pulse2d").unwrap().to_value();
+    let overrides: Vec<(String, Value)> = sets
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    let e = resolve(base, &overrides, &Limits::default()).expect_err("refused");
+    (e.field, e.kind)
+}
+
+#[test]
+fn bad_2d_input_names_its_field() {
+    use ErrorKind::Invalid;
+    // The plane's fields on a 1D scene.
+    assert_eq!(
+        refused(json!({"domain": {"y_min": -1.0}})).0,
+        "domain.y_min"
+    );
+    assert_eq!(
+        refused(json!({"boundary": {"top": {"kind": "rigid"}}})).0,
+        "boundary.top"
+    );
+    assert_eq!(
+        refused(json!({"wave": {"direction_deg": 30.0}})).0,
+        "wave.direction_deg"
+    );
+    assert_eq!(
+        refused(json!({"numerics": {"method": "cspm-full"}})).0,
+        "numerics.method"
+    );
+    assert_eq!(refused(json!({"domain": {"dims": 3}})).0, "domain.dims");
+    // An empty rectangle, a spacing that does not divide it, too many particles.
+    assert_eq!(
+        refused_2d(&[("domain.y_max", json!(-25.0))]),
+        ("domain.y_max".into(), Invalid)
+    );
+    assert_eq!(
+        refused_2d(&[("dx", json!(0.3))]),
+        ("numerics.dx".into(), Invalid)
+    );
+    assert_eq!(
+        refused_2d(&[("dx", json!(0.01))]),
+        (
+            "numerics.dx".into(),
+            ErrorKind::OverLimit(Limit::MaxParticles)
+        )
+    );
+    // What 2D does not take.
+    for (key, value, field) in [
+        (
+            "boundary.left",
+            json!({"kind": "source"}),
+            "boundary.left.kind",
+        ),
+        (
+            "boundary.left",
+            json!({"kind": "incident"}),
+            "boundary.left.kind",
+        ),
+        ("integrator", json!("liu-leapfrog"), "numerics.integrator"),
+        ("kinematics", json!("lagrangian"), "numerics.kinematics"),
+        ("method", json!("sph-printed"), "numerics.method"),
+        (
+            "output.probes",
+            json!([{"x": 0.0, "t": 0.01}]),
+            "output.probes",
+        ),
+        ("wave.direction_deg", json!(10.0), "wave.direction_deg"),
+        (
+            "medium.layers",
+            json!([{"x_start": 1.0, "c0": 680.0, "rho0": 2.0}]),
+            "medium.layers",
+        ),
+    ] {
+        assert_eq!(refused_2d(&[(key, value)]).0, field, "{key}");
+    }
+    // Walls take the pulse; a plane wave's sides are incident or absorbing.
+    let base = case("plane2d").unwrap().to_value();
+    let e = resolve(
+        base,
+        &[("boundary.top".into(), json!({"kind": "rigid"}))],
+        &Limits::default(),
+    )
+    .expect_err("refused");
+    assert_eq!(e.field, "boundary.top.kind");
+}

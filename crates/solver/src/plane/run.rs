@@ -55,8 +55,10 @@ struct Side {
 /// lattice, else per-row weights over the fluid rows.
 enum Ops {
     Uniform {
-        /// `(offset, weight)` of the gradient's x and y parts and the divergence's.
-        grad: [Vec<(isize, f64)>; 2],
+        /// `(offset, x weight, y weight)` of the gradient, every offset where
+        /// either is nonzero (one load of p serves both).
+        grad: Vec<(isize, f64, f64)>,
+        /// `(offset, weight)` of the divergence's x and y parts.
         div: [Vec<(isize, f64)>; 2],
     },
     Rows {
@@ -157,8 +159,17 @@ impl Plane {
                     .map(|(&o, &w)| (o, w))
                     .collect::<Vec<_>>()
             };
+            let scale = g.wx.iter().chain(&g.wy).fold(0.0f64, |m, w| m.max(w.abs()));
+            let zero = |w: f64| w.abs() <= ZERO_WEIGHT * scale;
+            let grad = (0..g.offsets.len())
+                .filter(|&k| !(zero(g.wx[k]) && zero(g.wy[k])))
+                .map(|k| {
+                    let keep = |w: f64| if zero(w) { 0.0 } else { w };
+                    (g.offsets[k], keep(g.wx[k]), keep(g.wy[k]))
+                })
+                .collect();
             Ops::Uniform {
-                grad: [nonzero(&g.offsets, &g.wx), nonzero(&g.offsets, &g.wy)],
+                grad,
                 div: [nonzero(&d.offsets, &d.wx), nonzero(&d.offsets, &d.wy)],
             }
         } else {
@@ -345,8 +356,7 @@ impl Plane {
             match ops {
                 Ops::Uniform { grad, .. } => {
                     let base = iy * w + pad;
-                    stencil_row(&grad[0], p, base, ax);
-                    stencil_row(&grad[1], p, base, ay);
+                    gradient_row(grad, p, base, ax, ay);
                     for (v, a) in vx[pad..pad + nx].iter_mut().zip(ax.iter()) {
                         *v += alpha * a;
                     }
@@ -403,8 +413,7 @@ impl Plane {
             match ops {
                 Ops::Uniform { div, .. } => {
                     let base = iy * w + pad;
-                    stencil_row(&div[0], vx, base, acc);
-                    stencil_add(&div[1], vy, base, acc);
+                    divergence_row(div, vx, vy, base, acc);
                     for (q, a) in p[pad..pad + nx].iter_mut().zip(acc.iter()) {
                         *q += alpha * a;
                     }
@@ -450,21 +459,92 @@ impl Plane {
     }
 }
 
-/// `acc[i] = sum_k w_k f[base + i + o_k]` over a row of `acc.len()` particles.
-fn stencil_row(st: &[(isize, f64)], f: &[f64], base: usize, acc: &mut [f64]) {
-    acc.fill(0.0);
-    stencil_add(st, f, base, acc);
-}
+/// Particles a lattice row's kernels take at once: the sums of a block stay in
+/// registers across every term of the stencil, so each term costs one load of
+/// the field and a multiply and an add per lane, never a load and store of the
+/// sum (which bound the first version at one store per term), and a block of 32
+/// keeps four independent chains of adds in flight (with one, the adds' latency
+/// bound it: BENCHMARKS.md "2D step"). A row's tail takes blocks of 8, then
+/// single particles.
+const BLOCKS: [usize; 3] = [32, 8, 1];
 
-/// `acc[i] += sum_k w_k f[base + i + o_k]`.
-fn stencil_add(st: &[(isize, f64)], f: &[f64], base: usize, acc: &mut [f64]) {
-    let n = acc.len();
-    for &(o, w) in st {
-        let src = &f[(base as isize + o) as usize..][..n];
-        for (a, s) in acc.iter_mut().zip(src) {
-            *a += w * s;
+/// `gx[i] = sum_k wx_k p[base + i + o_k]` and `gy` likewise, over a row of
+/// `gx.len()` particles. Every particle's sum takes the terms in the same order,
+/// whatever block it falls in, so a value does not depend on where a row splits.
+fn gradient_row(st: &[(isize, f64, f64)], p: &[f64], base: usize, gx: &mut [f64], gy: &mut [f64]) {
+    let n = gx.len();
+    let mut i = 0;
+    for b in BLOCKS {
+        while i + b <= n {
+            match b {
+                32 => gradient_block::<32>(st, p, base + i, &mut gx[i..], &mut gy[i..]),
+                8 => gradient_block::<8>(st, p, base + i, &mut gx[i..], &mut gy[i..]),
+                _ => gradient_block::<1>(st, p, base + i, &mut gx[i..], &mut gy[i..]),
+            }
+            i += b;
         }
     }
+}
+
+#[inline(always)]
+fn gradient_block<const B: usize>(
+    st: &[(isize, f64, f64)],
+    p: &[f64],
+    at: usize,
+    gx: &mut [f64],
+    gy: &mut [f64],
+) {
+    let (mut ax, mut ay) = ([0.0; B], [0.0; B]);
+    for &(o, wx, wy) in st {
+        let src: &[f64; B] = p[(at as isize + o) as usize..][..B]
+            .try_into()
+            .expect("a block");
+        for l in 0..B {
+            ax[l] += wx * src[l];
+            ay[l] += wy * src[l];
+        }
+    }
+    gx[..B].copy_from_slice(&ax);
+    gy[..B].copy_from_slice(&ay);
+}
+
+/// `d[i] = sum_k wx_k vx[base + i + o_k] + sum_k wy_k vy[base + i + o_k]`, blocked
+/// as [`gradient_row`].
+fn divergence_row(st: &[Vec<(isize, f64)>; 2], vx: &[f64], vy: &[f64], base: usize, d: &mut [f64]) {
+    let n = d.len();
+    let mut i = 0;
+    for b in BLOCKS {
+        while i + b <= n {
+            match b {
+                32 => divergence_block::<32>(st, vx, vy, base + i, &mut d[i..]),
+                8 => divergence_block::<8>(st, vx, vy, base + i, &mut d[i..]),
+                _ => divergence_block::<1>(st, vx, vy, base + i, &mut d[i..]),
+            }
+            i += b;
+        }
+    }
+}
+
+#[inline(always)]
+fn divergence_block<const B: usize>(
+    st: &[Vec<(isize, f64)>; 2],
+    vx: &[f64],
+    vy: &[f64],
+    at: usize,
+    d: &mut [f64],
+) {
+    let mut a = [0.0; B];
+    for (terms, f) in st.iter().zip([vx, vy]) {
+        for &(o, w) in terms {
+            let src: &[f64; B] = f[(at as isize + o) as usize..][..B]
+                .try_into()
+                .expect("a block");
+            for l in 0..B {
+                a[l] += w * src[l];
+            }
+        }
+    }
+    d[..B].copy_from_slice(&a);
 }
 
 /// Which fields a side rule sets.

@@ -121,6 +121,53 @@ fn a_blow_up_is_a_result_not_a_crash() {
 }
 
 #[test]
+fn a_2d_case_runs_and_reports_its_lattice() {
+    let r = json(&cspm(&[
+        "run",
+        "--case",
+        "duct2d",
+        "--dx",
+        "0.5",
+        "--t-end",
+        "0.01",
+        "--set",
+        "output.fields=true",
+    ]));
+    assert_eq!(r["status"], "ok");
+    let (nx, ny) = (
+        r["grid"]["nx"].as_u64().unwrap(),
+        r["grid"]["ny"].as_u64().unwrap(),
+    );
+    assert_eq!((nx, ny), (101, 21));
+    assert_eq!(r["particles"], nx * ny);
+    let snap = r["snapshots"].as_array().unwrap().last().unwrap().clone();
+    for field in ["x", "y", "p", "p_exact"] {
+        assert_eq!(
+            snap[field].as_array().unwrap().len() as u64,
+            nx * ny,
+            "{field}"
+        );
+    }
+    // The reported error is the one the printed fields give (eq. 40).
+    let (p, e) = (
+        snap["p"].as_array().unwrap(),
+        snap["p_exact"].as_array().unwrap(),
+    );
+    let (mut num, mut den) = (0.0, 0.0);
+    for (p, e) in p.iter().zip(e) {
+        let (p, e) = (p.as_f64().unwrap(), e.as_f64().unwrap());
+        num += (p - e) * (p - e);
+        den += e * e;
+    }
+    let l = (num / den).sqrt();
+    let reported = snap["l_error"].as_f64().unwrap();
+    assert!(
+        (l - reported).abs() <= 1e-12 * reported,
+        "{l} against {reported}"
+    );
+}
+
+#[test]
 fn bad_input_names_the_field_and_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let bad_toml = dir.path().join("bad.toml");
@@ -182,6 +229,27 @@ fn bad_input_names_the_field_and_exits_2() {
         ),
         (vec!["run", "--scene", "/nonexistent/scene.toml"], "--scene"),
         (vec!["run"], "--case"),
+        // The plane's fields on a 1D scene, and bad 2D scenes (issue 19).
+        (
+            vec!["run", "--case", "pulse", "--set", "domain.y_max=3"],
+            "domain.y_max",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--set", "boundary.top.kind=rigid"],
+            "boundary.top",
+        ),
+        (
+            vec!["run", "--case", "pulse2d", "--set", "domain.y_max=-30"],
+            "domain.y_max",
+        ),
+        (
+            vec!["run", "--case", "pulse2d", "--dx", "0.3"],
+            "numerics.dx",
+        ),
+        (
+            vec!["run", "--case", "pulse2d", "--dx", "0.002"],
+            "numerics.dx",
+        ),
     ];
     for (args, field) in cases {
         let out = cspm(&args);

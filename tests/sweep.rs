@@ -65,6 +65,41 @@ fn paper_convergence_sweep_gives_second_order_rates() {
     assert_eq!(again["results"], r["results"]);
 }
 
+/// Issue 19: a 2D sweep (3 dx x 2 methods) through the queue: each method's
+/// group reports order 2 against dx (its interval from the service), and the rate
+/// against particle count is half of it (particles grow as dx^-2).
+#[test]
+fn a_2d_sweep_converges_at_second_order_in_dx_and_first_in_particles() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("plane.json");
+    let db = dir.path().join("s.db");
+    let body = json!({"name": "pulse2d", "case": "pulse2d",
+        "scene": {"domain": {"x_min": -8, "x_max": 8, "y_min": -8, "y_max": 8}, "numerics": {"t_end": 0.01}},
+        "grid": {"dx": [0.4, 0.2, 0.1], "method": ["cspm", "cspm-full"]}});
+    std::fs::write(&file, body.to_string()).unwrap();
+    let r = sweep_run_json(&file, &db);
+    let results = r["results"].as_array().unwrap();
+    assert_eq!(results.len(), 6);
+    assert!(results.iter().all(|row| row["status"] == "succeeded"));
+    for g in r["convergence"].as_array().unwrap() {
+        let order = &g["order_l"];
+        let (fit, ci) = (
+            order["fit"].as_f64().unwrap(),
+            order["ci95"].as_array().unwrap(),
+        );
+        assert!((fit - 2.0).abs() < 0.1, "{g}");
+        assert!(
+            ci[0].as_f64().unwrap() < 2.0 && ci[1].as_f64().unwrap() > 2.0,
+            "{g}"
+        );
+        let rate = g["rate_l"]["fit"].as_f64().unwrap();
+        assert!(
+            (rate - fit / 2.0).abs() < 0.05,
+            "rate {rate} against order {fit}"
+        );
+    }
+}
+
 /// Issue 17: two probes of the Table 1 pulse through Celik's GCI on the paper's
 /// spacings. The extrapolated values are closer to the exact solution than the
 /// finest grid's (the exact one is never used by the extrapolation), each GCI

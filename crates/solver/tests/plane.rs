@@ -335,3 +335,43 @@ fn bad_2d_input_names_its_field() {
     .expect_err("refused");
     assert_eq!(e.field, "boundary.top.kind");
 }
+
+#[test]
+fn open_sides_stay_stable_over_long_runs_and_let_the_waves_out() {
+    // Absorbing sides: the pulse leaves, and nothing grows back in 2 s (some 2,000
+    // steps at CFL 0.3; Mur on the tangential velocity grew a corner mode by 1 s).
+    for cfl in [0.3, 1.0, 1.8] {
+        let s = small_pulse(0.4, &[("cfl", json!(cfl)), ("t_end", json!(2.0))]);
+        let out = solve(&s);
+        let last = out.snapshots.last().unwrap();
+        assert!(
+            last.energy < 1e-3 * out.energy0,
+            "cfl {cfl}: energy {} of {}",
+            last.energy,
+            out.energy0
+        );
+    }
+    // Incident sides (Mur on the scattered field): the plane wave crosses and
+    // leaves, at 30 degrees, with a few per cent of its peak left behind at this
+    // coarse spacing, and stays quiet after (to 1 s).
+    let s = scene(
+        "plane2d",
+        &[
+            ("dx", json!(0.4)),
+            ("cfl", json!(1.0)),
+            ("t_end", json!(1.0)),
+            ("output.times", json!([0.0, 0.25])),
+            ("output.fields", json!(true)),
+        ],
+    );
+    let out = solve(&s);
+    let peak = |sn: &cspm_solver::run::Snapshot| {
+        sn.p.as_ref()
+            .unwrap()
+            .iter()
+            .fold(0.0f64, |m, p| m.max(p.abs()))
+    };
+    let initial = peak(&out.snapshots[0]);
+    assert!(peak(&out.snapshots[1]) < 0.05 * initial);
+    assert!(peak(&out.snapshots[2]) < 0.05 * initial);
+}

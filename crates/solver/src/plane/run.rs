@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error, shift};
 use crate::run::{drive, max_abs, Control, Drifted, Monitor, RunOutput, Snapshot, State, Stepper};
-use crate::scene::{BoundaryKind, Method, ValidScene};
+use crate::scene::{BoundaryKind, BoundaryVariant, Method, ValidScene};
 
 use super::exact::{Field, Mirror};
 use super::lattice::Lattice;
@@ -35,10 +35,12 @@ const ZERO_WEIGHT: f64 = 1e-14;
 enum Rule {
     /// Images of the fluid about the wall row.
     Image(Mirror),
-    /// The exact wave (a plane wave's incident side).
+    /// The exact wave (a plane wave's incident side, variant `exact`).
     Exact,
-    /// First-order Mur, outward row by row.
-    Mur,
+    /// First-order Mur, outward row by row, on the field less the incoming wave
+    /// (`incoming`: an incident side's default, variant `mur`, as in 1D) or on
+    /// the field itself (absorbing).
+    Mur { incoming: bool },
 }
 
 /// One side: its rule and its lines, each `2 pad + 1` particle indices across
@@ -47,8 +49,12 @@ enum Rule {
 struct Side {
     rule: Rule,
     lines: Vec<usize>,
-    /// Mur: the lines' values before the field's last update, by field.
+    /// Mur: the lines' values before the field's last update, less the incoming
+    /// wave, by field (p, v_x, v_y).
     old: [Vec<f64>; 3],
+    /// Mur with an incoming wave: that wave at the lines' points at the time the
+    /// field was last set, by field.
+    inc: [Vec<f64>; 3],
 }
 
 /// The derivatives: one constant stencil per component on an undisturbed
@@ -245,7 +251,7 @@ impl Plane {
     /// Keeps what Mur sides need of `part` before its update.
     fn remember(&mut self, part: Part) {
         for side in &mut self.sides {
-            if side.rule != Rule::Mur {
+            if !matches!(side.rule, Rule::Mur { .. }) {
                 continue;
             }
             let fields: &[(usize, &Vec<f64>)] = match part {
@@ -253,8 +259,14 @@ impl Plane {
                 Part::V => &[(1, &self.vx), (2, &self.vy)],
             };
             for &(k, f) in fields {
+                let inc = &side.inc[k];
                 side.old[k].clear();
-                side.old[k].extend(side.lines.iter().map(|&i| f[i]));
+                side.old[k].extend(
+                    side.lines
+                        .iter()
+                        .enumerate()
+                        .map(|(j, &i)| f[i] - inc.get(j).copied().unwrap_or(0.0)),
+                );
             }
         }
     }
@@ -267,10 +279,10 @@ impl Plane {
         let exact = self
             .sides
             .iter()
-            .any(|s| s.rule == Rule::Exact)
+            .any(|s| matches!(s.rule, Rule::Exact | Rule::Mur { incoming: true }))
             .then(|| self.field.frame(t, self.r_max));
         let dx = self.lat.dx;
-        for (k, side) in self.sides.iter().enumerate() {
+        for (k, side) in self.sides.iter_mut().enumerate() {
             // Left and right: x is normal; bottom and top: y is.
             let normal_x = k < 2;
             match side.rule {
@@ -312,23 +324,69 @@ impl Plane {
                         }
                     }
                 }
-                Rule::Mur => {
-                    let Some(step) = step else { continue };
-                    let c = self.c0 * step;
-                    let coeff = (c - dx) / (c + dx);
+                Rule::Mur { incoming } => {
                     let fields: Vec<(usize, &mut Vec<f64>)> = match part {
                         Part::P => vec![(0, &mut self.p)],
                         Part::V => vec![(1, &mut self.vx), (2, &mut self.vy)],
                     };
                     for (kf, f) in fields {
-                        let old = &side.old[kf];
-                        for (line, old) in
-                            side.lines.chunks_exact(width).zip(old.chunks_exact(width))
-                        {
-                            for a in pad + 1..width {
-                                f[line[a]] = old[a - 1] + coeff * (f[line[a - 1]] - old[a]);
+                        // The incoming wave at the lines' points, now.
+                        let inc: Vec<f64> = if incoming {
+                            let frame = exact.as_ref().expect("made above");
+                            side.lines
+                                .iter()
+                                .map(|&g| {
+                                    let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                                    [e.0, e.1, e.2][kf]
+                                })
+                                .collect()
+                        } else {
+                            Vec::new()
+                        };
+                        let at = |j: usize| inc.get(j).copied().unwrap_or(0.0);
+                        match step {
+                            // t = 0: an incident side carries the wave; an
+                            // absorbing one keeps the initial field it was given.
+                            None if incoming => {
+                                for (n, line) in side.lines.chunks_exact(width).enumerate() {
+                                    for a in pad + 1..width {
+                                        f[line[a]] = at(n * width + a);
+                                    }
+                                }
+                            }
+                            None => {}
+                            Some(step) => {
+                                let c = self.c0 * step;
+                                let coeff = (c - dx) / (c + dx);
+                                let old = &side.old[kf];
+                                // Mur on p and the normal velocity; the scattered
+                                // tangential velocity is zero in the virtual rows.
+                                // Mur on it too grew a mode from the corners at every
+                                // CFL and h/dx tried (energy 4x the pulse's by t = 1 s
+                                // at dx 0.4), and the scattered field left behind is
+                                // smaller without it (README "Two dimensions").
+                                let tangential = kf != 0 && (k < 2) == (kf == 2);
+                                for (n, (line, old)) in side
+                                    .lines
+                                    .chunks_exact(width)
+                                    .zip(old.chunks_exact(width))
+                                    .enumerate()
+                                {
+                                    let base = n * width;
+                                    let mut inner = f[line[pad]] - at(base + pad);
+                                    for a in pad + 1..width {
+                                        let now = if tangential {
+                                            0.0
+                                        } else {
+                                            old[a - 1] + coeff * (inner - old[a])
+                                        };
+                                        f[line[a]] = now + at(base + a);
+                                        inner = now;
+                                    }
+                                }
                             }
                         }
+                        side.inc[kf] = inc;
                     }
                 }
             }
@@ -561,8 +619,11 @@ fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
         let rule = match sides[k].1.kind {
             BoundaryKind::Rigid => Rule::Image(Mirror::Rigid),
             BoundaryKind::Soft => Rule::Image(Mirror::Soft),
-            BoundaryKind::Incident => Rule::Exact,
-            BoundaryKind::Absorbing | BoundaryKind::Source => Rule::Mur,
+            BoundaryKind::Incident if sides[k].1.variant == Some(BoundaryVariant::Exact) => {
+                Rule::Exact
+            }
+            BoundaryKind::Incident => Rule::Mur { incoming: true },
+            BoundaryKind::Absorbing | BoundaryKind::Source => Rule::Mur { incoming: false },
         };
         let mut lines = Vec::new();
         // Across the wall: from pad rows inside to pad rows outside.
@@ -585,6 +646,7 @@ fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
             rule,
             lines,
             old: Default::default(),
+            inc: Default::default(),
         }
     })
 }

@@ -383,7 +383,7 @@ fn validate_wave(s: &Scene) -> Result<(), SceneError> {
 fn validate_side(s: &Scene, field: &str, b: &Boundary) -> Result<(), SceneError> {
     if let Some(v) = b.variant {
         let ok = match b.kind {
-            BoundaryKind::Incident => v == BoundaryVariant::Exact,
+            BoundaryKind::Incident => matches!(v, BoundaryVariant::Exact | BoundaryVariant::Mur),
             BoundaryKind::Soft | BoundaryKind::Rigid => v == BoundaryVariant::Image,
             BoundaryKind::Absorbing => v == BoundaryVariant::Mur,
             BoundaryKind::Source => false,
@@ -391,8 +391,8 @@ fn validate_side(s: &Scene, field: &str, b: &Boundary) -> Result<(), SceneError>
         if !ok {
             return Err(SceneError::new(
                 format!("{field}.variant"),
-                "in 2D a side takes its kind's one variant (incident: exact, soft and rigid: \
-                 image, absorbing: mur)",
+                "in 2D the variants are incident: mur (default) or exact, soft and rigid: \
+                 image, absorbing: mur",
             ));
         }
     }

@@ -37,7 +37,9 @@ pub struct SnapshotReport {
     /// eq. 41 at this time, Pa; null when it has no finite value.
     pub m_error: Option<f64>,
     /// Signed shift of p against the exact field, m (`metrics::shift`: positive
-    /// ahead, negative behind); left out where the exact field has no slope.
+    /// ahead, negative behind); left out where the exact field has no slope. In
+    /// 2D it is measured along the way the wave travels: radially out from each
+    /// image's centre for the pulse, along the direction for a plane wave.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub shift: Option<f64>,
     /// Why a metric of this snapshot is null, by metric name
@@ -57,7 +59,8 @@ pub struct SnapshotReport {
     /// Exact sound pressure, Pa (only with fields).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub p_exact: Option<Vec<f64>>,
-    /// Acoustic energy of the fluid, J/m^2.
+    /// Acoustic energy of the fluid, J/m^2 in 1D (per unit cross-section), J/m in
+    /// 2D (per unit depth, wall rows at half their cell).
     #[serde(default)]
     pub energy: f64,
 }
@@ -141,11 +144,12 @@ pub struct RunReport {
     /// What the blow-up detector saw.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub reason: Option<String>,
-    /// Acoustic energy at t = 0, J/m^2.
+    /// Acoustic energy at t = 0, J/m^2 (1D) or J/m (2D).
     #[serde(default)]
     pub energy0: f64,
     /// Relative change of the acoustic energy from t = 0 to the last snapshot (it
-    /// leaves through open ends; between rigid walls it is the scheme's drift).
+    /// leaves, or a plane wave enters, through open ends and sides; between rigid
+    /// walls it is the scheme's drift).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub energy_drift: Option<f64>,
     /// Lagrangian: rows whose kernel weights were rebuilt, summed over the run

@@ -78,42 +78,53 @@ impl Lattice {
     /// Fills the virtual particles of the image sides (`[left, right, bottom,
     /// top]`) from the fluid: p, and the velocity (vx, vy).
     pub fn mirror(&self, sides: [SideRule; 4], p: &mut [f64], vx: &mut [f64], vy: &mut [f64]) {
+        for (k, side) in sides.into_iter().enumerate() {
+            if let SideRule::Image(m) = side {
+                self.mirror_side(k, m, Some(&mut *p), Some((&mut *vx, &mut *vy)));
+            }
+        }
+    }
+
+    /// One side's images (`k`: 0 left, 1 right, 2 bottom, 3 top), of p and of the
+    /// velocity when given: left and right over the fluid's rows, bottom and top
+    /// over every column (so after left and right, a corner takes the double
+    /// image).
+    pub fn mirror_side(
+        &self,
+        k: usize,
+        m: Mirror,
+        mut p: Option<&mut [f64]>,
+        mut v: Option<(&mut [f64], &mut [f64])>,
+    ) {
         let (nx, ny, pad) = (self.nx as isize, self.ny as isize, self.pad as isize);
-        let sign = |m: Mirror| match m {
+        let s = match m {
             Mirror::Rigid => 1.0,
             Mirror::Soft => -1.0,
         };
-        // About a vertical wall: vx is normal, vy tangential.
-        for (side, wall) in [(sides[0], 0isize), (sides[1], nx - 1)] {
-            let SideRule::Image(m) = side else { continue };
-            let s = sign(m);
-            let out = if wall == 0 { -1 } else { 1 };
-            for iy in 0..ny {
-                for a in 1..=pad {
-                    let (g, f) = (
-                        self.index(wall + out * a, iy),
-                        self.index(wall - out * a, iy),
-                    );
+        let vertical = k < 2;
+        let wall = match k {
+            0 | 2 => 0,
+            1 => nx - 1,
+            _ => ny - 1,
+        };
+        let out = if wall == 0 { -1 } else { 1 };
+        let along = if vertical { 0..ny } else { -pad..nx + pad };
+        for t in along {
+            for a in 1..=pad {
+                let (g, f) = if vertical {
+                    (self.index(wall + out * a, t), self.index(wall - out * a, t))
+                } else {
+                    (self.index(t, wall + out * a), self.index(t, wall - out * a))
+                };
+                if let Some(p) = p.as_deref_mut() {
                     p[g] = s * p[f];
-                    vx[g] = -s * vx[f];
-                    vy[g] = s * vy[f];
                 }
-            }
-        }
-        // About a horizontal wall, over every column (the corners included).
-        for (side, wall) in [(sides[2], 0isize), (sides[3], ny - 1)] {
-            let SideRule::Image(m) = side else { continue };
-            let s = sign(m);
-            let out = if wall == 0 { -1 } else { 1 };
-            for ix in -pad..nx + pad {
-                for a in 1..=pad {
-                    let (g, f) = (
-                        self.index(ix, wall + out * a),
-                        self.index(ix, wall - out * a),
-                    );
-                    p[g] = s * p[f];
-                    vx[g] = s * vx[f];
-                    vy[g] = -s * vy[f];
+                if let Some((vx, vy)) = v.as_mut() {
+                    // Normal velocity odd for a rigid wall, tangential even.
+                    let (vx, vy): (&mut [f64], &mut [f64]) = (vx, vy);
+                    let (n, t) = if vertical { (vx, vy) } else { (vy, vx) };
+                    n[g] = -s * n[f];
+                    t[g] = s * t[f];
                 }
             }
         }

@@ -283,32 +283,13 @@ impl Plane {
             .then(|| self.field.frame(t, self.r_max));
         let dx = self.lat.dx;
         for (k, side) in self.sides.iter_mut().enumerate() {
-            // Left and right: x is normal; bottom and top: y is.
-            let normal_x = k < 2;
             match side.rule {
-                Rule::Image(m) => {
-                    let s = match m {
-                        Mirror::Rigid => 1.0,
-                        Mirror::Soft => -1.0,
-                    };
-                    for line in side.lines.chunks_exact(width) {
-                        for a in 1..=pad {
-                            let (g, f) = (line[pad + a], line[pad - a]);
-                            match part {
-                                Part::P => self.p[g] = s * self.p[f],
-                                Part::V => {
-                                    let (n, t) = if normal_x {
-                                        (&mut self.vx, &mut self.vy)
-                                    } else {
-                                        (&mut self.vy, &mut self.vx)
-                                    };
-                                    n[g] = -s * n[f];
-                                    t[g] = s * t[f];
-                                }
-                            }
-                        }
-                    }
-                }
+                Rule::Image(m) => match part {
+                    Part::P => self.lat.mirror_side(k, m, Some(&mut self.p), None),
+                    Part::V => self
+                        .lat
+                        .mirror_side(k, m, None, Some((&mut self.vx, &mut self.vy))),
+                },
                 Rule::Exact => {
                     let frame = exact.as_ref().expect("made above");
                     for line in side.lines.chunks_exact(width) {

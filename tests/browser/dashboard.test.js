@@ -13,12 +13,15 @@
 // sweep of many groups, and the time a 2,000-point stand-in takes to draw; the
 // CFL, Pareto, stability (of a grid over CFL, of a search sweep, of a search over
 // one dx against h/dx, from the stability route or a stand-in answer of its shape)
-// and pressure plots; progress and counts as the API gives them ("stopped", never
+// and pressure plots; a 2D job's pressure and error maps (canvas pixels against
+// the sign of p, colour bars against the JSON's min and max, the cross-section
+// against the JSON's row) and a 601 x 601 stand-in drawn within 1 s; progress and counts as the API gives them ("stopped", never
 // "done", beside cancelled jobs); that a finished sweep's page still picks up a
 // rerun started elsewhere; cancel and rerun from the page; a phone viewport and a
 // resize. Saves desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also
 // submits the paper's sweep and saves its convergence view as
-// paper-convergence.png (for docs/).
+// paper-convergence.png (for docs/). BROWSER_ONLY=REGEX runs only the checks whose
+// names match.
 // Exits non-zero on any failure; the last line is `browser: N passed, M failed`.
 "use strict";
 const fs = require("fs");
@@ -35,7 +38,10 @@ if (!base) {
 fs.mkdirSync(artifacts, { recursive: true });
 
 const results = [];
+// BROWSER_ONLY=REGEX runs only the checks whose names match (while working on one).
+const only = process.env.BROWSER_ONLY ? new RegExp(process.env.BROWSER_ONLY) : null;
 async function check(name, fn) {
+  if (only && !only.test(name)) return;
   const t0 = Date.now();
   try {
     await fn();
@@ -215,7 +221,7 @@ async function waitFinished(page, timeoutMs) {
     assert(JSON.stringify(entry) === JSON.stringify([["/assets/vendor/uPlot.iife.min.js", ""], ["/assets/router.js", "module"]]), `scripts ${JSON.stringify(entry)}`);
     await page.waitForSelector("tr.sweep-row, #sweep-list-empty:not([hidden])");
     const modules = [...assets.keys()].filter((p) => p.endsWith(".js") && !p.includes("/vendor/"));
-    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "orders", "stability"]) {
+    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "orders", "stability", "signals", "map"]) {
       assert(modules.includes(`/assets/${m}.js`), `/assets/${m}.js not loaded (loaded: ${modules})`);
     }
     for (const m of modules) assert(assets.get(m).startsWith("text/javascript"), `${m} served as ${assets.get(m)}`);
@@ -695,7 +701,157 @@ async function waitFinished(page, timeoutMs) {
       assert(p[i].attrs.snapshot === String(s.t) && got.length === want && got[0] === s.p[0] && nonNull(exact[i].values)[0] === s.p_exact[0],
         `snapshot ${s.t}: ${got.length} points for ${want}, first ${got[0]} for ${s.p[0]}`);
     }
+    // A 1D report: the line plot, no 2D maps.
+    assert(await page.locator("#map-block").isHidden(), "the 2D maps are shown for a 1D job");
     await page.locator("#plot-fields").screenshot({ path: path.join(artifacts, "fields-desktop.png") });
+  });
+
+  let mapSweep = null;
+  await check("2D maps of a pulse2d job with fields: canvases of nx by ny, colours by the sign of p and of p - p_exact, colour bars with the JSON's min and max, a cross-section equal to the JSON's row", async () => {
+    const created = await postJson("/v1/sweeps", { name: "map", case: "pulse2d",
+      scene: { domain: { x_min: -10, x_max: 10, y_min: -10, y_max: 10 }, numerics: { t_end: 0.01 }, output: { fields: true, times: [0.005, 0.01] } },
+      grid: { "numerics.dx": [0.5, 0.25] } });
+    mapSweep = created.id;
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const rows = (await getJson(`/v1/sweeps/${created.id}/results`)).results;
+    assert(rows.length === 2 && rows.every((r) => r.status === "succeeded"), `rows ${JSON.stringify(rows.map((r) => [r.job_id, r.status]))}`);
+    const row = rows.find((r) => r.params["numerics.dx"] === 0.5);
+    assert(row, `no dx 0.5 job in ${JSON.stringify(rows.map((r) => r.params))}`);
+    await page.selectOption("#job-select", String(row.job_id));
+    const job = await getJson(`/v1/jobs/${row.job_id}`);
+    const rep = job.result.report, g = rep.grid;
+    assert(g && g.nx === 41 && g.ny === 41 && g.x_min === -10 && g.y_min === -10 && g.dx === 0.5, `grid ${JSON.stringify(g)}`);
+    assert(rep.snapshots.length === 2 && rep.snapshots.every((s) => s.p.length === g.nx * g.ny && s.y.length === s.p.length && s.p_exact.length === s.p.length), "snapshots without fields of nx * ny");
+    await page.waitForSelector(`#map-block:not([hidden])[data-snapshot="${rep.snapshots[1].t}"]`, { timeout: 10000 });
+    await page.waitForFunction((n) => document.getElementById("map-title").textContent.includes(`job ${n}:`), row.job_id, { timeout: 10000 });
+    // The 1D line plot says what the 2D job has instead of drawing a line.
+    const fieldsText = await page.textContent("#plot-fields");
+    assert(fieldsText.includes("2D run") && fieldsText.includes("41 × 41") && !(await seriesOf(page, "plot-fields")), `plot-fields says "${fieldsText}"`);
+    const fmtPage = (vs) => page.evaluate(async (vs) => { const { fmt } = await import("/assets/format.js"); return vs.map((v) => fmt(v)); }, vs);
+    const pixels = (id) => page.evaluate((id) => {
+      const c = document.getElementById(id);
+      return { w: c.width, h: c.height, data: Array.from(c.getContext("2d").getImageData(0, 0, c.width, c.height).data) };
+    }, id);
+    for (const [i, s] of rep.snapshots.entries()) {
+      await page.selectOption("#map-time", String(i));
+      await page.waitForSelector(`#map-block[data-snapshot="${s.t}"]`, { timeout: 5000 });
+      for (const [id, v] of [["map-p", s.p], ["map-e", s.p.map((p, k) => p - s.p_exact[k])]]) {
+        const img = await pixels(id);
+        assert(img.w === g.nx && img.h === g.ny, `${id}: canvas ${img.w} x ${img.h} for a grid of ${g.nx} x ${g.ny}`);
+        const min = Math.min(...v), max = Math.max(...v), scale = Math.max(-min, max);
+        assert(scale > 0, `${id} at t=${s.t}: all zero`);
+        // The bar: its ends the symmetric scale, beneath it the field's min and max.
+        const bar = await page.$eval(`#${id}-bar`, (b) => Object.fromEntries([...b.querySelectorAll("[data-role]")].map((e) => [e.dataset.role, e.textContent])));
+        const want = await fmtPage([min, max, -scale, scale]);
+        assert(JSON.stringify([bar.min, bar.max, bar.lo, bar.hi]) === JSON.stringify(want), `${id} at t=${s.t}: bar ${JSON.stringify(bar)}, JSON ${want}`);
+        // Particle k = iy * nx + ix is the pixel (ix, ny - 1 - iy): red above 0,
+        // blue below, near white at 0, the scale's end at the largest |value|.
+        const at = (k) => { const ix = k % g.nx, iy = Math.floor(k / g.nx), o = ((g.ny - 1 - iy) * g.nx + ix) * 4; return img.data.slice(o, o + 4); };
+        let signed = 0, wrong = [];
+        for (let k = 0; k < v.length; k++) {
+          const [r, , b, a] = at(k);
+          if (a !== 255) wrong.push([k, "alpha", a]);
+          if (Math.abs(v[k]) < 0.05 * scale) continue;
+          signed++;
+          if (Math.sign(r - b) !== Math.sign(v[k])) wrong.push([k, v[k], r, b]);
+        }
+        assert(signed > 20 && wrong.length === 0, `${id} at t=${s.t}: ${wrong.length} pixels of ${signed} off their value's sign: ${JSON.stringify(wrong.slice(0, 5))}`);
+        const kMax = v.findIndex((x) => Math.abs(x) === scale);
+        const end = v[kMax] > 0 ? [0x67, 0x00, 0x1f] : [0x05, 0x30, 0x61];
+        assert(JSON.stringify(Array.from(at(kMax)).slice(0, 3)) === JSON.stringify(end), `${id} at t=${s.t}: particle ${kMax} (${v[kMax]}) is ${at(kMax)}, not the scale's end ${end}`);
+        const kZero = v.reduce((best, x, k) => (Math.abs(x) < Math.abs(v[best]) ? k : best), 0);
+        if (Math.abs(v[kZero]) < 0.002 * scale) assert(Array.from(at(kZero)).slice(0, 3).every((c) => c > 235), `${id}: particle ${kZero} (${v[kZero]}) is ${at(kZero)}, not white`);
+      }
+      // The layout the pixels were read with: the pulse centre (x = y = 0) is
+      // particle 20 * nx + 20 (row by row from y_min, x rising in a row).
+      const kc = 20 * g.nx + 20;
+      assert(s.x[kc] === 0 && s.y[kc] === 0, `particle ${kc} at ${s.x[kc]}, ${s.y[kc]}`);
+    }
+    // The cross-section: by default the row through the pulse (wave.y0 = 0: row 20).
+    const crossAsJson = async (iy) => {
+      await page.waitForSelector(`#map-block[data-row="${iy}"]`, { timeout: 5000 });
+      const s = rep.snapshots[Number(await page.inputValue("#map-time"))];
+      const series = await waitSeries(page, "plot-map-row", (ss) => ofKind(ss, "p").length === 1 && ofKind(ss, "p")[0].attrs.row === String(iy), `no cross-section of row ${iy}`);
+      const p = ofKind(series, "p")[0], e = ofKind(series, "exact")[0];
+      const from = iy * g.nx, to = from + g.nx;
+      assert(JSON.stringify(p.xs) === JSON.stringify(s.x.slice(from, to)), `row ${iy}: xs ${p.xs.slice(0, 3)}..., JSON ${s.x.slice(from, from + 3)}...`);
+      assert(JSON.stringify(p.values) === JSON.stringify(s.p.slice(from, to)), `row ${iy}: p ${p.values.slice(0, 3)}... against the JSON's ${s.p.slice(from, from + 3)}...`);
+      assert(e && JSON.stringify(e.values) === JSON.stringify(s.p_exact.slice(from, to)), `row ${iy}: exact ${e && e.values.slice(0, 3)}...`);
+      const caption = await page.textContent("#map-row-caption");
+      const [y, t] = await fmtPage([g.y_min + iy * g.dx, s.t]);
+      assert(caption.includes(`row ${iy} (y = ${y} m)`) && caption.includes(`t = ${t} s`), `caption "${caption}"`);
+      return s;
+    };
+    const last = await crossAsJson(20);
+    assert(last.t === rep.snapshots[1].t, `the cross-section is of t=${last.t}`);
+    // The slider chooses another row...
+    await page.$eval("#map-row", (r) => { r.value = "27"; r.dispatchEvent(new Event("input", { bubbles: true })); });
+    await crossAsJson(27);
+    // ...a click on a map too (the particle row under the pointer)...
+    const box = await page.locator("#map-p").boundingBox();
+    await page.mouse.click(box.x + box.width / 2, box.y + box.height * (g.ny - 1 - 8 + 0.5) / g.ny);
+    await crossAsJson(8);
+    assert(await page.inputValue("#map-row") === "8", "the slider does not follow the click");
+    // ...and the row stays through another snapshot and a poll.
+    await page.selectOption("#map-time", "0");
+    assert((await crossAsJson(8)).t === rep.snapshots[0].t, "not the first snapshot");
+    await page.$eval("#map-row", (r) => { r.value = "20"; r.dispatchEvent(new Event("input", { bubbles: true })); });
+    await crossAsJson(20);
+    await page.locator("#map-block").screenshot({ path: path.join(artifacts, "map-desktop.png") });
+    // The sweep's other job (dx 0.25: 81 x 81) draws at its own size.
+    const other = rows.find((r) => r !== row);
+    await page.selectOption("#job-select", String(other.job_id));
+    await page.waitForFunction((n) => document.getElementById("map-title").textContent.includes(`job ${n}:`), other.job_id, { timeout: 10000 });
+    const size = await page.$eval("#map-p", (c) => [c.width, c.height]);
+    assert(JSON.stringify(size) === "[81,81]", `dx 0.25: canvas ${size}`);
+    assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
+  });
+
+  await check("a 601 x 601 map (a stand-in job answer of the report's shape, 361k particles) draws within 1 s, and the page stays responsive", async () => {
+    assert(mapSweep !== null, "no 2D sweep");
+    const rows = (await getJson(`/v1/sweeps/${mapSweep}/results`)).results;
+    const real = await getJson(`/v1/jobs/${rows[0].job_id}`);
+    const nx = 601, ny = 601, dx = 0.1, x0 = -30, n = nx * ny;
+    const x = new Array(n), y = new Array(n), p = new Array(n), pe = new Array(n);
+    for (let iy = 0; iy < ny; iy++) for (let ix = 0; ix < nx; ix++) {
+      const k = iy * nx + ix, xx = Number((x0 + ix * dx).toFixed(6)), yy = Number((x0 + iy * dx).toFixed(6)), r = Math.hypot(xx - 5, yy + 3);
+      x[k] = xx; y[k] = yy;
+      p[k] = Number((Math.exp(-r * r / 50) * Math.cos(r)).toFixed(6));
+      pe[k] = Number((Math.exp(-r * r / 50) * Math.cos(1.02 * r)).toFixed(6));
+    }
+    const report = Object.assign({}, real.result.report, { grid: { nx, ny, x_min: x0, y_min: x0, dx },
+      snapshots: [Object.assign({}, real.result.report.snapshots[0], { t: 0.02, x, y, p, p_exact: pe })] });
+    const answer = Object.assign({}, real, { result: Object.assign({}, real.result, { report }) });
+    const body = JSON.stringify(answer);
+    const pattern = new RegExp(`/v1/jobs/${real.id}$`);
+    await page.route(pattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body }));
+    try {
+      await page.goto(`${base}/#/sweep/${mapSweep}`);
+      await page.reload();
+      await page.selectOption("#job-select", String(real.id)).catch(() => {});
+      await page.waitForSelector('#map-block:not([hidden])[data-snapshot="0.02"]', { timeout: 20000 });
+      const drawMs = Number(await page.getAttribute("#map-block", "data-draw-ms"));
+      assert(drawMs < 1000, `the maps took ${drawMs} ms`);
+      const t0 = Date.now();
+      const size = await page.$eval("#map-p", (c) => [c.width, c.height]);
+      assert(Date.now() - t0 < 1000 && JSON.stringify(size) === "[601,601]", `canvas ${size} (${Date.now() - t0} ms to ask)`);
+      const [maxText] = await page.evaluate(async (m) => { const { fmt } = await import("/assets/format.js"); return [fmt(m)]; }, p.reduce((a, b) => Math.max(a, b), -Infinity));
+      assert(await page.textContent('#map-p-bar [data-role="max"]') === maxText, "colour bar max");
+      // The pixel at the source (x = 5, y = -3) is the scale's red end.
+      const px = await page.$eval("#map-p", (c, o) => Array.from(c.getContext("2d").getImageData(o.ix, o.row, 1, 1).data), { ix: 350, row: ny - 1 - 270 });
+      assert(JSON.stringify(px) === JSON.stringify([0x67, 0x00, 0x1f, 255]), `source pixel ${px}`);
+      // The slider moves the cross-section at once.
+      const t1 = Date.now();
+      await page.$eval("#map-row", (r) => { r.value = "300"; r.dispatchEvent(new Event("input", { bubbles: true })); });
+      await page.waitForSelector('#map-block[data-row="300"]', { timeout: 2000 });
+      const cross = await seriesOf(page, "plot-map-row");
+      assert(JSON.stringify(ofKind(cross, "p")[0].values) === JSON.stringify(p.slice(300 * nx, 301 * nx)), "row 300 of the stand-in");
+      console.log(`     601 x 601: maps drawn in ${drawMs} ms, row changed in ${Date.now() - t1} ms`);
+      await page.locator("#map-block").screenshot({ path: path.join(artifacts, "map-601.png") });
+    } finally {
+      await page.unroute(pattern);
+    }
   });
 
   await check("receivers: p(t) against the exact p(t); packet runs: c_num / c0 against points per wavelength beside von Neumann", async () => {

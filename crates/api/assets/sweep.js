@@ -2,7 +2,8 @@
 // the results table, and the plots: convergence (convergence.js), orders against
 // the other grid keys (orders.js), error against CFL, run time against l_error,
 // the stability map (stability.js), a job's pressure field, its receivers and the
-// packet runs' dispersion (signals.js).
+// packet runs' dispersion (signals.js); a 2D job's pressure and error maps and a
+// cross-section (map.js).
 import { api, post } from "./api.js";
 import { $, el } from "./dom.js";
 import { fmt, fmtValue, groupLabel } from "./format.js";
@@ -12,6 +13,7 @@ import { initConvergence, renderConvergence } from "./convergence.js";
 import { initOrderPlots, renderOrderPlots } from "./orders.js";
 import { renderStability } from "./stability.js";
 import { renderDispersion, renderReceivers } from "./signals.js";
+import { initMap, renderMap } from "./map.js";
 
 const state = {
   sweepId: null, sweep: null, results: null, convergence: null, orders: null, stability: null,
@@ -182,7 +184,7 @@ function renderJobSelect() {
   const prev = state.jobId;
   select.textContent = "";
   for (const r of rows) select.append(el("option", { value: String(r.job_id), text: `${r.job_id}: ${groupLabel(r.params)}` }));
-  if (!rows.length) { state.jobId = null; chart("plot-fields", { xs: [], series: [], empty: "no finished job yet" }); return; }
+  if (!rows.length) { state.jobId = null; renderMap(null); chart("plot-fields", { xs: [], series: [], empty: "no finished job yet" }); return; }
   state.jobId = rows.some((r) => r.job_id === prev) ? prev : rows[0].job_id;
   select.value = String(state.jobId);
   renderFields();
@@ -195,6 +197,13 @@ async function renderFields() {
   if (id !== state.jobId) return;
   const report = job.result && job.result.report;
   renderReceivers(report, id);
+  // A 2D report's fields are particles row by row, not a line: maps instead.
+  if (renderMap(job)) {
+    const g = report.grid;
+    const what = (report.snapshots || []).some((s) => s.p) ? "its fields are drawn as maps below" : "its report has no fields (submit the sweep with output.fields)";
+    chart("plot-fields", { xs: [], series: [], empty: `job ${id} is a 2D run (${g.nx} × ${g.ny} particles): ${what}` });
+    return;
+  }
   const snaps = ((report && report.snapshots) || []).filter((s) => s.x && s.p);
   if (!snaps.length) {
     chart("plot-fields", { xs: [], series: [], empty: "this job's report has no fields: submit the sweep with output.fields (the checkbox) to store x, p and the exact p per snapshot" });
@@ -235,6 +244,7 @@ export function initSweep(refresh) {
   refreshNow = refresh;
   initConvergence();
   initOrderPlots();
+  initMap();
   $("results-filter").addEventListener("input", (e) => { state.filter = e.target.value; renderResults(); });
   $("cfl-dx").addEventListener("change", renderCfl);
   $("job-select").addEventListener("change", (e) => { state.jobId = Number(e.target.value); renderFields(); });

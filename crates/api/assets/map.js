@@ -1,0 +1,249 @@
+// A 2D run's fields (report.grid, and x, y, p, p_exact per snapshot stored row by
+// row: index iy * nx + ix, rows from y_min up): the pressure map and the error map
+// p - p_exact, each a <canvas> of nx by ny pixels (one per particle, y up, drawn
+// once with ImageData and scaled up by CSS without smoothing) on a diverging
+// scale symmetric about 0 with its colour bar, and a cross-section of p and the
+// exact p along one row against x (uPlot, plots.js). A snapshot picker chooses
+// the time, a slider (or a click on a map) the row.
+import { $, el } from "./dom.js";
+import { fmt } from "./format.js";
+import { chart } from "./plots.js";
+
+// Diverging blue - white - red (ColorBrewer RdBu, 11 classes, reversed): the
+// negative end blue, 0 white, the positive end red.
+const STOPS = ["#053061", "#2166ac", "#4393c3", "#92c5de", "#d1e5f0", "#f7f7f7", "#fddbc7", "#f4a582", "#d6604d", "#b2182b", "#67001f"];
+const LUT_SIZE = 256;
+// LUT[i]: [r, g, b] at i / (LUT_SIZE - 1) of the way from -max to +max.
+const LUT = (() => {
+  const rgb = STOPS.map((h) => [1, 3, 5].map((i) => parseInt(h.slice(i, i + 2), 16)));
+  const out = [];
+  for (let i = 0; i < LUT_SIZE; i++) {
+    const f = (i / (LUT_SIZE - 1)) * (rgb.length - 1);
+    const j = Math.min(rgb.length - 2, Math.floor(f)), w = f - j;
+    out.push(rgb[j].map((c, k) => Math.round(c + (rgb[j + 1][k] - c) * w)));
+  }
+  return out;
+})();
+// A value's entry on the scale [-max, max] (clamped; 0 maps to the middle).
+export function lutIndex(v, max) {
+  const i = Math.round(((v / max + 1) / 2) * (LUT_SIZE - 1));
+  return i < 0 ? 0 : i > LUT_SIZE - 1 ? LUT_SIZE - 1 : i;
+}
+// Particles whose value is not finite (a diverged run's last snapshot).
+const NAN_RGB = [0, 0, 0];
+
+// What is shown: the job, its report and the choices made on it.
+const state = { jobId: null, report: null, snap: null, row: null, key: "" };
+// Tests read what was drawn here (window.cspmDashboard.maps).
+const drawn = {};
+
+// Shows the maps of a job's 2D report, or hides them (a 1D report, no fields).
+// Returns whether the report is a 2D one (the 1D pressure plot then says so).
+export function renderMap(job) {
+  const block = $("map-block");
+  const report = job && job.result && job.result.report;
+  const grid = report && report.grid;
+  if (!grid) { block.hidden = true; state.jobId = null; dropCross(); return false; }
+  const n = grid.nx * grid.ny;
+  const snaps = (report.snapshots || []).filter((s) => s.p && s.x);
+  block.hidden = false;
+  $("map-title").textContent = `2D fields of job ${job.id}: ${grid.nx} × ${grid.ny} particles, dx = ${fmt(grid.dx)} m`;
+  const msg = $("map-message");
+  const body = $("map-body");
+  const bad = snaps.find((s) => s.p.length !== n || s.x.length !== n);
+  if (!snaps.length || bad) {
+    msg.hidden = false;
+    msg.textContent = !snaps.length
+      ? "this job's report has no fields: submit the sweep with output.fields (the checkbox) to store x, y, p and the exact p per snapshot"
+      : `a snapshot (t = ${fmt(bad.t)} s) has ${bad.p.length} values for a grid of ${n} particles: not drawn`;
+    body.hidden = true;
+    state.jobId = null;
+    dropCross();
+    return true;
+  }
+  msg.hidden = true;
+  body.hidden = false;
+  // The same job again (a poll): keep the time and row chosen.
+  const same = state.jobId === job.id && state.report && state.report.grid.nx === grid.nx && state.report.grid.ny === grid.ny && state.snap < snaps.length;
+  state.report = report;
+  state.snaps = snaps;
+  if (!same) {
+    state.jobId = job.id;
+    state.snap = snaps.length - 1;
+    state.row = defaultRow(job, grid);
+  }
+  const select = $("map-time");
+  select.textContent = "";
+  snaps.forEach((s, i) => select.append(el("option", { value: String(i), text: `t = ${fmt(s.t)} s` + (s.l_error === null || s.l_error === undefined ? "" : `, l_error ${fmt(s.l_error)}`) })));
+  select.value = String(state.snap);
+  const slider = $("map-row");
+  slider.max = String(grid.ny - 1);
+  slider.value = String(state.row);
+  drawMaps();
+  drawCross();
+  return true;
+}
+
+// The row through the source (the scene's wave.y0), else the middle row.
+function defaultRow(job, grid) {
+  const y0 = job.scene && job.scene.wave && job.scene.wave.y0;
+  const mid = Math.floor(grid.ny / 2);
+  if (typeof y0 !== "number" || !isFinite(y0)) return mid;
+  const iy = Math.round((y0 - grid.y_min) / grid.dx);
+  return iy >= 0 && iy < grid.ny ? iy : mid;
+}
+
+function drawMaps() {
+  const s = state.snaps[state.snap];
+  const { nx, ny } = state.report.grid;
+  const t0 = performance.now();
+  drawn.p = drawField("map-p", s.p, null, nx, ny);
+  const errFig = $("map-e-figure");
+  if (s.p_exact && s.p_exact.length === s.p.length) {
+    errFig.hidden = false;
+    drawn.e = drawField("map-e", s.p, s.p_exact, nx, ny);
+  } else {
+    errFig.hidden = true;
+    drawn.e = null;
+  }
+  // At most 480 px on its longer side (a tall grid as a tall, narrow map).
+  for (const w of document.querySelectorAll("#map-block .map-wrap")) w.style.maxWidth = `${Math.round(480 * Math.min(1, nx / ny))}px`;
+  drawn.ms = performance.now() - t0;
+  drawn.t = s.t;
+  drawn.nx = nx;
+  drawn.ny = ny;
+  $("map-block").dataset.drawMs = String(Math.round(drawn.ms));
+  $("map-block").dataset.snapshot = String(s.t);
+  markRow();
+}
+
+// Draws `a` (or a - b) into the canvas `id`, nx by ny pixels, row iy at the
+// canvas row ny - 1 - iy, and its colour bar `${id}-bar`.
+function drawField(id, a, b, nx, ny) {
+  const n = nx * ny;
+  let min = Infinity, max = -Infinity, bad = 0;
+  const v = b ? new Float64Array(n) : a;
+  for (let k = 0; k < n; k++) {
+    const x = b ? (a[k] === null || b[k] === null ? NaN : a[k] - b[k]) : a[k];
+    if (b) v[k] = x;
+    if (x === null || !isFinite(x)) { bad++; continue; }
+    if (x < min) min = x;
+    if (x > max) max = x;
+  }
+  if (min > max) { min = 0; max = 0; }
+  const scale = Math.max(Math.abs(min), Math.abs(max));
+  const canvas = $(id);
+  canvas.width = nx;
+  canvas.height = ny;
+  const ctx = canvas.getContext("2d");
+  const img = ctx.createImageData(nx, ny);
+  const px = img.data;
+  const div = scale > 0 ? scale : 1;
+  for (let iy = 0; iy < ny; iy++) {
+    const row = (ny - 1 - iy) * nx;
+    for (let ix = 0; ix < nx; ix++) {
+      const x = v[iy * nx + ix];
+      const c = x === null || !isFinite(x) ? NAN_RGB : LUT[lutIndex(x, div)];
+      const o = (row + ix) * 4;
+      px[o] = c[0]; px[o + 1] = c[1]; px[o + 2] = c[2]; px[o + 3] = 255;
+    }
+  }
+  ctx.putImageData(img, 0, 0);
+  canvas.dataset.nx = String(nx);
+  canvas.dataset.ny = String(ny);
+  colorBar(`${id}-bar`, min, max, scale, bad);
+  return { min, max, scale, bad };
+}
+
+// The bar: the scale from -scale to +scale with its ends labelled, and the
+// field's own minimum and maximum beneath.
+function colorBar(id, min, max, scale, bad) {
+  const bar = $(id);
+  bar.textContent = "";
+  const ramp = el("canvas", { class: "cb-ramp", width: String(LUT_SIZE), height: "1" });
+  const ctx = ramp.getContext("2d");
+  const img = ctx.createImageData(LUT_SIZE, 1);
+  LUT.forEach((c, i) => { img.data.set([c[0], c[1], c[2], 255], i * 4); });
+  ctx.putImageData(img, 0, 0);
+  bar.append(
+    el("div", { class: "cb-row" }, [
+      el("span", { class: "cb-end", "data-role": "lo", text: fmt(-scale) }),
+      ramp,
+      el("span", { class: "cb-end", "data-role": "hi", text: fmt(scale) }),
+    ]),
+    el("div", { class: "cb-range muted" }, [
+      document.createTextNode("min "), el("span", { "data-role": "min", text: fmt(min) }),
+      document.createTextNode(" Pa, max "), el("span", { "data-role": "max", text: fmt(max) }),
+      document.createTextNode(" Pa" + (bad ? `, ${bad} not finite (black)` : "")),
+    ]),
+  );
+  bar.dataset.min = String(min);
+  bar.dataset.max = String(max);
+  bar.dataset.scale = String(scale);
+}
+
+// The row chosen, marked on both maps.
+function markRow() {
+  const { ny } = state.report.grid;
+  for (const line of document.querySelectorAll("#map-block .map-row-line")) {
+    line.style.top = `${((ny - 1 - state.row) / ny) * 100}%`;
+    line.style.height = `${100 / ny}%`;
+  }
+}
+
+function drawCross() {
+  const s = state.snaps[state.snap];
+  const { nx, y_min, dx } = state.report.grid;
+  const iy = state.row;
+  const from = iy * nx, to = from + nx;
+  const xs = Array.from(s.x.slice(from, to));
+  const y = y_min + iy * dx;
+  $("map-row-label").textContent = `row ${iy}, y = ${fmt(y)} m`;
+  $("map-row-caption").textContent = `p and the exact p along row ${iy} (y = ${fmt(y)} m) at t = ${fmt(s.t)} s`;
+  // x rises along a row (jittered particles move by less than dx / 2).
+  const series = [{ label: "p", stroke: "#d64545", width: 1.5, points: nx <= 200, values: Array.from(s.p.slice(from, to)), attrs: { kind: "p", row: String(iy) } }];
+  if (s.p_exact) series.push({ label: "exact", stroke: "#1d2330", width: 1, dash: [4, 3], points: false, values: Array.from(s.p_exact.slice(from, to)), attrs: { kind: "exact", row: String(iy) } });
+  chart("plot-map-row", { xlog: false, ylog: false, xlabel: "x (m)", ylabel: "p (Pa)", xs, series, empty: "no values on this row" });
+  $("map-block").dataset.row = String(iy);
+}
+function dropCross() { chart("plot-map-row", { xs: [], series: [] }); }
+
+function setRow(iy) {
+  if (!state.report) return;
+  const ny = state.report.grid.ny;
+  state.row = Math.max(0, Math.min(ny - 1, iy));
+  $("map-row").value = String(state.row);
+  markRow();
+  drawCross();
+}
+
+// The particle under the pointer on a map: [ix, iy].
+function cellAt(canvas, e) {
+  const r = canvas.getBoundingClientRect();
+  const { nx, ny } = state.report.grid;
+  const ix = Math.min(nx - 1, Math.max(0, Math.floor(((e.clientX - r.left) / r.width) * nx)));
+  const iy = ny - 1 - Math.min(ny - 1, Math.max(0, Math.floor(((e.clientY - r.top) / r.height) * ny)));
+  return [ix, iy];
+}
+
+export function initMap() {
+  window.cspmDashboard.maps = drawn;
+  $("map-time").addEventListener("change", (e) => {
+    state.snap = Number(e.target.value);
+    drawMaps();
+    drawCross();
+  });
+  $("map-row").addEventListener("input", (e) => setRow(Number(e.target.value)));
+  for (const id of ["map-p", "map-e"]) {
+    const canvas = $(id);
+    canvas.addEventListener("click", (e) => { if (state.report) setRow(cellAt(canvas, e)[1]); });
+    canvas.addEventListener("mousemove", (e) => {
+      if (!state.report) return;
+      const [ix, iy] = cellAt(canvas, e);
+      const s = state.snaps[state.snap], k = iy * state.report.grid.nx + ix;
+      const err = s.p_exact ? `, p - exact = ${fmt(s.p[k] - s.p_exact[k])} Pa` : "";
+      $("map-hover").textContent = `x = ${fmt(s.x[k])} m, y = ${fmt(s.y ? s.y[k] : NaN)} m: p = ${fmt(s.p[k])} Pa${err}`;
+    });
+    canvas.addEventListener("mouseleave", () => { $("map-hover").textContent = ""; });
+  }
+}

@@ -790,9 +790,18 @@ async function waitFinished(page, timeoutMs) {
     await crossAsJson(27);
     // ...a click on a map too (the particle row under the pointer)...
     const box = await page.locator("#map-p").boundingBox();
-    await page.mouse.click(box.x + box.width / 2, box.y + box.height * (g.ny - 1 - 8 + 0.5) / g.ny);
+    await page.locator("#map-p").click({ position: { x: box.width / 2, y: box.height * (g.ny - 1 - 8 + 0.5) / g.ny } });
     await crossAsJson(8);
     assert(await page.inputValue("#map-row") === "8", "the slider does not follow the click");
+    // The pointer over the pulse centre reads its values (and moves nothing).
+    const before = await page.locator("#map-p").boundingBox();
+    await page.locator("#map-p").hover({ position: { x: box.width * 20.5 / 41, y: box.height * 20.5 / 41 } });
+    const kc = 20 * g.nx + 20, sl = rep.snapshots[1];
+    const [pc, ec] = await fmtPage([sl.p[kc], sl.p[kc] - sl.p_exact[kc]]);
+    const hover = await page.textContent("#map-hover");
+    assert(hover === `x = 0 m, y = 0 m: p = ${pc} Pa, p - exact = ${ec} Pa`, `hover "${hover}"`);
+    const after = await page.locator("#map-p").boundingBox();
+    assert(JSON.stringify(after) === JSON.stringify(before), `the map moved under the pointer: ${JSON.stringify(before)} to ${JSON.stringify(after)}`);
     // ...and the row stays through another snapshot and a poll.
     await page.selectOption("#map-time", "0");
     assert((await crossAsJson(8)).t === rep.snapshots[0].t, "not the first snapshot");

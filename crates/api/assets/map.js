@@ -97,6 +97,8 @@ function drawMaps() {
   const s = state.snaps[state.snap];
   const { nx, ny } = state.report.grid;
   const t0 = performance.now();
+  // A value read under the pointer was another snapshot's (or job's).
+  $("map-hover").textContent = "";
   drawn.p = drawField("map-p", s.p, null, nx, ny);
   const errFig = $("map-e-figure");
   if (s.p_exact && s.p_exact.length === s.p.length) {

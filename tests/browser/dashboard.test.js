@@ -681,10 +681,12 @@ async function waitFinished(page, timeoutMs) {
     await phone.close();
   });
 
+  let fieldsSweep = null;
   await check("pressure against the exact solution for a sweep that stores fields", async () => {
     await page.goto(base + "/#/");
     await page.check("#f-fields");
     const id = await submitThroughForm(page, { name: "fields", case: "soft", dx: "0.2", cfl: "0.5", method: "cspm" });
+    fieldsSweep = id;
     const st = await getJson(`/v1/sweeps/${id}`);
     assert(st.spec.scene && st.spec.scene.output && st.spec.scene.output.fields === true, `spec ${JSON.stringify(st.spec)}`);
     await waitFinished(page, 60000);
@@ -814,6 +816,14 @@ async function waitFinished(page, timeoutMs) {
     await page.waitForFunction((n) => document.getElementById("map-title").textContent.includes(`job ${n}:`), other.job_id, { timeout: 10000 });
     const size = await page.$eval("#map-p", (c) => [c.width, c.height]);
     assert(JSON.stringify(size) === "[81,81]", `dx 0.25: canvas ${size}`);
+    // Another sweep's page (1D) leaves none of these maps on screen.
+    if (fieldsSweep !== null) {
+      await page.goto(`${base}/#/sweep/${fieldsSweep}`);
+      assert(await page.locator("#map-block").isHidden(), "the 2D maps stay on another sweep's page");
+      await waitFinished(page, 30000);
+      await waitSeries(page, "plot-fields", (s) => ofKind(s, "p").length > 0, "no 1D pressure lines");
+      assert(await page.locator("#map-block").isHidden(), "the 2D maps on a 1D sweep's page");
+    }
     assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
   });
 

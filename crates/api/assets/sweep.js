@@ -30,6 +30,7 @@ export function showSweep(id) {
   $("sweep-status").textContent = "";
   delete $("sweep-status").dataset.finished;
   $("sweep-title").textContent = id === null ? "" : `#${id}`;
+  renderMap(null);
   if (id !== null) {
     $("csv-link").href = `/v1/sweeps/${id}/results?format=csv`;
     $("csv-link").setAttribute("download", `sweep-${id}.csv`);

@@ -33,7 +33,7 @@ export function lutIndex(v, max) {
 const NAN_RGB = [0, 0, 0];
 
 // What is shown: the job, its report and the choices made on it.
-const state = { jobId: null, report: null, snap: null, row: null, key: "" };
+const state = { jobId: null, report: null, snaps: [], snap: null, row: null };
 // Tests read what was drawn here (window.cspmDashboard.maps).
 const drawn = {};
 
@@ -43,7 +43,7 @@ export function renderMap(job) {
   const block = $("map-block");
   const report = job && job.result && job.result.report;
   const grid = report && report.grid;
-  if (!grid) { block.hidden = true; state.jobId = null; dropCross(); return false; }
+  if (!grid) { block.hidden = true; state.jobId = null; state.report = null; dropCross(); return false; }
   const n = grid.nx * grid.ny;
   const snaps = (report.snapshots || []).filter((s) => s.p && s.x);
   block.hidden = false;
@@ -58,6 +58,7 @@ export function renderMap(job) {
       : `a snapshot (t = ${fmt(bad.t)} s) has ${bad.p.length} values for a grid of ${n} particles: not drawn`;
     body.hidden = true;
     state.jobId = null;
+    state.report = null;
     dropCross();
     return true;
   }

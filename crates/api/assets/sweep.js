@@ -18,6 +18,9 @@ import { initMap, renderMap } from "./map.js";
 const state = {
   sweepId: null, sweep: null, results: null, convergence: null, orders: null, stability: null,
   sort: { key: "job_id", dir: 1 }, filter: "", lastKey: "", jobId: null,
+  // The job, attempt and status whose report the pressure plots show: a poll
+  // does not read (a 2D job's fields: megabytes) and draw it again.
+  fieldsKey: "",
 };
 // What the page does after an action: the router's refresh, in its queue.
 let refreshNow = async () => {};
@@ -31,6 +34,7 @@ export function showSweep(id) {
   delete $("sweep-status").dataset.finished;
   $("sweep-title").textContent = id === null ? "" : `#${id}`;
   renderMap(null);
+  state.fieldsKey = "";
   if (id !== null) {
     $("csv-link").href = `/v1/sweeps/${id}/results?format=csv`;
     $("csv-link").setAttribute("download", `sweep-${id}.csv`);
@@ -185,7 +189,7 @@ function renderJobSelect() {
   const prev = state.jobId;
   select.textContent = "";
   for (const r of rows) select.append(el("option", { value: String(r.job_id), text: `${r.job_id}: ${groupLabel(r.params)}` }));
-  if (!rows.length) { state.jobId = null; renderMap(null); chart("plot-fields", { xs: [], series: [], empty: "no finished job yet" }); return; }
+  if (!rows.length) { state.jobId = null; state.fieldsKey = ""; renderMap(null); chart("plot-fields", { xs: [], series: [], empty: "no finished job yet" }); return; }
   state.jobId = rows.some((r) => r.job_id === prev) ? prev : rows[0].job_id;
   select.value = String(state.jobId);
   renderFields();
@@ -193,9 +197,13 @@ function renderJobSelect() {
 async function renderFields() {
   const id = state.jobId;
   if (id === null) return;
+  const row = (state.results || []).find((r) => r.job_id === id);
+  const key = row ? `${id}:${row.attempt}:${row.status}` : "";
+  if (key && key === state.fieldsKey) return;
   let job;
   try { job = await api(`/v1/jobs/${id}`); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
   if (id !== state.jobId) return;
+  state.fieldsKey = key;
   const report = job.result && job.result.report;
   renderReceivers(report, id);
   // A 2D report's fields are particles row by row, not a line: maps instead.

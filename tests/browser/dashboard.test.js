@@ -710,6 +710,10 @@ async function waitFinished(page, timeoutMs) {
 
   let mapSweep = null;
   await check("2D maps of a pulse2d job with fields: canvases of nx by ny, colours by the sign of p and of p - p_exact, colour bars with the JSON's min and max, a cross-section equal to the JSON's row", async () => {
+    // The job reports the page reads (a 2D report carries its fields).
+    const jobsRead = new Set();
+    const onRequest = (r) => { const m = new URL(r.url()).pathname.match(/^\/v1\/jobs\/(\d+)$/); if (m) jobsRead.add(Number(m[1])); };
+    page.on("request", onRequest);
     const created = await postJson("/v1/sweeps", { name: "map", case: "pulse2d",
       scene: { domain: { x_min: -10, x_max: 10, y_min: -10, y_max: 10 }, numerics: { t_end: 0.01 }, output: { fields: true, times: [0.005, 0.01] } },
       grid: { "numerics.dx": [0.5, 0.25] } });
@@ -810,8 +814,12 @@ async function waitFinished(page, timeoutMs) {
     await page.$eval("#map-row", (r) => { r.value = "20"; r.dispatchEvent(new Event("input", { bubbles: true })); });
     await crossAsJson(20);
     await page.locator("#map-block").screenshot({ path: path.join(artifacts, "map-desktop.png") });
-    // The sweep's other job (dx 0.25: 81 x 81) draws at its own size.
+    // The sweep's other job (dx 0.25: 81 x 81) draws at its own size; until it is
+    // picked its report is not read (the dispersion plot reads no 2D report).
     const other = rows.find((r) => r !== row);
+    page.off("request", onRequest);
+    assert(!jobsRead.has(other.job_id) || rows[0] === other, `the page read job ${other.job_id}'s report, not shown (read: ${[...jobsRead]})`);
+    assert(await page.locator("#dispersion-figure").isHidden(), "a dispersion plot for a 2D sweep");
     await page.selectOption("#job-select", String(other.job_id));
     await page.waitForFunction((n) => document.getElementById("map-title").textContent.includes(`job ${n}:`), other.job_id, { timeout: 10000 });
     const size = await page.$eval("#map-p", (c) => [c.width, c.height]);

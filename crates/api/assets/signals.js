@@ -35,8 +35,13 @@ export function renderReceivers(report, jobId) {
 
 // The dispersion of a sweep's packet runs: one measured series and one predicted
 // per group of the params other than dx, against points per wavelength.
-export async function renderDispersion(rows, sweepId, stillShown) {
+// A 2D run has no dispersion measurement, and its report can carry megabytes of
+// fields: the reports of a sweep of 2D cases or scenes (domain.dims = 2) are not
+// read for it.
+const is2d = (spec) => !!spec && (/2d$/.test(spec.case || "") || !!(spec.scene && spec.scene.domain && spec.scene.domain.dims === 2));
+export async function renderDispersion(rows, sweepId, stillShown, spec) {
   const fig = $("dispersion-figure");
+  if (is2d(spec)) { fig.hidden = true; chart("plot-dispersion", { xs: [], series: [] }); return; }
   const done = rows.filter((r) => r.l_error !== null && r.l_error !== undefined).slice(0, MAX_REPORTS);
   const read = await Promise.all(done.map(async (r) => {
     const key = `${r.job_id}:${r.attempt}:${r.status}`;

@@ -78,7 +78,7 @@ export async function refreshSweep() {
   renderPareto();
   renderStability(state.stability);
   renderJobSelect();
-  renderDispersion(state.results, state.sweepId, (id) => id === state.sweepId);
+  renderDispersion(state.results, state.sweepId, (id) => id === state.sweepId, state.sweep.spec);
 }
 
 function paramKeys(rows) {

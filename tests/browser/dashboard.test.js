@@ -824,6 +824,19 @@ async function waitFinished(page, timeoutMs) {
     await page.waitForFunction((n) => document.getElementById("map-title").textContent.includes(`job ${n}:`), other.job_id, { timeout: 10000 });
     const size = await page.$eval("#map-p", (c) => [c.width, c.height]);
     assert(JSON.stringify(size) === "[81,81]", `dx 0.25: canvas ${size}`);
+    // On a phone: the maps fit the screen's width, one pixel block per particle still.
+    const phone = await launch({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2, isMobile: true, hasTouch: true });
+    try {
+      const p2 = await phone.newPage();
+      await p2.goto(`${base}/#/sweep/${created.id}`);
+      await p2.waitForSelector("#map-block:not([hidden])[data-snapshot]", { timeout: 20000 });
+      const fit = await p2.evaluate(() => ({ overflow: document.documentElement.scrollWidth - window.innerWidth,
+        maps: ["map-p", "map-e"].map((id) => { const c = document.getElementById(id); return [c.width, c.height, c.getBoundingClientRect().width]; }) }));
+      assert(fit.overflow <= 1 && fit.maps.every(([w, h, css]) => css > 200 && css <= 390 && w === h), `phone: ${JSON.stringify(fit)}`);
+      await p2.locator("#map-block").screenshot({ path: path.join(artifacts, "map-phone.png") });
+    } finally {
+      await phone.close();
+    }
     // Another sweep's page (1D) leaves none of these maps on screen.
     if (fieldsSweep !== null) {
       await page.goto(`${base}/#/sweep/${fieldsSweep}`);

@@ -2,7 +2,8 @@
 // the results table, and the plots: convergence (convergence.js), orders against
 // the other grid keys (orders.js), error against CFL, run time against l_error,
 // the stability map (stability.js), a job's pressure field, its receivers and the
-// packet runs' dispersion (signals.js).
+// packet runs' dispersion (signals.js); a 2D job's pressure and error maps and a
+// cross-section (map.js).
 import { api, post } from "./api.js";
 import { $, el } from "./dom.js";
 import { fmt, fmtValue, groupLabel } from "./format.js";
@@ -12,10 +13,14 @@ import { initConvergence, renderConvergence } from "./convergence.js";
 import { initOrderPlots, renderOrderPlots } from "./orders.js";
 import { renderStability } from "./stability.js";
 import { renderDispersion, renderReceivers } from "./signals.js";
+import { initMap, renderMap } from "./map.js";
 
 const state = {
   sweepId: null, sweep: null, results: null, convergence: null, orders: null, stability: null,
   sort: { key: "job_id", dir: 1 }, filter: "", lastKey: "", jobId: null,
+  // The job, attempt and status whose report the pressure plots show: a poll
+  // does not read (a 2D job's fields: megabytes) and draw it again.
+  fieldsKey: "",
 };
 // What the page does after an action: the router's refresh, in its queue.
 let refreshNow = async () => {};
@@ -28,6 +33,8 @@ export function showSweep(id) {
   $("sweep-status").textContent = "";
   delete $("sweep-status").dataset.finished;
   $("sweep-title").textContent = id === null ? "" : `#${id}`;
+  renderMap(null);
+  state.fieldsKey = "";
   if (id !== null) {
     $("csv-link").href = `/v1/sweeps/${id}/results?format=csv`;
     $("csv-link").setAttribute("download", `sweep-${id}.csv`);
@@ -71,7 +78,7 @@ export async function refreshSweep() {
   renderPareto();
   renderStability(state.stability);
   renderJobSelect();
-  renderDispersion(state.results, state.sweepId, (id) => id === state.sweepId);
+  renderDispersion(state.results, state.sweepId, (id) => id === state.sweepId, state.sweep.spec);
 }
 
 function paramKeys(rows) {
@@ -182,7 +189,7 @@ function renderJobSelect() {
   const prev = state.jobId;
   select.textContent = "";
   for (const r of rows) select.append(el("option", { value: String(r.job_id), text: `${r.job_id}: ${groupLabel(r.params)}` }));
-  if (!rows.length) { state.jobId = null; chart("plot-fields", { xs: [], series: [], empty: "no finished job yet" }); return; }
+  if (!rows.length) { state.jobId = null; state.fieldsKey = ""; renderMap(null); chart("plot-fields", { xs: [], series: [], empty: "no finished job yet" }); return; }
   state.jobId = rows.some((r) => r.job_id === prev) ? prev : rows[0].job_id;
   select.value = String(state.jobId);
   renderFields();
@@ -190,11 +197,22 @@ function renderJobSelect() {
 async function renderFields() {
   const id = state.jobId;
   if (id === null) return;
+  const row = (state.results || []).find((r) => r.job_id === id);
+  const key = row ? `${id}:${row.attempt}:${row.status}` : "";
+  if (key && key === state.fieldsKey) return;
   let job;
   try { job = await api(`/v1/jobs/${id}`); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
   if (id !== state.jobId) return;
+  state.fieldsKey = key;
   const report = job.result && job.result.report;
   renderReceivers(report, id);
+  // A 2D report's fields are particles row by row, not a line: maps instead.
+  if (renderMap(job)) {
+    const g = report.grid;
+    const what = (report.snapshots || []).some((s) => s.p) ? "its fields are drawn as maps below" : "its report has no fields (submit the sweep with output.fields)";
+    chart("plot-fields", { xs: [], series: [], empty: `job ${id} is a 2D run (${g.nx} × ${g.ny} particles): ${what}` });
+    return;
+  }
   const snaps = ((report && report.snapshots) || []).filter((s) => s.x && s.p);
   if (!snaps.length) {
     chart("plot-fields", { xs: [], series: [], empty: "this job's report has no fields: submit the sweep with output.fields (the checkbox) to store x, p and the exact p per snapshot" });
@@ -235,6 +253,7 @@ export function initSweep(refresh) {
   refreshNow = refresh;
   initConvergence();
   initOrderPlots();
+  initMap();
   $("results-filter").addEventListener("input", (e) => { state.filter = e.target.value; renderResults(); });
   $("cfl-dx").addEventListener("change", renderCfl);
   $("job-select").addEventListener("change", (e) => { state.jobId = Number(e.target.value); renderFields(); });

@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// With --target: the coarse spacing of the stability and CFL stages, m.
     #[arg(long, default_value_t = 0.08)]
     pub coarse_dx: f64,
+    /// 2D: split each step over the threads (RAYON_NUM_THREADS) from this many
+    /// fluid particles instead of the solver's default (to measure the default).
+    #[arg(long)]
+    pub parallel_from: Option<usize>,
 }
 
 fn grid_points(grid: &[String]) -> Result<Vec<Vec<(String, Value)>>, UsageError> {
@@ -72,12 +76,16 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
     for point in grid_points(&args.grid)? {
         let scene = resolve(base.clone(), &point, &Limits::default())
             .map_err(|e| UsageError(format!("--grid: {e}")))?;
-        let _warm = run(&scene, &Control::default());
+        let control = Control {
+            parallel_from: args.parallel_from,
+            ..Control::default()
+        };
+        let _warm = run(&scene, &control);
         let mut times = Vec::with_capacity(args.repeat);
         let mut last = None;
         for _ in 0..args.repeat {
             let start = Instant::now();
-            let out = run(&scene, &Control::default());
+            let out = run(&scene, &control);
             times.push(start.elapsed().as_secs_f64());
             last = Some(out);
         }

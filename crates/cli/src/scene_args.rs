@@ -12,7 +12,8 @@ use crate::UsageError;
 /// Which scene to run and what to change in it.
 #[derive(Debug, Clone, Args)]
 pub struct SceneArgs {
-    /// A built-in case: pulse, soft, rigid, absorbing, bounce.
+    /// A built-in case: pulse, soft, rigid, absorbing, bounce, packet, interface,
+    /// source; in 2D pulse2d, duct2d, plane2d.
     #[arg(long, conflicts_with = "scene")]
     pub case: Option<String>,
     /// A scene file (TOML).
@@ -31,7 +32,8 @@ pub struct SceneArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub h_ratio: Option<f64>,
     /// Derivative operator: cspm, sph (linearised; alias sph-linear), sph-printed
-    /// (eq. 17/19 as printed) or cspm-adjoint.
+    /// (eq. 17/19 as printed), cspm-adjoint, or in 2D cspm-full (the full 2x2
+    /// corrective matrix).
     #[arg(long)]
     pub method: Option<String>,
     /// End time, s (a case's snapshot times past it are dropped; times given with

@@ -25,6 +25,7 @@ fn a_raised_cancel_flag_stops_the_run_within_a_few_hundred_steps() {
         &Control {
             cancel: Some(&cancel),
             progress: Some(&progress),
+            ..Control::default()
         },
     );
     match out.status {
@@ -50,6 +51,7 @@ fn progress_reaches_the_last_step() {
         &Control {
             cancel: None,
             progress: Some(&progress),
+            ..Control::default()
         },
     );
     assert_eq!(out.status, Status::Ok);

@@ -62,6 +62,7 @@ impl Executor for SolverExecutor {
         let control = Control {
             cancel: Some(ctx.cancel_flag()),
             progress: Some(&progress),
+            ..Control::default()
         };
         let start = Instant::now();
         let out =

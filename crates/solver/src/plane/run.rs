@@ -110,7 +110,7 @@ pub(crate) struct Velocity {
 }
 
 impl Plane {
-    fn new(scene: &ValidScene) -> Self {
+    fn new(scene: &ValidScene, parallel_from: usize) -> Self {
         let s = scene.scene();
         let grid = scene.plane().expect("a 2D scene");
         let dx = scene.dx();
@@ -213,7 +213,7 @@ impl Plane {
         let total = cloud.x.len();
         let m = &s.medium;
         Self {
-            parallel: fluid.len() >= PARALLEL_MIN_FLUID && rayon::current_num_threads() > 1,
+            parallel: fluid.len() >= parallel_from && rayon::current_num_threads() > 1,
             weight,
             scratch: vec![0.0; lat.nx],
             lat,
@@ -754,7 +754,7 @@ impl Stepper<Plane> for Leapfrog2 {
 
 /// Runs a validated 2D scene (see [`crate::run::run`], which calls it).
 pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
-    let mut sys = Plane::new(scene);
+    let mut sys = Plane::new(scene, control.parallel_from.unwrap_or(PARALLEL_MIN_FLUID));
     sys.initial();
     let s = scene.scene();
     let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.field.amplitude());

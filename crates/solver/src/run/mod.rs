@@ -53,6 +53,10 @@ pub struct Control<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Called every few hundred steps with (step, steps).
     pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
+    /// 2D: the fluid particles from which a step is split over the caller's
+    /// rayon pool, in place of the measured default (`cspm bench
+    /// --parallel-from`, which measures it). Results are the same either way.
+    pub parallel_from: Option<usize>,
 }
 
 impl std::fmt::Debug for Control<'_> {
@@ -60,6 +64,7 @@ impl std::fmt::Debug for Control<'_> {
         f.debug_struct("Control")
             .field("cancel", &self.cancel)
             .field("progress", &self.progress.is_some())
+            .field("parallel_from", &self.parallel_from)
             .finish()
     }
 }

@@ -1,0 +1,96 @@
+#!/usr/bin/env python3
+"""The 2D solver's speed (BENCHMARKS.md "2D: one and two threads"), from `cspm bench`:
+
+    cargo build --release -p cspm && python3 benches/plane.py target/release/cspm
+
+- the step's own time: the pulse2d lattice at several sizes, each timed to two end
+  times (the difference over the extra steps leaves out the setup and the exact
+  solution at the snapshot), on one thread and on two with the step split from
+  any size (`--parallel-from 0`): where two threads start to pay is the threshold;
+- stencil terms per second per core against the 1D Table 1 run's;
+- the memory of a run of 1e6 particles (lattice, and jittered: per-row weights).
+
+Medians of `--repeat` runs, all in one session. Plain Python, no packages.
+"""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+CSPM = sys.argv[1] if len(sys.argv) > 1 else "target/release/cspm"
+REPEAT = int(os.environ.get("REPEAT", "5"))
+
+
+def bench(args, threads, parallel_from=None):
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+    extra = ["--parallel-from", str(parallel_from)] if parallel_from is not None else []
+    out = subprocess.run([CSPM, "bench", *args, "--repeat", str(REPEAT), *extra],
+                         check=True, capture_output=True, text=True, env=env)
+    return json.loads(out.stdout)["configs"][0]
+
+
+def terms_2d(h_ratio=1.45):
+    """Nonzero weights a particle-step takes on the lattice: the gradient's x and y
+    parts and the divergence's, each over the offsets within the support 2h."""
+    reach = 2.0 * h_ratio
+    k = int(math.ceil(reach))
+    offsets = [(i, j) for i in range(-k, k + 1) for j in range(-k, k + 1)
+               if 0 < math.hypot(i, j) < reach]
+    x = sum(1 for i, _ in offsets if i != 0)
+    y = sum(1 for _, j in offsets if j != 0)
+    return 2 * (x + y)
+
+
+def step_time(half, threads, parallel_from=None):
+    """Seconds per step of pulse2d on [-half, half]^2 at dx 0.1, CFL 0.3, by the
+    difference of 40 and 120 steps."""
+    dt = 0.3 * 0.1 / 340.0
+    base = ["--case", "pulse2d", "--dx", "0.1",
+            "--set", f"domain.x_min={-half}", "--set", f"domain.x_max={half}",
+            "--set", f"domain.y_min={-half}", "--set", f"domain.y_max={half}"]
+    a = bench(base + ["--t-end", f"{40 * dt:.10g}"], threads, parallel_from)
+    b = bench(base + ["--t-end", f"{120 * dt:.10g}"], threads, parallel_from)
+    steps = b["steps"] - a["steps"]
+    return (b["median_s"] - a["median_s"]) / steps, b["particles"]
+
+
+def memory(args):
+    out = subprocess.run(["/usr/bin/time", "-f", "%M", CSPM, "run", *args],
+                         capture_output=True, text=True, check=True)
+    return int(out.stderr.strip().splitlines()[-1]) / 1024.0
+
+
+def main():
+    print("#### The 2D step on one and two threads (pulse2d, dx 0.1, CFL 0.3, h/dx 1.45)\n")
+    print("| fluid particles | 1 thread, ms/step | 2 threads, ms/step | 2 threads / 1 | "
+          "particle-steps/s, 1 thread | stencil terms/s, 1 thread |")
+    print("|---|---|---|---|---|---|")
+    terms = terms_2d()
+    rows = []
+    for half in [3, 5, 7, 10, 14, 20, 30]:
+        one, n = step_time(half, 1)
+        two, _ = step_time(half, 2, parallel_from=0)
+        rows.append((n, one, two))
+        print(f"| {n} | {one * 1e3:.3f} | {two * 1e3:.3f} | {two / one:.2f} "
+              f"| {n / one:.3e} | {terms * n / one:.3e} |")
+    pays = [n for n, one, two in rows if two < 0.9 * one]
+    print(f"\nstencil terms per particle-step: {terms}; two threads at least 10 % faster "
+          f"from {min(pays) if pays else 'none of these'} fluid particles\n")
+    # 1D Table 1 in the same session: 2 fields x 4 nonzero weights (h/dx 1.45).
+    t1 = bench(["--case", "pulse"], 1)
+    one_d = t1["particle_steps_per_s"]
+    best = max(terms * n / one for n, one, _ in rows)
+    print(f"1D Table 1: {t1['median_s']:.4f} s, {one_d:.3e} particle-steps/s, "
+          f"{8 * one_d:.3e} stencil terms/s; 2D best {best:.3e} terms/s per core "
+          f"({best / (8 * one_d):.2f} of 1D)\n")
+    lattice = memory(["--case", "pulse2d", "--dx", "0.05", "--t-end", "0.001"])
+    jittered = memory(["--case", "pulse2d", "--dx", "0.05", "--t-end", "0.001",
+                       "--set", "numerics.jitter=0.1"])
+    print(f"memory of a run of 1,002,001 particles (pulse2d at dx 0.05, 23 steps): "
+          f"lattice {lattice:.0f} MiB, jittered (per-row weights) {jittered:.0f} MiB\n")
+
+
+if __name__ == "__main__":
+    main()

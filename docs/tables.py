@@ -354,6 +354,198 @@ def space_time():
           f"time {o['time']['fit']:.2f} {ci(o['time'])}, in range: {o['asymptotic']['in_range']}\n")
 
 
+# Two dimensions (issue 19; README "Two dimensions"). Every scene is a built-in 2D
+# case with overrides; the sweeps go through `cspm sweep run` on throwaway
+# databases, so their orders and intervals are the service's convergence groups.
+
+PULSE2D = {"domain": {"x_min": -15.0, "x_max": 15.0, "y_min": -15.0, "y_max": 15.0},
+           "numerics": {"t_end": 0.02}, "output": {"times": [0.02]}}
+PULSE2D_ARGS = ["--case", "pulse2d", "--set", "domain.x_min=-15", "--set", "domain.x_max=15",
+                "--set", "domain.y_min=-15", "--set", "domain.y_max=15", "--t-end", "0.02"]
+DX2D = [0.2, 0.1, 0.05]
+
+
+def ci(o):
+    return f"[{o['ci95'][0]:.3f}, {o['ci95'][1]:.3f}]" if o and o["ci95"] else "(no interval)"
+
+
+def sph_first_moment(h_ratio=1.45):
+    """`sum_j V_j (x_j - x_i) dW/dx_i` over the square lattice with the plane's
+    cubic spline (10 / (7 pi h^2)): the factor by which SPH's gradient of a linear
+    field is off on the lattice (CSPM divides by it)."""
+    h = h_ratio
+    alpha = 10.0 / (7.0 * math.pi * h * h)
+    def dw_dr(r):
+        q = r / h
+        if q < 1.0:
+            return alpha / h * (-3.0 * q + 2.25 * q * q)
+        if q < 2.0:
+            return alpha / h * (-0.75 * (2.0 - q) ** 2)
+        return 0.0
+    n = int(2 * h) + 1
+    total = 0.0
+    for i in range(-n, n + 1):
+        for j in range(-n, n + 1):
+            r = math.hypot(i, j)
+            if r > 0:
+                # grad_i W_ij = dW/dr (x_i - x_j) / r; x_j - x_i = i (dx = 1).
+                total += -i * i * dw_dr(r) / r
+    return total
+
+
+def plane_pulse():
+    print("### The CAA pulse in free field (pulse2d on [-15, 15]^2, b = 2 m, CFL 0.3, t 0.02 s)\n")
+    body = {"name": "pulse2d convergence", "case": "pulse2d", "scene": PULSE2D,
+            "grid": {"dx": DX2D, "method": ["cspm", "cspm-full", "sph"]}}
+    d = sweep_json(body, "pulse2d")
+    groups = {g["group"]["method"]: g for g in d["convergence"]}
+    methods = ["cspm", "cspm-full", "sph"]
+    print("| dx (m) | particles | " + " | ".join(f"{m} l_error / m_error (Pa)" for m in methods) + " |")
+    print("|---|---|" + "---|" * len(methods))
+    for k, dx in enumerate(DX2D):
+        pts = [next(p for p in groups[m]["points"] if abs(p["dx"] - dx) < 1e-12) for m in methods]
+        print(f"| {dx} | {pts[0]['particles']} | "
+              + " | ".join(f"{g4(p['l_error'])} / {g4(p['m_error'])}" for p in pts) + " |")
+    for e in ["l", "m"]:
+        print(f"| order of {e}_error in dx (fit, 95 %) | | "
+              + " | ".join(f"{groups[m][f'order_{e}']['fit']:.3f} {ci(groups[m][f'order_{e}'])}"
+                           for m in methods) + " |")
+    print("| rate of l_error in particles (eq. 42 / fit) | | "
+          + " | ".join(f"{groups[m]['rate_l']['endpoints']:.3f} / {groups[m]['rate_l']['fit']:.3f}"
+                       for m in methods) + " |")
+    print("| local orders of l_error, dx 0.1 to 0.05 and 0.2 to 0.1 | | " + " | ".join(
+        " and ".join(f"{o:.3f}" for o in groups[m]["asymptotic"]["local_orders"]) for m in methods) + " |")
+    o = groups["cspm"]["order_l"]["fit"]
+    print(f"\ncspm's order of l_error {o:.3f}: within 0.1 of 2: {'yes' if abs(o - 2) <= 0.1 else 'no'}. "
+          f"SPH's lattice first moment `sum_j V_j (x_j - x_i) dW/dx_i` at h = 1.45 dx: "
+          f"{sph_first_moment():.4f} (computed here from the kernel; CSPM divides by it)\n")
+
+
+def plane_duct():
+    print("### The pulse off-centre in a duct (duct2d, x in [-15, 15], t 0.02 s, cspm)\n")
+    body = {"name": "duct2d convergence", "case": "duct2d",
+            "scene": {"domain": {"x_min": -15.0, "x_max": 15.0},
+                      "numerics": {"t_end": 0.02}, "output": {"times": [0.02]}},
+            "grid": {"dx": DX2D}}
+    g = sweep_json(body, "duct2d")["convergence"][0]
+    print("| dx (m) | particles | l_error | m_error (Pa) |")
+    print("|---|---|---|---|")
+    for p in g["points"]:
+        print(f"| {p['dx']:g} | {p['particles']} | {g4(p['l_error'])} | {g4(p['m_error'])} |")
+    for e in ["l", "m"]:
+        o = g[f"order_{e}"]
+        print(f"| order of {e}_error in dx (fit, 95 %) | | {o['fit']:.3f} {ci(o)} | |" if e == "l" else
+              f"| order of {e}_error in dx (fit, 95 %) | | | {o['fit']:.3f} {ci(o)} |")
+    print(f"| rate in particles (eq. 42 / fit) | | {g['rate_l']['endpoints']:.3f} / {g['rate_l']['fit']:.3f} "
+          f"| {g['rate_m']['endpoints']:.3f} / {g['rate_m']['fit']:.3f} |\n")
+
+
+def plane_angles():
+    print("### A plane wave at three angles (plane2d, eq. 39, [-20, 20]^2, t 0.05 s, cspm)\n")
+    angles, dxs = ["0", "30", "45"], ["0.2", "0.1"]
+    res = runs([("--case", "plane2d", "--dx", dx, "--set", f"wave.direction_deg={a}")
+                for a in angles for dx in dxs])
+    by = {(a, dx): r for (a, dx), r in zip([(a, dx) for a in angles for dx in dxs], res)}
+    print("| direction (deg) | " + " | ".join(f"l_error, dx {dx} | ratio to 0 deg" for dx in dxs)
+          + " | order (dx 0.2 to 0.1) |")
+    print("|---|" + "---|---|" * len(dxs) + "---|")
+    for a in angles:
+        cells = []
+        for dx in dxs:
+            r = by[(a, dx)]["l_error"]
+            cells.append(f"{g4(r)} | {r / by[('0', dx)]['l_error']:.3f}")
+        o = order([(by[(a, dx)]["dx"], by[(a, dx)]["l_error"]) for dx in dxs])
+        print(f"| {a} | " + " | ".join(cells) + f" | {o:.3f} |")
+    print()
+
+
+def plane_jitter():
+    print("### Disordered particles (pulse2d as above, numerics.jitter, seed 0)\n")
+    js, dxs, methods = ["0", "0.05", "0.1", "0.2"], ["0.2", "0.1"], ["cspm", "cspm-full", "sph"]
+    keys = [(j, m, dx) for j in js for m in methods for dx in dxs]
+    res = runs([(*PULSE2D_ARGS, "--dx", dx, "--method", m, "--set", f"numerics.jitter={j}")
+                for j, m, dx in keys])
+    by = dict(zip(keys, res))
+    def cell(r):
+        if r["status"] == "ok":
+            return g4(r["l_error"])
+        return f"diverged at {r['diverged_at_t']:.4f} s ({r['reason']})"
+    print("| jitter (dx) | method | " + " | ".join(f"l_error, dx {dx}" for dx in dxs)
+          + " | order (dx 0.2 to 0.1) |")
+    print("|---|---|" + "---|" * len(dxs) + "---|")
+    for j in js:
+        for m in methods:
+            rs = [by[(j, m, dx)] for dx in dxs]
+            ok = all(r["status"] == "ok" for r in rs)
+            o = f"{order([(r['dx'], r['l_error']) for r in rs]):.3f}" if ok else "-"
+            print(f"| {j} | {m} | " + " | ".join(cell(r) for r in rs) + f" | {o} |")
+    print(f"\nwall time of one dx 0.1 run: ordered {by[('0', 'cspm', '0.1')]['wall_s']:.1f} s, "
+          f"jittered 0.1 {by[('0.1', 'cspm', '0.1')]['wall_s']:.1f} s (cspm)\n")
+
+
+def plane_absorbing():
+    """The absorbing side against the angle of incidence: a Ricker plane wave
+    (peak wavenumber 2 rad/m, 1 Pa) crosses the right side of A = [-16, 0] x
+    [-16, 16] (absorbing; left, bottom and top incident) and of B = [-16, 12] x
+    [-16, 16] (the same lattice, 12 m more fluid): p_A - p_B over A is the wave
+    A's side reflects, nothing else (dispersion and the incident sides are the
+    same in both). The wave starts clear of x = 0 over the domain and is measured
+    when its centre is 6 m past the side at y = 0."""
+    print("### The absorbing side against the angle of incidence (Ricker plane wave, CFL 0.3, cspm)\n")
+    angles, dxs = [0, 15, 30, 45, 60], ["0.2", "0.1"]
+    def args(theta, dx, x_max):
+        a = math.radians(theta)
+        s0 = -16.0 * math.sin(a) - 5.0          # the support (4.5 m) clear of x = 0
+        t = (6.0 - s0) / 340.0
+        return ("--case", "plane2d", "--dx", dx, "--t-end", f"{t:.6f}", "--fields",
+                "--set", "wave.kind=ricker", "--set", "wave.peak_wavenumber=2",
+                "--set", f"wave.direction_deg={theta}",
+                "--set", f"wave.x0={s0 * math.cos(a):.9f}", "--set", f"wave.y0={s0 * math.sin(a):.9f}",
+                "--set", "domain.x_min=-16", "--set", f"domain.x_max={x_max}",
+                "--set", "domain.y_min=-16", "--set", "domain.y_max=16",
+                "--set", "boundary.right.kind=absorbing")
+    keys = [(th, dx, xm) for th in angles for dx in dxs for xm in [0, 12]]
+    res = dict(zip(keys, runs([args(*k) for k in keys])))
+    def reflected(th, dx):
+        a, b = res[(th, dx, 0)]["snapshots"][-1], res[(th, dx, 12)]["snapshots"][-1]
+        d = float(dx)
+        pb = {(round(x / d), round(y / d)): p for x, y, p in zip(b["x"], b["y"], b["p"])}
+        diff = [(pa - pb[(round(x / d), round(y / d))], x, y)
+                for x, y, pa in zip(a["x"], a["y"], a["p"]) if 0.0 <= y <= 10.0]
+        return max(diff, key=lambda v: abs(v[0]))
+    print("| angle of incidence (deg) | Mur's (cos - 1) / (cos + 1) | "
+          + " | ".join(f"reflected, dx {dx} (Pa; at x, y)" for dx in dxs) + " | ratio to Mur's, dx 0.1 |")
+    print("|---|---|" + "---|" * len(dxs) + "---|")
+    for th in angles:
+        c = math.cos(math.radians(th))
+        mur = (c - 1.0) / (c + 1.0)
+        cells = []
+        for dx in dxs:
+            v, x, y = reflected(th, dx)
+            cells.append(f"{v:+.4f} at ({x:.1f}, {y:.1f})")
+        v = reflected(th, "0.1")[0]
+        ratio = f"{abs(v) / abs(mur):.3f}" if mur != 0 else "-"
+        print(f"| {th} | {mur:+.4f} | " + " | ".join(cells) + f" | {ratio} |")
+    print()
+
+
+def plane_sweep():
+    """`cspm sweep run` of a 2D sweep as the CLI prints it (3 dx x 2 methods)."""
+    body = {"name": "plane2d convergence", "case": "plane2d",
+            "grid": {"dx": [0.4, 0.2, 0.1], "method": ["cspm", "sph"]}}
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = os.path.join(tmp, "plane2d.json")
+        with open(spec, "w") as f:
+            json.dump(body, f)
+        out = subprocess.run([CSPM, "sweep", "run", spec, "--database",
+                              os.path.join(tmp, "plane2d.db")],
+                             check=True, capture_output=True, text=True)
+    print("```text")
+    print(json.dumps(body))
+    print(out.stdout.rstrip())
+    print("```\n")
+
+
 if __name__ == "__main__":
     for table in sys.argv[2:] or ["section4", "kinematics", "boundaries", "walls_convergence",
                                    "cfl_table", "jitter", "stability"]:

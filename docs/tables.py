@@ -461,26 +461,50 @@ def plane_angles():
 
 def plane_jitter():
     print("### Disordered particles (pulse2d as above, numerics.jitter, seed 0)\n")
-    js, dxs, methods = ["0", "0.05", "0.1", "0.2"], ["0.2", "0.1"], ["cspm", "cspm-full", "sph"]
-    keys = [(j, m, dx) for j in js for m in methods for dx in dxs]
+    js, methods = ["0", "0.05", "0.1", "0.2"], ["cspm", "cspm-full", "sph"]
+    # dx 0.05 where the run is worth its minute or two (a jittered run builds
+    # per-row weights): every method at jitter 0 and 0.05, cspm-full at 0.1 (cspm
+    # and sph have lost their order there at dx 0.1); jitter 0.2 grows already at
+    # dx 0.1.
+    three, two = ["0.2", "0.1", "0.05"], ["0.2", "0.1"]
+    dxs = {(j, m): three if j in ("0", "0.05") or (j, m) == ("0.1", "cspm-full") else two
+           for j in js for m in methods}
+    keys = [(j, m, dx) for j in js for m in methods for dx in dxs[(j, m)]]
     res = runs([(*PULSE2D_ARGS, "--dx", dx, "--method", m, "--set", f"numerics.jitter={j}")
                 for j, m, dx in keys])
     by = dict(zip(keys, res))
-    def cell(r):
+    # The same scenes run to 0.15 s at dx 0.2 (855 steps: the blow-up watch's growth
+    # test needs three windows of 256 steps, which a 0.02 s run does not have).
+    long_keys = [(j, m) for j in js[1:] for m in methods]
+    long = dict(zip(long_keys, runs([(*PULSE2D_ARGS[:-2], "--t-end", "0.15", "--dx", "0.2",
+                                      "--method", m, "--set", f"numerics.jitter={j}")
+                                     for j, m in long_keys])))
+    def status(r):
         if r["status"] == "ok":
-            return g4(r["l_error"])
-        return f"diverged at {r['diverged_at_t']:.4f} s ({r['reason']})"
-    print("| jitter (dx) | method | " + " | ".join(f"l_error, dx {dx}" for dx in dxs)
-          + " | order (dx 0.2 to 0.1) |")
-    print("|---|---|" + "---|" * len(dxs) + "---|")
+            return "ok"
+        kind = "growth" if r["reason"].startswith("grid-scale") else (
+            "energy" if r["reason"].startswith("acoustic energy") else "bound")
+        return f"diverged at {r['diverged_at_t']:.4f} s ({kind})"
+    def cell(r):
+        return g4(r["l_error"]) if r["status"] == "ok" else status(r)
+    all_dx = ["0.2", "0.1", "0.05"]
+    print("| jitter (dx) | method | " + " | ".join(f"l_error, dx {dx}" for dx in all_dx)
+          + " | order (fit) | finest pair | energy at 0.02 s over initial, finest dx "
+          "| status to 0.15 s, dx 0.2 |")
+    print("|---|---|" + "---|" * len(all_dx) + "---|---|---|---|")
     for j in js:
         for m in methods:
-            rs = [by[(j, m, dx)] for dx in dxs]
-            ok = all(r["status"] == "ok" for r in rs)
-            o = f"{order([(r['dx'], r['l_error']) for r in rs]):.3f}" if ok else "-"
-            print(f"| {j} | {m} | " + " | ".join(cell(r) for r in rs) + f" | {o} |")
-    print(f"\nwall time of one dx 0.1 run: ordered {by[('0', 'cspm', '0.1')]['wall_s']:.1f} s, "
-          f"jittered 0.1 {by[('0.1', 'cspm', '0.1')]['wall_s']:.1f} s (cspm)\n")
+            rs = [by[(j, m, dx)] for dx in dxs[(j, m)]]
+            pts = [(r["dx"], r["l_error"]) for r in rs if r["status"] == "ok"]
+            o = f"{order(pts):.3f}" if len(pts) > 1 else "-"
+            pair = f"{order(pts[-2:]):.3f}" if len(pts) > 2 else "-"
+            e = rs[-1]["snapshots"][-1]["energy"] / rs[-1]["energy0"] if rs[-1]["status"] == "ok" else None
+            lg = status(long[(j, m)]) if (j, m) in long else ""
+            cells = [cell(by[(j, m, dx)]) if dx in dxs[(j, m)] else "not run" for dx in all_dx]
+            print(f"| {j} | {m} | " + " | ".join(cells) + f" | {o} | {pair} | "
+                  + (f"{e:.4f}" if e is not None else "-") + f" | {lg} |")
+    print(f"\nwall time of one dx 0.05 run (cspm-full): ordered {by[('0', 'cspm-full', '0.05')]['wall_s']:.1f} s, "
+          f"jitter 0.1 {by[('0.1', 'cspm-full', '0.05')]['wall_s']:.1f} s\n")
 
 
 def plane_absorbing():

@@ -514,7 +514,8 @@ def plane_absorbing():
     [-16, 16] (the same lattice, 12 m more fluid): p_A - p_B over A is the wave
     A's side reflects, nothing else (dispersion and the incident sides are the
     same in both). The wave starts clear of x = 0 over the domain and is measured
-    when its centre is 6 m past the side at y = 0."""
+    when its centre is 6 m past the side at y = 0, over 0 <= y <= 10 m, apart at
+    x <= -4 m (the reflected wave by then) and x > -4 m (next to the side)."""
     print("### The absorbing side against the angle of incidence (Ricker plane wave, CFL 0.3, cspm)\n")
     angles, dxs = [0, 15, 30, 45, 60], ["0.2", "0.1"]
     def args(theta, dx, x_max):
@@ -531,25 +532,31 @@ def plane_absorbing():
     keys = [(th, dx, xm) for th in angles for dx in dxs for xm in [0, 12]]
     res = dict(zip(keys, runs([args(*k) for k in keys])))
     def reflected(th, dx):
+        """The largest |p_A - p_B| with its sign and place, away from the side
+        (x <= -4 m: the reflected wave) and next to it (x > -4 m)."""
         a, b = res[(th, dx, 0)]["snapshots"][-1], res[(th, dx, 12)]["snapshots"][-1]
         d = float(dx)
         pb = {(round(x / d), round(y / d)): p for x, y, p in zip(b["x"], b["y"], b["p"])}
         diff = [(pa - pb[(round(x / d), round(y / d))], x, y)
                 for x, y, pa in zip(a["x"], a["y"], a["p"]) if 0.0 <= y <= 10.0]
-        return max(diff, key=lambda v: abs(v[0]))
-    print("| angle of incidence (deg) | Mur's (cos - 1) / (cos + 1) | "
-          + " | ".join(f"reflected, dx {dx} (Pa; at x, y)" for dx in dxs) + " | ratio to Mur's, dx 0.1 |")
-    print("|---|---|" + "---|" * len(dxs) + "---|")
+        largest = lambda vs: max(vs, key=lambda v: abs(v[0]))
+        return (largest([v for v in diff if v[1] <= -4.0]),
+                largest([v for v in diff if v[1] > -4.0]))
+    show = lambda v: f"{v[0]:+.4f} at ({v[1]:.1f}, {v[2]:.1f})"
+    print("| angle of incidence (deg) | Mur's R = (cos - 1) / (cos + 1) | R^2 | "
+          + " | ".join(f"dx {dx}: reflected wave, x <= -4 m (Pa; at x, y) | dx {dx}: next to the side, x > -4 m"
+                       for dx in dxs) + " | reflected wave over Mur's, dx 0.1 |")
+    print("|---|---|---|" + "---|---|" * len(dxs) + "---|")
     for th in angles:
         c = math.cos(math.radians(th))
         mur = (c - 1.0) / (c + 1.0)
         cells = []
         for dx in dxs:
-            v, x, y = reflected(th, dx)
-            cells.append(f"{v:+.4f} at ({x:.1f}, {y:.1f})")
-        v = reflected(th, "0.1")[0]
+            away, near = reflected(th, dx)
+            cells.append(f"{show(away)} | {show(near)}")
+        v = reflected(th, "0.1")[0][0]
         ratio = f"{abs(v) / abs(mur):.3f}" if mur != 0 else "-"
-        print(f"| {th} | {mur:+.4f} | " + " | ".join(cells) + f" | {ratio} |")
+        print(f"| {th} | {mur:+.4f} | {mur * mur:.4f} | " + " | ".join(cells) + f" | {ratio} |")
     print()
 
 

@@ -6,7 +6,7 @@ Devito (peer.py) on the Table 1 pulse, as issue 20 asks.
    and the fastest of a grid over dx, CFL and h/dx beside it; Devito's fastest
    over a grid of dx, CFL and space order 2 and 4.
 
-    python compare.py CSPM_BIN DEVITO_PYTHON [--repeat N] [--quick]
+    python compare.py CSPM_BIN DEVITO_PYTHON [--repeat N] [--quick] [--table1]
 
 Prints Markdown tables for BENCHMARKS.md; the raw configurations go to
 artifacts/devito-compare.json. Solve time only on both sides: our `median_s`
@@ -58,6 +58,7 @@ def main():
     ap.add_argument("python")
     ap.add_argument("--repeat", type=int, default=11)
     ap.add_argument("--quick", action="store_true", help="a small front, for a smoke run")
+    ap.add_argument("--table1", action="store_true", help="Table 1 only, no front")
     a = ap.parse_args()
 
     # 1. Table 1, alternating the two codes so that drift of the machine hits both.
@@ -78,6 +79,9 @@ def main():
     print(f"| Devito space order 4 | {d4:.4f} | {t_dev4[0]['l_error']:.3e} | {d4 / o:.2f} |")
     print(f"\nmedian of {rounds} rounds of {a.repeat} runs each, alternating the codes; "
           f"ours / Devito so2 = {o / d2:.2f}\n")
+
+    if a.table1:
+        return 0
 
     # 2. The time-to-error front.
     if a.quick:

@@ -290,6 +290,57 @@ impl Banded {
         }
     }
 
+    /// The staggered pair in one pass, for the leap-frog's fused step: `div` (`self`)
+    /// advances p rows `rows` by `a (D v)` and `grad` advances v rows `rows.start -
+    /// K..rows.end - K` by `b (G p)`, row by row, v row `i - K` right after p row
+    /// `i`, whose new value is the last its stencil needs. Each row takes exactly
+    /// the operations of [`Banded::apply_add_rows`] on the same values, so the
+    /// results are those of the two stencils block by block to the bit. p rows
+    /// `rows.start - 2K..rows.start` must already be new, and v rows from
+    /// `rows.start - K` on not yet. Needs [`Banded::pairs_with`].
+    ///
+    /// Why it is faster than the two stencils block by block: the new pressures
+    /// the v rows read are the last 2K values of the loop itself, which LLVM keeps
+    /// in registers (fixed-order recurrences: lane shifts of the vector before),
+    /// and the old velocity a v row starts from is one the p row loaded, so a row
+    /// of both fields loads v at 2K offsets and p once, where the block-by-block
+    /// kernel loads both fields at 2K offsets each (BENCHMARKS.md).
+    pub fn apply_add_pair_rows(
+        &self,
+        a: f64,
+        grad: &Banded,
+        b: f64,
+        v: &mut [f64],
+        p: &mut [f64],
+        rows: std::ops::Range<usize>,
+    ) {
+        assert!(
+            self.pairs_with(grad),
+            "apply_add_pair_rows needs pairs_with"
+        );
+        let (cd, cg) = (
+            self.antisymmetric.as_deref().unwrap_or_default(),
+            grad.antisymmetric.as_deref().unwrap_or_default(),
+        );
+        let g = self.first + rows.start;
+        by_half_width! {
+            self.half,
+            K => pair_odd::<K>(cd, a, cg, b, v, p, g, rows.len()),
+            _ => unreachable!("pairs_with checks the half width"),
+        }
+    }
+
+    /// Whether [`Banded::apply_add_pair_rows`] applies to `self` (the divergence)
+    /// and `grad`: both constant antisymmetric stencils of one half width, over the
+    /// same rows.
+    pub fn pairs_with(&self, grad: &Banded) -> bool {
+        self.has_fast_rows()
+            && grad.has_fast_rows()
+            && self.half == grad.half
+            && self.first == grad.first
+            && self.rows == grad.rows
+    }
+
     /// Sets row `i` to the antisymmetric stencil `c` (`c_1..=c_K`).
     pub fn set_row(&mut self, i: usize, c: &[f64]) {
         let (h, n) = (self.half, self.rows);
@@ -462,6 +513,59 @@ impl Banded {
         let mut out = vec![0.0; f.len()];
         self.apply_add(f, 1.0, &mut out);
         out[self.first..self.first + self.rows].to_vec()
+    }
+}
+
+/// [`Banded::apply_add_pair_rows`] for half width `K`: `g` is the particle index of
+/// the first p row, `n` the rows. In the loop, `prev[m - 1]` is the new p of the
+/// row `m` before the current one (m = 1..=2K), the current row's new p being
+/// `pn`; v row `i - K` reads rows `i - 2K..=i`.
+#[allow(clippy::too_many_arguments)]
+fn pair_odd<const K: usize>(
+    cd: &[f64],
+    a: f64,
+    cg: &[f64],
+    b: f64,
+    v: &mut [f64],
+    p: &mut [f64],
+    g: usize,
+    n: usize,
+) {
+    // The coefficients exactly as apply_add_odd scales them.
+    let mut c = [0.0; K];
+    let mut d = [0.0; K];
+    for k in 0..K {
+        c[k] = a * cd[k];
+        d[k] = b * cg[k];
+    }
+    // 2K <= 8: the widths by_half_width covers.
+    let mut prev = [0.0; 8];
+    for (m, slot) in prev.iter_mut().enumerate().take(2 * K) {
+        *slot = p[g - 1 - m];
+    }
+    // v row g + i + o is vv[i + K + o]; p row g + i is pp[i].
+    let vv = &mut v[g - K..g + n + K];
+    let pp = &mut p[g..g + n];
+    for i in 0..n {
+        let mut s = c[0] * (vv[i + K + 1] - vv[i + K - 1]);
+        for k in 1..K {
+            s += c[k] * (vv[i + K + k + 1] - vv[i + K - k - 1]);
+        }
+        let pn = pp[i] + s;
+        pp[i] = pn;
+        // The new p of the row m before this one (m = 0: this row).
+        let back = |m: usize| if m == 0 { pn } else { prev[m - 1] };
+        // v row i - K: its +(k+1) neighbour is m = K - k - 1 rows back, its -(k+1)
+        // one m = K + k + 1.
+        let mut t = d[0] * (back(K - 1) - back(K + 1));
+        for k in 1..K {
+            t += d[k] * (back(K - k - 1) - back(K + k + 1));
+        }
+        vv[i] += t;
+        for m in (1..2 * K).rev() {
+            prev[m] = prev[m - 1];
+        }
+        prev[0] = pn;
     }
 }
 

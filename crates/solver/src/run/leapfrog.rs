@@ -259,12 +259,18 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
     div.apply_add_rows(v, a, p, lo..lo + 2 * k);
     left.apply(Field::P, p, None, x, t1, wave);
     grad.apply_add_rows(p, b, v, lo..lo + k);
-    let mut i = lo + 2 * k;
-    while i < hi {
-        let e = (i + BLOCK).min(hi);
-        div.apply_add_rows(v, a, p, i..e);
-        grad.apply_add_rows(p, b, v, i - k..e - k);
-        i = e;
+    if div.pairs_with(grad) {
+        // Both in one loop, v row i - K right after p row i (BENCHMARKS.md, "The
+        // paired kernel").
+        div.apply_add_pair_rows(a, grad, b, v, p, lo + 2 * k..hi);
+    } else {
+        let mut i = lo + 2 * k;
+        while i < hi {
+            let e = (i + BLOCK).min(hi);
+            div.apply_add_rows(v, a, p, i..e);
+            grad.apply_add_rows(p, b, v, i - k..e - k);
+            i = e;
+        }
     }
     right.apply(Field::P, p, None, x, t1, wave);
     grad.apply_add_rows(p, b, v, hi - k..hi);

@@ -790,6 +790,50 @@ mod tests {
         }
     }
 
+    /// The paired kernel gives the two stencils' results block by block to the bit,
+    /// for every half width it covers and for row ranges that start and end
+    /// anywhere (the active region).
+    #[test]
+    fn paired_kernel_is_the_two_stencils_to_the_bit() {
+        for k in 1..=4 {
+            let (rows, first) = (61, k);
+            let stencil = |scale: f64| -> Banded {
+                let mut op = Banded::zeros(k, first, rows);
+                let c: Vec<f64> = (1..=k).map(|m| scale / (m * m) as f64 + 0.1).collect();
+                for i in 0..rows {
+                    op.set_row(i, &c);
+                }
+                assert!(op.detect_uniform());
+                op
+            };
+            let (div, grad) = (stencil(0.7), stencil(-1.3));
+            assert!(div.pairs_with(&grad), "K {k}");
+            let x: Vec<f64> = (0..rows + 2 * k).map(|i| i as f64 * 0.05).collect();
+            let v0: Vec<f64> = x.iter().map(|x| (7.0 * x).sin() + 0.1 * x).collect();
+            let p0: Vec<f64> = x.iter().map(|x| (5.0 * x).cos() * x).collect();
+            let (a, b) = (-0.37, 0.61);
+            for (lo, hi) in [(0, div.rows()), (3, div.rows() - 5), (0, 2 * k + 1)] {
+                // The fused step's order: p rows lo..lo + 2K, v rows lo..lo + K, then
+                // the rest, v trailing p by K rows.
+                let (mut p1, mut v1) = (p0.clone(), v0.clone());
+                div.apply_add_rows(&v1, a, &mut p1, lo..lo + 2 * k);
+                grad.apply_add_rows(&p1, b, &mut v1, lo..lo + k);
+                let (mut p2, mut v2) = (p1.clone(), v1.clone());
+                div.apply_add_pair_rows(a, &grad, b, &mut v1, &mut p1, lo + 2 * k..hi);
+                let mut i = lo + 2 * k;
+                while i < hi {
+                    let e = (i + 7).min(hi);
+                    div.apply_add_rows(&v2, a, &mut p2, i..e);
+                    grad.apply_add_rows(&p2, b, &mut v2, i - k..e - k);
+                    i = e;
+                }
+                let bits = |f: &[f64]| f.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&p1), bits(&p2), "K {k} rows {lo}..{hi}: p");
+                assert_eq!(bits(&v1), bits(&v2), "K {k} rows {lo}..{hi}: v");
+            }
+        }
+    }
+
     #[test]
     fn odd_rows_stencil_matches_the_per_row_weights() {
         // Rows set to different antisymmetric stencils: the K-coefficient path and

@@ -558,6 +558,7 @@ fn pair_odd<const K: usize>(
         // v row i - K: its +(k+1) neighbour is m = K - k - 1 rows back, its -(k+1)
         // one m = K + k + 1.
         let mut t = d[0] * (back(K - 1) - back(K + 1));
+        #[allow(clippy::needless_range_loop)] // k picks the coefficient and both rows
         for k in 1..K {
             t += d[k] * (back(K - k - 1) - back(K + k + 1));
         }

@@ -678,7 +678,11 @@ pub struct Asymptotic {
 
 /// The finest grids are taken to be in the asymptotic range when the local orders
 /// of the two finest pairs agree within the fitted order's 95 % interval (or 10 %
-/// of the order, whichever is wider).
+/// of the order, whichever is wider), and that interval is itself at most a
+/// quarter of the order on each side: from three grids (one degree of freedom,
+/// t = 12.7) an interval is wider than the local orders' difference whatever
+/// they are, so agreement within it alone would say yes to local orders of -2.3
+/// and 4.4 (the space-and-time verdict's rule, `space_time_orders`).
 pub fn asymptotic(spacings: &[f64], errors: &[f64], order: Option<&Order>) -> Asymptotic {
     let mut grids: Vec<(f64, f64)> = spacings
         .iter()
@@ -697,11 +701,20 @@ pub fn asymptotic(spacings: &[f64], errors: &[f64], order: Option<&Order>) -> As
             reason: "fewer than three grids".to_string(),
         };
     };
-    let half = order
-        .ci95
-        .map_or(0.0, |[lo, hi]| 0.5 * (hi - lo))
-        .max(0.1 * order.fit.abs());
+    let ci_half = order.ci95.map_or(0.0, |[lo, hi]| 0.5 * (hi - lo));
     let (a, b) = (local_orders[0], local_orders[1]);
+    if !(ci_half <= 0.25 * order.fit.abs()) {
+        return Asymptotic {
+            in_range: Some(false),
+            local_orders,
+            reason: format!(
+                "the fitted order {:.3} has a 95 % interval of +-{ci_half:.3}, wider than a \
+                 quarter of it (local orders {a:.3} and {b:.3})",
+                order.fit
+            ),
+        };
+    }
+    let half = ci_half.max(0.1 * order.fit.abs());
     let agree = (a - b).abs() <= half;
     Asymptotic {
         in_range: Some(agree),
@@ -834,6 +847,15 @@ mod tests {
         assert_eq!(a.in_range, Some(false), "{a:?}");
         let a = asymptotic(&h[..2], &e[..2], None);
         assert_eq!(a.in_range, None);
+        // Three grids whose errors go down and up (SPH on the plane wave): the
+        // interval from one degree of freedom spans both local orders, and is far
+        // wider than the order itself.
+        let h = [0.1, 0.2, 0.4];
+        let e = [0.0814, 0.0164, 0.334];
+        let o = observed_order(&h, &e).unwrap();
+        let a = asymptotic(&h, &e, Some(&o));
+        assert_eq!(a.in_range, Some(false), "{a:?}");
+        assert!(a.reason.contains("quarter"), "{}", a.reason);
     }
 
     #[test]

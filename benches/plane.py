@@ -45,13 +45,16 @@ def terms_2d(h_ratio=1.45):
 
 def step_time(half, threads, parallel_from=None):
     """Seconds per step of pulse2d on [-half, half]^2 at dx 0.1, CFL 0.3, by the
-    difference of 40 and 120 steps."""
+    difference of two end times: about 3e7 particle-steps apart (200 to 4,000
+    steps), so the steps, not the setup, are what the medians differ by."""
     dt = 0.3 * 0.1 / 340.0
+    n = (20 * half + 1) ** 2
+    hi = min(4000, max(200, int(3e7 / n)))
     base = ["--case", "pulse2d", "--dx", "0.1",
             "--set", f"domain.x_min={-half}", "--set", f"domain.x_max={half}",
             "--set", f"domain.y_min={-half}", "--set", f"domain.y_max={half}"]
-    a = bench(base + ["--t-end", f"{40 * dt:.10g}"], threads, parallel_from)
-    b = bench(base + ["--t-end", f"{120 * dt:.10g}"], threads, parallel_from)
+    a = bench(base + ["--t-end", f"{hi // 5 * dt:.10g}"], threads, parallel_from)
+    b = bench(base + ["--t-end", f"{hi * dt:.10g}"], threads, parallel_from)
     steps = b["steps"] - a["steps"]
     return (b["median_s"] - a["median_s"]) / steps, b["particles"]
 

@@ -1344,6 +1344,35 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<f64, SceneError> {
     }
 }
 
+/// The bounds of `numerics` both dimensions share (dx, h/dx, CFL, t_end, jitter):
+/// `(dx, cfl, t_end)`.
+pub(crate) fn numerics_bounds(n: &Numerics) -> Result<(f64, f64, f64), SceneError> {
+    let dx = positive("numerics.dx", n.dx)?;
+    let h_ratio = positive("numerics.h_ratio", n.h_ratio)?;
+    if !(0.55..=4.0).contains(&h_ratio) {
+        return Err(SceneError::new(
+            "numerics.h_ratio",
+            format!("must be in [0.55, 4] (2h must reach a neighbour), got {h_ratio}"),
+        ));
+    }
+    let cfl = positive("numerics.cfl", n.cfl)?;
+    if cfl > 10.0 {
+        return Err(SceneError::new(
+            "numerics.cfl",
+            format!("must be at most 10, got {cfl}"),
+        ));
+    }
+    let t_end = positive("numerics.t_end", n.t_end)?;
+    let jitter = finite("numerics.jitter", n.jitter)?;
+    if !(0.0..=0.4).contains(&jitter) {
+        return Err(SceneError::new(
+            "numerics.jitter",
+            format!("must be in [0, 0.4] (a fraction of dx), got {jitter}"),
+        ));
+    }
+    Ok((dx, cfl, t_end))
+}
+
 /// The steps to `t_end` at most `dt_cfl` apart, and the step: a whole number of
 /// steps ends exactly at t_end, dt shrinking (never growing) to make it so.
 pub(crate) fn time_steps(
@@ -1506,34 +1535,12 @@ impl ValidScene {
                 ));
             }
         }
-        let dx = positive("numerics.dx", n.dx)?;
-        let h_ratio = positive("numerics.h_ratio", n.h_ratio)?;
-        if !(0.55..=4.0).contains(&h_ratio) {
-            return Err(SceneError::new(
-                "numerics.h_ratio",
-                format!("must be in [0.55, 4] (2h must reach a neighbour), got {h_ratio}"),
-            ));
-        }
-        let cfl = positive("numerics.cfl", n.cfl)?;
-        if cfl > 10.0 {
-            return Err(SceneError::new(
-                "numerics.cfl",
-                format!("must be at most 10, got {cfl}"),
-            ));
-        }
-        let t_end = positive("numerics.t_end", n.t_end)?;
+        let (dx, cfl, t_end) = numerics_bounds(n)?;
         let tol = finite("numerics.reuse_tolerance", n.reuse_tolerance)?;
         if !(0.0..=0.1).contains(&tol) {
             return Err(SceneError::new(
                 "numerics.reuse_tolerance",
                 format!("must be in [0, 0.1] (a fraction of dx), got {tol}"),
-            ));
-        }
-        let jitter = finite("numerics.jitter", n.jitter)?;
-        if !(0.0..=0.4).contains(&jitter) {
-            return Err(SceneError::new(
-                "numerics.jitter",
-                format!("must be in [0, 0.4] (a fraction of dx), got {jitter}"),
             ));
         }
         let length = d.x_max - d.x_min;

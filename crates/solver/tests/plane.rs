@@ -296,6 +296,17 @@ fn bad_2d_input_names_its_field() {
             ErrorKind::OverLimit(Limit::MaxParticles)
         )
     );
+    // Too few rows for the support to mirror (h/dx 4 reaches eight rows).
+    assert_eq!(
+        refused_2d(&[
+            ("domain.y_min", json!(-0.4)),
+            ("domain.y_max", json!(0.4)),
+            ("dx", json!(0.1)),
+            ("h_ratio", json!(4.0)),
+        ])
+        .0,
+        "numerics.dx"
+    );
     // What 2D does not take.
     for (key, value, field) in [
         (

@@ -4,7 +4,7 @@
 //! scene with a second extent, two more sides and a direction.
 
 use crate::scene::{
-    finite, positive, snapshot_steps, time_steps, Boundary, BoundaryKind, BoundaryVariant,
+    finite, numerics_bounds, positive, snapshot_steps, time_steps, Boundary, BoundaryKind, BoundaryVariant,
     Direction, Domain, Integrator, Kinematics, Limit, Limits, Method, PlaneGrid, Scene, SceneError,
     Wave, WaveKind,
 };
@@ -217,29 +217,7 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         s.output.samples != 0,
         "field samples lie on a 1D line",
     )?;
-    let dx = positive("numerics.dx", n.dx)?;
-    let h_ratio = positive("numerics.h_ratio", n.h_ratio)?;
-    if !(0.55..=4.0).contains(&h_ratio) {
-        return Err(SceneError::new(
-            "numerics.h_ratio",
-            format!("must be in [0.55, 4] (2h must reach a neighbour), got {h_ratio}"),
-        ));
-    }
-    let cfl = positive("numerics.cfl", n.cfl)?;
-    if cfl > 10.0 {
-        return Err(SceneError::new(
-            "numerics.cfl",
-            format!("must be at most 10, got {cfl}"),
-        ));
-    }
-    let t_end = positive("numerics.t_end", n.t_end)?;
-    let jitter = finite("numerics.jitter", n.jitter)?;
-    if !(0.0..=0.4).contains(&jitter) {
-        return Err(SceneError::new(
-            "numerics.jitter",
-            format!("must be in [0, 0.4] (a fraction of dx), got {jitter}"),
-        ));
-    }
+    let (dx, cfl, t_end) = numerics_bounds(n)?;
     // One spacing in both directions, with the boundary rows on the walls: both
     // extents must be whole multiples of it (in 1D dx shrinks to fit; in 2D one
     // dx cannot fit two extents in general, so the scene must).
@@ -272,11 +250,16 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         ));
     }
     let (nx, ny) = (cx as usize + 1, cy as usize + 1);
-    if nx.min(ny) < MIN_PER_AXIS {
+    // The image rules read as many rows inside the walls as the support reaches
+    // beyond them.
+    let least = MIN_PER_AXIS.max((2.0 * n.h_ratio).ceil() as usize + 1);
+    if nx.min(ny) < least {
         return Err(SceneError::new(
             "numerics.dx",
             format!(
-                "leaves {nx} x {ny} particles; at least {MIN_PER_AXIS} are needed along each axis"
+                "leaves {nx} x {ny} particles; at least {least} are needed along each axis \
+                 at h/dx {}",
+                n.h_ratio
             ),
         ));
     }

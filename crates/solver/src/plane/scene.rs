@@ -4,9 +4,9 @@
 //! scene with a second extent, two more sides and a direction.
 
 use crate::scene::{
-    finite, numerics_bounds, positive, snapshot_steps, time_steps, Boundary, BoundaryKind, BoundaryVariant,
-    Direction, Domain, Integrator, Kinematics, Limit, Limits, Method, PlaneGrid, Scene, SceneError,
-    Wave, WaveKind,
+    finite, numerics_bounds, positive, snapshot_steps, time_steps, Boundary, BoundaryKind,
+    BoundaryVariant, Direction, Domain, Integrator, Kinematics, Limit, Limits, Method, PlaneGrid,
+    Scene, SceneError, Wave, WaveKind,
 };
 
 /// Fluid particles per axis at least (walls included): the kernel's support

@@ -296,11 +296,12 @@ fn bad_2d_input_names_its_field() {
             ErrorKind::OverLimit(Limit::MaxParticles)
         )
     );
-    // Too few rows for the support to mirror (h/dx 4 reaches eight rows).
+    // Too few rows for the support to mirror: h/dx 4 reaches eight rows, and 7
+    // particles across cannot give them.
     assert_eq!(
         refused_2d(&[
-            ("domain.y_min", json!(-0.4)),
-            ("domain.y_max", json!(0.4)),
+            ("domain.y_min", json!(-0.3)),
+            ("domain.y_max", json!(0.3)),
             ("dx", json!(0.1)),
             ("h_ratio", json!(4.0)),
         ])

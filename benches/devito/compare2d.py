@@ -1,0 +1,179 @@
+"""Issue 20 goal 3, side by side: cspm-sweep's `pulse2d` (release binary, `cspm
+bench`) against Devito (peer2d.py, space order 2 and 4) on the 2D CAA pulse on
+[-15, 15]^2 to t_end 0.02 s, for l_error <= 1e-2 and <= 1e-3 at each code's best.
+
+    python compare2d.py CSPM_BIN DEVITO_PYTHON [--rounds 3] [--repeat 5] [--scan-repeat 2]
+
+1. Scan: each code over dx in {0.3, 0.2, 0.15, 0.12, 0.1, 0.075, 0.06, 0.05} and
+   a CFL range (ours: 0.3-1.8 at h/dx 1.45, 0.3-1.4 at h/dx 1.0; Devito so2
+   0.3-0.7, so4 0.3-0.6, each below its stability limit).
+2. For each target the fastest configuration of each code that reaches it.
+3. Those picks timed again side by side: `--rounds` rounds alternating the codes,
+   each `--repeat` runs; the median over the rounds of each round's median.
+
+Both cores for both: RAYON_NUM_THREADS=2 for ours (the solver splits the rows
+over the threads from 40k fluid particles, its default), DEVITO_LANGUAGE=openmp
+and OMP_NUM_THREADS=2 for Devito. Devito's time is `op.apply` alone (JIT
+excluded). Ours is `cspm bench`'s median wall time of a whole run, which includes
+the scene's setup (weights) and the exact solution at the snapshot; the solve
+time is that minus the median of the same scene run to t_end 1e-5 s (one step):
+both are printed, and picks are by the solve time.
+Raw numbers go to artifacts/devito-compare2d.json.
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+T_END, T_TINY = 0.02, 1e-5
+TARGETS = [1e-2, 1e-3]
+DX = [0.3, 0.2, 0.15, 0.12, 0.1, 0.075, 0.06, 0.05]
+OURS_CFL = {1.45: [0.3, 0.6, 0.9, 1.2, 1.5, 1.8], 1.0: [0.3, 0.6, 0.9, 1.2, 1.4]}
+DEV_CFL = {2: [0.3, 0.4, 0.5, 0.6, 0.7], 4: [0.3, 0.4, 0.5, 0.6]}
+DOMAIN = ["--set", "domain.x_min=-15", "--set", "domain.x_max=15",
+          "--set", "domain.y_min=-15", "--set", "domain.y_max=15"]
+
+
+def run(args, env):
+    e = dict(os.environ, **env)
+    return subprocess.run(args, check=True, capture_output=True, text=True, env=e).stdout
+
+
+def ours(cspm, repeat, grid=None, t_end=T_END, one=None):
+    args = [cspm, "bench", "--case", "pulse2d", *DOMAIN, "--t-end", str(t_end),
+            "--repeat", str(repeat)]
+    for key, values in (grid or {}).items():
+        args += ["--grid", f"{key}={','.join(str(v) for v in values)}"]
+    if one:
+        args += ["--dx", str(one["dx"]), "--cfl", str(one["cfl"]), "--h-ratio", str(one["h"])]
+    return json.loads(run(args, {"RAYON_NUM_THREADS": "2"}))["configs"]
+
+
+def devito(python, repeat, dx, cfl, orders):
+    args = [python, os.path.join(HERE, "peer2d.py"), "--dx", ",".join(map(str, dx)),
+            "--cfl", ",".join(map(str, cfl)), "--space-order", ",".join(map(str, orders)),
+            "--t-end", str(T_END), "--repeat", str(repeat)]
+    out = run(args, {"DEVITO_LANGUAGE": "openmp", "OMP_NUM_THREADS": "2"})
+    return [json.loads(line) for line in out.splitlines() if line.strip()]
+
+
+def h_of(c):
+    return round(c["h"] / c["dx"], 3)
+
+
+def best(configs, target, key="solve_s"):
+    ok = [c for c in configs if c.get("l_error") is not None and c["l_error"] <= target
+          and c.get("status", "ok") == "ok"]
+    return min(ok, key=lambda c: c[key]) if ok else None
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("cspm")
+    ap.add_argument("python")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--scan-repeat", type=int, default=2)
+    a = ap.parse_args()
+    stamp = lambda: time.strftime("%H:%M:%S", time.gmtime())
+    load = lambda: open("/proc/loadavg").read().split()[0]
+    print(f"start {stamp()} UTC, load {load()}", file=sys.stderr)
+
+    # 1. The scans.
+    base = {}
+    for hr in OURS_CFL:
+        for c in ours(a.cspm, a.scan_repeat, {"dx": DX, "numerics.h_ratio": [hr]}, T_TINY):
+            base[(round(c["dx"], 6), hr)] = c["median_s"]
+    c_ours = []
+    for hr, cfls in OURS_CFL.items():
+        for c in ours(a.cspm, a.scan_repeat, {"dx": DX, "cfl": cfls, "numerics.h_ratio": [hr]}):
+            c["h_ratio"] = hr
+            c["base_s"] = base[(round(c["dx"], 6), hr)]
+            c["solve_s"] = c["median_s"] - c["base_s"]
+            c_ours.append(c)
+    print(f"ours scanned {stamp()}, load {load()}", file=sys.stderr)
+    c_dev = []
+    for so, cfls in DEV_CFL.items():
+        for c in devito(a.python, a.scan_repeat, DX, cfls, [so]):
+            c["solve_s"] = c["median_s"]
+            c_dev.append(c)
+    print(f"devito scanned {stamp()}, load {load()}", file=sys.stderr)
+
+    print(f"### Scan ({a.scan_repeat} timed runs each; l_error and time)\n")
+    print("| dx | ours h/dx 1.0: CFL l_error solve ms | ours h/dx 1.45 | Devito so2 | Devito so4 |")
+    print("|---|---|---|---|---|")
+    fmt = lambda cs: "<br>".join(
+        f"{c['cfl']:.3f} {c['l_error']:.2e} {c['solve_s'] * 1e3:.1f}" if c.get("l_error") is not None
+        and c.get("status", "ok") == "ok" else f"{c['cfl']:.3f} {c.get('status')}" for c in cs)
+    for dx in DX:
+        row = [fmt([c for c in c_ours if abs(c["dx"] - dx) < 1e-9 and c["h_ratio"] == hr])
+               for hr in (1.0, 1.45)]
+        row += [fmt([c for c in c_dev if abs(c["dx"] - dx) < 1e-9 and c["space_order"] == so])
+                for so in (2, 4)]
+        print(f"| {dx:g} | " + " | ".join(row) + " |")
+    print()
+
+    # 2. The picks.
+    picks = {}
+    for t in TARGETS:
+        picks[t] = {"ours": best(c_ours, t),
+                    "so2": best([c for c in c_dev if c["space_order"] == 2], t),
+                    "so4": best([c for c in c_dev if c["space_order"] == 4], t)}
+
+    # 3. The picks side by side, alternating.
+    timed = {t: {k: [] for k in ("ours", "ours_wall", "ours_base", "so2", "so4")} for t in TARGETS}
+    l_err = {t: {} for t in TARGETS}
+    for r in range(a.rounds):
+        for t in TARGETS:
+            p = picks[t]
+            if p["ours"]:
+                one = {"dx": p["ours"]["dx"], "cfl": p["ours"]["cfl_requested"], "h": p["ours"]["h_ratio"]}
+                w = ours(a.cspm, a.repeat, one=one)[0]
+                b = ours(a.cspm, a.repeat, t_end=T_TINY, one=one)[0]
+                timed[t]["ours_wall"].append(w["median_s"])
+                timed[t]["ours_base"].append(b["median_s"])
+                timed[t]["ours"].append(w["median_s"] - b["median_s"])
+                l_err[t]["ours"] = w["l_error"]
+            for so in (2, 4):
+                p_ = p[f"so{so}"]
+                if p_:
+                    d = devito(a.python, a.repeat, [p_["dx"]], [p_["cfl_requested"]], [so])[0]
+                    timed[t][f"so{so}"].append(d["median_s"])
+                    l_err[t][f"so{so}"] = d["l_error"]
+        print(f"round {r + 1} done {stamp()}, load {load()}", file=sys.stderr)
+    med = {t: {k: (statistics.median(v) if v else None) for k, v in d.items()} for t, d in timed.items()}
+
+    print(f"### Time to l_error target, side by side ({a.rounds} alternating rounds of "
+          f"{a.repeat} runs; the median of the rounds' medians)\n")
+    print("| l_error <= | ours: dx, CFL, h/dx, particles, l_error | ours solve s (wall s) | "
+          "Devito so2: dx, CFL, l_error | so2 s | Devito so4: dx, CFL, l_error | so4 s | "
+          "ours / so2 | ours / so4 |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for t in TARGETS:
+        p, m, le = picks[t], med[t], l_err[t]
+        o = p["ours"]
+        co = (f"{o['dx']:g}, {o['cfl']:.3f}, {o['h_ratio']:g}, {o['particles']}, {le['ours']:.2e} | "
+              f"{m['ours']:.4f} ({m['ours_wall']:.4f})") if o else "not reached | -"
+        cols = [co]
+        for so in (2, 4):
+            d = p[f"so{so}"]
+            cols.append(f"{d['dx']:g}, {d['cfl']:.3f}, {le[f'so{so}']:.2e} | {m[f'so{so}']:.4f}"
+                        if d else "not reached | -")
+        ratios = [f"{m['ours'] / m[k]:.1f}" if o and m[k] else "-" for k in ("so2", "so4")]
+        print(f"| {t:g} | " + " | ".join(cols) + " | " + " | ".join(ratios) + " |")
+    print(f"\nend {stamp()} UTC, load {load()}")
+    os.makedirs(os.path.join(ROOT, "artifacts"), exist_ok=True)
+    with open(os.path.join(ROOT, "artifacts", "devito-compare2d.json"), "w") as f:
+        json.dump({"scan": {"cspm": c_ours, "devito": c_dev, "cspm_base": {f"{k[0]},{k[1]}": v for k, v in base.items()}},
+                   "picks": {str(t): v for t, v in picks.items()},
+                   "timed": {str(t): v for t, v in timed.items()}}, f)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

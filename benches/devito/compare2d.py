@@ -15,9 +15,13 @@ Both cores for both: RAYON_NUM_THREADS=2 for ours (the solver splits the rows
 over the threads from 40k fluid particles, its default), DEVITO_LANGUAGE=openmp
 and OMP_NUM_THREADS=2 for Devito. Devito's time is `op.apply` alone (JIT
 excluded). Ours is `cspm bench`'s median wall time of a whole run, which includes
-the scene's setup (weights) and the exact solution at the snapshot; the solve
-time is that minus the median of the same scene run to t_end 1e-5 s (one step):
-both are printed, and picks are by the solve time.
+the scene's setup (weights) and the exact solution at the snapshot (tabulated in
+r by quadrature, about 0.2 s at t 0.02 s whatever dx); the solve time is the
+steps' share: in the scan, steps x the slope of the fastest run's time against
+the step count over one dx and h/dx's CFLs; side by side, steps x (T(CFL/2) -
+T(CFL)) / (steps(CFL/2) - steps(CFL)), the same scene at half the CFL. Both are
+printed; picks are by the solve time (ours) and the fastest run (Devito's
+op.apply), the scan's least noisy figures.
 Raw numbers go to artifacts/devito-compare2d.json.
 """
 import argparse
@@ -30,7 +34,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-T_END, T_TINY = 0.02, 1e-5
+T_END = 0.02
 TARGETS = [1e-2, 1e-3]
 DX = [0.3, 0.2, 0.15, 0.12, 0.1, 0.075, 0.06, 0.05]
 OURS_CFL = {1.45: [0.3, 0.6, 0.9, 1.2, 1.5, 1.8], 1.0: [0.3, 0.6, 0.9, 1.2, 1.4]}
@@ -84,28 +88,35 @@ def main():
     load = lambda: open("/proc/loadavg").read().split()[0]
     print(f"start {stamp()} UTC, load {load()}", file=sys.stderr)
 
-    # 1. The scans.
-    base = {}
-    for hr in OURS_CFL:
-        for c in ours(a.cspm, a.scan_repeat, {"dx": DX, "numerics.h_ratio": [hr]}, T_TINY):
-            base[(round(c["dx"], 6), hr)] = c["median_s"]
+    # 1. The scans. Our solve time per configuration: the step's cost is the slope
+    # of the fastest run's time against the step count over the CFLs of one dx and
+    # h/dx (the setup and the exact solution at t_end, the same for all of them,
+    # are the intercept), times its steps.
     c_ours = []
     for hr, cfls in OURS_CFL.items():
-        for c in ours(a.cspm, a.scan_repeat, {"dx": DX, "cfl": cfls, "numerics.h_ratio": [hr]}):
-            c["h_ratio"] = hr
-            c["base_s"] = base[(round(c["dx"], 6), hr)]
-            c["solve_s"] = c["median_s"] - c["base_s"]
-            c_ours.append(c)
+        cs = ours(a.cspm, a.scan_repeat, {"dx": DX, "cfl": cfls, "numerics.h_ratio": [hr]})
+        for dx in DX:
+            g = [c for c in cs if abs(c["dx"] - dx) < 1e-9]
+            n = [c["steps"] for c in g]
+            tm = [c["min_s"] for c in g]
+            nm, tmm = statistics.mean(n), statistics.mean(tm)
+            slope = sum((x - nm) * (y - tmm) for x, y in zip(n, tm)) / sum((x - nm) ** 2 for x in n)
+            for c in g:
+                c["h_ratio"] = hr
+                c["step_s"] = slope
+                c["fixed_s"] = tmm - slope * nm
+                c["solve_s"] = slope * c["steps"]
+                c_ours.append(c)
     print(f"ours scanned {stamp()}, load {load()}", file=sys.stderr)
     c_dev = []
     for so, cfls in DEV_CFL.items():
         for c in devito(a.python, a.scan_repeat, DX, cfls, [so]):
-            c["solve_s"] = c["median_s"]
+            c["solve_s"] = c["min_s"]
             c_dev.append(c)
     print(f"devito scanned {stamp()}, load {load()}", file=sys.stderr)
 
     print(f"### Scan ({a.scan_repeat} timed runs each; l_error and time)\n")
-    print("| dx | ours h/dx 1.0: CFL l_error solve ms | ours h/dx 1.45 | Devito so2 | Devito so4 |")
+    print("| dx | ours h/dx 1.0: CFL l_error solve ms (fastest run; ours: the steps' share) | ours h/dx 1.45 | Devito so2 | Devito so4 |")
     print("|---|---|---|---|---|")
     fmt = lambda cs: "<br>".join(
         f"{c['cfl']:.3f} {c['l_error']:.2e} {c['solve_s'] * 1e3:.1f}" if c.get("l_error") is not None
@@ -134,10 +145,13 @@ def main():
             if p["ours"]:
                 one = {"dx": p["ours"]["dx"], "cfl": p["ours"]["cfl_requested"], "h": p["ours"]["h_ratio"]}
                 w = ours(a.cspm, a.repeat, one=one)[0]
-                b = ours(a.cspm, a.repeat, t_end=T_TINY, one=one)[0]
+                # the same scene at half the CFL: twice the steps, the same setup and
+                # exact solution; the difference is the steps' cost.
+                b = ours(a.cspm, a.repeat, one=dict(one, cfl=one["cfl"] / 2))[0]
                 timed[t]["ours_wall"].append(w["median_s"])
                 timed[t]["ours_base"].append(b["median_s"])
-                timed[t]["ours"].append(w["median_s"] - b["median_s"])
+                timed[t]["ours"].append(w["steps"] * (b["median_s"] - w["median_s"])
+                                        / (b["steps"] - w["steps"]))
                 l_err[t]["ours"] = w["l_error"]
             for so in (2, 4):
                 p_ = p[f"so{so}"]
@@ -169,7 +183,7 @@ def main():
     print(f"\nend {stamp()} UTC, load {load()}")
     os.makedirs(os.path.join(ROOT, "artifacts"), exist_ok=True)
     with open(os.path.join(ROOT, "artifacts", "devito-compare2d.json"), "w") as f:
-        json.dump({"scan": {"cspm": c_ours, "devito": c_dev, "cspm_base": {f"{k[0]},{k[1]}": v for k, v in base.items()}},
+        json.dump({"scan": {"cspm": c_ours, "devito": c_dev, },
                    "picks": {str(t): v for t, v in picks.items()},
                    "timed": {str(t): v for t, v in timed.items()}}, f)
     return 0

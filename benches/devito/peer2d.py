@@ -85,12 +85,14 @@ def exact_at(t):
     return _EXACT[t]
 
 
-def solve(dx, cfl, t_end, space_order, repeat):
-    from devito import Eq, Grid, Operator, TimeFunction, configuration
-    n = int(round(2 * L / dx)) + 1
-    dx = 2 * L / (n - 1)
-    steps = max(1, math.ceil(C0 * t_end / (cfl * dx) - 1e-6))
-    dt = t_end / steps
+_OPS = {}
+
+
+def operator(n, space_order):
+    """One grid and compiled operator per (size, order): dt is a run-time argument."""
+    if (n, space_order) in _OPS:
+        return _OPS[(n, space_order)]
+    from devito import Eq, Grid, Operator, TimeFunction
     grid = Grid(shape=(n, n), extent=(2 * L, 2 * L), origin=(-L, -L), dtype=np.float64)
     x, y = grid.dimensions
     s = grid.stepping_dim.spacing  # dt, a run-time argument: one compile per order
@@ -102,6 +104,17 @@ def solve(dx, cfl, t_end, space_order, repeat):
            Eq(p.forward, p - s * RHO0 * C0 * C0 * (vx.forward.dx + vy.forward.dy))]
     op = Operator(eqs)
     op.cfunction  # JIT-compile now, outside the clock
+    _OPS[(n, space_order)] = (op, p, vx, vy)
+    return _OPS[(n, space_order)]
+
+
+def solve(dx, cfl, t_end, space_order, repeat):
+    from devito import configuration
+    n = int(round(2 * L / dx)) + 1
+    dx = 2 * L / (n - 1)
+    steps = max(1, math.ceil(C0 * t_end / (cfl * dx) - 1e-6))
+    dt = t_end / steps
+    op, p, vx, vy = operator(n, space_order)
     xs = -L + dx * np.arange(n)
     X, Y = np.meshgrid(xs, xs, indexing="ij")
     p0 = AMP * np.exp(-ALPHA * (X ** 2 + Y ** 2))

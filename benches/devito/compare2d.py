@@ -16,12 +16,13 @@ over the threads from 40k fluid particles, its default), DEVITO_LANGUAGE=openmp
 and OMP_NUM_THREADS=2 for Devito. Devito's time is `op.apply` alone (JIT
 excluded). Ours is `cspm bench`'s median wall time of a whole run, which includes
 the scene's setup (weights) and the exact solution at the snapshot (tabulated in
-r by quadrature, about 0.2 s at t 0.02 s whatever dx); the solve time is the
-steps' share: in the scan, steps x the slope of the fastest run's time against
-the step count over one dx and h/dx's CFLs; side by side, steps x (T(CFL/2) -
-T(CFL)) / (steps(CFL/2) - steps(CFL)), the same scene at half the CFL. Both are
-printed; picks are by the solve time (ours) and the fastest run (Devito's
-op.apply), the scan's least noisy figures.
+r by quadrature, about 0.2 s at t 0.02 s whatever dx); the solve time side by
+side is the steps' share, steps x (T(CFL/2) - T(CFL)) / (steps(CFL/2) -
+steps(CFL)): the same scene at half the CFL has the same setup and exact
+solution. Both are printed. The picks are each code's least work (points x
+steps) reaching the target: on a shared machine the scan's single timings are
+too noisy to rank configurations of one code, whose cost per point-step is
+about constant; the picks' times are then measured side by side.
 Raw numbers go to artifacts/devito-compare2d.json.
 """
 import argparse
@@ -70,7 +71,7 @@ def h_of(c):
     return round(c["h"] / c["dx"], 3)
 
 
-def best(configs, target, key="solve_s"):
+def best(configs, target, key="work"):
     ok = [c for c in configs if c.get("l_error") is not None and c["l_error"] <= target
           and c.get("status", "ok") == "ok"]
     return min(ok, key=lambda c: c[key]) if ok else None
@@ -82,44 +83,32 @@ def main():
     ap.add_argument("python")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--scan-repeat", type=int, default=2)
+    ap.add_argument("--scan-repeat", type=int, default=1)
     a = ap.parse_args()
     stamp = lambda: time.strftime("%H:%M:%S", time.gmtime())
     load = lambda: open("/proc/loadavg").read().split()[0]
     print(f"start {stamp()} UTC, load {load()}", file=sys.stderr)
 
-    # 1. The scans. Our solve time per configuration: the step's cost is the slope
-    # of the fastest run's time against the step count over the CFLs of one dx and
-    # h/dx (the setup and the exact solution at t_end, the same for all of them,
-    # are the intercept), times its steps.
+    # 1. The scans.
     c_ours = []
     for hr, cfls in OURS_CFL.items():
-        cs = ours(a.cspm, a.scan_repeat, {"dx": DX, "cfl": cfls, "numerics.h_ratio": [hr]})
-        for dx in DX:
-            g = [c for c in cs if abs(c["dx"] - dx) < 1e-9]
-            n = [c["steps"] for c in g]
-            tm = [c["min_s"] for c in g]
-            nm, tmm = statistics.mean(n), statistics.mean(tm)
-            slope = sum((x - nm) * (y - tmm) for x, y in zip(n, tm)) / sum((x - nm) ** 2 for x in n)
-            for c in g:
-                c["h_ratio"] = hr
-                c["step_s"] = slope
-                c["fixed_s"] = tmm - slope * nm
-                c["solve_s"] = slope * c["steps"]
-                c_ours.append(c)
+        for c in ours(a.cspm, a.scan_repeat, {"dx": DX, "cfl": cfls, "numerics.h_ratio": [hr]}):
+            c["h_ratio"] = hr
+            c["work"] = c["particles"] * c["steps"]
+            c_ours.append(c)
     print(f"ours scanned {stamp()}, load {load()}", file=sys.stderr)
     c_dev = []
     for so, cfls in DEV_CFL.items():
         for c in devito(a.python, a.scan_repeat, DX, cfls, [so]):
-            c["solve_s"] = c["min_s"]
+            c["work"] = c["points"] * c["steps"]
             c_dev.append(c)
     print(f"devito scanned {stamp()}, load {load()}", file=sys.stderr)
 
-    print(f"### Scan ({a.scan_repeat} timed runs each; l_error and time)\n")
-    print("| dx | ours h/dx 1.0: CFL l_error solve ms (fastest run; ours: the steps' share) | ours h/dx 1.45 | Devito so2 | Devito so4 |")
+    print(f"### Scan (CFL, l_error, ms; {a.scan_repeat} timed run(s) each after a warm-up)\n")
+    print("| dx | ours h/dx 1.0: CFL l_error ms (fastest run: ours the whole run, Devito op.apply) | ours h/dx 1.45 | Devito so2 | Devito so4 |")
     print("|---|---|---|---|---|")
     fmt = lambda cs: "<br>".join(
-        f"{c['cfl']:.3f} {c['l_error']:.2e} {c['solve_s'] * 1e3:.1f}" if c.get("l_error") is not None
+        f"{c['cfl']:.3f} {c['l_error']:.2e} {c['min_s'] * 1e3:.1f}" if c.get("l_error") is not None
         and c.get("status", "ok") == "ok" else f"{c['cfl']:.3f} {c.get('status')}" for c in cs)
     for dx in DX:
         row = [fmt([c for c in c_ours if abs(c["dx"] - dx) < 1e-9 and c["h_ratio"] == hr])

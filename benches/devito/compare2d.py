@@ -84,25 +84,34 @@ def main():
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--scan-repeat", type=int, default=1)
+    ap.add_argument("--reuse", metavar="JSON", help="take the scan from an earlier run's artifacts file")
+    ap.add_argument("--stat", choices=["median", "min"], default="median",
+                    help="each series of runs' figure side by side (min: the least disturbed run)")
     a = ap.parse_args()
     stamp = lambda: time.strftime("%H:%M:%S", time.gmtime())
     load = lambda: open("/proc/loadavg").read().split()[0]
     print(f"start {stamp()} UTC, load {load()}", file=sys.stderr)
 
-    # 1. The scans.
-    c_ours = []
-    for hr, cfls in OURS_CFL.items():
-        for c in ours(a.cspm, a.scan_repeat, {"dx": DX, "cfl": cfls, "numerics.h_ratio": [hr]}):
-            c["h_ratio"] = hr
-            c["work"] = c["particles"] * c["steps"]
-            c_ours.append(c)
-    print(f"ours scanned {stamp()}, load {load()}", file=sys.stderr)
-    c_dev = []
-    for so, cfls in DEV_CFL.items():
-        for c in devito(a.python, a.scan_repeat, DX, cfls, [so]):
-            c["work"] = c["points"] * c["steps"]
-            c_dev.append(c)
-    print(f"devito scanned {stamp()}, load {load()}", file=sys.stderr)
+    if a.reuse:
+        with open(a.reuse) as f:
+            scan = json.load(f)["scan"]
+        c_ours, c_dev = scan["cspm"], scan["devito"]
+        print(f"scan reused from {a.reuse}", file=sys.stderr)
+    else:
+        # 1. The scans.
+        c_ours = []
+        for hr, cfls in OURS_CFL.items():
+            for c in ours(a.cspm, a.scan_repeat, {"dx": DX, "cfl": cfls, "numerics.h_ratio": [hr]}):
+                c["h_ratio"] = hr
+                c["work"] = c["particles"] * c["steps"]
+                c_ours.append(c)
+        print(f"ours scanned {stamp()}, load {load()}", file=sys.stderr)
+        c_dev = []
+        for so, cfls in DEV_CFL.items():
+            for c in devito(a.python, a.scan_repeat, DX, cfls, [so]):
+                c["work"] = c["points"] * c["steps"]
+                c_dev.append(c)
+        print(f"devito scanned {stamp()}, load {load()}", file=sys.stderr)
 
     print(f"### Scan (CFL, l_error, ms; {a.scan_repeat} timed run(s) each after a warm-up)\n")
     print("| dx | ours h/dx 1.0: CFL l_error ms (fastest run: ours the whole run, Devito op.apply) | ours h/dx 1.45 | Devito so2 | Devito so4 |")
@@ -134,9 +143,11 @@ def main():
             if p["ours"]:
                 one = {"dx": p["ours"]["dx"], "cfl": p["ours"]["cfl_requested"], "h": p["ours"]["h_ratio"]}
                 w = ours(a.cspm, a.repeat, one=one)[0]
+                w["median_s"] = w[f"{a.stat}_s"]
                 # the same scene at half the CFL: twice the steps, the same setup and
                 # exact solution; the difference is the steps' cost.
                 b = ours(a.cspm, a.repeat, one=dict(one, cfl=one["cfl"] / 2))[0]
+                b["median_s"] = b[f"{a.stat}_s"]
                 timed[t]["ours_wall"].append(w["median_s"])
                 timed[t]["ours_base"].append(b["median_s"])
                 timed[t]["ours"].append(w["steps"] * (b["median_s"] - w["median_s"])
@@ -146,13 +157,13 @@ def main():
                 p_ = p[f"so{so}"]
                 if p_:
                     d = devito(a.python, a.repeat, [p_["dx"]], [p_["cfl_requested"]], [so])[0]
-                    timed[t][f"so{so}"].append(d["median_s"])
+                    timed[t][f"so{so}"].append(d[f"{a.stat}_s"])
                     l_err[t][f"so{so}"] = d["l_error"]
         print(f"round {r + 1} done {stamp()}, load {load()}", file=sys.stderr)
     med = {t: {k: (statistics.median(v) if v else None) for k, v in d.items()} for t, d in timed.items()}
 
     print(f"### Time to l_error target, side by side ({a.rounds} alternating rounds of "
-          f"{a.repeat} runs; the median of the rounds' medians)\n")
+          f"{a.repeat} runs; the median over the rounds of each series' {a.stat})\n")
     print("| l_error <= | ours: dx, CFL, h/dx, particles, l_error | ours solve s (wall s) | "
           "Devito so2: dx, CFL, l_error | so2 s | Devito so4: dx, CFL, l_error | so4 s | "
           "ours / so2 | ours / so4 |")

@@ -2,7 +2,8 @@
 bench`) against Devito (peer2d.py, space order 2 and 4) on the 2D CAA pulse on
 [-15, 15]^2 to t_end 0.02 s, for l_error <= 1e-2 and <= 1e-3 at each code's best.
 
-    python compare2d.py CSPM_BIN DEVITO_PYTHON [--rounds 3] [--repeat 5] [--scan-repeat 2]
+    python compare2d.py CSPM_BIN DEVITO_PYTHON [--rounds 3] [--repeat 5] [--scan-repeat 1]
+                 [--reuse ARTIFACTS.json] [--stat median|min]
 
 1. Scan: each code over dx in {0.3, 0.2, 0.15, 0.12, 0.1, 0.075, 0.06, 0.05} and
    a CFL range (ours: 0.3-1.8 at h/dx 1.45, 0.3-1.4 at h/dx 1.0; Devito so2

@@ -12,5 +12,15 @@ if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "import devito" 2>/dev
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet "devito==4.8.23"
 fi
-cargo build --release -p cspm --quiet
-python3 benches/devito/compare.py "$target/release/cspm" "$venv/bin/python" "$@"
+# `--2d` first: the 2D comparison (compare2d.py, run2d.sh). CSPM_BIN names a
+# binary to time instead of building the release one.
+compare=benches/devito/compare.py
+if [ "${1:-}" = "--2d" ]; then
+  compare=benches/devito/compare2d.py
+  shift
+fi
+if [ -z "${CSPM_BIN:-}" ]; then
+  cargo build --release -p cspm --quiet
+  CSPM_BIN=$target/release/cspm
+fi
+python3 "$compare" "$CSPM_BIN" "$venv/bin/python" "$@"

@@ -306,24 +306,26 @@ impl Plane {
                     }
                 }
                 Rule::Mur { incoming } => {
+                    // The incoming wave at the lines' points, now: once for the
+                    // components this part sets.
+                    let waves: Vec<[f64; 3]> = if incoming {
+                        let frame = exact.as_ref().expect("made above");
+                        side.lines
+                            .iter()
+                            .map(|&g| {
+                                let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                                [e.0, e.1, e.2]
+                            })
+                            .collect()
+                    } else {
+                        Vec::new()
+                    };
                     let fields: Vec<(usize, &mut Vec<f64>)> = match part {
                         Part::P => vec![(0, &mut self.p)],
                         Part::V => vec![(1, &mut self.vx), (2, &mut self.vy)],
                     };
                     for (kf, f) in fields {
-                        // The incoming wave at the lines' points, now.
-                        let inc: Vec<f64> = if incoming {
-                            let frame = exact.as_ref().expect("made above");
-                            side.lines
-                                .iter()
-                                .map(|&g| {
-                                    let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
-                                    [e.0, e.1, e.2][kf]
-                                })
-                                .collect()
-                        } else {
-                            Vec::new()
-                        };
+                        let inc: Vec<f64> = waves.iter().map(|w| w[kf]).collect();
                         let at = |j: usize| inc.get(j).copied().unwrap_or(0.0);
                         match step {
                             // t = 0: an incident side carries the wave; an

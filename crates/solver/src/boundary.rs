@@ -79,6 +79,12 @@ pub(crate) struct End {
     prev_v: Vec<f64>,
     /// Source: the wave it launches.
     launch: Option<FreeWave>,
+    /// Incident: whether the free wave may be taken as zero while it is beyond
+    /// its shape's reach over the end's particles (`numerics.skip.active_region`,
+    /// the same quiet: the pulse's envelope is then below 1e-40 of its peak, 2e-22
+    /// for the shapes other than the modulated Gaussian). Spares the end the
+    /// cosines and exponentials of the exact wave every step (BENCHMARKS.md).
+    quiet_skip: bool,
 }
 
 impl End {
@@ -123,6 +129,7 @@ impl End {
                 Vec::new()
             },
             launch: crate::exact::launched(s, side == Side::Left),
+            quiet_skip: s.numerics.skip.resolve().active_region,
         }
     }
 
@@ -325,16 +332,22 @@ impl End {
     /// eq. 38 with coefficient `coef`, cascaded outwards: layer k from layer k-1, on
     /// the scattered field.
     fn mur_with(&mut self, coef: f64, field: Field, f: &mut [f64], x: &[f64], t: f64, wave: &Free) {
-        let incoming = self.kind == BoundaryKind::Incident;
+        let (outer, b) = (x[self.virt(self.layers)], x[self.b]);
+        let span = (outer.min(b), outer.max(b));
+        let quiet_skip = self.quiet_skip;
+        let incoming = self.kind == BoundaryKind::Incident
+            && !(quiet_skip && wave.quiet_over(span.0, span.1, t));
         let prev = match field {
             Field::P => &mut self.prev_p,
             Field::V => &mut self.prev_v,
         };
         let inc = |i: usize| {
-            if incoming {
-                free(wave, field, x[i], t)
-            } else {
+            if !incoming {
                 0.0
+            } else if quiet_skip {
+                wave.near(field == Field::P, x[i], t, span)
+            } else {
+                free(wave, field, x[i], t)
             }
         };
         let mut inner_now = f[self.b] - inc(self.b);

@@ -255,6 +255,14 @@ impl Banded {
         }
     }
 
+    /// `c_1..=c_K` of the constant antisymmetric stencil every row is, if it is one
+    /// of a half width [`Banded::apply_add_rows`] is specialised for.
+    pub fn odd_stencil(&self) -> Option<&[f64]> {
+        self.antisymmetric
+            .as_deref()
+            .filter(|_| self.has_fast_rows())
+    }
+
     /// Whether [`Banded::apply_add_rows`] can be used (a constant antisymmetric
     /// stencil of a half width it is specialised for).
     pub fn has_fast_rows(&self) -> bool {

@@ -13,6 +13,7 @@ use crate::printed::Printed;
 use crate::scene::Method;
 
 use super::lagrangian::apply_rows;
+use super::lanes::Lanes;
 use super::layout::Layout;
 use super::system::scaled;
 use super::watch::CHECK_EVERY;
@@ -48,7 +49,24 @@ pub(super) struct Leapfrog {
     active: Range<usize>,
     /// Scratch for the snapshots' whole-step v.
     v_whole: Vec<f64>,
+    /// The fused step across SIMD lanes (`lanes`), when it pays; it holds the
+    /// active rows from the first step after a look at the state to the next look.
+    lanes: Option<Lanes>,
+    /// Whether `lanes` holds the rows now (else the state does).
+    loaded: bool,
+    /// Whether the state's rows equal the lanes' since they were last written back
+    /// (nothing but the step writes the state), so that a block built for the
+    /// same rows need not be loaded again.
+    synced: bool,
+    /// Steps between the last two looks at the state, and since the last one: a
+    /// block loaded for fewer steps than [`MIN_LANE_STEPS`] would not repay its
+    /// load and unload.
+    gap: u64,
+    since: u64,
 }
+
+/// Fewest steps between two looks at the state for which the lanes are loaded.
+const MIN_LANE_STEPS: u64 = 8;
 
 impl Leapfrog {
     /// The half kick to `v^{1/2}` (Mur ends step their v from t = 0 by half a
@@ -82,7 +100,43 @@ impl Leapfrog {
             amplitude,
             active,
             v_whole: Vec::new(),
+            lanes: None,
+            loaded: false,
+            synced: false,
+            gap: CHECK_EVERY,
+            since: 0,
         }
+    }
+
+    /// Loads the lanes for `rows` when they pay (enough rows, enough steps to the
+    /// next look, one thread's worth of rows); whether they hold the rows now.
+    fn lanes_for(&mut self, sys: &System, rows: &Range<usize>) -> bool {
+        if self.loaded {
+            return true;
+        }
+        if self.gap < MIN_LANE_STEPS
+            || (rows.len() >= PARALLEL_MIN_ROWS && rayon::current_num_threads() > 1)
+        {
+            return false;
+        }
+        let fits = |l: &Lanes| l.built_for(rows);
+        if self.synced && self.lanes.as_ref().is_some_and(fits) {
+            self.loaded = true;
+            return true;
+        }
+        if !self.lanes.as_ref().is_some_and(fits) {
+            let (grad, div) = (sys.ops.grad(), sys.ops.div());
+            let (Some(cd), Some(cg)) = (div.odd_stencil(), grad.odd_stencil()) else {
+                return false;
+            };
+            let (a, b) = (-sys.dt * sys.rho0 * sys.c2, -sys.dt / sys.rho0);
+            self.lanes = Lanes::new(rows, sys.layout.first, (cd, a), (cg, b));
+        }
+        if let Some(l) = &mut self.lanes {
+            l.load(&sys.p, &sys.v);
+            self.loaded = true;
+        }
+        self.loaded
     }
 }
 
@@ -97,8 +151,16 @@ impl Stepper<System<'_>> for Leapfrog {
                 sys.bound(Field::V, t1 + 0.5 * dt);
             }
             Form::Fused => {
-                fused_step(sys, t1, rows);
-                sys.bound(Field::V, t1 + 0.5 * dt);
+                if self.lanes_for(sys, &rows) {
+                    let lanes = self.lanes.as_mut().expect("loaded");
+                    lanes_step(sys, lanes, t1, rows);
+                    sys.bound(Field::V, t1 + 0.5 * dt);
+                    lanes.after_v_rules(&sys.v);
+                } else {
+                    self.synced = false;
+                    fused_step(sys, t1, rows);
+                    sys.bound(Field::V, t1 + 0.5 * dt);
+                }
             }
             Form::PerRow => {
                 // The first step only advances p: the half kick already brought v
@@ -116,7 +178,20 @@ impl Stepper<System<'_>> for Leapfrog {
         Ok(())
     }
 
-    fn settle(&mut self, sys: &mut System, done: u64, _looked_at: bool) {
+    fn settle(&mut self, sys: &mut System, done: u64, looked_at: bool) {
+        self.since += 1;
+        // The active rows are found from the state: a check is a look too.
+        let checks_active = self.track_active && done.is_multiple_of(CHECK_EVERY);
+        if looked_at || checks_active {
+            if self.loaded {
+                let lanes = self.lanes.as_ref().expect("loaded");
+                lanes.unload(&mut sys.p, &mut sys.v);
+                self.loaded = false;
+                self.synced = true;
+            }
+            self.gap = self.since;
+            self.since = 0;
+        }
         if self.track_active && done.is_multiple_of(CHECK_EVERY) {
             self.active = sys.active_rows(self.amplitude);
         }
@@ -249,7 +324,7 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
             });
         return;
     }
-    if hi - lo < 3 * k {
+    if hi - lo < 3 * k + 1 {
         div.apply_add_rows(v, a, p, lo..hi);
         left.apply(Field::P, p, None, x, t1, wave);
         right.apply(Field::P, p, None, x, t1, wave);
@@ -259,21 +334,58 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
     div.apply_add_rows(v, a, p, lo..lo + 2 * k);
     left.apply(Field::P, p, None, x, t1, wave);
     grad.apply_add_rows(p, b, v, lo..lo + k);
+    // The last p row is left to the end: a source's rule sets it, and the K + 1
+    // v rows that read it follow the rule.
+    let last = hi - 1;
     if div.pairs_with(grad) {
         // Both in one loop, v row i - K right after p row i (BENCHMARKS.md, "The
         // paired kernel").
-        div.apply_add_pair_rows(a, grad, b, v, p, lo + 2 * k..hi);
+        div.apply_add_pair_rows(a, grad, b, v, p, lo + 2 * k..last);
     } else {
         let mut i = lo + 2 * k;
-        while i < hi {
-            let e = (i + BLOCK).min(hi);
+        while i < last {
+            let e = (i + BLOCK).min(last);
             div.apply_add_rows(v, a, p, i..e);
             grad.apply_add_rows(p, b, v, i - k..e - k);
             i = e;
         }
     }
+    div.apply_add_rows(v, a, p, last..hi);
     right.apply(Field::P, p, None, x, t1, wave);
-    grad.apply_add_rows(p, b, v, hi - k..hi);
+    grad.apply_add_rows(p, b, v, last - k..hi);
+}
+
+/// [`fused_step`] with the rows the lanes hold stepped there (`lanes`), and the
+/// rest of `rows` (the few past the lanes' block) and the ends' p rules on the
+/// state, in the order `fused_step` takes them.
+fn lanes_step(sys: &mut System, lanes: &mut Lanes, t1: f64, rows: Range<usize>) {
+    let System {
+        p,
+        v,
+        layout,
+        ops,
+        exact,
+        dt,
+        rho0,
+        c2,
+        ..
+    } = sys;
+    let Layout { x, left, right, .. } = layout;
+    let (x, wave) = (&x[..], exact.free());
+    let (grad, div) = (ops.grad(), ops.div());
+    let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
+    let rest = lanes.rows().end..rows.end;
+    let rest_v = rest.clone();
+    lanes.step(
+        p,
+        v,
+        |p, v| div.apply_add_rows(v, a, p, rest),
+        |p| {
+            left.apply(Field::P, p, None, x, t1, wave);
+            right.apply(Field::P, p, None, x, t1, wave);
+        },
+        |v, p| grad.apply_add_rows(p, b, v, rest_v),
+    );
 }
 
 /// One staggered step with per-row weights, v first: `v^{n+1/2}` from `p^n`,
@@ -367,4 +479,109 @@ pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>
     }
     left.apply(Field::P, p, None, x, t1, wave);
     right.apply(Field::P, p, None, x, t1, wave);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{case, resolve, Limits, ValidScene};
+    use serde_json::{json, Value};
+
+    fn scene(name: &str, sets: &[(&str, Value)]) -> ValidScene {
+        let sets: Vec<(String, Value)> = sets
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect();
+        resolve(case(name).unwrap().to_value(), &sets, &Limits::default()).unwrap()
+    }
+
+    /// p and v after `steps` steps, the state looked at every `every` steps, with
+    /// or without the lanes; and whether the lanes held the rows at some step.
+    fn state_after(
+        scene: &ValidScene,
+        lanes: bool,
+        steps: u64,
+        every: u64,
+    ) -> (Vec<f64>, Vec<f64>, bool) {
+        let mut sys = System::new(scene);
+        let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
+        sys.initial();
+        let mut lf = Leapfrog::start(&mut sys, amplitude);
+        let mut used = false;
+        for n in 0..steps {
+            if !lanes {
+                lf.gap = 0;
+            }
+            assert!(lf.step(&mut sys, n).is_ok());
+            used |= lf.loaded;
+            let done = n + 1;
+            lf.settle(&mut sys, done, done.is_multiple_of(every) || done == steps);
+        }
+        assert!(!lf.loaded, "the last step is a look");
+        (sys.p, sys.v, used)
+    }
+
+    /// The lanes are the plain fused step to the bit: every end rule (images, Mur,
+    /// an incident end, a source), K = 1 to 4, the active region growing over a
+    /// long domain, looks at the state every 32 steps and at odd intervals.
+    #[test]
+    fn lanes_are_the_plain_step_to_the_bit() {
+        let dx = ("numerics.dx", json!(0.08));
+        let cases: Vec<(&str, Vec<(&str, Value)>)> = vec![
+            ("pulse", vec![dx.clone()]),
+            ("soft", vec![dx.clone()]),
+            ("rigid", vec![dx.clone()]),
+            ("absorbing", vec![dx.clone()]),
+            // From rest, its active region is too short for the lanes in 400 steps.
+            (
+                "source",
+                vec![
+                    dx.clone(),
+                    ("numerics.skip", json!({"active_region": false})),
+                ],
+            ),
+            ("pulse", vec![dx.clone(), ("numerics.h_ratio", json!(1.0))]),
+            ("pulse", vec![dx.clone(), ("numerics.h_ratio", json!(2.0))]),
+            ("pulse", vec![dx.clone(), ("numerics.method", json!("sph"))]),
+            // The active region grows from the middle (5,001 rows; at 600 m the
+            // rows' weights differ by more than the constant stencil's 1e-12).
+            (
+                "pulse",
+                vec![
+                    dx.clone(),
+                    ("domain.x_min", json!(-200.0)),
+                    ("domain.x_max", json!(200.0)),
+                ],
+            ),
+            (
+                "pulse",
+                vec![
+                    dx.clone(),
+                    ("numerics.skip", json!({"active_region": false})),
+                ],
+            ),
+        ];
+        for (name, sets) in &cases {
+            let scene = scene(name, sets);
+            for every in [32, 13] {
+                let (p0, v0, used0) = state_after(&scene, false, 400, every);
+                let (p1, v1, used1) = state_after(&scene, true, 400, every);
+                assert!(!used0);
+                assert!(used1, "{name} {sets:?}: the lanes were never used");
+                let same =
+                    |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+                let first_diff = p0
+                    .iter()
+                    .zip(&p1)
+                    .position(|(x, y)| x.to_bits() != y.to_bits());
+                assert!(
+                    same(&p0, &p1),
+                    "{name} {sets:?} every {every}: p differs at {first_diff:?} of {}",
+                    p0.len()
+                );
+                assert!(same(&v0, &v1), "{name} {sets:?} every {every}: v differs");
+                assert!(p0.iter().any(|&x| x != 0.0), "{name}: a field to compare");
+            }
+        }
+    }
 }

@@ -24,6 +24,7 @@
 //! integrators share (checks, hooks, snapshots) and the public API.
 
 mod lagrangian;
+mod lanes;
 mod layout;
 mod leapfrog;
 mod liu;

@@ -1,0 +1,341 @@
+//! The fused leap-frog step across SIMD lanes: the active fluid rows cut into
+//! [`LANES`] equal segments that are stepped side by side, one lane each.
+//!
+//! Why: in the particles' own order a row's stencil reads its field at 2K
+//! unaligned offsets (or, paired, at lane shifts of the vector before), and the
+//! step runs at about a cycle per row and field. Held segment-major, row `r` of
+//! every segment is one aligned `[f64; LANES]`, its neighbours are whole rows
+//! before and after it, and the p and v stencils are plain vector arithmetic.
+//!
+//! Every row takes exactly the operations of the stencils in the particles' order
+//! (`Banded::apply_add_rows`, `Banded::apply_add_pair_rows`) on the same values in
+//! the same order, so results are bit for bit those of the plain step
+//! (`tests::lanes_are_the_plain_step_to_the_bit`, `tests/skips.rs`).
+//!
+//! What the lanes hold and when (`Leapfrog` drives it): between two looks at the
+//! state (the watch's checks, snapshots, probes, the caller's hooks), the rows
+//! `lo..lo + LANES * s` live here and the state's arrays keep the rest: virtual
+//! particles, the few rows past the last segment, the quiet rows, and an edge
+//! strip of each end of the block, copied both ways each step so that the end
+//! rules and the rows past the block read and write the state as usual. At each
+//! look the block is written back ([`Lanes::unload`]).
+
+use std::ops::Range;
+
+/// Lanes side by side: one AVX-512 register of f64 (two AVX2 ones).
+pub(super) const LANES: usize = 8;
+
+/// Fewest rows per segment: below it the copies each step (edge strips and halos)
+/// and the reloads at each look outweigh the gain.
+const MIN_SEGMENT: usize = 64;
+
+/// Rows of the segments per block of the step: p of a block, then v of the rows
+/// K + 1 behind it, while both are in L1 (2 KiB a field).
+const BLOCK: usize = 32;
+
+/// A field of the block, segment-major: element `l` of row `i` at `i * LANES + l`,
+/// each row one 64-byte line (so that no load straddles two).
+struct Field {
+    buf: Vec<f64>,
+    /// Where the first row starts in `buf`: the first 64-byte boundary.
+    base: usize,
+    len: usize,
+}
+
+impl Field {
+    fn new(rows: usize) -> Self {
+        let len = rows * LANES;
+        let buf = vec![0.0; len + LANES];
+        // Safe alignment: skip to the first element on a 64-byte boundary (the
+        // allocation is 8-aligned, so one of the first eight is).
+        let addr = buf.as_ptr() as usize;
+        let base = ((64 - addr % 64) % 64) / 8;
+        Self { buf, base, len }
+    }
+
+    fn get(&self) -> &[f64] {
+        &self.buf[self.base..self.base + self.len]
+    }
+
+    fn get_mut(&mut self) -> &mut [f64] {
+        &mut self.buf[self.base..self.base + self.len]
+    }
+}
+
+/// The block of rows held segment-major.
+pub(super) struct Lanes {
+    /// The half width K of both stencils.
+    k: usize,
+    /// First fluid row held.
+    lo: usize,
+    /// Rows per segment: lane `j`'s segment is fluid rows `lo + j s..lo + (j + 1) s`.
+    s: usize,
+    /// Index in the state's arrays of fluid row 0 (the virtual layers before it).
+    first: usize,
+    /// Rows of each end of the block copied to and from the state each step: the
+    /// end rules read and write the boundary particle and the K rows beyond it
+    /// (`boundary::End`), and the rows past the block read K rows into it.
+    edge: usize,
+    /// The antisymmetric stencils `c_1..=c_K`, scaled as the plain step scales them
+    /// (`a c_k` for p, `b c_k` for v).
+    cp: Vec<f64>,
+    cv: Vec<f64>,
+    /// Segment row `r` at row `r + K`; K halo rows each side.
+    p: Field,
+    v: Field,
+}
+
+impl Lanes {
+    /// A block for the active rows `rows` with the stencils `cd` (divergence, times
+    /// `a`) and `cg` (gradient, times `b`) of half width `k`, or `None` when the
+    /// rows are too few to pay or K is not one the kernels are built for.
+    pub(super) fn new(
+        rows: &Range<usize>,
+        first: usize,
+        (cd, a): (&[f64], f64),
+        (cg, b): (&[f64], f64),
+    ) -> Option<Self> {
+        let k = cd.len();
+        if !(1..=4).contains(&k) || cg.len() != k {
+            return None;
+        }
+        let s = rows.len() / LANES;
+        let edge = 2 * k + 2;
+        if s < MIN_SEGMENT.max(2 * (edge + 2 * k)) {
+            return None;
+        }
+        // The coefficients exactly as `Banded::apply_add_odd` scales them.
+        let cp = cd.iter().map(|c| a * c).collect();
+        let cv = cg.iter().map(|c| b * c).collect();
+        Some(Self {
+            k,
+            lo: rows.start,
+            s,
+            first,
+            edge,
+            cp,
+            cv,
+            p: Field::new(s + 2 * k),
+            v: Field::new(s + 2 * k),
+        })
+    }
+
+    /// Whether [`Lanes::new`] would build this block for `rows` (same rows held).
+    pub(super) fn built_for(&self, rows: &Range<usize>) -> bool {
+        self.lo == rows.start && self.s == rows.len() / LANES
+    }
+
+    /// The fluid rows held.
+    pub(super) fn rows(&self) -> Range<usize> {
+        self.lo..self.end()
+    }
+
+    fn end(&self) -> usize {
+        self.lo + LANES * self.s
+    }
+
+    /// Index in the state's arrays of segment row `r` of lane `j`.
+    fn at(&self, j: usize, r: usize) -> usize {
+        self.first + self.lo + j * self.s + r
+    }
+
+    /// Takes the block's rows from the state.
+    pub(super) fn load(&mut self, p: &[f64], v: &[f64]) {
+        let (k, s, start) = (self.k, self.s, self.at(0, 0));
+        for (field, state) in [(&mut self.p, p), (&mut self.v, v)] {
+            let (rows, _) = field.get_mut().as_chunks_mut::<LANES>();
+            let lanes: [&[f64]; LANES] = std::array::from_fn(|j| &state[start + j * s..][..s]);
+            for (r, row) in rows[k..k + s].iter_mut().enumerate() {
+                *row = std::array::from_fn(|j| lanes[j][r]);
+            }
+        }
+    }
+
+    /// Writes the block's rows back to the state.
+    pub(super) fn unload(&self, p: &mut [f64], v: &mut [f64]) {
+        let (k, s, start) = (self.k, self.s, self.at(0, 0));
+        for (field, state) in [(&self.p, p), (&self.v, v)] {
+            let (rows, _) = field.get().as_chunks::<LANES>();
+            let block = &mut state[start..start + LANES * s];
+            for (j, lane) in block.chunks_exact_mut(s).enumerate() {
+                for (x, row) in lane.iter_mut().zip(&rows[k..k + s]) {
+                    *x = row[j];
+                }
+            }
+        }
+    }
+
+    /// The edge strips of `which` from the block to the state.
+    fn strips_out(&self, which: Which, state: &mut [f64]) {
+        let (k, s, e) = (self.k, self.s, self.edge);
+        let (a, b) = (self.at(0, 0), self.at(LANES - 1, s - e));
+        let rows = self.field(which).get();
+        for r in 0..e {
+            state[a + r] = rows[(r + k) * LANES];
+            state[b + r] = rows[(s - e + r + k) * LANES + LANES - 1];
+        }
+    }
+
+    /// The edge strips of `which` from the state to the block (an end rule may
+    /// have set its boundary particle).
+    fn strips_in(&mut self, which: Which, state: &[f64]) {
+        let (k, s, e) = (self.k, self.s, self.edge);
+        let (a, b) = (self.at(0, 0), self.at(LANES - 1, s - e));
+        let rows = self.field_mut(which).get_mut();
+        for r in 0..e {
+            rows[(r + k) * LANES] = state[a + r];
+            rows[(s - e + r + k) * LANES + LANES - 1] = state[b + r];
+        }
+    }
+
+    /// The halo rows of `which`: each lane's K rows either side from the lanes
+    /// beside it, the outer lanes' from the state (virtual particles, quiet rows or
+    /// the rows past the block).
+    fn halos(&mut self, which: Which, state: &[f64]) {
+        let (k, s) = (self.k, self.s);
+        let (before, after) = (self.at(0, 0) - k, self.at(LANES - 1, s));
+        let rows = self.field_mut(which).get_mut();
+        let at = |i: usize, l: usize| i * LANES + l;
+        for h in 0..k {
+            rows[at(h, 0)] = state[before + h];
+            rows[at(s + k + h, LANES - 1)] = state[after + h];
+            for j in 1..LANES {
+                // Lane j's row -K + h is lane j - 1's row s - K + h; lane j - 1's
+                // row s + h is lane j's row h.
+                rows[at(h, j)] = rows[at(s + h, j - 1)];
+                rows[at(s + k + h, j - 1)] = rows[at(k + h, j)];
+            }
+        }
+    }
+
+    fn field(&self, which: Which) -> &Field {
+        match which {
+            Which::P => &self.p,
+            Which::V => &self.v,
+        }
+    }
+
+    fn field_mut(&mut self, which: Which) -> &mut Field {
+        match which {
+            Which::P => &mut self.p,
+            Which::V => &mut self.v,
+        }
+    }
+
+    /// One step of the block, as `leapfrog::fused_step` takes it over the same rows:
+    /// `p += a D v` on every row, the state's part by `rest_p` (the rows past the
+    /// block) and `ends_p` (the end rules for p), then `v += b G p` likewise with
+    /// `rest_v`. The caller then applies the v rules to the state and calls
+    /// [`Lanes::after_v_rules`].
+    pub(super) fn step(
+        &mut self,
+        p: &mut [f64],
+        v: &mut [f64],
+        rest_p: impl FnOnce(&mut [f64], &[f64]),
+        ends_p: impl FnOnce(&mut [f64]),
+        rest_v: impl FnOnce(&mut [f64], &[f64]),
+    ) {
+        self.halos(Which::V, v);
+        let (k, s) = (self.k, self.s);
+        // p of every row, and v of most, K + 1 rows behind.
+        match k {
+            1 => self.paired::<1>(),
+            2 => self.paired::<2>(),
+            3 => self.paired::<3>(),
+            _ => self.paired::<4>(),
+        }
+        // The state's rows past the block read the old v of the block's last K
+        // rows, which the strip copied last step; then the ends' p rules.
+        rest_p(p, v);
+        self.strips_out(Which::P, p);
+        ends_p(p);
+        self.strips_in(Which::P, p);
+        self.halos(Which::P, p);
+        // v of the K + 1 rows at each segment's ends: they read the halos, and
+        // the boundary particle an end rule may have set.
+        for rows in [0..k + 1, s - k - 1..s] {
+            self.rows_of(Which::V, rows);
+        }
+        rest_v(v, p);
+        self.strips_out(Which::V, v);
+    }
+
+    /// After the caller's v rules on the state: their boundary particles back into
+    /// the block.
+    pub(super) fn after_v_rules(&mut self, v: &[f64]) {
+        self.strips_in(Which::V, v);
+    }
+
+    /// p of segment rows `0..s` and v of rows `K + 1..s - K - 1`, block by block,
+    /// v trailing by K + 1 rows, so that its stencil's p are all new. The v rows
+    /// left out read a halo or a segment's first or last row, which an end rule
+    /// may set after the p pass.
+    fn paired<const K: usize>(&mut self) {
+        let s = self.s;
+        let (cp, cv): ([f64; K], [f64; K]) = (
+            std::array::from_fn(|k| self.cp[k]),
+            std::array::from_fn(|k| self.cv[k]),
+        );
+        let (p, v) = (self.p.get_mut(), self.v.get_mut());
+        let (v_lo, v_hi) = (K + 1, s - K - 1);
+        let mut done_v = v_lo;
+        let mut r = 0;
+        while r < s {
+            let e = (r + BLOCK).min(s);
+            odd_rows::<K>(&cp, v, p, r + K..e + K);
+            let to = (e.saturating_sub(K + 1)).min(v_hi);
+            if to > done_v {
+                odd_rows::<K>(&cv, p, v, done_v + K..to + K);
+                done_v = to;
+            }
+            r = e;
+        }
+        debug_assert_eq!(done_v, v_hi);
+    }
+
+    /// `which` of segment rows `rows` (one stencil, from the other field).
+    fn rows_of(&mut self, which: Which, rows: Range<usize>) {
+        let k = self.k;
+        let (p, v) = (self.p.get_mut(), self.v.get_mut());
+        let (c, f, out) = match which {
+            Which::P => (&self.cp, &*v, p),
+            Which::V => (&self.cv, &*p, v),
+        };
+        let at = rows.start + k..rows.end + k;
+        match k {
+            1 => odd_rows::<1>(&std::array::from_fn(|i| c[i]), f, out, at),
+            2 => odd_rows::<2>(&std::array::from_fn(|i| c[i]), f, out, at),
+            3 => odd_rows::<3>(&std::array::from_fn(|i| c[i]), f, out, at),
+            _ => odd_rows::<4>(&std::array::from_fn(|i| c[i]), f, out, at),
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Which {
+    P,
+    V,
+}
+
+/// `out[i] += sum_k c_k (f[i + k] - f[i - k])` for the rows `rows` (indices of
+/// the field, halos included), every lane: the first term first, as
+/// `Banded::apply_add_odd` sums a row. Neighbours are whole rows away, so every
+/// load is one aligned line (LLVM unrolls the loop and shares the loads between
+/// the rows of an unrolled group).
+#[inline(always)]
+fn odd_rows<const K: usize>(c: &[f64; K], f: &[f64], out: &mut [f64], rows: Range<usize>) {
+    let (g, n) = (rows.start * LANES, rows.len() * LANES);
+    let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + (k + 1) * LANES..][..n]);
+    let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - (k + 1) * LANES..][..n]);
+    let out = &mut out[g..g + n];
+    for i in 0..n {
+        let mut s = c[0] * (plus[0][i] - minus[0][i]);
+        for k in 1..K {
+            s += c[k] * (plus[k][i] - minus[k][i]);
+        }
+        // `s * 1 + out` is `out + s` to the bit (one rounding of the exact sum),
+        // on the multiply-add ports: four of the six operations a row takes are
+        // adds, and the add ports are what bound the loop.
+        out[i] = s.mul_add(1.0, out[i]);
+    }
+}

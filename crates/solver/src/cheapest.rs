@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 /// What the caller's run of one configuration gave.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Evaluated {
     /// eq. 40 at t_end; `None` when the run diverged.
     pub l_error: Option<f64>,
@@ -45,6 +46,7 @@ pub struct Trial {
 
 /// The stability limit found for one h/dx.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct Limit {
     /// h / dx.
     pub h_ratio: f64,
@@ -86,17 +88,148 @@ pub struct Found {
     pub limits: Vec<Limit>,
 }
 
+/// Most runs [`cheapest`] makes for `search`, from its loops' bounds: per h/dx
+/// the two ends of the CFL range and the bisection between them, the golden
+/// section on at most `[hi / 2, hi]` with its two first points and the limit
+/// itself, the order run and at most 8 steps of dx; each loop one more for
+/// rounding. Memoised repeats make the real count lower.
+pub fn max_runs(search: &Search) -> u64 {
+    let (lo, hi) = search.cfl;
+    let tol = search.cfl_tol;
+    let steps = |width: f64, shrink: f64| -> u64 {
+        if !(width > tol) {
+            return 0;
+        }
+        let n = ((width / tol).ln() / shrink.ln()).ceil();
+        if n.is_finite() {
+            (n as u64).saturating_add(1)
+        } else {
+            u64::MAX / 1024
+        }
+    };
+    let bisection = steps(hi - lo, 2.0);
+    let golden = steps((0.5 * hi).min(hi - lo), 2.0 / (5f64.sqrt() - 1.0));
+    let per_h = 2 + bisection + 3 + golden + 1 + 8;
+    per_h.saturating_mul(search.h_ratios.len() as u64)
+}
+
+/// One run of a search as a chain of jobs stores it: what was asked and what it
+/// gave (or that the limits refused it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct Known {
+    /// h / dx asked for.
+    pub h_ratio: f64,
+    /// Courant number asked for.
+    pub cfl_requested: f64,
+    /// Spacing asked for, m.
+    pub dx_requested: f64,
+    /// What the run gave; `None` when it was not run because the limits refused
+    /// its scene (see `refused`): it counts as unreachable, as a diverged run of
+    /// infinite work.
+    pub result: Option<Evaluated>,
+    /// Why the configuration was not run, when it was not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refused: Option<String>,
+}
+
+impl Known {
+    /// The answer the search reads: a refused configuration is unreachable.
+    pub fn evaluated(&self) -> Evaluated {
+        self.result.unwrap_or(Evaluated {
+            l_error: None,
+            work: f64::INFINITY,
+            dx: self.dx_requested,
+            cfl: self.cfl_requested,
+        })
+    }
+}
+
+/// What a chain of jobs does next.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Next {
+    /// Run this configuration (no known run answers it yet).
+    Run {
+        /// h / dx.
+        h_ratio: f64,
+        /// Courant number.
+        cfl: f64,
+        /// Spacing, m.
+        dx: f64,
+        /// What the search runs it for: `stability`, `cfl`, `order` or `dx`.
+        stage: &'static str,
+    },
+    /// The search is over: the answer [`cheapest`] gives on the same runs.
+    Done(Found),
+}
+
+/// The search replayed over the runs made so far, in the order made: the next
+/// run to make, or the answer. The search is deterministic, so the runs a chain
+/// made answer its first calls in order; the first call past them is the next
+/// run. An answer kept for a different configuration than the one the replay asks
+/// (a state edited by hand, or written by another version of the search) is an
+/// error, as are runs left over once the search is done.
+pub fn next(search: &Search, known: &[Known]) -> Result<Next, String> {
+    let same = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+    let mut used = 0;
+    let mut stopped: Option<Result<Next, String>> = None;
+    let found = search_with(search, &mut |h, cfl, dx, stage| match known.get(used) {
+        Some(k) if same(k.h_ratio, h) && same(k.cfl_requested, cfl) && same(k.dx_requested, dx) => {
+            used += 1;
+            Some(k.evaluated())
+        }
+        Some(k) => {
+            stopped = Some(Err(format!(
+                "run {used} is kept for h/dx {}, cfl {}, dx {}; the search asks for h/dx {h}, \
+                 cfl {cfl}, dx {dx}",
+                k.h_ratio, k.cfl_requested, k.dx_requested
+            )));
+            None
+        }
+        None => {
+            stopped = Some(Ok(Next::Run {
+                h_ratio: h,
+                cfl,
+                dx,
+                stage,
+            }));
+            None
+        }
+    });
+    match (found, stopped) {
+        (Some(found), _) if used == known.len() => Ok(Next::Done(found)),
+        (Some(_), _) => Err(format!(
+            "{} runs are kept; the search makes {used}",
+            known.len()
+        )),
+        (None, Some(stop)) => stop,
+        (None, None) => Err("the search stopped without a reason".to_string()),
+    }
+}
+
 /// Runs the search with `eval(h_ratio, cfl, dx)`.
 pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluated) -> Found {
+    search_with(search, &mut |h, cfl, dx, _| Some(eval(h, cfl, dx))).expect("every run is answered")
+}
+
+/// The search itself, shared by [`cheapest`] (every run answered at once) and
+/// [`next`] (runs answered from those already made): `eval(h_ratio, cfl, dx,
+/// stage)` answers a run not made before, or `None` to stop the search there
+/// (then the answer is `None`). Deterministic: the same answers give the same runs
+/// in the same order, which is what makes a chain of jobs replayable.
+fn search_with(
+    search: &Search,
+    eval: &mut dyn FnMut(f64, f64, f64, &'static str) -> Option<Evaluated>,
+) -> Option<Found> {
     let mut trials: Vec<Trial> = Vec::new();
     let mut run = |h: f64, cfl: f64, dx: f64, stage: &'static str, trials: &mut Vec<Trial>| {
         if let Some(t) = trials
             .iter()
             .find(|t| t.h_ratio == h && t.cfl_requested == cfl && t.dx_requested == dx)
         {
-            return t.result;
+            return Some(t.result);
         }
-        let result = eval(h, cfl, dx);
+        let result = eval(h, cfl, dx, stage)?;
         trials.push(Trial {
             h_ratio: h,
             cfl_requested: cfl,
@@ -104,7 +237,7 @@ pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluate
             result,
             stage,
         });
-        result
+        Some(result)
     };
     let mut limits = Vec::new();
     let mut best: Option<(Trial, f64)> = None;
@@ -119,18 +252,18 @@ pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluate
             smallest_unstable: None,
             best_cfl: None,
         };
-        if !stable(run(h, lo, dx0, "stability", &mut trials)) {
+        if !stable(run(h, lo, dx0, "stability", &mut trials)?) {
             limit.smallest_unstable = Some(lo);
             limits.push(limit);
             continue;
         }
         let (mut s, mut u) = (lo, hi);
-        if stable(run(h, hi, dx0, "stability", &mut trials)) {
+        if stable(run(h, hi, dx0, "stability", &mut trials)?) {
             s = hi;
         } else {
             while u - s > search.cfl_tol {
                 let mid = 0.5 * (s + u);
-                if stable(run(h, mid, dx0, "stability", &mut trials)) {
+                if stable(run(h, mid, dx0, "stability", &mut trials)?) {
                     s = mid;
                 } else {
                     u = mid;
@@ -141,27 +274,25 @@ pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluate
         limit.largest_stable = Some(s);
         // 2. The least error below the limit (golden section on [s / 2, s]).
         let mut error = |cfl: f64, trials: &mut Vec<Trial>| {
-            run(h, cfl, dx0, "cfl", trials)
-                .l_error
-                .unwrap_or(f64::INFINITY)
+            run(h, cfl, dx0, "cfl", trials).map(|r| r.l_error.unwrap_or(f64::INFINITY))
         };
         let g = (5f64.sqrt() - 1.0) / 2.0;
         let (mut a, mut b) = ((0.5 * s).max(lo), s);
         let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-        let (mut fc, mut fd) = (error(c, &mut trials), error(d, &mut trials));
+        let (mut fc, mut fd) = (error(c, &mut trials)?, error(d, &mut trials)?);
         while b - a > search.cfl_tol {
             if fc < fd {
                 (b, d, fd) = (d, c, fc);
                 c = b - g * (b - a);
-                fc = error(c, &mut trials);
+                fc = error(c, &mut trials)?;
             } else {
                 (a, c, fc) = (c, d, fd);
                 d = a + g * (b - a);
-                fd = error(d, &mut trials);
+                fd = error(d, &mut trials)?;
             }
         }
         // The limit itself is a candidate: the least error is often at it.
-        let e_s = error(s, &mut trials);
+        let e_s = error(s, &mut trials)?;
         let (cfl, e0) = [(c, fc), (d, fd), (s, e_s)]
             .into_iter()
             .min_by(|x, y| x.1.total_cmp(&y.1))
@@ -173,7 +304,7 @@ pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluate
         }
         // 3. The spacing: the observed order from dx0 and dx0 / 2, then steps of
         // that order until the target is met.
-        let e1 = run(h, cfl, 0.5 * dx0, "order", &mut trials).l_error;
+        let e1 = run(h, cfl, 0.5 * dx0, "order", &mut trials)?.l_error;
         let order = e1
             .filter(|e1| *e1 > 0.0 && e0 > 0.0)
             .map_or(2.0, |e1| (e0 / e1).log2().clamp(0.5, 6.0));
@@ -202,7 +333,7 @@ pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluate
             if (next - dx).abs() < 1e-3 * dx {
                 break;
             }
-            let r = run(h, cfl, next, "dx", &mut trials);
+            let r = run(h, cfl, next, "dx", &mut trials)?;
             match r.l_error {
                 Some(en) => {
                     if en <= search.target {
@@ -239,12 +370,12 @@ pub fn cheapest(search: &Search, eval: &mut dyn FnMut(f64, f64, f64) -> Evaluate
             }
         }
     }
-    Found {
+    Some(Found {
         margin: best.as_ref().map(|(t, s)| 1.0 - t.cfl_requested / s),
         pick: best.map(|(t, _)| t),
         trials,
         limits,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -316,6 +447,7 @@ mod tests {
             pick.result.work
         );
         assert!(calls * 1000 < brute_runs, "{calls} runs");
+        assert!(calls as u64 <= max_runs(&search), "{calls} runs");
         assert_eq!(calls, found.trials.len());
         let l = &found.limits[0];
         assert!(l.largest_stable.unwrap() <= 2.15 && l.smallest_unstable.unwrap() > 2.15);
@@ -363,5 +495,129 @@ mod tests {
         let found = cheapest(&search, &mut |h, c, dx| model(h, c, dx));
         assert_eq!(found.limits[0].smallest_unstable, Some(2.5));
         assert!(found.pick.is_none());
+    }
+
+    /// `model`, with the configurations finer than `dx_refused` refused as the
+    /// limits refuse them in bench.rs (unreachable, infinite work).
+    fn answer(h: f64, cfl: f64, dx: f64, dx_refused: f64) -> Option<Evaluated> {
+        (dx >= dx_refused).then(|| model(h, cfl, dx))
+    }
+
+    #[test]
+    fn a_chain_replayed_one_run_at_a_time_finds_exactly_what_cheapest_finds() {
+        let base = Search {
+            target: 1e-3,
+            h_ratios: vec![1.0, 1.2, 1.45],
+            cfl: (0.5, 3.0),
+            cfl_tol: 0.01,
+            dx: 0.08,
+            dx_min: 0.002,
+        };
+        let searches = [
+            (base.clone(), 0.0),
+            (
+                Search {
+                    target: 0.05,
+                    h_ratios: vec![1.0],
+                    dx: 0.02,
+                    ..base.clone()
+                },
+                0.0,
+            ),
+            // Unreachable, and an unstable range.
+            (
+                Search {
+                    target: 1e-12,
+                    cfl: (0.5, 1.0),
+                    dx_min: 0.04,
+                    ..base.clone()
+                },
+                0.0,
+            ),
+            (
+                Search {
+                    cfl: (2.5, 3.0),
+                    ..base.clone()
+                },
+                0.0,
+            ),
+            // The limits refuse the fine spacings the target needs.
+            (base.clone(), 0.03),
+        ];
+        for (search, dx_refused) in searches {
+            let direct = cheapest(&search, &mut |h, c, dx| {
+                answer(h, c, dx, dx_refused).unwrap_or(Evaluated {
+                    l_error: None,
+                    work: f64::INFINITY,
+                    dx,
+                    cfl: c,
+                })
+            });
+            let mut known: Vec<Known> = Vec::new();
+            let replayed = loop {
+                match next(&search, &known).unwrap() {
+                    Next::Run {
+                        h_ratio, cfl, dx, ..
+                    } => {
+                        let result = answer(h_ratio, cfl, dx, dx_refused);
+                        known.push(Known {
+                            h_ratio,
+                            cfl_requested: cfl,
+                            dx_requested: dx,
+                            result,
+                            refused: result.is_none().then(|| "over a limit".to_string()),
+                        });
+                        // Through JSON, as a job's chain state is stored.
+                        known =
+                            serde_json::from_value(serde_json::to_value(&known).unwrap()).unwrap();
+                        assert!(known.len() as u64 <= max_runs(&search), "{search:?}");
+                    }
+                    Next::Done(found) => break found,
+                }
+            };
+            assert_eq!(replayed, direct, "{search:?}");
+            assert_eq!(known.len(), direct.trials.len());
+        }
+    }
+
+    #[test]
+    fn a_chain_state_that_is_not_the_searchs_is_an_error() {
+        let search = Search {
+            target: 1e-3,
+            h_ratios: vec![1.0],
+            cfl: (0.5, 3.0),
+            cfl_tol: 0.01,
+            dx: 0.08,
+            dx_min: 0.002,
+        };
+        let Next::Run {
+            h_ratio, cfl, dx, ..
+        } = next(&search, &[]).unwrap()
+        else {
+            panic!("the first run")
+        };
+        assert_eq!((h_ratio, cfl, dx), (1.0, 0.5, 0.08));
+        let wrong = Known {
+            h_ratio: 1.2,
+            cfl_requested: cfl,
+            dx_requested: dx,
+            result: Some(model(1.2, cfl, dx)),
+            refused: None,
+        };
+        assert!(next(&search, &[wrong]).unwrap_err().contains("h/dx 1.2"));
+        // Runs left over once the search is done.
+        let one = Search {
+            cfl: (2.5, 3.0),
+            ..search.clone()
+        };
+        let first = Known {
+            h_ratio: 1.0,
+            cfl_requested: 2.5,
+            dx_requested: 0.08,
+            result: Some(model(1.0, 2.5, 0.08)),
+            refused: None,
+        };
+        assert!(matches!(next(&one, &[first.clone()]), Ok(Next::Done(_))));
+        assert!(next(&one, &[first.clone(), first]).is_err());
     }
 }

@@ -192,6 +192,7 @@ mod tests {
             probes: None,
             shift: None,
             samples: None,
+            chain: None,
             attempt: 1,
             reused: false,
             reused_from: None,

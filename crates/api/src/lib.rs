@@ -127,6 +127,7 @@ pub fn app(state: AppState) -> Router {
             get(sweeps::sweep_convergence),
         )
         .route("/v1/sweeps/{id}/stability", get(sweeps::sweep_stability))
+        .route("/v1/sweeps/{id}/cheapest", get(sweeps::sweep_cheapest))
         .route("/v1/sweeps/{id}/rerun", post(sweeps::rerun_sweep))
         .route("/v1/sweeps/{id}/cancel", post(sweeps::cancel_sweep))
         .route("/v1/jobs/{id}", get(jobs::job_detail))

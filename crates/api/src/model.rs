@@ -8,6 +8,7 @@
 use cspm_queue::{AttemptRecord, JobDetail, ResultRow, StoredResult, SweepSummary};
 use cspm_solver::search::{Search, StabilityGroup, StabilityMap};
 use cspm_solver::sweep::{ConvergenceGroup, SpaceTimeGroup};
+use cspm_solver::target::{Target, TargetGroup, TargetMap};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use utoipa::ToSchema;
@@ -58,6 +59,14 @@ pub struct SweepBody {
     /// `GET /v1/sweeps/{id}/stability`.
     #[serde(default)]
     pub search: Option<Search>,
+    /// Instead of listing dx, cfl and h_ratio, search them for every point of the
+    /// grid: the cheapest configuration whose l_error reaches `target.l_error`
+    /// (`cspm bench --target`'s search, one run per job, each queued when the one
+    /// before it finishes; at most 200 runs per point). Not with `search`, and
+    /// not with `dx`, `cfl` or `h_ratio` in the grid. Read the answer at
+    /// `GET /v1/sweeps/{id}/cheapest`.
+    #[serde(default)]
+    pub target: Option<Target>,
 }
 
 /// The built-in case names (the solver's `CASES`), or null.
@@ -119,6 +128,28 @@ impl StabilityBody {
             sweep_id,
             key: map.key,
             search: map.search,
+            groups: map.groups,
+        }
+    }
+}
+
+/// `GET /v1/sweeps/{id}/cheapest`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CheapestBody {
+    /// The sweep.
+    pub sweep_id: i64,
+    /// The sweep's target option.
+    pub target: Target,
+    /// One group per combination of the other params, in sweep order.
+    pub groups: Vec<TargetGroup>,
+}
+
+impl CheapestBody {
+    /// The body for `map` of sweep `sweep_id`.
+    pub fn new(sweep_id: i64, map: TargetMap) -> Self {
+        CheapestBody {
+            sweep_id,
+            target: map.target,
             groups: map.groups,
         }
     }

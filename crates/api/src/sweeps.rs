@@ -14,14 +14,14 @@ use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use cspm_queue::{Select, SweepCreated, SweepStatus};
-use cspm_study::{convergence_of, orders_of, plan_sweep, stability_of};
+use cspm_study::{cheapest_of, convergence_of, orders_of, plan_sweep, stability_of};
 use serde_json::Value;
 
 use crate::error::ApiError;
 use crate::extract::{Id, JsonBody};
 use crate::model::{
     CancelResponse, ConvergenceBody, ErrorBody, Format, RerunBody, RerunResponse, ResultsBody,
-    StabilityBody, SweepBody, SweepListBody,
+    CheapestBody, StabilityBody, SweepBody, SweepListBody,
 };
 use crate::AppState;
 
@@ -276,6 +276,52 @@ pub async fn sweep_stability(
         .await
         .map_err(ApiError::internal)??;
     Ok(Json(StabilityBody::new(id, map)))
+}
+
+/// The cheapest configuration per group of a sweep with `target`: the pick (the
+/// run of least work whose l_error reached the target, with its wall time), its
+/// stability margin, the limits per h/dx and every run of the search with the
+/// Pareto front of work against l_error marked. The answer is the search replayed
+/// over the runs each chain stored; while a chain runs its group is not
+/// `resolved` and has no pick.
+#[utoipa::path(get, path = "/v1/sweeps/{id}/cheapest", tag = "sweeps",
+    params(("id" = i64, Path, description = "Sweep id")),
+    responses(
+        (status = 200, body = CheapestBody),
+        (status = 400, description = "The id is not an integer", body = ErrorBody),
+        (status = 404, description = "No such sweep", body = ErrorBody),
+        (status = 409, description = "The sweep has no `target` option", body = ErrorBody),
+        (status = 422, description = "A query parameter (this route takes none)", body = ErrorBody),
+    ))]
+pub async fn sweep_cheapest(
+    State(state): State<AppState>,
+    Id(id): Id,
+    query: Result<Query<HashMap<String, String>>, QueryRejection>,
+) -> Result<Json<CheapestBody>, ApiError> {
+    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
+    if let Some(unknown) = query.keys().next() {
+        return Err(ApiError::invalid(
+            unknown.clone(),
+            "unknown query parameter",
+        ));
+    }
+    let Some((spec, plan)) = state.queue.sweep_plan(id).await? else {
+        return Err(ApiError::not_found("sweep", id));
+    };
+    let rows = state.queue.results(id).await?;
+    let map = tokio::task::spawn_blocking(move || cheapest_of(spec, plan, &rows))
+        .await
+        .map_err(ApiError::internal)??;
+    match map {
+        Some(map) => Ok(Json(CheapestBody::new(id, map))),
+        None => Err(ApiError::conflict(
+            "target",
+            format!(
+                "sweep {id} has no `target` option: submit one with \
+                 \"target\": {{\"l_error\": ...}} to search the cheapest configuration"
+            ),
+        )),
+    }
 }
 
 /// The selection of a rerun body.

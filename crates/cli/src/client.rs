@@ -1,4 +1,4 @@
-//! `cspm sweep submit|status|results|convergence|stability|list|rerun|cancel|job`: a thin client
+//! `cspm sweep submit|status|results|convergence|stability|cheapest|list|rerun|cancel|job`: a thin client
 //! of the HTTP API, so scripts need no curl. Each command is one request; the
 //! server's JSON (or CSV) goes to stdout as it came. An error body is shown as one
 //! line on stderr: a 4xx (the request was wrong) exits 2, anything else 1.
@@ -86,6 +86,14 @@ pub enum ClientCommand {
         #[command(flatten)]
         server: ServerArg,
     },
+    /// A target sweep's cheapest configuration per group: the pick, its
+    /// stability margin, the limits per h/dx and every run of the search.
+    Cheapest {
+        /// Sweep id.
+        id: i64,
+        #[command(flatten)]
+        server: ServerArg,
+    },
     /// Sweeps, newest first.
     List {
         /// Page size.
@@ -131,6 +139,7 @@ impl ClientCommand {
             | ClientCommand::Results { server, .. }
             | ClientCommand::Convergence { server, .. }
             | ClientCommand::Stability { server, .. }
+            | ClientCommand::Cheapest { server, .. }
             | ClientCommand::List { server, .. }
             | ClientCommand::Rerun { server, .. }
             | ClientCommand::Cancel { server, .. }
@@ -209,6 +218,7 @@ pub fn run(
             let query = key.as_ref().map_or(String::new(), |k| format!("?key={k}"));
             client.get(&format!("/v1/sweeps/{id}/stability{query}"))?
         }
+        ClientCommand::Cheapest { id, .. } => client.get(&format!("/v1/sweeps/{id}/cheapest"))?,
         ClientCommand::List { limit, offset, .. } => {
             client.get(&format!("/v1/sweeps?limit={limit}&offset={offset}"))?
         }

@@ -107,7 +107,7 @@ enum SweepCommand {
         #[command(flatten)]
         settings: SettingsArgs,
         /// Print one JSON object {sweep_id, points, jobs, results, convergence}
-        /// (and stability, for a search).
+        /// (and stability, for a search; cheapest, for a target).
         #[arg(long)]
         json: bool,
     },

@@ -10,7 +10,9 @@ use cspm_queue::Queue;
 use cspm_solver::metrics::Rate;
 use cspm_solver::sweep::{ConvergenceGroup, SpaceTimeGroup, SweepSpec};
 use cspm_solver::verify::Order;
-use cspm_study::{convergence_of, orders_of, plan_sweep, stability_of, SolverExecutor};
+use cspm_study::{
+    cheapest_of, convergence_of, orders_of, plan_sweep, stability_of, SolverExecutor,
+};
 use serde_json::{json, Value};
 use tokio_util::sync::CancellationToken;
 
@@ -117,12 +119,25 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
         }
         None => None,
     };
+    let cheapest = match &spec.target {
+        Some(_) => {
+            let (stored, plan) = queue
+                .sweep_plan(id)
+                .await?
+                .context("the sweep just run is gone")?;
+            cheapest_of(stored, plan, &rows).map_err(|e| UsageError(e.to_string()))?
+        }
+        None => None,
+    };
     if as_json {
         let mut out = json!({"sweep_id": id, "points": status.points, "jobs": status.total,
             "results": rows, "convergence": groups,
             "orders": (orders.len() == 1).then(|| &orders[0]), "orders_by_group": orders});
         if let Some(map) = &stability {
             out["stability"] = serde_json::to_value(map)?;
+        }
+        if let Some(map) = &cheapest {
+            out["cheapest"] = serde_json::to_value(map)?;
         }
         println!("{out}");
     } else {
@@ -140,6 +155,28 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
                 g.runs,
                 if g.resolved { "" } else { ", unresolved" }
             );
+        }
+        for g in cheapest.iter().flat_map(|m| &m.groups) {
+            let unresolved = if g.resolved { "" } else { ", unresolved" };
+            match &g.pick {
+                Some(p) => println!(
+                    "cheapest {}: h/dx {}, cfl {}, dx {} (l_error {:.3e}, {:.3e} particle-steps, \
+                     margin {:.4}; {} runs{unresolved})",
+                    Value::Object(g.group.clone()),
+                    p.h_ratio,
+                    p.cfl_requested,
+                    p.dx_requested,
+                    p.l_error.unwrap_or(f64::NAN),
+                    p.work.unwrap_or(f64::NAN),
+                    g.margin.unwrap_or(f64::NAN),
+                    g.runs
+                ),
+                None => println!(
+                    "cheapest {}: none reached the target ({} runs{unresolved})",
+                    Value::Object(g.group.clone()),
+                    g.runs
+                ),
+            }
         }
     }
     queue.close().await;

@@ -92,12 +92,13 @@ struct ResultRowDb {
     probes: Option<String>,
     shift: Option<f64>,
     samples: Option<String>,
+    chain: Option<String>,
     attempt: i64,
     reused_from: Option<i64>,
 }
 from_row! {
     ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
-    cfl, probes, shift, samples, attempt, reused_from
+    cfl, probes, shift, samples, chain, attempt, reused_from
 }
 
 struct JobRow {
@@ -283,7 +284,7 @@ impl Queue {
         let rows: Vec<ResultRowDb> = sqlx::query_as(
             "SELECT j.id AS job_id, j.ordinal, j.params, j.status, r.l_error, r.m_error,
                     r.wall_s, r.steps, r.particles, r.dx, r.cfl, r.probes, r.shift,
-                    r.samples,
+                    r.samples, j.chain,
                     CASE WHEN r.id IS NULL THEN j.attempt
                          ELSE COALESCE(r.origin_attempt, r.attempt) END AS attempt,
                     CASE WHEN r.id IS NOT NULL THEN j.reused_from END AS reused_from
@@ -315,6 +316,10 @@ impl Queue {
                     samples: row
                         .samples
                         .map(|s| from_json(&s, "results.samples"))
+                        .transpose()?,
+                    chain: row
+                        .chain
+                        .map(|c| from_json(&c, "jobs.chain"))
                         .transpose()?,
                     attempt: row.attempt,
                     reused: row.reused_from.is_some(),

@@ -494,6 +494,10 @@ pub struct ResultRow {
     /// self-convergence, never listed (they are in the job's report).
     #[serde(skip)]
     pub samples: Option<Value>,
+    /// The chain state the job carries (a search's), as stored: read for the
+    /// target answer, never listed (it is in the job's detail).
+    #[serde(skip)]
+    pub chain: Option<Value>,
     /// The attempt that computed the row's result, counted in the job that ran it:
     /// this job, or for a reused result the job `reused_from` (so a reused result
     /// says `attempt: 1` of the job it came from). Without a result, the job's

@@ -31,6 +31,7 @@ pub mod run;
 pub mod scene;
 pub mod search;
 pub mod sweep;
+pub mod target;
 pub mod verify;
 
 /// Identifies the numerical algorithm for result reuse: bump the revision whenever

@@ -16,7 +16,9 @@ use serde_json::{Map, Value};
 use crate::scene::{
     expand_key, set_path, Integrator, Kinematics, Limits, Method, Scene, SceneError, ValidScene,
 };
-use crate::sweep::{identity, Point, SweepSpec};
+use crate::cheapest::Evaluated;
+use crate::sweep::{identity, Chain, Point, SweepSpec};
+use crate::target::Target;
 
 /// Most runs one search may take (its bisection steps and at most one confirming
 /// run); bounds `(hi - lo) / tol`.
@@ -200,15 +202,41 @@ impl Bisection {
     }
 }
 
-/// After a job of a search chain finished (`stable`: it ran to the end without
-/// diverging), the job that follows it, or `None` when the limit is known or the
-/// job is no search's. `job` is the finished job as decoded from the queue: params
-/// without the searched key are [`ErrorKind::CorruptState`](crate::scene::ErrorKind);
-/// the next scene over today's limits is an over-limit error as at submission.
-pub fn follow_up(job: &Point, stable: bool, limits: &Limits) -> Result<Option<Point>, SceneError> {
-    let Some(state) = &job.chain else {
-        return Ok(None);
-    };
+/// After a job of a chain finished (`stable`: it ran to the end without
+/// diverging; `ran`: what it gave, which a target chain keeps), the job that
+/// follows it, or `None` when the chain is over or the job is no chain's. A
+/// stability search's and a target search's chains each go their own way
+/// ([`crate::target::follow_up`] for the second).
+pub fn follow_up(
+    job: &Point,
+    stable: bool,
+    ran: Evaluated,
+    limits: &Limits,
+) -> Result<Option<Point>, SceneError> {
+    match &job.chain {
+        None => Ok(None),
+        Some(Chain::Bisection(state)) => bisection_follow_up(job, state, stable, limits),
+        Some(Chain::Target(state)) => {
+            // A diverged run has no l_error, whatever the report holds.
+            let ran = Evaluated {
+                l_error: ran.l_error.filter(|_| stable),
+                ..ran
+            };
+            crate::target::follow_up(job, state, ran, limits)
+        }
+    }
+}
+
+/// The bisection's follow-up. `job` is the finished job as decoded from the queue:
+/// params without the searched key are
+/// [`ErrorKind::CorruptState`](crate::scene::ErrorKind); the next scene over
+/// today's limits is an over-limit error as at submission.
+fn bisection_follow_up(
+    job: &Point,
+    state: &Bisection,
+    stable: bool,
+    limits: &Limits,
+) -> Result<Option<Point>, SceneError> {
     let value = job
         .params
         .get(&state.key)
@@ -233,7 +261,7 @@ pub fn follow_up(job: &Point, stable: bool, limits: &Limits) -> Result<Option<Po
         params,
         hash: identity(&scene),
         scene,
-        chain: Some(state),
+        chain: Some(Chain::Bisection(state)),
     }))
 }
 
@@ -269,6 +297,10 @@ pub struct StabilityRun {
 pub struct StabilityPlan {
     /// The sweep's search option, if it has one.
     pub search: Option<Search>,
+    /// The sweep's target option, if it has one (absent in plans stored before it
+    /// existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<Target>,
     /// The sweep's points, in order.
     pub points: Vec<PlannedPoint>,
 }
@@ -295,6 +327,7 @@ impl StabilityPlan {
     pub fn new(spec: &SweepSpec, points: &[Point]) -> Self {
         Self {
             search: spec.search.clone(),
+            target: spec.target.clone(),
             points: points
                 .iter()
                 .map(|p| {
@@ -624,12 +657,18 @@ mod tests {
         use crate::scene::{case, ErrorKind};
         use serde_json::json;
         let limits = Limits::default();
+        let ran = Evaluated {
+            l_error: Some(0.1),
+            work: 1.0,
+            dx: 0.04,
+            cfl: 0.5,
+        };
         let scene = ValidScene::new(case("pulse").unwrap(), &limits).unwrap();
         let job = Point {
             params: [("cfl".to_string(), json!(0.5))].into_iter().collect(),
             hash: identity(&scene),
             scene,
-            chain: Some(
+            chain: Some(Chain::Bisection(
                 Search {
                     key: "cfl".into(),
                     lo: 0.1,
@@ -637,9 +676,9 @@ mod tests {
                     tol: 0.01,
                 }
                 .start(),
-            ),
+            )),
         };
-        let next = follow_up(&job, true, &limits).unwrap().unwrap();
+        let next = follow_up(&job, true, ran, &limits).unwrap().unwrap();
         assert_eq!(next.params["cfl"], json!(0.75));
         assert_eq!(next.scene.scene().numerics.cfl, 0.75);
         assert_eq!(next.hash, identity(&next.scene));
@@ -649,6 +688,7 @@ mod tests {
                 ..job.clone()
             },
             true,
+            ran,
             &limits,
         )
         .unwrap_err();
@@ -657,7 +697,7 @@ mod tests {
             (ErrorKind::CorruptState, "chain")
         );
         let plain = Point { chain: None, ..job };
-        assert_eq!(follow_up(&plain, true, &limits).unwrap(), None);
+        assert_eq!(follow_up(&plain, true, ran, &limits).unwrap(), None);
     }
 
     #[test]

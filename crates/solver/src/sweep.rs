@@ -16,6 +16,7 @@ use crate::scene::{
     ValidScene, CASES,
 };
 use crate::search::{Bisection, Search};
+use crate::target::{Target, TargetChain, SEARCHED};
 use crate::verify::{
     asymptotic, gci, observed_order, self_order, space_time_orders, Asymptotic, Gci, Order,
     SpaceTime,
@@ -44,6 +45,42 @@ pub struct SweepSpec {
     /// each point becomes a chain of jobs that brackets the stability limit.
     #[serde(default)]
     pub search: Option<Search>,
+    /// Search h/dx, CFL and dx for the least work that reaches an l_error, for
+    /// every point of the grid: each point becomes a chain of jobs that runs
+    /// `cspm bench --target`'s search one run per job. Not with `search`.
+    #[serde(default)]
+    pub target: Option<Target>,
+}
+
+/// The state a job of a chain carries: a stability search's bracket or a target
+/// search's runs so far. Stored as JSON in the queue; a bisection's JSON is what
+/// it was before target chains existed (no tag), a target chain's is told apart
+/// by its `target` field, so states stored earlier decode unchanged.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Chain {
+    /// A stability search ([`Search`]).
+    Bisection(Bisection),
+    /// A target search ([`Target`]).
+    Target(TargetChain),
+}
+
+impl<'de> Deserialize<'de> for Chain {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let value = Value::deserialize(d)?;
+        // Told apart by a field rather than tried in turn, so that a broken state
+        // gets its own type's error, not "matches no variant".
+        if value.get("target").is_some() {
+            TargetChain::deserialize(value)
+                .map(Chain::Target)
+                .map_err(D::Error::custom)
+        } else {
+            Bisection::deserialize(value)
+                .map(Chain::Bisection)
+                .map_err(D::Error::custom)
+        }
+    }
 }
 
 /// One planned run: a point of an expanded sweep, or the next job of a search
@@ -56,8 +93,8 @@ pub struct Point {
     pub scene: ValidScene,
     /// Identity for reuse: a hash of the resolved scene and the solver version.
     pub hash: String,
-    /// The search state the job carries, in a search sweep.
-    pub chain: Option<Bisection>,
+    /// The chain state the job carries, in a search or target sweep.
+    pub chain: Option<Chain>,
 }
 
 impl SweepSpec {
@@ -161,7 +198,49 @@ impl SweepSpec {
                     })?;
             }
         }
-        let start: Option<Bisection> = self.search.as_ref().map(Search::start);
+        if let Some(target) = &self.target {
+            if self.search.is_some() {
+                return Err(SceneError::new(
+                    "target",
+                    "a sweep takes `search` (a stability limit) or `target` (the cheapest \
+                     configuration), not both",
+                ));
+            }
+            target.validate(&self.grid)?;
+            // Every h/dx at the search's first configuration (the bottom of the
+            // CFL range at the coarse spacing) must make a valid scene; finer
+            // spacings a limit refuses later count as unreachable.
+            let (cfl, dx) = (target.cfl[0], target.coarse_dx);
+            for (i, &h) in target.h_ratios.iter().enumerate() {
+                let mut value = base.clone();
+                for (key, v) in SEARCHED.iter().zip([h, cfl, dx]) {
+                    set_path(&mut value, key, Value::from(v))
+                        .map_err(|e| SceneError::with_kind(e.kind, "target", e.message))?;
+                }
+                if !times_given {
+                    follow_t_end(&mut value);
+                }
+                Scene::from_value(value)
+                    .and_then(|s| ValidScene::new(s, limits))
+                    .map_err(|e| {
+                        let field = match e.field.as_str() {
+                            "numerics.h_ratio" => format!("target.h_ratios[{i}]"),
+                            "numerics.cfl" => "target.cfl".to_string(),
+                            _ => "target.coarse_dx".to_string(),
+                        };
+                        let message = format!(
+                            "at h_ratio {h}, cfl {cfl}, dx {dx}: {}: {}",
+                            e.field, e.message
+                        );
+                        SceneError::with_kind(e.kind, field, message)
+                    })?;
+            }
+        }
+        let start: Option<Chain> = match (&self.search, &self.target) {
+            (Some(search), _) => Some(Chain::Bisection(search.start())),
+            (None, Some(target)) => Some(Chain::Target(target.start())),
+            (None, None) => None,
+        };
         let keys: Vec<&String> = self.grid.keys().collect();
         let mut points = Vec::with_capacity(total);
         let mut index = vec![0usize; keys.len()];
@@ -175,11 +254,22 @@ impl SweepSpec {
                     .map_err(|e| SceneError::with_kind(e.kind, &field, e.message))?;
                 params.insert((*key).clone(), v.clone());
             }
-            if let Some(state) = &start {
-                let first = Value::from(state.first());
-                set_path(&mut value, &state.key, first.clone())
-                    .map_err(|e| SceneError::with_kind(e.kind, "search.key", e.message))?;
-                params.insert(state.key.clone(), first);
+            match &start {
+                Some(Chain::Bisection(state)) => {
+                    let first = Value::from(state.first());
+                    set_path(&mut value, &state.key, first.clone())
+                        .map_err(|e| SceneError::with_kind(e.kind, "search.key", e.message))?;
+                    params.insert(state.key.clone(), first);
+                }
+                Some(Chain::Target(state)) => {
+                    let run = &state.run;
+                    for (key, v) in SEARCHED.iter().zip([run.h_ratio, run.cfl, run.dx]) {
+                        set_path(&mut value, key, Value::from(v))
+                            .map_err(|e| SceneError::with_kind(e.kind, "target", e.message))?;
+                        params.insert(key.to_string(), Value::from(v));
+                    }
+                }
+                None => {}
             }
             if !times_given {
                 follow_t_end(&mut value);

@@ -8,8 +8,9 @@ use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, Outcome, ResultStat
 use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{ErrorKind, Limits, Scene, SceneError, ValidScene};
-use cspm_solver::search::{follow_up, Bisection};
-use cspm_solver::sweep::{identity, Point};
+use cspm_solver::cheapest::Evaluated;
+use cspm_solver::search::follow_up;
+use cspm_solver::sweep::{identity, Chain, Point};
 
 use crate::plan::job_of;
 
@@ -35,7 +36,7 @@ pub fn decode(job: &Claimed, limits: &Limits) -> Result<Point, SceneError> {
     let chain = job
         .chain
         .clone()
-        .map(serde_json::from_value::<Bisection>)
+        .map(serde_json::from_value::<Chain>)
         .transpose()
         .map_err(|e| SceneError::corrupt("chain", e.to_string()))?;
     Ok(Point {
@@ -108,7 +109,14 @@ impl Executor for SolverExecutor {
             return ExecOutcome::Done(outcome);
         }
         let stable = status == ResultStatus::Succeeded;
-        match follow_up(&point, stable, &self.limits) {
+        // What a target chain keeps of the run (`cspm bench --target`'s measure).
+        let ran = Evaluated {
+            l_error: report.l_error,
+            work: out.particles as f64 * out.steps_done as f64,
+            dx: report.dx,
+            cfl: report.cfl,
+        };
+        match follow_up(&point, stable, ran, &self.limits) {
             Ok(next) => ExecOutcome::Chained {
                 outcome,
                 follow_ups: next.into_iter().map(job_of).collect(),
@@ -116,9 +124,9 @@ impl Executor for SolverExecutor {
             // The result stands; the chain stops here, and says why.
             Err(e) => {
                 if e.kind == ErrorKind::CorruptState {
-                    tracing::error!(error = %e, "search chain stopped: its stored state is corrupt");
+                    tracing::error!(error = %e, "chain stopped: its stored state is corrupt");
                 } else {
-                    tracing::warn!(error = %e, "search chain stopped: no valid follow-up");
+                    tracing::warn!(error = %e, "chain stopped: no valid follow-up");
                 }
                 ExecOutcome::Done(outcome)
             }
@@ -158,7 +166,7 @@ mod tests {
             &limits,
         )
         .unwrap();
-        assert_eq!(good.chain.unwrap().hi, 1.0);
+        assert!(matches!(good.chain, Some(Chain::Bisection(b)) if b.hi == 1.0));
         for (job, field) in [
             (
                 claimed(scene.clone(), json!({}), Some(json!({"lo": 1}))),

@@ -8,8 +8,8 @@
 //!   search follow-ups alike.
 //! - [`executor`]: the solver as the queue's [`Executor`](cspm_queue::Executor): a
 //!   claimed job is decoded once into a typed [`Point`](cspm_solver::sweep::Point).
-//! - [`reads`]: a sweep's stored rows read back as convergence groups and the
-//!   stability map.
+//! - [`reads`]: a sweep's stored rows read back as convergence groups, the
+//!   stability map and the target answer.
 //!
 //! JSON stays at the edges: the queue stores JSON, the solver works on types.
 
@@ -19,4 +19,4 @@ pub mod reads;
 
 pub use executor::SolverExecutor;
 pub use plan::{job_of, plan_sweep};
-pub use reads::{convergence_of, orders_of, stability_of};
+pub use reads::{cheapest_of, convergence_of, orders_of, stability_of};

@@ -18,10 +18,12 @@ pub fn plan_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<New
     let points = spec.expand(limits, max_points)?;
     let plan = StabilityPlan::new(&spec, &points);
     // A search's chains grow each point by at most its most runs.
-    let max_jobs = spec
-        .search
-        .as_ref()
-        .map(|s| points.len().saturating_mul(s.max_runs() as usize));
+    let max_runs = match (&spec.search, &spec.target) {
+        (Some(s), _) => Some(s.max_runs() as usize),
+        (None, Some(t)) => Some(usize::try_from(t.max_runs()).unwrap_or(usize::MAX)),
+        (None, None) => None,
+    };
+    let max_jobs = max_runs.map(|runs| points.len().saturating_mul(runs));
     Ok(NewSweep {
         name: spec.name,
         spec: body,
@@ -40,7 +42,7 @@ pub fn job_of(point: Point) -> NewJob {
         hash: point.hash,
         chain: point
             .chain
-            .map(|c| serde_json::to_value(c).expect("a bisection serialises")),
+            .map(|c| serde_json::to_value(c).expect("a chain state serialises")),
     }
 }
 

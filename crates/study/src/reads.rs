@@ -1,8 +1,11 @@
-//! Reads: a sweep's stored rows as convergence groups and as the stability map.
+//! Reads: a sweep's stored rows as convergence groups, as the stability map and
+//! as the target answer.
 
 use cspm_queue::{JobStatus, ResultRow};
 use cspm_solver::scene::{Limits, SceneError};
+use cspm_solver::cheapest::Evaluated;
 use cspm_solver::search::{stability_map, StabilityMap, StabilityPlan, StabilityRun};
+use cspm_solver::target::{cheapest_map, TargetMap, TargetRun};
 use cspm_solver::sweep::{
     convergence, space_time, ConvergenceGroup, ResultPoint, SpaceTimeGroup, SweepSpec,
 };
@@ -80,8 +83,54 @@ pub fn stability_of(
     key: Option<&str>,
     rows: &[ResultRow],
 ) -> Result<StabilityMap, SceneError> {
+    let plan = plan_of(spec, plan)?;
+    Ok(stability_map(&plan, key, &stability_runs(rows)))
+}
+
+/// The target answer of a sweep (`GET /v1/sweeps/{id}/cheapest`) from its stored
+/// spec, plan and rows: `Ok(None)` for a sweep without `target`. Each group's
+/// answer is the search replayed over the runs its chain stored, so it reads the
+/// same whatever the limits are today.
+pub fn cheapest_of(
+    spec: Value,
+    plan: Option<Value>,
+    rows: &[ResultRow],
+) -> Result<Option<TargetMap>, SceneError> {
+    let plan = plan_of(spec, plan)?;
+    let runs: Vec<TargetRun> = rows
+        .iter()
+        .map(|r| TargetRun {
+            job_id: r.job_id,
+            params: r.params.as_object().cloned().unwrap_or_default(),
+            chain: r.chain.clone(),
+            pending: matches!(r.status, JobStatus::Queued | JobStatus::Running),
+            // What the executor handed the chain: a diverged run has no l_error.
+            result: match (r.status, r.particles, r.steps, r.dx_run, r.cfl_run) {
+                (
+                    JobStatus::Succeeded | JobStatus::Diverged,
+                    Some(particles),
+                    Some(steps),
+                    Some(dx),
+                    Some(cfl),
+                ) => Some(Evaluated {
+                    l_error: r.l_error.filter(|_| r.status == JobStatus::Succeeded),
+                    work: particles as f64 * steps as f64,
+                    dx,
+                    cfl,
+                }),
+                _ => None,
+            },
+            wall_s: r.wall_s,
+        })
+        .collect();
+    Ok(cheapest_map(&plan, &runs))
+}
+
+/// The stored plan of a sweep, or one made again from its spec for a sweep stored
+/// before plans were kept.
+fn plan_of(spec: Value, plan: Option<Value>) -> Result<StabilityPlan, SceneError> {
     let corrupt = |field: &str, e: String| SceneError::corrupt(field, e);
-    let plan: StabilityPlan = match plan {
+    Ok(match plan {
         Some(plan) => serde_json::from_value(plan).map_err(|e| corrupt("plan", e.to_string()))?,
         None => {
             let spec = SweepSpec::from_value(spec).map_err(|e| corrupt("spec", e.to_string()))?;
@@ -90,8 +139,7 @@ pub fn stability_of(
                 .map_err(|e| corrupt("spec", e.to_string()))?;
             StabilityPlan::new(&spec, &points)
         }
-    };
-    Ok(stability_map(&plan, key, &stability_runs(rows)))
+    })
 }
 
 /// No limit at all: only for plans of specs accepted before.

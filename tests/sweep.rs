@@ -546,3 +546,132 @@ fn sweep_run_counts_points_and_jobs_apart_and_aligns_its_table() {
         .unwrap();
     assert!(String::from_utf8_lossy(&verbose.stderr).contains("INFO"));
 }
+
+/// A target sweep runs `cspm bench --target`'s search as chains of jobs: each
+/// group's chain runs to its end, the pick is the least-work stored run that met
+/// the target, and it is the configuration `cspm bench --target` picks on the
+/// same scene.
+#[test]
+fn a_target_sweep_finds_the_cheapest_configuration_through_the_queue() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("s.db");
+    let file = dir.path().join("target.json");
+    let target = 1e-2;
+    std::fs::write(
+        &file,
+        json!({"name": "cheapest", "case": "pulse", "scene": {"numerics": {"t_end": 0.05}},
+               "grid": {"method": ["cspm", "sph"]},
+               "target": {"l_error": target, "h_ratios": [1.0, 1.45]}})
+        .to_string(),
+    )
+    .unwrap();
+    let out = sweep_run_json(&file, &db);
+    let rows = out["results"].as_array().unwrap();
+    let groups = out["cheapest"]["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 2, "{}", out["cheapest"]);
+    let work = |r: &Value| r["particles"].as_f64().unwrap() * r["steps"].as_f64().unwrap();
+    for g in groups {
+        let method = &g["group"]["method"];
+        assert_eq!(g["resolved"], true, "{g}");
+        assert_eq!(g["pending"], 0, "{g}");
+        let mine: Vec<&Value> = rows
+            .iter()
+            .filter(|r| &r["params"]["method"] == method)
+            .collect();
+        // One job per run of the search, each finished, within the chain's bound.
+        assert_eq!(mine.len(), g["runs"].as_u64().unwrap() as usize, "{g}");
+        assert!(
+            mine.len() > 4 && mine.len() <= 2 * 35,
+            "{} runs",
+            mine.len()
+        );
+        for r in &mine {
+            assert!(
+                matches!(r["status"].as_str(), Some("succeeded" | "diverged")),
+                "{r}"
+            );
+        }
+        let front = g["front"].as_array().unwrap();
+        assert_eq!(
+            front.len(),
+            mine.len() + g["refused"].as_u64().unwrap() as usize
+        );
+        assert!(front.iter().any(|t| t["pareto"] == true), "{g}");
+        let Some(pick) = g["pick"].as_object() else {
+            assert_ne!(method, "cspm", "CSPM reaches {target}: {g}");
+            assert!(
+                mine.iter()
+                    .all(|r| r["l_error"].as_f64().is_none_or(|l| l > target)),
+                "no pick, yet a run met the target: {g}"
+            );
+            continue;
+        };
+        // The pick is a stored job, and its own stored result meets the target.
+        let job = rows
+            .iter()
+            .find(|r| r["job_id"] == pick["job_id"])
+            .unwrap_or_else(|| panic!("the pick's job {} is a row", pick["job_id"]));
+        assert_eq!(&job["params"]["method"], method);
+        assert_eq!(job["params"]["h_ratio"], pick["h_ratio"]);
+        assert_eq!(job["params"]["cfl"], pick["cfl_requested"]);
+        assert_eq!(job["params"]["dx"], pick["dx_requested"]);
+        assert_eq!(job["status"], "succeeded");
+        let l = job["l_error"].as_f64().unwrap();
+        assert!(l <= target, "{l} over {target}");
+        assert_eq!(job["l_error"], pick["l_error"]);
+        assert_eq!(job["wall_s"], pick["wall_s"]);
+        assert_eq!(work(job), pick["work"].as_f64().unwrap());
+        // Least work among the stored runs of the group that met the target.
+        let least = mine
+            .iter()
+            .filter(|r| r["status"] == "succeeded" && r["l_error"].as_f64().unwrap() <= target)
+            .map(|r| work(r))
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(work(job), least, "{g}");
+        let margin = g["margin"].as_f64().unwrap();
+        assert!((0.0..1.0).contains(&margin), "margin {margin}");
+        let limit = g["limits"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["h_ratio"] == pick["h_ratio"])
+            .unwrap();
+        let stable = limit["largest_stable"].as_f64().unwrap();
+        assert!((margin - (1.0 - pick["cfl_requested"].as_f64().unwrap() / stable)).abs() < 1e-12);
+        if method == "cspm" {
+            // `cspm bench --target` on the same scene picks the same configuration.
+            let bench = cspm()
+                .args([
+                    "bench",
+                    "--case",
+                    "pulse",
+                    "--t-end",
+                    "0.05",
+                    "--target",
+                    "1e-2",
+                    "--h-ratios",
+                    "1.0,1.45",
+                    "--repeat",
+                    "1",
+                ])
+                .output()
+                .unwrap();
+            assert!(bench.status.success());
+            let bench: Value = serde_json::from_slice(&bench.stdout).unwrap();
+            for key in [
+                "h_ratio",
+                "cfl_requested",
+                "dx_requested",
+                "l_error",
+                "work",
+            ] {
+                assert_eq!(bench["pick"][key], pick[key], "{key}");
+            }
+            assert_eq!(bench["runs"].as_u64().unwrap() as usize, front.len());
+        }
+    }
+    // The same file again resumes the finished sweep: nothing is run twice.
+    let again = sweep_run_json(&file, &db);
+    assert_eq!(again["results"].as_array().unwrap().len(), rows.len());
+    assert_eq!(again["cheapest"], out["cheapest"]);
+}

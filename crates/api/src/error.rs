@@ -151,7 +151,12 @@ impl ApiError {
     /// 409: the request does not fit the resource as it is (a read a sweep
     /// without the option it needs cannot answer).
     pub fn conflict(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self::new(StatusCode::CONFLICT, "conflict", Some(field.into()), message)
+        Self::new(
+            StatusCode::CONFLICT,
+            "conflict",
+            Some(field.into()),
+            message,
+        )
     }
 
     /// 400: the body is not JSON (NaN and Infinity included: JSON has no such numbers).

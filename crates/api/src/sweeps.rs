@@ -20,8 +20,8 @@ use serde_json::Value;
 use crate::error::ApiError;
 use crate::extract::{Id, JsonBody};
 use crate::model::{
-    CancelResponse, ConvergenceBody, ErrorBody, Format, RerunBody, RerunResponse, ResultsBody,
-    CheapestBody, StabilityBody, SweepBody, SweepListBody,
+    CancelResponse, CheapestBody, ConvergenceBody, ErrorBody, Format, RerunBody, RerunResponse,
+    ResultsBody, StabilityBody, SweepBody, SweepListBody,
 };
 use crate::AppState;
 

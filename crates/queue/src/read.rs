@@ -317,10 +317,7 @@ impl Queue {
                         .samples
                         .map(|s| from_json(&s, "results.samples"))
                         .transpose()?,
-                    chain: row
-                        .chain
-                        .map(|c| from_json(&c, "jobs.chain"))
-                        .transpose()?,
+                    chain: row.chain.map(|c| from_json(&c, "jobs.chain")).transpose()?,
                     attempt: row.attempt,
                     reused: row.reused_from.is_some(),
                     reused_from: row.reused_from,

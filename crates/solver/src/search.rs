@@ -13,10 +13,10 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
+use crate::cheapest::Evaluated;
 use crate::scene::{
     expand_key, set_path, Integrator, Kinematics, Limits, Method, Scene, SceneError, ValidScene,
 };
-use crate::cheapest::Evaluated;
 use crate::sweep::{identity, Chain, Point, SweepSpec};
 use crate::target::Target;
 

@@ -606,8 +606,14 @@ mod tests {
             (json!({"l_error": 1e-2, "cfl": [2.0, 1.0]}), "target.cfl"),
             (json!({"l_error": 1e-2, "cfl": [0.0, 1.0]}), "target.cfl[0]"),
             (json!({"l_error": 1e-2, "cfl": [1.0]}), "target.cfl"),
-            (json!({"l_error": 1e-2, "coarse_dx": 0.0}), "target.coarse_dx"),
-            (json!({"l_error": 1e-2, "coarse_dx": 1e-5}), "target.coarse_dx"),
+            (
+                json!({"l_error": 1e-2, "coarse_dx": 0.0}),
+                "target.coarse_dx",
+            ),
+            (
+                json!({"l_error": 1e-2, "coarse_dx": 1e-5}),
+                "target.coarse_dx",
+            ),
             (json!({"l_error": 1e-2, "cfl_tol": 1e-9}), "target.cfl_tol"),
             (json!({"l_error": 1e-2, "dx_min": 0.5}), "target.dx_min"),
             (json!({"l_error": 1e-2, "dx": 0.5}), "target.dx"),

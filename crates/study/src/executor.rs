@@ -5,10 +5,10 @@
 use std::time::Instant;
 
 use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, Outcome, ResultStatus};
+use cspm_solver::cheapest::Evaluated;
 use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{ErrorKind, Limits, Scene, SceneError, ValidScene};
-use cspm_solver::cheapest::Evaluated;
 use cspm_solver::search::follow_up;
 use cspm_solver::sweep::{identity, Chain, Point};
 

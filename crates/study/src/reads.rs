@@ -2,13 +2,13 @@
 //! as the target answer.
 
 use cspm_queue::{JobStatus, ResultRow};
-use cspm_solver::scene::{Limits, SceneError};
 use cspm_solver::cheapest::Evaluated;
+use cspm_solver::scene::{Limits, SceneError};
 use cspm_solver::search::{stability_map, StabilityMap, StabilityPlan, StabilityRun};
-use cspm_solver::target::{cheapest_map, TargetMap, TargetRun};
 use cspm_solver::sweep::{
     convergence, space_time, ConvergenceGroup, ResultPoint, SpaceTimeGroup, SweepSpec,
 };
+use cspm_solver::target::{cheapest_map, TargetMap, TargetRun};
 use serde_json::Value;
 
 /// Convergence groups of a sweep's rows: the rows with a grid `dx` (`dx` or

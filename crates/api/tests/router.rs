@@ -389,6 +389,7 @@ async fn unknown_ids_are_404_and_bad_ids_400() {
         (Method::GET, "/v1/sweeps/999/results"),
         (Method::GET, "/v1/sweeps/999/results?format=csv"),
         (Method::GET, "/v1/sweeps/999/convergence"),
+        (Method::GET, "/v1/sweeps/999/cheapest"),
         (Method::POST, "/v1/sweeps/999/cancel"),
         (Method::GET, "/v1/jobs/999"),
     ] {
@@ -875,6 +876,7 @@ async fn health_and_openapi_describe_the_service() {
         ("/v1/sweeps/{id}/results", "get"),
         ("/v1/sweeps/{id}/convergence", "get"),
         ("/v1/sweeps/{id}/stability", "get"),
+        ("/v1/sweeps/{id}/cheapest", "get"),
         ("/v1/sweeps/{id}/rerun", "post"),
         ("/v1/sweeps/{id}/cancel", "post"),
         ("/v1/jobs/{id}", "get"),
@@ -1498,4 +1500,128 @@ async fn rerun_then_cancel_leaves_counts_and_progress_that_match_the_rows() {
         );
         assert!(row["reused_from"].is_i64(), "{row}");
     }
+}
+
+/// A target sweep: each bad field of `target` is a 422 naming it; a good one is
+/// one chain per point of the rest of the grid, its first job at the search's
+/// first configuration; `/cheapest` answers for it (unresolved until the chains
+/// end), 409 naming `target` for a sweep without the option, 404 for none.
+#[tokio::test]
+async fn a_target_sweep_is_validated_and_its_cheapest_read_served() {
+    let h = harness().await;
+    let scene = json!({"numerics": {"t_end": 0.01}});
+    let with = |target: Value| json!({"case": "pulse", "scene": scene, "target": target});
+    for (body, field) in [
+        (with(json!({"l_error": 0.0})), "target.l_error"),
+        (with(json!({"h_ratios": [1.0]})), "target"),
+        (
+            with(json!({"l_error": 1e-2, "h_ratios": []})),
+            "target.h_ratios",
+        ),
+        (
+            with(json!({"l_error": 1e-2, "h_ratios": [1.0, -1.0]})),
+            "target.h_ratios[1]",
+        ),
+        (
+            with(json!({"l_error": 1e-2, "cfl": [3.0, 0.5]})),
+            "target.cfl",
+        ),
+        (
+            with(json!({"l_error": 1e-2, "coarse_dx": -0.08})),
+            "target.coarse_dx",
+        ),
+        (
+            with(json!({"l_error": 1e-2, "coarse_dx": 1e-6})),
+            "target.coarse_dx",
+        ),
+        (
+            with(json!({"l_error": 1e-2, "cfl_tol": 1e-8})),
+            "target.cfl_tol",
+        ),
+        (
+            with(json!({"l_error": 1e-2, "dx_min": 1.0})),
+            "target.dx_min",
+        ),
+        (with(json!({"l_error": 1e-2, "tol": 1.0})), "target.tol"),
+        (
+            json!({"case": "pulse", "grid": {"dx": [0.1]}, "target": {"l_error": 1e-2}}),
+            "grid.dx",
+        ),
+        (
+            json!({"case": "pulse", "target": {"l_error": 1e-2},
+                   "search": {"lo": 0.1, "hi": 1.0, "tol": 0.1}}),
+            "target",
+        ),
+    ] {
+        let r = post_json(&h.app, "/v1/sweeps", &body).await;
+        assert_eq!(
+            r.status,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "{body}: {}",
+            r.text
+        );
+        assert_eq!(r.json()["error"]["field"], field, "{body}: {}", r.text);
+    }
+    let body = json!({"case": "pulse", "scene": scene, "grid": {"method": ["cspm", "sph"]},
+                      "target": {"l_error": 1e-2, "h_ratios": [1.0, 1.45]}});
+    let r = post_json(&h.app, "/v1/sweeps", &body).await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text);
+    let created = r.json();
+    assert_eq!(
+        (&created["points"], &created["jobs"]),
+        (&json!(2), &json!(2))
+    );
+    let max_jobs = created["max_jobs"].as_u64().unwrap();
+    assert!((2 * 10..=2 * 200).contains(&max_jobs), "{created}");
+    let id = created["id"].as_i64().unwrap();
+    let rows = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json();
+    for row in rows["results"].as_array().unwrap() {
+        let p = &row["params"];
+        assert_eq!(
+            (&p["h_ratio"], &p["cfl"], &p["dx"]),
+            (&json!(1.0), &json!(0.5), &json!(0.08))
+        );
+    }
+    let r = get(&h.app, &format!("/v1/sweeps/{id}/cheapest")).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    let v = r.json();
+    assert_eq!(v["sweep_id"], id);
+    assert_eq!(v["target"]["l_error"], 1e-2);
+    assert_eq!(
+        v["target"]["cfl"],
+        json!([0.5, 3.0]),
+        "the defaults are stated"
+    );
+    let groups = v["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 2);
+    for g in groups {
+        assert_eq!(
+            (&g["resolved"], &g["pending"], &g["runs"]),
+            (&json!(false), &json!(1), &json!(0)),
+            "{g}"
+        );
+        assert!(g["pick"].is_null() && g["front"] == json!([]), "{g}");
+    }
+    let r = get(&h.app, &format!("/v1/sweeps/{id}/cheapest?key=cfl")).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(r.error_field().as_deref(), Some("key"));
+
+    let plain = post_json(
+        &h.app,
+        "/v1/sweeps",
+        &json!({"case": "pulse", "scene": scene}),
+    )
+    .await;
+    let plain = plain.json()["id"].as_i64().unwrap();
+    let r = get(&h.app, &format!("/v1/sweeps/{plain}/cheapest")).await;
+    assert_eq!(r.status, StatusCode::CONFLICT, "{}", r.text);
+    assert_eq!(r.error_field().as_deref(), Some("target"));
+    assert!(r.text.contains("no `target` option"), "{}", r.text);
+    let doc = get(&h.app, "/openapi.json").await.json();
+    assert_eq!(
+        doc["components"]["schemas"]["Target"]["properties"]["l_error"]["exclusiveMinimum"],
+        0.0
+    );
 }

@@ -617,7 +617,10 @@ mod tests {
             result: Some(model(1.0, 2.5, 0.08)),
             refused: None,
         };
-        assert!(matches!(next(&one, &[first.clone()]), Ok(Next::Done(_))));
+        assert!(matches!(
+            next(&one, std::slice::from_ref(&first)),
+            Ok(Next::Done(_))
+        ));
         assert!(next(&one, &[first.clone(), first]).is_err());
     }
 }

@@ -615,3 +615,78 @@ fn a_stability_search_runs_as_chained_jobs_and_its_map_is_served() {
     assert_eq!(code, 404, "{text}");
     assert!(server.stop().success());
 }
+
+#[test]
+fn a_target_search_runs_as_chained_jobs_and_its_cheapest_is_served() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(&dir.path().join("s.db"), &[]);
+    let body = json!({"name": "cheapest", "case": "pulse",
+        "scene": {"numerics": {"t_end": 0.05}},
+        "target": {"l_error": 1e-2, "h_ratios": [1.0]}});
+    let id = submit(&server, &body);
+    let status = wait_finished(&server, id);
+    let jobs = status["total"].as_i64().unwrap();
+    assert!(
+        jobs > 4 && jobs <= status["max_jobs"].as_i64().unwrap(),
+        "{status}"
+    );
+    let served = get_json(&server.url(&format!("/v1/sweeps/{id}/cheapest")));
+    let g = &served["groups"][0];
+    assert_eq!(
+        (&g["resolved"], &g["runs"]),
+        (&json!(true), &json!(jobs)),
+        "{g}"
+    );
+    assert!(g["pick"]["l_error"].as_f64().unwrap() <= 1e-2, "{g}");
+    // Each job carries the runs before it: the last one all but its own.
+    let rows = results(&server, id);
+    let last = get_json(&server.url(&format!("/v1/jobs/{}", rows.last().unwrap()["job_id"])));
+    assert_eq!(
+        last["chain"]["trials"].as_array().unwrap().len() as i64,
+        jobs - 1,
+        "{last}"
+    );
+    // The client reads the same answer.
+    let out = client(&server, &["cheapest", &id.to_string()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(read, served);
+    // A rerun walks the same steps: same jobs, same pick, nothing queued twice.
+    let (code, rerun) = post_json(
+        &server.url(&format!("/v1/sweeps/{id}/rerun")),
+        &json!({"select": "all"}),
+    );
+    assert_eq!(
+        (code, rerun["queued"].as_i64()),
+        (200, Some(jobs)),
+        "{rerun}"
+    );
+    let again = wait_finished(&server, id);
+    assert_eq!(again["total"].as_i64(), Some(jobs), "{again}");
+    let after = get_json(&server.url(&format!("/v1/sweeps/{id}/cheapest")));
+    for key in [
+        "h_ratio",
+        "cfl_requested",
+        "dx_requested",
+        "l_error",
+        "work",
+        "job_id",
+    ] {
+        assert_eq!(after["groups"][0]["pick"][key], g["pick"][key], "{key}");
+    }
+    // Without the option: 409 naming it; unknown sweeps are 404.
+    let plain = submit(
+        &server,
+        &json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.01}}}),
+    );
+    let (code, text) = get(&server.url(&format!("/v1/sweeps/{plain}/cheapest")));
+    assert_eq!(code, 409, "{text}");
+    assert!(text.contains("\"field\":\"target\""), "{text}");
+    let (code, text) = get(&server.url("/v1/sweeps/999/cheapest"));
+    assert_eq!(code, 404, "{text}");
+    assert!(server.stop().success());
+}

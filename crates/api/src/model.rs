@@ -25,7 +25,10 @@ use utoipa::ToSchema;
 /// `limits.max_field_values` (3,000,000) and `limits.max_particle_steps` (2e11);
 /// h_ratio within the solver's range; `search.hi` above `search.lo`, at most 40 runs
 /// per point (ceil(log2((hi - lo) / tol)) + 1), and `search.key` a scene key that is
-/// not in the grid. The server's own values are in its `config/default.toml`.
+/// not in the grid; `target` not with `search` nor with `dx`, `cfl` or `h_ratio`
+/// in the grid, its `cfl` lo below hi, at most 8 `h_ratios` and 200 runs per point,
+/// and every h/dx valid at the bottom of its CFL range at `coarse_dx`. The server's
+/// own values are in its `config/default.toml`.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"name": "table1 convergence", "case": "pulse",

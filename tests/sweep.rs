@@ -675,3 +675,86 @@ fn a_target_sweep_finds_the_cheapest_configuration_through_the_queue() {
     assert_eq!(again["results"].as_array().unwrap().len(), rows.len());
     assert_eq!(again["cheapest"], out["cheapest"]);
 }
+
+/// A target chain killed mid-search resumes from the runs its jobs stored and
+/// picks what an uninterrupted run picks.
+#[test]
+fn a_target_chain_killed_mid_search_resumes_to_the_same_pick() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("target.json");
+    let db = dir.path().join("killed.db");
+    std::fs::write(
+        &file,
+        json!({"name": "cheapest", "case": "pulse",
+               "target": {"l_error": 1e-2, "h_ratios": [1.0, 1.45]}})
+        .to_string(),
+    )
+    .unwrap();
+    let mut child = cspm()
+        .args(["sweep", "run", file.to_str().unwrap(), "--database"])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    // Kill once the chain has grown to a few jobs (one job per run).
+    loop {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "finished before the kill"
+        );
+        if db.exists() && jobs_so_far(&db).is_some_and(|n| n >= 6) {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the chain did not grow"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let _ = child.kill(); // SIGKILL on Unix
+    child.wait().unwrap();
+    let at_kill = db_check(&db).jobs;
+    let resumed = sweep_run_json(&file, &db);
+    let fresh = sweep_run_json(&file, &dir.path().join("fresh.db"));
+    let (a, b) = (
+        &resumed["cheapest"]["groups"][0],
+        &fresh["cheapest"]["groups"][0],
+    );
+    assert_eq!(a["resolved"], true, "{a}");
+    let jobs = resumed["results"].as_array().unwrap().len();
+    assert!(at_kill < jobs as i64, "killed at {at_kill} of {jobs} jobs");
+    assert_eq!(jobs, fresh["results"].as_array().unwrap().len());
+    for key in [
+        "h_ratio",
+        "cfl_requested",
+        "dx_requested",
+        "l_error",
+        "work",
+        "job_id",
+    ] {
+        assert_eq!(a["pick"][key], b["pick"][key], "{key}");
+    }
+    assert_eq!((&a["limits"], &a["margin"]), (&b["limits"], &b["margin"]));
+}
+
+/// Jobs in `db` now, or `None` while it cannot say (not created, not migrated).
+fn jobs_so_far(db: &std::path::Path) -> Option<i64> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        use sqlx::Row;
+        let url = format!("sqlite://{}?mode=ro", db.display());
+        let pool = sqlx::SqlitePool::connect(&url).await.ok()?;
+        let n = sqlx::query("SELECT COUNT(*) FROM jobs")
+            .fetch_one(&pool)
+            .await
+            .ok()?
+            .get(0);
+        pool.close().await;
+        Some(n)
+    })
+}

@@ -690,9 +690,15 @@ fn a_target_chain_killed_mid_search_resumes_to_the_same_pick() {
         .to_string(),
     )
     .unwrap();
+    // A short lease, so that the job the kill interrupts is rescued at once.
+    let fast = [
+        ("CSPM_WORKERS_LEASE_S", "1"),
+        ("CSPM_WORKERS_HEARTBEAT_S", "0.2"),
+    ];
     let mut child = cspm()
         .args(["sweep", "run", file.to_str().unwrap(), "--database"])
         .arg(&db)
+        .envs(fast)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -716,7 +722,21 @@ fn a_target_chain_killed_mid_search_resumes_to_the_same_pick() {
     let _ = child.kill(); // SIGKILL on Unix
     child.wait().unwrap();
     let at_kill = db_check(&db).jobs;
-    let resumed = sweep_run_json(&file, &db);
+    let out = cspm()
+        .args([
+            "sweep",
+            "run",
+            file.to_str().unwrap(),
+            "--json",
+            "--database",
+        ])
+        .arg(&db)
+        .envs(fast)
+        .stderr(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let resumed: Value = serde_json::from_slice(&out.stdout).unwrap();
     let fresh = sweep_run_json(&file, &dir.path().join("fresh.db"));
     let (a, b) = (
         &resumed["cheapest"]["groups"][0],

@@ -138,9 +138,10 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
         target,
         h_ratios: args.h_ratios.clone(),
         cfl: (lo, hi),
-        cfl_tol: 0.005,
+        // The same tolerances as a target sweep's defaults (`cspm_solver::target`).
+        cfl_tol: cspm_solver::target::DEFAULT_CFL_TOL,
         dx: args.coarse_dx,
-        dx_min: args.coarse_dx / 64.0,
+        dx_min: args.coarse_dx * cspm_solver::target::DX_MIN_FRACTION,
     };
     let scene_of = |h: f64, cfl: f64, dx: f64| {
         let set = [

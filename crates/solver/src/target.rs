@@ -80,8 +80,15 @@ fn default_coarse_dx() -> f64 {
     0.08
 }
 fn default_cfl_tol() -> f64 {
-    0.005
+    DEFAULT_CFL_TOL
 }
+
+/// The CFL tolerance of `cspm bench --target` and a target sweep's default.
+pub const DEFAULT_CFL_TOL: f64 = 0.005;
+
+/// The finest spacing a search may ask for, as a fraction of its coarse one
+/// (`cspm bench --target`'s, a target sweep's default).
+pub const DX_MIN_FRACTION: f64 = 1.0 / 64.0;
 
 impl Target {
     /// The search [`cheapest`](crate::cheapest::cheapest) runs.
@@ -92,7 +99,7 @@ impl Target {
             cfl: (self.cfl[0], self.cfl[1]),
             cfl_tol: self.cfl_tol,
             dx: self.coarse_dx,
-            dx_min: self.dx_min.unwrap_or(self.coarse_dx / 64.0),
+            dx_min: self.dx_min.unwrap_or(self.coarse_dx * DX_MIN_FRACTION),
         }
     }
 

@@ -333,21 +333,17 @@ impl End {
     /// the scattered field.
     fn mur_with(&mut self, coef: f64, field: Field, f: &mut [f64], x: &[f64], t: f64, wave: &Free) {
         let (outer, b) = (x[self.virt(self.layers)], x[self.b]);
-        let span = (outer.min(b), outer.max(b));
-        let quiet_skip = self.quiet_skip;
         let incoming = self.kind == BoundaryKind::Incident
-            && !(quiet_skip && wave.quiet_over(span.0, span.1, t));
+            && !(self.quiet_skip && wave.quiet_over(outer.min(b), outer.max(b), t));
         let prev = match field {
             Field::P => &mut self.prev_p,
             Field::V => &mut self.prev_v,
         };
         let inc = |i: usize| {
-            if !incoming {
-                0.0
-            } else if quiet_skip {
-                wave.near(field == Field::P, x[i], t, span)
-            } else {
+            if incoming {
                 free(wave, field, x[i], t)
+            } else {
+                0.0
             }
         };
         let mut inner_now = f[self.b] - inc(self.b);

@@ -440,45 +440,13 @@ impl FreeWave {
     /// Whether the wave is negligible (outside its shape's [`Shape::support`]) at
     /// every point of `[a, b]` at time `t`.
     pub fn quiet_over(&self, a: f64, b: f64, t: f64) -> bool {
-        let (right, left) = self.halves_quiet_over(a, b, t);
-        right && left
-    }
-
-    /// Whether the right- and the left-going part are negligible over `[a, b]` at
-    /// `t` (a travelling wave has one part; the other is always quiet).
-    fn halves_quiet_over(&self, a: f64, b: f64, t: f64) -> (bool, bool) {
         let (lo, hi) = self.shape.support();
         let outside = |shift: f64| b - shift < lo || a - shift > hi;
         let ct = self.c0 * t;
-        match (self.standing, self.dir > 0.0) {
-            (true, _) => (outside(self.x0 + ct), outside(self.x0 - ct)),
-            (false, true) => (outside(self.x0 + ct), true),
-            (false, false) => (true, outside(self.x0 - ct)),
-        }
-    }
-
-    /// [`FreeWave::p`] and [`FreeWave::v`] at `x` with the parts negligible over
-    /// `[a, b]` taken as zero: a standing wave's far half costs nothing.
-    pub fn near(&self, field_p: bool, x: f64, t: f64, (a, b): (f64, f64)) -> f64 {
-        if !self.standing {
-            let (right, left) = self.halves_quiet_over(a, b, t);
-            return if right && left {
-                0.0
-            } else if field_p {
-                self.p(x, t)
-            } else {
-                self.v(x, t)
-            };
-        }
-        let (right, left) = self.halves_quiet_over(a, b, t);
-        let xi = x - self.x0;
-        let ct = self.c0 * t;
-        let r = if right { 0.0 } else { self.shape.at(xi - ct) };
-        let l = if left { 0.0 } else { self.shape.at(xi + ct) };
-        if field_p {
-            0.5 * (r + l)
+        if self.standing {
+            outside(self.x0 + ct) && outside(self.x0 - ct)
         } else {
-            0.5 * (r - l) / self.impedance
+            outside(self.x0 + self.dir * ct)
         }
     }
 
@@ -514,18 +482,6 @@ impl Free {
     /// never in a layered medium, whose rays are not checked).
     pub fn quiet_over(&self, a: f64, b: f64, t: f64) -> bool {
         self.rays.is_none() && self.waves.iter().all(|w| w.quiet_over(a, b, t))
-    }
-
-    /// p (`field_p`) or v at `x` with every part negligible over `[a, b]` taken as
-    /// zero ([`FreeWave::near`]); in a layered medium, the whole wave.
-    pub fn near(&self, field_p: bool, x: f64, t: f64, span: (f64, f64)) -> f64 {
-        if self.rays.is_some() {
-            return if field_p { self.p(x, t) } else { self.v(x, t) };
-        }
-        match self.waves.as_slice() {
-            [w] => w.near(field_p, x, t, span),
-            waves => waves.iter().map(|w| w.near(field_p, x, t, span)).sum(),
-        }
     }
 
     /// Free particle velocity, m/s.

@@ -157,9 +157,19 @@ impl Lanes {
         for (field, state) in [(&self.p, p), (&self.v, v)] {
             let (rows, _) = field.get().as_chunks::<LANES>();
             let block = &mut state[start..start + LANES * s];
-            for (j, lane) in block.chunks_exact_mut(s).enumerate() {
-                for (x, row) in lane.iter_mut().zip(&rows[k..k + s]) {
-                    *x = row[j];
+            // Row by row, a store to each lane's stream (column by column LLVM
+            // gathers, which is slower).
+            let mut lanes: [&mut [f64]; LANES] = {
+                let mut rest = block;
+                std::array::from_fn(|_| {
+                    let (lane, tail) = std::mem::take(&mut rest).split_at_mut(s);
+                    rest = tail;
+                    lane
+                })
+            };
+            for (r, row) in rows[k..k + s].iter().enumerate() {
+                for (lane, &x) in lanes.iter_mut().zip(row) {
+                    lane[r] = x;
                 }
             }
         }

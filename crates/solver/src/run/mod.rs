@@ -207,7 +207,7 @@ impl State for System<'_> {
         System::max_abs_p(self)
     }
     fn watch_energy(&self) -> f64 {
-        self.energy(&self.p, &self.v)
+        System::watch_energy(self)
     }
     fn roughness(&self) -> (f64, f64) {
         self.layout.roughness(&self.p)

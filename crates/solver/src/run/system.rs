@@ -309,6 +309,35 @@ impl<'s> System<'s> {
         }
     }
 
+    /// [`System::energy`] for the blow-up watch, summed in eight interleaved
+    /// partial sums (so it vectorises; the sum in order is a chain of dependent adds,
+    /// 4-5 % of a Table 1 run): it differs from the reported energy by rounding
+    /// only (about 1e-15 relative), as does the watch's 4x bound it is held to.
+    pub(super) fn watch_energy(&self) -> f64 {
+        if self.media.is_some() {
+            return self.energy(&self.p, &self.v);
+        }
+        let fl = self.layout.fluid();
+        let (kp, kv) = (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0);
+        let (p, _) = self.p[fl.clone()].as_chunks::<8>();
+        let (v, _) = self.v[fl.clone()].as_chunks::<8>();
+        let (vol, _) = self.layout.vol[fl.clone()].as_chunks::<8>();
+        let mut acc = [0.0; 8];
+        for ((p, v), vol) in p.iter().zip(v).zip(vol) {
+            for l in 0..8 {
+                acc[l] += vol[l] * (kp * p[l] * p[l] + kv * v[l] * v[l]);
+            }
+        }
+        let tail = fl.start + 8 * p.len()..fl.end;
+        let rest: f64 = tail
+            .map(|i| {
+                let (p, v) = (self.p[i], self.v[i]);
+                self.layout.vol[i] * (kp * p * p + kv * v * v)
+            })
+            .sum();
+        acc.iter().sum::<f64>() + rest
+    }
+
     /// Acoustic energy of the fluid particles, J/m^2.
     pub(super) fn energy(&self, p: &[f64], v: &[f64]) -> f64 {
         let fl = self.layout.fluid();
@@ -390,7 +419,31 @@ pub(crate) fn max_abs(p: &[f64]) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
-    use super::max_abs;
+    use super::{max_abs, System};
+    use crate::scene::{case, resolve, Limits};
+    use serde_json::json;
+
+    /// The watch's partial sums are the energy in order to rounding, on a field
+    /// of every sign and scale, with a tail past the last eight (5,001 rows).
+    #[test]
+    fn the_watch_energy_is_the_energy_to_rounding() {
+        for dx in [0.04, 0.07] {
+            let sets = vec![("numerics.dx".to_string(), json!(dx))];
+            let scene =
+                resolve(case("pulse").unwrap().to_value(), &sets, &Limits::default()).unwrap();
+            let mut sys = System::new(&scene);
+            for (i, (p, v)) in sys.p.iter_mut().zip(sys.v.iter_mut()).enumerate() {
+                *p = ((i * 7919) % 1000) as f64 - 500.0;
+                *v = 1e-3 * ((i * 104_729) % 997) as f64;
+            }
+            let (plain, watch) = (sys.energy(&sys.p, &sys.v), sys.watch_energy());
+            assert!(plain > 0.0);
+            assert!(
+                ((watch - plain) / plain).abs() < 1e-13,
+                "{watch} vs {plain}"
+            );
+        }
+    }
 
     #[test]
     fn the_vectorised_maximum_is_the_plain_one_and_sees_every_non_finite_value() {

@@ -981,6 +981,28 @@ mod tests {
         Exact::of(&ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap())
     }
 
+    /// The incident ends' quiet test: true only where the wave is below the
+    /// stated 1e-40 of its peak, false once either half comes within reach.
+    #[test]
+    fn a_free_wave_is_quiet_only_beyond_its_reach() {
+        let scene = ValidScene::new(case("pulse").unwrap(), &Limits::default()).unwrap();
+        let w = FreeWave::of(&scene).unwrap();
+        let peak = w.shape.peak();
+        // k = 1: reach 260 m; the pulse goes right at 340 m/s from x = 0.
+        assert!(!w.standing && w.dir > 0.0);
+        assert!(w.quiet_over(300.0, 301.0, 0.0));
+        assert!(w.quiet_over(-301.0, -300.0, 0.1));
+        for x in [300.0, 300.5, 301.0] {
+            assert!(w.p(x, 0.0).abs() < 1e-40 * peak);
+            assert!(w.p(-x, 0.1).abs() < 1e-40 * peak);
+        }
+        // It comes within reach of x = 300 at t = 40 / 340, and leaves x = -300
+        // further behind.
+        assert!(!w.quiet_over(300.0, 301.0, 0.2));
+        assert!(w.quiet_over(-301.0, -300.0, 0.2));
+        assert!(!w.quiet_over(-1.0, 1.0, 0.0));
+    }
+
     #[test]
     fn pulse_peak_and_travel() {
         let e = exact("pulse");

@@ -76,9 +76,20 @@ pub struct Banded {
 }
 
 /// Rows whose coefficients differ from the first row's by less than this (relative
-/// to the largest coefficient) count as equal: rounding of the lattice positions
-/// leaves differences of order 1e-15.
+/// to the largest coefficient) count as equal, at the least: rounding of the
+/// lattice positions leaves differences of order 1e-15 near the origin. Far from
+/// it, or at fine spacings, they grow as `eps max|x| / dx` ([`lattice_tolerance`]).
 const UNIFORM_TOLERANCE: f64 = 1e-12;
+
+/// The tolerance for [`Banded::detect_uniform_within`] on a lattice of spacing
+/// `dx` whose largest |x| is `x_max`: the positions `x_min + i dx` are each
+/// rounded by up to `eps |x|`, so neighbour offsets differ from `dx` by a few
+/// `eps max|x| / dx` relative, and the weights (smooth in the offsets) by a small
+/// multiple of that: 64 times it, or [`UNIFORM_TOLERANCE`] if larger. On 200 m at
+/// dx 0.01 the rows differ by 5.7e-12 (h/dx 1.0) and this is 7.1e-11.
+pub fn lattice_tolerance(x_max: f64, dx: f64) -> f64 {
+    UNIFORM_TOLERANCE.max(64.0 * f64::EPSILON * x_max / dx)
+}
 
 /// Which operator to build.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -179,18 +190,24 @@ impl Banded {
     /// Switches to the constant stencil when every row has the same coefficients
     /// (within [`UNIFORM_TOLERANCE`]); returns whether it did.
     pub fn detect_uniform(&mut self) -> bool {
+        self.detect_uniform_within(UNIFORM_TOLERANCE)
+    }
+
+    /// [`Banded::detect_uniform`] with rows equal within `tol` relative to the
+    /// largest coefficient ([`lattice_tolerance`]).
+    pub fn detect_uniform_within(&mut self, tol: f64) -> bool {
         let (b, n) = (2 * self.half + 1, self.rows);
         let row0: Vec<f64> = (0..b).map(|k| self.coef[k * n]).collect();
         let scale = row0.iter().fold(0.0f64, |m, c| m.max(c.abs()));
         let same = (0..b).all(|k| {
             self.coef[k * n..(k + 1) * n]
                 .iter()
-                .all(|c| (c - row0[k]).abs() <= UNIFORM_TOLERANCE * scale)
+                .all(|c| (c - row0[k]).abs() <= tol * scale)
         });
         let h = self.half;
         let odd = same
-            && row0[h].abs() <= UNIFORM_TOLERANCE * scale
-            && (1..=h).all(|k| (row0[h + k] + row0[h - k]).abs() <= UNIFORM_TOLERANCE * scale);
+            && row0[h].abs() <= tol * scale
+            && (1..=h).all(|k| (row0[h + k] + row0[h - k]).abs() <= tol * scale);
         self.antisymmetric = odd.then(|| (1..=h).map(|k| row0[h + k]).collect());
         self.uniform = same.then_some(row0);
         same

@@ -646,11 +646,17 @@ pub enum Skip {
 #[serde(default, deny_unknown_fields)]
 pub struct Skips {
     /// Fixed particles on a lattice: one constant antisymmetric stencil instead of
-    /// per-row weights, with the p and v updates interleaved in cache-sized blocks
-    /// (differences of order 1e-15 relative from rounding).
+    /// per-row weights, with the p and v updates interleaved in cache-sized blocks,
+    /// when every row's weights equal the first row's to within the rounding of the
+    /// positions (`operators::lattice_tolerance`: 1e-12, or 64 eps max|x| / dx if
+    /// larger); results differ from the per-row weights' by rounding (tested to
+    /// 1e-9 relative in l_error).
     pub uniform_stencil: bool,
     /// Rows whose p and v, and those of every particle within the reach of the
-    /// next check interval, are below 1e-30 of the pulse amplitude are not updated.
+    /// next check interval, are below 1e-30 of the pulse amplitude are not updated;
+    /// an incident end takes the free wave as zero while the pulse's envelope is
+    /// beyond its reach over the end's particles (below 1e-40 of its peak for the
+    /// modulated Gaussian, 2e-22 for the other shapes).
     pub active_region: bool,
     /// Lagrangian: weights reused until particles moved `reuse_tolerance` (off:
     /// every row rebuilt every step). At the default tolerance results stay within

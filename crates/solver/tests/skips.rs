@@ -58,6 +58,14 @@ fn constant_stencil_matches_per_row_weights() {
         json!({"uniform_stencil": false}),
         1e-9,
     );
+    // Where the rows differ by more than 1e-12 from the positions' rounding
+    // (h/dx 1.0; a long domain), which the constant stencil now covers too.
+    for sets in [
+        vec![("dx", json!(0.04)), ("numerics.h_ratio", json!(1.0))],
+        vec![("dx", json!(0.08)), ("domain.x_max", json!(600.0))],
+    ] {
+        compare("pulse", &sets, json!({"uniform_stencil": false}), 1e-9);
+    }
 }
 
 #[test]

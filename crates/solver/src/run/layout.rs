@@ -22,7 +22,7 @@ use std::ops::Range;
 
 use crate::boundary::{End, Side};
 use crate::kernel::CubicSpline;
-use crate::operators::{half_bandwidth, Banded, Operator};
+use crate::operators::{half_bandwidth, lattice_tolerance, Banded, Operator};
 use crate::scene::{Kinematics, Method, ValidScene};
 
 use super::lagrangian::LAGRANGIAN_SQUEEZE;
@@ -179,8 +179,12 @@ impl Operators {
         };
         ops.rebuild(kernel, &layout.x, &layout.vol, 0..layout.n);
         if uniform {
+            // Rounding of the positions, not the method, sets how alike the rows are.
+            let x_max = layout.x.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let dx = layout.x[layout.first + 1] - layout.x[layout.first];
+            let tol = lattice_tolerance(x_max, dx);
             for m in ops.each_mut() {
-                m.detect_uniform();
+                m.detect_uniform_within(tol);
             }
         }
         ops

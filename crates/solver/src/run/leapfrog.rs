@@ -521,6 +521,30 @@ mod tests {
         (sys.p, sys.v, used)
     }
 
+    /// Rounding of the positions grows with |x| / dx: fine spacings, h/dx 1.0 and
+    /// long domains still take the constant stencil (the per-row weights differ
+    /// by 1e-12 to 6e-12 there), jittered particles do not.
+    #[test]
+    fn fine_far_and_narrow_lattices_take_the_constant_stencil() {
+        let fast = |sets: &[(&str, Value)]| {
+            let scene = scene("pulse", sets);
+            let sys = System::new(&scene);
+            sys.ops.grad().has_fast_rows() && sys.ops.div().has_fast_rows()
+        };
+        let h1 = ("numerics.h_ratio", json!(1.0));
+        assert!(fast(&[("numerics.dx", json!(0.01))]));
+        assert!(fast(&[("numerics.dx", json!(0.04)), h1.clone()]));
+        assert!(fast(&[("numerics.dx", json!(0.05167)), h1.clone()]));
+        assert!(fast(&[
+            ("numerics.dx", json!(0.08)),
+            ("domain.x_max", json!(600.0))
+        ]));
+        assert!(!fast(&[
+            ("numerics.dx", json!(0.08)),
+            ("numerics.jitter", json!(1e-6))
+        ]));
+    }
+
     /// The lanes are the plain fused step to the bit: every end rule (images, Mur,
     /// an incident end, a source), K = 1 to 4, the active region growing over a
     /// long domain, looks at the state every 32 steps and at odd intervals.

@@ -316,8 +316,14 @@ impl SweepSpec {
 /// Hash of a resolved scene and the solver version: equal for any two runs that
 /// must give the same result.
 pub fn identity(scene: &ValidScene) -> String {
+    identity_at(crate::SOLVER_VERSION, scene)
+}
+
+/// [`identity`] as a solver of version `version` computes it (so a test can pin
+/// that a scene's JSON did not change across a version bump).
+pub fn identity_at(version: &str, scene: &ValidScene) -> String {
     let mut h = Sha256::new();
-    h.update(crate::SOLVER_VERSION.as_bytes());
+    h.update(version.as_bytes());
     h.update([0]);
     // Struct serialisation has a fixed field order, so equal scenes hash equally.
     h.update(serde_json::to_vec(scene.scene()).expect("a scene serialises"));

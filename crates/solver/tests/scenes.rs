@@ -8,7 +8,7 @@ mod common;
 use common::{scene, solve};
 use cspm_solver::report::RunReport;
 use cspm_solver::scene::{case, Limits, Scene, ValidScene, CASES};
-use cspm_solver::sweep::identity;
+use cspm_solver::sweep::{identity, identity_at};
 use serde_json::{json, Value};
 
 /// l_error at the last snapshot of a built-in case with fields changed.
@@ -27,9 +27,13 @@ fn order(name: &str, sets: &[(&str, Value)], dx: f64) -> (f64, f64) {
     ((coarse / fine).log2(), fine)
 }
 
-/// The scenes that were there before these fields keep their identity hash: the
-/// hashes below are those of the built-in cases before issue 18 (`sweep::identity`
-/// at commit 75ec30e), so every stored result stays reusable.
+/// The scenes that were there before these fields keep their JSON: the hashes
+/// below are those of the built-in cases before issue 18 (`sweep::identity` at
+/// commit 75ec30e, solver 0.1.0+r5), so a scene's identity changes only with the
+/// solver's revision, which is bumped when results can change.
+/// The solver revision the pinned hashes were taken at.
+const R5: &str = "0.1.0+r5";
+
 #[test]
 fn existing_scenes_keep_their_identity() {
     let before = [
@@ -56,7 +60,12 @@ fn existing_scenes_keep_their_identity() {
     ];
     for (name, hash) in before {
         let s = ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap();
-        assert_eq!(identity(&s), hash, "{name}");
+        assert_eq!(identity_at(R5, &s), hash, "{name}");
+        assert_ne!(
+            identity(&s),
+            hash,
+            "{name}: the revision is in the identity"
+        );
     }
     // New fields at their defaults are not written, whichever way they were
     // spelled (absent, or given as an empty list).
@@ -65,7 +74,7 @@ fn existing_scenes_keep_their_identity() {
     v["output"]["receivers"] = json!([]);
     v["medium"]["layers"] = json!([]);
     let s = ValidScene::new(Scene::from_value(v).unwrap(), &Limits::default()).unwrap();
-    assert_eq!(identity(&s), before[0].1);
+    assert_eq!(identity_at(R5, &s), before[0].1);
     assert!(CASES.len() > before.len());
 }
 

@@ -10,7 +10,7 @@
 //! Every row takes exactly the operations of the stencils in the particles' order
 //! (`Banded::apply_add_rows`, `Banded::apply_add_pair_rows`) on the same values in
 //! the same order, so results are bit for bit those of the plain step
-//! (`tests::lanes_are_the_plain_step_to_the_bit`, `tests/skips.rs`).
+//! (`leapfrog::tests::lanes_are_the_plain_step_to_the_bit`, `tests/skips.rs`).
 //!
 //! What the lanes hold and when (`Leapfrog` drives it): between two looks at the
 //! state (the watch's checks, snapshots, probes, the caller's hooks), the rows

@@ -1,7 +1,8 @@
 //! The staggered leap-frog (see the time levels in `run`): p and x at whole steps,
 //! v at half steps, after a half kick. Three forms of one step, by what the
 //! operators allow: fixed particles on a lattice interleave the p and v updates in
-//! cache-sized blocks ([`fused_step`]); per-row weights (moving or disordered
+//! cache-sized blocks ([`fused_step`], or across SIMD lanes between two looks at
+//! the state, `lanes`, the same numbers); per-row weights (moving or disordered
 //! particles) advance v, then p ([`vp_step`]); `sph-printed` takes its own
 //! right-hand sides (`printed`).
 

@@ -15,7 +15,9 @@ use rayon::prelude::*;
 
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error, shift};
-use crate::run::{drive, max_abs, Control, Drifted, Monitor, RunOutput, Snapshot, State, Stepper};
+use crate::run::{
+    drive, max_abs, Control, Drifted, Look, Monitor, RunOutput, Snapshot, State, Stepper,
+};
 use crate::scene::{BoundaryKind, BoundaryVariant, Method, ValidScene};
 
 use super::exact::{Field, Mirror};
@@ -740,7 +742,7 @@ impl Stepper<Plane> for Leapfrog2 {
         Ok(())
     }
 
-    fn settle(&mut self, _sys: &mut Plane, _done: u64, _looked_at: bool) {}
+    fn settle(&mut self, _sys: &mut Plane, _done: u64, _look: Look) {}
 
     fn whole_step_v(&mut self, sys: &Plane) -> &Velocity {
         // v^{n+1/2} + dt / (2 rho0) G p^n over the fluid.

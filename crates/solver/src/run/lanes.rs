@@ -18,9 +18,13 @@
 //! particles, the few rows past the last segment, the quiet rows, and an edge
 //! strip of each end of the block, copied both ways each step so that the end
 //! rules and the rows past the block read and write the state as usual. At each
-//! look the block is written back ([`Lanes::unload`]).
+//! look the block is written back ([`Lanes::unload`]); the blow-up watch's
+//! largest |p| and energy are read from the block without it ([`Lanes::watched`]).
 
 use std::ops::Range;
+
+use super::system::max_abs;
+use super::Watched;
 
 /// Lanes side by side: one AVX-512 register of f64 (two AVX2 ones).
 pub(super) const LANES: usize = 8;
@@ -83,6 +87,8 @@ pub(super) struct Lanes {
     /// Segment row `r` at row `r + K`; K halo rows each side.
     p: Field,
     v: Field,
+    /// The rows' volumes (the watch's energy), rows as in `p` without halos.
+    vol: Field,
 }
 
 impl Lanes {
@@ -117,6 +123,7 @@ impl Lanes {
             cv,
             p: Field::new(s + 2 * k),
             v: Field::new(s + 2 * k),
+            vol: Field::new(s),
         })
     }
 
@@ -139,15 +146,74 @@ impl Lanes {
         self.first + self.lo + j * self.s + r
     }
 
-    /// Takes the block's rows from the state.
-    pub(super) fn load(&mut self, p: &[f64], v: &[f64]) {
+    /// Takes the block's rows from the state (and the particles' volumes `vol`).
+    pub(super) fn load(&mut self, p: &[f64], v: &[f64], vol: &[f64]) {
         let (k, s, start) = (self.k, self.s, self.at(0, 0));
-        for (field, state) in [(&mut self.p, p), (&mut self.v, v)] {
+        for (field, state, from) in [
+            (&mut self.p, p, k),
+            (&mut self.v, v, k),
+            (&mut self.vol, vol, 0),
+        ] {
             let (rows, _) = field.get_mut().as_chunks_mut::<LANES>();
             let lanes: [&[f64]; LANES] = std::array::from_fn(|j| &state[start + j * s..][..s]);
-            for (r, row) in rows[k..k + s].iter_mut().enumerate() {
+            for (r, row) in rows[from..from + s].iter_mut().enumerate() {
                 *row = std::array::from_fn(|j| lanes[j][r]);
             }
+        }
+    }
+
+    /// Indices in the state's arrays whose values the block holds and the state
+    /// does not (the edge strips are copied both ways each step).
+    pub(super) fn stale(&self) -> Range<usize> {
+        self.at(0, self.edge)..self.at(LANES - 1, self.s - self.edge)
+    }
+
+    /// (p, v) of the particle at index `i` of the state's arrays, one of the
+    /// block's rows.
+    pub(super) fn value(&self, i: usize) -> (f64, f64) {
+        let from = i - self.at(0, 0);
+        let (j, r) = (from / self.s, from % self.s);
+        let at = (r + self.k) * LANES + j;
+        (self.p.get()[at], self.v.get()[at])
+    }
+
+    /// The watch's largest |p| over the fluid particles `fluid` and their energy
+    /// (`kp p^2 + kv v^2` times the volume, as `System::watch_energy` takes it, in
+    /// other partial sums: the same to rounding), the block's rows read here and
+    /// the rest from the state `p`, `v`, `vol`.
+    pub(super) fn watched(
+        &self,
+        (p, v, vol): (&[f64], &[f64], &[f64]),
+        fluid: Range<usize>,
+        (kp, kv): (f64, f64),
+    ) -> Watched {
+        let (k, s) = (self.k, self.s);
+        let block = self.at(0, 0)..self.at(0, 0) + LANES * s;
+        let outside = [fluid.start..block.start, block.end..fluid.end];
+        let rows = k * LANES..(k + s) * LANES;
+        let (hp, hv) = (&self.p.get()[rows.clone()], &self.v.get()[rows]);
+        let max_abs_p = outside
+            .iter()
+            .map(|r| max_abs(&p[r.clone()]))
+            .chain([max_abs(hp)])
+            .try_fold(0.0f64, |m, x| x.map(|x| m.max(x)));
+        let (bp, _) = hp.as_chunks::<LANES>();
+        let (bv, _) = hv.as_chunks::<LANES>();
+        let (bvol, _) = self.vol.get().as_chunks::<LANES>();
+        let mut acc = [0.0; LANES];
+        for ((p, v), vol) in bp.iter().zip(bv).zip(bvol) {
+            for l in 0..LANES {
+                acc[l] += vol[l] * (kp * p[l] * p[l] + kv * v[l] * v[l]);
+            }
+        }
+        let rest: f64 = outside
+            .into_iter()
+            .flatten()
+            .map(|i| vol[i] * (kp * p[i] * p[i] + kv * v[i] * v[i]))
+            .sum();
+        Watched {
+            max_abs_p,
+            energy: acc.iter().sum::<f64>() + rest,
         }
     }
 
@@ -157,8 +223,6 @@ impl Lanes {
         for (field, state) in [(&self.p, p), (&self.v, v)] {
             let (rows, _) = field.get().as_chunks::<LANES>();
             let block = &mut state[start..start + LANES * s];
-            // Row by row, a store to each lane's stream (column by column LLVM
-            // gathers, which is slower).
             let mut lanes: [&mut [f64]; LANES] = {
                 let mut rest = block;
                 std::array::from_fn(|_| {
@@ -167,9 +231,20 @@ impl Lanes {
                     lane
                 })
             };
-            for (r, row) in rows[k..k + s].iter().enumerate() {
+            // Tiles of LANES rows, transposed in registers and stored a lane's run
+            // at a time: row by row, LLVM scatters each row's elements (which was
+            // most of the write-back's cost), and column by column it gathers.
+            let (tiles, tail) = rows[k..k + s].as_chunks::<LANES>();
+            for (c, tile) in tiles.iter().enumerate() {
+                for (j, lane) in lanes.iter_mut().enumerate() {
+                    let column: [f64; LANES] = std::array::from_fn(|i| tile[i][j]);
+                    lane[c * LANES..(c + 1) * LANES].copy_from_slice(&column);
+                }
+            }
+            let r0 = tiles.len() * LANES;
+            for (r, row) in tail.iter().enumerate() {
                 for (lane, &x) in lanes.iter_mut().zip(row) {
-                    lane[r] = x;
+                    lane[r0 + r] = x;
                 }
             }
         }
@@ -334,6 +409,13 @@ enum Which {
 /// the rows of an unrolled group).
 #[inline(always)]
 fn odd_rows<const K: usize>(c: &[f64; K], f: &[f64], out: &mut [f64], rows: Range<usize>) {
+    // A row takes K subtracts, K multiplies and K adds: two thirds of its work on
+    // the add ports, which bound the loop, and one third on the multiply ports.
+    // `x * 1 + y` is `y + x` to the bit (one rounding of the exact sum), so about
+    // K / 2 of the adds move to the multiply-add ports unchanged: the last one and
+    // the first K / 2 - 1 of the sum. The 1 is opaque, or LLVM folds the
+    // multiply-add back into an add.
+    let one = std::hint::black_box(1.0);
     let (g, n) = (rows.start * LANES, rows.len() * LANES);
     let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + (k + 1) * LANES..][..n]);
     let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - (k + 1) * LANES..][..n]);
@@ -341,11 +423,9 @@ fn odd_rows<const K: usize>(c: &[f64; K], f: &[f64], out: &mut [f64], rows: Rang
     for i in 0..n {
         let mut s = c[0] * (plus[0][i] - minus[0][i]);
         for k in 1..K {
-            s += c[k] * (plus[k][i] - minus[k][i]);
+            let t = c[k] * (plus[k][i] - minus[k][i]);
+            s = if k < K / 2 { t.mul_add(one, s) } else { s + t };
         }
-        // `s * 1 + out` is `out + s` to the bit (one rounding of the exact sum),
-        // on the multiply-add ports: four of the six operations a row takes are
-        // adds, and the add ports are what bound the loop.
-        out[i] = s.mul_add(1.0, out[i]);
+        out[i] = s.mul_add(one, out[i]);
     }
 }

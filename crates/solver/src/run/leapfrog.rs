@@ -18,7 +18,7 @@ use super::lanes::Lanes;
 use super::layout::Layout;
 use super::system::scaled;
 use super::watch::CHECK_EVERY;
-use super::{Drifted, Stepper, System};
+use super::{Drifted, Look, Stepper, System, Watched};
 
 /// Rows per block when the p and v updates are interleaved (2 KiB per array).
 const BLOCK: usize = 256;
@@ -134,7 +134,7 @@ impl Leapfrog {
             self.lanes = Lanes::new(rows, sys.layout.first, (cd, a), (cg, b));
         }
         if let Some(l) = &mut self.lanes {
-            l.load(&sys.p, &sys.v);
+            l.load(&sys.p, &sys.v, &sys.layout.vol);
             self.loaded = true;
         }
         self.loaded
@@ -179,13 +179,21 @@ impl Stepper<System<'_>> for Leapfrog {
         Ok(())
     }
 
-    fn settle(&mut self, sys: &mut System, done: u64, looked_at: bool) {
+    fn settle(&mut self, sys: &mut System, done: u64, look: Look) {
         self.since += 1;
-        // The active rows are found from the state: a check is a look too.
         let checks_active = self.track_active && done.is_multiple_of(CHECK_EVERY);
-        if looked_at || checks_active {
-            if self.loaded {
-                let lanes = self.lanes.as_ref().expect("loaded");
+        // The active rows are found with the lanes' rows read where they are;
+        // the lanes are written back only if the rows they should hold change.
+        let held = self.lanes.as_ref().filter(|_| self.loaded);
+        let active = match held {
+            Some(lanes) if checks_active && look != Look::State => {
+                Some(sys.active_rows_with(self.amplitude, lanes.stale(), |i| lanes.value(i)))
+                    .filter(|rows| lanes.built_for(rows))
+            }
+            _ => None,
+        };
+        if look == Look::State || (checks_active && active.is_none()) {
+            if let Some(lanes) = held {
                 lanes.unload(&mut sys.p, &mut sys.v);
                 self.loaded = false;
                 self.synced = true;
@@ -193,9 +201,15 @@ impl Stepper<System<'_>> for Leapfrog {
             self.gap = self.since;
             self.since = 0;
         }
-        if self.track_active && done.is_multiple_of(CHECK_EVERY) {
-            self.active = sys.active_rows(self.amplitude);
+        if checks_active {
+            self.active = active.unwrap_or_else(|| sys.active_rows(self.amplitude));
         }
+    }
+
+    fn watched(&self, sys: &System) -> Option<Watched> {
+        let lanes = self.lanes.as_ref().filter(|_| self.loaded)?;
+        let state = (&sys.p[..], &sys.v[..], &sys.layout.vol[..]);
+        Some(lanes.watched(state, sys.layout.fluid(), sys.energy_weights()))
     }
 
     fn whole_step_v(&mut self, sys: &System) -> &[f64] {
@@ -516,10 +530,77 @@ mod tests {
             assert!(lf.step(&mut sys, n).is_ok());
             used |= lf.loaded;
             let done = n + 1;
-            lf.settle(&mut sys, done, done.is_multiple_of(every) || done == steps);
+            let look = if done.is_multiple_of(every) || done == steps {
+                Look::State
+            } else if done.is_multiple_of(CHECK_EVERY) {
+                Look::Watch
+            } else {
+                Look::None
+            };
+            lf.settle(&mut sys, done, look);
         }
         assert!(!lf.loaded, "the last step is a look");
         (sys.p, sys.v, used)
+    }
+
+    /// With the lanes loaded, the watch's largest |p| is the state's exactly and its
+    /// energy the state's to rounding, and the active rows found without writing
+    /// the lanes back are those found after: pulse (loud at both ends), soft walls
+    /// and the pulse on a long domain (quiet ends: the lanes are written back).
+    #[test]
+    fn the_watch_reads_the_lanes() {
+        let dx = ("numerics.dx", json!(0.08));
+        let long = [
+            ("domain.x_min", json!(-200.0)),
+            ("domain.x_max", json!(200.0)),
+        ];
+        let cases = [
+            ("pulse", vec![dx.clone()]),
+            ("soft", vec![dx.clone()]),
+            ("pulse", [vec![dx.clone()], long.to_vec()].concat()),
+        ];
+        let mut without_write_back = 0;
+        for (name, sets) in &cases {
+            let scene = scene(name, sets);
+            let mut sys = System::new(&scene);
+            let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
+            sys.initial();
+            let mut lf = Leapfrog::start(&mut sys, amplitude);
+            let mut held = 0;
+            for n in 0..320 {
+                assert!(lf.step(&mut sys, n).is_ok());
+                let done = n + 1;
+                let look = if done.is_multiple_of(CHECK_EVERY) {
+                    Look::Watch
+                } else {
+                    Look::None
+                };
+                lf.settle(&mut sys, done, look);
+                if look == Look::None {
+                    continue;
+                }
+                let Some(w) = lf.watched(&sys) else { continue };
+                held += 1;
+                let active = lf.active.clone();
+                let lanes = lf.lanes.as_ref().expect("loaded");
+                lanes.unload(&mut sys.p, &mut sys.v);
+                assert_eq!(w.max_abs_p, sys.max_abs_p(), "{name} step {done}");
+                let e = sys.energy(&sys.p, &sys.v);
+                assert!(
+                    (w.energy - e).abs() <= 1e-13 * e,
+                    "{name} step {done}: {} {e}",
+                    w.energy
+                );
+                assert_eq!(active, sys.active_rows(amplitude), "{name} step {done}");
+            }
+            if held > 0 {
+                without_write_back += 1;
+            }
+        }
+        assert!(
+            without_write_back >= 2,
+            "the lanes stayed loaded in {without_write_back} cases"
+        );
     }
 
     /// Rounding of the positions grows with |x| / dx: fine spacings, h/dx 1.0 and
@@ -567,6 +648,9 @@ mod tests {
             ),
             ("pulse", vec![dx.clone(), ("numerics.h_ratio", json!(1.0))]),
             ("pulse", vec![dx.clone(), ("numerics.h_ratio", json!(2.0))]),
+            // K = 4 with a nonzero last weight (the one K whose sum takes a
+            // multiply-add inside it, `lanes::odd_rows`).
+            ("pulse", vec![dx.clone(), ("numerics.h_ratio", json!(2.2))]),
             ("pulse", vec![dx.clone(), ("numerics.method", json!("sph"))]),
             // The active region grows from the middle (5,001 rows; at 600 m the
             // rows' weights differ by more than the constant stencil's 1e-12).

@@ -6,7 +6,7 @@
 
 use crate::boundary::Field;
 
-use super::{Drifted, Stepper, System};
+use super::{Drifted, Look, Stepper, System};
 
 /// The predictor form's own state, over every particle (virtual ones keep their
 /// values at t = 0: only the fluid rows advance).
@@ -85,10 +85,10 @@ impl Stepper<System<'_>> for Liu {
             .map_err(|error| Drifted { t: t + dt, error })
     }
 
-    fn settle(&mut self, sys: &mut System, done: u64, looked_at: bool) {
+    fn settle(&mut self, sys: &mut System, done: u64, look: Look) {
         // What reads the state at t_{n+1} wants the predicted whole-step pressure
         // (a source's boundary particle: its signal, as the next step sets it).
-        if looked_at {
+        if look != Look::None {
             let dt = sys.dt;
             for i in sys.layout.fluid() {
                 sys.p[i] = self.p_half[i] + 0.5 * dt * self.dp[i];

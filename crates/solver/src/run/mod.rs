@@ -186,14 +186,41 @@ pub(crate) trait State {
     fn line(&self) -> Option<(&[f64], &[f64])>;
 }
 
+/// What reads the state after a step ([`Monitor::looks_at`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Look {
+    /// Nothing.
+    None,
+    /// Only the blow-up watch's largest |p| and energy, which a stepper holding
+    /// part of the state elsewhere may give itself ([`Stepper::watched`]), and
+    /// the progress and cancellation checks, which read no state.
+    Watch,
+    /// The state itself: a snapshot, probes, receivers, the watch's roughness or
+    /// the last step.
+    State,
+}
+
+/// The blow-up watch's two readings of the fluid ([`State::max_abs_p`],
+/// [`State::watch_energy`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Watched {
+    pub max_abs_p: Option<f64>,
+    pub energy: f64,
+}
+
 /// A time integrator as the shared loop drives it.
 pub(crate) trait Stepper<S: State + ?Sized> {
     /// Takes step `n` to `n + 1`.
     fn step(&mut self, sys: &mut S, n: u64) -> Result<(), Drifted>;
-    /// After step `done`: brings the state up to date for what reads it next.
-    /// `looked_at`: whether the checks, the caller's hooks or a snapshot do at this
-    /// step (state only they read need not be kept up to date otherwise).
-    fn settle(&mut self, sys: &mut S, done: u64, looked_at: bool);
+    /// After step `done`: brings the state up to date for what reads it next
+    /// (`look`: state nothing reads need not be kept up to date; at
+    /// [`Look::Watch`], only what [`Stepper::watched`] does not give).
+    fn settle(&mut self, sys: &mut S, done: u64, look: Look);
+    /// The watch's readings when the stepper holds some of the fluid itself (the
+    /// state's copy stale), else `None`: the watch reads the state.
+    fn watched(&self, _sys: &S) -> Option<Watched> {
+        None
+    }
     /// v at the whole step of p (the snapshots' energy), over every particle.
     fn whole_step_v(&mut self, sys: &S) -> &S::V;
 }
@@ -238,14 +265,21 @@ pub(crate) struct Monitor<'a> {
 }
 
 impl<'a> Monitor<'a> {
-    /// Whether anything reads the state after step `done`.
-    fn looks_at(&self, done: u64) -> bool {
-        done.is_multiple_of(CHECK_EVERY)
-            || done.is_multiple_of(CONTROL_EVERY)
-            || done == self.steps
+    /// What reads the state after step `done`.
+    fn looks_at(&self, done: u64) -> Look {
+        let checks = done.is_multiple_of(CHECK_EVERY);
+        if done == self.steps
             || self.snapshot_due(done)
             || self.probes.due(done)
             || self.receivers.due(done)
+            || (checks && self.watch.samples_roughness(done))
+        {
+            Look::State
+        } else if checks || done.is_multiple_of(CONTROL_EVERY) {
+            Look::Watch
+        } else {
+            Look::None
+        }
     }
 
     fn snapshot_due(&self, done: u64) -> bool {
@@ -279,10 +313,16 @@ impl<'a> Monitor<'a> {
     }
 
     /// Blow-up check, progress and cancellation at their intervals.
-    fn checks<S: State + ?Sized>(&mut self, sys: &S, done: u64) -> Option<Status> {
+    /// `held`: the watch's readings from the stepper, when the state's are stale.
+    fn checks<S: State + ?Sized>(
+        &mut self,
+        sys: &S,
+        held: Option<Watched>,
+        done: u64,
+    ) -> Option<Status> {
         let steps = self.steps;
         if done.is_multiple_of(CHECK_EVERY) || done == steps {
-            if let Some(st) = self.watch.check(sys, done) {
+            if let Some(st) = self.watch.check(sys, held, done) {
                 return Some(st);
             }
         }
@@ -347,7 +387,7 @@ pub(crate) fn drive<S: State + ?Sized>(
             return (status, done);
         }
         stepper.settle(sys, done, monitor.looks_at(done));
-        if let Some(status) = monitor.checks(sys, done) {
+        if let Some(status) = monitor.checks(sys, stepper.watched(sys), done) {
             return (status, done);
         }
         if monitor.snapshot_due(done) {

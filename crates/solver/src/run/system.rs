@@ -260,12 +260,29 @@ impl<'s> System<'s> {
     /// stencil's reach (2K rows a step) of any particle, fluid or virtual, that is
     /// not quiet.
     pub(super) fn active_rows(&self, amplitude: f64) -> Range<usize> {
+        self.active_rows_with(amplitude, 0..0, |_| unreachable!("no stale particles"))
+    }
+
+    /// [`System::active_rows`] with the particles `stale` not up to date in the
+    /// state: `held(i)` gives (p, v) of each (the lanes hold them).
+    pub(super) fn active_rows_with(
+        &self,
+        amplitude: f64,
+        stale: Range<usize>,
+        held: impl Fn(usize) -> (f64, f64),
+    ) -> Range<usize> {
         let thr = QUIET * amplitude;
         let zv = match &self.media {
             Some(m) => m.z_max,
             None => self.rho0 * self.c2.sqrt(),
         };
-        let loud = |j: &usize| self.p[*j].abs() > thr || zv * self.v[*j].abs() > thr;
+        let loud = |j: &usize| {
+            let (p, v) = match stale.contains(j) {
+                true => held(*j),
+                false => (self.p[*j], self.v[*j]),
+            };
+            p.abs() > thr || zv * v.abs() > thr
+        };
         let total = self.layout.x.len();
         // A source's boundary particle is never quiet: it drives the fluid from
         // rest, below any threshold at first.
@@ -318,7 +335,7 @@ impl<'s> System<'s> {
             return self.energy(&self.p, &self.v);
         }
         let fl = self.layout.fluid();
-        let (kp, kv) = (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0);
+        let (kp, kv) = self.energy_weights();
         let (p, _) = self.p[fl.clone()].as_chunks::<8>();
         let (v, _) = self.v[fl.clone()].as_chunks::<8>();
         let (vol, _) = self.layout.vol[fl.clone()].as_chunks::<8>();
@@ -338,6 +355,11 @@ impl<'s> System<'s> {
         acc.iter().sum::<f64>() + rest
     }
 
+    /// A uniform medium's energy density per p^2 and per v^2.
+    pub(super) fn energy_weights(&self) -> (f64, f64) {
+        (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0)
+    }
+
     /// Acoustic energy of the fluid particles, J/m^2.
     pub(super) fn energy(&self, p: &[f64], v: &[f64]) -> f64 {
         let fl = self.layout.fluid();
@@ -349,7 +371,7 @@ impl<'s> System<'s> {
                 })
                 .sum();
         }
-        let (kp, kv) = (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0);
+        let (kp, kv) = self.energy_weights();
         p[fl.clone()]
             .iter()
             .zip(&v[fl.clone()])

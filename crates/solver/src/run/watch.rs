@@ -3,7 +3,7 @@
 
 use crate::exact::FreeWave;
 
-use super::{State, Status};
+use super::{State, Status, Watched};
 
 /// How often (in steps) the run checks for blow-up.
 pub(super) const CHECK_EVERY: u64 = 32;
@@ -84,7 +84,24 @@ impl Watch {
         (m / self.last.max(f64::MIN_POSITIVE)).powf(1.0 / (step - self.last_step).max(1) as f64)
     }
 
-    pub(super) fn check<S: State + ?Sized>(&mut self, sys: &S, step: u64) -> Option<Status> {
+    /// Whether the check after `step` samples the roughness (which reads the
+    /// state itself: [`super::Look::State`]).
+    pub(super) fn samples_roughness(&self, step: u64) -> bool {
+        step.is_multiple_of(self.every)
+    }
+
+    /// `held`: the largest |p| and the energy from the stepper, when it holds rows
+    /// the state's copy of which is stale ([`super::Stepper::watched`]).
+    pub(super) fn check<S: State + ?Sized>(
+        &mut self,
+        sys: &S,
+        held: Option<Watched>,
+        step: u64,
+    ) -> Option<Status> {
+        let Watched { max_abs_p, energy } = held.unwrap_or_else(|| Watched {
+            max_abs_p: sys.max_abs_p(),
+            energy: sys.watch_energy(),
+        });
         let t = step as f64 * sys.dt();
         let diverged = |growth_per_step: f64, reason: String| {
             Some(Status::Diverged {
@@ -94,7 +111,7 @@ impl Watch {
                 reason,
             })
         };
-        let Some(m) = sys.max_abs_p() else {
+        let Some(m) = max_abs_p else {
             return diverged(f64::INFINITY, "non-finite pressure".to_string());
         };
         if m > self.bound {
@@ -106,7 +123,7 @@ impl Watch {
                 ),
             );
         }
-        let e = sys.watch_energy();
+        let e = energy;
         if !(e <= self.energy_bound) {
             return diverged(
                 self.growth(m, step),
@@ -117,7 +134,8 @@ impl Watch {
                 ),
             );
         }
-        if step.is_multiple_of(self.every) {
+        if self.samples_roughness(step) {
+            debug_assert!(held.is_none(), "the roughness reads the state");
             if let Some(st) = self.sample_roughness(sys, step, t) {
                 return Some(st);
             }

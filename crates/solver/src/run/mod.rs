@@ -313,16 +313,17 @@ impl<'a> Monitor<'a> {
     }
 
     /// Blow-up check, progress and cancellation at their intervals.
-    /// `held`: the watch's readings from the stepper, when the state's are stale.
+    /// `held`: the watch's readings from the stepper, when the state's are stale
+    /// (asked for only at a check).
     fn checks<S: State + ?Sized>(
         &mut self,
         sys: &S,
-        held: Option<Watched>,
+        held: impl FnOnce() -> Option<Watched>,
         done: u64,
     ) -> Option<Status> {
         let steps = self.steps;
         if done.is_multiple_of(CHECK_EVERY) || done == steps {
-            if let Some(st) = self.watch.check(sys, held, done) {
+            if let Some(st) = self.watch.check(sys, held(), done) {
                 return Some(st);
             }
         }
@@ -387,7 +388,7 @@ pub(crate) fn drive<S: State + ?Sized>(
             return (status, done);
         }
         stepper.settle(sys, done, monitor.looks_at(done));
-        if let Some(status) = monitor.checks(sys, stepper.watched(sys), done) {
+        if let Some(status) = monitor.checks(sys, || stepper.watched(sys), done) {
             return (status, done);
         }
         if monitor.snapshot_due(done) {

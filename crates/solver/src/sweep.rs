@@ -3,7 +3,7 @@
 //! computed point be reused; and the convergence grouping of stored results.
 //! Pure functions: the queue stores what they produce, the API serves it.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -309,8 +309,34 @@ impl SweepSpec {
                 index[k] = 0;
             }
         }
+        if start.is_some() {
+            refuse_shared_chains(&points)?;
+        }
         Ok(points)
     }
+}
+
+/// A search or target sweep whose grid gives two points the same scene is
+/// refused: the queue skips a follow-up whose scene the sweep already has (the
+/// runs are shared), so one of the two chains would stop there for good.
+fn refuse_shared_chains(points: &[Point]) -> Result<(), SceneError> {
+    let mut seen: HashMap<&str, usize> = HashMap::with_capacity(points.len());
+    for (i, point) in points.iter().enumerate() {
+        if let Some(&j) = seen.get(point.hash.as_str()) {
+            let show = |p: &Point| Value::Object(p.params.clone()).to_string();
+            return Err(SceneError::new(
+                "grid",
+                format!(
+                    "points {j} {} and {i} {} give the same scene: each point of a \
+                     search or target sweep runs its own chain (list each value once)",
+                    show(&points[j]),
+                    show(point)
+                ),
+            ));
+        }
+        seen.insert(&point.hash, i);
+    }
+    Ok(())
 }
 
 /// Hash of a resolved scene and the solver version: equal for any two runs that
@@ -859,6 +885,16 @@ mod tests {
                 json!({"case": "pulse", "search": {"lo": 0.1, "hi": 1.0}}),
                 "search",
             ),
+            // Two chains on one scene: the second would stop at the first's runs.
+            (
+                json!({"case": "pulse", "grid": {"dx": [0.04, 0.08, 0.04]}, "search": {"lo": 0.1, "hi": 1.0, "tol": 0.5}}),
+                "grid",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"method": ["cspm", "cspm"]},
+                       "target": {"l_error": 0.01, "h_ratios": [1.0], "cfl": [0.5, 2.0]}}),
+                "grid",
+            ),
         ];
         for (v, field) in cases {
             let err = SweepSpec::from_value(v.clone())
@@ -866,6 +902,23 @@ mod tests {
                 .unwrap_err();
             assert_eq!(err.field, field, "{v}: {err}");
         }
+        let shared = json!({"case": "pulse", "grid": {"dx": [0.04, 0.04]},
+                            "search": {"lo": 0.1, "hi": 1.0, "tol": 0.5}});
+        let err = SweepSpec::from_value(shared)
+            .unwrap()
+            .expand(&Limits::default(), 4)
+            .unwrap_err();
+        assert!(
+            err.message
+                .contains("points 0 {\"dx\":0.04} and 1 {\"dx\":0.04} give the same scene"),
+            "{err}"
+        );
+        // A plain sweep may list a value twice: the points share one run.
+        let plain = SweepSpec::from_value(json!({"case": "pulse", "grid": {"dx": [0.04, 0.04]}}));
+        assert_eq!(
+            plain.unwrap().expand(&Limits::default(), 4).unwrap().len(),
+            2
+        );
         let err = SweepSpec::from_value(json!({"case": "pulse", "grid": {"dx": 0.1}})).unwrap_err();
         assert_eq!(err.field, "grid.dx");
         let err = SweepSpec::from_value(json!({"cases": "pulse"})).unwrap_err();

@@ -908,11 +908,8 @@ mod tests {
             .unwrap()
             .expand(&Limits::default(), 4)
             .unwrap_err();
-        assert!(
-            err.message
-                .contains("points 0 {\"dx\":0.04} and 1 {\"dx\":0.04} give the same scene"),
-            "{err}"
-        );
+        let same = "points 0 {\"cfl\":0.55,\"dx\":0.04} and 1 {\"cfl\":0.55,\"dx\":0.04} give the same scene";
+        assert!(err.message.starts_with(same), "{err}");
         // A plain sweep may list a value twice: the points share one run.
         let plain = SweepSpec::from_value(json!({"case": "pulse", "grid": {"dx": [0.04, 0.04]}}));
         assert_eq!(

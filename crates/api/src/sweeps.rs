@@ -181,6 +181,22 @@ pub async fn sweep_results(
     .into_response())
 }
 
+/// The query of a route that takes the parameters `known` only: a 422 naming any
+/// other.
+fn only_params(
+    query: Result<Query<HashMap<String, String>>, QueryRejection>,
+    known: &[&str],
+) -> Result<HashMap<String, String>, ApiError> {
+    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
+    match query.keys().find(|k| !known.contains(&k.as_str())) {
+        Some(unknown) => Err(ApiError::invalid(
+            unknown.clone(),
+            "unknown query parameter",
+        )),
+        None => Ok(query),
+    }
+}
+
 /// `?format=` of a route that serves JSON or CSV: whether CSV was asked for.
 fn wants_csv(
     query: Result<Query<HashMap<String, String>>, QueryRejection>,
@@ -260,13 +276,7 @@ pub async fn sweep_stability(
     Id(id): Id,
     query: Result<Query<HashMap<String, String>>, QueryRejection>,
 ) -> Result<Json<StabilityBody>, ApiError> {
-    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
-    if let Some(unknown) = query.keys().find(|k| *k != "key") {
-        return Err(ApiError::invalid(
-            unknown.clone(),
-            "unknown query parameter",
-        ));
-    }
+    let query = only_params(query, &["key"])?;
     let Some((spec, plan)) = state.queue.sweep_plan(id).await? else {
         return Err(ApiError::not_found("sweep", id));
     };
@@ -298,13 +308,7 @@ pub async fn sweep_cheapest(
     Id(id): Id,
     query: Result<Query<HashMap<String, String>>, QueryRejection>,
 ) -> Result<Json<CheapestBody>, ApiError> {
-    let Query(query) = query.map_err(|e| ApiError::bad_request("query", e.body_text()))?;
-    if let Some(unknown) = query.keys().next() {
-        return Err(ApiError::invalid(
-            unknown.clone(),
-            "unknown query parameter",
-        ));
-    }
+    only_params(query, &[])?;
     let Some((spec, plan)) = state.queue.sweep_plan(id).await? else {
         return Err(ApiError::not_found("sweep", id));
     };

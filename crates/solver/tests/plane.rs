@@ -156,25 +156,29 @@ fn the_lattice_stencil_is_the_per_row_path() {
 
 #[test]
 fn results_are_identical_for_one_and_two_threads_in_2d() {
-    // 201 x 201 fluid particles: above the size from which a step is split.
+    // 101 x 101 fluid particles, every step split over the pool whatever its
+    // size (the default split starts at a measured size, which may move).
     let s = scene(
         "pulse2d",
         &[
-            ("domain.x_min", json!(-10.0)),
-            ("domain.x_max", json!(10.0)),
-            ("domain.y_min", json!(-10.0)),
-            ("domain.y_max", json!(10.0)),
+            ("domain.x_min", json!(-5.0)),
+            ("domain.x_max", json!(5.0)),
+            ("domain.y_min", json!(-5.0)),
+            ("domain.y_max", json!(5.0)),
             ("dx", json!(0.1)),
             ("t_end", json!(0.0005)),
         ],
     );
-    assert!(s.particles() > 40_000);
+    let split = Control {
+        parallel_from: Some(0),
+        ..Control::default()
+    };
     let on = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| run(&s, &Control::default()))
+        pool.install(|| run(&s, &split))
     };
     let (one, two) = (on(1), on(2));
     assert_eq!(one.status, Status::Ok);

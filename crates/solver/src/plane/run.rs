@@ -25,8 +25,10 @@ use super::lattice::Lattice;
 use super::operators::{CellList, Cloud, Derivative, Weights};
 
 /// Fluid particles from which a step is split over the caller's rayon pool, by
-/// lattice rows (BENCHMARKS.md "2D: one and two threads").
-const PARALLEL_MIN_FLUID: usize = 40_000;
+/// lattice rows: two sessions of `benches/plane.py` (BENCHMARKS.md "2D: one and
+/// two threads") found two threads 10 % faster or more from 78,961 particles and
+/// not at 40,401; between them nothing was measured.
+const PARALLEL_MIN_FLUID: usize = 60_000;
 
 /// Weights below this fraction of a stencil's largest are its exact zeros (a
 /// lattice's cancelled moments, 1e-17 of the rest) and are not stored.

@@ -221,7 +221,7 @@ async function waitFinished(page, timeoutMs) {
     assert(JSON.stringify(entry) === JSON.stringify([["/assets/vendor/uPlot.iife.min.js", ""], ["/assets/router.js", "module"]]), `scripts ${JSON.stringify(entry)}`);
     await page.waitForSelector("tr.sweep-row, #sweep-list-empty:not([hidden])");
     const modules = [...assets.keys()].filter((p) => p.endsWith(".js") && !p.includes("/vendor/"));
-    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "orders", "stability", "signals", "map"]) {
+    for (const m of ["router", "api", "format", "dom", "status", "plots", "sweeps", "sweep", "convergence", "orders", "stability", "cheapest", "signals", "map"]) {
       assert(modules.includes(`/assets/${m}.js`), `/assets/${m}.js not loaded (loaded: ${modules})`);
     }
     for (const m of modules) assert(assets.get(m).startsWith("text/javascript"), `${m} served as ${assets.get(m)}`);
@@ -1008,6 +1008,57 @@ async function waitFinished(page, timeoutMs) {
       assert(await page.locator("#stability-figure").isHidden(), "stability map shown with nothing to show");
     } finally {
       await page.unroute(pattern);
+    }
+  });
+
+  await check("cheapest configuration from GET /v1/sweeps/{id}/cheapest (a stand-in answer of its documented shape)", async () => {
+    const id = sweepId;
+    // The sweep shown as a target sweep: its status with a `target` option, and the
+    // route's answer, both stand-ins (tests/api.rs runs the route for real).
+    const status = await getJson(`/v1/sweeps/${id}`);
+    assert(!status.spec.target, "the browser test's sweep has no target");
+    const target = { l_error: 0.001, h_ratios: [1, 1.45], cfl: [0.5, 3], coarse_dx: 0.08, cfl_tol: 0.01 };
+    const trial = { h_ratio: 1, cfl_requested: 1.995, dx_requested: 0.09425, cfl: 1.995, dx: 0.09425, l_error: 9.91e-4, work: 2.1e6,
+      wall_s: 0.0011, job_id: 7, stage: "dx", refused: null, meets_target: true, pareto: true };
+    const group = (method, over) => Object.assign({ group: { method }, method, integrator: "leapfrog", kinematics: "fixed", pick: null, margin: null,
+      limits: [], front: [], runs: 3, refused: 0, pending: 1, resolved: false }, over);
+    const answer = { sweep_id: id, target, groups: [
+      group("cspm", { pick: trial, margin: 0.0006, front: [trial], runs: 88, refused: 2, pending: 0, resolved: true,
+        limits: [{ h_ratio: 1, largest_stable: 1.996, smallest_unstable: 1.998, best_cfl: 1.995 }, { h_ratio: 1.45, largest_stable: 2.8, smallest_unstable: 2.81, best_cfl: null }] }),
+      group("sph", {}),
+    ] };
+    const statusPattern = new RegExp(`/v1/sweeps/${id}$`), cheapestPattern = new RegExp(`/v1/sweeps/${id}/cheapest$`);
+    let asked = 0;
+    await page.route(statusPattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(Object.assign({}, status, { spec: Object.assign({}, status.spec, { target }) })) }));
+    await page.route(cheapestPattern, (route) => { asked++; return route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(answer) }); });
+    try {
+      await page.goto(`${base}/#/sweep/${id}`);
+      await page.reload();
+      await page.waitForSelector("#cheapest-figure:not([hidden]) tr.cheapest-row", { timeout: 10000 });
+      assert(asked > 0, "the page did not ask for the cheapest configuration");
+      const rows = await page.$$eval("#cheapest-table tbody tr", (trs) => trs.map((tr) => [...tr.cells].map((c) => c.textContent)));
+      const want = [["method=cspm", "found", "1", "1.995", "0.09425", "9.910e-4", "2100000", "0.0011", "6.000e-4",
+        "h/dx 1: stable to 1.996 (best CFL 1.995); h/dx 1.45: stable to 2.8", "88 (2 refused)"],
+        ["method=sph", "searching (1 pending)", "", "", "", "", "", "", "", "", "3"]];
+      assert(JSON.stringify(rows) === JSON.stringify(want), `rows ${JSON.stringify(rows)}`);
+      const note = await page.textContent("#cheapest-note");
+      assert(note.includes("l_error <= 0.001") && note.includes("h/dx 1, 1.45") && note.includes("1 of 2 resolved"), `note "${note}"`);
+      await page.locator("#cheapest-figure").screenshot({ path: path.join(artifacts, "cheapest.png") });
+    } finally {
+      await page.unroute(statusPattern);
+      await page.unroute(cheapestPattern);
+    }
+    // Without a target the page does not ask (the route would answer 409) and shows none.
+    asked = 0;
+    await page.route(cheapestPattern, (route) => { asked++; return route.continue(); });
+    try {
+      await page.reload();
+      await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });
+      await waitSeries(page, "plot-convergence-l", (s) => ofKind(s, "group").length === 2, "page not drawn");
+      assert(await page.locator("#cheapest-figure").isHidden(), "cheapest configuration shown for a sweep without a target");
+      assert(asked === 0, "the page asked a sweep without a target for its cheapest configuration");
+    } finally {
+      await page.unroute(cheapestPattern);
     }
   });
 

@@ -12,6 +12,7 @@ import { countsNode, progressNode } from "./status.js";
 import { initConvergence, renderConvergence } from "./convergence.js";
 import { initOrderPlots, renderOrderPlots } from "./orders.js";
 import { renderStability } from "./stability.js";
+import { renderCheapest } from "./cheapest.js";
 import { renderDispersion, renderReceivers } from "./signals.js";
 import { initMap, renderMap } from "./map.js";
 
@@ -49,7 +50,10 @@ export async function refreshSweep() {
   const id = state.sweepId;
   // Status first: once it says finished, the results read after it are complete.
   const sweep = await api(`/v1/sweeps/${id}`);
-  const [results, conv, stability] = await Promise.all([api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`), api(`/v1/sweeps/${id}/stability`)]);
+  // A target sweep's pick per group (the route answers 409 for any other sweep).
+  const target = !!(sweep.spec && sweep.spec.target);
+  const [results, conv, stability, cheapest] = await Promise.all([api(`/v1/sweeps/${id}/results`), api(`/v1/sweeps/${id}/convergence`),
+    api(`/v1/sweeps/${id}/stability`), target ? api(`/v1/sweeps/${id}/cheapest`) : null]);
   if (id !== state.sweepId) return;
   state.sweep = sweep;
   $("sweep-title").textContent = `#${sweep.id} ${sweep.name}`;
@@ -62,7 +66,7 @@ export async function refreshSweep() {
   $("rerun-failed").disabled = !c.failed;
   $("rerun-diverged").disabled = !c.diverged;
   $("rerun-all").disabled = !(c.succeeded || c.diverged || c.failed || c.cancelled);
-  const key = JSON.stringify([results, conv, stability]);
+  const key = JSON.stringify([results, conv, stability, cheapest]);
   if (key === state.lastKey) return;
   state.lastKey = key;
   state.results = results.results;
@@ -77,6 +81,7 @@ export async function refreshSweep() {
   renderCfl();
   renderPareto();
   renderStability(state.stability);
+  renderCheapest(cheapest);
   renderJobSelect();
   renderDispersion(state.results, state.sweepId, (id) => id === state.sweepId, state.sweep.spec);
 }

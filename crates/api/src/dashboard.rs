@@ -46,6 +46,7 @@ const ASSETS: &[Asset] = &[
     asset!("convergence.js", JS),
     asset!("orders.js", JS),
     asset!("stability.js", JS),
+    asset!("cheapest.js", JS),
     asset!("signals.js", JS),
     asset!("map.js", JS),
     asset!("dashboard.css", CSS),
@@ -103,7 +104,8 @@ pub async fn index() -> Response {
 #[utoipa::path(get, path = "/assets/{file}", tag = "dashboard",
     params(("file" = String, Path, description = "`router.js` (the page's entry module), \
         `api.js`, `format.js`, `dom.js`, `status.js`, `plots.js`, `sweeps.js`, `sweep.js`, \
-        `convergence.js`, `orders.js`, `stability.js`, `signals.js`, `map.js` or `dashboard.css`")),
+        `convergence.js`, `orders.js`, `stability.js`, `cheapest.js`, `signals.js`, `map.js` or \
+        `dashboard.css`")),
     responses(
         (status = 200, description = "The file", content((String = "text/javascript"), (String = "text/css"))),
         (status = 404, description = "No such asset", body = ErrorBody),

@@ -130,7 +130,7 @@ impl Leapfrog {
             let (Some(cd), Some(cg)) = (div.odd_stencil(), grad.odd_stencil()) else {
                 return false;
             };
-            let (a, b) = (-sys.dt * sys.rho0 * sys.c2, -sys.dt / sys.rho0);
+            let (a, b) = sys.step_coefficients();
             self.lanes = Lanes::new(rows, sys.layout.first, (cd, a), (cg, b));
         }
         if let Some(l) = &mut self.lanes {
@@ -294,15 +294,13 @@ fn can_fuse(sys: &System) -> bool {
 /// pressures are all new by then. The ends get their p rule as soon as their
 /// rows are final, before the v rows that read the virtual pressures.
 fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
+    let (a, b) = sys.step_coefficients();
     let System {
         p,
         v,
         layout,
         ops,
         exact,
-        dt,
-        rho0,
-        c2,
         ..
     } = sys;
     let Layout {
@@ -315,7 +313,6 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
     let (x, wave) = (&x[..], exact.free());
     let (grad, div) = (ops.grad(), ops.div());
     let k = grad.half();
-    let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
     let (lo, hi) = (rows.start, rows.end);
     if hi - lo >= PARALLEL_MIN_ROWS && rayon::current_num_threads() > 1 {
         // Two passes, each row computed exactly as in the serial path: results
@@ -374,21 +371,18 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
 /// rest of `rows` (the few past the lanes' block) and the ends' p rules on the
 /// state, in the order `fused_step` takes them.
 fn lanes_step(sys: &mut System, lanes: &mut Lanes, t1: f64, rows: Range<usize>) {
+    let (a, b) = sys.step_coefficients();
     let System {
         p,
         v,
         layout,
         ops,
         exact,
-        dt,
-        rho0,
-        c2,
         ..
     } = sys;
     let Layout { x, left, right, .. } = layout;
     let (x, wave) = (&x[..], exact.free());
     let (grad, div) = (ops.grad(), ops.div());
-    let (a, b) = (-*dt * *rho0 * *c2, -*dt / *rho0);
     let rest = lanes.rows().end..rows.end;
     let rest_v = rest.clone();
     lanes.step(
@@ -409,6 +403,7 @@ fn lanes_step(sys: &mut System, lanes: &mut Lanes, t1: f64, rows: Range<usize>) 
 /// ends get their v rule once their rows are final and before the p rows that
 /// read the virtual velocities, their p rule at the end.
 pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>) {
+    let uniform = sys.step_coefficients();
     let System {
         p,
         v,
@@ -417,8 +412,6 @@ pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>
         exact,
         lagrangian,
         dt,
-        rho0,
-        c2,
         skips,
         media,
         scratch,
@@ -438,7 +431,7 @@ pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>
     let (lo, hi) = (rows.start, rows.end.min(*n));
     // A layered medium scales each row by its own K and 1/rho0 (`scaled`).
     let (a, b, sp, sv) = match media {
-        None => (-*dt * *rho0 * *c2, -*dt / *rho0, None, None),
+        None => (uniform.0, uniform.1, None, None),
         Some(m) => (-*dt, -*dt, Some(&m.k[..]), Some(&m.inv_rho[..])),
     };
     let fast = lagrangian

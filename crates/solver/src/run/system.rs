@@ -355,6 +355,12 @@ impl<'s> System<'s> {
         acc.iter().sum::<f64>() + rest
     }
 
+    /// A uniform medium's coefficients of one step, `p += a D v` and `v += b G p`:
+    /// `(a, b) = (-dt rho0 c0^2, -dt / rho0)`.
+    pub(super) fn step_coefficients(&self) -> (f64, f64) {
+        (-self.dt * self.rho0 * self.c2, -self.dt / self.rho0)
+    }
+
     /// A uniform medium's energy density per p^2 and per v^2.
     pub(super) fn energy_weights(&self) -> (f64, f64) {
         (0.5 / (self.rho0 * self.c2), 0.5 * self.rho0)

@@ -13,13 +13,15 @@
 //! (`leapfrog::tests::lanes_are_the_plain_step_to_the_bit`, `tests/skips.rs`).
 //!
 //! What the lanes hold and when (`Leapfrog` drives it): between two looks at the
-//! state (the watch's checks, snapshots, probes, the caller's hooks), the rows
+//! state itself (`run::Look::State`: snapshots, probes, the watch's roughness,
+//! the last step; or the active rows changing), the rows
 //! `lo..lo + LANES * s` live here and the state's arrays keep the rest: virtual
 //! particles, the few rows past the last segment, the quiet rows, and an edge
 //! strip of each end of the block, copied both ways each step so that the end
 //! rules and the rows past the block read and write the state as usual. At each
-//! look the block is written back ([`Lanes::unload`]); the blow-up watch's
-//! largest |p| and energy are read from the block without it ([`Lanes::watched`]).
+//! such look the block is written back ([`Lanes::unload`]); the blow-up watch's
+//! largest |p| and energy ([`Lanes::watched`]) and the active-rows scan
+//! ([`Lanes::value`]) read the block where it is.
 
 use std::ops::Range;
 
@@ -231,9 +233,10 @@ impl Lanes {
                     lane
                 })
             };
-            // Tiles of LANES rows, transposed in registers and stored a lane's run
-            // at a time: row by row, LLVM scatters each row's elements (which was
-            // most of the write-back's cost), and column by column it gathers.
+            // Tiles of LANES rows, a lane's run of each stored at once (LLVM gathers
+            // a tile's columns). Row by row LLVM scatters instead; measured, the
+            // two cost about the same (BENCHMARKS.md), and this runs only at the
+            // state's looks.
             let (tiles, tail) = rows[k..k + s].as_chunks::<LANES>();
             for (c, tile) in tiles.iter().enumerate() {
                 for (j, lane) in lanes.iter_mut().enumerate() {
@@ -410,11 +413,12 @@ enum Which {
 #[inline(always)]
 fn odd_rows<const K: usize>(c: &[f64; K], f: &[f64], out: &mut [f64], rows: Range<usize>) {
     // A row takes K subtracts, K multiplies and K adds: two thirds of its work on
-    // the add ports, which bound the loop, and one third on the multiply ports.
-    // `x * 1 + y` is `y + x` to the bit (one rounding of the exact sum), so about
-    // K / 2 of the adds move to the multiply-add ports unchanged: the last one and
-    // the first K / 2 - 1 of the sum. The 1 is opaque, or LLVM folds the
-    // multiply-add back into an add.
+    // the add ports, one third on the multiply ports. `x * 1 + y` is `y + x` to
+    // the bit (one rounding of the exact sum), so about K / 2 of the adds move to
+    // the multiply-add ports unchanged: the last one and the first K / 2 - 1 of
+    // the sum. The 1 is opaque, or LLVM folds the multiply-add back into an add.
+    // Measured on Table 1 it is no faster (BENCHMARKS.md: the add ports were not
+    // the bound); it balances the ports for the day they are.
     let one = std::hint::black_box(1.0);
     let (g, n) = (rows.start * LANES, rows.len() * LANES);
     let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + (k + 1) * LANES..][..n]);

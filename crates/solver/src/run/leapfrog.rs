@@ -538,8 +538,9 @@ mod tests {
 
     /// With the lanes loaded, the watch's largest |p| is the state's exactly and its
     /// energy the state's to rounding, and the active rows found without writing
-    /// the lanes back are those found after: pulse (loud at both ends), soft walls
-    /// and the pulse on a long domain (quiet ends: the lanes are written back).
+    /// the lanes back are those found after: pulse (one end quiet, so the scan
+    /// reads into the lanes), soft walls, and the pulse on a long domain (its
+    /// active rows grow, so the lanes are written back).
     #[test]
     fn the_watch_reads_the_lanes() {
         let dx = ("numerics.dx", json!(0.08));

@@ -391,3 +391,61 @@ fn open_sides_stay_stable_over_long_runs_and_let_the_waves_out() {
     assert!(peak(&out.snapshots[1]) < 0.05 * initial);
     assert!(peak(&out.snapshots[2]) < 0.05 * initial);
 }
+
+#[test]
+fn the_stability_limit_is_the_lattice_von_neumann_one() {
+    use cspm_solver::plane::dispersion::LatticeSymbol;
+    use cspm_solver::scene::Method;
+    // The plane wave with every side carrying the exact wave (variant `exact`):
+    // given values keep the interior stencil's limit, and the exact solution is
+    // cheap at any time (the pulse's image sums in a closed box take seconds per
+    // snapshot this far out). The wave leaves by 0.1 s; 300 steps are enough for
+    // a mode 2 % past the limit (growing by 1.15 a step or more) to blow up from
+    // round-off. Mur's absorbing sides have a lower limit of their own at h/dx
+    // 1.0 (BENCHMARKS.md, "2D: the stability limit").
+    for (method, m, h) in [
+        ("cspm", Method::Cspm, 1.0),
+        ("cspm", Method::Cspm, 1.45),
+        ("sph", Method::Sph, 1.2),
+    ] {
+        let limit = LatticeSymbol::of(m, h).stability_limit();
+        let exact = json!({"kind": "incident", "variant": "exact"});
+        let at = |cfl: f64| {
+            let s = scene(
+                "plane2d",
+                &[
+                    ("method", json!(method)),
+                    ("h_ratio", json!(h)),
+                    ("dx", json!(0.4)),
+                    ("cfl", json!(cfl)),
+                    ("t_end", json!(300.0 * cfl * 0.4 / 340.0)),
+                    ("output.times", json!([0.0])),
+                    ("boundary.left", exact.clone()),
+                    ("boundary.right", exact.clone()),
+                    ("boundary.bottom", exact.clone()),
+                    ("boundary.top", exact.clone()),
+                ],
+            );
+            (s.cfl(), run(&s, &Control::default()))
+        };
+        let (below, out) = at(0.98 * limit);
+        assert_eq!(
+            out.status,
+            Status::Ok,
+            "{method} h/dx {h}: CFL {below} (limit {limit})"
+        );
+        let last = out.snapshots.last().unwrap();
+        assert!(
+            last.energy < out.energy0,
+            "{method} h/dx {h}: CFL {below}: energy {} of {}",
+            last.energy,
+            out.energy0
+        );
+        let (above, out) = at(1.02 * limit);
+        assert!(
+            matches!(out.status, Status::Diverged { .. }),
+            "{method} h/dx {h}: CFL {above} (limit {limit}): {:?}",
+            out.status
+        );
+    }
+}

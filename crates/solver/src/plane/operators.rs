@@ -29,6 +29,19 @@ pub enum Derivative {
     SphDivergence,
 }
 
+impl Derivative {
+    /// The gradient a 2D run of `method` takes, and its divergence where that is
+    /// another operator (`None`: the gradient's weights serve).
+    pub fn of(method: crate::scene::Method) -> (Self, Option<Self>) {
+        use crate::scene::Method;
+        match method {
+            Method::Cspm => (Self::Cspm, None),
+            Method::CspmFull => (Self::CspmFull, None),
+            _ => (Self::SphGradient, Some(Self::SphDivergence)),
+        }
+    }
+}
+
 /// Particles in the plane: positions, m, and volumes, m^2.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Cloud {

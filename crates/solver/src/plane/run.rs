@@ -18,7 +18,7 @@ use crate::metrics::{l_error, m_error, shift};
 use crate::run::{
     drive, max_abs, Control, Drifted, Look, Monitor, RunOutput, Snapshot, State, Stepper,
 };
-use crate::scene::{BoundaryKind, BoundaryVariant, Method, ValidScene};
+use crate::scene::{BoundaryKind, BoundaryVariant, ValidScene};
 
 use super::exact::{Field, Mirror};
 use super::lattice::Lattice;
@@ -145,12 +145,7 @@ impl Plane {
             }
         }
         let fluid = lat.fluid();
-        let method = s.numerics.method;
-        let (g_op, d_op) = match method {
-            Method::Cspm => (Derivative::Cspm, None),
-            Method::CspmFull => (Derivative::CspmFull, None),
-            _ => (Derivative::SphGradient, Some(Derivative::SphDivergence)),
-        };
+        let (g_op, d_op) = Derivative::of(s.numerics.method);
         let cells = CellList::new(&cloud, kernel.support());
         let skips = s.numerics.skip.resolve();
         let ops = if skips.uniform_stencil && jitter == 0.0 {

@@ -6,8 +6,11 @@ bench`) against Devito (peer2d.py, space order 2 and 4) on the 2D CAA pulse on
                  [--reuse ARTIFACTS.json] [--stat median|min]
 
 1. Scan: each code over dx in {0.3, 0.2, 0.15, 0.12, 0.1, 0.075, 0.06, 0.05} and
-   a CFL range (ours: 0.3-1.8 at h/dx 1.45, 0.3-1.4 at h/dx 1.0; Devito so2
-   0.3-0.7, so4 0.3-0.6, each below its stability limit).
+   a CFL range up to just below each scheme's interior stability limit (ours:
+   0.6-2.7 at h/dx 1.45, limit 2.73, and 0.6-1.9 at h/dx 1.0, limit 1.917, from
+   `plane::dispersion`; Devito so2 0.3-0.7, limit 0.707, so4 0.3-0.6, limit
+   0.606). Nothing reaches the sides by t_end, so the sides' own limits (Mur's,
+   about 1.45 at h/dx 1.0 in long runs) do not enter.
 2. For each target the fastest configuration of each code that reaches it.
 3. Those picks timed again side by side: `--rounds` rounds alternating the codes,
    each `--repeat` runs; the median over the rounds of each round's median.
@@ -39,7 +42,7 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 T_END = 0.02
 TARGETS = [1e-2, 1e-3]
 DX = [0.3, 0.2, 0.15, 0.12, 0.1, 0.075, 0.06, 0.05]
-OURS_CFL = {1.45: [0.3, 0.6, 0.9, 1.2, 1.5, 1.8], 1.0: [0.3, 0.6, 0.9, 1.2, 1.4]}
+OURS_CFL = {1.45: [0.6, 1.2, 1.8, 2.2, 2.5, 2.7], 1.0: [0.6, 1.2, 1.5, 1.7, 1.8, 1.85, 1.9]}
 DEV_CFL = {2: [0.3, 0.4, 0.5, 0.6, 0.7], 4: [0.3, 0.4, 0.5, 0.6]}
 DOMAIN = ["--set", "domain.x_min=-15", "--set", "domain.x_max=15",
           "--set", "domain.y_min=-15", "--set", "domain.y_max=15"]
@@ -179,7 +182,7 @@ def main():
             d = p[f"so{so}"]
             cols.append(f"{d['dx']:g}, {d['cfl']:.3f}, {le[f'so{so}']:.2e} | {m[f'so{so}']:.4f}"
                         if d else "not reached | -")
-        ratios = [f"{m['ours'] / m[k]:.1f}" if o and m[k] else "-" for k in ("so2", "so4")]
+        ratios = [f"{m['ours'] / m[k]:.2f}" if o and m[k] else "-" for k in ("so2", "so4")]
         print(f"| {t:g} | " + " | ".join(cols) + " | " + " | ".join(ratios) + " |")
     print(f"\nend {stamp()} UTC, load {load()}")
     os.makedirs(os.path.join(ROOT, "artifacts"), exist_ok=True)

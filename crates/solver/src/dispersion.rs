@@ -47,6 +47,42 @@ pub fn von_neumann(
     (s.abs() <= 1.0).then(|| 2.0 * s.asin() / (cfl * kappa))
 }
 
+/// The largest Courant number at which the staggered leap-frog with `method`'s
+/// interior lattice stencil at `h_ratio` grows no mode: `2 / max kt dx` over the
+/// wavenumbers the lattice carries (a grid over (0, pi], then refined about its
+/// best point).
+pub fn stability_limit(method: Method, h_ratio: f64) -> f64 {
+    // kt dx at kappa dx = theta: von_neumann's symbol at a tiny CFL, where its
+    // ratio is kt / kappa.
+    let kt = |theta: f64| {
+        let ppw = 2.0 * std::f64::consts::PI / theta;
+        von_neumann(method, h_ratio, 1e-9, ppw).map_or(0.0, |r| r * theta)
+    };
+    let n = 512;
+    let step = std::f64::consts::PI / n as f64;
+    let (mut at, mut best) = (step, kt(step));
+    for i in 2..=n {
+        let v = kt(i as f64 * step);
+        if v > best {
+            (at, best) = (i as f64 * step, v);
+        }
+    }
+    let mut h = step;
+    while h > 1e-12 {
+        let next = [at - h, at + h]
+            .into_iter()
+            .map(|x| x.clamp(1e-9, std::f64::consts::PI))
+            .map(|x| (x, kt(x)))
+            .fold((at, best), |m, c| if c.1 > m.1 { c } else { m });
+        if next.1 > best {
+            (at, best) = next;
+        } else {
+            h *= 0.5;
+        }
+    }
+    2.0 / best
+}
+
 /// A sine's phase speed and amplitude as a run carried it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measured {
@@ -124,5 +160,10 @@ mod tests {
                 .all(|ppw| von_neumann(Method::Cspm, 1.45, cfl, ppw).is_some())
         };
         assert!(worst(2.79) && !worst(2.81));
+        // The same limit, found directly: README's table brackets it by runs.
+        let limit = stability_limit(Method::Cspm, 1.45);
+        assert!(limit > 2.796 && limit < 2.800, "{limit}");
+        // At h = dx the stencil is the central difference over 2 dx: sin(theta).
+        assert!((stability_limit(Method::Cspm, 1.0) - 2.0).abs() < 1e-9);
     }
 }

@@ -114,6 +114,14 @@ pub struct RunReport {
     /// The Courant number asked for (`numerics.cfl`); dt shrinks from it so that
     /// t_end is a whole number of steps.
     pub cfl_requested: f64,
+    /// The largest Courant number at which the interior stencil grows no mode
+    /// under the staggered leap-frog, by von Neumann analysis on the lattice
+    /// (`dispersion`, `plane::dispersion`): fixed particles on an undisturbed
+    /// lattice with the `leapfrog` integrator; left out otherwise. The sides can
+    /// allow less: first-order Mur at h/dx 1.0 in 2D grows a mode over long runs
+    /// from about 1.45 (README "Two dimensions").
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub cfl_limit: Option<f64>,
     /// Time step, s.
     pub dt: f64,
     /// Steps to t_end.
@@ -333,6 +341,7 @@ impl RunReport {
             points_per_wavelength: scene.wavelength().map(|l| l / scene.dx()),
             cfl: scene.cfl(),
             cfl_requested: s.numerics.cfl,
+            cfl_limit: cfl_limit(scene),
             dt: out.dt,
             steps: out.steps,
             steps_done: out.steps_done,
@@ -374,6 +383,21 @@ impl RunReport {
             snapshots,
         }
     }
+}
+
+/// The interior stencil's von Neumann limit, where the analysis holds.
+fn cfl_limit(scene: &ValidScene) -> Option<f64> {
+    let n = &scene.scene().numerics;
+    let lattice = n.integrator == crate::scene::Integrator::Leapfrog
+        && n.kinematics == Kinematics::Fixed
+        && n.jitter == 0.0;
+    lattice.then(|| {
+        if scene.plane().is_some() {
+            crate::plane::dispersion::LatticeSymbol::of(n.method, n.h_ratio).stability_limit()
+        } else {
+            crate::dispersion::stability_limit(n.method, n.h_ratio)
+        }
+    })
 }
 
 /// `t` rounded to the decimals a step of `dt` resolves: the first decimal place

@@ -145,6 +145,67 @@ fn the_cfl_reported_is_the_cfl_run() {
     assert!((r.cfl - 0.1).abs() < 1e-12 && r.cfl_requested == 0.1);
 }
 
+/// The limit a report states is where runs of that scene start to blow up: just
+/// under it the pulse stays bounded to t_end, just over it the run diverges (1D:
+/// 1 % either side of the limit, over some 400 steps; the 2D
+/// analysis has its own run test in tests/plane.rs). Jittered particles have
+/// no lattice limit to state.
+#[test]
+fn the_cfl_limit_reported_is_where_runs_diverge() {
+    for h in [1.0, 1.3, 1.45] {
+        let at = |cfl: f64| {
+            let s = scene(
+                "pulse",
+                &[
+                    ("cfl", json!(cfl)),
+                    ("h_ratio", json!(h)),
+                    ("dx", json!(0.1)),
+                ],
+            );
+            report(&s)
+        };
+        let limit = at(0.1).cfl_limit.expect("a lattice run states its limit");
+        let (below, above) = (at(0.99 * limit), at(1.01 * limit));
+        assert!(
+            below.cfl < limit && above.cfl > limit,
+            "{} {}",
+            below.cfl,
+            above.cfl
+        );
+        assert_eq!(
+            below.status,
+            RunStatus::Ok,
+            "h/dx {h}: {} under {limit}",
+            below.cfl
+        );
+        assert_eq!(
+            above.status,
+            RunStatus::Diverged,
+            "h/dx {h}: {} over {limit}",
+            above.cfl
+        );
+    }
+    let jittered = scene(
+        "pulse2d",
+        &[
+            ("jitter", json!(0.1)),
+            ("dx", json!(0.4)),
+            ("t_end", json!(0.001)),
+        ],
+    );
+    assert_eq!(report(&jittered).cfl_limit, None);
+    let lattice = scene(
+        "pulse2d",
+        &[
+            ("dx", json!(0.4)),
+            ("t_end", json!(0.001)),
+            ("h_ratio", json!(1.0)),
+        ],
+    );
+    let l = report(&lattice).cfl_limit.unwrap();
+    assert!(l > 1.9 && l < 1.93, "{l}");
+}
+
 /// A snapshot whose exact field is zero (the pulse has left through the absorbing
 /// end) is still reported: its l_error is null and its notes say why; the
 /// absolute error stays.

@@ -16,14 +16,13 @@ bench`) against Devito (peer2d.py, space order 2 and 4) on the 2D CAA pulse on
    each `--repeat` runs; the median over the rounds of each round's median.
 
 Both cores for both: RAYON_NUM_THREADS=2 for ours (the solver splits the rows
-over the threads from 40k fluid particles, its default), DEVITO_LANGUAGE=openmp
-and OMP_NUM_THREADS=2 for Devito. Devito's time is `op.apply` alone (JIT
-excluded). Ours is `cspm bench`'s median wall time of a whole run, which includes
-the scene's setup (weights) and the exact solution at the snapshot (tabulated in
-r by quadrature, about 0.2 s at t 0.02 s whatever dx); the solve time side by
-side is the steps' share, steps x (T(CFL/2) - T(CFL)) / (steps(CFL/2) -
-steps(CFL)): the same scene at half the CFL has the same setup and exact
-solution. Both are printed. The picks are each code's least work (points x
+over the threads from its default size up), DEVITO_LANGUAGE=openmp and
+OMP_NUM_THREADS=2 for Devito. Devito's time is `op.apply` alone (JIT excluded).
+Ours is the run's solve time, `cspm bench`'s `solve_*_s` (the report's
+`solve_s`: from the first step to the last, without the setup before them, the
+weights, and without the exact solution at the snapshot, which is tabulated in
+r by quadrature, about 0.15 s at t 0.02 s whatever dx); the whole run's wall
+time is printed beside it. The picks are each code's least work (points x
 steps) reaching the target: on a shared machine the scan's single timings are
 too noisy to rank configurations of one code, whose cost per point-step is
 about constant; the picks' times are then measured side by side.
@@ -139,7 +138,7 @@ def main():
                     "so4": best([c for c in c_dev if c["space_order"] == 4], t)}
 
     # 3. The picks side by side, alternating.
-    timed = {t: {k: [] for k in ("ours", "ours_wall", "ours_base", "so2", "so4")} for t in TARGETS}
+    timed = {t: {k: [] for k in ("ours", "ours_wall", "so2", "so4")} for t in TARGETS}
     l_err = {t: {} for t in TARGETS}
     for r in range(a.rounds):
         for t in TARGETS:
@@ -147,15 +146,10 @@ def main():
             if p["ours"]:
                 one = {"dx": p["ours"]["dx"], "cfl": p["ours"]["cfl_requested"], "h": p["ours"]["h_ratio"]}
                 w = ours(a.cspm, a.repeat, one=one)[0]
-                w["median_s"] = w[f"{a.stat}_s"]
-                # the same scene at half the CFL: twice the steps, the same setup and
-                # exact solution; the difference is the steps' cost.
-                b = ours(a.cspm, a.repeat, one=dict(one, cfl=one["cfl"] / 2))[0]
-                b["median_s"] = b[f"{a.stat}_s"]
-                timed[t]["ours_wall"].append(w["median_s"])
-                timed[t]["ours_base"].append(b["median_s"])
-                timed[t]["ours"].append(w["steps"] * (b["median_s"] - w["median_s"])
-                                        / (b["steps"] - w["steps"]))
+                # The solve time is the run's own (`solve_*_s`: the steps, without
+                # the setup before them and the exact solution after).
+                timed[t]["ours_wall"].append(w[f"{a.stat}_s"])
+                timed[t]["ours"].append(w[f"solve_{a.stat}_s"])
                 l_err[t]["ours"] = w["l_error"]
             for so in (2, 4):
                 p_ = p[f"so{so}"]

@@ -76,20 +76,26 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
     for point in grid_points(&args.grid)? {
         let scene = resolve(base.clone(), &point, &Limits::default())
             .map_err(|e| UsageError(format!("--grid: {e}")))?;
+        let origin = Instant::now();
+        let clock = || origin.elapsed().as_secs_f64();
         let control = Control {
             parallel_from: args.parallel_from,
+            clock: Some(&clock),
             ..Control::default()
         };
         let _warm = run(&scene, &control);
         let mut times = Vec::with_capacity(args.repeat);
+        let mut solves = Vec::with_capacity(args.repeat);
         let mut last = None;
         for _ in 0..args.repeat {
             let start = Instant::now();
             let out = run(&scene, &control);
             times.push(start.elapsed().as_secs_f64());
+            solves.push(out.solve_s.expect("a clock was given"));
             last = Some(out);
         }
         times.sort_by(f64::total_cmp);
+        solves.sort_by(f64::total_cmp);
         let median = times[times.len() / 2];
         let out = last.expect("at least one run");
         let report = cspm_solver::report::RunReport::new(&scene, &out, median);
@@ -102,6 +108,7 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
             "particles": report.particles, "steps": report.steps, "status": report.status,
             "l_error": report.l_error, "m_error": report.m_error,
             "runs": times.len(), "median_s": median, "min_s": times[0], "max_s": times[times.len() - 1],
+            "solve_median_s": solves[solves.len() / 2], "solve_min_s": solves[0],
             "particle_steps_per_s": work / median, "ns_per_particle_step": median / work * 1e9,
         }));
     }

@@ -237,7 +237,12 @@ impl std::error::Error for UsageError {}
 fn cmd_run(args: &scene_args::SceneArgs) -> anyhow::Result<()> {
     let scene = args.resolve()?;
     let start = Instant::now();
-    let out = run(&scene, &Control::default());
+    let clock = || start.elapsed().as_secs_f64();
+    let control = Control {
+        clock: Some(&clock),
+        ..Control::default()
+    };
+    let out = run(&scene, &control);
     let wall = start.elapsed().as_secs_f64();
     let report = RunReport::new(&scene, &out, wall);
     println!("{}", serde_json::to_string(&report)?);

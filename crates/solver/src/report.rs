@@ -132,6 +132,11 @@ pub struct RunReport {
     pub particles: usize,
     /// Wall-clock time of the solve, s (set by the caller, which owns the clock).
     pub wall_s: f64,
+    /// The steps' share of it, s: from the first step to the last, less the
+    /// snapshots' exact solutions (`RunOutput::solve_s`); where the caller gave
+    /// the run its clock.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub solve_s: Option<f64>,
     /// eq. 40 at the last snapshot (t_end).
     pub l_error: Option<f64>,
     /// eq. 41 at the last snapshot, Pa.
@@ -347,6 +352,7 @@ impl RunReport {
             steps_done: out.steps_done,
             particles: out.particles,
             wall_s,
+            solve_s: out.solve_s,
             l_error: last.and_then(|s| s.l_error),
             m_error: last.and_then(|s| s.m_error),
             shift: last.and_then(|s| s.shift),

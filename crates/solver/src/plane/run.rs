@@ -396,13 +396,14 @@ impl Plane {
             match ops {
                 Ops::Uniform { grad, .. } => {
                     let base = iy * w + pad;
-                    gradient_row(grad, p, base, ax, ay);
-                    for (v, a) in vx[pad..pad + nx].iter_mut().zip(ax.iter()) {
-                        *v += alpha * a;
-                    }
-                    for (v, a) in vy[pad..pad + nx].iter_mut().zip(ay.iter()) {
-                        *v += alpha * a;
-                    }
+                    gradient_row(
+                        grad,
+                        p,
+                        base,
+                        alpha,
+                        &mut vx[pad..pad + nx],
+                        &mut vy[pad..pad + nx],
+                    );
                 }
                 Ops::Rows { grad, .. } => {
                     ax.fill(0.0);
@@ -419,14 +420,19 @@ impl Plane {
             }
         };
         if self.parallel {
-            vx.par_chunks_mut(w)
-                .zip(vy.par_chunks_mut(w))
+            let per = rows_per_task(self.lat.ny) * w;
+            let fluid = rows.start * w..rows.end * w;
+            vx[fluid.clone()]
+                .par_chunks_mut(per)
+                .zip(vy[fluid].par_chunks_mut(per))
                 .enumerate()
-                .filter(|(iy, _)| rows.contains(iy))
-                .for_each_init(
-                    || vec![0.0; 2 * nx],
-                    |acc, (iy, (vx, vy))| row(iy, vx, vy, acc),
-                );
+                .for_each(|(task, (vx, vy))| {
+                    let mut acc = vec![0.0; 2 * nx];
+                    let first = rows.start + task * per / w;
+                    for (k, (vx, vy)) in vx.chunks_mut(w).zip(vy.chunks_mut(w)).enumerate() {
+                        row(first + k, vx, vy, &mut acc);
+                    }
+                });
         } else {
             let mut acc = vec![0.0; 2 * nx];
             for iy in rows {
@@ -453,10 +459,7 @@ impl Plane {
             match ops {
                 Ops::Uniform { div, .. } => {
                     let base = iy * w + pad;
-                    divergence_row(div, vx, vy, base, acc);
-                    for (q, a) in p[pad..pad + nx].iter_mut().zip(acc.iter()) {
-                        *q += alpha * a;
-                    }
+                    divergence_row(div, vx, vy, base, alpha, &mut p[pad..pad + nx]);
                 }
                 Ops::Rows { grad, div } => {
                     acc.fill(0.0);
@@ -471,11 +474,17 @@ impl Plane {
             }
         };
         if self.parallel {
-            self.p
-                .par_chunks_mut(w)
+            let per = rows_per_task(self.lat.ny) * w;
+            self.p[rows.start * w..rows.end * w]
+                .par_chunks_mut(per)
                 .enumerate()
-                .filter(|(iy, _)| rows.contains(iy))
-                .for_each_init(|| vec![0.0; nx], |acc, (iy, p)| row(iy, p, acc));
+                .for_each(|(task, p)| {
+                    let mut acc = vec![0.0; nx];
+                    let first = rows.start + task * per / w;
+                    for (k, p) in p.chunks_mut(w).enumerate() {
+                        row(first + k, p, &mut acc);
+                    }
+                });
         } else {
             let acc = &mut self.scratch;
             for iy in rows {
@@ -499,30 +508,56 @@ impl Plane {
     }
 }
 
+/// Fluid rows a parallel step gives each task: two contiguous blocks a thread
+/// (one would do; two let a thread that was held up catch up). A task per row
+/// cost more in rayon's hand-offs than the rows' work at h/dx 1.0: two threads
+/// took 12 ns a particle-step against one thread's 2.6 at 63,001 particles
+/// (BENCHMARKS.md "2D: the parallel step in blocks of rows").
+fn rows_per_task(rows: usize) -> usize {
+    rows.div_ceil(2 * rayon::current_num_threads()).max(1)
+}
+
 /// Particles a lattice row's kernels take at once: the sums of a block stay in
 /// registers across every term of the stencil, so each term costs one load of
 /// the field and a multiply and an add per lane, never a load and store of the
-/// sum (which bound the first version at one store per term), and a block of 32
-/// keeps four independent chains of adds in flight (with one, the adds' latency
-/// bound it: BENCHMARKS.md "2D step"). A row's tail takes blocks of 8, then
-/// single particles.
-const BLOCKS: [usize; 3] = [32, 8, 1];
+/// sum (which bound the first version at one store per term), and four SIMD
+/// registers a sum keep four independent chains of adds in flight (with one,
+/// the adds' latency bound it: BENCHMARKS.md "2D step"). The gradient's two
+/// sums then take eight of the sixteen AVX2 registers; at 32 particles they
+/// took all sixteen and spilled to the stack. A row's tail takes blocks of a
+/// quarter, then single particles.
+const WIDE: usize = if cfg!(target_feature = "avx512f") {
+    32
+} else {
+    16
+};
+const NARROW: usize = WIDE / 4;
 
-/// `gx[i] = sum_k wx_k p[base + i + o_k]` and `gy` likewise, over a row of
-/// `gx.len()` particles. Every particle's sum takes the terms in the same order,
-/// whatever block it falls in, so a value does not depend on where a row splits.
-fn gradient_row(st: &[(isize, f64, f64)], p: &[f64], base: usize, gx: &mut [f64], gy: &mut [f64]) {
-    let n = gx.len();
+/// `vx[i] += alpha sum_k wx_k p[base + i + o_k]` and `vy` likewise, over a row
+/// of `vx.len()` particles. Every particle's sum takes the terms in the same
+/// order, whatever block it falls in, and is scaled and added as one value, so
+/// a value depends neither on where a row splits nor on the block width.
+fn gradient_row(
+    st: &[(isize, f64, f64)],
+    p: &[f64],
+    base: usize,
+    alpha: f64,
+    vx: &mut [f64],
+    vy: &mut [f64],
+) {
+    let n = vx.len();
     let mut i = 0;
-    for b in BLOCKS {
-        while i + b <= n {
-            match b {
-                32 => gradient_block::<32>(st, p, base + i, &mut gx[i..], &mut gy[i..]),
-                8 => gradient_block::<8>(st, p, base + i, &mut gx[i..], &mut gy[i..]),
-                _ => gradient_block::<1>(st, p, base + i, &mut gx[i..], &mut gy[i..]),
-            }
-            i += b;
-        }
+    while i + WIDE <= n {
+        gradient_block::<WIDE>(st, p, base + i, alpha, &mut vx[i..], &mut vy[i..]);
+        i += WIDE;
+    }
+    while i + NARROW <= n {
+        gradient_block::<NARROW>(st, p, base + i, alpha, &mut vx[i..], &mut vy[i..]);
+        i += NARROW;
+    }
+    while i < n {
+        gradient_block::<1>(st, p, base + i, alpha, &mut vx[i..], &mut vy[i..]);
+        i += 1;
     }
 }
 
@@ -531,8 +566,9 @@ fn gradient_block<const B: usize>(
     st: &[(isize, f64, f64)],
     p: &[f64],
     at: usize,
-    gx: &mut [f64],
-    gy: &mut [f64],
+    alpha: f64,
+    vx: &mut [f64],
+    vy: &mut [f64],
 ) {
     let (mut ax, mut ay) = ([0.0; B], [0.0; B]);
     for &(o, wx, wy) in st {
@@ -544,24 +580,35 @@ fn gradient_block<const B: usize>(
             ay[l] += wy * src[l];
         }
     }
-    gx[..B].copy_from_slice(&ax);
-    gy[..B].copy_from_slice(&ay);
+    for l in 0..B {
+        vx[l] += alpha * ax[l];
+        vy[l] += alpha * ay[l];
+    }
 }
 
-/// `d[i] = sum_k wx_k vx[base + i + o_k] + sum_k wy_k vy[base + i + o_k]`, blocked
-/// as [`gradient_row`].
-fn divergence_row(st: &[Vec<(isize, f64)>; 2], vx: &[f64], vy: &[f64], base: usize, d: &mut [f64]) {
-    let n = d.len();
+/// `p[i] += alpha (sum_k wx_k vx[base + i + o_k] + sum_k wy_k vy[base + i +
+/// o_k])`, blocked as [`gradient_row`].
+fn divergence_row(
+    st: &[Vec<(isize, f64)>; 2],
+    vx: &[f64],
+    vy: &[f64],
+    base: usize,
+    alpha: f64,
+    p: &mut [f64],
+) {
+    let n = p.len();
     let mut i = 0;
-    for b in BLOCKS {
-        while i + b <= n {
-            match b {
-                32 => divergence_block::<32>(st, vx, vy, base + i, &mut d[i..]),
-                8 => divergence_block::<8>(st, vx, vy, base + i, &mut d[i..]),
-                _ => divergence_block::<1>(st, vx, vy, base + i, &mut d[i..]),
-            }
-            i += b;
-        }
+    while i + WIDE <= n {
+        divergence_block::<WIDE>(st, vx, vy, base + i, alpha, &mut p[i..]);
+        i += WIDE;
+    }
+    while i + NARROW <= n {
+        divergence_block::<NARROW>(st, vx, vy, base + i, alpha, &mut p[i..]);
+        i += NARROW;
+    }
+    while i < n {
+        divergence_block::<1>(st, vx, vy, base + i, alpha, &mut p[i..]);
+        i += 1;
     }
 }
 
@@ -571,7 +618,8 @@ fn divergence_block<const B: usize>(
     vx: &[f64],
     vy: &[f64],
     at: usize,
-    d: &mut [f64],
+    alpha: f64,
+    p: &mut [f64],
 ) {
     let mut a = [0.0; B];
     for (terms, f) in st.iter().zip([vx, vy]) {
@@ -584,7 +632,9 @@ fn divergence_block<const B: usize>(
             }
         }
     }
-    d[..B].copy_from_slice(&a);
+    for l in 0..B {
+        p[l] += alpha * a[l];
+    }
 }
 
 /// Which fields a side rule sets.
@@ -776,6 +826,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     drop(v0);
     let mut stepper = Leapfrog2::start(&mut sys);
     let (status, done) = drive(&mut sys, &mut stepper, &mut monitor);
+    let solve_s = monitor.solve_s();
     RunOutput {
         status,
         steps: scene.steps(),
@@ -791,5 +842,6 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         samples: Vec::new(),
         receivers: Vec::new(),
         dispersion: None,
+        solve_s,
     }
 }

@@ -58,6 +58,10 @@ pub struct Control<'a> {
     /// rayon pool, in place of the measured default (`cspm bench
     /// --parallel-from`, which measures it). Results are the same either way.
     pub parallel_from: Option<usize>,
+    /// The caller's clock, in seconds from any origin: with one, the run states
+    /// its solve time ([`RunOutput::solve_s`]). The solver reads no clock of
+    /// its own.
+    pub clock: Option<&'a (dyn Fn() -> f64 + Sync)>,
 }
 
 impl std::fmt::Debug for Control<'_> {
@@ -66,6 +70,7 @@ impl std::fmt::Debug for Control<'_> {
             .field("cancel", &self.cancel)
             .field("progress", &self.progress.is_some())
             .field("parallel_from", &self.parallel_from)
+            .field("clock", &self.clock.is_some())
             .finish()
     }
 }
@@ -153,6 +158,12 @@ pub struct RunOutput {
     /// A packet in a uniform medium that finished: its carrier's phase speed and
     /// amplitude at t_end, measured ([`crate::dispersion::measure`]).
     pub dispersion: Option<crate::dispersion::Measured>,
+    /// With the caller's clock ([`Control::clock`]): the time from the first
+    /// step's start to the last one's end, s, less the snapshots' exact
+    /// solutions and fields. It leaves out what comes before the steps (the
+    /// layout, the weights, the initial field) and the exact solution after
+    /// them: the part a grid code's own solve time (Devito's `op.apply`) is.
+    pub solve_s: Option<f64>,
 }
 
 /// A step that ended the run: the particles drifted where the operators cannot
@@ -262,6 +273,9 @@ pub(crate) struct Monitor<'a> {
     snapshots: Vec<Snapshot>,
     probes: Probes,
     receivers: Receivers,
+    /// The caller's clock at the start, and the time the snapshots took since.
+    started: Option<f64>,
+    snapshots_s: f64,
 }
 
 impl<'a> Monitor<'a> {
@@ -304,7 +318,15 @@ impl<'a> Monitor<'a> {
             snapshots: Vec::with_capacity(scene.snapshot_steps().len()),
             probes: Probes::new(&[], &[], steps, scene.dt()),
             receivers: Receivers::new(&[], &[], scene.dt()),
+            started: control.clock.map(|c| c()),
+            snapshots_s: 0.0,
         }
+    }
+
+    /// The solve time so far ([`RunOutput::solve_s`]), with the caller's clock.
+    pub(crate) fn solve_s(&self) -> Option<f64> {
+        let (clock, started) = (self.control.clock?, self.started?);
+        Some(clock() - started - self.snapshots_s)
     }
 
     /// The snapshots taken, in time order.
@@ -362,7 +384,11 @@ impl<'a> Monitor<'a> {
         self.probe(sys, done);
         self.sample(sys, done);
         while self.snapshot_due(done) {
+            let before = self.control.clock.map(|c| c());
             self.snapshots.push(sys.snapshot(v, t, self.fields));
+            if let (Some(c), Some(b)) = (self.control.clock, before) {
+                self.snapshots_s += c() - b;
+            }
             self.next += 1;
         }
     }
@@ -458,6 +484,8 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             &sys.layout.x[sys.layout.fluid()],
             scene.dt(),
         ),
+        started: control.clock.map(|c| c()),
+        snapshots_s: 0.0,
     };
 
     // Boundary values at t = 0: the rules that follow the fluid set their virtual
@@ -475,6 +503,7 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             drive(&mut sys, &mut stepper, &mut monitor)
         }
     };
+    let solve_s = monitor.solve_s();
 
     let mut values = monitor.probes.finish(|x, t| sys.exact.p(x, t));
     let samples = values.split_off(s.output.probes.len());
@@ -525,5 +554,6 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         samples,
         probes: values,
         receivers: monitor.receivers.finish(|x, t| sys.exact.p(x, t)),
+        solve_s,
     }
 }

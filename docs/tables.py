@@ -560,6 +560,68 @@ def plane_absorbing():
     print()
 
 
+def plane_stability():
+    """Where 2D runs stop being stable, against the report's `cfl_limit` (the
+    interior stencil's von Neumann limit), and what running near it buys. The
+    interior: plane2d with every side carrying the exact wave (variant exact,
+    nothing of Mur), dx 0.4, 300 steps at 0.98 and 1.02 of the limit. Mur's
+    absorbing sides: pulse2d on [-8, 8]^2 at dx 0.4 for 3000 steps (the pulse
+    leaves by step 100) at CFL 1 to 1.8 (those under the limit); stable means its energy at the
+    end is under 1e-3 of the start and still falling. The error: pulse2d on
+    [-15, 15]^2 at dx 0.1 to t 0.02 s (the free field; nothing reaches the sides)."""
+    print("### The stability limit in 2D and the error near it\n")
+    cases = [("cspm", 1.0), ("cspm", 1.2), ("cspm", 1.45), ("cspm-full", 1.0), ("sph", 1.45)]
+    ladder_cfl = [1.0, 1.2, 1.3, 1.4, 1.5, 1.6, 1.8]
+    def limit_of(m, h):
+        return run("--case", "plane2d", "--dx", "0.4", "--t-end", "0.001", "--method", m,
+                   "--set", f"numerics.h_ratio={h}")["cfl_limit"]
+    limits = {c: limit_of(*c) for c in cases}
+    exact = [a for side in ("left", "right", "bottom", "top")
+             for a in ("--set", f"boundary.{side}.variant=exact")]
+    def interior(m, h, cfl):
+        return ("--case", "plane2d", "--dx", "0.4", "--cfl", f"{cfl}", "--method", m,
+                "--set", f"numerics.h_ratio={h}", "--t-end", f"{300 * cfl * 0.4 / 340}",
+                "--set", "output.times=[0.0]", *exact)
+    def mur(m, h, cfl):
+        return ("--case", "pulse2d", "--dx", "0.4", "--cfl", f"{cfl}", "--method", m,
+                "--set", f"numerics.h_ratio={h}", "--t-end", f"{3000 * cfl * 0.4 / 340}",
+                "--set", "domain.x_min=-8", "--set", "domain.x_max=8",
+                "--set", "domain.y_min=-8", "--set", "domain.y_max=8",
+                "--set", "output.times=[0.0]")
+    def pulse(m, h, cfl):
+        return ("--case", "pulse2d", "--dx", "0.1", "--cfl", f"{cfl}", "--method", m,
+                "--set", f"numerics.h_ratio={h}", "--t-end", "0.02",
+                "--set", "domain.x_min=-15", "--set", "domain.x_max=15",
+                "--set", "domain.y_min=-15", "--set", "domain.y_max=15")
+    jobs = []
+    for c in cases:
+        L = limits[c]
+        jobs += [interior(*c, 0.98 * L), interior(*c, 1.02 * L)]
+        jobs += [mur(*c, cfl) for cfl in ladder_cfl if cfl < L]
+        jobs += [pulse(*c, 0.3), pulse(*c, 0.5 * L), pulse(*c, 0.99 * L)]
+    res = iter(runs(jobs))
+    print("| method, h/dx | cfl_limit (von Neumann) | interior at 0.98 / 1.02 of it | "
+          "Mur sides, 3000 steps: stable up to / grows from (CFL) | "
+          "pulse2d dx 0.1 l_error at CFL 0.3 / half the limit / 0.99 of it |")
+    print("|---|---|---|---|---|")
+    for m, h in cases:
+        L = limits[(m, h)]
+        lo, hi = next(res), next(res)
+        ladder = [next(res) for cfl in ladder_cfl if cfl < L]
+        ok = lambda r: (r["status"] == "ok"
+                        and r["snapshots"][-1]["energy"] < 1e-3 * r["energy0"])
+        stable = [r["cfl"] for r in ladder if ok(r)]
+        grows = [r["cfl"] for r in ladder if not ok(r)]
+        p = [next(res) for _ in range(3)]
+        mur_col = (f"{max(stable):.3f} / {min(grows):.3f}" if stable and grows
+                   else f"{max(stable):.3f} / none up to {ladder[-1]['cfl']:.3f}" if stable
+                   else f"none from {ladder[0]['cfl']:.3f}")
+        print(f"| {m}, {h:g} | {L:.4f} | {lo['status']} ({lo['cfl']:.3f}) / {hi['status']} "
+              f"({hi['cfl']:.3f}) | {mur_col} | "
+              + " / ".join(f"{g4(r['l_error'])} ({r['cfl']:.3f})" for r in p) + " |")
+    print()
+
+
 def plane_sweep():
     """`cspm sweep run` of a 2D sweep as the CLI prints it (3 dx x 2 methods)."""
     body = {"name": "plane2d convergence", "case": "plane2d",

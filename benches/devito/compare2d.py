@@ -10,7 +10,7 @@ bench`) against Devito (peer2d.py, space order 2 and 4) on the 2D CAA pulse on
    0.6-2.7 at h/dx 1.45, limit 2.73, and 0.6-1.9 at h/dx 1.0, limit 1.917, from
    `plane::dispersion`; Devito so2 0.3-0.7, limit 0.707, so4 0.3-0.6, limit
    0.606). Nothing reaches the sides by t_end, so the sides' own limits (Mur's,
-   about 1.45 at h/dx 1.0 in long runs) do not enter.
+   CFL 1.5 over thousands of steps) do not enter.
 2. For each target the fastest configuration of each code that reaches it.
 3. Those picks timed again side by side: `--rounds` rounds alternating the codes,
    each `--repeat` runs; the median over the rounds of each round's median.

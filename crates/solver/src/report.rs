@@ -118,8 +118,8 @@ pub struct RunReport {
     /// under the staggered leap-frog, by von Neumann analysis on the lattice
     /// (`dispersion`, `plane::dispersion`): fixed particles on an undisturbed
     /// lattice with the `leapfrog` integrator; left out otherwise. The sides can
-    /// allow less: first-order Mur at h/dx 1.0 in 2D grows a mode over long runs
-    /// from about 1.45 (README "Two dimensions").
+    /// allow less: first-order Mur in 2D grows a mode over thousands of steps
+    /// from CFL 1.5 to 1.6 (README "The stability limit in 2D").
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub cfl_limit: Option<f64>,
     /// Time step, s.

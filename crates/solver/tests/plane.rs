@@ -356,6 +356,8 @@ fn bad_2d_input_names_its_field() {
 fn open_sides_stay_stable_over_long_runs_and_let_the_waves_out() {
     // Absorbing sides: the pulse leaves, and nothing grows back in 2 s (some 2,000
     // steps at CFL 0.3; Mur on the tangential velocity grew a corner mode by 1 s).
+    // At 1.8 that is 944 steps: a slower mode from the sides grows past CFL 1.5
+    // over 3000 (README "The stability limit in 2D").
     for cfl in [0.3, 1.0, 1.8] {
         let s = small_pulse(0.4, &[("cfl", json!(cfl)), ("t_end", json!(2.0))]);
         let out = solve(&s);
@@ -401,8 +403,8 @@ fn the_stability_limit_is_the_lattice_von_neumann_one() {
     // cheap at any time (the pulse's image sums in a closed box take seconds per
     // snapshot this far out). The wave leaves by 0.1 s; 300 steps are enough for
     // a mode 2 % past the limit (growing by 1.15 a step or more) to blow up from
-    // round-off. Mur's absorbing sides have a lower limit of their own at h/dx
-    // 1.0 (BENCHMARKS.md, "2D: the stability limit").
+    // round-off. Mur's absorbing sides have a lower limit of their own (README
+    // "The stability limit in 2D": a mode grows over 3000 steps from CFL 1.5).
     for (method, m, h) in [
         ("cspm", Method::Cspm, 1.0),
         ("cspm", Method::Cspm, 1.45),

@@ -108,10 +108,18 @@ pub struct RadialTable {
 }
 
 impl RadialTable {
-    /// The pulse at time `t` on [0, r_max] at spacing `dr`.
+    /// The pulse at time `t` on [0, r_max] at spacing `dr`. The radii are
+    /// independent quadratures, shared over the caller's rayon pool: a 2D run's
+    /// snapshot spends more here than in its steps (about 0.15 s at t 0.02 s on
+    /// one core), and each value is the same on any number of threads.
     pub fn new(pulse: &GaussianPulse, t: f64, r_max: f64, dr: f64) -> Self {
+        use rayon::prelude::*;
         let n = (r_max / dr).ceil() as usize + 4;
-        let (p, v) = (0..n).map(|i| pulse.at(i as f64 * dr, t)).unzip();
+        let (p, v) = (0..n)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|i| pulse.at(i as f64 * dr, t))
+            .unzip();
         Self { dr, p, v }
     }
 

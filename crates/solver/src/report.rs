@@ -133,8 +133,8 @@ pub struct RunReport {
     /// Wall-clock time of the solve, s (set by the caller, which owns the clock).
     pub wall_s: f64,
     /// The steps' share of it, s: from the first step to the last, less the
-    /// snapshots' exact solutions (`RunOutput::solve_s`); where the caller gave
-    /// the run its clock.
+    /// snapshots (`RunOutput::solve_s`); where the caller gave the run its
+    /// clock.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub solve_s: Option<f64>,
     /// eq. 40 at the last snapshot (t_end).

@@ -159,8 +159,8 @@ pub struct RunOutput {
     /// amplitude at t_end, measured ([`crate::dispersion::measure`]).
     pub dispersion: Option<crate::dispersion::Measured>,
     /// With the caller's clock ([`Control::clock`]): the time from the first
-    /// step's start to the last one's end, s, less the snapshots' exact
-    /// solutions and fields. It leaves out what comes before the steps (the
+    /// step's start to the last one's end, s, less the snapshots (their exact
+    /// solutions, fields and whole-step velocities). It leaves out what comes before the steps (the
     /// layout, the weights, the initial field) and the exact solution after
     /// them: the part a grid code's own solve time (Devito's `op.apply`) is.
     pub solve_s: Option<f64>,
@@ -418,7 +418,13 @@ pub(crate) fn drive<S: State + ?Sized>(
             return (status, done);
         }
         if monitor.snapshot_due(done) {
+            // The whole-step velocity is the snapshot's, not the steps': its time
+            // goes with the snapshots' out of `solve_s`.
+            let before = monitor.control.clock.map(|c| c());
             let v = stepper.whole_step_v(sys);
+            if let (Some(c), Some(b)) = (monitor.control.clock, before) {
+                monitor.snapshots_s += c() - b;
+            }
             monitor.record(sys, v, done, done as f64 * dt);
         } else {
             monitor.probe(sys, done);

@@ -164,3 +164,53 @@ fn a_pulse_that_enters_later_is_not_mistaken_for_a_blow_up() {
         out.snapshots[0].energy
     );
 }
+
+/// The caller's clock only adds `solve_s`: every other field of the output is
+/// the run without one, to the bit. With a clock that moves one second a
+/// reading, the accounting is exact: after the start it is read twice around a
+/// snapshot at t = 0, twice around each later snapshot's whole-step velocity and
+/// twice around the snapshot itself, and once at the end; each pair's second is
+/// taken out, the rest is the solve time.
+#[test]
+fn a_clock_adds_the_solve_time_and_changes_nothing_else() {
+    for (name, sets) in [
+        (
+            "pulse",
+            vec![("times", json!([0.1, 0.2])), ("dx", json!(0.1))],
+        ),
+        (
+            "pulse2d",
+            vec![
+                ("dx", json!(0.5)),
+                ("t_end", json!(0.01)),
+                ("times", json!([0.0, 0.005, 0.01])),
+            ],
+        ),
+    ] {
+        let s = scene(name, &sets);
+        let plain = run(&s, &Control::default());
+        assert_eq!(plain.solve_s, None);
+        let readings = std::sync::Mutex::new(0.0f64);
+        let clock = || {
+            let mut r = readings.lock().unwrap();
+            *r += 1.0;
+            *r
+        };
+        let timed = run(
+            &s,
+            &Control {
+                clock: Some(&clock),
+                ..Control::default()
+            },
+        );
+        let solve = timed.solve_s.expect("a clock was given");
+        let at_zero = timed.snapshots.iter().filter(|s| s.t == 0.0).count() as f64;
+        let later = timed.snapshots.len() as f64 - at_zero;
+        let (after_start, pairs) = (2.0 * at_zero + 4.0 * later + 1.0, at_zero + 2.0 * later);
+        assert!(later >= 2.0, "{name}");
+        assert_eq!(solve, after_start - pairs, "{name}");
+        let mut without = timed.clone();
+        without.solve_s = None;
+        assert_eq!(without, plain, "{name}: the clock changed the run");
+    }
+}

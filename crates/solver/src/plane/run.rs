@@ -81,6 +81,17 @@ enum Ops {
     },
 }
 
+impl Ops {
+    /// The scratch a row of `len` sums needs: only the per-row weights sum into
+    /// one before adding.
+    fn scratch(&self, len: usize) -> usize {
+        match self {
+            Ops::Uniform { .. } => 0,
+            Ops::Rows { .. } => len,
+        }
+    }
+}
+
 /// The state of a 2D run.
 pub(crate) struct Plane {
     lat: Lattice,
@@ -217,7 +228,7 @@ impl Plane {
         Self {
             parallel: fluid.len() >= parallel_from && rayon::current_num_threads() > 1,
             weight,
-            scratch: vec![0.0; lat.nx],
+            scratch: vec![0.0; ops.scratch(lat.nx)],
             lat,
             cloud,
             fluid,
@@ -394,50 +405,51 @@ impl Plane {
         let rows = pad..pad + self.lat.ny;
         let p = &self.p;
         let ops = &self.ops;
-        let row = |iy: usize, vx: &mut [f64], vy: &mut [f64], acc: &mut [f64]| {
-            let (ax, ay) = acc.split_at_mut(nx);
-            match ops {
-                Ops::Uniform { grad, .. } => {
-                    let base = iy * w + pad;
-                    gradient_row(
-                        grad,
-                        p,
-                        base,
-                        alpha,
-                        &mut vx[pad..pad + nx],
-                        &mut vy[pad..pad + nx],
-                    );
+        // The per-row weights sum into a scratch row first; the lattice stencil
+        // adds into the fields and needs none.
+        let scratch = ops.scratch(2 * nx);
+        let row = |iy: usize, vx: &mut [f64], vy: &mut [f64], acc: &mut [f64]| match ops {
+            Ops::Uniform { grad, .. } => {
+                let base = iy * w + pad;
+                gradient_row(
+                    grad,
+                    p,
+                    base,
+                    alpha,
+                    &mut vx[pad..pad + nx],
+                    &mut vy[pad..pad + nx],
+                );
+            }
+            Ops::Rows { grad, .. } => {
+                let (ax, ay) = acc.split_at_mut(nx);
+                ax.fill(0.0);
+                ay.fill(0.0);
+                let r0 = (iy - pad) * nx;
+                grad.grad_rows(r0..r0 + nx, p, alpha, ax, ay);
+                for (v, a) in vx[pad..pad + nx].iter_mut().zip(ax.iter()) {
+                    *v += a;
                 }
-                Ops::Rows { grad, .. } => {
-                    ax.fill(0.0);
-                    ay.fill(0.0);
-                    let r0 = (iy - pad) * nx;
-                    grad.grad_rows(r0..r0 + nx, p, alpha, ax, ay);
-                    for (v, a) in vx[pad..pad + nx].iter_mut().zip(ax.iter()) {
-                        *v += a;
-                    }
-                    for (v, a) in vy[pad..pad + nx].iter_mut().zip(ay.iter()) {
-                        *v += a;
-                    }
+                for (v, a) in vy[pad..pad + nx].iter_mut().zip(ay.iter()) {
+                    *v += a;
                 }
             }
         };
         if self.parallel {
-            let per = rows_per_task(self.lat.ny) * w;
+            let per = rows_per_task(self.lat.ny);
             let fluid = rows.start * w..rows.end * w;
             vx[fluid.clone()]
-                .par_chunks_mut(per)
-                .zip(vy[fluid].par_chunks_mut(per))
+                .par_chunks_mut(per * w)
+                .zip(vy[fluid].par_chunks_mut(per * w))
                 .enumerate()
                 .for_each(|(task, (vx, vy))| {
-                    let mut acc = vec![0.0; 2 * nx];
-                    let first = rows.start + task * per / w;
+                    let mut acc = vec![0.0; scratch];
+                    let first = rows.start + task * per;
                     for (k, (vx, vy)) in vx.chunks_mut(w).zip(vy.chunks_mut(w)).enumerate() {
                         row(first + k, vx, vy, &mut acc);
                     }
                 });
         } else {
-            let mut acc = vec![0.0; 2 * nx];
+            let mut acc = vec![0.0; scratch];
             for iy in rows {
                 row(
                     iy,
@@ -457,33 +469,32 @@ impl Plane {
         let rows = pad..pad + self.lat.ny;
         let (vx, vy) = (&self.vx, &self.vy);
         let ops = &self.ops;
-        let row = |iy: usize, p: &mut [f64], acc: &mut [f64]| {
-            let acc = &mut acc[..nx];
-            match ops {
-                Ops::Uniform { div, .. } => {
-                    let base = iy * w + pad;
-                    divergence_row(div, vx, vy, base, alpha, &mut p[pad..pad + nx]);
-                }
-                Ops::Rows { grad, div } => {
-                    acc.fill(0.0);
-                    let r0 = (iy - pad) * nx;
-                    div.as_ref()
-                        .unwrap_or(grad)
-                        .div_rows(r0..r0 + nx, vx, vy, alpha, acc);
-                    for (q, a) in p[pad..pad + nx].iter_mut().zip(acc.iter()) {
-                        *q += a;
-                    }
+        let row = |iy: usize, p: &mut [f64], acc: &mut [f64]| match ops {
+            Ops::Uniform { div, .. } => {
+                let base = iy * w + pad;
+                divergence_row(div, vx, vy, base, alpha, &mut p[pad..pad + nx]);
+            }
+            Ops::Rows { grad, div } => {
+                let acc = &mut acc[..nx];
+                acc.fill(0.0);
+                let r0 = (iy - pad) * nx;
+                div.as_ref()
+                    .unwrap_or(grad)
+                    .div_rows(r0..r0 + nx, vx, vy, alpha, acc);
+                for (q, a) in p[pad..pad + nx].iter_mut().zip(acc.iter()) {
+                    *q += a;
                 }
             }
         };
         if self.parallel {
-            let per = rows_per_task(self.lat.ny) * w;
+            let per = rows_per_task(self.lat.ny);
+            let scratch = ops.scratch(nx);
             self.p[rows.start * w..rows.end * w]
-                .par_chunks_mut(per)
+                .par_chunks_mut(per * w)
                 .enumerate()
                 .for_each(|(task, p)| {
-                    let mut acc = vec![0.0; nx];
-                    let first = rows.start + task * per / w;
+                    let mut acc = vec![0.0; scratch];
+                    let first = rows.start + task * per;
                     for (k, p) in p.chunks_mut(w).enumerate() {
                         row(first + k, p, &mut acc);
                     }
@@ -512,10 +523,10 @@ impl Plane {
 }
 
 /// Fluid rows a parallel step gives each task: two contiguous blocks a thread
-/// (one would do; two let a thread that was held up catch up). A task per row
-/// cost more in rayon's hand-offs than the rows' work at h/dx 1.0: two threads
-/// took 12 ns a particle-step against one thread's 2.6 at 63,001 particles
-/// (BENCHMARKS.md "2D: the parallel step in blocks of rows").
+/// (one would do; two let a thread that was held up catch up), rather than a
+/// task a row. Measured no faster than a task a row on this project's host
+/// (BENCHMARKS.md "2D against Devito near the stability limit", "The parallel
+/// step in blocks of rows"); kept as the simpler split.
 fn rows_per_task(rows: usize) -> usize {
     rows.div_ceil(2 * rayon::current_num_threads()).max(1)
 }
@@ -527,8 +538,9 @@ fn rows_per_task(rows: usize) -> usize {
 /// registers a sum keep four independent chains of adds in flight (with one,
 /// the adds' latency bound it: BENCHMARKS.md "2D step"). The gradient's two
 /// sums then take eight of the sixteen AVX2 registers; at 32 particles they
-/// took all sixteen and spilled to the stack. A row's tail takes blocks of a
-/// quarter, then single particles.
+/// took all sixteen and spilled to the stack (no faster or slower above this
+/// host's noise, as measured). A row's tail takes blocks of a quarter, then
+/// single particles.
 const WIDE: usize = if cfg!(target_feature = "avx512f") {
     32
 } else {

@@ -160,9 +160,9 @@ pub struct RunOutput {
     pub dispersion: Option<crate::dispersion::Measured>,
     /// With the caller's clock ([`Control::clock`]): the time from the first
     /// step's start to the last one's end, s, less the snapshots (their exact
-    /// solutions, fields and whole-step velocities). It leaves out what comes before the steps (the
-    /// layout, the weights, the initial field) and the exact solution after
-    /// them: the part a grid code's own solve time (Devito's `op.apply`) is.
+    /// solutions, fields and whole-step velocities). It leaves out what comes
+    /// before the steps (the layout, the weights, the initial field): the part
+    /// a grid code's own solve time (Devito's `op.apply`) is.
     pub solve_s: Option<f64>,
 }
 
@@ -384,13 +384,21 @@ impl<'a> Monitor<'a> {
         self.probe(sys, done);
         self.sample(sys, done);
         while self.snapshot_due(done) {
-            let before = self.control.clock.map(|c| c());
-            self.snapshots.push(sys.snapshot(v, t, self.fields));
-            if let (Some(c), Some(b)) = (self.control.clock, before) {
-                self.snapshots_s += c() - b;
-            }
+            let fields = self.fields;
+            let snapshot = self.off_clock(|| sys.snapshot(v, t, fields));
+            self.snapshots.push(snapshot);
             self.next += 1;
         }
+    }
+
+    /// Runs `f`, a snapshot's work, with its time taken out of `solve_s`.
+    fn off_clock<R>(&mut self, f: impl FnOnce() -> R) -> R {
+        let before = self.control.clock.map(|c| c());
+        let out = f();
+        if let (Some(c), Some(b)) = (self.control.clock, before) {
+            self.snapshots_s += c() - b;
+        }
+        out
     }
 }
 
@@ -418,13 +426,9 @@ pub(crate) fn drive<S: State + ?Sized>(
             return (status, done);
         }
         if monitor.snapshot_due(done) {
-            // The whole-step velocity is the snapshot's, not the steps': its time
-            // goes with the snapshots' out of `solve_s`.
-            let before = monitor.control.clock.map(|c| c());
-            let v = stepper.whole_step_v(sys);
-            if let (Some(c), Some(b)) = (monitor.control.clock, before) {
-                monitor.snapshots_s += c() - b;
-            }
+            // The whole-step velocity is the snapshot's work, not the steps'.
+            let (st, state) = (&mut *stepper, &*sys);
+            let v = monitor.off_clock(move || st.whole_step_v(state));
             monitor.record(sys, v, done, done as f64 * dt);
         } else {
             monitor.probe(sys, done);
@@ -471,6 +475,10 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
             .iter()
             .flat_map(|&t| sample_xs.iter().map(move |&x| Probe { x, t })),
     );
+    // Boundary values at t = 0: the rules that follow the fluid set their virtual
+    // particles; Mur ends keep the initial field they were given and start their
+    // history from it (eq. 38 needs the previous level, which at t = 0 is none).
+    sys.initial();
     let mut monitor = Monitor {
         watch: Watch::new(steps, amplitude, energy_ref),
         control,
@@ -494,10 +502,6 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         snapshots_s: 0.0,
     };
 
-    // Boundary values at t = 0: the rules that follow the fluid set their virtual
-    // particles; Mur ends keep the initial field they were given and start their
-    // history from it (eq. 38 needs the previous level, which at t = 0 is none).
-    sys.initial();
     monitor.record(&sys, &sys.v[..], 0, 0.0);
     let (status, done) = match s.numerics.integrator {
         Integrator::Leapfrog => {

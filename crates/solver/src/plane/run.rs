@@ -534,19 +534,37 @@ fn rows_per_task(rows: usize) -> usize {
 /// Particles a lattice row's kernels take at once: the sums of a block stay in
 /// registers across every term of the stencil, so each term costs one load of
 /// the field and a multiply and an add per lane, never a load and store of the
-/// sum (which bound the first version at one store per term), and four SIMD
-/// registers a sum keep four independent chains of adds in flight (with one,
-/// the adds' latency bound it: BENCHMARKS.md "2D step"). The gradient's two
-/// sums then take eight of the sixteen AVX2 registers; at 32 particles they
-/// took all sixteen and spilled to the stack (no faster or slower above this
-/// host's noise, as measured). A row's tail takes blocks of a quarter, then
-/// single particles.
+/// sum (which bound the first version at one store per term). The gradient's
+/// two sums take four SIMD registers each, eight independent chains of adds in
+/// flight (with one, the adds' latency bound it: BENCHMARKS.md "2D step"),
+/// eight of AVX2's sixteen registers; at 32 particles they took all sixteen and
+/// spilled to the stack. The divergence's one sum at 32 (eight chains) ran
+/// three times slower than at 16, as measured.
 const WIDE: usize = if cfg!(target_feature = "avx512f") {
     32
 } else {
     16
 };
+/// A row shorter than a block takes blocks of this, then single particles.
 const NARROW: usize = WIDE / 4;
+
+/// How a row of `n` particles splits into blocks of [`WIDE`]: `(at, width, skip)`,
+/// each block adding its lanes from `skip` on. A row's tail is the row's last
+/// `WIDE` particles again, adding only those no block has, so the tail runs at
+/// the full width rather than in narrow blocks and single particles (the
+/// gradient's rows of 251 particles 12 % faster, the divergence's the same, as
+/// measured). Rows shorter than `WIDE` take blocks of [`NARROW`], then single
+/// particles.
+fn blocks(n: usize) -> impl Iterator<Item = (usize, usize, usize)> {
+    let (full, small) = if n >= WIDE { (n / WIDE, 0) } else { (0, n) };
+    let tail = (n >= WIDE && n % WIDE != 0).then(|| (n - WIDE, WIDE, WIDE - n % WIDE));
+    let narrow = small / NARROW * NARROW;
+    (0..full)
+        .map(|k| (k * WIDE, WIDE, 0))
+        .chain(tail)
+        .chain((0..small / NARROW).map(|k| (k * NARROW, NARROW, 0)))
+        .chain((narrow..small).map(|i| (i, 1, 0)))
+}
 
 /// `vx[i] += alpha sum_k wx_k p[base + i + o_k]` and `vy` likewise, over a row
 /// of `vx.len()` particles. Every particle's sum takes the terms in the same
@@ -561,30 +579,48 @@ fn gradient_row(
     vy: &mut [f64],
 ) {
     let n = vx.len();
-    let mut i = 0;
-    while i + WIDE <= n {
-        gradient_block::<WIDE>(st, p, base + i, alpha, &mut vx[i..], &mut vy[i..]);
-        i += WIDE;
-    }
-    while i + NARROW <= n {
-        gradient_block::<NARROW>(st, p, base + i, alpha, &mut vx[i..], &mut vy[i..]);
-        i += NARROW;
-    }
-    while i < n {
-        gradient_block::<1>(st, p, base + i, alpha, &mut vx[i..], &mut vy[i..]);
-        i += 1;
+    assert_eq!(vy.len(), n, "both components of a row");
+    for (i, width, skip) in blocks(n) {
+        match width {
+            WIDE => {
+                let (ax, ay) = gradient_sums::<WIDE>(st, p, base + i);
+                let vx: &mut [f64; WIDE] = (&mut vx[i..i + WIDE]).try_into().expect("a block");
+                let vy: &mut [f64; WIDE] = (&mut vy[i..i + WIDE]).try_into().expect("a block");
+                if skip == 0 {
+                    for l in 0..WIDE {
+                        vx[l] += alpha * ax[l];
+                        vy[l] += alpha * ay[l];
+                    }
+                } else {
+                    for l in skip..WIDE {
+                        vx[l] += alpha * ax[l];
+                        vy[l] += alpha * ay[l];
+                    }
+                }
+            }
+            NARROW => {
+                let (ax, ay) = gradient_sums::<NARROW>(st, p, base + i);
+                for l in 0..NARROW {
+                    vx[i + l] += alpha * ax[l];
+                    vy[i + l] += alpha * ay[l];
+                }
+            }
+            _ => {
+                let (ax, ay) = gradient_sums::<1>(st, p, base + i);
+                vx[i] += alpha * ax[0];
+                vy[i] += alpha * ay[0];
+            }
+        }
     }
 }
 
+/// The gradient's two sums over the `B` particles from `at`.
 #[inline(always)]
-fn gradient_block<const B: usize>(
+fn gradient_sums<const B: usize>(
     st: &[(isize, f64, f64)],
     p: &[f64],
     at: usize,
-    alpha: f64,
-    vx: &mut [f64],
-    vy: &mut [f64],
-) {
+) -> ([f64; B], [f64; B]) {
     let (mut ax, mut ay) = ([0.0; B], [0.0; B]);
     for &(o, wx, wy) in st {
         let src: &[f64; B] = p[(at as isize + o) as usize..][..B]
@@ -595,10 +631,7 @@ fn gradient_block<const B: usize>(
             ay[l] += wy * src[l];
         }
     }
-    for l in 0..B {
-        vx[l] += alpha * ax[l];
-        vy[l] += alpha * ay[l];
-    }
+    (ax, ay)
 }
 
 /// `p[i] += alpha (sum_k wx_k vx[base + i + o_k] + sum_k wy_k vy[base + i +
@@ -611,31 +644,41 @@ fn divergence_row(
     alpha: f64,
     p: &mut [f64],
 ) {
-    let n = p.len();
-    let mut i = 0;
-    while i + WIDE <= n {
-        divergence_block::<WIDE>(st, vx, vy, base + i, alpha, &mut p[i..]);
-        i += WIDE;
-    }
-    while i + NARROW <= n {
-        divergence_block::<NARROW>(st, vx, vy, base + i, alpha, &mut p[i..]);
-        i += NARROW;
-    }
-    while i < n {
-        divergence_block::<1>(st, vx, vy, base + i, alpha, &mut p[i..]);
-        i += 1;
+    for (i, width, skip) in blocks(p.len()) {
+        match width {
+            WIDE => {
+                let a = divergence_sum::<WIDE>(st, vx, vy, base + i);
+                let p: &mut [f64; WIDE] = (&mut p[i..i + WIDE]).try_into().expect("a block");
+                if skip == 0 {
+                    for l in 0..WIDE {
+                        p[l] += alpha * a[l];
+                    }
+                } else {
+                    for l in skip..WIDE {
+                        p[l] += alpha * a[l];
+                    }
+                }
+            }
+            NARROW => {
+                let a = divergence_sum::<NARROW>(st, vx, vy, base + i);
+                for l in 0..NARROW {
+                    p[i + l] += alpha * a[l];
+                }
+            }
+            _ => p[i] += alpha * divergence_sum::<1>(st, vx, vy, base + i)[0],
+        }
     }
 }
 
+/// The divergence's sum over the `B` particles from `at`: the x terms, then
+/// the y terms.
 #[inline(always)]
-fn divergence_block<const B: usize>(
+fn divergence_sum<const B: usize>(
     st: &[Vec<(isize, f64)>; 2],
     vx: &[f64],
     vy: &[f64],
     at: usize,
-    alpha: f64,
-    p: &mut [f64],
-) {
+) -> [f64; B] {
     let mut a = [0.0; B];
     for (terms, f) in st.iter().zip([vx, vy]) {
         for &(o, w) in terms {
@@ -647,9 +690,7 @@ fn divergence_block<const B: usize>(
             }
         }
     }
-    for l in 0..B {
-        p[l] += alpha * a[l];
-    }
+    a
 }
 
 /// Which fields a side rule sets.
@@ -858,5 +899,74 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         receivers: Vec::new(),
         dispersion: None,
         solve_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blocked row kernels give every particle the bits of the plain sum in
+    /// the stencil's order, whatever the row's length (shorter than a narrow
+    /// block, than a block, a block and a tail), and touch nothing outside the
+    /// row.
+    #[test]
+    fn blocked_rows_are_the_plain_sums_at_every_length() {
+        let w = 3 * WIDE + 9;
+        let field = |k: usize| {
+            (0..3 * w)
+                .map(|i| ((i * 7 + k) as f64 * 0.37).sin())
+                .collect::<Vec<f64>>()
+        };
+        let (p, vx, vy) = (field(0), field(1), field(2));
+        let grad = vec![
+            (-(w as isize), 0.0, -0.7),
+            (-1, -0.6, 0.0),
+            (1, 0.6, 0.0),
+            (1 + w as isize, 0.2, 0.3),
+        ];
+        let div = [
+            vec![(-1, -0.5), (1, 0.5)],
+            vec![(-(w as isize), -0.4), (w as isize - 1, 0.45)],
+        ];
+        let alpha = -1.3;
+        for n in (0..=2 * WIDE + 3).chain([3 * WIDE, w - 2]) {
+            let base = w + 1;
+            let (mut gx, mut gy, mut d) = (field(3), field(4), field(5));
+            let (want_x, want_y, want_d) = (gx.clone(), gy.clone(), d.clone());
+            gradient_row(&grad, &p, base, alpha, &mut gx[..n], &mut gy[..n]);
+            divergence_row(&div, &vx, &vy, base, alpha, &mut d[..n]);
+            for i in 0..3 * w {
+                let (mut sx, mut sy, mut sd) = (0.0, 0.0, 0.0);
+                if i < n {
+                    let at = |f: &[f64], o: isize| f[(base as isize + i as isize + o) as usize];
+                    for &(o, wx, wy) in &grad {
+                        sx += wx * at(&p, o);
+                        sy += wy * at(&p, o);
+                    }
+                    for (terms, f) in div.iter().zip([&vx, &vy]) {
+                        for &(o, wt) in terms {
+                            sd += wt * at(f, o);
+                        }
+                    }
+                }
+                let add = |old: f64, s: f64| if i < n { old + alpha * s } else { old };
+                assert_eq!(
+                    gx[i].to_bits(),
+                    add(want_x[i], sx).to_bits(),
+                    "vx, n {n}, i {i}"
+                );
+                assert_eq!(
+                    gy[i].to_bits(),
+                    add(want_y[i], sy).to_bits(),
+                    "vy, n {n}, i {i}"
+                );
+                assert_eq!(
+                    d[i].to_bits(),
+                    add(want_d[i], sd).to_bits(),
+                    "p, n {n}, i {i}"
+                );
+            }
+        }
     }
 }

@@ -56,12 +56,109 @@ enum Rule {
 struct Side {
     rule: Rule,
     lines: Vec<usize>,
+}
+
+/// What a side's rule keeps from step to step, by field (p, v_x, v_y), a line's
+/// `2 pad + 1` values after another's; empty where the rule keeps nothing.
+#[derive(Default)]
+struct SideState {
     /// Mur: the lines' values before the field's last update, less the incoming
-    /// wave, by field (p, v_x, v_y).
+    /// wave.
     old: [Vec<f64>; 3],
     /// Mur with an incoming wave: that wave at the lines' points at the time the
-    /// field was last set, by field.
+    /// field was last set.
     inc: [Vec<f64>; 3],
+}
+
+impl SideState {
+    fn of(side: &Side) -> Self {
+        let n = side.lines.len();
+        let (old, inc) = match side.rule {
+            Rule::Mur { incoming } => (n, if incoming { n } else { 0 }),
+            _ => (0, 0),
+        };
+        Self {
+            old: std::array::from_fn(|_| vec![0.0; old]),
+            inc: std::array::from_fn(|_| vec![0.0; inc]),
+        }
+    }
+
+    /// Line `n`'s share (`width` values a line).
+    fn line(&mut self, n: usize, width: usize) -> LineState<'_> {
+        fn cut(v: &mut [f64], n: usize, width: usize) -> &mut [f64] {
+            if v.is_empty() {
+                v
+            } else {
+                &mut v[n * width..(n + 1) * width]
+            }
+        }
+        let [o0, o1, o2] = &mut self.old;
+        let [i0, i1, i2] = &mut self.inc;
+        LineState {
+            old: [cut(o0, n, width), cut(o1, n, width), cut(o2, n, width)],
+            inc: [cut(i0, n, width), cut(i1, n, width), cut(i2, n, width)],
+        }
+    }
+}
+
+/// One line's share of a [`SideState`], by field.
+struct LineState<'s> {
+    old: [&'s mut [f64]; 3],
+    inc: [&'s mut [f64]; 3],
+}
+
+/// The field a side rule reads and sets: p, or (v_x, v_y); element 0 is
+/// particle `off`.
+enum Fields<'f> {
+    P(&'f mut [f64]),
+    V(&'f mut [f64], &'f mut [f64]),
+}
+
+impl<'f> Fields<'f> {
+    fn of(part: Part, p: &'f mut [f64], vx: &'f mut [f64], vy: &'f mut [f64]) -> Self {
+        match part {
+            Part::P => Fields::P(p),
+            Part::V => Fields::V(vx, vy),
+        }
+    }
+
+    /// `(field number, values)`: 0 for p, 1 and 2 for v_x and v_y.
+    fn each(&mut self) -> impl Iterator<Item = (usize, &mut [f64])> {
+        let (a, b): ((usize, &mut [f64]), Option<(usize, &mut [f64])>) = match self {
+            Fields::P(p) => ((0, &mut **p), None),
+            Fields::V(vx, vy) => ((1, &mut **vx), Some((2, &mut **vy))),
+        };
+        std::iter::once(a).chain(b)
+    }
+}
+
+/// Keeps line `n` of `side`'s values of `fields` (element 0: particle `off`),
+/// less the incoming wave, for Mur's next update.
+fn remember_line(side: &Side, st: &mut LineState, n: usize, fields: &mut Fields, off: usize) {
+    if !matches!(side.rule, Rule::Mur { .. }) {
+        return;
+    }
+    let width = st.old[0].len();
+    let line = &side.lines[n * width..(n + 1) * width];
+    for (kf, f) in fields.each() {
+        let inc = &*st.inc[kf];
+        for (a, (old, &i)) in st.old[kf].iter_mut().zip(line).enumerate() {
+            *old = f[i - off] - inc.get(a).copied().unwrap_or(0.0);
+        }
+    }
+}
+
+/// The most particles a side's line holds, `2 pad + 1`: h/dx is at most 4
+/// (scene validation), so the support 2h reaches `pad` = 8 rows.
+const MAX_WIDTH: usize = 17;
+
+/// What a side's lines are set from at one update, besides the fields.
+struct Update<'a> {
+    /// The exact wave at the time the field is set (incident sides).
+    frame: Option<&'a super::exact::Frame<'a>>,
+    /// The time the field advanced by, `None` at t = 0 (Mur sides keep the
+    /// initial field).
+    step: Option<f64>,
 }
 
 /// The derivatives: one constant stencil per component on an undisturbed
@@ -99,6 +196,8 @@ pub(crate) struct Plane {
     /// The fluid particles, row by row.
     fluid: Vec<usize>,
     sides: [Side; 4],
+    /// What the sides keep from step to step.
+    state: [SideState; 4],
     ops: Ops,
     field: Field,
     /// Sound pressure and velocity of every particle, Pa and m/s.
@@ -135,6 +234,7 @@ impl Plane {
         let h = scene.h();
         let kernel = CubicSpline::plane(h);
         let pad = (kernel.support() / dx).ceil() as usize;
+        assert!(2 * pad < MAX_WIDTH, "h/dx {} past validation's bound", h / dx);
         let lat = Lattice {
             nx: grid.nx,
             ny: grid.ny,
@@ -232,6 +332,7 @@ impl Plane {
             lat,
             cloud,
             fluid,
+            state: std::array::from_fn(|k| SideState::of(&sides[k])),
             sides,
             ops,
             field,
@@ -263,126 +364,153 @@ impl Plane {
 
     /// Keeps what Mur sides need of `part` before its update.
     fn remember(&mut self, part: Part) {
-        for side in &mut self.sides {
-            if !matches!(side.rule, Rule::Mur { .. }) {
-                continue;
-            }
-            let fields: &[(usize, &Vec<f64>)] = match part {
-                Part::P => &[(0, &self.p)],
-                Part::V => &[(1, &self.vx), (2, &self.vy)],
-            };
-            for &(k, f) in fields {
-                let inc = &side.inc[k];
-                side.old[k].clear();
-                side.old[k].extend(
-                    side.lines
-                        .iter()
-                        .enumerate()
-                        .map(|(j, &i)| f[i] - inc.get(j).copied().unwrap_or(0.0)),
-                );
+        let width = 2 * self.lat.pad + 1;
+        let (mut p, mut vx, mut vy) = self.take_fields();
+        let mut fields = Fields::of(part, &mut p, &mut vx, &mut vy);
+        for (side, st) in self.sides.iter().zip(&mut self.state) {
+            for n in 0..side.lines.len() / width {
+                remember_line(side, &mut st.line(n, width), n, &mut fields, 0);
             }
         }
+        (self.p, self.vx, self.vy) = (p, vx, vy);
+    }
+
+    /// The three fields, moved out (to step them while reading the rest).
+    fn take_fields(&mut self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        use std::mem::take;
+        (take(&mut self.p), take(&mut self.vx), take(&mut self.vy))
+    }
+
+    /// The exact frame at `t` when a side takes the exact wave.
+    fn side_frame(&self, t: f64) -> Option<super::exact::Frame<'_>> {
+        self.sides
+            .iter()
+            .any(|s| matches!(s.rule, Rule::Exact | Rule::Mur { incoming: true }))
+            .then(|| self.field.frame(t, self.r_max))
     }
 
     /// Sets the virtual rows of `part` at time `t`; `step` is the time it advanced
     /// by (Mur's coefficient), `None` at t = 0 (Mur sides keep the initial field).
     fn bound(&mut self, part: Part, t: f64, step: Option<f64>) {
         let width = 2 * self.lat.pad + 1;
+        let (mut p, mut vx, mut vy) = self.take_fields();
+        let mut state = std::mem::take(&mut self.state);
+        {
+            let mut fields = Fields::of(part, &mut p, &mut vx, &mut vy);
+            let frame = self.side_frame(t);
+            let up = Update {
+                frame: frame.as_ref(),
+                step,
+            };
+            for (k, (side, st)) in self.sides.iter().zip(&mut state).enumerate() {
+                for n in 0..side.lines.len() / width {
+                    self.set_line(k, side, &mut st.line(n, width), n, &up, &mut fields, 0);
+                }
+            }
+        }
+        self.state = state;
+        (self.p, self.vx, self.vy) = (p, vx, vy);
+    }
+
+    /// Sets line `n` of side `k` (its virtual particles) of `fields`, whose
+    /// element 0 is particle `off`.
+    #[allow(clippy::too_many_arguments)]
+    fn set_line(
+        &self,
+        k: usize,
+        side: &Side,
+        st: &mut LineState,
+        n: usize,
+        up: &Update,
+        fields: &mut Fields,
+        off: usize,
+    ) {
         let pad = self.lat.pad;
-        let exact = self
-            .sides
-            .iter()
-            .any(|s| matches!(s.rule, Rule::Exact | Rule::Mur { incoming: true }))
-            .then(|| self.field.frame(t, self.r_max));
-        let dx = self.lat.dx;
-        for (k, side) in self.sides.iter_mut().enumerate() {
-            match side.rule {
-                Rule::Image(m) => match part {
-                    Part::P => self.lat.mirror_side(k, m, Some(&mut self.p), None),
-                    Part::V => self
-                        .lat
-                        .mirror_side(k, m, None, Some((&mut self.vx, &mut self.vy))),
-                },
-                Rule::Exact => {
-                    let frame = exact.as_ref().expect("made above");
-                    for line in side.lines.chunks_exact(width) {
-                        for &g in &line[pad + 1..] {
-                            let (p, vx, vy) = frame.at(self.cloud.x[g], self.cloud.y[g]);
-                            match part {
-                                Part::P => self.p[g] = p,
-                                Part::V => {
-                                    self.vx[g] = vx;
-                                    self.vy[g] = vy;
-                                }
-                            }
+        let width = 2 * pad + 1;
+        let line = &side.lines[n * width..(n + 1) * width];
+        let at = |i: usize| i - off;
+        match side.rule {
+            Rule::Image(m) => {
+                let s = match m {
+                    Mirror::Rigid => 1.0,
+                    Mirror::Soft => -1.0,
+                };
+                for a in 1..=pad {
+                    let (g, f) = (at(line[pad + a]), at(line[pad - a]));
+                    match fields {
+                        Fields::P(p) => p[g] = s * p[f],
+                        Fields::V(vx, vy) => {
+                            // Normal velocity odd for a rigid wall, tangential even.
+                            let (n, t) = if k < 2 { (vx, vy) } else { (vy, vx) };
+                            n[g] = -s * n[f];
+                            t[g] = s * t[f];
                         }
                     }
                 }
-                Rule::Mur { incoming } => {
-                    // The incoming wave at the lines' points, now: once for the
-                    // components this part sets.
-                    let waves: Vec<[f64; 3]> = if incoming {
-                        let frame = exact.as_ref().expect("made above");
-                        side.lines
-                            .iter()
-                            .map(|&g| {
-                                let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
-                                [e.0, e.1, e.2]
-                            })
-                            .collect()
-                    } else {
-                        Vec::new()
-                    };
-                    let fields: Vec<(usize, &mut Vec<f64>)> = match part {
-                        Part::P => vec![(0, &mut self.p)],
-                        Part::V => vec![(1, &mut self.vx), (2, &mut self.vy)],
-                    };
-                    for (kf, f) in fields {
-                        let inc: Vec<f64> = waves.iter().map(|w| w[kf]).collect();
-                        let at = |j: usize| inc.get(j).copied().unwrap_or(0.0);
-                        match step {
-                            // t = 0: an incident side carries the wave; an
-                            // absorbing one keeps the initial field it was given.
-                            None if incoming => {
-                                for (n, line) in side.lines.chunks_exact(width).enumerate() {
-                                    for a in pad + 1..width {
-                                        f[line[a]] = at(n * width + a);
-                                    }
-                                }
-                            }
-                            None => {}
-                            Some(step) => {
-                                let c = self.c0 * step;
-                                let coeff = (c - dx) / (c + dx);
-                                let old = &side.old[kf];
-                                // Mur on p and the normal velocity; the scattered
-                                // tangential velocity is zero in the virtual rows.
-                                // Mur on it too grew a mode from the corners at every
-                                // CFL and h/dx tried (energy 4x the pulse's by t = 1 s
-                                // at dx 0.4), and the scattered field left behind is
-                                // smaller without it (README "Two dimensions").
-                                let tangential = kf != 0 && (k < 2) == (kf == 2);
-                                for (n, (line, old)) in side
-                                    .lines
-                                    .chunks_exact(width)
-                                    .zip(old.chunks_exact(width))
-                                    .enumerate()
-                                {
-                                    let base = n * width;
-                                    let mut inner = f[line[pad]] - at(base + pad);
-                                    for a in pad + 1..width {
-                                        let now = if tangential {
-                                            0.0
-                                        } else {
-                                            old[a - 1] + coeff * (inner - old[a])
-                                        };
-                                        f[line[a]] = now + at(base + a);
-                                        inner = now;
-                                    }
-                                }
+            }
+            Rule::Exact => {
+                let frame = up.frame.expect("a frame for an exact side");
+                for &g in &line[pad + 1..] {
+                    let (p, vx, vy) = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                    match fields {
+                        Fields::P(f) => f[at(g)] = p,
+                        Fields::V(fx, fy) => {
+                            fx[at(g)] = vx;
+                            fy[at(g)] = vy;
+                        }
+                    }
+                }
+            }
+            Rule::Mur { incoming } => {
+                // The incoming wave at the line's points, now: once for the
+                // components this part sets.
+                let mut waves = [[0.0; 3]; MAX_WIDTH];
+                if incoming {
+                    let frame = up.frame.expect("a frame for an incident side");
+                    for (w, &g) in waves.iter_mut().zip(line) {
+                        let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                        *w = [e.0, e.1, e.2];
+                    }
+                }
+                for (kf, f) in fields.each() {
+                    let inc = |a: usize| if incoming { waves[a][kf] } else { 0.0 };
+                    match up.step {
+                        // t = 0: an incident side carries the wave; an absorbing
+                        // one keeps the initial field it was given.
+                        None if incoming => {
+                            for a in pad + 1..width {
+                                f[at(line[a])] = inc(a);
                             }
                         }
-                        side.inc[kf] = inc;
+                        None => {}
+                        Some(step) => {
+                            let c = self.c0 * step;
+                            let dx = self.lat.dx;
+                            let coeff = (c - dx) / (c + dx);
+                            let old = &*st.old[kf];
+                            // Mur on p and the normal velocity; the scattered
+                            // tangential velocity is zero in the virtual rows.
+                            // Mur on it too grew a mode from the corners at every
+                            // CFL and h/dx tried (energy 4x the pulse's by t = 1 s
+                            // at dx 0.4), and the scattered field left behind is
+                            // smaller without it (README "Two dimensions").
+                            let tangential = kf != 0 && (k < 2) == (kf == 2);
+                            let mut inner = f[at(line[pad])] - inc(pad);
+                            for a in pad + 1..width {
+                                let now = if tangential {
+                                    0.0
+                                } else {
+                                    old[a - 1] + coeff * (inner - old[a])
+                                };
+                                f[at(line[a])] = now + inc(a);
+                                inner = now;
+                            }
+                        }
+                    }
+                    if incoming {
+                        for (a, v) in st.inc[kf].iter_mut().enumerate() {
+                            *v = waves[a][kf];
+                        }
                     }
                 }
             }
@@ -730,12 +858,7 @@ fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
                 }
             }
         }
-        Side {
-            rule,
-            lines,
-            old: Default::default(),
-            inc: Default::default(),
-        }
+        Side { rule, lines }
     })
 }
 

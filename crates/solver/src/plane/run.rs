@@ -11,7 +11,11 @@
 //! or first-order Mur (absorbing), left and right over the fluid's rows first,
 //! then bottom and top over every column, so a corner takes the double image.
 
+use std::ops::Range;
+
 use rayon::prelude::*;
+
+mod fused;
 
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error, shift};
@@ -83,25 +87,29 @@ impl SideState {
         }
     }
 
-    /// Line `n`'s share (`width` values a line).
-    fn line(&mut self, n: usize, width: usize) -> LineState<'_> {
-        fn cut(v: &mut [f64], n: usize, width: usize) -> &mut [f64] {
-            if v.is_empty() {
-                v
-            } else {
-                &mut v[n * width..(n + 1) * width]
-            }
-        }
+    /// Lines `lines`' share (`width` values a line).
+    fn lines(&mut self, lines: Range<usize>, width: usize) -> LineState<'_> {
+        let run = lines.start * width..lines.end * width;
         let [o0, o1, o2] = &mut self.old;
         let [i0, i1, i2] = &mut self.inc;
         LineState {
-            old: [cut(o0, n, width), cut(o1, n, width), cut(o2, n, width)],
-            inc: [cut(i0, n, width), cut(i1, n, width), cut(i2, n, width)],
+            old: [cut(o0, &run), cut(o1, &run), cut(o2, &run)],
+            inc: [cut(i0, &run), cut(i1, &run), cut(i2, &run)],
         }
     }
 }
 
-/// One line's share of a [`SideState`], by field.
+/// Elements `run` of a side's state `v`, or `v` itself when the rule keeps
+/// none.
+fn cut<'v>(v: &'v mut [f64], run: &Range<usize>) -> &'v mut [f64] {
+    if v.is_empty() {
+        v
+    } else {
+        &mut v[run.clone()]
+    }
+}
+
+/// A run of lines' share of a [`SideState`], by field.
 struct LineState<'s> {
     old: [&'s mut [f64]; 3],
     inc: [&'s mut [f64]; 3],
@@ -124,26 +132,34 @@ impl<'f> Fields<'f> {
 
     /// `(field number, values)`: 0 for p, 1 and 2 for v_x and v_y.
     fn each(&mut self) -> impl Iterator<Item = (usize, &mut [f64])> {
-        let (a, b): ((usize, &mut [f64]), Option<(usize, &mut [f64])>) = match self {
-            Fields::P(p) => ((0, &mut **p), None),
-            Fields::V(vx, vy) => ((1, &mut **vx), Some((2, &mut **vy))),
+        let (a, b) = match self {
+            Fields::P(p) => (&mut **p, None),
+            Fields::V(vx, vy) => (&mut **vx, Some(&mut **vy)),
         };
-        std::iter::once(a).chain(b)
+        let first = if b.is_some() { 1 } else { 0 };
+        std::iter::once((first, a)).chain(b.map(|b| (2, b)))
     }
 }
 
-/// Keeps line `n` of `side`'s values of `fields` (element 0: particle `off`),
-/// less the incoming wave, for Mur's next update.
-fn remember_line(side: &Side, st: &mut LineState, n: usize, fields: &mut Fields, off: usize) {
+/// Keeps lines `lines` of `side`'s values of `fields` (element 0: particle
+/// `off`; `st` the state of those lines), less the incoming wave, for Mur's
+/// next update.
+fn remember_lines(
+    side: &Side,
+    st: &mut LineState,
+    lines: Range<usize>,
+    width: usize,
+    fields: &mut Fields,
+    off: usize,
+) {
     if !matches!(side.rule, Rule::Mur { .. }) {
         return;
     }
-    let width = st.old[0].len();
-    let line = &side.lines[n * width..(n + 1) * width];
+    let points = &side.lines[lines.start * width..lines.end * width];
     for (kf, f) in fields.each() {
         let inc = &*st.inc[kf];
-        for (a, (old, &i)) in st.old[kf].iter_mut().zip(line).enumerate() {
-            *old = f[i - off] - inc.get(a).copied().unwrap_or(0.0);
+        for (j, (old, &i)) in st.old[kf].iter_mut().zip(points).enumerate() {
+            *old = f[i - off] - inc.get(j).copied().unwrap_or(0.0);
         }
     }
 }
@@ -234,7 +250,11 @@ impl Plane {
         let h = scene.h();
         let kernel = CubicSpline::plane(h);
         let pad = (kernel.support() / dx).ceil() as usize;
-        assert!(2 * pad < MAX_WIDTH, "h/dx {} past validation's bound", h / dx);
+        assert!(
+            2 * pad < MAX_WIDTH,
+            "h/dx {} past validation's bound",
+            h / dx
+        );
         let lat = Lattice {
             nx: grid.nx,
             ny: grid.ny,
@@ -368,9 +388,15 @@ impl Plane {
         let (mut p, mut vx, mut vy) = self.take_fields();
         let mut fields = Fields::of(part, &mut p, &mut vx, &mut vy);
         for (side, st) in self.sides.iter().zip(&mut self.state) {
-            for n in 0..side.lines.len() / width {
-                remember_line(side, &mut st.line(n, width), n, &mut fields, 0);
-            }
+            let all = 0..side.lines.len() / width;
+            remember_lines(
+                side,
+                &mut st.lines(all.clone(), width),
+                all,
+                width,
+                &mut fields,
+                0,
+            );
         }
         (self.p, self.vx, self.vy) = (p, vx, vy);
     }
@@ -403,31 +429,38 @@ impl Plane {
                 step,
             };
             for (k, (side, st)) in self.sides.iter().zip(&mut state).enumerate() {
-                for n in 0..side.lines.len() / width {
-                    self.set_line(k, side, &mut st.line(n, width), n, &up, &mut fields, 0);
-                }
+                let all = 0..side.lines.len() / width;
+                self.set_lines(
+                    k,
+                    side,
+                    &mut st.lines(all.clone(), width),
+                    all,
+                    &up,
+                    &mut fields,
+                    0,
+                );
             }
         }
         self.state = state;
         (self.p, self.vx, self.vy) = (p, vx, vy);
     }
 
-    /// Sets line `n` of side `k` (its virtual particles) of `fields`, whose
-    /// element 0 is particle `off`.
+    /// Sets lines `lines` of side `k` (their virtual particles) of `fields`,
+    /// whose element 0 is particle `off`; `st` is the state of those lines.
     #[allow(clippy::too_many_arguments)]
-    fn set_line(
+    fn set_lines(
         &self,
         k: usize,
         side: &Side,
         st: &mut LineState,
-        n: usize,
+        lines: Range<usize>,
         up: &Update,
         fields: &mut Fields,
         off: usize,
     ) {
         let pad = self.lat.pad;
         let width = 2 * pad + 1;
-        let line = &side.lines[n * width..(n + 1) * width];
+        let points = &side.lines[lines.start * width..lines.end * width];
         let at = |i: usize| i - off;
         match side.rule {
             Rule::Image(m) => {
@@ -435,81 +468,92 @@ impl Plane {
                     Mirror::Rigid => 1.0,
                     Mirror::Soft => -1.0,
                 };
-                for a in 1..=pad {
-                    let (g, f) = (at(line[pad + a]), at(line[pad - a]));
-                    match fields {
-                        Fields::P(p) => p[g] = s * p[f],
-                        Fields::V(vx, vy) => {
-                            // Normal velocity odd for a rigid wall, tangential even.
-                            let (n, t) = if k < 2 { (vx, vy) } else { (vy, vx) };
-                            n[g] = -s * n[f];
-                            t[g] = s * t[f];
+                for line in points.chunks_exact(width) {
+                    for a in 1..=pad {
+                        let (g, f) = (at(line[pad + a]), at(line[pad - a]));
+                        match fields {
+                            Fields::P(p) => p[g] = s * p[f],
+                            Fields::V(vx, vy) => {
+                                // Normal velocity odd for a rigid wall, tangential
+                                // even.
+                                let (n, t) = if k < 2 { (vx, vy) } else { (vy, vx) };
+                                n[g] = -s * n[f];
+                                t[g] = s * t[f];
+                            }
                         }
                     }
                 }
             }
             Rule::Exact => {
                 let frame = up.frame.expect("a frame for an exact side");
-                for &g in &line[pad + 1..] {
-                    let (p, vx, vy) = frame.at(self.cloud.x[g], self.cloud.y[g]);
-                    match fields {
-                        Fields::P(f) => f[at(g)] = p,
-                        Fields::V(fx, fy) => {
-                            fx[at(g)] = vx;
-                            fy[at(g)] = vy;
+                for line in points.chunks_exact(width) {
+                    for &g in &line[pad + 1..] {
+                        let (p, vx, vy) = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                        match fields {
+                            Fields::P(f) => f[at(g)] = p,
+                            Fields::V(fx, fy) => {
+                                fx[at(g)] = vx;
+                                fy[at(g)] = vy;
+                            }
                         }
                     }
                 }
             }
             Rule::Mur { incoming } => {
-                // The incoming wave at the line's points, now: once for the
-                // components this part sets.
-                let mut waves = [[0.0; 3]; MAX_WIDTH];
-                if incoming {
-                    let frame = up.frame.expect("a frame for an incident side");
-                    for (w, &g) in waves.iter_mut().zip(line) {
-                        let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
-                        *w = [e.0, e.1, e.2];
-                    }
-                }
-                for (kf, f) in fields.each() {
-                    let inc = |a: usize| if incoming { waves[a][kf] } else { 0.0 };
-                    match up.step {
-                        // t = 0: an incident side carries the wave; an absorbing
-                        // one keeps the initial field it was given.
-                        None if incoming => {
-                            for a in pad + 1..width {
-                                f[at(line[a])] = inc(a);
+                let coeff = up.step.map(|step| {
+                    let (c, dx) = (self.c0 * step, self.lat.dx);
+                    (c - dx) / (c + dx)
+                });
+                for (j, line) in points.chunks_exact(width).enumerate() {
+                    // The incoming wave at the line's points, now: once for the
+                    // components this part sets.
+                    let waves = incoming.then(|| {
+                        let frame = up.frame.expect("a frame for an incident side");
+                        let mut waves = [[0.0; 3]; MAX_WIDTH];
+                        for (w, &g) in waves.iter_mut().zip(line) {
+                            let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                            *w = [e.0, e.1, e.2];
+                        }
+                        waves
+                    });
+                    let own = j * width..(j + 1) * width;
+                    for (kf, f) in fields.each() {
+                        let inc = |a: usize| waves.as_ref().map_or(0.0, |w| w[a][kf]);
+                        match coeff {
+                            // t = 0: an incident side carries the wave; an
+                            // absorbing one keeps the initial field it was given.
+                            None if incoming => {
+                                for a in pad + 1..width {
+                                    f[at(line[a])] = inc(a);
+                                }
+                            }
+                            None => {}
+                            Some(coeff) => {
+                                let old = &st.old[kf][own.clone()];
+                                // Mur on p and the normal velocity; the scattered
+                                // tangential velocity is zero in the virtual rows.
+                                // Mur on it too grew a mode from the corners at
+                                // every CFL and h/dx tried (energy 4x the pulse's
+                                // by t = 1 s at dx 0.4), and the scattered field
+                                // left behind is smaller without it (README "Two
+                                // dimensions").
+                                let tangential = kf != 0 && (k < 2) == (kf == 2);
+                                let mut inner = f[at(line[pad])] - inc(pad);
+                                for a in pad + 1..width {
+                                    let now = if tangential {
+                                        0.0
+                                    } else {
+                                        old[a - 1] + coeff * (inner - old[a])
+                                    };
+                                    f[at(line[a])] = now + inc(a);
+                                    inner = now;
+                                }
                             }
                         }
-                        None => {}
-                        Some(step) => {
-                            let c = self.c0 * step;
-                            let dx = self.lat.dx;
-                            let coeff = (c - dx) / (c + dx);
-                            let old = &*st.old[kf];
-                            // Mur on p and the normal velocity; the scattered
-                            // tangential velocity is zero in the virtual rows.
-                            // Mur on it too grew a mode from the corners at every
-                            // CFL and h/dx tried (energy 4x the pulse's by t = 1 s
-                            // at dx 0.4), and the scattered field left behind is
-                            // smaller without it (README "Two dimensions").
-                            let tangential = kf != 0 && (k < 2) == (kf == 2);
-                            let mut inner = f[at(line[pad])] - inc(pad);
-                            for a in pad + 1..width {
-                                let now = if tangential {
-                                    0.0
-                                } else {
-                                    old[a - 1] + coeff * (inner - old[a])
-                                };
-                                f[at(line[a])] = now + inc(a);
-                                inner = now;
+                        if let Some(waves) = &waves {
+                            for (a, v) in st.inc[kf][own.clone()].iter_mut().enumerate() {
+                                *v = waves[a][kf];
                             }
-                        }
-                    }
-                    if incoming {
-                        for (a, v) in st.inc[kf].iter_mut().enumerate() {
-                            *v = waves[a][kf];
                         }
                     }
                 }
@@ -685,7 +729,7 @@ const NARROW: usize = WIDE / 4;
 /// particles.
 fn blocks(n: usize) -> impl Iterator<Item = (usize, usize, usize)> {
     let (full, small) = if n >= WIDE { (n / WIDE, 0) } else { (0, n) };
-    let tail = (n >= WIDE && n % WIDE != 0).then(|| (n - WIDE, WIDE, WIDE - n % WIDE));
+    let tail = (n >= WIDE && !n.is_multiple_of(WIDE)).then(|| (n - WIDE, WIDE, WIDE - n % WIDE));
     let narrow = small / NARROW * NARROW;
     (0..full)
         .map(|k| (k * WIDE, WIDE, 0))
@@ -955,8 +999,13 @@ impl Leapfrog2 {
     }
 }
 
-impl Stepper<Plane> for Leapfrog2 {
-    fn step(&mut self, sys: &mut Plane, n: u64) -> Result<(), Drifted> {
+impl Leapfrog2 {
+    /// Step `n` to `n + 1`, in one pass over the rows (`fused`, which needs
+    /// [`Plane::fusable`]) or in two: p over every row, its sides, then v.
+    fn step_with(&mut self, sys: &mut Plane, n: u64, fused: bool) {
+        if fused {
+            return sys.fused_step(n);
+        }
         let dt = sys.dt;
         let t1 = (n + 1) as f64 * dt;
         sys.remember(Part::P);
@@ -965,6 +1014,13 @@ impl Stepper<Plane> for Leapfrog2 {
         sys.remember(Part::V);
         sys.kick(dt);
         sys.bound(Part::V, t1 + 0.5 * dt, Some(dt));
+    }
+}
+
+impl Stepper<Plane> for Leapfrog2 {
+    fn step(&mut self, sys: &mut Plane, n: u64) -> Result<(), Drifted> {
+        let fused = sys.fusable();
+        self.step_with(sys, n, fused);
         Ok(())
     }
 

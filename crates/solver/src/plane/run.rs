@@ -15,7 +15,6 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-mod dense;
 mod fused;
 
 use crate::kernel::CubicSpline;
@@ -187,8 +186,6 @@ enum Ops {
         grad: Vec<(isize, f64, f64)>,
         /// `(offset, weight)` of the divergence's x and y parts.
         div: [Vec<(isize, f64)>; 2],
-        /// The two laid out dense, when they fit a square (`dense`).
-        dense: Option<Box<dense::Dense>>,
     },
     Rows {
         grad: Weights,
@@ -303,16 +300,17 @@ impl Plane {
             };
             let scale = g.wx.iter().chain(&g.wy).fold(0.0f64, |m, w| m.max(w.abs()));
             let zero = |w: f64| w.abs() <= ZERO_WEIGHT * scale;
-            let grad: Vec<_> = (0..g.offsets.len())
+            let grad = (0..g.offsets.len())
                 .filter(|&k| !(zero(g.wx[k]) && zero(g.wy[k])))
                 .map(|k| {
                     let keep = |w: f64| if zero(w) { 0.0 } else { w };
                     (g.offsets[k], keep(g.wx[k]), keep(g.wy[k]))
                 })
                 .collect();
-            let div = [nonzero(&d.offsets, &d.wx), nonzero(&d.offsets, &d.wy)];
-            let dense = dense::Dense::of(&grad, &div, lat.width()).map(Box::new);
-            Ops::Uniform { grad, div, dense }
+            Ops::Uniform {
+                grad,
+                div: [nonzero(&d.offsets, &d.wx), nonzero(&d.offsets, &d.wy)],
+            }
         } else {
             Ops::Rows {
                 grad: Weights::build(g_op, &kernel, &cloud, &cells, &fluid),
@@ -583,10 +581,10 @@ impl Plane {
         // adds into the fields and needs none.
         let scratch = ops.scratch(2 * nx);
         let row = |iy: usize, vx: &mut [f64], vy: &mut [f64], acc: &mut [f64]| match ops {
-            Ops::Uniform { grad, dense, .. } => {
+            Ops::Uniform { grad, .. } => {
                 let base = iy * w + pad;
                 gradient_row(
-                    (grad, dense.as_deref(), w),
+                    grad,
                     p,
                     base,
                     alpha,
@@ -644,10 +642,9 @@ impl Plane {
         let (vx, vy) = (&self.vx, &self.vy);
         let ops = &self.ops;
         let row = |iy: usize, p: &mut [f64], acc: &mut [f64]| match ops {
-            Ops::Uniform { div, dense, .. } => {
+            Ops::Uniform { div, .. } => {
                 let base = iy * w + pad;
-                let st = (div, dense.as_deref(), w);
-                divergence_row(st, vx, vy, base, alpha, &mut p[pad..pad + nx]);
+                divergence_row(div, vx, vy, base, alpha, &mut p[pad..pad + nx]);
             }
             Ops::Rows { grad, div } => {
                 let acc = &mut acc[..nx];
@@ -722,41 +719,31 @@ const WIDE: usize = if cfg!(target_feature = "avx512f") {
 };
 /// A row shorter than a block takes blocks of this, then single particles.
 const NARROW: usize = WIDE / 4;
-/// The dense divergence's block ([`dense`]): its one sum over twice the lanes
-/// keeps as many chains of adds in flight as the gradient's two (at `WIDE`,
-/// its 14 dependent adds a block bound it).
-const DENSE_DIV: usize = 2 * WIDE;
 
-/// How a row of `n` particles splits into blocks of `b`: `(at, width, skip)`,
+/// How a row of `n` particles splits into blocks of [`WIDE`]: `(at, width, skip)`,
 /// each block adding its lanes from `skip` on. A row's tail is the row's last
-/// `b` particles again, adding only those no block has, so the tail runs at the
-/// full width rather than in narrow blocks and single particles (the
+/// `WIDE` particles again, adding only those no block has, so the tail runs at
+/// the full width rather than in narrow blocks and single particles (the
 /// gradient's rows of 251 particles 12 % faster, the divergence's the same, as
-/// measured). Rows shorter than `b` take blocks of [`NARROW`], then single
+/// measured). Rows shorter than `WIDE` take blocks of [`NARROW`], then single
 /// particles.
-fn blocks(n: usize, b: usize) -> impl Iterator<Item = (usize, usize, usize)> {
-    let (full, small) = if n >= b { (n / b, 0) } else { (0, n) };
-    let tail = (n >= b && !n.is_multiple_of(b)).then(|| (n - b, b, b - n % b));
+fn blocks(n: usize) -> impl Iterator<Item = (usize, usize, usize)> {
+    let (full, small) = if n >= WIDE { (n / WIDE, 0) } else { (0, n) };
+    let tail = (n >= WIDE && !n.is_multiple_of(WIDE)).then(|| (n - WIDE, WIDE, WIDE - n % WIDE));
     let narrow = small / NARROW * NARROW;
     (0..full)
-        .map(move |k| (k * b, b, 0))
+        .map(|k| (k * WIDE, WIDE, 0))
         .chain(tail)
         .chain((0..small / NARROW).map(|k| (k * NARROW, NARROW, 0)))
         .chain((narrow..small).map(|i| (i, 1, 0)))
 }
-
-/// A lattice stencil as a row kernel takes it: the sparse terms, the same
-/// dense when they fit a square, and the width of the rows.
-type GradStencil<'a> = (&'a [(isize, f64, f64)], Option<&'a dense::Dense>, usize);
-/// The divergence's likewise.
-type DivStencil<'a> = (&'a [Vec<(isize, f64)>; 2], Option<&'a dense::Dense>, usize);
 
 /// `vx[i] += alpha sum_k wx_k p[base + i + o_k]` and `vy` likewise, over a row
 /// of `vx.len()` particles. Every particle's sum takes the terms in the same
 /// order, whatever block it falls in, and is scaled and added as one value, so
 /// a value depends neither on where a row splits nor on the block width.
 fn gradient_row(
-    (st, dense, w): GradStencil,
+    st: &[(isize, f64, f64)],
     p: &[f64],
     base: usize,
     alpha: f64,
@@ -765,21 +752,23 @@ fn gradient_row(
 ) {
     let n = vx.len();
     assert_eq!(vy.len(), n, "both components of a row");
-    for (i, width, skip) in blocks(n, WIDE) {
+    for (i, width, skip) in blocks(n) {
         match width {
             WIDE => {
-                let at = base + i;
-                let (ax, ay) = match dense {
-                    Some(dense::Dense::N3 { grad, .. }) => {
-                        dense::gradient::<3, { WIDE + 2 }>(grad, p, at, w)
+                let (ax, ay) = gradient_sums::<WIDE>(st, p, base + i);
+                let vx: &mut [f64; WIDE] = (&mut vx[i..i + WIDE]).try_into().expect("a block");
+                let vy: &mut [f64; WIDE] = (&mut vy[i..i + WIDE]).try_into().expect("a block");
+                if skip == 0 {
+                    for l in 0..WIDE {
+                        vx[l] += alpha * ax[l];
+                        vy[l] += alpha * ay[l];
                     }
-                    Some(dense::Dense::N5 { grad, .. }) => {
-                        dense::gradient::<5, { WIDE + 4 }>(grad, p, at, w)
+                } else {
+                    for l in skip..WIDE {
+                        vx[l] += alpha * ax[l];
+                        vy[l] += alpha * ay[l];
                     }
-                    None => gradient_sums::<WIDE>(st, p, at),
-                };
-                add_block(&mut vx[i..i + WIDE], skip, alpha, &ax);
-                add_block(&mut vy[i..i + WIDE], skip, alpha, &ay);
+                }
             }
             NARROW => {
                 let (ax, ay) = gradient_sums::<NARROW>(st, p, base + i);
@@ -820,53 +809,35 @@ fn gradient_sums<const B: usize>(
 /// `p[i] += alpha (sum_k wx_k vx[base + i + o_k] + sum_k wy_k vy[base + i +
 /// o_k])`, blocked as [`gradient_row`].
 fn divergence_row(
-    (st, dense, w): DivStencil,
+    st: &[Vec<(isize, f64)>; 2],
     vx: &[f64],
     vy: &[f64],
     base: usize,
     alpha: f64,
     p: &mut [f64],
 ) {
-    for (i, width, skip) in blocks(p.len(), if dense.is_some() { DENSE_DIV } else { WIDE }) {
-        let at = base + i;
-        match (width, dense) {
-            (DENSE_DIV, Some(dense)) => {
-                let a = match dense {
-                    dense::Dense::N3 { div, .. } => {
-                        dense::divergence::<3, DENSE_DIV, { DENSE_DIV + 2 }>(div, vx, vy, at, w)
+    for (i, width, skip) in blocks(p.len()) {
+        match width {
+            WIDE => {
+                let a = divergence_sum::<WIDE>(st, vx, vy, base + i);
+                let p: &mut [f64; WIDE] = (&mut p[i..i + WIDE]).try_into().expect("a block");
+                if skip == 0 {
+                    for l in 0..WIDE {
+                        p[l] += alpha * a[l];
                     }
-                    dense::Dense::N5 { div, .. } => {
-                        dense::divergence::<5, DENSE_DIV, { DENSE_DIV + 4 }>(div, vx, vy, at, w)
+                } else {
+                    for l in skip..WIDE {
+                        p[l] += alpha * a[l];
                     }
-                };
-                add_block(&mut p[i..i + DENSE_DIV], skip, alpha, &a);
+                }
             }
-            (WIDE, _) => {
-                let a = divergence_sum::<WIDE>(st, vx, vy, at);
-                add_block(&mut p[i..i + WIDE], skip, alpha, &a);
-            }
-            (NARROW, _) => {
-                let a = divergence_sum::<NARROW>(st, vx, vy, at);
+            NARROW => {
+                let a = divergence_sum::<NARROW>(st, vx, vy, base + i);
                 for l in 0..NARROW {
                     p[i + l] += alpha * a[l];
                 }
             }
-            _ => p[i] += alpha * divergence_sum::<1>(st, vx, vy, at)[0],
-        }
-    }
-}
-
-/// `out[l] += alpha a[l]` for the lanes from `skip` on.
-#[inline(always)]
-fn add_block<const B: usize>(out: &mut [f64], skip: usize, alpha: f64, a: &[f64; B]) {
-    let out: &mut [f64; B] = out.try_into().expect("a block");
-    if skip == 0 {
-        for l in 0..B {
-            out[l] += alpha * a[l];
-        }
-    } else {
-        for l in skip..B {
-            out[l] += alpha * a[l];
+            _ => p[i] += alpha * divergence_sum::<1>(st, vx, vy, base + i)[0],
         }
     }
 }
@@ -1127,104 +1098,67 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
 mod tests {
     use super::*;
 
-    /// The blocked row kernels, sparse and dense, give every particle the bits
-    /// of the plain sum in the stencil's order, whatever the row's length
-    /// (shorter than a narrow block, than a block, a block and a tail), and
-    /// touch nothing outside the row.
+    /// The blocked row kernels give every particle the bits of the plain sum in
+    /// the stencil's order, whatever the row's length (shorter than a narrow
+    /// block, than a block, a block and a tail), and touch nothing outside the
+    /// row.
     #[test]
     fn blocked_rows_are_the_plain_sums_at_every_length() {
         let w = 3 * WIDE + 9;
-        let wi = w as isize;
         let field = |k: usize| {
-            (0..5 * w)
+            (0..3 * w)
                 .map(|i| ((i * 7 + k) as f64 * 0.37).sin())
                 .collect::<Vec<f64>>()
         };
         let (p, vx, vy) = (field(0), field(1), field(2));
-        // Within one row and column of the particle (a 3 x 3 square), then
-        // within two (5 x 5).
-        type Stencils = (Vec<(isize, f64, f64)>, [Vec<(isize, f64)>; 2]);
-        let near: Stencils = (
-            vec![
-                (-wi, 0.0, -0.7),
-                (-1, -0.6, 0.0),
-                (1, 0.6, 0.0),
-                (1 + wi, 0.2, 0.3),
-            ],
-            [
-                vec![(-1, -0.5), (1, 0.5)],
-                vec![(-wi, -0.4), (wi - 1, 0.45)],
-            ],
-        );
-        let far: Stencils = (
-            vec![
-                (-2 * wi - 2, -0.1, -0.15),
-                (-1, -0.6, 0.0),
-                (wi, 0.0, 0.5),
-                (2 * wi + 1, 0.3, 0.25),
-            ],
-            [
-                vec![(-wi - 2, -0.2), (2, 0.5), (2 * wi - 1, -0.1)],
-                vec![(-2 * wi, -0.4), (wi + 2, 0.35)],
-            ],
-        );
+        let grad = vec![
+            (-(w as isize), 0.0, -0.7),
+            (-1, -0.6, 0.0),
+            (1, 0.6, 0.0),
+            (1 + w as isize, 0.2, 0.3),
+        ];
+        let div = [
+            vec![(-1, -0.5), (1, 0.5)],
+            vec![(-(w as isize), -0.4), (w as isize - 1, 0.45)],
+        ];
         let alpha = -1.3;
-        for (grad, div) in [near, far] {
-            let dense = dense::Dense::of(&grad, &div, w);
-            assert!(dense.is_some(), "a square holds the stencil");
-            for dense in [None, dense.as_ref()] {
-                for n in (0..=2 * WIDE + 3).chain([3 * WIDE, w - 4]) {
-                    let base = 2 * w + 2;
-                    let (mut gx, mut gy, mut d) = (field(3), field(4), field(5));
-                    let (want_x, want_y, want_d) = (gx.clone(), gy.clone(), d.clone());
-                    gradient_row(
-                        (&grad, dense, w),
-                        &p,
-                        base,
-                        alpha,
-                        &mut gx[..n],
-                        &mut gy[..n],
-                    );
-                    divergence_row((&div, dense, w), &vx, &vy, base, alpha, &mut d[..n]);
-                    for i in 0..5 * w {
-                        let (mut sx, mut sy, mut sd) = (0.0, 0.0, 0.0);
-                        if i < n {
-                            let at =
-                                |f: &[f64], o: isize| f[(base as isize + i as isize + o) as usize];
-                            for &(o, wx, wy) in &grad {
-                                sx += wx * at(&p, o);
-                                sy += wy * at(&p, o);
-                            }
-                            for (terms, f) in div.iter().zip([&vx, &vy]) {
-                                for &(o, wt) in terms {
-                                    sd += wt * at(f, o);
-                                }
-                            }
+        for n in (0..=2 * WIDE + 3).chain([3 * WIDE, w - 2]) {
+            let base = w + 1;
+            let (mut gx, mut gy, mut d) = (field(3), field(4), field(5));
+            let (want_x, want_y, want_d) = (gx.clone(), gy.clone(), d.clone());
+            gradient_row(&grad, &p, base, alpha, &mut gx[..n], &mut gy[..n]);
+            divergence_row(&div, &vx, &vy, base, alpha, &mut d[..n]);
+            for i in 0..3 * w {
+                let (mut sx, mut sy, mut sd) = (0.0, 0.0, 0.0);
+                if i < n {
+                    let at = |f: &[f64], o: isize| f[(base as isize + i as isize + o) as usize];
+                    for &(o, wx, wy) in &grad {
+                        sx += wx * at(&p, o);
+                        sy += wy * at(&p, o);
+                    }
+                    for (terms, f) in div.iter().zip([&vx, &vy]) {
+                        for &(o, wt) in terms {
+                            sd += wt * at(f, o);
                         }
-                        let add = |old: f64, s: f64| if i < n { old + alpha * s } else { old };
-                        let dense = dense.is_some();
-                        assert_eq!(
-                            gx[i].to_bits(),
-                            add(want_x[i], sx).to_bits(),
-                            "vx, n {n}, i {i}, dense {dense}"
-                        );
-                        assert_eq!(
-                            gy[i].to_bits(),
-                            add(want_y[i], sy).to_bits(),
-                            "vy, n {n}, i {i}, dense {dense}"
-                        );
-                        assert_eq!(
-                            d[i].to_bits(),
-                            add(want_d[i], sd).to_bits(),
-                            "p, n {n}, i {i}, dense {dense}"
-                        );
                     }
                 }
+                let add = |old: f64, s: f64| if i < n { old + alpha * s } else { old };
+                assert_eq!(
+                    gx[i].to_bits(),
+                    add(want_x[i], sx).to_bits(),
+                    "vx, n {n}, i {i}"
+                );
+                assert_eq!(
+                    gy[i].to_bits(),
+                    add(want_y[i], sy).to_bits(),
+                    "vy, n {n}, i {i}"
+                );
+                assert_eq!(
+                    d[i].to_bits(),
+                    add(want_d[i], sd).to_bits(),
+                    "p, n {n}, i {i}"
+                );
             }
         }
-        // An x weight in the middle column off the centre is no derivative's on a
-        // lattice: no square.
-        let odd = vec![(-wi, 0.1, -0.7), (1, 0.6, 0.0)];
-        assert!(dense::Dense::of(&odd, &[vec![], vec![]], w).is_none());
     }
 }

@@ -232,7 +232,7 @@ impl<'a> Block<'a> {
     /// block holds it.
     fn advance_rows(&mut self, rows: Range<usize>) {
         let sys = self.sys;
-        let Ops::Uniform { div, dense, .. } = &sys.ops else {
+        let Ops::Uniform { div, .. } = &sys.ops else {
             unreachable!("fusable")
         };
         let (w, nx, pad, ny) = (sys.lat.width(), sys.lat.nx, sys.lat.pad, sys.lat.ny);
@@ -242,7 +242,7 @@ impl<'a> Block<'a> {
             let around = (iy - pad) * w - self.off..(iy + pad + 1) * w - self.off;
             let row = iy * w + pad - self.off..iy * w + pad + nx - self.off;
             divergence_row(
-                (div, dense.as_deref(), w),
+                div,
                 &self.vx[around.clone()],
                 &self.vy[around],
                 pad * w + pad,
@@ -262,7 +262,7 @@ impl<'a> Block<'a> {
     /// v of fluid rows `rows` likewise.
     fn kick_rows(&mut self, rows: Range<usize>) {
         let sys = self.sys;
-        let Ops::Uniform { grad, dense, .. } = &sys.ops else {
+        let Ops::Uniform { grad, .. } = &sys.ops else {
             unreachable!("fusable")
         };
         let (w, nx, pad, ny) = (sys.lat.width(), sys.lat.nx, sys.lat.pad, sys.lat.ny);
@@ -272,7 +272,7 @@ impl<'a> Block<'a> {
             let around = (iy - pad) * w - self.off..(iy + pad + 1) * w - self.off;
             let row = iy * w + pad - self.off..iy * w + pad + nx - self.off;
             gradient_row(
-                (grad, dense.as_deref(), w),
+                grad,
                 &self.p[around],
                 pad * w + pad,
                 -sys.dt / sys.rho0,

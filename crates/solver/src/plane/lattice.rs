@@ -97,10 +97,6 @@ impl Lattice {
         mut v: Option<(&mut [f64], &mut [f64])>,
     ) {
         let (nx, ny, pad) = (self.nx as isize, self.ny as isize, self.pad as isize);
-        let s = match m {
-            Mirror::Rigid => 1.0,
-            Mirror::Soft => -1.0,
-        };
         let vertical = k < 2;
         let wall = match k {
             0 | 2 => 0,
@@ -109,24 +105,52 @@ impl Lattice {
         };
         let out = if wall == 0 { -1 } else { 1 };
         let along = if vertical { 0..ny } else { -pad..nx + pad };
+        let mut line = Vec::with_capacity(2 * self.pad + 1);
         for t in along {
-            for a in 1..=pad {
-                let (g, f) = if vertical {
-                    (self.index(wall + out * a, t), self.index(wall - out * a, t))
+            line.clear();
+            line.extend((-pad..=pad).map(|a| {
+                let across = wall + out * a;
+                if vertical {
+                    self.index(across, t)
                 } else {
-                    (self.index(t, wall + out * a), self.index(t, wall - out * a))
-                };
-                if let Some(p) = p.as_deref_mut() {
-                    p[g] = s * p[f];
+                    self.index(t, across)
                 }
-                if let Some((vx, vy)) = v.as_mut() {
-                    // Normal velocity odd for a rigid wall, tangential even.
-                    let (vx, vy): (&mut [f64], &mut [f64]) = (vx, vy);
-                    let (n, t) = if vertical { (vx, vy) } else { (vy, vx) };
-                    n[g] = -s * n[f];
-                    t[g] = s * t[f];
-                }
-            }
+            }));
+            let v = v.as_mut().map(|(vx, vy)| (&mut **vx, &mut **vy));
+            mirror_line(m, vertical, &line, 0, p.as_deref_mut(), v);
+        }
+    }
+}
+
+/// One line across a wall, `line[pad]` its wall particle and `line[pad + a]`
+/// and `line[pad - a]` the particles `a` rows out and in: the virtual ones set
+/// to the images of the fluid ones, of p and of the velocity when given
+/// (`normal_x`: v_x is the normal component). Element 0 of each field is
+/// particle `off`.
+pub fn mirror_line(
+    m: Mirror,
+    normal_x: bool,
+    line: &[usize],
+    off: usize,
+    mut p: Option<&mut [f64]>,
+    mut v: Option<(&mut [f64], &mut [f64])>,
+) {
+    let s = match m {
+        Mirror::Rigid => 1.0,
+        Mirror::Soft => -1.0,
+    };
+    let pad = line.len() / 2;
+    for a in 1..=pad {
+        let (g, f) = (line[pad + a] - off, line[pad - a] - off);
+        if let Some(p) = p.as_deref_mut() {
+            p[g] = s * p[f];
+        }
+        if let Some((vx, vy)) = v.as_mut() {
+            // Normal velocity odd for a rigid wall, tangential even.
+            let (vx, vy): (&mut [f64], &mut [f64]) = (vx, vy);
+            let (n, t) = if normal_x { (vx, vy) } else { (vy, vx) };
+            n[g] = -s * n[f];
+            t[g] = s * t[f];
         }
     }
 }

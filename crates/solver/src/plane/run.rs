@@ -25,7 +25,7 @@ use crate::run::{
 use crate::scene::{BoundaryKind, BoundaryVariant, ValidScene};
 
 use super::exact::{Field, Mirror};
-use super::lattice::Lattice;
+use super::lattice::{mirror_line, Lattice};
 use super::operators::{CellList, Cloud, Derivative, Weights};
 
 /// Fluid particles from which a step is split over the caller's rayon pool, by
@@ -464,23 +464,10 @@ impl Plane {
         let at = |i: usize| i - off;
         match side.rule {
             Rule::Image(m) => {
-                let s = match m {
-                    Mirror::Rigid => 1.0,
-                    Mirror::Soft => -1.0,
-                };
                 for line in points.chunks_exact(width) {
-                    for a in 1..=pad {
-                        let (g, f) = (at(line[pad + a]), at(line[pad - a]));
-                        match fields {
-                            Fields::P(p) => p[g] = s * p[f],
-                            Fields::V(vx, vy) => {
-                                // Normal velocity odd for a rigid wall, tangential
-                                // even.
-                                let (n, t) = if k < 2 { (vx, vy) } else { (vy, vx) };
-                                n[g] = -s * n[f];
-                                t[g] = s * t[f];
-                            }
-                        }
+                    match fields {
+                        Fields::P(p) => mirror_line(m, k < 2, line, off, Some(p), None),
+                        Fields::V(vx, vy) => mirror_line(m, k < 2, line, off, None, Some((vx, vy))),
                     }
                 }
             }

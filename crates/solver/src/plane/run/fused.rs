@@ -152,8 +152,8 @@ impl Plane {
                 let mut whole =
                     Block::whole(self, &mut p, &mut vx, &mut vy, &mut state, &up_p, &up_v);
                 for &seam in &bounds[1..count] {
-                    whole.advance_rows(seam - pad..seam + pad);
-                    whole.kick_rows(seam - 2 * pad..seam + 2 * pad);
+                    whole.update_rows(Part::P, seam - pad..seam + pad);
+                    whole.update_rows(Part::V, seam - 2 * pad..seam + 2 * pad);
                 }
             }
         }
@@ -205,16 +205,16 @@ impl<'a> Block<'a> {
         let mut next = kicks.start;
         for start in advance.clone().step_by(CHUNK) {
             let end = (start + CHUNK).min(advance.end);
-            self.advance_rows(start..end);
+            self.update_rows(Part::P, start..end);
             // Row q's kick reads p of rows q - pad..=q + pad.
             let ready = end.saturating_sub(pad).min(kicks.end);
             if ready > next {
-                self.kick_rows(next..ready);
+                self.update_rows(Part::V, next..ready);
                 next = ready;
             }
         }
         if next < kicks.end {
-            self.kick_rows(next..kicks.end);
+            self.update_rows(Part::V, next..kicks.end);
         }
     }
 
@@ -227,65 +227,38 @@ impl<'a> Block<'a> {
         }
     }
 
-    /// p of fluid rows `rows`, their left and right lines kept before and set
-    /// after; then the bottom or top side once its rows are all new, when this
-    /// block holds it.
-    fn advance_rows(&mut self, rows: Range<usize>) {
+    /// `part` (p: the divergence's update, v: the gradient's kick) of fluid rows
+    /// `rows`, their left and right lines kept before and set after; then the
+    /// bottom or top side once its rows are all new, when this block holds it.
+    fn update_rows(&mut self, part: Part, rows: Range<usize>) {
         let sys = self.sys;
-        let Ops::Uniform { div, .. } = &sys.ops else {
+        let Ops::Uniform { grad, div } = &sys.ops else {
             unreachable!("fusable")
         };
         let (w, nx, pad, ny) = (sys.lat.width(), sys.lat.nx, sys.lat.pad, sys.lat.ny);
-        self.row_lines(rows.clone(), Part::P, false);
+        self.row_lines(rows.clone(), part, false);
         for r in rows.clone() {
             let iy = r + pad;
             let around = (iy - pad) * w - self.off..(iy + pad + 1) * w - self.off;
             let row = iy * w + pad - self.off..iy * w + pad + nx - self.off;
-            divergence_row(
-                div,
-                &self.vx[around.clone()],
-                &self.vy[around],
-                pad * w + pad,
-                -sys.dt * sys.k,
-                &mut self.p[row],
-            );
+            let centre = pad * w + pad;
+            match part {
+                Part::P => {
+                    let (vx, vy) = (&self.vx[around.clone()], &self.vy[around]);
+                    divergence_row(div, vx, vy, centre, -sys.dt * sys.k, &mut self.p[row]);
+                }
+                Part::V => {
+                    let (vx, vy) = (&mut self.vx[row.clone()], &mut self.vy[row]);
+                    gradient_row(grad, &self.p[around], centre, -sys.dt / sys.rho0, vx, vy);
+                }
+            }
         }
-        self.row_lines(rows.clone(), Part::P, true);
+        self.row_lines(rows.clone(), part, true);
         if rows.contains(&pad) && self.holds(2) {
-            self.side_lines(2, Part::P, true);
+            self.side_lines(2, part, true);
         }
         if rows.contains(&(ny - 1)) && self.holds(3) {
-            self.side_lines(3, Part::P, true);
-        }
-    }
-
-    /// v of fluid rows `rows` likewise.
-    fn kick_rows(&mut self, rows: Range<usize>) {
-        let sys = self.sys;
-        let Ops::Uniform { grad, .. } = &sys.ops else {
-            unreachable!("fusable")
-        };
-        let (w, nx, pad, ny) = (sys.lat.width(), sys.lat.nx, sys.lat.pad, sys.lat.ny);
-        self.row_lines(rows.clone(), Part::V, false);
-        for q in rows.clone() {
-            let iy = q + pad;
-            let around = (iy - pad) * w - self.off..(iy + pad + 1) * w - self.off;
-            let row = iy * w + pad - self.off..iy * w + pad + nx - self.off;
-            gradient_row(
-                grad,
-                &self.p[around],
-                pad * w + pad,
-                -sys.dt / sys.rho0,
-                &mut self.vx[row.clone()],
-                &mut self.vy[row],
-            );
-        }
-        self.row_lines(rows.clone(), Part::V, true);
-        if rows.contains(&pad) && self.holds(2) {
-            self.side_lines(2, Part::V, true);
-        }
-        if rows.contains(&(ny - 1)) && self.holds(3) {
-            self.side_lines(3, Part::V, true);
+            self.side_lines(3, part, true);
         }
     }
 

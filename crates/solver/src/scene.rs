@@ -646,7 +646,8 @@ pub enum Skip {
 #[serde(default, deny_unknown_fields)]
 pub struct Skips {
     /// Fixed particles on a lattice: one constant antisymmetric stencil instead of
-    /// per-row weights, with the p and v updates interleaved in cache-sized blocks,
+    /// per-row weights (each pair of opposite neighbours one difference of the
+    /// field), with the p and v updates interleaved in cache-sized blocks,
     /// when every row's weights equal the first row's to within the rounding of the
     /// positions (`operators::lattice_tolerance`: 1e-12, or 64 eps max|x| / dx if
     /// larger); results differ from the per-row weights' by rounding (tested to

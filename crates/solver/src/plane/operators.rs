@@ -154,6 +154,61 @@ pub struct Stencil {
     pub wy: Vec<f64>,
 }
 
+/// A constant antisymmetric stencil, half its neighbours: `(D_x f)_i = sum_k
+/// wx_k (f[i + o_k] - f[i - o_k])` and likewise in y, every `o_k > 0`. A
+/// lattice's stencil is one to within the rounding of the positions: the
+/// kernel's gradient is odd, the corrective matrix the same on both sides, and
+/// the diagonal the (cancelled) sum of the rest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pairs {
+    /// The offsets `o_k > 0`, in the stencil's order.
+    pub offsets: Vec<isize>,
+    /// x weights at `o_k` (`-o_k` has their negatives).
+    pub wx: Vec<f64>,
+    /// y weights.
+    pub wy: Vec<f64>,
+}
+
+impl Stencil {
+    /// The stencil as opposite pairs, if every weight's opposite is its negative
+    /// and the diagonal zero, each within `tol` of the largest weight: each pair
+    /// then takes the `+o` weight, and the diagonal drops.
+    pub fn antisymmetric(&self, tol: f64) -> Option<Pairs> {
+        let scale = self
+            .wx
+            .iter()
+            .chain(&self.wy)
+            .fold(0.0f64, |m, w| m.max(w.abs()));
+        let at = |o: isize| self.offsets.iter().position(|&q| q == o);
+        let zero = |k: usize| self.wx[k].abs() <= tol * scale && self.wy[k].abs() <= tol * scale;
+        let mut out = Pairs {
+            offsets: Vec::new(),
+            wx: Vec::new(),
+            wy: Vec::new(),
+        };
+        for (k, &o) in self.offsets.iter().enumerate() {
+            let opposite = match (o, at(-o)) {
+                (0, _) if zero(k) => continue,
+                (0, _) => return None,
+                (_, Some(m)) => m,
+                (_, None) if zero(k) => continue,
+                (_, None) => return None,
+            };
+            let odd = (self.wx[k] + self.wx[opposite]).abs() <= tol * scale
+                && (self.wy[k] + self.wy[opposite]).abs() <= tol * scale;
+            if !odd {
+                return None;
+            }
+            if o > 0 {
+                out.offsets.push(o);
+                out.wx.push(self.wx[k]);
+                out.wy.push(self.wy[k]);
+            }
+        }
+        Some(out)
+    }
+}
+
 /// Rows whose weights differ by less than this (relative to the row's largest)
 /// share a stencil.
 const UNIFORM_TOLERANCE: f64 = 1e-12;

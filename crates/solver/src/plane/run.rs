@@ -26,7 +26,8 @@ use crate::scene::{BoundaryKind, BoundaryVariant, ValidScene};
 
 use super::exact::{Field, Mirror};
 use super::lattice::{mirror_line, Lattice};
-use super::operators::{CellList, Cloud, Derivative, Weights};
+use super::operators::{CellList, Cloud, Derivative, Pairs, Weights};
+use crate::operators::lattice_tolerance;
 
 /// Fluid particles from which a step is split over the caller's rayon pool, by
 /// lattice rows. `benches/plane.py` on this project's 2-core AVX2 EPYC host, from
@@ -180,18 +181,56 @@ struct Update<'a> {
 /// The derivatives: one constant stencil per component on an undisturbed
 /// lattice, else per-row weights over the fluid rows.
 enum Ops {
+    /// Opposite neighbours in pairs (`operators::Pairs`): each pair costs one
+    /// difference and, per sum, one multiply and one add, where the two terms
+    /// cost two of each (56 operations a particle-step at h/dx 1.0 became 34).
     Uniform {
-        /// `(offset, x weight, y weight)` of the gradient, every offset where
-        /// either is nonzero (one load of p serves both).
-        grad: Vec<(isize, f64, f64)>,
-        /// `(offset, weight)` of the divergence's x and y parts.
-        div: [Vec<(isize, f64)>; 2],
+        grad: GradPairs,
+        /// `(o, w)` of the divergence's x and y parts: `sum w (v[i + o] - v[i - o])`.
+        div: [Vec<(usize, f64)>; 2],
     },
     Rows {
         grad: Weights,
         /// `None`: the gradient's weights serve (cspm, cspm-full).
         div: Option<Weights>,
     },
+}
+
+/// The gradient's pairs `(o, w)`, `sum w (p[i + o] - p[i - o])`, by the sums
+/// they feed: where both weights are nonzero one difference of p serves both.
+/// A sum takes `both`'s terms, then its own.
+#[derive(Debug, Clone, PartialEq)]
+struct GradPairs {
+    both: Vec<(usize, f64, f64)>,
+    x: Vec<(usize, f64)>,
+    y: Vec<(usize, f64)>,
+}
+
+impl GradPairs {
+    /// Sorts the pairs, dropping weights below [`ZERO_WEIGHT`] of the largest.
+    fn of(pairs: &Pairs) -> Self {
+        let scale = pairs
+            .wx
+            .iter()
+            .chain(&pairs.wy)
+            .fold(0.0f64, |m, w| m.max(w.abs()));
+        let zero = |w: f64| w.abs() <= ZERO_WEIGHT * scale;
+        let mut out = Self {
+            both: Vec::new(),
+            x: Vec::new(),
+            y: Vec::new(),
+        };
+        for ((&o, &wx), &wy) in pairs.offsets.iter().zip(&pairs.wx).zip(&pairs.wy) {
+            let o = o as usize;
+            match (zero(wx), zero(wy)) {
+                (false, false) => out.both.push((o, wx, wy)),
+                (false, true) => out.x.push((o, wx)),
+                (true, false) => out.y.push((o, wy)),
+                (true, true) => {}
+            }
+        }
+        out
+    }
 }
 
 impl Ops {
@@ -286,30 +325,40 @@ impl Plane {
             // Every fluid row of an undisturbed lattice has the same neighbours
             // (the virtual rows complete each support): one row's weights are
             // every row's.
+            // (A lattice's stencil is antisymmetric to within the rounding of
+            // the positions; should one not be, the per-row weights serve.)
             let one = [fluid[fluid.len() / 2]];
-            let g = Weights::build(g_op, &kernel, &cloud, &cells, &one);
-            let d = Weights::build(d_op.unwrap_or(g_op), &kernel, &cloud, &cells, &one);
-            let (g, d) = (g.uniform().expect("one row"), d.uniform().expect("one row"));
-            let nonzero = |o: &[isize], w: &[f64]| {
-                let scale = w.iter().fold(0.0f64, |m, w| m.max(w.abs()));
-                o.iter()
-                    .zip(w)
-                    .filter(|(_, w)| w.abs() > ZERO_WEIGHT * scale)
-                    .map(|(&o, &w)| (o, w))
-                    .collect::<Vec<_>>()
+            let reach = cloud
+                .x
+                .iter()
+                .chain(&cloud.y)
+                .fold(0.0f64, |m, x| m.max(x.abs()));
+            let tol = lattice_tolerance(reach, dx);
+            let pairs = |op| {
+                Weights::build(op, &kernel, &cloud, &cells, &one)
+                    .uniform()
+                    .and_then(|s| s.antisymmetric(tol))
             };
-            let scale = g.wx.iter().chain(&g.wy).fold(0.0f64, |m, w| m.max(w.abs()));
-            let zero = |w: f64| w.abs() <= ZERO_WEIGHT * scale;
-            let grad = (0..g.offsets.len())
-                .filter(|&k| !(zero(g.wx[k]) && zero(g.wy[k])))
-                .map(|k| {
-                    let keep = |w: f64| if zero(w) { 0.0 } else { w };
-                    (g.offsets[k], keep(g.wx[k]), keep(g.wy[k]))
-                })
-                .collect();
-            Ops::Uniform {
-                grad,
-                div: [nonzero(&d.offsets, &d.wx), nonzero(&d.offsets, &d.wy)],
+            match (pairs(g_op), pairs(d_op.unwrap_or(g_op))) {
+                (Some(g), Some(d)) => {
+                    let nonzero = |w: &[f64]| {
+                        let scale = w.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+                        d.offsets
+                            .iter()
+                            .zip(w)
+                            .filter(|(_, w)| w.abs() > ZERO_WEIGHT * scale)
+                            .map(|(&o, &w)| (o as usize, w))
+                            .collect::<Vec<_>>()
+                    };
+                    Ops::Uniform {
+                        grad: GradPairs::of(&g),
+                        div: [nonzero(&d.wx), nonzero(&d.wy)],
+                    }
+                }
+                _ => Ops::Rows {
+                    grad: Weights::build(g_op, &kernel, &cloud, &cells, &fluid),
+                    div: d_op.map(|op| Weights::build(op, &kernel, &cloud, &cells, &fluid)),
+                },
             }
         } else {
             Ops::Rows {
@@ -725,12 +774,12 @@ fn blocks(n: usize) -> impl Iterator<Item = (usize, usize, usize)> {
         .chain((narrow..small).map(|i| (i, 1, 0)))
 }
 
-/// `vx[i] += alpha sum_k wx_k p[base + i + o_k]` and `vy` likewise, over a row
-/// of `vx.len()` particles. Every particle's sum takes the terms in the same
+/// `vx[i] += alpha sum_k wx_k (p[base + i + o_k] - p[base + i - o_k])` and `vy`
+/// likewise, over a row of `vx.len()` particles ([`GradPairs`]). Every particle's sum takes the terms in the same
 /// order, whatever block it falls in, and is scaled and added as one value, so
 /// a value depends neither on where a row splits nor on the block width.
 fn gradient_row(
-    st: &[(isize, f64, f64)],
+    st: &GradPairs,
     p: &[f64],
     base: usize,
     alpha: f64,
@@ -775,28 +824,42 @@ fn gradient_row(
 
 /// The gradient's two sums over the `B` particles from `at`.
 #[inline(always)]
-fn gradient_sums<const B: usize>(
-    st: &[(isize, f64, f64)],
-    p: &[f64],
-    at: usize,
-) -> ([f64; B], [f64; B]) {
+fn gradient_sums<const B: usize>(st: &GradPairs, p: &[f64], at: usize) -> ([f64; B], [f64; B]) {
     let (mut ax, mut ay) = ([0.0; B], [0.0; B]);
-    for &(o, wx, wy) in st {
-        let src: &[f64; B] = p[(at as isize + o) as usize..][..B]
-            .try_into()
-            .expect("a block");
+    for &(o, wx, wy) in &st.both {
+        let d = difference::<B>(p, at, o);
         for l in 0..B {
-            ax[l] += wx * src[l];
-            ay[l] += wy * src[l];
+            ax[l] += wx * d[l];
+            ay[l] += wy * d[l];
+        }
+    }
+    for (a, terms) in [(&mut ax, &st.x), (&mut ay, &st.y)] {
+        for &(o, w) in terms {
+            let d = difference::<B>(p, at, o);
+            for l in 0..B {
+                a[l] += w * d[l];
+            }
         }
     }
     (ax, ay)
 }
 
-/// `p[i] += alpha (sum_k wx_k vx[base + i + o_k] + sum_k wy_k vy[base + i +
-/// o_k])`, blocked as [`gradient_row`].
+/// `f[at + o + l] - f[at - o + l]` for the `B` lanes `l`.
+#[inline(always)]
+fn difference<const B: usize>(f: &[f64], at: usize, o: usize) -> [f64; B] {
+    let hi: &[f64; B] = f[at + o..][..B].try_into().expect("a block");
+    let lo: &[f64; B] = f[at - o..][..B].try_into().expect("a block");
+    let mut d = [0.0; B];
+    for l in 0..B {
+        d[l] = hi[l] - lo[l];
+    }
+    d
+}
+
+/// `p[i] += alpha (sum_k wx_k (vx[base + i + o_k] - vx[base + i - o_k]) + the
+/// y pairs on vy)`, blocked as [`gradient_row`].
 fn divergence_row(
-    st: &[Vec<(isize, f64)>; 2],
+    st: &[Vec<(usize, f64)>; 2],
     vx: &[f64],
     vy: &[f64],
     base: usize,
@@ -833,7 +896,7 @@ fn divergence_row(
 /// the y terms.
 #[inline(always)]
 fn divergence_sum<const B: usize>(
-    st: &[Vec<(isize, f64)>; 2],
+    st: &[Vec<(usize, f64)>; 2],
     vx: &[f64],
     vy: &[f64],
     at: usize,
@@ -841,11 +904,9 @@ fn divergence_sum<const B: usize>(
     let mut a = [0.0; B];
     for (terms, f) in st.iter().zip([vx, vy]) {
         for &(o, w) in terms {
-            let src: &[f64; B] = f[(at as isize + o) as usize..][..B]
-                .try_into()
-                .expect("a block");
+            let d = difference::<B>(f, at, o);
             for l in 0..B {
-                a[l] += w * src[l];
+                a[l] += w * d[l];
             }
         }
     }
@@ -1082,8 +1143,89 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
+    use crate::scene::{case, resolve, Limits};
+    use serde_json::{json, Value};
+
+    /// Scene `name` with `sets`, its t = 0 fields set, stepping on the pool from
+    /// `parallel_from` fluid particles.
+    pub(in crate::plane::run) fn plane(
+        name: &str,
+        sets: &[(&str, Value)],
+        parallel_from: usize,
+    ) -> Plane {
+        let sets: Vec<(String, Value)> = sets
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect();
+        let s = resolve(case(name).unwrap().to_value(), &sets, &Limits::default()).unwrap();
+        let mut sys = Plane::new(&s, parallel_from);
+        sys.initial();
+        sys
+    }
+
+    /// On a lattice every method's stencil, at every h/dx, goes in opposite
+    /// pairs, and its derivatives are the per-row weights' to their rounding, on
+    /// rough fields where nothing cancels.
+    #[test]
+    fn the_lattice_pairs_are_the_per_row_weights_to_rounding() {
+        let rough = |n: usize, k: usize| {
+            (0..n)
+                .map(|i| ((i * 7 + k) as f64 * 0.37).sin())
+                .collect::<Vec<f64>>()
+        };
+        let apart = |a: &[f64], b: &[f64]| {
+            let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let far = a
+                .iter()
+                .zip(b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            far / scale
+        };
+        for method in ["cspm", "cspm-full", "sph"] {
+            for h in [0.8, 1.0, 1.2, 1.45, 2.0, 3.0] {
+                let sets = [
+                    ("domain.x_min", json!(-1.3)),
+                    ("domain.x_max", json!(1.1)),
+                    ("domain.y_min", json!(-0.9)),
+                    ("domain.y_max", json!(1.0)),
+                    ("numerics.dx", json!(0.1)),
+                    ("numerics.method", json!(method)),
+                    ("numerics.h_ratio", json!(h)),
+                ];
+                let mut a = plane("pulse2d", &sets, usize::MAX);
+                let mut off = sets.to_vec();
+                off.push(("numerics.skip", json!({"uniform_stencil": false})));
+                let mut b = plane("pulse2d", &off, usize::MAX);
+                let Ops::Uniform { grad, div } = &a.ops else {
+                    panic!("{method} h/dx {h}: no pairs");
+                };
+                assert!(matches!(b.ops, Ops::Rows { .. }));
+                let terms = grad.both.len() + div[0].len() + div[1].len();
+                assert!(terms >= 4, "{method} h/dx {h}: {terms} pairs");
+                let n = a.p.len();
+                for sys in [&mut a, &mut b] {
+                    (sys.p, sys.vx, sys.vy) = (rough(n, 0), rough(n, 1), rough(n, 2));
+                }
+                let kick = |sys: &Plane| {
+                    let (mut vx, mut vy) = (vec![0.0; n], vec![0.0; n]);
+                    sys.kick_into(sys.rho0, &mut vx, &mut vy);
+                    (vx, vy)
+                };
+                let ((ax, ay), (bx, by)) = (kick(&a), kick(&b));
+                a.advance_p();
+                b.advance_p();
+                for (what, far) in [
+                    ("dp/dx", apart(&ax, &bx)),
+                    ("dp/dy", apart(&ay, &by)),
+                    ("div v", apart(&a.p, &b.p)),
+                ] {
+                    assert!(far <= 1e-12, "{method} h/dx {h}: {what} {far:e} apart");
+                }
+            }
+        }
+    }
 
     /// The blocked row kernels give every particle the bits of the plain sum in
     /// the stencil's order, whatever the row's length (shorter than a narrow
@@ -1093,34 +1235,36 @@ mod tests {
     fn blocked_rows_are_the_plain_sums_at_every_length() {
         let w = 3 * WIDE + 9;
         let field = |k: usize| {
-            (0..3 * w)
+            (0..5 * w)
                 .map(|i| ((i * 7 + k) as f64 * 0.37).sin())
                 .collect::<Vec<f64>>()
         };
         let (p, vx, vy) = (field(0), field(1), field(2));
-        let grad = vec![
-            (-(w as isize), 0.0, -0.7),
-            (-1, -0.6, 0.0),
-            (1, 0.6, 0.0),
-            (1 + w as isize, 0.2, 0.3),
-        ];
-        let div = [
-            vec![(-1, -0.5), (1, 0.5)],
-            vec![(-(w as isize), -0.4), (w as isize - 1, 0.45)],
-        ];
+        let grad = GradPairs {
+            both: vec![(1 + w, 0.2, 0.3), (w - 1, -0.25, 0.35)],
+            x: vec![(1, 0.6)],
+            y: vec![(w, -0.7), (2 * w, 0.1)],
+        };
+        let div = [vec![(1, 0.5), (2, -0.1)], vec![(w, -0.4), (w - 1, 0.45)]];
         let alpha = -1.3;
         for n in (0..=2 * WIDE + 3).chain([3 * WIDE, w - 2]) {
-            let base = w + 1;
+            let base = 2 * w + 1;
             let (mut gx, mut gy, mut d) = (field(3), field(4), field(5));
             let (want_x, want_y, want_d) = (gx.clone(), gy.clone(), d.clone());
             gradient_row(&grad, &p, base, alpha, &mut gx[..n], &mut gy[..n]);
             divergence_row(&div, &vx, &vy, base, alpha, &mut d[..n]);
-            for i in 0..3 * w {
+            for i in 0..5 * w {
                 let (mut sx, mut sy, mut sd) = (0.0, 0.0, 0.0);
                 if i < n {
-                    let at = |f: &[f64], o: isize| f[(base as isize + i as isize + o) as usize];
-                    for &(o, wx, wy) in &grad {
+                    let at = |f: &[f64], o: usize| f[base + i + o] - f[base + i - o];
+                    for &(o, wx, wy) in &grad.both {
                         sx += wx * at(&p, o);
+                        sy += wy * at(&p, o);
+                    }
+                    for &(o, wx) in &grad.x {
+                        sx += wx * at(&p, o);
+                    }
+                    for &(o, wy) in &grad.y {
                         sy += wy * at(&p, o);
                     }
                     for (terms, f) in div.iter().zip([&vx, &vy]) {

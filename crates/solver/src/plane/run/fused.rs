@@ -358,21 +358,10 @@ impl<'a> Block<'a> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::plane;
     use super::super::{Leapfrog2, Plane};
     use crate::run::Stepper;
-    use crate::scene::{case, resolve, Limits};
     use serde_json::{json, Value};
-
-    fn plane(name: &str, sets: &[(&str, Value)], parallel_from: usize) -> Plane {
-        let sets: Vec<(String, Value)> = sets
-            .iter()
-            .map(|(k, v)| (k.to_string(), v.clone()))
-            .collect();
-        let s = resolve(case(name).unwrap().to_value(), &sets, &Limits::default()).unwrap();
-        let mut sys = Plane::new(&s, parallel_from);
-        sys.initial();
-        sys
-    }
 
     /// Ten steps fused and ten in two passes, on one to three threads, give the
     /// same bits everywhere (virtual particles too), for every side rule:

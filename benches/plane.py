@@ -76,7 +76,7 @@ def main():
         print("|---|---|---|---|---|---|")
         terms = terms_2d(h)
         rows = []
-        for half in [3, 5, 7, 10, 14, 20, 30]:
+        for half in [1, 2, 3, 5, 7, 10, 14, 20, 30]:
             one, n = step_time(half, 1, h)
             two, _ = step_time(half, 2, h, parallel_from=0)
             rows.append((n, one, two))

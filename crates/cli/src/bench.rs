@@ -39,8 +39,9 @@ pub struct BenchArgs {
     /// With --target: the coarse spacing of the stability and CFL stages, m.
     #[arg(long, default_value_t = 0.08)]
     pub coarse_dx: f64,
-    /// 2D: split each step over the threads (RAYON_NUM_THREADS) from this many
-    /// fluid particles instead of the solver's default (to measure the default).
+    /// Split each step over the threads (RAYON_NUM_THREADS) from this many
+    /// particles (2D: fluid particles; 1D: active rows of the lattice step)
+    /// instead of the solver's default (to measure the default).
     #[arg(long)]
     pub parallel_from: Option<usize>,
 }

@@ -143,6 +143,43 @@ fn results_are_identical_for_one_and_two_threads() {
     assert_eq!(serial.snapshots, parallel.snapshots);
 }
 
+/// The 1D step split over the pool from any size (`Control::parallel_from`, as
+/// `cspm bench --parallel-from` measures the default) gives the serial step's
+/// bits, at every kind of end.
+#[test]
+fn the_1d_step_split_at_any_size_is_the_serial_step() {
+    let pool = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    for name in ["pulse", "soft", "rigid", "absorbing"] {
+        let s = scene(
+            name,
+            &[
+                ("dx", json!(0.1)),
+                ("t_end", json!(0.05)),
+                ("times", json!([0.02, 0.05])),
+                ("numerics.skip", json!({"active_region": false})),
+                ("output.fields", json!(true)),
+            ],
+        );
+        let serial = pool(1).install(|| run(&s, &Control::default()));
+        let split = pool(2).install(|| {
+            run(
+                &s,
+                &Control {
+                    parallel_from: Some(0),
+                    ..Control::default()
+                },
+            )
+        });
+        assert_eq!(serial.status, Status::Ok, "{name}");
+        assert_eq!(serial.snapshots, split.snapshots, "{name}");
+    }
+}
+
 #[test]
 fn a_pulse_that_enters_later_is_not_mistaken_for_a_blow_up() {
     // Nothing in the domain at t = 0: the energy bound is on the free pulse's scale.

@@ -31,12 +31,12 @@ use crate::operators::lattice_tolerance;
 
 /// Fluid particles from which a step is split over the caller's rayon pool, by
 /// lattice rows. `benches/plane.py` on this project's 2-core AVX2 EPYC host, from
-/// the runs' own solve times, finds two threads 10 % faster or more from 19,881
-/// particles at h/dx 1.0 and 1.45, and not at 10,201 (BENCHMARKS.md "2D: one and
-/// two threads, from the solve time"); an AVX-512 host found it from 78,961
-/// (slower by at most 15 % between the two). It only decides the split: the
-/// results are the same either way.
-const PARALLEL_MIN_FLUID: usize = 20_000;
+/// the runs' own solve times, finds two threads 10 % faster or more from 1,681
+/// particles at h/dx 1.0 and 1.45 (16-30 % there), and level at 441, in two
+/// sessions with the fused step and the paired stencil (BENCHMARKS.md "2D: the
+/// lattice stencil in opposite pairs"); the two-pass step had it from 19,881.
+/// It only decides the split: the results are the same either way.
+const PARALLEL_MIN_FLUID: usize = 1_600;
 
 /// Weights below this fraction of a stencil's largest are its exact zeros (a
 /// lattice's cancelled moments, 1e-17 of the rest) and are not stored.

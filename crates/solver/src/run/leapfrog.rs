@@ -22,8 +22,11 @@ use super::{Drifted, Look, Stepper, System, Watched};
 
 /// Rows per block when the p and v updates are interleaved (2 KiB per array).
 const BLOCK: usize = 256;
-/// Active rows from which a step is split over the current rayon pool: below it a
-/// step is too short (tens of microseconds) for the fork-join to pay (BENCHMARKS.md).
+/// Active rows from which a step is split over the current rayon pool: below it
+/// one thread's SIMD lanes beat the two-pass step on two. `benches/line.py` on
+/// this project's 2-core AVX2 host: two threads 6-14 % slower at 100,001 rows,
+/// 2-7 % faster at 150,001, 16-18 % faster at 200,001, in two sessions
+/// (BENCHMARKS.md "1D: one and two threads").
 const PARALLEL_MIN_ROWS: usize = 200_000;
 /// Rows per parallel task.
 const PARALLEL_CHUNK: usize = 32_768;
@@ -64,6 +67,9 @@ pub(super) struct Leapfrog {
     /// load and unload.
     gap: u64,
     since: u64,
+    /// Active rows from which a step is split over the rayon pool
+    /// ([`PARALLEL_MIN_ROWS`] unless the caller says).
+    parallel_from: usize,
 }
 
 /// Fewest steps between two looks at the state for which the lanes are loaded.
@@ -106,7 +112,19 @@ impl Leapfrog {
             synced: false,
             gap: CHECK_EVERY,
             since: 0,
+            parallel_from: PARALLEL_MIN_ROWS,
         }
+    }
+
+    /// Splits steps over the pool from `rows` active rows (`None`: the default).
+    pub(super) fn parallel_from(mut self, rows: Option<usize>) -> Self {
+        self.parallel_from = rows.unwrap_or(PARALLEL_MIN_ROWS);
+        self
+    }
+
+    /// Whether a step over `rows` is split over the pool.
+    fn parallel(&self, rows: &Range<usize>) -> bool {
+        rows.len() >= self.parallel_from && rayon::current_num_threads() > 1
     }
 
     /// Loads the lanes for `rows` when they pay (enough rows, enough steps to the
@@ -115,9 +133,7 @@ impl Leapfrog {
         if self.loaded {
             return true;
         }
-        if self.gap < MIN_LANE_STEPS
-            || (rows.len() >= PARALLEL_MIN_ROWS && rayon::current_num_threads() > 1)
-        {
+        if self.gap < MIN_LANE_STEPS || self.parallel(rows) {
             return false;
         }
         let fits = |l: &Lanes| l.built_for(rows);
@@ -159,7 +175,8 @@ impl Stepper<System<'_>> for Leapfrog {
                     lanes.after_v_rules(&sys.v);
                 } else {
                     self.synced = false;
-                    fused_step(sys, t1, rows);
+                    let parallel = self.parallel(&rows);
+                    fused_step(sys, t1, rows, parallel);
                     sys.bound(Field::V, t1 + 0.5 * dt);
                 }
             }
@@ -293,7 +310,7 @@ fn can_fuse(sys: &System) -> bool {
 /// block by block: p of a block, then v of the block K rows behind it, whose
 /// pressures are all new by then. The ends get their p rule as soon as their
 /// rows are final, before the v rows that read the virtual pressures.
-fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
+fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>, parallel: bool) {
     let (a, b) = sys.step_coefficients();
     let System {
         p,
@@ -314,7 +331,7 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>) {
     let (grad, div) = (ops.grad(), ops.div());
     let k = grad.half();
     let (lo, hi) = (rows.start, rows.end);
-    if hi - lo >= PARALLEL_MIN_ROWS && rayon::current_num_threads() > 1 {
+    if parallel {
         // Two passes, each row computed exactly as in the serial path: results
         // are bit-for-bit the same whatever the pool size.
         use rayon::prelude::*;

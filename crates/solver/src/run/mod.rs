@@ -54,9 +54,10 @@ pub struct Control<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Called every few hundred steps with (step, steps).
     pub progress: Option<&'a (dyn Fn(u64, u64) + Sync)>,
-    /// 2D: the fluid particles from which a step is split over the caller's
-    /// rayon pool, in place of the measured default (`cspm bench
-    /// --parallel-from`, which measures it). Results are the same either way.
+    /// The particles from which a step is split over the caller's rayon pool,
+    /// in place of the measured default (`cspm bench --parallel-from`, which
+    /// measures it): 2D fluid particles, 1D active rows of the lattice step.
+    /// Results are the same either way.
     pub parallel_from: Option<usize>,
     /// The caller's clock, in seconds from any origin: with one, the run states
     /// its solve time ([`RunOutput::solve_s`]). The solver reads no clock of
@@ -505,7 +506,8 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     monitor.record(&sys, &sys.v[..], 0, 0.0);
     let (status, done) = match s.numerics.integrator {
         Integrator::Leapfrog => {
-            let mut stepper = Leapfrog::start(&mut sys, amplitude);
+            let mut stepper =
+                Leapfrog::start(&mut sys, amplitude).parallel_from(control.parallel_from);
             drive(&mut sys, &mut stepper, &mut monitor)
         }
         Integrator::LiuLeapfrog => {

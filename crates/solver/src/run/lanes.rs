@@ -36,8 +36,10 @@ pub(super) const LANES: usize = 8;
 const MIN_SEGMENT: usize = 64;
 
 /// Rows of the segments per block of the step: p of a block, then v of the rows
-/// K + 1 behind it, while both are in L1 (2 KiB a field).
-const BLOCK: usize = 32;
+/// K + 1 behind it, while both are in L1 (8 KiB a field). Table 1's solve took
+/// 2-3 % less at 128 or 256 rows than at 32, in alternating runs (BENCHMARKS.md
+/// "Table 1 on a slower host").
+const BLOCK: usize = 128;
 
 /// A field of the block, segment-major: element `l` of row `i` at `i * LANES + l`,
 /// each row one 64-byte line (so that no load straddles two).

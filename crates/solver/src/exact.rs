@@ -225,6 +225,25 @@ impl Shape {
         }
     }
 
+    /// Whether `|f(far)| < 2^-54 |f(near)|` for certain, from the envelopes alone
+    /// (no exp, no cos): then `f(near) + f(far)` and `f(near) - f(far)` round to
+    /// `f(near)` exactly, whenever `f(near)` is a normal number. Only the shapes
+    /// whose factor beside the Gaussian envelope stays off zero (`3 + 2 cos` is
+    /// in [1, 5]) can tell; the others never do. The thresholds are ln(2^54) =
+    /// 37.43, plus ln 5 for the modulated pulse, plus a margin (e^0.96 and e^1.07)
+    /// far beyond the few ulps of the two sides' roundings.
+    #[inline]
+    pub fn swamps(&self, near: f64, far: f64) -> bool {
+        match *self {
+            Shape::GaussianModulated { k, .. } => {
+                let (a, b) = (k * near, k * far);
+                std::f64::consts::LN_2 / 200.0 * (b * b - a * a) > 40.0
+            }
+            Shape::Gaussian { alpha, .. } => alpha * (far * far - near * near) > 38.5,
+            _ => false,
+        }
+    }
+
     /// Where `f` is not negligible, in xi: `[-reach, reach]` for a pulse; a
     /// source's wave is the half line behind its front (xi = 0 at t = 0).
     pub fn support(&self) -> (f64, f64) {
@@ -412,13 +431,38 @@ impl FreeWave {
         })
     }
 
+    /// The standing wave's halves `f(xi - ct)` and `f(xi + ct)`, one of them
+    /// left at 0 when it cannot move their sum or difference by a bit
+    /// ([`Shape::swamps`]): at an end or a particle far from one half's centre
+    /// that half's exp and cos are skipped, with the same result to the bit.
+    #[inline]
+    fn halves(&self, xi: f64, ct: f64) -> (f64, f64) {
+        // Normal with room to spare: below it a half is computed whatever.
+        const NORMAL: f64 = f64::MIN_POSITIVE * (1u64 << 54) as f64;
+        let (u, w) = (xi - ct, xi + ct);
+        if self.shape.swamps(u, w) {
+            let a = self.shape.at(u);
+            if a.abs() >= NORMAL {
+                return (a, 0.0);
+            }
+            return (a, self.shape.at(w));
+        }
+        if self.shape.swamps(w, u) {
+            let b = self.shape.at(w);
+            if b.abs() >= NORMAL {
+                return (0.0, b);
+            }
+            return (self.shape.at(u), b);
+        }
+        (self.shape.at(u), self.shape.at(w))
+    }
+
     /// Sound pressure, Pa.
     #[inline]
     pub fn p(&self, x: f64, t: f64) -> f64 {
         if self.standing {
-            let xi = x - self.x0;
-            let ct = self.c0 * t;
-            0.5 * (self.shape.at(xi - ct) + self.shape.at(xi + ct))
+            let (a, b) = self.halves(x - self.x0, self.c0 * t);
+            0.5 * (a + b)
         } else {
             self.shape.at(x - self.x0 - self.dir * self.c0 * t)
         }
@@ -429,9 +473,8 @@ impl FreeWave {
     #[inline]
     pub fn v(&self, x: f64, t: f64) -> f64 {
         if self.standing {
-            let xi = x - self.x0;
-            let ct = self.c0 * t;
-            0.5 * (self.shape.at(xi - ct) - self.shape.at(xi + ct)) / self.impedance
+            let (a, b) = self.halves(x - self.x0, self.c0 * t);
+            0.5 * (a - b) / self.impedance
         } else {
             self.dir * self.p(x, t) / self.impedance
         }
@@ -979,6 +1022,56 @@ mod tests {
 
     fn exact(name: &str) -> Exact {
         Exact::of(&ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap())
+    }
+
+    /// A standing wave's skipped half changes no bit: p and v against both halves
+    /// summed, for the modulated pulse and the Gaussian (one of them down in the
+    /// subnormals), from where the halves overlap to far past either's reach; and
+    /// the skip does happen.
+    #[test]
+    fn a_swamped_half_is_skipped_to_the_bit() {
+        let shapes = [
+            Shape::GaussianModulated { k: 1.0, scale: 1.0 },
+            Shape::GaussianModulated {
+                k: 0.37,
+                scale: -2.5e-3,
+            },
+            Shape::Gaussian {
+                amplitude: 3.0,
+                alpha: 0.05,
+            },
+            Shape::Gaussian {
+                amplitude: 1e-300,
+                alpha: 2.0,
+            },
+        ];
+        for shape in shapes {
+            let w = FreeWave {
+                shape,
+                c0: 340.0,
+                rho0: 1.2,
+                impedance: 408.0,
+                x0: 1.5,
+                dir: 1.0,
+                standing: true,
+            };
+            let mut skipped = 0;
+            for i in -400..=400 {
+                for j in 0..=200 {
+                    let (x, t) = (i as f64 * 0.7331, j as f64 * 1.3e-3);
+                    let (xi, ct) = (x - w.x0, w.c0 * t);
+                    let (a, b) = (shape.at(xi - ct), shape.at(xi + ct));
+                    let at = format!("{shape:?} at x {x}, t {t}");
+                    assert_eq!(w.p(x, t).to_bits(), (0.5 * (a + b)).to_bits(), "p {at}");
+                    let v = 0.5 * (a - b) / w.impedance;
+                    assert_eq!(w.v(x, t).to_bits(), v.to_bits(), "v {at}");
+                    skipped += usize::from(
+                        shape.swamps(xi - ct, xi + ct) || shape.swamps(xi + ct, xi - ct),
+                    );
+                }
+            }
+            assert!(skipped > 1_000, "{shape:?}: {skipped} skipped");
+        }
     }
 
     /// The incident ends' quiet test: true only where the wave is below the

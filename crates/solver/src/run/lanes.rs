@@ -218,7 +218,38 @@ impl Lanes {
         Watched {
             max_abs_p,
             energy: acc.iter().sum::<f64>() + rest,
+            roughness: None,
         }
+    }
+
+    /// The watch's roughness over the fluid particles `fluid`: `sum p^2` and
+    /// `sum (p_{i+1} - 2 p_i + p_{i-1})^2` as `Layout::roughness` takes them, in
+    /// other partial sums (the same to rounding), the block's rows read here
+    /// (their neighbours across segments and past the block in the halos, which
+    /// the step leaves current for p) and the rest from the state `p` (whose
+    /// copies of the block's edge strips are current).
+    pub(super) fn roughness(&self, p: &[f64], fluid: Range<usize>) -> (f64, f64) {
+        let (k, s) = (self.k, self.s);
+        let block = self.at(0, 0)..self.at(0, 0) + LANES * s;
+        let (rows, _) = self.p.get().as_chunks::<LANES>();
+        let (mut square, mut rough) = ([0.0; LANES], [0.0; LANES]);
+        for w in rows[k - 1..k + s + 1].windows(3) {
+            for l in 0..LANES {
+                let d = w[2][l] - 2.0 * w[1][l] + w[0][l];
+                square[l] += w[1][l] * w[1][l];
+                rough[l] += d * d;
+            }
+        }
+        let (mut sq, mut ro) = (square.iter().sum::<f64>(), rough.iter().sum::<f64>());
+        for i in [fluid.start..block.start, block.end..fluid.end]
+            .into_iter()
+            .flatten()
+        {
+            let d = p[i + 1] - 2.0 * p[i] + p[i - 1];
+            sq += p[i] * p[i];
+            ro += d * d;
+        }
+        (sq, ro)
     }
 
     /// Writes the block's rows back to the state.

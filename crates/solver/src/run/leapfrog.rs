@@ -223,10 +223,14 @@ impl Stepper<System<'_>> for Leapfrog {
         }
     }
 
-    fn watched(&self, sys: &System) -> Option<Watched> {
+    fn watched(&self, sys: &System, rough: bool) -> Option<Watched> {
         let lanes = self.lanes.as_ref().filter(|_| self.loaded)?;
         let state = (&sys.p[..], &sys.v[..], &sys.layout.vol[..]);
-        Some(lanes.watched(state, sys.layout.fluid(), sys.energy_weights()))
+        let fluid = sys.layout.fluid();
+        Some(Watched {
+            roughness: rough.then(|| lanes.roughness(&sys.p, fluid.clone())),
+            ..lanes.watched(state, fluid, sys.energy_weights())
+        })
     }
 
     fn whole_step_v(&mut self, sys: &System) -> &[f64] {
@@ -590,7 +594,9 @@ mod tests {
                 if look == Look::None {
                     continue;
                 }
-                let Some(w) = lf.watched(&sys) else { continue };
+                let Some(w) = lf.watched(&sys, true) else {
+                    continue;
+                };
                 held += 1;
                 let active = lf.active.clone();
                 let lanes = lf.lanes.as_ref().expect("loaded");
@@ -603,6 +609,10 @@ mod tests {
                     w.energy
                 );
                 assert_eq!(active, sys.active_rows(amplitude), "{name} step {done}");
+                let ((ws, wr), (s, r)) =
+                    (w.roughness.expect("asked"), sys.layout.roughness(&sys.p));
+                assert!((ws - s).abs() <= 1e-13 * s, "{name} step {done}: {ws} {s}");
+                assert!((wr - r).abs() <= 1e-13 * r, "{name} step {done}: {wr} {r}");
             }
             if held > 0 {
                 without_write_back += 1;

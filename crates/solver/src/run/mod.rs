@@ -203,21 +203,22 @@ pub(crate) trait State {
 pub(crate) enum Look {
     /// Nothing.
     None,
-    /// Only the blow-up watch's largest |p| and energy, which a stepper holding
-    /// part of the state elsewhere may give itself ([`Stepper::watched`]), and
-    /// the progress and cancellation checks, which read no state.
+    /// Only the blow-up watch's largest |p|, energy and (at some checks)
+    /// roughness, which a stepper holding part of the state elsewhere may give
+    /// itself ([`Stepper::watched`]), and the progress and cancellation checks,
+    /// which read no state.
     Watch,
-    /// The state itself: a snapshot, probes, receivers, the watch's roughness or
-    /// the last step.
+    /// The state itself: a snapshot, probes, receivers or the last step.
     State,
 }
 
-/// The blow-up watch's two readings of the fluid ([`State::max_abs_p`],
-/// [`State::watch_energy`]).
+/// The blow-up watch's readings of the fluid ([`State::max_abs_p`],
+/// [`State::watch_energy`], and [`State::roughness`] when it samples it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Watched {
     pub max_abs_p: Option<f64>,
     pub energy: f64,
+    pub roughness: Option<(f64, f64)>,
 }
 
 /// A time integrator as the shared loop drives it.
@@ -229,8 +230,9 @@ pub(crate) trait Stepper<S: State + ?Sized> {
     /// [`Look::Watch`], only what [`Stepper::watched`] does not give).
     fn settle(&mut self, sys: &mut S, done: u64, look: Look);
     /// The watch's readings when the stepper holds some of the fluid itself (the
-    /// state's copy stale), else `None`: the watch reads the state.
-    fn watched(&self, _sys: &S) -> Option<Watched> {
+    /// state's copy stale), the roughness too when `rough`, else `None`: the
+    /// watch reads the state.
+    fn watched(&self, _sys: &S, _rough: bool) -> Option<Watched> {
         None
     }
     /// v at the whole step of p (the snapshots' energy), over every particle.
@@ -287,7 +289,6 @@ impl<'a> Monitor<'a> {
             || self.snapshot_due(done)
             || self.probes.due(done)
             || self.receivers.due(done)
-            || (checks && self.watch.samples_roughness(done))
         {
             Look::State
         } else if checks || done.is_multiple_of(CONTROL_EVERY) {
@@ -341,12 +342,13 @@ impl<'a> Monitor<'a> {
     fn checks<S: State + ?Sized>(
         &mut self,
         sys: &S,
-        held: impl FnOnce() -> Option<Watched>,
+        held: impl FnOnce(bool) -> Option<Watched>,
         done: u64,
     ) -> Option<Status> {
         let steps = self.steps;
         if done.is_multiple_of(CHECK_EVERY) || done == steps {
-            if let Some(st) = self.watch.check(sys, held(), done) {
+            let held = held(self.watch.samples_roughness(done));
+            if let Some(st) = self.watch.check(sys, held, done) {
                 return Some(st);
             }
         }
@@ -423,7 +425,7 @@ pub(crate) fn drive<S: State + ?Sized>(
             return (status, done);
         }
         stepper.settle(sys, done, monitor.looks_at(done));
-        if let Some(status) = monitor.checks(sys, || stepper.watched(sys), done) {
+        if let Some(status) = monitor.checks(sys, |rough| stepper.watched(sys, rough), done) {
             return (status, done);
         }
         if monitor.snapshot_due(done) {

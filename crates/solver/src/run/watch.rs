@@ -98,9 +98,14 @@ impl Watch {
         held: Option<Watched>,
         step: u64,
     ) -> Option<Status> {
-        let Watched { max_abs_p, energy } = held.unwrap_or_else(|| Watched {
+        let Watched {
+            max_abs_p,
+            energy,
+            roughness,
+        } = held.unwrap_or_else(|| Watched {
             max_abs_p: sys.max_abs_p(),
             energy: sys.watch_energy(),
+            roughness: None,
         });
         let t = step as f64 * sys.dt();
         let diverged = |growth_per_step: f64, reason: String| {
@@ -135,8 +140,8 @@ impl Watch {
             );
         }
         if self.samples_roughness(step) {
-            debug_assert!(held.is_none(), "the roughness reads the state");
-            if let Some(st) = self.sample_roughness(sys, step, t) {
+            let (square, rough) = roughness.unwrap_or_else(|| sys.roughness());
+            if let Some(st) = self.sample_roughness(square, rough, step, t) {
                 return Some(st);
             }
         }
@@ -145,13 +150,7 @@ impl Watch {
         None
     }
 
-    fn sample_roughness<S: State + ?Sized>(
-        &mut self,
-        sys: &S,
-        step: u64,
-        t: f64,
-    ) -> Option<Status> {
-        let (square, rough) = sys.roughness();
+    fn sample_roughness(&mut self, square: f64, rough: f64, step: u64, t: f64) -> Option<Status> {
         self.peak_square = self.peak_square.max(square);
         if !(self.peak_square > 0.0) {
             return None;

@@ -13,15 +13,16 @@
 //! (`leapfrog::tests::lanes_are_the_plain_step_to_the_bit`, `tests/skips.rs`).
 //!
 //! What the lanes hold and when (`Leapfrog` drives it): between two looks at the
-//! state itself (`run::Look::State`: snapshots, probes, the watch's roughness,
-//! the last step; or the active rows changing), the rows
+//! state itself (`run::Look::State`: snapshots, probes, receivers, the last
+//! step; or the active rows changing), the rows
 //! `lo..lo + LANES * s` live here and the state's arrays keep the rest: virtual
 //! particles, the few rows past the last segment, the quiet rows, and an edge
 //! strip of each end of the block, copied both ways each step so that the end
 //! rules and the rows past the block read and write the state as usual. At each
 //! such look the block is written back ([`Lanes::unload`]); the blow-up watch's
-//! largest |p| and energy ([`Lanes::watched`]) and the active-rows scan
-//! ([`Lanes::value`]) read the block where it is.
+//! largest |p| and energy ([`Lanes::watched`]), its roughness
+//! ([`Lanes::roughness`]) and the active-rows scan ([`Lanes::value`]) read the
+//! block where it is.
 
 use std::ops::Range;
 

@@ -84,8 +84,8 @@ impl Watch {
         (m / self.last.max(f64::MIN_POSITIVE)).powf(1.0 / (step - self.last_step).max(1) as f64)
     }
 
-    /// Whether the check after `step` samples the roughness (which reads the
-    /// state itself: [`super::Look::State`]).
+    /// Whether the check after `step` samples the roughness (from the state, or
+    /// from a stepper that holds rows elsewhere: [`super::Stepper::watched`]).
     pub(super) fn samples_roughness(&self, step: u64) -> bool {
         step.is_multiple_of(self.every)
     }

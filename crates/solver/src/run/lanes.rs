@@ -26,11 +26,16 @@
 
 use std::ops::Range;
 
+use wide::f64x4;
+
 use super::system::max_abs;
 use super::Watched;
 
 /// Lanes side by side: one AVX-512 register of f64 (two AVX2 ones).
 pub(super) const LANES: usize = 8;
+
+/// Lanes of one AVX register.
+const HALF: usize = LANES / 2;
 
 /// Fewest rows per segment: below it the copies each step (edge strips and halos)
 /// and the reloads at each look outweigh the gain.
@@ -361,10 +366,10 @@ impl Lanes {
         let (k, s) = (self.k, self.s);
         // p of every row, and v of most, K + 1 rows behind.
         match k {
-            1 => self.paired::<1>(),
-            2 => self.paired::<2>(),
-            3 => self.paired::<3>(),
-            _ => self.paired::<4>(),
+            1 => self.paired::<1, 3>(),
+            2 => self.paired::<2, 5>(),
+            3 => self.paired::<3, 7>(),
+            _ => self.paired::<4, 9>(),
         }
         // The state's rows past the block read the old v of the block's last K
         // rows, which the strip copied last step; then the ends' p rules.
@@ -392,7 +397,7 @@ impl Lanes {
     /// v trailing by K + 1 rows, so that its stencil's p are all new. The v rows
     /// left out read a halo or a segment's first or last row, which an end rule
     /// may set after the p pass.
-    fn paired<const K: usize>(&mut self) {
+    fn paired<const K: usize, const W: usize>(&mut self) {
         let s = self.s;
         let (cp, cv): ([f64; K], [f64; K]) = (
             std::array::from_fn(|k| self.cp[k]),
@@ -404,10 +409,10 @@ impl Lanes {
         let mut r = 0;
         while r < s {
             let e = (r + BLOCK).min(s);
-            odd_rows::<K>(&cp, v, p, r + K..e + K);
+            odd_rows::<K, W>(&cp, v, p, r + K..e + K);
             let to = (e.saturating_sub(K + 1)).min(v_hi);
             if to > done_v {
-                odd_rows::<K>(&cv, p, v, done_v + K..to + K);
+                odd_rows::<K, W>(&cv, p, v, done_v + K..to + K);
                 done_v = to;
             }
             r = e;
@@ -425,10 +430,10 @@ impl Lanes {
         };
         let at = rows.start + k..rows.end + k;
         match k {
-            1 => odd_rows::<1>(&std::array::from_fn(|i| c[i]), f, out, at),
-            2 => odd_rows::<2>(&std::array::from_fn(|i| c[i]), f, out, at),
-            3 => odd_rows::<3>(&std::array::from_fn(|i| c[i]), f, out, at),
-            _ => odd_rows::<4>(&std::array::from_fn(|i| c[i]), f, out, at),
+            1 => odd_rows::<1, 3>(&std::array::from_fn(|i| c[i]), f, out, at),
+            2 => odd_rows::<2, 5>(&std::array::from_fn(|i| c[i]), f, out, at),
+            3 => odd_rows::<3, 7>(&std::array::from_fn(|i| c[i]), f, out, at),
+            _ => odd_rows::<4, 9>(&std::array::from_fn(|i| c[i]), f, out, at),
         }
     }
 }
@@ -441,29 +446,69 @@ enum Which {
 
 /// `out[i] += sum_k c_k (f[i + k] - f[i - k])` for the rows `rows` (indices of
 /// the field, halos included), every lane: the first term first, as
-/// `Banded::apply_add_odd` sums a row. Neighbours are whole rows away, so every
-/// load is one aligned line (LLVM unrolls the loop and shares the loads between
-/// the rows of an unrolled group).
+/// `Banded::apply_add_odd` sums a row.
+///
+/// The 2K + 1 rows a row reads are a window of SIMD values slid by one row, so
+/// that each row of `f` is loaded once. Read from memory at each use (LLVM shared
+/// the loads of two rows at most, and its SLP pass shuffles lanes when asked to
+/// keep a window of plain arrays), a row took 2K - 1 loads of `f` more than this,
+/// and the load ports, not the arithmetic, bounded the step (BENCHMARKS.md "The
+/// lanes' window in registers").
 #[inline(always)]
-fn odd_rows<const K: usize>(c: &[f64; K], f: &[f64], out: &mut [f64], rows: Range<usize>) {
+fn odd_rows<const K: usize, const W: usize>(
+    c: &[f64; K],
+    f: &[f64],
+    out: &mut [f64],
+    rows: Range<usize>,
+) {
+    debug_assert_eq!(W, 2 * K + 1);
     // A row takes K subtracts, K multiplies and K adds: two thirds of its work on
     // the add ports, one third on the multiply ports. `x * 1 + y` is `y + x` to
-    // the bit (one rounding of the exact sum), so about K / 2 of the adds move to
+    // the bit (one rounding of the exact sum, fused or not: `wide` multiplies
+    // and adds where the target has no FMA), so about K / 2 of the adds move to
     // the multiply-add ports unchanged: the last one and the first K / 2 - 1 of
     // the sum. The 1 is opaque, or LLVM folds the multiply-add back into an add.
-    // Measured on Table 1 it is no faster (BENCHMARKS.md: the add ports were not
-    // the bound); it balances the ports for the day they are.
-    let one = std::hint::black_box(1.0);
-    let (g, n) = (rows.start * LANES, rows.len() * LANES);
-    let plus: [&[f64]; K] = std::array::from_fn(|k| &f[g + (k + 1) * LANES..][..n]);
-    let minus: [&[f64]; K] = std::array::from_fn(|k| &f[g - (k + 1) * LANES..][..n]);
-    let out = &mut out[g..g + n];
-    for i in 0..n {
-        let mut s = c[0] * (plus[0][i] - minus[0][i]);
-        for k in 1..K {
-            let t = c[k] * (plus[k][i] - minus[k][i]);
-            s = if k < K / 2 { t.mul_add(one, s) } else { s + t };
+    if rows.is_empty() {
+        return;
+    }
+    let one = f64x4::splat(std::hint::black_box(1.0));
+    let c: [f64x4; K] = std::array::from_fn(|k| f64x4::splat(c[k]));
+    let (f, _) = f.as_chunks::<LANES>();
+    let (out, _) = out.as_chunks_mut::<LANES>();
+    let f = &f[rows.start - K..rows.end + K];
+    let out = &mut out[rows];
+    // The 2K + 1 rows `r - K..=r + K` in a ring, row `r - K + j` at
+    // `ring[(u + j) % W]` for the `u`-th row of a turn of W rows: unrolled, every
+    // index is a constant, and no value moves between registers. Half a row at a
+    // time (four lanes, one AVX register), or the ring and the weights outgrow
+    // the 16 registers and spill. Sized for the widest K.
+    for h in [0, HALF] {
+        let load = |x: &[f64; LANES]| f64x4::from([x[h], x[h + 1], x[h + 2], x[h + 3]]);
+        let mut ring = [f64x4::ZERO; 9];
+        for j in 0..2 * K {
+            ring[j] = load(&f[j]);
         }
-        out[i] = s.mul_add(one, out[i]);
+        let row = |ring: &mut [f64x4; 9], u: usize, new: &[f64; LANES], o: &mut [f64; LANES]| {
+            let at = |j: usize| (u + j) % W;
+            ring[at(2 * K)] = load(new);
+            let mut s = c[0] * (ring[at(K + 1)] - ring[at(K - 1)]);
+            for k in 1..K {
+                let t = c[k] * (ring[at(K + 1 + k)] - ring[at(K - 1 - k)]);
+                s = if k < K / 2 { t.mul_add(one, s) } else { s + t };
+            }
+            let s = s.mul_add(one, load(o)).to_array();
+            o[h..h + HALF].copy_from_slice(&s);
+        };
+        let (turns, tail) = out.as_chunks_mut::<W>();
+        let (new, _) = f[2 * K..].as_chunks::<W>();
+        for (o, new) in turns.iter_mut().zip(new) {
+            for u in 0..W {
+                row(&mut ring, u, &new[u], &mut o[u]);
+            }
+        }
+        let new = &f[2 * K + W * turns.len()..];
+        for (u, (o, new)) in tail.iter_mut().zip(new).enumerate() {
+            row(&mut ring, u, new, o);
+        }
     }
 }

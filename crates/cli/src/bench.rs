@@ -44,6 +44,10 @@ pub struct BenchArgs {
     /// instead of the solver's default (to measure the default).
     #[arg(long)]
     pub parallel_from: Option<usize>,
+    /// Take the 1D SIMD lanes one step per pass over them instead of two (to
+    /// measure the two-step pass; the results are the same)
+    #[arg(long)]
+    pub one_step_passes: bool,
 }
 
 fn grid_points(grid: &[String]) -> Result<Vec<Vec<(String, Value)>>, UsageError> {
@@ -81,6 +85,7 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
         let clock = || origin.elapsed().as_secs_f64();
         let control = Control {
             parallel_from: args.parallel_from,
+            one_step_passes: args.one_step_passes,
             clock: Some(&clock),
             ..Control::default()
         };

@@ -23,6 +23,13 @@
 //! largest |p| and energy ([`Lanes::watched`]), its roughness
 //! ([`Lanes::roughness`]) and the active-rows scan ([`Lanes::value`]) read the
 //! block where it is.
+//!
+//! Two steps a pass ([`Lanes::two_steps`]): when nothing reads the state between
+//! two steps (`run::drive` asks the stepper), the second step's p and v trail the
+//! first's in the same pass over the block, so the block crosses from L2 to L1
+//! once for both; only the few rows at each segment's ends wait for the first
+//! step's end rules and halos. Each row still takes the same operations on the
+//! same values.
 
 use std::ops::Range;
 
@@ -358,29 +365,108 @@ impl Lanes {
         &mut self,
         p: &mut [f64],
         v: &mut [f64],
-        rest_p: impl FnOnce(&mut [f64], &[f64]),
+        mut rest_p: impl FnMut(&mut [f64], &[f64]),
         ends_p: impl FnOnce(&mut [f64]),
-        rest_v: impl FnOnce(&mut [f64], &[f64]),
+        mut rest_v: impl FnMut(&mut [f64], &[f64]),
     ) {
         self.halos(Which::V, v);
-        let (k, s) = (self.k, self.s);
         // p of every row, and v of most, K + 1 rows behind.
-        match k {
+        match self.k {
             1 => self.paired::<1, 3>(),
             2 => self.paired::<2, 5>(),
             3 => self.paired::<3, 7>(),
             _ => self.paired::<4, 9>(),
         }
-        // The state's rows past the block read the old v of the block's last K
-        // rows, which the strip copied last step; then the ends' p rules.
+        self.finish_p(p, v, &mut rest_p, ends_p);
+        self.finish_v(p, v, self.k + 1, &mut rest_v);
+    }
+
+    /// Two steps of the block in one pass over it, each row of each step taking
+    /// the operations of [`Lanes::step`] on the same values: the same bits.
+    ///
+    /// The pass takes p and v of the first step and then, trailing, p and v of
+    /// the second on the rows whose stencils lie inside the pass's own results
+    /// (every row but [`Lanes::two_steps_edge`]'s at each end of each segment):
+    /// the block crosses from L2 to L1 once for the two steps. Then the first
+    /// step is finished as [`Lanes::step`] finishes it (its p rules by `ends`
+    /// with 0, its v rules by `rules_v` on the state), and the second step's rows
+    /// left out are taken with its own (`ends` with 1). Rows the second step
+    /// takes in the pass are none that the first step's finish reads or copies:
+    /// they start past the edge strips and K rows past the rows the first step's
+    /// finish reads. The caller then applies the second step's v rules and calls
+    /// [`Lanes::after_v_rules`].
+    pub(super) fn two_steps(
+        &mut self,
+        p: &mut [f64],
+        v: &mut [f64],
+        mut rest_p: impl FnMut(&mut [f64], &[f64]),
+        mut ends_p: impl FnMut(&mut [f64], usize),
+        mut rest_v: impl FnMut(&mut [f64], &[f64]),
+        rules_v: impl FnOnce(&mut [f64], &[f64]),
+    ) {
+        let (k, s) = (self.k, self.s);
+        self.halos(Which::V, v);
+        match k {
+            1 => self.paired_two::<1, 3>(),
+            2 => self.paired_two::<2, 5>(),
+            3 => self.paired_two::<3, 7>(),
+            _ => self.paired_two::<4, 9>(),
+        }
+        self.finish_p(p, v, &mut rest_p, |p| ends_p(p, 0));
+        self.finish_v(p, v, k + 1, &mut rest_v);
+        rules_v(v, p);
+        self.after_v_rules(v);
+        let (wp, wv) = Self::two_steps_edge(k);
+        self.halos(Which::V, v);
+        for rows in [0..wp, s - wp..s] {
+            self.rows_of(Which::P, rows);
+        }
+        self.finish_p(p, v, &mut rest_p, |p| ends_p(p, 1));
+        self.finish_v(p, v, wv, &mut rest_v);
+    }
+
+    /// Rows at each end of each segment that the second of [`Lanes::two_steps`]
+    /// takes after the pass: (p, v). p of the second step reads v of the first
+    /// at K rows either side, and the first's v is K + 1 rows short of each end
+    /// in the pass (2K + 1); the edge strips, 2K + 2 rows, are copied by the
+    /// first step's finish. v reads the second step's p at K rows either side.
+    /// `Lanes::new` makes segments of at least 8K + 4 rows: the pass's rows of
+    /// every level are never empty.
+    fn two_steps_edge(k: usize) -> (usize, usize) {
+        let wp = 2 * k + 2;
+        (wp, wp + k)
+    }
+
+    /// The p part of a step past the pass: the state's rows past the block
+    /// (`rest_p`, reading the old v of the block's last K rows, which the strip
+    /// copied last step), then the ends' p rules (`ends_p`) on the state, their
+    /// boundary particles back, and the p halos.
+    fn finish_p(
+        &mut self,
+        p: &mut [f64],
+        v: &[f64],
+        rest_p: &mut impl FnMut(&mut [f64], &[f64]),
+        ends_p: impl FnOnce(&mut [f64]),
+    ) {
         rest_p(p, v);
         self.strips_out(Which::P, p);
         ends_p(p);
         self.strips_in(Which::P, p);
         self.halos(Which::P, p);
-        // v of the K + 1 rows at each segment's ends: they read the halos, and
-        // the boundary particle an end rule may have set.
-        for rows in [0..k + 1, s - k - 1..s] {
+    }
+
+    /// The v part of a step past the pass: v of the `w` rows at each segment's
+    /// ends (they read the halos, and the boundary particle an end rule may have
+    /// set), the state's rows past the block (`rest_v`) and the v strips out.
+    fn finish_v(
+        &mut self,
+        p: &[f64],
+        v: &mut [f64],
+        w: usize,
+        rest_v: &mut impl FnMut(&mut [f64], &[f64]),
+    ) {
+        let s = self.s;
+        for rows in [0..w, s - w..s] {
             self.rows_of(Which::V, rows);
         }
         rest_v(v, p);
@@ -418,6 +504,47 @@ impl Lanes {
             r = e;
         }
         debug_assert_eq!(done_v, v_hi);
+    }
+
+    /// [`Lanes::paired`], and trailing it p and v of the next step on the rows
+    /// `wp..s - wp` and `wv..s - wv` ([`Lanes::two_steps_edge`]), each row once
+    /// every row its stencil reads holds the level it needs, and before any row
+    /// still to come reads its old value (a row's p of the second step replaces
+    /// its p of the first only when the first step's v rows up to K past it are
+    /// done; likewise for v).
+    fn paired_two<const K: usize, const W: usize>(&mut self) {
+        let s = self.s;
+        let (cp, cv): ([f64; K], [f64; K]) = (
+            std::array::from_fn(|k| self.cp[k]),
+            std::array::from_fn(|k| self.cv[k]),
+        );
+        let (wp, wv) = Self::two_steps_edge(K);
+        let (p, v) = (self.p.get_mut(), self.v.get_mut());
+        let his = [s - K - 1, s - wp, s - wv];
+        let mut done = [K + 1, wp, wv];
+        let mut r = 0;
+        while r < s {
+            let e = (r + BLOCK).min(s);
+            odd_rows::<K, W>(&cp, v, p, r + K..e + K);
+            // Each level trails the one it reads by K + 1 rows (the first v) or
+            // K rows (the rest): row i reads rows up to i + K of the level before.
+            let mut ahead = e.saturating_sub(1);
+            for (level, (done, hi)) in done.iter_mut().zip(his).enumerate() {
+                let to = ahead.saturating_sub(K).min(hi);
+                if to > *done {
+                    let (c, f, out) = if level == 1 {
+                        (&cp, &*v, &mut *p)
+                    } else {
+                        (&cv, &*p, &mut *v)
+                    };
+                    odd_rows::<K, W>(c, f, out, *done + K..to + K);
+                    *done = to;
+                }
+                ahead = *done;
+            }
+            r = e;
+        }
+        debug_assert_eq!(done, his);
     }
 
     /// `which` of segment rows `rows` (one stencil, from the other field).

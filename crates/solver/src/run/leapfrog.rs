@@ -70,6 +70,9 @@ pub(super) struct Leapfrog {
     /// Active rows from which a step is split over the rayon pool
     /// ([`PARALLEL_MIN_ROWS`] unless the caller says).
     parallel_from: usize,
+    /// Whether the lanes take two steps a pass when nothing reads the state
+    /// between them ([`Lanes::two_steps`]).
+    pairs: bool,
 }
 
 /// Fewest steps between two looks at the state for which the lanes are loaded.
@@ -113,12 +116,20 @@ impl Leapfrog {
             gap: CHECK_EVERY,
             since: 0,
             parallel_from: PARALLEL_MIN_ROWS,
+            pairs: true,
         }
     }
 
     /// Splits steps over the pool from `rows` active rows (`None`: the default).
     pub(super) fn parallel_from(mut self, rows: Option<usize>) -> Self {
         self.parallel_from = rows.unwrap_or(PARALLEL_MIN_ROWS);
+        self
+    }
+
+    /// Whether the lanes take two steps a pass ([`Lanes::two_steps`]; the
+    /// default) or one.
+    pub(super) fn two_step_passes(mut self, on: bool) -> Self {
+        self.pairs = on;
         self
     }
 
@@ -194,6 +205,19 @@ impl Stepper<System<'_>> for Leapfrog {
             }
         }
         Ok(())
+    }
+
+    fn two_steps(&mut self, sys: &mut System, n: u64) -> bool {
+        let rows = self.active.clone();
+        if !self.pairs || !matches!(self.form, Form::Fused) || !self.lanes_for(sys, &rows) {
+            return false;
+        }
+        let dt = sys.dt;
+        let lanes = self.lanes.as_mut().expect("loaded");
+        lanes_two_steps(sys, lanes, n, rows);
+        sys.bound(Field::V, (n + 2) as f64 * dt + 0.5 * dt);
+        lanes.after_v_rules(&sys.v);
+        true
     }
 
     fn settle(&mut self, sys: &mut System, done: u64, look: Look) {
@@ -405,16 +429,54 @@ fn lanes_step(sys: &mut System, lanes: &mut Lanes, t1: f64, rows: Range<usize>) 
     let (x, wave) = (&x[..], exact.free());
     let (grad, div) = (ops.grad(), ops.div());
     let rest = lanes.rows().end..rows.end;
-    let rest_v = rest.clone();
     lanes.step(
         p,
         v,
-        |p, v| div.apply_add_rows(v, a, p, rest),
+        |p, v| div.apply_add_rows(v, a, p, rest.clone()),
         |p| {
             left.apply(Field::P, p, None, x, t1, wave);
             right.apply(Field::P, p, None, x, t1, wave);
         },
-        |v, p| grad.apply_add_rows(p, b, v, rest_v),
+        |v, p| grad.apply_add_rows(p, b, v, rest.clone()),
+    );
+}
+
+/// Steps `n` and `n + 1` ([`Lanes::two_steps`]), as two [`lanes_step`]s and the
+/// first one's v rules take them (the same times to the bit).
+fn lanes_two_steps(sys: &mut System, lanes: &mut Lanes, n: u64, rows: Range<usize>) {
+    let (a, b) = sys.step_coefficients();
+    let dt = sys.dt;
+    let System {
+        p,
+        v,
+        layout,
+        ops,
+        exact,
+        ..
+    } = sys;
+    let Layout { x, left, right, .. } = layout;
+    let (x, wave) = (&x[..], exact.free());
+    let (grad, div) = (ops.grad(), ops.div());
+    let rest = lanes.rows().end..rows.end;
+    let ends = std::cell::RefCell::new((left, right));
+    lanes.two_steps(
+        p,
+        v,
+        |p, v| div.apply_add_rows(v, a, p, rest.clone()),
+        |p, step| {
+            let t = (n + 1 + step as u64) as f64 * dt;
+            let (left, right) = &mut *ends.borrow_mut();
+            left.apply(Field::P, p, None, x, t, wave);
+            right.apply(Field::P, p, None, x, t, wave);
+        },
+        |v, p| grad.apply_add_rows(p, b, v, rest.clone()),
+        |v, p| {
+            // `System::bound(Field::V, t1 + 0.5 * dt)` of step n.
+            let (left, right) = &mut *ends.borrow_mut();
+            let t = (n + 1) as f64 * dt + 0.5 * dt;
+            left.apply(Field::V, v, Some(p), x, t, wave);
+            right.apply(Field::V, v, Some(p), x, t, wave);
+        },
     );
 }
 
@@ -529,32 +591,44 @@ mod tests {
     fn state_after(
         scene: &ValidScene,
         lanes: bool,
+        pairs: bool,
         steps: u64,
         every: u64,
-    ) -> (Vec<f64>, Vec<f64>, bool) {
+    ) -> (Vec<f64>, Vec<f64>, bool, u64) {
         let mut sys = System::new(scene);
         let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
         sys.initial();
-        let mut lf = Leapfrog::start(&mut sys, amplitude);
+        let mut lf = Leapfrog::start(&mut sys, amplitude).two_step_passes(pairs);
         let mut used = false;
-        for n in 0..steps {
-            if !lanes {
-                lf.gap = 0;
-            }
-            assert!(lf.step(&mut sys, n).is_ok());
-            used |= lf.loaded;
-            let done = n + 1;
-            let look = if done.is_multiple_of(every) || done == steps {
+        let mut paired = 0;
+        let look = |done: u64| {
+            if done.is_multiple_of(every) || done == steps {
                 Look::State
             } else if done.is_multiple_of(CHECK_EVERY) {
                 Look::Watch
             } else {
                 Look::None
-            };
-            lf.settle(&mut sys, done, look);
+            }
+        };
+        let mut n = 0;
+        while n < steps {
+            if !lanes {
+                lf.gap = 0;
+            }
+            // As `run::drive` pairs steps.
+            if n + 1 < steps && look(n + 1) == Look::None && lf.two_steps(&mut sys, n) {
+                lf.settle(&mut sys, n + 1, Look::None);
+                paired += 1;
+                n += 1;
+            } else {
+                assert!(lf.step(&mut sys, n).is_ok());
+            }
+            used |= lf.loaded;
+            n += 1;
+            lf.settle(&mut sys, n, look(n));
         }
         assert!(!lf.loaded, "the last step is a look");
-        (sys.p, sys.v, used)
+        (sys.p, sys.v, used, paired)
     }
 
     /// With the lanes loaded, the watch's largest |p| is the state's exactly and its
@@ -694,23 +768,34 @@ mod tests {
         for (name, sets) in &cases {
             let scene = scene(name, sets);
             for every in [32, 13] {
-                let (p0, v0, used0) = state_after(&scene, false, 400, every);
-                let (p1, v1, used1) = state_after(&scene, true, 400, every);
+                let (p0, v0, used0, _) = state_after(&scene, false, true, 400, every);
                 assert!(!used0);
-                assert!(used1, "{name} {sets:?}: the lanes were never used");
-                let same =
-                    |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
-                let first_diff = p0
-                    .iter()
-                    .zip(&p1)
-                    .position(|(x, y)| x.to_bits() != y.to_bits());
-                assert!(
-                    same(&p0, &p1),
-                    "{name} {sets:?} every {every}: p differs at {first_diff:?} of {}",
-                    p0.len()
-                );
-                assert!(same(&v0, &v1), "{name} {sets:?} every {every}: v differs");
-                assert!(p0.iter().any(|&x| x != 0.0), "{name}: a field to compare");
+                for pairs in [false, true] {
+                    let (p1, v1, used1, paired) = state_after(&scene, true, pairs, 400, every);
+                    assert!(used1, "{name} {sets:?}: the lanes were never used");
+                    assert_eq!(
+                        paired > 0,
+                        pairs,
+                        "{name} {sets:?}: {paired} two-step passes"
+                    );
+                    let same = |a: &[f64], b: &[f64]| {
+                        a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+                    };
+                    let first_diff = p0
+                        .iter()
+                        .zip(&p1)
+                        .position(|(x, y)| x.to_bits() != y.to_bits());
+                    assert!(
+                        same(&p0, &p1),
+                        "{name} {sets:?} every {every} pairs {pairs}: p differs at {first_diff:?} of {}",
+                        p0.len()
+                    );
+                    assert!(
+                        same(&v0, &v1),
+                        "{name} {sets:?} every {every} pairs {pairs}: v differs"
+                    );
+                    assert!(p0.iter().any(|&x| x != 0.0), "{name}: a field to compare");
+                }
             }
         }
     }

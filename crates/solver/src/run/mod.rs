@@ -59,6 +59,10 @@ pub struct Control<'a> {
     /// measures it): 2D fluid particles, 1D active rows of the lattice step.
     /// Results are the same either way.
     pub parallel_from: Option<usize>,
+    /// Take the 1D lanes one step a pass instead of two (`run::lanes`), to
+    /// measure the two-step pass (`cspm bench --one-step-passes`). Results are
+    /// the same either way.
+    pub one_step_passes: bool,
     /// The caller's clock, in seconds from any origin: with one, the run states
     /// its solve time ([`RunOutput::solve_s`]). The solver reads no clock of
     /// its own.
@@ -71,6 +75,7 @@ impl std::fmt::Debug for Control<'_> {
             .field("cancel", &self.cancel)
             .field("progress", &self.progress.is_some())
             .field("parallel_from", &self.parallel_from)
+            .field("one_step_passes", &self.one_step_passes)
             .field("clock", &self.clock.is_some())
             .finish()
     }
@@ -225,6 +230,12 @@ pub(crate) struct Watched {
 pub(crate) trait Stepper<S: State + ?Sized> {
     /// Takes step `n` to `n + 1`.
     fn step(&mut self, sys: &mut S, n: u64) -> Result<(), Drifted>;
+    /// Takes steps `n` and `n + 1` at once when it can (nothing reads the state
+    /// between them, and the loop settles step `n + 1` with [`Look::None`]
+    /// first); whether it did. The results are those of two [`Stepper::step`]s.
+    fn two_steps(&mut self, _sys: &mut S, _n: u64) -> bool {
+        false
+    }
     /// After step `done`: brings the state up to date for what reads it next
     /// (`look`: state nothing reads need not be kept up to date; at
     /// [`Look::Watch`], only what [`Stepper::watched`] does not give).
@@ -413,9 +424,22 @@ pub(crate) fn drive<S: State + ?Sized>(
     monitor: &mut Monitor,
 ) -> (Status, u64) {
     let dt = sys.dt();
+    let mut paired = false;
     for n in 0..monitor.steps {
         let done = n + 1;
-        if let Err(Drifted { t, error }) = stepper.step(sys, n) {
+        if paired {
+            // Step n was taken with step n - 1.
+            paired = false;
+        } else if done < monitor.steps
+            && monitor.looks_at(done) == Look::None
+            && stepper.two_steps(sys, n)
+        {
+            // Nothing happens after step n but the settle at Look::None, and
+            // nothing the monitor does there reads the state.
+            stepper.settle(sys, done, Look::None);
+            paired = true;
+            continue;
+        } else if let Err(Drifted { t, error }) = stepper.step(sys, n) {
             let status = Status::Diverged {
                 step: done,
                 t,
@@ -508,8 +532,9 @@ pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     monitor.record(&sys, &sys.v[..], 0, 0.0);
     let (status, done) = match s.numerics.integrator {
         Integrator::Leapfrog => {
-            let mut stepper =
-                Leapfrog::start(&mut sys, amplitude).parallel_from(control.parallel_from);
+            let mut stepper = Leapfrog::start(&mut sys, amplitude)
+                .parallel_from(control.parallel_from)
+                .two_step_passes(!control.one_step_passes);
             drive(&mut sys, &mut stepper, &mut monitor)
         }
         Integrator::LiuLeapfrog => {

@@ -633,9 +633,14 @@ fn odd_rows<const K: usize, const W: usize>(
                 row(&mut ring, u, &new[u], &mut o[u]);
             }
         }
+        // The last rows as a turn cut short, so that `u` stays a constant: with a
+        // variable one the ring lives in memory, and the few rows at the
+        // segments' ends that the step takes alone ran at a third of the speed.
         let new = &f[2 * K + W * turns.len()..];
-        for (u, (o, new)) in tail.iter_mut().zip(new).enumerate() {
-            row(&mut ring, u, new, o);
+        for u in 0..W {
+            if let (Some(o), Some(new)) = (tail.get_mut(u), new.get(u)) {
+                row(&mut ring, u, new, o);
+            }
         }
     }
 }

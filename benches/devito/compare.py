@@ -4,7 +4,8 @@ Devito (peer.py) on the Table 1 pulse, as issue 20 asks.
 1. Table 1 (dx 0.04, CFL 0.1, t 0.25 s): median solve times and their ratio.
 2. Time to an l_error target: ours as `cspm bench --target` finds it by itself,
    and the fastest of a grid over dx, CFL and h/dx beside it; Devito's fastest
-   over a grid of dx, CFL and space order 2 and 4.
+   over a grid of dx, CFL and space order 2 and 4. Then each code's pick for each
+   target timed again, side by side in fresh processes (`side_by_side`).
 
     python compare.py CSPM_BIN DEVITO_PYTHON [--repeat N] [--quick] [--table1]
 
@@ -44,6 +45,35 @@ def found(cspm, repeat, target):
     out = subprocess.run([cspm, "bench", "--case", "pulse", "--target", str(target),
                           "--repeat", str(repeat)], check=True, capture_output=True, text=True).stdout
     return json.loads(out)
+
+
+def pick_timed(cspm, repeat, pick):
+    """The found configuration alone, in a fresh process (the search's own
+    timing of it shares the process with ~90 other runs)."""
+    args = [cspm, "bench", "--case", "pulse", "--repeat", str(repeat),
+            "--dx", repr(pick["dx_requested"]), "--cfl", repr(pick["cfl_requested"]),
+            "--h-ratio", repr(pick["h_ratio"])]
+    out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+    c = json.loads(out)["configs"][0]
+    assert c["l_error"] == pick["l_error"], (c["l_error"], pick["l_error"])
+    return c
+
+
+def side_by_side(a, pick, dev, rounds=3):
+    """Each code's own pick for a target, timed again alternating the codes:
+    the median over the rounds of each round's median, both in fresh processes,
+    so that neither side keeps the luck of its search (the grid's best of ~90
+    noisy medians is biased low, and so is a search's)."""
+    t_o, t_w, t_d = [], [], []
+    for _ in range(rounds):
+        c = pick_timed(a.cspm, a.repeat, pick)
+        t_o.append(c["solve_median_s"])
+        t_w.append(c["median_s"])
+        d = devito(a.python, a.repeat, [dev["dx"]], [dev["cfl"]], [dev["space_order"]])[0]
+        assert abs(d["l_error"] - dev["l_error"]) <= 1e-9 * dev["l_error"], (d, dev)
+        t_d.append(d["median_s"])
+    med = lambda xs: sorted(xs)[len(xs) // 2]
+    return med(t_o), med(t_w), med(t_d)
 
 
 def best(configs, target):
@@ -108,11 +138,28 @@ def main():
               f"so{b_d['space_order']}, {b_d['l_error']:.2e}") if b_d else "- | -"
         ratio = f"{p['median_s'] / b_d['median_s']:.2f}" if p and b_d else "-"
         print(f"| {t:g} | {ff} | {fo} | {fd} | {ratio} |")
+    print("\nThe searches' own times of their picks (ours: the whole run, setup and error "
+          "included). Side by side, each pick timed again in fresh processes, 3 rounds of "
+          f"{a.repeat} runs alternating the codes (the median over the rounds of each round's "
+          "median); ours as the solve (`solve_s`: the steps, as Devito's `op.apply`) and as "
+          "the whole run (`wall_s`: the lattice, the initial field and the error too):\n")
+    print("| l_error <= | ours, found: solve | whole run | Devito, grid best | ours / Devito: solve | whole run |")
+    print("|---|---|---|---|---|---|")
+    sbs = {}
+    for t in TARGETS:
+        p, b_d = c_found[t]["pick"], best(c_dev, t)
+        if not (p and b_d):
+            print(f"| {t:g} | - | - | - |")
+            continue
+        o, w, d = side_by_side(a, p, b_d)
+        sbs[str(t)] = {"cspm_solve_s": o, "cspm_wall_s": w, "devito_s": d}
+        print(f"| {t:g} | {o * 1e3:.2f} ms | {w * 1e3:.2f} ms | {d * 1e3:.2f} ms | {o / d:.2f} | {w / d:.2f} |")
     os.makedirs(os.path.join(ROOT, "artifacts"), exist_ok=True)
     with open(os.path.join(ROOT, "artifacts", "devito-compare.json"), "w") as f:
         json.dump({"table1": {"cspm": t_ours, "devito_so2": t_dev2, "devito_so4": t_dev4},
                    "front": {"cspm": c_ours, "devito": c_dev},
-                   "found": {str(t): v for t, v in c_found.items()}}, f)
+                   "found": {str(t): v for t, v in c_found.items()},
+                   "side_by_side": sbs}, f)
 
 
 if __name__ == "__main__":

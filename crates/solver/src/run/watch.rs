@@ -200,7 +200,9 @@ impl Watch {
 /// potential and kinetic parts, `int p^2 / (rho0 c0^2) dx`.
 /// The sum runs at the particle spacing, or at most [`ENERGY_SAMPLES`] points over
 /// the envelope: a pulse that smooth is resolved many times over by them, and a
-/// wide pulse (small k) costs no more than a narrow one.
+/// wide pulse (small k) costs no more than a narrow one. It only scales the
+/// watch's energy bound (four times it), but a short run paid more for it than
+/// for its steps at 65,536 points (`tests::the_free_pulse_energy_is_resolved`).
 pub(super) fn free_pulse_energy(wave: &FreeWave, dx: f64, rho0: f64) -> f64 {
     let reach = wave.reach();
     let n = ((2.0 * reach / dx).ceil() as usize).clamp(1, ENERGY_SAMPLES);
@@ -213,4 +215,53 @@ pub(super) fn free_pulse_energy(wave: &FreeWave, dx: f64, rho0: f64) -> f64 {
 }
 
 /// Most points the free pulse's energy is summed over (see [`free_pulse_energy`]).
-const ENERGY_SAMPLES: usize = 1 << 16;
+const ENERGY_SAMPLES: usize = 1 << 10;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::exact::Exact;
+    use crate::scene::{case, resolve, Limits};
+
+    /// The sum at [`ENERGY_SAMPLES`] points is the integral to 1e-9, against
+    /// Simpson's rule on 2^20 intervals over twice the reach, for every 1D case's
+    /// pulse and at spacings from 0.01 m to 0.2 m (the cap binds below about
+    /// 0.5 m for the modulated pulse, 0.07 m for the packet).
+    #[test]
+    fn the_free_pulse_energy_is_resolved() {
+        let mut checked = 0;
+        for name in ["pulse", "soft", "packet", "interface", "bounce"] {
+            let scene = resolve(case(name).unwrap().to_value(), &[], &Limits::default()).unwrap();
+            let exact = Exact::of(&scene);
+            for wave in exact.waves() {
+                let (reach, rho0, c0) = (2.0 * wave.reach(), wave.rho0, wave.c0);
+                let n = 1 << 20;
+                let h = 2.0 * reach / n as f64;
+                let f = |i: usize| wave.p(wave.x0 - reach + i as f64 * h, 0.0).powi(2);
+                let simpson = (0..=n)
+                    .map(|i| {
+                        f(i) * if i == 0 || i == n {
+                            1.0
+                        } else if i % 2 == 1 {
+                            4.0
+                        } else {
+                            2.0
+                        }
+                    })
+                    .sum::<f64>()
+                    * h
+                    / 3.0
+                    / (rho0 * c0 * c0);
+                for dx in [0.01, 0.04, 0.094, 0.2] {
+                    let e = free_pulse_energy(wave, dx, rho0);
+                    assert!(
+                        (e - simpson).abs() <= 1e-9 * simpson,
+                        "{name} dx {dx}: {e} against {simpson}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= 20, "{checked} cases");
+    }
+}

@@ -468,6 +468,19 @@ impl FreeWave {
         }
     }
 
+    /// [`FreeWave::p`] and [`FreeWave::v`] at once, the shape evaluated once: the
+    /// same values to the bit.
+    #[inline]
+    pub fn p_and_v(&self, x: f64, t: f64) -> (f64, f64) {
+        if self.standing {
+            let (a, b) = self.halves(x - self.x0, self.c0 * t);
+            (0.5 * (a + b), 0.5 * (a - b) / self.impedance)
+        } else {
+            let p = self.p(x, t);
+            (p, self.dir * p / self.impedance)
+        }
+    }
+
     /// Particle velocity, m/s: p / (rho0 c0) along the direction of travel (the
     /// standing wave's halves each carry their own).
     #[inline]
@@ -569,6 +582,16 @@ impl Part {
             .iter()
             .map(|im| im.coef * im.sign * self.wave.v(im.sign * x + im.shift, t))
             .sum()
+    }
+
+    /// [`Part::p`] and [`Part::v`] at once, each image's wave evaluated once: the
+    /// same sums, in the same order from the same start, as `Iterator::sum`'s.
+    fn p_and_v(&self, x: f64, t: f64) -> (f64, f64) {
+        let zero: f64 = std::iter::empty::<f64>().sum();
+        self.images.iter().fold((zero, zero), |(p, v), im| {
+            let (pw, vw) = self.wave.p_and_v(im.sign * x + im.shift, t);
+            (p + im.coef * pw, v + im.coef * im.sign * vw)
+        })
     }
 }
 
@@ -712,6 +735,24 @@ impl Exact {
         match self.parts.as_slice() {
             [part] => part.p(x, t),
             parts => parts.iter().map(|part| part.p(x, t)).sum(),
+        }
+    }
+
+    /// [`Exact::p`] and [`Exact::v`] at once (the initial fields), each wave
+    /// evaluated once: the same values to the bit.
+    pub fn p_and_v(&self, x: f64, t: f64) -> (f64, f64) {
+        if let Some(rays) = &self.rays {
+            return (rays.p(x, t), rays.v(x, t));
+        }
+        match self.parts.as_slice() {
+            [part] => part.p_and_v(x, t),
+            parts => {
+                let zero: f64 = std::iter::empty::<f64>().sum();
+                parts.iter().fold((zero, zero), |(p, v), part| {
+                    let (pp, pv) = part.p_and_v(x, t);
+                    (p + pp, v + pv)
+                })
+            }
         }
     }
 
@@ -1017,6 +1058,55 @@ impl Rays {
 
 #[cfg(test)]
 mod tests {
+    /// `Exact::p_and_v` is `(Exact::p, Exact::v)` to the bit: every 1D case
+    /// (images of rigid and soft walls, the bounce's many, an interface's rays),
+    /// standing and left-going waves, at points over the domain and beyond, at
+    /// several times.
+    #[test]
+    fn p_and_v_are_p_and_v_to_the_bit() {
+        use crate::scene::{case, resolve, Limits};
+        use serde_json::json;
+        let mut compared = 0;
+        for name in [
+            "pulse",
+            "soft",
+            "rigid",
+            "absorbing",
+            "bounce",
+            "packet",
+            "interface",
+            "source",
+        ] {
+            for dir in [None, Some("standing"), Some("left")] {
+                let mut sets = Vec::new();
+                if let Some(d) = dir {
+                    if name != "pulse" {
+                        continue;
+                    }
+                    sets.push(("wave.direction".to_string(), json!(d)));
+                }
+                let scene =
+                    resolve(case(name).unwrap().to_value(), &sets, &Limits::default()).unwrap();
+                let exact = super::Exact::of(&scene);
+                let d = &scene.scene().domain;
+                for i in 0..=400 {
+                    let x = d.x_min - 20.0 + (d.x_max - d.x_min + 40.0) * i as f64 / 400.0;
+                    for t in [0.0, 0.013, 0.25, 0.6] {
+                        let (p, v) = exact.p_and_v(x, t);
+                        let (ep, ev) = (exact.p(x, t), exact.v(x, t));
+                        assert_eq!(
+                            (p.to_bits(), v.to_bits()),
+                            (ep.to_bits(), ev.to_bits()),
+                            "{name} {dir:?} x {x} t {t}: ({p}, {v}) against ({ep}, {ev})"
+                        );
+                        compared += usize::from(p != 0.0);
+                    }
+                }
+            }
+        }
+        assert!(compared > 5_000, "{compared} nonzero values compared");
+    }
+
     use super::*;
     use crate::scene::{case, Limits, ValidScene};
 

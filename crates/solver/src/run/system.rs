@@ -153,8 +153,7 @@ impl<'s> System<'s> {
             skips.uniform_stencil && !lagrangian,
         );
         let exact = Exact::of(scene);
-        let p: Vec<f64> = layout.x.iter().map(|&x| exact.p(x, 0.0)).collect();
-        let v: Vec<f64> = layout.x.iter().map(|&x| exact.v(x, 0.0)).collect();
+        let (p, v): (Vec<f64>, Vec<f64>) = layout.x.iter().map(|&x| exact.p_and_v(x, 0.0)).unzip();
         let lagrangian = lagrangian.then(|| Lagrangian::new(scene, kernel, &layout, &mut ops, &v));
         let media = Media::new(scene, &layout.x);
         let scratch = if media.is_some() {

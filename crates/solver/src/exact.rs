@@ -1067,16 +1067,8 @@ mod tests {
         use crate::scene::{case, resolve, Limits};
         use serde_json::json;
         let mut compared = 0;
-        for name in [
-            "pulse",
-            "soft",
-            "rigid",
-            "absorbing",
-            "bounce",
-            "packet",
-            "interface",
-            "source",
-        ] {
+        let cases = crate::scene::CASES.iter().filter(|c| !c.ends_with("2d"));
+        for &name in cases {
             for dir in [None, Some("standing"), Some("left")] {
                 let mut sets = Vec::new();
                 if let Some(d) = dir {

@@ -181,7 +181,7 @@ impl Stepper<System<'_>> for Leapfrog {
             Form::Fused => {
                 if self.lanes_for(sys, &rows) {
                     let lanes = self.lanes.as_mut().expect("loaded");
-                    lanes_step(sys, lanes, t1, rows);
+                    lanes_steps(sys, lanes, n, rows, false);
                     sys.bound(Field::V, t1 + 0.5 * dt);
                     lanes.after_v_rules(&sys.v);
                 } else {
@@ -214,7 +214,7 @@ impl Stepper<System<'_>> for Leapfrog {
         }
         let dt = sys.dt;
         let lanes = self.lanes.as_mut().expect("loaded");
-        lanes_two_steps(sys, lanes, n, rows);
+        lanes_steps(sys, lanes, n, rows, true);
         sys.bound(Field::V, (n + 2) as f64 * dt + 0.5 * dt);
         lanes.after_v_rules(&sys.v);
         true
@@ -414,36 +414,10 @@ fn fused_step(sys: &mut System, t1: f64, rows: Range<usize>, parallel: bool) {
 
 /// [`fused_step`] with the rows the lanes hold stepped there (`lanes`), and the
 /// rest of `rows` (the few past the lanes' block) and the ends' p rules on the
-/// state, in the order `fused_step` takes them.
-fn lanes_step(sys: &mut System, lanes: &mut Lanes, t1: f64, rows: Range<usize>) {
-    let (a, b) = sys.step_coefficients();
-    let System {
-        p,
-        v,
-        layout,
-        ops,
-        exact,
-        ..
-    } = sys;
-    let Layout { x, left, right, .. } = layout;
-    let (x, wave) = (&x[..], exact.free());
-    let (grad, div) = (ops.grad(), ops.div());
-    let rest = lanes.rows().end..rows.end;
-    lanes.step(
-        p,
-        v,
-        |p, v| div.apply_add_rows(v, a, p, rest.clone()),
-        |p| {
-            left.apply(Field::P, p, None, x, t1, wave);
-            right.apply(Field::P, p, None, x, t1, wave);
-        },
-        |v, p| grad.apply_add_rows(p, b, v, rest.clone()),
-    );
-}
-
-/// Steps `n` and `n + 1` ([`Lanes::two_steps`]), as two [`lanes_step`]s and the
-/// first one's v rules take them (the same times to the bit).
-fn lanes_two_steps(sys: &mut System, lanes: &mut Lanes, n: u64, rows: Range<usize>) {
+/// state, in the order `fused_step` takes them: step `n`, or steps `n` and
+/// `n + 1` when `two` ([`Lanes::two_steps`], with the first one's v rules as
+/// [`System::bound`] takes them, at the same times to the bit).
+fn lanes_steps(sys: &mut System, lanes: &mut Lanes, n: u64, rows: Range<usize>, two: bool) {
     let (a, b) = sys.step_coefficients();
     let dt = sys.dt;
     let System {
@@ -459,25 +433,25 @@ fn lanes_two_steps(sys: &mut System, lanes: &mut Lanes, n: u64, rows: Range<usiz
     let (grad, div) = (ops.grad(), ops.div());
     let rest = lanes.rows().end..rows.end;
     let ends = std::cell::RefCell::new((left, right));
-    lanes.two_steps(
-        p,
-        v,
-        |p, v| div.apply_add_rows(v, a, p, rest.clone()),
-        |p, step| {
-            let t = (n + 1 + step as u64) as f64 * dt;
-            let (left, right) = &mut *ends.borrow_mut();
-            left.apply(Field::P, p, None, x, t, wave);
-            right.apply(Field::P, p, None, x, t, wave);
-        },
-        |v, p| grad.apply_add_rows(p, b, v, rest.clone()),
-        |v, p| {
-            // `System::bound(Field::V, t1 + 0.5 * dt)` of step n.
-            let (left, right) = &mut *ends.borrow_mut();
-            let t = (n + 1) as f64 * dt + 0.5 * dt;
-            left.apply(Field::V, v, Some(p), x, t, wave);
-            right.apply(Field::V, v, Some(p), x, t, wave);
-        },
-    );
+    let rest_p = |p: &mut [f64], v: &[f64]| div.apply_add_rows(v, a, p, rest.clone());
+    let rest_v = |v: &mut [f64], p: &[f64]| grad.apply_add_rows(p, b, v, rest.clone());
+    let ends_p = |p: &mut [f64], step: usize| {
+        let t = (n + 1 + step as u64) as f64 * dt;
+        let (left, right) = &mut *ends.borrow_mut();
+        left.apply(Field::P, p, None, x, t, wave);
+        right.apply(Field::P, p, None, x, t, wave);
+    };
+    if !two {
+        lanes.step(p, v, rest_p, |p| ends_p(p, 0), rest_v);
+        return;
+    }
+    let rules_v = |v: &mut [f64], p: &[f64]| {
+        let (left, right) = &mut *ends.borrow_mut();
+        let t = (n + 1) as f64 * dt + 0.5 * dt;
+        left.apply(Field::V, v, Some(p), x, t, wave);
+        right.apply(Field::V, v, Some(p), x, t, wave);
+    };
+    lanes.two_steps(p, v, rest_p, ends_p, rest_v, rules_v);
 }
 
 /// One staggered step with per-row weights, v first: `v^{n+1/2}` from `p^n`,

@@ -99,16 +99,18 @@ def main():
         d = devito(a.python, a.repeat, [0.04], [0.1], [2, 4])
         t_dev2.append(d[0])
         t_dev4.append(d[1])
-    med = lambda cs: sorted(c["median_s"] for c in cs)[len(cs) // 2]
+    med = lambda cs, key="median_s": sorted(c[key] for c in cs)[len(cs) // 2]
     o, d2, d4 = med(t_ours), med(t_dev2), med(t_dev4)
-    print("### Table 1 (dx 0.04, CFL 0.1, t 0.25 s), solve time\n")
+    os_ = med(t_ours, "solve_median_s")
+    print("### Table 1 (dx 0.04, CFL 0.1, t 0.25 s)\n")
     print("| code | median s | l_error | ratio to cspm |")
     print("|---|---|---|---|")
-    print(f"| cspm-sweep `cspm run --case pulse` | {o:.4f} | {t_ours[0]['l_error']:.3e} | 1 |")
-    print(f"| Devito space order 2 | {d2:.4f} | {t_dev2[0]['l_error']:.3e} | {d2 / o:.2f} |")
-    print(f"| Devito space order 4 | {d4:.4f} | {t_dev4[0]['l_error']:.3e} | {d4 / o:.2f} |")
+    print(f"| cspm-sweep `cspm run --case pulse`, whole run (`wall_s`) | {o:.4f} | {t_ours[0]['l_error']:.3e} | 1 |")
+    print(f"| cspm-sweep, its steps (`solve_s`) | {os_:.4f} | | {os_ / o:.2f} |")
+    print(f"| Devito space order 2 (`op.apply`) | {d2:.4f} | {t_dev2[0]['l_error']:.3e} | {d2 / o:.2f} |")
+    print(f"| Devito space order 4 (`op.apply`) | {d4:.4f} | {t_dev4[0]['l_error']:.3e} | {d4 / o:.2f} |")
     print(f"\nmedian of {rounds} rounds of {a.repeat} runs each, alternating the codes; "
-          f"ours / Devito so2 = {o / d2:.2f}\n")
+          f"ours / Devito so2 = {o / d2:.2f} (whole run), {os_ / d2:.2f} (solve)\n")
 
     if a.table1:
         return 0

@@ -1058,13 +1058,16 @@ impl Rays {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use crate::scene::{case, Limits, ValidScene};
+
     /// `Exact::p_and_v` is `(Exact::p, Exact::v)` to the bit: every 1D case
     /// (images of rigid and soft walls, the bounce's many, an interface's rays),
     /// standing and left-going waves, at points over the domain and beyond, at
     /// several times.
     #[test]
     fn p_and_v_are_p_and_v_to_the_bit() {
-        use crate::scene::{case, resolve, Limits};
+        use crate::scene::resolve;
         use serde_json::json;
         let mut compared = 0;
         let cases = crate::scene::CASES.iter().filter(|c| !c.ends_with("2d"));
@@ -1079,7 +1082,7 @@ mod tests {
                 }
                 let scene =
                     resolve(case(name).unwrap().to_value(), &sets, &Limits::default()).unwrap();
-                let exact = super::Exact::of(&scene);
+                let exact = Exact::of(&scene);
                 let d = &scene.scene().domain;
                 for i in 0..=400 {
                     let x = d.x_min - 20.0 + (d.x_max - d.x_min + 40.0) * i as f64 / 400.0;
@@ -1098,9 +1101,6 @@ mod tests {
         }
         assert!(compared > 5_000, "{compared} nonzero values compared");
     }
-
-    use super::*;
-    use crate::scene::{case, Limits, ValidScene};
 
     fn exact(name: &str) -> Exact {
         Exact::of(&ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap())

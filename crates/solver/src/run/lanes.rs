@@ -371,12 +371,7 @@ impl Lanes {
     ) {
         self.halos(Which::V, v);
         // p of every row, and v of most, K + 1 rows behind.
-        match self.k {
-            1 => self.paired::<1, 3>(),
-            2 => self.paired::<2, 5>(),
-            3 => self.paired::<3, 7>(),
-            _ => self.paired::<4, 9>(),
-        }
+        self.pass(1);
         self.finish_p(p, v, &mut rest_p, ends_p);
         self.finish_v(p, v, self.k + 1, &mut rest_v);
     }
@@ -406,12 +401,7 @@ impl Lanes {
     ) {
         let (k, s) = (self.k, self.s);
         self.halos(Which::V, v);
-        match k {
-            1 => self.paired_two::<1, 3>(),
-            2 => self.paired_two::<2, 5>(),
-            3 => self.paired_two::<3, 7>(),
-            _ => self.paired_two::<4, 9>(),
-        }
+        self.pass(3);
         self.finish_p(p, v, &mut rest_p, |p| ends_p(p, 0));
         self.finish_v(p, v, k + 1, &mut rest_v);
         rules_v(v, p);
@@ -479,40 +469,25 @@ impl Lanes {
         self.strips_in(Which::V, v);
     }
 
-    /// p of segment rows `0..s` and v of rows `K + 1..s - K - 1`, block by block,
-    /// v trailing by K + 1 rows, so that its stencil's p are all new. The v rows
-    /// left out read a halo or a segment's first or last row, which an end rule
-    /// may set after the p pass.
-    fn paired<const K: usize, const W: usize>(&mut self) {
-        let s = self.s;
-        let (cp, cv): ([f64; K], [f64; K]) = (
-            std::array::from_fn(|k| self.cp[k]),
-            std::array::from_fn(|k| self.cv[k]),
-        );
-        let (p, v) = (self.p.get_mut(), self.v.get_mut());
-        let (v_lo, v_hi) = (K + 1, s - K - 1);
-        let mut done_v = v_lo;
-        let mut r = 0;
-        while r < s {
-            let e = (r + BLOCK).min(s);
-            odd_rows::<K, W>(&cp, v, p, r + K..e + K);
-            let to = (e.saturating_sub(K + 1)).min(v_hi);
-            if to > done_v {
-                odd_rows::<K, W>(&cv, p, v, done_v + K..to + K);
-                done_v = to;
-            }
-            r = e;
+    /// One pass over the block: p of segment rows `0..s`, and trailing it the
+    /// `levels` after it, block by block (1: v of the same step on rows
+    /// `K + 1..s - K - 1`; 3: also p and v of the next step on the rows
+    /// `wp..s - wp` and `wv..s - wv`, [`Lanes::two_steps_edge`]). Each row is
+    /// taken once every row its stencil reads holds the level it needs, and
+    /// before any row still to come reads its old value: row i reads rows up to
+    /// i + K of the level before, so each level trails that one by K rows (the
+    /// first v by K + 1). The rows left out read a halo or a row an end rule may
+    /// set after the pass.
+    fn pass(&mut self, levels: usize) {
+        match self.k {
+            1 => self.pass_k::<1, 3>(levels),
+            2 => self.pass_k::<2, 5>(levels),
+            3 => self.pass_k::<3, 7>(levels),
+            _ => self.pass_k::<4, 9>(levels),
         }
-        debug_assert_eq!(done_v, v_hi);
     }
 
-    /// [`Lanes::paired`], and trailing it p and v of the next step on the rows
-    /// `wp..s - wp` and `wv..s - wv` ([`Lanes::two_steps_edge`]), each row once
-    /// every row its stencil reads holds the level it needs, and before any row
-    /// still to come reads its old value (a row's p of the second step replaces
-    /// its p of the first only when the first step's v rows up to K past it are
-    /// done; likewise for v).
-    fn paired_two<const K: usize, const W: usize>(&mut self) {
+    fn pass_k<const K: usize, const W: usize>(&mut self, levels: usize) {
         let s = self.s;
         let (cp, cv): ([f64; K], [f64; K]) = (
             std::array::from_fn(|k| self.cp[k]),
@@ -520,16 +495,15 @@ impl Lanes {
         );
         let (wp, wv) = Self::two_steps_edge(K);
         let (p, v) = (self.p.get_mut(), self.v.get_mut());
-        let his = [s - K - 1, s - wp, s - wv];
+        let his = &[s - K - 1, s - wp, s - wv][..levels];
         let mut done = [K + 1, wp, wv];
+        let done = &mut done[..levels];
         let mut r = 0;
         while r < s {
             let e = (r + BLOCK).min(s);
             odd_rows::<K, W>(&cp, v, p, r + K..e + K);
-            // Each level trails the one it reads by K + 1 rows (the first v) or
-            // K rows (the rest): row i reads rows up to i + K of the level before.
             let mut ahead = e.saturating_sub(1);
-            for (level, (done, hi)) in done.iter_mut().zip(his).enumerate() {
+            for (level, (done, &hi)) in done.iter_mut().zip(his).enumerate() {
                 let to = ahead.saturating_sub(K).min(hi);
                 if to > *done {
                     let (c, f, out) = if level == 1 {
@@ -575,12 +549,12 @@ enum Which {
 /// the field, halos included), every lane: the first term first, as
 /// `Banded::apply_add_odd` sums a row.
 ///
-/// The 2K + 1 rows a row reads are a window of SIMD values slid by one row, so
-/// that each row of `f` is loaded once. Read from memory at each use (LLVM shared
-/// the loads of two rows at most, and its SLP pass shuffles lanes when asked to
-/// keep a window of plain arrays), a row took 2K - 1 loads of `f` more than this,
-/// and the load ports, not the arithmetic, bounded the step (BENCHMARKS.md "The
-/// lanes' window in registers").
+/// The 2K + 1 rows a row reads are a ring of SIMD values, so that each row of
+/// `f` is loaded once. Read from memory at each use (LLVM shared the loads of two
+/// rows at most, and its SLP pass shuffles lanes when asked to keep a window of
+/// plain arrays), a row took about 2K loads of `f` where it needs one, and the
+/// load ports, not the arithmetic, bounded the step (BENCHMARKS.md "The lanes'
+/// window in registers").
 #[inline(always)]
 fn odd_rows<const K: usize, const W: usize>(
     c: &[f64; K],

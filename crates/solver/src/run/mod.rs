@@ -430,12 +430,10 @@ pub(crate) fn drive<S: State + ?Sized>(
         if paired {
             // Step n was taken with step n - 1.
             paired = false;
-        } else if done < monitor.steps
-            && monitor.looks_at(done) == Look::None
-            && stepper.two_steps(sys, n)
-        {
+        } else if monitor.looks_at(done) == Look::None && stepper.two_steps(sys, n) {
             // Nothing happens after step n but the settle at Look::None, and
-            // nothing the monitor does there reads the state.
+            // nothing the monitor does there reads the state (the last step is a
+            // Look::State, so step n + 1 is one the run takes).
             stepper.settle(sys, done, Look::None);
             paired = true;
             continue;

@@ -155,6 +155,39 @@ impl Source {
         }
     }
 
+    /// [`Source::at`] (the same bits) and its rate ds/dt, Pa/s.
+    #[inline]
+    pub fn at_and_rate(&self, t: f64) -> (f64, f64) {
+        if !(t > 0.0) {
+            return (0.0, 0.0);
+        }
+        match *self {
+            Source::Harmonic { a, w, tau } => {
+                let r = t / tau;
+                let r2 = r * r;
+                let m = (-r2 * r2).exp_m1();
+                let (sin, cos) = ((w * t).sin(), (w * t).cos());
+                // d/dt (1 - exp(-r^4)) = 4 r^3 / tau exp(-r^4), exp(-r^4) = 1 + m.
+                let rate = a * (w * cos * -m + sin * 4.0 * r2 * r / tau * (1.0 + m));
+                (a * sin * -m, rate)
+            }
+            Source::Ricker { a, pf, delay } => {
+                let d = t - delay;
+                let u = pf * d;
+                let u = u * u;
+                let e = (-u).exp();
+                // ds/du = a e^-u (2u - 3), du/dt = 2 pf^2 d.
+                let rate = a * e * (2.0 * u - 3.0) * 2.0 * pf * pf * d;
+                (a * (1.0 - 2.0 * u) * e, rate)
+            }
+            Source::Gaussian { a, alpha, delay } => {
+                let d = t - delay;
+                let s = a * (-alpha * d * d).exp();
+                (s, -2.0 * alpha * d * s)
+            }
+        }
+    }
+
     /// The largest |s|, Pa.
     pub fn peak(&self) -> f64 {
         match *self {
@@ -222,6 +255,54 @@ impl Shape {
                 amplitude * (1.0 - 2.0 * e) * (-e).exp()
             }
             Shape::Signal { signal, slow } => signal.at(slow * xi),
+        }
+    }
+
+    /// [`Shape::at`] (the same bits) and the slope df/dxi, Pa/m, from the same
+    /// exp and cos (a sin more for the cosine-modulated shapes).
+    #[inline]
+    pub fn at_and_slope(&self, xi: f64) -> (f64, f64) {
+        match *self {
+            Shape::GaussianModulated { k, scale } => {
+                let s = k * xi;
+                let a = std::f64::consts::LN_2 / 200.0;
+                let (sin, cos) = (s.sin(), s.cos());
+                let e = (-a * s * s).exp();
+                let c = scale * 2.0 * k * k;
+                let f = c * (3.0 + 2.0 * cos) * e;
+                (
+                    f,
+                    c * k * e * (-2.0 * sin - (3.0 + 2.0 * cos) * 2.0 * a * s),
+                )
+            }
+            Shape::Gaussian { amplitude, alpha } => {
+                let f = amplitude * (-alpha * xi * xi).exp();
+                (f, -2.0 * alpha * xi * f)
+            }
+            Shape::Packet {
+                amplitude,
+                kw,
+                beta,
+            } => {
+                let (sin, cos) = ((kw * xi).sin(), (kw * xi).cos());
+                let e = (-beta * xi * xi).exp();
+                (
+                    amplitude * sin * e,
+                    amplitude * e * (kw * cos - 2.0 * beta * xi * sin),
+                )
+            }
+            Shape::Ricker { amplitude, q } => {
+                let e = q * xi * xi;
+                let g = (-e).exp();
+                (
+                    amplitude * (1.0 - 2.0 * e) * g,
+                    amplitude * g * (2.0 * e - 3.0) * 2.0 * q * xi,
+                )
+            }
+            Shape::Signal { signal, slow } => {
+                let (s, rate) = signal.at_and_rate(slow * xi);
+                (s, slow * rate)
+            }
         }
     }
 
@@ -457,6 +538,42 @@ impl FreeWave {
         (self.shape.at(u), self.shape.at(w))
     }
 
+    /// [`FreeWave::halves`] with each half's slope: a half left at 0 there has
+    /// slope 0 here, off by at most its envelope's `2^-54 |f(near)|` times the
+    /// shape's wavenumbers, a rounding of the slopes of the half that stays.
+    #[inline]
+    fn halves_and_slopes(&self, xi: f64, ct: f64) -> ((f64, f64), (f64, f64)) {
+        const NORMAL: f64 = f64::MIN_POSITIVE * (1u64 << 54) as f64;
+        let (u, w) = (xi - ct, xi + ct);
+        if self.shape.swamps(u, w) {
+            let a = self.shape.at_and_slope(u);
+            if a.0.abs() >= NORMAL {
+                return (a, (0.0, 0.0));
+            }
+            return (a, self.shape.at_and_slope(w));
+        }
+        if self.shape.swamps(w, u) {
+            let b = self.shape.at_and_slope(w);
+            if b.0.abs() >= NORMAL {
+                return ((0.0, 0.0), b);
+            }
+            return (self.shape.at_and_slope(u), b);
+        }
+        (self.shape.at_and_slope(u), self.shape.at_and_slope(w))
+    }
+
+    /// [`FreeWave::p`] (the same bits) and its slope dp/dx, Pa/m.
+    #[inline]
+    pub fn p_and_slope(&self, x: f64, t: f64) -> (f64, f64) {
+        if self.standing {
+            let ((a, da), (b, db)) = self.halves_and_slopes(x - self.x0, self.c0 * t);
+            (0.5 * (a + b), 0.5 * (da + db))
+        } else {
+            self.shape
+                .at_and_slope(x - self.x0 - self.dir * self.c0 * t)
+        }
+    }
+
     /// Sound pressure, Pa.
     #[inline]
     pub fn p(&self, x: f64, t: f64) -> f64 {
@@ -574,6 +691,15 @@ impl Part {
             .iter()
             .map(|im| im.coef * self.wave.p(im.sign * x + im.shift, t))
             .sum()
+    }
+
+    /// [`Part::p`] (the same sum) and its slope: a mirrored image's is negated.
+    fn p_and_slope(&self, x: f64, t: f64) -> (f64, f64) {
+        let zero: f64 = std::iter::empty::<f64>().sum();
+        self.images.iter().fold((zero, zero), |(p, g), im| {
+            let (pw, gw) = self.wave.p_and_slope(im.sign * x + im.shift, t);
+            (p + im.coef * pw, g + im.coef * im.sign * gw)
+        })
     }
 
     /// A mirrored image travels the other way.
@@ -751,6 +877,25 @@ impl Exact {
                 parts.iter().fold((zero, zero), |(p, v), part| {
                     let (pp, pv) = part.p_and_v(x, t);
                     (p + pp, v + pv)
+                })
+            }
+        }
+    }
+
+    /// [`Exact::p`] (the same bits) and its slope dp/dx, Pa/m, from the same
+    /// evaluations of each wave; in a layered medium the slope of the layer `x`
+    /// lies in (one-sided at an interface, where the slope jumps).
+    pub fn p_and_slope(&self, x: f64, t: f64) -> (f64, f64) {
+        if let Some(rays) = &self.rays {
+            return rays.p_and_slope(x, t);
+        }
+        match self.parts.as_slice() {
+            [part] => part.p_and_slope(x, t),
+            parts => {
+                let zero: f64 = std::iter::empty::<f64>().sum();
+                parts.iter().fold((zero, zero), |(p, g), part| {
+                    let (pp, pg) = part.p_and_slope(x, t);
+                    (p + pp, g + pg)
                 })
             }
         }
@@ -1044,6 +1189,28 @@ impl Rays {
             .sum()
     }
 
+    /// [`Rays::p`] (the same sum) and its slope dp/dx in the layer of `x`; on an
+    /// interface, where the slope jumps, the mean of the two sides' (the limit of
+    /// central differences).
+    pub fn p_and_slope(&self, x: f64, t: f64) -> (f64, f64) {
+        let j = self.layer(x);
+        let (p, g) = self.in_layer(j, x, t);
+        if j > 0 && self.bounds[j - 1] == x {
+            return (p, 0.5 * (g + self.in_layer(j - 1, x, t).1));
+        }
+        (p, g)
+    }
+
+    /// p and dp/dx of layer j's waves at `x`.
+    fn in_layer(&self, j: usize, x: f64, t: f64) -> (f64, f64) {
+        let c = self.media[j].0;
+        let zero: f64 = std::iter::empty::<f64>().sum();
+        self.rays[j].iter().fold((zero, zero), |(p, g), r| {
+            let (f, df) = self.shapes[r.shape].at_and_slope(r.m * (x - r.d * c * t) + r.q);
+            (p + r.a * f, g + r.a * r.m * df)
+        })
+    }
+
     /// Particle velocity, m/s.
     pub fn v(&self, x: f64, t: f64) -> f64 {
         let j = self.layer(x);
@@ -1104,6 +1271,96 @@ mod tests {
 
     fn exact(name: &str) -> Exact {
         Exact::of(&ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap())
+    }
+
+    /// `Exact::p_and_slope` is `Exact::p` to the bit and its slope dp/dx to 1e-8
+    /// of the amplitude per metre, against fourth-order central differences of p:
+    /// every 1D case (images, the bounce's many, rays), every shape in every
+    /// direction in free field and between walls, every source signal with and
+    /// without a layer. Points where p is not smooth at the differences' scale
+    /// (a source's front, an interface) have no slope to check: the two step
+    /// sizes disagree there, and they must be rare.
+    #[test]
+    fn p_and_slope_are_p_and_its_slope() {
+        use serde_json::json;
+        let mut scenes: Vec<ValidScene> = crate::scene::CASES
+            .iter()
+            .filter(|c| !c.ends_with("2d"))
+            .map(|&name| ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap())
+            .collect();
+        for name in ["pulse", "soft", "rigid"] {
+            for wave in shapes() {
+                scenes.push(scene_with(name, json!({ "wave": wave })));
+            }
+        }
+        for signal in [
+            json!({"kind": "harmonic", "frequency": 100.0, "ramp": 1.5}),
+            json!({"kind": "ricker", "frequency": 85.0}),
+            json!({"kind": "gaussian", "half_width": 0.003}),
+        ] {
+            for layers in [
+                json!([]),
+                json!([{"x_start": 30.0, "c0": 680.0, "rho0": 2.0}]),
+            ] {
+                scenes.push(scene_with(
+                    "source",
+                    json!({"boundary": {"left": {"kind": "source", "signal": signal},
+                                        "right": {"kind": "rigid"}},
+                           "domain": {"x_max": 50.0}, "medium": {"layers": layers},
+                           "numerics": {"t_end": 0.4}, "output": {"times": [0.4]}}),
+                ));
+            }
+        }
+        let (mut compared, mut rough) = (0, 0);
+        for scene in &scenes {
+            let e = Exact::of(scene);
+            let d = &scene.scene().domain;
+            let tol = 1e-8 * e.amplitude();
+            let diff = |x: f64, t: f64, h: f64| {
+                let p = |k: f64| e.p(x + k * h, t);
+                (8.0 * (p(1.0) - p(-1.0)) - (p(2.0) - p(-2.0))) / (12.0 * h)
+            };
+            for i in 0..=300 {
+                let x = d.x_min + (d.x_max - d.x_min) * i as f64 / 300.0 + 1e-3 * (i % 7) as f64;
+                for t in [0.0, 0.013, 0.1, 0.25, 0.37] {
+                    let (p, g) = e.p_and_slope(x, t);
+                    let ep = e.p(x, t);
+                    assert_eq!(p.to_bits(), ep.to_bits(), "{x} {t}: p {p} against {ep}");
+                    let (coarse, fine) = (diff(x, t, 2e-3), diff(x, t, 1e-3));
+                    if (coarse - fine).abs() > tol {
+                        rough += 1;
+                        continue;
+                    }
+                    assert!(
+                        (g - fine).abs() < tol,
+                        "{:?} x {x} t {t}: slope {g} against {fine}",
+                        scene.scene().wave.kind
+                    );
+                    compared += usize::from(g.abs() > 1e3 * tol);
+                }
+            }
+        }
+        assert!(compared > 20_000, "{compared} slopes compared");
+        assert!(rough < compared / 500, "{rough} points not smooth");
+        // On an interface: the mean of the one-sided slopes (second order, h 1e-4).
+        let e = layered(two_layers(), "rigid", 0.6);
+        let (x, h, mut kinks) = (50.0, 1e-4, 0);
+        for t in [0.0870, 0.0876, 0.0882, 0.0888, 0.0894] {
+            let p = |k: f64| e.p(x + k * h, t);
+            let right = (-3.0 * p(0.0) + 4.0 * p(1.0) - p(2.0)) / (2.0 * h);
+            let left = (3.0 * p(0.0) - 4.0 * p(-1.0) + p(-2.0)) / (2.0 * h);
+            let g = e.p_and_slope(x, t).1;
+            let tol = 1e-6 * e.amplitude();
+            assert!(
+                (g - 0.5 * (left + right)).abs() < tol,
+                "t {t}: {g} vs {left} {right}"
+            );
+            kinks += usize::from((left - right).abs() > 1e3 * tol);
+        }
+        assert!(
+            kinks >= 3,
+            "the slope jumps at the interface at {kinks} times"
+        );
     }
 
     /// A standing wave's skipped half changes no bit: p and v against both halves

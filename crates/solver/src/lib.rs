@@ -36,4 +36,4 @@ pub mod verify;
 
 /// Identifies the numerical algorithm for result reuse: bump the revision whenever
 /// a change can alter any result bit.
-pub const SOLVER_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+r7");
+pub const SOLVER_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+r8");

@@ -390,14 +390,8 @@ impl<'s> System<'s> {
         let fl = self.layout.fluid();
         let x = &self.layout.x[fl.clone()];
         let p = &p[fl];
-        let exact: Vec<f64> = x.iter().map(|&x| self.exact.p(x, t)).collect();
-        // The exact slope by central differences: a step of dx / 1000 leaves a
-        // relative error near 1e-7 (dx / wave scale)^2, far below the shift's own.
-        let eps = 1e-3 * self.scene.dx();
-        let slope: Vec<f64> = x
-            .iter()
-            .map(|&x| (self.exact.p(x + eps, t) - self.exact.p(x - eps, t)) / (2.0 * eps))
-            .collect();
+        let (exact, slope): (Vec<f64>, Vec<f64>) =
+            x.iter().map(|&x| self.exact.p_and_slope(x, t)).unzip();
         Snapshot {
             energy,
             t,

@@ -14,6 +14,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control};
 

@@ -418,6 +418,9 @@ fn bench_finds_the_cheapest_configuration_for_a_target() {
             vec!["--target", "1e-3", "--cfl-range", "2,1"],
             "--cfl-range",
         ),
+        (vec!["--warm-up", "-1"], "--warm-up"),
+        (vec!["--warm-up", "NaN"], "--warm-up"),
+        (vec!["--warm-up", "soon"], "--warm-up"),
     ] {
         let out = cspm(&[&["bench", "--case", "pulse"][..], &args[..]].concat());
         assert_eq!(out.status.code(), Some(2), "{args:?}");

@@ -59,13 +59,13 @@ def pick_timed(cspm, repeat, pick):
     return c
 
 
-def side_by_side(a, pick, dev, rounds=3):
+def side_by_side(a, pick, dev):
     """Each code's own pick for a target, timed again alternating the codes:
     the median over the rounds of each round's median, both in fresh processes,
     so that neither side keeps the luck of its search (the grid's best of ~90
     noisy medians is biased low, and so is a search's)."""
     t_o, t_w, t_d = [], [], []
-    for _ in range(rounds):
+    for _ in range(a.rounds):
         c = pick_timed(a.cspm, a.repeat, pick)
         t_o.append(c["solve_median_s"])
         t_w.append(c["median_s"])
@@ -89,10 +89,14 @@ def main():
     ap.add_argument("--repeat", type=int, default=11)
     ap.add_argument("--quick", action="store_true", help="a small front, for a smoke run")
     ap.add_argument("--table1", action="store_true", help="Table 1 only, no front")
+    ap.add_argument("--rounds", type=int, default=7,
+                    help="alternating rounds of each side-by-side timing: the host has slow "
+                         "phases of seconds that slow a whole process, and a median over few "
+                         "rounds lands on either side of them")
     a = ap.parse_args()
 
     # 1. Table 1, alternating the two codes so that drift of the machine hits both.
-    rounds = 3
+    rounds = a.rounds
     t_ours, t_dev2, t_dev4 = [], [], []
     for _ in range(rounds):
         t_ours.append(ours(a.cspm, a.repeat, {})[0])
@@ -141,7 +145,7 @@ def main():
         ratio = f"{p['median_s'] / b_d['median_s']:.2f}" if p and b_d else "-"
         print(f"| {t:g} | {ff} | {fo} | {fd} | {ratio} |")
     print("\nThe searches' own times of their picks (ours: the whole run, setup and error "
-          "included). Side by side, each pick timed again in fresh processes, 3 rounds of "
+          f"included). Side by side, each pick timed again in fresh processes, {a.rounds} rounds of "
           f"{a.repeat} runs alternating the codes (the median over the rounds of each round's "
           "median); ours as the solve (`solve_s`: the steps, as Devito's `op.apply`) and as "
           "the whole run (`wall_s`: the lattice, the initial field and the error too):\n")

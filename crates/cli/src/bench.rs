@@ -1,6 +1,6 @@
 //! `cspm bench`: run time against error. Each configuration (the scene flags,
 //! times the Cartesian product of `--grid` lists) runs `--repeat` times after a
-//! warm-up; the report gives wall time (median, min, max), particle-steps per
+//! warm-up (the process's, `--warm-up`, then one run of its own); the report gives wall time (median, min, max), particle-steps per
 //! second and the errors, and marks the Pareto front: the configurations that no
 //! other one beats on both wall time and l_error.
 
@@ -20,6 +20,13 @@ pub struct BenchArgs {
     /// Number of timed runs of each configuration (after one untimed warm-up).
     #[arg(long, default_value_t = 5)]
     pub repeat: usize,
+    /// Before timing anything, run the first configuration untimed for this long,
+    /// s (at least once when positive; 0: no warm-up beyond each configuration's
+    /// one). A young process runs slower (BENCHMARKS.md: up to 1.7x in its first
+    /// ~0.3 s on the shared host); a worker, and a peer timed after its imports
+    /// and JIT, is not young.
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    pub warm_up: f64,
     /// A scene key and the values to try, e.g. `--grid dx=0.02,0.04` (repeatable;
     /// the configurations are the Cartesian product).
     #[arg(long = "grid", value_name = "KEY=V1,V2,..")]
@@ -73,12 +80,23 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
     if args.repeat == 0 {
         return Err(UsageError("--repeat: must be at least 1".into()).into());
     }
+    if !(args.warm_up.is_finite() && args.warm_up >= 0.0) {
+        return Err(UsageError(format!(
+            "--warm-up {}: must be a finite number of seconds, at least 0",
+            args.warm_up
+        ))
+        .into());
+    }
     let base = args.scene.resolve()?.scene().to_value();
+    let points = grid_points(&args.grid)?;
+    let first = resolve(base.clone(), &points[0], &Limits::default())
+        .map_err(|e| UsageError(format!("--grid: {e}")))?;
+    warm_up(&first, args.warm_up);
     if let Some(target) = args.target {
         return cheapest_for(args, base, target);
     }
     let mut configs = Vec::new();
-    for point in grid_points(&args.grid)? {
+    for point in points {
         let scene = resolve(base.clone(), &point, &Limits::default())
             .map_err(|e| UsageError(format!("--grid: {e}")))?;
         let origin = Instant::now();
@@ -121,6 +139,17 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
     mark_pareto(&mut configs);
     println!("{}", json!({ "configs": configs }));
     Ok(())
+}
+
+/// Runs `scene` untimed until `seconds` have passed (at least once when positive).
+fn warm_up(scene: &cspm_solver::scene::ValidScene, seconds: f64) {
+    let start = Instant::now();
+    while seconds > 0.0 {
+        let _ = run(scene, &Control::default());
+        if start.elapsed().as_secs_f64() >= seconds {
+            break;
+        }
+    }
 }
 
 /// `cspm bench --target`: the search of `cspm_solver::cheapest`, each run timed

@@ -143,11 +143,14 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
 
 /// Runs `scene` untimed until `seconds` have passed (at least once when positive).
 fn warm_up(scene: &cspm_solver::scene::ValidScene, seconds: f64) {
+    if seconds <= 0.0 {
+        return;
+    }
     let start = Instant::now();
-    while seconds > 0.0 {
+    loop {
         let _ = run(scene, &Control::default());
         if start.elapsed().as_secs_f64() >= seconds {
-            break;
+            return;
         }
     }
 }

@@ -670,6 +670,16 @@ impl Free {
     }
 }
 
+/// The sums of `f`'s pairs over `items`, in order from the start
+/// `Iterator::sum` takes, so each is the bits of the sum of its column alone.
+fn pair_sum<T>(items: &[T], f: impl Fn(&T) -> (f64, f64)) -> (f64, f64) {
+    let zero: f64 = std::iter::empty::<f64>().sum();
+    items.iter().fold((zero, zero), |(a, b), item| {
+        let (x, y) = f(item);
+        (a + x, b + y)
+    })
+}
+
 /// One image: the free wave evaluated at `sign * x + shift`, weighted by `coef`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Image {
@@ -695,10 +705,9 @@ impl Part {
 
     /// [`Part::p`] (the same sum) and its slope: a mirrored image's is negated.
     fn p_and_slope(&self, x: f64, t: f64) -> (f64, f64) {
-        let zero: f64 = std::iter::empty::<f64>().sum();
-        self.images.iter().fold((zero, zero), |(p, g), im| {
+        pair_sum(&self.images, |im| {
             let (pw, gw) = self.wave.p_and_slope(im.sign * x + im.shift, t);
-            (p + im.coef * pw, g + im.coef * im.sign * gw)
+            (im.coef * pw, im.coef * im.sign * gw)
         })
     }
 
@@ -713,10 +722,9 @@ impl Part {
     /// [`Part::p`] and [`Part::v`] at once, each image's wave evaluated once: the
     /// same sums, in the same order from the same start, as `Iterator::sum`'s.
     fn p_and_v(&self, x: f64, t: f64) -> (f64, f64) {
-        let zero: f64 = std::iter::empty::<f64>().sum();
-        self.images.iter().fold((zero, zero), |(p, v), im| {
+        pair_sum(&self.images, |im| {
             let (pw, vw) = self.wave.p_and_v(im.sign * x + im.shift, t);
-            (p + im.coef * pw, v + im.coef * im.sign * vw)
+            (im.coef * pw, im.coef * im.sign * vw)
         })
     }
 }
@@ -872,32 +880,19 @@ impl Exact {
         }
         match self.parts.as_slice() {
             [part] => part.p_and_v(x, t),
-            parts => {
-                let zero: f64 = std::iter::empty::<f64>().sum();
-                parts.iter().fold((zero, zero), |(p, v), part| {
-                    let (pp, pv) = part.p_and_v(x, t);
-                    (p + pp, v + pv)
-                })
-            }
+            parts => pair_sum(parts, |part| part.p_and_v(x, t)),
         }
     }
 
     /// [`Exact::p`] (the same bits) and its slope dp/dx, Pa/m, from the same
-    /// evaluations of each wave; in a layered medium the slope of the layer `x`
-    /// lies in (one-sided at an interface, where the slope jumps).
+    /// evaluations of each wave (in a layered medium: [`Rays::p_and_slope`]).
     pub fn p_and_slope(&self, x: f64, t: f64) -> (f64, f64) {
         if let Some(rays) = &self.rays {
             return rays.p_and_slope(x, t);
         }
         match self.parts.as_slice() {
             [part] => part.p_and_slope(x, t),
-            parts => {
-                let zero: f64 = std::iter::empty::<f64>().sum();
-                parts.iter().fold((zero, zero), |(p, g), part| {
-                    let (pp, pg) = part.p_and_slope(x, t);
-                    (p + pp, g + pg)
-                })
-            }
+            parts => pair_sum(parts, |part| part.p_and_slope(x, t)),
         }
     }
 
@@ -1204,10 +1199,9 @@ impl Rays {
     /// p and dp/dx of layer j's waves at `x`.
     fn in_layer(&self, j: usize, x: f64, t: f64) -> (f64, f64) {
         let c = self.media[j].0;
-        let zero: f64 = std::iter::empty::<f64>().sum();
-        self.rays[j].iter().fold((zero, zero), |(p, g), r| {
+        pair_sum(&self.rays[j], |r| {
             let (f, df) = self.shapes[r.shape].at_and_slope(r.m * (x - r.d * c * t) + r.q);
-            (p + r.a * f, g + r.a * r.m * df)
+            (r.a * f, r.a * r.m * df)
         })
     }
 
@@ -1293,24 +1287,7 @@ mod tests {
                 scenes.push(scene_with(name, json!({ "wave": wave })));
             }
         }
-        for signal in [
-            json!({"kind": "harmonic", "frequency": 100.0, "ramp": 1.5}),
-            json!({"kind": "ricker", "frequency": 85.0}),
-            json!({"kind": "gaussian", "half_width": 0.003}),
-        ] {
-            for layers in [
-                json!([]),
-                json!([{"x_start": 30.0, "c0": 680.0, "rho0": 2.0}]),
-            ] {
-                scenes.push(scene_with(
-                    "source",
-                    json!({"boundary": {"left": {"kind": "source", "signal": signal},
-                                        "right": {"kind": "rigid"}},
-                           "domain": {"x_max": 50.0}, "medium": {"layers": layers},
-                           "numerics": {"t_end": 0.4}, "output": {"times": [0.4]}}),
-                ));
-            }
-        }
+        scenes.extend(source_scenes().into_iter().map(|(_, scene)| scene));
         let (mut compared, mut rough) = (0, 0);
         for scene in &scenes {
             let e = Exact::of(scene);
@@ -1585,20 +1562,29 @@ mod tests {
         }
     }
 
+    /// dp/dt, dv/dx, dv/dt and dp/dx at `(x, t)` by central differences, 1e-4 m
+    /// apart in space and as far as sound of speed `c` goes in time.
+    fn differences(e: &Exact, x: f64, t: f64, c: f64) -> [f64; 4] {
+        let h = 1e-4;
+        let dt = h / c;
+        [
+            (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt),
+            (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h),
+            (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt),
+            (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h),
+        ]
+    }
+
     #[test]
     fn every_shape_satisfies_the_wave_equations() {
         // dp/dt = -rho0 c0^2 dv/dx and dv/dt = -(1/rho0) dp/dx, by central
         // differences, in free field and between walls.
-        let (c2, h) = (340.0f64 * 340.0, 1e-4);
+        let c2 = 340.0f64 * 340.0;
         for name in ["pulse", "soft", "rigid"] {
             for wave in shapes() {
                 let e = Exact::of(&scene_with(name, serde_json::json!({ "wave": wave })));
                 for &(x, t) in &[(63.0, 0.01), (140.0, 0.25), (149.0, 0.3), (120.0, 0.33)] {
-                    let dt = h / 340.0;
-                    let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
-                    let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
-                    let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
-                    let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
+                    let [dpdt, dvdx, dvdt, dpdx] = differences(&e, x, t, 340.0);
                     let scale = e.amplitude();
                     assert!(
                         (dpdt + c2 * dvdx).abs() < 1e-5 * c2 * scale,
@@ -1703,12 +1689,7 @@ mod tests {
                 assert!(e.v(100.0, t).abs() < 1e-15, "rigid wall at t {t}");
                 for x in [10.0, 33.0, 45.5, 55.0, 71.0, 95.0] {
                     let (c, rho) = media(x);
-                    let h = 1e-4;
-                    let dt = h / c;
-                    let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
-                    let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
-                    let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
-                    let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
+                    let [dpdt, dvdx, dvdt, dpdx] = differences(&e, x, t, c);
                     assert!(
                         (dpdt + rho * c * c * dvdx).abs() < 1e-5 * rho * c * c,
                         "{x} {t}"
@@ -1745,12 +1726,11 @@ mod tests {
         assert_eq!(err.field, "medium.layers", "{err}");
     }
 
-    /// A source's exact solution is the wave it launches: the signal at the wall,
-    /// the wave equations everywhere, a rigid far wall's v = 0, its images; the
-    /// same through an interface (rays).
-    #[test]
-    fn a_source_launches_its_signal() {
+    /// A source of each signal at the left wall, a rigid right one at 50 m, with
+    /// and without a layer from 30 m: `(signal, scene)`.
+    fn source_scenes() -> Vec<(serde_json::Value, ValidScene)> {
         use serde_json::json;
+        let mut out = Vec::new();
         for signal in [
             json!({"kind": "harmonic", "frequency": 100.0, "ramp": 1.5}),
             json!({"kind": "ricker", "frequency": 85.0}),
@@ -1767,28 +1747,34 @@ mod tests {
                            "domain": {"x_max": 50.0}, "medium": {"layers": layers},
                            "numerics": {"t_end": 0.4}, "output": {"times": [0.4]}}),
                 );
-                let e = Exact::of(&scene);
-                let source = Source::of(&scene.scene().boundary.left.signal.unwrap());
-                for i in 0..80 {
-                    let t = 0.005 * i as f64;
-                    assert!((e.p(0.0, t) - source.at(t)).abs() < 1e-12, "{signal} {t}");
-                    assert!(e.v(50.0, t).abs() < 1e-14, "{signal} {t}");
-                    for x in [3.0, 17.0, 41.0] {
-                        let (c, rho) = scene.scene().medium.at(x);
-                        let h = 1e-4;
-                        let dt = h / c;
-                        let dpdt = (e.p(x, t + dt) - e.p(x, t - dt)) / (2.0 * dt);
-                        let dvdx = (e.v(x + h, t) - e.v(x - h, t)) / (2.0 * h);
-                        let dvdt = (e.v(x, t + dt) - e.v(x, t - dt)) / (2.0 * dt);
-                        let dpdx = (e.p(x + h, t) - e.p(x - h, t)) / (2.0 * h);
-                        let k = rho * c * c;
-                        assert!((dpdt + k * dvdx).abs() < 1e-4 * k, "{signal} {x} {t}");
-                        assert!((dvdt + dpdx / rho).abs() < 1e-4, "{signal} {x} {t}");
-                    }
-                }
-                // Before its front arrives the fluid is at rest.
-                assert_eq!(e.p(40.0, 0.01), 0.0);
+                out.push((signal.clone(), scene));
             }
+        }
+        out
+    }
+
+    /// A source's exact solution is the wave it launches: the signal at the wall,
+    /// the wave equations everywhere, a rigid far wall's v = 0, its images; the
+    /// same through an interface (rays).
+    #[test]
+    fn a_source_launches_its_signal() {
+        for (signal, scene) in source_scenes() {
+            let e = Exact::of(&scene);
+            let source = Source::of(&scene.scene().boundary.left.signal.unwrap());
+            for i in 0..80 {
+                let t = 0.005 * i as f64;
+                assert!((e.p(0.0, t) - source.at(t)).abs() < 1e-12, "{signal} {t}");
+                assert!(e.v(50.0, t).abs() < 1e-14, "{signal} {t}");
+                for x in [3.0, 17.0, 41.0] {
+                    let (c, rho) = scene.scene().medium.at(x);
+                    let [dpdt, dvdx, dvdt, dpdx] = differences(&e, x, t, c);
+                    let k = rho * c * c;
+                    assert!((dpdt + k * dvdx).abs() < 1e-4 * k, "{signal} {x} {t}");
+                    assert!((dvdt + dpdx / rho).abs() < 1e-4, "{signal} {x} {t}");
+                }
+            }
+            // Before its front arrives the fluid is at rest.
+            assert_eq!(e.p(40.0, 0.01), 0.0);
         }
     }
 }

@@ -21,7 +21,7 @@ OMP_NUM_THREADS=2 for Devito. Devito's time is `op.apply` alone (JIT excluded).
 Ours is the run's solve time, `cspm bench`'s `solve_*_s` (the report's
 `solve_s`: from the first step to the last, without the setup before them, the
 weights, and without the snapshot: its exact solution is tabulated in r by
-quadrature, about 0.15 s at t 0.02 s on one core whatever dx); the whole run's
+quadrature, about 0.12 s at t 0.02 s on one core whatever dx); the whole run's
 wall time is printed beside it. The picks are each code's least work (points x
 steps) reaching the target: on a shared machine the scan's single timings are
 too noisy to rank configurations of one code, whose cost per point-step is

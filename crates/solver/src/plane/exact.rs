@@ -65,28 +65,51 @@ impl GaussianPulse {
 
     /// `(p, v_r)` at distance `r` from the centre at time `t`, by quadrature.
     pub fn at(&self, r: f64, t: f64) -> (f64, f64) {
-        let alpha = self.alpha();
         if t == 0.0 {
-            return (self.amplitude * (-alpha * r * r).exp(), 0.0);
+            return (self.amplitude * (-self.alpha() * r * r).exp(), 0.0);
         }
-        // exp(-xi^2 / (4 alpha)) < 1e-17 beyond xi_max.
-        let xi_max = (4.0 * alpha * 39.2).sqrt();
+        self.sum(&self.rule(self.panels(r, t), t), r)
+    }
+
+    /// exp(-xi^2 / (4 alpha)) < 1e-17 beyond it.
+    fn xi_max(&self) -> f64 {
+        (4.0 * self.alpha() * 39.2).sqrt()
+    }
+
+    /// Panels of the quadrature at `(r, t)`: enough for the oscillations of
+    /// cos(c0 xi t) J0(xi r) over [0, xi_max].
+    fn panels(&self, r: f64, t: f64) -> usize {
         let omega = self.c0 * t.abs() + r;
-        let panels = ((xi_max * omega / 2.0).ceil() as usize).max(8);
-        let rule = gauss_legendre(NODES);
-        let width = xi_max / panels as f64;
-        let (mut p, mut v) = (0.0, 0.0);
+        ((self.xi_max() * omega / 2.0).ceil() as usize).max(8)
+    }
+
+    /// The quadrature's nodes over `panels` panels at time `t`, with the parts of
+    /// the integrand that do not depend on r: `(xi, g cos(c0 xi t), g sin(c0 xi
+    /// t))`, g the Gaussian's weight. Radii with the same panel count share them.
+    fn rule(&self, panels: usize, t: f64) -> Rule {
+        let alpha = self.alpha();
+        let width = self.xi_max() / panels as f64;
+        let mut nodes = Vec::with_capacity(panels * NODES);
         for k in 0..panels {
             let mid = (k as f64 + 0.5) * width;
-            for &(x, w) in &rule {
+            for &(x, w) in &gauss_legendre(NODES) {
                 let xi = mid + 0.5 * width * x;
                 let g = w * (-xi * xi / (4.0 * alpha)).exp() * xi;
                 let (s, c) = (self.c0 * xi * t).sin_cos();
-                p += g * c * libm::j0(xi * r);
-                v += g * s * libm::j1(xi * r);
+                nodes.push((xi, g * c, g * s));
             }
         }
-        let scale = 0.5 * width * self.amplitude / (2.0 * alpha);
+        Rule { width, nodes }
+    }
+
+    /// `(p, v_r)` at `r` from a rule of this pulse's.
+    fn sum(&self, rule: &Rule, r: f64) -> (f64, f64) {
+        let (mut p, mut v) = (0.0, 0.0);
+        for &(xi, gc, gs) in &rule.nodes {
+            p += gc * libm::j0(xi * r);
+            v += gs * libm::j1(xi * r);
+        }
+        let scale = 0.5 * rule.width * self.amplitude / (2.0 * self.alpha());
         (scale * p, scale * v / (self.rho0 * self.c0))
     }
 
@@ -95,6 +118,12 @@ impl GaussianPulse {
     pub fn reach(&self, t: f64) -> f64 {
         self.c0 * t.abs() + 6.0 * self.half_width
     }
+}
+
+/// A composite Gauss-Legendre rule over [0, xi_max] for one panel count.
+struct Rule {
+    width: f64,
+    nodes: Vec<(f64, f64, f64)>,
 }
 
 /// `(p, v_r)` of a pulse at one time, tabulated in r and read by cubic Lagrange
@@ -110,16 +139,34 @@ pub struct RadialTable {
 impl RadialTable {
     /// The pulse at time `t` on [0, r_max] at spacing `dr`. The radii are
     /// independent quadratures, shared over the caller's rayon pool: a 2D run's
-    /// snapshot spends more here than in its steps (about 0.15 s at t 0.02 s on
+    /// snapshot spends more here than in its steps (about 0.12 s at t 0.02 s on
     /// one core), and each value is the same on any number of threads.
     pub fn new(pulse: &GaussianPulse, t: f64, r_max: f64, dr: f64) -> Self {
         use rayon::prelude::*;
         let n = (r_max / dr).ceil() as usize + 4;
-        let (p, v) = (0..n)
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|i| pulse.at(i as f64 * dr, t))
-            .unzip();
+        if t == 0.0 {
+            let (p, v) = (0..n).map(|i| pulse.at(i as f64 * dr, t)).unzip();
+            return Self { dr, p, v };
+        }
+        // The panel count grows with r, one more every 2 / xi_max (about 40
+        // radii at dr = b / 200): each run of radii with one count shares a
+        // rule, whose exp and sin_cos are then paid once, not once a radius
+        // (the same values: `GaussianPulse::at` sums the same rule). A rule
+        // lives only while its run is summed.
+        let panels = |i: usize| pulse.panels(i as f64 * dr, t);
+        let mut runs = vec![0];
+        runs.extend((1..n).filter(|&i| panels(i) != panels(i - 1)));
+        runs.push(n);
+        let values: Vec<Vec<(f64, f64)>> = runs
+            .par_windows(2)
+            .map(|w| {
+                let rule = pulse.rule(panels(w[0]), t);
+                (w[0]..w[1])
+                    .map(|i| pulse.sum(&rule, i as f64 * dr))
+                    .collect()
+            })
+            .collect();
+        let (p, v) = values.into_iter().flatten().unzip();
         Self { dr, p, v }
     }
 
@@ -521,6 +568,29 @@ mod tests {
             );
         }
         assert_eq!(table.at(25.0), (0.0, 0.0));
+    }
+
+    /// The table's nodes, whose radii share one rule per panel count, are
+    /// `GaussianPulse::at` to the bit at every node, at t = 0 and later.
+    #[test]
+    fn a_table_node_is_the_pulse_to_the_bit() {
+        let g = pulse();
+        for t in [0.0, 0.004, 0.02] {
+            let dr = g.half_width / 200.0;
+            let table = RadialTable::new(&g, t, 20.0, dr);
+            let mut runs = 1;
+            for (i, (&p, &v)) in table.p.iter().zip(&table.v).enumerate() {
+                let r = i as f64 * dr;
+                let (pe, ve) = g.at(r, t);
+                assert_eq!(
+                    (p.to_bits(), v.to_bits()),
+                    (pe.to_bits(), ve.to_bits()),
+                    "t {t} r {r}"
+                );
+                runs += usize::from(i > 0 && t > 0.0 && g.panels(r, t) != g.panels(r - dr, t));
+            }
+            assert!(t == 0.0 || runs > 10, "t {t}: {runs} panel counts");
+        }
     }
 
     #[test]

@@ -1,8 +1,9 @@
 //! `cspm bench`: run time against error. Each configuration (the scene flags,
 //! times the Cartesian product of `--grid` lists) runs `--repeat` times after a
-//! warm-up (the process's, `--warm-up`, then one run of its own); the report gives wall time (median, min, max), particle-steps per
-//! second and the errors, and marks the Pareto front: the configurations that no
-//! other one beats on both wall time and l_error.
+//! warm-up (the process's, `--warm-up`, then one run of its own); the report
+//! gives wall time (median, min, max), particle-steps per second and the errors,
+//! and marks the Pareto front: the configurations that no other one beats on
+//! both wall time and l_error.
 
 use std::time::Instant;
 

@@ -14,11 +14,13 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control};
+
+// A worker and `bench` run job after job in one process; glibc's malloc gave
+// each run's fields back to the kernel and faulted them in again (ARCHITECTURE.md).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 /// Parameter sweeps of the corrective smoothed particle method for acoustics.
 #[derive(Debug, Parser)]

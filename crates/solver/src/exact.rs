@@ -518,24 +518,7 @@ impl FreeWave {
     /// that half's exp and cos are skipped, with the same result to the bit.
     #[inline]
     fn halves(&self, xi: f64, ct: f64) -> (f64, f64) {
-        // Normal with room to spare: below it a half is computed whatever.
-        const NORMAL: f64 = f64::MIN_POSITIVE * (1u64 << 54) as f64;
-        let (u, w) = (xi - ct, xi + ct);
-        if self.shape.swamps(u, w) {
-            let a = self.shape.at(u);
-            if a.abs() >= NORMAL {
-                return (a, 0.0);
-            }
-            return (a, self.shape.at(w));
-        }
-        if self.shape.swamps(w, u) {
-            let b = self.shape.at(w);
-            if b.abs() >= NORMAL {
-                return (0.0, b);
-            }
-            return (self.shape.at(u), b);
-        }
-        (self.shape.at(u), self.shape.at(w))
+        self.halves_of(xi, ct, |x| self.shape.at(x), |a| a, 0.0)
     }
 
     /// [`FreeWave::halves`] with each half's slope: a half left at 0 there has
@@ -543,23 +526,37 @@ impl FreeWave {
     /// shape's wavenumbers, a rounding of the slopes of the half that stays.
     #[inline]
     fn halves_and_slopes(&self, xi: f64, ct: f64) -> ((f64, f64), (f64, f64)) {
+        self.halves_of(xi, ct, |x| self.shape.at_and_slope(x), |a| a.0, (0.0, 0.0))
+    }
+
+    /// The halves as `f` gives them (`value` their p), the swamped one `zero`.
+    #[inline(always)]
+    fn halves_of<T: Copy>(
+        &self,
+        xi: f64,
+        ct: f64,
+        f: impl Fn(f64) -> T,
+        value: impl Fn(T) -> f64,
+        zero: T,
+    ) -> (T, T) {
+        // Normal with room to spare: below it a half is computed whatever.
         const NORMAL: f64 = f64::MIN_POSITIVE * (1u64 << 54) as f64;
         let (u, w) = (xi - ct, xi + ct);
         if self.shape.swamps(u, w) {
-            let a = self.shape.at_and_slope(u);
-            if a.0.abs() >= NORMAL {
-                return (a, (0.0, 0.0));
+            let a = f(u);
+            if value(a).abs() >= NORMAL {
+                return (a, zero);
             }
-            return (a, self.shape.at_and_slope(w));
+            return (a, f(w));
         }
         if self.shape.swamps(w, u) {
-            let b = self.shape.at_and_slope(w);
-            if b.0.abs() >= NORMAL {
-                return ((0.0, 0.0), b);
+            let b = f(w);
+            if value(b).abs() >= NORMAL {
+                return (zero, b);
             }
-            return (self.shape.at_and_slope(u), b);
+            return (f(u), b);
         }
-        (self.shape.at_and_slope(u), self.shape.at_and_slope(w))
+        (f(u), f(w))
     }
 
     /// [`FreeWave::p`] (the same bits) and its slope dp/dx, Pa/m.

@@ -89,10 +89,11 @@ impl GaussianPulse {
     fn rule(&self, panels: usize, t: f64) -> Rule {
         let alpha = self.alpha();
         let width = self.xi_max() / panels as f64;
+        let gl = gauss_legendre(NODES);
         let mut nodes = Vec::with_capacity(panels * NODES);
         for k in 0..panels {
             let mid = (k as f64 + 0.5) * width;
-            for &(x, w) in &gauss_legendre(NODES) {
+            for &(x, w) in &gl {
                 let xi = mid + 0.5 * width * x;
                 let g = w * (-xi * xi / (4.0 * alpha)).exp() * xi;
                 let (s, c) = (self.c0 * xi * t).sin_cos();

@@ -15,9 +15,8 @@
 //! reaches a wall its reflection, so p and v are continuous at every interface
 //! and multiple reflections between interfaces are all there, exactly.
 
-use crate::scene::{
-    BoundaryKind, Direction, Scene, SceneError, Signal, SignalKind, ValidScene, WaveKind,
-};
+use crate::scene::error::SceneError;
+use crate::scene::schema::{BoundaryKind, Direction, Scene, Signal, SignalKind, WaveKind};
 
 /// Below this, exp(-ln2/200 s^2) is under 1e-40: nothing a double can tell from 0
 /// next to a 10 Pa pulse. In units of k xi.
@@ -494,9 +493,8 @@ pub struct FreeWave {
 }
 
 impl FreeWave {
-    /// The scene's free wave (`None` for `wave.kind = none`).
-    pub fn of(scene: &ValidScene) -> Option<Self> {
-        let s = scene.scene();
+    /// The free wave of a validated scene (`None` for `wave.kind = none`).
+    pub fn of(s: &Scene) -> Option<Self> {
         let shape = Shape::of(s, s.medium.c0)?;
         Some(Self {
             shape,
@@ -806,9 +804,8 @@ fn source_images(scene: &Scene, from: End, len: usize) -> Vec<Image> {
 }
 
 impl Exact {
-    /// The exact solution of a scene, valid for `0 <= t <= t_end`.
-    pub fn of(scene: &ValidScene) -> Self {
-        let s = scene.scene();
+    /// The exact solution of a validated scene, valid for `0 <= t <= t_end`.
+    pub fn of(s: &Scene) -> Self {
         let t_end = s.numerics.t_end;
         if !s.medium.layers.is_empty() {
             let build =
@@ -826,7 +823,7 @@ impl Exact {
             };
         }
         let mut parts = Vec::new();
-        if let Some(wave) = FreeWave::of(scene) {
+        if let Some(wave) = FreeWave::of(s) {
             let lengths = words(s, t_end, s.wave.x0, pulse_reach(s));
             parts.push(Part {
                 wave,
@@ -1055,7 +1052,7 @@ impl Rays {
             ));
         }
         let (a_wall, b_wall) = (scene.domain.x_min, scene.domain.x_max);
-        let r_wall = |kind: crate::scene::BoundaryKind| if walls { kind.reflection() } else { 0.0 };
+        let r_wall = |kind: BoundaryKind| if walls { kind.reflection() } else { 0.0 };
         let (ra, rb) = (
             r_wall(scene.boundary.left.kind),
             r_wall(scene.boundary.right.kind),
@@ -1217,6 +1214,10 @@ impl Rays {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn exact_of(scene: &ValidScene) -> Exact {
+        Exact::of(scene.scene())
+    }
     use crate::scene::{case, Limits, ValidScene};
 
     /// `Exact::p_and_v` is `(Exact::p, Exact::v)` to the bit: every 1D case
@@ -1240,7 +1241,7 @@ mod tests {
                 }
                 let scene =
                     resolve(case(name).unwrap().to_value(), &sets, &Limits::default()).unwrap();
-                let exact = Exact::of(&scene);
+                let exact = exact_of(&scene);
                 let d = &scene.scene().domain;
                 for i in 0..=400 {
                     let x = d.x_min - 20.0 + (d.x_max - d.x_min + 40.0) * i as f64 / 400.0;
@@ -1261,7 +1262,7 @@ mod tests {
     }
 
     fn exact(name: &str) -> Exact {
-        Exact::of(&ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap())
+        exact_of(&ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap())
     }
 
     /// `Exact::p_and_slope` is `Exact::p` to the bit and its slope dp/dx to 1e-8
@@ -1287,7 +1288,7 @@ mod tests {
         scenes.extend(source_scenes().into_iter().map(|(_, scene)| scene));
         let (mut compared, mut rough) = (0, 0);
         for scene in &scenes {
-            let e = Exact::of(scene);
+            let e = exact_of(scene);
             let d = &scene.scene().domain;
             let tol = 1e-8 * e.amplitude();
             let diff = |x: f64, t: f64, h: f64| {
@@ -1392,7 +1393,7 @@ mod tests {
     #[test]
     fn a_free_wave_is_quiet_only_beyond_its_reach() {
         let scene = ValidScene::new(case("pulse").unwrap(), &Limits::default()).unwrap();
-        let w = FreeWave::of(&scene).unwrap();
+        let w = FreeWave::of(scene.scene()).unwrap();
         let peak = w.shape.peak();
         // k = 1: reach 260 m; the pulse goes right at 340 m/s from x = 0.
         assert!(!w.standing && w.dir > 0.0);
@@ -1460,7 +1461,7 @@ mod tests {
         s.domain.x_min = -60.0;
         s.numerics.t_end = 5.0;
         s.output.times = vec![5.0];
-        let e = Exact::of(&ValidScene::new(s, &Limits::default()).unwrap());
+        let e = exact_of(&ValidScene::new(s, &Limits::default()).unwrap());
         // Both walls hold at late times, after many bounces.
         for t in [2.0, 4.9] {
             assert!(e.v(-60.0, t).abs() < 1e-13);
@@ -1514,7 +1515,7 @@ mod tests {
         use std::f64::consts::{LN_2, PI};
         let z = 340.0;
         for wave in shapes() {
-            let e = Exact::of(&scene_with("pulse", serde_json::json!({ "wave": wave })));
+            let e = exact_of(&scene_with("pulse", serde_json::json!({ "wave": wave })));
             let xi: f64 = 1.3;
             let want = match wave["kind"].as_str().unwrap() {
                 "gaussian-modulated" => {
@@ -1546,12 +1547,12 @@ mod tests {
         // Standing: two halves, one each way.
         let mut w = shapes()[5].clone();
         w["direction"] = serde_json::json!("standing");
-        let e = Exact::of(&scene_with("pulse", serde_json::json!({ "wave": w })));
+        let e = exact_of(&scene_with("pulse", serde_json::json!({ "wave": w })));
         let g = scene_with(
             "pulse",
             serde_json::json!({"wave": {"kind": "gaussian", "amplitude": 2.0, "half_width": 3.0, "x0": 60.0}}),
         );
-        let right = Exact::of(&g);
+        let right = exact_of(&g);
         let t = 0.05;
         for x in [40.0, 43.0, 60.0, 77.0, 80.0] {
             let half = 0.5 * (right.p(x, t) + right.p(2.0 * 60.0 - x, t));
@@ -1579,7 +1580,7 @@ mod tests {
         let c2 = 340.0f64 * 340.0;
         for name in ["pulse", "soft", "rigid"] {
             for wave in shapes() {
-                let e = Exact::of(&scene_with(name, serde_json::json!({ "wave": wave })));
+                let e = exact_of(&scene_with(name, serde_json::json!({ "wave": wave })));
                 for &(x, t) in &[(63.0, 0.01), (140.0, 0.25), (149.0, 0.3), (120.0, 0.33)] {
                     let [dpdt, dvdx, dvdt, dpdx] = differences(&e, x, t, 340.0);
                     let scale = e.amplitude();
@@ -1596,8 +1597,8 @@ mod tests {
     #[test]
     fn every_shape_holds_the_wall_conditions() {
         for wave in shapes() {
-            let soft = Exact::of(&scene_with("soft", serde_json::json!({ "wave": wave })));
-            let rigid = Exact::of(&scene_with("rigid", serde_json::json!({ "wave": wave })));
+            let soft = exact_of(&scene_with("soft", serde_json::json!({ "wave": wave })));
+            let rigid = exact_of(&scene_with("rigid", serde_json::json!({ "wave": wave })));
             let scale = soft.amplitude();
             for t in [0.2, 0.25, 0.27, 0.3] {
                 assert!(soft.p(150.0, t).abs() < 1e-12 * scale, "{wave} {t}");
@@ -1611,7 +1612,7 @@ mod tests {
 
     /// A layered scene: a Gaussian pulse from x0 = 20 m crossing the `layers`.
     fn layered(layers: serde_json::Value, right: &str, t_end: f64) -> Exact {
-        Exact::of(&scene_with(
+        exact_of(&scene_with(
             "interface",
             serde_json::json!({
                 "medium": {"layers": layers},
@@ -1756,7 +1757,7 @@ mod tests {
     #[test]
     fn a_source_launches_its_signal() {
         for (signal, scene) in source_scenes() {
-            let e = Exact::of(&scene);
+            let e = exact_of(&scene);
             let source = Source::of(&scene.scene().boundary.left.signal.unwrap());
             for i in 0..80 {
                 let t = 0.005 * i as f64;

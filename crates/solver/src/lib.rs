@@ -17,15 +17,15 @@
 //! assert_eq!(out.status, cspm_solver::run::Status::Ok);
 //! ```
 
-mod boundary;
 pub mod cheapest;
 pub mod dispersion;
+mod engine;
 pub mod exact;
 pub mod kernel;
+mod line;
 pub mod metrics;
 pub mod operators;
 pub mod plane;
-mod printed;
 pub mod report;
 pub mod run;
 pub mod scene;

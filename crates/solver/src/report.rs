@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::run::{RunOutput, Status};
+use crate::engine::{RunOutput, Status};
 use crate::scene::{Integrator, Kinematics, Method, ValidScene};
 
 /// How a run ended, as a report says it: `ok`, `diverged` or `cancelled`.
@@ -428,13 +428,13 @@ pub fn round_to_step(t: f64, dt: f64) -> f64 {
 }
 
 /// The run's samples laid out by time and point.
-fn samples(scene: &ValidScene, values: &[crate::run::ProbeValue]) -> Option<Samples> {
+fn samples(scene: &ValidScene, values: &[crate::engine::ProbeValue]) -> Option<Samples> {
     let (t, x) = scene.sample_grid();
     if x.is_empty() {
         return None;
     }
     let finite = |v: f64| v.is_finite().then_some(v);
-    let rows = |f: &dyn Fn(&crate::run::ProbeValue) -> Option<f64>| {
+    let rows = |f: &dyn Fn(&crate::engine::ProbeValue) -> Option<f64>| {
         values
             .chunks(x.len())
             .map(|row| row.iter().map(f).collect())
@@ -449,7 +449,7 @@ fn samples(scene: &ValidScene, values: &[crate::run::ProbeValue]) -> Option<Samp
 }
 
 /// Why a snapshot's metric has no finite value.
-fn why_not_finite(metric: &str, value: f64, sn: &crate::run::Snapshot) -> String {
+fn why_not_finite(metric: &str, value: f64, sn: &crate::engine::Snapshot) -> String {
     if value.is_nan() || !sn.energy.is_finite() {
         "the computed field is not finite".to_string()
     } else if metric == "l_error" {

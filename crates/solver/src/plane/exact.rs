@@ -13,7 +13,7 @@
 //! [`Field`] is a 2D scene's exact solution: that pulse with its images, or a
 //! plane wave (the 1D shapes of `crate::exact` along a direction).
 
-use crate::scene::{BoundaryKind, Direction, Scene, ValidScene, WaveKind};
+use crate::scene::schema::{plane_sides, BoundaryKind, Direction, Scene, WaveKind};
 
 /// Gauss-Legendre nodes and weights on [-1, 1] with `n` points (Newton on the
 /// Legendre polynomial from Tricomi's first guess).
@@ -304,7 +304,7 @@ fn quiet_reach(pulse: &GaussianPulse, t: f64) -> f64 {
 fn walls(s: &Scene) -> [Option<(f64, Mirror)>; 4] {
     let d = &s.domain;
     let at = [d.x_min, d.x_max, d.y_min(), d.y_max()];
-    let sides = super::scene::sides(s);
+    let sides = plane_sides(s);
     std::array::from_fn(|k| match sides[k].1.kind {
         BoundaryKind::Rigid => Some((at[k], Mirror::Rigid)),
         BoundaryKind::Soft => Some((at[k], Mirror::Soft)),
@@ -365,8 +365,7 @@ pub(crate) fn image_count(s: &Scene, t_end: f64) -> usize {
 
 impl Field {
     /// The exact solution of a validated 2D scene up to its t_end.
-    pub(crate) fn of(scene: &ValidScene) -> Self {
-        let s = scene.scene();
+    pub(crate) fn of(s: &Scene) -> Self {
         if s.wave.kind == WaveKind::Gaussian {
             return Field::Pulse {
                 pulse: pulse_of(s),

@@ -12,7 +12,6 @@
 //!
 //! - `dispersion`: the von Neumann analysis of a method's lattice stencils under
 //!   the leap-frog (the stability limit, the phase speed by direction);
-//! - `scene`: the 2D cases and the validation of a 2D scene;
 //! - `run`: the 2D run (the lattice's sides by field, the operators, the
 //!   leap-frog on (p, v_x, v_y)) driven by `run`'s shared loop.
 
@@ -21,7 +20,6 @@ pub mod exact;
 pub mod lattice;
 pub mod operators;
 pub(crate) mod run;
-pub(crate) mod scene;
 
 #[cfg(test)]
 mod tests {

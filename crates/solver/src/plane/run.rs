@@ -1,7 +1,7 @@
 //! The 2D run: the lattice with its virtual rows, the sides' rules by field, the
 //! derivative operators (the lattice's constant stencil, or per-row weights on
 //! jittered particles), and the staggered leap-frog on (p, v_x, v_y), driven by
-//! `run`'s shared loop ([`crate::run::drive`]: the blow-up watch, the caller's
+//! `run`'s shared loop ([`crate::engine::drive`]: the blow-up watch, the caller's
 //! hooks, the snapshots) through its `State` and `Stepper` traits.
 //!
 //! Time levels as in 1D (`run` module doc): p at whole steps, v at half steps
@@ -17,11 +17,11 @@ use rayon::prelude::*;
 
 mod fused;
 
-use crate::kernel::CubicSpline;
-use crate::metrics::{l_error, m_error, shift};
-use crate::run::{
+use crate::engine::{
     drive, max_abs, Control, Drifted, Look, Monitor, RunOutput, Snapshot, State, Stepper,
 };
+use crate::kernel::CubicSpline;
+use crate::metrics::{l_error, m_error, shift};
 use crate::scene::{BoundaryKind, BoundaryVariant, ValidScene};
 
 use super::exact::{Field, Mirror};
@@ -376,7 +376,7 @@ impl Plane {
                     * half((iy == 0 && wall(2)) || (iy + 1 == grid.ny && wall(3)))
             })
             .collect();
-        let field = Field::of(scene);
+        let field = Field::of(scene.scene());
         let d = &s.domain;
         let margin = pad as f64 * dx;
         let corners = [
@@ -921,7 +921,7 @@ enum Part {
 }
 
 fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
-    let sides = super::scene::sides(scene.scene());
+    let sides = crate::scene::schema::plane_sides(scene.scene());
     let (nx, ny, pad) = (lat.nx as isize, lat.ny as isize, lat.pad as isize);
     std::array::from_fn(|k| {
         let rule = match sides[k].1.kind {

@@ -360,7 +360,7 @@ impl<'a> Block<'a> {
 mod tests {
     use super::super::tests::plane;
     use super::super::{Leapfrog2, Plane};
-    use crate::run::Stepper;
+    use crate::engine::Stepper;
     use serde_json::{json, Value};
 
     /// Ten steps fused and ten in two passes, on one to three threads, give the

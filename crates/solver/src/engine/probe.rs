@@ -63,7 +63,7 @@ struct Recording {
 
 /// Records every probe of a run.
 #[derive(Debug)]
-pub(super) struct Probes {
+pub(crate) struct Probes {
     recordings: Vec<Recording>,
     /// Every step some probe samples, sorted, each once.
     due: Vec<u64>,
@@ -74,7 +74,7 @@ pub(super) struct Probes {
 impl Probes {
     /// Plans the samples: `x0` the fluid particles' positions at t = 0, `steps`
     /// the run's steps of `dt`.
-    pub(super) fn new(probes: &[Probe], x0: &[f64], steps: u64, dt: f64) -> Self {
+    pub(crate) fn new(probes: &[Probe], x0: &[f64], steps: u64, dt: f64) -> Self {
         let recordings: Vec<Recording> = probes
             .iter()
             .map(|probe| {
@@ -101,12 +101,12 @@ impl Probes {
     }
 
     /// Whether a probe samples step `done`.
-    pub(super) fn due(&self, done: u64) -> bool {
+    pub(crate) fn due(&self, done: u64) -> bool {
         self.due.get(self.next) == Some(&done)
     }
 
     /// Samples step `done`, with `x` and `p` the fluid's positions and pressure.
-    pub(super) fn record(&mut self, done: u64, x: &[f64], p: &[f64]) {
+    pub(crate) fn record(&mut self, done: u64, x: &[f64], p: &[f64]) {
         if !self.due(done) {
             return;
         }
@@ -126,7 +126,7 @@ impl Probes {
     }
 
     /// The values, with the exact pressure from `exact`.
-    pub(super) fn finish(self, exact: impl Fn(f64, f64) -> f64) -> Vec<ProbeValue> {
+    pub(crate) fn finish(self, exact: impl Fn(f64, f64) -> f64) -> Vec<ProbeValue> {
         let dt = self.dt;
         self.recordings
             .into_iter()
@@ -166,7 +166,7 @@ pub struct ReceiverSeries {
 
 /// Records every receiver of a run.
 #[derive(Debug)]
-pub(super) struct Receivers {
+pub(crate) struct Receivers {
     series: Vec<ReceiverSeries>,
     /// The fluid particles each interpolates from.
     particles: Vec<Range<usize>>,
@@ -175,7 +175,7 @@ pub(super) struct Receivers {
 
 impl Receivers {
     /// `x0` the fluid particles' positions at t = 0.
-    pub(super) fn new(receivers: &[Receiver], x0: &[f64], dt: f64) -> Self {
+    pub(crate) fn new(receivers: &[Receiver], x0: &[f64], dt: f64) -> Self {
         let particles = receivers
             .iter()
             .map(|r| {
@@ -203,12 +203,12 @@ impl Receivers {
     }
 
     /// Whether a receiver samples step `done`.
-    pub(super) fn due(&self, done: u64) -> bool {
+    pub(crate) fn due(&self, done: u64) -> bool {
         self.series.iter().any(|s| done.is_multiple_of(s.every))
     }
 
     /// Samples step `done`, with `x` and `p` the fluid's positions and pressure.
-    pub(super) fn record(&mut self, done: u64, x: &[f64], p: &[f64]) {
+    pub(crate) fn record(&mut self, done: u64, x: &[f64], p: &[f64]) {
         let t = done as f64 * self.dt;
         for (s, particles) in self.series.iter_mut().zip(&self.particles) {
             if done.is_multiple_of(s.every) {
@@ -221,7 +221,7 @@ impl Receivers {
     }
 
     /// The series, with the exact pressure from `exact`.
-    pub(super) fn finish(self, exact: impl Fn(f64, f64) -> f64) -> Vec<ReceiverSeries> {
+    pub(crate) fn finish(self, exact: impl Fn(f64, f64) -> f64) -> Vec<ReceiverSeries> {
         self.series
             .into_iter()
             .map(|mut s| {

@@ -35,8 +35,7 @@ use std::ops::Range;
 
 use wide::f64x4;
 
-use super::system::max_abs;
-use super::Watched;
+use crate::engine::{max_abs, Watched};
 
 /// Lanes side by side: one AVX-512 register of f64 (two AVX2 ones).
 pub(super) const LANES: usize = 8;

@@ -4,9 +4,10 @@
 //! hold the predicted whole-step values, which the end rules, the operators and
 //! the checks read; the half-step levels and the rates live here.
 
-use crate::boundary::Field;
+use super::boundary::Field;
 
-use super::{Drifted, Look, Stepper, System};
+use super::System;
+use crate::engine::{Drifted, Look, Stepper};
 
 /// The predictor form's own state, over every particle (virtual ones keep their
 /// values at t = 0: only the fluid rows advance).
@@ -82,7 +83,10 @@ impl Stepper<System<'_>> for Liu {
         }
         // Liu's form drifts with the new half-step velocity.
         sys.drift_by(n + 1, 0..sys.layout.n, Some(v_half))
-            .map_err(|error| Drifted { t: t + dt, error })
+            .map_err(|error| Drifted {
+                t: t + dt,
+                reason: error.to_string(),
+            })
     }
 
     fn settle(&mut self, sys: &mut System, done: u64, look: Look) {

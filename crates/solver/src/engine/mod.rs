@@ -1,48 +1,27 @@
-//! One solver run: particles, operators, boundaries and the time loop.
+//! The run engine every dimension shares: what a caller may ask of a run
+//! ([`Control`]) and what it gets back ([`RunOutput`], [`Status`],
+//! [`Snapshot`]), the traits a dimension's state and integrator implement
+//! ([`State`], [`Stepper`]) and the loop that drives them ([`drive`]: the
+//! blow-up watch, the cancel flag and progress, the snapshots, probes and
+//! receivers, each at its step).
 //!
-//! **Time levels (staggered `leapfrog`).** Pressure p and positions x live at whole
-//! steps t_n = n dt; velocity v at half steps t_{n+1/2}. The start is a half kick,
-//! `v^{1/2} = v^0 - dt/(2 rho0) Gp^0`; each step is then
-//! `p^{n+1} = p^n - dt rho0 c0^2 Dv^{n+1/2}` (eq. 12 with eq. 21: the density
-//! perturbation is drho = dp / c0^2 throughout, so only p is stored),
-//! `x^{n+1} = x^n + dt v^{n+1/2}` (lagrangian only), and
-//! `v^{n+3/2} = v^{n+1/2} - dt/rho0 Gp^{n+1}` (eq. 13). `sph-printed` keeps these
-//! time levels with its own right-hand sides (see `printed`).
-//!
-//! **`liu-leapfrog`.** Liu & Liu's predictor form keeps p and v at half steps,
-//! predicts both to the whole step with the previous step's rates, evaluates the
-//! rates there and advances from the half step. Snapshots take the predicted
-//! whole-step pressure.
+//! Nothing here knows a dimension's particles: the 1D run (`crate::line`), the
+//! plane's (`crate::plane`) and the lattice run in any dimension
+//! (`crate::space`) are states and steppers of it.
 //!
 //! The solver does no I/O: it takes a validated scene and a [`Control`] (cancel
 //! flag and progress callback) and returns a [`RunOutput`].
-//!
-//! One module per job: `layout` builds the particles and their operators (the one
-//! place the dimension enters), `system` is the state they make up, `leapfrog`
-//! and `liu` are the two integrators, `lagrangian` moves the particles and keeps
-//! their weights fresh, `watch` looks for blow-up. This module is the loop both
-//! integrators share (checks, hooks, snapshots) and the public API.
 
-mod lagrangian;
-mod lanes;
-mod layout;
-mod leapfrog;
-mod liu;
 mod probe;
-mod system;
-mod watch;
+pub(crate) mod watch;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::scene::{Integrator, Probe, ValidScene};
+use crate::scene::ValidScene;
 
-use lagrangian::DriftError;
-use leapfrog::Leapfrog;
-use liu::Liu;
 pub use probe::{ProbeValue, ReceiverSeries};
-use probe::{Probes, Receivers};
-pub(crate) use system::{max_abs, System};
-use watch::{Watch, CHECK_EVERY};
+pub(crate) use probe::{Probes, Receivers};
+pub(crate) use watch::{Watch, CHECK_EVERY};
 
 /// How often (in steps) the run reports progress and looks at the cancel flag.
 const CONTROL_EVERY: u64 = 256;
@@ -177,8 +156,9 @@ pub struct RunOutput {
 pub(crate) struct Drifted {
     /// Time the integrator reached, s (each integrator sums its own way, and the
     /// report keeps its bits).
-    t: f64,
-    error: DriftError,
+    pub t: f64,
+    /// Why the operators cannot follow (the report's `reason`).
+    pub reason: String,
 }
 
 /// What the shared loop, the blow-up watch and the snapshots read of a run's
@@ -250,46 +230,23 @@ pub(crate) trait Stepper<S: State + ?Sized> {
     fn whole_step_v(&mut self, sys: &S) -> &S::V;
 }
 
-impl State for System<'_> {
-    type V = [f64];
-    fn dt(&self) -> f64 {
-        self.dt
-    }
-    fn max_abs_p(&self) -> Option<f64> {
-        System::max_abs_p(self)
-    }
-    fn watch_energy(&self) -> f64 {
-        System::watch_energy(self)
-    }
-    fn roughness(&self) -> (f64, f64) {
-        self.layout.roughness(&self.p)
-    }
-    fn snapshot(&self, v: &[f64], t: f64, fields: bool) -> Snapshot {
-        System::snapshot(self, &self.p, v, t, fields)
-    }
-    fn line(&self) -> Option<(&[f64], &[f64])> {
-        let fl = self.layout.fluid();
-        Some((&self.layout.x[fl.clone()], &self.p[fl]))
-    }
-}
-
 /// What the loop does after every step whatever the integrator: the blow-up
 /// watch, the caller's hooks and the snapshots.
 pub(crate) struct Monitor<'a> {
-    watch: Watch,
-    control: &'a Control<'a>,
-    steps: u64,
+    pub(crate) watch: Watch,
+    pub(crate) control: &'a Control<'a>,
+    pub(crate) steps: u64,
     /// Steps at which snapshots are taken (sorted, each once: `ValidScene`).
-    snapshot_steps: &'a [u64],
+    pub(crate) snapshot_steps: &'a [u64],
     /// Index of the next snapshot step.
-    next: usize,
-    fields: bool,
-    snapshots: Vec<Snapshot>,
-    probes: Probes,
-    receivers: Receivers,
+    pub(crate) next: usize,
+    pub(crate) fields: bool,
+    pub(crate) snapshots: Vec<Snapshot>,
+    pub(crate) probes: Probes,
+    pub(crate) receivers: Receivers,
     /// The caller's clock at the start, and the time the snapshots took since.
-    started: Option<f64>,
-    snapshots_s: f64,
+    pub(crate) started: Option<f64>,
+    pub(crate) snapshots_s: f64,
 }
 
 impl<'a> Monitor<'a> {
@@ -437,12 +394,12 @@ pub(crate) fn drive<S: State + ?Sized>(
             stepper.settle(sys, done, Look::None);
             paired = true;
             continue;
-        } else if let Err(Drifted { t, error }) = stepper.step(sys, n) {
+        } else if let Err(Drifted { t, reason }) = stepper.step(sys, n) {
             let status = Status::Diverged {
                 step: done,
                 t,
                 growth_per_step: f64::NAN,
-                reason: error.to_string(),
+                reason,
             };
             return (status, done);
         }
@@ -463,134 +420,29 @@ pub(crate) fn drive<S: State + ?Sized>(
     (Status::Ok, monitor.steps)
 }
 
-/// Runs a scene to t_end (or blow-up, or cancellation).
-pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
-    if scene.plane().is_some() {
-        return crate::plane::run::run(scene, control);
-    }
-    let mut sys = System::new(scene);
-    let s = scene.scene();
-    let steps = scene.steps();
-    let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
-    let energy0 = sys.energy(&sys.p, &sys.v);
-    // An incident end may bring the whole pulse in later, so the energy scale is
-    // the larger of the initial energy and the free pulse's own.
-    let energy_ref = sys.exact.waves().fold(energy0, |e, wave| {
-        e.max(watch::free_pulse_energy(wave, scene.dx(), wave.rho0))
-    });
-    // A source adds energy as it runs: the most it can hold is the domain full of
-    // the amplitude bound (`Exact::amplitude`, its images included).
-    let energy_ref = if sys.layout.left.drives() || sys.layout.right.drives() {
-        let m = &s.medium;
-        let k_min = m
-            .layers
-            .iter()
-            .fold(m.rho0 * m.c0 * m.c0, |k, l| k.min(l.rho0 * l.c0 * l.c0));
-        let length = s.domain.x_max - s.domain.x_min;
-        energy_ref.max(length * amplitude * amplitude / k_min)
-    } else {
-        energy_ref
-    };
-    let snapshot_steps = scene.snapshot_steps();
-    // Samples are probes recorded by the same machinery, after the scene's own.
-    let (sample_times, sample_xs) = scene.sample_grid();
-    let mut probes = s.output.probes.clone();
-    probes.extend(
-        sample_times
-            .iter()
-            .flat_map(|&t| sample_xs.iter().map(move |&x| Probe { x, t })),
-    );
-    // Boundary values at t = 0: the rules that follow the fluid set their virtual
-    // particles; Mur ends keep the initial field they were given and start their
-    // history from it (eq. 38 needs the previous level, which at t = 0 is none).
-    sys.initial();
-    let mut monitor = Monitor {
-        watch: Watch::new(steps, amplitude, energy_ref),
-        control,
-        steps,
-        snapshot_steps,
-        next: 0,
-        fields: s.output.fields,
-        snapshots: Vec::with_capacity(snapshot_steps.len()),
-        probes: Probes::new(
-            &probes,
-            &sys.layout.x[sys.layout.fluid()],
-            steps,
-            scene.dt(),
-        ),
-        receivers: Receivers::new(
-            &s.output.receivers,
-            &sys.layout.x[sys.layout.fluid()],
-            scene.dt(),
-        ),
-        started: control.clock.map(|c| c()),
-        snapshots_s: 0.0,
-    };
-
-    monitor.record(&sys, &sys.v[..], 0, 0.0);
-    let (status, done) = match s.numerics.integrator {
-        Integrator::Leapfrog => {
-            let mut stepper = Leapfrog::start(&mut sys, amplitude)
-                .parallel_from(control.parallel_from)
-                .two_step_passes(!control.one_step_passes);
-            drive(&mut sys, &mut stepper, &mut monitor)
+/// Largest |p| of `p`, or None when any value is not finite. Eight lanes of plain
+/// comparisons, which vectorise where `f64::max` (with its NaN rule) and a
+/// running `is_finite` do not: the blow-up watch reads the whole fluid every
+/// `CHECK_EVERY` steps, and this was a tenth of the Table 1 run (BENCHMARKS.md).
+/// A value is caught as not finite by `0 * p`, NaN exactly for infinities and
+/// NaNs. The maximum is the same whatever the order, so nothing reported changes.
+pub(crate) fn max_abs(p: &[f64]) -> Option<f64> {
+    const L: usize = 8;
+    let (mut m, mut z) = ([0.0f64; L], [0.0f64; L]);
+    let chunks = p.chunks_exact(L);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..L {
+            let a = c[k].abs();
+            m[k] = if a > m[k] { a } else { m[k] };
+            z[k] += 0.0 * c[k];
         }
-        Integrator::LiuLeapfrog => {
-            let mut stepper = Liu::start(&sys);
-            drive(&mut sys, &mut stepper, &mut monitor)
-        }
-    };
-    let solve_s = monitor.solve_s();
-
-    let mut values = monitor.probes.finish(|x, t| sys.exact.p(x, t));
-    let samples = values.split_off(s.output.probes.len());
-    let dispersion = (status == Status::Ok
-        && s.wave.kind == crate::scene::WaveKind::Packet
-        && s.medium.layers.is_empty())
-    .then(|| {
-        let fl = sys.layout.fluid();
-        let x = &sys.layout.x[fl.clone()];
-        let t = steps as f64 * scene.dt();
-        let exact: Vec<f64> = x.iter().map(|&x| sys.exact.p(x, t)).collect();
-        let lattice = s.numerics.integrator == Integrator::Leapfrog
-            && s.numerics.kinematics == crate::scene::Kinematics::Fixed
-            && s.numerics.jitter == 0.0;
-        let ppw = s.wave.wavelength() / scene.dx();
-        let hint = lattice
-            .then(|| {
-                crate::dispersion::von_neumann(
-                    s.numerics.method,
-                    s.numerics.h_ratio,
-                    scene.cfl(),
-                    ppw,
-                )
-            })
-            .flatten();
-        crate::dispersion::measure(
-            x,
-            &sys.p[fl],
-            &exact,
-            s.wave.wavelength(),
-            s.medium.c0,
-            t,
-            hint,
-        )
-    });
-    RunOutput {
-        dispersion,
-        status,
-        steps,
-        steps_done: done,
-        dt: scene.dt(),
-        particles: sys.layout.n,
-        virtual_particles: sys.layout.x.len() - sys.layout.n,
-        h: scene.h(),
-        snapshots: monitor.snapshots,
-        rows_rebuilt: sys.rows_rebuilt(),
-        energy0,
-        samples,
-        probes: values,
-        receivers: monitor.receivers.finish(|x, t| sys.exact.p(x, t)),
-        solve_s,
     }
+    for (k, &v) in tail.iter().enumerate() {
+        let a = v.abs();
+        m[k] = if a > m[k] { a } else { m[k] };
+        z[k] += 0.0 * v;
+    }
+    let finite = z.iter().all(|z| *z == 0.0);
+    finite.then(|| m.iter().fold(0.0f64, |a, &b| if b > a { b } else { a }))
 }

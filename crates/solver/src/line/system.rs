@@ -4,7 +4,7 @@
 
 use std::ops::Range;
 
-use crate::boundary::{Field, Stage};
+use super::boundary::{Field, Stage};
 use crate::exact::Exact;
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error, shift};
@@ -12,8 +12,7 @@ use crate::scene::{Kinematics, Skips, ValidScene};
 
 use super::lagrangian::{DriftError, Lagrangian};
 use super::layout::{Layout, Operators};
-use super::watch::CHECK_EVERY;
-use super::Snapshot;
+use crate::engine::{max_abs, Snapshot, CHECK_EVERY};
 
 /// Active region: a particle is quiet while |p| (and rho0 c0 |v|) stays below this
 /// fraction of the pulse amplitude.
@@ -152,7 +151,7 @@ impl<'s> System<'s> {
             half,
             skips.uniform_stencil && !lagrangian,
         );
-        let exact = Exact::of(scene);
+        let exact = Exact::of(scene.scene());
         let (p, v): (Vec<f64>, Vec<f64>) = layout.x.iter().map(|&x| exact.p_and_v(x, 0.0)).unzip();
         let lagrangian = lagrangian.then(|| Lagrangian::new(scene, kernel, &layout, &mut ops, &v));
         let media = Media::new(scene, &layout.x);
@@ -411,36 +410,10 @@ impl<'s> System<'s> {
     }
 }
 
-/// Largest |p| of `p`, or None when any value is not finite. Eight lanes of plain
-/// comparisons, which vectorise where `f64::max` (with its NaN rule) and a
-/// running `is_finite` do not: the blow-up watch reads the whole fluid every
-/// `CHECK_EVERY` steps, and this was a tenth of the Table 1 run (BENCHMARKS.md).
-/// A value is caught as not finite by `0 * p`, NaN exactly for infinities and
-/// NaNs. The maximum is the same whatever the order, so nothing reported changes.
-pub(crate) fn max_abs(p: &[f64]) -> Option<f64> {
-    const L: usize = 8;
-    let (mut m, mut z) = ([0.0f64; L], [0.0f64; L]);
-    let chunks = p.chunks_exact(L);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for k in 0..L {
-            let a = c[k].abs();
-            m[k] = if a > m[k] { a } else { m[k] };
-            z[k] += 0.0 * c[k];
-        }
-    }
-    for (k, &v) in tail.iter().enumerate() {
-        let a = v.abs();
-        m[k] = if a > m[k] { a } else { m[k] };
-        z[k] += 0.0 * v;
-    }
-    let finite = z.iter().all(|z| *z == 0.0);
-    finite.then(|| m.iter().fold(0.0f64, |a, &b| if b > a { b } else { a }))
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{max_abs, System};
+    use super::System;
+    use crate::engine::max_abs;
     use crate::scene::{case, resolve, Limits};
     use serde_json::json;
 

@@ -6,7 +6,7 @@ use crate::exact::FreeWave;
 use super::{State, Status, Watched};
 
 /// How often (in steps) the run checks for blow-up.
-pub(super) const CHECK_EVERY: u64 = 32;
+pub(crate) const CHECK_EVERY: u64 = 32;
 
 /// Watches a run for blow-up, by three signs (any one is a divergence):
 ///
@@ -30,7 +30,7 @@ pub(super) const CHECK_EVERY: u64 = 32;
 ///   rises at a changing rate, and a ratio growing as a power of time up to t^2
 ///   cannot keep one. Normalising by the largest energy seen keeps a pulse that
 ///   leaves the domain from looking like growth.
-pub(super) struct Watch {
+pub(crate) struct Watch {
     bound: f64,
     energy_bound: f64,
     last: f64,
@@ -63,7 +63,7 @@ const GROWTH_FACTOR: f64 = 2.0;
 const GROWTH_STEADY: f64 = 1.3;
 
 impl Watch {
-    pub(super) fn new(steps: u64, amplitude: f64, energy_ref: f64) -> Self {
+    pub(crate) fn new(steps: u64, amplitude: f64, energy_ref: f64) -> Self {
         // The growth window is an eighth of the run, between 256 and 16384 steps:
         // a mode that does not double its ratio in an eighth of the run cannot
         // grow more than about 2.8-fold in amplitude in the three windows left.
@@ -86,13 +86,13 @@ impl Watch {
 
     /// Whether the check after `step` samples the roughness (from the state, or
     /// from a stepper that holds rows elsewhere: [`super::Stepper::watched`]).
-    pub(super) fn samples_roughness(&self, step: u64) -> bool {
+    pub(crate) fn samples_roughness(&self, step: u64) -> bool {
         step.is_multiple_of(self.every)
     }
 
     /// `held`: the largest |p| and the energy from the stepper, when it holds rows
     /// the state's copy of which is stale ([`super::Stepper::watched`]).
-    pub(super) fn check<S: State + ?Sized>(
+    pub(crate) fn check<S: State + ?Sized>(
         &mut self,
         sys: &S,
         held: Option<Watched>,
@@ -203,7 +203,7 @@ impl Watch {
 /// wide pulse (small k) costs no more than a narrow one. It only scales the
 /// watch's energy bound (four times it), but a short run paid more for it than
 /// for its steps at 65,536 points (`tests::the_free_pulse_energy_is_resolved`).
-pub(super) fn free_pulse_energy(wave: &FreeWave, dx: f64, rho0: f64) -> f64 {
+pub(crate) fn free_pulse_energy(wave: &FreeWave, dx: f64, rho0: f64) -> f64 {
     let reach = wave.reach();
     let n = ((2.0 * reach / dx).ceil() as usize).clamp(1, ENERGY_SAMPLES);
     let step = 2.0 * reach / n as f64;
@@ -232,7 +232,7 @@ mod tests {
         let mut checked = 0;
         for name in ["pulse", "soft", "packet", "interface", "bounce"] {
             let scene = resolve(case(name).unwrap().to_value(), &[], &Limits::default()).unwrap();
-            let exact = Exact::of(&scene);
+            let exact = Exact::of(scene.scene());
             for wave in exact.waves() {
                 let (reach, rho0, c0) = (2.0 * wave.reach(), wave.rho0, wave.c0);
                 let n = 1 << 20;

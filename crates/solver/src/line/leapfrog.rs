@@ -8,17 +8,17 @@
 
 use std::ops::Range;
 
-use crate::boundary::Field;
+use super::boundary::Field;
+use super::printed::Printed;
 use crate::operators::Banded;
-use crate::printed::Printed;
 use crate::scene::Method;
 
 use super::lagrangian::apply_rows;
 use super::lanes::Lanes;
 use super::layout::Layout;
 use super::system::scaled;
-use super::watch::CHECK_EVERY;
-use super::{Drifted, Look, Stepper, System, Watched};
+use super::System;
+use crate::engine::{Drifted, Look, Stepper, Watched, CHECK_EVERY};
 
 /// Rows per block when the p and v updates are interleaved (2 KiB per array).
 const BLOCK: usize = 256;
@@ -200,8 +200,10 @@ impl Stepper<System<'_>> for Leapfrog {
                 } else {
                     vp_step(sys, t1 - 0.5 * dt, t1, rows.clone());
                 }
-                sys.drift(n + 1, rows)
-                    .map_err(|error| Drifted { t: t1, error })?;
+                sys.drift(n + 1, rows).map_err(|error| Drifted {
+                    t: t1,
+                    reason: error.to_string(),
+                })?;
             }
         }
         Ok(())

@@ -34,9 +34,9 @@
 
 use std::ops::Range;
 
-use crate::boundary::Field;
+use super::boundary::Field;
+use super::System;
 use crate::operators::{Banded, Operator};
-use crate::run::System;
 
 /// The fixed parts of `sph-printed` and its scratch vectors (all over the whole
 /// particle array: left virtual layers, fluid, right virtual layers).

@@ -3,11 +3,22 @@
 //! snapshot steps). The scene schema itself is `crate::scene`'s: a 2D scene is a
 //! scene with a second extent, two more sides and a direction.
 
-use crate::scene::{
-    finite, numerics_bounds, positive, snapshot_steps, time_steps, Boundary, BoundaryKind,
-    BoundaryVariant, Direction, Domain, Integrator, Kinematics, Limit, Limits, Method, PlaneGrid,
-    Scene, SceneError, Wave, WaveKind,
+use super::error::{Limit, SceneError};
+use super::limits::{finite, numerics_bounds, positive, snapshot_steps, time_steps, Limits};
+use super::schema::{
+    plane_sides as sides, Boundary, BoundaryKind, BoundaryVariant, Direction, Integrator,
+    Kinematics, Method, Scene, WaveKind,
 };
+
+/// A 2D scene's lattice of fluid particles (walls included), row by row from
+/// `(x_min, y_min)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlaneGrid {
+    /// Particles along x.
+    pub nx: usize,
+    /// Particles along y.
+    pub ny: usize,
+}
 
 /// Fluid particles per axis at least (walls included): the kernel's support
 /// reaches three rows.
@@ -20,86 +31,6 @@ pub(crate) struct Derived {
     pub(crate) steps: u64,
     pub(crate) dt: f64,
     pub(crate) snapshot_steps: Vec<u64>,
-}
-
-/// The built-in 2D cases (../shared/DESIGN.md "Two dimensions"):
-///
-/// - `pulse2d`: the CAA workshop's Gaussian pulse (1 Pa, b = 2 m) at the centre
-///   of [-25, 25]^2, absorbing sides, to t = 0.03 s: the front reaches 10 m, and
-///   the field at the sides stays below 1e-15 of the amplitude, so it is the free
-///   field throughout.
-/// - `duct2d`: the same pulse off-centre (y0 = 1.5 m) in a duct 10 m wide, rigid
-///   walls at y = -5 and 5 m and absorbing ends at x = -25 and 25 m that nothing
-///   reaches by t_end: the exact solution is the sum of the wall images.
-/// - `plane2d`: eq. 39 as a plane wave travelling at 30 degrees across
-///   [-20, 20]^2, every side incident (its virtual rows carry the exact wave).
-pub(crate) fn case(name: &str) -> Option<Scene> {
-    let side = |kind| Boundary {
-        kind,
-        ..Boundary::default()
-    };
-    let mut s = Scene {
-        name: name.to_string(),
-        ..Scene::default()
-    };
-    s.domain = Domain {
-        x_min: -25.0,
-        x_max: 25.0,
-        dims: 2,
-        y_min: Some(-25.0),
-        y_max: Some(25.0),
-    };
-    s.wave = Wave {
-        kind: WaveKind::Gaussian,
-        amplitude: Some(1.0),
-        half_width: Some(2.0),
-        x0: 0.0,
-        y0: Some(0.0),
-        ..Wave::default()
-    };
-    s.numerics.dx = 0.1;
-    s.numerics.cfl = 0.3;
-    s.numerics.t_end = 0.03;
-    s.output.times = vec![0.03];
-    let absorbing = side(BoundaryKind::Absorbing);
-    s.boundary.left = absorbing;
-    s.boundary.right = absorbing;
-    s.boundary.bottom = Some(absorbing);
-    s.boundary.top = Some(absorbing);
-    match name {
-        "pulse2d" => {}
-        "duct2d" => {
-            s.domain.y_min = Some(-5.0);
-            s.domain.y_max = Some(5.0);
-            s.wave.y0 = Some(1.5);
-            s.boundary.bottom = Some(side(BoundaryKind::Rigid));
-            s.boundary.top = Some(side(BoundaryKind::Rigid));
-        }
-        "plane2d" => {
-            s.domain = Domain {
-                x_min: -20.0,
-                x_max: 20.0,
-                dims: 2,
-                y_min: Some(-20.0),
-                y_max: Some(20.0),
-            };
-            s.wave = Wave {
-                direction_deg: Some(30.0),
-                y0: Some(0.0),
-                ..Wave::default()
-            };
-            s.numerics.dx = 0.2;
-            s.numerics.t_end = 0.05;
-            s.output.times = vec![0.05];
-            let incident = side(BoundaryKind::Incident);
-            s.boundary.left = incident;
-            s.boundary.right = incident;
-            s.boundary.bottom = Some(incident);
-            s.boundary.top = Some(incident);
-        }
-        _ => return None,
-    }
-    Some(s)
 }
 
 fn only_2d(field: &str, given: bool) -> Result<(), SceneError> {
@@ -138,20 +69,6 @@ fn refuse_in_2d(field: &str, given: bool, why: &str) -> Result<(), SceneError> {
     } else {
         Ok(())
     }
-}
-
-/// The four sides as `(field, boundary)`; bottom and top default to absorbing.
-pub(crate) fn sides(s: &Scene) -> [(&'static str, Boundary); 4] {
-    let absorbing = Boundary {
-        kind: BoundaryKind::Absorbing,
-        ..Boundary::default()
-    };
-    [
-        ("boundary.left", s.boundary.left),
-        ("boundary.right", s.boundary.right),
-        ("boundary.bottom", s.boundary.bottom.unwrap_or(absorbing)),
-        ("boundary.top", s.boundary.top.unwrap_or(absorbing)),
-    ]
 }
 
 /// Validates a 2D scene under `limits`.
@@ -283,7 +200,7 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
             ));
         }
     }
-    let images = super::exact::image_count(s, t_end);
+    let images = crate::plane::exact::image_count(s, t_end);
     if images > crate::exact::MAX_IMAGES {
         return Err(SceneError::new(
             "wave.half_width",

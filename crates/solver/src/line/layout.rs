@@ -20,12 +20,15 @@
 
 use std::ops::Range;
 
-use crate::boundary::{End, Side};
+use super::boundary::{End, Side};
 use crate::kernel::CubicSpline;
 use crate::operators::{half_bandwidth, lattice_tolerance, Banded, Operator};
 use crate::scene::{Kinematics, Method, ValidScene};
 
-use super::lagrangian::LAGRANGIAN_SQUEEZE;
+/// Lagrangian runs size the neighbour band for particles this much closer than dx
+/// (a strain far beyond any linear-acoustic pulse; the drift check reports a run
+/// that compresses further as diverged rather than silently dropping neighbours).
+const LAGRANGIAN_SQUEEZE: f64 = 0.02;
 
 /// Where the particles are and what they stand for.
 pub(crate) struct Layout {

@@ -15,10 +15,6 @@ use crate::scene::ValidScene;
 
 use super::layout::{Layout, Operators};
 
-/// Lagrangian runs size the neighbour band for particles this much closer than dx
-/// (a strain far beyond any linear-acoustic pulse; the drift check reports a run
-/// that compresses further as diverged rather than silently dropping neighbours).
-pub(super) const LAGRANGIAN_SQUEEZE: f64 = 0.02;
 /// Lagrangian weight reuse looks for stale rows every this many steps: offsets
 /// change by at most 2.3e-7 dx a step in the Table 1 case (measured), so by a fifth
 /// of the tolerance between checks.

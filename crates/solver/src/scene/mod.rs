@@ -1,0 +1,34 @@
+//! Scenes: everything one solver run needs, as a plain serde schema (TOML on disk,
+//! JSON over HTTP), the built-in cases, dotted-path overrides, and validation into
+//! a [`ValidScene`] ("parse, don't validate": the solver only ever sees a
+//! validated scene).
+//!
+//! Layers, lowest first (each imports only those before it): `error` (why a
+//! scene was refused), `schema` (the types and their defaults), `limits` (the
+//! configured bounds and the checks every dimension shares), `cases` (the
+//! built-in scenes), `plane` (what a 2D scene adds and its validation), `valid`
+//! (`ValidScene`: the 1D validation and the door for every dimension),
+//! `overrides` (dotted paths on a scene's JSON and their resolution). The exact
+//! solutions (`crate::exact`) sit between `limits` and `valid`: validation
+//! counts their terms.
+
+mod cases;
+pub mod error;
+mod limits;
+mod overrides;
+mod plane;
+pub mod schema;
+mod valid;
+
+pub use cases::{case, CASES};
+pub use error::{ErrorKind, Limit, SceneError};
+pub use limits::Limits;
+pub use overrides::{
+    expand_key, follow_t_end, merge, names_times, parse_value, resolve, resolve_scene, set_path,
+};
+pub use plane::PlaneGrid;
+pub use schema::*;
+pub use valid::ValidScene;
+
+#[cfg(test)]
+mod tests;

@@ -1,5 +1,8 @@
-//! The cubic spline smoothing kernel (paper eq. 3) in one dimension, and in the
-//! plane ([`CubicSpline::plane`], normalised with 10 / (7 pi h^2)).
+//! The cubic spline smoothing kernel (paper eq. 3) in one dimension, in the
+//! plane ([`CubicSpline::plane`], normalised with 10 / (7 pi h^2)) and in space
+//! ([`CubicSpline::space`], 1 / (pi h^3)); [`CubicSpline::of_dims`] picks by D.
+//! The paper's 3D constant `3 / (2 pi h^3)` belongs to the bracket `2/3 - q^2 +
+//! q^3/2`, which is ours times 2/3: the same kernel (tests integrate ours).
 //!
 //! **Normalisation.** The paper prints `alpha_D = 1/h` for 1D. The integral of the
 //! bracket over the real line is `2 * (int_0^1 (1 - 3/2 q^2 + 3/4 q^3) dq +
@@ -39,6 +42,38 @@ impl CubicSpline {
             h,
             alpha: 10.0 / (7.0 * std::f64::consts::PI * h * h),
         }
+    }
+
+    /// The 3D kernel with smoothing length `h`: the same bracket, normalised with
+    /// `1 / (pi h^3)` so that it integrates to one over space (tested).
+    pub fn space(h: f64) -> Self {
+        debug_assert!(h > 0.0 && h.is_finite());
+        Self {
+            h,
+            alpha: 1.0 / (std::f64::consts::PI * h * h * h),
+        }
+    }
+
+    /// The kernel normalised for `D` dimensions (1, 2 or 3).
+    pub fn of_dims<const D: usize>(h: f64) -> Self {
+        match D {
+            1 => Self::new(h),
+            2 => Self::plane(h),
+            3 => Self::space(h),
+            _ => panic!("the cubic spline is normalised for 1, 2 and 3 dimensions"),
+        }
+    }
+
+    /// grad_i W_ij in `D` dimensions for `x_i - x_j`: [`CubicSpline::grad2`]'s
+    /// arithmetic in the plane (the distance by `hypot`), the Euclidean norm
+    /// otherwise.
+    pub fn grad_d<const D: usize>(&self, xij: [f64; D]) -> [f64; D] {
+        let r = distance(xij);
+        if r == 0.0 {
+            return [0.0; D];
+        }
+        let d = self.dw_dr(r) / r;
+        xij.map(|x| d * x)
     }
 
     /// grad_i W_ij in the plane for `(x_i - x_j, y_i - y_j)`, 1/m^3 (a 2D kernel).
@@ -95,6 +130,16 @@ impl CubicSpline {
     }
 }
 
+/// The length of `v`: `hypot` in the plane (the 2D operators' distance, kept to
+/// the bit), the square root of the sum of squares otherwise.
+pub fn distance<const D: usize>(v: [f64; D]) -> f64 {
+    match D {
+        1 => v[0].abs(),
+        2 => v[0].hypot(v[1]),
+        _ => v.iter().map(|x| x * x).sum::<f64>().sqrt(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,6 +183,30 @@ mod tests {
         let r: f64 = 0.2;
         assert!((gx - k.dw_dr(r) * 0.6).abs() < 1e-12 && (gy + k.dw_dr(r) * 0.8).abs() < 1e-12);
         assert_eq!(k.grad2(0.0, 0.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn integrates_to_one_in_space() {
+        for h in [0.05, 0.29, 2.0] {
+            let k = CubicSpline::space(h);
+            // Over space: 4 pi int r^2 W(r) dr, a quintic in each piece.
+            let f = |r: f64| 4.0 * std::f64::consts::PI * r * r * k.w(r);
+            let total = simpson(f, 0.0, h, 4096) + simpson(f, h, 2.0 * h, 4096);
+            assert!((total - 1.0).abs() < 1e-12, "h={h}: integral {total}");
+        }
+        // The paper's 3 / (2 pi h^3) with its bracket 2/3 - q^2 + q^3/2 is ours.
+        let (h, q) = (0.7, 0.4);
+        let papers =
+            3.0 / (2.0 * std::f64::consts::PI * h * h * h) * (2.0 / 3.0 - q * q + q * q * q / 2.0);
+        assert!((CubicSpline::space(h).w(q * h) - papers).abs() < 1e-12 * papers);
+        // In the plane the generic gradient is grad2's, bit for bit.
+        let k = CubicSpline::plane(0.3);
+        let g = k.grad_d([0.12, -0.16]);
+        assert_eq!((g[0], g[1]), k.grad2(0.12, -0.16));
+        let g3 = CubicSpline::space(0.3).grad_d([0.12, -0.16, 0.0]);
+        let r = 0.2;
+        assert!((g3[0] - CubicSpline::space(0.3).dw_dr(r) * 0.6).abs() < 1e-12);
+        assert_eq!(g3[2], 0.0);
     }
 
     #[test]

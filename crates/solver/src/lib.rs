@@ -1,5 +1,5 @@
 //! cspm-solver: the corrective smoothed particle method (CSPM) and plain SPH for
-//! 1D linear acoustics, after Zhang, Li & Zhang (2017), with the hybrid
+//! linear acoustics in 1D, 2D and 3D, after Zhang, Li & Zhang (2017), with the hybrid
 //! meshfree-FDTD boundary treatment, exact solutions, error metrics and
 //! convergence rates.
 //!
@@ -30,6 +30,7 @@ pub mod report;
 pub mod run;
 pub mod scene;
 pub mod search;
+pub mod space;
 pub mod sweep;
 pub mod target;
 pub mod verify;

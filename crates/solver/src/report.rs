@@ -50,9 +50,12 @@ pub struct SnapshotReport {
     /// row (`grid.nx` a row, from y_min up), as `y`, `p` and `p_exact`.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub x: Option<Vec<f64>>,
-    /// 2D: the particles' y, m (only with fields).
+    /// 2D and 3D: the particles' y, m (only with fields).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub y: Option<Vec<f64>>,
+    /// 3D: the particles' z, m (only with fields); x fastest, then y, then z.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub z: Option<Vec<f64>>,
     /// Sound pressure, Pa (only with fields).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub p: Option<Vec<f64>>,
@@ -73,10 +76,16 @@ pub struct GridReport {
     pub nx: usize,
     /// Particles along y (rows).
     pub ny: usize,
+    /// 3D: particles along z (layers; left out in 2D).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub nz: Option<usize>,
     /// The first column's x and the first row's y, m.
     pub x_min: f64,
     /// See `x_min`.
     pub y_min: f64,
+    /// 3D: the first layer's z, m.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub z_min: Option<f64>,
     /// Spacing in both directions, m.
     pub dx: f64,
 }
@@ -292,6 +301,7 @@ impl RunReport {
                     notes,
                     x: sn.x.clone(),
                     y: sn.y.clone(),
+                    z: sn.z.clone(),
                     p: sn.p.clone(),
                     p_exact: sn.p_exact.clone(),
                     energy: sn.energy,
@@ -317,13 +327,28 @@ impl RunReport {
             Status::Cancelled { step } => (RunStatus::Cancelled, Some(*step), None, None, None),
         };
         Self {
-            grid: scene.plane().map(|g| GridReport {
-                nx: g.nx,
-                ny: g.ny,
-                x_min: s.domain.x_min,
-                y_min: s.domain.y_min(),
-                dx: scene.dx(),
-            }),
+            grid: scene
+                .plane()
+                .map(|g| GridReport {
+                    nx: g.nx,
+                    ny: g.ny,
+                    nz: None,
+                    x_min: s.domain.x_min,
+                    y_min: s.domain.y_min(),
+                    z_min: None,
+                    dx: scene.dx(),
+                })
+                .or_else(|| {
+                    scene.space().map(|g| GridReport {
+                        nx: g.n[0],
+                        ny: g.n[1],
+                        nz: Some(g.n[2]),
+                        x_min: s.domain.x_min,
+                        y_min: s.domain.y_min(),
+                        z_min: Some(s.domain.z_min()),
+                        dx: scene.dx(),
+                    })
+                }),
             status,
             scene: s.name.clone(),
             method: s.numerics.method,
@@ -397,13 +422,16 @@ fn cfl_limit(scene: &ValidScene) -> Option<f64> {
     let lattice = n.integrator == crate::scene::Integrator::Leapfrog
         && n.kinematics == Kinematics::Fixed
         && n.jitter == 0.0;
-    lattice.then(|| {
-        if scene.plane().is_some() {
-            crate::plane::dispersion::LatticeSymbol::of(n.method, n.h_ratio).stability_limit()
-        } else {
-            crate::dispersion::stability_limit(n.method, n.h_ratio)
+    if !lattice {
+        return None;
+    }
+    match scene.dims() {
+        3 => crate::space::run::stability_limit::<3>(n.method, n.h_ratio),
+        2 => {
+            Some(crate::plane::dispersion::LatticeSymbol::of(n.method, n.h_ratio).stability_limit())
         }
-    })
+        _ => Some(crate::dispersion::stability_limit(n.method, n.h_ratio)),
+    }
 }
 
 /// `t` rounded to the decimals a step of `dt` resolves: the first decimal place

@@ -8,6 +8,9 @@ use crate::scene::ValidScene;
 
 /// Runs a scene to t_end (or blow-up, or cancellation).
 pub fn run(scene: &ValidScene, control: &Control) -> RunOutput {
+    if let Some(g) = scene.space() {
+        return crate::space::run::run::<3>(scene, g.n, control);
+    }
     if scene.plane().is_some() {
         return crate::plane::run::run(scene, control);
     }

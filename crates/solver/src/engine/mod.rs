@@ -98,8 +98,10 @@ pub struct Snapshot {
     pub shift: f64,
     /// Fluid particle positions, m (when `output.fields`).
     pub x: Option<Vec<f64>>,
-    /// 2D: their y, m (when `output.fields`), the particles row by row.
+    /// 2D and 3D: their y, m (when `output.fields`), the particles row by row.
     pub y: Option<Vec<f64>>,
+    /// 3D: their z, m (when `output.fields`).
+    pub z: Option<Vec<f64>>,
     /// Sound pressure at those particles, Pa (when `output.fields`).
     pub p: Option<Vec<f64>>,
     /// Exact sound pressure there, Pa (when `output.fields`).

@@ -399,6 +399,7 @@ impl<'s> System<'s> {
             m_error: m_error(p, &exact),
             x: fields.then(|| x.to_vec()),
             y: None,
+            z: None,
             p: fields.then(|| p.to_vec()),
             p_exact: fields.then_some(exact),
         }

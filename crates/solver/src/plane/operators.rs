@@ -16,31 +16,7 @@
 
 use crate::kernel::CubicSpline;
 
-/// The derivative a method takes in the plane.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Derivative {
-    /// CSPM per direction (diagonal correction).
-    Cspm,
-    /// CSPM with the full 2x2 corrective matrix.
-    CspmFull,
-    /// SPH's symmetric gradient.
-    SphGradient,
-    /// SPH's divergence (difference form).
-    SphDivergence,
-}
-
-impl Derivative {
-    /// The gradient a 2D run of `method` takes, and its divergence where that is
-    /// another operator (`None`: the gradient's weights serve).
-    pub fn of(method: crate::scene::Method) -> (Self, Option<Self>) {
-        use crate::scene::Method;
-        match method {
-            Method::Cspm => (Self::Cspm, None),
-            Method::CspmFull => (Self::CspmFull, None),
-            _ => (Self::SphGradient, Some(Self::SphDivergence)),
-        }
-    }
-}
+pub use crate::space::operators::Derivative;
 
 /// Particles in the plane: positions, m, and volumes, m^2.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -426,6 +402,47 @@ impl Weights {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::space::operators::{self as space, tests::jittered};
+
+    /// The weights written once over D are, in the plane, these to the bit, on a
+    /// disordered cloud where nothing cancels.
+    #[test]
+    fn in_the_plane_the_weights_are_the_plane_operators_bits() {
+        let c2: space::Cloud<2> = jittered(12, 0.5, 0.3);
+        let pc = Cloud {
+            x: c2.pos[0].clone(),
+            y: c2.pos[1].clone(),
+            vol: c2.vol.clone(),
+        };
+        let k = CubicSpline::plane(1.45 * 0.5);
+        let rows: Vec<usize> = (0..c2.len()).collect();
+        let cells = space::CellList::new(&c2, k.support());
+        let pcells = CellList::new(&pc, k.support());
+        for op in [
+            Derivative::Cspm,
+            Derivative::CspmFull,
+            Derivative::SphGradient,
+            Derivative::SphDivergence,
+        ] {
+            let ours = space::Weights::build(op, &k, &c2, &cells, &rows);
+            let theirs = Weights::build(op, &k, &pc, &pcells, &rows);
+            let f: Vec<f64> = (0..c2.len()).map(|i| (0.37 * i as f64).sin()).collect();
+            let (mut gx, mut gy) = (vec![0.0; rows.len()], vec![0.0; rows.len()]);
+            theirs.grad_add(&f, 1.0, &mut gx, &mut gy);
+            for r in 0..rows.len() {
+                let g = ours.grad_at(r, &f);
+                assert_eq!(
+                    (g[0].to_bits(), g[1].to_bits()),
+                    (gx[r].to_bits(), gy[r].to_bits()),
+                    "{op:?} row {r}"
+                );
+            }
+            assert_eq!(
+                (0..rows.len()).map(|r| ours.row(r).count()).sum::<usize>(),
+                theirs.entries()
+            );
+        }
+    }
 
     /// A square lattice of spacing `dx` over [0, 1]^2 (plus `pad` rows of margin
     /// so that the interior rows have full supports), optionally jittered.

@@ -1015,6 +1015,7 @@ impl State for Plane {
             energy: self.energy_of(&v.vx, &v.vy),
             x: fields.then_some(x),
             y: fields.then_some(y),
+            z: None,
             p: fields.then_some(p),
             p_exact: fields.then_some(exact),
         }

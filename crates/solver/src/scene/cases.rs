@@ -1,10 +1,10 @@
 //! The built-in cases: scenes with the paper's defaults (1D), the CAA workshop's
-//! pulse and its variants (2D).
+//! pulse and its variants (2D), the Gaussian pulse in space (3D).
 
 use super::schema::*;
 
 /// Names of the built-in cases.
-pub const CASES: [&str; 11] = [
+pub const CASES: [&str; 12] = [
     "pulse",
     "soft",
     "rigid",
@@ -16,6 +16,7 @@ pub const CASES: [&str; 11] = [
     "pulse2d",
     "duct2d",
     "plane2d",
+    "pulse3d",
 ];
 
 /// A built-in case from the paper, or `None` for an unknown name.
@@ -59,6 +60,7 @@ pub fn case(name: &str) -> Option<Scene> {
     Some(match name {
         "pulse" => Scene::default(),
         "pulse2d" | "duct2d" | "plane2d" => case_2d(name)?,
+        "pulse3d" => case_3d(name),
         "soft" => wall(BoundaryKind::Soft, &[0.0, 0.2, 0.4, 0.5, 0.6, 0.8]),
         "rigid" => wall(BoundaryKind::Rigid, &[0.4, 0.8]),
         "absorbing" => wall(BoundaryKind::Absorbing, &[0.4, 0.45, 0.5, 0.6]),
@@ -185,6 +187,7 @@ fn case_2d(name: &str) -> Option<Scene> {
         dims: 2,
         y_min: Some(-25.0),
         y_max: Some(25.0),
+        ..Domain::default()
     };
     s.wave = Wave {
         kind: WaveKind::Gaussian,
@@ -219,6 +222,7 @@ fn case_2d(name: &str) -> Option<Scene> {
                 dims: 2,
                 y_min: Some(-20.0),
                 y_max: Some(20.0),
+                ..Domain::default()
             };
             s.wave = Wave {
                 direction_deg: Some(30.0),
@@ -237,4 +241,53 @@ fn case_2d(name: &str) -> Option<Scene> {
         _ => return None,
     }
     Some(s)
+}
+
+/// `pulse3d` (../shared/DESIGN.md "Three dimensions"): the Gaussian pulse (1 Pa,
+/// half width 2 m) at rest at the centre of the cube [-15, 15]^3 m, to t_end 0.01
+/// s (3.4 m of travel). Its sides are rigid walls, but the pulse is below 1e-10
+/// of its amplitude at them by t_end (11.6 m from the front), so the field is
+/// the free field's to that level; the exact solution sums the images anyway.
+fn case_3d(name: &str) -> Scene {
+    let rigid = Boundary {
+        kind: BoundaryKind::Rigid,
+        ..Boundary::default()
+    };
+    let mut s = Scene {
+        name: name.to_string(),
+        ..Scene::default()
+    };
+    s.domain = Domain {
+        x_min: -15.0,
+        x_max: 15.0,
+        dims: 3,
+        y_min: Some(-15.0),
+        y_max: Some(15.0),
+        z_min: Some(-15.0),
+        z_max: Some(15.0),
+    };
+    s.wave = Wave {
+        kind: WaveKind::Gaussian,
+        amplitude: Some(1.0),
+        half_width: Some(2.0),
+        x0: 0.0,
+        y0: Some(0.0),
+        z0: Some(0.0),
+        ..Wave::default()
+    };
+    s.numerics.dx = 0.25;
+    s.numerics.cfl = 0.3;
+    s.numerics.t_end = 0.01;
+    s.output.times = vec![0.01];
+    s.boundary.left = rigid;
+    s.boundary.right = rigid;
+    for side in [
+        &mut s.boundary.bottom,
+        &mut s.boundary.top,
+        &mut s.boundary.back,
+        &mut s.boundary.front,
+    ] {
+        *side = Some(rigid);
+    }
+    s
 }

@@ -6,7 +6,8 @@
 //! Layers, lowest first (each imports only those before it): `error` (why a
 //! scene was refused), `schema` (the types and their defaults), `limits` (the
 //! configured bounds and the checks every dimension shares), `cases` (the
-//! built-in scenes), `plane` (what a 2D scene adds and its validation), `valid`
+//! built-in scenes), `plane` and `space` (what a 2D and a 3D scene add and their
+//! validation), `valid`
 //! (`ValidScene`: the 1D validation and the door for every dimension),
 //! `overrides` (dotted paths on a scene's JSON and their resolution). The exact
 //! solutions (`crate::exact`) sit between `limits` and `valid`: validation
@@ -18,6 +19,7 @@ mod limits;
 mod overrides;
 mod plane;
 pub mod schema;
+mod space;
 mod valid;
 
 pub use cases::{case, CASES};
@@ -28,6 +30,7 @@ pub use overrides::{
 };
 pub use plane::PlaneGrid;
 pub use schema::*;
+pub use space::SpaceGrid;
 pub use valid::ValidScene;
 
 #[cfg(test)]

@@ -109,7 +109,8 @@ impl Medium {
 
 /// The domain: in 1D particles fill `[x_min, x_max]` at spacing `numerics.dx`;
 /// with `dims = 2` they fill `[x_min, x_max] x [y_min, y_max]` on a lattice of
-/// that spacing in both directions (../shared/DESIGN.md "Two dimensions").
+/// that spacing in both directions (../shared/DESIGN.md "Two dimensions"), with
+/// `dims = 3` the box to `[z_min, z_max]` ("Three dimensions").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Domain {
@@ -118,7 +119,7 @@ pub struct Domain {
     /// Right end, m. Default 150.
     pub x_max: f64,
     /// 1 (default, left out of the scene's JSON so 1D scenes keep their
-    /// identity) or 2.
+    /// identity), 2 or 3.
     #[serde(skip_serializing_if = "is_one")]
     pub dims: u8,
     /// 2D only: bottom side, m. Default `x_min` (a square).
@@ -127,6 +128,12 @@ pub struct Domain {
     /// 2D only: top side, m. Default `x_max`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub y_max: Option<f64>,
+    /// 3D only: back side, m. Default `x_min` (a cube).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub z_min: Option<f64>,
+    /// 3D only: front side, m. Default `x_max`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub z_max: Option<f64>,
 }
 
 fn is_one(n: &u8) -> bool {
@@ -141,6 +148,14 @@ impl Domain {
     /// The top side in force, m (2D).
     pub fn y_max(&self) -> f64 {
         self.y_max.unwrap_or(self.x_max)
+    }
+    /// The back side in force, m (3D).
+    pub fn z_min(&self) -> f64 {
+        self.z_min.unwrap_or(self.x_min)
+    }
+    /// The front side in force, m (3D).
+    pub fn z_max(&self) -> f64 {
+        self.z_max.unwrap_or(self.x_max)
     }
 }
 
@@ -188,6 +203,9 @@ pub struct Wave {
     /// wave's reference point with `x0`). Default 0.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub y0: Option<f64>,
+    /// 3D only: the `gaussian` pulse's centre's z at t = 0, m. Default 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub z0: Option<f64>,
     /// 2D only, plane waves (every kind but `gaussian`, which is the radial CAA
     /// pulse): direction of travel, degrees from +x towards +y. Default 0.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -337,7 +355,7 @@ impl Wave {
     }
 }
 
-/// The two ends (and in 2D the bottom and top sides).
+/// The two ends (and in 2D the bottom and top sides, in 3D also back and front).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Boundaries {
@@ -351,6 +369,12 @@ pub struct Boundaries {
     /// 2D only: the side at y_max. Default absorbing.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub top: Option<Boundary>,
+    /// 3D only: the side at z_min. Default rigid.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub back: Option<Boundary>,
+    /// 3D only: the side at z_max. Default rigid.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub front: Option<Boundary>,
 }
 
 /// One end of the domain. A wall sits on the end particle (the boundary particle),
@@ -854,6 +878,8 @@ impl Default for Domain {
             dims: 1,
             y_min: None,
             y_max: None,
+            z_min: None,
+            z_max: None,
         }
     }
 }
@@ -871,6 +897,7 @@ impl Default for Wave {
             cycles: None,
             peak_wavenumber: None,
             y0: None,
+            z0: None,
             direction_deg: None,
         }
     }
@@ -946,6 +973,24 @@ impl Scene {
     pub fn to_value(&self) -> Value {
         serde_json::to_value(self).expect("a scene always serialises")
     }
+}
+
+/// The six sides of a 3D scene as `(field, boundary)`: left, right, bottom,
+/// top, back, front; those not given are rigid (the 3D sides are walls).
+pub fn space_sides(s: &Scene) -> [(&'static str, Boundary); 6] {
+    let rigid = Boundary {
+        kind: BoundaryKind::Rigid,
+        ..Boundary::default()
+    };
+    let b = &s.boundary;
+    [
+        ("boundary.left", b.left),
+        ("boundary.right", b.right),
+        ("boundary.bottom", b.bottom.unwrap_or(rigid)),
+        ("boundary.top", b.top.unwrap_or(rigid)),
+        ("boundary.back", b.back.unwrap_or(rigid)),
+        ("boundary.front", b.front.unwrap_or(rigid)),
+    ]
 }
 
 /// The four sides as `(field, boundary)`; bottom and top default to absorbing.

@@ -6,6 +6,7 @@ use super::error::*;
 use super::limits::{finite, numerics_bounds, positive, snapshot_steps, time_steps, Limits};
 use super::plane::PlaneGrid;
 use super::schema::*;
+use super::space::SpaceGrid;
 
 /// What one evaluation of one exact-solution term (a pulse: an exp and a cos) costs,
 /// in particle-steps (a step is a few multiply-adds a particle), for the work limit.
@@ -22,14 +23,20 @@ pub struct ValidScene {
     snapshot_steps: Vec<u64>,
     /// 2D scenes: the lattice's fluid particles per row and rows.
     plane: Option<PlaneGrid>,
+    /// 3D scenes: the lattice's fluid particles per axis.
+    space: Option<SpaceGrid>,
 }
 
 impl ValidScene {
     /// Validates a scene under the given limits.
     pub fn new(scene: Scene, limits: &Limits) -> Result<Self, SceneError> {
         match scene.domain.dims {
-            1 => super::plane::refuse_in_1d(&scene)?,
+            1 => {
+                super::plane::refuse_in_1d(&scene)?;
+                super::space::refuse_below_3d(&scene)?;
+            }
             2 => {
+                super::space::refuse_below_3d(&scene)?;
                 let v = super::plane::validate(&scene, limits)?;
                 return Ok(Self {
                     scene,
@@ -39,12 +46,26 @@ impl ValidScene {
                     dt: v.dt,
                     snapshot_steps: v.snapshot_steps,
                     plane: Some(v.grid),
+                    space: None,
+                });
+            }
+            3 => {
+                let v = super::space::validate(&scene, limits)?;
+                return Ok(Self {
+                    scene,
+                    particles: v.grid.n.iter().product(),
+                    dx: v.dx,
+                    steps: v.steps,
+                    dt: v.dt,
+                    snapshot_steps: v.snapshot_steps,
+                    plane: None,
+                    space: Some(v.grid),
                 });
             }
             d => {
                 return Err(SceneError::new(
                     "domain.dims",
-                    format!("must be 1 or 2, got {d}"),
+                    format!("must be 1, 2 or 3, got {d}"),
                 ))
             }
         }
@@ -296,12 +317,23 @@ impl ValidScene {
             dt,
             snapshot_steps,
             plane: None,
+            space: None,
         })
     }
 
-    /// A 2D scene's lattice (`None` in 1D).
+    /// A 2D scene's lattice (`None` in 1D and 3D).
     pub fn plane(&self) -> Option<PlaneGrid> {
         self.plane
+    }
+
+    /// A 3D scene's lattice (`None` in 1D and 2D).
+    pub fn space(&self) -> Option<SpaceGrid> {
+        self.space
+    }
+
+    /// The scene's dimension: 1, 2 or 3.
+    pub fn dims(&self) -> usize {
+        self.scene.domain.dims as usize
     }
 
     /// The scene as given.

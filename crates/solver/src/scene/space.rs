@@ -1,0 +1,278 @@
+//! 3D scenes (`domain.dims = 3`): the fields only they take, and their
+//! validation into what `ValidScene` keeps (the lattice, dx, dt, the snapshot
+//! steps). A 3D scene is a 2D one with a third extent, `back` and `front` sides
+//! and `wave.z0`; what the 3D run does not take is refused naming the field.
+
+use super::error::{Limit, SceneError};
+use super::limits::{finite, numerics_bounds, positive, snapshot_steps, time_steps, Limits};
+use super::schema::{
+    space_sides, BoundaryKind, BoundaryVariant, Integrator, Kinematics, LatticeKind, Method, Scene,
+    WaveKind,
+};
+
+/// A 3D scene's lattice of fluid particles (walls included), x fastest, then y,
+/// then z, from `(x_min, y_min, z_min)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SpaceGrid {
+    /// Particles along x, y and z.
+    pub n: [usize; 3],
+}
+
+/// Fluid particles per axis at least (walls included), as in the plane.
+const MIN_PER_AXIS: usize = 5;
+
+/// What validation derives from a 3D scene.
+pub(crate) struct Derived {
+    pub(crate) grid: SpaceGrid,
+    pub(crate) dx: f64,
+    pub(crate) steps: u64,
+    pub(crate) dt: f64,
+    pub(crate) snapshot_steps: Vec<u64>,
+}
+
+/// A scene of fewer dimensions must not carry the fields of the third.
+pub(crate) fn refuse_below_3d(s: &Scene) -> Result<(), SceneError> {
+    let only = |field: &str, given: bool| {
+        if given {
+            Err(SceneError::new(
+                field,
+                "applies to 3D scenes only (domain.dims = 3)",
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    only("domain.z_min", s.domain.z_min.is_some())?;
+    only("domain.z_max", s.domain.z_max.is_some())?;
+    only("boundary.back", s.boundary.back.is_some())?;
+    only("boundary.front", s.boundary.front.is_some())?;
+    only("wave.z0", s.wave.z0.is_some())
+}
+
+fn refuse(field: &str, given: bool, why: &str) -> Result<(), SceneError> {
+    if given {
+        Err(SceneError::new(field, format!("not in 3D scenes: {why}")))
+    } else {
+        Ok(())
+    }
+}
+
+/// Validates a 3D scene under `limits`.
+pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError> {
+    let m = &s.medium;
+    positive("medium.c0", m.c0)?;
+    positive("medium.rho0", m.rho0)?;
+    refuse(
+        "medium.layers",
+        !m.layers.is_empty(),
+        "layered media are 1D only",
+    )?;
+    let d = &s.domain;
+    let extent = |lo_field: &str, hi_field: &str, lo: f64, hi: f64| {
+        finite(lo_field, lo)?;
+        finite(hi_field, hi)?;
+        if lo >= hi {
+            return Err(SceneError::new(
+                hi_field,
+                format!("must exceed {lo_field} ({hi} <= {lo}): the box is empty"),
+            ));
+        }
+        Ok(hi - lo)
+    };
+    let extents = [
+        extent("domain.x_min", "domain.x_max", d.x_min, d.x_max)?,
+        extent("domain.y_min", "domain.y_max", d.y_min(), d.y_max())?,
+        extent("domain.z_min", "domain.z_max", d.z_min(), d.z_max())?,
+    ];
+    let w = &s.wave;
+    if w.kind != WaveKind::Gaussian {
+        return Err(SceneError::new(
+            "wave.kind",
+            "a 3D scene takes the gaussian pulse (at rest, spreading spherically), whose \
+             exact solution is closed-form",
+        ));
+    }
+    finite("wave.x0", w.x0)?;
+    for (field, v) in [("wave.y0", w.y0), ("wave.z0", w.z0)] {
+        if let Some(v) = v {
+            finite(field, v)?;
+        }
+    }
+    refuse(
+        "wave.direction_deg",
+        w.direction_deg.is_some(),
+        "the gaussian pulse is radial",
+    )?;
+    refuse(
+        "wave.direction",
+        w.direction != super::schema::Direction::Right,
+        "the gaussian pulse starts at rest and spreads radially",
+    )?;
+    w.validate()?;
+    for (field, b) in space_sides(s) {
+        let wall = matches!(b.kind, BoundaryKind::Rigid | BoundaryKind::Soft);
+        if !wall {
+            return Err(SceneError::new(
+                format!("{field}.kind"),
+                "in 3D the sides are walls, rigid or soft (images about the wall); make them \
+                 far enough that the pulse does not reach them for a free field",
+            ));
+        }
+        if b.variant.is_some_and(|v| v != BoundaryVariant::Image) {
+            return Err(SceneError::new(
+                format!("{field}.variant"),
+                "in 3D a wall is its images (variant image)",
+            ));
+        }
+        if b.signal.is_some() {
+            return Err(SceneError::new(
+                format!("{field}.signal"),
+                "there are no source sides in 3D",
+            ));
+        }
+    }
+    let n = &s.numerics;
+    if !matches!(n.method, Method::Cspm | Method::CspmFull | Method::Sph) {
+        return Err(SceneError::new(
+            "numerics.method",
+            "in 3D the methods are cspm, cspm-full and sph",
+        ));
+    }
+    refuse(
+        "numerics.integrator",
+        n.integrator != Integrator::Leapfrog,
+        "the 3D run takes the staggered leapfrog only",
+    )?;
+    refuse(
+        "numerics.kinematics",
+        n.kinematics != Kinematics::Fixed,
+        "particles are fixed in 3D (the linear equations' own frame)",
+    )?;
+    refuse(
+        "numerics.jitter",
+        n.jitter != 0.0,
+        "the 3D run is on the lattice (disordered clouds run in 1D and 2D)",
+    )?;
+    refuse(
+        "numerics.lattice",
+        n.lattice.is_some_and(|l| l != LatticeKind::Square),
+        "the 3D lattice is cubic",
+    )?;
+    refuse(
+        "output.probes",
+        !s.output.probes.is_empty(),
+        "probes take a 1D position",
+    )?;
+    refuse(
+        "output.receivers",
+        !s.output.receivers.is_empty(),
+        "receivers take a 1D position",
+    )?;
+    refuse(
+        "output.samples",
+        s.output.samples != 0,
+        "field samples lie on a 1D line",
+    )?;
+    let (dx, cfl, t_end) = numerics_bounds(n)?;
+    // One spacing along every axis, boundary layers on the walls: every extent
+    // must be a whole multiple of it (as in 2D).
+    let mut cells = [0.0f64; 3];
+    for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+        let c = extents[k] / dx;
+        let r = c.round();
+        if (c - r).abs() > 1e-9 * c.max(1.0) {
+            return Err(SceneError::new(
+                "numerics.dx",
+                format!(
+                    "{dx} does not divide the {axis} extent {} m ({c:.6} spacings): in 3D every \
+                     extent must be a whole multiple of dx",
+                    extents[k]
+                ),
+            ));
+        }
+        cells[k] = r;
+    }
+    let particles: f64 = cells.iter().map(|c| c + 1.0).product();
+    if !(particles <= limits.max_particles as f64) {
+        return Err(SceneError::over_limit(
+            Limit::MaxParticles,
+            "numerics.dx",
+            format!(
+                "gives {particles:.0} particles ({:.0} x {:.0} x {:.0}), over the limit of {}",
+                cells[0] + 1.0,
+                cells[1] + 1.0,
+                cells[2] + 1.0,
+                limits.max_particles
+            ),
+        ));
+    }
+    let grid = SpaceGrid {
+        n: cells.map(|c| c as usize + 1),
+    };
+    let least = MIN_PER_AXIS.max((2.0 * n.h_ratio).ceil() as usize + 1);
+    if grid.n.iter().any(|&k| k < least) {
+        return Err(SceneError::new(
+            "numerics.dx",
+            format!(
+                "leaves {} x {} x {} particles; at least {least} are needed along each axis \
+                 at h/dx {}",
+                grid.n[0], grid.n[1], grid.n[2], n.h_ratio
+            ),
+        ));
+    }
+    let dx_run = extents[0] / cells[0];
+    let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c0, limits)?;
+    let snapshot_steps = snapshot_steps(&s.output.times, t_end, steps, dt, limits)?;
+    let fluid = particles;
+    if s.output.fields {
+        // x, y, z, p and exact p per fluid particle at every snapshot.
+        let values = 5.0 * fluid * snapshot_steps.len() as f64;
+        if !(values <= limits.max_field_values as f64) {
+            return Err(SceneError::over_limit(
+                Limit::MaxFieldValues,
+                "output.fields",
+                format!(
+                    "would store {values:.0} values ({fluid} particles at {} snapshots), over \
+                     the limit of {} (take a coarser dx or fewer output.times)",
+                    snapshot_steps.len(),
+                    limits.max_field_values
+                ),
+            ));
+        }
+    }
+    let images = crate::space::exact::image_count(s, t_end);
+    if images > crate::exact::MAX_IMAGES {
+        return Err(SceneError::new(
+            "wave.half_width",
+            format!(
+                "its exact solution between these walls needs {images} image pulses by t_end, \
+                 more than the {} the solver sums (narrow the pulse, shorten t_end or widen \
+                 the domain)",
+                crate::exact::MAX_IMAGES
+            ),
+        ));
+    }
+    // The work: a 3D step costs about ten 1D particle-steps (four fields over
+    // three times the plane's neighbours), and the exact solution at each
+    // snapshot.
+    let work = 10.0 * fluid * steps as f64
+        + 4.0 * (fluid * images as f64) * (snapshot_steps.len() as f64 + 1.0);
+    if !(work <= limits.max_particle_steps as f64) {
+        return Err(SceneError::over_limit(
+            Limit::MaxParticleSteps,
+            "numerics.t_end",
+            format!(
+                "needs {work:.3e} particle-steps of work ({fluid} particles, {steps} steps, \
+                 {images} exact-solution terms), over the limit of {:.3e}",
+                limits.max_particle_steps as f64
+            ),
+        ));
+    }
+    Ok(Derived {
+        grid,
+        dx: dx_run,
+        steps,
+        dt,
+        snapshot_steps,
+    })
+}

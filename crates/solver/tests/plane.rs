@@ -283,7 +283,7 @@ fn bad_2d_input_names_its_field() {
         refused(json!({"numerics": {"method": "cspm-full"}})).0,
         "numerics.method"
     );
-    assert_eq!(refused(json!({"domain": {"dims": 3}})).0, "domain.dims");
+    assert_eq!(refused(json!({"domain": {"dims": 4}})).0, "domain.dims");
     // An empty rectangle, a spacing that does not divide it, too many particles.
     assert_eq!(
         refused_2d(&[("domain.y_max", json!(-25.0))]),

@@ -84,27 +84,40 @@ fn centre(s: &Scene) -> [f64; 3] {
     ]
 }
 
-/// Terms of a 3D scene's exact solution by `t_end`, counted per axis first, so
-/// a pulse with millions of images is refused without listing them.
+/// Terms of a 3D scene's exact solution by `t_end`: the images within the
+/// pulse's reach of the box (Euclidean, so a box's far corners of images drop).
+/// Counted per axis first, so a pulse with millions of images is refused without
+/// listing them.
 pub(crate) fn image_count(s: &Scene, t_end: f64) -> usize {
+    let axes = axis_images(s, t_end);
+    let product = axes
+        .iter()
+        .map(Vec::len)
+        .fold(1usize, |n, k| n.saturating_mul(k));
+    if product > 1_000_000 {
+        return product;
+    }
+    images(s, t_end).len()
+}
+
+/// Each axis's images within reach: `(position, sign, distance outside the
+/// domain along the axis)`.
+fn axis_images(s: &Scene, t_end: f64) -> [Vec<(f64, f64, f64)>; 3] {
     let reach = pulse_of(s).reach(t_end);
     let w = walls(s);
+    let c = centre(s);
     let d = &s.domain;
     let span = [
         (d.x_min, d.x_max),
         (d.y_min(), d.y_max()),
         (d.z_min(), d.z_max()),
     ];
-    (0..3).fold(1usize, |n, a| {
-        let k = match w[a] {
-            [Some(_), Some(_)] => {
-                let (lo, hi) = span[a];
-                ((hi - lo + 2.0 * reach) / (hi - lo)).ceil() as usize * 2 + 2
-            }
-            [None, None] => 1,
-            _ => 2,
-        };
-        n.saturating_mul(k)
+    std::array::from_fn(|a| {
+        let (lo, hi) = span[a];
+        images_1d(c[a], w[a][0], w[a][1], reach)
+            .into_iter()
+            .map(|(x, sign, _)| (x, sign, (lo - x).max(x - hi).max(0.0)))
+            .collect()
     })
 }
 
@@ -112,15 +125,14 @@ pub(crate) fn image_count(s: &Scene, t_end: f64) -> usize {
 /// sign)`, the pulse itself first.
 pub fn images(s: &Scene, t_end: f64) -> Vec<([f64; 3], f64)> {
     let reach = pulse_of(s).reach(t_end);
-    let w = walls(s);
-    let c = centre(s);
-    let axes: [Vec<(f64, f64, bool)>; 3] =
-        std::array::from_fn(|a| images_1d(c[a], w[a][0], w[a][1], reach));
-    let mut out = Vec::with_capacity(axes.iter().map(Vec::len).product());
-    for &(x, sx, _) in &axes[0] {
-        for &(y, sy, _) in &axes[1] {
-            for &(z, sz, _) in &axes[2] {
-                out.push(([x, y, z], sx * sy * sz));
+    let axes = axis_images(s, t_end);
+    let mut out = Vec::new();
+    for &(x, sx, dx) in &axes[0] {
+        for &(y, sy, dy) in &axes[1] {
+            for &(z, sz, dz) in &axes[2] {
+                if (dx * dx + dy * dy + dz * dz).sqrt() <= reach {
+                    out.push(([x, y, z], sx * sy * sz));
+                }
             }
         }
     }
@@ -204,8 +216,8 @@ mod tests {
         assert!((pulse.at(0.0, t).0 - near).abs() < 1e-9);
     }
 
-    /// Energy leaves a sphere as the wave does: the pulse's `r p` travels out
-    /// at c0 (the peak of the outgoing half at r = c0 t for c0 t >> b).
+    /// The pulse's `r p` travels out at c0: for c0 t >> b it is `g(r - c0 t) / 2`
+    /// with `g(s) = s f(s)`, whose peak is at `s = b / sqrt(2 ln 2)`.
     #[test]
     fn the_outgoing_half_travels_at_c0() {
         let pulse = SphericalPulse {
@@ -218,6 +230,7 @@ mod tests {
             .map(|i| 16.0 + i as f64 * 1e-4)
             .max_by(|a, b| (a * pulse.at(*a, t).0).total_cmp(&(b * pulse.at(*b, t).0)))
             .unwrap();
-        assert!((peak - 17.0).abs() < 2e-3, "peak at {peak}");
+        let want = 17.0 + 0.5 / (2.0 * std::f64::consts::LN_2).sqrt();
+        assert!((peak - want).abs() < 2e-4, "peak at {peak}, not {want}");
     }
 }

@@ -6,6 +6,10 @@
 //! over the virtual layers the earlier axes filled, so an edge or a corner
 //! between walls takes the double (triple) image.
 
+// An axis indexes several arrays at once (positions, weights, sums): index
+// loops over `0..D` say so more plainly than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use super::images::Mirror;
 use super::operators::Cloud;
 

@@ -18,6 +18,10 @@
 //! the bit (tested): the same sums in the same order and the same closed-form
 //! inverse.
 
+// An axis indexes several arrays at once (positions, weights, sums): index
+// loops over `0..D` say so more plainly than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use crate::kernel::CubicSpline;
 
 /// The derivative a method takes (in any dimension).

@@ -10,6 +10,10 @@
 //! over the caller's pool or not, and the sums over the fluid (errors, energy)
 //! run in index order, so results do not depend on the threads.
 
+// An axis indexes several arrays at once (positions, weights, sums): index
+// loops over `0..D` say so more plainly than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 use rayon::prelude::*;
 
 use crate::engine::{
@@ -738,5 +742,98 @@ pub(crate) fn run<const D: usize>(
         receivers: Vec::new(),
         dispersion: None,
         solve_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{case, resolve, Limits};
+    use serde_json::json;
+
+    /// Written once over D: at D = 2 the lattice run is the plane's run of the
+    /// pulse between rigid and soft walls, to the rounding of their different
+    /// sums (the plane's register blocks; here the pairs in the row's order).
+    #[test]
+    fn in_the_plane_it_runs_the_planes_pulse_to_rounding() {
+        for (method, wall) in [("cspm", "rigid"), ("cspm-full", "soft"), ("sph", "rigid")] {
+            let side = json!({ "kind": wall });
+            let sets: Vec<(String, serde_json::Value)> = vec![
+                ("numerics.dx".into(), json!(0.5)),
+                ("numerics.method".into(), json!(method)),
+                ("domain.x_min".into(), json!(-10.0)),
+                ("domain.x_max".into(), json!(10.0)),
+                ("domain.y_min".into(), json!(-6.0)),
+                ("domain.y_max".into(), json!(6.0)),
+                ("output.fields".into(), json!(true)),
+                ("boundary.left".into(), side.clone()),
+                ("boundary.right".into(), side.clone()),
+                ("boundary.bottom".into(), side.clone()),
+                ("boundary.top".into(), side),
+            ];
+            let scene = resolve(
+                case("pulse2d").unwrap().to_value(),
+                &sets,
+                &Limits::default(),
+            )
+            .unwrap();
+            let g = scene.plane().unwrap();
+            let ours = run::<2>(&scene, [g.nx, g.ny], &Control::default());
+            let plane = crate::plane::run::run(&scene, &Control::default());
+            assert_eq!(ours.steps_done, plane.steps_done);
+            assert_eq!(ours.particles, plane.particles);
+            let (a, b) = (
+                ours.snapshots.last().unwrap(),
+                plane.snapshots.last().unwrap(),
+            );
+            assert_eq!(a.x, b.x);
+            assert_eq!(a.y, b.y);
+            let (pa, pb) = (a.p.as_ref().unwrap(), b.p.as_ref().unwrap());
+            let peak = pb.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+            let worst = pa
+                .iter()
+                .zip(pb)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(
+                worst < 1e-12 * peak,
+                "{method}/{wall}: p differs by {worst} of {peak}"
+            );
+            assert!(
+                (a.l_error - b.l_error).abs() < 1e-9 * b.l_error,
+                "{method}/{wall}: {} vs {}",
+                a.l_error,
+                b.l_error
+            );
+            assert!((a.energy - b.energy).abs() < 1e-9 * b.energy);
+        }
+    }
+
+    /// The von Neumann limit at D = 2 is the plane analysis's.
+    #[test]
+    fn the_stability_limit_is_the_planes_in_the_plane() {
+        for (method, h) in [
+            (Method::Cspm, 1.45),
+            (Method::Sph, 1.2),
+            (Method::Cspm, 1.0),
+        ] {
+            let ours = stability_limit::<2>(method, h).unwrap();
+            let theirs = crate::plane::dispersion::LatticeSymbol::of(method, h).stability_limit();
+            assert!(
+                (ours - theirs).abs() < 1e-6 * theirs,
+                "{method:?} {h}: {ours} vs {theirs}"
+            );
+            let line = crate::dispersion::stability_limit(method, h);
+            let one = stability_limit::<1>(method, h).unwrap();
+            assert!(
+                (one - line).abs() < 1e-6 * line,
+                "1D {method:?} {h}: {one} vs {line}"
+            );
+        }
+        // Each dimension more lowers it.
+        let (d2, d3) = (
+            stability_limit::<2>(Method::Cspm, 1.45).unwrap(),
+            stability_limit::<3>(Method::Cspm, 1.45).unwrap(),
+        );
+        assert!(d3 < d2, "{d3} vs {d2}");
     }
 }

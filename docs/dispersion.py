@@ -1,4 +1,5 @@
-# README's dispersion table: the packet case's carrier phase speed (measured, and
+# The dispersion table (docs/validation/scenes-1d.md, "Dispersion and dissipation"):
+# the packet case's carrier phase speed (measured, and
 # the von Neumann prediction for the staggered leap-frog) against points per
 # wavelength, from `cspm run --case packet` (the report's `dispersion`), a third
 # of a wavelength of travel (t_end 2 ms) so the phase lag stays under pi.

@@ -1,4 +1,5 @@
-# README's errors next to a media interface ("Second order at an interface"): the
+# The errors next to a media interface (docs/validation/scenes-1d.md, "Second order
+# at an interface"): the
 # `interface` case with its interface on a particle (x = 50 m) and between
 # particles at a fixed fraction theta of a spacing (x = 50 + theta dx, the same
 # place in its cell at every dx), from `cspm run --case interface --dx DX --fields`:

@@ -1,12 +1,24 @@
 #!/usr/bin/env python3
-"""Regenerates the solver tables of README.md ("What the solver reproduces") from
-`cspm run`, so every number there is the code's.
+"""Regenerates the solver tables of docs/ (what used to be README.md's "What the
+solver reproduces") from `cspm run` and `cspm sweep run`, so every number there is
+the code's.
 
     cargo build --release && python3 docs/tables.py target/release/cspm > tables.md
+    python3 docs/tables.py target/release/cspm plane_pulse plane_duct   # some of them
 
-Each table is printed under the README heading it belongs to; copy them over the
-old ones. Runs two `cspm run` at a time (the machine's two cores). Plain Python,
-no packages.
+Each table is printed under the heading it belongs to; copy it over the old one in
+the file that holds it:
+
+    docs/validation/paper.md            section4, kinematics, boundaries,
+                                        walls_convergence, cfl_table, jitter, stability
+    docs/validation/two-dimensions.md   plane_pulse, plane_duct, plane_angles, plane_jitter,
+                                        plane_absorbing, plane_stability, plane_sweep
+    docs/verification.md                verification, self_convergence, space_time
+
+(docs/interface_window.py and docs/dispersion.py print the two tables of
+docs/validation/scenes-1d.md that are not sweeps.) `stability` runs the
+`limits.json` that docs/verification.md prints, read from that file. Runs two `cspm
+run` at a time (the machine's two cores). Plain Python, no packages.
 """
 
 import json
@@ -65,7 +77,7 @@ def order(points):
 
 
 def section4():
-    print("### Section 4: Table 1 and the convergence study (h/dx 1.45, CFL 0.1)\n")
+    print("## Section 4: Table 1 and the convergence study (h/dx 1.45, CFL 0.1)\n")
     dxs = ["0.02", "0.04", "0.06", "0.08", "0.1"]
     methods = ["cspm", "sph", "sph-printed"]
     res = runs([("--case", "pulse", "--dx", dx, "--method", m) for m in methods for dx in dxs])
@@ -89,7 +101,7 @@ def section4():
 
 
 def kinematics():
-    print("### Kinematics\n")
+    print("## Kinematics\n")
     dxs = ["0.02", "0.04", "0.1"]
     cols = [("cspm", "fixed"), ("cspm", "lagrangian"), ("sph", "lagrangian")]
     res = runs([("--case", "pulse", "--dx", dx, "--method", m, "--set", f"kinematics={k}")
@@ -109,7 +121,7 @@ def kinematics():
 
 
 def boundaries():
-    print("### Boundaries (section 5, dx 0.04, CFL 0.1)\n")
+    print("## Boundaries (section 5, dx 0.04, CFL 0.1)\n")
     cols = [("soft", "image"), ("soft", "literal"), ("rigid", "image"), ("rigid", "literal"),
             ("absorbing", None)]
     res = runs([("--case", c) + (("--set", f"boundary.right.variant={v}") if v else ())
@@ -197,19 +209,20 @@ def jitter():
     print()
 
 
-def readme_sweep(name):
-    """The sweep file README.md writes with `cat > NAME <<'JSON'`, so the table
+def docs_sweep(name, page="verification.md"):
+    """The sweep file a page of docs/ writes with `cat > NAME <<'JSON'`, so the table
     printed from it is the example's own."""
-    readme = open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "README.md")).read()
-    start = readme.index(f"cat > {name} <<'JSON'\n") + len(f"cat > {name} <<'JSON'\n")
-    return json.loads(readme[start:readme.index("\nJSON\n", start)])
+    text = open(os.path.join(os.path.dirname(os.path.abspath(__file__)), page)).read()
+    start = text.index(f"cat > {name} <<'JSON'\n") + len(f"cat > {name} <<'JSON'\n")
+    return json.loads(text[start:text.index("\nJSON\n", start)])
 
 
 def stability():
-    """README's `limits.json`, as README prints it, run in-process on a throwaway
-    database; the numbers the text quotes about it are printed below the table."""
+    """docs/verification.md's `limits.json`, as that page prints it, run in-process on
+    a throwaway database; the numbers docs/validation/paper.md quotes about it are
+    printed below the table."""
     import time
-    limits = readme_sweep("limits.json")
+    limits = docs_sweep("limits.json")
     with tempfile.TemporaryDirectory() as tmp:
         spec = os.path.join(tmp, "limits.json")
         with open(spec, "w") as f:
@@ -269,7 +282,7 @@ GCI_SWEEP = {"name": "table1 verification", "case": "pulse",
 
 def verification():
     """The paper's sweep with its orders and intervals, and Celik's GCI of two
-    probes (README "Convergence with uncertainty")."""
+    probes (docs/verification.md, "Convergence with uncertainty")."""
     d = sweep_json(GCI_SWEEP, "gci")
     print("### Observed orders against dx, 95 % intervals\n")
     print("| method | error | order (fit) | ci95 | end points | eq. 42 fit | asymptotic |")
@@ -302,7 +315,7 @@ def verification():
 
 def self_convergence():
     """Self-convergence of the Table 1 pulse on 31 common points at t_end, against
-    its order from the exact solution (README "Convergence with uncertainty")."""
+    its order from the exact solution (docs/verification.md, "Convergence with uncertainty")."""
     probes = [{"x": 70.0 + i, "t": 0.25} for i in range(31)]
     body = {"name": "self", "case": "pulse",
             "scene": {"numerics": {"h_ratio": 1.45}, "output": {"probes": probes}},
@@ -326,7 +339,7 @@ def self_convergence():
 
 def space_time():
     """Space and time orders apart from a dx x CFL sweep of the Table 1 pulse, per
-    method and integrator (README "Convergence with uncertainty")."""
+    method and integrator (docs/verification.md, "Convergence with uncertainty")."""
     body = {"name": "space and time", "case": "pulse",
             "scene": {"numerics": {"h_ratio": 1.45}},
             "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1, 0.3, 0.5, 0.7, 0.9],
@@ -354,7 +367,7 @@ def space_time():
           f"time {o['time']['fit']:.2f} {ci(o['time'])}, in range: {o['asymptotic']['in_range']}\n")
 
 
-# Two dimensions (issue 19; README "Two dimensions"). Every scene is a built-in 2D
+# Two dimensions (issue 19; docs/validation/two-dimensions.md). Every scene is a built-in 2D
 # case with overrides; the sweeps go through `cspm sweep run` on throwaway
 # databases, so their orders and intervals are the service's convergence groups.
 
@@ -394,7 +407,7 @@ def sph_first_moment(h_ratio=1.45):
 
 
 def plane_pulse():
-    print("### The CAA pulse in free field (pulse2d on [-15, 15]^2, b = 2 m, CFL 0.3, t 0.02 s)\n")
+    print("## The CAA pulse in free field (pulse2d on [-15, 15]^2, b = 2 m, CFL 0.3, t 0.02 s)\n")
     body = {"name": "pulse2d convergence", "case": "pulse2d", "scene": PULSE2D,
             "grid": {"dx": DX2D, "method": ["cspm", "cspm-full", "sph"]}}
     d = sweep_json(body, "pulse2d")
@@ -422,7 +435,7 @@ def plane_pulse():
 
 
 def plane_duct():
-    print("### The pulse off-centre in a duct (duct2d, x in [-15, 15], t 0.02 s, cspm)\n")
+    print("## The pulse off-centre in a duct (duct2d, x in [-15, 15], t 0.02 s, cspm)\n")
     body = {"name": "duct2d convergence", "case": "duct2d",
             "scene": {"domain": {"x_min": -15.0, "x_max": 15.0},
                       "numerics": {"t_end": 0.02}, "output": {"times": [0.02]}},
@@ -441,7 +454,7 @@ def plane_duct():
 
 
 def plane_angles():
-    print("### A plane wave at three angles (plane2d, eq. 39, [-20, 20]^2, t 0.05 s, cspm)\n")
+    print("## A plane wave at three angles (plane2d, eq. 39, [-20, 20]^2, t 0.05 s, cspm)\n")
     angles, dxs = ["0", "30", "45"], ["0.2", "0.1"]
     res = runs([("--case", "plane2d", "--dx", dx, "--set", f"wave.direction_deg={a}")
                 for a in angles for dx in dxs])
@@ -460,7 +473,7 @@ def plane_angles():
 
 
 def plane_jitter():
-    print("### Disordered particles (pulse2d as above, numerics.jitter, seed 0)\n")
+    print("## Disordered particles (pulse2d as above, numerics.jitter, seed 0)\n")
     js, methods = ["0", "0.05", "0.1", "0.2"], ["cspm", "cspm-full", "sph"]
     # dx 0.05 where the run is worth its minute or two (a jittered run builds
     # per-row weights): every method at jitter 0 and 0.05, cspm-full at 0.1 (cspm
@@ -516,7 +529,7 @@ def plane_absorbing():
     same in both). The wave starts clear of x = 0 over the domain and is measured
     when its centre is 6 m past the side at y = 0, over 0 <= y <= 10 m, apart at
     x <= -4 m (the reflected wave by then) and x > -4 m (next to the side)."""
-    print("### The absorbing side against the angle of incidence (Ricker plane wave, CFL 0.3, cspm)\n")
+    print("## The absorbing side against the angle of incidence (Ricker plane wave, CFL 0.3, cspm)\n")
     angles, dxs = [0, 15, 30, 45, 60], ["0.2", "0.1"]
     def args(theta, dx, x_max):
         a = math.radians(theta)
@@ -569,7 +582,7 @@ def plane_stability():
     leaves by step 100) at CFL 1 to 1.8 (those under the limit); stable means its energy at the
     end is under 1e-3 of the start and still falling. The error: pulse2d on
     [-15, 15]^2 at dx 0.1 to t 0.02 s (the free field; nothing reaches the sides)."""
-    print("### The stability limit in 2D and the error near it\n")
+    print("## The stability limit in 2D and the error near it\n")
     cases = [("cspm", 1.0), ("cspm", 1.2), ("cspm", 1.45), ("cspm-full", 1.0), ("sph", 1.45)]
     ladder_cfl = [1.0, 1.2, 1.3, 1.4, 1.5, 1.6, 1.8]
     def limit_of(m, h):

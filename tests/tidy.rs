@@ -1,5 +1,7 @@
-//! Keeps the documentation honest: every path ARCHITECTURE.md names exists, and
-//! the solver's manifest has no async or database dependency.
+//! Keeps the documentation honest: every path ARCHITECTURE.md names exists, every
+//! relative link of README.md, BENCHMARKS.md and docs/ resolves, the docs' examples
+//! are what the code serves, and the solver's manifest has no async or database
+//! dependency.
 
 use std::path::Path;
 
@@ -144,13 +146,17 @@ fn queue_sql_is_never_built_from_values() {
     );
 }
 
-/// README's own examples are what the code serves and runs (issue 21 item 2): every
-/// route of the OpenAPI document but the dashboard's is a row of README's route
-/// table, and the `limits.json` README prints is the sweep of the stability table
-/// and of the counts quoted beside it (docs/tables.py runs that very file).
+/// The documentation's own examples are what the code serves and runs (issue 21 item
+/// 2): every route of the OpenAPI document but the dashboard's is a row of the route
+/// table in docs/reference.md, and the `limits.json` docs/verification.md prints is
+/// the sweep of the stability table in docs/validation/paper.md and of the counts
+/// quoted beside it (docs/tables.py runs that very file).
 #[test]
-fn readme_lists_every_route_and_its_limits_example_is_its_table() {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+fn docs_list_every_route_and_the_limits_example_is_its_table() {
+    let read = |page: &str| {
+        std::fs::read_to_string(root().join(page)).unwrap_or_else(|e| panic!("{page}: {e}"))
+    };
+    let reference = read("docs/reference.md");
     let doc = tokio::runtime::Runtime::new()
         .unwrap()
         .block_on(cspm_api::ops::openapi_json())
@@ -163,18 +169,22 @@ fn readme_lists_every_route_and_its_limits_example_is_its_table() {
         }
         for method in ops.as_object().unwrap().keys() {
             let row = format!("| `{} {path}", method.to_ascii_uppercase());
-            assert!(readme.contains(&row), "README's route table lacks {row}");
+            assert!(
+                reference.contains(&row),
+                "docs/reference.md's route table lacks {row}"
+            );
             checked += 1;
         }
     }
     assert!(checked >= 11, "{checked} routes");
 
-    let start = readme
+    let verification = read("docs/verification.md");
+    let start = verification
         .find("cat > limits.json <<'JSON'\n")
         .expect("limits.json")
         + 27;
-    let end = start + readme[start..].find("\nJSON\n").unwrap();
-    let limits: serde_json::Value = serde_json::from_str(&readme[start..end]).unwrap();
+    let end = start + verification[start..].find("\nJSON\n").unwrap();
+    let limits: serde_json::Value = serde_json::from_str(&verification[start..end]).unwrap();
     let grid = limits["grid"].as_object().unwrap();
     let points: usize = grid.values().map(|v| v.as_array().unwrap().len()).product();
     let h: Vec<f64> = grid["h_ratio"]
@@ -183,7 +193,10 @@ fn readme_lists_every_route_and_its_limits_example_is_its_table() {
         .iter()
         .map(|v| v.as_f64().unwrap())
         .collect();
-    let section = &readme[readme.find("### Stability (issue").unwrap()..];
+    let paper = read("docs/validation/paper.md");
+    let section = &paper[paper
+        .find("## Stability (issue")
+        .expect("a Stability section")..];
     assert!(
         section.contains(&format!("{points} points")),
         "the text quotes the example's {points} points"
@@ -196,4 +209,110 @@ fn readme_lists_every_route_and_its_limits_example_is_its_table() {
         .map(|l| l.split('|').nth(1).unwrap().trim().parse().unwrap())
         .collect();
     assert_eq!(rows, h, "one table row per h/dx of limits.json");
+}
+
+/// The anchors of a markdown file's headings, as GitHub makes them: the heading's
+/// text in lower case, every character but letters, digits, spaces, `-` and `_`
+/// dropped, spaces as `-`, and `-1`, `-2`, ... after a repeated one. Headings in
+/// fenced code are not headings.
+fn anchors(text: &str) -> Vec<String> {
+    let mut seen: Vec<String> = Vec::new();
+    let mut out = Vec::new();
+    let mut fence = false;
+    for line in text.lines() {
+        if line.starts_with("```") {
+            fence = !fence;
+        }
+        let hashes = line.chars().take_while(|&c| c == '#').count();
+        if fence || hashes == 0 || hashes > 6 || !line[hashes..].starts_with(' ') {
+            continue;
+        }
+        let slug: String = line[hashes..]
+            .trim()
+            .to_lowercase()
+            .chars()
+            .filter(|c| c.is_alphanumeric() || matches!(c, ' ' | '-' | '_'))
+            .map(|c| if c == ' ' { '-' } else { c })
+            .collect();
+        let n = seen.iter().filter(|s| **s == slug).count();
+        out.push(if n == 0 {
+            slug.clone()
+        } else {
+            format!("{slug}-{n}")
+        });
+        seen.push(slug);
+    }
+    out
+}
+
+/// Every relative link of README.md, BENCHMARKS.md and the pages of docs/ names a
+/// file that exists, and its `#anchor`, if any, a heading of that file (issue 34 item
+/// 4: the manual moved from README into docs/, and its cross-references with it).
+#[test]
+fn every_relative_link_of_the_docs_resolves() {
+    let mut pages = vec![root().join("README.md"), root().join("BENCHMARKS.md")];
+    let mut dirs = vec![root().join("docs")];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else if path.extension().is_some_and(|e| e == "md") {
+                pages.push(path);
+            }
+        }
+    }
+    assert!(pages.len() >= 8, "{} pages: has docs/ moved?", pages.len());
+    let mut checked = 0;
+    let mut broken = Vec::new();
+    for page in &pages {
+        let text = std::fs::read_to_string(page).unwrap();
+        let mut prose = String::new();
+        let mut fence = false;
+        for line in text.lines() {
+            if line.starts_with("```") {
+                fence = !fence;
+            } else if !fence {
+                prose.push_str(line);
+                prose.push('\n');
+            }
+        }
+        for (at, _) in prose.match_indices("](") {
+            let rest = &prose[at + 2..];
+            let Some(end) = rest.find(')') else { continue };
+            let target = &rest[..end];
+            if target.contains("://") || target.starts_with("mailto:") || target.contains(' ') {
+                continue;
+            }
+            let (file, anchor) = match target.split_once('#') {
+                Some((file, anchor)) => (file, Some(anchor)),
+                None => (target, None),
+            };
+            let resolved = if file.is_empty() {
+                page.clone()
+            } else {
+                page.parent().unwrap().join(file)
+            };
+            let name = format!(
+                "{} -> {target}",
+                page.strip_prefix(root()).unwrap_or(page).display()
+            );
+            checked += 1;
+            if !resolved.exists() {
+                broken.push(format!("{name}: no such file"));
+                continue;
+            }
+            if let Some(anchor) = anchor {
+                let text = std::fs::read_to_string(&resolved).unwrap_or_default();
+                if !anchors(&text).iter().any(|a| a == anchor) {
+                    broken.push(format!("{name}: no such heading"));
+                }
+            }
+        }
+    }
+    assert!(
+        checked >= 50,
+        "only {checked} links found: has the format changed?"
+    );
+    assert!(broken.is_empty(), "broken links:\n{}", broken.join("\n"));
 }

@@ -1,7 +1,7 @@
 //! Keeps the documentation honest: every path ARCHITECTURE.md names exists, every
-//! relative link of README.md, BENCHMARKS.md and docs/ resolves, the docs' examples
-//! are what the code serves, and the solver's manifest has no async or database
-//! dependency.
+//! relative link of README.md, ARCHITECTURE.md, BENCHMARKS.md and docs/ resolves,
+//! README's test command is the one CI runs, the docs' examples are what the code
+//! serves, and the solver's manifest has no async or database dependency.
 
 use std::path::Path;
 
@@ -9,29 +9,58 @@ fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
 
+/// The code map's entries are a nested list: "- `crates/solver/` ..." at the left
+/// margin names a crate, whose files ("  - `kernel.rs`: ...") are under its `src/`;
+/// a one-folder entry inside a crate ("  - `line/`: ...") is a folder of that `src/`,
+/// and the files of its own line, of the lines that continue it and of the entries
+/// nested under it ("    - `layout.rs`: ...") are in that folder. A path with a
+/// slash inside it is from the repository's root.
 #[test]
 fn architecture_md_names_only_paths_that_exist() {
     let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
     let mut checked = 0;
-    let mut dir = String::new();
+    // (the entry's indent, the folder its bare file names are in)
+    let mut folders: Vec<(usize, std::path::PathBuf)> = Vec::new();
     let map = text
         .split("## Code map")
         .nth(1)
         .expect("a code map section");
     let map = map.split("\n## ").next().unwrap();
     for line in map.lines() {
-        // Code-map entries look like "- `crates/solver/` ..." or "  - `scene.rs`: ...".
+        let indent = line.len() - line.trim_start().len();
+        let entry = line.trim_start().starts_with("- ");
+        if entry {
+            while folders.last().is_some_and(|(at, _)| *at >= indent) {
+                folders.pop();
+            }
+        }
         for (i, part) in line.split('`').enumerate() {
             if i % 2 == 0 || part.contains(' ') || !(part.ends_with('/') || part.ends_with(".rs")) {
                 continue;
             }
-            let path = if part.ends_with('/') {
-                dir = part.to_string();
-                root().join(part)
+            let first = i == 1 && entry;
+            let path = if let Some(folder) = part.strip_suffix('/') {
+                let inside_a_crate = folders.last().filter(|(_, base)| base.ends_with("src"));
+                let path = match inside_a_crate {
+                    Some((_, base)) if first && !folder.contains('/') => base.join(folder),
+                    _ => root().join(part),
+                };
+                if first {
+                    let base = if inside_a_crate.is_some() && !folder.contains('/') {
+                        path.clone()
+                    } else {
+                        path.join("src")
+                    };
+                    folders.push((indent, base));
+                }
+                path
             } else if part.contains('/') {
                 root().join(part)
             } else {
-                root().join(&dir).join("src").join(part)
+                let (_, base) = folders
+                    .last()
+                    .unwrap_or_else(|| panic!("ARCHITECTURE.md names {part} outside any folder"));
+                base.join(part)
             };
             assert!(
                 path.exists(),
@@ -245,12 +274,15 @@ fn anchors(text: &str) -> Vec<String> {
     out
 }
 
-/// Every relative link of README.md, BENCHMARKS.md and the pages of docs/ names a
-/// file that exists, and its `#anchor`, if any, a heading of that file (issue 34 item
+/// Every relative link of README.md, ARCHITECTURE.md, BENCHMARKS.md and the pages of
+/// docs/ names a file that exists, and its `#anchor`, if any, a heading of that file (issue 34 item
 /// 4: the manual moved from README into docs/, and its cross-references with it).
 #[test]
 fn every_relative_link_of_the_docs_resolves() {
-    let mut pages = vec![root().join("README.md"), root().join("BENCHMARKS.md")];
+    let mut pages: Vec<_> = ["README.md", "ARCHITECTURE.md", "BENCHMARKS.md"]
+        .iter()
+        .map(|page| root().join(page))
+        .collect();
     let mut dirs = vec![root().join("docs")];
     while let Some(dir) = dirs.pop() {
         for entry in std::fs::read_dir(&dir).unwrap() {
@@ -262,7 +294,7 @@ fn every_relative_link_of_the_docs_resolves() {
             }
         }
     }
-    assert!(pages.len() >= 8, "{} pages: has docs/ moved?", pages.len());
+    assert!(pages.len() >= 9, "{} pages: has docs/ moved?", pages.len());
     let mut checked = 0;
     let mut broken = Vec::new();
     for page in &pages {
@@ -315,4 +347,35 @@ fn every_relative_link_of_the_docs_resolves() {
         "only {checked} links found: has the format changed?"
     );
     assert!(broken.is_empty(), "broken links:\n{}", broken.join("\n"));
+}
+
+/// README is the front door (issue 34 item 4): short, and its test command is the
+/// one `.ci/run` runs under "== tests (README.md)", so whoever copies it runs what
+/// CI runs.
+#[test]
+fn readme_is_short_and_its_test_command_is_cis() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let lines = readme.lines().count();
+    assert!(
+        lines <= 250,
+        "README.md has {lines} lines: the manual belongs in docs/"
+    );
+    let ci = std::fs::read_to_string(root().join(".ci/run")).unwrap();
+    let after = ci
+        .split("== tests (README.md)")
+        .nth(1)
+        .expect(".ci/run has a tests step");
+    let command = after
+        .lines()
+        .map(str::trim)
+        .find(|line| line.starts_with("cargo test"))
+        .expect("the tests step runs cargo test");
+    assert!(
+        readme.lines().any(|line| line.trim() == command),
+        "README.md does not show CI's test command on a line of its own: {command}"
+    );
+    assert!(
+        readme.lines().any(|line| line.trim().ends_with("-- serve")),
+        "README.md shows how to start the service"
+    );
 }

@@ -14,6 +14,7 @@ the file that holds it:
     docs/validation/two-dimensions.md   plane_pulse, plane_duct, plane_angles, plane_jitter,
                                         plane_absorbing, plane_stability, plane_sweep
     docs/verification.md                verification, self_convergence, space_time
+    docs/validation/three-dimensions.md space_pulse
 
 (docs/interface_window.py and docs/dispersion.py print the two tables of
 docs/validation/scenes-1d.md that are not sweeps.) `stability` runs the
@@ -432,6 +433,36 @@ def plane_pulse():
     print(f"\ncspm's order of l_error {o:.3f}: within 0.1 of 2: {'yes' if abs(o - 2) <= 0.1 else 'no'}. "
           f"SPH's lattice first moment `sum_j V_j (x_j - x_i) dW/dx_i` at h = 1.45 dx: "
           f"{sph_first_moment():.4f} (computed here from the kernel; CSPM divides by it)\n")
+
+
+PULSE3D = {"domain": {"x_min": -6.0, "x_max": 6.0, "y_min": -6.0, "y_max": 6.0,
+                      "z_min": -6.0, "z_max": 6.0},
+           "numerics": {"t_end": 0.005}, "output": {"times": [0.005]}}
+DX3D = [0.5, 0.4, 0.3, 0.25, 0.2]
+
+
+def space_pulse():
+    print("## The Gaussian pulse in space (pulse3d in the rigid cube [-6, 6]^3, b = 2 m, "
+          "CFL 0.3, t 5 ms)\n")
+    body = {"name": "pulse3d convergence", "case": "pulse3d", "scene": PULSE3D,
+            "grid": {"dx": DX3D, "method": ["cspm", "cspm-full"]}}
+    d = sweep_json(body, "pulse3d")
+    groups = {g["group"]["method"]: g for g in d["convergence"]}
+    methods = ["cspm", "cspm-full"]
+    print("| dx (m) | particles | " + " | ".join(f"{m} l_error / m_error (Pa)" for m in methods) + " |")
+    print("|---|---|" + "---|" * len(methods))
+    for dx in DX3D:
+        pts = [next(p for p in groups[m]["points"] if abs(p["dx"] - dx) < 1e-12) for m in methods]
+        print(f"| {dx} | {pts[0]['particles']} | "
+              + " | ".join(f"{g4(p['l_error'])} / {g4(p['m_error'])}" for p in pts) + " |")
+    for e in ["l", "m"]:
+        print(f"| order of {e}_error in dx (fit, 95 %) | | "
+              + " | ".join(f"{groups[m][f'order_{e}']['fit']:.3f} {ci(groups[m][f'order_{e}'])}"
+                           for m in methods) + " |")
+    print("| rate of l_error in particles (eq. 42 / fit) | | "
+          + " | ".join(f"{groups[m]['rate_l']['endpoints']:.3f} / {groups[m]['rate_l']['fit']:.3f}"
+                       for m in methods) + " |")
+    print()
 
 
 def plane_duct():

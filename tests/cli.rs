@@ -168,6 +168,52 @@ fn a_2d_case_runs_and_reports_its_lattice() {
 }
 
 #[test]
+fn a_3d_case_runs_with_its_fields_under_the_configured_limits() {
+    let r = json(&cspm(&[
+        "run", "--case", "pulse3d", "--dx", "1.5", "--t-end", "0.004", "--fields",
+    ]));
+    assert_eq!(r["status"], "ok");
+    let g = &r["grid"];
+    assert_eq!((g["nx"].as_u64(), g["nz"].as_u64()), (Some(21), Some(21)));
+    assert_eq!(g["z_min"].as_f64(), Some(-15.0));
+    assert_eq!(r["particles"], 21 * 21 * 21);
+    assert!(r["cfl_limit"].as_f64().unwrap() > 2.0);
+    let snap = r["snapshots"].as_array().unwrap().last().unwrap().clone();
+    let col = |k: &str| -> Vec<f64> {
+        snap[k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let (x, y, z, p, e) = (col("x"), col("y"), col("z"), col("p"), col("p_exact"));
+    assert!([&x, &y, &z, &p].iter().all(|c| c.len() == 9261));
+    // x fastest, then y, then z.
+    assert_eq!((x[1] - x[0], y[21] - y[0], z[441] - z[0]), (1.5, 1.5, 1.5));
+    let (mut num, mut den) = (0.0, 0.0);
+    for (p, e) in p.iter().zip(&e) {
+        num += (p - e) * (p - e);
+        den += e * e;
+    }
+    let reported = snap["l_error"].as_f64().unwrap();
+    assert!(((num / den).sqrt() - reported).abs() <= 1e-9 * reported);
+    // The limits are the settings': a variable lowers them, and the refusal
+    // names the field.
+    let out = common::cspm()
+        .args(["run", "--case", "pulse3d", "--dx", "1.5"])
+        .env("CSPM_LIMITS_MAX_PARTICLES", "1000")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("numerics.dx") && err.contains("over the limit of 1000"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_input_names_the_field_and_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let bad_toml = dir.path().join("bad.toml");

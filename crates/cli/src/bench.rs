@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use cspm_solver::run::{run, Control};
-use cspm_solver::scene::{parse_value, resolve, Limits};
+use cspm_solver::scene::{parse_value, resolve};
 use serde_json::{json, Value};
 
 use crate::{scene_args, UsageError};
@@ -89,8 +89,9 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
         .into());
     }
     let base = args.scene.resolve()?.scene().to_value();
+    let limits = args.scene.limits()?;
     let points = grid_points(&args.grid)?;
-    let first = resolve(base.clone(), &points[0], &Limits::default())
+    let first = resolve(base.clone(), &points[0], &limits)
         .map_err(|e| UsageError(format!("--grid: {e}")))?;
     warm_up(&first, args.warm_up);
     if let Some(target) = args.target {
@@ -98,7 +99,7 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
     }
     let mut configs = Vec::new();
     for point in points {
-        let scene = resolve(base.clone(), &point, &Limits::default())
+        let scene = resolve(base.clone(), &point, &limits)
             .map_err(|e| UsageError(format!("--grid: {e}")))?;
         let origin = Instant::now();
         let clock = || origin.elapsed().as_secs_f64();
@@ -170,6 +171,7 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
     };
     positive("--target", target)?;
     positive("--coarse-dx", args.coarse_dx)?;
+    let limits = args.scene.limits()?;
     for &h in &args.h_ratios {
         positive("--h-ratios", h)?;
     }
@@ -195,7 +197,7 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
             ("numerics.cfl".to_string(), json!(cfl)),
             ("numerics.dx".to_string(), json!(dx)),
         ];
-        resolve(base.clone(), &set, &Limits::default())
+        resolve(base.clone(), &set, &limits)
     };
     let mut wall = Vec::new();
     let mut refused = None;

@@ -13,7 +13,7 @@ use crate::UsageError;
 #[derive(Debug, Clone, Args)]
 pub struct SceneArgs {
     /// A built-in case: pulse, soft, rigid, absorbing, bounce, packet, interface,
-    /// source; in 2D pulse2d, duct2d, plane2d.
+    /// source; in 2D pulse2d, duct2d, plane2d; in 3D pulse3d.
     #[arg(long, conflicts_with = "scene")]
     pub case: Option<String>,
     /// A scene file (TOML).
@@ -32,7 +32,7 @@ pub struct SceneArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub h_ratio: Option<f64>,
     /// Derivative operator: cspm, sph (linearised; alias sph-linear), sph-printed
-    /// (eq. 17/19 as printed), cspm-adjoint, or in 2D cspm-full (the full 2x2
+    /// (eq. 17/19 as printed), cspm-adjoint, or in 2D and 3D cspm-full (the full
     /// corrective matrix).
     #[arg(long)]
     pub method: Option<String>,
@@ -43,9 +43,15 @@ pub struct SceneArgs {
     /// Snapshot times, s, comma separated.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub times: Option<Vec<f64>>,
-    /// Include x, p and the exact p of the fluid particles in each snapshot.
+    /// Include x (y, z), p and the exact p of the fluid particles in each
+    /// snapshot.
     #[arg(long)]
     pub fields: bool,
+    /// A TOML file layered over the embedded config/default.toml, for its
+    /// [limits] (as are CSPM_LIMITS_* variables: CSPM_LIMITS_MAX_PARTICLES=10000000
+    /// lets a 10^7-particle scene run).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 impl SceneArgs {
@@ -94,8 +100,15 @@ impl SceneArgs {
         // A case's snapshot times follow t_end however it was set; times the user
         // wrote (a scene file's, --times, --set output.times) are kept as given.
         let times_given = self.file_gives_times()?;
-        resolve_scene(base, &overrides, &Limits::default(), times_given)
+        resolve_scene(base, &overrides, &self.limits()?, times_given)
             .map_err(|e| UsageError(e.to_string()))
+    }
+
+    /// The scene limits of the settings (config/default.toml, `--config`, then
+    /// the CSPM_LIMITS_* variables).
+    pub fn limits(&self) -> Result<Limits, UsageError> {
+        let settings = crate::settings::Settings::load(self.config.as_deref(), std::env::vars())?;
+        Ok(settings.scene_limits())
     }
 
     /// Whether the scene file (if any) sets `output.times` itself.

@@ -4,7 +4,8 @@
 // once with ImageData and scaled up by CSS without smoothing) on a diverging
 // scale symmetric about 0 with its colour bar, and a cross-section of p and the
 // exact p along one row against x (uPlot, plots.js). A snapshot picker chooses
-// the time, a slider (or a click on a map) the row.
+// the time, a slider (or a click on a map) the row. A 3D run (grid.nz; x fastest,
+// then y, then z) is drawn as its layer through the pulse's centre (wave.z0).
 import { $, el } from "./dom.js";
 import { fmt } from "./format.js";
 import { chart } from "./plots.js";
@@ -45,17 +46,23 @@ export function renderMap(job) {
   const grid = report && report.grid;
   if (!grid) { block.hidden = true; state.jobId = null; state.report = null; dropCross(); return false; }
   const n = grid.nx * grid.ny;
-  const snaps = (report.snapshots || []).filter((s) => s.p && s.x);
+  const layers = grid.nz || 1;
+  const layer = defaultLayer(job, grid);
+  const all = (report.snapshots || []).filter((s) => s.p && s.x);
   block.hidden = false;
-  $("map-title").textContent = `2D fields of job ${job.id}: ${grid.nx} × ${grid.ny} particles, dx = ${fmt(grid.dx)} m`;
+  $("map-title").textContent = layers > 1
+    ? `3D fields of job ${job.id}: ${grid.nx} × ${grid.ny} × ${grid.nz} particles, dx = ${fmt(grid.dx)} m, the layer z = ${fmt(grid.z_min + layer * grid.dx)} m`
+    : `2D fields of job ${job.id}: ${grid.nx} × ${grid.ny} particles, dx = ${fmt(grid.dx)} m`;
   const msg = $("map-message");
   const body = $("map-body");
-  const bad = snaps.find((s) => s.p.length !== n || s.x.length !== n);
+  const bad = all.find((s) => s.p.length !== n * layers || s.x.length !== n * layers);
+  const cut = (a) => (a && layers > 1 ? a.slice(layer * n, (layer + 1) * n) : a);
+  const snaps = bad ? all : all.map((s) => (layers > 1 ? { ...s, x: cut(s.x), y: cut(s.y), p: cut(s.p), p_exact: cut(s.p_exact) } : s));
   if (!snaps.length || bad) {
     msg.hidden = false;
     msg.textContent = !snaps.length
       ? "this job's report has no fields: submit the sweep with output.fields (the checkbox) to store x, y, p and the exact p per snapshot"
-      : `a snapshot (t = ${fmt(bad.t)} s) has ${bad.p.length} values for a grid of ${n} particles: not drawn`;
+      : `a snapshot (t = ${fmt(bad.t)} s) has ${bad.p.length} values for a grid of ${n * layers} particles: not drawn`;
     body.hidden = true;
     state.jobId = null;
     state.report = null;
@@ -83,6 +90,16 @@ export function renderMap(job) {
   drawMaps();
   drawCross();
   return true;
+}
+
+// A 3D grid's layer through the pulse's centre (wave.z0), else the middle one.
+function defaultLayer(job, grid) {
+  if (!grid.nz) return 0;
+  const z0 = job.scene && job.scene.wave && job.scene.wave.z0;
+  const mid = Math.floor(grid.nz / 2);
+  if (typeof z0 !== "number" || !isFinite(z0)) return mid;
+  const iz = Math.round((z0 - grid.z_min) / grid.dx);
+  return iz >= 0 && iz < grid.nz ? iz : mid;
 }
 
 // The row through the source (the scene's wave.y0), else the middle row.

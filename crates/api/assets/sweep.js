@@ -215,7 +215,8 @@ async function renderFields() {
   if (renderMap(job)) {
     const g = report.grid;
     const what = (report.snapshots || []).some((s) => s.p) ? "its fields are drawn as maps below" : "its report has no fields (submit the sweep with output.fields)";
-    chart("plot-fields", { xs: [], series: [], empty: `job ${id} is a 2D run (${g.nx} × ${g.ny} particles): ${what}` });
+    const size = g.nz ? `3D run (${g.nx} × ${g.ny} × ${g.nz} particles)` : `2D run (${g.nx} × ${g.ny} particles)`;
+    chart("plot-fields", { xs: [], series: [], empty: `job ${id} is a ${size}: ${what}` });
     return;
   }
   const snaps = ((report && report.snapshots) || []).filter((s) => s.x && s.p);

@@ -176,7 +176,7 @@ pub(crate) struct Space<const D: usize> {
     /// The first particle of each fluid line along the first axis, with the
     /// energy weight of its other coordinates (a wall layer holds half a cell).
     lines: Vec<(usize, f64)>,
-    field: Field<D>,
+    exact: Exact<D>,
     p: Vec<f64>,
     v: [Vec<f64>; D],
     rho0: f64,
@@ -189,17 +189,17 @@ pub(crate) struct Space<const D: usize> {
 /// The exact field in `D` dimensions: the pulse and its images about the walls
 /// (3D: `super::exact`, the closed form; the plane: the CAA pulse by
 /// quadrature, `crate::plane::exact`).
-pub(crate) enum Field<const D: usize> {
+pub(crate) enum Exact<const D: usize> {
     Space(super::exact::Field),
     Plane(crate::plane::exact::Field, f64),
 }
 
-impl<const D: usize> Field<D> {
+impl<const D: usize> Exact<D> {
     fn of(scene: &ValidScene) -> Self {
         match D {
-            3 => Field::Space(super::exact::Field::of(scene.scene())),
+            3 => Exact::Space(super::exact::Field::of(scene.scene())),
             // Tabulated out to the pulse's reach (zero beyond).
-            2 => Field::Plane(crate::plane::exact::Field::of(scene.scene()), f64::INFINITY),
+            2 => Exact::Plane(crate::plane::exact::Field::of(scene.scene()), f64::INFINITY),
             _ => unreachable!("the lattice run is 2D or 3D"),
         }
     }
@@ -208,7 +208,7 @@ impl<const D: usize> Field<D> {
     fn at(&self, x: &[Vec<f64>; D], t: f64, eps: f64) -> (Vec<f64>, Vec<f64>) {
         let n = x[0].len();
         match self {
-            Field::Space(f) => (0..n)
+            Exact::Space(f) => (0..n)
                 .map(|i| {
                     f.at(
                         std::array::from_fn(|a| if a < D { x[a][i] } else { 0.0 }),
@@ -216,7 +216,7 @@ impl<const D: usize> Field<D> {
                     )
                 })
                 .unzip(),
-            Field::Plane(f, r_max) => {
+            Exact::Plane(f, r_max) => {
                 let frame = f.frame(t, *r_max);
                 (0..n)
                     .map(|i| {
@@ -232,8 +232,8 @@ impl<const D: usize> Field<D> {
 
     fn amplitude(&self) -> f64 {
         match self {
-            Field::Space(f) => f.pulse.amplitude,
-            Field::Plane(f, _) => f.amplitude(),
+            Exact::Space(f) => f.pulse.amplitude,
+            Exact::Plane(f, _) => f.amplitude(),
         }
     }
 }
@@ -313,7 +313,7 @@ impl<const D: usize> Space<D> {
         let fluid: usize = n.iter().product();
         let m = &s.medium;
         Self {
-            field: Field::of(scene),
+            exact: Exact::of(scene),
             st,
             walls,
             lines,
@@ -362,7 +362,7 @@ impl<const D: usize> Space<D> {
     fn initial(&mut self) {
         let layers = self.grid.n[D - 1];
         let x = self.positions(0..layers);
-        let (p0, _) = self.field.at(&x, 0.0, 1e-3 * self.grid.dx);
+        let (p0, _) = self.exact.at(&x, 0.0, 1e-3 * self.grid.dx);
         let n0 = self.grid.n[0];
         for (l, &(b, _)) in self.lines.iter().enumerate() {
             self.p[b..b + n0].copy_from_slice(&p0[l * n0..(l + 1) * n0]);
@@ -607,7 +607,7 @@ impl<const D: usize> State for Space<D> {
         // Layer by layer over the pool: the exact field is most of a snapshot.
         let one = |z: usize| {
             let x = self.positions(z..z + 1);
-            let (exact, slope) = self.field.at(&x, t, eps);
+            let (exact, slope) = self.exact.at(&x, t, eps);
             let p: Vec<f64> = self.lines[z * per..(z + 1) * per]
                 .iter()
                 .flat_map(|&(b, _)| self.p[b..b + n0].iter().copied())
@@ -708,7 +708,7 @@ pub(crate) fn run<const D: usize>(
         control.parallel_from.unwrap_or(PARALLEL_MIN_FLUID),
     );
     sys.initial();
-    let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.field.amplitude());
+    let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
     let energy0 = sys.watch_energy();
     let mut monitor = Monitor::plain(scene, control, amplitude, energy0);
     let v0 = std::mem::replace(&mut sys.v, std::array::from_fn(|_| Vec::new()));

@@ -3,11 +3,12 @@
 //! the JSON of the plans and chain states a sweep stores in the database, byte for
 //! byte, so that sweeps stored by earlier versions read and resume unchanged.
 
+use cspm_queue::{JobStatus, ResultRow};
 use cspm_solver::cheapest::Evaluated;
 use cspm_solver::scene::{case, Limits, ValidScene, CASES};
 use cspm_solver::search::{follow_up, StabilityPlan};
 use cspm_solver::sweep::{identity, identity_at, Point, SweepSpec};
-use cspm_study::{job_of, plan_sweep};
+use cspm_study::{cheapest_of, convergence_of, job_of, orders_of, plan_sweep, stability_of};
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 
@@ -242,4 +243,185 @@ fn search_and_target_chains_store_the_follow_ups_they_always_stored() {
     };
     let refused = state.trials.iter().filter(|k| k.refused.is_some()).count();
     assert_eq!(refused, 2);
+}
+
+/// The stored row of job `i` of a chain that ran `point` and gave `ran` in
+/// `particles` times `steps` particle-steps.
+fn row(i: usize, point: &Point, stable: bool, ran: Evaluated, steps: i64) -> ResultRow {
+    ResultRow {
+        job_id: i as i64 + 1,
+        ordinal: i as i64,
+        params: Value::Object(point.params.clone()),
+        status: if stable {
+            JobStatus::Succeeded
+        } else {
+            JobStatus::Diverged
+        },
+        l_error: ran.l_error,
+        m_error: ran.l_error.map(|l| 10.0 * l),
+        wall_s: Some(0.25 + i as f64),
+        steps: Some(steps),
+        particles: Some(point.scene.particles() as i64),
+        dx_run: Some(ran.dx),
+        cfl_run: Some(ran.cfl),
+        probes: None,
+        shift: None,
+        samples: None,
+        chain: job_of(point.clone()).chain,
+        attempt: 1,
+        reused: false,
+        reused_from: None,
+    }
+}
+
+/// The hex SHA-256 of a served body's JSON text.
+fn served(body: impl serde::Serialize) -> String {
+    let text = serde_json::to_string(&body).unwrap();
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// What `/convergence`, `/stability` and `/cheapest` serve from stored rows is
+/// what they always served: the bodies' JSON, digested.
+#[test]
+fn reads_serve_what_they_always_served() {
+    // A target chain run to its end, every job's row stored, one refused.
+    let body = json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.01}},
+                      "target": {"l_error": 0.05, "h_ratios": [1.0, 1.2]}});
+    let limits = Limits {
+        max_particles: 4000,
+        ..Limits::default()
+    };
+    let spec = SweepSpec::from_value(body.clone()).unwrap();
+    let points = spec.expand(&Limits::default(), 100).unwrap();
+    let plan = serde_json::to_value(StabilityPlan::new(&spec, &points)).unwrap();
+    let mut job = points[0].clone();
+    let mut rows = Vec::new();
+    loop {
+        let n = &job.scene.scene().numerics;
+        let (h, cfl, dx) = (n.h_ratio, n.cfl, n.dx);
+        let l_error = (cfl <= 2.0).then_some(5.0 * h * h * dx * dx);
+        let ran = Evaluated {
+            l_error,
+            work: job.scene.particles() as f64 * job.scene.steps() as f64,
+            dx: job.scene.dx(),
+            cfl: job.scene.cfl(),
+        };
+        rows.push(row(
+            rows.len(),
+            &job,
+            l_error.is_some(),
+            ran,
+            job.scene.steps() as i64,
+        ));
+        match follow_up(&job, l_error.is_some(), ran, &limits).unwrap() {
+            Some(next) => job = next,
+            None => break,
+        }
+    }
+    let map = cheapest_of(body.clone(), Some(plan.clone()), &rows)
+        .unwrap()
+        .unwrap();
+    assert!(map.groups[0].resolved && map.groups[0].refused == 2);
+    assert_eq!(
+        served(&map),
+        "d20630f9087f0d71d20fc2bd81736ed7ea4df69d9e5fca1caf334932e2bb4d07"
+    );
+    // The same runs read as a stability map on cfl.
+    let stability = stability_of(body, Some(plan), Some("cfl"), &rows).unwrap();
+    assert_eq!(
+        served(&stability),
+        "542306fe03469c248d482dad87bae2f3942c43717c982f91a6c393b3fd81a97d"
+    );
+    // A stability search's chain.
+    let body = json!({"case": "pulse", "grid": {"dx": [0.08, 0.1]},
+                      "search": {"key": "cfl", "lo": 0.5, "hi": 2.0, "tol": 0.05}});
+    let spec = SweepSpec::from_value(body.clone()).unwrap();
+    let points = spec.expand(&Limits::default(), 100).unwrap();
+    let mut rows = Vec::new();
+    for first in &points {
+        let mut job = first.clone();
+        loop {
+            let stable = job.scene.cfl() <= 1.0;
+            let ran = Evaluated {
+                l_error: stable.then_some(0.01 * job.scene.cfl()),
+                work: 1.0,
+                dx: job.scene.dx(),
+                cfl: job.scene.cfl(),
+            };
+            rows.push(row(rows.len(), &job, stable, ran, 100));
+            match follow_up(&job, stable, ran, &Limits::default()).unwrap() {
+                Some(next) => job = next,
+                None => break,
+            }
+        }
+    }
+    // Stored without a plan (as before plans were kept): made again from the spec.
+    let stability = stability_of(body, None, None, &rows).unwrap();
+    assert!(stability.groups.iter().all(|g| g.resolved));
+    assert_eq!(
+        served(&stability),
+        "088311689bbfd9a2d90b9bb2d3a8e302da847a8562fd5d620b3e0183d3bb4e48"
+    );
+    // Convergence: two methods over four spacings and three CFLs, with probes,
+    // samples and shifts; one row diverged, one without a result yet.
+    let mut rows = Vec::new();
+    for (m, method) in ["cspm", "sph"].into_iter().enumerate() {
+        for dx in [0.02, 0.04, 0.08, 0.1] {
+            for cfl in [0.1, 0.5, 0.9] {
+                let e = (1.0 + m as f64) * dx * dx * (1.0 + 0.1 * cfl);
+                let xs: Vec<f64> = (0..5).map(|k| k as f64).collect();
+                let p: Vec<Vec<f64>> = [0.1, 0.2]
+                    .iter()
+                    .map(|t| {
+                        xs.iter()
+                            .map(|x| x.sin() * t + 3.0 * dx * dx * x.cos())
+                            .collect()
+                    })
+                    .collect();
+                let samples = json!({"t": [0.1, 0.2], "x": xs, "p": p,
+                                     "p_exact": [[null, null, null, null, null],
+                                                 [null, null, null, null, null]]});
+                let i = rows.len();
+                rows.push(ResultRow {
+                    job_id: i as i64 + 1,
+                    ordinal: i as i64,
+                    params: json!({"method": method, "dx": dx, "cfl": cfl}),
+                    status: JobStatus::Succeeded,
+                    l_error: Some(e),
+                    m_error: Some(10.0 * e),
+                    wall_s: Some(1.0 / dx),
+                    steps: Some((10.0 / (cfl * dx)) as i64),
+                    particles: Some((200.0 / dx) as i64 + 1),
+                    dx_run: Some(dx),
+                    cfl_run: Some(cfl),
+                    probes: Some(json!([
+                        {"x": 50.0, "t": 0.5, "p": 1.0 + 3.0 * e, "p_exact": 1.0},
+                        {"x": 60.0, "t": 0.5, "p": 2.0 - e * e, "p_exact": null},
+                    ])),
+                    shift: Some(-30.0 * dx * dx + 3.3 * (cfl * dx).powi(2) + 50.0 * dx.powi(4)),
+                    samples: Some(samples),
+                    chain: None,
+                    attempt: 1,
+                    reused: false,
+                    reused_from: None,
+                });
+            }
+        }
+    }
+    rows[3].status = JobStatus::Diverged;
+    rows[7].status = JobStatus::Queued;
+    rows[7].particles = None;
+    let groups = convergence_of(&rows);
+    assert_eq!(groups.len(), 6);
+    assert_eq!(
+        served(&groups),
+        "8bd46ee4694c41a461c6fc5ab956c15086270a70910190d1707e8c5261e7bcf1"
+    );
+    assert_eq!(
+        served(orders_of(&rows)),
+        "be1564d6a3a7190c1334e438aeb4c950c9c248707ed387ebf4ca317a0c3ce261"
+    );
 }

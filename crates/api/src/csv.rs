@@ -5,8 +5,8 @@
 //! one row per group, its keys as columns, then the orders with their intervals.
 
 use cspm_queue::ResultRow;
-use cspm_solver::sweep::ConvergenceGroup;
-use cspm_solver::verify::Order;
+use cspm_study::convergence::ConvergenceGroup;
+use cspm_study::verify::Order;
 use serde_json::Value;
 
 /// The columns of the convergence table after the group's keys.

@@ -6,9 +6,11 @@
 //! type: the sweep body's documentation, a job with its history, health, errors.
 
 use cspm_queue::{AttemptRecord, JobDetail, ResultRow, StoredResult, SweepSummary};
-use cspm_solver::search::{Search, StabilityGroup, StabilityMap};
-use cspm_solver::sweep::{ConvergenceGroup, SpaceTimeGroup};
-use cspm_solver::target::{Target, TargetGroup, TargetMap};
+use cspm_study::convergence::{ConvergenceGroup, SpaceTimeGroup};
+use cspm_study::search::Search;
+use cspm_study::stability::{StabilityGroup, StabilityMap};
+use cspm_study::target::Target;
+use cspm_study::target_map::{TargetGroup, TargetMap};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use utoipa::ToSchema;

@@ -893,7 +893,7 @@ async fn health_and_openapi_describe_the_service() {
         );
     }
     // The documented sweep body has exactly the fields the solver's SweepSpec parses.
-    let spec = cspm_solver::sweep::SweepSpec::from_value(json!({})).unwrap();
+    let spec = cspm_study::sweep::SweepSpec::from_value(json!({})).unwrap();
     let mut parsed: Vec<String> = serde_json::to_value(spec)
         .unwrap()
         .as_object()

@@ -157,7 +157,7 @@ fn warm_up(scene: &cspm_solver::scene::ValidScene, seconds: f64) {
     }
 }
 
-/// `cspm bench --target`: the search of `cspm_solver::cheapest`, each run timed
+/// `cspm bench --target`: the search of `cspm_study::cheapest`, each run timed
 /// once and the pick `--repeat` times.
 fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()> {
     let positive = |name: &str, v: f64| {
@@ -182,14 +182,14 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
     if lo >= hi {
         return Err(UsageError(format!("--cfl-range: lo {lo} must be below hi {hi}")).into());
     }
-    let search = cspm_solver::cheapest::Search {
+    let search = cspm_study::cheapest::Search {
         target,
         h_ratios: args.h_ratios.clone(),
         cfl: (lo, hi),
-        // The same tolerances as a target sweep's defaults (`cspm_solver::target`).
-        cfl_tol: cspm_solver::target::DEFAULT_CFL_TOL,
+        // The same tolerances as a target sweep's defaults (`cspm_study::target`).
+        cfl_tol: cspm_study::target::DEFAULT_CFL_TOL,
         dx: args.coarse_dx,
-        dx_min: args.coarse_dx * cspm_solver::target::DX_MIN_FRACTION,
+        dx_min: args.coarse_dx * cspm_study::target::DX_MIN_FRACTION,
     };
     let scene_of = |h: f64, cfl: f64, dx: f64| {
         let set = [
@@ -201,14 +201,14 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
     };
     let mut wall = Vec::new();
     let mut refused = None;
-    let found = cspm_solver::cheapest::cheapest(&search, &mut |h, cfl, dx| {
+    let found = cspm_study::cheapest::cheapest(&search, &mut |h, cfl, dx| {
         let scene = match scene_of(h, cfl, dx) {
             Ok(s) => s,
             Err(e) => {
                 // A configuration the limits refuse counts as unreachable.
                 refused.get_or_insert_with(|| e.to_string());
                 wall.push(f64::NAN);
-                return cspm_solver::cheapest::Evaluated {
+                return cspm_study::cheapest::Evaluated {
                     l_error: None,
                     work: f64::INFINITY,
                     dx,
@@ -220,7 +220,7 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
         let out = run(&scene, &Control::default());
         wall.push(start.elapsed().as_secs_f64());
         let report = cspm_solver::report::RunReport::new(&scene, &out, 0.0);
-        cspm_solver::cheapest::Evaluated {
+        cspm_study::cheapest::Evaluated {
             l_error: report.l_error,
             work: out.particles as f64 * out.steps_done as f64,
             dx: report.dx,

@@ -203,9 +203,9 @@ pub fn run(
                 } else {
                     #[derive(serde::Deserialize)]
                     struct Body {
-                        convergence: Vec<cspm_solver::sweep::ConvergenceGroup>,
+                        convergence: Vec<cspm_study::convergence::ConvergenceGroup>,
                         #[serde(default)]
-                        orders_by_group: Vec<cspm_solver::sweep::SpaceTimeGroup>,
+                        orders_by_group: Vec<cspm_study::convergence::SpaceTimeGroup>,
                     }
                     let body: Body = serde_json::from_str(&text)
                         .context("the server sent a convergence body this client cannot read")?;

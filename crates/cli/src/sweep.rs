@@ -8,8 +8,9 @@ use std::sync::Arc;
 use anyhow::Context;
 use cspm_queue::Queue;
 use cspm_solver::metrics::Rate;
-use cspm_solver::sweep::{ConvergenceGroup, SpaceTimeGroup, SweepSpec};
-use cspm_solver::verify::Order;
+use cspm_study::convergence::{ConvergenceGroup, SpaceTimeGroup};
+use cspm_study::sweep::SweepSpec;
+use cspm_study::verify::Order;
 use cspm_study::{
     cheapest_of, convergence_of, orders_of, plan_sweep, stability_of, SolverExecutor,
 };

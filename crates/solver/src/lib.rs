@@ -1,7 +1,8 @@
-//! cspm-solver: the corrective smoothed particle method (CSPM) and plain SPH for
-//! linear acoustics in 1D, 2D and 3D, after Zhang, Li & Zhang (2017), with the hybrid
-//! meshfree-FDTD boundary treatment, exact solutions, error metrics and
-//! convergence rates.
+//! cspm-solver: the numerics core. The corrective smoothed particle method
+//! (CSPM) and plain SPH for linear acoustics in 1D, 2D and 3D, after Zhang, Li
+//! & Zhang (2017): scenes, particles, kernels, operators, the hybrid
+//! meshfree-FDTD boundaries, exact solutions, the run engine, error metrics and
+//! dispersion. One run at a time: sweeps, searches and jobs are cspm-study's.
 //!
 //! Pure computation: no async, no I/O, no environment, no global thread pool.
 //! A caller builds a [`scene::ValidScene`], calls [`run::run`] and gets values back.
@@ -17,7 +18,6 @@
 //! assert_eq!(out.status, cspm_solver::run::Status::Ok);
 //! ```
 
-pub mod cheapest;
 pub mod dispersion;
 mod engine;
 pub mod exact;
@@ -29,11 +29,7 @@ pub mod plane;
 pub mod report;
 pub mod run;
 pub mod scene;
-pub mod search;
 pub mod space;
-pub mod sweep;
-pub mod target;
-pub mod verify;
 
 /// Identifies the numerical algorithm for result reuse: bump the revision whenever
 /// a change can alter any result bit.

@@ -1,9 +1,7 @@
 //! Section 5 of the paper: soft, rigid and absorbing walls against their exact
 //! solutions (image sums), for both variants where there are two.
 
-mod common;
-
-use common::{scene, solve};
+use crate::common::{scene, solve};
 use cspm_solver::metrics::convergence_rate;
 use serde_json::json;
 

@@ -1,11 +1,9 @@
 //! The solver's contract with its callers: cancellation, progress, blow-up as a
 //! value, and determinism.
 
-mod common;
-
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use common::scene;
+use crate::common::scene;
 use cspm_solver::run::{run, Control, Status};
 use serde_json::json;
 

@@ -1,9 +1,7 @@
 //! Section 4 of the paper against the exact solution: Table 1, the convergence
 //! study, both methods, both kinematics, both integrators.
 
-mod common;
-
-use common::{near, scene, solve};
+use crate::common::{near, scene, solve};
 use cspm_solver::metrics::convergence_rate;
 use serde_json::json;
 

@@ -2,9 +2,7 @@
 //! walls, plane waves), its shortcuts against their switched-off paths, its
 //! determinism over thread counts, and its validation. Coarse grids, short runs.
 
-mod common;
-
-use common::{scene, solve};
+use crate::common::{scene, solve};
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{case, resolve, ErrorKind, Limit, Limits, Scene, ValidScene};
 use serde_json::{json, Value};

@@ -2,9 +2,7 @@
 //! solution, converging as the run does; at a particle and a step the probe is
 //! the field value itself.
 
-mod common;
-
-use common::{scene, solve};
+use crate::common::{scene, solve};
 use cspm_solver::report::RunReport;
 use cspm_solver::scene::{case, resolve, Limits};
 use serde_json::json;

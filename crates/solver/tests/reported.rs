@@ -2,13 +2,10 @@
 //! number of the run it describes"): each test is a regression test for one way a
 //! report used to differ from its run, checked against the exact solution.
 
-mod common;
-
-use common::{scene, solve};
+use crate::common::{scene, solve};
 use cspm_solver::report::{RunReport, RunStatus};
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{case, resolve, set_path, Limits, Scene, ValidScene};
-use cspm_solver::sweep::SweepSpec;
 use serde_json::{json, Value};
 
 fn report(scene: &ValidScene) -> RunReport {
@@ -362,8 +359,9 @@ fn set_reaches_inside_every_table() {
 }
 
 /// A built-in case's snapshot times follow t_end however t_end is set (a `--set`,
-/// a sweep's scene, a grid over t_end), as `--t-end` always did; times the user
-/// gives are kept, and one after t_end is an error naming it.
+/// as `--t-end` always did; a sweep's scene and grid are cspm-study's
+/// `sweeps` test); times the user gives are kept, and one after t_end is an
+/// error naming it.
 #[test]
 fn case_snapshots_follow_t_end_unless_times_are_given() {
     let s = scene("pulse", &[("numerics.t_end", json!(0.1))]);
@@ -380,24 +378,4 @@ fn case_snapshots_follow_t_end_unless_times_are_given() {
     )
     .unwrap_err();
     assert_eq!(e.field, "output.times[1]");
-    for body in [
-        json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.1}}}),
-        json!({"case": "soft", "grid": {"t_end": [0.3, 0.5]}}),
-        json!({"case": "pulse", "grid": {"numerics.t_end": [0.1]}}),
-    ] {
-        let spec = SweepSpec::from_value(body.clone()).unwrap();
-        let points = spec.expand(&Limits::default(), 10).unwrap();
-        for p in points {
-            let t_end = p.scene.scene().numerics.t_end;
-            assert!(
-                p.scene.scene().output.times.iter().all(|&t| t <= t_end),
-                "{body}"
-            );
-        }
-    }
-    let spec = SweepSpec::from_value(json!({"case": "pulse",
-        "scene": {"numerics": {"t_end": 0.1}, "output": {"times": [0.2]}}}))
-    .unwrap();
-    let e = spec.expand(&Limits::default(), 10).unwrap_err();
-    assert_eq!(e.field, "scene.output.times[0]");
 }

@@ -1,14 +1,12 @@
 //! Scenes beyond the paper's one pulse (issue 18, ../shared/DESIGN.md "More scenes
-//! in 1D"): wave shapes and directions run against their exact solutions, every
-//! shortcut against its switched-off path on them, and the scenes that were
-//! there before keep their identity.
+//! in 1D"): wave shapes and directions run against their exact solutions, and
+//! every shortcut against its switched-off path on them. (That the scenes that
+//! were there before keep their identity is cspm-study's test: the identity
+//! hash is the study's.)
 
-mod common;
-
-use common::{scene, solve};
+use crate::common::{scene, solve};
 use cspm_solver::report::RunReport;
-use cspm_solver::scene::{case, Limits, Scene, ValidScene, CASES};
-use cspm_solver::sweep::{identity, identity_at};
+use cspm_solver::scene::{Limits, Scene, ValidScene};
 use serde_json::{json, Value};
 
 /// l_error at the last snapshot of a built-in case with fields changed.
@@ -25,57 +23,6 @@ fn order(name: &str, sets: &[(&str, Value)], dx: f64) -> (f64, f64) {
     };
     let (coarse, fine) = (with(dx), with(dx / 2.0));
     ((coarse / fine).log2(), fine)
-}
-
-/// The scenes that were there before these fields keep their JSON: the hashes
-/// below are those of the built-in cases before issue 18 (`sweep::identity` at
-/// commit 75ec30e, solver 0.1.0+r5), so a scene's identity changes only with the
-/// solver's revision, which is bumped when results can change.
-/// The solver revision the pinned hashes were taken at.
-const R5: &str = "0.1.0+r5";
-
-#[test]
-fn existing_scenes_keep_their_identity() {
-    let before = [
-        (
-            "pulse",
-            "0f4b6434419e36790d96e6ed7dcef6ba26d6ea1cbf11040fa11ebcd070256d8c",
-        ),
-        (
-            "soft",
-            "21cd339900e855fd9e232d7a2a79ac0c5155022038e98a7c522a42ae5986f96a",
-        ),
-        (
-            "rigid",
-            "1364c48ca7d2f89b002f0dec07555108c9c858f23e79ef4c37a3c9d1d56e0713",
-        ),
-        (
-            "absorbing",
-            "8a320817f08514b6b163cccfa32e035d7d1d830bdc03e457b4a33cb32e7af5d7",
-        ),
-        (
-            "bounce",
-            "ab74753d48893b3256075643b9f2754a9dab714408c108b36289465156f88ebc",
-        ),
-    ];
-    for (name, hash) in before {
-        let s = ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap();
-        assert_eq!(identity_at(R5, &s), hash, "{name}");
-        assert_ne!(
-            identity(&s),
-            hash,
-            "{name}: the revision is in the identity"
-        );
-    }
-    // New fields at their defaults are not written, whichever way they were
-    // spelled (absent, or given as an empty list).
-    let mut v = case("pulse").unwrap().to_value();
-    v["output"]["probes"] = json!([]);
-    v["output"]["receivers"] = json!([]);
-    v["medium"]["layers"] = json!([]);
-    let s = ValidScene::new(Scene::from_value(v).unwrap(), &Limits::default()).unwrap();
-    assert_eq!(identity_at(R5, &s), before[0].1);
-    assert!(CASES.len() > before.len());
 }
 
 #[test]

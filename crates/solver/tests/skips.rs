@@ -1,9 +1,7 @@
 //! Every shortcut the solver takes changes results by less than its stated
 //! tolerance: each is switched off in turn and the two runs compared.
 
-mod common;
-
-use common::{scene, solve};
+use crate::common::{scene, solve};
 use serde_json::{json, Value};
 
 fn rel(a: f64, b: f64) -> f64 {

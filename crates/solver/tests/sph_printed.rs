@@ -2,9 +2,7 @@
 //! `sph`: its numbers, its linear limit, the amplitude-dependent wave speed that
 //! makes it less accurate, and the combinations it refuses.
 
-mod common;
-
-use common::{near, scene, solve};
+use crate::common::{near, scene, solve};
 use cspm_solver::run::Snapshot;
 use cspm_solver::scene::{case, resolve, Limits, Method, Scene};
 use serde_json::{json, Value};

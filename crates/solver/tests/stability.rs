@@ -1,9 +1,7 @@
 //! Stress scenes: long runs between rigid walls (energy), disordered particles,
 //! amplitudes over ten decades, and random valid scenes (never a panic or NaN).
 
-mod common;
-
-use common::{scene, solve};
+use crate::common::{scene, solve};
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{Limits, Scene, ValidScene};
 use proptest::prelude::*;

@@ -4,15 +4,13 @@
 
 use std::time::Instant;
 
+use crate::chain::{follow_up, identity, Chain, Point};
+use crate::cheapest::Evaluated;
+use crate::plan::job_of;
 use cspm_queue::{Claimed, ExecOutcome, Executor, JobContext, Outcome, ResultStatus};
-use cspm_solver::cheapest::Evaluated;
 use cspm_solver::report::RunReport;
 use cspm_solver::run::{run, Control, Status};
 use cspm_solver::scene::{ErrorKind, Limits, Scene, SceneError, ValidScene};
-use cspm_solver::search::follow_up;
-use cspm_solver::sweep::{identity, Chain, Point};
-
-use crate::plan::job_of;
 
 /// Runs jobs with the CSPM solver under the given scene limits.
 #[derive(Debug, Clone, Default)]

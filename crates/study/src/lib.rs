@@ -1,21 +1,46 @@
-//! cspm-study: where the solver's sweeps meet the queue's jobs, so the HTTP API and
-//! the binary share one data path.
+//! cspm-study: studies as jobs. What a study asks for (a sweep of scenes, a
+//! stability search, a target search) planned into the queue's jobs and chains
+//! of jobs, the solver as the queue's executor, and the stored runs read back as
+//! convergence, stability and the cheapest configuration, so the HTTP API and
+//! the binary share one data path. It knows scenes and results, never
+//! particles: the numerics are cspm-solver's.
 //!
-//! - [`plan`]: a submitted sweep body validated and expanded into a
-//!   [`NewSweep`](cspm_queue::NewSweep) (one job per point, the stability plan
-//!   stored beside it); [`job_of`](plan::job_of) is the one place a planned
-//!   [`Point`](cspm_solver::sweep::Point) becomes a queue job, for sweep points and
-//!   search follow-ups alike.
-//! - [`executor`]: the solver as the queue's [`Executor`](cspm_queue::Executor): a
-//!   claimed job is decoded once into a typed [`Point`](cspm_solver::sweep::Point).
-//! - [`reads`]: a sweep's stored rows read back as convergence groups, the
-//!   stability map and the target answer.
+//! - [`sweep`]: a sweep body ([`SweepSpec`](sweep::SweepSpec)) validated and
+//!   expanded into planned points, and the plan stored beside them.
+//! - [`chain`]: the chain vocabulary: a planned [`Point`](chain::Point) and its
+//!   identity hash, the [`Chain`](chain::Chain) state a job carries, the
+//!   [`follow_up`](chain::follow_up) of a finished job, the stored
+//!   [`StabilityPlan`](chain::StabilityPlan).
+//! - [`search`]: the stability search (`search` in a sweep) and its
+//!   [`Bisection`](search::Bisection) state.
+//! - [`target`] and [`cheapest`]: the target search (`target` in a sweep) and
+//!   its [`TargetChain`](target::TargetChain) state; the search itself, which
+//!   `cspm bench --target` also runs.
+//! - [`convergence`] and [`verify`]: convergence groups and space and time
+//!   orders of stored results; the verification maths they use.
+//! - [`stability`] and [`target_map`]: the stability map and the target answer
+//!   read from a sweep's plan and stored runs.
+//! - [`plan`], [`executor`], [`reads`]: the edges with the queue. A submitted
+//!   body becomes a [`NewSweep`](cspm_queue::NewSweep) ([`job_of`](plan::job_of)
+//!   is the one place a planned point becomes a queue job), a claimed job is
+//!   decoded once into a typed point and run, stored rows become the reads'
+//!   inputs.
 //!
-//! JSON stays at the edges: the queue stores JSON, the solver works on types.
+//! JSON stays at the edges: the queue stores JSON, the study and the solver work
+//! on types.
 
+pub mod chain;
+pub mod cheapest;
+pub mod convergence;
 pub mod executor;
 pub mod plan;
 pub mod reads;
+pub mod search;
+pub mod stability;
+pub mod sweep;
+pub mod target;
+pub mod target_map;
+pub mod verify;
 
 pub use executor::SolverExecutor;
 pub use plan::{job_of, plan_sweep};

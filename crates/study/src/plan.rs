@@ -2,8 +2,9 @@
 
 use cspm_queue::{NewJob, NewSweep};
 use cspm_solver::scene::{Limits, SceneError};
-use cspm_solver::search::StabilityPlan;
-use cspm_solver::sweep::{Point, SweepSpec};
+
+use crate::chain::Point;
+use crate::sweep::SweepSpec;
 use serde_json::Value;
 
 /// Validates a sweep body into the sweep to enqueue: its spec, one job per point of
@@ -16,7 +17,7 @@ pub fn plan_sweep(body: Value, limits: &Limits, max_points: usize) -> Result<New
     }
     let spec = SweepSpec::from_value(body.clone())?;
     let points = spec.expand(limits, max_points)?;
-    let plan = StabilityPlan::new(&spec, &points);
+    let plan = spec.plan(&points);
     // A search's chains grow each point by at most its most runs.
     let max_runs = match (&spec.search, &spec.target) {
         (Some(s), _) => Some(s.max_runs() as usize),

@@ -2,14 +2,16 @@
 //! as the target answer.
 
 use cspm_queue::{JobStatus, ResultRow};
-use cspm_solver::cheapest::Evaluated;
 use cspm_solver::scene::{Limits, SceneError};
-use cspm_solver::search::{stability_map, StabilityMap, StabilityPlan, StabilityRun};
-use cspm_solver::sweep::{
-    convergence, space_time, ConvergenceGroup, ResultPoint, SpaceTimeGroup, SweepSpec,
-};
-use cspm_solver::target::{cheapest_map, TargetMap, TargetRun};
 use serde_json::Value;
+
+use crate::chain::StabilityPlan;
+use crate::cheapest::Evaluated;
+use crate::convergence::{convergence, space_time, ConvergenceGroup, ResultPoint, SpaceTimeGroup};
+use crate::stability::{stability_map, StabilityMap, StabilityRun};
+use crate::sweep::SweepSpec;
+use crate::target::TargetChain;
+use crate::target_map::{cheapest_map, TargetMap, TargetRun};
 
 /// Convergence groups of a sweep's rows: the rows with a grid `dx` (`dx` or
 /// `numerics.dx`), grouped by every other param, each at the spacing it ran (the
@@ -21,12 +23,12 @@ pub fn convergence_of(rows: &[ResultRow]) -> Vec<ConvergenceGroup> {
 
 /// Space and time orders of a sweep's rows: one entry per set of rows that
 /// differ only in dx and cfl where both vary (see
-/// [`space_time`](cspm_solver::sweep::space_time)).
+/// [`space_time`](crate::convergence::space_time)).
 pub fn orders_of(rows: &[ResultRow]) -> Vec<SpaceTimeGroup> {
     space_time(&points_of(rows))
 }
 
-/// The rows with a grid dx, as the solver's verification reads them.
+/// The rows with a grid dx, as the convergence groups read them.
 fn points_of(rows: &[ResultRow]) -> Vec<ResultPoint> {
     rows.iter()
         .filter_map(|r| {
@@ -102,7 +104,11 @@ pub fn cheapest_of(
         .map(|r| TargetRun {
             job_id: r.job_id,
             params: r.params.as_object().cloned().unwrap_or_default(),
-            chain: r.chain.clone(),
+            // A state that does not decode is the group's error, not the read's.
+            chain: r
+                .chain
+                .clone()
+                .map(|c| serde_json::from_value::<TargetChain>(c).map_err(|e| e.to_string())),
             pending: matches!(r.status, JobStatus::Queued | JobStatus::Running),
             // What the executor handed the chain: a diverged run has no l_error.
             result: match (r.status, r.particles, r.steps, r.dx_run, r.cfl_run) {
@@ -137,7 +143,7 @@ fn plan_of(spec: Value, plan: Option<Value>) -> Result<StabilityPlan, SceneError
             let points = spec
                 .expand(&unbounded(), usize::MAX)
                 .map_err(|e| corrupt("spec", e.to_string()))?;
-            StabilityPlan::new(&spec, &points)
+            spec.plan(&points)
         }
     })
 }

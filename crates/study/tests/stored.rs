@@ -4,10 +4,10 @@
 //! byte, so that sweeps stored by earlier versions read and resume unchanged.
 
 use cspm_queue::{JobStatus, ResultRow};
-use cspm_solver::cheapest::Evaluated;
 use cspm_solver::scene::{case, Limits, ValidScene, CASES};
-use cspm_solver::search::{follow_up, StabilityPlan};
-use cspm_solver::sweep::{identity, identity_at, Point, SweepSpec};
+use cspm_study::chain::{follow_up, identity, identity_at, Point, StabilityPlan};
+use cspm_study::cheapest::Evaluated;
+use cspm_study::sweep::SweepSpec;
 use cspm_study::{cheapest_of, convergence_of, job_of, orders_of, plan_sweep, stability_of};
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
@@ -238,7 +238,7 @@ fn search_and_target_chains_store_the_follow_ups_they_always_stored() {
             "71a1f005e11f9355f729f39084bf990fe6ba8d43695b88bfe41c70ef4e81677c"
         )
     );
-    let Some(cspm_solver::sweep::Chain::Target(state)) = &last.chain else {
+    let Some(cspm_study::chain::Chain::Target(state)) = &last.chain else {
         panic!("{last:?}")
     };
     let refused = state.trials.iter().filter(|k| k.refused.is_some()).count();
@@ -296,7 +296,7 @@ fn reads_serve_what_they_always_served() {
     };
     let spec = SweepSpec::from_value(body.clone()).unwrap();
     let points = spec.expand(&Limits::default(), 100).unwrap();
-    let plan = serde_json::to_value(StabilityPlan::new(&spec, &points)).unwrap();
+    let plan = serde_json::to_value(spec.plan(&points)).unwrap();
     let mut job = points[0].clone();
     let mut rows = Vec::new();
     loop {

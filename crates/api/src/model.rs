@@ -1,8 +1,8 @@
 //! The HTTP bodies: the contract of DESIGN.md ("HTTP API"), each with its OpenAPI
 //! schema. Where the wire format is a domain type's serde form (the queue's read
-//! models, the solver's convergence groups and stability map), the body is that
-//! type, its schema derived on it (the `openapi` feature of `cspm-queue` and
-//! `cspm-solver`); this module holds only the envelopes and what has no domain
+//! models, the study's convergence groups and stability map), the body is that
+//! type, its schema derived on it (the `openapi` feature of `cspm-queue`,
+//! `cspm-study` and `cspm-solver`); this module holds only the envelopes and what has no domain
 //! type: the sweep body's documentation, a job with its history, health, errors.
 
 use cspm_queue::{AttemptRecord, JobDetail, ResultRow, StoredResult, SweepSummary};
@@ -17,7 +17,7 @@ use utoipa::ToSchema;
 
 /// A sweep as submitted: a case, scene overrides and a grid whose Cartesian product
 /// is the set of points. (Documentation of the body `POST /v1/sweeps` parses with
-/// the solver's `SweepSpec`; unknown fields are rejected.)
+/// the study's `SweepSpec`; unknown fields are rejected.)
 ///
 /// Limits the schema cannot state, each checked at submission and refused with 422
 /// naming the field: the grid's product is at most `limits.max_sweep_points` (2000)

@@ -1,5 +1,5 @@
-//! The serialisable result of a run: the `cspm run` JSON object of DESIGN.md, also
-//! what the queue stores per job.
+//! The serialisable result of one run: the `cspm run` JSON object of DESIGN.md
+//! (cspm-study stores it as it is, beside the figures its reads use).
 
 use std::collections::BTreeMap;
 

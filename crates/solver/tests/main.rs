@@ -1,9 +1,10 @@
 //! The solver's integration tests, one binary (one link, one run): the paper's
-//! results, the walls, the scenes beyond the paper, the plane, three dimensions, probes, reports,
-//! every shortcut against its switched-off path, stress and random scenes, and
-//! the contract with callers. Each module says what it checks; `common` holds
-//! the helpers they share. Proptest keeps its regressions for a module here in
-//! `proptest-regressions/<module>.txt` (its default beside a `main.rs`).
+//! results, the walls, the scenes beyond the paper, the plane, three
+//! dimensions, probes, reports, every shortcut against its switched-off path,
+//! stress and random scenes, and the contract with callers. Each module says
+//! what it checks; `common` holds the helpers they share. Proptest keeps its
+//! regressions for a module here in `proptest-regressions/<module>.txt` (its
+//! default beside a `main.rs`).
 
 mod common;
 

@@ -63,6 +63,12 @@ fn every_case_keeps_its_identity() {
             "plane2d",
             "d08a29c98cc010bc47f763b359c361540556e04c719d3629556e57ec2b4d6de1",
         ),
+        // The 3D case came in on main beside the move: pinned as the moved
+        // identity computes it, so from here on it cannot change either.
+        (
+            "pulse3d",
+            "850c844971b80015baa4663c768cdd1b4be4eec90e61e37330dd2c2f0693eeb9",
+        ),
     ];
     for (name, hash) in pinned {
         let s = ValidScene::new(case(name).unwrap(), &Limits::default()).unwrap();

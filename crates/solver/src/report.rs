@@ -239,6 +239,12 @@ pub struct DispersionReport {
 pub struct ReceiverReport {
     /// Position, m.
     pub x: f64,
+    /// 2D and 3D: position along y, m (left out in 1D).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub y: Option<f64>,
+    /// 3D: position along z, m.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub z: Option<f64>,
     /// Steps between samples.
     pub every: u64,
     /// Sample times, s.
@@ -255,6 +261,12 @@ pub struct ReceiverReport {
 pub struct ProbeReport {
     /// Position, m.
     pub x: f64,
+    /// 2D and 3D: position along y, m (left out in 1D).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub y: Option<f64>,
+    /// 3D: position along z, m.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub z: Option<f64>,
     /// Time, s.
     pub t: f64,
     /// Sound pressure there, Pa (null: the run stopped before t, or it is not
@@ -359,6 +371,8 @@ impl RunReport {
                 .iter()
                 .map(|pr| ProbeReport {
                     x: pr.x,
+                    y: pr.y,
+                    z: pr.z,
                     t: pr.t,
                     p: pr.p.and_then(finite),
                     p_exact: finite(pr.p_exact),
@@ -405,6 +419,8 @@ impl RunReport {
                 .iter()
                 .map(|r| ReceiverReport {
                     x: r.x,
+                    y: r.y,
+                    z: r.z,
                     every: r.every,
                     t: r.t.clone(),
                     p: r.p.iter().map(|&p| finite(p)).collect(),

@@ -139,7 +139,10 @@ fn probe_gci(points: &[(f64, &[ProbeReport])]) -> Vec<ProbeGci> {
                 .iter()
                 .filter_map(|(dx, probes)| {
                     let other = probes.get(k)?;
-                    (other.x == probe.x && other.t == probe.t)
+                    (other.x == probe.x
+                        && other.y == probe.y
+                        && other.z == probe.z
+                        && other.t == probe.t)
                         .then_some(())
                         .and(other.p)
                         .map(|p| (*dx, p))
@@ -460,6 +463,8 @@ mod tests {
             .into_iter()
             .map(|(x, p)| ProbeReport {
                 x,
+                y: None,
+                z: None,
                 t: 0.5,
                 p,
                 p_exact: Some(1.0),

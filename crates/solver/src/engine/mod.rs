@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::scene::ValidScene;
 
 pub use probe::{ProbeValue, ReceiverSeries};
-pub(crate) use probe::{Probes, Receivers};
+pub(crate) use probe::{lattice_weights, Probes, Receivers, Sampled};
 pub(crate) use watch::{Watch, CHECK_EVERY};
 
 /// How often (in steps) the run reports progress and looks at the cancel flag.
@@ -180,9 +180,10 @@ pub(crate) trait State {
     fn roughness(&self) -> (f64, f64);
     /// The snapshot at time `t` with `v` at the whole step of p.
     fn snapshot(&self, v: &Self::V, t: f64, fields: bool) -> Snapshot;
-    /// The fluid's positions and p along the line, for probes and receivers
-    /// (`None` in 2D, which validation gives none).
-    fn line(&self) -> Option<(&[f64], &[f64])>;
+    /// What probes and receivers read: in 1D the fluid's positions and p along
+    /// the line, in 2D and 3D every stored particle's p (read with the weights
+    /// [`Monitor::with_points`] planned).
+    fn sampled(&self) -> Sampled<'_>;
 }
 
 /// What reads the state after a step ([`Monitor::looks_at`]).
@@ -272,7 +273,8 @@ impl<'a> Monitor<'a> {
         self.snapshot_steps.get(self.next) == Some(&done)
     }
 
-    /// The monitor of a run of `scene`: no probes or receivers (2D).
+    /// The monitor of a run of `scene`, without probes or receivers (2D and 3D
+    /// add theirs with [`Monitor::with_points`]).
     pub(crate) fn plain(
         scene: &'a ValidScene,
         control: &'a Control<'a>,
@@ -295,15 +297,23 @@ impl<'a> Monitor<'a> {
         }
     }
 
+    /// The scene's probes and receivers on fixed particles (2D, 3D): `weights`
+    /// the stored particles and weights of p at a point `[x, y, z]`.
+    pub(crate) fn with_points(
+        mut self,
+        scene: &ValidScene,
+        weights: impl Fn([f64; 3]) -> Vec<(usize, f64)>,
+    ) -> Self {
+        let o = &scene.scene().output;
+        self.probes = Probes::fixed(&o.probes, self.steps, scene.dt(), &weights);
+        self.receivers = Receivers::fixed(&o.receivers, scene.dt(), &weights);
+        self
+    }
+
     /// The solve time so far ([`RunOutput::solve_s`]), with the caller's clock.
     pub(crate) fn solve_s(&self) -> Option<f64> {
         let (clock, started) = (self.control.clock?, self.started?);
         Some(clock() - started - self.snapshots_s)
-    }
-
-    /// The snapshots taken, in time order.
-    pub(crate) fn into_snapshots(self) -> Vec<Snapshot> {
-        self.snapshots
     }
 
     /// Blow-up check, progress and cancellation at their intervals.
@@ -337,18 +347,14 @@ impl<'a> Monitor<'a> {
     /// The probes' values of step `done`, when due.
     fn probe<S: State + ?Sized>(&mut self, sys: &S, done: u64) {
         if self.probes.due(done) {
-            if let Some((x, p)) = sys.line() {
-                self.probes.record(done, x, p);
-            }
+            self.probes.record(done, &sys.sampled());
         }
     }
 
     /// The receivers' samples of step `done`, when due.
     fn sample<S: State + ?Sized>(&mut self, sys: &S, done: u64) {
         if self.receivers.due(done) {
-            if let Some((x, p)) = sys.line() {
-                self.receivers.record(done, x, p);
-            }
+            self.receivers.record(done, &sys.sampled());
         }
     }
 

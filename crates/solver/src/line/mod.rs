@@ -32,7 +32,8 @@ mod printed;
 mod system;
 
 use crate::engine::{
-    drive, Control, Monitor, Probes, Receivers, RunOutput, Snapshot, State, Status, Watch,
+    drive, Control, Monitor, Probes, Receivers, RunOutput, Sampled, Snapshot, State, Status,
+    Watch,
 };
 use crate::scene::{Integrator, Probe, ValidScene};
 
@@ -57,9 +58,12 @@ impl State for System<'_> {
     fn snapshot(&self, v: &[f64], t: f64, fields: bool) -> Snapshot {
         System::snapshot(self, &self.p, v, t, fields)
     }
-    fn line(&self) -> Option<(&[f64], &[f64])> {
+    fn sampled(&self) -> Sampled<'_> {
         let fl = self.layout.fluid();
-        Some((&self.layout.x[fl.clone()], &self.p[fl]))
+        Sampled::Line {
+            x: &self.layout.x[fl.clone()],
+            p: &self.p[fl],
+        }
     }
 }
 
@@ -99,7 +103,12 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     probes.extend(
         sample_times
             .iter()
-            .flat_map(|&t| sample_xs.iter().map(move |&x| Probe { x, t })),
+            .flat_map(|&t| sample_xs.iter().map(move |&x| Probe {
+                x,
+                y: None,
+                z: None,
+                t,
+            })),
     );
     // Boundary values at t = 0: the rules that follow the fluid set their virtual
     // particles; Mur ends keep the initial field they were given and start their
@@ -143,7 +152,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     };
     let solve_s = monitor.solve_s();
 
-    let mut values = monitor.probes.finish(|x, t| sys.exact.p(x, t));
+    let mut values = monitor.probes.finish(|at, t| sys.exact.p(at[0], t));
     let samples = values.split_off(s.output.probes.len());
     let dispersion = (status == Status::Ok
         && s.wave.kind == crate::scene::WaveKind::Packet
@@ -191,7 +200,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         energy0,
         samples,
         probes: values,
-        receivers: monitor.receivers.finish(|x, t| sys.exact.p(x, t)),
+        receivers: monitor.receivers.finish(|at, t| sys.exact.p(at[0], t)),
         solve_s,
     }
 }

@@ -333,6 +333,29 @@ impl Field {
         }
     }
 
+    /// p at one point `(x, y)`, time `t`: each image's pulse by its own
+    /// quadrature (no table: probes and receivers ask for a few points at a
+    /// time), those beyond the reach of a frame's table left out as there.
+    pub(crate) fn p_at(&self, x: f64, y: f64, t: f64) -> f64 {
+        match self {
+            Field::Pulse { pulse, images } => {
+                let reach = quiet_reach(pulse, t);
+                images
+                    .iter()
+                    .map(|&(cx, cy, sign)| {
+                        let r = (x - cx).hypot(y - cy);
+                        if t != 0.0 && r > reach {
+                            0.0
+                        } else {
+                            sign * pulse.at(r, t).0
+                        }
+                    })
+                    .sum()
+            }
+            Field::Plane { wave, dir } => wave.p(x * dir.0 + y * dir.1, t),
+        }
+    }
+
     /// The field at time `t` over points within `r_max` of every image's centre
     /// (a pulse is tabulated once in r for the frame).
     pub(crate) fn frame(&self, t: f64, r_max: f64) -> Frame<'_> {

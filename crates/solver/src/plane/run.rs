@@ -18,7 +18,8 @@ use rayon::prelude::*;
 mod fused;
 
 use crate::engine::{
-    drive, max_abs, Control, Drifted, Look, Monitor, RunOutput, Snapshot, State, Stepper,
+    drive, lattice_weights, max_abs, Control, Drifted, Look, Monitor, RunOutput, Sampled, Snapshot,
+    State, Stepper,
 };
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error, shift};
@@ -715,6 +716,24 @@ impl Plane {
         }
     }
 
+    /// The stored particles and weights of p at the point `at` (probes and
+    /// receivers): the lattice's tensor-product cubic, or on a jittered cloud
+    /// (`disordered`) the particles' own (`crate::engine::lattice_weights`).
+    fn weights_at(&self, at: [f64; 2], disordered: bool) -> Vec<(usize, f64)> {
+        let lat = &self.lat;
+        lattice_weights(
+            at,
+            [lat.nx, lat.ny],
+            [lat.x_min, lat.y_min],
+            lat.dx,
+            |[ix, iy]| {
+                let i = lat.index(ix as isize, iy as isize);
+                (i, [self.cloud.x[i], self.cloud.y[i]])
+            },
+            disordered,
+        )
+    }
+
     /// Acoustic energy of the fluid, J/m: `sum_i V_i (p^2 / (2 K) + rho0 |v|^2 / 2)`
     /// with the trapezoidal volumes (`weight`): a wall row's particle stands for
     /// the half of its cell inside the domain.
@@ -1021,8 +1040,8 @@ impl State for Plane {
         }
     }
 
-    fn line(&self) -> Option<(&[f64], &[f64])> {
-        None
+    fn sampled(&self) -> Sampled<'_> {
+        Sampled::Stored(&self.p)
     }
 }
 
@@ -1101,7 +1120,10 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         Field::Pulse { .. } => energy0,
         Field::Plane { .. } => energy0.max(area * amplitude * amplitude / sys.k),
     };
-    let mut monitor = Monitor::plain(scene, control, amplitude, energy_ref);
+    let mut monitor =
+        Monitor::plain(scene, control, amplitude, energy_ref).with_points(scene, |at| {
+            sys.weights_at([at[0], at[1]], s.numerics.jitter > 0.0)
+        });
     // The snapshot at t = 0 reads v at p's level, which the state holds until
     // the half kick: lent, not copied (the copy was on the solve's clock).
     let v0 = Velocity {
@@ -1132,12 +1154,14 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         particles: sys.fluid.len(),
         virtual_particles: sys.cloud.x.len() - sys.fluid.len(),
         h: scene.h(),
-        snapshots: monitor.into_snapshots(),
+        snapshots: monitor.snapshots,
         rows_rebuilt: 0,
         energy0,
-        probes: Vec::new(),
+        probes: monitor.probes.finish(|at, t| sys.field.p_at(at[0], at[1], t)),
         samples: Vec::new(),
-        receivers: Vec::new(),
+        receivers: monitor
+            .receivers
+            .finish(|at, t| sys.field.p_at(at[0], at[1], t)),
         dispersion: None,
         solve_s,
     }

@@ -129,3 +129,146 @@ pub(crate) fn snapshot_steps(
     out.dedup();
     Ok(out)
 }
+
+/// A point's coordinate along one axis of a scene of `dims` dimensions (axis
+/// 0, 1, 2: x, y, z; `lo..=hi` the domain's extent there): given where the
+/// scene has the axis, in the extent, and absent where it does not.
+fn coordinate(
+    field: &str,
+    axis: usize,
+    value: Option<f64>,
+    dims: usize,
+    (lo, hi): (f64, f64),
+) -> Result<(), SceneError> {
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    let name = AXES[axis];
+    let at = format!("{field}.{name}");
+    match value {
+        None if axis < dims => Err(SceneError::new(
+            at,
+            format!("is required: a {dims}D scene's points take {}", {
+                AXES[..dims].join(", ")
+            }),
+        )),
+        None => Ok(()),
+        Some(_) if axis >= dims => Err(SceneError::new(
+            at,
+            if axis == 1 {
+                "applies to 2D and 3D scenes only (a 1D point is its x)".to_string()
+            } else {
+                format!("applies to 3D scenes only (a {dims}D point has no z)")
+            },
+        )),
+        Some(v) => {
+            finite(&at, v)?;
+            if v < lo || v > hi {
+                return Err(SceneError::new(
+                    at,
+                    format!("must be in [{name}_min, {name}_max] = [{lo}, {hi}], got {v}"),
+                ));
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The probes and receivers of a scene of `dims` dimensions whose domain spans
+/// `extents` by axis (x, y, z; the first `dims` read), `steps` steps to `t_end`:
+/// each point inside the domain with one coordinate an axis, a probe's time in
+/// [0, t_end], a receiver's `every` at least 1, their counts and the receivers'
+/// values under the limits. The receivers' samples, counted ([`receivers`]).
+pub(crate) fn points(
+    output: &super::schema::Output,
+    dims: usize,
+    extents: [(f64, f64); 3],
+    steps: u64,
+    t_end: f64,
+    limits: &Limits,
+) -> Result<f64, SceneError> {
+    probes(output, dims, extents, t_end, limits)?;
+    receivers(output, dims, extents, steps, limits)
+}
+
+/// The probes of [`points`].
+pub(crate) fn probes(
+    output: &super::schema::Output,
+    dims: usize,
+    extents: [(f64, f64); 3],
+    t_end: f64,
+    limits: &Limits,
+) -> Result<(), SceneError> {
+    if output.probes.len() > limits.max_snapshots {
+        return Err(SceneError::over_limit(
+            Limit::MaxSnapshots,
+            "output.probes",
+            format!(
+                "has {} probes, over the limit of {}",
+                output.probes.len(),
+                limits.max_snapshots
+            ),
+        ));
+    }
+    for (i, probe) in output.probes.iter().enumerate() {
+        let field = format!("output.probes[{i}]");
+        for (axis, value) in [Some(probe.x), probe.y, probe.z].into_iter().enumerate() {
+            coordinate(&field, axis, value, dims, extents[axis])?;
+        }
+        let t = format!("{field}.t");
+        finite(&t, probe.t)?;
+        if probe.t < 0.0 || probe.t > t_end {
+            return Err(SceneError::new(
+                t,
+                format!("must be in [0, t_end = {t_end}], got {}", probe.t),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The receivers of [`points`]: their samples over the run, counted (the
+/// exact solution is evaluated at each).
+pub(crate) fn receivers(
+    output: &super::schema::Output,
+    dims: usize,
+    extents: [(f64, f64); 3],
+    steps: u64,
+    limits: &Limits,
+) -> Result<f64, SceneError> {
+    if output.receivers.len() > limits.max_snapshots {
+        return Err(SceneError::over_limit(
+            Limit::MaxSnapshots,
+            "output.receivers",
+            format!(
+                "has {} receivers, over the limit of {}",
+                output.receivers.len(),
+                limits.max_snapshots
+            ),
+        ));
+    }
+    // Each receiver sample holds t, p and the exact p: counted with the
+    // snapshot fields against the same bound.
+    let mut values = 0.0;
+    for (i, r) in output.receivers.iter().enumerate() {
+        let field = format!("output.receivers[{i}]");
+        for (axis, value) in [Some(r.x), r.y, r.z].into_iter().enumerate() {
+            coordinate(&field, axis, value, dims, extents[axis])?;
+        }
+        let every = format!("{field}.every");
+        if r.every == 0 {
+            return Err(SceneError::new(every, "must be at least 1 (steps)"));
+        }
+        values += 3.0 * (steps / r.every + 1) as f64;
+        if !(values <= limits.max_field_values as f64) {
+            return Err(SceneError::over_limit(
+                Limit::MaxFieldValues,
+                every,
+                format!(
+                    "would store {values:.0} values with the receivers before it ({steps} \
+                     steps), over the limit of {}",
+                    limits.max_field_values
+                ),
+            ));
+        }
+    }
+    Ok(values / 3.0)
+}

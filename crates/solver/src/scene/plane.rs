@@ -120,16 +120,6 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         "particles are fixed in 2D (the linear equations' own frame)",
     )?;
     refuse_in_2d(
-        "output.probes",
-        !s.output.probes.is_empty(),
-        "probes take a 1D position",
-    )?;
-    refuse_in_2d(
-        "output.receivers",
-        !s.output.receivers.is_empty(),
-        "receivers take a 1D position",
-    )?;
-    refuse_in_2d(
         "output.samples",
         s.output.samples != 0,
         "field samples lie on a 1D line",
@@ -182,6 +172,8 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     }
     let dx_run = width / cx;
     let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c0, limits)?;
+    let extents = [(d.x_min, d.x_max), (d.y_min(), d.y_max()), (0.0, 0.0)];
+    let receiver_samples = super::limits::points(&s.output, 2, extents, steps, t_end, limits)?;
     let snapshot_steps = snapshot_steps(&s.output.times, t_end, steps, dt, limits)?;
     let fluid = nx * ny;
     if s.output.fields {
@@ -213,9 +205,11 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         ));
     }
     // The work: the steps (a 2D step costs about five 1D particle-steps: three
-    // fields over twice the neighbours), and the exact solution at each snapshot.
+    // fields over twice the neighbours), and the exact solution at each snapshot
+    // and receiver sample.
     let work = 5.0 * fluid as f64 * steps as f64
-        + 16.0 * (fluid as f64 * images as f64) * (snapshot_steps.len() as f64 + 1.0);
+        + 16.0 * (fluid as f64 * images as f64) * (snapshot_steps.len() as f64 + 1.0)
+        + 16.0 * images as f64 * receiver_samples;
     if !(work <= limits.max_particle_steps as f64) {
         return Err(SceneError::over_limit(
             Limit::MaxParticleSteps,

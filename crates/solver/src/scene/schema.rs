@@ -847,6 +847,13 @@ fn is_zero(n: &usize) -> bool {
 pub struct Receiver {
     /// Position, m, in [x_min, x_max].
     pub x: f64,
+    /// 2D and 3D: position along y, m, in [y_min, y_max] (left out of 1D
+    /// scenes, whose JSON and identity it leaves as they were).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub y: Option<f64>,
+    /// 3D: position along z, m, in [z_min, z_max].
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub z: Option<f64>,
     /// Steps between samples (at least 1); the first at t = 0.
     pub every: u64,
 }
@@ -857,8 +864,29 @@ pub struct Receiver {
 pub struct Probe {
     /// Position, m, in [x_min, x_max].
     pub x: f64,
+    /// 2D and 3D: position along y, m, in [y_min, y_max] (left out of 1D
+    /// scenes).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub y: Option<f64>,
+    /// 3D: position along z, m, in [z_min, z_max].
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub z: Option<f64>,
     /// Time, s, in [0, t_end].
     pub t: f64,
+}
+
+impl Receiver {
+    /// Its position `[x, y, z]`, 0 along the axes the scene does not have.
+    pub fn point(&self) -> [f64; 3] {
+        [self.x, self.y.unwrap_or(0.0), self.z.unwrap_or(0.0)]
+    }
+}
+
+impl Probe {
+    /// Its position `[x, y, z]`, 0 along the axes the scene does not have.
+    pub fn point(&self) -> [f64; 3] {
+        [self.x, self.y.unwrap_or(0.0), self.z.unwrap_or(0.0)]
+    }
 }
 
 impl Default for Medium {

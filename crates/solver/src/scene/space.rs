@@ -159,16 +159,6 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         "the 3D lattice is cubic",
     )?;
     refuse(
-        "output.probes",
-        !s.output.probes.is_empty(),
-        "probes take a 1D position",
-    )?;
-    refuse(
-        "output.receivers",
-        !s.output.receivers.is_empty(),
-        "receivers take a 1D position",
-    )?;
-    refuse(
         "output.samples",
         s.output.samples != 0,
         "field samples lie on a 1D line",
@@ -222,6 +212,12 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     }
     let dx_run = extents[0] / cells[0];
     let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c0, limits)?;
+    let bounds = [
+        (d.x_min, d.x_max),
+        (d.y_min(), d.y_max()),
+        (d.z_min(), d.z_max()),
+    ];
+    let receiver_samples = super::limits::points(&s.output, 3, bounds, steps, t_end, limits)?;
     let snapshot_steps = snapshot_steps(&s.output.times, t_end, steps, dt, limits)?;
     let fluid = particles;
     if s.output.fields {
@@ -254,9 +250,10 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     }
     // The work: a 3D step costs about ten 1D particle-steps (four fields over
     // three times the plane's neighbours), and the exact solution at each
-    // snapshot.
+    // snapshot and receiver sample.
     let work = 10.0 * fluid * steps as f64
-        + 4.0 * (fluid * images as f64) * (snapshot_steps.len() as f64 + 1.0);
+        + 4.0 * (fluid * images as f64) * (snapshot_steps.len() as f64 + 1.0)
+        + 4.0 * images as f64 * receiver_samples;
     if !(work <= limits.max_particle_steps as f64) {
         return Err(SceneError::over_limit(
             Limit::MaxParticleSteps,

@@ -172,39 +172,8 @@ impl ValidScene {
         let dx_run = length / intervals;
         // The Courant number is that of the fastest layer (c0 without layers).
         let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c_max(), limits)?;
-        if scene.output.probes.len() > limits.max_snapshots {
-            return Err(SceneError::over_limit(
-                Limit::MaxSnapshots,
-                "output.probes",
-                format!(
-                    "has {} probes, over the limit of {}",
-                    scene.output.probes.len(),
-                    limits.max_snapshots
-                ),
-            ));
-        }
-        let d = &scene.domain;
-        for (i, probe) in scene.output.probes.iter().enumerate() {
-            let x = format!("output.probes[{i}].x");
-            finite(&x, probe.x)?;
-            if probe.x < d.x_min || probe.x > d.x_max {
-                return Err(SceneError::new(
-                    x,
-                    format!(
-                        "must be in [x_min, x_max] = [{}, {}], got {}",
-                        d.x_min, d.x_max, probe.x
-                    ),
-                ));
-            }
-            let t = format!("output.probes[{i}].t");
-            finite(&t, probe.t)?;
-            if probe.t < 0.0 || probe.t > t_end {
-                return Err(SceneError::new(
-                    t,
-                    format!("must be in [0, t_end = {t_end}], got {}", probe.t),
-                ));
-            }
-        }
+        let extents = [(d.x_min, d.x_max), (0.0, 0.0), (0.0, 0.0)];
+        super::limits::probes(&scene.output, 1, extents, t_end, limits)?;
         if scene.output.samples == 1 || scene.output.samples > MAX_SAMPLES {
             return Err(SceneError::new(
                 "output.samples",
@@ -214,49 +183,7 @@ impl ValidScene {
                 ),
             ));
         }
-        if scene.output.receivers.len() > limits.max_snapshots {
-            return Err(SceneError::over_limit(
-                Limit::MaxSnapshots,
-                "output.receivers",
-                format!(
-                    "has {} receivers, over the limit of {}",
-                    scene.output.receivers.len(),
-                    limits.max_snapshots
-                ),
-            ));
-        }
-        // Each receiver sample holds t, p and the exact p: counted with the
-        // snapshot fields against the same bound.
-        let mut receiver_values = 0.0;
-        for (i, r) in scene.output.receivers.iter().enumerate() {
-            let x = format!("output.receivers[{i}].x");
-            finite(&x, r.x)?;
-            if r.x < d.x_min || r.x > d.x_max {
-                return Err(SceneError::new(
-                    x,
-                    format!(
-                        "must be in [x_min, x_max] = [{}, {}], got {}",
-                        d.x_min, d.x_max, r.x
-                    ),
-                ));
-            }
-            let every = format!("output.receivers[{i}].every");
-            if r.every == 0 {
-                return Err(SceneError::new(every, "must be at least 1 (steps)"));
-            }
-            receiver_values += 3.0 * (steps / r.every + 1) as f64;
-            if !(receiver_values <= limits.max_field_values as f64) {
-                return Err(SceneError::over_limit(
-                    Limit::MaxFieldValues,
-                    every,
-                    format!(
-                        "would store {receiver_values:.0} values with the receivers before \
-                         it ({steps} steps), over the limit of {}",
-                        limits.max_field_values
-                    ),
-                ));
-            }
-        }
+        let receiver_samples = super::limits::receivers(&scene.output, 1, extents, steps, limits)?;
         let snapshot_steps = snapshot_steps(&scene.output.times, t_end, steps, dt, limits)?;
         if scene.output.fields {
             // x, p and exact p per fluid particle at every snapshot.
@@ -295,7 +222,7 @@ impl ValidScene {
         // The work a run asks for, bounded whatever the scene: its steps, and the
         // exact solution (every image at every particle) at each snapshot and at t = 0.
         let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0)
-            + images as f64 * receiver_values / 3.0;
+            + images as f64 * receiver_samples;
         let work = particles as f64 * steps as f64 + EXACT_EVAL_COST * exact_evals;
         if !(work <= limits.max_particle_steps as f64) {
             return Err(SceneError::over_limit(

@@ -17,7 +17,8 @@
 use rayon::prelude::*;
 
 use crate::engine::{
-    drive, max_abs, Control, Drifted, Look, Monitor, RunOutput, Snapshot, State, Stepper,
+    drive, lattice_weights, max_abs, Control, Drifted, Look, Monitor, RunOutput, Sampled, Snapshot,
+    State, Stepper,
 };
 use crate::kernel::CubicSpline;
 use crate::scene::{Method, ValidScene};
@@ -227,6 +228,14 @@ impl<const D: usize> Exact<D> {
                     })
                     .unzip()
             }
+        }
+    }
+
+    /// p at one point `[x, y, z]` (the first D read), time `t`.
+    fn p_at(&self, at: [f64; 3], t: f64) -> f64 {
+        match self {
+            Exact::Space(f) => f.at(at, t).0,
+            Exact::Plane(f, _) => f.p_at(at[0], at[1], t),
         }
     }
 
@@ -440,6 +449,24 @@ impl<const D: usize> Space<D> {
         }
         self.p = p;
         self.grid.mirror(&self.walls, Some(&mut self.p), None);
+    }
+
+    /// The stored particles and weights of p at the point `at` (probes and
+    /// receivers): the lattice's tensor-product cubic
+    /// (`crate::engine::lattice_weights`).
+    fn weights_at(&self, at: [f64; D]) -> Vec<(usize, f64)> {
+        let g = &self.grid;
+        lattice_weights(
+            at,
+            g.n,
+            g.lo,
+            g.dx,
+            |k| {
+                let i = g.index(std::array::from_fn(|a| k[a] as isize));
+                (i, std::array::from_fn(|a| g.lo[a] + k[a] as f64 * g.dx))
+            },
+            false,
+        )
     }
 
     /// Acoustic energy of the fluid, J: `sum_i V_i (p^2 / (2 K) + rho0 |v|^2 / 2)`
@@ -665,8 +692,8 @@ impl<const D: usize> State for Space<D> {
         snap
     }
 
-    fn line(&self) -> Option<(&[f64], &[f64])> {
-        None
+    fn sampled(&self) -> Sampled<'_> {
+        Sampled::Stored(&self.p)
     }
 }
 
@@ -710,7 +737,8 @@ pub(crate) fn run<const D: usize>(
     sys.initial();
     let amplitude = sys.max_abs_p().unwrap_or(0.0).max(sys.exact.amplitude());
     let energy0 = sys.watch_energy();
-    let mut monitor = Monitor::plain(scene, control, amplitude, energy0);
+    let mut monitor = Monitor::plain(scene, control, amplitude, energy0)
+        .with_points(scene, |at| sys.weights_at(std::array::from_fn(|a| at[a])));
     let v0 = std::mem::replace(&mut sys.v, std::array::from_fn(|_| Vec::new()));
     monitor.record(&sys, &v0, 0, 0.0);
     sys.v = v0;
@@ -734,12 +762,12 @@ pub(crate) fn run<const D: usize>(
         particles: sys.fluid(),
         virtual_particles: sys.grid.len() - sys.fluid(),
         h: scene.h(),
-        snapshots: monitor.into_snapshots(),
+        snapshots: monitor.snapshots,
         rows_rebuilt: 0,
         energy0,
-        probes: Vec::new(),
+        probes: monitor.probes.finish(|at, t| sys.exact.p_at(at, t)),
         samples: Vec::new(),
-        receivers: Vec::new(),
+        receivers: monitor.receivers.finish(|at, t| sys.exact.p_at(at, t)),
         dispersion: None,
         solve_s,
     }

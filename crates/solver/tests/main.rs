@@ -1,6 +1,6 @@
 //! The solver's integration tests, one binary (one link, one run): the paper's
 //! results, the walls, the scenes beyond the paper, the plane, three
-//! dimensions, probes, reports, every shortcut against its switched-off path,
+//! dimensions, probes (and receivers in 2D and 3D), reports, every shortcut against its switched-off path,
 //! stress and random scenes, and the contract with callers. Each module says
 //! what it checks; `common` holds the helpers they share. Proptest keeps its
 //! regressions for a module here in `proptest-regressions/<module>.txt` (its
@@ -12,6 +12,7 @@ mod boundaries;
 mod control;
 mod paper;
 mod plane;
+mod points;
 mod probes;
 mod reported;
 mod scenes;

@@ -328,7 +328,7 @@ fn bad_2d_input_names_its_field() {
         (
             "output.probes",
             json!([{"x": 0.0, "t": 0.01}]),
-            "output.probes",
+            "output.probes[0].y",
         ),
         ("wave.direction_deg", json!(10.0), "wave.direction_deg"),
         (

@@ -255,7 +255,12 @@ fn the_third_dimension_is_refused_where_it_does_not_belong() {
         (
             "output.probes",
             json!([{"x": 1.0, "t": 0.001}]),
-            "output.probes",
+            "output.probes[0].y",
+        ),
+        (
+            "output.receivers",
+            json!([{"x": 1.0, "y": 0.0, "every": 2}]),
+            "output.receivers[0].z",
         ),
         ("numerics.dx", json!(0.7), "numerics.dx"),
         ("domain.z_max", json!(-20.0), "domain.z_max"),
@@ -298,5 +303,55 @@ fn the_default_case_is_quiet_at_its_walls() {
     for x in [[15.0, 0.0, 0.0], [15.0, 15.0, 15.0], [0.0, -15.0, 3.0]] {
         let free = exact(x, t, 1e6);
         assert!(free.abs() < 1e-10, "{x:?}: {free}");
+    }
+}
+
+/// A receiver and a probe off the lattice (and the probe between steps) in the
+/// cube: their p against the closed form computed here, the receiver's
+/// converging as the run does; the solver's own exact p beside them is the
+/// closed form's.
+#[test]
+fn a_3d_receiver_and_probe_follow_the_closed_form() {
+    let at = [1.3, -0.7, 2.1];
+    let points = [
+        (
+            "output.receivers",
+            json!([{"x": at[0], "y": at[1], "z": at[2], "every": 2}]),
+        ),
+        (
+            "output.probes",
+            json!([{"x": at[0], "y": at[1], "z": at[2], "t": 0.00437}]),
+        ),
+    ];
+    let errors = |dx: f64| {
+        let s = small(dx, &points);
+        let out = run(&s, &Control::default());
+        let r = RunReport::new(&s, &out, 0.0);
+        let rec = &r.receivers[0];
+        assert_eq!((rec.x, rec.y, rec.z), (at[0], Some(at[1]), Some(at[2])));
+        assert_eq!(rec.t.len() as u64, r.steps / 2 + 1);
+        let mut worst: f64 = 0.0;
+        for ((&t, p), e) in rec.t.iter().zip(&rec.p).zip(&rec.p_exact) {
+            let want = exact(at, t, 6.0);
+            assert!((e.unwrap() - want).abs() < 1e-9, "t {t}: {e:?} vs {want}");
+            worst = worst.max((p.unwrap() - want).abs());
+        }
+        let probe = &r.probes[0];
+        assert_eq!(probe.z, Some(at[2]));
+        let want = exact(at, probe.t, 6.0);
+        assert!((probe.p_exact.unwrap() - want).abs() < 1e-9);
+        (worst, (probe.p.unwrap() - want).abs())
+    };
+    let (coarse, fine) = (errors(0.5), errors(0.25));
+    let order = (coarse.0 / fine.0).log2();
+    assert!(
+        order > 1.7 && fine.0 < 0.05,
+        "receiver: {} -> {}: order {order}",
+        coarse.0,
+        fine.0
+    );
+    // The probe's error, a single point's, is bounded by the field's there.
+    for (worst, probe) in [coarse, fine] {
+        assert!(probe <= 1.05 * worst + 1e-9, "probe {probe} vs {worst}");
     }
 }

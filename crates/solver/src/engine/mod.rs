@@ -19,8 +19,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::scene::ValidScene;
 
-pub use probe::{ProbeValue, ReceiverSeries};
 pub(crate) use probe::{lattice_weights, Probes, Receivers, Sampled};
+pub use probe::{ProbeValue, ReceiverSeries};
 pub(crate) use watch::{Watch, CHECK_EVERY};
 
 /// How often (in steps) the run reports progress and looks at the cancel flag.

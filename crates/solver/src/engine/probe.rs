@@ -65,11 +65,7 @@ impl Reads {
         match (self, sampled) {
             (Reads::Line { x: at, particles }, Sampled::Line { x, p }) => {
                 let w = lagrange(&x[particles.clone()], *at);
-                p[particles.clone()]
-                    .iter()
-                    .zip(w)
-                    .map(|(p, w)| p * w)
-                    .sum()
+                p[particles.clone()].iter().zip(w).map(|(p, w)| p * w).sum()
             }
             (Reads::Weights(w), Sampled::Stored(p)) => w.iter().map(|&(i, w)| p[i] * w).sum(),
             _ => unreachable!("a recording reads the state it was planned on"),
@@ -146,10 +142,7 @@ pub(crate) fn lattice_weights<const D: usize>(
     let w = solved.unwrap_or_else(|| {
         // Along each axis, the lattice's positions of its nodes there.
         let along: [[f64; 4]; D] = std::array::from_fn(|a| {
-            let xs: Vec<f64> = windows[a]
-                .clone()
-                .map(|k| lo[a] + k as f64 * dx)
-                .collect();
+            let xs: Vec<f64> = windows[a].clone().map(|k| lo[a] + k as f64 * dx).collect();
             lagrange(&xs, at[a])
         });
         (0..count)
@@ -470,10 +463,30 @@ mod tests {
     fn cubics_are_reproduced_exactly_in_space_and_time() {
         let f = |x: f64, t: f64| 1.0 + x - 0.3 * x * x + 0.02 * x.powi(3) + t - 2.0 * t.powi(3);
         for probe in [
-            Probe { x: 3.37, y: None, z: None, t: 0.421 },
-            Probe { x: 0.01, y: None, z: None, t: 0.0 },
-            Probe { x: 9.99, y: None, z: None, t: 1.0 },
-            Probe { x: 10.0, y: None, z: None, t: 0.999 },
+            Probe {
+                x: 3.37,
+                y: None,
+                z: None,
+                t: 0.421,
+            },
+            Probe {
+                x: 0.01,
+                y: None,
+                z: None,
+                t: 0.0,
+            },
+            Probe {
+                x: 9.99,
+                y: None,
+                z: None,
+                t: 1.0,
+            },
+            Probe {
+                x: 10.0,
+                y: None,
+                z: None,
+                t: 0.999,
+            },
         ] {
             let got = probe_of(f, 0.1, 0.01, probe);
             assert!(
@@ -503,7 +516,17 @@ mod tests {
     #[test]
     fn a_run_that_stops_early_leaves_later_probes_empty() {
         let x: Vec<f64> = (0..50).map(|i| i as f64 * 0.1).collect();
-        let mut probes = Probes::new(&[Probe { x: 1.0, y: None, z: None, t: 0.5 }], &x, 100, 0.01);
+        let mut probes = Probes::new(
+            &[Probe {
+                x: 1.0,
+                y: None,
+                z: None,
+                t: 0.5,
+            }],
+            &x,
+            100,
+            0.01,
+        );
         for n in 0..=20 {
             probes.record(
                 n,
@@ -608,7 +631,11 @@ mod tests {
             [1.43, 2.2],
         ] {
             let got = plane.interpolate(f2, at, false);
-            assert!((got - f2(at)).abs() < 1e-12, "2D {at:?}: {got} vs {}", f2(at));
+            assert!(
+                (got - f2(at)).abs() < 1e-12,
+                "2D {at:?}: {got} vs {}",
+                f2(at)
+            );
         }
         let space = Lat::<3>::new([7, 6, 8], [0.0, -0.5, 1.0], 0.5, 0.0);
         for at in [
@@ -618,7 +645,11 @@ mod tests {
             [2.9, -0.4, 4.4],
         ] {
             let got = space.interpolate(tricubic, at, false);
-            assert!((got - tricubic(at)).abs() < 1e-11, "3D {at:?}: {got} vs {}", tricubic(at));
+            assert!(
+                (got - tricubic(at)).abs() < 1e-11,
+                "3D {at:?}: {got} vs {}",
+                tricubic(at)
+            );
         }
         // At a node its own value alone.
         let w = plane.weights([0.25, 1.25], false);

@@ -32,8 +32,7 @@ mod printed;
 mod system;
 
 use crate::engine::{
-    drive, Control, Monitor, Probes, Receivers, RunOutput, Sampled, Snapshot, State, Status,
-    Watch,
+    drive, Control, Monitor, Probes, Receivers, RunOutput, Sampled, Snapshot, State, Status, Watch,
 };
 use crate::scene::{Integrator, Probe, ValidScene};
 
@@ -100,16 +99,14 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     // Samples are probes recorded by the same machinery, after the scene's own.
     let (sample_times, sample_xs) = scene.sample_grid();
     let mut probes = s.output.probes.clone();
-    probes.extend(
-        sample_times
-            .iter()
-            .flat_map(|&t| sample_xs.iter().map(move |&x| Probe {
-                x,
-                y: None,
-                z: None,
-                t,
-            })),
-    );
+    probes.extend(sample_times.iter().flat_map(|&t| {
+        sample_xs.iter().map(move |&x| Probe {
+            x,
+            y: None,
+            z: None,
+            t,
+        })
+    }));
     // Boundary values at t = 0: the rules that follow the fluid set their virtual
     // particles; Mur ends keep the initial field they were given and start their
     // history from it (eq. 38 needs the previous level, which at t = 0 is none).

@@ -1120,8 +1120,8 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         Field::Pulse { .. } => energy0,
         Field::Plane { .. } => energy0.max(area * amplitude * amplitude / sys.k),
     };
-    let mut monitor =
-        Monitor::plain(scene, control, amplitude, energy_ref).with_points(scene, |at| {
+    let mut monitor = Monitor::plain(scene, control, amplitude, energy_ref)
+        .with_points(scene, |at| {
             sys.weights_at([at[0], at[1]], s.numerics.jitter > 0.0)
         });
     // The snapshot at t = 0 reads v at p's level, which the state holds until
@@ -1157,7 +1157,9 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         snapshots: monitor.snapshots,
         rows_rebuilt: 0,
         energy0,
-        probes: monitor.probes.finish(|at, t| sys.field.p_at(at[0], at[1], t)),
+        probes: monitor
+            .probes
+            .finish(|at, t| sys.field.p_at(at[0], at[1], t)),
         samples: Vec::new(),
         receivers: monitor
             .receivers

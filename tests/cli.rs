@@ -167,6 +167,48 @@ fn a_2d_case_runs_and_reports_its_lattice() {
     );
 }
 
+/// Receivers in 2D (`{x, y, every}`): each printed with its position, times,
+/// p and exact p, a sample every `every` steps from t = 0.
+#[test]
+fn a_2d_receiver_prints_its_signal_beside_the_exact_one() {
+    let r = json(&cspm(&[
+        "run",
+        "--case",
+        "duct2d",
+        "--dx",
+        "0.5",
+        "--t-end",
+        "0.01",
+        "--set",
+        r#"output.receivers=[{"x":1.0,"y":0.5,"every":5}]"#,
+    ]));
+    assert_eq!(r["status"], "ok");
+    let recs = r["receivers"].as_array().unwrap();
+    assert_eq!(recs.len(), 1);
+    let rec = &recs[0];
+    assert_eq!(rec["x"], 1.0);
+    assert_eq!(rec["y"], 0.5);
+    assert_eq!(rec["every"], 5);
+    assert!(rec.get("z").is_none(), "{rec}");
+    let steps = r["steps"].as_u64().unwrap();
+    let dt = r["dt"].as_f64().unwrap();
+    let t = rec["t"].as_array().unwrap();
+    assert_eq!(t.len() as u64, steps / 5 + 1);
+    for (k, t) in t.iter().enumerate() {
+        let want = (5 * k) as f64 * dt;
+        assert!((t.as_f64().unwrap() - want).abs() <= 1e-15, "{t} vs {want}");
+    }
+    let (p, e) = (
+        rec["p"].as_array().unwrap(),
+        rec["p_exact"].as_array().unwrap(),
+    );
+    assert_eq!((p.len(), e.len()), (t.len(), t.len()));
+    for (p, e) in p.iter().zip(e) {
+        let (p, e) = (p.as_f64().unwrap(), e.as_f64().unwrap());
+        assert!((p - e).abs() < 0.05, "{p} vs {e}");
+    }
+}
+
 #[test]
 fn a_3d_case_runs_with_its_fields_under_the_configured_limits() {
     let r = json(&cspm(&[

@@ -23,10 +23,15 @@ export function renderReceivers(report, jobId) {
   const lists = [], series = [];
   recs.forEach((r, i) => {
     const color = COLORS[i % COLORS.length];
+    // The receiver's position: x, and y (2D) and z (3D) where the report has them.
+    const axes = ["x", "y", "z"].filter((k) => r[k] !== null && r[k] !== undefined);
+    const where = axes.map((k) => `${k}=${fmt(r[k])}`).join(", ");
+    const at = {};
+    axes.forEach((k) => { at[k] = String(r[k]); });
     lists.push(r.t.map((t, j) => [t, r.p[j]]));
-    series.push({ label: `p at x=${fmt(r.x)} m`, stroke: color, width: 1.5, points: false, attrs: { kind: "p", x: String(r.x) } });
+    series.push({ label: `p at ${where} m`, stroke: color, width: 1.5, points: false, attrs: Object.assign({ kind: "p" }, at) });
     lists.push(r.t.map((t, j) => [t, r.p_exact[j]]));
-    series.push({ label: `exact at x=${fmt(r.x)} m`, stroke: "#1d2330", width: 1, dash: [4, 3], points: false, attrs: { kind: "exact", x: String(r.x) } });
+    series.push({ label: `exact at ${where} m`, stroke: "#1d2330", width: 1, dash: [4, 3], points: false, attrs: Object.assign({ kind: "exact" }, at) });
   });
   const [xs, values] = align(lists);
   series.forEach((s, i) => { s.values = values[i]; });

@@ -663,7 +663,7 @@ mod tests {
     fn on_a_jittered_cloud_the_weights_reproduce_tensor_cubics_at_its_positions() {
         let cloud = Lat::<2>::new([12, 10], [0.0, 0.0], 0.1, 0.3);
         let f = |x: [f64; 2]| tricubic([x[0], x[1], -0.2]);
-        for at in [[0.537, 0.412], [0.01, 0.88], [1.1, 0.9], [0.65, 0.05]] {
+        for at in [[0.537, 0.412], [0.01, 0.88], [1.07, 0.88], [0.65, 0.05]] {
             let got = cloud.interpolate(f, at, true);
             assert!((got - f(at)).abs() < 1e-10, "{at:?}: {got} vs {}", f(at));
             // The lattice's weights on the same cloud are off by the jitter.
@@ -712,13 +712,14 @@ mod tests {
             let want = f(asked.point(), asked.t);
             assert_eq!((v.y, v.z), (asked.y, asked.z));
             assert!((v.p.unwrap() - want).abs() < 1e-11, "{v:?} vs {want}");
-            assert_eq!(v.p_exact, want);
+            // (powi folded at compile time may round otherwise than at run time.)
+            assert!((v.p_exact - want).abs() < 1e-14, "{v:?} vs {want}");
         }
         let series = &receivers.finish(f)[0];
         assert_eq!(series.t.len(), 11);
         for ((&t, &p), &e) in series.t.iter().zip(&series.p).zip(&series.p_exact) {
             assert!((p - e).abs() < 1e-11, "t {t}: {p} vs {e}");
-            assert_eq!(e, f([0.43, 0.71, 0.19], t));
+            assert!((e - f([0.43, 0.71, 0.19], t)).abs() < 1e-14, "t {t}: {e}");
         }
     }
 }

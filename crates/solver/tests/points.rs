@@ -188,7 +188,11 @@ fn positions_are_validated_by_dimension_naming_the_field() {
             "output.receivers[0].y",
         ),
     ] {
-        assert_eq!(refused(base, &[set.clone()]), field, "{base} {set:?}");
+        assert_eq!(
+            refused(base, std::slice::from_ref(&set)),
+            field,
+            "{base} {set:?}"
+        );
     }
 }
 

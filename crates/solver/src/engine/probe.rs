@@ -201,11 +201,13 @@ fn tensor_cubic_weights<const D: usize>(
             return None;
         }
         a.swap(c, pivot);
-        for r in c + 1..m {
-            let f = a[r][c] / a[c][c];
+        let (done, rest) = a.split_at_mut(c + 1);
+        let row = &done[c];
+        for other in rest {
+            let f = other[c] / row[c];
             if f != 0.0 {
-                for k in c..=m {
-                    a[r][k] -= f * a[c][k];
+                for (o, &v) in other[c..].iter_mut().zip(&row[c..]) {
+                    *o -= f * v;
                 }
             }
         }
@@ -580,9 +582,9 @@ mod tests {
         fn index(&self, k: [usize; D]) -> usize {
             let mut i = 0;
             let mut stride = 1;
-            for a in 0..D {
-                i += (k[a] + Self::PAD) * stride;
-                stride *= self.n[a] + 2 * Self::PAD;
+            for (k, n) in k.iter().zip(self.n) {
+                i += (k + Self::PAD) * stride;
+                stride *= n + 2 * Self::PAD;
             }
             i
         }

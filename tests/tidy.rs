@@ -153,7 +153,7 @@ fn readme_lists_every_route_and_its_limits_example_is_its_table() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let doc = tokio::runtime::Runtime::new()
         .unwrap()
-        .block_on(cspm_api::ops::openapi_json())
+        .block_on(cspm_api::openapi::openapi_json())
         .0;
     let doc = serde_json::to_value(&doc).unwrap();
     let mut checked = 0;

@@ -10,7 +10,7 @@
 //! - [`sweeps`] — `/v1/sweeps...`: submit (validation at the edge), list, status,
 //!   results (JSON and CSV), convergence, rerun, cancel.
 //! - [`jobs`] — `/v1/jobs/{id}`.
-//! - [`ops`] — `/healthz`, `/metrics`, `/openapi.json`.
+//! - [`ops`] — `/healthz`, `/metrics`.
 //! - [`model`] — the HTTP bodies (the contract of DESIGN.md), with OpenAPI schemas.
 //! - [`extract`] — the JSON body and id extractors, which reject with [`ApiError`].
 //! - [`error`] — [`ApiError`], the one error response.
@@ -20,7 +20,8 @@
 //!   [`MeteredExecutor`].
 //! - [`csv`] — results as CSV.
 //! - [`dashboard`] — `/` and `/assets/...`: the convergence dashboard, embedded.
-//! - [`openapi`] — the OpenAPI document generated from the handlers.
+//! - [`openapi`] — the OpenAPI document generated from the handlers, and
+//!   `/openapi.json`, which serves it.
 
 pub mod auth;
 pub mod csv;
@@ -133,7 +134,7 @@ pub fn app(state: AppState) -> Router {
         .route("/v1/jobs/{id}", get(jobs::job_detail))
         .route("/healthz", get(ops::healthz))
         .route("/metrics", get(ops::metrics))
-        .route("/openapi.json", get(ops::openapi_json))
+        .route("/openapi.json", get(openapi::openapi_json))
         .merge(dashboard::routes())
         .fallback(error::unknown_route)
         // Each `layer` wraps the ones before it (the last is outermost) and turns its

@@ -1,6 +1,9 @@
 //! The OpenAPI document, generated from the handlers' `#[utoipa::path]` attributes
-//! and the bodies of [`crate::model`].
+//! and the bodies of [`crate::model`], and `/openapi.json`, which serves it. The
+//! document names every handler, so it sits above them all: no handler module
+//! imports from here.
 
+use axum::Json;
 use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa::{Modify, OpenApi};
 
@@ -36,8 +39,8 @@ impl Modify for BearerScheme {
     info(
         title = "cspm-sweep",
         description = "Convergence sweeps of the corrective smoothed particle method \
-                       (CSPM) for 1D acoustics: submit sweeps, watch them, read results \
-                       and convergence rates, rerun and cancel."
+                       (CSPM) for acoustics in 1D and 2D: submit sweeps, watch them, read \
+                       results and convergence rates, rerun and cancel."
     ),
     paths(
         crate::sweeps::submit_sweep,
@@ -52,7 +55,7 @@ impl Modify for BearerScheme {
         crate::jobs::job_detail,
         crate::ops::healthz,
         crate::ops::metrics,
-        crate::ops::openapi_json,
+        openapi_json,
         crate::dashboard::index,
         crate::dashboard::asset,
         crate::dashboard::vendor_asset,
@@ -106,3 +109,10 @@ impl Modify for BearerScheme {
     )
 )]
 pub struct ApiDoc;
+
+/// The OpenAPI 3 document of this API.
+#[utoipa::path(get, path = "/openapi.json", tag = "ops",
+    responses((status = 200, description = "OpenAPI document", body = Object)))]
+pub async fn openapi_json() -> Json<utoipa::openapi::OpenApi> {
+    Json(ApiDoc::openapi())
+}

@@ -1,15 +1,14 @@
-//! Operations: `/healthz` (the database answers), `/metrics` (Prometheus text) and
-//! `/openapi.json` (the spec generated from the handlers).
+//! Operations: `/healthz` (the database answers) and `/metrics` (Prometheus text).
+//! `/openapi.json`, under the same `ops` tag, is served by [`crate::openapi`], beside
+//! the document it serves.
 
 use axum::extract::State;
 use axum::http::header;
 use axum::response::IntoResponse;
 use axum::Json;
-use utoipa::OpenApi;
 
 use crate::error::ApiError;
 use crate::model::{ErrorBody, HealthBody};
-use crate::openapi::ApiDoc;
 use crate::AppState;
 
 /// Health: `ok` when the database answers a query.
@@ -46,11 +45,4 @@ pub async fn metrics(State(state): State<AppState>) -> Result<impl IntoResponse,
         )],
         state.metrics.render(&counts, depth),
     ))
-}
-
-/// The OpenAPI 3 document of this API.
-#[utoipa::path(get, path = "/openapi.json", tag = "ops",
-    responses((status = 200, description = "OpenAPI document", body = Object)))]
-pub async fn openapi_json() -> Json<utoipa::openapi::OpenApi> {
-    Json(ApiDoc::openapi())
 }

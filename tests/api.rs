@@ -4,7 +4,7 @@
 //! the diverged subset, cancellation of long jobs, and a restart between submit and
 //! results.
 
-mod common;
+use crate::common;
 
 use std::process::Output;
 use std::time::{Duration, Instant};

@@ -4,7 +4,7 @@
 //! level) or into a response; the `cspm sweep` client sends it; and a server on a
 //! non-loopback address without a token refuses to start.
 
-mod common;
+use crate::common;
 
 use common::{cspm, get, http, wait_finished, Server};
 use serde_json::{json, Value};

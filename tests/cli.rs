@@ -1,7 +1,7 @@
 //! End-to-end tests of `cspm run`: the real binary, its one JSON object on stdout,
 //! and its one-line errors with exit status 2.
 
-mod common;
+use crate::common;
 
 use std::process::Output;
 

@@ -7,7 +7,7 @@
 //!
 //! The seed is printed; `CSPM_CRASH_SEED=N` replays a schedule.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::time::Duration;

@@ -9,7 +9,7 @@
 //! server and sets it); without it the test prints a notice and passes without running,
 //! except under CI (`CI` set), where it fails.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};

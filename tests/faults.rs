@@ -11,7 +11,7 @@
 //! (`cspm_queue::QueueError::is_unavailable`, unit-tested with a real read-only
 //! connection).
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -8,7 +8,7 @@
 //!
 //! `CSPM_LOAD_SECONDS` shortens the run for local iteration; CI uses the 30 s.
 
-mod common;
+use crate::common;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;

@@ -1,7 +1,7 @@
 //! End-to-end tests of `cspm sweep run`: the paper's convergence sweep through the
 //! real binary and its SQLite queue, resuming, and surviving `kill -9`.
 
-mod common;
+use crate::common;
 
 use std::process::Stdio;
 use std::time::{Duration, Instant};

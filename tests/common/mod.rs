@@ -3,7 +3,7 @@
 //! process ([`Process`]), HTTP calls, a seeded random generator, and a look into the
 //! SQLite file ([`db_check`]).
 //!
-//! Each test binary uses some of them only.
+//! Each test module uses some of them only.
 #![allow(dead_code)]
 
 use std::ffi::OsStr;

@@ -1,5 +1,5 @@
 //! Operations: `/healthz` (the database answers) and `/metrics` (Prometheus text).
-//! `/openapi.json`, under the same `ops` tag, is served by [`crate::openapi`], beside
+//! `/openapi.json`, under the same `ops` tag, is served by `openapi.rs`, beside
 //! the document it serves.
 
 use axum::extract::State;

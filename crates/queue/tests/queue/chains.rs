@@ -11,7 +11,7 @@ use cspm_queue::{
 use serde_json::{json, Value};
 use tokio_util::sync::CancellationToken;
 
-use crate::support::{expected_outcome, fast_workers, open_queue, plain_sweep, point};
+use super::support::{expected_outcome, fast_workers, open_queue, plain_sweep, point};
 
 const LEASE: Duration = Duration::from_secs(30);
 

@@ -8,7 +8,7 @@ use cspm_queue::{
 };
 use serde_json::json;
 
-use crate::support::{
+use super::support::{
     claim_eventually, expected_outcome, open_queue, open_queue_with, plain_sweep, point, sweep_of,
     test_options,
 };

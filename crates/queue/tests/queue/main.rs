@@ -1,14 +1,16 @@
-//! Integration tests for cspm-queue, on real SQLite files in temp dirs. The same
-//! modules, but `open`, run on PostgreSQL as the test binary `postgres`
-//! (`tests/postgres.rs`).
+//! Integration tests for cspm-queue, in one test binary: the same modules on SQLite
+//! ([`sqlite`]: real files in temp dirs) and on PostgreSQL ([`postgres`]: a fresh schema
+//! per test of the database `CSPM_TEST_POSTGRES_URL` names; `.ci/run` starts a server
+//! and sets it). Without the variable every PostgreSQL test prints a notice and passes
+//! without running.
 
-/// This binary's backend, for `support::open_queue`.
-const POSTGRES: bool = false;
+use tokio::sync::RwLock;
 
-mod chains;
-mod lifecycle;
-mod migrations;
-mod open;
-mod reads;
-mod support;
-mod workers;
+mod postgres;
+mod sqlite;
+
+/// The one PostgreSQL database all the PostgreSQL tests use. A test on a schema of its
+/// own holds it shared for as long as it runs (`support::fresh_postgres_schema`); the
+/// tests that change the whole database for every connection to it (`postgres::database`:
+/// read-only, a connection limit) hold it alone, so nothing else runs on it meanwhile.
+static POSTGRES_DATABASE: RwLock<()> = RwLock::const_new(());

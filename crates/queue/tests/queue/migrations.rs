@@ -10,12 +10,12 @@ use cspm_queue::Queue;
 use sqlx::migrate::Migrator;
 use sqlx::AnyPool;
 
-use crate::support::{fresh_database, plain_sweep, test_options};
+use super::support::{fresh_database, plain_sweep, test_options};
 
 /// This backend's migrations folder as sqlx resolves it at run time: the resolution
 /// `sqlx::migrate!` runs at build time.
 async fn folder_migrator() -> Migrator {
-    let dir = if crate::POSTGRES {
+    let dir = if super::POSTGRES {
         "../../migrations/postgres"
     } else {
         "../../migrations"
@@ -38,7 +38,7 @@ fn records(migrator: &Migrator) -> Vec<Record> {
 /// A pool on the database `url` names (as [`Queue::open_url`] takes it).
 async fn connect(url: &str) -> AnyPool {
     sqlx::any::install_default_drivers();
-    let url = if crate::POSTGRES {
+    let url = if super::POSTGRES {
         url.to_owned()
     } else {
         format!("sqlite://{url}?mode=rwc")

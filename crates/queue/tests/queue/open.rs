@@ -7,7 +7,7 @@ use cspm_queue::{JobStatus, Queue};
 use sqlx::sqlite::SqliteConnectOptions;
 use sqlx::{ConnectOptions, Connection};
 
-use crate::support::{plain_sweep, test_options};
+use super::support::{plain_sweep, test_options};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn migrations_apply_to_an_empty_file_and_reopening_keeps_the_data() {

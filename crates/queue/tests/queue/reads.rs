@@ -5,7 +5,7 @@ use std::time::Duration;
 use cspm_queue::{JobStatus, QueueError, StatusCounts};
 use serde_json::json;
 
-use crate::support::{expected_outcome, open_queue, plain_sweep};
+use super::support::{expected_outcome, open_queue, plain_sweep};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sweeps_are_listed_newest_first_with_counts_and_progress() {

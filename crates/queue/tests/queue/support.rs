@@ -1,5 +1,5 @@
-//! Helpers: a fresh queue (a SQLite file in a temp dir, or a fresh PostgreSQL schema in
-//! the test binary `postgres`), sweeps of fake points, and a fake executor whose results
+//! Helpers: a fresh queue (a SQLite file in a temp dir under `sqlite`, or a fresh
+//! PostgreSQL schema under `postgres`), sweeps of fake points, and a fake executor whose results
 //! are simple functions of the point's params.
 
 use std::collections::{HashMap, HashSet};
@@ -14,6 +14,7 @@ use cspm_queue::{
 };
 use serde_json::{json, Value};
 use tempfile::TempDir;
+use tokio::sync::RwLockReadGuard;
 
 /// Options for tests: short backoff so retries happen quickly.
 pub fn test_options() -> QueueOptions {
@@ -29,13 +30,17 @@ pub enum TestDb {
     /// A temp dir holding the SQLite file.
     Sqlite(#[allow(dead_code)] TempDir),
     /// A schema of its own in the PostgreSQL database of `CSPM_TEST_POSTGRES_URL`
-    /// (left behind: CI's database is thrown away with its cluster).
-    Postgres(#[allow(dead_code)] String),
+    /// (left behind: CI's database is thrown away with its cluster), and the test's
+    /// share of that database ([`crate::POSTGRES_DATABASE`]).
+    Postgres(
+        #[allow(dead_code)] String,
+        #[allow(dead_code)] RwLockReadGuard<'static, ()>,
+    ),
 }
 
-/// A fresh, empty queue on the backend of this test binary: a new SQLite file in a
-/// temp dir, or a new schema on PostgreSQL. `None` (after a notice on stderr) when the
-/// binary is the PostgreSQL one and `CSPM_TEST_POSTGRES_URL` is unset: the test skips
+/// A fresh, empty queue on the backend of this module: a new SQLite file in a temp
+/// dir, or a new schema on PostgreSQL. `None` (after a notice on stderr) when the
+/// backend is PostgreSQL and `CSPM_TEST_POSTGRES_URL` is unset: the test skips
 /// (and fails under CI, `CI` set, which always has the URL).
 pub async fn open_queue() -> Option<(TestDb, Queue)> {
     open_queue_with(test_options()).await
@@ -48,11 +53,11 @@ pub async fn open_queue_with(options: QueueOptions) -> Option<(TestDb, Queue)> {
     Some((db, queue))
 }
 
-/// A place for a new database on the backend of this test binary, and the URL that
+/// A place for a new database on the backend of this module, and the URL that
 /// names it for [`Queue::open_url`]: a file path in a new temp dir (SQLite), or a new
 /// schema on PostgreSQL. `None` as for [`open_queue`].
 pub async fn fresh_database() -> Option<(TestDb, String)> {
-    if !crate::POSTGRES {
+    if !super::POSTGRES {
         let dir = tempfile::tempdir().expect("temp dir");
         let path = dir.path().join("queue.sqlite");
         let path = path.to_str().expect("a UTF-8 temp dir").to_owned();
@@ -65,7 +70,7 @@ pub async fn fresh_database() -> Option<(TestDb, String)> {
             std::env::var_os("CI").is_none(),
             "CI must set CSPM_TEST_POSTGRES_URL (.ci/run starts PostgreSQL)"
         );
-        // Once per binary, and past libtest's capture (which only sees `eprintln!`), so
+        // Once per run, and past libtest's capture (which only sees `eprintln!`), so
         // the notice shows in `cargo test`'s output.
         static NOTICE: std::sync::Once = std::sync::Once::new();
         NOTICE.call_once(|| {
@@ -77,16 +82,24 @@ pub async fn fresh_database() -> Option<(TestDb, String)> {
         });
         return None;
     };
-    let (schema, url) = fresh_postgres_schema(&url).await;
-    Some((TestDb::Postgres(schema), url))
+    Some(fresh_postgres_schema(&url).await)
+}
+
+/// A schema no other test uses on the PostgreSQL database `url` names, held (with a
+/// share of [`crate::POSTGRES_DATABASE`], taken first) by the [`TestDb`], and the URL
+/// that reaches it: see [`create_schema`].
+pub async fn fresh_postgres_schema(url: &str) -> (TestDb, String) {
+    let shared = crate::POSTGRES_DATABASE.read().await;
+    let (schema, url) = create_schema(url).await;
+    (TestDb::Postgres(schema, shared), url)
 }
 
 /// Creates a schema no other test uses and returns its name and `url` with the
 /// schema as the connection's search path, so the queue's migrations create its tables
 /// there: every test starts from an empty database, and tests run in parallel. The URL
 /// ends in its `options` parameter, so more `%20-c%20name%3Dvalue` settings may be
-/// appended to it.
-pub async fn fresh_postgres_schema(url: &str) -> (String, String) {
+/// appended to it. The caller holds [`crate::POSTGRES_DATABASE`], shared or alone.
+pub async fn create_schema(url: &str) -> (String, String) {
     use sqlx::Connection;
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let nanos = std::time::SystemTime::now()

@@ -1,8 +1,7 @@
-//! PostgreSQL only (included by `tests/postgres.rs`, not by the SQLite binary): the
-//! states of a live server that are "unavailable, try again" (503), provoked for real
+//! PostgreSQL only (a module of `postgres`, not of `sqlite`): the states of a live server that are "unavailable, try again" (503), provoked for real
 //! against a queue operation, and errors that are our bug (500). Each test works on a
 //! fresh schema, so they run in parallel with the rest; the states that take the whole
-//! database (read-only, connection limit) are in `tests/postgres_database.rs`.
+//! database (read-only, connection limit) are in `database.rs`.
 //!
 //! The queue operation provoked is `cancel_sweep`: one `UPDATE` over the sweep's queued
 //! jobs, which waits for a row lock another connection (the "holder") takes first.
@@ -12,7 +11,7 @@ use std::time::Duration;
 use cspm_queue::{Queue, QueueError};
 use sqlx::{Connection, PgConnection};
 
-use crate::support::{self, plain_sweep, test_options, TestDb};
+use super::support::{self, plain_sweep, test_options, TestDb};
 
 /// A queue on a fresh schema whose connections also take `settings` (`name=value`, as
 /// `-c` options at connection start), and the URL that reaches the same schema (for the
@@ -22,7 +21,7 @@ async fn open_with(settings: &[&str]) -> Option<(TestDb, Queue, String)> {
         assert!(support::open_queue().await.is_none(), "prints the notice");
         return None;
     };
-    let (schema, schema_url) = support::fresh_postgres_schema(&base).await;
+    let (db, schema_url) = support::fresh_postgres_schema(&base).await;
     let mut queue_url = schema_url.clone();
     for s in settings {
         queue_url.push_str(&format!("%20-c%20{}", s.replace('=', "%3D")));
@@ -40,7 +39,7 @@ async fn open_with(settings: &[&str]) -> Option<(TestDb, Queue, String)> {
             Err(e) => panic!("open queue: {e}"),
         }
     };
-    Some((TestDb::Postgres(schema), queue, schema_url))
+    Some((db, queue, schema_url))
 }
 
 /// The SQLSTATE of a database error.

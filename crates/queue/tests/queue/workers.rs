@@ -11,7 +11,7 @@ use cspm_queue::{
 use serde_json::json;
 use tokio_util::sync::CancellationToken;
 
-use crate::support::{
+use super::support::{
     dx_of, expected_outcome, fast_workers, open_queue, plain_sweep, point, sweep_of, wait_until,
     FakeExecutor,
 };

@@ -1,26 +1,17 @@
 //! PostgreSQL only: states of the whole database that are "unavailable, try again"
 //! (503) for the queue, provoked for real on the database of `CSPM_TEST_POSTGRES_URL`:
 //! a read-only database and a connection limit. They change the database for every
-//! connection to it, so they live in a test binary of their own (cargo runs test
-//! binaries one after another), run one at a time, and undo the change before they
-//! assert. The states one schema can take are in `tests/queue/unavailable.rs`.
+//! connection to it, so each holds [`crate::POSTGRES_DATABASE`] alone (no other
+//! PostgreSQL test runs meanwhile, and they run one at a time) and undoes the change
+//! before it asserts. The states one schema can take are in `unavailable.rs`.
 //! Without the variable every test prints a notice and passes without running.
 
 use std::time::Duration;
 
 use cspm_queue::{Queue, QueueError, QueueOptions};
 use sqlx::{Connection, PgConnection};
-use tokio::sync::Mutex;
 
-/// This binary's backend, for `support::open_queue`.
-const POSTGRES: bool = true;
-
-#[path = "queue/support.rs"]
-#[allow(dead_code)]
-mod support;
-
-/// Held by each test: they change the one database all of them use.
-static DATABASE: Mutex<()> = Mutex::const_new(());
+use super::support;
 
 /// The SQLSTATE of a database error.
 fn sqlstate(e: &QueueError) -> Option<String> {
@@ -59,25 +50,26 @@ async fn terminate_others(conn: &mut PgConnection) {
 }
 
 /// A queue on a fresh schema, its URL and a connection to it opened beforehand (to
-/// change the database and undo it, whatever the change). `None` without the URL.
-async fn open(options: QueueOptions) -> Option<(support::TestDb, Queue, String, PgConnection)> {
+/// change the database and undo it, whatever the change). `None` without the URL. The
+/// caller holds [`crate::POSTGRES_DATABASE`] alone.
+async fn open(options: QueueOptions) -> Option<(Queue, String, PgConnection)> {
     let Ok(base) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
         assert!(support::open_queue().await.is_none(), "prints the notice");
         return None;
     };
-    let (schema, url) = support::fresh_postgres_schema(&base).await;
+    let (_schema, url) = support::create_schema(&base).await;
     let mut admin = PgConnection::connect(&url).await.unwrap();
     // Undo what an earlier run that died half-way may have left.
     alter_database(&mut admin, READ_WRITE).await;
     alter_database(&mut admin, NO_CONNECTION_LIMIT).await;
     let queue = Queue::open_url(&url, options).await.expect("open queue");
-    Some((support::TestDb::Postgres(schema), queue, url, admin))
+    Some((queue, url, admin))
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_read_only_database_is_unavailable() {
-    let _only = DATABASE.lock().await;
-    let Some((_db, queue, _url, mut admin)) = open(support::test_options()).await else {
+    let _alone = crate::POSTGRES_DATABASE.write().await;
+    let Some((queue, _url, mut admin)) = open(support::test_options()).await else {
         return;
     };
     let sweep = queue
@@ -102,12 +94,12 @@ async fn a_read_only_database_is_unavailable() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn too_many_connections_is_unavailable() {
-    let _only = DATABASE.lock().await;
+    let _alone = crate::POSTGRES_DATABASE.write().await;
     let options = QueueOptions {
         busy_timeout: Duration::from_millis(250),
         ..support::test_options()
     };
-    let Some((_db, queue, url, mut admin)) = open(options.clone()).await else {
+    let Some((queue, url, mut admin)) = open(options.clone()).await else {
         return;
     };
     sqlx::any::install_default_drivers();

@@ -4,7 +4,7 @@
 //! errors, zero "database is locked", and no lost submission: every 201 has its jobs,
 //! right after the answer (over the API) and at the end (in the database file).
 //! Prints requests per second and p50/p99 latency per kind (BENCHMARKS.md lists the
-//! figures; `cargo test --release -p cspm --test load -- --nocapture` shows them).
+//! figures; `cargo test --release -p cspm --test cspm load:: -- --nocapture` shows them).
 //!
 //! `CSPM_LOAD_SECONDS` shortens the run for local iteration; CI uses the 30 s.
 

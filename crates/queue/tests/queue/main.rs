@@ -6,7 +6,10 @@
 
 use tokio::sync::RwLock;
 
+// Each includes the same test modules (`#[path]`), for its backend.
+#[allow(clippy::duplicate_mod)]
 mod postgres;
+#[allow(clippy::duplicate_mod)]
 mod sqlite;
 
 /// The one PostgreSQL database all the PostgreSQL tests use. A test on a schema of its

@@ -39,8 +39,8 @@ impl Modify for BearerScheme {
     info(
         title = "cspm-sweep",
         description = "Convergence sweeps of the corrective smoothed particle method \
-                       (CSPM) for acoustics in 1D and 2D: submit sweeps, watch them, read \
-                       results and convergence rates, rerun and cancel."
+                       (CSPM) for acoustics in 1D, 2D and 3D: submit sweeps, watch them, \
+                       read results and convergence rates, rerun and cancel."
     ),
     paths(
         crate::sweeps::submit_sweep,

@@ -188,7 +188,7 @@ fn docs_list_every_route_and_the_limits_example_is_its_table() {
     let reference = read("docs/reference.md");
     let doc = tokio::runtime::Runtime::new()
         .unwrap()
-        .block_on(cspm_api::ops::openapi_json())
+        .block_on(cspm_api::openapi::openapi_json())
         .0;
     let doc = serde_json::to_value(&doc).unwrap();
     let mut checked = 0;

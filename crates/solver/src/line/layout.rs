@@ -1,5 +1,4 @@
-//! The particle layout and the operators over it: **the one place the dimension
-//! enters.**
+//! The 1D particle layout and the operators over it.
 //!
 //! In 1D the particles are one sorted array, the fluid in the middle and `K`
 //! layers of virtual particles beyond each end (`boundary`), so every operator is
@@ -8,15 +7,9 @@
 //! two ends; [`Operators`] is the pair of derivative operators a method uses,
 //! built over that layout.
 //!
-//! A 2D solver plugs in here: its own layout (particles in the plane, virtual
-//! particles along the walls) and operators (neighbour lists rather than a band)
-//! behind the same few calls (`grad`, `div`, `rebuild`, the fluid range, the
-//! ends' rules, `roughness`). It then reuses the integrators (`leapfrog`'s plain
-//! per-row path and `liu`), the blow-up `watch`, `metrics` and `report` as they
-//! are. What is written for the 1D band beyond this file, and would take its
-//! plain path or be redone: the interleaved block orders of `leapfrog` (rows
-//! trailing by K), the active region's reach in rows, and the Lagrangian
-//! staleness scan and row kinds (`lagrangian`).
+//! The plane (`crate::plane`) and the lattice in any dimension (`crate::space`)
+//! have layouts of their own; what they share with this one is the engine
+//! (`crate::engine`: the loop, the blow-up watch, snapshots) and the report.
 
 use std::ops::Range;
 

@@ -36,6 +36,47 @@ impl Default for Limits {
     }
 }
 
+/// The extent `hi - lo` of one axis of a 2D or 3D domain, both ends finite and
+/// `lo` below `hi` (`shape`: what is empty otherwise, "rectangle" or "box").
+pub(crate) fn extent(
+    lo_field: &str,
+    hi_field: &str,
+    lo: f64,
+    hi: f64,
+    shape: &str,
+) -> Result<f64, SceneError> {
+    finite(lo_field, lo)?;
+    finite(hi_field, hi)?;
+    if lo >= hi {
+        return Err(SceneError::new(
+            hi_field,
+            format!("must exceed {lo_field} ({hi} <= {lo}): the {shape} is empty"),
+        ));
+    }
+    Ok(hi - lo)
+}
+
+/// The spacings of `dx` in one axis's `extent`, which must be a whole number of
+/// them (the boundary rows sit on the walls; `rule`: the sentence that says so).
+pub(crate) fn whole_spacings(
+    extent: f64,
+    dx: f64,
+    axis: &str,
+    rule: &str,
+) -> Result<f64, SceneError> {
+    let cells = extent / dx;
+    let r = cells.round();
+    if (cells - r).abs() > 1e-9 * cells.max(1.0) {
+        return Err(SceneError::new(
+            "numerics.dx",
+            format!(
+                "{dx} does not divide the {axis} extent {extent} m ({cells:.6} spacings): {rule}"
+            ),
+        ));
+    }
+    Ok(r)
+}
+
 /// The bounds of `numerics` both dimensions share (dx, h/dx, CFL, t_end, jitter):
 /// `(dx, cfl, t_end)`.
 pub(crate) fn numerics_bounds(n: &Numerics) -> Result<(f64, f64, f64), SceneError> {

@@ -4,7 +4,9 @@
 //! scene with a second extent, two more sides and a direction.
 
 use super::error::{Limit, SceneError};
-use super::limits::{finite, numerics_bounds, positive, snapshot_steps, time_steps, Limits};
+use super::limits::{
+    extent, finite, numerics_bounds, positive, snapshot_steps, time_steps, whole_spacings, Limits,
+};
 use super::schema::{
     plane_sides as sides, Boundary, BoundaryKind, BoundaryVariant, Direction, Integrator,
     Kinematics, Method, Scene, WaveKind,
@@ -82,19 +84,20 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         "layered media are 1D only",
     )?;
     let d = &s.domain;
-    let extent = |lo_field: &str, hi_field: &str, lo: f64, hi: f64| {
-        finite(lo_field, lo)?;
-        finite(hi_field, hi)?;
-        if lo >= hi {
-            return Err(SceneError::new(
-                hi_field,
-                format!("must exceed {lo_field} ({hi} <= {lo}): the rectangle is empty"),
-            ));
-        }
-        Ok(hi - lo)
-    };
-    let width = extent("domain.x_min", "domain.x_max", d.x_min, d.x_max)?;
-    let height = extent("domain.y_min", "domain.y_max", d.y_min(), d.y_max())?;
+    let width = extent(
+        "domain.x_min",
+        "domain.x_max",
+        d.x_min,
+        d.x_max,
+        "rectangle",
+    )?;
+    let height = extent(
+        "domain.y_min",
+        "domain.y_max",
+        d.y_min(),
+        d.y_max(),
+        "rectangle",
+    )?;
     validate_wave(s)?;
     for (field, b) in sides(s) {
         validate_side(s, field, &b)?;
@@ -128,21 +131,11 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     // One spacing in both directions, with the boundary rows on the walls: both
     // extents must be whole multiples of it (in 1D dx shrinks to fit; in 2D one
     // dx cannot fit two extents in general, so the scene must).
-    let whole = |extent: f64, field: &str| {
-        let cells = extent / dx;
-        let r = cells.round();
-        if (cells - r).abs() > 1e-9 * cells.max(1.0) {
-            return Err(SceneError::new(
-                "numerics.dx",
-                format!(
-                    "{dx} does not divide the {field} extent {extent} m ({cells:.6} spacings): \
-                     in 2D both extents must be whole multiples of dx"
-                ),
-            ));
-        }
-        Ok(r)
-    };
-    let (cx, cy) = (whole(width, "x")?, whole(height, "y")?);
+    let rule = "in 2D both extents must be whole multiples of dx";
+    let (cx, cy) = (
+        whole_spacings(width, dx, "x", rule)?,
+        whole_spacings(height, dx, "y", rule)?,
+    );
     let particles = (cx + 1.0) * (cy + 1.0);
     if !(particles <= limits.max_particles as f64) {
         return Err(SceneError::over_limit(

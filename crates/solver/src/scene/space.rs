@@ -4,7 +4,9 @@
 //! and `wave.z0`; what the 3D run does not take is refused naming the field.
 
 use super::error::{Limit, SceneError};
-use super::limits::{finite, numerics_bounds, positive, snapshot_steps, time_steps, Limits};
+use super::limits::{
+    extent, finite, numerics_bounds, positive, snapshot_steps, time_steps, whole_spacings, Limits,
+};
 use super::schema::{
     space_sides, BoundaryKind, BoundaryVariant, Integrator, Kinematics, LatticeKind, Method, Scene,
     WaveKind,
@@ -68,21 +70,10 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         "layered media are 1D only",
     )?;
     let d = &s.domain;
-    let extent = |lo_field: &str, hi_field: &str, lo: f64, hi: f64| {
-        finite(lo_field, lo)?;
-        finite(hi_field, hi)?;
-        if lo >= hi {
-            return Err(SceneError::new(
-                hi_field,
-                format!("must exceed {lo_field} ({hi} <= {lo}): the box is empty"),
-            ));
-        }
-        Ok(hi - lo)
-    };
     let extents = [
-        extent("domain.x_min", "domain.x_max", d.x_min, d.x_max)?,
-        extent("domain.y_min", "domain.y_max", d.y_min(), d.y_max())?,
-        extent("domain.z_min", "domain.z_max", d.z_min(), d.z_max())?,
+        extent("domain.x_min", "domain.x_max", d.x_min, d.x_max, "box")?,
+        extent("domain.y_min", "domain.y_max", d.y_min(), d.y_max(), "box")?,
+        extent("domain.z_min", "domain.z_max", d.z_min(), d.z_max(), "box")?,
     ];
     let w = &s.wave;
     if w.kind != WaveKind::Gaussian {
@@ -166,21 +157,10 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     let (dx, cfl, t_end) = numerics_bounds(n)?;
     // One spacing along every axis, boundary layers on the walls: every extent
     // must be a whole multiple of it (as in 2D).
+    let rule = "in 3D every extent must be a whole multiple of dx";
     let mut cells = [0.0f64; 3];
     for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
-        let c = extents[k] / dx;
-        let r = c.round();
-        if (c - r).abs() > 1e-9 * c.max(1.0) {
-            return Err(SceneError::new(
-                "numerics.dx",
-                format!(
-                    "{dx} does not divide the {axis} extent {} m ({c:.6} spacings): in 3D every \
-                     extent must be a whole multiple of dx",
-                    extents[k]
-                ),
-            ));
-        }
-        cells[k] = r;
+        cells[k] = whole_spacings(extents[k], dx, axis, rule)?;
     }
     let particles: f64 = cells.iter().map(|c| c + 1.0).product();
     if !(particles <= limits.max_particles as f64) {

@@ -43,8 +43,8 @@ impl LatticeSymbol {
         let mut cloud = Cloud::default();
         for j in -reach..=reach {
             for i in -reach..=reach {
-                cloud.x.push(i as f64);
-                cloud.y.push(j as f64);
+                cloud.pos[0].push(i as f64);
+                cloud.pos[1].push(j as f64);
                 cloud.vol.push(1.0);
             }
         }
@@ -59,7 +59,7 @@ impl LatticeSymbol {
                 .zip(st.wx.iter().zip(&st.wy))
                 .map(|(&o, (&wx, &wy))| {
                     let j = (centre as isize + o) as usize;
-                    (cloud.x[j], cloud.y[j], wx, wy)
+                    (cloud.pos[0][j], cloud.pos[1][j], wx, wy)
                 })
                 .collect::<Terms>()
         };

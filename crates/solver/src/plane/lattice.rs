@@ -60,8 +60,8 @@ impl Lattice {
         let p = self.pad as isize;
         for iy in -p..self.ny as isize + p {
             for ix in -p..self.nx as isize + p {
-                c.x.push(self.x_min + ix as f64 * self.dx);
-                c.y.push(self.y_min + iy as f64 * self.dx);
+                c.pos[0].push(self.x_min + ix as f64 * self.dx);
+                c.pos[1].push(self.y_min + iy as f64 * self.dx);
                 c.vol.push(self.dx * self.dx);
             }
         }
@@ -175,11 +175,11 @@ mod tests {
     fn indices_and_positions_agree() {
         let l = lattice();
         let c = l.cloud();
-        assert_eq!(c.x.len(), l.width() * l.height());
+        assert_eq!(c.pos[0].len(), l.width() * l.height());
         let i = l.index(4, 2);
-        assert_eq!((c.x[i], c.y[i]), (2.0, 1.0));
+        assert_eq!((c.pos[0][i], c.pos[1][i]), (2.0, 1.0));
         let g = l.index(-3, 9);
-        assert_eq!((c.x[g], c.y[g]), (-1.5, 4.5));
+        assert_eq!((c.pos[0][g], c.pos[1][g]), (-1.5, 4.5));
         assert_eq!(l.fluid().len(), 77);
     }
 
@@ -212,11 +212,11 @@ mod tests {
                 }
                 (p, u, v)
             };
-            let n = c.x.len();
+            let n = c.pos[0].len();
             let (mut p, mut vx, mut vy) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
             let mut want = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
             for i in 0..n {
-                let f = field(c.x[i], c.y[i]);
+                let f = field(c.pos[0][i], c.pos[1][i]);
                 (want.0[i], want.1[i], want.2[i]) = f;
             }
             for &i in &l.fluid() {
@@ -237,14 +237,14 @@ mod tests {
                 assert!(
                     (p[i] - want.0[i]).abs() < 1e-12,
                     "{mx:?}/{my:?} p at ({}, {})",
-                    c.x[i],
-                    c.y[i]
+                    c.pos[0][i],
+                    c.pos[1][i]
                 );
                 assert!(
                     (vx[i] - want.1[i]).abs() < 1e-12 && (vy[i] - want.2[i]).abs() < 1e-12,
                     "{mx:?}/{my:?} v at ({}, {})",
-                    c.x[i],
-                    c.y[i]
+                    c.pos[0][i],
+                    c.pos[1][i]
                 );
             }
         }

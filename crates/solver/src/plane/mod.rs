@@ -46,8 +46,8 @@ mod tests {
         let mut cloud = Cloud::default();
         for j in 0..n {
             for i in 0..n {
-                cloud.x.push(-15.0 + (i as f64 - pad as f64) * dx);
-                cloud.y.push(-15.0 + (j as f64 - pad as f64) * dx);
+                cloud.pos[0].push(-15.0 + (i as f64 - pad as f64) * dx);
+                cloud.pos[1].push(-15.0 + (j as f64 - pad as f64) * dx);
                 cloud.vol.push(dx * dx);
             }
         }
@@ -58,9 +58,9 @@ mod tests {
         let w = Weights::build(op, &kernel, &cloud, &cells, &rows);
         let steps = (c0 * t_end / (cfl * dx)).ceil() as usize;
         let dt = t_end / steps as f64;
-        let total = cloud.x.len();
+        let total = cloud.pos[0].len();
         let mut p: Vec<f64> = (0..total)
-            .map(|i| pulse.at(cloud.x[i].hypot(cloud.y[i]), 0.0).0)
+            .map(|i| pulse.at(cloud.pos[0][i].hypot(cloud.pos[1][i]), 0.0).0)
             .collect();
         let (mut vx, mut vy) = (vec![0.0; total], vec![0.0; total]);
         let (mut gx, mut gy, mut div) = (
@@ -90,7 +90,7 @@ mod tests {
         let table = RadialTable::new(&pulse, t_end, 22.0, 0.01);
         let exact: Vec<f64> = rows
             .iter()
-            .map(|&i| table.at(cloud.x[i].hypot(cloud.y[i])).0)
+            .map(|&i| table.at(cloud.pos[0][i].hypot(cloud.pos[1][i])).0)
             .collect();
         let got: Vec<f64> = rows.iter().map(|&i| p[i]).collect();
         l_error(&got, &exact)

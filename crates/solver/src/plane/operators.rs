@@ -14,110 +14,21 @@
 //! - `sph`: the gradient `sum_j V_j (f_i + f_j) grad W` (eq. 19 linearised) and the
 //!   divergence `sum_j V_j (v_j - v_i) . grad W` (eq. 17, sign as in 1D).
 
-use crate::kernel::CubicSpline;
-
 pub use crate::space::operators::Derivative;
 
-/// Particles in the plane: positions, m, and volumes, m^2.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Cloud {
-    /// x of every particle, m.
-    pub x: Vec<f64>,
-    /// y of every particle, m.
-    pub y: Vec<f64>,
-    /// Volume of every particle, m^2.
-    pub vol: Vec<f64>,
-}
+/// Particles in the plane: `pos[0]` and `pos[1]` their x and y, m, and volumes,
+/// m^2 (the cloud of any dimension at D = 2).
+pub type Cloud = crate::space::operators::Cloud<2>;
 
 /// A uniform grid of square cells over a cloud: the particles within a radius of
 /// a point are in the 3 x 3 cells around it when the cell is at least that radius.
-pub struct CellList {
-    cell: f64,
-    x0: f64,
-    y0: f64,
-    nx: usize,
-    ny: usize,
-    /// Particles by cell, cell-major.
-    start: Vec<usize>,
-    items: Vec<usize>,
-}
-
-impl CellList {
-    /// Bins the cloud's particles in cells of side `cell`.
-    pub fn new(cloud: &Cloud, cell: f64) -> Self {
-        let fold = |v: &[f64], f: fn(f64, f64) -> f64, init| v.iter().copied().fold(init, f);
-        let (x0, x1) = (
-            fold(&cloud.x, f64::min, f64::INFINITY),
-            fold(&cloud.x, f64::max, f64::NEG_INFINITY),
-        );
-        let (y0, y1) = (
-            fold(&cloud.y, f64::min, f64::INFINITY),
-            fold(&cloud.y, f64::max, f64::NEG_INFINITY),
-        );
-        let nx = ((x1 - x0) / cell).floor() as usize + 1;
-        let ny = ((y1 - y0) / cell).floor() as usize + 1;
-        let at = |i: usize| {
-            let cx = (((cloud.x[i] - x0) / cell).floor() as usize).min(nx - 1);
-            let cy = (((cloud.y[i] - y0) / cell).floor() as usize).min(ny - 1);
-            cy * nx + cx
-        };
-        let mut count = vec![0usize; nx * ny + 1];
-        for i in 0..cloud.x.len() {
-            count[at(i) + 1] += 1;
-        }
-        for c in 1..count.len() {
-            count[c] += count[c - 1];
-        }
-        let start = count.clone();
-        let mut fill = count;
-        let mut items = vec![0; cloud.x.len()];
-        for i in 0..cloud.x.len() {
-            let c = at(i);
-            items[fill[c]] = i;
-            fill[c] += 1;
-        }
-        Self {
-            cell,
-            x0,
-            y0,
-            nx,
-            ny,
-            start,
-            items,
-        }
-    }
-
-    /// Every particle in the cells around (x, y) (a superset of those within one
-    /// cell side), in index order.
-    pub fn around(&self, x: f64, y: f64, out: &mut Vec<usize>) {
-        out.clear();
-        let cx = ((x - self.x0) / self.cell).floor() as isize;
-        let cy = ((y - self.y0) / self.cell).floor() as isize;
-        for j in cy - 1..=cy + 1 {
-            for i in cx - 1..=cx + 1 {
-                if i < 0 || j < 0 || i as usize >= self.nx || j as usize >= self.ny {
-                    continue;
-                }
-                let c = j as usize * self.nx + i as usize;
-                out.extend_from_slice(&self.items[self.start[c]..self.start[c + 1]]);
-            }
-        }
-        out.sort_unstable();
-    }
-}
+pub type CellList = crate::space::operators::CellList<2>;
 
 /// The weights of one derivative over a set of rows, in compressed rows:
 /// `(D_x f)_r = sum_k wx[k] f[col[k]]` for k in `start[r]..start[r+1]`, and
-/// likewise in y. Row r is particle `rows[r]`; the diagonal is an entry like any.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Weights {
-    /// The particle of each row.
-    pub rows: Vec<usize>,
-    start: Vec<usize>,
-    col: Vec<usize>,
-    wx: Vec<f64>,
-    wy: Vec<f64>,
-}
+/// likewise in y (`w[0]`, `w[1]`): the weights of any dimension at D = 2, built
+/// by [`crate::space::operators::Weights::build`].
+pub type Weights = crate::space::operators::Weights<2>;
 
 /// A constant stencil: every row's weights at the same index offsets.
 #[derive(Debug, Clone, PartialEq)]
@@ -189,115 +100,17 @@ impl Stencil {
 /// share a stencil.
 const UNIFORM_TOLERANCE: f64 = 1e-12;
 
+/// The plane's row kernels: both components at once, in the order the 2D run
+/// has always summed them.
 impl Weights {
-    /// The weights of `op` for the particles `rows` of `cloud`, with neighbours
-    /// from `cells` (cells at least the kernel's support wide).
-    pub fn build(
-        op: Derivative,
-        kernel: &CubicSpline,
-        cloud: &Cloud,
-        cells: &CellList,
-        rows: &[usize],
-    ) -> Self {
-        let support = kernel.support();
-        let mut out = Self {
-            rows: rows.to_vec(),
-            start: Vec::with_capacity(rows.len() + 1),
-            col: Vec::new(),
-            wx: Vec::new(),
-            wy: Vec::new(),
-        };
-        let mut near = Vec::new();
-        out.start.push(0);
-        for &i in rows {
-            let (xi, yi) = (cloud.x[i], cloud.y[i]);
-            cells.around(xi, yi, &mut near);
-            // Raw kernel gradients and the moments of the corrective matrix.
-            let first = out.col.len();
-            let (mut axx, mut axy, mut ayx, mut ayy) = (0.0, 0.0, 0.0, 0.0);
-            let (mut sx, mut sy) = (0.0, 0.0);
-            let mut diag_at = None;
-            for &j in &near {
-                if j == i {
-                    diag_at = Some(out.col.len());
-                    out.col.push(i);
-                    out.wx.push(0.0);
-                    out.wy.push(0.0);
-                    continue;
-                }
-                let (dx, dy) = (cloud.x[j] - xi, cloud.y[j] - yi);
-                if dx.hypot(dy) >= support {
-                    continue;
-                }
-                let (gx, gy) = kernel.grad2(-dx, -dy);
-                let (gx, gy) = (cloud.vol[j] * gx, cloud.vol[j] * gy);
-                axx += gx * dx;
-                axy += gx * dy;
-                ayx += gy * dx;
-                ayy += gy * dy;
-                sx += gx;
-                sy += gy;
-                out.col.push(j);
-                out.wx.push(gx);
-                out.wy.push(gy);
-            }
-            let diag_at = diag_at.expect("a row's own particle is among its neighbours");
-            let range = first..out.col.len();
-            match op {
-                Derivative::Cspm => {
-                    let (ix, iy) = (1.0 / axx, 1.0 / ayy);
-                    for k in range.clone() {
-                        out.wx[k] *= ix;
-                        out.wy[k] *= iy;
-                    }
-                    out.wx[diag_at] = -sx * ix;
-                    out.wy[diag_at] = -sy * iy;
-                }
-                Derivative::CspmFull => {
-                    // [f_x; f_y] = A^-1 b with A = [[axx, axy], [ayx, ayy]] and b the
-                    // raw sums: each neighbour's weight pair is A^-1 (gx, gy).
-                    let det = axx * ayy - axy * ayx;
-                    let inv = [[ayy / det, -axy / det], [-ayx / det, axx / det]];
-                    for k in range.clone() {
-                        let (gx, gy) = (out.wx[k], out.wy[k]);
-                        out.wx[k] = inv[0][0] * gx + inv[0][1] * gy;
-                        out.wy[k] = inv[1][0] * gx + inv[1][1] * gy;
-                    }
-                    out.wx[diag_at] = -(inv[0][0] * sx + inv[0][1] * sy);
-                    out.wy[diag_at] = -(inv[1][0] * sx + inv[1][1] * sy);
-                }
-                Derivative::SphGradient => {
-                    out.wx[diag_at] = sx;
-                    out.wy[diag_at] = sy;
-                }
-                Derivative::SphDivergence => {
-                    out.wx[diag_at] = -sx;
-                    out.wy[diag_at] = -sy;
-                }
-            }
-            out.start.push(out.col.len());
-        }
-        out
-    }
-
-    /// Rows.
-    pub fn len(&self) -> usize {
-        self.rows.len()
-    }
-
-    /// Whether there are no rows.
-    pub fn is_empty(&self) -> bool {
-        self.rows.is_empty()
-    }
-
     /// `out_x[r] += alpha (D_x f)_r` and `out_y[r] += alpha (D_y f)_r`.
     pub fn grad_add(&self, f: &[f64], alpha: f64, out_x: &mut [f64], out_y: &mut [f64]) {
         for r in 0..self.rows.len() {
             let (mut gx, mut gy) = (0.0, 0.0);
             for k in self.start[r]..self.start[r + 1] {
                 let v = f[self.col[k]];
-                gx += self.wx[k] * v;
-                gy += self.wy[k] * v;
+                gx += self.w[0][k] * v;
+                gy += self.w[1][k] * v;
             }
             out_x[r] += alpha * gx;
             out_y[r] += alpha * gy;
@@ -319,8 +132,8 @@ impl Weights {
             let (mut gx, mut gy) = (0.0, 0.0);
             for k in self.start[r]..self.start[r + 1] {
                 let v = f[self.col[k]];
-                gx += self.wx[k] * v;
-                gy += self.wy[k] * v;
+                gx += self.w[0][k] * v;
+                gy += self.w[1][k] * v;
             }
             out_x[r - first] += alpha * gx;
             out_y[r - first] += alpha * gy;
@@ -341,7 +154,7 @@ impl Weights {
         for r in rows {
             let mut d = 0.0;
             for k in self.start[r]..self.start[r + 1] {
-                d += self.wx[k] * vx[self.col[k]] + self.wy[k] * vy[self.col[k]];
+                d += self.w[0][k] * vx[self.col[k]] + self.w[1][k] * vy[self.col[k]];
             }
             out[r - first] += alpha * d;
         }
@@ -357,7 +170,7 @@ impl Weights {
         for (r, o) in out.iter_mut().enumerate().take(self.rows.len()) {
             let mut d = 0.0;
             for k in self.start[r]..self.start[r + 1] {
-                d += self.wx[k] * vx[self.col[k]] + self.wy[k] * vy[self.col[k]];
+                d += self.w[0][k] * vx[self.col[k]] + self.w[1][k] * vy[self.col[k]];
             }
             *o += alpha * d;
         }
@@ -373,9 +186,9 @@ impl Weights {
             .iter()
             .map(|&j| j as isize - r0 as isize)
             .collect();
-        let scale = self.wx[first.clone()]
+        let scale = self.w[0][first.clone()]
             .iter()
-            .chain(&self.wy[first.clone()])
+            .chain(&self.w[1][first.clone()])
             .fold(0.0f64, |m, w| m.max(w.abs()));
         for r in 1..self.rows.len() {
             let range = self.start[r]..self.start[r + 1];
@@ -384,8 +197,10 @@ impl Weights {
             }
             for (n, k) in range.enumerate() {
                 let same = self.col[k] as isize - self.rows[r] as isize == offsets[n]
-                    && (self.wx[k] - self.wx[first.start + n]).abs() <= UNIFORM_TOLERANCE * scale
-                    && (self.wy[k] - self.wy[first.start + n]).abs() <= UNIFORM_TOLERANCE * scale;
+                    && (self.w[0][k] - self.w[0][first.start + n]).abs()
+                        <= UNIFORM_TOLERANCE * scale
+                    && (self.w[1][k] - self.w[1][first.start + n]).abs()
+                        <= UNIFORM_TOLERANCE * scale;
                 if !same {
                     return None;
                 }
@@ -393,8 +208,8 @@ impl Weights {
         }
         Some(Stencil {
             offsets,
-            wx: self.wx[first.clone()].to_vec(),
-            wy: self.wy[first].to_vec(),
+            wx: self.w[0][first.clone()].to_vec(),
+            wy: self.w[1][first].to_vec(),
         })
     }
 }
@@ -402,48 +217,7 @@ impl Weights {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::space::operators::{self as space, tests::jittered};
-
-    /// The weights written once over D are, in the plane, these to the bit, on a
-    /// disordered cloud where nothing cancels.
-    #[test]
-    fn in_the_plane_the_weights_are_the_plane_operators_bits() {
-        let c2: space::Cloud<2> = jittered(12, 0.5, 0.3);
-        let pc = Cloud {
-            x: c2.pos[0].clone(),
-            y: c2.pos[1].clone(),
-            vol: c2.vol.clone(),
-        };
-        let k = CubicSpline::plane(1.45 * 0.5);
-        let rows: Vec<usize> = (0..c2.len()).collect();
-        let cells = space::CellList::new(&c2, k.support());
-        let pcells = CellList::new(&pc, k.support());
-        for op in [
-            Derivative::Cspm,
-            Derivative::CspmFull,
-            Derivative::SphGradient,
-            Derivative::SphDivergence,
-        ] {
-            let ours = space::Weights::build(op, &k, &c2, &cells, &rows);
-            let theirs = Weights::build(op, &k, &pc, &pcells, &rows);
-            let f: Vec<f64> = (0..c2.len()).map(|i| (0.37 * i as f64).sin()).collect();
-            let (mut gx, mut gy) = (vec![0.0; rows.len()], vec![0.0; rows.len()]);
-            theirs.grad_add(&f, 1.0, &mut gx, &mut gy);
-            for r in 0..rows.len() {
-                let g = ours.grad_at(r, &f);
-                assert_eq!(
-                    (g[0].to_bits(), g[1].to_bits()),
-                    (gx[r].to_bits(), gy[r].to_bits()),
-                    "{op:?} row {r}"
-                );
-            }
-            assert_eq!(
-                (0..rows.len()).map(|r| ours.row(r).count()).sum::<usize>(),
-                theirs.entries()
-            );
-        }
-    }
-
+    use crate::kernel::CubicSpline;
     /// A square lattice of spacing `dx` over [0, 1]^2 (plus `pad` rows of margin
     /// so that the interior rows have full supports), optionally jittered.
     fn lattice(dx: f64, pad: usize, jitter: f64) -> (Cloud, Vec<usize>, usize) {
@@ -459,8 +233,8 @@ mod tests {
         for j in 0..n {
             for i in 0..n {
                 let (x, y) = ((i as f64 - pad as f64) * dx, (j as f64 - pad as f64) * dx);
-                c.x.push(x + jitter * dx * rnd());
-                c.y.push(y + jitter * dx * rnd());
+                c.pos[0].push(x + jitter * dx * rnd());
+                c.pos[1].push(y + jitter * dx * rnd());
                 c.vol.push(dx * dx);
             }
         }
@@ -478,10 +252,9 @@ mod tests {
     }
 
     fn derivative(w: &Weights, cloud: &Cloud, f: impl Fn(f64, f64) -> f64) -> (Vec<f64>, Vec<f64>) {
-        let values: Vec<f64> = cloud
-            .x
+        let values: Vec<f64> = cloud.pos[0]
             .iter()
-            .zip(&cloud.y)
+            .zip(&cloud.pos[1])
             .map(|(&x, &y)| f(x, y))
             .collect();
         let (mut gx, mut gy) = (vec![0.0; w.len()], vec![0.0; w.len()]);
@@ -529,7 +302,7 @@ mod tests {
                 w.rows
                     .iter()
                     .zip(&gx)
-                    .map(|(&i, g)| (g - fx(cloud.x[i], cloud.y[i])).abs())
+                    .map(|(&i, g)| (g - fx(cloud.pos[0][i], cloud.pos[1][i])).abs())
                     .fold(0.0, f64::max)
             };
             if matches!(op, Derivative::Cspm | Derivative::CspmFull) {
@@ -564,10 +337,9 @@ mod tests {
             .count();
         assert_eq!(s.offsets.len(), within);
         // Applying the stencil by offsets gives the compressed rows' result.
-        let values: Vec<f64> = cloud
-            .x
+        let values: Vec<f64> = cloud.pos[0]
             .iter()
-            .zip(&cloud.y)
+            .zip(&cloud.pos[1])
             .map(|(x, y)| (x * 1.7).sin() + y * y)
             .collect();
         let (mut gx, mut gy) = (vec![0.0; w.len()], vec![0.0; w.len()]);
@@ -585,8 +357,8 @@ mod tests {
     #[test]
     fn the_divergence_is_the_sum_of_the_two_derivatives() {
         let (w, cloud) = weights(Derivative::CspmFull, 0.1, 0.15);
-        let vx: Vec<f64> = cloud.x.iter().map(|x| 2.0 * x).collect();
-        let vy: Vec<f64> = cloud.y.iter().map(|y| -0.5 * y).collect();
+        let vx: Vec<f64> = cloud.pos[0].iter().map(|x| 2.0 * x).collect();
+        let vy: Vec<f64> = cloud.pos[1].iter().map(|y| -0.5 * y).collect();
         let mut div = vec![0.0; w.len()];
         w.div_add(&vx, &vy, 1.0, &mut div);
         assert!(div.iter().all(|d| (d - 1.5).abs() < 1e-11), "{div:?}");
@@ -597,10 +369,13 @@ mod tests {
         let (cloud, _, _) = lattice(0.1, 0, 0.3);
         let cells = CellList::new(&cloud, 0.29);
         let mut near = Vec::new();
-        for i in (0..cloud.x.len()).step_by(7) {
-            cells.around(cloud.x[i], cloud.y[i], &mut near);
-            let brute: Vec<usize> = (0..cloud.x.len())
-                .filter(|&j| (cloud.x[j] - cloud.x[i]).hypot(cloud.y[j] - cloud.y[i]) < 0.29)
+        for i in (0..cloud.pos[0].len()).step_by(7) {
+            cells.around([cloud.pos[0][i], cloud.pos[1][i]], &mut near);
+            let brute: Vec<usize> = (0..cloud.pos[0].len())
+                .filter(|&j| {
+                    (cloud.pos[0][j] - cloud.pos[0][i]).hypot(cloud.pos[1][j] - cloud.pos[1][i])
+                        < 0.29
+                })
                 .collect();
             assert!(brute.iter().all(|j| near.contains(j)), "row {i}");
         }

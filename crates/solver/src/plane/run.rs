@@ -313,8 +313,8 @@ impl Plane {
             for iy in 1..grid.ny as isize - 1 {
                 for ix in 1..grid.nx as isize - 1 {
                     let i = lat.index(ix, iy);
-                    cloud.x[i] += jitter * dx * u();
-                    cloud.y[i] += jitter * dx * u();
+                    cloud.pos[0][i] += jitter * dx * u();
+                    cloud.pos[1][i] += jitter * dx * u();
                 }
             }
         }
@@ -329,10 +329,9 @@ impl Plane {
             // (A lattice's stencil is antisymmetric to within the rounding of
             // the positions; should one not be, the per-row weights serve.)
             let one = [fluid[fluid.len() / 2]];
-            let reach = cloud
-                .x
+            let reach = cloud.pos[0]
                 .iter()
-                .chain(&cloud.y)
+                .chain(&cloud.pos[1])
                 .fold(0.0f64, |m, x| m.max(x.abs()));
             let tol = lattice_tolerance(reach, dx);
             let pairs = |op| {
@@ -393,7 +392,7 @@ impl Plane {
                 .fold(0.0, f64::max),
             Field::Plane { .. } => 0.0,
         };
-        let total = cloud.x.len();
+        let total = cloud.pos[0].len();
         let m = &s.medium;
         Self {
             parallel: fluid.len() >= parallel_from && rayon::current_num_threads() > 1,
@@ -420,8 +419,8 @@ impl Plane {
     /// The exact field at t = 0 on every particle, then the sides' rules.
     fn initial(&mut self) {
         let frame = self.field.frame(0.0, self.r_max);
-        for i in 0..self.cloud.x.len() {
-            let (p, vx, vy) = frame.at(self.cloud.x[i], self.cloud.y[i]);
+        for i in 0..self.cloud.pos[0].len() {
+            let (p, vx, vy) = frame.at(self.cloud.pos[0][i], self.cloud.pos[1][i]);
             self.p[i] = p;
             self.vx[i] = vx;
             self.vy[i] = vy;
@@ -525,7 +524,7 @@ impl Plane {
                 let frame = up.frame.expect("a frame for an exact side");
                 for line in points.chunks_exact(width) {
                     for &g in &line[pad + 1..] {
-                        let (p, vx, vy) = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                        let (p, vx, vy) = frame.at(self.cloud.pos[0][g], self.cloud.pos[1][g]);
                         match fields {
                             Fields::P(f) => f[at(g)] = p,
                             Fields::V(fx, fy) => {
@@ -548,7 +547,7 @@ impl Plane {
                         let frame = up.frame.expect("a frame for an incident side");
                         let mut waves = [[0.0; 3]; MAX_WIDTH];
                         for (w, &g) in waves.iter_mut().zip(line) {
-                            let e = frame.at(self.cloud.x[g], self.cloud.y[g]);
+                            let e = frame.at(self.cloud.pos[0][g], self.cloud.pos[1][g]);
                             *w = [e.0, e.1, e.2];
                         }
                         waves
@@ -728,7 +727,7 @@ impl Plane {
             lat.dx,
             |[ix, iy]| {
                 let i = lat.index(ix as isize, iy as isize);
-                (i, [self.cloud.x[i], self.cloud.y[i]])
+                (i, [self.cloud.pos[0][i], self.cloud.pos[1][i]])
             },
             disordered,
         )
@@ -1019,7 +1018,7 @@ impl State for Plane {
             Vec::with_capacity(n),
         );
         for &i in &self.fluid {
-            let (xi, yi) = (self.cloud.x[i], self.cloud.y[i]);
+            let (xi, yi) = (self.cloud.pos[0][i], self.cloud.pos[1][i]);
             x.push(xi);
             y.push(yi);
             p.push(self.p[i]);
@@ -1152,7 +1151,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         steps_done: done,
         dt: scene.dt(),
         particles: sys.fluid.len(),
-        virtual_particles: sys.cloud.x.len() - sys.fluid.len(),
+        virtual_particles: sys.cloud.pos[0].len() - sys.fluid.len(),
         h: scene.h(),
         snapshots: monitor.snapshots,
         rows_rebuilt: 0,

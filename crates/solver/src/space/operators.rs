@@ -14,9 +14,10 @@
 //! - `sph`: the gradient `sum_j V_j (f_i + f_j) grad W` (eq. 19 linearised) and
 //!   the divergence `sum_j V_j (v_j - v_i) . grad W` (eq. 17).
 //!
-//! In the plane every weight is the one `crate::plane::operators` computes, to
-//! the bit (tested): the same sums in the same order and the same closed-form
-//! inverse.
+//! The plane's operators (`crate::plane::operators`) are these at D = 2, with
+//! the plane's own row kernels and lattice stencil; in the plane the sums run in
+//! the order and the inverse is the closed form the 2D operators always had, so
+//! every 2D result kept its bits.
 
 // An axis indexes several arrays at once (positions, weights, sums): index
 // loops over `0..D` say so more plainly than zipped iterators.
@@ -190,9 +191,9 @@ impl<const D: usize> CellList<D> {
 pub struct Weights<const D: usize> {
     /// The particle of each row.
     pub rows: Vec<usize>,
-    start: Vec<usize>,
-    col: Vec<usize>,
-    w: [Vec<f64>; D],
+    pub(crate) start: Vec<usize>,
+    pub(crate) col: Vec<usize>,
+    pub(crate) w: [Vec<f64>; D],
 }
 
 /// The inverse of a D x D matrix in closed form (D <= 3): in the plane

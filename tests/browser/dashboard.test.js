@@ -15,7 +15,7 @@
 // one dx against h/dx, from the stability route or a stand-in answer of its shape)
 // and pressure plots; a 2D job's pressure and error maps (canvas pixels against
 // the sign of p, colour bars against the JSON's min and max, the cross-section
-// against the JSON's row) and a 601 x 601 stand-in drawn (its time logged); progress and counts as the API gives them ("stopped", never
+// against the JSON's row), a 3D job's layer through its centre and a 601 x 601 stand-in drawn (its time logged); progress and counts as the API gives them ("stopped", never
 // "done", beside cancelled jobs); that a finished sweep's page still picks up a
 // rerun started elsewhere; cancel and rerun from the page; a phone viewport and a
 // resize. Saves desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also
@@ -846,6 +846,44 @@ async function waitFinished(page, timeoutMs) {
       assert(await page.locator("#map-block").isHidden(), "the 2D maps on a 1D sweep's page");
     }
     assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
+  });
+
+  await check("a 3D job's fields: the maps draw the layer through wave.z0, nx by ny pixels, coloured by the sign of that layer's p", async () => {
+    const created = await postJson("/v1/sweeps", { name: "map3d", case: "pulse3d",
+      scene: { numerics: { t_end: 0.004 }, output: { fields: true, times: [0.004] } },
+      grid: { "numerics.dx": [1.5] } });
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const row = (await getJson(`/v1/sweeps/${created.id}/results`)).results[0];
+    assert(row && row.status === "succeeded", `row ${JSON.stringify(row)}`);
+    await page.selectOption("#job-select", String(row.job_id));
+    const job = await getJson(`/v1/jobs/${row.job_id}`);
+    const rep = job.result.report, g = rep.grid, s = rep.snapshots[rep.snapshots.length - 1];
+    assert(g && g.nx === 21 && g.ny === 21 && g.nz === 21 && g.z_min === -15, `grid ${JSON.stringify(g)}`);
+    assert(s.z.length === 21 * 21 * 21, "3D fields with z");
+    await page.waitForFunction((n) => document.getElementById("map-title").textContent.includes(`job ${n}:`), row.job_id, { timeout: 10000 });
+    const title = await page.textContent("#map-title");
+    assert(title.includes("3D fields") && title.includes("21 × 21 × 21") && title.includes("z = 0"), `title "${title}"`);
+    const fieldsText = await page.textContent("#plot-fields");
+    assert(fieldsText.includes("3D run"), `plot-fields says "${fieldsText}"`);
+    const img = await page.evaluate(() => {
+      const c = document.getElementById("map-p");
+      return { w: c.width, h: c.height, data: Array.from(c.getContext("2d").getImageData(0, 0, c.width, c.height).data) };
+    });
+    assert(img.w === 21 && img.h === 21, `canvas ${img.w} x ${img.h}`);
+    // The layer z = 0 is the 11th: particles 10 * 441 .. 11 * 441, x fastest.
+    const layer = s.p.slice(10 * 441, 11 * 441);
+    assert(s.z[10 * 441] === 0, `layer at z ${s.z[10 * 441]}`);
+    const scale = Math.max(...layer.map(Math.abs));
+    let signed = 0;
+    for (let k = 0; k < layer.length; k++) {
+      if (Math.abs(layer[k]) < 0.2 * scale) continue;
+      const ix = k % 21, iy = Math.floor(k / 21), o = ((20 - iy) * 21 + ix) * 4;
+      const [r, , b] = img.data.slice(o, o + 3);
+      assert(layer[k] > 0 ? r > b : b > r, `particle ${k}: p ${layer[k]}, rgb ${r}, ${b}`);
+      signed++;
+    }
+    assert(signed > 10, `only ${signed} particles away from 0`);
   });
 
   await check("a 601 x 601 map (a stand-in job answer of the report's shape, 361k particles) draws, its time logged, and the cross-section follows the slider", async () => {

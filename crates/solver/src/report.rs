@@ -63,7 +63,7 @@ pub struct SnapshotReport {
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub p_exact: Option<Vec<f64>>,
     /// Acoustic energy of the fluid, J/m^2 in 1D (per unit cross-section), J/m in
-    /// 2D (per unit depth, wall rows at half their cell).
+    /// 2D (per unit depth), J in 3D; wall rows and layers at half their cell.
     #[serde(default)]
     pub energy: f64,
 }

@@ -316,6 +316,37 @@ impl<'a> Monitor<'a> {
         Some(clock() - started - self.snapshots_s)
     }
 
+    /// The output of a run on fixed particles in the plane or in space (no
+    /// samples, no Lagrangian rows, no packet): `(status, done)` as [`drive`]
+    /// ended, the probes' and receivers' exact values from `exact(at, t)`.
+    pub(crate) fn fixed_output(
+        self,
+        scene: &ValidScene,
+        (status, done): (Status, u64),
+        (particles, virtual_particles): (usize, usize),
+        energy0: f64,
+        exact: impl Fn([f64; 3], f64) -> f64,
+    ) -> RunOutput {
+        let solve_s = self.solve_s();
+        RunOutput {
+            status,
+            steps: scene.steps(),
+            steps_done: done,
+            dt: scene.dt(),
+            particles,
+            virtual_particles,
+            h: scene.h(),
+            snapshots: self.snapshots,
+            rows_rebuilt: 0,
+            energy0,
+            probes: self.probes.finish(&exact),
+            samples: Vec::new(),
+            receivers: self.receivers.finish(&exact),
+            dispersion: None,
+            solve_s,
+        }
+    }
+
     /// Blow-up check, progress and cancellation at their intervals.
     /// `held`: the watch's readings from the stepper, when the state's are stale
     /// (asked for only at a check).

@@ -1144,28 +1144,10 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     } else {
         drive(&mut sys, &mut stepper, &mut monitor)
     };
-    let solve_s = monitor.solve_s();
-    RunOutput {
-        status,
-        steps: scene.steps(),
-        steps_done: done,
-        dt: scene.dt(),
-        particles: sys.fluid.len(),
-        virtual_particles: sys.cloud.pos[0].len() - sys.fluid.len(),
-        h: scene.h(),
-        snapshots: monitor.snapshots,
-        rows_rebuilt: 0,
-        energy0,
-        probes: monitor
-            .probes
-            .finish(|at, t| sys.field.p_at(at[0], at[1], t)),
-        samples: Vec::new(),
-        receivers: monitor
-            .receivers
-            .finish(|at, t| sys.field.p_at(at[0], at[1], t)),
-        dispersion: None,
-        solve_s,
-    }
+    let sizes = (sys.fluid.len(), sys.cloud.len() - sys.fluid.len());
+    monitor.fixed_output(scene, (status, done), sizes, energy0, |at, t| {
+        sys.field.p_at(at[0], at[1], t)
+    })
 }
 
 #[cfg(test)]

@@ -249,14 +249,9 @@ fn case_2d(name: &str) -> Option<Scene> {
 /// of its amplitude at them by t_end (11.6 m from the front), so the field is
 /// the free field's to that level; the exact solution sums the images anyway.
 fn case_3d(name: &str) -> Scene {
-    let rigid = Boundary {
-        kind: BoundaryKind::Rigid,
-        ..Boundary::default()
-    };
-    let mut s = Scene {
-        name: name.to_string(),
-        ..Scene::default()
-    };
+    // pulse2d's pulse, CFL and medium, one dimension up.
+    let mut s = case_2d("pulse2d").expect("pulse2d is a case");
+    s.name = name.to_string();
     s.domain = Domain {
         x_min: -15.0,
         x_max: 15.0,
@@ -266,28 +261,21 @@ fn case_3d(name: &str) -> Scene {
         z_min: Some(-15.0),
         z_max: Some(15.0),
     };
-    s.wave = Wave {
-        kind: WaveKind::Gaussian,
-        amplitude: Some(1.0),
-        half_width: Some(2.0),
-        x0: 0.0,
-        y0: Some(0.0),
-        z0: Some(0.0),
-        ..Wave::default()
-    };
+    s.wave.z0 = Some(0.0);
     s.numerics.dx = 0.25;
-    s.numerics.cfl = 0.3;
     s.numerics.t_end = 0.01;
     s.output.times = vec![0.01];
-    s.boundary.left = rigid;
-    s.boundary.right = rigid;
-    for side in [
-        &mut s.boundary.bottom,
-        &mut s.boundary.top,
-        &mut s.boundary.back,
-        &mut s.boundary.front,
-    ] {
-        *side = Some(rigid);
-    }
+    let rigid = Boundary {
+        kind: BoundaryKind::Rigid,
+        ..Boundary::default()
+    };
+    s.boundary = Boundaries {
+        left: rigid,
+        right: rigid,
+        bottom: Some(rigid),
+        top: Some(rigid),
+        back: Some(rigid),
+        front: Some(rigid),
+    };
     s
 }

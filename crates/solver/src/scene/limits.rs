@@ -56,25 +56,134 @@ pub(crate) fn extent(
     Ok(hi - lo)
 }
 
-/// The spacings of `dx` in one axis's `extent`, which must be a whole number of
-/// them (the boundary rows sit on the walls; `rule`: the sentence that says so).
-pub(crate) fn whole_spacings(
-    extent: f64,
+/// Fluid particles per axis at least on a 2D or 3D lattice (walls included).
+const MIN_PER_AXIS: usize = 5;
+
+/// The fluid particles along each axis of a 2D or 3D lattice of spacing `dx`
+/// over `extents` (walls included): every extent a whole number of spacings
+/// (`rule`: the sentence that says so), the product within
+/// `limits.max_particles`, and at least as many along each axis as the image
+/// rules read inside the walls at `h_ratio`.
+pub(crate) fn lattice_counts(
+    extents: &[f64],
     dx: f64,
-    axis: &str,
     rule: &str,
-) -> Result<f64, SceneError> {
-    let cells = extent / dx;
-    let r = cells.round();
-    if (cells - r).abs() > 1e-9 * cells.max(1.0) {
-        return Err(SceneError::new(
+    h_ratio: f64,
+    limits: &Limits,
+) -> Result<Vec<usize>, SceneError> {
+    let mut cells = Vec::with_capacity(extents.len());
+    for (&extent, axis) in extents.iter().zip(["x", "y", "z"]) {
+        let c = extent / dx;
+        let r = c.round();
+        if (c - r).abs() > 1e-9 * c.max(1.0) {
+            return Err(SceneError::new(
+                "numerics.dx",
+                format!(
+                    "{dx} does not divide the {axis} extent {extent} m ({c:.6} spacings): {rule}"
+                ),
+            ));
+        }
+        cells.push(r);
+    }
+    let particles: f64 = cells.iter().map(|c| c + 1.0).product();
+    let by_axis = |n: &[String]| n.join(" x ");
+    if !(particles <= limits.max_particles as f64) {
+        let n: Vec<String> = cells.iter().map(|c| format!("{:.0}", c + 1.0)).collect();
+        return Err(SceneError::over_limit(
+            Limit::MaxParticles,
             "numerics.dx",
             format!(
-                "{dx} does not divide the {axis} extent {extent} m ({cells:.6} spacings): {rule}"
+                "gives {particles:.0} particles ({}), over the limit of {}",
+                by_axis(&n),
+                limits.max_particles
             ),
         ));
     }
-    Ok(r)
+    let n: Vec<usize> = cells.iter().map(|&c| c as usize + 1).collect();
+    // The image rules read as many rows inside the walls as the support reaches
+    // beyond them.
+    let least = MIN_PER_AXIS.max((2.0 * h_ratio).ceil() as usize + 1);
+    if n.iter().any(|&k| k < least) {
+        let each: Vec<String> = n.iter().map(|k| k.to_string()).collect();
+        return Err(SceneError::new(
+            "numerics.dx",
+            format!(
+                "leaves {} particles; at least {least} are needed along each axis at h/dx \
+                 {h_ratio}",
+                by_axis(&each)
+            ),
+        ));
+    }
+    Ok(n)
+}
+
+/// What a 2D or 3D lattice run will store and compute, against the limits.
+pub(crate) struct Budget {
+    /// Values stored per fluid particle and snapshot with `output.fields`
+    /// (coordinates, p and exact p), `None` without fields.
+    pub(crate) fields: Option<f64>,
+    pub(crate) fluid: usize,
+    pub(crate) snapshots: usize,
+    pub(crate) steps: u64,
+    /// Terms of the exact solution (the pulse and its images), and the most
+    /// the solver sums.
+    pub(crate) images: usize,
+    pub(crate) max_images: usize,
+    /// A step's cost per fluid particle, and one exact-solution term's, in 1D
+    /// particle-steps.
+    pub(crate) step_cost: f64,
+    pub(crate) exact_cost: f64,
+    /// Receiver samples over the run (each an exact-solution evaluation).
+    pub(crate) receiver_samples: f64,
+}
+
+impl Budget {
+    /// The stored fields, the exact solution's terms and the work within the
+    /// limits, each refusal naming its field.
+    pub(crate) fn check(&self, limits: &Limits) -> Result<(), SceneError> {
+        let (fluid, snaps) = (self.fluid, self.snapshots);
+        if let Some(per) = self.fields {
+            let values = per * fluid as f64 * snaps as f64;
+            if !(values <= limits.max_field_values as f64) {
+                return Err(SceneError::over_limit(
+                    Limit::MaxFieldValues,
+                    "output.fields",
+                    format!(
+                        "would store {values:.0} values ({fluid} particles at {snaps} snapshots), \
+                         over the limit of {}",
+                        limits.max_field_values
+                    ),
+                ));
+            }
+        }
+        let images = self.images;
+        if images > self.max_images {
+            return Err(SceneError::new(
+                "wave.half_width",
+                format!(
+                    "its exact solution between these walls needs {images} image pulses by \
+                     t_end, more than the {} the solver sums (narrow the pulse, shorten t_end \
+                     or widen the domain)",
+                    self.max_images
+                ),
+            ));
+        }
+        let work = self.step_cost * fluid as f64 * self.steps as f64
+            + self.exact_cost * (fluid as f64 * images as f64) * (snaps as f64 + 1.0)
+            + self.exact_cost * images as f64 * self.receiver_samples;
+        if !(work <= limits.max_particle_steps as f64) {
+            return Err(SceneError::over_limit(
+                Limit::MaxParticleSteps,
+                "numerics.t_end",
+                format!(
+                    "needs {work:.3e} particle-steps of work ({fluid} particles, {} steps, \
+                     {images} exact-solution terms), over the limit of {:.3e}",
+                    self.steps, limits.max_particle_steps as f64
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The bounds of `numerics` both dimensions share (dx, h/dx, CFL, t_end, jitter):

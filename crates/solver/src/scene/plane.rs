@@ -3,9 +3,10 @@
 //! snapshot steps). The scene schema itself is `crate::scene`'s: a 2D scene is a
 //! scene with a second extent, two more sides and a direction.
 
-use super::error::{Limit, SceneError};
+use super::error::SceneError;
 use super::limits::{
-    extent, finite, numerics_bounds, positive, snapshot_steps, time_steps, whole_spacings, Limits,
+    extent, finite, lattice_counts, numerics_bounds, positive, snapshot_steps, time_steps, Budget,
+    Limits,
 };
 use super::schema::{
     plane_sides as sides, Boundary, BoundaryKind, BoundaryVariant, Direction, Integrator,
@@ -21,10 +22,6 @@ pub struct PlaneGrid {
     /// Particles along y.
     pub ny: usize,
 }
-
-/// Fluid particles per axis at least (walls included): the kernel's support
-/// reaches three rows.
-const MIN_PER_AXIS: usize = 5;
 
 /// What validation derives from a 2D scene.
 pub(crate) struct Derived {
@@ -132,88 +129,28 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     // extents must be whole multiples of it (in 1D dx shrinks to fit; in 2D one
     // dx cannot fit two extents in general, so the scene must).
     let rule = "in 2D both extents must be whole multiples of dx";
-    let (cx, cy) = (
-        whole_spacings(width, dx, "x", rule)?,
-        whole_spacings(height, dx, "y", rule)?,
-    );
-    let particles = (cx + 1.0) * (cy + 1.0);
-    if !(particles <= limits.max_particles as f64) {
-        return Err(SceneError::over_limit(
-            Limit::MaxParticles,
-            "numerics.dx",
-            format!(
-                "gives {particles:.0} particles ({:.0} x {:.0}), over the limit of {}",
-                cx + 1.0,
-                cy + 1.0,
-                limits.max_particles
-            ),
-        ));
-    }
-    let (nx, ny) = (cx as usize + 1, cy as usize + 1);
-    // The image rules read as many rows inside the walls as the support reaches
-    // beyond them.
-    let least = MIN_PER_AXIS.max((2.0 * n.h_ratio).ceil() as usize + 1);
-    if nx.min(ny) < least {
-        return Err(SceneError::new(
-            "numerics.dx",
-            format!(
-                "leaves {nx} x {ny} particles; at least {least} are needed along each axis \
-                 at h/dx {}",
-                n.h_ratio
-            ),
-        ));
-    }
-    let dx_run = width / cx;
+    let n = lattice_counts(&[width, height], dx, rule, n.h_ratio, limits)?;
+    let (nx, ny) = (n[0], n[1]);
+    let dx_run = width / (nx - 1) as f64;
     let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c0, limits)?;
     let extents = [(d.x_min, d.x_max), (d.y_min(), d.y_max()), (0.0, 0.0)];
     let receiver_samples = super::limits::points(&s.output, 2, extents, steps, t_end, limits)?;
     let snapshot_steps = snapshot_steps(&s.output.times, t_end, steps, dt, limits)?;
-    let fluid = nx * ny;
-    if s.output.fields {
-        // x, y, p and exact p per fluid particle at every snapshot.
-        let values = 4.0 * fluid as f64 * snapshot_steps.len() as f64;
-        if !(values <= limits.max_field_values as f64) {
-            return Err(SceneError::over_limit(
-                Limit::MaxFieldValues,
-                "output.fields",
-                format!(
-                    "would store {values:.0} values ({fluid} particles at {} snapshots), \
-                     over the limit of {}",
-                    snapshot_steps.len(),
-                    limits.max_field_values
-                ),
-            ));
-        }
-    }
-    let images = crate::plane::exact::image_count(s, t_end);
-    if images > crate::exact::MAX_IMAGES {
-        return Err(SceneError::new(
-            "wave.half_width",
-            format!(
-                "its exact solution between these walls needs {images} image pulses by t_end, \
-                 more than the {} the solver sums (narrow the pulse, shorten t_end or widen \
-                 the domain)",
-                crate::exact::MAX_IMAGES
-            ),
-        ));
-    }
     // The work: the steps (a 2D step costs about five 1D particle-steps: three
     // fields over twice the neighbours), and the exact solution at each snapshot
-    // and receiver sample.
-    let work = 5.0 * fluid as f64 * steps as f64
-        + 16.0 * (fluid as f64 * images as f64) * (snapshot_steps.len() as f64 + 1.0)
-        + 16.0 * images as f64 * receiver_samples;
-    if !(work <= limits.max_particle_steps as f64) {
-        return Err(SceneError::over_limit(
-            Limit::MaxParticleSteps,
-            "numerics.t_end",
-            format!(
-                "needs {work:.3e} particle-steps of work ({fluid} particles, {steps} steps, \
-                 {images} exact-solution terms), over the limit of {:.3e}",
-                limits.max_particle_steps as f64
-            ),
-        ));
+    // and receiver sample; the fields: x, y, p and exact p.
+    Budget {
+        fields: s.output.fields.then_some(4.0),
+        fluid: nx * ny,
+        snapshots: snapshot_steps.len(),
+        steps,
+        images: crate::plane::exact::image_count(s, t_end),
+        max_images: crate::exact::MAX_IMAGES,
+        step_cost: 5.0,
+        exact_cost: 16.0,
+        receiver_samples,
     }
+    .check(limits)?;
     Ok(Derived {
         grid: PlaneGrid { nx, ny },
         dx: dx_run,

@@ -3,9 +3,10 @@
 //! steps). A 3D scene is a 2D one with a third extent, `back` and `front` sides
 //! and `wave.z0`; what the 3D run does not take is refused naming the field.
 
-use super::error::{Limit, SceneError};
+use super::error::SceneError;
 use super::limits::{
-    extent, finite, numerics_bounds, positive, snapshot_steps, time_steps, whole_spacings, Limits,
+    extent, finite, lattice_counts, numerics_bounds, positive, snapshot_steps, time_steps, Budget,
+    Limits,
 };
 use super::schema::{
     space_sides, BoundaryKind, BoundaryVariant, Integrator, Kinematics, LatticeKind, Method, Scene,
@@ -19,9 +20,6 @@ pub struct SpaceGrid {
     /// Particles along x, y and z.
     pub n: [usize; 3],
 }
-
-/// Fluid particles per axis at least (walls included), as in the plane.
-const MIN_PER_AXIS: usize = 5;
 
 /// What validation derives from a 3D scene.
 pub(crate) struct Derived {
@@ -158,39 +156,11 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     // One spacing along every axis, boundary layers on the walls: every extent
     // must be a whole multiple of it (as in 2D).
     let rule = "in 3D every extent must be a whole multiple of dx";
-    let mut cells = [0.0f64; 3];
-    for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
-        cells[k] = whole_spacings(extents[k], dx, axis, rule)?;
-    }
-    let particles: f64 = cells.iter().map(|c| c + 1.0).product();
-    if !(particles <= limits.max_particles as f64) {
-        return Err(SceneError::over_limit(
-            Limit::MaxParticles,
-            "numerics.dx",
-            format!(
-                "gives {particles:.0} particles ({:.0} x {:.0} x {:.0}), over the limit of {}",
-                cells[0] + 1.0,
-                cells[1] + 1.0,
-                cells[2] + 1.0,
-                limits.max_particles
-            ),
-        ));
-    }
+    let counts = lattice_counts(&extents, dx, rule, n.h_ratio, limits)?;
     let grid = SpaceGrid {
-        n: cells.map(|c| c as usize + 1),
+        n: [counts[0], counts[1], counts[2]],
     };
-    let least = MIN_PER_AXIS.max((2.0 * n.h_ratio).ceil() as usize + 1);
-    if grid.n.iter().any(|&k| k < least) {
-        return Err(SceneError::new(
-            "numerics.dx",
-            format!(
-                "leaves {} x {} x {} particles; at least {least} are needed along each axis \
-                 at h/dx {}",
-                grid.n[0], grid.n[1], grid.n[2], n.h_ratio
-            ),
-        ));
-    }
-    let dx_run = extents[0] / cells[0];
+    let dx_run = extents[0] / (grid.n[0] - 1) as f64;
     let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c0, limits)?;
     let bounds = [
         (d.x_min, d.x_max),
@@ -199,52 +169,21 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     ];
     let receiver_samples = super::limits::points(&s.output, 3, bounds, steps, t_end, limits)?;
     let snapshot_steps = snapshot_steps(&s.output.times, t_end, steps, dt, limits)?;
-    let fluid = particles;
-    if s.output.fields {
-        // x, y, z, p and exact p per fluid particle at every snapshot.
-        let values = 5.0 * fluid * snapshot_steps.len() as f64;
-        if !(values <= limits.max_field_values as f64) {
-            return Err(SceneError::over_limit(
-                Limit::MaxFieldValues,
-                "output.fields",
-                format!(
-                    "would store {values:.0} values ({fluid} particles at {} snapshots), over \
-                     the limit of {} (take a coarser dx or fewer output.times)",
-                    snapshot_steps.len(),
-                    limits.max_field_values
-                ),
-            ));
-        }
-    }
-    let images = crate::space::exact::image_count(s, t_end);
-    if images > crate::exact::MAX_IMAGES {
-        return Err(SceneError::new(
-            "wave.half_width",
-            format!(
-                "its exact solution between these walls needs {images} image pulses by t_end, \
-                 more than the {} the solver sums (narrow the pulse, shorten t_end or widen \
-                 the domain)",
-                crate::exact::MAX_IMAGES
-            ),
-        ));
-    }
     // The work: a 3D step costs about ten 1D particle-steps (four fields over
-    // three times the plane's neighbours), and the exact solution at each
-    // snapshot and receiver sample.
-    let work = 10.0 * fluid * steps as f64
-        + 4.0 * (fluid * images as f64) * (snapshot_steps.len() as f64 + 1.0)
-        + 4.0 * images as f64 * receiver_samples;
-    if !(work <= limits.max_particle_steps as f64) {
-        return Err(SceneError::over_limit(
-            Limit::MaxParticleSteps,
-            "numerics.t_end",
-            format!(
-                "needs {work:.3e} particle-steps of work ({fluid} particles, {steps} steps, \
-                 {images} exact-solution terms), over the limit of {:.3e}",
-                limits.max_particle_steps as f64
-            ),
-        ));
+    // three times the plane's neighbours), and the exact solution (closed form)
+    // at each snapshot and receiver sample; the fields: x, y, z, p and exact p.
+    Budget {
+        fields: s.output.fields.then_some(5.0),
+        fluid: grid.n.iter().product(),
+        snapshots: snapshot_steps.len(),
+        steps,
+        images: crate::space::exact::image_count(s, t_end),
+        max_images: crate::exact::MAX_IMAGES,
+        step_cost: 10.0,
+        exact_cost: 4.0,
+        receiver_samples,
     }
+    .check(limits)?;
     Ok(Derived {
         grid,
         dx: dx_run,

@@ -395,11 +395,11 @@ impl<const D: usize> Space<D> {
         let slabs: Vec<[&mut [f64]; D]> = (0..self.grid.n[D - 1])
             .map(|_| its.each_mut().map(|it| it.next().expect("a layer a slab")))
             .collect();
-        let work = |(z, mut slab): (usize, [&mut [f64]; D])| {
+        // A scratch line per thread, not per layer and step.
+        let work = |acc: &mut Vec<f64>, (z, mut slab): (usize, [&mut [f64]; D])| {
             let origin = (z + self.grid.pad) * s;
-            let mut acc = vec![0.0; D * n0];
             for &(b, _) in &self.lines[z * per..(z + 1) * per] {
-                gradient_line(&self.st.grad, &self.p, b, n0, &mut acc);
+                gradient_line(&self.st.grad, &self.p, b, n0, acc);
                 let local = b - origin;
                 for (a, out) in slab.iter_mut().enumerate() {
                     for (o, g) in out[local..local + n0].iter_mut().zip(&acc[a * n0..]) {
@@ -409,9 +409,17 @@ impl<const D: usize> Space<D> {
             }
         };
         if self.parallel {
-            slabs.into_par_iter().enumerate().for_each(work);
+            let scratch = || vec![0.0; D * n0];
+            slabs
+                .into_par_iter()
+                .enumerate()
+                .for_each_init(scratch, work);
         } else {
-            slabs.into_iter().enumerate().for_each(work);
+            let mut acc = vec![0.0; D * n0];
+            slabs
+                .into_iter()
+                .enumerate()
+                .for_each(|l| work(&mut acc, l));
         }
     }
 
@@ -430,21 +438,28 @@ impl<const D: usize> Space<D> {
         let mut p = std::mem::take(&mut self.p);
         {
             let slabs: Vec<&mut [f64]> = self.layers(&mut p).collect();
-            let work = |(z, slab): (usize, &mut [f64])| {
+            let work = |acc: &mut Vec<f64>, (z, slab): (usize, &mut [f64])| {
                 let origin = (z + self.grid.pad) * s;
-                let mut acc = vec![0.0; n0];
                 for &(b, _) in &self.lines[z * per..(z + 1) * per] {
-                    divergence_line(&self.st.div, &self.v, b, n0, &mut acc);
+                    divergence_line(&self.st.div, &self.v, b, n0, acc);
                     let local = b - origin;
-                    for (o, a) in slab[local..local + n0].iter_mut().zip(&acc) {
+                    for (o, a) in slab[local..local + n0].iter_mut().zip(acc.iter()) {
                         *o += alpha * a;
                     }
                 }
             };
             if self.parallel {
-                slabs.into_par_iter().enumerate().for_each(work);
+                let scratch = || vec![0.0; n0];
+                slabs
+                    .into_par_iter()
+                    .enumerate()
+                    .for_each_init(scratch, work);
             } else {
-                slabs.into_iter().enumerate().for_each(work);
+                let mut acc = vec![0.0; n0];
+                slabs
+                    .into_iter()
+                    .enumerate()
+                    .for_each(|l| work(&mut acc, l));
             }
         }
         self.p = p;
@@ -753,24 +768,10 @@ pub(crate) fn run<const D: usize>(
     } else {
         drive(&mut sys, &mut stepper, &mut monitor)
     };
-    let solve_s = monitor.solve_s();
-    RunOutput {
-        status,
-        steps: scene.steps(),
-        steps_done: done,
-        dt: scene.dt(),
-        particles: sys.fluid(),
-        virtual_particles: sys.grid.len() - sys.fluid(),
-        h: scene.h(),
-        snapshots: monitor.snapshots,
-        rows_rebuilt: 0,
-        energy0,
-        probes: monitor.probes.finish(|at, t| sys.exact.p_at(at, t)),
-        samples: Vec::new(),
-        receivers: monitor.receivers.finish(|at, t| sys.exact.p_at(at, t)),
-        dispersion: None,
-        solve_s,
-    }
+    let sizes = (sys.fluid(), sys.grid.len() - sys.fluid());
+    monitor.fixed_output(scene, (status, done), sizes, energy0, |at, t| {
+        sys.exact.p_at(at, t)
+    })
 }
 
 #[cfg(test)]

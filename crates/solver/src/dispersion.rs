@@ -28,7 +28,9 @@ pub fn von_neumann(
     let op = match method {
         // The adjoint is CSPM on a lattice; SPH's gradient and divergence share one
         // lattice row, and sph-printed is that row at first order in amplitude.
-        Method::Cspm | Method::CspmFull | Method::CspmAdjoint => Operator::Cspm,
+        Method::Cspm | Method::CspmFull | Method::CspmAdjoint | Method::CspmStable => {
+            Operator::Cspm
+        }
         Method::Sph | Method::SphPrinted => Operator::SphGradient,
     };
     // In units of dx.

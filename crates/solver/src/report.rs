@@ -128,9 +128,16 @@ pub struct RunReport {
     /// (`dispersion`, `plane::dispersion`): fixed particles on an undisturbed
     /// lattice with the `leapfrog` integrator; left out otherwise. The sides can
     /// allow less: first-order Mur in 2D grows a mode over thousands of steps
-    /// from CFL 1.5 to 1.6 (README "The stability limit in 2D").
+    /// from CFL 1.5 to 1.6 (README "The stability limit in 2D"). For
+    /// `cspm-stable` on a disordered cloud it is that cloud's own: `2 / (dx
+    /// sqrt(lambda_max))` with `lambda_max` the largest eigenvalue of its `-D G`
+    /// (Lanczos at set-up, `space::stable`).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub cfl_limit: Option<f64>,
+    /// Set when `cfl` is above a `cfl_limit` measured on the run's own cloud:
+    /// the run went ahead, and says so.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub cfl_warning: Option<String>,
     /// Time step, s.
     pub dt: f64,
     /// Steps to t_end.
@@ -385,7 +392,8 @@ impl RunReport {
             points_per_wavelength: scene.wavelength().map(|l| l / scene.dx()),
             cfl: scene.cfl(),
             cfl_requested: s.numerics.cfl,
-            cfl_limit: cfl_limit(scene),
+            cfl_limit: out.cfl_limit.or_else(|| cfl_limit(scene)),
+            cfl_warning: cfl_warning(scene.cfl(), out.cfl_limit),
             dt: out.dt,
             steps: out.steps,
             steps_done: out.steps_done,
@@ -430,6 +438,17 @@ impl RunReport {
             snapshots,
         }
     }
+}
+
+/// Says so when the run's CFL is above the limit measured on its own cloud.
+fn cfl_warning(cfl: f64, limit: Option<f64>) -> Option<String> {
+    let limit = limit?;
+    (cfl > limit).then(|| {
+        format!(
+            "CFL {cfl} is above this cloud's limit {limit:.4}: the leap-frog grows the \
+             operator's fastest modes"
+        )
+    })
 }
 
 /// The interior stencil's von Neumann limit, where the analysis holds.

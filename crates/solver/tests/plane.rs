@@ -449,3 +449,112 @@ fn the_stability_limit_is_the_lattice_von_neumann_one() {
         );
     }
 }
+
+/// A closed rigid box, [-6, 6]^2, on particles jittered by `jitter` dx.
+fn jittered_box(method: &str, jitter: f64, sets: &[(&str, Value)]) -> ValidScene {
+    let rigid = json!({"kind": "rigid"});
+    let mut all = vec![
+        ("domain.x_min", json!(-6.0)),
+        ("domain.x_max", json!(6.0)),
+        ("domain.y_min", json!(-6.0)),
+        ("domain.y_max", json!(6.0)),
+        ("wave.x0", json!(0.6)),
+        ("wave.y0", json!(-0.4)),
+        ("boundary.left", rigid.clone()),
+        ("boundary.right", rigid.clone()),
+        ("boundary.bottom", rigid.clone()),
+        ("boundary.top", rigid),
+        ("dx", json!(0.4)),
+        ("method", json!(method)),
+        ("numerics.jitter", json!(jitter)),
+    ];
+    all.extend(sets.iter().cloned());
+    scene("duct2d", &all)
+}
+
+#[test]
+fn cspm_stable_keeps_the_energy_of_a_jittered_closed_box_where_cspm_full_gains_it() {
+    // A skew operator cannot create energy, whatever the cloud: what the
+    // leap-frog's energy (p and v half a step apart) does is a bounded
+    // oscillation of O(CFL^2), the lattice's own (measured: the same to 1e-5
+    // at CFL 0.3 and 5e-4 at 1.9).
+    let times = ("output.times", json!([0.05, 0.1, 0.15]));
+    let long = [("cfl", json!(0.3)), ("t_end", json!(0.15)), times.clone()];
+    let out = solve(&jittered_box("cspm-stable", 0.3, &long));
+    assert!(out.steps > 400, "{} steps", out.steps);
+    for snap in &out.snapshots {
+        let drift = snap.energy / out.energy0 - 1.0;
+        assert!(drift.abs() < 2e-3, "t {}: drift {drift}", snap.t);
+    }
+    // cspm-full on the same cloud is consistent but not skew: its energy grows.
+    let full = run(&jittered_box("cspm-full", 0.3, &long), &Control::default());
+    let grown = match full.status {
+        Status::Ok => full.snapshots.last().unwrap().energy / full.energy0 - 1.0,
+        _ => f64::INFINITY,
+    };
+    assert!(grown > 0.05, "cspm-full energy drift {grown}");
+    // At 0.9 of the limit measured on this cloud: stable, and no energy gained.
+    let limit = out.cfl_limit.expect("a measured limit");
+    assert!(limit > 0.5 && limit < 2.8, "limit {limit}");
+    let near_limit = [("cfl", json!(0.9 * limit)), ("t_end", json!(0.15)), times];
+    let fast = solve(&jittered_box("cspm-stable", 0.3, &near_limit));
+    for snap in &fast.snapshots {
+        let drift = snap.energy / fast.energy0 - 1.0;
+        assert!(drift < 1e-3 && drift > -0.05, "t {}: drift {drift}", snap.t);
+    }
+}
+
+#[test]
+fn above_its_cloud_limit_cspm_stable_runs_flagged_and_diverges() {
+    let probe = solve(&jittered_box(
+        "cspm-stable",
+        0.3,
+        &[("t_end", json!(0.001))],
+    ));
+    let limit = probe.cfl_limit.unwrap();
+    let s = jittered_box(
+        "cspm-stable",
+        0.3,
+        &[("cfl", json!(1.1 * limit)), ("t_end", json!(0.15))],
+    );
+    let out = run(&s, &Control::default());
+    assert!(
+        matches!(out.status, Status::Diverged { .. }),
+        "{:?}",
+        out.status
+    );
+    let report = cspm_solver::report::RunReport::new(&s, &out, 0.0);
+    assert!(report
+        .cfl_warning
+        .unwrap()
+        .contains("above this cloud's limit"));
+}
+
+#[test]
+fn cspm_stable_on_jittered_particles_converges_near_the_lattice() {
+    let err = |dx: f64, method: &str, jitter: f64| {
+        let s = small_pulse(
+            dx,
+            &[
+                ("method", json!(method)),
+                ("numerics.jitter", json!(jitter)),
+            ],
+        );
+        solve(&s).snapshots.last().unwrap().l_error
+    };
+    let (lattice, coarse, fine) = (
+        err(0.2, "cspm-full", 0.0),
+        err(0.4, "cspm-stable", 0.2),
+        err(0.2, "cspm-stable", 0.2),
+    );
+    let p = order(coarse, fine);
+    // Exact for linear fields, its truncation on a disordered cloud still
+    // has an O(jitter dx) part: measured 1.72 here, 1.73 from 0.2 to 0.1.
+    assert!(p > 1.6, "order {p}: {coarse} -> {fine}");
+    assert!(
+        fine < 1.4 * lattice,
+        "{fine} against the lattice's {lattice}"
+    );
+    // On the lattice it is cspm-full, to the bit.
+    assert_eq!(err(0.4, "cspm-stable", 0.0), err(0.4, "cspm-full", 0.0));
+}

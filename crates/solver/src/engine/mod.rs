@@ -142,6 +142,9 @@ pub struct RunOutput {
     pub samples: Vec<ProbeValue>,
     /// The scene's receivers (`output.receivers`), in order.
     pub receivers: Vec<ReceiverSeries>,
+    /// The Courant limit of the cloud that was run, measured on its operator
+    /// (`None`: the lattice's von Neumann limit holds, see `report`).
+    pub cfl_limit: Option<f64>,
     /// A packet in a uniform medium that finished: its carrier's phase speed and
     /// amplitude at t_end, measured ([`crate::dispersion::measure`]).
     pub dispersion: Option<crate::dispersion::Measured>,
@@ -343,6 +346,7 @@ impl<'a> Monitor<'a> {
             samples: Vec::new(),
             receivers: self.receivers.finish(&exact),
             dispersion: None,
+            cfl_limit: None,
             solve_s,
         }
     }

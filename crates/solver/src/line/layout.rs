@@ -163,7 +163,7 @@ impl Operators {
         let zeros = || Banded::zeros(half, layout.first, layout.n);
         let mut ops = match method {
             // The full 2x2 matrix is the 1x1 one on a line (refused in 1D scenes).
-            Method::Cspm | Method::CspmFull => Self::Cspm(zeros()),
+            Method::Cspm | Method::CspmFull | Method::CspmStable => Self::Cspm(zeros()),
             Method::Sph | Method::SphPrinted => Self::Sph {
                 grad: zeros(),
                 div: zeros(),

@@ -185,6 +185,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     });
     RunOutput {
         dispersion,
+        cfl_limit: None,
         status,
         steps,
         steps_done: done,

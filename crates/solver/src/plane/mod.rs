@@ -20,6 +20,7 @@ pub mod exact;
 pub mod lattice;
 pub mod operators;
 pub(crate) mod run;
+mod stable;
 
 #[cfg(test)]
 mod tests {

@@ -23,11 +23,12 @@ use crate::engine::{
 };
 use crate::kernel::CubicSpline;
 use crate::metrics::{l_error, m_error, shift};
-use crate::scene::{BoundaryKind, BoundaryVariant, ValidScene};
+use crate::scene::{BoundaryKind, BoundaryVariant, Method, ValidScene};
 
 use super::exact::{Field, Mirror};
 use super::lattice::{mirror_line, Lattice};
 use super::operators::{CellList, Cloud, Derivative, Pairs, Weights};
+use super::stable;
 use crate::operators::lattice_tolerance;
 
 /// Fluid particles from which a step is split over the caller's rayon pool, by
@@ -274,6 +275,9 @@ pub(crate) struct Plane {
     weight: Vec<f64>,
     /// Scratch of one lattice row.
     scratch: Vec<f64>,
+    /// The cloud's own Courant limit, where the lattice's does not hold
+    /// (cspm-stable on a disordered cloud).
+    cfl_limit: Option<f64>,
 }
 
 /// The two velocity components at one time level.
@@ -319,10 +323,24 @@ impl Plane {
             }
         }
         let fluid = lat.fluid();
+        let sides = make_sides(scene, &lat);
+        // cspm-stable on a disordered cloud: the walls' virtual rows move to
+        // the reflections of the particles they copy (on a lattice they are
+        // there already, and the operator is cspm-full's).
+        let mirrors = (s.numerics.method == Method::CspmStable && jitter > 0.0).then(|| {
+            let lines = sides.each_ref().map(|side| stable::SideLines {
+                mirrors: matches!(side.rule, Rule::Image(_)),
+                lines: &side.lines,
+            });
+            stable::place_images(&lat, lines, &mut cloud)
+        });
         let (g_op, d_op) = Derivative::of(s.numerics.method);
         let cells = CellList::new(&cloud, kernel.support());
         let skips = s.numerics.skip.resolve();
-        let ops = if skips.uniform_stencil && jitter == 0.0 {
+        let ops = if let Some(mirrors) = &mirrors {
+            let (grad, _) = stable::weights(&kernel, &cloud, &cells, &fluid, mirrors, dx);
+            Ops::Rows { grad, div: None }
+        } else if skips.uniform_stencil && jitter == 0.0 {
             // Every fluid row of an undisturbed lattice has the same neighbours
             // (the virtual rows complete each support): one row's weights are
             // every row's.
@@ -366,7 +384,6 @@ impl Plane {
                 div: d_op.map(|op| Weights::build(op, &kernel, &cloud, &cells, &fluid)),
             }
         };
-        let sides = make_sides(scene, &lat);
         let wall = |k: usize| matches!(sides[k].rule, Rule::Image(_));
         let weight = (0..grid.ny)
             .flat_map(|iy| (0..grid.nx).map(move |ix| (ix, iy)))
@@ -375,7 +392,20 @@ impl Plane {
                 half((ix == 0 && wall(0)) || (ix + 1 == grid.nx && wall(1)))
                     * half((iy == 0 && wall(2)) || (iy + 1 == grid.ny && wall(3)))
             })
-            .collect();
+            .collect::<Vec<f64>>();
+        let cfl_limit = match (&mirrors, &ops) {
+            (Some(_), Ops::Rows { grad, .. }) => {
+                Some(stable::cfl_limit(&lat, grad, &weight, |mut p, mut v| {
+                    for (k, side) in sides.iter().enumerate() {
+                        if let Rule::Image(m) = side.rule {
+                            let v = v.as_mut().map(|(vx, vy)| (&mut **vx, &mut **vy));
+                            lat.mirror_side(k, m, p.as_deref_mut(), v);
+                        }
+                    }
+                }))
+            }
+            _ => None,
+        };
         let field = Field::of(scene.scene());
         let d = &s.domain;
         let margin = pad as f64 * dx;
@@ -395,6 +425,7 @@ impl Plane {
         let total = cloud.pos[0].len();
         let m = &s.medium;
         Self {
+            cfl_limit,
             parallel: fluid.len() >= parallel_from && rayon::current_num_threads() > 1,
             weight,
             scratch: vec![0.0; ops.scratch(lat.nx)],
@@ -1145,9 +1176,12 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         drive(&mut sys, &mut stepper, &mut monitor)
     };
     let sizes = (sys.fluid.len(), sys.cloud.len() - sys.fluid.len());
-    monitor.fixed_output(scene, (status, done), sizes, energy0, |at, t| {
+    let cfl_limit = sys.cfl_limit;
+    let mut out = monitor.fixed_output(scene, (status, done), sizes, energy0, |at, t| {
         sys.field.p_at(at[0], at[1], t)
-    })
+    });
+    out.cfl_limit = cfl_limit;
+    out
 }
 
 #[cfg(test)]

@@ -58,6 +58,12 @@ pub(crate) fn refuse_in_1d(s: &Scene) -> Result<(), SceneError> {
             "cspm-full (the full 2x2 corrective matrix) is a 2D method; in 1D it is cspm",
         ));
     }
+    if s.numerics.method == Method::CspmStable {
+        return Err(SceneError::new(
+            "numerics.method",
+            "cspm-stable is built in 2D; in 1D take cspm-adjoint (skew, energy-conserving)",
+        ));
+    }
     Ok(())
 }
 
@@ -101,11 +107,11 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     }
     let n = &s.numerics;
     match n.method {
-        Method::Cspm | Method::CspmFull | Method::Sph => {}
+        Method::Cspm | Method::CspmFull | Method::CspmStable | Method::Sph => {}
         Method::SphPrinted | Method::CspmAdjoint => {
             return Err(SceneError::new(
                 "numerics.method",
-                "in 2D the methods are cspm, cspm-full and sph",
+                "in 2D the methods are cspm, cspm-full, cspm-stable and sph",
             ))
         }
     }

@@ -772,6 +772,13 @@ pub enum Method {
     /// itself consistent on disordered particles (its rows do not sum to zero), so
     /// errors are O(1) at jitter 0.1, and the plain-CSPM end rows still let it grow.
     CspmAdjoint,
+    /// 2D: one operator for the gradient and the divergence, skew in the
+    /// particles' volumes (so the semi-discrete acoustic energy is conserved on
+    /// any cloud, walls by images included) and exact for linear fields (so
+    /// second order): the summation-by-parts weights of Chiu, Wang, Hu &
+    /// Jameson (2012), the least change to `cspm-full` that is both
+    /// (`space::stable`). On an undisturbed lattice it is `cspm-full`.
+    CspmStable,
 }
 
 /// Time integrators.

@@ -121,10 +121,13 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         }
     }
     let n = &s.numerics;
-    if !matches!(n.method, Method::Cspm | Method::CspmFull | Method::Sph) {
+    if !matches!(
+        n.method,
+        Method::Cspm | Method::CspmFull | Method::CspmStable | Method::Sph
+    ) {
         return Err(SceneError::new(
             "numerics.method",
-            "in 3D the methods are cspm, cspm-full and sph",
+            "in 3D the methods are cspm, cspm-full, cspm-stable (cspm-full on the lattice) and sph",
         ));
     }
     refuse(

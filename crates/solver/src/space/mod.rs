@@ -6,9 +6,12 @@
 //! stencil in opposite pairs, driven by the engine's loop. `domain.dims = 3`
 //! runs here; the plane's run (`crate::plane`) keeps its specialised kernels
 //! and side rules, and its operators are this module's at D = 2 to the bit.
+//! `stable` builds `cspm-stable`, the skew and consistent operator for
+//! disordered clouds.
 
 pub mod exact;
 pub mod grid;
 pub mod images;
 pub mod operators;
 pub mod run;
+pub mod stable;

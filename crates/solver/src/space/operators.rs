@@ -45,7 +45,7 @@ impl Derivative {
         use crate::scene::Method;
         match method {
             Method::Cspm => (Self::Cspm, None),
-            Method::CspmFull => (Self::CspmFull, None),
+            Method::CspmFull | Method::CspmStable => (Self::CspmFull, None),
             _ => (Self::SphGradient, Some(Self::SphDivergence)),
         }
     }

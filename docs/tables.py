@@ -12,7 +12,8 @@ the file that holds it:
     docs/validation/paper.md            section4, kinematics, boundaries,
                                         walls_convergence, cfl_table, jitter, stability
     docs/validation/two-dimensions.md   plane_pulse, plane_duct, plane_angles, plane_jitter,
-                                        plane_absorbing, plane_stability, plane_sweep
+                                        plane_stable, plane_absorbing, plane_stability,
+                                        plane_sweep
     docs/verification.md                verification, self_convergence, space_time
     docs/validation/three-dimensions.md space_pulse
 
@@ -549,6 +550,39 @@ def plane_jitter():
                   + (f"{e:.4f}" if e is not None else "-") + f" | {lg} |")
     print(f"\nwall time of one dx 0.05 run (cspm-full): ordered {by[('0', 'cspm-full', '0.05')]['wall_s']:.1f} s, "
           f"jitter 0.1 {by[('0.1', 'cspm-full', '0.05')]['wall_s']:.1f} s\n")
+
+
+def plane_stable():
+    """cspm-stable on disordered particles against the lattice: pulse2d as above
+    (h/dx 1.45, CFL 0.3, t 0.02 s), seed 1, every run on its own (set-up and step
+    times are the run's), and the limit each cloud reports."""
+    print("## cspm-stable on disordered particles (pulse2d as above)\n")
+    cases = [("cspm-full", "0"), ("cspm-stable", "0.2"), ("cspm-stable", "0.3"),
+             ("cspm-full", "0.2")]
+    dxs = ["0.2", "0.1", "0.05"]
+    keys = [(m, j, dx) for m, j in cases for dx in dxs]
+    res = [run(*PULSE2D_ARGS, "--dx", dx, "--method", m, "--set", f"numerics.jitter={j}")
+           for m, j, dx in keys]
+    by = dict(zip(keys, res))
+    print("| method | jitter (dx) | " + " | ".join(f"l_error, dx {dx}" for dx in dxs)
+          + " | order (fit) | finest pair | over the lattice, dx 0.05 | cfl_limit, dx 0.05 "
+          "| set-up + solve, dx 0.05, s |")
+    print("|---|---|" + "---|" * len(dxs) + "---|---|---|---|---|")
+    lattice = by[("cspm-full", "0", "0.05")]["l_error"]
+    for m, j in cases:
+        rs = [by[(m, j, dx)] for dx in dxs]
+        ok = [r for r in rs if r["status"] == "ok"]
+        pts = [(r["dx"], r["l_error"]) for r in ok]
+        cells = [g4(r["l_error"]) if r["status"] == "ok" else f"diverged at {r['diverged_at_t']:.4f} s"
+                 for r in rs]
+        o = f"{order(pts):.3f}" if len(pts) > 1 else "-"
+        pair = f"{order(pts[-2:]):.3f}" if len(pts) > 2 else "-"
+        f = rs[-1]
+        ratio = f"{f['l_error'] / lattice:.3f}" if f["status"] == "ok" else "-"
+        lim = f"{f['cfl_limit']:.4f}" if f.get("cfl_limit") else "-"
+        t = f"{f['wall_s'] - f['solve_s']:.1f} + {f['solve_s']:.1f}"
+        print(f"| {m} | {j} | " + " | ".join(cells) + f" | {o} | {pair} | {ratio} | {lim} | {t} |")
+    print()
 
 
 def plane_absorbing():

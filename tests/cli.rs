@@ -338,6 +338,23 @@ fn bad_input_names_the_field_and_exits_2() {
             vec!["run", "--case", "pulse2d", "--dx", "0.002"],
             "numerics.dx",
         ),
+        // `output.exact` is a boolean; a target search needs the exact solution.
+        (
+            vec!["run", "--case", "pulse", "--set", "output.exact=yes"],
+            "output.exact",
+        ),
+        (
+            vec![
+                "bench",
+                "--case",
+                "pulse",
+                "--target",
+                "0.01",
+                "--set",
+                "output.exact=false",
+            ],
+            "--target",
+        ),
     ];
     for (args, field) in cases {
         let out = cspm(&args);

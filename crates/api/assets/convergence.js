@@ -34,10 +34,17 @@ export function fitLine(points, metric, order) {
 // What the plots say when there is nothing to draw: no finished run yet, or runs
 // that cannot make a convergence (one dx).
 export const NOTHING_YET = "no finished points yet";
+// Finished runs without errors: a scene run with output.exact = false (or one
+// whose errors are all null, each job's snapshot notes saying why).
+export const NO_ERRORS = "the finished runs have no l_error or m_error to plot against dx " +
+  "(a scene with output.exact = false has no exact solution; each job's snapshot notes say why): " +
+  "the GCI and self-convergence below read the probes alone";
 function emptyText(results) {
   // The runs that ran (a result, diverged or not), at the spacing they ran at.
   const ran = (results || []).filter((r) => r.dx_run !== null && r.dx_run !== undefined);
-  if (!ran.some((r) => r.l_error !== null && r.l_error !== undefined)) return NOTHING_YET;
+  if (!ran.some((r) => r.l_error !== null && r.l_error !== undefined)) {
+    return ran.some((r) => r.status === "succeeded") ? NO_ERRORS : NOTHING_YET;
+  }
   const dxs = [...new Set(ran.map((r) => r.dx_run))];
   if (dxs.length > 1) return "each group has finished at one dx so far: a convergence needs several";
   return `a convergence needs several dx: the ${ran.length} run${ran.length === 1 ? " that has" : "s that have"} finished ${ran.length === 1 ? "is" : "are all"} at dx = ${fmt(dxs[0], 6)} m; put several values of dx in the grid`;
@@ -287,6 +294,9 @@ function renderSpaceTime(orders) {
 export function renderConvergence(convergence, results, sweepId, orders) {
   const all = convergence || [];
   const groups = all.filter((g) => g.points.length);
+  // Groups without errors (output.exact = false) whose probes still give a GCI
+  // or a self-convergence: the tables show them.
+  const probed = all.filter((g) => g.points.length || (g.gci || []).length || g.self);
   // One dx per group (a search over one dx, a grid without dx): what is drawn is
   // single points, and the card says what a convergence needs.
   const several = groups.some((g) => g.points.length > 1);
@@ -294,7 +304,7 @@ export function renderConvergence(convergence, results, sweepId, orders) {
   const note = $("convergence-note");
   note.hidden = several || why === NOTHING_YET;
   note.textContent = note.hidden ? "" : why;
-  $("verification").hidden = !several;
+  $("verification").hidden = !several && probed.length === groups.length;
   if (picker.sweep !== sweepId) Object.assign(picker, { sweep: sweepId, touched: false, chosen: new Set() });
   if (!picker.touched) picker.chosen = new Set(groups.slice(0, DEFAULT_PICK).map((g) => groupLabel(g.group)));
   Object.assign(shown, { groups, color: new Map(all.map((g, i) => [g, COLORS[i % COLORS.length]])), why });
@@ -302,6 +312,6 @@ export function renderConvergence(convergence, results, sweepId, orders) {
   drawPicked();
   renderWarning(groups);
   renderSpaceTime(orders);
-  renderOrderTable(groups);
-  renderGci(groups);
+  renderOrderTable(probed);
+  renderGci(probed);
 }

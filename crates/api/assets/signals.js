@@ -19,7 +19,8 @@ export function renderReceivers(report, jobId) {
   const recs = (report && report.receivers) || [];
   fig.hidden = recs.length === 0;
   if (!recs.length) { chart("plot-receivers", { xs: [], series: [] }); return; }
-  $("receivers-caption").textContent = `receivers of job ${jobId}: p(t) against the exact p(t)`;
+  const exact = (r) => (r.p_exact || []).some((v) => v !== null && v !== undefined);
+  $("receivers-caption").textContent = `receivers of job ${jobId}: p(t)` + (recs.some(exact) ? " against the exact p(t)" : "");
   const lists = [], series = [];
   recs.forEach((r, i) => {
     const color = COLORS[i % COLORS.length];
@@ -30,6 +31,8 @@ export function renderReceivers(report, jobId) {
     axes.forEach((k) => { at[k] = String(r[k]); });
     lists.push(r.t.map((t, j) => [t, r.p[j]]));
     series.push({ label: `p at ${where} m`, stroke: color, width: 1.5, points: false, attrs: Object.assign({ kind: "p" }, at) });
+    // A run without an exact solution (output.exact = false) has none to draw.
+    if (!exact(r)) return;
     lists.push(r.t.map((t, j) => [t, r.p_exact[j]]));
     series.push({ label: `exact at ${where} m`, stroke: "#1d2330", width: 1, dash: [4, 3], points: false, attrs: Object.assign({ kind: "exact" }, at) });
   });

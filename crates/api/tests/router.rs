@@ -189,6 +189,13 @@ async fn each_bad_sweep_gets_its_status_and_names_its_field() {
             "grid",
         ),
         (
+            "output.exact not a boolean",
+            json,
+            json!({"case": "pulse", "scene": {"output": {"exact": "yes"}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.output.exact",
+        ),
+        (
             "a 2D field on a 1D scene",
             json,
             json!({"case": "pulse", "scene": {"boundary": {"top": {"kind": "rigid"}}}}).to_string(),
@@ -1551,6 +1558,12 @@ async fn a_target_sweep_is_validated_and_its_cheapest_read_served() {
             json!({"case": "pulse", "target": {"l_error": 1e-2},
                    "search": {"lo": 0.1, "hi": 1.0, "tol": 0.1}}),
             "target",
+        ),
+        // An l_error needs the exact solution the scene goes without.
+        (
+            json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.01}, "output": {"exact": false}},
+                   "target": {"l_error": 1e-2}}),
+            "scene.output.exact",
         ),
     ] {
         let r = post_json(&h.app, "/v1/sweeps", &body).await;

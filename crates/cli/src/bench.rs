@@ -89,6 +89,14 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
         .into());
     }
     let base = args.scene.resolve()?.scene().to_value();
+    if args.target.is_some() && base.pointer("/output/exact") == Some(&Value::Bool(false)) {
+        return Err(UsageError(
+            "--target: the search reaches an l_error, which is measured against the exact \
+             solution, and the scene sets output.exact = false"
+                .into(),
+        )
+        .into());
+    }
     let limits = args.scene.limits()?;
     let points = grid_points(&args.grid)?;
     let first = resolve(base.clone(), &points[0], &limits)

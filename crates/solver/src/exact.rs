@@ -26,6 +26,10 @@ pub(crate) const ENVELOPE_REACH: f64 = 260.0;
 /// `e = 50` (2e-22 of the peak, below the rounding of any field it is summed into).
 const ENVELOPE_EXPONENT: f64 = 50.0;
 
+/// Where `exp(-e)` is exactly 0 in f64 (from e = 745.2 it rounds below the least
+/// subnormal), with room for the rounding of e.
+pub(crate) const ZERO_EXPONENT: f64 = 760.0;
+
 /// Most wall images an exact solution may sum: each exact value costs this many
 /// pulse evaluations, so a pulse much wider than the domain between two walls
 /// (a tiny `wave.omega`) is refused rather than left to run for hours.
@@ -346,6 +350,21 @@ impl Shape {
         }
     }
 
+    /// The |xi| beyond which `f(xi)` is exactly zero, m: its Gaussian envelope's
+    /// exp underflows to 0 ([`ZERO_EXPONENT`]). A source's wave is zero ahead of
+    /// its front (xi = 0 at t = 0, [`Source::at`]): 0.
+    pub fn zero_reach(&self) -> f64 {
+        match *self {
+            Shape::GaussianModulated { k, .. } => {
+                (ZERO_EXPONENT * 200.0 / std::f64::consts::LN_2).sqrt() / k.abs()
+            }
+            Shape::Gaussian { alpha, .. } => (ZERO_EXPONENT / alpha).sqrt(),
+            Shape::Packet { beta, .. } => (ZERO_EXPONENT / beta).sqrt(),
+            Shape::Ricker { q, .. } => (ZERO_EXPONENT / q).sqrt(),
+            Shape::Signal { .. } => 0.0,
+        }
+    }
+
     /// The largest |f|, Pa (an upper bound for the packet: its envelope's peak).
     pub fn peak(&self) -> f64 {
         match *self {
@@ -470,6 +489,61 @@ pub(crate) fn image_count(scene: &Scene, t_end: f64) -> usize {
             .saturating_add(from_a);
     }
     count
+}
+
+/// The time up to which [`Exact::initial`] keeps the images [`Exact::of`] sums
+/// (all of them when t_end comes first). Every image it leaves out has more
+/// reflections than those that can reach the domain by then, which puts its
+/// centre farther from the domain than twice `c0` times it (`words_from`): at
+/// t = 0, farther from every particle than where its wave is exactly zero
+/// ([`Shape::zero_reach`]), the virtual layers included (they reach at most 2h
+/// over the closest gap validation allows, 0.18 dx, beyond an end).
+pub(crate) fn initial_horizon(scene: &Scene) -> f64 {
+    let zero = Shape::of(scene, scene.medium.c0).map_or(0.0, |shape| shape.zero_reach());
+    let margin = (12.0 * scene.numerics.h_ratio + 1.0) * scene.numerics.dx;
+    scene.numerics.t_end.min((zero + margin) / scene.medium.c0)
+}
+
+/// Number of terms [`Exact::initial`] sums (a uniform medium's; with layers it
+/// is the exact solution, [`check_layers`]).
+pub(crate) fn initial_image_count(scene: &Scene) -> usize {
+    image_count(scene, initial_horizon(scene))
+}
+
+/// The reflections of a word of at most `len` that alternates between walls of
+/// reflection coefficients `first` and `second`, without listing them: it stops
+/// at the first open end.
+fn reflections(first: f64, second: f64, len: usize) -> usize {
+    if first == 0.0 {
+        0
+    } else if second == 0.0 {
+        len.min(1)
+    } else {
+        len
+    }
+}
+
+/// How many images [`images_of`] lists for words of `lengths`, without listing
+/// them.
+fn image_terms(scene: &Scene, lengths: [usize; 2]) -> usize {
+    let (ra, rb) = (
+        scene.boundary.left.kind.reflection(),
+        scene.boundary.right.kind.reflection(),
+    );
+    1 + reflections(rb, ra, lengths[0]) + reflections(ra, rb, lengths[1])
+}
+
+/// How many images [`source_images`] lists for `len` reflections, without
+/// listing them.
+fn source_terms(scene: &Scene, from: End, len: usize) -> usize {
+    let (ra, rb) = (
+        scene.boundary.left.kind.reflection(),
+        scene.boundary.right.kind.reflection(),
+    );
+    match from {
+        End::Left => 1 + reflections(rb, ra, len),
+        End::Right => 1 + reflections(ra, rb, len),
+    }
 }
 
 /// The free wave of a shape: travelling in one direction, or standing (two
@@ -688,6 +762,9 @@ struct Image {
 struct Part {
     wave: FreeWave,
     images: Vec<Image>,
+    /// The images [`Exact::of`] sums by t_end, counted ([`Exact::initial`] may
+    /// list fewer): a source's resonance bound ([`Exact::amplitude`]) reads it.
+    terms: usize,
 }
 
 impl Part {
@@ -806,6 +883,26 @@ fn source_images(scene: &Scene, from: End, len: usize) -> Vec<Image> {
 impl Exact {
     /// The exact solution of a validated scene, valid for `0 <= t <= t_end`.
     pub fn of(s: &Scene) -> Self {
+        Self::up_to(s, s.numerics.t_end)
+    }
+
+    /// What a run without an exact solution (`output.exact = false`) needs of
+    /// it: valid at t = 0 only, where its `p` and `v` are [`Exact::of`]'s to the
+    /// bit (a zero's sign aside; the images it leaves out are exactly zero there,
+    /// [`initial_horizon`]), with the same free waves (an incident end's input)
+    /// and the same [`Exact::amplitude`]. Its images are bounded whatever t_end.
+    /// In a layered medium it is [`Exact::of`]: its rays are also the incident
+    /// ends' free field, and [`check_layers`] bounds them.
+    pub fn initial(s: &Scene) -> Self {
+        if !s.medium.layers.is_empty() {
+            return Self::of(s);
+        }
+        Self::up_to(s, initial_horizon(s))
+    }
+
+    /// The exact solution with the images that reach the domain by `t` (at most
+    /// t_end; a source's `terms` always by t_end).
+    fn up_to(s: &Scene, t: f64) -> Self {
         let t_end = s.numerics.t_end;
         if !s.medium.layers.is_empty() {
             let build =
@@ -824,17 +921,28 @@ impl Exact {
         }
         let mut parts = Vec::new();
         if let Some(wave) = FreeWave::of(s) {
-            let lengths = words(s, t_end, s.wave.x0, pulse_reach(s));
+            let lengths = |t: f64| words(s, t, s.wave.x0, pulse_reach(s));
+            let images = images_of(s, lengths(t));
+            let terms = image_terms(s, lengths(t_end));
+            debug_assert!(t < t_end || terms == images.len());
             parts.push(Part {
                 wave,
-                images: images_of(s, lengths),
+                images,
+                terms,
             });
         }
         for (end, wave) in sources(s) {
-            let [from_b, from_a] = words_from(s, t_end, wave.x0, 0.0, Some(end));
+            let len = |t: f64| {
+                let [from_b, from_a] = words_from(s, t, wave.x0, 0.0, Some(end));
+                from_b.max(from_a)
+            };
+            let images = source_images(s, end, len(t));
+            let terms = source_terms(s, end, len(t_end));
+            debug_assert!(t < t_end || terms == images.len());
             parts.push(Part {
                 wave,
-                images: source_images(s, end, from_b.max(from_a)),
+                images,
+                terms,
             });
         }
         let waves: Vec<FreeWave> = parts.iter().map(|p| p.wave).collect();
@@ -919,7 +1027,7 @@ impl Exact {
             .parts
             .iter()
             .filter(|part| matches!(part.wave.shape, Shape::Signal { .. }))
-            .map(|part| part.wave.shape.peak() * part.images.len() as f64)
+            .map(|part| part.wave.shape.peak() * part.terms as f64)
             .fold(0.0, f64::max);
         let peak = peak.max(sources);
         // Rays add up where they overlap (transmission alone can double a pulse).
@@ -1773,6 +1881,89 @@ mod tests {
             }
             // Before its front arrives the fluid is at rest.
             assert_eq!(e.p(40.0, 0.01), 0.0);
+        }
+    }
+
+    /// `Exact::initial` is `Exact::of` at t = 0 to the bit (a zero's sign aside:
+    /// `==`) over the particles and far beyond, for every shape and direction
+    /// between two walls of each kind and a source, with fewer images once t_end
+    /// is far; its free waves and amplitude are the same, and `source_terms`
+    /// counts `source_images`.
+    #[test]
+    fn the_initial_field_is_the_exact_solutions_at_t_0() {
+        use serde_json::json;
+        let walls = [("rigid", "rigid"), ("soft", "rigid"), ("soft", "soft")];
+        let mut scenes = Vec::new();
+        for wave in shapes() {
+            for (left, right) in walls {
+                scenes.push(scene_with(
+                    "pulse",
+                    json!({"wave": wave, "domain": {"x_min": 0.0, "x_max": 120.0},
+                           "boundary": {"left": {"kind": left}, "right": {"kind": right}},
+                           "numerics": {"t_end": 8.0, "dx": 0.5}, "output": {"times": [8.0]}}),
+                ));
+            }
+        }
+        let uniform = source_scenes()
+            .into_iter()
+            .filter(|(_, s)| s.scene().medium.layers.is_empty());
+        scenes.extend(uniform.map(|(_, s)| {
+            let mut v = s.scene().to_value();
+            v["numerics"]["t_end"] = json!(4.0);
+            v["output"]["times"] = json!([4.0]);
+            ValidScene::new(
+                crate::scene::Scene::from_value(v).unwrap(),
+                &Limits::default(),
+            )
+            .unwrap()
+        }));
+        let mut fewer = 0;
+        for scene in &scenes {
+            let s = scene.scene();
+            let (of, initial) = (Exact::of(s), Exact::initial(s));
+            assert_eq!(of.amplitude().to_bits(), initial.amplitude().to_bits());
+            assert_eq!(of.free, initial.free);
+            let count = |e: &Exact| e.parts.iter().map(|p| p.images.len()).sum::<usize>();
+            if s.medium.layers.is_empty() {
+                assert_eq!(count(&initial), initial_image_count(s));
+                assert_eq!(count(&of), image_count(s, s.numerics.t_end));
+            }
+            fewer += usize::from(count(&initial) < count(&of));
+            for (part, other) in of.parts.iter().zip(&initial.parts) {
+                assert_eq!(part.terms, part.images.len());
+                assert_eq!(part.terms, other.terms);
+            }
+            let (a, b) = (s.domain.x_min, s.domain.x_max);
+            for i in 0..=4000 {
+                // The domain and 20 m beyond either end (the virtual layers).
+                let x = a - 20.0 + (b - a + 40.0) * i as f64 / 4000.0;
+                let (p, v) = of.p_and_v(x, 0.0);
+                let (q, w) = initial.p_and_v(x, 0.0);
+                assert!(
+                    p == q && v == w,
+                    "{:?} at {x}: {p:e} {v:e} vs {q:e} {w:e}",
+                    s.wave
+                );
+            }
+        }
+        // Every scene's t_end is past its horizon: each lists fewer.
+        assert_eq!(fewer, scenes.len());
+        for (_, scene) in source_scenes() {
+            let s = scene.scene();
+            for len in [0, 1, 2, 7] {
+                for (left, right) in [("source", "rigid"), ("source", "absorbing")] {
+                    let mut s = s.clone();
+                    s.boundary.left.kind = serde_json::from_value(json!(left)).unwrap();
+                    s.boundary.right.kind = serde_json::from_value(json!(right)).unwrap();
+                    assert_eq!(
+                        source_terms(&s, End::Left, len),
+                        source_images(&s, End::Left, len).len()
+                    );
+                    for lengths in [[len, 0], [0, len], [len, 3]] {
+                        assert_eq!(image_terms(&s, lengths), images_of(&s, lengths).len());
+                    }
+                }
+            }
         }
     }
 }

@@ -43,7 +43,8 @@ pub struct SnapshotReport {
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub shift: Option<f64>,
     /// Why a metric of this snapshot is null, by metric name
-    /// (`{"l_error": "the exact field is zero"}`).
+    /// (`{"l_error": "the exact field is zero"}`; with `output.exact = false`
+    /// both errors' [`NO_EXACT`]).
     #[serde(skip_serializing_if = "BTreeMap::is_empty", default)]
     pub notes: BTreeMap<String, String>,
     /// Fluid particle positions, m (only with fields); in 2D the particles row by
@@ -59,7 +60,8 @@ pub struct SnapshotReport {
     /// Sound pressure, Pa (only with fields).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub p: Option<Vec<f64>>,
-    /// Exact sound pressure, Pa (only with fields).
+    /// Exact sound pressure, Pa (only with fields, and left out with
+    /// `output.exact = false`).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub p_exact: Option<Vec<f64>>,
     /// Acoustic energy of the fluid, J/m^2 in 1D (per unit cross-section), J/m in
@@ -146,7 +148,8 @@ pub struct RunReport {
     /// clock.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub solve_s: Option<f64>,
-    /// eq. 40 at the last snapshot (t_end).
+    /// eq. 40 at the last snapshot (t_end); null (as are `m_error` and
+    /// `shift`) with `output.exact = false`, the snapshots' `notes` saying so.
     pub l_error: Option<f64>,
     /// eq. 41 at the last snapshot, Pa.
     pub m_error: Option<f64>,
@@ -209,7 +212,8 @@ pub struct Samples {
     /// p, Pa, one row per time, one value per point (null: not reached, or not
     /// finite).
     pub p: Vec<Vec<Option<f64>>>,
-    /// The exact p there, Pa (null where not finite).
+    /// The exact p there, Pa (null where not finite, and every one with
+    /// `output.exact = false`).
     pub p_exact: Vec<Vec<Option<f64>>>,
 }
 
@@ -251,7 +255,8 @@ pub struct ReceiverReport {
     pub t: Vec<f64>,
     /// Sound pressure, Pa (null where not finite).
     pub p: Vec<Option<f64>>,
-    /// Exact sound pressure, Pa.
+    /// Exact sound pressure, Pa (null where not finite, and every one with
+    /// `output.exact = false`).
     pub p_exact: Vec<Option<f64>>,
 }
 
@@ -272,7 +277,7 @@ pub struct ProbeReport {
     /// Sound pressure there, Pa (null: the run stopped before t, or it is not
     /// finite).
     pub p: Option<f64>,
-    /// Exact sound pressure there, Pa.
+    /// Exact sound pressure there, Pa (null with `output.exact = false`).
     pub p_exact: Option<f64>,
 }
 
@@ -300,7 +305,9 @@ impl RunReport {
             .map(|(sn, &step)| {
                 let mut notes = BTreeMap::new();
                 for (metric, value) in [("l_error", sn.l_error), ("m_error", sn.m_error)] {
-                    if !value.is_finite() {
+                    if !s.output.exact {
+                        notes.insert(metric.to_string(), NO_EXACT.to_string());
+                    } else if !value.is_finite() {
                         notes.insert(metric.to_string(), why_not_finite(metric, value, sn));
                     }
                 }
@@ -491,6 +498,10 @@ fn samples(scene: &ValidScene, values: &[crate::engine::ProbeValue]) -> Option<S
         x,
     })
 }
+
+/// A snapshot's note on its errors when the scene asks for no exact solution.
+pub const NO_EXACT: &str =
+    "no exact solution was asked (output.exact = false): nothing to measure the field against";
 
 /// Why a snapshot's metric has no finite value.
 fn why_not_finite(metric: &str, value: f64, sn: &crate::engine::Snapshot) -> String {

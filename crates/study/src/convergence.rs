@@ -121,7 +121,9 @@ pub struct ConvergenceGroup {
     /// on three grids).
     #[serde(rename = "self")]
     pub self_convergence: Option<SelfConvergence>,
-    /// The group's points left out of the fits, each with its reason.
+    /// The group's points left out of the fits of the errors, each with its
+    /// reason (a finished one's probes and samples still count for `gci` and
+    /// `self`).
     pub excluded: Vec<ExcludedPoint>,
 }
 
@@ -193,7 +195,7 @@ pub struct SelfConvergence {
     pub reason: Option<String>,
 }
 
-/// A usable point's values at the common points of self-convergence.
+/// A finished point's values at the common points of self-convergence.
 #[derive(Clone, Copy)]
 struct Fields<'a> {
     dx: f64,
@@ -201,7 +203,7 @@ struct Fields<'a> {
     samples: Option<&'a Samples>,
 }
 
-/// Self-convergence over the samples every usable point has, else its probes.
+/// Self-convergence over the samples every finished point has, else its probes.
 fn self_convergence(points: &[Fields]) -> Option<SelfConvergence> {
     let mut grids: Vec<Fields> = points.to_vec();
     grids.sort_by(|a, b| a.dx.total_cmp(&b.dx));
@@ -350,11 +352,12 @@ pub fn space_time(results: &[ResultPoint]) -> Vec<SpaceTimeGroup> {
 
 /// Groups results by every param but dx and computes eq. 42 and the least-squares
 /// rate for each group over its usable points (finished, with both errors finite
-/// and positive); the others are listed in `excluded` with their reason. Groups
-/// keep the order of first appearance.
+/// and positive); the others are listed in `excluded` with their reason. The GCI
+/// and self-convergence read every finished point's probes and samples, errors
+/// or none. Groups keep the order of first appearance.
 pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
     let mut groups: Vec<ConvergenceGroup> = Vec::new();
-    // Per group, the usable points' common-point values.
+    // Per group, the finished points' common-point values.
     let mut fields: Vec<Vec<Fields>> = Vec::new();
     for r in results {
         let mut key = r.params.clone();
@@ -390,14 +393,19 @@ pub fn convergence(results: &[ResultPoint]) -> Vec<ConvergenceGroup> {
             };
             missing("l_error", r.l_error).or_else(|| missing("m_error", r.m_error))
         });
+        // A finished run's probes and samples count for the GCI and
+        // self-convergence whether or not it has errors (a scene without an
+        // exact solution, `output.exact = false`, has none).
+        if r.unusable.is_none() {
+            let at = index.unwrap_or(fields.len() - 1);
+            fields[at].push(Fields {
+                dx: r.dx,
+                probes: &r.probes,
+                samples: r.samples.as_ref(),
+            });
+        }
         match (reason, positive(r.l_error), positive(r.m_error)) {
             (None, Some(l), Some(m)) => {
-                let at = index.unwrap_or(fields.len() - 1);
-                fields[at].push(Fields {
-                    dx: r.dx,
-                    probes: &r.probes,
-                    samples: r.samples.as_ref(),
-                });
                 g.points.push(GroupPoint {
                     dx: r.dx,
                     particles: r.particles,
@@ -590,6 +598,51 @@ mod tests {
         assert!(convergence(&[mk(0.1), mk(0.05), other])[0]
             .self_convergence
             .is_none());
+    }
+
+    /// Runs without an exact solution (`output.exact = false`): no errors, no
+    /// shift, exact probe values null. No order is fitted from the nulls (and
+    /// nothing fails over them); each point is listed with its reason, and the
+    /// probes still give the GCI and self-convergence.
+    #[test]
+    fn runs_without_an_exact_solution_give_the_gci_and_self_convergence_alone() {
+        let mk = |dx: f64| ResultPoint {
+            params: json!({"dx": dx, "cfl": 0.5}).as_object().unwrap().clone(),
+            dx,
+            particles: (16.0 / dx).round() as u64 + 1,
+            cfl: Some(0.5),
+            probes: vec![ProbeReport {
+                x: 2.0,
+                y: Some(-3.0),
+                z: None,
+                t: 0.5,
+                p: Some(0.3 + 2.0 * dx * dx),
+                p_exact: None,
+            }],
+            ..ResultPoint::default()
+        };
+        let rows: Vec<ResultPoint> = [0.4, 0.2, 0.1, 0.05].into_iter().map(mk).collect();
+        let groups = convergence(&rows);
+        assert_eq!(groups.len(), 1);
+        let g = &groups[0];
+        assert!(g.points.is_empty());
+        assert!(g.rate_l.is_none() && g.rate_m.is_none());
+        assert!(g.order_l.is_none() && g.order_m.is_none());
+        assert_eq!(g.excluded.len(), 4);
+        assert!(g
+            .excluded
+            .iter()
+            .all(|e| e.reason.starts_with("l_error is null")));
+        assert_eq!(g.gci.len(), 1);
+        assert_eq!((g.gci[0].grids, g.gci[0].p_exact), (4, None));
+        assert!(
+            (g.gci[0].gci.extrapolated - 0.3).abs() < 1e-9,
+            "{:?}",
+            g.gci[0]
+        );
+        let own = g.self_convergence.as_ref().expect("self-convergence");
+        assert!((own.order - 2.0).abs() < 1e-6, "{own:?}");
+        assert!(space_time(&rows).is_empty());
     }
 
     #[test]

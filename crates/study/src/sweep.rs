@@ -243,6 +243,23 @@ impl SweepSpec {
                         }
                     }
                 })?;
+            if self.target.is_some() && !scene.scene().output.exact {
+                // The search reaches an l_error: each of its runs needs the exact
+                // solution the point would go without.
+                let field = keys
+                    .iter()
+                    .enumerate()
+                    .find(|(_, key)| expand_key(key) == "output.exact")
+                    .map_or("scene.output.exact".to_string(), |(k, key)| {
+                        format!("grid.{key}[{}]", index[k])
+                    });
+                return Err(SceneError::new(
+                    field,
+                    "is false, but a target search reaches target.l_error, which is measured \
+                     against the exact solution (drop output.exact = false, or use a plain \
+                     sweep or a stability search)",
+                ));
+            }
             let hash = identity(&scene);
             points.push(Point {
                 params,
@@ -371,6 +388,14 @@ mod tests {
             (
                 json!({"case": "pulse", "scene": {"numerics": {"bogus": 1}}}),
                 "scene.numerics.bogus",
+            ),
+            (
+                json!({"case": "pulse", "scene": {"output": {"exact": "yes"}}}),
+                "scene.output.exact",
+            ),
+            (
+                json!({"case": "pulse", "grid": {"exact": [true, 1]}}),
+                "grid.exact[1]",
             ),
             (
                 json!({"case": "pulse", "grid": {"numerics.nope": [1]}}),
@@ -507,6 +532,25 @@ mod tests {
         let mut both = ok.clone();
         both["search"] = json!({"lo": 0.1, "hi": 1.0, "tol": 0.1});
         assert_eq!(expand(both).unwrap_err().field, "target");
+        // A target is an l_error: its runs need their exact solution.
+        let mut none = ok.clone();
+        none["scene"]["output"] = json!({"exact": false});
+        let e = expand(none).unwrap_err();
+        assert_eq!(e.field, "scene.output.exact", "{e}");
+        assert!(e.message.contains("target.l_error"), "{e}");
+        for (key, field) in [
+            ("output.exact", "grid.output.exact[1]"),
+            ("exact", "grid.exact[1]"),
+        ] {
+            let mut body = ok.clone();
+            body["grid"] = json!({ key: [true, false] });
+            assert_eq!(expand(body).unwrap_err().field, field);
+        }
+        // A stability search reads the blow-up alone: it runs without one.
+        let search = json!({"case": "pulse", "scene": {"output": {"exact": false}},
+                            "search": {"lo": 0.1, "hi": 1.0, "tol": 0.5}});
+        let points = expand(search).unwrap();
+        assert!(!points[0].scene.scene().output.exact);
     }
 
     #[test]

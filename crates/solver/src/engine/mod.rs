@@ -89,7 +89,8 @@ pub enum Status {
 pub struct Snapshot {
     /// Simulated time, s.
     pub t: f64,
-    /// eq. 40: relative RMS error of p over the fluid particles.
+    /// eq. 40: relative RMS error of p over the fluid particles (NaN, as are
+    /// `m_error` and `shift`, when the scene asks for no exact solution).
     pub l_error: f64,
     /// eq. 41: largest absolute error of p, Pa.
     pub m_error: f64,
@@ -104,7 +105,8 @@ pub struct Snapshot {
     pub z: Option<Vec<f64>>,
     /// Sound pressure at those particles, Pa (when `output.fields`).
     pub p: Option<Vec<f64>>,
-    /// Exact sound pressure there, Pa (when `output.fields`).
+    /// Exact sound pressure there, Pa (when `output.fields`, and the scene asks
+    /// for its exact solution).
     pub p_exact: Option<Vec<f64>>,
     /// Acoustic energy of the fluid particles per unit cross-section,
     /// `sum_i V_i (p_i^2 / (2 rho0 c0^2) + rho0 v_i^2 / 2)`, J/m^2, with v taken at
@@ -178,8 +180,10 @@ pub(crate) trait State {
     /// `(sum p^2, sum of squared second differences of p)` over the fluid: the
     /// watch's grid-scale content.
     fn roughness(&self) -> (f64, f64);
-    /// The snapshot at time `t` with `v` at the whole step of p.
-    fn snapshot(&self, v: &Self::V, t: f64, fields: bool) -> Snapshot;
+    /// The snapshot at time `t` with `v` at the whole step of p; without
+    /// `exact` (`output.exact = false`) no exact field is evaluated: the
+    /// errors and the shift are NaN and there is no `p_exact`.
+    fn snapshot(&self, v: &Self::V, t: f64, fields: bool, exact: bool) -> Snapshot;
     /// What probes and receivers read: in 1D the fluid's positions and p along
     /// the line, in 2D and 3D every stored particle's p (read with the weights
     /// [`Monitor::with_points`] planned).
@@ -244,6 +248,8 @@ pub(crate) struct Monitor<'a> {
     /// Index of the next snapshot step.
     pub(crate) next: usize,
     pub(crate) fields: bool,
+    /// Whether the scene asks for its exact solution (`output.exact`).
+    pub(crate) exact: bool,
     pub(crate) snapshots: Vec<Snapshot>,
     pub(crate) probes: Probes,
     pub(crate) receivers: Receivers,
@@ -289,6 +295,7 @@ impl<'a> Monitor<'a> {
             snapshot_steps: scene.snapshot_steps(),
             next: 0,
             fields: scene.scene().output.fields,
+            exact: scene.scene().output.exact,
             snapshots: Vec::with_capacity(scene.snapshot_steps().len()),
             probes: Probes::new(&[], &[], steps, scene.dt()),
             receivers: Receivers::new(&[], &[], scene.dt()),
@@ -318,7 +325,8 @@ impl<'a> Monitor<'a> {
 
     /// The output of a run on fixed particles in the plane or in space (no
     /// samples, no Lagrangian rows, no packet): `(status, done)` as [`drive`]
-    /// ended, the probes' and receivers' exact values from `exact(at, t)`.
+    /// ended, the probes' and receivers' exact values from `exact(at, t)` (NaN,
+    /// `exact` never called, when the scene asks for no exact solution).
     pub(crate) fn fixed_output(
         self,
         scene: &ValidScene,
@@ -328,6 +336,8 @@ impl<'a> Monitor<'a> {
         exact: impl Fn([f64; 3], f64) -> f64,
     ) -> RunOutput {
         let solve_s = self.solve_s();
+        let asked = self.exact;
+        let exact = |at: [f64; 3], t: f64| if asked { exact(at, t) } else { f64::NAN };
         RunOutput {
             status,
             steps: scene.steps(),
@@ -394,8 +404,8 @@ impl<'a> Monitor<'a> {
         self.probe(sys, done);
         self.sample(sys, done);
         while self.snapshot_due(done) {
-            let fields = self.fields;
-            let snapshot = self.off_clock(|| sys.snapshot(v, t, fields));
+            let (fields, exact) = (self.fields, self.exact);
+            let snapshot = self.off_clock(|| sys.snapshot(v, t, fields, exact));
             self.snapshots.push(snapshot);
             self.next += 1;
         }

@@ -54,8 +54,8 @@ impl State for System<'_> {
     fn roughness(&self) -> (f64, f64) {
         self.layout.roughness(&self.p)
     }
-    fn snapshot(&self, v: &[f64], t: f64, fields: bool) -> Snapshot {
-        System::snapshot(self, &self.p, v, t, fields)
+    fn snapshot(&self, v: &[f64], t: f64, fields: bool, exact: bool) -> Snapshot {
+        System::snapshot(self, &self.p, v, t, fields, exact)
     }
     fn sampled(&self) -> Sampled<'_> {
         let fl = self.layout.fluid();
@@ -118,6 +118,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         snapshot_steps,
         next: 0,
         fields: s.output.fields,
+        exact: s.output.exact,
         snapshots: Vec::with_capacity(snapshot_steps.len()),
         probes: Probes::new(
             &probes,
@@ -149,9 +150,20 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     };
     let solve_s = monitor.solve_s();
 
-    let mut values = monitor.probes.finish(|at, t| sys.exact.p(at[0], t));
+    // Without an exact solution (`output.exact = false`) `sys.exact` holds only
+    // the initial field's terms: nothing is measured against it.
+    let asked = s.output.exact;
+    let exact = |at: [f64; 3], t: f64| {
+        if asked {
+            sys.exact.p(at[0], t)
+        } else {
+            f64::NAN
+        }
+    };
+    let mut values = monitor.probes.finish(exact);
     let samples = values.split_off(s.output.probes.len());
-    let dispersion = (status == Status::Ok
+    let dispersion = (asked
+        && status == Status::Ok
         && s.wave.kind == crate::scene::WaveKind::Packet
         && s.medium.layers.is_empty())
     .then(|| {
@@ -197,7 +209,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         energy0,
         samples,
         probes: values,
-        receivers: monitor.receivers.finish(|at, t| sys.exact.p(at[0], t)),
+        receivers: monitor.receivers.finish(exact),
         solve_s,
     }
 }

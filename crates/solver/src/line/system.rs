@@ -111,7 +111,8 @@ pub(crate) struct System<'s> {
     scene: &'s ValidScene,
     pub(crate) kernel: CubicSpline,
     /// The exact solution the snapshots are measured against; its free wave feeds
-    /// the incident ends.
+    /// the incident ends. Without one (`output.exact = false`), what the initial
+    /// field and the ends need of it ([`Exact::initial`]).
     pub(super) exact: Exact,
     pub(crate) layout: Layout,
     /// Sound pressure of every particle (virtual ones as the end rules set it), Pa.
@@ -151,7 +152,11 @@ impl<'s> System<'s> {
             half,
             skips.uniform_stencil && !lagrangian,
         );
-        let exact = Exact::of(scene.scene());
+        let exact = if s.output.exact {
+            Exact::of(s)
+        } else {
+            Exact::initial(s)
+        };
         let (p, v): (Vec<f64>, Vec<f64>) = layout.x.iter().map(|&x| exact.p_and_v(x, 0.0)).unzip();
         let lagrangian = lagrangian.then(|| Lagrangian::new(scene, kernel, &layout, &mut ops, &v));
         let media = Media::new(scene, &layout.x);
@@ -384,11 +389,34 @@ impl<'s> System<'s> {
             .sum()
     }
 
-    pub(super) fn snapshot(&self, p: &[f64], v: &[f64], t: f64, fields: bool) -> Snapshot {
+    /// The snapshot at `t`; with `exact`, measured against the exact solution
+    /// (else its errors and shift are NaN and it has no `p_exact`).
+    pub(super) fn snapshot(
+        &self,
+        p: &[f64],
+        v: &[f64],
+        t: f64,
+        fields: bool,
+        exact: bool,
+    ) -> Snapshot {
         let energy = self.energy(p, v);
         let fl = self.layout.fluid();
         let x = &self.layout.x[fl.clone()];
         let p = &p[fl];
+        if !exact {
+            return Snapshot {
+                energy,
+                t,
+                shift: f64::NAN,
+                l_error: f64::NAN,
+                m_error: f64::NAN,
+                x: fields.then(|| x.to_vec()),
+                y: None,
+                z: None,
+                p: fields.then(|| p.to_vec()),
+                p_exact: None,
+            };
+        }
         let (exact, slope): (Vec<f64>, Vec<f64>) =
             x.iter().map(|&x| self.exact.p_and_slope(x, t)).unzip();
         Snapshot {

@@ -209,10 +209,12 @@ pub use crate::space::images::{images_1d, Mirror};
 #[derive(Debug, Clone)]
 pub(crate) enum Field {
     /// `wave.kind = gaussian`: the CAA pulse, summed over its images `(x, y,
-    /// sign)` (the pulse itself first).
+    /// sign)` (the pulse itself first); `terms` counts those of the exact
+    /// solution by t_end ([`Field::initial`] may list fewer).
     Pulse {
         pulse: GaussianPulse,
         images: Vec<(f64, f64, f64)>,
+        terms: usize,
     },
     /// The 1D free wave along the unit vector `dir`, its coordinate `s = x
     /// dir.0 + y dir.1`.
@@ -253,10 +255,34 @@ fn pulse_of(s: &Scene) -> GaussianPulse {
 
 /// The images of the scene's pulse that reach the domain by `t_end`.
 fn pulse_images(s: &Scene, t_end: f64) -> Vec<(f64, f64, f64)> {
-    let reach = quiet_reach(&pulse_of(s), t_end);
+    images_within(s, quiet_reach(&pulse_of(s), t_end))
+}
+
+/// Each axis's images of the scene's pulse within `reach` of the domain.
+fn axis_images(s: &Scene, reach: f64) -> [Vec<(f64, f64, bool)>; 2] {
     let w = walls(s);
-    let xs = images_1d(s.wave.x0, w[0], w[1], reach);
-    let ys = images_1d(s.wave.y0.unwrap_or(0.0), w[2], w[3], reach);
+    [
+        images_1d(s.wave.x0, w[0], w[1], reach),
+        images_1d(s.wave.y0.unwrap_or(0.0), w[2], w[3], reach),
+    ]
+}
+
+/// How far beyond the domain [`Field::initial`] keeps images: where the pulse
+/// at t = 0, `A exp(-alpha r^2)`, is exactly 0 ([`crate::exact::ZERO_EXPONENT`])
+/// from every stored particle (the virtual rows reach 2h and a spacing beyond
+/// the walls), or the exact solution's reach by t_end where that is less.
+fn initial_reach(s: &Scene) -> f64 {
+    let pulse = pulse_of(s);
+    let zero = (crate::exact::ZERO_EXPONENT / pulse.alpha()).sqrt();
+    let rows = (2.0 * s.numerics.h_ratio + 1.0) * s.numerics.dx;
+    (zero + rows).min(quiet_reach(&pulse, s.numerics.t_end))
+}
+
+/// The images of the scene's pulse within `reach` of the domain (along each
+/// axis: their product), the pulse itself first. A smaller reach lists a
+/// subsequence of a larger one's, in the same order.
+fn images_within(s: &Scene, reach: f64) -> Vec<(f64, f64, f64)> {
+    let [xs, ys] = axis_images(s, reach);
     let mut out = Vec::with_capacity(xs.len() * ys.len());
     for &(x, sx, _) in &xs {
         for &(y, sy, _) in &ys {
@@ -268,12 +294,21 @@ fn pulse_images(s: &Scene, t_end: f64) -> Vec<(f64, f64, f64)> {
 
 /// Terms of a 2D scene's exact solution by `t_end` (1 for a plane wave).
 pub(crate) fn image_count(s: &Scene, t_end: f64) -> usize {
+    count_within(s, |pulse| quiet_reach(pulse, t_end))
+}
+
+/// Terms of [`Field::initial`] (1 for a plane wave): bounded whatever t_end.
+pub(crate) fn initial_image_count(s: &Scene) -> usize {
+    count_within(s, |_| initial_reach(s))
+}
+
+/// At least the images within `reach` of the domain, counted per axis first, so
+/// that a pulse with millions of images is refused without listing them.
+fn count_within(s: &Scene, reach: impl Fn(&GaussianPulse) -> f64) -> usize {
     if s.wave.kind != WaveKind::Gaussian {
         return 1;
     }
-    // Counted per axis first, so that a pulse with millions of images is refused
-    // without listing them.
-    let reach = quiet_reach(&pulse_of(s), t_end);
+    let reach = reach(&pulse_of(s));
     let w = walls(s);
     let count = |c: f64, lo: Option<(f64, Mirror)>, hi: Option<(f64, Mirror)>, a: f64, b: f64| {
         match (lo, hi) {
@@ -297,9 +332,11 @@ impl Field {
     /// The exact solution of a validated 2D scene up to its t_end.
     pub(crate) fn of(s: &Scene) -> Self {
         if s.wave.kind == WaveKind::Gaussian {
+            let images = pulse_images(s, s.numerics.t_end);
             return Field::Pulse {
                 pulse: pulse_of(s),
-                images: pulse_images(s, s.numerics.t_end),
+                terms: images.len(),
+                images,
             };
         }
         let a = s.wave.direction_deg.unwrap_or(0.0).to_radians();
@@ -324,11 +361,42 @@ impl Field {
         }
     }
 
+    /// What a run without an exact solution (`output.exact = false`) needs of
+    /// it: the field at t = 0 only, [`Field::of`]'s there to the bit (the images
+    /// it leaves out are exactly zero at every stored particle,
+    /// [`initial_reach`]), with the same amplitude; its images are bounded
+    /// whatever t_end. A plane wave is [`Field::of`]'s: it has no images, and an
+    /// incident side carries it.
+    pub(crate) fn initial(s: &Scene) -> Self {
+        if s.wave.kind != WaveKind::Gaussian {
+            return Field::of(s);
+        }
+        let pulse = pulse_of(s);
+        // The exact solution's terms by t_end, for the amplitude: a product of
+        // the axes' (no list of the pairs).
+        let [xs, ys] = axis_images(s, quiet_reach(&pulse, s.numerics.t_end));
+        Field::Pulse {
+            images: images_within(s, initial_reach(s)),
+            terms: xs.len().saturating_mul(ys.len()),
+            pulse,
+        }
+    }
+
+    /// The field a run of `s` sums: [`Field::of`], or with `output.exact =
+    /// false` [`Field::initial`].
+    pub(crate) fn for_run(s: &Scene) -> Self {
+        if s.output.exact {
+            Field::of(s)
+        } else {
+            Field::initial(s)
+        }
+    }
+
     /// The largest |p| the field reaches at t = 0 (the amplitude the blow-up watch
     /// measures against).
     pub(crate) fn amplitude(&self) -> f64 {
         match self {
-            Field::Pulse { pulse, images } => pulse.amplitude * images.len().min(4) as f64,
+            Field::Pulse { pulse, terms, .. } => pulse.amplitude * (*terms).min(4) as f64,
             Field::Plane { wave, .. } => wave.shape.peak(),
         }
     }
@@ -338,7 +406,7 @@ impl Field {
     /// time), those beyond the reach of a frame's table left out as there.
     pub(crate) fn p_at(&self, x: f64, y: f64, t: f64) -> f64 {
         match self {
-            Field::Pulse { pulse, images } => {
+            Field::Pulse { pulse, images, .. } => {
                 let reach = quiet_reach(pulse, t);
                 images
                     .iter()
@@ -360,7 +428,7 @@ impl Field {
     /// (a pulse is tabulated once in r for the frame).
     pub(crate) fn frame(&self, t: f64, r_max: f64) -> Frame<'_> {
         match self {
-            Field::Pulse { pulse, images } => {
+            Field::Pulse { pulse, images, .. } => {
                 let table = (t != 0.0).then(|| {
                     let r = r_max.min(quiet_reach(pulse, t));
                     RadialTable::new(pulse, t, r, pulse.half_width / 200.0)
@@ -585,5 +653,63 @@ mod tests {
         };
         assert!((p(&rigid, 0.5) - p(&rigid, -0.5)).abs() < 1e-12);
         assert!(p(&soft, 10.0).abs() < 1e-12, "p vanishes on a soft wall");
+    }
+
+    /// `Field::initial` is `Field::of` at t = 0 to the bit on a lattice and its
+    /// virtual rows, between walls of each kind, with fewer images once t_end
+    /// is far, and the same amplitude; `initial_image_count` bounds its count.
+    #[test]
+    fn the_initial_field_is_the_exact_solutions_at_t_0() {
+        use crate::scene::{case, resolve, Limits};
+        use serde_json::json;
+        for (kind, half_width, t_end) in [
+            ("rigid", 1.5, 0.16),
+            ("soft", 1.0, 0.12),
+            ("rigid", 0.5, 0.08),
+        ] {
+            let side = json!({ "kind": kind });
+            let sets: Vec<(String, serde_json::Value)> = vec![
+                ("domain.x_min".into(), json!(-8.0)),
+                ("domain.x_max".into(), json!(8.0)),
+                ("domain.y_min".into(), json!(-6.0)),
+                ("domain.y_max".into(), json!(4.0)),
+                ("wave.x0".into(), json!(1.3)),
+                ("wave.y0".into(), json!(-0.7)),
+                ("wave.half_width".into(), json!(half_width)),
+                ("numerics.dx".into(), json!(0.5)),
+                ("numerics.t_end".into(), json!(t_end)),
+                ("output.times".into(), json!([t_end])),
+                ("boundary.left".into(), side.clone()),
+                ("boundary.right".into(), side.clone()),
+                ("boundary.bottom".into(), json!({"kind": "rigid"})),
+                ("boundary.top".into(), side),
+            ];
+            let scene = resolve(
+                case("pulse2d").unwrap().to_value(),
+                &sets,
+                &Limits::default(),
+            )
+            .unwrap();
+            let s = scene.scene();
+            let (of, initial) = (Field::of(s), Field::initial(s));
+            let images = |f: &Field| match f {
+                Field::Pulse { images, .. } => images.len(),
+                Field::Plane { .. } => 1,
+            };
+            assert!(images(&initial) < images(&of), "{kind} {half_width}");
+            // The counts validation holds to are bounds of the lists.
+            assert!(images(&of) <= image_count(s, t_end));
+            assert!(images(&initial) <= initial_image_count(s));
+            assert_eq!(of.amplitude().to_bits(), initial.amplitude().to_bits());
+            let (a, b) = (of.frame(0.0, f64::INFINITY), initial.frame(0.0, 1.0));
+            // The lattice and eight rows beyond each wall (h/dx 4 at most).
+            for i in -8..=40 {
+                for j in -8..=28 {
+                    let (x, y) = (-8.0 + 0.5 * i as f64, -6.0 + 0.5 * j as f64);
+                    let (p, q) = (a.at(x, y), b.at(x, y));
+                    assert!(p == q, "{kind} {half_width} at ({x}, {y}): {p:?} vs {q:?}");
+                }
+            }
+        }
     }
 }

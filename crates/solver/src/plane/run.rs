@@ -376,7 +376,7 @@ impl Plane {
                     * half((iy == 0 && wall(2)) || (iy + 1 == grid.ny && wall(3)))
             })
             .collect();
-        let field = Field::of(scene.scene());
+        let field = Field::for_run(scene.scene());
         let d = &s.domain;
         let margin = pad as f64 * dx;
         let corners = [
@@ -1007,7 +1007,25 @@ impl State for Plane {
         (square, rough)
     }
 
-    fn snapshot(&self, v: &Velocity, t: f64, fields: bool) -> Snapshot {
+    fn snapshot(&self, v: &Velocity, t: f64, fields: bool, exact: bool) -> Snapshot {
+        if !exact {
+            // No exact frame: the fields as they are, nothing to measure.
+            let at = |k: usize| {
+                fields.then(|| self.fluid.iter().map(|&i| self.cloud.pos[k][i]).collect())
+            };
+            return Snapshot {
+                t,
+                l_error: f64::NAN,
+                m_error: f64::NAN,
+                shift: f64::NAN,
+                energy: self.energy_of(&v.vx, &v.vy),
+                x: at(0),
+                y: at(1),
+                z: None,
+                p: fields.then(|| self.fluid.iter().map(|&i| self.p[i]).collect()),
+                p_exact: None,
+            };
+        }
         let frame = self.field.frame(t, self.r_max);
         let eps = 1e-3 * self.lat.dx;
         let n = self.fluid.len();

@@ -126,9 +126,11 @@ pub(crate) struct Budget {
     pub(crate) snapshots: usize,
     pub(crate) steps: u64,
     /// Terms of the exact solution (the pulse and its images), and the most
-    /// the solver sums.
+    /// the solver sums; without an exact solution (`exact` false, the scene's
+    /// `output.exact`), the terms of the initial field, evaluated at t = 0 only.
     pub(crate) images: usize,
     pub(crate) max_images: usize,
+    pub(crate) exact: bool,
     /// A step's cost per fluid particle, and one exact-solution term's, in 1D
     /// particle-steps.
     pub(crate) step_cost: f64,
@@ -158,26 +160,44 @@ impl Budget {
         }
         let images = self.images;
         if images > self.max_images {
-            return Err(SceneError::new(
-                "wave.half_width",
+            let message = if self.exact {
                 format!(
                     "its exact solution between these walls needs {images} image pulses by \
                      t_end, more than the {} the solver sums (narrow the pulse, shorten t_end \
-                     or widen the domain)",
+                     or widen the domain; or set output.exact = false for no exact solution)",
                     self.max_images
-                ),
-            ));
+                )
+            } else {
+                format!(
+                    "its initial field between these walls needs {images} image pulses, more \
+                     than the {} the solver sums (narrow the pulse or widen the domain)",
+                    self.max_images
+                )
+            };
+            return Err(SceneError::new("wave.half_width", message));
         }
-        let work = self.step_cost * fluid as f64 * self.steps as f64
-            + self.exact_cost * (fluid as f64 * images as f64) * (snaps as f64 + 1.0)
-            + self.exact_cost * images as f64 * self.receiver_samples;
+        // The exact solution at t = 0 (the initial field) and at each snapshot and
+        // receiver sample; without one, at t = 0 alone.
+        let evaluations = if self.exact {
+            fluid as f64 * images as f64 * (snaps as f64 + 1.0)
+                + images as f64 * self.receiver_samples
+        } else {
+            fluid as f64 * images as f64
+        };
+        let work =
+            self.step_cost * fluid as f64 * self.steps as f64 + self.exact_cost * evaluations;
         if !(work <= limits.max_particle_steps as f64) {
+            let terms = if self.exact {
+                "exact-solution"
+            } else {
+                "initial-field"
+            };
             return Err(SceneError::over_limit(
                 Limit::MaxParticleSteps,
                 "numerics.t_end",
                 format!(
                     "needs {work:.3e} particle-steps of work ({fluid} particles, {} steps, \
-                     {images} exact-solution terms), over the limit of {:.3e}",
+                     {images} {terms} terms), over the limit of {:.3e}",
                     self.steps, limits.max_particle_steps as f64
                 ),
             ));

@@ -17,7 +17,9 @@ pub fn expand_key(key: &str) -> String {
         "c0" | "rho0" => format!("medium.{key}"),
         "x_min" | "x_max" => format!("domain.{key}"),
         "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),
-        "times" | "fields" | "probes" | "samples" | "receivers" => format!("output.{key}"),
+        "times" | "fields" | "probes" | "samples" | "receivers" | "exact" => {
+            format!("output.{key}")
+        }
         other => other.to_string(),
     }
 }

@@ -144,8 +144,13 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         fluid: nx * ny,
         snapshots: snapshot_steps.len(),
         steps,
-        images: crate::plane::exact::image_count(s, t_end),
+        images: if s.output.exact {
+            crate::plane::exact::image_count(s, t_end)
+        } else {
+            crate::plane::exact::initial_image_count(s)
+        },
         max_images: crate::exact::MAX_IMAGES,
+        exact: s.output.exact,
         step_cost: 5.0,
         exact_cost: 16.0,
         receiver_samples,

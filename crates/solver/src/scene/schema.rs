@@ -832,6 +832,18 @@ pub struct Output {
     /// [`MAX_SAMPLES`].
     #[serde(skip_serializing_if = "is_zero")]
     pub samples: usize,
+    /// Whether the run computes the scene's exact solution (default true): with
+    /// `false` no exact field is evaluated, so `l_error`, `m_error` and `shift`
+    /// are null (each snapshot's `notes` says none was asked), as are the exact
+    /// values of probes, receivers and samples, and the snapshot fields carry no
+    /// `p_exact`; a closed box may then run past the image pulses its exact
+    /// solution would sum (the exact solution's term limit is the initial
+    /// field's). The numerics are the same either way: the initial field (the
+    /// wave at t = 0 with the images that reach the domain then) and an
+    /// incident side's free wave are still evaluated, to the same bits. Left out
+    /// of the scene's JSON when true, so scenes keep their identity.
+    #[serde(skip_serializing_if = "is_true")]
+    pub exact: bool,
 }
 
 /// Most field samples per snapshot time (`output.samples`).
@@ -839,6 +851,10 @@ pub const MAX_SAMPLES: usize = 4096;
 
 fn is_zero(n: &usize) -> bool {
     *n == 0
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// A point in space recorded over time (`output.receivers[i]`).
@@ -966,6 +982,7 @@ impl Default for Output {
             receivers: Vec::new(),
             probes: Vec::new(),
             samples: 0,
+            exact: true,
         }
     }
 }

@@ -203,35 +203,62 @@ impl ValidScene {
         }
         // A layered medium's exact solution is a sum of rays (exact::Rays): the
         // pulse must start inside one layer and the rays reaching the domain by
-        // t_end be countable; its terms count as images do.
+        // t_end be countable; its terms count as images do. Without an exact
+        // solution (`output.exact = false`) the rays still are the initial field
+        // and the incident ends' input, and their bound stays; a uniform medium's
+        // initial field sums only the images that reach the domain at t = 0.
+        let exact = scene.output.exact;
         let rays = crate::exact::check_layers(&scene, t_end)?;
-        let images = rays.unwrap_or_else(|| crate::exact::image_count(&scene, t_end));
+        let images = rays.unwrap_or_else(|| {
+            if exact {
+                crate::exact::image_count(&scene, t_end)
+            } else {
+                crate::exact::initial_image_count(&scene)
+            }
+        });
         if images > crate::exact::MAX_IMAGES {
             let field = scene.wave.width_field();
+            let what = if exact {
+                "its exact solution"
+            } else {
+                "its initial field"
+            };
             return Err(SceneError::new(
                 field,
                 format!(
-                    "makes the pulse {:.3e} m wide against a {length} m domain: its exact \
-                     solution between these walls needs {images} images, more than the {} \
-                     the solver sums (narrow the pulse with {field} or widen the domain)",
+                    "makes the pulse {:.3e} m wide against a {length} m domain: {what} \
+                     between these walls needs {images} images, more than the {} the solver \
+                     sums (narrow the pulse with {field} or widen the domain)",
                     2.0 * crate::exact::pulse_reach(&scene),
                     crate::exact::MAX_IMAGES
                 ),
             ));
         }
         // The work a run asks for, bounded whatever the scene: its steps, and the
-        // exact solution (every image at every particle) at each snapshot and at t = 0.
-        let exact_evals = particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0)
-            + images as f64 * receiver_samples;
+        // exact solution (every image at every particle) at each snapshot and at t = 0
+        // (without one, the initial field alone).
+        let exact_evals = if exact {
+            particles as f64 * images as f64 * (snapshot_steps.len() as f64 + 1.0)
+                + images as f64 * receiver_samples
+        } else {
+            particles as f64 * images as f64
+        };
         let work = particles as f64 * steps as f64 + EXACT_EVAL_COST * exact_evals;
         if !(work <= limits.max_particle_steps as f64) {
+            let terms = if exact {
+                format!(
+                    "{images} exact-solution terms at {} snapshots",
+                    snapshot_steps.len()
+                )
+            } else {
+                format!("{images} initial-field terms")
+            };
             return Err(SceneError::over_limit(
                 Limit::MaxParticleSteps,
                 "numerics.t_end",
                 format!(
                     "needs {work:.3e} particle-steps of work ({particles} particles, {steps} \
-                     steps, {images} exact-solution terms at {} snapshots), over the limit of {:.3e}",
-                    snapshot_steps.len(),
+                     steps, {terms}), over the limit of {:.3e}",
                     limits.max_particle_steps as f64
                 ),
             ));

@@ -157,6 +157,27 @@ impl Field {
         }
     }
 
+    /// What a run without an exact solution (`output.exact = false`) needs of
+    /// it: the field at t = 0 only, [`Field::of`]'s there to the bit ([`Field::at`]
+    /// sums the images within the pulse's reach at t, and these are every one
+    /// within its reach at t = 0 of the box, in [`Field::of`]'s order).
+    pub fn initial(s: &Scene) -> Self {
+        Self {
+            pulse: pulse_of(s),
+            images: images(s, 0.0),
+        }
+    }
+
+    /// The field a run of `s` sums: [`Field::of`], or with `output.exact =
+    /// false` [`Field::initial`].
+    pub fn for_run(s: &Scene) -> Self {
+        if s.output.exact {
+            Self::of(s)
+        } else {
+            Self::initial(s)
+        }
+    }
+
     /// `(p, dp/dr)` at `x`, time `t`: dp/dr the slope along the way the wave
     /// travels, radially out from each image's centre (the report's shift). An
     /// image farther than its reach adds below 1e-19 of the amplitude and is
@@ -232,5 +253,45 @@ mod tests {
             .unwrap();
         let want = 17.0 + 0.5 / (2.0 * std::f64::consts::LN_2).sqrt();
         assert!((peak - want).abs() < 2e-4, "peak at {peak}, not {want}");
+    }
+
+    /// `Field::initial` is `Field::of` at t = 0 to the bit over a box (the run
+    /// evaluates it on the fluid, then images it beyond the walls), with fewer
+    /// images once t_end is far.
+    #[test]
+    fn the_initial_field_is_the_exact_solutions_at_t_0() {
+        use crate::scene::{case, resolve, Limits};
+        use serde_json::json;
+        let mut sets: Vec<(String, serde_json::Value)> = vec![
+            ("numerics.dx".into(), json!(0.5)),
+            ("numerics.t_end".into(), json!(0.03)),
+            ("output.times".into(), json!([0.03])),
+            ("wave.x0".into(), json!(1.0)),
+            ("wave.half_width".into(), json!(1.0)),
+            ("boundary.front".into(), json!({"kind": "soft"})),
+        ];
+        for k in ["x", "y", "z"] {
+            sets.push((format!("domain.{k}_min"), json!(-4.0)));
+            sets.push((format!("domain.{k}_max"), json!(3.0)));
+        }
+        let scene = resolve(
+            case("pulse3d").unwrap().to_value(),
+            &sets,
+            &Limits::default(),
+        )
+        .unwrap();
+        let s = scene.scene();
+        let (of, initial) = (Field::of(s), Field::initial(s));
+        assert!(initial.images.len() < of.images.len());
+        assert_eq!(initial.images.len(), image_count(s, 0.0));
+        for i in 0..=14 {
+            for j in 0..=14 {
+                for k in 0..=14 {
+                    let x = [i, j, k].map(|n| -4.0 + 0.5 * n as f64);
+                    let (p, q) = (of.at(x, 0.0), initial.at(x, 0.0));
+                    assert!(p == q, "at {x:?}: {p:?} vs {q:?}");
+                }
+            }
+        }
     }
 }

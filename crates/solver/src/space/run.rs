@@ -198,9 +198,12 @@ pub(crate) enum Exact<const D: usize> {
 impl<const D: usize> Exact<D> {
     fn of(scene: &ValidScene) -> Self {
         match D {
-            3 => Exact::Space(super::exact::Field::of(scene.scene())),
+            3 => Exact::Space(super::exact::Field::for_run(scene.scene())),
             // Tabulated out to the pulse's reach (zero beyond).
-            2 => Exact::Plane(crate::plane::exact::Field::of(scene.scene()), f64::INFINITY),
+            2 => Exact::Plane(
+                crate::plane::exact::Field::for_run(scene.scene()),
+                f64::INFINITY,
+            ),
             _ => unreachable!("the lattice run is 2D or 3D"),
         }
     }
@@ -367,7 +370,9 @@ impl<const D: usize> Space<D> {
         x
     }
 
-    /// The exact field at t = 0 on the fluid (at rest), then the walls' images.
+    /// The exact field at t = 0 on the fluid (at rest), then the walls' images
+    /// (with `output.exact = false` the same values, from [`Exact::of`]'s
+    /// initial terms alone).
     fn initial(&mut self) {
         let layers = self.grid.n[D - 1];
         let x = self.positions(0..layers);
@@ -377,6 +382,38 @@ impl<const D: usize> Space<D> {
             self.p[b..b + n0].copy_from_slice(&p0[l * n0..(l + 1) * n0]);
         }
         self.grid.mirror(&self.walls, Some(&mut self.p), None);
+    }
+
+    /// The snapshot at `t` of a scene without an exact solution (`output.exact =
+    /// false`): the energy and, with `fields`, the positions and p; no exact
+    /// field, so the errors and the shift are NaN.
+    fn unmeasured(&self, v: &[Vec<f64>; D], t: f64, fields: bool) -> Snapshot {
+        let mut snap = Snapshot {
+            t,
+            l_error: f64::NAN,
+            m_error: f64::NAN,
+            shift: f64::NAN,
+            energy: self.energy_of(v),
+            x: None,
+            y: None,
+            z: None,
+            p: None,
+            p_exact: None,
+        };
+        if fields {
+            let n0 = self.grid.n[0];
+            let mut xs = self.positions(0..self.grid.n[D - 1]).into_iter();
+            snap.x = xs.next();
+            snap.y = xs.next();
+            snap.z = xs.next();
+            snap.p = Some(
+                self.lines
+                    .iter()
+                    .flat_map(|&(b, _)| self.p[b..b + n0].iter().copied())
+                    .collect(),
+            );
+        }
+        snap
     }
 
     /// The fluid layers of `f` along the last axis, as mutable slices, one a layer.
@@ -641,11 +678,14 @@ impl<const D: usize> State for Space<D> {
         (square, rough)
     }
 
-    fn snapshot(&self, v: &[Vec<f64>; D], t: f64, fields: bool) -> Snapshot {
+    fn snapshot(&self, v: &[Vec<f64>; D], t: f64, fields: bool, exact: bool) -> Snapshot {
         let layers = self.grid.n[D - 1];
         let n0 = self.grid.n[0];
         let per = self.lines_per_layer();
         let eps = 1e-3 * self.grid.dx;
+        if !exact {
+            return self.unmeasured(v, t, fields);
+        }
         // Layer by layer over the pool: the exact field is most of a snapshot.
         let one = |z: usize| {
             let x = self.positions(z..z + 1);

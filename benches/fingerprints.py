@@ -37,6 +37,8 @@ SCENES = [
     ("pulse2d-sph", ["--case", "pulse2d", "--dx", "0.4", "--method", "sph"]),
     ("pulse2d-jitter", ["--case", "pulse2d", "--dx", "0.4", "--set", "numerics.jitter=0.1",
                         "--set", "numerics.t_end=0.01"]),
+    ("pulse2d-relaxed", ["--case", "pulse2d", "--dx", "0.4", "--set", "numerics.cloud=relaxed",
+                         "--set", "numerics.jitter=0.1", "--set", "numerics.t_end=0.01"]),
     ("pulse2d-h1", ["--case", "pulse2d", "--dx", "0.4", "--h-ratio", "1.0", "--cfl", "0.9"]),
     ("duct2d", ["--case", "duct2d", "--dx", "0.4"]),
     ("duct2d-soft", ["--case", "duct2d", "--dx", "0.4", "--set", "boundary.top.kind=soft"]),

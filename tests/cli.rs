@@ -338,6 +338,44 @@ fn bad_input_names_the_field_and_exits_2() {
             vec!["run", "--case", "pulse2d", "--dx", "0.002"],
             "numerics.dx",
         ),
+        // Particle clouds: an unknown one, a jitter out of range, a relaxed cloud
+        // where there is none (1D, 3D).
+        (
+            vec![
+                "run",
+                "--case",
+                "pulse2d",
+                "--set",
+                "numerics.cloud=voronoi",
+            ],
+            "numerics.cloud",
+        ),
+        (
+            vec![
+                "run",
+                "--case",
+                "pulse2d",
+                "--set",
+                "numerics.cloud=relaxed",
+                "--set",
+                "numerics.jitter=0.5",
+            ],
+            "numerics.jitter",
+        ),
+        (
+            vec!["run", "--case", "pulse", "--set", "numerics.cloud=relaxed"],
+            "numerics.cloud",
+        ),
+        (
+            vec![
+                "run",
+                "--case",
+                "pulse3d",
+                "--set",
+                "numerics.cloud=relaxed",
+            ],
+            "numerics.cloud",
+        ),
     ];
     for (args, field) in cases {
         let out = cspm(&args);

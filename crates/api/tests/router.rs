@@ -238,6 +238,27 @@ async fn each_bad_sweep_gets_its_status_and_names_its_field() {
             "scene.numerics.bogus",
         ),
         (
+            "unknown cloud in the grid",
+            json,
+            json!({"case": "pulse2d", "scene": {"numerics": {"dx": 1.0}}, "grid": {"cloud": ["relaxed", "voronoi"]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.cloud[1]",
+        ),
+        (
+            "a relaxed cloud on a 1D scene",
+            json,
+            json!({"case": "pulse", "scene": {"numerics": {"cloud": "relaxed"}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.numerics.cloud",
+        ),
+        (
+            "jitter out of range on a relaxed cloud",
+            json,
+            json!({"case": "pulse2d", "scene": {"numerics": {"dx": 1.0, "cloud": "relaxed", "jitter": 0.6}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.numerics.jitter",
+        ),
+        (
             "unknown grid key",
             json,
             json!({"case": "pulse", "grid": {"numerics.nope": [1]}}).to_string(),

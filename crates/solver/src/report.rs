@@ -437,7 +437,7 @@ fn cfl_limit(scene: &ValidScene) -> Option<f64> {
     let n = &scene.scene().numerics;
     let lattice = n.integrator == crate::scene::Integrator::Leapfrog
         && n.kinematics == Kinematics::Fixed
-        && n.jitter == 0.0;
+        && n.on_lattice();
     if !lattice {
         return None;
     }

@@ -207,6 +207,119 @@ fn jittered_particles_keep_cspm_full_consistent() {
     assert!(full < 3.0 * lattice, "cspm-full {full} against {lattice}");
 }
 
+/// The fluid particles' positions of a run's last snapshot (`output.fields`).
+fn positions(s: &ValidScene) -> (Vec<f64>, Vec<f64>) {
+    let out = solve(s);
+    let snap = out.snapshots.last().unwrap();
+    let (x, y) = (snap.x.clone().unwrap(), snap.y.clone().unwrap());
+    assert_eq!(x.len(), out.particles);
+    (x, y)
+}
+
+#[test]
+fn a_relaxed_cloud_is_evenly_spaced_off_the_lattice_and_its_seeds() {
+    // [-8, 8]^2 at dx 0.5: 33 x 33 particles, a step.
+    let on = |sets: &[(&str, Value)]| {
+        let mut all = vec![("t_end", json!(1e-4)), ("output.fields", json!(true))];
+        all.extend(sets.iter().cloned());
+        positions(&small_pulse(0.5, &all))
+    };
+    let (n, dx) = (33, 0.5);
+    let lattice = on(&[]);
+    let relaxed = on(&[("cloud", json!("relaxed")), ("seed", json!(4))]);
+    assert_eq!(relaxed.0.len(), n * n, "one particle per lattice site");
+    let least_pair = |(x, y): &(Vec<f64>, Vec<f64>)| {
+        let mut least = f64::INFINITY;
+        for i in 0..x.len() {
+            for j in 0..i {
+                least = least.min((x[i] - x[j]).hypot(y[i] - y[j]));
+            }
+        }
+        least / dx
+    };
+    let least = least_pair(&relaxed);
+    assert!(least > 0.6, "least pair {least} dx");
+    // Off the lattice: every interior particle moved, none by half a dx or more;
+    // the wall rows where the lattice has them.
+    let (mut moved, mut far) = (0, 0.0f64);
+    for iy in 0..n {
+        for ix in 0..n {
+            let k = iy * n + ix;
+            let d = (relaxed.0[k] - lattice.0[k]).hypot(relaxed.1[k] - lattice.1[k]) / dx;
+            if ix == 0 || iy == 0 || ix == n - 1 || iy == n - 1 {
+                assert_eq!(d, 0.0, "wall particle {ix} {iy} moved");
+            } else {
+                moved += usize::from(d > 1e-3);
+                far = far.max((relaxed.0[k] - lattice.0[k]).abs() / dx);
+                far = far.max((relaxed.1[k] - lattice.1[k]).abs() / dx);
+            }
+        }
+    }
+    assert_eq!(moved, (n - 2) * (n - 2));
+    assert!(far <= 0.5 && far > 0.2, "farthest {far} dx from its site");
+    // More even than a jittered lattice as far off its sites.
+    let jittered = on(&[("jitter", json!(0.3)), ("seed", json!(4))]);
+    assert!(
+        least > least_pair(&jittered) + 0.2,
+        "{least} against {}",
+        least_pair(&jittered)
+    );
+    // The seed's: the same again, another with another seed, and the jitter moves
+    // it further.
+    assert_eq!(
+        relaxed,
+        on(&[("cloud", json!("relaxed")), ("seed", json!(4))])
+    );
+    assert_ne!(
+        relaxed,
+        on(&[("cloud", json!("relaxed")), ("seed", json!(5))])
+    );
+    let shaken = on(&[
+        ("cloud", json!("relaxed")),
+        ("seed", json!(4)),
+        ("jitter", json!(0.1)),
+    ]);
+    assert_ne!(relaxed, shaken);
+    let shift = relaxed
+        .0
+        .iter()
+        .zip(&shaken.0)
+        .chain(relaxed.1.iter().zip(&shaken.1))
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs() / dx));
+    assert!(
+        shift <= 0.1 + 1e-12 && shift > 0.05,
+        "jitter moved by {shift} dx"
+    );
+}
+
+#[test]
+fn a_relaxed_cloud_runs_with_every_method() {
+    // Every 2D method runs a relaxed cloud to the end at a coarse dx, errors
+    // finite and near the jittered lattice's.
+    for method in ["cspm", "cspm-full", "sph"] {
+        let on = |sets: &[(&str, Value)]| {
+            let mut all = vec![
+                ("method", json!(method)),
+                ("seed", json!(4)),
+                ("t_end", json!(0.005)),
+            ];
+            all.extend(sets.iter().cloned());
+            let out = solve(&small_pulse(0.5, &all));
+            assert_eq!(out.status, Status::Ok, "{method} {sets:?}");
+            out.snapshots.last().unwrap().l_error
+        };
+        let relaxed = on(&[("cloud", json!("relaxed"))]);
+        let jittered = on(&[("jitter", json!(0.3))]);
+        let lattice = on(&[]);
+        println!("{method}: relaxed {relaxed}, jittered {jittered}, lattice {lattice}");
+        assert!(
+            relaxed.is_finite() && relaxed < 2.0 * jittered.max(lattice),
+            "{method}: relaxed {relaxed} against jittered {jittered}"
+        );
+        assert_ne!(relaxed, lattice, "{method}");
+    }
+}
+
 #[test]
 fn a_courant_number_past_the_limit_is_a_divergence_with_its_step() {
     let s = small_pulse(0.4, &[("cfl", json!(3.0)), ("t_end", json!(0.5))]);
@@ -282,6 +395,11 @@ fn bad_2d_input_names_its_field() {
         "numerics.method"
     );
     assert_eq!(refused(json!({"domain": {"dims": 4}})).0, "domain.dims");
+    // A relaxed cloud is a 2D cloud (an evenly spaced line is the lattice).
+    assert_eq!(
+        refused(json!({"numerics": {"cloud": "relaxed", "jitter": 0.1}})).0,
+        "numerics.cloud"
+    );
     // An empty rectangle, a spacing that does not divide it, too many particles.
     assert_eq!(
         refused_2d(&[("domain.y_max", json!(-25.0))]),
@@ -331,6 +449,10 @@ fn bad_2d_input_names_its_field() {
             "output.probes[0].y",
         ),
         ("wave.direction_deg", json!(10.0), "wave.direction_deg"),
+        ("cloud", json!("hexagonal"), "numerics.cloud"),
+        ("numerics.cloud", json!(2), "numerics.cloud"),
+        ("jitter", json!(0.5), "numerics.jitter"),
+        ("jitter", json!(-0.1), "numerics.jitter"),
         (
             "medium.layers",
             json!([{"x_start": 1.0, "c0": 680.0, "rho0": 2.0}]),

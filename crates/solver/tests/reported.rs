@@ -191,6 +191,16 @@ fn the_cfl_limit_reported_is_where_runs_diverge() {
         ],
     );
     assert_eq!(report(&jittered).cfl_limit, None);
+    // A relaxed cloud is off the lattice at jitter 0 too.
+    let relaxed = scene(
+        "pulse2d",
+        &[
+            ("cloud", json!("relaxed")),
+            ("dx", json!(0.4)),
+            ("t_end", json!(0.001)),
+        ],
+    );
+    assert_eq!(report(&relaxed).cfl_limit, None);
     let lattice = scene(
         "pulse2d",
         &[

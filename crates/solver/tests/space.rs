@@ -245,6 +245,7 @@ fn the_third_dimension_is_refused_where_it_does_not_belong() {
             "boundary.left.kind",
         ),
         ("numerics.jitter", json!(0.1), "numerics.jitter"),
+        ("numerics.cloud", json!("relaxed"), "numerics.cloud"),
         ("numerics.method", json!("sph-printed"), "numerics.method"),
         (
             "numerics.integrator",

@@ -80,6 +80,41 @@ fn every_case_keeps_its_identity() {
         .all(|c| pinned.iter().any(|(name, _)| name == c)));
 }
 
+/// A cloud is its seed and its kind: two seeds or two clouds are two jobs,
+/// while a scene that names the default cloud is the scene that does not (and
+/// keeps the identity pinned above).
+#[test]
+fn the_cloud_and_its_seed_are_part_of_the_identity() {
+    let with = |sets: &[(&str, Value)]| {
+        let overrides: Vec<(String, Value)> = sets
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect();
+        let s = cspm_solver::scene::resolve(
+            case("pulse2d").unwrap().to_value(),
+            &overrides,
+            &Limits::default(),
+        )
+        .unwrap();
+        identity_at(R8, &s)
+    };
+    let pinned = "4e12ab5cc9e787ddce28adaaafb009003729852841a2d685872ff002549488c2";
+    assert_eq!(with(&[]), pinned);
+    assert_eq!(with(&[("numerics.cloud", json!("lattice"))]), pinned);
+    assert_ne!(with(&[("numerics.seed", json!(2))]), pinned);
+    let jittered = |seed: u64, cloud: &str| {
+        with(&[
+            ("jitter", json!(0.2)),
+            ("seed", json!(seed)),
+            ("cloud", json!(cloud)),
+        ])
+    };
+    assert_ne!(jittered(1, "lattice"), jittered(2, "lattice"));
+    assert_ne!(jittered(1, "relaxed"), jittered(2, "relaxed"));
+    assert_ne!(jittered(1, "lattice"), jittered(1, "relaxed"));
+    assert_eq!(jittered(3, "relaxed"), jittered(3, "relaxed"));
+}
+
 /// What `POST /v1/sweeps` stores of a plain, a search and a target sweep: each
 /// job's params, hash and chain state, and the sweep's plan, as the text the
 /// database holds.

@@ -6,6 +6,8 @@
 //!   lists, the constant stencil of an undisturbed lattice;
 //! - `exact`: the CAA workshop's Gaussian pulse (tabulated per time in r) and its
 //!   images about straight rigid or soft walls;
+//! - `cloud`: where the particles start (`numerics.cloud`): the lattice moved by
+//!   the seeded jitter, or that start relaxed to even spacing (blue noise);
 //! - `lattice`: the square lattice with virtual rows beyond each side and the
 //!   sides' image rules (p, normal and tangential velocity; corners by double
 //!   images).
@@ -15,6 +17,7 @@
 //! - `run`: the 2D run (the lattice's sides by field, the operators, the
 //!   leap-frog on (p, v_x, v_y)) driven by `run`'s shared loop.
 
+pub(crate) mod cloud;
 pub mod dispersion;
 pub mod exact;
 pub mod lattice;

@@ -304,25 +304,12 @@ impl Plane {
             y_min: s.domain.y_min(),
         };
         let mut cloud = lat.cloud();
-        let jitter = s.numerics.jitter;
-        if jitter > 0.0 {
-            use rand_core::{Rng, SeedableRng};
-            let mut rng = rand_xorshift::XorShiftRng::seed_from_u64(s.numerics.seed);
-            let mut u = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
-            // The boundary rows stay on the walls, as the 1D end particles do.
-            for iy in 1..grid.ny as isize - 1 {
-                for ix in 1..grid.nx as isize - 1 {
-                    let i = lat.index(ix, iy);
-                    cloud.pos[0][i] += jitter * dx * u();
-                    cloud.pos[1][i] += jitter * dx * u();
-                }
-            }
-        }
+        super::cloud::place(&mut cloud, &lat, &s.numerics);
         let fluid = lat.fluid();
         let (g_op, d_op) = Derivative::of(s.numerics.method);
         let cells = CellList::new(&cloud, kernel.support());
         let skips = s.numerics.skip.resolve();
-        let ops = if skips.uniform_stencil && jitter == 0.0 {
+        let ops = if skips.uniform_stencil && s.numerics.on_lattice() {
             // Every fluid row of an undisturbed lattice has the same neighbours
             // (the virtual rows complete each support): one row's weights are
             // every row's.
@@ -1121,7 +1108,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     };
     let mut monitor = Monitor::plain(scene, control, amplitude, energy_ref)
         .with_points(scene, |at| {
-            sys.weights_at([at[0], at[1]], s.numerics.jitter > 0.0)
+            sys.weights_at([at[0], at[1]], !s.numerics.on_lattice())
         });
     // The snapshot at t = 0 reads v at p's level, which the state holds until
     // the half kick: lent, not copied (the copy was on the solve's clock).

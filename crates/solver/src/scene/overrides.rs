@@ -13,7 +13,7 @@ use super::valid::ValidScene;
 pub fn expand_key(key: &str) -> String {
     match key {
         "dx" | "h_ratio" | "cfl" | "method" | "integrator" | "kinematics" | "t_end" | "kernel"
-        | "reuse_tolerance" | "jitter" | "seed" => format!("numerics.{key}"),
+        | "reuse_tolerance" | "jitter" | "seed" | "cloud" => format!("numerics.{key}"),
         "c0" | "rho0" => format!("medium.{key}"),
         "x_min" | "x_max" => format!("domain.{key}"),
         "omega" | "direction" | "scale" | "x0" => format!("wave.{key}"),

@@ -52,6 +52,8 @@ pub(crate) fn refuse_in_1d(s: &Scene) -> Result<(), SceneError> {
     only_2d("wave.y0", s.wave.y0.is_some())?;
     only_2d("wave.direction_deg", s.wave.direction_deg.is_some())?;
     only_2d("numerics.lattice", s.numerics.lattice.is_some())?;
+    // An evenly spaced line is the lattice: a relaxed cloud is a 2D cloud.
+    only_2d("numerics.cloud", !s.numerics.cloud.is_lattice())?;
     if s.numerics.method == Method::CspmFull {
         return Err(SceneError::new(
             "numerics.method",

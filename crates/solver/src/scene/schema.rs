@@ -641,6 +641,41 @@ pub struct Numerics {
     /// 2D only: how the particles are placed. Default (and only) `square`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lattice: Option<LatticeKind>,
+    /// 2D only: the particle cloud, `lattice` (default) or `relaxed` (blue noise,
+    /// even spacing without a lattice), either moved by `jitter`. Not written
+    /// when `lattice`, so scenes that do not set it keep their serialised form
+    /// (and identity).
+    #[serde(skip_serializing_if = "CloudKind::is_lattice")]
+    pub cloud: CloudKind,
+}
+
+impl Numerics {
+    /// Whether the particles start on the lattice: the lattice cloud, no jitter.
+    pub fn on_lattice(&self) -> bool {
+        self.cloud.is_lattice() && self.jitter == 0.0
+    }
+}
+
+/// Particle clouds in the plane (`numerics.cloud`), each then moved by
+/// `numerics.jitter`, seeded by `numerics.seed`, the boundary rows on the walls,
+/// one particle per lattice site.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CloudKind {
+    /// The lattice (moved by the jitter).
+    #[default]
+    Lattice,
+    /// Blue noise: each interior particle drawn about its site, then relaxed
+    /// by a few steps of a short-range repulsion between particles closer than
+    /// dx (even spacing without a lattice).
+    Relaxed,
+}
+
+impl CloudKind {
+    /// Whether this is the default, the (jittered) lattice.
+    pub fn is_lattice(&self) -> bool {
+        *self == CloudKind::Lattice
+    }
 }
 
 /// Particle lattices in the plane.
@@ -955,6 +990,7 @@ impl Default for Numerics {
             seed: 1,
             skip: Skip::default(),
             lattice: None,
+            cloud: CloudKind::Lattice,
         }
     }
 }

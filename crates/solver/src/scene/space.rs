@@ -143,6 +143,11 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
         "the 3D run is on the lattice (disordered clouds run in 1D and 2D)",
     )?;
     refuse(
+        "numerics.cloud",
+        !n.cloud.is_lattice(),
+        "the 3D run is on the lattice (relaxed clouds run in 2D)",
+    )?;
+    refuse(
         "numerics.lattice",
         n.lattice.is_some_and(|l| l != LatticeKind::Square),
         "the 3D lattice is cubic",

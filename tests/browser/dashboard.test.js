@@ -15,7 +15,9 @@
 // one dx against h/dx, from the stability route or a stand-in answer of its shape)
 // and pressure plots; a 2D job's pressure and error maps (canvas pixels against
 // the sign of p, colour bars against the JSON's min and max, the cross-section
-// against the JSON's row), a 3D job's layer through its centre and a 601 x 601 stand-in drawn (its time logged); progress and counts as the API gives them ("stopped", never
+// against the JSON's row), a 2D job's particles drawn under its pressure map
+// (one dot per particle where its x and y put it, a lattice and a relaxed
+// cloud), a 3D job's layer through its centre and a 601 x 601 stand-in drawn (its time logged); progress and counts as the API gives them ("stopped", never
 // "done", beside cancelled jobs); that a finished sweep's page still picks up a
 // rerun started elsewhere; cancel and rerun from the page; a phone viewport and a
 // resize. Saves desktop and phone screenshots. With SCREENSHOT_PAPER=1 it also
@@ -844,6 +846,75 @@ async function waitFinished(page, timeoutMs) {
       await waitFinished(page, 30000);
       await waitSeries(page, "plot-fields", (s) => ofKind(s, "p").length > 0, "no 1D pressure lines");
       assert(await page.locator("#map-block").isHidden(), "the 2D maps on a 1D sweep's page");
+    }
+    assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
+  });
+
+  await check("a 2D job's particles under its pressure map: one dot per particle where the JSON's x and y put it (lattice and relaxed clouds of a grid over numerics.cloud)", async () => {
+    const created = await postJson("/v1/sweeps", { name: "cloud", case: "pulse2d",
+      scene: { domain: { x_min: -10, x_max: 10, y_min: -10, y_max: 10 }, numerics: { dx: 1.0, t_end: 0.005, seed: 3 }, output: { fields: true, times: [0.005] } },
+      grid: { "numerics.cloud": ["lattice", "relaxed"] } });
+    await page.goto(`${base}/#/sweep/${created.id}`);
+    await waitFinished(page, 120000);
+    const rows = (await getJson(`/v1/sweeps/${created.id}/results`)).results;
+    assert(rows.length === 2 && rows.every((r) => r.status === "succeeded"), `rows ${JSON.stringify(rows.map((r) => [r.job_id, r.status]))}`);
+    for (const cloud of ["relaxed", "lattice"]) {
+      const row = rows.find((r) => r.params["numerics.cloud"] === cloud);
+      assert(row, `no ${cloud} job in ${JSON.stringify(rows.map((r) => r.params))}`);
+      await page.selectOption("#job-select", String(row.job_id));
+      await page.waitForFunction((n) => document.getElementById("map-title").textContent.includes(`job ${n}:`), row.job_id, { timeout: 10000 });
+      const job = await getJson(`/v1/jobs/${row.job_id}`);
+      const g = job.result.report.grid, s = job.result.report.snapshots[job.result.report.snapshots.length - 1];
+      const n = g.nx * g.ny;
+      assert(g.nx === 21 && g.ny === 21 && s.x.length === n && s.y.length === n && job.result.report.particles === n, `grid ${JSON.stringify(g)}, ${s.x.length} positions`);
+      const caption = await page.textContent("#map-cloud-caption");
+      assert(caption.includes(`all 21 × 21`) && caption.includes(`${cloud} cloud`) && (cloud === "lattice" || caption.includes("seed 3")), `caption "${caption}"`);
+      // The canvas: dark pixels in connected blobs, one per particle, each blob's
+      // centre where that particle is (canvas x right, y down from the top row).
+      const img = await page.evaluate(() => {
+        const c = document.getElementById("map-cloud");
+        return { w: c.width, h: c.height, count: Number(c.dataset.count), d: window.cspmDashboard.maps.cloud, data: Array.from(c.getContext("2d").getImageData(0, 0, c.width, c.height).data) };
+      });
+      const { d } = img;
+      assert(img.count === n && d.count === n && d.wx === 21 && d.wy === 21 && img.w === 21 * d.cell && img.h === 21 * d.cell, `drew ${img.count} of ${n} on ${img.w} x ${img.h} (${JSON.stringify(d)})`);
+      const dark = (o) => img.data[o] < 100 && img.data[o + 1] < 100 && img.data[o + 2] < 100 && img.data[o + 3] > 200;
+      const seen = new Uint8Array(img.w * img.h), blobs = [];
+      for (let start = 0; start < img.w * img.h; start++) {
+        if (seen[start] || !dark(start * 4)) continue;
+        let sx = 0, sy = 0, m = 0;
+        const stack = [start];
+        seen[start] = 1;
+        while (stack.length) {
+          const q = stack.pop(), qx = q % img.w, qy = Math.floor(q / img.w);
+          sx += qx + 0.5; sy += qy + 0.5; m++;
+          for (const [ax, ay] of [[1, 0], [-1, 0], [0, 1], [0, -1]]) {
+            const px = qx + ax, py = qy + ay, o = py * img.w + px;
+            if (px < 0 || py < 0 || px >= img.w || py >= img.h || seen[o] || !dark(o * 4)) continue;
+            seen[o] = 1;
+            stack.push(o);
+          }
+        }
+        blobs.push([sx / m, sy / m]);
+      }
+      assert(blobs.length === n, `${cloud}: ${blobs.length} dots on the canvas for ${n} particles`);
+      // Each particle's blob: the one whose centre is nearest where the JSON puts it.
+      const at = (k) => [(s.x[k] - (g.x_min - 0.5 * g.dx)) / g.dx * d.cell, ((g.y_min + (g.ny - 0.5) * g.dx) - s.y[k]) / g.dx * d.cell];
+      const used = new Set();
+      let moved = 0;
+      for (let k = 0; k < n; k++) {
+        const [px, py] = at(k);
+        let best = -1, bd = Infinity;
+        blobs.forEach(([bx, by], b) => { const e = Math.hypot(bx - px, by - py); if (e < bd) { bd = e; best = b; } });
+        assert(bd < 1 && !used.has(best), `${cloud}: particle ${k} at (${s.x[k]}, ${s.y[k]}): nearest dot ${bd.toFixed(2)} px away${used.has(best) ? ", another particle's" : ""}`);
+        used.add(best);
+        const ix = k % g.nx, iy = Math.floor(k / g.nx);
+        const site = [(ix + 0.5) * d.cell, (g.ny - 0.5 - iy) * d.cell];
+        if (Math.hypot(site[0] - px, site[1] - py) > 0.05 * d.cell) moved++;
+      }
+      // The relaxed cloud is off the lattice (all but the wall rows), the lattice on it.
+      const interior = (g.nx - 2) * (g.ny - 2);
+      assert(cloud === "relaxed" ? moved > 0.9 * interior : moved === 0, `${cloud}: ${moved} of ${interior} interior particles off their sites`);
+      await page.locator("#map-p-figure").screenshot({ path: path.join(artifacts, `cloud-${cloud}-desktop.png`) });
     }
     assert(pageErrors.length === 0, `page errors: ${pageErrors.join("; ")}`);
   });

@@ -3,9 +3,13 @@
 // p - p_exact, each a <canvas> of nx by ny pixels (one per particle, y up, drawn
 // once with ImageData and scaled up by CSS without smoothing) on a diverging
 // scale symmetric about 0 with its colour bar, and a cross-section of p and the
-// exact p along one row against x (uPlot, plots.js). A snapshot picker chooses
-// the time, a slider (or a click on a map) the row. A 3D run (grid.nz; x fastest,
-// then y, then z) is drawn as its layer through the pulse's centre (wave.z0).
+// exact p along one row against x (uPlot, plots.js). Under the pressure map, the
+// particles themselves (the cloud run: lattice, jittered or relaxed), one dot per
+// particle where the snapshot's x and y put it over the lattice's lines, all of
+// them or, on a grid wider than CLOUD_SIDE, the CLOUD_SIDE x CLOUD_SIDE around the
+// cross-section's row. A snapshot picker chooses the time, a slider (or a click
+// on a map) the row. A 3D run (grid.nz; x fastest, then y, then z) is drawn as
+// its layer through the pulse's centre (wave.z0).
 import { $, el } from "./dom.js";
 import { fmt } from "./format.js";
 import { chart } from "./plots.js";
@@ -33,8 +37,18 @@ export function lutIndex(v, max) {
 // Particles whose value is not finite (a diverged run's last snapshot).
 const NAN_RGB = [0, 0, 0];
 
+// The cloud's window: at most this many particles along each side, each in a
+// square of CLOUD_PX / side pixels (at least CLOUD_MIN_CELL), its dot a disc of
+// CLOUD_DOT of that square's side across.
+const CLOUD_SIDE = 60;
+const CLOUD_PX = 480;
+const CLOUD_MIN_CELL = 8;
+const CLOUD_DOT = 0.4;
+const CLOUD_INK = "#1d2330";
+const CLOUD_LINE = "#d5d9e1";
+
 // What is shown: the job, its report and the choices made on it.
-const state = { jobId: null, report: null, snaps: [], snap: null, row: null };
+const state = { jobId: null, report: null, snaps: [], snap: null, row: null, numerics: null };
 // Tests read what was drawn here (window.cspmDashboard.maps).
 const drawn = {};
 
@@ -75,6 +89,7 @@ export function renderMap(job) {
   const same = state.jobId === job.id && state.report && state.report.grid.nx === grid.nx && state.report.grid.ny === grid.ny && state.snap < snaps.length;
   state.report = report;
   state.snaps = snaps;
+  state.numerics = (job.scene && job.scene.numerics) || {};
   if (!same) {
     state.jobId = job.id;
     state.snap = snaps.length - 1;
@@ -135,6 +150,7 @@ function drawMaps() {
   $("map-block").dataset.drawMs = String(Math.round(drawn.ms));
   $("map-block").dataset.snapshot = String(s.t);
   markRow();
+  drawCloud();
 }
 
 // Draws `a` (or a - b) into the canvas `id`, nx by ny pixels, row iy at the
@@ -173,6 +189,62 @@ function drawField(id, a, b, nx, ny) {
   canvas.dataset.ny = String(ny);
   colorBar(`${id}-bar`, min, max, scale, bad);
   return { min, max, scale, bad };
+}
+
+// The particles of the snapshot shown (its x and y, stored as p is) in a window
+// of at most CLOUD_SIDE x CLOUD_SIDE lattice sites around the cross-section's
+// row and the middle column: each site a square cell, the lattice's lines
+// through the sites, each particle a dot where it is.
+function drawCloud() {
+  const s = state.snaps[state.snap];
+  const { nx, ny, x_min, y_min, dx } = state.report.grid;
+  const n = state.numerics || {};
+  const wx = Math.min(nx, CLOUD_SIDE), wy = Math.min(ny, CLOUD_SIDE);
+  const clamp = (v, hi) => Math.max(0, Math.min(hi, v));
+  const ix0 = clamp(Math.floor(nx / 2) - Math.floor(wx / 2), nx - wx);
+  const iy0 = clamp(state.row - Math.floor(wy / 2), ny - wy);
+  const cell = Math.max(CLOUD_MIN_CELL, Math.floor(CLOUD_PX / Math.max(wx, wy)));
+  const canvas = $("map-cloud");
+  canvas.width = wx * cell;
+  canvas.height = wy * cell;
+  canvas.parentElement.style.maxWidth = `${Math.round(CLOUD_PX * Math.min(1, wx / wy))}px`;
+  const ctx = canvas.getContext("2d");
+  ctx.fillStyle = "#ffffff";
+  ctx.fillRect(0, 0, canvas.width, canvas.height);
+  // Site (ix0 + a, iy0 + b) is the centre of cell (a, wy - 1 - b); a point
+  // (x, y) is at these canvas coordinates.
+  const left = x_min + (ix0 - 0.5) * dx, top = y_min + (iy0 + wy - 0.5) * dx;
+  const cx = (x) => ((x - left) / dx) * cell, cy = (y) => ((top - y) / dx) * cell;
+  ctx.strokeStyle = CLOUD_LINE;
+  ctx.lineWidth = 1;
+  ctx.beginPath();
+  for (let a = 0; a < wx; a++) { const x = Math.round(cx(x_min + (ix0 + a) * dx)) + 0.5; ctx.moveTo(x, 0); ctx.lineTo(x, canvas.height); }
+  for (let b = 0; b < wy; b++) { const y = Math.round(cy(y_min + (iy0 + b) * dx)) + 0.5; ctx.moveTo(0, y); ctx.lineTo(canvas.width, y); }
+  ctx.stroke();
+  ctx.fillStyle = CLOUD_INK;
+  const r = (CLOUD_DOT * cell) / 2;
+  let count = 0, offset = 0;
+  for (let b = 0; b < wy; b++) {
+    for (let a = 0; a < wx; a++) {
+      const k = (iy0 + b) * nx + ix0 + a;
+      const x = s.x[k], y = s.y ? s.y[k] : y_min + (iy0 + b) * dx;
+      if (x === null || y === null || !isFinite(x) || !isFinite(y)) continue;
+      ctx.beginPath();
+      ctx.arc(cx(x), cy(y), r, 0, 2 * Math.PI);
+      ctx.fill();
+      count++;
+      offset = Math.max(offset, Math.abs(x - (x_min + (ix0 + a) * dx)), Math.abs(y - (y_min + (iy0 + b) * dx)));
+    }
+  }
+  const cloud = n.cloud || "lattice", jitter = typeof n.jitter === "number" ? n.jitter : 0;
+  const which = wx === nx && wy === ny
+    ? `all ${nx} × ${ny}`
+    : `columns ${ix0}-${ix0 + wx - 1}, rows ${iy0}-${iy0 + wy - 1} of ${nx} × ${ny}`;
+  $("map-cloud-caption").textContent = `particles at t = ${fmt(s.t)} s (${which}): ${cloud} cloud, jitter ${fmt(jitter)}` +
+    (cloud !== "lattice" || jitter > 0 ? `, seed ${n.seed === undefined ? 1 : n.seed}` : "") +
+    `; the farthest ${fmt(offset / dx)} dx from its site`;
+  canvas.dataset.count = String(count);
+  drawn.cloud = { count, ix0, iy0, wx, wy, cell, left, top, dx, radius: r, offset: offset / dx };
 }
 
 // The bar: the scale from -scale to +scale with its ends labelled, and the
@@ -235,6 +307,7 @@ function setRow(iy) {
   $("map-row").value = String(state.row);
   markRow();
   drawCross();
+  drawCloud();
 }
 
 // The particle under the pointer on a map: [ix, iy].

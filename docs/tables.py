@@ -12,8 +12,8 @@ the file that holds it:
     docs/validation/paper.md            section4, kinematics, boundaries,
                                         walls_convergence, cfl_table, jitter, stability
     docs/validation/two-dimensions.md   plane_pulse, plane_duct, plane_angles, plane_jitter,
-                                        plane_stable, plane_absorbing, plane_stability,
-                                        plane_sweep
+                                        plane_stable, plane_stable_box, plane_absorbing,
+                                        plane_stability, plane_sweep
     docs/verification.md                verification, self_convergence, space_time
     docs/validation/three-dimensions.md space_pulse
 
@@ -582,6 +582,45 @@ def plane_stable():
         lim = f"{f['cfl_limit']:.4f}" if f.get("cfl_limit") else "-"
         t = f"{f['wall_s'] - f['solve_s']:.1f} + {f['solve_s']:.1f}"
         print(f"| {m} | {j} | " + " | ".join(cells) + f" | {o} | {pair} | {ratio} | {lim} | {t} |")
+    print()
+
+
+def plane_stable_box():
+    """Long runs of cspm-stable in a closed rigid box ([-8, 8]^2, dx 0.2, the CAA
+    pulse at the centre, output.exact = false): each cloud's limit from a short
+    run, then 20,000 steps at 0.9 of it; the lattice (cspm-full) and cspm-full on
+    the jittered cloud beside them."""
+    print("## cspm-stable in a closed rigid box, 20,000 steps at 0.9 of each cloud's limit\n")
+    box = ["--case", "pulse2d", "--dx", "0.2", "--set", "output.exact=false"]
+    for k, v in [("x_min", -8), ("x_max", 8), ("y_min", -8), ("y_max", 8)]:
+        box += ["--set", f"domain.{k}={v}"]
+    for side in ["left", "right", "bottom", "top"]:
+        box += ["--set", f"boundary.{side}.kind=rigid"]
+    configs = [("cspm-full", "lattice", "0", 1, 1.45), ("cspm-stable", "lattice", "0.3", 1, 1.45),
+               ("cspm-stable", "lattice", "0.3", 2, 1.45), ("cspm-stable", "lattice", "0.35", 3, 1.45),
+               ("cspm-stable", "lattice", "0.35", 1, 1.2), ("cspm-stable", "lattice", "0.2", 2, 1.2),
+               ("cspm-stable", "relaxed", "0", 1, 1.45), ("cspm-stable", "relaxed", "0.2", 1, 1.45),
+               ("cspm-full", "lattice", "0.3", 1, 1.45)]
+    def args(m, cloud, j, seed, h):
+        return [*box, "--method", m, "--set", f"numerics.cloud={cloud}", "--set",
+                f"numerics.jitter={j}", "--set", f"numerics.seed={seed}", "--set",
+                f"numerics.h_ratio={h}"]
+    print("| method | cloud | jitter (dx) | seed | h/dx | cfl_limit | CFL run | steps | status "
+          "| energy_drift | set-up, s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for m, cloud, j, seed, h in configs:
+        probe = run(*args(m, cloud, j, seed, h), "--t-end", "0.001")
+        # cspm-full on a disordered cloud reports no limit (its operator is not
+        # skew): it runs at the lattice's 0.9.
+        limit = probe.get("cfl_limit") or 2.7318
+        cfl = 0.9 * limit
+        t_end = 20000 * cfl * 0.2 / 340.0
+        r = run(*args(m, cloud, j, seed, h), "--cfl", f"{cfl:.6f}", "--t-end", f"{t_end:.6f}")
+        st = r["status"] if r["status"] == "ok" else f"diverged at step {r.get('diverged_at_step', '?')}"
+        drift = f"{r['energy_drift']:.2e}" if r.get("energy_drift") is not None else "-"
+        lim = f"{probe['cfl_limit']:.4f}" if probe.get("cfl_limit") else "-"
+        print(f"| {m} | {cloud} | {j} | {seed} | {h} | {lim} | {r['cfl']:.4f} | {r['steps_done']} "
+              f"| {st} | {drift} | {r['wall_s'] - r['solve_s']:.1f} |")
     print()
 
 

@@ -600,10 +600,18 @@ fn cspm_stable_keeps_the_energy_of_a_jittered_closed_box_where_cspm_full_gains_i
     // leap-frog's energy (p and v half a step apart) does is a bounded
     // oscillation of O(CFL^2), the lattice's own (measured: the same to 1e-5
     // at CFL 0.3 and 5e-4 at 1.9).
-    let times = ("output.times", json!([0.05, 0.1, 0.15]));
-    let long = [("cfl", json!(0.3)), ("t_end", json!(0.15)), times.clone()];
+    // Without the exact solution (its image count would refuse so long a
+    // run): 2,000 steps.
+    let times = ("output.times", json!([0.1, 0.3, 0.5, 0.7]));
+    let no_exact = ("output.exact", json!(false));
+    let long = [
+        ("cfl", json!(0.3)),
+        ("t_end", json!(0.7)),
+        times.clone(),
+        no_exact.clone(),
+    ];
     let out = solve(&jittered_box("cspm-stable", 0.3, &long));
-    assert!(out.steps > 400, "{} steps", out.steps);
+    assert!(out.steps >= 1980, "{} steps", out.steps);
     for snap in &out.snapshots {
         let drift = snap.energy / out.energy0 - 1.0;
         assert!(drift.abs() < 2e-3, "t {}: drift {drift}", snap.t);
@@ -618,7 +626,12 @@ fn cspm_stable_keeps_the_energy_of_a_jittered_closed_box_where_cspm_full_gains_i
     // At 0.9 of the limit measured on this cloud: stable, and no energy gained.
     let limit = out.cfl_limit.expect("a measured limit");
     assert!(limit > 0.5 && limit < 2.8, "limit {limit}");
-    let near_limit = [("cfl", json!(0.9 * limit)), ("t_end", json!(0.15)), times];
+    let near_limit = [
+        ("cfl", json!(0.9 * limit)),
+        ("t_end", json!(0.7)),
+        times,
+        no_exact,
+    ];
     let fast = solve(&jittered_box("cspm-stable", 0.3, &near_limit));
     for snap in &fast.snapshots {
         let drift = snap.energy / fast.energy0 - 1.0;

@@ -429,10 +429,11 @@ struct System {
     keep: Vec<bool>,
     /// Each row's block of `A A^T`, inverted on its kept conditions.
     diag_inv: Vec<f64>,
-    /// `A^T` by orbit: its coefficients' places (`q`) and their rows, so the
-    /// product is a gather over both cores, not a scatter.
+    /// `A^T` by orbit: its coefficients (a copy, in orbit order, so the
+    /// product streams them) and their rows; a gather over both cores, not a
+    /// scatter.
     t_start: Vec<usize>,
-    t_place: Vec<u32>,
+    t_coef: Vec<f64>,
     t_row: Vec<u32>,
 }
 
@@ -507,13 +508,14 @@ impl System {
             t_start[o + 1] += t_start[o];
         }
         let mut fill = t_start.clone();
-        let mut t_place = vec![0u32; a_orbit.len()];
+        let mut t_coef = vec![0.0; a_coef.len()];
         let mut t_row = vec![0u32; a_orbit.len()];
         for r in 0..rows {
             for q in a_start[r]..a_start[r + 1] {
                 let o = a_orbit[q] as usize;
-                t_place[fill[o]] = q as u32;
-                t_row[fill[o]] = r as u32;
+                let t = fill[o];
+                t_coef[t * m..(t + 1) * m].copy_from_slice(&a_coef[q * m..(q + 1) * m]);
+                t_row[t] = r as u32;
                 fill[o] += 1;
             }
         }
@@ -528,7 +530,7 @@ impl System {
             keep,
             diag_inv,
             t_start,
-            t_place,
+            t_coef,
             t_row,
         }
     }
@@ -539,9 +541,8 @@ impl System {
         u.par_iter_mut().enumerate().for_each(|(o, u)| {
             let mut s = 0.0;
             for t in self.t_start[o]..self.t_start[o + 1] {
-                let q = self.t_place[t] as usize;
                 let r = self.t_row[t] as usize;
-                let c = &self.a_coef[q * m..(q + 1) * m];
+                let c = &self.t_coef[t * m..(t + 1) * m];
                 let l = &lambda[r * m..(r + 1) * m];
                 for x in 0..m {
                     s += c[x] * l[x];
@@ -581,7 +582,16 @@ impl System {
     /// gradients preconditioned by a multigrid cycle; and the iterations.
     fn solve(&self, u0: &[f64], mg: &TwoLevel) -> (Vec<f64>, usize) {
         let n = self.rows * self.m;
-        let dot = |a: &[f64], b: &[f64]| a.par_iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+        // Partial sums over fixed chunks, added in order: the same bits on any
+        // number of threads.
+        let dot = |a: &[f64], b: &[f64]| {
+            a.par_chunks(4096)
+                .zip(b.par_chunks(4096))
+                .map(|(a, b)| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>())
+                .collect::<Vec<f64>>()
+                .iter()
+                .sum::<f64>()
+        };
         let mut res = vec![0.0; n];
         self.apply_a(u0, &mut res);
         for ((r, b), &k) in res.iter_mut().zip(&self.b).zip(&self.keep) {
@@ -652,6 +662,10 @@ struct TwoLevel {
     /// How many nodes apart two splines may be and still couple: their
     /// supports (1.5 spacings each side) and one kernel support between.
     reach: usize,
+    /// Each row's splines (`at_row`), found once: the cycle and the probing
+    /// read them hundreds of times.
+    splines_start: Vec<usize>,
+    splines: Vec<(u32, [f64; 4])>,
 }
 
 /// Smoothing sweeps before and after the coarse correction, and their damping.
@@ -733,9 +747,23 @@ impl TwoLevel {
             factor: Vec::new(),
             band: 0,
             reach: (3.0 + support / dx / spacing).floor() as usize,
+            splines_start: Vec::with_capacity(sys.rows + 1),
+            splines: Vec::new(),
         };
+        let mut list = Vec::new();
+        out.splines_start.push(0);
+        for r in 0..sys.rows {
+            out.at_row(r, sys.m, &sys.keep, &mut list);
+            out.splines
+                .extend(list.iter().map(|&(node, l)| (node as u32, l)));
+            out.splines_start.push(out.splines.len());
+        }
         out.factor_coarse(sys);
         out
+    }
+
+    fn splines_of(&self, r: usize) -> &[(u32, [f64; 4])] {
+        &self.splines[self.splines_start[r]..self.splines_start[r + 1]]
     }
 
     fn coarse_len(&self) -> usize {
@@ -812,7 +840,6 @@ impl TwoLevel {
         let mut x = vec![0.0; sys.rows * m];
         let mut t = vec![0.0; sys.orbits];
         let mut kx = vec![0.0; sys.rows * m];
-        let mut list = Vec::new();
         let node_axis = |node: usize, a: usize| (node / stride[a]) % self.nodes[a];
         for colour in 0..colours {
             let in_colour = |node: usize| {
@@ -823,23 +850,22 @@ impl TwoLevel {
                     node_axis(node, a) % step == want
                 })
             };
-            x.fill(0.0);
-            for r in 0..sys.rows {
-                self.at_row(r, m, &sys.keep, &mut list);
-                for &(node, l) in &list {
-                    if in_colour(node) {
+            x.par_chunks_mut(m).enumerate().for_each(|(r, xr)| {
+                xr.fill(0.0);
+                for &(node, l) in self.splines_of(r) {
+                    if in_colour(node as usize) {
                         for q in 0..m {
-                            x[r * m + q] += l[q];
+                            xr[q] += l[q];
                         }
                     }
                 }
-            }
+            });
             sys.apply_k(&x, &mut t, &mut kx);
             // Entry (j, k) for k of this colour: k is the colour's node nearest
             // j, found by rounding each axis to the colour.
             for r in 0..sys.rows {
-                self.at_row(r, m, &sys.keep, &mut list);
-                for &(j, l) in &list {
+                for &(j, l) in self.splines_of(r) {
+                    let j = j as usize;
                     let v: f64 = (0..m).map(|q| l[q] * kx[r * m + q]).sum();
                     if v == 0.0 {
                         continue;
@@ -936,24 +962,21 @@ impl TwoLevel {
         }
         sys.apply_k(&x, &mut t, &mut kx);
         let mut y = vec![0.0; self.coarse_len()];
-        let mut list = Vec::new();
         for row in 0..sys.rows {
-            self.at_row(row, m, &sys.keep, &mut list);
-            for &(node, l) in &list {
-                y[node] += (0..m)
+            for &(node, l) in self.splines_of(row) {
+                y[node as usize] += (0..m)
                     .map(|q| l[q] * (r[row * m + q] - kx[row * m + q]))
                     .sum::<f64>();
             }
         }
         self.coarse_solve(&mut y);
-        for row in 0..sys.rows {
-            self.at_row(row, m, &sys.keep, &mut list);
-            for &(node, l) in &list {
+        x.par_chunks_mut(m).enumerate().for_each(|(row, xr)| {
+            for &(node, l) in self.splines_of(row) {
                 for q in 0..m {
-                    x[row * m + q] += l[q] * y[node];
+                    xr[q] += l[q] * y[node as usize];
                 }
             }
-        }
+        });
         for _ in 0..SWEEPS {
             sys.apply_k(&x, &mut t, &mut kx);
             jacobi(&sys.diag_inv, m, r, &kx, &mut x);

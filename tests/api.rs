@@ -690,3 +690,77 @@ fn a_target_search_runs_as_chained_jobs_and_its_cheapest_is_served() {
     assert_eq!(code, 404, "{text}");
     assert!(server.stop().success());
 }
+
+/// A sweep of a closed box without its exact solution (`output.exact = false`,
+/// issue 35 item 5): refused for its image count with it, run without it; the rows'
+/// errors are null, each job's report says none was asked, and the convergence
+/// route fits no order from the nulls (each point excluded with its reason) but
+/// gives the probe's GCI and the self-convergence; the client prints it.
+#[test]
+fn a_closed_box_sweeps_without_its_exact_solution() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(&dir.path().join("s.db"), &[]);
+    let rigid = json!({"kind": "rigid"});
+    let scene = |exact: bool| {
+        json!({"domain": {"x_min": -8.0, "x_max": 8.0, "y_min": -8.0, "y_max": 8.0},
+               "wave": {"x0": 1.0, "y0": 0.5},
+               "boundary": {"left": rigid, "right": rigid, "bottom": rigid, "top": rigid},
+               "numerics": {"t_end": 1.0},
+               "output": {"exact": exact, "probes": [{"x": 2.0, "y": -3.0, "t": 0.5}]}})
+    };
+    let body = |exact: bool| json!({"case": "pulse2d", "scene": scene(exact), "grid": {"dx": [1.0, 0.5, 0.25]}});
+    let (code, err) = post_json(&server.url("/v1/sweeps"), &body(true));
+    assert_eq!(code, 422, "{err}");
+    assert_eq!(err["error"]["field"], "scene.wave.half_width", "{err}");
+    assert!(
+        err["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("output.exact = false"),
+        "{err}"
+    );
+    let id = submit(&server, &body(false));
+    let status = wait_finished(&server, id);
+    assert_eq!(status["counts"]["succeeded"], 3, "{status}");
+    let rows = results(&server, id);
+    for row in &rows {
+        assert!(
+            row["l_error"].is_null() && row["m_error"].is_null(),
+            "{row}"
+        );
+        assert!(row["probes"][0]["p"].is_f64(), "{row}");
+        assert!(row["probes"][0]["p_exact"].is_null(), "{row}");
+    }
+    let job = get_json(&server.url(&format!("/v1/jobs/{}", rows[0]["job_id"])));
+    let report = &job["result"]["report"];
+    assert!(report["energy_drift"].is_f64(), "{report}");
+    let last = report["snapshots"].as_array().unwrap().last().unwrap();
+    assert!(
+        last["notes"]["l_error"]
+            .as_str()
+            .is_some_and(|n| n.contains("output.exact = false")),
+        "{last}"
+    );
+    let conv = get_json(&server.url(&format!("/v1/sweeps/{id}/convergence")));
+    let g = &conv["convergence"][0];
+    assert_eq!(g["points"], json!([]), "{g}");
+    assert!(g["rate_l"].is_null() && g["order_l"].is_null(), "{g}");
+    let excluded = g["excluded"].as_array().unwrap();
+    assert_eq!(excluded.len(), 3, "{g}");
+    assert!(
+        excluded
+            .iter()
+            .all(|e| e["reason"].as_str().unwrap().starts_with("l_error is null")),
+        "{g}"
+    );
+    assert_eq!(g["gci"].as_array().unwrap().len(), 1, "{g}");
+    assert!(g["gci"][0]["p_exact"].is_null(), "{g}");
+    assert!(g["self"]["order"].is_f64(), "{g}");
+    let table = client(&server, &["convergence", &id.to_string()]);
+    assert!(
+        table.status.success(),
+        "{}",
+        String::from_utf8_lossy(&table.stderr)
+    );
+    assert!(server.stop().success());
+}

@@ -178,8 +178,9 @@ pub struct SelfConvergence {
     pub order: f64,
     /// Its 95 % interval (null with three grids, where the fit is exact).
     pub ci95: Option<[f64; 2]>,
-    /// The order through the coarsest and the finest difference alone.
-    pub endpoints: f64,
+    /// The order through the coarsest and the finest difference alone (null
+    /// where those two determine none: the difference does not shrink with dx).
+    pub endpoints: Option<f64>,
     /// Grids used, the finest included.
     pub points: usize,
     /// What the common points are: `samples` (the field sampled over the domain
@@ -285,7 +286,7 @@ fn self_convergence(points: &[Fields]) -> Option<SelfConvergence> {
     Some(SelfConvergence {
         order: o.fit,
         ci95: o.ci95,
-        endpoints: o.endpoints,
+        endpoints: Some(o.endpoints).filter(|e| e.is_finite()),
         points: o.points,
         over: if same_samples.is_some() {
             "samples"
@@ -643,6 +644,40 @@ mod tests {
         let own = g.self_convergence.as_ref().expect("self-convergence");
         assert!((own.order - 2.0).abs() < 1e-6, "{own:?}");
         assert!(space_time(&rows).is_empty());
+    }
+
+    /// Probes that do not converge (a closed box run long without its exact
+    /// solution, under-resolved): the differences grow as dx shrinks, their two
+    /// ends give no order (null, not NaN), and the groups read back as sent
+    /// (the client parses them).
+    #[test]
+    fn a_self_convergence_without_an_end_point_order_reads_back() {
+        let mk = |dx: f64, p: f64| ResultPoint {
+            params: json!({ "dx": dx }).as_object().unwrap().clone(),
+            dx,
+            particles: 100,
+            probes: vec![ProbeReport {
+                x: 2.0,
+                y: None,
+                z: None,
+                t: 0.5,
+                p: Some(p),
+                p_exact: None,
+            }],
+            ..ResultPoint::default()
+        };
+        let rows = [mk(0.1, 1.0), mk(0.2, 1.5), mk(0.4, 1.2)];
+        let groups = convergence(&rows);
+        let own = groups[0]
+            .self_convergence
+            .as_ref()
+            .expect("self-convergence");
+        assert!((own.differences[0] - 0.5).abs() < 1e-12, "{own:?}");
+        assert_eq!(own.endpoints, None, "{own:?}");
+        let text = serde_json::to_string(&groups).unwrap();
+        let back: Vec<ConvergenceGroup> = serde_json::from_str(&text).unwrap();
+        assert_eq!(back[0].self_convergence, groups[0].self_convergence);
+        assert_eq!(back[0].gci.len(), 1);
     }
 
     #[test]

@@ -349,9 +349,9 @@ impl<'a> Monitor<'a> {
             snapshots: self.snapshots,
             rows_rebuilt: 0,
             energy0,
-            probes: self.probes.finish(&exact),
+            probes: self.probes.finish(exact),
             samples: Vec::new(),
-            receivers: self.receivers.finish(&exact),
+            receivers: self.receivers.finish(exact),
             dispersion: None,
             solve_s,
         }

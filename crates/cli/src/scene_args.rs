@@ -33,7 +33,8 @@ pub struct SceneArgs {
     pub h_ratio: Option<f64>,
     /// Derivative operator: cspm, sph (linearised; alias sph-linear), sph-printed
     /// (eq. 17/19 as printed), cspm-adjoint, or in 2D and 3D cspm-full (the full
-    /// corrective matrix).
+    /// corrective matrix) and cspm-stable (skew and exact for linear fields on any
+    /// cloud: energy-stable).
     #[arg(long)]
     pub method: Option<String>,
     /// End time, s (a case's snapshot times past it are dropped; times given with

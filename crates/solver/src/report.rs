@@ -136,8 +136,9 @@ pub struct RunReport {
     /// (Lanczos at set-up, `space::stable`).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub cfl_limit: Option<f64>,
-    /// Set when `cfl` is above a `cfl_limit` measured on the run's own cloud:
-    /// the run went ahead, and says so.
+    /// Set when `cfl` is above a `cfl_limit` measured on the run's own cloud
+    /// (the run went ahead, and says so), and for a 2D method other than
+    /// `cspm-stable` on a disordered cloud, which no CFL makes stable.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub cfl_warning: Option<String>,
     /// Time step, s.
@@ -400,7 +401,7 @@ impl RunReport {
             cfl: scene.cfl(),
             cfl_requested: s.numerics.cfl,
             cfl_limit: out.cfl_limit.or_else(|| cfl_limit(scene)),
-            cfl_warning: cfl_warning(scene.cfl(), out.cfl_limit),
+            cfl_warning: cfl_warning(scene, out.cfl_limit),
             dt: out.dt,
             steps: out.steps,
             steps_done: out.steps_done,
@@ -448,8 +449,21 @@ impl RunReport {
 }
 
 /// Says so when the run's CFL is above the limit measured on its own cloud.
-fn cfl_warning(cfl: f64, limit: Option<f64>) -> Option<String> {
-    let limit = limit?;
+fn cfl_warning(scene: &ValidScene, limit: Option<f64>) -> Option<String> {
+    let n = &scene.scene().numerics;
+    if scene.dims() == 2 && !n.on_lattice() && n.method != crate::scene::Method::CspmStable {
+        // Measured: cspm, cspm-full and sph all grow on jittered clouds, in a
+        // closed rigid box too (docs/validation/two-dimensions.md).
+        return Some(format!(
+            "{} is not energy-stable on a disordered cloud: it grows at any CFL; \
+             cspm-stable is",
+            serde_json::to_value(n.method)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_owned))
+                .unwrap_or_default()
+        ));
+    }
+    let (cfl, limit) = (scene.cfl(), limit?);
     (cfl > limit).then(|| {
         format!(
             "CFL {cfl} is above this cloud's limit {limit:.4}: the leap-frog grows the \

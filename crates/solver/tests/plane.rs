@@ -693,3 +693,22 @@ fn cspm_stable_on_jittered_particles_converges_near_the_lattice() {
     // On the lattice it is cspm-full, to the bit.
     assert_eq!(err(0.4, "cspm-stable", 0.0), err(0.4, "cspm-full", 0.0));
 }
+
+#[test]
+fn a_method_that_grows_on_a_disordered_cloud_is_flagged_in_its_report() {
+    let report = |method: &str, jitter: f64| {
+        let s = small_pulse(
+            0.4,
+            &[
+                ("method", json!(method)),
+                ("numerics.jitter", json!(jitter)),
+            ],
+        );
+        let out = run(&s, &Control::default());
+        cspm_solver::report::RunReport::new(&s, &out, 0.0).cfl_warning
+    };
+    let w = report("cspm-full", 0.2).expect("a warning");
+    assert!(w.starts_with("cspm-full is not energy-stable"), "{w}");
+    assert_eq!(report("cspm-full", 0.0), None);
+    assert_eq!(report("cspm-stable", 0.2), None);
+}

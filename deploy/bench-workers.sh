@@ -2,6 +2,7 @@
 # Jobs per second with 1, 2 and 3 `cspm worker` processes (one job at a time each)
 # on PostgreSQL and on SQLite, for cheap and for expensive jobs (BENCHMARKS.md).
 # Usage: deploy/bench-workers.sh CSPM_BINARY POSTGRES_URL
+# (CSPM_BINARY built with `--features postgres`: cargo build --release --features postgres)
 # Each run gets a fresh schema (PostgreSQL) or file (SQLite): jobs with a result
 # already stored would be reused, not run. Only 127.0.0.1 is contacted.
 set -euo pipefail

@@ -9,9 +9,7 @@ use crate::common;
 use std::process::Output;
 use std::time::{Duration, Instant};
 
-use common::{
-    cspm, get, get_json, http, post_json, results, submit, wait_finished, wait_for, Server,
-};
+use common::{cspm, get, get_json, post_json, results, submit, wait_finished, wait_for, Server};
 use serde_json::{json, Value};
 
 /// `cspm sweep status ID --watch` on a terminal (util-linux `script` gives it a
@@ -66,15 +64,10 @@ fn paper_sweep_over_http_matches_cspm_run_and_converges_at_second_order() {
     let server = Server::start(&dir.path().join("x.db"), &[]);
     let body = json!({"case": "pulse",
         "grid": {"dx": [0.02, 0.04, 0.06, 0.08, 0.1], "cfl": [0.1], "method": ["cspm", "sph"]}});
-    let r = http()
-        .post(server.url("/v1/sweeps"))
-        .header("content-type", "application/json")
-        .body(body.to_string())
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201);
-    let location = r.headers()["location"].to_str().unwrap().to_string();
-    let created: Value = r.json().unwrap();
+    let r = common::post(&server.url("/v1/sweeps"), &body);
+    assert_eq!(r.status, 201, "{}", r.text);
+    let location = r.header("location").to_string();
+    let created = r.json();
     assert_eq!(
         (created["jobs"].as_i64(), created["reused"].as_i64()),
         (Some(10), Some(0))

@@ -15,19 +15,12 @@ const TOKEN: &str = "tok-9f3c1e7a52d84b06-ccbe";
 fn post(server: &Server, path: &str, auth: Option<&str>, body: &Value) -> (u16, String, Value) {
     let mut request = http()
         .post(server.url(path))
-        .header("content-type", "application/json")
-        .body(body.to_string());
+        .header("content-type", "application/json");
     if let Some(value) = auth {
         request = request.header("authorization", value);
     }
-    let r = request.send().unwrap();
-    let status = r.status().as_u16();
-    let www = r
-        .headers()
-        .get("www-authenticate")
-        .map(|v| v.to_str().unwrap().to_string())
-        .unwrap_or_default();
-    let text = r.text().unwrap();
+    let r = common::reply(request.send(body.to_string()));
+    let (status, www, text) = (r.status, r.header("www-authenticate").to_string(), r.text);
     assert!(!text.contains(TOKEN), "the token is in a body: {text}");
     (status, www, serde_json::from_str(&text).unwrap())
 }

@@ -518,3 +518,27 @@ fn bench_finds_the_cheapest_configuration_for_a_target() {
         );
     }
 }
+
+/// Built without the `postgres` feature (README's `cargo run --profile quick --
+/// serve`), every command that opens a database refuses a PostgreSQL URL at once,
+/// exit status 2, naming the feature and hiding the password. `.ci/run` builds with
+/// the feature (`--all-features`), where `distributed.rs` runs on PostgreSQL instead.
+#[cfg(not(feature = "postgres"))]
+#[test]
+fn postgres_url_needs_the_postgres_feature() {
+    let url = "postgres://cspm:s3cret@127.0.0.1:1/cspm";
+    for args in [
+        vec!["serve", "--database", url],
+        vec!["worker", "--database", url],
+    ] {
+        let out = cspm(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("built without PostgreSQL")
+                && stderr.contains("--features postgres")
+                && !stderr.contains("s3cret"),
+            "{args:?}: {stderr}"
+        );
+    }
+}

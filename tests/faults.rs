@@ -152,15 +152,10 @@ fn a_full_disk_gets_503_workers_carry_on_and_all_recovers_once_space_is_freed() 
     // Writes are refused cleanly, reads go on.
     let dx: Vec<f64> = (0..50).map(|i| 0.05 + 0.001 * f64::from(i)).collect();
     let b_body = json!({"name": "during", "case": "pulse", "grid": {"dx": dx}});
-    let r = common::http()
-        .post(server.url("/v1/sweeps"))
-        .header("content-type", "application/json")
-        .body(b_body.to_string())
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 503);
-    assert_eq!(r.headers()["retry-after"], "5");
-    let refused: Value = r.json().unwrap();
+    let r = common::post(&server.url("/v1/sweeps"), &b_body);
+    assert_eq!(r.status, 503, "{}", r.text);
+    assert_eq!(r.header("retry-after"), "5");
+    let refused = r.json();
     assert_error_shape(&refused);
     assert_eq!(refused["error"]["code"], "unavailable");
     let status = get_json(&server.url(&format!("/v1/sweeps/{a}")));

@@ -621,7 +621,7 @@ const LAYERS: [(&str, &[&str]); 5] = [
 ];
 
 /// What the solver must build without: it does no I/O and knows nothing of async.
-const NOT_IN_THE_SOLVER: [&str; 5] = ["tokio", "sqlx", "axum", "hyper", "reqwest"];
+const NOT_IN_THE_SOLVER: [&str; 6] = ["tokio", "sqlx", "axum", "hyper", "reqwest", "ureq"];
 
 /// The packages a manifest depends on to build (normal and build dependencies, for
 /// every target; not dev-dependencies).

@@ -44,21 +44,15 @@ fn percentile(sorted: &[Duration], p: f64) -> Duration {
 }
 
 fn client_loop(base: String, stop_at: Instant, counter: Arc<AtomicU64>) -> ClientLog {
-    let http = reqwest::blocking::Client::builder()
-        .no_proxy()
-        .timeout(Duration::from_secs(60))
-        .build()
-        .unwrap();
+    let http = common::http_with_timeout(Duration::from_secs(60));
     let mut log = ClientLog::default();
+    // `request` sends when called: its latency is the call's and the body's reading.
     let send = |log: &mut ClientLog,
                 kind: &'static str,
-                request: reqwest::blocking::RequestBuilder|
+                request: &dyn Fn() -> Result<ureq::http::Response<ureq::Body>, ureq::Error>|
      -> Option<(u16, String)> {
         let start = Instant::now();
-        match request.send().and_then(|r| {
-            let status = r.status().as_u16();
-            r.text().map(|t| (status, t))
-        }) {
+        match common::try_reply(request()).map(|r| (r.status, r.text)) {
             Ok((status, text)) => {
                 log.samples.push(Sample {
                     kind,
@@ -85,13 +79,11 @@ fn client_loop(base: String, stop_at: Instant, counter: Arc<AtomicU64>) -> Clien
         let body = json!({"name": format!("load {k}"), "case": "pulse",
             "scene": {"numerics": {"t_end": t_end}, "output": {"times": [t_end]}},
             "grid": {"dx": [0.1], "cfl": [0.1, 0.2]}});
-        let Some((status, text)) = send(
-            &mut log,
-            "submit",
+        let Some((status, text)) = send(&mut log, "submit", &|| {
             http.post(format!("{base}/v1/sweeps"))
                 .header("content-type", "application/json")
-                .body(body.to_string()),
-        ) else {
+                .send(body.to_string())
+        }) else {
             continue;
         };
         if status != 201 {
@@ -104,11 +96,9 @@ fn client_loop(base: String, stop_at: Instant, counter: Arc<AtomicU64>) -> Clien
             created["jobs"].as_i64().unwrap(),
         );
         log.created.push((id, jobs));
-        if let Some((status, text)) = send(
-            &mut log,
-            "status",
-            http.get(format!("{base}/v1/sweeps/{id}")),
-        ) {
+        if let Some((status, text)) = send(&mut log, "status", &|| {
+            http.get(format!("{base}/v1/sweeps/{id}")).call()
+        }) {
             let total = serde_json::from_str::<Value>(&text)
                 .ok()
                 .and_then(|v| v["total"].as_i64());
@@ -118,11 +108,9 @@ fn client_loop(base: String, stop_at: Instant, counter: Arc<AtomicU64>) -> Clien
                 ));
             }
         }
-        if let Some((status, text)) = send(
-            &mut log,
-            "list",
-            http.get(format!("{base}/v1/sweeps?limit=20")),
-        ) {
+        if let Some((status, text)) = send(&mut log, "list", &|| {
+            http.get(format!("{base}/v1/sweeps?limit=20")).call()
+        }) {
             if status != 200 {
                 log.problems.push(format!("list: {status} {text}"));
             }

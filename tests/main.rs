@@ -8,6 +8,10 @@ mod auth;
 mod cli;
 mod common;
 mod crash;
+// On PostgreSQL, so with cspm's `postgres` feature only (`.ci/run` builds with
+// `--all-features`); without it `cli::postgres_url_needs_the_postgres_feature` checks
+// the refusal instead.
+#[cfg(feature = "postgres")]
 mod distributed;
 mod faults;
 mod imports;

@@ -86,7 +86,7 @@ fn solver_manifest_has_no_async_or_database() {
         .split("\n[")
         .next()
         .unwrap();
-    for banned in ["tokio", "sqlx", "axum", "hyper", "reqwest"] {
+    for banned in ["tokio", "sqlx", "axum", "hyper", "reqwest", "ureq"] {
         assert!(
             !deps.contains(banned),
             "cspm-solver must not depend on {banned}"
@@ -377,5 +377,30 @@ fn readme_is_short_and_its_test_command_is_cis() {
     assert!(
         readme.lines().any(|line| line.trim().ends_with("-- serve")),
         "README.md shows how to start the service"
+    );
+    // CI builds once: clippy checks the same packages with the same profile and
+    // features as the test command (the `postgres` feature on both), so the build
+    // scripts' output (libsqlite3-sys's C) and the features' choices are shared.
+    let clippy = ci
+        .lines()
+        .map(str::trim)
+        .find(|line| line.starts_with("cargo clippy"))
+        .expect(".ci/run runs clippy");
+    let clippy_args: Vec<&str> = clippy
+        .split(" -- ")
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .skip(2)
+        .filter(|arg| *arg != "--all-targets")
+        .collect();
+    let test_args: Vec<&str> = command.split_whitespace().skip(2).collect();
+    assert_eq!(
+        clippy_args, test_args,
+        "clippy ({clippy}) and the tests ({command}) build different things"
+    );
+    assert!(
+        test_args.contains(&"--all-features"),
+        "CI's tests build the `postgres` feature, so the PostgreSQL tests run: {command}"
     );
 }

@@ -10,7 +10,7 @@ root=$PWD
 # another, e.g. target/release/cspm.
 bin="${CSPM_BIN:-${CARGO_TARGET_DIR:-target}/quick/cspm}"
 if [ ! -x "$bin" ]; then
-  echo "no $bin: run cargo build --profile quick (or cargo test --profile quick --workspace) first"; exit 1
+  echo "no $bin: run cargo build --profile quick (or cargo test --profile quick --workspace --all-features) first"; exit 1
 fi
 tmp=$(mktemp -d)
 log="$tmp/serve.log"

@@ -216,19 +216,81 @@ impl Server {
 }
 
 /// A blocking client that talks to the server directly (no proxy from the
-/// environment).
-pub fn http() -> reqwest::blocking::Client {
-    reqwest::blocking::Client::builder()
-        .no_proxy()
-        .timeout(Duration::from_secs(30))
+/// environment), and takes a 4xx or 5xx as an answer, not an error.
+pub fn http() -> ureq::Agent {
+    http_with_timeout(Duration::from_secs(30))
+}
+
+/// [`http`] with another timeout for the whole of each request.
+pub fn http_with_timeout(timeout: Duration) -> ureq::Agent {
+    ureq::Agent::config_builder()
+        .proxy(None)
+        .timeout_global(Some(timeout))
+        .http_status_as_error(false)
         .build()
-        .unwrap()
+        .new_agent()
+}
+
+/// An answer: its status, headers and body.
+pub struct Reply {
+    pub status: u16,
+    pub headers: ureq::http::HeaderMap,
+    pub text: String,
+}
+
+impl Reply {
+    /// The body as JSON.
+    pub fn json(&self) -> Value {
+        serde_json::from_str(&self.text)
+            .unwrap_or_else(|e| panic!("not JSON ({e}), status {}: {}", self.status, self.text))
+    }
+
+    /// A header's value, "" without it.
+    pub fn header(&self, name: &str) -> &str {
+        self.headers
+            .get(name)
+            .map(|v| v.to_str().unwrap())
+            .unwrap_or_default()
+    }
+}
+
+/// The answer to a request sent with [`http`]'s agent (`.call()` or `.send(body)`),
+/// body read whole, or the transport error.
+pub fn try_reply(
+    response: Result<ureq::http::Response<ureq::Body>, ureq::Error>,
+) -> Result<Reply, ureq::Error> {
+    let mut response = response?;
+    let text = response
+        .body_mut()
+        .with_config()
+        .limit(u64::MAX)
+        .read_to_string()?;
+    Ok(Reply {
+        status: response.status().as_u16(),
+        headers: response.headers().clone(),
+        text,
+    })
+}
+
+/// [`try_reply`], which must reach the server.
+pub fn reply(response: Result<ureq::http::Response<ureq::Body>, ureq::Error>) -> Reply {
+    try_reply(response).unwrap()
+}
+
+/// POST a JSON body (with [`http`]'s agent): the answer.
+pub fn post(url: &str, body: &Value) -> Reply {
+    reply(
+        http()
+            .post(url)
+            .header("content-type", "application/json")
+            .send(body.to_string()),
+    )
 }
 
 /// GET: status and body text.
 pub fn get(url: &str) -> (u16, String) {
-    let r = http().get(url).send().unwrap();
-    (r.status().as_u16(), r.text().unwrap())
+    let r = reply(http().get(url).call());
+    (r.status, r.text)
 }
 
 /// GET, expecting 200 and JSON.
@@ -240,14 +302,8 @@ pub fn get_json(url: &str) -> Value {
 
 /// POST a JSON body: status and the JSON answer.
 pub fn post_json(url: &str, body: &Value) -> (u16, Value) {
-    let r = http()
-        .post(url)
-        .header("content-type", "application/json")
-        .body(body.to_string())
-        .send()
-        .unwrap();
-    let status = r.status().as_u16();
-    (status, serde_json::from_str(&r.text().unwrap()).unwrap())
+    let r = post(url, body);
+    (r.status, r.json())
 }
 
 /// Submits `body`, expecting 201; returns the sweep id.

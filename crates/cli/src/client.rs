@@ -257,12 +257,13 @@ fn watch_status(client: &Client, id: i64, interval: Duration) -> anyhow::Result<
     }
 }
 
-/// A blocking HTTP client of one server.
+/// A blocking HTTP client of one server (ureq: plain HTTP/1.1 on std's sockets, no
+/// async runtime and no TLS, as the service speaks).
 struct Client {
     base: String,
-    http: reqwest::blocking::Client,
-    /// `Bearer TOKEN`, marked sensitive so it is never printed.
-    authorization: Option<reqwest::header::HeaderValue>,
+    http: ureq::Agent,
+    /// `Bearer TOKEN`; the struct has no `Debug`, so it is never printed.
+    authorization: Option<String>,
 }
 
 impl Client {
@@ -270,18 +271,24 @@ impl Client {
         if !(base.starts_with("http://") || base.starts_with("https://")) {
             return Err(UsageError(format!("--server {base}: expected an http:// URL")).into());
         }
-        let http = reqwest::blocking::Client::builder()
-            .timeout(Duration::from_secs(60))
+        let http = ureq::Agent::config_builder()
+            .timeout_global(Some(Duration::from_secs(60)))
             // The service is reached directly, not through a proxy from the environment.
-            .no_proxy()
+            .proxy(None)
+            // A 4xx or 5xx is an answer whose body says why, not a transport error.
+            .http_status_as_error(false)
             .build()
-            .context("building the HTTP client")?;
+            .new_agent();
         let authorization = match token {
             Some(token) => {
-                let mut value =
-                    reqwest::header::HeaderValue::from_str(&format!("Bearer {}", token.expose()))
-                        .map_err(|_| UsageError("the token is not a valid header value".into()))?;
-                value.set_sensitive(true);
+                let value = format!("Bearer {}", token.expose());
+                // What a header may carry: visible ASCII, spaces and tabs.
+                if !value
+                    .bytes()
+                    .all(|b| b == b'\t' || (b' '..=b'~').contains(&b))
+                {
+                    return Err(UsageError("the token is not a valid header value".into()).into());
+                }
                 Some(value)
             }
             None => None,
@@ -294,28 +301,40 @@ impl Client {
     }
 
     fn get(&self, path: &str) -> anyhow::Result<String> {
-        self.send(self.http.get(format!("{}{path}", self.base)))
+        let mut request = self.http.get(format!("{}{path}", self.base));
+        if let Some(value) = &self.authorization {
+            request = request.header("authorization", value);
+        }
+        self.read(request.call())
     }
 
     fn post(&self, path: &str, json_body: Vec<u8>) -> anyhow::Result<String> {
-        self.send(
-            self.http
-                .post(format!("{}{path}", self.base))
-                .header(reqwest::header::CONTENT_TYPE, "application/json")
-                .body(json_body),
-        )
+        let mut request = self
+            .http
+            .post(format!("{}{path}", self.base))
+            .header("content-type", "application/json");
+        if let Some(value) = &self.authorization {
+            request = request.header("authorization", value);
+        }
+        self.read(request.send(&json_body[..]))
     }
 
-    fn send(&self, request: reqwest::blocking::RequestBuilder) -> anyhow::Result<String> {
-        let request = match &self.authorization {
-            Some(value) => request.header(reqwest::header::AUTHORIZATION, value.clone()),
-            None => request,
-        };
-        let response = request
-            .send()
-            .with_context(|| format!("cannot reach the server at {}", self.base))?;
+    /// The body of a success, else the error body as one line: a [`UsageError`] for
+    /// a 4xx.
+    fn read(
+        &self,
+        response: Result<ureq::http::Response<ureq::Body>, ureq::Error>,
+    ) -> anyhow::Result<String> {
+        let mut response =
+            response.with_context(|| format!("cannot reach the server at {}", self.base))?;
         let status = response.status();
-        let text = response.text().context("reading the response")?;
+        // Results and tables of large sweeps can pass ureq's 10 MB default.
+        let text = response
+            .body_mut()
+            .with_config()
+            .limit(u64::MAX)
+            .read_to_string()
+            .context("reading the response")?;
         if status.is_success() {
             return Ok(text);
         }

@@ -75,8 +75,26 @@ impl SettingsArgs {
         if let Some(workers) = self.workers {
             settings.workers.count = workers;
         }
+        let postgres_built = cspm_queue::Backend::Postgres.is_built();
+        check_backend(&settings.database.target(), postgres_built)?;
         Ok(settings)
     }
+}
+
+/// Refuses, before anything is opened, a database this binary cannot open: a
+/// PostgreSQL URL when it was built without the `postgres` feature (`postgres_built`),
+/// saying how to build one that can.
+fn check_backend(target: &str, postgres_built: bool) -> Result<(), UsageError> {
+    if cspm_queue::Backend::of_url(target) == cspm_queue::Backend::Postgres && !postgres_built {
+        return Err(UsageError(format!(
+            "database {}: this cspm was built without PostgreSQL; build it with the \
+             `postgres` feature: cargo run --profile quick --features postgres -- serve \
+             (or cargo build --profile quick --features postgres, \
+             cargo install --locked --path crates/cli --features postgres)",
+            serve::redact(target)
+        )));
+    }
+    Ok(())
 }
 
 /// `cspm serve`.
@@ -252,4 +270,22 @@ fn cmd_run(args: &scene_args::SceneArgs) -> anyhow::Result<()> {
     let report = RunReport::new(&scene, &out, wall);
     println!("{}", serde_json::to_string(&report)?);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_postgres_url_without_the_postgres_feature_says_how_to_build_it() {
+        let url = "postgres://cspm:s3cret@127.0.0.1:5432/cspm";
+        let UsageError(message) = check_backend(url, false).unwrap_err();
+        assert!(message.contains("`postgres` feature"), "{message}");
+        assert!(message.contains("--features postgres"), "{message}");
+        assert!(!message.contains("s3cret"), "{message}");
+        assert!(check_backend("postgresql://u@h/db", false).is_err());
+        assert!(check_backend(url, true).is_ok());
+        assert!(check_backend("cspm.db", false).is_ok());
+        assert!(check_backend("sqlite://cspm.db", false).is_ok());
+    }
 }

@@ -51,6 +51,19 @@ pub enum QueueError {
     /// Options passed to the queue or the worker loop are unusable.
     #[error("invalid options: {0}")]
     InvalidOptions(String),
+
+    /// The database URL names a backend this build of the queue was compiled
+    /// without: a `postgres://` URL needs the crate's `postgres` feature.
+    #[error(
+        "this build has no {backend} driver: it needs the `{feature}` cargo feature \
+         (e.g. `cargo build --features {feature}`)"
+    )]
+    NotBuilt {
+        /// `"PostgreSQL"`.
+        backend: &'static str,
+        /// The cargo feature that builds it in, `"postgres"`.
+        feature: &'static str,
+    },
 }
 
 impl QueueError {
@@ -72,15 +85,14 @@ impl QueueError {
     pub fn is_unavailable(&self) -> bool {
         match self {
             QueueError::Database(sqlx::Error::Database(e)) => {
+                #[cfg(feature = "postgres")]
                 if let Some(pg) = e.try_downcast_ref::<sqlx::postgres::PgDatabaseError>() {
-                    sqlstate_is_unavailable(pg.code())
-                } else if e.try_downcast_ref::<sqlx::sqlite::SqliteError>().is_some() {
-                    e.code()
+                    return sqlstate_is_unavailable(pg.code());
+                }
+                e.try_downcast_ref::<sqlx::sqlite::SqliteError>().is_some()
+                    && e.code()
                         .and_then(|c| c.parse::<i32>().ok())
                         .is_some_and(sqlite_code_is_unavailable)
-                } else {
-                    false
-                }
             }
             QueueError::Database(
                 sqlx::Error::Io(_) | sqlx::Error::PoolTimedOut | sqlx::Error::PoolClosed,

@@ -156,6 +156,16 @@ impl Backend {
         }
     }
 
+    /// Whether this build can open the backend: SQLite always, PostgreSQL with the
+    /// crate's `postgres` feature (else [`Queue::open_url`] refuses its URLs with
+    /// [`QueueError::NotBuilt`]).
+    pub const fn is_built(self) -> bool {
+        match self {
+            Backend::Sqlite => true,
+            Backend::Postgres => cfg!(feature = "postgres"),
+        }
+    }
+
     /// `"sqlite"` or `"postgres"`.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -318,6 +328,17 @@ impl Queue {
         })
     }
 
+    /// Without the `postgres` feature there is no PostgreSQL driver to open `url` with.
+    #[cfg(not(feature = "postgres"))]
+    async fn open_postgres(_url: &str, options: QueueOptions) -> Result<Queue> {
+        Queue::check_options(&options)?;
+        Err(QueueError::NotBuilt {
+            backend: "PostgreSQL",
+            feature: "postgres",
+        })
+    }
+
+    #[cfg(feature = "postgres")]
     async fn open_postgres(url: &str, options: QueueOptions) -> Result<Queue> {
         Queue::check_options(&options)?;
         sqlx::any::install_default_drivers();
@@ -506,6 +527,31 @@ mod tests {
         assert_eq!(Backend::of_url("postgresql://u@h/db"), Backend::Postgres);
         assert_eq!(Backend::of_url("sqlite://cspm.db"), Backend::Sqlite);
         assert_eq!(Backend::of_url("data/cspm.db"), Backend::Sqlite);
+    }
+
+    /// Without the `postgres` feature a PostgreSQL URL is refused before any
+    /// connection, with the feature that builds it in.
+    #[tokio::test]
+    async fn a_postgres_url_needs_the_postgres_feature() {
+        assert!(Backend::Sqlite.is_built());
+        assert_eq!(Backend::Postgres.is_built(), cfg!(feature = "postgres"));
+        if cfg!(feature = "postgres") {
+            return;
+        }
+        let e = Queue::open_url("postgres://u@127.0.0.1:1/db", QueueOptions::default())
+            .await
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                QueueError::NotBuilt {
+                    feature: "postgres",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("`postgres` cargo feature"), "{e}");
     }
 
     #[test]

@@ -14,6 +14,7 @@ use cspm_queue::{
 };
 use serde_json::{json, Value};
 use tempfile::TempDir;
+#[cfg(feature = "postgres")]
 use tokio::sync::RwLockReadGuard;
 
 /// Options for tests: short backoff so retries happen quickly.
@@ -32,6 +33,7 @@ pub enum TestDb {
     /// A schema of its own in the PostgreSQL database of `CSPM_TEST_POSTGRES_URL`
     /// (left behind: CI's database is thrown away with its cluster), and the test's
     /// share of that database ([`crate::POSTGRES_DATABASE`]).
+    #[cfg(feature = "postgres")]
     Postgres(
         #[allow(dead_code)] String,
         #[allow(dead_code)] RwLockReadGuard<'static, ()>,
@@ -63,6 +65,18 @@ pub async fn fresh_database() -> Option<(TestDb, String)> {
         let path = path.to_str().expect("a UTF-8 temp dir").to_owned();
         return Some((TestDb::Sqlite(dir), path));
     }
+    fresh_postgres_database().await
+}
+
+/// [`fresh_database`] on PostgreSQL (the `postgres` module, built with the feature).
+#[cfg(not(feature = "postgres"))]
+async fn fresh_postgres_database() -> Option<(TestDb, String)> {
+    unreachable!("the PostgreSQL tests are built with the `postgres` feature only")
+}
+
+/// [`fresh_database`] on PostgreSQL: a new schema of `CSPM_TEST_POSTGRES_URL`'s database.
+#[cfg(feature = "postgres")]
+async fn fresh_postgres_database() -> Option<(TestDb, String)> {
     let Ok(url) = std::env::var("CSPM_TEST_POSTGRES_URL") else {
         // CI starts a server and sets the URL: there a missing one is a failure, not
         // tests that pass without running.
@@ -88,6 +102,7 @@ pub async fn fresh_database() -> Option<(TestDb, String)> {
 /// A schema no other test uses on the PostgreSQL database `url` names, held (with a
 /// share of [`crate::POSTGRES_DATABASE`], taken first) by the [`TestDb`], and the URL
 /// that reaches it: see [`create_schema`].
+#[cfg(feature = "postgres")]
 pub async fn fresh_postgres_schema(url: &str) -> (TestDb, String) {
     let shared = crate::POSTGRES_DATABASE.read().await;
     let (schema, url) = create_schema(url).await;
@@ -99,6 +114,7 @@ pub async fn fresh_postgres_schema(url: &str) -> (TestDb, String) {
 /// there: every test starts from an empty database, and tests run in parallel. The URL
 /// ends in its `options` parameter, so more `%20-c%20name%3Dvalue` settings may be
 /// appended to it. The caller holds [`crate::POSTGRES_DATABASE`], shared or alone.
+#[cfg(feature = "postgres")]
 pub async fn create_schema(url: &str) -> (String, String) {
     use sqlx::Connection;
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);

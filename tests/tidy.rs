@@ -1,7 +1,8 @@
 //! Keeps the documentation honest: every path ARCHITECTURE.md names exists, every
 //! relative link of README.md, ARCHITECTURE.md, BENCHMARKS.md and docs/ resolves,
 //! README's test command is the one CI runs, the docs' examples are what the code
-//! serves, and the solver's manifest has no async or database dependency.
+//! serves, the solver's manifest has no async or database dependency, and
+//! PostgreSQL is built only when asked for.
 
 use std::path::Path;
 
@@ -402,5 +403,67 @@ fn readme_is_short_and_its_test_command_is_cis() {
     assert!(
         test_args.contains(&"--all-features"),
         "CI's tests build the `postgres` feature, so the PostgreSQL tests run: {command}"
+    );
+}
+
+/// The newcomer's build leaves PostgreSQL out (issue 34: README's `cargo run
+/// --profile quick -- serve` from a cold clone within 150 s on two cores,
+/// BENCHMARKS.md "Cold build"): sqlx's `postgres` driver is turned on by the
+/// crates' `postgres` features only, none of which is a default or asked for by
+/// another crate's dependency on it; README's command asks for no feature.
+#[test]
+fn postgres_is_built_only_when_asked_for() {
+    let workspace: toml::Table = std::fs::read_to_string(root().join("Cargo.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let sqlx = &workspace["workspace"]["dependencies"]["sqlx"];
+    assert!(
+        !sqlx["features"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f.as_str() == Some("postgres")),
+        "the workspace's sqlx turns PostgreSQL on for every build: {sqlx:?}"
+    );
+    let mut with_the_feature = Vec::new();
+    for entry in std::fs::read_dir(root().join("crates")).unwrap() {
+        let path = entry.unwrap().path().join("Cargo.toml");
+        let manifest: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+        let name = manifest["package"]["name"].as_str().unwrap().to_owned();
+        let features = manifest.get("features").and_then(|f| f.as_table());
+        if let Some(default) = features.and_then(|f| f.get("default")) {
+            assert!(
+                !format!("{default:?}").contains("postgres"),
+                "{name}: PostgreSQL is in its default features: {default:?}"
+            );
+        }
+        if features.is_some_and(|f| f.contains_key("postgres")) {
+            with_the_feature.push(name.clone());
+        }
+        for key in ["dependencies", "build-dependencies"] {
+            let Some(deps) = manifest.get(key).and_then(|d| d.as_table()) else {
+                continue;
+            };
+            for (dep, spec) in deps {
+                let asked = spec
+                    .get("features")
+                    .map(|f| format!("{f:?}"))
+                    .unwrap_or_default();
+                assert!(
+                    !asked.contains("postgres"),
+                    "{name}: its {key} on {dep} turn PostgreSQL on for every build: {asked}"
+                );
+            }
+        }
+    }
+    with_the_feature.sort();
+    assert_eq!(with_the_feature, ["cspm", "cspm-api", "cspm-queue"]);
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert!(
+        readme
+            .lines()
+            .any(|line| line.trim() == "cargo run --profile quick -- serve"),
+        "README.md's service command is the default build's"
     );
 }

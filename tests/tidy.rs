@@ -467,3 +467,46 @@ fn postgres_is_built_only_when_asked_for() {
         "README.md's service command is the default build's"
     );
 }
+
+/// Two more cuts of the cold build (BENCHMARKS.md, "Cold build"): `cspm` compiles
+/// no HTTP client crate (`cspm sweep` speaks HTTP on std's sockets,
+/// crates/cli/src/http.rs; the tests' ureq is a dev-dependency), and `Cargo.lock`
+/// keeps `idna_adapter` at 1.0, the `idna` crate's documented switch to no
+/// Unicode back end (no ICU4X: some 20 crates). The URLs parsed here are
+/// `postgres://` and `sqlite://` ones, not special schemes in the URL standard, so
+/// their hosts never go through IDNA (`cargo update` moves it to 1.2 again: then
+/// `cargo update -p idna_adapter --precise 1.0.0`).
+#[test]
+fn the_binary_builds_no_http_client_and_no_unicode_tables() {
+    let manifest: toml::Table = std::fs::read_to_string(root().join("crates/cli/Cargo.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let deps = manifest["dependencies"].as_table().unwrap();
+    for client in [
+        "reqwest",
+        "ureq",
+        "hyper-util",
+        "isahc",
+        "attohttpc",
+        "minreq",
+    ] {
+        assert!(
+            !deps.contains_key(client),
+            "cspm depends on {client}: the client is src/http.rs"
+        );
+    }
+    let lock = std::fs::read_to_string(root().join("Cargo.lock")).unwrap();
+    let adapter = lock
+        .split("[[package]]")
+        .find(|p| p.contains("name = \"idna_adapter\""))
+        .expect("idna_adapter in Cargo.lock");
+    assert!(
+        adapter.contains("version = \"1.0."),
+        "idna_adapter left 1.0 (cargo update -p idna_adapter --precise 1.0.0): {adapter}"
+    );
+    assert!(
+        !lock.contains("name = \"icu_"),
+        "Cargo.lock has ICU4X crates again"
+    );
+}

@@ -257,28 +257,22 @@ fn watch_status(client: &Client, id: i64, interval: Duration) -> anyhow::Result<
     }
 }
 
-/// A blocking HTTP client of one server (ureq: plain HTTP/1.1 on std's sockets, no
-/// async runtime and no TLS, as the service speaks).
+/// A blocking HTTP client of one server ([`crate::http`]: plain HTTP/1.1 on std's
+/// sockets, no async runtime, no proxy and no TLS, as the service speaks).
 struct Client {
     base: String,
-    http: ureq::Agent,
+    origin: crate::http::Origin,
     /// `Bearer TOKEN`; the struct has no `Debug`, so it is never printed.
     authorization: Option<String>,
 }
 
+/// How long a connect, a read or a write may wait.
+const TIMEOUT: Duration = Duration::from_secs(60);
+
 impl Client {
     fn new(base: &str, token: Option<Token>) -> anyhow::Result<Self> {
-        if !(base.starts_with("http://") || base.starts_with("https://")) {
-            return Err(UsageError(format!("--server {base}: expected an http:// URL")).into());
-        }
-        let http = ureq::Agent::config_builder()
-            .timeout_global(Some(Duration::from_secs(60)))
-            // The service is reached directly, not through a proxy from the environment.
-            .proxy(None)
-            // A 4xx or 5xx is an answer whose body says why, not a transport error.
-            .http_status_as_error(false)
-            .build()
-            .new_agent();
+        let origin = crate::http::Origin::parse(base)
+            .map_err(|what| UsageError(format!("--server {base}: {what}")))?;
         let authorization = match token {
             Some(token) => {
                 let value = format!("Bearer {}", token.expose());
@@ -295,51 +289,39 @@ impl Client {
         };
         Ok(Client {
             base: base.trim_end_matches('/').to_string(),
-            http,
+            origin,
             authorization,
         })
     }
 
     fn get(&self, path: &str) -> anyhow::Result<String> {
-        let mut request = self.http.get(format!("{}{path}", self.base));
-        if let Some(value) = &self.authorization {
-            request = request.header("authorization", value);
-        }
-        self.read(request.call())
+        self.send("GET", path, None)
     }
 
     fn post(&self, path: &str, json_body: Vec<u8>) -> anyhow::Result<String> {
-        let mut request = self
-            .http
-            .post(format!("{}{path}", self.base))
-            .header("content-type", "application/json");
-        if let Some(value) = &self.authorization {
-            request = request.header("authorization", value);
-        }
-        self.read(request.send(&json_body[..]))
+        self.send("POST", path, Some(&json_body))
     }
 
     /// The body of a success, else the error body as one line: a [`UsageError`] for
     /// a 4xx.
-    fn read(
-        &self,
-        response: Result<ureq::http::Response<ureq::Body>, ureq::Error>,
-    ) -> anyhow::Result<String> {
-        let mut response =
-            response.with_context(|| format!("cannot reach the server at {}", self.base))?;
-        let status = response.status();
-        // Results and tables of large sweeps can pass ureq's 10 MB default.
-        let text = response
-            .body_mut()
-            .with_config()
-            .limit(u64::MAX)
-            .read_to_string()
-            .context("reading the response")?;
-        if status.is_success() {
+    fn send(&self, method: &str, path: &str, json_body: Option<&[u8]>) -> anyhow::Result<String> {
+        let mut headers = Vec::new();
+        if json_body.is_some() {
+            headers.push(("content-type", "application/json"));
+        }
+        if let Some(value) = &self.authorization {
+            headers.push(("authorization", value.as_str()));
+        }
+        let (status, body) = self
+            .origin
+            .request(method, path, &headers, json_body, TIMEOUT)
+            .with_context(|| format!("cannot reach the server at {}", self.base))?;
+        let text = String::from_utf8(body).context("reading the response: not UTF-8")?;
+        if (200..300).contains(&status) {
             return Ok(text);
         }
-        let line = error_line(status.as_u16(), &text);
-        if status.is_client_error() {
+        let line = error_line(status, &text);
+        if (400..500).contains(&status) {
             Err(UsageError(line).into())
         } else {
             Err(anyhow::anyhow!(line))

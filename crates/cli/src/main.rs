@@ -3,6 +3,7 @@
 
 mod bench;
 mod client;
+mod http;
 mod progress;
 mod scene_args;
 mod serve;

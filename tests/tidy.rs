@@ -1,7 +1,8 @@
 //! Keeps the documentation honest: every path ARCHITECTURE.md names exists, every
 //! relative link of README.md, ARCHITECTURE.md, BENCHMARKS.md and docs/ resolves,
 //! README's test command is the one CI runs, the docs' examples are what the code
-//! serves, and the solver's manifest has no async or database dependency.
+//! serves, the solver's manifest has no async or database dependency, and
+//! PostgreSQL is built only when asked for.
 
 use std::path::Path;
 
@@ -86,7 +87,7 @@ fn solver_manifest_has_no_async_or_database() {
         .split("\n[")
         .next()
         .unwrap();
-    for banned in ["tokio", "sqlx", "axum", "hyper", "reqwest"] {
+    for banned in ["tokio", "sqlx", "axum", "hyper", "reqwest", "ureq"] {
         assert!(
             !deps.contains(banned),
             "cspm-solver must not depend on {banned}"
@@ -377,5 +378,135 @@ fn readme_is_short_and_its_test_command_is_cis() {
     assert!(
         readme.lines().any(|line| line.trim().ends_with("-- serve")),
         "README.md shows how to start the service"
+    );
+    // CI builds once: clippy checks the same packages with the same profile and
+    // features as the test command (the `postgres` feature on both), so the build
+    // scripts' output (libsqlite3-sys's C) and the features' choices are shared.
+    let clippy = ci
+        .lines()
+        .map(str::trim)
+        .find(|line| line.starts_with("cargo clippy"))
+        .expect(".ci/run runs clippy");
+    let clippy_args: Vec<&str> = clippy
+        .split(" -- ")
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .skip(2)
+        .filter(|arg| *arg != "--all-targets")
+        .collect();
+    let test_args: Vec<&str> = command.split_whitespace().skip(2).collect();
+    assert_eq!(
+        clippy_args, test_args,
+        "clippy ({clippy}) and the tests ({command}) build different things"
+    );
+    assert!(
+        test_args.contains(&"--all-features"),
+        "CI's tests build the `postgres` feature, so the PostgreSQL tests run: {command}"
+    );
+}
+
+/// The newcomer's build leaves PostgreSQL out (issue 34: README's `cargo run
+/// --profile quick -- serve` from a cold clone within 150 s on two cores,
+/// BENCHMARKS.md "Cold build"): sqlx's `postgres` driver is turned on by the
+/// crates' `postgres` features only, none of which is a default or asked for by
+/// another crate's dependency on it; README's command asks for no feature.
+#[test]
+fn postgres_is_built_only_when_asked_for() {
+    let workspace: toml::Table = std::fs::read_to_string(root().join("Cargo.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let sqlx = &workspace["workspace"]["dependencies"]["sqlx"];
+    assert!(
+        !sqlx["features"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f.as_str() == Some("postgres")),
+        "the workspace's sqlx turns PostgreSQL on for every build: {sqlx:?}"
+    );
+    let mut with_the_feature = Vec::new();
+    for entry in std::fs::read_dir(root().join("crates")).unwrap() {
+        let path = entry.unwrap().path().join("Cargo.toml");
+        let manifest: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+        let name = manifest["package"]["name"].as_str().unwrap().to_owned();
+        let features = manifest.get("features").and_then(|f| f.as_table());
+        if let Some(default) = features.and_then(|f| f.get("default")) {
+            assert!(
+                !format!("{default:?}").contains("postgres"),
+                "{name}: PostgreSQL is in its default features: {default:?}"
+            );
+        }
+        if features.is_some_and(|f| f.contains_key("postgres")) {
+            with_the_feature.push(name.clone());
+        }
+        for key in ["dependencies", "build-dependencies"] {
+            let Some(deps) = manifest.get(key).and_then(|d| d.as_table()) else {
+                continue;
+            };
+            for (dep, spec) in deps {
+                let asked = spec
+                    .get("features")
+                    .map(|f| format!("{f:?}"))
+                    .unwrap_or_default();
+                assert!(
+                    !asked.contains("postgres"),
+                    "{name}: its {key} on {dep} turn PostgreSQL on for every build: {asked}"
+                );
+            }
+        }
+    }
+    with_the_feature.sort();
+    assert_eq!(with_the_feature, ["cspm", "cspm-api", "cspm-queue"]);
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert!(
+        readme
+            .lines()
+            .any(|line| line.trim() == "cargo run --profile quick -- serve"),
+        "README.md's service command is the default build's"
+    );
+}
+
+/// Two more cuts of the cold build (BENCHMARKS.md, "Cold build"): `cspm` compiles
+/// no HTTP client crate (`cspm sweep` speaks HTTP on std's sockets,
+/// crates/cli/src/http.rs; the tests' ureq is a dev-dependency), and `Cargo.lock`
+/// keeps `idna_adapter` at 1.0, the `idna` crate's documented switch to no
+/// Unicode back end (no ICU4X: some 20 crates). The URLs parsed here are
+/// `postgres://` and `sqlite://` ones, not special schemes in the URL standard, so
+/// their hosts never go through IDNA (`cargo update` moves it to 1.2 again: then
+/// `cargo update -p idna_adapter --precise 1.0.0`).
+#[test]
+fn the_binary_builds_no_http_client_and_no_unicode_tables() {
+    let manifest: toml::Table = std::fs::read_to_string(root().join("crates/cli/Cargo.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let deps = manifest["dependencies"].as_table().unwrap();
+    for client in [
+        "reqwest",
+        "ureq",
+        "hyper-util",
+        "isahc",
+        "attohttpc",
+        "minreq",
+    ] {
+        assert!(
+            !deps.contains_key(client),
+            "cspm depends on {client}: the client is src/http.rs"
+        );
+    }
+    let lock = std::fs::read_to_string(root().join("Cargo.lock")).unwrap();
+    let adapter = lock
+        .split("[[package]]")
+        .find(|p| p.contains("name = \"idna_adapter\""))
+        .expect("idna_adapter in Cargo.lock");
+    assert!(
+        adapter.contains("version = \"1.0."),
+        "idna_adapter left 1.0 (cargo update -p idna_adapter --precise 1.0.0): {adapter}"
+    );
+    assert!(
+        !lock.contains("name = \"icu_"),
+        "Cargo.lock has ICU4X crates again"
     );
 }

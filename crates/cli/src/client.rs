@@ -257,70 +257,71 @@ fn watch_status(client: &Client, id: i64, interval: Duration) -> anyhow::Result<
     }
 }
 
-/// A blocking HTTP client of one server.
+/// A blocking HTTP client of one server ([`crate::http`]: plain HTTP/1.1 on std's
+/// sockets, no async runtime, no proxy and no TLS, as the service speaks).
 struct Client {
     base: String,
-    http: reqwest::blocking::Client,
-    /// `Bearer TOKEN`, marked sensitive so it is never printed.
-    authorization: Option<reqwest::header::HeaderValue>,
+    origin: crate::http::Origin,
+    /// `Bearer TOKEN`; the struct has no `Debug`, so it is never printed.
+    authorization: Option<String>,
 }
+
+/// How long a connect, a read or a write may wait.
+const TIMEOUT: Duration = Duration::from_secs(60);
 
 impl Client {
     fn new(base: &str, token: Option<Token>) -> anyhow::Result<Self> {
-        if !(base.starts_with("http://") || base.starts_with("https://")) {
-            return Err(UsageError(format!("--server {base}: expected an http:// URL")).into());
-        }
-        let http = reqwest::blocking::Client::builder()
-            .timeout(Duration::from_secs(60))
-            // The service is reached directly, not through a proxy from the environment.
-            .no_proxy()
-            .build()
-            .context("building the HTTP client")?;
+        let origin = crate::http::Origin::parse(base)
+            .map_err(|what| UsageError(format!("--server {base}: {what}")))?;
         let authorization = match token {
             Some(token) => {
-                let mut value =
-                    reqwest::header::HeaderValue::from_str(&format!("Bearer {}", token.expose()))
-                        .map_err(|_| UsageError("the token is not a valid header value".into()))?;
-                value.set_sensitive(true);
+                let value = format!("Bearer {}", token.expose());
+                // What a header may carry: visible ASCII, spaces and tabs.
+                if !value
+                    .bytes()
+                    .all(|b| b == b'\t' || (b' '..=b'~').contains(&b))
+                {
+                    return Err(UsageError("the token is not a valid header value".into()).into());
+                }
                 Some(value)
             }
             None => None,
         };
         Ok(Client {
             base: base.trim_end_matches('/').to_string(),
-            http,
+            origin,
             authorization,
         })
     }
 
     fn get(&self, path: &str) -> anyhow::Result<String> {
-        self.send(self.http.get(format!("{}{path}", self.base)))
+        self.send("GET", path, None)
     }
 
     fn post(&self, path: &str, json_body: Vec<u8>) -> anyhow::Result<String> {
-        self.send(
-            self.http
-                .post(format!("{}{path}", self.base))
-                .header(reqwest::header::CONTENT_TYPE, "application/json")
-                .body(json_body),
-        )
+        self.send("POST", path, Some(&json_body))
     }
 
-    fn send(&self, request: reqwest::blocking::RequestBuilder) -> anyhow::Result<String> {
-        let request = match &self.authorization {
-            Some(value) => request.header(reqwest::header::AUTHORIZATION, value.clone()),
-            None => request,
-        };
-        let response = request
-            .send()
+    /// The body of a success, else the error body as one line: a [`UsageError`] for
+    /// a 4xx.
+    fn send(&self, method: &str, path: &str, json_body: Option<&[u8]>) -> anyhow::Result<String> {
+        let mut headers = Vec::new();
+        if json_body.is_some() {
+            headers.push(("content-type", "application/json"));
+        }
+        if let Some(value) = &self.authorization {
+            headers.push(("authorization", value.as_str()));
+        }
+        let (status, body) = self
+            .origin
+            .request(method, path, &headers, json_body, TIMEOUT)
             .with_context(|| format!("cannot reach the server at {}", self.base))?;
-        let status = response.status();
-        let text = response.text().context("reading the response")?;
-        if status.is_success() {
+        let text = String::from_utf8(body).context("reading the response: not UTF-8")?;
+        if (200..300).contains(&status) {
             return Ok(text);
         }
-        let line = error_line(status.as_u16(), &text);
-        if status.is_client_error() {
+        let line = error_line(status, &text);
+        if (400..500).contains(&status) {
             Err(UsageError(line).into())
         } else {
             Err(anyhow::anyhow!(line))

@@ -326,8 +326,11 @@ impl Plane {
         let cells = CellList::new(&cloud, kernel.support());
         let skips = s.numerics.skip.resolve();
         let ops = if let Some(mirrors) = &mirrors {
-            let (grad, _) = stable::weights(&kernel, &cloud, &cells, &fluid, mirrors, dx);
-            Ops::Rows { grad, div: None }
+            let grad = crate::space::stable::build(&kernel, &cloud, &cells, &fluid, mirrors, dx);
+            Ops::Rows {
+                grad: grad.weights,
+                div: None,
+            }
         } else if skips.uniform_stencil && s.numerics.on_lattice() {
             // Every fluid row of an undisturbed lattice has the same neighbours
             // (the virtual rows complete each support): one row's weights are

@@ -4,8 +4,7 @@
 //! [`crate::space::stable`] over them, and the cloud's own stability limit.
 
 use super::lattice::Lattice;
-use super::operators::{CellList, Cloud, Weights};
-use crate::kernel::CubicSpline;
+use super::operators::{Cloud, Weights};
 use crate::space::stable::{self, Image, Mirrors, Wall};
 
 /// One side as the images see it: whether it mirrors, and its lines across
@@ -65,20 +64,6 @@ fn is_fluid(lat: &Lattice, i: usize) -> bool {
     (p..p + lat.nx).contains(&ix) && (p..p + lat.ny).contains(&iy)
 }
 
-/// The operator on the fluid rows, and the largest violation of its
-/// consistency conditions.
-pub(super) fn weights(
-    kernel: &CubicSpline,
-    cloud: &Cloud,
-    cells: &CellList,
-    fluid: &[usize],
-    mirrors: &Mirrors<2>,
-    dx: f64,
-) -> (Weights, f64) {
-    let built = stable::build(kernel, cloud, cells, fluid, mirrors, dx);
-    (built.weights, built.residual)
-}
-
 /// Lanczos steps for the cloud's stability limit: on a jittered patch the
 /// largest eigenvalue after 60 steps is within 1e-3 of that after 250
 /// (`space::stable`'s tests); Lanczos approaches it from below, so the limit
@@ -126,11 +111,14 @@ pub(super) fn cfl_limit(
 
 #[cfg(test)]
 mod tests {
+    use super::super::operators::CellList;
     use super::*;
+    use crate::kernel::CubicSpline;
+    use crate::scene::Numerics;
     use crate::space::operators::Derivative;
 
     /// A lattice of `nx` by `ny` with every side a mirror, its lines as the run
-    /// makes them, optionally jittered inside.
+    /// makes them, jittered inside as a run's cloud is.
     fn boxed(nx: usize, ny: usize, jitter: f64) -> (Lattice, Cloud, [Vec<usize>; 4]) {
         let kernel = CubicSpline::plane(1.45);
         let pad = kernel.support().ceil() as usize;
@@ -143,20 +131,12 @@ mod tests {
             y_min: 0.0,
         };
         let mut cloud = lat.cloud();
-        let mut s = 11u64;
-        let mut rnd = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        let numerics = Numerics {
+            jitter,
+            seed: 11,
+            ..Numerics::default()
         };
-        for iy in 1..ny as isize - 1 {
-            for ix in 1..nx as isize - 1 {
-                let i = lat.index(ix, iy);
-                cloud.pos[0][i] += jitter * rnd();
-                cloud.pos[1][i] += jitter * rnd();
-            }
-        }
+        super::super::cloud::place(&mut cloud, &lat, &numerics);
         let (nxi, nyi, p) = (nx as isize, ny as isize, pad as isize);
         let lines = std::array::from_fn(|k| {
             let mut lines = Vec::new();
@@ -177,9 +157,10 @@ mod tests {
         (lat, cloud, lines)
     }
 
-    #[test]
-    fn on_a_walled_lattice_the_start_meets_every_condition_and_stays() {
-        let (lat, mut cloud, lines) = boxed(12, 10, 0.0);
+    /// `cspm-stable` on [`boxed`]'s cloud with its images: the cloud, its cells,
+    /// its fluid rows and the operator.
+    fn built(nx: usize, jitter: f64) -> (Cloud, CellList, Vec<usize>, stable::Built<2>) {
+        let (lat, mut cloud, lines) = boxed(nx, 10, jitter);
         let sides = std::array::from_fn(|k| SideLines {
             mirrors: true,
             lines: &lines[k],
@@ -189,6 +170,13 @@ mod tests {
         let cells = CellList::new(&cloud, kernel.support());
         let fluid = lat.fluid();
         let built = stable::build(&kernel, &cloud, &cells, &fluid, &mirrors, 1.0);
+        (cloud, cells, fluid, built)
+    }
+
+    #[test]
+    fn on_a_walled_lattice_the_start_meets_every_condition_and_stays() {
+        let (cloud, cells, fluid, built) = built(12, 0.0);
+        let kernel = CubicSpline::plane(1.45);
         assert_eq!(built.iterations, 0, "residual {}", built.residual);
         let full = Weights::build(Derivative::CspmFull, &kernel, &cloud, &cells, &fluid);
         for d in 0..2 {
@@ -200,16 +188,7 @@ mod tests {
 
     #[test]
     fn in_a_jittered_box_the_conditions_hold() {
-        let (lat, mut cloud, lines) = boxed(40, 10, 0.3);
-        let sides = std::array::from_fn(|k| SideLines {
-            mirrors: true,
-            lines: &lines[k],
-        });
-        let mirrors = place_images(&lat, sides, &mut cloud);
-        let kernel = CubicSpline::plane(1.45);
-        let cells = CellList::new(&cloud, kernel.support());
-        let fluid = lat.fluid();
-        let built = stable::build(&kernel, &cloud, &cells, &fluid, &mirrors, 1.0);
+        let (_, _, _, built) = built(40, 0.3);
         assert!(
             built.residual < 1e-9,
             "residual {} after {}",

@@ -1138,13 +1138,9 @@ mod tests {
         let mut c = Cloud::default();
         let mut rows = Vec::new();
         let m = n + 2 * pad;
-        let mut s = 7u64;
-        let mut rnd = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        use rand_core::{Rng, SeedableRng};
+        let mut rng = rand_xorshift::XorShiftRng::seed_from_u64(7);
+        let mut rnd = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
         for iy in 0..m {
             for ix in 0..m {
                 let inside = (pad..pad + n).contains(&ix) && (pad..pad + n).contains(&iy);
@@ -1162,19 +1158,22 @@ mod tests {
         (c, rows)
     }
 
+    /// The operator on [`patch`]'s cloud, with the cloud, its cells and rows.
+    fn built(n: usize, jitter: f64) -> (Cloud<2>, CellList<2>, Vec<usize>, Built<2>) {
+        let (cloud, rows) = patch(n, 3, jitter);
+        let cells = CellList::new(&cloud, kernel().support());
+        let mirrors = Mirrors::none(cloud.len());
+        let built = build(&kernel(), &cloud, &cells, &rows, &mirrors, 1.0);
+        (cloud, cells, rows, built)
+    }
+
+    fn kernel() -> CubicSpline {
+        CubicSpline::plane(1.45)
+    }
+
     #[test]
     fn on_a_jittered_patch_the_weights_are_skew_and_exact_for_linear_fields() {
-        let (cloud, rows) = patch(12, 3, 0.3);
-        let kernel = CubicSpline::plane(1.45);
-        let cells = CellList::new(&cloud, kernel.support());
-        let built = build(
-            &kernel,
-            &cloud,
-            &cells,
-            &rows,
-            &Mirrors::none(cloud.len()),
-            1.0,
-        );
+        let (cloud, _, _, built) = built(12, 0.3);
         assert!(built.residual < 1e-9, "residual {}", built.residual);
         let w = &built.weights;
         // Linear fields: gradient exact at every row.
@@ -1214,18 +1213,8 @@ mod tests {
 
     #[test]
     fn on_a_lattice_it_is_cspm_full() {
-        let (cloud, rows) = patch(8, 3, 0.0);
-        let kernel = CubicSpline::plane(1.45);
-        let cells = CellList::new(&cloud, kernel.support());
-        let built = build(
-            &kernel,
-            &cloud,
-            &cells,
-            &rows,
-            &Mirrors::none(cloud.len()),
-            1.0,
-        );
-        let full = Weights::build(Derivative::CspmFull, &kernel, &cloud, &cells, &rows);
+        let (cloud, cells, rows, built) = built(8, 0.0);
+        let full = Weights::build(Derivative::CspmFull, &kernel(), &cloud, &cells, &rows);
         for d in 0..2 {
             for (a, b) in built.weights.w[d].iter().zip(&full.w[d]) {
                 assert!((a - b).abs() < 1e-13, "{a} {b}");
@@ -1235,18 +1224,8 @@ mod tests {
 
     #[test]
     fn sixty_lanczos_steps_find_the_largest_frequency_of_a_jittered_patch() {
-        let (cloud, rows) = patch(16, 3, 0.3);
-        let kernel = CubicSpline::plane(1.45);
-        let cells = CellList::new(&cloud, kernel.support());
-        let w = build(
-            &kernel,
-            &cloud,
-            &cells,
-            &rows,
-            &Mirrors::none(cloud.len()),
-            1.0,
-        )
-        .weights;
+        let (cloud, _, rows, built) = built(16, 0.3);
+        let w = built.weights;
         let mass: Vec<f64> = rows.iter().map(|&i| cloud.vol[i]).collect();
         // -D G with the virtual particles at zero.
         let apply = |x: &[f64]| {

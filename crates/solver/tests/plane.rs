@@ -684,10 +684,12 @@ fn cspm_stable_on_jittered_particles_converges_near_the_lattice() {
     );
     let p = order(coarse, fine);
     // Exact for linear fields, its truncation on a disordered cloud still
-    // has an O(jitter dx) part: measured 1.72 here, 1.73 from 0.2 to 0.1.
-    assert!(p > 1.6, "order {p}: {coarse} -> {fine}");
+    // has an O(jitter dx) part: measured 1.72 here with the lattice's volumes,
+    // and 1.86 with the Voronoi cells and the quadratic start.
+    assert!(p > 1.8, "order {p}: {coarse} -> {fine}");
+    // Measured 0.99 times the lattice's (1.3 with the lattice's volumes).
     assert!(
-        fine < 1.4 * lattice,
+        fine < 1.1 * lattice,
         "{fine} against the lattice's {lattice}"
     );
     // On the lattice it is cspm-full, to the bit.

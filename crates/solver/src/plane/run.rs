@@ -320,7 +320,9 @@ impl Plane {
                     mirrors: matches!(side.rule, Rule::Image(_)),
                     lines: &side.lines,
                 });
-                stable::place_images(&lat, lines, &mut cloud)
+                let mirrors = stable::place_images(&lat, lines, &mut cloud);
+                stable::voronoi_volumes(&mut cloud, dx);
+                mirrors
             });
         let (g_op, d_op) = Derivative::of(s.numerics.method);
         let cells = CellList::new(&cloud, kernel.support());
@@ -384,6 +386,14 @@ impl Plane {
                     * half((iy == 0 && wall(2)) || (iy + 1 == grid.ny && wall(3)))
             })
             .collect::<Vec<f64>>();
+        // A disordered cloud's particles stand for their Voronoi cells (the
+        // operator's norm): the energy weighs each by its cell over dx^2.
+        let weight = if mirrors.is_some() {
+            let vol = |r: usize| cloud.vol[fluid[r]] / (dx * dx);
+            weight.iter().enumerate().map(|(r, w)| w * vol(r)).collect()
+        } else {
+            weight
+        };
         let cfl_limit = match (&mirrors, &ops) {
             (Some(_), Ops::Rows { grad, .. }) => {
                 Some(stable::cfl_limit(&lat, grad, &weight, |mut p, mut v| {

@@ -1,10 +1,13 @@
 //! `cspm-stable` in the plane: the images of a disordered cloud placed where
 //! they mirror (the virtual rows of a wall hold the reflections of the fluid's
 //! jittered particles, not lattice points), the operator of
-//! [`crate::space::stable`] over them, and the cloud's own stability limit.
+//! [`crate::space::stable`] over them, the particles' volumes as the cloud's
+//! Voronoi cells, and the cloud's own stability limit.
+
+use rayon::prelude::*;
 
 use super::lattice::Lattice;
-use super::operators::{Cloud, Weights};
+use super::operators::{CellList, Cloud, Weights};
 use crate::space::stable::{self, Image, Mirrors, Wall};
 
 /// One side as the images see it: whether it mirrors, and its lines across
@@ -55,6 +58,107 @@ pub(super) fn place_images(lat: &Lattice, sides: [SideLines; 4], cloud: &mut Clo
         }
     }
     m
+}
+
+/// Sets every particle's volume to the area of its Voronoi cell, where the cell
+/// is closed by the particles around it (the outermost virtual rows, open to
+/// the outside, keep the lattice's `dx^2`).
+///
+/// Why: the operator's linear conditions `sum_j S_ij (x_j - x_i) = V_i I` on
+/// skew weights tie the volumes to the cloud. In 1D with nearest neighbours
+/// they force `V_i = (x_{i+1} - x_{i-1}) / 2`, the dual cell; with the
+/// lattice's `dx^2` on a disordered cloud the least change to the start has to
+/// bend far from it to meet them. Measured on pulse2d (jitter 0.2, dx 0.2 to
+/// 0.05): the cloud's limit rose from 1.88 to 2.72 (the lattice's 2.73) and the
+/// error at dx 0.05 fell from 1.71 to 1.27 times the lattice's
+/// (docs/validation/two-dimensions.md).
+pub(super) fn voronoi_volumes(cloud: &mut Cloud, dx: f64) {
+    // Cells of 3 dx: the 3 x 3 around a particle hold every particle within
+    // 3 dx of it, which closes any cell whose corners are within 1.5 dx (a
+    // disordered cloud's are within about 1.1 dx).
+    let reach = 3.0 * dx;
+    let cells = CellList::new(cloud, reach);
+    let area: Vec<Option<f64>> = (0..cloud.len())
+        .into_par_iter()
+        .map_init(Vec::new, |near, i| {
+            voronoi_area(cloud, &cells, i, reach, near)
+        })
+        .collect();
+    for (v, a) in cloud.vol.iter_mut().zip(area) {
+        if let Some(a) = a {
+            *v = a;
+        }
+    }
+}
+
+/// The area of particle `i`'s Voronoi cell, clipped from a square by the
+/// bisectors of its neighbours nearest first; `None` if particles farther than
+/// `reach` could still cut it.
+fn voronoi_area(
+    cloud: &Cloud,
+    cells: &CellList,
+    i: usize,
+    reach: f64,
+    near: &mut Vec<usize>,
+) -> Option<f64> {
+    let [x, y] = &cloud.pos;
+    let (xi, yi) = (x[i], y[i]);
+    cells.around([xi, yi], near);
+    let mut by_distance: Vec<(f64, f64, f64)> = near
+        .iter()
+        .filter(|&&j| j != i)
+        .map(|&j| {
+            let (ex, ey) = (x[j] - xi, y[j] - yi);
+            (ex * ex + ey * ey, ex, ey)
+        })
+        .filter(|&(r2, _, _)| r2 <= reach * reach)
+        .collect();
+    by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Relative to the particle: the start is the square of side 2 reach.
+    let mut poly = vec![
+        [-reach, -reach],
+        [reach, -reach],
+        [reach, reach],
+        [-reach, reach],
+    ];
+    let corner = |poly: &[[f64; 2]]| {
+        poly.iter()
+            .map(|q| q[0] * q[0] + q[1] * q[1])
+            .fold(0.0, f64::max)
+    };
+    let mut far = corner(&poly);
+    let mut next = Vec::with_capacity(16);
+    for &(r2, ex, ey) in &by_distance {
+        // A particle farther than twice the farthest corner cannot cut.
+        if r2 > 4.0 * far {
+            break;
+        }
+        // Keep the points q with q . e <= |e|^2 / 2, this side of the bisector.
+        let side = |q: &[f64; 2]| q[0] * ex + q[1] * ey - 0.5 * r2;
+        next.clear();
+        for k in 0..poly.len() {
+            let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+            let (fa, fb) = (side(&a), side(&b));
+            if fa <= 0.0 {
+                next.push(a);
+            }
+            if (fa <= 0.0) != (fb <= 0.0) {
+                let t = fa / (fa - fb);
+                next.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            }
+        }
+        std::mem::swap(&mut poly, &mut next);
+        far = corner(&poly);
+    }
+    if 4.0 * far > reach * reach {
+        return None;
+    }
+    let mut twice = 0.0;
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        twice += a[0] * b[1] - b[0] * a[1];
+    }
+    Some(0.5 * twice)
 }
 
 /// Whether particle `i` of the lattice is a fluid one.
@@ -166,6 +270,9 @@ mod tests {
             lines: &lines[k],
         });
         let mirrors = place_images(&lat, sides, &mut cloud);
+        if jitter > 0.0 {
+            voronoi_volumes(&mut cloud, 1.0);
+        }
         let kernel = CubicSpline::plane(1.45);
         let cells = CellList::new(&cloud, kernel.support());
         let fluid = lat.fluid();
@@ -195,5 +302,50 @@ mod tests {
             built.residual,
             built.iterations
         );
+    }
+
+    /// The Voronoi cells of a walled box tile it: the fluid's cells, a wall
+    /// row's half and a corner's quarter (its images make its cell symmetric
+    /// about the walls), add up to the box; on the lattice each is dx^2.
+    #[test]
+    fn the_voronoi_cells_of_a_walled_box_tile_it() {
+        for jitter in [0.0, 0.2, 0.4] {
+            let (nx, ny) = (14, 10);
+            let (lat, mut cloud, lines) = boxed(nx, ny, jitter);
+            let sides = std::array::from_fn(|k| SideLines {
+                mirrors: true,
+                lines: &lines[k],
+            });
+            place_images(&lat, sides, &mut cloud);
+            voronoi_volumes(&mut cloud, 1.0);
+            let mut total = 0.0;
+            let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+            for iy in 0..ny {
+                for ix in 0..nx {
+                    let half = |edge: bool| if edge { 0.5 } else { 1.0 };
+                    let share = half(ix == 0 || ix + 1 == nx) * half(iy == 0 || iy + 1 == ny);
+                    let v = cloud.vol[lat.index(ix as isize, iy as isize)];
+                    total += share * v;
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+            let area = ((nx - 1) * (ny - 1)) as f64;
+            assert!(
+                (total - area).abs() < 1e-10 * area,
+                "jitter {jitter}: {total} against {area}"
+            );
+            if jitter == 0.0 {
+                assert!(
+                    (lo - 1.0).abs() < 1e-12 && (hi - 1.0).abs() < 1e-12,
+                    "{lo} {hi}"
+                );
+            } else {
+                assert!(
+                    lo > 0.2 && hi < 2.5 && hi - lo > 0.1,
+                    "jitter {jitter}: {lo} to {hi}"
+                );
+            }
+        }
     }
 }

@@ -121,7 +121,10 @@ pub fn build<const D: usize>(
     mirrors: &Mirrors<D>,
     dx: f64,
 ) -> Built<D> {
-    let start = Weights::build(Derivative::CspmFull, kernel, cloud, cells, rows);
+    // cspm-full's rows give the neighbours; their weights become the
+    // quadratic start's.
+    let mut start = Weights::build(Derivative::CspmFull, kernel, cloud, cells, rows);
+    quadratic_start(&mut start, kernel, cloud);
     let ties = Ties::of(&start, cloud, mirrors, dx);
     let solved: Vec<(Vec<f64>, usize, f64)> = (0..D)
         .into_par_iter()
@@ -139,6 +142,108 @@ pub fn build<const D: usize>(
         weights,
         residual,
         iterations,
+    }
+}
+
+/// Rewrites each row's weights, on the same neighbours, as the moving
+/// least-squares gradient exact for quadratics (kernel-weighted, the basis
+/// scaled by h); a row whose moment matrix is singular keeps its weights.
+fn quadratic_start<const D: usize>(w: &mut Weights<D>, kernel: &CubicSpline, cloud: &Cloud<D>) {
+    let m = 1 + D + D * (D + 1) / 2;
+    let h = kernel.h();
+    let rows: Vec<Option<Vec<[f64; D]>>> = (0..w.rows.len())
+        .into_par_iter()
+        .map(|r| {
+            let i = w.rows[r];
+            let range = w.start[r]..w.start[r + 1];
+            let mut basis = Vec::with_capacity(range.len() * m);
+            let mut omega = Vec::with_capacity(range.len());
+            for k in range.clone() {
+                let j = w.col[k];
+                let e: [f64; D] = std::array::from_fn(|d| (cloud.pos[d][j] - cloud.pos[d][i]) / h);
+                omega.push(kernel.w(crate::kernel::distance(e) * h) * cloud.vol[j]);
+                basis.push(1.0);
+                basis.extend_from_slice(&e);
+                for a in 0..D {
+                    for b in a..D {
+                        basis.push(e[a] * e[b]);
+                    }
+                }
+            }
+            let mut mm = vec![0.0; m * m];
+            for (n, &o) in omega.iter().enumerate() {
+                let p = &basis[n * m..(n + 1) * m];
+                for a in 0..m {
+                    for b in 0..m {
+                        mm[a * m + b] += o * p[a] * p[b];
+                    }
+                }
+            }
+            cholesky(&mut mm, m)?;
+            let mut out = vec![[0.0; D]; omega.len()];
+            for d in 0..D {
+                let mut y = vec![0.0; m];
+                y[1 + d] = 1.0 / h;
+                cholesky_solve(&mm, m, &mut y);
+                for (n, &o) in omega.iter().enumerate() {
+                    let p = &basis[n * m..(n + 1) * m];
+                    out[n][d] = o * p.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>();
+                }
+            }
+            Some(out)
+        })
+        .collect();
+    for (r, row) in rows.into_iter().enumerate() {
+        if let Some(row) = row {
+            for (n, k) in (w.start[r]..w.start[r + 1]).enumerate() {
+                for d in 0..D {
+                    w.w[d][k] = row[n][d];
+                }
+            }
+        }
+    }
+}
+
+/// In place, the lower Cholesky factor of the `m x m` matrix `a`; `None` if
+/// it is not numerically positive definite.
+fn cholesky(a: &mut [f64], m: usize) -> Option<()> {
+    let scale = (0..m).map(|i| a[i * m + i]).fold(0.0f64, f64::max);
+    for j in 0..m {
+        let mut d = a[j * m + j];
+        for k in 0..j {
+            d -= a[j * m + k] * a[j * m + k];
+        }
+        if d <= 1e-12 * scale {
+            return None;
+        }
+        let d = d.sqrt();
+        a[j * m + j] = d;
+        for i in j + 1..m {
+            let mut s = a[i * m + j];
+            for k in 0..j {
+                s -= a[i * m + k] * a[j * m + k];
+            }
+            a[i * m + j] = s / d;
+        }
+    }
+    Some(())
+}
+
+/// Solves `L L^T y = b` in place with the factor of [`cholesky`].
+fn cholesky_solve(l: &[f64], m: usize, y: &mut [f64]) {
+    for i in 0..m {
+        let mut s = y[i];
+        for k in 0..i {
+            s -= l[i * m + k] * y[k];
+        }
+        y[i] = s / l[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut s = y[i];
+        for k in i + 1..m {
+            s -= l[k * m + i] * y[k];
+        }
+        y[i] = s / l[i * m + i];
     }
 }
 
@@ -387,9 +492,26 @@ impl<const D: usize> Ties<D> {
         for (u, &c) in u0.iter_mut().zip(&count) {
             *u /= c as f64;
         }
-        let sys = System::of(d, orbit, sign, self.orbits[d], start, cloud, dx);
+        // The change is least in the norm sum_o (r_o / dx)^2 du_o^2 (module
+        // doc), solved as the plain least change of du_o / s_o, s_o = dx / r_o.
+        let mut scale = vec![0.0; self.orbits[d]];
+        for k in 0..start.col.len() {
+            if orbit[k] == u32::MAX || scale[orbit[k] as usize] != 0.0 {
+                continue;
+            }
+            let i = start.rows[self.row[k] as usize];
+            let j = start.col[k];
+            let r2: f64 = (0..D)
+                .map(|a| (cloud.pos[a][j] - cloud.pos[a][i]).powi(2))
+                .sum();
+            scale[orbit[k] as usize] = dx / r2.sqrt();
+        }
+        for (u, s) in u0.iter_mut().zip(&scale) {
+            *u /= s;
+        }
+        let sys = System::of(d, orbit, sign, self.orbits[d], start, cloud, dx, &scale);
         let mg = TwoLevel::of(&sys, start, cloud, dx, support, &self.share);
-        let (u, it) = sys.solve(&u0, &mg);
+        let (mut u, it) = sys.solve(&u0, &mg);
         // The conditions as they now hold, each row against its V_i / dx.
         let m = D + 1;
         let mut got = vec![0.0; sys.rows * m];
@@ -400,6 +522,9 @@ impl<const D: usize> Ties<D> {
             for x in 0..m {
                 worst = worst.max((got[r * m + x] - sys.b[r * m + x]).abs() / v);
             }
+        }
+        for (u, s) in u.iter_mut().zip(&scale) {
+            *u *= s;
         }
         let w: Vec<f64> = (0..start.col.len())
             .map(|k| {
@@ -446,6 +571,7 @@ impl System {
         start: &Weights<D>,
         cloud: &Cloud<D>,
         dx: f64,
+        scale: &[f64],
     ) -> Self {
         let rows = start.rows.len();
         let m = D + 1;
@@ -470,6 +596,9 @@ impl System {
                     c[a + 1] = sign[k] * (cloud.pos[a][j] - cloud.pos[a][i]) / dx;
                 }
                 let o = orbit[k];
+                for c in c.iter_mut() {
+                    *c *= scale[o as usize];
+                }
                 match (first..a_orbit.len()).find(|&q| a_orbit[q] == o) {
                     Some(q) => {
                         for x in 0..m {

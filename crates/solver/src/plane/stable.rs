@@ -219,7 +219,6 @@ mod tests {
     use super::*;
     use crate::kernel::CubicSpline;
     use crate::scene::Numerics;
-    use crate::space::operators::Derivative;
 
     /// A lattice of `nx` by `ny` with every side a mirror, its lines as the run
     /// makes them, jittered inside as a run's cloud is.
@@ -285,9 +284,9 @@ mod tests {
         let (cloud, cells, fluid, built) = built(12, 0.0);
         let kernel = CubicSpline::plane(1.45);
         assert_eq!(built.iterations, 0, "residual {}", built.residual);
-        let full = Weights::build(Derivative::CspmFull, &kernel, &cloud, &cells, &fluid);
+        let start = stable::start(&kernel, &cloud, &cells, &fluid);
         for d in 0..2 {
-            for (a, b) in built.weights.w[d].iter().zip(&full.w[d]) {
+            for (a, b) in built.weights.w[d].iter().zip(&start.w[d]) {
                 assert!((a - b).abs() < 1e-12, "{a} {b}");
             }
         }

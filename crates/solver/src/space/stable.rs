@@ -15,17 +15,28 @@
 //! (linears). A skew `S` meeting both is the summation-by-parts operator of
 //! Chiu, Wang, Hu & Jameson (2012, SIAM J. Sci. Comput. 34(6) A2896); it is built
 //! here as theirs is, as the smallest change to a nearly right start that meets
-//! the conditions: the start is CSPM with the full corrective matrix
-//! (`cspm-full`, consistent on any cloud but not skew), made skew by averaging
-//! `V_i G_ij` with `-V_j G_ji`; the change is the least-squares correction
-//! `u = u0 + A^T lambda` with `A A^T lambda = b - A u0`, solved by conjugate
+//! the conditions. The start is the moving least-squares gradient exact for
+//! quadratics on each row's neighbours ([`quadratic_start`]), made skew by
+//! averaging `V_i G_ij` with `-V_j G_ji`; the change is the least-squares
+//! correction in the norm `sum (r_ij / dx)^2 du_ij^2`, so that it falls on the
+//! near pairs, whose share of a row's quadratic moments is least. It is `u = u0
+//! + M^-1 A^T lambda` with `A M^-1 A^T lambda = b - A u0`, solved by conjugate
 //! gradients with a two-level preconditioner ([`TwoLevel`]: block Jacobi on
 //! each row's conditions around a coarse space of the conditions' near null
-//! modes), in a number of iterations that does not grow with the cloud. Skewness is built into the
-//! unknowns (one value per pair), so the energy holds to rounding whatever the
-//! solver's tolerance; the tolerance only sets how exact the consistency is.
-//! On a lattice the start already meets every condition and nothing changes:
-//! there the operator is `cspm-full`'s.
+//! modes), in a number of iterations that does not grow with the cloud.
+//! Skewness is built into the unknowns (one value per pair), so the energy
+//! holds to rounding whatever the solver's tolerance; the tolerance only sets
+//! how exact the consistency is. On a lattice the start already meets every
+//! condition and nothing changes (a run there takes `cspm-full`, which is then
+//! the same operator to rounding).
+//!
+//! The volumes `V_i` are the run's: the plane gives a disordered cloud's
+//! particles their Voronoi cells (`plane::stable`), which the linear conditions
+//! on skew weights ask for (with the lattice's `dx^2` the least change had to
+//! bend far from the start: a lower limit and a larger error). Measured on
+//! pulse2d at jitter 0.2 (docs/validation/two-dimensions.md): the start exact
+//! for quadratics and the weighted change took the error at dx 0.05 from 1.27
+//! to 1.13 times the lattice's, for a limit 5 % lower (2.59 against 2.72).
 //!
 //! Walls by images: a virtual particle that is the image of a fluid particle
 //! across a wall carries that particle's values (even or odd), so the weights
@@ -121,10 +132,7 @@ pub fn build<const D: usize>(
     mirrors: &Mirrors<D>,
     dx: f64,
 ) -> Built<D> {
-    // cspm-full's rows give the neighbours; their weights become the
-    // quadratic start's.
-    let mut start = Weights::build(Derivative::CspmFull, kernel, cloud, cells, rows);
-    quadratic_start(&mut start, kernel, cloud);
+    let start = start(kernel, cloud, cells, rows);
     let ties = Ties::of(&start, cloud, mirrors, dx);
     let solved: Vec<(Vec<f64>, usize, f64)> = (0..D)
         .into_par_iter()
@@ -143,6 +151,19 @@ pub fn build<const D: usize>(
         residual,
         iterations,
     }
+}
+
+/// The start of [`build`] on `rows`: the gradient exact for quadratics on the
+/// neighbours cspm-full takes.
+pub(crate) fn start<const D: usize>(
+    kernel: &CubicSpline,
+    cloud: &Cloud<D>,
+    cells: &CellList<D>,
+    rows: &[usize],
+) -> Weights<D> {
+    let mut w = Weights::build(Derivative::CspmFull, kernel, cloud, cells, rows);
+    quadratic_start(&mut w, kernel, cloud);
+    w
 }
 
 /// Rewrites each row's weights, on the same neighbours, as the moving
@@ -1309,10 +1330,13 @@ mod tests {
         let f: Vec<f64> = (0..cloud.len())
             .map(|i| 0.3 + 1.7 * cloud.pos[0][i] - 0.6 * cloud.pos[1][i])
             .collect();
+        // To the solver's tolerance, relative to the field: the constants'
+        // condition holds to ~1e-10, which a row multiplies by its f_i.
+        let size = f.iter().fold(0.0f64, |m, f| m.max(f.abs()));
         for r in 0..w.len() {
             let g = w.grad_at(r, &f);
             assert!(
-                (g[0] - 1.7).abs() < 1e-9 && (g[1] + 0.6).abs() < 1e-9,
+                (g[0] - 1.7).abs() < 1e-9 * size && (g[1] + 0.6).abs() < 1e-9 * size,
                 "{g:?}"
             );
         }
@@ -1341,9 +1365,10 @@ mod tests {
     }
 
     #[test]
-    fn on_a_lattice_it_is_cspm_full() {
+    fn on_a_lattice_the_start_stays() {
         let (cloud, cells, rows, built) = built(8, 0.0);
-        let full = Weights::build(Derivative::CspmFull, &kernel(), &cloud, &cells, &rows);
+        assert_eq!(built.iterations, 0, "residual {}", built.residual);
+        let full = start(&kernel(), &cloud, &cells, &rows);
         for d in 0..2 {
             for (a, b) in built.weights.w[d].iter().zip(&full.w[d]) {
                 assert!((a - b).abs() < 1e-13, "{a} {b}");

@@ -19,16 +19,16 @@
 //! quadratics on each row's neighbours ([`quadratic_start`]), made skew by
 //! averaging `V_i G_ij` with `-V_j G_ji`; the change is the least-squares
 //! correction in the norm `sum (r_ij / dx)^2 du_ij^2`, so that it falls on the
-//! near pairs, whose share of a row's quadratic moments is least. It is `u = u0
-//! + M^-1 A^T lambda` with `A M^-1 A^T lambda = b - A u0`, solved by conjugate
+//! near pairs, whose share of a row's quadratic moments is least. It is
+//! `u = u0 + M^-1 A^T lambda` with `A M^-1 A^T lambda = b - A u0`, solved by conjugate
 //! gradients with a two-level preconditioner ([`TwoLevel`]: block Jacobi on
 //! each row's conditions around a coarse space of the conditions' near null
 //! modes), in a number of iterations that does not grow with the cloud.
 //! Skewness is built into the unknowns (one value per pair), so the energy
 //! holds to rounding whatever the solver's tolerance; the tolerance only sets
 //! how exact the consistency is. On a lattice the start already meets every
-//! condition and nothing changes (a run there takes `cspm-full`, which is then
-//! the same operator to rounding).
+//! condition and nothing changes (a run there takes `cspm-full`'s operator
+//! instead, the method's lattice numbers being cspm-full's).
 //!
 //! The volumes `V_i` are the run's: the plane gives a disordered cloud's
 //! particles their Voronoi cells (`plane::stable`), which the linear conditions
@@ -530,7 +530,7 @@ impl<const D: usize> Ties<D> {
         for (u, s) in u0.iter_mut().zip(&scale) {
             *u /= s;
         }
-        let sys = System::of(d, orbit, sign, self.orbits[d], start, cloud, dx, &scale);
+        let sys = System::of(self, d, start, cloud, dx, &scale);
         let mg = TwoLevel::of(&sys, start, cloud, dx, support, &self.share);
         let (mut u, it) = sys.solve(&u0, &mg);
         // The conditions as they now hold, each row against its V_i / dx.
@@ -585,15 +585,14 @@ struct System {
 
 impl System {
     fn of<const D: usize>(
+        ties: &Ties<D>,
         d: usize,
-        orbit: &[u32],
-        sign: &[f64],
-        orbits: usize,
         start: &Weights<D>,
         cloud: &Cloud<D>,
         dx: f64,
         scale: &[f64],
     ) -> Self {
+        let (orbit, sign, orbits) = (&ties.orbit[d], &ties.sign[d], ties.orbits[d]);
         let rows = start.rows.len();
         let m = D + 1;
         let mut a_start = Vec::with_capacity(rows + 1);

@@ -18,3 +18,4 @@ mod imports;
 mod load;
 mod sweep;
 mod tidy;
+mod usage;

@@ -38,12 +38,25 @@ pub struct BenchArgs {
     /// the limits and every run.
     #[arg(long, conflicts_with = "grid", allow_negative_numbers = true)]
     pub target: Option<f64>,
-    /// With --target: the h/dx values to try.
-    #[arg(long, value_delimiter = ',', default_values_t = [1.0, 1.2, 1.45])]
+    /// With --target: the h/dx values to try, comma separated [default: 1.0,1.2,1.45]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "R1,R2,..",
+        default_values_t = [1.0, 1.2, 1.45],
+        hide_default_value = true
+    )]
     pub h_ratios: Vec<f64>,
-    /// With --target: the CFL range searched, `lo,hi`.
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [0.5, 3.0])]
-    pub cfl_range: Vec<f64>,
+    /// With --target: the CFL range searched, `lo,hi` or `lo hi` [default: 0.5,3.0]
+    #[arg(
+        long,
+        num_args = 1..=2,
+        value_name = "LO,HI",
+        default_values = ["0.5,3.0"],
+        hide_default_value = true,
+        allow_negative_numbers = true
+    )]
+    pub cfl_range: Vec<String>,
     /// With --target: the coarse spacing of the stability and CFL stages, m.
     #[arg(long, default_value_t = 0.08)]
     pub coarse_dx: f64,
@@ -147,7 +160,7 @@ pub fn cmd_bench(args: &BenchArgs) -> anyhow::Result<()> {
         }));
     }
     mark_pareto(&mut configs);
-    println!("{}", json!({ "configs": configs }));
+    outln!("{}", json!({ "configs": configs }));
     Ok(())
 }
 
@@ -167,6 +180,26 @@ fn warm_up(scene: &cspm_solver::scene::ValidScene, seconds: f64) {
 
 /// `cspm bench --target`: the search of `cspm_study::cheapest`, each run timed
 /// once and the pick `--repeat` times.
+/// `--cfl-range`'s two numbers, written `lo,hi` (one argument) or `lo hi` (two).
+fn cfl_range(args: &[String]) -> Result<(f64, f64), UsageError> {
+    let joined = args.join(",");
+    let parts: Vec<&str> = joined
+        .split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .collect();
+    let number = |text: &str| {
+        text.parse::<f64>()
+            .map_err(|_| UsageError(format!("--cfl-range {joined}: `{text}` is not a number")))
+    };
+    match parts[..] {
+        [lo, hi] => Ok((number(lo)?, number(hi)?)),
+        _ => Err(UsageError(format!(
+            "--cfl-range {joined}: expected two numbers, lo,hi (or lo hi), e.g. 0.5,3.0"
+        ))),
+    }
+}
+
 fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()> {
     let positive = |name: &str, v: f64| {
         if v.is_finite() && v > 0.0 {
@@ -183,10 +216,8 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
     for &h in &args.h_ratios {
         positive("--h-ratios", h)?;
     }
-    let (lo, hi) = (
-        positive("--cfl-range", args.cfl_range[0])?,
-        positive("--cfl-range", args.cfl_range[1])?,
-    );
+    let (lo, hi) = cfl_range(&args.cfl_range)?;
+    let (lo, hi) = (positive("--cfl-range", lo)?, positive("--cfl-range", hi)?);
     if lo >= hi {
         return Err(UsageError(format!("--cfl-range: lo {lo} must be below hi {hi}")).into());
     }
@@ -266,7 +297,7 @@ fn cheapest_for(args: &BenchArgs, base: Value, target: f64) -> anyhow::Result<()
         }
         None => Value::Null,
     };
-    println!(
+    outln!(
         "{}",
         json!({"target": target, "pick": pick, "margin": found.margin, "limits": found.limits,
                "runs": trials.len(), "refused": refused, "trials": trials})
@@ -323,5 +354,22 @@ mod tests {
             ]
         );
         assert!(grid_points(&["dx".into()]).is_err());
+    }
+
+    fn strings(items: &[&str]) -> Vec<String> {
+        items.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn the_cfl_range_reads_with_a_comma_or_a_space() {
+        assert_eq!(cfl_range(&strings(&["0.5,3.0"])).unwrap(), (0.5, 3.0));
+        assert_eq!(cfl_range(&strings(&["0.5", "3"])).unwrap(), (0.5, 3.0));
+        assert_eq!(cfl_range(&strings(&["0.5, 3"])).unwrap(), (0.5, 3.0));
+        assert!(cfl_range(&strings(&["0.5"]))
+            .unwrap_err()
+            .0
+            .contains("expected two numbers"));
+        assert!(cfl_range(&strings(&["0.5,3,4"])).is_err());
+        assert!(cfl_range(&strings(&["a,3"])).unwrap_err().0.contains("`a`"));
     }
 }

@@ -232,9 +232,9 @@ pub fn run(
         ClientCommand::Job { id, .. } => client.get(&format!("/v1/jobs/{id}"))?,
     };
     if out.ends_with('\n') {
-        print!("{out}");
+        out!("{out}");
     } else {
-        println!("{out}");
+        outln!("{out}");
     }
     Ok(())
 }
@@ -315,7 +315,7 @@ impl Client {
         let (status, body) = self
             .origin
             .request(method, path, &headers, json_body, TIMEOUT)
-            .with_context(|| format!("cannot reach the server at {}", self.base))?;
+            .map_err(|e| unreachable(&self.base, e))?;
         let text = String::from_utf8(body).context("reading the response: not UTF-8")?;
         if (200..300).contains(&status) {
             return Ok(text);
@@ -327,6 +327,25 @@ impl Client {
             Err(anyhow::anyhow!(line))
         }
     }
+}
+
+/// A request that got no answer from `base`; where nothing listens there, what to do:
+/// start the service, or point the client at the one that runs.
+fn unreachable(base: &str, e: std::io::Error) -> anyhow::Error {
+    use std::io::ErrorKind as K;
+    let hint = match e.kind() {
+        K::ConnectionRefused
+        | K::NotFound
+        | K::TimedOut
+        | K::AddrNotAvailable
+        | K::HostUnreachable
+        | K::NetworkUnreachable => {
+            "; is the service running? Start it with `cspm serve` (in another shell), \
+             or name the one that runs with --server URL or CSPM_URL=URL"
+        }
+        _ => "",
+    };
+    anyhow::anyhow!("cannot reach the server at {base}: {e}{hint}")
 }
 
 /// An error response as one line: `HTTP 422 invalid: grid.dx[2]: must be positive`.

@@ -1,6 +1,22 @@
 //! `cspm`: the command line of cspm-sweep. `run` solves one scene and prints one
 //! JSON object; the other subcommands drive sweeps and the service.
 
+/// `print!` to stdout that a closed pipe (`cspm sweep results 1 | head`) does not
+/// panic on: the write's error returns from the enclosing function, and `main` ends
+/// quietly on [`ClosedPipe`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::write_stdout(format_args!($($arg)*))?
+    };
+}
+
+/// `println!` as [`out!`] does it.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::write_stdout(format_args!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
 mod bench;
 mod client;
 mod http;
@@ -139,6 +155,29 @@ enum SweepCommand {
     Client(client::ClientCommand),
 }
 
+/// Stdout was closed by its reader (`| head`): nothing more to say, exit 0 quietly.
+#[derive(Debug)]
+pub struct ClosedPipe;
+
+impl std::fmt::Display for ClosedPipe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("stdout was closed")
+    }
+}
+impl std::error::Error for ClosedPipe {}
+
+/// Writes (and flushes) `args` to stdout: a closed pipe is [`ClosedPipe`], any other
+/// failure an error that says it was stdout.
+pub fn write_stdout(args: std::fmt::Arguments<'_>) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    match stdout.write_fmt(args).and_then(|()| stdout.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(ClosedPipe.into()),
+        Err(e) => Err(anyhow::Error::new(e).context("writing to stdout")),
+    }
+}
+
 /// A failure the user can fix: printed as one line, exit status 2.
 #[derive(Debug)]
 pub struct UsageError(pub String);
@@ -179,6 +218,7 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<ClosedPipe>().is_some() => ExitCode::SUCCESS,
         Err(e) => {
             if let Some(UsageError(msg)) = e.downcast_ref::<UsageError>() {
                 eprintln!("error: {msg}");
@@ -269,7 +309,7 @@ fn cmd_run(args: &scene_args::SceneArgs) -> anyhow::Result<()> {
     let out = run(&scene, &control);
     let wall = start.elapsed().as_secs_f64();
     let report = RunReport::new(&scene, &out, wall);
-    println!("{}", serde_json::to_string(&report)?);
+    outln!("{}", serde_json::to_string(&report)?);
     Ok(())
 }
 

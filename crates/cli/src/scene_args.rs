@@ -20,6 +20,8 @@ pub struct SceneArgs {
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
     /// Override a scene field by dotted path, e.g. numerics.dx=0.05 (repeatable).
+    /// The value is JSON or TOML (arrays and inline tables:
+    /// output.receivers=[{x=10.0,every=1000}]), else a bare string (method=sph).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Particle spacing dx, m.
@@ -64,7 +66,7 @@ impl SceneArgs {
             let (k, v) = item
                 .split_once('=')
                 .ok_or_else(|| UsageError(format!("--set {item}: expected KEY=VALUE")))?;
-            overrides.push((k.trim().to_string(), parse_value(v.trim())));
+            overrides.push((k.trim().to_string(), set_value(v.trim())));
         }
         for (field, v) in [
             ("numerics.dx", self.dx),
@@ -153,6 +155,31 @@ impl SceneArgs {
     }
 }
 
+/// A `--set` value: JSON if it parses (numbers, booleans, `[0.1, 0.2]`), else a TOML
+/// value (`[{x=10.0,every=1000}]`, `{kind="soft"}`, `'text'`), else the bare text
+/// (`sph`). A TOML infinity or NaN, or a date, stays text: JSON has no such number,
+/// and the scene's own error then names the field.
+pub fn set_value(text: &str) -> Value {
+    if let Ok(value) = serde_json::from_str(text) {
+        return value;
+    }
+    fn finite(v: &toml::Value) -> bool {
+        match v {
+            toml::Value::Float(f) => f.is_finite(),
+            toml::Value::Datetime(_) => false,
+            toml::Value::Array(items) => items.iter().all(finite),
+            toml::Value::Table(t) => t.values().all(finite),
+            _ => true,
+        }
+    }
+    toml::from_str::<toml::Table>(&format!("value = {text}"))
+        .ok()
+        .and_then(|mut t| t.remove("value"))
+        .filter(finite)
+        .and_then(|v| serde_json::to_value(v).ok())
+        .unwrap_or_else(|| parse_value(text))
+}
+
 /// A scene file as a JSON value, its errors naming the file.
 fn read_toml(path: &std::path::Path) -> Result<Value, UsageError> {
     let text = std::fs::read_to_string(path)
@@ -167,4 +194,26 @@ fn read_toml(path: &std::path::Path) -> Result<Value, UsageError> {
                 .join(" ")
         ))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_values_read_json_then_toml_then_text() {
+        assert_eq!(set_value("0.05"), json!(0.05));
+        assert_eq!(set_value("[0.1, 0.2]"), json!([0.1, 0.2]));
+        assert_eq!(set_value("sph"), json!("sph"));
+        assert_eq!(set_value("true"), json!(true));
+        assert_eq!(
+            set_value("[{x=10.0,every=1000}]"),
+            json!([{"x": 10.0, "every": 1000}])
+        );
+        assert_eq!(set_value("{kind = 'soft'}"), json!({"kind": "soft"}));
+        assert_eq!(set_value("'quoted'"), json!("quoted"));
+        assert_eq!(set_value("inf"), json!("inf"));
+        assert_eq!(set_value("[1.0, nan]"), json!("[1.0, nan]"));
+        assert_eq!(set_value("1979-05-27"), json!("1979-05-27"));
+    }
 }

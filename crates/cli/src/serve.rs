@@ -28,7 +28,7 @@ pub async fn serve(
     let (bind, port) = (settings.server.bind.as_str(), settings.server.port);
     let listener = TcpListener::bind((bind, port))
         .await
-        .with_context(|| format!("listening on {bind}:{port}"))?;
+        .map_err(|e| bind_error(bind, port, &e))?;
     let addr = listener.local_addr()?;
 
     let executor = MeteredExecutor::new(
@@ -74,6 +74,27 @@ pub async fn serve(
     queue.close().await;
     served.context("the HTTP server failed")?;
     Ok(())
+}
+
+/// Why `cspm serve` cannot listen on `bind:port`, and what to do about it: a port in
+/// use (or not ours to take) names `--port` and `CSPM_SERVER_PORT`.
+fn bind_error(bind: &str, port: u16, e: &std::io::Error) -> anyhow::Error {
+    let what = match e.kind() {
+        std::io::ErrorKind::AddrInUse => format!(
+            "port {port} is already in use (another `cspm serve`?); stop that process or \
+             pick another port with --port N or CSPM_SERVER_PORT=N (--port 0 picks a free one)"
+        ),
+        std::io::ErrorKind::PermissionDenied => format!(
+            "not allowed to listen on port {port}; pick another with --port N or \
+             CSPM_SERVER_PORT=N (ports below 1024 need privileges)"
+        ),
+        std::io::ErrorKind::AddrNotAvailable => format!(
+            "{bind} is not an address of this machine; set server.bind in the config or \
+             CSPM_SERVER_BIND (127.0.0.1 by default)"
+        ),
+        _ => String::from("set another --port N or CSPM_SERVER_PORT=N, or CSPM_SERVER_BIND"),
+    };
+    crate::UsageError(format!("cannot listen on {bind}:{port}: {e}: {what}")).into()
 }
 
 /// Opens the queue on the database of the settings (a URL or a SQLite file path).

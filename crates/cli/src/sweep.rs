@@ -140,15 +140,15 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
         if let Some(map) = &cheapest {
             out["cheapest"] = serde_json::to_value(map)?;
         }
-        println!("{out}");
+        outln!("{out}");
     } else {
-        println!("{}", headline(id, &spec.name, &status));
-        print!("{}", results_table(&rows));
-        print!("{}", convergence_table(&groups));
-        print!("{}", orders_table(&orders));
+        outln!("{}", headline(id, &spec.name, &status));
+        out!("{}", results_table(&rows));
+        out!("{}", convergence_table(&groups));
+        out!("{}", orders_table(&orders));
         for g in stability.iter().flat_map(|m| &m.groups) {
             let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
-            println!(
+            outln!(
                 "stability {}: largest stable {}, smallest unstable {} ({} runs{})",
                 Value::Object(g.group.clone()),
                 v(g.largest_stable),
@@ -160,7 +160,7 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
         for g in cheapest.iter().flat_map(|m| &m.groups) {
             let unresolved = if g.resolved { "" } else { ", unresolved" };
             match &g.pick {
-                Some(p) => println!(
+                Some(p) => outln!(
                     "cheapest {}: h/dx {}, cfl {}, dx {} (l_error {:.3e}, {:.3e} particle-steps, \
                      margin {:.4}; {} runs{unresolved})",
                     Value::Object(g.group.clone()),
@@ -172,7 +172,7 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
                     g.margin.unwrap_or(f64::NAN),
                     g.runs
                 ),
-                None => println!(
+                None => outln!(
                     "cheapest {}: none reached the target ({} runs{unresolved})",
                     Value::Object(g.group.clone()),
                     g.runs

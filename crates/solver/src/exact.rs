@@ -26,6 +26,12 @@ pub(crate) const ENVELOPE_REACH: f64 = 260.0;
 /// `e = 50` (2e-22 of the peak, below the rounding of any field it is summed into).
 const ENVELOPE_EXPONENT: f64 = 50.0;
 
+/// How small, relative to its peak, the part of a pulse an interface may cut is:
+/// 1e-12, far below any error a run reports (the layered exact solution leaves that
+/// part on the side it started, so it is off by as much), yet a bound a user can
+/// defend, unlike [`ENVELOPE_EXPONENT`]'s 2e-22, below double precision.
+pub(crate) const CUT_FRACTION: f64 = 1e-12;
+
 /// Where `exp(-e)` is exactly 0 in f64 (from e = 745.2 it rounds below the least
 /// subnormal), with room for the rounding of e.
 pub(crate) const ZERO_EXPONENT: f64 = 760.0;
@@ -346,6 +352,21 @@ impl Shape {
             Shape::Packet { beta, .. } => (ENVELOPE_EXPONENT / beta).sqrt(),
             Shape::Ricker { q, .. } => (ENVELOPE_EXPONENT / q).sqrt(),
             // A source's wave starts at its wall (see `support`).
+            Shape::Signal { .. } => 0.0,
+        }
+    }
+
+    /// The |xi| beyond which the Gaussian envelope is below [`CUT_FRACTION`] of its
+    /// peak, m: how much of the pulse an interface must leave on one side.
+    pub fn cut_reach(&self) -> f64 {
+        let e = -CUT_FRACTION.ln();
+        match *self {
+            Shape::GaussianModulated { k, .. } => {
+                (e * 200.0 / std::f64::consts::LN_2).sqrt() / k.abs()
+            }
+            Shape::Gaussian { alpha, .. } => (e / alpha).sqrt(),
+            Shape::Packet { beta, .. } => (e / beta).sqrt(),
+            Shape::Ricker { q, .. } => (e / q).sqrt(),
             Shape::Signal { .. } => 0.0,
         }
     }
@@ -1051,7 +1072,7 @@ pub(crate) fn check_layers(scene: &Scene, t_end: f64) -> Result<Option<usize>, S
         return Ok(None);
     }
     if let Some(shape) = Shape::of(scene, scene.medium.at(scene.wave.x0).0) {
-        let (x0, reach) = (scene.wave.x0, shape.reach());
+        let (x0, reach) = (scene.wave.x0, shape.cut_reach());
         let (lo, hi) = (x0 - reach, x0 + reach);
         let crosses = scene
             .medium
@@ -1062,9 +1083,9 @@ pub(crate) fn check_layers(scene: &Scene, t_end: f64) -> Result<Option<usize>, S
             return Err(SceneError::new(
                 "wave.x0",
                 format!(
-                    "the pulse ({lo:.4} to {hi:.4} m, beyond which it is below 2e-22 of its \
-                     peak) must start inside one layer; the interface at {} m cuts it \
-                     (move wave.x0 or narrow the pulse)",
+                    "the pulse ({lo:.4} to {hi:.4} m, beyond which its envelope is below \
+                     {CUT_FRACTION:e} of its peak) must start inside one layer; the interface \
+                     at {} m cuts it (move wave.x0 or narrow the pulse)",
                     l.x_start
                 ),
             ));

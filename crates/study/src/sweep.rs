@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use cspm_solver::scene::{
-    case, expand_key, follow_t_end, merge, names_times, set_path, Limit, Limits, Scene, SceneError,
-    ValidScene, CASES,
+    case, expand_key, explain_unknown_key, follow_t_end, merge, names_times, set_path, Limit,
+    Limits, Scene, SceneError, ValidScene, CASES,
 };
 
 use crate::chain::{identity, Chain, Point, StabilityPlan};
@@ -233,11 +233,14 @@ impl SweepSpec {
                             || e.field.starts_with(&format!("{}.", expand_key(key)))
                             || e.field.starts_with(&format!("{}[", expand_key(key)))
                     }) {
-                        Some((k, key)) => SceneError::with_kind(
-                            e.kind,
-                            format!("grid.{key}[{}]", index[k]),
-                            e.message,
-                        ),
+                        Some((k, key)) => {
+                            let e = explain_unknown_key(key, e);
+                            SceneError::with_kind(
+                                e.kind,
+                                format!("grid.{key}[{}]", index[k]),
+                                e.message,
+                            )
+                        }
                         None => {
                             SceneError::with_kind(e.kind, format!("scene.{}", e.field), e.message)
                         }

@@ -26,7 +26,8 @@ pub use cases::{case, CASES};
 pub use error::{ErrorKind, Limit, SceneError};
 pub use limits::Limits;
 pub use overrides::{
-    expand_key, follow_t_end, merge, names_times, parse_value, resolve, resolve_scene, set_path,
+    expand_key, explain_unknown_key, follow_t_end, merge, names_times, parse_value, resolve,
+    resolve_scene, set_path, SHORT_KEYS,
 };
 pub use plane::PlaneGrid;
 pub use schema::*;

@@ -9,7 +9,58 @@ use super::limits::Limits;
 use super::schema::Scene;
 use super::valid::ValidScene;
 
-/// Short names accepted wherever a scene key is expected (`--set`, sweep grids).
+/// The short names [`expand_key`] accepts, each with the dotted path it stands for.
+pub const SHORT_KEYS: &[&str] = &[
+    "dx",
+    "h_ratio",
+    "cfl",
+    "method",
+    "integrator",
+    "kinematics",
+    "t_end",
+    "kernel",
+    "reuse_tolerance",
+    "jitter",
+    "seed",
+    "cloud",
+    "c0",
+    "rho0",
+    "x_min",
+    "x_max",
+    "omega",
+    "direction",
+    "scale",
+    "x0",
+    "times",
+    "fields",
+    "probes",
+    "samples",
+    "receivers",
+    "exact",
+];
+
+/// A scene's refusal of an unknown top-level field that `key` (a `--set` or grid
+/// key) put there, told as what a key may be: one of [`SHORT_KEYS`] or a dotted
+/// path into a section. Any other error comes back as it was.
+pub fn explain_unknown_key(key: &str, error: SceneError) -> SceneError {
+    let path = expand_key(key);
+    if path.contains('.') || error.field != path || !error.message.starts_with("unknown field") {
+        return error;
+    }
+    let sections = error
+        .message
+        .split_once("expected one of ")
+        .map_or(String::new(), |(_, s)| format!(" (sections: {s})"));
+    let message = format!(
+        "`{key}` is not a scene key: use a short key ({}) or a dotted path into a scene \
+         section, e.g. numerics.h_ratio, boundary.right.kind, wave.x0{sections}",
+        SHORT_KEYS.join(", ")
+    );
+    SceneError::with_kind(error.kind, error.field, message)
+}
+
+/// Short names accepted wherever a scene key is expected (`--set`, sweep grids):
+/// [`SHORT_KEYS`].
 pub fn expand_key(key: &str) -> String {
     match key {
         "dx" | "h_ratio" | "cfl" | "method" | "integrator" | "kinematics" | "t_end" | "kernel"
@@ -100,7 +151,13 @@ pub fn resolve_scene(
     if !times_given {
         follow_t_end(&mut value);
     }
-    ValidScene::new(Scene::from_value(value)?, limits)
+    let scene = Scene::from_value(value).map_err(|e| {
+        match overrides.iter().find(|(k, _)| expand_key(k) == e.field) {
+            Some((k, _)) => explain_unknown_key(k, e),
+            None => e,
+        }
+    })?;
+    ValidScene::new(scene, limits)
 }
 
 /// [`resolve_scene`] where the base's times are defaults (a built-in case).
@@ -127,5 +184,33 @@ pub fn follow_t_end(value: &mut Value) {
     };
     if let Some(Value::Array(times)) = value.pointer_mut("/output/times") {
         times.retain(|t| t.as_f64().is_none_or(|t| t <= t_end * (1.0 + 1e-12)));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_short_key_expands_and_an_unknown_key_names_them() {
+        for key in SHORT_KEYS {
+            assert!(expand_key(key).contains('.'), "{key}");
+        }
+        let base = super::super::case("pulse").unwrap().to_value();
+        let e = resolve(
+            base,
+            &[("h/dx".to_string(), Value::from(1.45))],
+            &Limits::default(),
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "h/dx");
+        for word in [
+            "short key",
+            "dx, h_ratio, cfl, method",
+            "dotted path",
+            "numerics",
+        ] {
+            assert!(e.message.contains(word), "{word}: {}", e.message);
+        }
     }
 }

@@ -439,7 +439,12 @@ fn cancelling_a_sweep_stops_its_long_jobs() {
         String::from_utf8_lossy(&out.stderr)
     );
     let cancel: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(cancel, json!({"sweep_id": id, "cancelled": 4}));
+    // Two queued jobs cancelled now, two running ones asked to stop (which may
+    // finish first: these are too long to).
+    assert_eq!(
+        cancel,
+        json!({"sweep_id": id, "cancelled": 2, "running": 2})
+    );
     let status = wait_for(&server, id, Duration::from_secs(20), |s| {
         s["finished"] == true
     });

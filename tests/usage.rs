@@ -280,3 +280,48 @@ fn a_closed_pipe_ends_a_command_quietly() {
         closed_pipe(args, &env);
     }
 }
+
+#[test]
+fn sweep_run_says_what_it_reused() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("reuse.db");
+    let run = |name: &str, json: bool| {
+        let file = dir.path().join(format!("{name}.json"));
+        let body =
+            json!({"name": name, "case": "pulse", "grid": {"dx": [0.1, 0.2], "t_end": [0.01]}});
+        std::fs::write(&file, body.to_string()).unwrap();
+        let mut args = vec![
+            "sweep",
+            "run",
+            file.to_str().unwrap(),
+            "--database",
+            db.to_str().unwrap(),
+        ];
+        if json {
+            args.push("--json");
+        }
+        let out = cspm(&args, &[]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        (
+            String::from_utf8(out.stdout).unwrap(),
+            String::from_utf8(out.stderr).unwrap(),
+        )
+    };
+    let (first, _) = run("first", false);
+    assert!(
+        first.lines().next().unwrap().ends_with("2 points, 2 jobs"),
+        "{first}"
+    );
+    let (again, progress) = run("again", false);
+    let mut lines = again.lines();
+    let head = lines.next().unwrap();
+    assert!(head.contains("2 points, 2 jobs, 2 reused"), "{again}");
+    assert!(lines.next().unwrap().ends_with("reused"), "{again}");
+    for row in lines.take(2) {
+        assert!(row.contains("from job "), "{again}");
+    }
+    assert!(progress.contains("reused 2"), "{progress}");
+    let (json_out, _) = run("again", true);
+    let v: Value = serde_json::from_str(&json_out).unwrap();
+    assert_eq!(v["reused"], 2, "{v}");
+}

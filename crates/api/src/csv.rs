@@ -1,5 +1,5 @@
 //! Results as CSV (`GET /v1/sweeps/{id}/results?format=csv`): a header row, then one
-//! row per point. The grid keys become columns between `ordinal` and `status`;
+//! row per job. The grid keys become columns between `ordinal` and `status`;
 //! numbers are written as in the JSON (shortest round-trip form), null as empty.
 //! The convergence table (`GET /v1/sweeps/{id}/convergence?format=csv`) likewise:
 //! one row per group, its keys as columns, then the orders with their intervals.

@@ -171,7 +171,8 @@ pub struct SweepListBody {
     pub offset: i64,
 }
 
-/// `GET /v1/sweeps/{id}/results`: one row per point, in sweep order.
+/// `GET /v1/sweeps/{id}/results`: one row per job, in `ordinal` order (a plain
+/// grid has one job per point; a search or target queues follow-ups).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ResultsBody {
     /// The sweep.
@@ -234,9 +235,12 @@ pub struct RerunResponse {
 pub struct CancelResponse {
     /// The sweep.
     pub sweep_id: i64,
-    /// Jobs cancelled (queued ones at once, running ones at their next heartbeat;
-    /// a cancelled rerun goes back to the status of the result it still shows).
+    /// Queued jobs cancelled at once (a cancelled rerun goes back to the status of
+    /// the result it still shows): none of them will run.
     pub cancelled: usize,
+    /// Running jobs asked to stop: each stops at its next heartbeat (then counted
+    /// `cancelled`), or finishes with its result if it ends first.
+    pub running: usize,
 }
 
 /// A stored result of a job.

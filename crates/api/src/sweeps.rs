@@ -145,8 +145,9 @@ pub async fn sweep_status(
     Ok(Json(status))
 }
 
-/// A sweep's results: one row per point, as JSON or (`?format=csv`) CSV with a
-/// header row.
+/// A sweep's results: one row per job (a plain grid: one per point; a search or
+/// target adds its follow-up jobs' rows), in `ordinal` order, as JSON or
+/// (`?format=csv`) CSV with a header row.
 #[utoipa::path(get, path = "/v1/sweeps/{id}/results", tag = "sweeps",
     params(
         ("id" = i64, Path, description = "Sweep id"),
@@ -413,10 +414,11 @@ pub async fn cancel_sweep(
     State(state): State<AppState>,
     Id(id): Id,
 ) -> Result<Json<CancelResponse>, ApiError> {
-    let cancelled = state.queue.cancel_sweep(id).await?;
+    let c = state.queue.cancel_sweep_counts(id).await?;
     Ok(Json(CancelResponse {
         sweep_id: id,
-        cancelled,
+        cancelled: c.queued,
+        running: c.running,
     }))
 }
 

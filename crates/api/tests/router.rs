@@ -878,7 +878,12 @@ async fn cancel_stops_queued_and_running_jobs() {
     }
     let r = post_json(&h.app, &format!("/v1/sweeps/{id}/cancel"), &json!({})).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text);
-    assert_eq!(r.json(), json!({"sweep_id": id, "cancelled": 5}));
+    // The 3 queued jobs are cancelled now; the 2 running ones are asked to stop
+    // and may still finish first (here they are too slow to).
+    assert_eq!(
+        r.json(),
+        json!({"sweep_id": id, "cancelled": 3, "running": 2})
+    );
     let status = wait_finished(&h.app, id).await;
     assert_eq!(status["counts"]["cancelled"], 5, "{status}");
     stop.cancel();
@@ -1658,4 +1663,38 @@ async fn a_target_sweep_is_validated_and_its_cheapest_read_served() {
         doc["components"]["schemas"]["Target"]["properties"]["l_error"]["exclusiveMinimum"],
         0.0
     );
+}
+
+/// Issue 39 items 6 and 8: a second sweep of the same points reuses every result,
+/// and says so in its submit answer, its status, the list and its rows.
+#[tokio::test]
+async fn reuse_is_counted_in_the_status_the_list_and_the_rows() {
+    let h = harness().await;
+    let (stop, workers) = start_workers(&h.state);
+    let body = json!({"name": "first", "case": "pulse", "scene": {"numerics": {"t_end": 0.02}},
+        "grid": {"dx": [0.1, 0.2, 0.3]}});
+    let first = post_json(&h.app, "/v1/sweeps", &body).await.json();
+    let first_id = first["id"].as_i64().unwrap();
+    let status = wait_finished(&h.app, first_id).await;
+    assert_eq!(status["reused"], 0, "{status}");
+    let mut again = body.clone();
+    again["name"] = json!("again");
+    let second = post_json(&h.app, "/v1/sweeps", &again).await.json();
+    assert_eq!(second["reused"], 3, "{second}");
+    let id = second["id"].as_i64().unwrap();
+    let status = wait_finished(&h.app, id).await;
+    assert_eq!(status["reused"], 3, "{status}");
+    assert_eq!(status["counts"]["succeeded"], 3, "{status}");
+    let listed = get(&h.app, "/v1/sweeps").await.json();
+    assert_eq!(listed["sweeps"][0]["id"], id);
+    assert_eq!(listed["sweeps"][0]["reused"], 3);
+    assert_eq!(listed["sweeps"][1]["reused"], 0);
+    let rows = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json();
+    for row in rows["results"].as_array().unwrap() {
+        assert_eq!(row["reused"], true, "{row}");
+    }
+    stop.cancel();
+    workers.await.unwrap();
 }

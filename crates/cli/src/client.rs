@@ -51,7 +51,8 @@ pub enum ClientCommand {
         #[command(flatten)]
         server: ServerArg,
     },
-    /// A sweep's results, one row per point.
+    /// A sweep's results, one row per job (a search's or target's follow-ups
+    /// included).
     Results {
         /// Sweep id.
         id: i64,

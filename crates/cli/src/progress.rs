@@ -111,9 +111,10 @@ pub fn describe(status: &SweepStatus) -> String {
     let c = &status.counts;
     let done = c.succeeded + c.diverged + c.failed;
     // A search's jobs grow as its steps finish; a plain grid has one job per point.
+    // Progress is over `max_jobs` then (the API's), an upper bound on the jobs.
     let points = if status.max_jobs > status.total && !status.finished {
         format!(
-            " ({} points, up to {} jobs as the search goes on)",
+            " ({} points; % of at most {} jobs, an upper bound)",
             status.points, status.max_jobs
         )
     } else if status.points != status.total {
@@ -134,6 +135,9 @@ pub fn describe(status: &SweepStatus) -> String {
     if c.cancelled > 0 {
         text.push_str(&format!(", cancelled {}", c.cancelled));
     }
+    if status.reused > 0 {
+        text.push_str(&format!(", reused {}", status.reused));
+    }
     text
 }
 
@@ -144,7 +148,9 @@ mod tests {
 
     fn status(points: i64, total: i64, max_jobs: i64, counts: StatusCounts) -> SweepStatus {
         let done = (counts.succeeded + counts.diverged + counts.failed) as f64;
+        let over = if counts.is_idle() { total } else { max_jobs };
         SweepStatus {
+            reused: 0,
             id: 1,
             name: String::new(),
             spec: serde_json::json!({}),
@@ -153,7 +159,7 @@ mod tests {
             points,
             total,
             max_jobs,
-            progress: done / total as f64,
+            progress: done / over as f64,
             finished: counts.is_idle(),
             counts,
         }
@@ -180,9 +186,12 @@ mod tests {
         };
         assert_eq!(
             describe(&status(4, 10, 48, search)),
-            " 60% 6 of 10 jobs done (4 points, up to 48 jobs as the search goes on), 2 running, \
+            " 12% 6 of 10 jobs done (4 points; % of at most 48 jobs, an upper bound), 2 running, \
              2 queued; succeeded 6, diverged 0, failed 0"
         );
+        let mut reused = status(16, 16, 16, counts);
+        reused.reused = 3;
+        assert!(describe(&reused).ends_with("failed 0, reused 3"));
         let cancelled = StatusCounts {
             succeeded: 2,
             cancelled: 8,

@@ -132,6 +132,7 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
     };
     if as_json {
         let mut out = json!({"sweep_id": id, "points": status.points, "jobs": status.total,
+            "reused": status.reused,
             "results": rows, "convergence": groups,
             "orders": (orders.len() == 1).then(|| &orders[0]), "orders_by_group": orders});
         if let Some(map) = &stability {
@@ -196,7 +197,18 @@ pub fn headline(id: i64, name: &str, status: &cspm_queue::SweepStatus) -> String
     } else {
         format!("{} jobs", status.total)
     };
-    format!("sweep {id} ({name}): {} points, {jobs}", status.points)
+    let reused = if status.reused > 0 {
+        format!(
+            ", {} reused (results copied from earlier runs of the same scenes, not run again)",
+            status.reused
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "sweep {id} ({name}): {} points, {jobs}{reused}",
+        status.points
+    )
 }
 
 /// One line per job, the params column as wide as its widest value so the columns
@@ -213,14 +225,19 @@ pub fn results_table(rows: &[cspm_queue::ResultRow]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:>6} {:<width$} {:>10} {:>12} {:>12} {:>9}",
+        "{:>6} {:<width$} {:>10} {:>12} {:>12} {:>9}  reused",
         "job", "params", "status", "l_error", "m_error", "wall_s"
     );
     for (r, p) in rows.iter().zip(&params) {
         let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4e}"));
+        // A reused row's wall time is the run it was copied from.
+        let reused = match r.reused_from {
+            Some(from) if r.reused => format!("from job {from}"),
+            _ => "-".to_string(),
+        };
         let _ = writeln!(
             out,
-            "{:>6} {:<width$} {:>10} {:>12} {:>12} {:>9}",
+            "{:>6} {:<width$} {:>10} {:>12} {:>12} {:>9}  {reused}",
             r.job_id,
             p,
             r.status.as_str(),

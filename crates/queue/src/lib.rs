@@ -30,8 +30,8 @@ pub mod worker;
 pub use error::{QueueError, Result};
 pub use queue::{Backend, Queue, QueueOptions};
 pub use types::{
-    AttemptOutcome, AttemptRecord, Claimed, Heartbeat, JobDetail, JobStatus, NewJob, NewSweep,
-    Outcome, ResultRow, ResultStatus, Select, StatusCounts, StoredResult, SweepCreated,
+    AttemptOutcome, AttemptRecord, Cancelled, Claimed, Heartbeat, JobDetail, JobStatus, NewJob,
+    NewSweep, Outcome, ResultRow, ResultStatus, Select, StatusCounts, StoredResult, SweepCreated,
     SweepStatus, SweepSummary,
 };
 pub use worker::{

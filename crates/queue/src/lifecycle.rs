@@ -657,6 +657,13 @@ impl Queue {
     /// running ones get a cancel request their worker sees on its next heartbeat. Returns
     /// how many jobs were cancelled or asked to cancel.
     pub async fn cancel_sweep(&self, sweep_id: i64) -> Result<usize> {
+        let c = self.cancel_sweep_counts(sweep_id).await?;
+        Ok(c.queued.saturating_add(c.running))
+    }
+
+    /// [`Queue::cancel_sweep`], counting apart the queued jobs stopped at once and the
+    /// running ones asked to stop (which may still finish first).
+    pub async fn cancel_sweep_counts(&self, sweep_id: i64) -> Result<crate::types::Cancelled> {
         let now = now_ms();
         let mut tx = self.begin_write().await?;
         require(&mut *tx, Record::Sweep(sweep_id)).await?;
@@ -682,7 +689,10 @@ impl Queue {
         .rows_affected();
         tx.commit().await?;
         tracing::info!(sweep_id, cancelled, requested, "sweep cancel");
-        Ok(usize::try_from(cancelled + requested).unwrap_or(usize::MAX))
+        Ok(crate::types::Cancelled {
+            queued: usize::try_from(cancelled).unwrap_or(usize::MAX),
+            running: usize::try_from(requested).unwrap_or(usize::MAX),
+        })
     }
 
     /// Cancels one job: `cancelled` at once if queued, a cancel request if running.

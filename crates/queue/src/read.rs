@@ -23,7 +23,8 @@ const SWEEP_AGGREGATES: &str = "
     COUNT(CASE WHEN j.status = 'diverged' THEN 1 END) AS diverged,
     COUNT(CASE WHEN j.status = 'failed' THEN 1 END) AS failed,
     COUNT(CASE WHEN j.status = 'cancelled' THEN 1 END) AS cancelled,
-    COALESCE(SUM(CASE WHEN j.status = 'running' THEN j.progress END), 0.0) AS running_progress";
+    COALESCE(SUM(CASE WHEN j.status = 'running' THEN j.progress END), 0.0) AS running_progress,
+    COUNT(CASE WHEN j.reused_from IS NOT NULL THEN 1 END) AS reused";
 
 struct SweepRow {
     id: i64,
@@ -41,10 +42,11 @@ struct SweepRow {
     failed: i64,
     cancelled: i64,
     running_progress: f64,
+    reused: i64,
 }
 from_row! {
     SweepRow: id, name, spec, priority, created_at, points, max_jobs, total, queued, running,
-    succeeded, diverged, failed, cancelled, running_progress
+    succeeded, diverged, failed, cancelled, running_progress, reused
 }
 
 impl SweepRow {
@@ -60,14 +62,24 @@ impl SweepRow {
     }
 
     /// Done jobs (succeeded, diverged, failed) plus the running ones' fractions, over
-    /// all jobs. Cancelled ones are finished but not done: counting them as done put
-    /// a cancelled sweep at 100 % beside its `cancelled` count.
+    /// the jobs the sweep can have: while jobs are queued or running that is
+    /// [`Self::max_jobs`] (a search's upper bound: its follow-ups are queued as its
+    /// runs finish, and over the jobs so far it read 85 % at 45 % of the run), once
+    /// none are, the jobs there are. Cancelled ones are finished but not done:
+    /// counting them as done put a cancelled sweep at 100 % beside its `cancelled`
+    /// count.
     fn progress(&self) -> f64 {
-        if self.total == 0 {
+        let finished = self.counts().is_idle();
+        let over = if finished {
+            self.total
+        } else {
+            self.max_jobs()
+        };
+        if over == 0 {
             return 1.0;
         }
         let done = (self.succeeded + self.diverged + self.failed) as f64 + self.running_progress;
-        (done / self.total as f64).clamp(0.0, 1.0)
+        (done / over as f64).clamp(0.0, 1.0)
     }
 
     /// `max_jobs` as stored, never below the jobs there are (a sweep stored before
@@ -203,6 +215,7 @@ impl Queue {
             .into_iter()
             .map(|row| SweepSummary {
                 finished: row.counts().is_idle(),
+                reused: row.reused,
                 counts: row.counts(),
                 progress: row.progress(),
                 max_jobs: row.max_jobs(),
@@ -232,6 +245,7 @@ impl Queue {
         row.map(|row| {
             Ok(SweepStatus {
                 finished: row.counts().is_idle(),
+                reused: row.reused,
                 counts: row.counts(),
                 progress: row.progress(),
                 max_jobs: row.max_jobs(),
@@ -434,5 +448,47 @@ impl Queue {
 
     async fn require_sweep(&self, sweep_id: i64) -> Result<()> {
         require(&self.reader, Record::Sweep(sweep_id)).await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(total: i64, max_jobs: i64, queued: i64, running: i64, succeeded: i64) -> SweepRow {
+        SweepRow {
+            id: 1,
+            name: String::new(),
+            spec: "{}".into(),
+            priority: 0,
+            created_at: 0,
+            points: 4,
+            max_jobs,
+            total,
+            queued,
+            running,
+            succeeded,
+            diverged: 0,
+            failed: 0,
+            cancelled: 0,
+            // Two runs half way.
+            running_progress: 1.0,
+            reused: 0,
+        }
+    }
+
+    #[test]
+    fn a_search_progresses_over_its_upper_bound_until_it_ends() {
+        // 6 done and two runs half way, of at most 48 jobs: not 7 of the 10 so far.
+        let searching = row(10, 48, 2, 2, 6);
+        assert_eq!(searching.progress(), 7.0 / 48.0);
+        // Ended early (22 of at most 48 jobs): all done.
+        let mut ended = row(22, 48, 0, 0, 22);
+        ended.running_progress = 0.0;
+        assert_eq!(ended.progress(), 1.0);
+        // A plain grid: max_jobs is total.
+        assert_eq!(row(10, 10, 2, 2, 6).progress(), 7.0 / 10.0);
+        // A sweep stored before max_jobs (0 there): over the jobs there are.
+        assert_eq!(row(10, 0, 2, 2, 6).progress(), 7.0 / 10.0);
     }
 }

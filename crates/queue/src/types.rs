@@ -405,11 +405,16 @@ pub struct SweepSummary {
     /// to the status of the result it still shows (`succeeded`, `diverged`), so
     /// `cancelled` counts only jobs stopped before they had any result.
     pub counts: StatusCounts,
-    /// 0..1: the share of the jobs so far that are done, i.e. `succeeded`,
-    /// `diverged` or `failed`, plus the fraction run of `running` ones, over `total`.
+    /// Jobs whose result was copied from an earlier job with the same scene and
+    /// solver version (not run again); a rerun job counts until its new result lands.
+    #[serde(default)]
+    pub reused: i64,
+    /// 0..1: the jobs done, i.e. `succeeded`, `diverged` or `failed`, plus the
+    /// fraction run of `running` ones, over `max_jobs` while any job is queued or
+    /// running (for a search an upper bound on its jobs, so its progress is a lower
+    /// bound that jumps up when the search ends early), over `total` once none is.
     /// `cancelled` jobs count as not done, so a cancelled sweep stays below 1 (and
-    /// is `finished`). A search sweep's progress can step back when follow-ups are
-    /// queued. 1 when the sweep has no jobs.
+    /// is `finished`). 1 when the sweep has no jobs.
     pub progress: f64,
     /// No job is queued or running: nothing more will run unless rerun.
     pub finished: bool,
@@ -443,11 +448,16 @@ pub struct SweepStatus {
     /// to the status of the result it still shows (`succeeded`, `diverged`), so
     /// `cancelled` counts only jobs stopped before they had any result.
     pub counts: StatusCounts,
-    /// 0..1: the share of the jobs so far that are done, i.e. `succeeded`,
-    /// `diverged` or `failed`, plus the fraction run of `running` ones, over `total`.
+    /// Jobs whose result was copied from an earlier job with the same scene and
+    /// solver version (not run again); a rerun job counts until its new result lands.
+    #[serde(default)]
+    pub reused: i64,
+    /// 0..1: the jobs done, i.e. `succeeded`, `diverged` or `failed`, plus the
+    /// fraction run of `running` ones, over `max_jobs` while any job is queued or
+    /// running (for a search an upper bound on its jobs, so its progress is a lower
+    /// bound that jumps up when the search ends early), over `total` once none is.
     /// `cancelled` jobs count as not done, so a cancelled sweep stays below 1 (and
-    /// is `finished`). A search sweep's progress can step back when follow-ups are
-    /// queued. 1 when the sweep has no jobs.
+    /// is `finished`). 1 when the sweep has no jobs.
     pub progress: f64,
     /// No job is queued or running: nothing more will run unless rerun.
     pub finished: bool,
@@ -603,4 +613,15 @@ pub struct JobDetail {
     pub attempts: Vec<AttemptRecord>,
     /// The current result, with its report.
     pub result: Option<StoredResult>,
+}
+
+/// What a sweep's cancel did ([`crate::Queue::cancel_sweep_counts`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Cancelled {
+    /// Queued jobs stopped at once (each `cancelled`, or a rerun job back at the
+    /// status of the result it still shows).
+    pub queued: usize,
+    /// Running jobs asked to stop: each stops at its next heartbeat, or finishes
+    /// with its result if it ends first.
+    pub running: usize,
 }

@@ -325,3 +325,101 @@ fn sweep_run_says_what_it_reused() {
     let v: Value = serde_json::from_str(&json_out).unwrap();
     assert_eq!(v["reused"], 2, "{v}");
 }
+
+#[test]
+fn an_exact_field_that_has_left_the_domain_measures_no_relative_error() {
+    // The absorbing case at 0.8 s: the pulse left through the absorbing end by
+    // 0.45 s; what is left of the exact field is its tail, 1e-23 Pa.
+    let r = stdout_json(&cspm(
+        &[
+            "run",
+            "--case",
+            "absorbing",
+            "--dx",
+            "0.1",
+            "--t-end",
+            "0.8",
+        ],
+        &[],
+    ));
+    assert_eq!(r["status"], "ok", "{r}");
+    assert!(r["l_error"].is_null(), "{}", r["l_error"]);
+    assert!(r.get("shift").is_none_or(Value::is_null), "{r}");
+    assert!(r["m_error"].as_f64().unwrap() < 0.1, "{r}");
+    let last = r["snapshots"].as_array().unwrap().last().unwrap().clone();
+    let note = last["notes"]["l_error"].as_str().expect("a note");
+    assert!(note.contains("1e-8 of its initial peak"), "{note}");
+    assert!(last["notes"]["shift"].is_string(), "{last}");
+    // At 0.3 s the pulse is still there: measured as ever.
+    let r = stdout_json(&cspm(
+        &[
+            "run",
+            "--case",
+            "absorbing",
+            "--dx",
+            "0.1",
+            "--t-end",
+            "0.3",
+        ],
+        &[],
+    ));
+    assert!(r["l_error"].as_f64().unwrap() > 0.0, "{r}");
+    assert!(r["shift"].is_number(), "{r}");
+}
+
+#[test]
+fn the_courant_number_run_reads_without_float_noise() {
+    // dt shrinks so that t_end is a whole number of steps: c0 dt / dx was
+    // 0.09999999999999999 here.
+    let r = stdout_json(&cspm(
+        &["run", "--case", "pulse", "--dx", "0.1", "--t-end", "0.01"],
+        &[],
+    ));
+    assert_eq!(r["cfl"], 0.1, "{}", r["cfl"]);
+    assert_eq!(r["cfl_requested"], 0.1);
+}
+
+#[test]
+fn client_commands_print_tables_with_table_and_json_otherwise() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = common::Server::start(&dir.path().join("tables.db"), &[]);
+    let id = common::submit(
+        &server,
+        &json!({"name": "tables", "case": "pulse", "grid": {"dx": [0.1, 0.2], "t_end": [0.01]}}),
+    );
+    common::wait_finished(&server, id);
+    let env = [("CSPM_URL", server.url.as_str())];
+    let id = id.to_string();
+    let text = |args: &[&str]| {
+        let out = cspm(args, &env);
+        assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let table = text(&["sweep", "results", &id, "--table"]);
+    let mut lines = table.lines();
+    let header = lines.next().unwrap();
+    for column in ["job", "params", "status", "l_error", "wall_s", "reused"] {
+        assert!(header.contains(column), "{header}");
+    }
+    assert_eq!(
+        lines.filter(|l| l.contains("succeeded")).count(),
+        2,
+        "{table}"
+    );
+    let list = text(&["sweep", "list", "--table"]);
+    assert!(list.lines().next().unwrap().contains("progress"), "{list}");
+    assert!(
+        list.contains("tables") && list.contains("finished"),
+        "{list}"
+    );
+    let stability = text(&["sweep", "stability", &id, "--table"]);
+    assert!(stability.starts_with("key numerics.cfl"), "{stability}");
+    // Piped without --table: the JSON, as scripts read it; --json says so outright.
+    for args in [
+        &["sweep", "results", &id][..],
+        &["sweep", "list", "--json"][..],
+    ] {
+        let body: Value = serde_json::from_str(&text(args)).unwrap();
+        assert!(body.is_object(), "{args:?}");
+    }
+}

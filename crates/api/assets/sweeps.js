@@ -69,6 +69,20 @@ async function submit(ev) {
   }
 }
 
+// The form's spacings per dimension: the paper's five in 1D; coarser in 2D and 3D,
+// where the 1D ones make more particles than the limits allow.
+const DX_BY_DIMS = { 1: "0.02,0.04,0.06,0.08,0.1", 2: "0.1,0.2,0.4", 3: "0.5,1.0" };
+
+// A case of another dimension puts its spacings in the dx field, unless the user
+// has written their own there.
+function caseChanged() {
+  const option = $("f-case").selectedOptions[0];
+  const dims = (option && option.dataset.dims) || "1";
+  const dx = $("f-dx");
+  if (Object.values(DX_BY_DIMS).includes(dx.value.trim())) dx.value = DX_BY_DIMS[dims];
+}
+
 export function initList() {
   $("submit-form").addEventListener("submit", submit);
+  $("f-case").addEventListener("change", caseChanged);
 }

@@ -5,12 +5,12 @@
 //! one row per group, its keys as columns, then the orders with their intervals.
 
 use cspm_queue::ResultRow;
-use cspm_study::convergence::ConvergenceGroup;
+use cspm_study::convergence::{ConvergenceGroup, SpaceTimeGroup};
 use cspm_study::verify::Order;
 use serde_json::Value;
 
 /// The columns of the convergence table after the group's keys.
-const CONVERGENCE_COLUMNS: [&str; 15] = [
+const CONVERGENCE_COLUMNS: [&str; 27] = [
     "points",
     "excluded",
     "order_l",
@@ -26,10 +26,27 @@ const CONVERGENCE_COLUMNS: [&str; 15] = [
     "rate_m_fit",
     "rate_m_endpoints",
     "asymptotic",
+    "asymptotic_reason",
+    "excluded_reasons",
+    "self_order",
+    "self_ci95_lo",
+    "self_ci95_hi",
+    "self_over",
+    "gci_fine",
+    "gci_p",
+    "gci_extrapolated",
+    "order_space",
+    "order_time",
+    "orders_functional",
 ];
 
-/// The convergence groups as CSV text with a header row.
-pub fn convergence_csv(groups: &[ConvergenceGroup]) -> String {
+/// The convergence groups as CSV text with a header row: per group its keys, the
+/// counts of points used and left out, the orders with their intervals, eq. 42's
+/// rates, the asymptotic verdict and its reason, each excluded point's reason
+/// (`dx=0.1: diverged; ...`), the self-convergence order, the GCI of each probe
+/// (`;`-separated in probe order) and the space and time orders of the set of
+/// groups (`orders_by_group`) this group belongs to.
+pub fn convergence_csv(groups: &[ConvergenceGroup], orders: &[SpaceTimeGroup]) -> String {
     let mut keys: Vec<String> = Vec::new();
     for g in groups {
         for key in g.group.keys() {
@@ -72,6 +89,42 @@ pub fn convergence_csv(groups: &[ConvergenceGroup]) -> String {
             g.asymptotic
                 .in_range
                 .map_or(String::new(), |b| b.to_string()),
+            g.asymptotic.reason.clone(),
+            g.excluded
+                .iter()
+                .map(|e| format!("dx={}: {}", json_number(e.dx), e.reason))
+                .collect::<Vec<_>>()
+                .join("; "),
+        ]);
+        let own = g.self_convergence.as_ref();
+        let ci = own.and_then(|o| o.ci95);
+        record.extend([
+            float(own.map(|o| o.order)),
+            float(ci.map(|c| c[0])),
+            float(ci.map(|c| c[1])),
+            own.map(|o| o.over.clone()).unwrap_or_default(),
+        ]);
+        let per_probe = |f: &dyn Fn(&cspm_study::convergence::ProbeGci) -> f64| {
+            g.gci
+                .iter()
+                .map(|p| json_number(f(p)))
+                .collect::<Vec<_>>()
+                .join(";")
+        };
+        record.extend([
+            per_probe(&|p| p.gci.gci_fine),
+            per_probe(&|p| p.gci.p),
+            per_probe(&|p| p.gci.extrapolated),
+        ]);
+        // The space-time set this group is part of: its params are the group's
+        // but dx and cfl.
+        let set = orders
+            .iter()
+            .find(|o| o.group.iter().all(|(k, v)| g.group.get(k) == Some(v)));
+        record.extend([
+            float(set.map(|o| o.orders.space.fit)),
+            float(set.map(|o| o.orders.time.fit)),
+            set.map(|o| o.functional.clone()).unwrap_or_default(),
         ]);
         push_record(&mut out, record.iter().map(|s| field(s)));
     }
@@ -79,7 +132,7 @@ pub fn convergence_csv(groups: &[ConvergenceGroup]) -> String {
 }
 
 /// The columns after the grid keys.
-const RESULT_COLUMNS: [&str; 11] = [
+const RESULT_COLUMNS: [&str; 13] = [
     "status",
     "l_error",
     "m_error",
@@ -91,6 +144,8 @@ const RESULT_COLUMNS: [&str; 11] = [
     "attempt",
     "reused",
     "reused_from",
+    "shift",
+    "reason",
 ];
 
 /// The rows as CSV text with a header row.
@@ -131,6 +186,8 @@ pub fn results_csv(rows: &[ResultRow]) -> String {
             row.attempt.to_string(),
             row.reused.to_string(),
             int(row.reused_from),
+            float(row.shift),
+            row.reason.clone().unwrap_or_default(),
         ]);
         push_record(&mut out, record.iter().map(|s| field(s)));
     }
@@ -196,28 +253,29 @@ mod tests {
             attempt: 1,
             reused: false,
             reused_from: None,
+            reason: None,
         }
     }
 
     #[test]
     fn header_then_one_row_per_point() {
-        let rows = [
-            row(1, json!({"dx": 0.1, "method": "cspm"}), Some(0.0207)),
-            row(2, json!({"dx": 1e-7, "method": "a,\"b\""}), None),
-        ];
-        let text = results_csv(&rows);
+        let mut ok = row(1, json!({"dx": 0.1, "method": "cspm"}), Some(0.0207));
+        ok.shift = Some(-0.0125);
+        let mut blew_up = row(2, json!({"dx": 1e-7, "method": "a,\"b\""}), None);
+        blew_up.reason = Some("the pressure grew by 1e3, past the bound".into());
+        let text = results_csv(&[ok, blew_up]);
         let lines: Vec<&str> = text.split("\r\n").collect();
         assert_eq!(
             lines[0],
-            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from"
+            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason"
         );
         assert_eq!(
             lines[1],
-            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,0.1,0.1,1,false,"
+            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,0.1,0.1,1,false,,-0.0125,"
         );
         assert_eq!(
             lines[2],
-            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1e-7,0.1,1,false,"
+            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1e-7,0.1,1,false,,,\"the pressure grew by 1e3, past the bound\""
         );
         assert_eq!(lines[3], "");
         assert_eq!(lines.len(), 4);
@@ -240,7 +298,7 @@ mod tests {
             })
             .collect();
         let groups = cspm_study::convergence_of(&rows);
-        let text = convergence_csv(&groups);
+        let text = convergence_csv(&groups, &[]);
         let lines: Vec<&str> = text.split("\r\n").collect();
         assert_eq!(
             lines[0],
@@ -256,6 +314,15 @@ mod tests {
                 CONVERGENCE_COLUMNS[c - 1]
             );
         }
+        let header: Vec<&str> = lines[0].split(',').collect();
+        let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        // The columns after the verdict: a reason (quoted, it has commas), no
+        // exclusions, no probes and no space-time set here.
+        assert!(lines[1].contains("agree within"), "{}", lines[1]);
+        let tail: Vec<&str> = lines[1].rsplitn(12, ',').collect();
+        assert_eq!(tail.len(), 12, "{}", lines[1]);
+        assert!(tail[..11].iter().all(|c| c.is_empty()), "{}", lines[1]);
+        assert_eq!(header.len() - at("excluded_reasons"), 11);
         assert_eq!(lines.len(), 3);
     }
 }

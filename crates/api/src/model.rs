@@ -89,11 +89,35 @@ fn case_schema() -> utoipa::openapi::schema::Object {
         .build()
 }
 
-/// An object of non-empty arrays (never null: an absent grid is one point).
+/// What a grid key may be: a short key ([`cspm_solver::scene::SHORT_KEYS`]) or a
+/// dotted path that starts at one of the scene's sections (`numerics.kinematics`,
+/// `boundary.right.kind`). The server refuses any other with 422 naming it; a path
+/// the pattern allows can still name no field of its section (422 too).
+pub fn grid_key_pattern() -> String {
+    let scene = cspm_solver::scene::Scene::default().to_value();
+    let mut sections: Vec<&str> = scene
+        .as_object()
+        .map(|m| m.keys().map(String::as_str).collect())
+        .unwrap_or_default();
+    sections.sort_unstable();
+    format!(
+        "^({})$|^({})(\\.[A-Za-z0-9_]+)*$",
+        cspm_solver::scene::SHORT_KEYS.join("|"),
+        sections.join("|")
+    )
+}
+
+/// An object of non-empty arrays (never null: an absent grid is one point), its keys
+/// short keys or dotted scene paths ([`grid_key_pattern`]).
 fn grid_schema() -> utoipa::openapi::schema::Object {
     use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
     ObjectBuilder::new()
         .schema_type(Type::Object)
+        .property_names(Some(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .pattern(Some(grid_key_pattern())),
+        ))
         .additional_properties(Some(ArrayBuilder::new().min_items(Some(1))))
         .description(Some(
             "Scene keys (short names `dx`, `cfl`, `h_ratio`, `method`, or dotted paths \

@@ -155,7 +155,7 @@ pub async fn sweep_status(
     ),
     responses(
         (status = 200, description = "Rows as JSON, or with `?format=csv` as CSV: \
-            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from`",
+            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason`",
             content((ResultsBody = "application/json"), (String = "text/csv"))),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
@@ -225,7 +225,8 @@ fn wants_csv(
     responses(
         (status = 200, description = "Groups as JSON, or with `?format=csv` as CSV: \
             a header row, then one row per group (its keys, points, excluded, the orders \
-            with ci95 ends, the rates, asymptotic)",
+            with ci95 ends, the rates, asymptotic and its reason, the excluded points' \
+            reasons, self-convergence, the probes' GCI, the space and time orders)",
             content((ConvergenceBody = "application/json"), (String = "text/csv"))),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
@@ -239,14 +240,14 @@ pub async fn sweep_convergence(
     let csv = wants_csv(query)?;
     let rows = state.queue.results(id).await?;
     let convergence = convergence_of(&rows);
+    let orders_by_group = orders_of(&rows);
     if csv {
         return Ok((
             [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
-            crate::csv::convergence_csv(&convergence),
+            crate::csv::convergence_csv(&convergence, &orders_by_group),
         )
             .into_response());
     }
-    let orders_by_group = orders_of(&rows);
     Ok(Json(ConvergenceBody {
         sweep_id: id,
         convergence,

@@ -596,7 +596,12 @@ impl Executor for FakeSolver {
             probes: None,
             shift: None,
             samples: None,
-            report: json!({"fake": true}),
+            report: if diverged {
+                json!({"fake": true, "status": "diverged",
+                       "reason": "the pressure grew past 1e6 times the initial peak"})
+            } else {
+                json!({"fake": true})
+            },
         })
     }
 }
@@ -703,7 +708,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     assert_eq!(lines.len(), 13);
     assert_eq!(
         lines[0],
-        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from"
+        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason"
     );
     let first: Vec<&str> = lines[1].split(',').collect();
     assert_eq!(first[0], rows[0]["job_id"].to_string());
@@ -820,7 +825,8 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
         ),
         (Some(false), Some(true))
     );
-    assert_eq!(job["result"]["report"], json!({"fake": true}));
+    assert_eq!(job["result"]["report"]["fake"], true);
+    assert_eq!(job["result"]["report"]["status"], "diverged");
     assert_eq!(job["sweep_id"], id);
     assert_eq!(job["params"], diverged[0]["params"]);
 
@@ -1370,6 +1376,28 @@ async fn the_openapi_document_states_the_bounds_the_server_checks() {
         body["properties"]["grid"]["additionalProperties"]["minItems"],
         1
     );
+    // Issue 39 item 23: the keys a grid may have, as the server checks them.
+    let pattern = body["properties"]["grid"]["propertyNames"]["pattern"]
+        .as_str()
+        .expect("grid keys are constrained");
+    for key in [
+        "dx",
+        "h_ratio",
+        "numerics.kinematics",
+        "boundary.right.kind",
+    ] {
+        assert!(
+            pattern.contains(key.split('.').next().unwrap()),
+            "{key}: {pattern}"
+        );
+    }
+    assert!(!pattern.contains("x-schemathesis"), "{pattern}");
+    // Item 22: an order's end points can be null (no number from them).
+    let endpoints = &schemas["Order"]["properties"]["endpoints"];
+    assert!(
+        endpoints.to_string().contains("null"),
+        "Order.endpoints is nullable: {endpoints}"
+    );
     assert_eq!(body["properties"]["name"]["type"], "string");
     assert_eq!(body["properties"]["priority"]["type"], "integer");
     let cases = body["properties"]["case"]["enum"].as_array().unwrap();
@@ -1697,4 +1725,54 @@ async fn reuse_is_counted_in_the_status_the_list_and_the_rows() {
     }
     stop.cancel();
     workers.await.unwrap();
+}
+
+/// Issue 39 items 10 and 11: a diverged row says why, in JSON and in the CSV, and
+/// the CSV carries the shift column.
+#[tokio::test]
+async fn a_diverged_row_carries_its_reason() {
+    let h = harness().await;
+    let (stop, workers) = start_workers(&h.state);
+    let body = json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.02}},
+        "grid": {"dx": [0.1], "cfl": [0.5, 2.0]}});
+    let id = post_json(&h.app, "/v1/sweeps", &body).await.json()["id"]
+        .as_i64()
+        .unwrap();
+    wait_finished(&h.app, id).await;
+    let rows = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json();
+    let rows = rows["results"].as_array().unwrap();
+    assert_eq!(rows[0]["status"], "succeeded");
+    assert!(rows[0].get("reason").is_none(), "{}", rows[0]);
+    assert_eq!(rows[1]["status"], "diverged");
+    assert_eq!(
+        rows[1]["reason"], "the pressure grew past 1e6 times the initial peak",
+        "{}",
+        rows[1]
+    );
+    let csv = get(&h.app, &format!("/v1/sweeps/{id}/results?format=csv")).await;
+    let lines: Vec<&str> = csv.text.lines().collect();
+    assert!(lines[0].ends_with(",shift,reason"), "{}", lines[0]);
+    assert!(
+        lines[2].ends_with(",the pressure grew past 1e6 times the initial peak"),
+        "{}",
+        lines[2]
+    );
+    stop.cancel();
+    workers.await.unwrap();
+}
+
+/// Issue 39 item 24: the submit form's case menu offers every built-in case.
+#[tokio::test]
+async fn the_submit_form_offers_every_built_in_case() {
+    let h = harness().await;
+    let page = get(&h.app, "/").await;
+    assert_eq!(page.status, StatusCode::OK);
+    for case in cspm_solver::scene::CASES {
+        assert!(
+            page.text.contains(&format!("<option value=\"{case}\"")),
+            "the case menu lacks {case}"
+        );
+    }
 }

@@ -52,13 +52,19 @@ pub enum ClientCommand {
         server: ServerArg,
     },
     /// A sweep's results, one row per job (a search's or target's follow-ups
-    /// included).
+    /// included): a table on a terminal, JSON otherwise or with --json.
     Results {
         /// Sweep id.
         id: i64,
         /// CSV with a header row instead of JSON.
-        #[arg(long)]
+        #[arg(long, conflicts_with_all = ["json", "table"])]
         csv: bool,
+        /// Print the JSON body (the default when stdout is not a terminal).
+        #[arg(long)]
+        json: bool,
+        /// Print the table (the default on a terminal).
+        #[arg(long, conflicts_with = "json")]
+        table: bool,
         #[command(flatten)]
         server: ServerArg,
     },
@@ -77,25 +83,39 @@ pub enum ClientCommand {
         server: ServerArg,
     },
     /// A sweep's stability limits per group of points that differ only in the
-    /// searched key (its `search.key`, else `--key`, default cfl).
+    /// searched key (its `search.key`, else `--key`, default cfl): a line per group
+    /// on a terminal, JSON otherwise or with --json.
     Stability {
         /// Sweep id.
         id: i64,
         /// Key of a plain grid to read limits of (a search sweep uses its own).
         #[arg(long)]
         key: Option<String>,
+        /// Print the JSON body (the default when stdout is not a terminal).
+        #[arg(long)]
+        json: bool,
+        /// Print the table (the default on a terminal).
+        #[arg(long, conflicts_with = "json")]
+        table: bool,
         #[command(flatten)]
         server: ServerArg,
     },
     /// A target sweep's cheapest configuration per group: the pick, its
-    /// stability margin, the limits per h/dx and every run of the search.
+    /// stability margin, the limits per h/dx and every run of the search: a line
+    /// per group on a terminal, JSON otherwise or with --json.
     Cheapest {
         /// Sweep id.
         id: i64,
+        /// Print the JSON body (the default when stdout is not a terminal).
+        #[arg(long)]
+        json: bool,
+        /// Print the table (the default on a terminal).
+        #[arg(long, conflicts_with = "json")]
+        table: bool,
         #[command(flatten)]
         server: ServerArg,
     },
-    /// Sweeps, newest first.
+    /// Sweeps, newest first: a table on a terminal, JSON otherwise or with --json.
     List {
         /// Page size.
         #[arg(long, default_value_t = 50)]
@@ -103,6 +123,12 @@ pub enum ClientCommand {
         /// Sweeps to skip.
         #[arg(long, default_value_t = 0)]
         offset: i64,
+        /// Print the JSON body (the default when stdout is not a terminal).
+        #[arg(long)]
+        json: bool,
+        /// Print the table (the default on a terminal).
+        #[arg(long, conflicts_with = "json")]
+        table: bool,
         #[command(flatten)]
         server: ServerArg,
     },
@@ -190,9 +216,21 @@ pub fn run(
                 client.get(&format!("/v1/sweeps/{id}"))?
             }
         }
-        ClientCommand::Results { id, csv, .. } => {
+        ClientCommand::Results {
+            id,
+            csv,
+            json,
+            table,
+            ..
+        } => {
             let format = if *csv { "?format=csv" } else { "" };
-            client.get(&format!("/v1/sweeps/{id}/results{format}"))?
+            let text = client.get(&format!("/v1/sweeps/{id}/results{format}"))?;
+            if !*csv && wants_table(*json, *table) {
+                let body: cspm_api::model::ResultsBody = read_body(&text, "results")?;
+                crate::sweep::results_table(&body.results)
+            } else {
+                text
+            }
         }
         ClientCommand::Convergence { id, json, csv, .. } => {
             if *csv {
@@ -215,13 +253,47 @@ pub fn run(
                 }
             }
         }
-        ClientCommand::Stability { id, key, .. } => {
+        ClientCommand::Stability {
+            id,
+            key,
+            json,
+            table,
+            ..
+        } => {
             let query = key.as_ref().map_or(String::new(), |k| format!("?key={k}"));
-            client.get(&format!("/v1/sweeps/{id}/stability{query}"))?
+            let text = client.get(&format!("/v1/sweeps/{id}/stability{query}"))?;
+            if wants_table(*json, *table) {
+                let body: cspm_api::model::StabilityBody = read_body(&text, "stability")?;
+                format!("key {}\n", body.key) + &crate::sweep::stability_table(&body.groups)
+            } else {
+                text
+            }
         }
-        ClientCommand::Cheapest { id, .. } => client.get(&format!("/v1/sweeps/{id}/cheapest"))?,
-        ClientCommand::List { limit, offset, .. } => {
-            client.get(&format!("/v1/sweeps?limit={limit}&offset={offset}"))?
+        ClientCommand::Cheapest {
+            id, json, table, ..
+        } => {
+            let text = client.get(&format!("/v1/sweeps/{id}/cheapest"))?;
+            if wants_table(*json, *table) {
+                let body: cspm_api::model::CheapestBody = read_body(&text, "cheapest")?;
+                crate::sweep::cheapest_table(&body.groups)
+            } else {
+                text
+            }
+        }
+        ClientCommand::List {
+            limit,
+            offset,
+            json,
+            table,
+            ..
+        } => {
+            let text = client.get(&format!("/v1/sweeps?limit={limit}&offset={offset}"))?;
+            if wants_table(*json, *table) {
+                let body: cspm_api::model::SweepListBody = read_body(&text, "list")?;
+                crate::sweep::list_table(&body.sweeps)
+            } else {
+                text
+            }
         }
         ClientCommand::Rerun { id, select, .. } => client.post(
             &format!("/v1/sweeps/{id}/rerun"),
@@ -238,6 +310,18 @@ pub fn run(
         outln!("{out}");
     }
     Ok(())
+}
+
+/// Whether to print a table rather than the JSON body: `--table`, or a terminal
+/// without `--json` (a pipe or a file gets the JSON, as scripts read it).
+fn wants_table(json: bool, table: bool) -> bool {
+    table || (!json && std::io::IsTerminal::is_terminal(&std::io::stdout()))
+}
+
+/// A body of the server's, read as `what`'s shape.
+fn read_body<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> anyhow::Result<T> {
+    serde_json::from_str(text)
+        .with_context(|| format!("the server sent a {what} body this client cannot read"))
 }
 
 /// Polls a sweep's status until no job is queued or running, showing its progress

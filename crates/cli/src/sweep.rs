@@ -147,42 +147,108 @@ pub async fn run_file(file: &Path, settings: &Settings, as_json: bool) -> anyhow
         out!("{}", results_table(&rows));
         out!("{}", convergence_table(&groups));
         out!("{}", orders_table(&orders));
-        for g in stability.iter().flat_map(|m| &m.groups) {
-            let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
-            outln!(
-                "stability {}: largest stable {}, smallest unstable {} ({} runs{})",
-                Value::Object(g.group.clone()),
-                v(g.largest_stable),
-                v(g.smallest_unstable),
-                g.runs,
-                if g.resolved { "" } else { ", unresolved" }
-            );
+        if let Some(map) = &stability {
+            out!("{}", stability_table(&map.groups));
         }
-        for g in cheapest.iter().flat_map(|m| &m.groups) {
-            let unresolved = if g.resolved { "" } else { ", unresolved" };
-            match &g.pick {
-                Some(p) => outln!(
-                    "cheapest {}: h/dx {}, cfl {}, dx {} (l_error {:.3e}, {:.3e} particle-steps, \
-                     margin {:.4}; {} runs{unresolved})",
-                    Value::Object(g.group.clone()),
-                    p.h_ratio,
-                    p.cfl_requested,
-                    p.dx_requested,
-                    p.l_error.unwrap_or(f64::NAN),
-                    p.work.unwrap_or(f64::NAN),
-                    g.margin.unwrap_or(f64::NAN),
-                    g.runs
-                ),
-                None => outln!(
-                    "cheapest {}: none reached the target ({} runs{unresolved})",
-                    Value::Object(g.group.clone()),
-                    g.runs
-                ),
-            }
+        if let Some(map) = &cheapest {
+            out!("{}", cheapest_table(&map.groups));
         }
     }
     queue.close().await;
     Ok(())
+}
+
+/// A stability map's groups, a line each: the bracket of the limit and its runs.
+/// `cspm sweep run` and `cspm sweep stability` print it.
+pub fn stability_table(groups: &[cspm_study::stability::StabilityGroup]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    for g in groups {
+        let v = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
+        let _ = writeln!(
+            out,
+            "stability {}: largest stable {}, smallest unstable {} ({} runs{})",
+            Value::Object(g.group.clone()),
+            v(g.largest_stable),
+            v(g.smallest_unstable),
+            g.runs,
+            if g.resolved { "" } else { ", unresolved" }
+        );
+    }
+    out
+}
+
+/// A target map's groups, a line each: the pick, its cost and margin.
+/// `cspm sweep run` and `cspm sweep cheapest` print it.
+pub fn cheapest_table(groups: &[cspm_study::target_map::TargetGroup]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    for g in groups {
+        let unresolved = if g.resolved { "" } else { ", unresolved" };
+        let _ = match &g.pick {
+            Some(p) => writeln!(
+                out,
+                "cheapest {}: h/dx {}, cfl {}, dx {} (l_error {:.3e}, {:.3e} particle-steps, \
+                 margin {:.4}; {} runs{unresolved})",
+                Value::Object(g.group.clone()),
+                p.h_ratio,
+                p.cfl_requested,
+                p.dx_requested,
+                p.l_error.unwrap_or(f64::NAN),
+                p.work.unwrap_or(f64::NAN),
+                g.margin.unwrap_or(f64::NAN),
+                g.runs
+            ),
+            None => writeln!(
+                out,
+                "cheapest {}: none reached the target ({} runs{unresolved})",
+                Value::Object(g.group.clone()),
+                g.runs
+            ),
+        };
+    }
+    out
+}
+
+/// The sweeps of a list, a line each: id, name, points and jobs, progress, counts.
+/// `cspm sweep list` prints it.
+pub fn list_table(sweeps: &[cspm_queue::SweepSummary]) -> String {
+    use std::fmt::Write;
+    let width = sweeps
+        .iter()
+        .map(|s| s.name.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(4);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:>6} {:<width$} {:>7} {:>6} {:>6} {:>9}  status",
+        "id", "name", "points", "jobs", "reused", "progress"
+    );
+    for s in sweeps {
+        let c = &s.counts;
+        let mut status = if s.finished {
+            "finished".to_string()
+        } else {
+            format!("{} running, {} queued", c.running, c.queued)
+        };
+        status.push_str(&format!(
+            "; succeeded {}, diverged {}, failed {}, cancelled {}",
+            c.succeeded, c.diverged, c.failed, c.cancelled
+        ));
+        let _ = writeln!(
+            out,
+            "{:>6} {:<width$} {:>7} {:>6} {:>6} {:>8.1}%  {status}",
+            s.id,
+            s.name,
+            s.points,
+            s.total,
+            s.reused,
+            100.0 * s.progress
+        );
+    }
+    out
 }
 
 /// The first line of `sweep run`'s table: points (the grid's) and jobs (a search's

@@ -107,10 +107,11 @@ struct ResultRowDb {
     chain: Option<String>,
     attempt: i64,
     reused_from: Option<i64>,
+    last_error: Option<String>,
 }
 from_row! {
     ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
-    cfl, probes, shift, samples, chain, attempt, reused_from
+    cfl, probes, shift, samples, chain, attempt, reused_from, last_error
 }
 
 struct JobRow {
@@ -301,13 +302,30 @@ impl Queue {
                     r.samples, j.chain,
                     CASE WHEN r.id IS NULL THEN j.attempt
                          ELSE COALESCE(r.origin_attempt, r.attempt) END AS attempt,
-                    CASE WHEN r.id IS NOT NULL THEN j.reused_from END AS reused_from
+                    CASE WHEN r.id IS NOT NULL THEN j.reused_from END AS reused_from,
+                    CASE WHEN j.status = 'failed' THEN j.last_error END AS last_error
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
              WHERE j.sweep_id = $1 ORDER BY j.ordinal",
         )
         .bind(sweep_id)
         .fetch_all(&self.reader)
         .await?;
+        // A diverged result's reason is in its report: read only those reports.
+        let diverged: Vec<(i64, String)> = sqlx::query_as(
+            "SELECT r.job_id, r.report FROM results r JOIN jobs j ON j.id = r.job_id
+             WHERE j.sweep_id = $1 AND r.current = 1 AND r.status = 'diverged'",
+        )
+        .bind(sweep_id)
+        .fetch_all(&self.reader)
+        .await?;
+        let mut reasons: std::collections::HashMap<i64, String> = diverged
+            .into_iter()
+            .filter_map(|(job_id, report)| {
+                let report: Value = serde_json::from_str(&report).ok()?;
+                let reason = report.get("reason")?.as_str()?.to_string();
+                Some((job_id, reason))
+            })
+            .collect();
         rows.into_iter()
             .map(|row| {
                 Ok(ResultRow {
@@ -335,6 +353,7 @@ impl Queue {
                     attempt: row.attempt,
                     reused: row.reused_from.is_some(),
                     reused_from: row.reused_from,
+                    reason: reasons.remove(&row.job_id).or(row.last_error),
                 })
             })
             .collect()

@@ -519,6 +519,10 @@ pub struct ResultRow {
     /// The job that computed the reused result (null unless `reused`).
     #[serde(default)]
     pub reused_from: Option<i64>,
+    /// Why the row has no errors: a diverged result's `reason` (its report's, e.g.
+    /// "the pressure grew ..."), a failed job's last error; left out otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 /// One attempt at a job.

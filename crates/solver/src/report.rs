@@ -37,7 +37,8 @@ pub struct SnapshotReport {
     /// eq. 41 at this time, Pa; null when it has no finite value.
     pub m_error: Option<f64>,
     /// Signed shift of p against the exact field, m (`metrics::shift`: positive
-    /// ahead, negative behind); left out where the exact field has no slope. In
+    /// ahead, negative behind); left out where the exact field has no slope, or
+    /// has all but vanished (`notes` then says so, as for `l_error`). In
     /// 2D it is measured along the way the wave travels: radially out from each
     /// image's centre for the pulse, along the direction for a plane wave.
     #[serde(skip_serializing_if = "Option::is_none", default)]
@@ -120,7 +121,8 @@ pub struct RunReport {
     /// (`wave.kind = packet`): the dispersion test's abscissa.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub points_per_wavelength: Option<f64>,
-    /// Courant number run, `c0 dt / dx`.
+    /// Courant number run, `c0 dt / dx` (c_max in a layered medium), to 12
+    /// significant digits ([`significant`]).
     pub cfl: f64,
     /// The Courant number asked for (`numerics.cfl`); dt shrinks from it so that
     /// t_end is a whole number of steps.
@@ -306,6 +308,7 @@ impl RunReport {
                 .find(|&t| ((t / dt).round() as u64).min(steps) == step)
                 .unwrap_or(s.numerics.t_end)
         };
+        let peak0 = reference_peak(s);
         let snapshots: Vec<SnapshotReport> = out
             .snapshots
             .iter()
@@ -319,12 +322,22 @@ impl RunReport {
                         notes.insert(metric.to_string(), why_not_finite(metric, value, sn));
                     }
                 }
+                // Relative to an exact field that has all but vanished, eq. 40 and
+                // the shift are finite noise (2.3e147, -7.9e145 m): null, with why.
+                let vanished = s.output.exact.then(|| vanished(sn, peak0)).flatten();
+                if let Some(note) = &vanished {
+                    notes.insert("l_error".to_string(), note.clone());
+                    if sn.shift.is_finite() {
+                        notes.insert("shift".to_string(), note.clone());
+                    }
+                }
+                let relative = |v: f64| finite(v).filter(|_| vanished.is_none());
                 SnapshotReport {
                     t: round_to_step(sn.t, dt),
                     t_requested: asked_at(step),
-                    l_error: finite(sn.l_error),
+                    l_error: relative(sn.l_error),
                     m_error: finite(sn.m_error),
-                    shift: finite(sn.shift),
+                    shift: relative(sn.shift),
                     notes,
                     x: sn.x.clone(),
                     y: sn.y.clone(),
@@ -398,7 +411,7 @@ impl RunReport {
             dx_requested: s.numerics.dx,
             h: out.h,
             points_per_wavelength: scene.wavelength().map(|l| l / scene.dx()),
-            cfl: scene.cfl(),
+            cfl: significant(scene.cfl(), 12),
             cfl_requested: s.numerics.cfl,
             cfl_limit: out.cfl_limit.or_else(|| cfl_limit(scene)),
             cfl_warning: cfl_warning(scene, out.cfl_limit),
@@ -449,6 +462,15 @@ impl RunReport {
 }
 
 /// Says so when the run's CFL is above the limit measured on its own cloud.
+/// `x` to `digits` significant digits: a ratio such as c0 dt / dx reads 0.1, not
+/// 0.09999999999999999 (the difference is below 1e-12 of it).
+pub fn significant(x: f64, digits: usize) -> f64 {
+    if !x.is_finite() || x == 0.0 || digits == 0 {
+        return x;
+    }
+    format!("{:.*e}", digits - 1, x).parse().unwrap_or(x)
+}
+
 fn cfl_warning(scene: &ValidScene, limit: Option<f64>) -> Option<String> {
     let n = &scene.scene().numerics;
     if scene.dims() == 2 && !n.on_lattice() && n.method != crate::scene::Method::CspmStable {
@@ -536,6 +558,49 @@ fn samples(scene: &ValidScene, values: &[crate::engine::ProbeValue]) -> Option<S
 pub const NO_EXACT: &str =
     "no exact solution was asked (output.exact = false): nothing to measure the field against";
 
+/// Below this fraction of its initial peak the exact field counts as gone: eq. 40
+/// (relative to its RMS) and the shift (over its slope) measure nothing there.
+pub const VANISHED_FRACTION: f64 = 1e-8;
+
+/// The peak the exact field starts from, Pa: the wave's, or for a scene at rest the
+/// largest source signal's (0 when it has neither).
+fn reference_peak(s: &crate::scene::Scene) -> f64 {
+    let wave = crate::exact::Shape::of(s, s.medium.c0).map_or(0.0, |shape| shape.peak());
+    let b = &s.boundary;
+    [
+        Some(&b.left),
+        Some(&b.right),
+        b.bottom.as_ref(),
+        b.top.as_ref(),
+    ]
+    .into_iter()
+    .chain([b.back.as_ref(), b.front.as_ref()])
+    .flatten()
+    .filter_map(|side| side.signal.as_ref())
+    .map(|signal| crate::exact::Source::of(signal).peak())
+    .fold(wave.abs(), f64::max)
+}
+
+/// When the exact field at a snapshot is below [`VANISHED_FRACTION`] of `peak0`,
+/// the note that says so. Its RMS over the fluid particles is at most
+/// `m_error / l_error` (the largest error bounds the RMS error), which is what is
+/// compared: a field flagged is certainly that small.
+fn vanished(sn: &crate::engine::Snapshot, peak0: f64) -> Option<String> {
+    let (l, m) = (sn.l_error, sn.m_error);
+    if !(l.is_finite() && l > 0.0 && m.is_finite() && peak0 > 0.0) {
+        return None;
+    }
+    let rms_bound = m / l;
+    (rms_bound < VANISHED_FRACTION * peak0).then(|| {
+        format!(
+            "the exact field has all but vanished: its RMS over the fluid particles is at \
+             most {rms_bound:.3e} Pa, below {VANISHED_FRACTION:e} of its initial peak \
+             ({peak0} Pa), so an error relative to it (eq. 40) or a shift along its slope \
+             measures nothing; m_error is the absolute error"
+        )
+    })
+}
+
 /// Why a snapshot's metric has no finite value.
 fn why_not_finite(metric: &str, value: f64, sn: &crate::engine::Snapshot) -> String {
     if value.is_nan() || !sn.energy.is_finite() {
@@ -553,6 +618,41 @@ fn why_not_finite(metric: &str, value: f64, sn: &crate::engine::Snapshot) -> Str
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_exact_field_that_has_vanished_takes_the_relative_metrics_with_it() {
+        let snap = |l_error: f64, m_error: f64| crate::engine::Snapshot {
+            t: 1.0,
+            l_error,
+            m_error,
+            shift: -7.9e145,
+            x: None,
+            y: None,
+            z: None,
+            p: None,
+            p_exact: None,
+            energy: 1.0,
+        };
+        // plane2d at dx 0.4 near 1 s: l_error 2.3e147 of a 1 Pa wave.
+        let note = vanished(&snap(2.3e147, 1e-3), 1.0).expect("flagged");
+        assert!(note.contains("1e-8 of its initial peak"), "{note}");
+        // The default absorbing case's end: 6.9e-4 Pa left of a 10 Pa pulse, l_error
+        // 25.1, an exact field of 2.7e-5 Pa at most: small, but measured.
+        assert_eq!(vanished(&snap(25.1, 6.9e-4), 10.0), None);
+        assert_eq!(vanished(&snap(0.02, 0.19), 10.0), None);
+        assert_eq!(vanished(&snap(0.0, 0.0), 10.0), None);
+        assert_eq!(vanished(&snap(f64::INFINITY, 1.0), 10.0), None);
+    }
+
+    #[test]
+    fn significant_digits_drop_the_noise_of_a_ratio() {
+        assert_eq!(significant(0.09999999999999999, 12), 0.1);
+        assert_eq!(significant(0.2992957746478873, 12), 0.299295774648);
+        assert_eq!(significant(2.125, 12), 2.125);
+        assert_eq!(significant(-3.0e-7 * (1.0 + 1e-15), 12), -3.0e-7);
+        assert_eq!(significant(0.0, 12), 0.0);
+        assert!(significant(f64::NAN, 12).is_nan());
+    }
     use serde_json::json;
 
     #[test]

@@ -28,7 +28,9 @@ pub struct Order {
     /// 95 % confidence interval of `fit` from the Student t distribution with
     /// n - 2 degrees of freedom; null below three points (see `reason`).
     pub ci95: Option<[f64; 2]>,
-    /// ln(E_coarse / E_fine) / ln(h_coarse / h_fine) from the end points.
+    /// ln(E_coarse / E_fine) / ln(h_coarse / h_fine) from the end points; null
+    /// where the end points give no number (equal spacings or errors).
+    #[cfg_attr(feature = "openapi", schema(value_type = Option<f64>))]
     pub endpoints: f64,
     /// Points the fit used.
     pub points: usize,

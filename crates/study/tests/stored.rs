@@ -312,6 +312,7 @@ fn row(i: usize, point: &Point, stable: bool, ran: Evaluated, steps: i64) -> Res
         attempt: 1,
         reused: false,
         reused_from: None,
+        reason: None,
     }
 }
 
@@ -448,6 +449,7 @@ fn reads_serve_what_they_always_served() {
                     attempt: 1,
                     reused: false,
                     reused_from: None,
+                    reason: None,
                 });
             }
         }

@@ -227,6 +227,20 @@ async function waitFinished(page, timeoutMs) {
       assert(modules.includes(`/assets/${m}.js`), `/assets/${m}.js not loaded (loaded: ${modules})`);
     }
     for (const m of modules) assert(assets.get(m).startsWith("text/javascript"), `${m} served as ${assets.get(m)}`);
+    // Issue 39 item 24: every built-in case is on the menu; a 2D or 3D one brings
+    // spacings its limits allow, unless the user wrote their own.
+    const cases = await page.$$eval("#f-case option", (os) => os.map((o) => o.value));
+    for (const c of ["pulse", "soft", "rigid", "absorbing", "bounce", "packet", "interface", "source", "pulse2d", "duct2d", "plane2d", "pulse3d"]) {
+      assert(cases.includes(c), `the case menu lacks ${c}: ${cases}`);
+    }
+    await page.selectOption("#f-case", "pulse2d");
+    assert(await page.inputValue("#f-dx") === "0.1,0.2,0.4", `dx for pulse2d: ${await page.inputValue("#f-dx")}`);
+    await page.selectOption("#f-case", "pulse");
+    assert(await page.inputValue("#f-dx") === "0.02,0.04,0.06,0.08,0.1", `dx back for pulse: ${await page.inputValue("#f-dx")}`);
+    await page.fill("#f-dx", "0.3");
+    await page.selectOption("#f-case", "pulse3d");
+    assert(await page.inputValue("#f-dx") === "0.3", "the user's own dx was replaced");
+    await page.selectOption("#f-case", "pulse");
     sweepId = await submitThroughForm(page, { name: "browser test", case: "pulse", dx: "0.05,0.1,0.2", cfl: "0.5", method: "cspm,sph" });
     const st = await getJson(`/v1/sweeps/${sweepId}`);
     assert(st.total === 6, `expected 6 jobs, got ${st.total}`);
@@ -1282,7 +1296,8 @@ async function waitFinished(page, timeoutMs) {
     assert(spec.scene && spec.scene.numerics && spec.scene.numerics.t_end === 10, `t_end not sent: ${JSON.stringify(spec.scene)}`);
     await waitCount(page, "running", 2);
     await page.click("#cancel-sweep");
-    await page.waitForFunction(() => /^4 jobs cancelled/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
+    // The two queued ones cancelled now, the two running ones asked to stop.
+    await page.waitForFunction(() => /^2 jobs cancelled, 2 running asked to stop/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
     // Queued jobs at once, running ones at their next heartbeat.
     await waitCount(page, "cancelled", 4);
     await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });

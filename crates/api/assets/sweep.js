@@ -91,7 +91,9 @@ function paramKeys(rows) {
   for (const r of rows) for (const k of Object.keys(r.params || {})) if (!keys.includes(k)) keys.push(k);
   return keys;
 }
-const COLS = ["status", "l_error", "m_error", "wall_s", "steps", "particles", "attempt"];
+// reused_from: the job a reused row's result (and wall time) was copied from;
+// reason: why a diverged or failed row has no errors.
+const COLS = ["status", "l_error", "m_error", "wall_s", "steps", "particles", "attempt", "reused_from", "reason"];
 function cell(r, key) { return key.startsWith("params.") ? (r.params || {})[key.slice(7)] : r[key]; }
 function renderResults() {
   const rows = state.results || [];
@@ -266,5 +268,5 @@ export function initSweep(refresh) {
   $("rerun-failed").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "failed" }, (r) => `${r.queued} failed jobs queued again`));
   $("rerun-diverged").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "diverged" }, (r) => `${r.queued} diverged jobs queued again`));
   $("rerun-all").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "all" }, (r) => `${r.queued} jobs queued again`));
-  $("cancel-sweep").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/cancel`, {}, (r) => `${r.cancelled} jobs cancelled`));
+  $("cancel-sweep").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/cancel`, {}, (r) => `${r.cancelled} jobs cancelled, ${r.running || 0} running asked to stop (they may still finish)`));
 }

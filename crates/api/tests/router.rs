@@ -1776,3 +1776,21 @@ async fn the_submit_form_offers_every_built_in_case() {
         );
     }
 }
+
+/// Issue 39 item 12: a stability answer spells its key one way, `key` and
+/// `search.key` alike.
+#[tokio::test]
+async fn a_stability_answer_spells_its_key_one_way() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.01}},
+        "grid": {"h_ratio": [1.0]},
+        "search": {"key": "cfl", "lo": 0.1, "hi": 4.5, "tol": 0.5}});
+    let id = post_json(&h.app, "/v1/sweeps", &body).await.json()["id"]
+        .as_i64()
+        .unwrap();
+    let map = get(&h.app, &format!("/v1/sweeps/{id}/stability"))
+        .await
+        .json();
+    assert_eq!(map["key"], "numerics.cfl", "{map}");
+    assert_eq!(map["search"]["key"], map["key"], "{map}");
+}

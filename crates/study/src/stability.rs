@@ -79,7 +79,8 @@ pub struct StabilityGroup {
 pub struct StabilityMap {
     /// The key (dotted path) the limits are of.
     pub key: String,
-    /// The sweep's search option, if it has one.
+    /// The sweep's search option, if it has one, its `key` written as `key` is (the
+    /// dotted path).
     pub search: Option<Search>,
     /// One entry per group, in order of first appearance.
     pub groups: Vec<StabilityGroup>,
@@ -189,9 +190,15 @@ pub fn stability_map(
                 },
             };
     }
+    // One spelling of the key in the answer: the search's as the dotted path `key`
+    // has (it was submitted as `cfl` and answered beside `key: numerics.cfl`).
+    let search = plan.search.clone().map(|mut s| {
+        s.key = path.clone();
+        s
+    });
     StabilityMap {
         key: path,
-        search: plan.search.clone(),
+        search,
         groups,
     }
 }

@@ -401,11 +401,17 @@ fn reads_serve_what_they_always_served() {
         }
     }
     // Stored without a plan (as before plans were kept): made again from the spec.
+    // Its `search.key` is the dotted path `key` is (issue 39 item 12: `cfl` beside
+    // `numerics.cfl` before), the one change to what this read serves.
     let stability = stability_of(body, None, None, &rows).unwrap();
     assert!(stability.groups.iter().all(|g| g.resolved));
     assert_eq!(
+        stability.search.as_ref().map(|s| s.key.as_str()),
+        Some("numerics.cfl")
+    );
+    assert_eq!(
         served(&stability),
-        "088311689bbfd9a2d90b9bb2d3a8e302da847a8562fd5d620b3e0183d3bb4e48"
+        "a265916928cb14dad54e7799d7ac0a9456a0687c4471048f13c4e268eed55cb4"
     );
     // Convergence: two methods over four spacings and three CFLs, with probes,
     // samples and shifts; one row diverged, one without a result yet.

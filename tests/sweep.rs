@@ -569,7 +569,7 @@ fn a_target_sweep_finds_the_cheapest_configuration_through_the_queue() {
     let rows = out["results"].as_array().unwrap();
     let groups = out["cheapest"]["groups"].as_array().unwrap();
     assert_eq!(groups.len(), 2, "{}", out["cheapest"]);
-    let work = |r: &Value| r["particles"].as_f64().unwrap() * r["steps"].as_f64().unwrap();
+    let work = |r: &Value| r["particles"].as_f64().unwrap() * r["steps_done"].as_f64().unwrap();
     for g in groups {
         let method = &g["group"]["method"];
         assert_eq!(g["resolved"], true, "{g}");

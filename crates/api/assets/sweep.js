@@ -93,7 +93,7 @@ function paramKeys(rows) {
 }
 // reused_from: the job a reused row's result (and wall time) was copied from;
 // reason: why a diverged or failed row has no errors.
-const COLS = ["status", "l_error", "m_error", "wall_s", "steps", "particles", "attempt", "reused_from", "reason"];
+const COLS = ["status", "l_error", "m_error", "wall_s", "steps", "steps_done", "particles", "attempt", "reused_from", "reason"];
 function cell(r, key) { return key.startsWith("params.") ? (r.params || {})[key.slice(7)] : r[key]; }
 function renderResults() {
   const rows = state.results || [];

@@ -132,7 +132,7 @@ pub fn convergence_csv(groups: &[ConvergenceGroup], orders: &[SpaceTimeGroup]) -
 }
 
 /// The columns after the grid keys.
-const RESULT_COLUMNS: [&str; 13] = [
+const RESULT_COLUMNS: [&str; 14] = [
     "status",
     "l_error",
     "m_error",
@@ -146,6 +146,7 @@ const RESULT_COLUMNS: [&str; 13] = [
     "reused_from",
     "shift",
     "reason",
+    "steps_done",
 ];
 
 /// The rows as CSV text with a header row.
@@ -188,6 +189,7 @@ pub fn results_csv(rows: &[ResultRow]) -> String {
             int(row.reused_from),
             float(row.shift),
             row.reason.clone().unwrap_or_default(),
+            int(row.steps_done),
         ]);
         push_record(&mut out, record.iter().map(|s| field(s)));
     }
@@ -243,6 +245,7 @@ mod tests {
             m_error: l.map(|l| l * 10.0),
             wall_s: Some(0.5),
             steps: Some(100),
+            steps_done: Some(100),
             particles: Some(2001),
             dx_run: Some(0.1).filter(|_| l.is_some()).or(Some(1e-7)),
             cfl_run: Some(0.1),
@@ -267,15 +270,15 @@ mod tests {
         let lines: Vec<&str> = text.split("\r\n").collect();
         assert_eq!(
             lines[0],
-            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason"
+            "job_id,ordinal,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason,steps_done"
         );
         assert_eq!(
             lines[1],
-            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,0.1,0.1,1,false,,-0.0125,"
+            "1,0,0.1,cspm,succeeded,0.0207,0.207,0.5,100,2001,0.1,0.1,1,false,,-0.0125,,100"
         );
         assert_eq!(
             lines[2],
-            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1e-7,0.1,1,false,,,\"the pressure grew by 1e3, past the bound\""
+            "2,1,1e-7,\"a,\"\"b\"\"\",diverged,,,0.5,100,2001,1e-7,0.1,1,false,,,\"the pressure grew by 1e3, past the bound\",100"
         );
         assert_eq!(lines[3], "");
         assert_eq!(lines.len(), 4);

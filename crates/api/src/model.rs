@@ -282,8 +282,11 @@ pub struct StoredResultBody {
     pub m_error: Option<f64>,
     /// Wall time of the run, s.
     pub wall_s: f64,
-    /// Time steps taken.
+    /// Time steps to t_end, as planned (the report's `steps`).
     pub steps: i64,
+    /// Time steps taken (the report's `steps_done`): fewer than `steps` when the
+    /// run diverged.
+    pub steps_done: i64,
     /// Fluid particles.
     pub particles: i64,
     /// Written at, unix ms.
@@ -305,7 +308,13 @@ impl StoredResultBody {
             l_error: r.l_error,
             m_error: r.m_error,
             wall_s: r.wall_s,
-            steps: r.steps,
+            // Stored are the steps taken; the plan is the report's.
+            steps: r
+                .report
+                .get("steps")
+                .and_then(Value::as_i64)
+                .unwrap_or(r.steps),
+            steps_done: r.steps,
             particles: r.particles,
             created_at: r.created_at,
             current: r.current,

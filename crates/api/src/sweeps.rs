@@ -155,7 +155,7 @@ pub async fn sweep_status(
     ),
     responses(
         (status = 200, description = "Rows as JSON, or with `?format=csv` as CSV: \
-            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason`",
+            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason,steps_done`",
             content((ResultsBody = "application/json"), (String = "text/csv"))),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),

@@ -597,7 +597,7 @@ impl Executor for FakeSolver {
             shift: None,
             samples: None,
             report: if diverged {
-                json!({"fake": true, "status": "diverged",
+                json!({"fake": true, "status": "diverged", "steps": 1000, "steps_done": 10,
                        "reason": "the pressure grew past 1e6 times the initial peak"})
             } else {
                 json!({"fake": true})
@@ -708,7 +708,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     assert_eq!(lines.len(), 13);
     assert_eq!(
         lines[0],
-        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason"
+        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason,steps_done"
     );
     let first: Vec<&str> = lines[1].split(',').collect();
     assert_eq!(first[0], rows[0]["job_id"].to_string());
@@ -1753,12 +1753,34 @@ async fn a_diverged_row_carries_its_reason() {
     );
     let csv = get(&h.app, &format!("/v1/sweeps/{id}/results?format=csv")).await;
     let lines: Vec<&str> = csv.text.lines().collect();
-    assert!(lines[0].ends_with(",shift,reason"), "{}", lines[0]);
     assert!(
-        lines[2].ends_with(",the pressure grew past 1e6 times the initial peak"),
+        lines[0].ends_with(",shift,reason,steps_done"),
+        "{}",
+        lines[0]
+    );
+    assert!(
+        lines[2].ends_with(",the pressure grew past 1e6 times the initial peak,10"),
         "{}",
         lines[2]
     );
+    // Item 9: `steps` is the plan wherever it appears (the report's), `steps_done`
+    // the steps taken: 10 of 1000 for the run that diverged, all for the other.
+    assert_eq!(
+        (&rows[1]["steps"], &rows[1]["steps_done"]),
+        (&json!(1000), &json!(10))
+    );
+    assert_eq!(
+        (&rows[0]["steps"], &rows[0]["steps_done"]),
+        (&json!(10), &json!(10))
+    );
+    let job = get(&h.app, &format!("/v1/jobs/{}", rows[1]["job_id"]))
+        .await
+        .json();
+    assert_eq!(
+        job["result"]["steps"], job["result"]["report"]["steps"],
+        "{job}"
+    );
+    assert_eq!(job["result"]["steps_done"], 10, "{job}");
     stop.cancel();
     workers.await.unwrap();
 }

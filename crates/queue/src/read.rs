@@ -318,14 +318,20 @@ impl Queue {
         .bind(sweep_id)
         .fetch_all(&self.reader)
         .await?;
-        let mut reasons: std::collections::HashMap<i64, String> = diverged
-            .into_iter()
-            .filter_map(|(job_id, report)| {
-                let report: Value = serde_json::from_str(&report).ok()?;
-                let reason = report.get("reason")?.as_str()?.to_string();
-                Some((job_id, reason))
-            })
-            .collect();
+        // Their planned steps too: the stored `steps` are those taken.
+        let mut reasons = std::collections::HashMap::new();
+        let mut planned = std::collections::HashMap::new();
+        for (job_id, report) in diverged {
+            let Ok(report) = serde_json::from_str::<Value>(&report) else {
+                continue;
+            };
+            if let Some(reason) = report.get("reason").and_then(Value::as_str) {
+                reasons.insert(job_id, reason.to_string());
+            }
+            if let Some(steps) = report.get("steps").and_then(Value::as_i64) {
+                planned.insert(job_id, steps);
+            }
+        }
         rows.into_iter()
             .map(|row| {
                 Ok(ResultRow {
@@ -336,7 +342,8 @@ impl Queue {
                     l_error: row.l_error,
                     m_error: row.m_error,
                     wall_s: row.wall_s,
-                    steps: row.steps,
+                    steps: planned.remove(&row.job_id).or(row.steps),
+                    steps_done: row.steps,
                     particles: row.particles,
                     dx_run: row.dx,
                     cfl_run: row.cfl,

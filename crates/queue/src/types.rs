@@ -483,8 +483,13 @@ pub struct ResultRow {
     pub m_error: Option<f64>,
     /// Wall-clock time of the run, s.
     pub wall_s: Option<f64>,
-    /// Time steps taken.
+    /// Time steps to t_end, as planned (the report's `steps`; one meaning of the
+    /// name everywhere).
     pub steps: Option<i64>,
+    /// Time steps taken (the report's `steps_done`): fewer than `steps` when the
+    /// run diverged.
+    #[serde(default)]
+    pub steps_done: Option<i64>,
     /// Number of particles.
     pub particles: Option<i64>,
     /// Particle spacing the run used (`None` without a result, or for a result

@@ -111,7 +111,7 @@ pub fn cheapest_of(
                 .map(|c| serde_json::from_value::<TargetChain>(c).map_err(|e| e.to_string())),
             pending: matches!(r.status, JobStatus::Queued | JobStatus::Running),
             // What the executor handed the chain: a diverged run has no l_error.
-            result: match (r.status, r.particles, r.steps, r.dx_run, r.cfl_run) {
+            result: match (r.status, r.particles, r.steps_done, r.dx_run, r.cfl_run) {
                 (
                     JobStatus::Succeeded | JobStatus::Diverged,
                     Some(particles),

@@ -815,7 +815,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
         .as_array()
         .unwrap()
         .iter()
-        .all(|a| a["outcome"] == "diverged"));
+        .all(|a| a["outcome"] == "diverged" && a["status"] == a["outcome"]));
     let history = job["history"].as_array().unwrap();
     assert_eq!(history.len(), 2, "{job}");
     assert_eq!(

@@ -10,8 +10,8 @@ use crate::error::Result;
 use crate::lifecycle::{from_json, to_canonical_json};
 use crate::queue::{from_row, require, Queue, Record};
 use crate::types::{
-    AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult, SweepStatus,
-    SweepSummary,
+    AttemptOutcome, AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult,
+    SweepStatus, SweepSummary,
 };
 
 /// Per-sweep aggregate columns, shared by the sweep queries.
@@ -398,12 +398,15 @@ impl Queue {
         let attempts = attempts
             .into_iter()
             .map(|a| {
+                let outcome: Option<AttemptOutcome> =
+                    a.outcome.as_deref().map(str::parse).transpose()?;
                 Ok(AttemptRecord {
                     attempt: a.attempt,
                     worker: a.worker,
                     started_at: a.started_at,
                     finished_at: a.finished_at,
-                    outcome: a.outcome.as_deref().map(str::parse).transpose()?,
+                    outcome,
+                    status: outcome,
                     error: a.error,
                 })
             })

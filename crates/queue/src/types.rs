@@ -544,6 +544,10 @@ pub struct AttemptRecord {
     pub finished_at: Option<i64>,
     /// How it ended (`None` while running).
     pub outcome: Option<AttemptOutcome>,
+    /// `outcome` under the name a job, a result and a row give how they ended
+    /// (`outcome` stays, for the readers that know it).
+    #[serde(default)]
+    pub status: Option<AttemptOutcome>,
     /// The error, for failed and expired attempts.
     pub error: Option<String>,
 }

@@ -1816,3 +1816,19 @@ async fn a_stability_answer_spells_its_key_one_way() {
     assert_eq!(map["key"], "numerics.cfl", "{map}");
     assert_eq!(map["search"]["key"], map["key"], "{map}");
 }
+
+/// Issue 39 item 17: a grid key that is no scene key is refused with the keys a
+/// grid may have, not the scene's sections alone.
+#[tokio::test]
+async fn an_unknown_grid_key_lists_the_short_keys_and_dotted_paths() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "grid": {"h/dx": [1.45]}});
+    let r = post_json(&h.app, "/v1/sweeps", &body).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text);
+    let e = &r.json()["error"];
+    assert_eq!(e["field"], "grid.h/dx[0]", "{e}");
+    let message = e["message"].as_str().unwrap();
+    for word in ["short key", "dx, h_ratio, cfl, method", "dotted path"] {
+        assert!(message.contains(word), "{word}: {message}");
+    }
+}

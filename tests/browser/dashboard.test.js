@@ -569,7 +569,7 @@ async function waitFinished(page, timeoutMs) {
       "/convergence": { sweep_id: id, convergence: groups },
       "/stability": { sweep_id: id, key: "numerics.cfl", search: null, groups: [] },
     };
-    const sweepPattern = new RegExp(`/v1/sweeps/${id}(/[a-z]+)?(\\?.*)?$`), jobPattern = /\/v1\/jobs\/1\d{6}$/;
+    const sweepPattern = new RegExp(`/v1/sweeps/${id}(/[a-z]+)?(\\?.*)?$`), jobPattern = /\/v1\/jobs\/1\d{6}(\?.*)?$/;
     await page.route(sweepPattern, (route) => {
       const m = new URL(route.request().url()).pathname.match(/\/v1\/sweeps\/\d+(\/[a-z]+)?$/);
       return route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(bodies[m[1] || ""]) });
@@ -743,6 +743,10 @@ async function waitFinished(page, timeoutMs) {
     await page.selectOption("#job-select", String(row.job_id));
     const job = await getJson(`/v1/jobs/${row.job_id}`);
     const rep = job.result.report, g = rep.grid;
+    // What the page reads (issue 39 item 25): positions once, p and p_exact in each.
+    const compact = (await getJson(`/v1/jobs/${row.job_id}?fields=compact`)).result.report;
+    assert(compact.fields_form === "compact" && compact.snapshots[0].x.length === g.nx * g.ny && compact.snapshots[1].x === undefined
+      && compact.snapshots[1].p.length === g.nx * g.ny, "?fields=compact sends the positions once");
     assert(g && g.nx === 41 && g.ny === 41 && g.x_min === -10 && g.y_min === -10 && g.dx === 0.5, `grid ${JSON.stringify(g)}`);
     assert(rep.snapshots.length === 2 && rep.snapshots.every((s) => s.p.length === g.nx * g.ny && s.y.length === s.p.length && s.p_exact.length === s.p.length), "snapshots without fields of nx * ny");
     await page.waitForSelector(`#map-block:not([hidden])[data-snapshot="${rep.snapshots[1].t}"]`, { timeout: 10000 });
@@ -987,7 +991,7 @@ async function waitFinished(page, timeoutMs) {
       snapshots: [Object.assign({}, real.result.report.snapshots[0], { t: 0.02, x, y, p, p_exact: pe })] });
     const answer = Object.assign({}, real, { result: Object.assign({}, real.result, { report }) });
     const body = JSON.stringify(answer);
-    const pattern = new RegExp(`/v1/jobs/${real.id}$`);
+    const pattern = new RegExp(`/v1/jobs/${real.id}(\\?.*)?$`);
     await page.route(pattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body }));
     try {
       await page.goto(`${base}/#/sweep/${mapSweep}`);

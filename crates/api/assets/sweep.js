@@ -137,6 +137,19 @@ function renderResults() {
   }
 }
 
+// A job as `?fields=compact` sends it, with each snapshot's positions that the
+// server left out (those of the first snapshot that has them) put back.
+function withPositions(job) {
+  const report = job && job.result && job.result.report;
+  if (!report || report.fields_form !== "compact" || !report.snapshots) return job;
+  const first = report.snapshots.find((s) => s.x);
+  if (!first) return job;
+  for (const s of report.snapshots) {
+    if (s.p && !s.x) for (const a of ["x", "y", "z"]) if (first[a]) s[a] = first[a];
+  }
+  return job;
+}
+
 const done = (r) => r.l_error !== null && r.l_error !== undefined;
 function renderCfl() {
   const rows = (state.results || []).filter(done);
@@ -208,7 +221,8 @@ async function renderFields() {
   const key = row ? `${id}:${row.attempt}:${row.status}` : "";
   if (key && key === state.fieldsKey) return;
   let job;
-  try { job = await api(`/v1/jobs/${id}`); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
+  // Positions once (`?fields=compact`), given back to every snapshot here.
+  try { job = withPositions(await api(`/v1/jobs/${id}?fields=compact`)); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
   if (id !== state.jobId) return;
   state.fieldsKey = key;
   const report = job.result && job.result.report;

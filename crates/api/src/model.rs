@@ -137,6 +137,16 @@ pub enum Format {
     Csv,
 }
 
+/// `?fields=` of `GET /v1/jobs/{id}`: how a report's snapshot fields are sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum FieldsForm {
+    /// Every snapshot with its positions (the default).
+    Full,
+    /// Positions once, in the first snapshot that has them.
+    Compact,
+}
+
 /// `GET /v1/sweeps/{id}/stability`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct StabilityBody {

@@ -86,6 +86,7 @@ impl Modify for BearerScheme {
         model::RerunBody,
         model::SelectName,
         model::Format,
+        model::FieldsForm,
         model::RerunResponse,
         model::CancelResponse,
         model::JobBody,

@@ -1832,3 +1832,19 @@ async fn an_unknown_grid_key_lists_the_short_keys_and_dotted_paths() {
         assert!(message.contains(word), "{word}: {message}");
     }
 }
+
+/// Issue 39 item 25: `?fields=` of a job is `full` or `compact`; anything else is
+/// refused naming the field.
+#[tokio::test]
+async fn a_jobs_fields_form_is_full_or_compact() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "grid": {"dx": [0.1]}});
+    post_json(&h.app, "/v1/sweeps", &body).await;
+    for form in ["", "?fields=full", "?fields=compact"] {
+        let r = get(&h.app, &format!("/v1/jobs/1{form}")).await;
+        assert_eq!(r.status, StatusCode::OK, "{form}: {}", r.text);
+    }
+    let r = get(&h.app, "/v1/jobs/1?fields=tiny").await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text);
+    assert_eq!(r.json()["error"]["field"], "fields");
+}

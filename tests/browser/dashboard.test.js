@@ -227,6 +227,20 @@ async function waitFinished(page, timeoutMs) {
       assert(modules.includes(`/assets/${m}.js`), `/assets/${m}.js not loaded (loaded: ${modules})`);
     }
     for (const m of modules) assert(assets.get(m).startsWith("text/javascript"), `${m} served as ${assets.get(m)}`);
+    // Issue 39 item 24: every built-in case is on the menu; a 2D or 3D one brings
+    // spacings its limits allow, unless the user wrote their own.
+    const cases = await page.$$eval("#f-case option", (os) => os.map((o) => o.value));
+    for (const c of ["pulse", "soft", "rigid", "absorbing", "bounce", "packet", "interface", "source", "pulse2d", "duct2d", "plane2d", "pulse3d"]) {
+      assert(cases.includes(c), `the case menu lacks ${c}: ${cases}`);
+    }
+    await page.selectOption("#f-case", "pulse2d");
+    assert(await page.inputValue("#f-dx") === "0.1,0.2,0.4", `dx for pulse2d: ${await page.inputValue("#f-dx")}`);
+    await page.selectOption("#f-case", "pulse");
+    assert(await page.inputValue("#f-dx") === "0.02,0.04,0.06,0.08,0.1", `dx back for pulse: ${await page.inputValue("#f-dx")}`);
+    await page.fill("#f-dx", "0.3");
+    await page.selectOption("#f-case", "pulse3d");
+    assert(await page.inputValue("#f-dx") === "0.3", "the user's own dx was replaced");
+    await page.selectOption("#f-case", "pulse");
     sweepId = await submitThroughForm(page, { name: "browser test", case: "pulse", dx: "0.05,0.1,0.2", cfl: "0.5", method: "cspm,sph" });
     const st = await getJson(`/v1/sweeps/${sweepId}`);
     assert(st.total === 6, `expected 6 jobs, got ${st.total}`);
@@ -555,7 +569,7 @@ async function waitFinished(page, timeoutMs) {
       "/convergence": { sweep_id: id, convergence: groups },
       "/stability": { sweep_id: id, key: "numerics.cfl", search: null, groups: [] },
     };
-    const sweepPattern = new RegExp(`/v1/sweeps/${id}(/[a-z]+)?(\\?.*)?$`), jobPattern = /\/v1\/jobs\/1\d{6}$/;
+    const sweepPattern = new RegExp(`/v1/sweeps/${id}(/[a-z]+)?(\\?.*)?$`), jobPattern = /\/v1\/jobs\/1\d{6}(\?.*)?$/;
     await page.route(sweepPattern, (route) => {
       const m = new URL(route.request().url()).pathname.match(/\/v1\/sweeps\/\d+(\/[a-z]+)?$/);
       return route.fulfill({ status: 200, contentType: "application/json", body: JSON.stringify(bodies[m[1] || ""]) });
@@ -729,6 +743,10 @@ async function waitFinished(page, timeoutMs) {
     await page.selectOption("#job-select", String(row.job_id));
     const job = await getJson(`/v1/jobs/${row.job_id}`);
     const rep = job.result.report, g = rep.grid;
+    // What the page reads (issue 39 item 25): positions once, p and p_exact in each.
+    const compact = (await getJson(`/v1/jobs/${row.job_id}?fields=compact`)).result.report;
+    assert(compact.fields_form === "compact" && compact.snapshots[0].x.length === g.nx * g.ny && compact.snapshots[1].x === undefined
+      && compact.snapshots[1].p.length === g.nx * g.ny, "?fields=compact sends the positions once");
     assert(g && g.nx === 41 && g.ny === 41 && g.x_min === -10 && g.y_min === -10 && g.dx === 0.5, `grid ${JSON.stringify(g)}`);
     assert(rep.snapshots.length === 2 && rep.snapshots.every((s) => s.p.length === g.nx * g.ny && s.y.length === s.p.length && s.p_exact.length === s.p.length), "snapshots without fields of nx * ny");
     await page.waitForSelector(`#map-block:not([hidden])[data-snapshot="${rep.snapshots[1].t}"]`, { timeout: 10000 });
@@ -973,7 +991,7 @@ async function waitFinished(page, timeoutMs) {
       snapshots: [Object.assign({}, real.result.report.snapshots[0], { t: 0.02, x, y, p, p_exact: pe })] });
     const answer = Object.assign({}, real, { result: Object.assign({}, real.result, { report }) });
     const body = JSON.stringify(answer);
-    const pattern = new RegExp(`/v1/jobs/${real.id}$`);
+    const pattern = new RegExp(`/v1/jobs/${real.id}(\\?.*)?$`);
     await page.route(pattern, (route) => route.fulfill({ status: 200, contentType: "application/json", body }));
     try {
       await page.goto(`${base}/#/sweep/${mapSweep}`);
@@ -1282,7 +1300,8 @@ async function waitFinished(page, timeoutMs) {
     assert(spec.scene && spec.scene.numerics && spec.scene.numerics.t_end === 10, `t_end not sent: ${JSON.stringify(spec.scene)}`);
     await waitCount(page, "running", 2);
     await page.click("#cancel-sweep");
-    await page.waitForFunction(() => /^4 jobs cancelled/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
+    // The two queued ones cancelled now, the two running ones asked to stop.
+    await page.waitForFunction(() => /^2 jobs cancelled, 2 running asked to stop/.test(document.getElementById("action-status").textContent), null, { timeout: 10000 });
     // Queued jobs at once, running ones at their next heartbeat.
     await waitCount(page, "cancelled", 4);
     await page.waitForSelector('#sweep-status[data-finished="true"]', { timeout: 10000 });

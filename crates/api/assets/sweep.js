@@ -91,7 +91,9 @@ function paramKeys(rows) {
   for (const r of rows) for (const k of Object.keys(r.params || {})) if (!keys.includes(k)) keys.push(k);
   return keys;
 }
-const COLS = ["status", "l_error", "m_error", "wall_s", "steps", "particles", "attempt"];
+// reused_from: the job a reused row's result (and wall time) was copied from;
+// reason: why a diverged or failed row has no errors.
+const COLS = ["status", "l_error", "m_error", "wall_s", "steps", "steps_done", "particles", "attempt", "reused_from", "reason"];
 function cell(r, key) { return key.startsWith("params.") ? (r.params || {})[key.slice(7)] : r[key]; }
 function renderResults() {
   const rows = state.results || [];
@@ -133,6 +135,19 @@ function renderResults() {
     tr.addEventListener("click", () => { state.jobId = r.job_id; $("job-select").value = String(r.job_id); renderFields(); });
     tbody.append(tr);
   }
+}
+
+// A job as `?fields=compact` sends it, with each snapshot's positions that the
+// server left out (those of the first snapshot that has them) put back.
+function withPositions(job) {
+  const report = job && job.result && job.result.report;
+  if (!report || report.fields_form !== "compact" || !report.snapshots) return job;
+  const first = report.snapshots.find((s) => s.x);
+  if (!first) return job;
+  for (const s of report.snapshots) {
+    if (s.p && !s.x) for (const a of ["x", "y", "z"]) if (first[a]) s[a] = first[a];
+  }
+  return job;
 }
 
 const done = (r) => r.l_error !== null && r.l_error !== undefined;
@@ -206,7 +221,8 @@ async function renderFields() {
   const key = row ? `${id}:${row.attempt}:${row.status}` : "";
   if (key && key === state.fieldsKey) return;
   let job;
-  try { job = await api(`/v1/jobs/${id}`); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
+  // Positions once (`?fields=compact`), given back to every snapshot here.
+  try { job = withPositions(await api(`/v1/jobs/${id}?fields=compact`)); } catch (e) { $("conn").textContent = "error: " + e.message; return; }
   if (id !== state.jobId) return;
   state.fieldsKey = key;
   const report = job.result && job.result.report;
@@ -266,5 +282,5 @@ export function initSweep(refresh) {
   $("rerun-failed").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "failed" }, (r) => `${r.queued} failed jobs queued again`));
   $("rerun-diverged").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "diverged" }, (r) => `${r.queued} diverged jobs queued again`));
   $("rerun-all").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/rerun`, { select: "all" }, (r) => `${r.queued} jobs queued again`));
-  $("cancel-sweep").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/cancel`, {}, (r) => `${r.cancelled} jobs cancelled`));
+  $("cancel-sweep").addEventListener("click", () => action(`/v1/sweeps/${state.sweepId}/cancel`, {}, (r) => `${r.cancelled} jobs cancelled, ${r.running || 0} running asked to stop (they may still finish)`));
 }

@@ -89,11 +89,35 @@ fn case_schema() -> utoipa::openapi::schema::Object {
         .build()
 }
 
-/// An object of non-empty arrays (never null: an absent grid is one point).
+/// What a grid key may be: a short key ([`cspm_solver::scene::SHORT_KEYS`]) or a
+/// dotted path that starts at one of the scene's sections (`numerics.kinematics`,
+/// `boundary.right.kind`). The server refuses any other with 422 naming it; a path
+/// the pattern allows can still name no field of its section (422 too).
+pub fn grid_key_pattern() -> String {
+    let scene = cspm_solver::scene::Scene::default().to_value();
+    let mut sections: Vec<&str> = scene
+        .as_object()
+        .map(|m| m.keys().map(String::as_str).collect())
+        .unwrap_or_default();
+    sections.sort_unstable();
+    format!(
+        "^({})$|^({})(\\.[A-Za-z0-9_]+)*$",
+        cspm_solver::scene::SHORT_KEYS.join("|"),
+        sections.join("|")
+    )
+}
+
+/// An object of non-empty arrays (never null: an absent grid is one point), its keys
+/// short keys or dotted scene paths ([`grid_key_pattern`]).
 fn grid_schema() -> utoipa::openapi::schema::Object {
     use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, Type};
     ObjectBuilder::new()
         .schema_type(Type::Object)
+        .property_names(Some(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .pattern(Some(grid_key_pattern())),
+        ))
         .additional_properties(Some(ArrayBuilder::new().min_items(Some(1))))
         .description(Some(
             "Scene keys (short names `dx`, `cfl`, `h_ratio`, `method`, or dotted paths \
@@ -111,6 +135,16 @@ pub enum Format {
     Json,
     /// CSV with a header row.
     Csv,
+}
+
+/// `?fields=` of `GET /v1/jobs/{id}`: how a report's snapshot fields are sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum FieldsForm {
+    /// Every snapshot with its positions (the default).
+    Full,
+    /// Positions once, in the first snapshot that has them.
+    Compact,
 }
 
 /// `GET /v1/sweeps/{id}/stability`.
@@ -171,7 +205,8 @@ pub struct SweepListBody {
     pub offset: i64,
 }
 
-/// `GET /v1/sweeps/{id}/results`: one row per point, in sweep order.
+/// `GET /v1/sweeps/{id}/results`: one row per job, in `ordinal` order (a plain
+/// grid has one job per point; a search or target queues follow-ups).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ResultsBody {
     /// The sweep.
@@ -234,9 +269,12 @@ pub struct RerunResponse {
 pub struct CancelResponse {
     /// The sweep.
     pub sweep_id: i64,
-    /// Jobs cancelled (queued ones at once, running ones at their next heartbeat;
-    /// a cancelled rerun goes back to the status of the result it still shows).
+    /// Queued jobs cancelled at once (a cancelled rerun goes back to the status of
+    /// the result it still shows): none of them will run.
     pub cancelled: usize,
+    /// Running jobs asked to stop: each stops at its next heartbeat (then counted
+    /// `cancelled`), or finishes with its result if it ends first.
+    pub running: usize,
 }
 
 /// A stored result of a job.
@@ -254,8 +292,11 @@ pub struct StoredResultBody {
     pub m_error: Option<f64>,
     /// Wall time of the run, s.
     pub wall_s: f64,
-    /// Time steps taken.
+    /// Time steps to t_end, as planned (the report's `steps`).
     pub steps: i64,
+    /// Time steps taken (the report's `steps_done`): fewer than `steps` when the
+    /// run diverged.
+    pub steps_done: i64,
     /// Fluid particles.
     pub particles: i64,
     /// Written at, unix ms.
@@ -277,7 +318,13 @@ impl StoredResultBody {
             l_error: r.l_error,
             m_error: r.m_error,
             wall_s: r.wall_s,
-            steps: r.steps,
+            // Stored are the steps taken; the plan is the report's.
+            steps: r
+                .report
+                .get("steps")
+                .and_then(Value::as_i64)
+                .unwrap_or(r.steps),
+            steps_done: r.steps,
             particles: r.particles,
             created_at: r.created_at,
             current: r.current,

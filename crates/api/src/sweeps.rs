@@ -145,8 +145,9 @@ pub async fn sweep_status(
     Ok(Json(status))
 }
 
-/// A sweep's results: one row per point, as JSON or (`?format=csv`) CSV with a
-/// header row.
+/// A sweep's results: one row per job (a plain grid: one per point; a search or
+/// target adds its follow-up jobs' rows), in `ordinal` order, as JSON or
+/// (`?format=csv`) CSV with a header row.
 #[utoipa::path(get, path = "/v1/sweeps/{id}/results", tag = "sweeps",
     params(
         ("id" = i64, Path, description = "Sweep id"),
@@ -154,7 +155,7 @@ pub async fn sweep_status(
     ),
     responses(
         (status = 200, description = "Rows as JSON, or with `?format=csv` as CSV: \
-            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from`",
+            `job_id,ordinal,<grid keys>,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason,steps_done`",
             content((ResultsBody = "application/json"), (String = "text/csv"))),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
@@ -224,7 +225,8 @@ fn wants_csv(
     responses(
         (status = 200, description = "Groups as JSON, or with `?format=csv` as CSV: \
             a header row, then one row per group (its keys, points, excluded, the orders \
-            with ci95 ends, the rates, asymptotic)",
+            with ci95 ends, the rates, asymptotic and its reason, the excluded points' \
+            reasons, self-convergence, the probes' GCI, the space and time orders)",
             content((ConvergenceBody = "application/json"), (String = "text/csv"))),
         (status = 400, description = "The id is not an integer", body = ErrorBody),
         (status = 404, description = "No such sweep", body = ErrorBody),
@@ -238,14 +240,14 @@ pub async fn sweep_convergence(
     let csv = wants_csv(query)?;
     let rows = state.queue.results(id).await?;
     let convergence = convergence_of(&rows);
+    let orders_by_group = orders_of(&rows);
     if csv {
         return Ok((
             [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
-            crate::csv::convergence_csv(&convergence),
+            crate::csv::convergence_csv(&convergence, &orders_by_group),
         )
             .into_response());
     }
-    let orders_by_group = orders_of(&rows);
     Ok(Json(ConvergenceBody {
         sweep_id: id,
         convergence,
@@ -413,10 +415,11 @@ pub async fn cancel_sweep(
     State(state): State<AppState>,
     Id(id): Id,
 ) -> Result<Json<CancelResponse>, ApiError> {
-    let cancelled = state.queue.cancel_sweep(id).await?;
+    let c = state.queue.cancel_sweep_counts(id).await?;
     Ok(Json(CancelResponse {
         sweep_id: id,
-        cancelled,
+        cancelled: c.queued,
+        running: c.running,
     }))
 }
 

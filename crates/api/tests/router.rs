@@ -596,7 +596,12 @@ impl Executor for FakeSolver {
             probes: None,
             shift: None,
             samples: None,
-            report: json!({"fake": true}),
+            report: if diverged {
+                json!({"fake": true, "status": "diverged", "steps": 1000, "steps_done": 10,
+                       "reason": "the pressure grew past 1e6 times the initial peak"})
+            } else {
+                json!({"fake": true})
+            },
         })
     }
 }
@@ -703,7 +708,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
     assert_eq!(lines.len(), 13);
     assert_eq!(
         lines[0],
-        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from"
+        "job_id,ordinal,cfl,dx,method,status,l_error,m_error,wall_s,steps,particles,dx_run,cfl_run,attempt,reused,reused_from,shift,reason,steps_done"
     );
     let first: Vec<&str> = lines[1].split(',').collect();
     assert_eq!(first[0], rows[0]["job_id"].to_string());
@@ -810,7 +815,7 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
         .as_array()
         .unwrap()
         .iter()
-        .all(|a| a["outcome"] == "diverged"));
+        .all(|a| a["outcome"] == "diverged" && a["status"] == a["outcome"]));
     let history = job["history"].as_array().unwrap();
     assert_eq!(history.len(), 2, "{job}");
     assert_eq!(
@@ -820,7 +825,8 @@ async fn a_sweep_runs_to_results_convergence_rerun_and_metrics() {
         ),
         (Some(false), Some(true))
     );
-    assert_eq!(job["result"]["report"], json!({"fake": true}));
+    assert_eq!(job["result"]["report"]["fake"], true);
+    assert_eq!(job["result"]["report"]["status"], "diverged");
     assert_eq!(job["sweep_id"], id);
     assert_eq!(job["params"], diverged[0]["params"]);
 
@@ -878,7 +884,12 @@ async fn cancel_stops_queued_and_running_jobs() {
     }
     let r = post_json(&h.app, &format!("/v1/sweeps/{id}/cancel"), &json!({})).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text);
-    assert_eq!(r.json(), json!({"sweep_id": id, "cancelled": 5}));
+    // The 3 queued jobs are cancelled now; the 2 running ones are asked to stop
+    // and may still finish first (here they are too slow to).
+    assert_eq!(
+        r.json(),
+        json!({"sweep_id": id, "cancelled": 3, "running": 2})
+    );
     let status = wait_finished(&h.app, id).await;
     assert_eq!(status["counts"]["cancelled"], 5, "{status}");
     stop.cancel();
@@ -1365,6 +1376,28 @@ async fn the_openapi_document_states_the_bounds_the_server_checks() {
         body["properties"]["grid"]["additionalProperties"]["minItems"],
         1
     );
+    // Issue 39 item 23: the keys a grid may have, as the server checks them.
+    let pattern = body["properties"]["grid"]["propertyNames"]["pattern"]
+        .as_str()
+        .expect("grid keys are constrained");
+    for key in [
+        "dx",
+        "h_ratio",
+        "numerics.kinematics",
+        "boundary.right.kind",
+    ] {
+        assert!(
+            pattern.contains(key.split('.').next().unwrap()),
+            "{key}: {pattern}"
+        );
+    }
+    assert!(!pattern.contains("x-schemathesis"), "{pattern}");
+    // Item 22: an order's end points can be null (no number from them).
+    let endpoints = &schemas["Order"]["properties"]["endpoints"];
+    assert!(
+        endpoints.to_string().contains("null"),
+        "Order.endpoints is nullable: {endpoints}"
+    );
     assert_eq!(body["properties"]["name"]["type"], "string");
     assert_eq!(body["properties"]["priority"]["type"], "integer");
     let cases = body["properties"]["case"]["enum"].as_array().unwrap();
@@ -1658,4 +1691,160 @@ async fn a_target_sweep_is_validated_and_its_cheapest_read_served() {
         doc["components"]["schemas"]["Target"]["properties"]["l_error"]["exclusiveMinimum"],
         0.0
     );
+}
+
+/// Issue 39 items 6 and 8: a second sweep of the same points reuses every result,
+/// and says so in its submit answer, its status, the list and its rows.
+#[tokio::test]
+async fn reuse_is_counted_in_the_status_the_list_and_the_rows() {
+    let h = harness().await;
+    let (stop, workers) = start_workers(&h.state);
+    let body = json!({"name": "first", "case": "pulse", "scene": {"numerics": {"t_end": 0.02}},
+        "grid": {"dx": [0.1, 0.2, 0.3]}});
+    let first = post_json(&h.app, "/v1/sweeps", &body).await.json();
+    let first_id = first["id"].as_i64().unwrap();
+    let status = wait_finished(&h.app, first_id).await;
+    assert_eq!(status["reused"], 0, "{status}");
+    let mut again = body.clone();
+    again["name"] = json!("again");
+    let second = post_json(&h.app, "/v1/sweeps", &again).await.json();
+    assert_eq!(second["reused"], 3, "{second}");
+    let id = second["id"].as_i64().unwrap();
+    let status = wait_finished(&h.app, id).await;
+    assert_eq!(status["reused"], 3, "{status}");
+    assert_eq!(status["counts"]["succeeded"], 3, "{status}");
+    let listed = get(&h.app, "/v1/sweeps").await.json();
+    assert_eq!(listed["sweeps"][0]["id"], id);
+    assert_eq!(listed["sweeps"][0]["reused"], 3);
+    assert_eq!(listed["sweeps"][1]["reused"], 0);
+    let rows = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json();
+    for row in rows["results"].as_array().unwrap() {
+        assert_eq!(row["reused"], true, "{row}");
+    }
+    stop.cancel();
+    workers.await.unwrap();
+}
+
+/// Issue 39 items 10 and 11: a diverged row says why, in JSON and in the CSV, and
+/// the CSV carries the shift column.
+#[tokio::test]
+async fn a_diverged_row_carries_its_reason() {
+    let h = harness().await;
+    let (stop, workers) = start_workers(&h.state);
+    let body = json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.02}},
+        "grid": {"dx": [0.1], "cfl": [0.5, 2.0]}});
+    let id = post_json(&h.app, "/v1/sweeps", &body).await.json()["id"]
+        .as_i64()
+        .unwrap();
+    wait_finished(&h.app, id).await;
+    let rows = get(&h.app, &format!("/v1/sweeps/{id}/results"))
+        .await
+        .json();
+    let rows = rows["results"].as_array().unwrap();
+    assert_eq!(rows[0]["status"], "succeeded");
+    assert!(rows[0].get("reason").is_none(), "{}", rows[0]);
+    assert_eq!(rows[1]["status"], "diverged");
+    assert_eq!(
+        rows[1]["reason"], "the pressure grew past 1e6 times the initial peak",
+        "{}",
+        rows[1]
+    );
+    let csv = get(&h.app, &format!("/v1/sweeps/{id}/results?format=csv")).await;
+    let lines: Vec<&str> = csv.text.lines().collect();
+    assert!(
+        lines[0].ends_with(",shift,reason,steps_done"),
+        "{}",
+        lines[0]
+    );
+    assert!(
+        lines[2].ends_with(",the pressure grew past 1e6 times the initial peak,10"),
+        "{}",
+        lines[2]
+    );
+    // Item 9: `steps` is the plan wherever it appears (the report's), `steps_done`
+    // the steps taken: 10 of 1000 for the run that diverged, all for the other.
+    assert_eq!(
+        (&rows[1]["steps"], &rows[1]["steps_done"]),
+        (&json!(1000), &json!(10))
+    );
+    assert_eq!(
+        (&rows[0]["steps"], &rows[0]["steps_done"]),
+        (&json!(10), &json!(10))
+    );
+    let job = get(&h.app, &format!("/v1/jobs/{}", rows[1]["job_id"]))
+        .await
+        .json();
+    assert_eq!(
+        job["result"]["steps"], job["result"]["report"]["steps"],
+        "{job}"
+    );
+    assert_eq!(job["result"]["steps_done"], 10, "{job}");
+    stop.cancel();
+    workers.await.unwrap();
+}
+
+/// Issue 39 item 24: the submit form's case menu offers every built-in case.
+#[tokio::test]
+async fn the_submit_form_offers_every_built_in_case() {
+    let h = harness().await;
+    let page = get(&h.app, "/").await;
+    assert_eq!(page.status, StatusCode::OK);
+    for case in cspm_solver::scene::CASES {
+        assert!(
+            page.text.contains(&format!("<option value=\"{case}\"")),
+            "the case menu lacks {case}"
+        );
+    }
+}
+
+/// Issue 39 item 12: a stability answer spells its key one way, `key` and
+/// `search.key` alike.
+#[tokio::test]
+async fn a_stability_answer_spells_its_key_one_way() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "scene": {"numerics": {"t_end": 0.01}},
+        "grid": {"h_ratio": [1.0]},
+        "search": {"key": "cfl", "lo": 0.1, "hi": 4.5, "tol": 0.5}});
+    let id = post_json(&h.app, "/v1/sweeps", &body).await.json()["id"]
+        .as_i64()
+        .unwrap();
+    let map = get(&h.app, &format!("/v1/sweeps/{id}/stability"))
+        .await
+        .json();
+    assert_eq!(map["key"], "numerics.cfl", "{map}");
+    assert_eq!(map["search"]["key"], map["key"], "{map}");
+}
+
+/// Issue 39 item 17: a grid key that is no scene key is refused with the keys a
+/// grid may have, not the scene's sections alone.
+#[tokio::test]
+async fn an_unknown_grid_key_lists_the_short_keys_and_dotted_paths() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "grid": {"h/dx": [1.45]}});
+    let r = post_json(&h.app, "/v1/sweeps", &body).await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text);
+    let e = &r.json()["error"];
+    assert_eq!(e["field"], "grid.h/dx[0]", "{e}");
+    let message = e["message"].as_str().unwrap();
+    for word in ["short key", "dx, h_ratio, cfl, method", "dotted path"] {
+        assert!(message.contains(word), "{word}: {message}");
+    }
+}
+
+/// Issue 39 item 25: `?fields=` of a job is `full` or `compact`; anything else is
+/// refused naming the field.
+#[tokio::test]
+async fn a_jobs_fields_form_is_full_or_compact() {
+    let h = harness().await;
+    let body = json!({"case": "pulse", "grid": {"dx": [0.1]}});
+    post_json(&h.app, "/v1/sweeps", &body).await;
+    for form in ["", "?fields=full", "?fields=compact"] {
+        let r = get(&h.app, &format!("/v1/jobs/1{form}")).await;
+        assert_eq!(r.status, StatusCode::OK, "{form}: {}", r.text);
+    }
+    let r = get(&h.app, "/v1/jobs/1?fields=tiny").await;
+    assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text);
+    assert_eq!(r.json()["error"]["field"], "fields");
 }

@@ -10,8 +10,8 @@ use crate::error::Result;
 use crate::lifecycle::{from_json, to_canonical_json};
 use crate::queue::{from_row, require, Queue, Record};
 use crate::types::{
-    AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult, SweepStatus,
-    SweepSummary,
+    AttemptOutcome, AttemptRecord, JobDetail, JobStatus, ResultRow, StatusCounts, StoredResult,
+    SweepStatus, SweepSummary,
 };
 
 /// Per-sweep aggregate columns, shared by the sweep queries.
@@ -23,7 +23,8 @@ const SWEEP_AGGREGATES: &str = "
     COUNT(CASE WHEN j.status = 'diverged' THEN 1 END) AS diverged,
     COUNT(CASE WHEN j.status = 'failed' THEN 1 END) AS failed,
     COUNT(CASE WHEN j.status = 'cancelled' THEN 1 END) AS cancelled,
-    COALESCE(SUM(CASE WHEN j.status = 'running' THEN j.progress END), 0.0) AS running_progress";
+    COALESCE(SUM(CASE WHEN j.status = 'running' THEN j.progress END), 0.0) AS running_progress,
+    COUNT(CASE WHEN j.reused_from IS NOT NULL THEN 1 END) AS reused";
 
 struct SweepRow {
     id: i64,
@@ -41,10 +42,11 @@ struct SweepRow {
     failed: i64,
     cancelled: i64,
     running_progress: f64,
+    reused: i64,
 }
 from_row! {
     SweepRow: id, name, spec, priority, created_at, points, max_jobs, total, queued, running,
-    succeeded, diverged, failed, cancelled, running_progress
+    succeeded, diverged, failed, cancelled, running_progress, reused
 }
 
 impl SweepRow {
@@ -60,14 +62,24 @@ impl SweepRow {
     }
 
     /// Done jobs (succeeded, diverged, failed) plus the running ones' fractions, over
-    /// all jobs. Cancelled ones are finished but not done: counting them as done put
-    /// a cancelled sweep at 100 % beside its `cancelled` count.
+    /// the jobs the sweep can have: while jobs are queued or running that is
+    /// [`Self::max_jobs`] (a search's upper bound: its follow-ups are queued as its
+    /// runs finish, and over the jobs so far it read 85 % at 45 % of the run), once
+    /// none are, the jobs there are. Cancelled ones are finished but not done:
+    /// counting them as done put a cancelled sweep at 100 % beside its `cancelled`
+    /// count.
     fn progress(&self) -> f64 {
-        if self.total == 0 {
+        let finished = self.counts().is_idle();
+        let over = if finished {
+            self.total
+        } else {
+            self.max_jobs()
+        };
+        if over == 0 {
             return 1.0;
         }
         let done = (self.succeeded + self.diverged + self.failed) as f64 + self.running_progress;
-        (done / self.total as f64).clamp(0.0, 1.0)
+        (done / over as f64).clamp(0.0, 1.0)
     }
 
     /// `max_jobs` as stored, never below the jobs there are (a sweep stored before
@@ -95,10 +107,11 @@ struct ResultRowDb {
     chain: Option<String>,
     attempt: i64,
     reused_from: Option<i64>,
+    last_error: Option<String>,
 }
 from_row! {
     ResultRowDb: job_id, ordinal, params, status, l_error, m_error, wall_s, steps, particles, dx,
-    cfl, probes, shift, samples, chain, attempt, reused_from
+    cfl, probes, shift, samples, chain, attempt, reused_from, last_error
 }
 
 struct JobRow {
@@ -203,6 +216,7 @@ impl Queue {
             .into_iter()
             .map(|row| SweepSummary {
                 finished: row.counts().is_idle(),
+                reused: row.reused,
                 counts: row.counts(),
                 progress: row.progress(),
                 max_jobs: row.max_jobs(),
@@ -232,6 +246,7 @@ impl Queue {
         row.map(|row| {
             Ok(SweepStatus {
                 finished: row.counts().is_idle(),
+                reused: row.reused,
                 counts: row.counts(),
                 progress: row.progress(),
                 max_jobs: row.max_jobs(),
@@ -287,13 +302,36 @@ impl Queue {
                     r.samples, j.chain,
                     CASE WHEN r.id IS NULL THEN j.attempt
                          ELSE COALESCE(r.origin_attempt, r.attempt) END AS attempt,
-                    CASE WHEN r.id IS NOT NULL THEN j.reused_from END AS reused_from
+                    CASE WHEN r.id IS NOT NULL THEN j.reused_from END AS reused_from,
+                    CASE WHEN j.status = 'failed' THEN j.last_error END AS last_error
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id AND r.current = 1
              WHERE j.sweep_id = $1 ORDER BY j.ordinal",
         )
         .bind(sweep_id)
         .fetch_all(&self.reader)
         .await?;
+        // A diverged result's reason is in its report: read only those reports.
+        let diverged: Vec<(i64, String)> = sqlx::query_as(
+            "SELECT r.job_id, r.report FROM results r JOIN jobs j ON j.id = r.job_id
+             WHERE j.sweep_id = $1 AND r.current = 1 AND r.status = 'diverged'",
+        )
+        .bind(sweep_id)
+        .fetch_all(&self.reader)
+        .await?;
+        // Their planned steps too: the stored `steps` are those taken.
+        let mut reasons = std::collections::HashMap::new();
+        let mut planned = std::collections::HashMap::new();
+        for (job_id, report) in diverged {
+            let Ok(report) = serde_json::from_str::<Value>(&report) else {
+                continue;
+            };
+            if let Some(reason) = report.get("reason").and_then(Value::as_str) {
+                reasons.insert(job_id, reason.to_string());
+            }
+            if let Some(steps) = report.get("steps").and_then(Value::as_i64) {
+                planned.insert(job_id, steps);
+            }
+        }
         rows.into_iter()
             .map(|row| {
                 Ok(ResultRow {
@@ -304,7 +342,8 @@ impl Queue {
                     l_error: row.l_error,
                     m_error: row.m_error,
                     wall_s: row.wall_s,
-                    steps: row.steps,
+                    steps: planned.remove(&row.job_id).or(row.steps),
+                    steps_done: row.steps,
                     particles: row.particles,
                     dx_run: row.dx,
                     cfl_run: row.cfl,
@@ -321,6 +360,7 @@ impl Queue {
                     attempt: row.attempt,
                     reused: row.reused_from.is_some(),
                     reused_from: row.reused_from,
+                    reason: reasons.remove(&row.job_id).or(row.last_error),
                 })
             })
             .collect()
@@ -358,12 +398,15 @@ impl Queue {
         let attempts = attempts
             .into_iter()
             .map(|a| {
+                let outcome: Option<AttemptOutcome> =
+                    a.outcome.as_deref().map(str::parse).transpose()?;
                 Ok(AttemptRecord {
                     attempt: a.attempt,
                     worker: a.worker,
                     started_at: a.started_at,
                     finished_at: a.finished_at,
-                    outcome: a.outcome.as_deref().map(str::parse).transpose()?,
+                    outcome,
+                    status: outcome,
                     error: a.error,
                 })
             })
@@ -434,5 +477,47 @@ impl Queue {
 
     async fn require_sweep(&self, sweep_id: i64) -> Result<()> {
         require(&self.reader, Record::Sweep(sweep_id)).await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(total: i64, max_jobs: i64, queued: i64, running: i64, succeeded: i64) -> SweepRow {
+        SweepRow {
+            id: 1,
+            name: String::new(),
+            spec: "{}".into(),
+            priority: 0,
+            created_at: 0,
+            points: 4,
+            max_jobs,
+            total,
+            queued,
+            running,
+            succeeded,
+            diverged: 0,
+            failed: 0,
+            cancelled: 0,
+            // Two runs half way.
+            running_progress: 1.0,
+            reused: 0,
+        }
+    }
+
+    #[test]
+    fn a_search_progresses_over_its_upper_bound_until_it_ends() {
+        // 6 done and two runs half way, of at most 48 jobs: not 7 of the 10 so far.
+        let searching = row(10, 48, 2, 2, 6);
+        assert_eq!(searching.progress(), 7.0 / 48.0);
+        // Ended early (22 of at most 48 jobs): all done.
+        let mut ended = row(22, 48, 0, 0, 22);
+        ended.running_progress = 0.0;
+        assert_eq!(ended.progress(), 1.0);
+        // A plain grid: max_jobs is total.
+        assert_eq!(row(10, 10, 2, 2, 6).progress(), 7.0 / 10.0);
+        // A sweep stored before max_jobs (0 there): over the jobs there are.
+        assert_eq!(row(10, 0, 2, 2, 6).progress(), 7.0 / 10.0);
     }
 }

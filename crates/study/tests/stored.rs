@@ -302,6 +302,7 @@ fn row(i: usize, point: &Point, stable: bool, ran: Evaluated, steps: i64) -> Res
         m_error: ran.l_error.map(|l| 10.0 * l),
         wall_s: Some(0.25 + i as f64),
         steps: Some(steps),
+        steps_done: Some(steps),
         particles: Some(point.scene.particles() as i64),
         dx_run: Some(ran.dx),
         cfl_run: Some(ran.cfl),
@@ -312,6 +313,7 @@ fn row(i: usize, point: &Point, stable: bool, ran: Evaluated, steps: i64) -> Res
         attempt: 1,
         reused: false,
         reused_from: None,
+        reason: None,
     }
 }
 
@@ -400,11 +402,17 @@ fn reads_serve_what_they_always_served() {
         }
     }
     // Stored without a plan (as before plans were kept): made again from the spec.
+    // Its `search.key` is the dotted path `key` is (issue 39 item 12: `cfl` beside
+    // `numerics.cfl` before), the one change to what this read serves.
     let stability = stability_of(body, None, None, &rows).unwrap();
     assert!(stability.groups.iter().all(|g| g.resolved));
     assert_eq!(
+        stability.search.as_ref().map(|s| s.key.as_str()),
+        Some("numerics.cfl")
+    );
+    assert_eq!(
         served(&stability),
-        "088311689bbfd9a2d90b9bb2d3a8e302da847a8562fd5d620b3e0183d3bb4e48"
+        "a265916928cb14dad54e7799d7ac0a9456a0687c4471048f13c4e268eed55cb4"
     );
     // Convergence: two methods over four spacings and three CFLs, with probes,
     // samples and shifts; one row diverged, one without a result yet.
@@ -435,6 +443,7 @@ fn reads_serve_what_they_always_served() {
                     m_error: Some(10.0 * e),
                     wall_s: Some(1.0 / dx),
                     steps: Some((10.0 / (cfl * dx)) as i64),
+                    steps_done: Some((10.0 / (cfl * dx)) as i64),
                     particles: Some((200.0 / dx) as i64 + 1),
                     dx_run: Some(dx),
                     cfl_run: Some(cfl),
@@ -448,6 +457,7 @@ fn reads_serve_what_they_always_served() {
                     attempt: 1,
                     reused: false,
                     reused_from: None,
+                    reason: None,
                 });
             }
         }

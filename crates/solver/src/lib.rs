@@ -26,6 +26,7 @@ mod line;
 pub mod metrics;
 pub mod operators;
 pub mod plane;
+pub mod pml;
 pub mod report;
 pub mod run;
 pub mod scene;

@@ -149,6 +149,11 @@ pub struct RunReport {
     pub steps_done: u64,
     /// Fluid particles.
     pub particles: usize,
+    /// Particles the perfectly matched layers (`pml` sides) add beyond the
+    /// domain: stepped with the fluid, but no part of `particles`, of the
+    /// snapshots' fields or of the energies; left out without layers.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub layer_particles: Option<usize>,
     /// Wall-clock time of the solve, s (set by the caller, which owns the clock).
     pub wall_s: f64,
     /// The steps' share of it, s: from the first step to the last, less the
@@ -406,6 +411,7 @@ impl RunReport {
             steps: out.steps,
             steps_done: out.steps_done,
             particles: out.particles,
+            layer_particles: (out.layer_particles > 0).then_some(out.layer_particles),
             wall_s,
             solve_s: out.solve_s,
             l_error: last.and_then(|s| s.l_error),

@@ -129,6 +129,8 @@ pub struct RunOutput {
     pub particles: usize,
     /// Virtual particles (both ends).
     pub virtual_particles: usize,
+    /// Particles the perfectly matched layers add (stepped, not fluid).
+    pub layer_particles: usize,
     /// Smoothing length, m.
     pub h: f64,
     /// Snapshots reached, in time order.
@@ -348,6 +350,7 @@ impl<'a> Monitor<'a> {
             dt: scene.dt(),
             particles,
             virtual_particles,
+            layer_particles: 0,
             h: scene.h(),
             snapshots: self.snapshots,
             rows_rebuilt: 0,

@@ -204,6 +204,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         dt: scene.dt(),
         particles: sys.layout.n,
         virtual_particles: sys.layout.x.len() - sys.layout.n,
+        layer_particles: 0,
         h: scene.h(),
         snapshots: monitor.snapshots,
         rows_rebuilt: sys.rows_rebuilt(),

@@ -16,6 +16,7 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 mod fused;
+mod layers;
 
 use crate::engine::{
     drive, lattice_weights, max_abs, Control, Drifted, Look, Monitor, RunOutput, Sampled, Snapshot,
@@ -248,10 +249,19 @@ impl Ops {
 
 /// The state of a 2D run.
 pub(crate) struct Plane {
+    /// The stepped lattice: the fluid and the perfectly matched layers beyond
+    /// its `pml` sides.
     lat: Lattice,
     cloud: Cloud,
-    /// The fluid particles, row by row.
+    /// The stepped particles (fluid and layers), row by row.
     fluid: Vec<usize>,
+    /// The fluid particles (the scene's domain, layers excluded), row by row:
+    /// what snapshots, energies and reports read.
+    region: Vec<usize>,
+    /// The perfectly matched layers, `None` without a `pml` side.
+    layers: Option<layers::Layers>,
+    /// p's x part on the layers' particles (`layers`), empty without.
+    px: Vec<f64>,
     sides: [Side; 4],
     /// What the sides keep from step to step.
     state: [SideState; 4],
@@ -270,8 +280,8 @@ pub(crate) struct Plane {
     /// centre, m.
     r_max: f64,
     parallel: bool,
-    /// Each fluid particle's share of its cell inside the domain: 1, a half on
-    /// a wall row, a quarter in a wall corner.
+    /// Each fluid particle's share of its cell inside the domain (`region`'s
+    /// order): 1, a half on a wall row, a quarter in a wall corner.
     weight: Vec<f64>,
     /// Scratch of one lattice row.
     scratch: Vec<f64>,
@@ -299,17 +309,28 @@ impl Plane {
             "h/dx {} past validation's bound",
             h / dx
         );
+        // A `pml` side's layer: rows of particles beyond the side, stepped as
+        // the fluid's.
+        let [tl, tr, tb, tt] = crate::scene::schema::plane_sides(s)
+            .map(|(_, b)| crate::pml::Layer::rows(&b));
         let lat = Lattice {
-            nx: grid.nx,
-            ny: grid.ny,
+            nx: grid.nx + tl + tr,
+            ny: grid.ny + tb + tt,
             pad,
             dx,
-            x_min: s.domain.x_min,
-            y_min: s.domain.y_min(),
+            x_min: s.domain.x_min - tl as f64 * dx,
+            y_min: s.domain.y_min() - tb as f64 * dx,
         };
+        let layers = layers::Layers::of(scene, lat.nx, lat.ny);
         let mut cloud = lat.cloud();
         super::cloud::place(&mut cloud, &lat, &s.numerics);
         let fluid = lat.fluid();
+        let region = (0..grid.ny as isize)
+            .flat_map(|iy| {
+                let lat = &lat;
+                (0..grid.nx as isize).map(move |ix| lat.index(ix + tl as isize, iy + tb as isize))
+            })
+            .collect::<Vec<usize>>();
         let sides = make_sides(scene, &lat);
         // cspm-stable on a disordered cloud: the walls' virtual rows move to
         // the reflections of the particles they copy (on a lattice they are
@@ -375,7 +396,9 @@ impl Plane {
                 div: d_op.map(|op| Weights::build(op, &kernel, &cloud, &cells, &fluid)),
             }
         };
-        let wall = |k: usize| matches!(sides[k].rule, Rule::Image(_));
+        // A layer's closing wall is no wall of the domain.
+        let thick = [tl, tr, tb, tt];
+        let wall = |k: usize| matches!(sides[k].rule, Rule::Image(_)) && thick[k] == 0;
         let weight = (0..grid.ny)
             .flat_map(|iy| (0..grid.nx).map(move |ix| (ix, iy)))
             .map(|(ix, iy)| {
@@ -399,7 +422,7 @@ impl Plane {
         };
         let field = Field::for_run(scene.scene());
         let d = &s.domain;
-        let margin = pad as f64 * dx;
+        let margin = (pad + tl.max(tr).max(tb).max(tt)) as f64 * dx;
         let corners = [
             (d.x_min - margin, d.y_min() - margin),
             (d.x_max + margin, d.y_min() - margin),
@@ -420,9 +443,16 @@ impl Plane {
             parallel: fluid.len() >= parallel_from && rayon::current_num_threads() > 1,
             weight,
             scratch: vec![0.0; ops.scratch(lat.nx)],
+            px: if layers.is_some() {
+                vec![0.0; total]
+            } else {
+                Vec::new()
+            },
+            layers,
             lat,
             cloud,
             fluid,
+            region,
             state: std::array::from_fn(|k| SideState::of(&sides[k])),
             sides,
             ops,
@@ -446,6 +476,14 @@ impl Plane {
             self.p[i] = p;
             self.vx[i] = vx;
             self.vy[i] = vy;
+        }
+        if let Some(l) = &self.layers {
+            let (w, pad, nx) = (self.lat.width(), self.lat.pad, self.lat.nx);
+            for r in 0..self.lat.ny {
+                let row = (r + pad) * w + pad..(r + pad) * w + pad + nx;
+                let (p, vx, vy) = (&self.p[row.clone()], &self.vx[row.clone()], &self.vy[row.clone()]);
+                l.split(r, p, vx, vy, &mut self.px[row]);
+            }
         }
         // Mur sides start from the exact field they were given; images follow
         // the fluid.
@@ -619,10 +657,21 @@ impl Plane {
         }
     }
 
-    /// `v += -scale / rho0 G p` over the fluid (scale: the step).
+    /// `v += -scale / rho0 G p` over the stepped particles (scale: the step, a
+    /// whole one or the start's half), the layers then damped.
     fn kick(&mut self, scale: f64) {
         let (mut vx, mut vy) = (std::mem::take(&mut self.vx), std::mem::take(&mut self.vy));
+        let old = self.layers.as_ref().map(|_| (vx.clone(), vy.clone()));
         self.kick_into(scale, &mut vx, &mut vy);
+        if let (Some(l), Some((ox, oy))) = (&self.layers, old) {
+            let d = if scale == self.dt { &l.step } else { &l.half };
+            let (w, pad, nx) = (self.lat.width(), self.lat.pad, self.lat.nx);
+            for r in 0..self.lat.ny {
+                let row = (r + pad) * w + pad..(r + pad) * w + pad + nx;
+                let (fx, fy) = (&mut vx[row.clone()], &mut vy[row.clone()]);
+                l.damp_v(d, r, &ox[row.clone()], &oy[row], fx, fy);
+            }
+        }
         self.vx = vx;
         self.vy = vy;
     }
@@ -691,8 +740,24 @@ impl Plane {
         }
     }
 
-    /// `p += -dt K D v` over the fluid.
+    /// `p += -dt K D v` over the stepped particles, the layers then damped.
     fn advance_p(&mut self) {
+        let old = self.layers.as_ref().map(|_| self.p.clone());
+        self.advance_p_undamped();
+        if let (Some(l), Some(old), Ops::Uniform { div, .. }) = (&self.layers, old, &self.ops) {
+            let (w, pad, nx) = (self.lat.width(), self.lat.pad, self.lat.nx);
+            let alpha = -self.dt * self.k;
+            for r in 0..self.lat.ny {
+                let at = (r + pad) * w + pad;
+                let row = at..at + nx;
+                let (p, px) = (&mut self.p[row.clone()], &mut self.px[row.clone()]);
+                l.damp_p(&l.step, r, &div[0], alpha, &old[row], p, px, &self.vx, at);
+            }
+        }
+    }
+
+    /// `p += -dt K D v` over the stepped particles.
+    fn advance_p_undamped(&mut self) {
         let alpha = -self.dt * self.k;
         let w = self.lat.width();
         let (nx, pad) = (self.lat.nx, self.lat.pad);
@@ -757,12 +822,13 @@ impl Plane {
 
     /// Acoustic energy of the fluid, J/m: `sum_i V_i (p^2 / (2 K) + rho0 |v|^2 / 2)`
     /// with the trapezoidal volumes (`weight`): a wall row's particle stands for
-    /// the half of its cell inside the domain.
+    /// the half of its cell inside the domain. The layers' particles are not the
+    /// fluid's: what enters a layer has left.
     fn energy_of(&self, vx: &[f64], vy: &[f64]) -> f64 {
         let vol = self.lat.dx * self.lat.dx;
         let (kp, kv) = (0.5 / self.k, 0.5 * self.rho0);
         vol * self
-            .fluid
+            .region
             .iter()
             .zip(&self.weight)
             .map(|(&i, w)| w * (kp * self.p[i] * self.p[i] + kv * (vx[i] * vx[i] + vy[i] * vy[i])))
@@ -972,6 +1038,9 @@ fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
             }
             BoundaryKind::Incident => Rule::Mur { incoming: true },
             BoundaryKind::Absorbing | BoundaryKind::Source => Rule::Mur { incoming: false },
+            // The layer ends on a rigid wall (images about its outermost row):
+            // what reaches it has crossed the layer twice on the way back.
+            BoundaryKind::Pml => Rule::Image(Mirror::Rigid),
         };
         let mut lines = Vec::new();
         // Across the wall: from pad rows inside to pad rows outside.
@@ -1018,7 +1087,7 @@ impl State for Plane {
     fn roughness(&self) -> (f64, f64) {
         let w = self.lat.width() as isize;
         let (mut square, mut rough) = (0.0, 0.0);
-        for &i in &self.fluid {
+        for &i in &self.region {
             let p = &self.p;
             let c = p[i];
             let at = |o: isize| p[(i as isize + o) as usize];
@@ -1033,7 +1102,7 @@ impl State for Plane {
         if !exact {
             // No exact frame: the fields as they are, nothing to measure.
             let at = |k: usize| {
-                fields.then(|| self.fluid.iter().map(|&i| self.cloud.pos[k][i]).collect())
+                fields.then(|| self.region.iter().map(|&i| self.cloud.pos[k][i]).collect())
             };
             return Snapshot {
                 t,
@@ -1044,20 +1113,20 @@ impl State for Plane {
                 x: at(0),
                 y: at(1),
                 z: None,
-                p: fields.then(|| self.fluid.iter().map(|&i| self.p[i]).collect()),
+                p: fields.then(|| self.region.iter().map(|&i| self.p[i]).collect()),
                 p_exact: None,
             };
         }
         let frame = self.field.frame(t, self.r_max);
         let eps = 1e-3 * self.lat.dx;
-        let n = self.fluid.len();
+        let n = self.region.len();
         let (mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
         let (mut p, mut exact, mut slope) = (
             Vec::with_capacity(n),
             Vec::with_capacity(n),
             Vec::with_capacity(n),
         );
-        for &i in &self.fluid {
+        for &i in &self.region {
             let (xi, yi) = (self.cloud.pos[0][i], self.cloud.pos[1][i]);
             x.push(xi);
             y.push(yi);
@@ -1184,12 +1253,13 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
     } else {
         drive(&mut sys, &mut stepper, &mut monitor)
     };
-    let sizes = (sys.fluid.len(), sys.cloud.len() - sys.fluid.len());
+    let sizes = (sys.region.len(), sys.cloud.len() - sys.fluid.len());
     let cfl_limit = sys.cfl_limit;
     let mut out = monitor.fixed_output(scene, (status, done), sizes, energy0, |at, t| {
         sys.field.p_at(at[0], at[1], t)
     });
     out.cfl_limit = cfl_limit;
+    out.layer_particles = sys.fluid.len() - sys.region.len();
     out
 }
 

@@ -139,6 +139,23 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     let rule = "in 2D both extents must be whole multiples of dx";
     let n = lattice_counts(&[width, height], dx, rule, n.h_ratio, limits)?;
     let (nx, ny) = (n[0], n[1]);
+    // The layers' particles are stepped as the fluid's: the budget counts them.
+    let [left, right, bottom, top] = sides(s).map(|(_, b)| crate::pml::Layer::rows(&b));
+    let stepped = (nx + left + right) * (ny + bottom + top);
+    if stepped > limits.max_particles {
+        let field = sides(s)
+            .into_iter()
+            .find(|(_, b)| b.kind == BoundaryKind::Pml)
+            .map_or("numerics.dx".to_string(), |(f, _)| format!("{f}.thickness"));
+        return Err(SceneError::over_limit(
+            super::error::Limit::MaxParticles,
+            field,
+            format!(
+                "the layers make {stepped} particles ({nx} x {ny} fluid), over the limit of {}",
+                limits.max_particles
+            ),
+        ));
+    }
     let dx_run = width / (nx - 1) as f64;
     let (steps, dt) = time_steps(t_end, cfl * dx_run / m.c0, limits)?;
     let extents = [(d.x_min, d.x_max), (d.y_min(), d.y_max()), (0.0, 0.0)];
@@ -149,7 +166,7 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     // and receiver sample; the fields: x, y, p and exact p.
     Budget {
         fields: s.output.fields.then_some(4.0),
-        fluid: nx * ny,
+        fluid: stepped,
         snapshots: snapshot_steps.len(),
         steps,
         images: if s.output.exact {
@@ -218,18 +235,38 @@ fn validate_wave(s: &Scene) -> Result<(), SceneError> {
 }
 
 fn validate_side(s: &Scene, field: &str, b: &Boundary) -> Result<(), SceneError> {
+    crate::pml::validate(field, b)?;
+    if b.kind == BoundaryKind::Pml {
+        // The layer's split of p takes the x part of the divergence on its own,
+        // which the lattice's constant stencil gives row by row.
+        let n = &s.numerics;
+        if !n.on_lattice() {
+            return Err(SceneError::new(
+                format!("{field}.kind"),
+                "a perfectly matched layer is built on the lattice (numerics.cloud = \
+                 \"lattice\", no jitter)",
+            ));
+        }
+        if !n.skip.resolve().uniform_stencil {
+            return Err(SceneError::new(
+                "numerics.skip.uniform_stencil",
+                "a perfectly matched layer steps on the lattice's constant stencil; keep it on",
+            ));
+        }
+    }
     if let Some(v) = b.variant {
         let ok = match b.kind {
             BoundaryKind::Incident => matches!(v, BoundaryVariant::Exact | BoundaryVariant::Mur),
             BoundaryKind::Soft | BoundaryKind::Rigid => v == BoundaryVariant::Image,
             BoundaryKind::Absorbing => v == BoundaryVariant::Mur,
             BoundaryKind::Source => false,
+            BoundaryKind::Pml => v == BoundaryVariant::SplitField,
         };
         if !ok {
             return Err(SceneError::new(
                 format!("{field}.variant"),
                 "in 2D the variants are incident: mur (default) or exact, soft and rigid: \
-                 image, absorbing: mur",
+                 image, absorbing: mur, pml: split-field",
             ));
         }
     }
@@ -243,7 +280,7 @@ fn validate_side(s: &Scene, field: &str, b: &Boundary) -> Result<(), SceneError>
     match b.kind {
         BoundaryKind::Source => Err(SceneError::new(
             format!("{field}.kind"),
-            "there are no source sides in 2D (kinds: incident, soft, rigid, absorbing)",
+            "there are no source sides in 2D (kinds: incident, soft, rigid, absorbing, pml)",
         )),
         BoundaryKind::Incident if pulse => Err(SceneError::new(
             format!("{field}.kind"),

@@ -391,6 +391,19 @@ pub struct Boundary {
     /// (default: a 1 Pa, 170 Hz harmonic signal started over two periods).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub signal: Option<Signal>,
+    /// `pml` sides only: layers of particles the layer adds beyond the side
+    /// (`crate::pml::DEFAULT_THICKNESS` when not given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thickness: Option<u32>,
+    /// `pml` sides only: m in the damping profile sigma(d) = sigma_max (d / L)^m
+    /// (`crate::pml::DEFAULT_PROFILE_ORDER` when not given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile_order: Option<f64>,
+    /// `pml` sides only: the design reflection R0 of a plane wave at normal
+    /// incidence off the layer and its wall, which sets sigma_max = (m + 1) c0
+    /// ln(1 / R0) / (2 L) (`crate::pml::DEFAULT_REFLECTION` when not given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reflection: Option<f64>,
 }
 
 /// What a source end drives its boundary particle's pressure with
@@ -557,6 +570,10 @@ pub enum BoundaryKind {
     /// wave it launches is carried by the virtual particles; what comes back is
     /// reflected as by a soft wall (the pressure there is prescribed).
     Source,
+    /// A perfectly matched layer (split-field, Berenger): `thickness` rows of
+    /// particles beyond the side in which p and v are damped, graded from zero
+    /// at the side, ending on a rigid wall; 2D only (`crate::pml`).
+    Pml,
 }
 
 /// How a boundary kind is realised by its virtual particles.
@@ -572,6 +589,9 @@ pub enum BoundaryVariant {
     Mur,
     /// incident: virtual particles carry the exact free wave only (no absorption).
     Exact,
+    /// pml: p split into its x and y parts, each damped by its direction's
+    /// profile (Berenger's split field).
+    SplitField,
 }
 
 impl BoundaryKind {
@@ -582,6 +602,7 @@ impl BoundaryKind {
             BoundaryKind::Soft | BoundaryKind::Rigid | BoundaryKind::Source => {
                 BoundaryVariant::Image
             }
+            BoundaryKind::Pml => BoundaryVariant::SplitField,
         }
     }
 
@@ -592,6 +613,7 @@ impl BoundaryKind {
             BoundaryKind::Soft | BoundaryKind::Rigid => matches!(v, Image | Literal),
             BoundaryKind::Absorbing => matches!(v, Mur),
             BoundaryKind::Source => matches!(v, Image),
+            BoundaryKind::Pml => matches!(v, SplitField),
         }
     }
 
@@ -600,7 +622,7 @@ impl BoundaryKind {
         match self {
             BoundaryKind::Soft | BoundaryKind::Source => -1.0,
             BoundaryKind::Rigid => 1.0,
-            BoundaryKind::Incident | BoundaryKind::Absorbing => 0.0,
+            BoundaryKind::Incident | BoundaryKind::Absorbing | BoundaryKind::Pml => 0.0,
         }
     }
 }
@@ -994,6 +1016,9 @@ impl Default for Boundary {
             kind: BoundaryKind::Incident,
             variant: None,
             signal: None,
+            thickness: None,
+            profile_order: None,
+            reflection: None,
         }
     }
 }

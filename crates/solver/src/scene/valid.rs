@@ -87,6 +87,14 @@ impl ValidScene {
             ("left", &scene.boundary.left),
             ("right", &scene.boundary.right),
         ] {
+            crate::pml::validate(&format!("boundary.{side}"), b)?;
+            if b.kind == BoundaryKind::Pml {
+                return Err(SceneError::new(
+                    format!("boundary.{side}.kind"),
+                    "a perfectly matched layer (pml) is built for 2D scenes only; a 1D end \
+                     absorbs with kind = \"absorbing\" (Mur)",
+                ));
+            }
             if let Some(v) = b.variant {
                 if !b.kind.allows(v) {
                     return Err(SceneError::new(

@@ -97,6 +97,11 @@ struct Block<'a> {
     p: &'a mut [f64],
     vx: &'a mut [f64],
     vy: &'a mut [f64],
+    /// p's x part in the layers (`Plane::px`'s rows), empty without layers.
+    px: &'a mut [f64],
+    /// A row's layer values before its update (p, or v_x then v_y), for the
+    /// layers' damping; empty without layers.
+    old: Vec<f64>,
     left_right: [Lines<'a>; 2],
     bottom: Option<Lines<'a>>,
     top: Option<Lines<'a>>,
@@ -116,6 +121,7 @@ impl Plane {
         let dt = self.dt;
         let t1 = (n + 1) as f64 * dt;
         let (mut p, mut vx, mut vy) = self.take_fields();
+        let mut px = std::mem::take(&mut self.px);
         let mut state = std::mem::take(&mut self.state);
         {
             let (frame_p, frame_v) = (self.side_frame(t1), self.side_frame(t1 + 0.5 * dt));
@@ -134,13 +140,13 @@ impl Plane {
             };
             let count = threads.min(ny / (6 * pad + 2)).max(1);
             if count == 1 {
-                Block::whole(self, &mut p, &mut vx, &mut vy, &mut state, &up_p, &up_v)
+                Block::whole(self, [&mut p[..], &mut vx[..], &mut vy[..], &mut px[..]], &mut state, &up_p, &up_v)
                     .sweep(0..ny, 0..ny);
             } else {
                 let bounds: Vec<usize> = (0..=count).map(|k| k * ny / count).collect();
-                let mut blocks =
-                    Block::whole(self, &mut p, &mut vx, &mut vy, &mut state, &up_p, &up_v)
-                        .split(&bounds[1..count]);
+                let fields = [&mut p[..], &mut vx[..], &mut vy[..], &mut px[..]];
+                let mut blocks = Block::whole(self, fields, &mut state, &up_p, &up_v)
+                    .split(&bounds[1..count]);
                 blocks.par_iter_mut().for_each(|b| {
                     let (a, z) = (b.rows.start, b.rows.end);
                     let (first, last) = (a == 0, z == ny);
@@ -149,8 +155,8 @@ impl Plane {
                     b.sweep(ends(pad), ends(2 * pad));
                 });
                 drop(blocks);
-                let mut whole =
-                    Block::whole(self, &mut p, &mut vx, &mut vy, &mut state, &up_p, &up_v);
+                let fields = [&mut p[..], &mut vx[..], &mut vy[..], &mut px[..]];
+                let mut whole = Block::whole(self, fields, &mut state, &up_p, &up_v);
                 for &seam in &bounds[1..count] {
                     whole.update_rows(Part::P, seam - pad..seam + pad);
                     whole.update_rows(Part::V, seam - 2 * pad..seam + 2 * pad);
@@ -158,17 +164,17 @@ impl Plane {
             }
         }
         self.state = state;
+        self.px = px;
         (self.p, self.vx, self.vy) = (p, vx, vy);
     }
 }
 
 impl<'a> Block<'a> {
-    /// Every row of the fields, and every side's state.
+    /// Every row of the fields (p, v_x, v_y, p's x part in the layers), and
+    /// every side's state.
     fn whole(
         sys: &'a Plane,
-        p: &'a mut [f64],
-        vx: &'a mut [f64],
-        vy: &'a mut [f64],
+        [p, vx, vy, px]: [&'a mut [f64]; 4],
         state: &'a mut [SideState; 4],
         up_p: &'a Update<'a>,
         up_v: &'a Update<'a>,
@@ -181,6 +187,8 @@ impl<'a> Block<'a> {
             p,
             vx,
             vy,
+            px,
+            old: Block::scratch(sys),
             left_right: [Lines::all(left), Lines::all(right)],
             bottom: Some(Lines::all(bottom)),
             top: Some(Lines::all(top)),
@@ -244,12 +252,29 @@ impl<'a> Block<'a> {
             let centre = pad * w + pad;
             match part {
                 Part::P => {
+                    let alpha = -sys.dt * sys.k;
+                    if let Some(l) = &sys.layers {
+                        l.keep(r, &self.p[row.clone()], &mut self.old);
+                    }
                     let (vx, vy) = (&self.vx[around.clone()], &self.vy[around]);
-                    divergence_row(div, vx, vy, centre, -sys.dt * sys.k, &mut self.p[row]);
+                    divergence_row(div, vx, vy, centre, alpha, &mut self.p[row.clone()]);
+                    if let Some(l) = &sys.layers {
+                        let (p, px) = (&mut self.p[row.clone()], &mut self.px[row]);
+                        l.damp_p(&l.step, r, &div[0], alpha, &self.old, p, px, vx, centre);
+                    }
                 }
                 Part::V => {
+                    let half = self.old.len() / 2;
+                    let (ox, oy) = self.old.split_at_mut(half);
+                    if let Some(l) = &sys.layers {
+                        l.keep(r, &self.vx[row.clone()], ox);
+                        l.keep(r, &self.vy[row.clone()], oy);
+                    }
                     let (vx, vy) = (&mut self.vx[row.clone()], &mut self.vy[row]);
                     gradient_row(grad, &self.p[around], centre, -sys.dt / sys.rho0, vx, vy);
+                    if let Some(l) = &sys.layers {
+                        l.damp_v(&l.step, r, ox, oy, vx, vy);
+                    }
                 }
             }
         }
@@ -311,6 +336,12 @@ impl<'a> Block<'a> {
         }
     }
 
+    /// A row's worth of each field for the layers' values before an update
+    /// (two rows: v_x and v_y), nothing without layers.
+    fn scratch(sys: &Plane) -> Vec<f64> {
+        vec![0.0; if sys.layers.is_some() { 2 * sys.lat.nx } else { 0 }]
+    }
+
     /// This block split at fluid rows `seams` (ascending, inside its rows).
     fn split(self, seams: &[usize]) -> Vec<Block<'a>> {
         let (w, pad) = (self.sys.lat.width(), self.sys.lat.pad);
@@ -322,6 +353,11 @@ impl<'a> Block<'a> {
             let (p0, p1) = rest.p.split_at_mut(at);
             let (x0, x1) = rest.vx.split_at_mut(at);
             let (y0, y1) = rest.vy.split_at_mut(at);
+            let (q0, q1) = if rest.px.is_empty() {
+                (&mut [][..], rest.px)
+            } else {
+                rest.px.split_at_mut(at)
+            };
             let [l, r] = rest.left_right;
             let ((l0, l1), (r0, r1)) = (l.split_before(seam, width), r.split_before(seam, width));
             out.push(Block {
@@ -331,6 +367,8 @@ impl<'a> Block<'a> {
                 p: p0,
                 vx: x0,
                 vy: y0,
+                px: q0,
+                old: Block::scratch(rest.sys),
                 left_right: [l0, r0],
                 bottom: rest.bottom,
                 top: None,
@@ -344,6 +382,8 @@ impl<'a> Block<'a> {
                 p: p1,
                 vx: x1,
                 vy: y1,
+                px: q1,
+                old: Block::scratch(rest.sys),
                 left_right: [l1, r1],
                 bottom: None,
                 top: rest.top,

@@ -420,6 +420,11 @@ impl Plane {
             }
             _ => None,
         };
+        // Validation keeps layers to the lattice's constant stencil.
+        let layers = layers.map(|l| match &ops {
+            Ops::Uniform { div, .. } => l.with_stencil(&div[0]),
+            Ops::Rows { .. } => unreachable!("layers on per-row weights"),
+        });
         let field = Field::for_run(scene.scene());
         let d = &s.domain;
         let margin = (pad + tl.max(tr).max(tb).max(tt)) as f64 * dx;
@@ -744,14 +749,15 @@ impl Plane {
     fn advance_p(&mut self) {
         let old = self.layers.as_ref().map(|_| self.p.clone());
         self.advance_p_undamped();
-        if let (Some(l), Some(old), Ops::Uniform { div, .. }) = (&self.layers, old, &self.ops) {
+        if let (Some(l), Some(old)) = (&self.layers, old) {
             let (w, pad, nx) = (self.lat.width(), self.lat.pad, self.lat.nx);
             let alpha = -self.dt * self.k;
+            let mut dpx = vec![0.0; nx];
             for r in 0..self.lat.ny {
                 let at = (r + pad) * w + pad;
                 let row = at..at + nx;
                 let (p, px) = (&mut self.p[row.clone()], &mut self.px[row.clone()]);
-                l.damp_p(&l.step, r, &div[0], alpha, &old[row], p, px, &self.vx, at);
+                l.damp_p(&l.step, r, alpha, &old[row], p, px, &self.vx, at, &mut dpx);
             }
         }
     }

@@ -260,7 +260,8 @@ impl<'a> Block<'a> {
                     divergence_row(div, vx, vy, centre, alpha, &mut self.p[row.clone()]);
                     if let Some(l) = &sys.layers {
                         let (p, px) = (&mut self.p[row.clone()], &mut self.px[row]);
-                        l.damp_p(&l.step, r, &div[0], alpha, &self.old, p, px, vx, centre);
+                        let (old, dpx) = self.old.split_at_mut(nx);
+                        l.damp_p(&l.step, r, alpha, old, p, px, vx, centre, dpx);
                     }
                 }
                 Part::V => {

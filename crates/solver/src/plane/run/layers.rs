@@ -38,6 +38,9 @@ pub(super) struct Layers {
     /// Lattice columns and rows (fluid and layers).
     nx: usize,
     ny: usize,
+    /// The divergence's x pairs alone (its y pairs empty), as the blocked
+    /// row kernel takes them; set with the stencil ([`Layers::with_stencil`]).
+    div_x: [Vec<(usize, f64)>; 2],
 }
 
 impl Layers {
@@ -77,7 +80,14 @@ impl Layers {
             half: damping(0.5 * dt),
             nx,
             ny,
+            div_x: [Vec::new(), Vec::new()],
         })
+    }
+
+    /// These layers on the divergence whose x pairs are `div_x`.
+    pub(super) fn with_stencil(mut self, div_x: &[(usize, f64)]) -> Self {
+        self.div_x = [div_x.to_vec(), Vec::new()];
+        self
     }
 
     /// The columns of lattice row `r` that lie in a layer: the whole row in a
@@ -101,30 +111,30 @@ impl Layers {
     /// p's split-field step on row `r`'s layer particles, after its undamped
     /// update: `old` the row's p before it, `p` and `px` the row's p (updated)
     /// and x part (before; set here), `vx` the x velocity read with the row's
-    /// first particle at `centre`, `div_x` the divergence's x pairs, `alpha`
-    /// the update's `-dt K`.
+    /// first particle at `centre`, `alpha` the update's `-dt K`; `dpx` a row
+    /// of scratch.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn damp_p(
         &self,
         d: &Damping,
         r: usize,
-        div_x: &[(usize, f64)],
         alpha: f64,
         old: &[f64],
         p: &mut [f64],
         px: &mut [f64],
         vx: &[f64],
         centre: usize,
+        dpx: &mut [f64],
     ) {
         let (ay, by) = d.y[r];
         for c in self.columns(r) {
+            // The x part of the update: the divergence's x terms, in the
+            // blocked kernel's order (the same sum it took them in).
+            let part = &mut dpx[c.clone()];
+            part.fill(0.0);
+            super::divergence_row(&self.div_x, vx, vx, centre + c.start, alpha, part);
             for i in c {
-                // The x terms as the stencil sums them (`divergence_sum`).
-                let mut s = 0.0;
-                for &(o, w) in div_x {
-                    s += w * (vx[centre + i + o] - vx[centre + i - o]);
-                }
-                let dpx = alpha * s;
+                let dpx = dpx[i];
                 let (ax, bx) = d.x[i];
                 let x = ax * px[i] + bx * dpx;
                 let y = ay * (old[i] - px[i]) + by * (p[i] - old[i] - dpx);

@@ -65,6 +65,16 @@ impl Layer {
         self.sigma_at(j as f64, c0, dx)
     }
 
+    /// `int_0^depth sigma dd`, m/s, for a depth in m (past the layer's
+    /// thickness, the whole layer's): a plane wave at cosine `c` to the layer's
+    /// normal has decayed by `exp(-c int / c0)` at that depth (the continuum's
+    /// layer).
+    pub fn integral(&self, depth: f64, c0: f64, dx: f64) -> f64 {
+        let length = self.thickness as f64 * dx;
+        let frac = (depth / length).clamp(0.0, 1.0);
+        c0 * (1.0 / self.reflection).ln() / 2.0 * frac.powf(self.order + 1.0)
+    }
+
     /// `sigma` at a depth of `rows` rows (not necessarily whole).
     fn sigma_at(&self, rows: f64, c0: f64, dx: f64) -> f64 {
         let length = self.thickness as f64 * dx;

@@ -64,6 +64,11 @@ enum Rule {
 struct Side {
     rule: Rule,
     lines: Vec<usize>,
+    /// The lines along the fluid (all without layers). Where an incident side
+    /// runs along a perfectly matched layer the wave there is the layer's:
+    /// its lines carry the free wave times its decay in the continuum's layer
+    /// (`layers::Layers::decay`), so no undamped wave is fed in along it.
+    open: Range<usize>,
 }
 
 /// What a side's rule keeps from step to step, by field (p, v_x, v_y), a line's
@@ -587,9 +592,10 @@ impl Plane {
             }
             Rule::Exact => {
                 let frame = up.frame.expect("a frame for an exact side");
-                for line in points.chunks_exact(width) {
+                for (j, line) in points.chunks_exact(width).enumerate() {
+                    let open = side.open.contains(&(lines.start + j));
                     for &g in &line[pad + 1..] {
-                        let (p, vx, vy) = frame.at(self.cloud.pos[0][g], self.cloud.pos[1][g]);
+                        let (p, vx, vy) = self.incoming(frame, g, open);
                         match fields {
                             Fields::P(f) => f[at(g)] = p,
                             Fields::V(fx, fy) => {
@@ -608,11 +614,12 @@ impl Plane {
                 for (j, line) in points.chunks_exact(width).enumerate() {
                     // The incoming wave at the line's points, now: once for the
                     // components this part sets.
+                    let open = side.open.contains(&(lines.start + j));
                     let waves = incoming.then(|| {
                         let frame = up.frame.expect("a frame for an incident side");
                         let mut waves = [[0.0; 3]; MAX_WIDTH];
                         for (w, &g) in waves.iter_mut().zip(line) {
-                            let e = frame.at(self.cloud.pos[0][g], self.cloud.pos[1][g]);
+                            let e = self.incoming(frame, g, open);
                             *w = [e.0, e.1, e.2];
                         }
                         waves
@@ -659,6 +666,21 @@ impl Plane {
                     }
                 }
             }
+        }
+    }
+
+    /// The incoming wave (p, v_x, v_y) at particle `g` of an incident side's
+    /// line: the free wave, times its decay in the layers where the line runs
+    /// along one (`open` false).
+    fn incoming(&self, frame: &super::exact::Frame, g: usize, open: bool) -> (f64, f64, f64) {
+        let (x, y) = (self.cloud.pos[0][g], self.cloud.pos[1][g]);
+        let e = frame.at(x, y);
+        match (&self.layers, &self.field, open) {
+            (Some(l), Field::Plane { dir, .. }, false) => {
+                let f = l.decay(x, y, *dir);
+                (e.0 * f, e.1 * f, e.2 * f)
+            }
+            _ => e,
         }
     }
 
@@ -1049,6 +1071,20 @@ fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
             BoundaryKind::Pml => Rule::Image(Mirror::Rigid),
         };
         let mut lines = Vec::new();
+        // Lines along a layer (`open`'s complement): the layers across this
+        // side's ends, counted in its lines.
+        let layer = |k: usize| crate::pml::Layer::rows(&sides[k].1);
+        let open = match k {
+            0 | 1 => layer(2)..ny as usize - layer(3),
+            // Beyond a side's end without a layer its corner's columns stay open,
+            // as they were before layers.
+            _ => {
+                let (l, r) = (layer(0), layer(1));
+                let lo = if l == 0 { 0 } else { pad as usize + l };
+                let hi = (nx + 2 * pad) as usize - if r == 0 { 0 } else { pad as usize + r };
+                lo..hi
+            }
+        };
         // Across the wall: from pad rows inside to pad rows outside.
         let across = |out: isize| (-pad..=pad).map(move |a| a * out);
         match k {
@@ -1065,7 +1101,7 @@ fn make_sides(scene: &ValidScene, lat: &Lattice) -> [Side; 4] {
                 }
             }
         }
-        Side { rule, lines }
+        Side { rule, lines, open }
     })
 }
 

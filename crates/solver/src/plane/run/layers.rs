@@ -41,6 +41,12 @@ pub(super) struct Layers {
     /// The divergence's x pairs alone (its y pairs empty), as the blocked
     /// row kernel takes them; set with the stencil ([`Layers::with_stencil`]).
     div_x: [Vec<(usize, f64)>; 2],
+    /// Each side's layer, and where the fluid ends (x_min, x_max, y_min,
+    /// y_max), m; c0 and dx, for a plane wave's decay in the layers.
+    layer: [Option<Layer>; 4],
+    ends: [f64; 4],
+    c0: f64,
+    dx: f64,
 }
 
 impl Layers {
@@ -81,7 +87,28 @@ impl Layers {
             nx,
             ny,
             div_x: [Vec::new(), Vec::new()],
+            layer,
+            ends: {
+                let d = &scene.scene().domain;
+                [d.x_min, d.x_max, d.y_min(), d.y_max()]
+            },
+            c0,
+            dx,
         })
+    }
+
+    /// The factor a plane wave of direction `dir` (its cosines) has decayed by
+    /// at `(x, y)` in the continuum's layers: `exp(-(|cos| int sigma_x + |sin|
+    /// int sigma_y) / c0)`, 1 in the fluid. What an incident side carries where
+    /// it runs along a layer (the wave there is the layer's, not the free one).
+    pub(super) fn decay(&self, x: f64, y: f64, dir: (f64, f64)) -> f64 {
+        let [x0, x1, y0, y1] = self.ends;
+        let depth = |k: usize, d: f64| {
+            self.layer[k].map_or(0.0, |l| l.integral(d.max(0.0), self.c0, self.dx))
+        };
+        let ix = depth(0, x0 - x) + depth(1, x - x1);
+        let iy = depth(2, y0 - y) + depth(3, y - y1);
+        (-(dir.0.abs() * ix + dir.1.abs() * iy) / self.c0).exp()
     }
 
     /// These layers on the divergence whose x pairs are `div_x`.

@@ -14,6 +14,7 @@ mod control;
 mod no_exact;
 mod paper;
 mod plane;
+mod pml;
 mod points;
 mod probes;
 mod reported;

@@ -407,7 +407,8 @@ mod tests {
     /// Ten steps fused and ten in two passes, on one to three threads, give the
     /// same bits everywhere (virtual particles too), for every side rule:
     /// absorbing (Mur), incident (Mur on the scattered field, and the exact
-    /// wave), rigid and soft images with their corners.
+    /// wave), rigid and soft images with their corners, perfectly matched
+    /// layers.
     #[test]
     fn the_fused_step_is_the_two_pass_step_to_the_bit() {
         let box_of = |x: f64, y: f64| {
@@ -462,6 +463,30 @@ mod tests {
         cases.push((
             "duct2d",
             vec![("numerics.dx", json!(0.25)), ("method", json!("sph"))],
+        ));
+        // Perfectly matched layers on three sides (one thin), a wall on the
+        // fourth: the layers' rows and corners, in the blocks and at the seams.
+        cases.push((
+            "pulse2d",
+            [
+                box_of(2.0, 2.4),
+                vec![
+                    ("numerics.dx", json!(0.1)),
+                    ("boundary.left", json!({"kind": "pml", "thickness": 6})),
+                    ("boundary.right", json!({"kind": "pml", "thickness": 3})),
+                    ("boundary.bottom", json!({"kind": "pml"})),
+                    ("boundary.top", json!({"kind": "rigid"})),
+                ],
+            ]
+            .concat(),
+        ));
+        // And a plane wave's incident sides along a layer.
+        cases.push((
+            "plane2d",
+            vec![
+                ("numerics.dx", json!(0.5)),
+                ("boundary.right", json!({"kind": "pml", "thickness": 4})),
+            ],
         ));
         for (name, sets) in &cases {
             for threads in [1, 2, 3] {

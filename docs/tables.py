@@ -16,6 +16,7 @@ the file that holds it:
                                         plane_stability, plane_sweep
     docs/verification.md                verification, self_convergence, space_time
     docs/validation/three-dimensions.md space_pulse
+    docs/validation/pml.md              pml
 
 (docs/interface_window.py and docs/dispersion.py print the two tables of
 docs/validation/scenes-1d.md that are not sweeps.) `stability` runs the
@@ -754,6 +755,166 @@ def plane_sweep():
     print(json.dumps(body))
     print(out.stdout.rstrip())
     print("```\n")
+
+
+SIDES = ("left", "right", "bottom", "top")
+
+
+def pml():
+    """Perfectly matched layers (`boundary.<side>.kind = "pml"`), each measured
+    by the domain-size comparison: a run A against the same lattice on a larger
+    domain B where nothing has come back yet, |p_A - p_B| over A's fluid being
+    what A's sides sent back. The pulse: b = 1 m, 1 Pa at the centre of
+    [-6, 6]^2, every side a layer (or Mur), against B = [-24, 24]^2, at c0 t =
+    10 and 14 m, over the incident peak at the side (the largest |p| on A's
+    sides at c0 t = 6 m); near a corner is |x| and |y| both over 3 m. Plane
+    waves: the Ricker wave of plane_absorbing (peak wavenumber 2 rad/m, 1 Pa)
+    through the right side of A = [-16, 0] x [-32, 32] (left, bottom, top
+    incident) against B = [-16, 12] x [-32, 32], when its centre is 6 m past the
+    side at y = 0; the side is 0 <= y <= 10 m (the corner waves have not reached
+    it), the corners the rest of A. Then stability near the interior's limit and
+    the cost on pulse2d."""
+    print("## Perfectly matched layers (split field, cspm, h/dx 1.45, CFL 0.3)\n")
+    c0 = 340.0
+
+    def pulse_args(half, dx, side, times, more=()):
+        a = ["--case", "pulse2d", "--dx", dx, "--fields", "--set", "wave.half_width=1",
+             "--set", "output.exact=false", "--t-end", f"{max(times):.9f}",
+             "--set", "output.times=[" + ",".join(f"{t:.9f}" for t in times) + "]"]
+        for k in ("x_min", "y_min"):
+            a += ["--set", f"domain.{k}={-half}"]
+        for k in ("x_max", "y_max"):
+            a += ["--set", f"domain.{k}={half}"]
+        for s in SIDES:
+            for kv in side:
+                a += ["--set", f"boundary.{s}.{kv}"]
+        return a + list(more)
+
+    def by_site(snap, d):
+        return {(round(x / d), round(y / d)): p for x, y, p in zip(snap["x"], snap["y"], snap["p"])}
+
+    times = [10.0 / c0, 14.0 / c0]
+    dxs = ["0.2", "0.1", "0.05"]
+    # B: [-24, 24]^2, and [-15, 15]^2 at dx 0.05 (the limit on field values);
+    # either holds nothing that came back from its sides by c0 t = 14 m (the
+    # front meets x = 15 at c0 t = 12 m). The incident peak: [-8, 8]^2 at
+    # c0 t = 6 m, before anything returns from its sides.
+    big_half = {"0.2": 24, "0.1": 24, "0.05": 15}
+    thick = [4, 8, 16, 32]
+    sides = [("Mur (absorbing)", ["kind=absorbing"])] + [
+        (f"pml, {t} layers", ["kind=pml", f"thickness={t}"]) for t in thick]
+    keys = [(dx, name) for dx in dxs for name, _ in sides]
+    side_of = dict(sides)
+    results = runs([pulse_args(big_half[dx], dx, ["kind=absorbing"], times) for dx in dxs]
+                   + [pulse_args(8, dx, ["kind=absorbing"], [6.0 / c0]) for dx in dxs]
+                   + [pulse_args(6, dx, side_of[name], times) for dx, name in keys])
+    big = dict(zip(dxs, results[:len(dxs)]))
+    at6 = dict(zip(dxs, results[len(dxs):2 * len(dxs)]))
+    small = dict(zip(keys, results[2 * len(dxs):]))
+
+    def back(dx, name):
+        d = float(dx)
+        b = [by_site(s, d) for s in big[dx]["snapshots"]]
+        a = [by_site(s, d) for s in small[(dx, name)]["snapshots"]]
+        edge = round(6.0 / d)
+        peak = max(abs(p) for (i, j), p in by_site(at6[dx]["snapshots"][-1], d).items()
+                   if max(abs(i), abs(j)) == edge and min(abs(i), abs(j)) <= edge)
+        out = []
+        for k in (0, 1):
+            corner = lambda i, j: abs(i) * d > 3.0 and abs(j) * d > 3.0
+            diff = [(abs(p - b[k][s]), corner(*s)) for s, p in a[k].items()]
+            out.append((max(v for v, c in diff if not c) / peak, max(v for v, c in diff if c) / peak))
+        return out
+
+    print("The pulse (b = 1 m at the centre of [-6, 6]^2, every side alike) against [-24, 24]^2: "
+          "largest |p_A - p_B| over the incident peak at the side, on the sides / near the "
+          "corners, at c0 t = 10 and 14 m:\n")
+    print("| sides | " + " | ".join(f"dx {dx}: c0 t = 10 m | dx {dx}: c0 t = 14 m" for dx in dxs)
+          + " | particles the layers add (dx 0.1) |")
+    print("|---|" + "---|---|" * len(dxs) + "---|")
+    for name, _ in sides:
+        cells = []
+        for dx in dxs:
+            for side, corner in back(dx, name):
+                cells.append(f"{side:.2e} / {corner:.2e}")
+        added = small[("0.1", name)].get("layer_particles") or 0
+        print(f"| {name} | " + " | ".join(cells) + f" | {added} |")
+    print()
+
+    def wave_args(theta, dx, x_max, side):
+        a = math.radians(theta)
+        s0 = -32.0 * math.sin(a) - 5.0          # the support (4.5 m) clear of x = 0
+        t = (6.0 - s0) / c0
+        return ["--case", "plane2d", "--dx", dx, "--t-end", f"{t:.6f}", "--fields",
+                "--set", "wave.kind=ricker", "--set", "wave.peak_wavenumber=2",
+                "--set", "output.exact=false",
+                "--set", f"wave.direction_deg={theta}",
+                "--set", f"wave.x0={s0 * math.cos(a):.9f}", "--set", f"wave.y0={s0 * math.sin(a):.9f}",
+                "--set", "domain.x_min=-16", "--set", f"domain.x_max={x_max}",
+                "--set", "domain.y_min=-32", "--set", "domain.y_max=32",
+                *[f for kv in side for f in ("--set", f"boundary.right.{kv}")]]
+    angles, wdx = [0, 15, 30, 45, 60], ["0.2", "0.1"]
+    wsides = [("Mur", ["kind=absorbing"]), ("pml 8", ["kind=pml", "thickness=8"]),
+              ("pml 16", ["kind=pml", "thickness=16"])]
+    wkeys = [(th, dx, name) for th in angles for dx in wdx for name, _ in wsides]
+    bkeys = [(th, dx) for th in angles for dx in wdx]
+    wres = runs([wave_args(th, dx, 12, ["kind=absorbing"]) for th, dx in bkeys]
+                + [wave_args(th, dx, 0, dict(wsides)[name]) for th, dx, name in wkeys])
+    wbig = dict(zip(bkeys, wres[:len(bkeys)]))
+    wsmall = dict(zip(wkeys, wres[len(bkeys):]))
+
+    def reflected(th, dx, name):
+        d = float(dx)
+        b = by_site(wbig[(th, dx)]["snapshots"][-1], d)
+        a = by_site(wsmall[(th, dx, name)]["snapshots"][-1], d)
+        diff = [(abs(p - b[s]), s[1] * d) for s, p in a.items()]
+        return (max(v for v, y in diff if 0.0 <= y <= 10.0),
+                max(v for v, y in diff if not 0.0 <= y <= 10.0))
+
+    print("A Ricker plane wave (1 Pa) through the right side of [-16, 0] x [-32, 32] against "
+          "[-16, 12] x [-32, 32]: largest |p_A - p_B| (Pa, so over the incident peak) on the side "
+          "(0 <= y <= 10 m) / elsewhere (the corners with the incident sides):\n")
+    print("| angle (deg) | " + " | ".join(f"dx {dx}: {name}" for dx in wdx for name, _ in wsides) + " |")
+    print("|---|" + "---|" * (len(wdx) * len(wsides)))
+    for th in angles:
+        cells = [reflected(th, dx, name) for dx in wdx for name, _ in wsides]
+        print(f"| {th} | " + " | ".join(f"{s:.2e} / {c:.2e}" for s, c in cells) + " |")
+    print()
+
+    def limit_of(h):
+        return run("--case", "plane2d", "--dx", "0.4", "--t-end", "0.001",
+                   "--set", f"numerics.h_ratio={h}")["cfl_limit"]
+    hs = [1.0, 1.45]
+    stab = []
+    for h in hs:
+        cfl = 0.98 * limit_of(h)
+        t = 20000 * cfl * 0.1 / c0
+        stab.append((h, cfl, t))
+    sres = runs([pulse_args(6, "0.1", side, [t], ("--cfl", f"{cfl}", "--set", f"numerics.h_ratio={h}"))
+                 for h, cfl, t in stab for side in (["kind=pml"], ["kind=absorbing"])])
+    print("Stability: the pulse on [-6, 6]^2 at dx 0.1, every side alike, 20,000 steps at 0.98 of "
+          "the interior's cfl_limit; the energy left in the fluid over the initial:\n")
+    print("| h/dx | CFL | pml (16 layers): status, energy left | Mur: status, energy left |")
+    print("|---|---|---|---|")
+    for k, (h, cfl, _) in enumerate(stab):
+        cells = []
+        for r in sres[2 * k:2 * k + 2]:
+            left = (1.0 + r["energy_drift"]) if r.get("energy_drift") is not None else None
+            where = f" at step {r['diverged_at_step']}" if r["status"] == "diverged" else ""
+            cells.append(f"{r['status']}{where}, {left:.2e}" if left is not None else f"{r['status']}{where}")
+        print(f"| {h} | {cfl:.4f} | " + " | ".join(cells) + " |")
+    print()
+
+    def cost(side):
+        return run("--case", "pulse2d", *[f for s in SIDES for f in ("--set", f"boundary.{s}.{side}")])
+    solve = {"kind=absorbing": [], "kind=pml": []}
+    for _ in range(5):
+        for side in solve:
+            solve[side].append(cost(side)["solve_s"])
+    fluid, layers = min(solve["kind=absorbing"]), min(solve["kind=pml"])
+    print("Cost: pulse2d (dx 0.1, [-25, 25]^2, 251,001 particles, 340 steps) with Mur sides and "
+          "with 16-layer pml sides (33,088 particles more), least solve_s of five alternating runs: "
+          f"{fluid:.3f} s and {layers:.3f} s, {100.0 * (layers / fluid - 1.0):+.1f} %.\n")
 
 
 if __name__ == "__main__":

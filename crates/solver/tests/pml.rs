@@ -24,7 +24,10 @@ fn pulse(half: f64, dx: f64, side: Value, times: &[f64], more: &[(&str, Value)])
         ("wave.half_width".into(), json!(1.0)),
         ("dx".into(), json!(dx)),
         ("cfl".into(), json!(0.3)),
-        ("t_end".into(), json!(times.iter().copied().fold(0.0, f64::max))),
+        (
+            "t_end".into(),
+            json!(times.iter().copied().fold(0.0, f64::max)),
+        ),
         ("output.times".into(), json!(times)),
         ("output.fields".into(), json!(true)),
         // Compared with another run, not the exact field (whose quadrature
@@ -66,11 +69,7 @@ fn returned(a: &RunOutput, b: &RunOutput, dx: f64) -> Vec<f64> {
     sites(a, dx)
         .iter()
         .zip(sites(b, dx))
-        .map(|(a, b)| {
-            a.iter()
-                .map(|(k, p)| (p - b[k]).abs())
-                .fold(0.0, f64::max)
-        })
+        .map(|(a, b)| a.iter().map(|(k, p)| (p - b[k]).abs()).fold(0.0, f64::max))
         .collect()
 }
 
@@ -94,13 +93,22 @@ fn a_pulse_leaves_through_layers_on_every_side_corners_included() {
         .map(|(_, p)| p.abs())
         .fold(0.0, f64::max);
     assert!(peak > 0.1, "incident peak {peak}");
-    let pml = pulse(6.0, dx, json!({"kind": "pml", "thickness": 16}), &times, &[]);
+    let pml = pulse(
+        6.0,
+        dx,
+        json!({"kind": "pml", "thickness": 16}),
+        &times,
+        &[],
+    );
     let mur = pulse(6.0, dx, json!({"kind": "absorbing"}), &times, &[]);
     let (back, mur_back) = (returned(&pml, &b, dx), returned(&mur, &b, dx));
     for (k, (p, m)) in back.iter().zip(&mur_back).enumerate().skip(1) {
         let (p, m) = (p / peak, m / peak);
         assert!(p <= 2e-3, "snapshot {k}: {p:e} of the peak came back");
-        assert!(m > 10.0 * 2e-3, "snapshot {k}: Mur {m:e}, the test would not tell");
+        assert!(
+            m > 10.0 * 2e-3,
+            "snapshot {k}: Mur {m:e}, the test would not tell"
+        );
     }
 }
 
@@ -152,7 +160,10 @@ fn layers_stay_stable_to_the_interiors_limit() {
         );
         assert_eq!(out.steps_done, 20_000, "h/dx {h}");
         let left = out.snapshots.last().unwrap().energy / out.energy0;
-        assert!(left <= 1e-2, "h/dx {h}, CFL {cfl}: {left:e} of the energy left");
+        assert!(
+            left <= 1e-2,
+            "h/dx {h}, CFL {cfl}: {left:e} of the energy left"
+        );
     }
 }
 
@@ -182,8 +193,14 @@ fn bad_layers_name_their_field() {
         (pml(json!({"reflection": 0.0})), "boundary.left.reflection"),
         (pml(json!({"reflection": 1.0})), "boundary.left.reflection"),
         (pml(json!({"reflection": -0.5})), "boundary.left.reflection"),
-        (pml(json!({"profile_order": -1.0})), "boundary.left.profile_order"),
-        (pml(json!({"profile_order": 40.0})), "boundary.left.profile_order"),
+        (
+            pml(json!({"profile_order": -1.0})),
+            "boundary.left.profile_order",
+        ),
+        (
+            pml(json!({"profile_order": 40.0})),
+            "boundary.left.profile_order",
+        ),
         (pml(json!({"variant": "mur"})), "boundary.left.variant"),
         (
             json!({"kind": "absorbing", "thickness": 8}),

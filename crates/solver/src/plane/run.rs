@@ -316,8 +316,8 @@ impl Plane {
         );
         // A `pml` side's layer: rows of particles beyond the side, stepped as
         // the fluid's.
-        let [tl, tr, tb, tt] = crate::scene::schema::plane_sides(s)
-            .map(|(_, b)| crate::pml::Layer::rows(&b));
+        let [tl, tr, tb, tt] =
+            crate::scene::schema::plane_sides(s).map(|(_, b)| crate::pml::Layer::rows(&b));
         let lat = Lattice {
             nx: grid.nx + tl + tr,
             ny: grid.ny + tb + tt,
@@ -491,7 +491,11 @@ impl Plane {
             let (w, pad, nx) = (self.lat.width(), self.lat.pad, self.lat.nx);
             for r in 0..self.lat.ny {
                 let row = (r + pad) * w + pad..(r + pad) * w + pad + nx;
-                let (p, vx, vy) = (&self.p[row.clone()], &self.vx[row.clone()], &self.vy[row.clone()]);
+                let (p, vx, vy) = (
+                    &self.p[row.clone()],
+                    &self.vx[row.clone()],
+                    &self.vy[row.clone()],
+                );
                 l.split(r, p, vx, vy, &mut self.px[row]);
             }
         }

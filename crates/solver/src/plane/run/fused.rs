@@ -140,13 +140,19 @@ impl Plane {
             };
             let count = threads.min(ny / (6 * pad + 2)).max(1);
             if count == 1 {
-                Block::whole(self, [&mut p[..], &mut vx[..], &mut vy[..], &mut px[..]], &mut state, &up_p, &up_v)
-                    .sweep(0..ny, 0..ny);
+                Block::whole(
+                    self,
+                    [&mut p[..], &mut vx[..], &mut vy[..], &mut px[..]],
+                    &mut state,
+                    &up_p,
+                    &up_v,
+                )
+                .sweep(0..ny, 0..ny);
             } else {
                 let bounds: Vec<usize> = (0..=count).map(|k| k * ny / count).collect();
                 let fields = [&mut p[..], &mut vx[..], &mut vy[..], &mut px[..]];
-                let mut blocks = Block::whole(self, fields, &mut state, &up_p, &up_v)
-                    .split(&bounds[1..count]);
+                let mut blocks =
+                    Block::whole(self, fields, &mut state, &up_p, &up_v).split(&bounds[1..count]);
                 blocks.par_iter_mut().for_each(|b| {
                     let (a, z) = (b.rows.start, b.rows.end);
                     let (first, last) = (a == 0, z == ny);
@@ -340,7 +346,14 @@ impl<'a> Block<'a> {
     /// A row's worth of each field for the layers' values before an update
     /// (two rows: v_x and v_y), nothing without layers.
     fn scratch(sys: &Plane) -> Vec<f64> {
-        vec![0.0; if sys.layers.is_some() { 2 * sys.lat.nx } else { 0 }]
+        vec![
+            0.0;
+            if sys.layers.is_some() {
+                2 * sys.lat.nx
+            } else {
+                0
+            }
+        ]
     }
 
     /// This block split at fluid rows `seams` (ascending, inside its rows).

@@ -26,6 +26,7 @@ run` at a time (the machine's two cores). Plain Python, no packages.
 
 import json
 import os
+import resource
 import math
 import subprocess
 import sys
@@ -802,7 +803,9 @@ def pml():
     big_half = {"0.2": 24, "0.1": 24, "0.05": 15}
     thick = [4, 8, 16, 32]
     sides = [("Mur (absorbing)", ["kind=absorbing"])] + [
-        (f"pml, {t} layers", ["kind=pml", f"thickness={t}"]) for t in thick]
+        (f"pml, {t} layers", ["kind=pml", f"thickness={t}"]) for t in thick] + [
+        ("pml, 8 layers, m 2, R0 3e-4",
+         ["kind=pml", "thickness=8", "profile_order=2", "reflection=3e-4"])]
     keys = [(dx, name) for dx in dxs for name, _ in sides]
     side_of = dict(sides)
     results = runs([pulse_args(big_half[dx], dx, ["kind=absorbing"], times) for dx in dxs]
@@ -855,6 +858,8 @@ def pml():
                 *[f for kv in side for f in ("--set", f"boundary.right.{kv}")]]
     angles, wdx = [0, 15, 30, 45, 60], ["0.2", "0.1"]
     wsides = [("Mur", ["kind=absorbing"]), ("pml 8", ["kind=pml", "thickness=8"]),
+              ("pml 8, m 2, R0 3e-4",
+               ["kind=pml", "thickness=8", "profile_order=2", "reflection=3e-4"]),
               ("pml 16", ["kind=pml", "thickness=16"])]
     wkeys = [(th, dx, name) for th in angles for dx in wdx for name, _ in wsides]
     bkeys = [(th, dx) for th in angles for dx in wdx]
@@ -905,17 +910,31 @@ def pml():
         print(f"| {h} | {cfl:.4f} | " + " | ".join(cells) + " |")
     print()
 
-    def cost(side):
-        return run("--case", "pulse2d", *[f for s in SIDES for f in ("--set", f"boundary.{s}.{side}")])
-    solve = {"kind=absorbing": [], "kind=pml": []}
-    for _ in range(5):
-        for side in solve:
-            solve[side].append(cost(side)["solve_s"])
-    fluid, layers = min(solve["kind=absorbing"]), min(solve["kind=pml"])
-    print("Cost: pulse2d (dx 0.1, [-25, 25]^2, 251,001 particles, 340 steps) with Mur sides and "
-          "with 16-layer pml sides (33,088 particles more), least solve_s of five alternating runs: "
-          f"{fluid:.3f} s and {layers:.3f} s, {100.0 * (layers / fluid - 1.0):+.1f} %.\n")
-
+    def cost(side, threads):
+        """The run's CPU time (user, s) and its solve_s, on `threads` threads."""
+        env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+        args = [CSPM, "run", "--case", "pulse2d", "--set", "output.exact=false",
+                *[f for s in SIDES for f in ("--set", f"boundary.{s}.{side}")]]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+        out = subprocess.run(args, check=True, capture_output=True, text=True, env=env)
+        cpu = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - before
+        return cpu, json.loads(out.stdout)["solve_s"]
+    print("Cost: pulse2d (dx 0.1, [-25, 25]^2, 251,001 particles, 340 steps, no exact "
+          "solution) with Mur sides and with pml sides at the default 16 layers (33,088 "
+          "particles more), the least of five alternating runs each:\n")
+    print("| threads | measure | Mur (s) | pml (s) | pml over Mur |")
+    print("|---|---|---|---|---|")
+    for threads in (1, 2):
+        got = {"kind=absorbing": [], "kind=pml": []}
+        for _ in range(5):
+            for side in got:
+                got[side].append(cost(side, threads))
+        for k, what in ((0, "CPU time of the whole run (user)"), (1, "solve_s (the steps' wall time)")):
+            fluid = min(v[k] for v in got["kind=absorbing"])
+            layers = min(v[k] for v in got["kind=pml"])
+            print(f"| {threads} | {what} | {fluid:.3f} | {layers:.3f} | "
+                  f"{100.0 * (layers / fluid - 1.0):+.1f} % |")
+    print()
 
 if __name__ == "__main__":
     for table in sys.argv[2:] or ["section4", "kinematics", "boundaries", "walls_convergence",

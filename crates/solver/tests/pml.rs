@@ -297,3 +297,51 @@ fn layers_give_the_same_bits_on_one_and_two_threads() {
     );
     assert!(pa.iter().zip(&pb).all(|(x, y)| x.to_bits() == y.to_bits()));
 }
+
+/// A Ricker plane wave (1 Pa, peak wavenumber 2 rad/m) at 30 degrees through
+/// the right side of [-16, 0] x [-32, 32] (left, bottom and top incident),
+/// against the same lattice on [-16, 12] x [-32, 32], when its centre is 6 m
+/// past the side at y = 0: over 0 <= y <= 10 m (which the corners' waves have
+/// not reached) 16 layers send back under 1e-3 of it at dx 0.2 (3.0e-4
+/// measured, docs/validation/pml.md), Mur's side 2.3e-2.
+#[test]
+fn a_plane_wave_leaves_through_a_layer_at_an_angle() {
+    let (dx, theta) = (0.2, 30f64.to_radians());
+    let s0 = -32.0 * theta.sin() - 5.0;
+    let t = (6.0 - s0) / 340.0;
+    let wave = |x_max: f64, right: Value| {
+        solve(&scene(
+            "plane2d",
+            &[
+                ("dx", json!(dx)),
+                ("t_end", json!(t)),
+                ("output.times", json!([t])),
+                ("output.fields", json!(true)),
+                ("output.exact", json!(false)),
+                ("wave.kind", json!("ricker")),
+                ("wave.peak_wavenumber", json!(2.0)),
+                ("wave.direction_deg", json!(30.0)),
+                ("wave.x0", json!(s0 * theta.cos())),
+                ("wave.y0", json!(s0 * theta.sin())),
+                ("domain.x_min", json!(-16.0)),
+                ("domain.x_max", json!(x_max)),
+                ("domain.y_min", json!(-32.0)),
+                ("domain.y_max", json!(32.0)),
+                ("boundary.right", right),
+            ],
+        ))
+    };
+    let b = wave(12.0, json!({"kind": "absorbing"}));
+    let side = |a: &RunOutput| {
+        let (sa, sb) = (sites(a, dx), sites(&b, dx));
+        let (a, b) = (sa.last().unwrap(), sb.last().unwrap());
+        a.iter()
+            .filter(|((_, j), _)| (0..=50).contains(j))
+            .map(|(k, p)| (p - b[k]).abs())
+            .fold(0.0, f64::max)
+    };
+    let pml = side(&wave(0.0, json!({"kind": "pml"})));
+    let mur = side(&wave(0.0, json!({"kind": "absorbing"})));
+    assert!(pml <= 1e-3, "pml sent back {pml:e} Pa");
+    assert!(mur > 1e-2, "Mur {mur:e}: the test would not tell");
+}

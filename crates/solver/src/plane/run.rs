@@ -10,6 +10,12 @@
 //! sides set its virtual rows: images (soft and rigid), the exact wave (incident)
 //! or first-order Mur (absorbing), left and right over the fluid's rows first,
 //! then bottom and top over every column, so a corner takes the double image.
+//!
+//! A `pml` side adds its perfectly matched layer's rows to the lattice
+//! (`layers`): stepped with the fluid's stencil, each row's layer particles
+//! then damped by the split field, the layer closed by a rigid side (images).
+//! What a run reports (snapshots, energies, `particles`) is the domain's fluid
+//! (`Plane::region`), never a layer's.
 
 use std::ops::Range;
 

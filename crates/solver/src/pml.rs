@@ -1,7 +1,8 @@
 //! Perfectly matched layers (`boundary.<side>.kind = "pml"`): what a layer is
 //! whatever the dimension, its damping profile, the factors a step damps by, and
 //! the validation of its fields. The run that lays the layer's particles out and
-//! steps them is the dimension's (`plane::run` in 2D).
+//! steps them is the dimension's (`plane::run::layers` in 2D, `line::layers` in
+//! 1D, where p needs no split).
 //!
 //! The layer is Berenger's split field for the first-order system: beyond a side
 //! normal to x, `dp_x/dt + sigma_x p_x = -K dv_x/dx`, `dp_y/dt + sigma_y p_y =
@@ -21,6 +22,11 @@ use crate::scene::{Boundary, BoundaryKind, SceneError};
 /// issue's bounds on the pulse and the plane waves at dx 0.1 and below
 /// (docs/validation/pml.md).
 pub const DEFAULT_THICKNESS: u32 = 16;
+/// A 1D end's rows when `thickness` is not given: the `absorbing` case's
+/// pulse (a 6.3 m wavelength at dx 0.04) comes back at 2.0e-3 Pa from 16 rows,
+/// 1.2e-4 from 32 and 1.4e-5 from 64 (Mur's end: 1.1e-4), and a 1D row costs
+/// little (docs/validation/pml.md).
+pub const DEFAULT_THICKNESS_1D: u32 = 64;
 /// The profile's m when `profile_order` is not given.
 pub const DEFAULT_PROFILE_ORDER: f64 = 3.0;
 /// The design reflection R0 when `reflection` is not given.
@@ -44,18 +50,33 @@ pub struct Layer {
 }
 
 impl Layer {
-    /// The layer of a `pml` side, `None` for any other kind.
+    /// The layer of a `pml` side in 2D, `None` for any other kind.
     pub fn of(b: &Boundary) -> Option<Self> {
+        Self::with_default(b, DEFAULT_THICKNESS)
+    }
+
+    /// The layer of a `pml` end in 1D.
+    pub fn of_end(b: &Boundary) -> Option<Self> {
+        Self::with_default(b, DEFAULT_THICKNESS_1D)
+    }
+
+    fn with_default(b: &Boundary, thickness: u32) -> Option<Self> {
         (b.kind == BoundaryKind::Pml).then(|| Self {
-            thickness: b.thickness.unwrap_or(DEFAULT_THICKNESS) as usize,
+            thickness: b.thickness.unwrap_or(thickness) as usize,
             order: b.profile_order.unwrap_or(DEFAULT_PROFILE_ORDER),
             reflection: b.reflection.unwrap_or(DEFAULT_REFLECTION),
         })
     }
 
-    /// Rows a side adds: its layer's thickness, 0 for a side that is no layer.
+    /// Rows a 2D side adds: its layer's thickness, 0 for a side that is no
+    /// layer.
     pub fn rows(b: &Boundary) -> usize {
         Self::of(b).map_or(0, |l| l.thickness)
+    }
+
+    /// Rows a 1D end adds.
+    pub fn end_rows(b: &Boundary) -> usize {
+        Self::of_end(b).map_or(0, |l| l.thickness)
     }
 
     /// The damping at row `j` of the layer (1 next to the side, `thickness` the

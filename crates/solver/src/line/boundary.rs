@@ -133,6 +133,20 @@ impl End {
         }
     }
 
+    /// A `pml` end (`Some(at)`, the outer edge of its layer): a rigid wall by
+    /// images at `at` that closes the layer.
+    pub(crate) fn closing(mut self, at: Option<f64>) -> Self {
+        if let Some(at) = at {
+            self.kind = BoundaryKind::Rigid;
+            self.variant = BoundaryVariant::Image;
+            self.wall = at;
+            self.prev_p = Vec::new();
+            self.prev_v = Vec::new();
+            self.launch = None;
+        }
+        self
+    }
+
     /// Whether the end drives the fluid (a source): its boundary particle is
     /// never quiet.
     pub(crate) fn drives(&self) -> bool {

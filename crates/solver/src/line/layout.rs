@@ -33,8 +33,11 @@ pub(crate) struct Layout {
     pub(crate) vol: Vec<f64>,
     /// Index of the first fluid particle (= K, the virtual layers per end).
     pub(crate) first: usize,
-    /// Fluid particles.
+    /// Stepped particles: the fluid and a `pml` end's layer.
     pub(crate) n: usize,
+    /// The fluid's particles (the domain, layers excluded): what snapshots and
+    /// energies read.
+    pub(crate) region: Range<usize>,
     /// The ends' rules for the virtual particles, with the state they keep.
     pub(crate) left: End,
     pub(crate) right: End,
@@ -51,15 +54,21 @@ impl Layout {
         let squeeze = 2.0 * s.numerics.jitter + if lagrangian { LAGRANGIAN_SQUEEZE } else { 0.0 };
         let min_gap = dx * (1.0 - squeeze);
         let half = half_bandwidth(kernel.support(), min_gap);
-        let n = scene.particles();
+        // A `pml` end's layer: rows beyond the end, stepped as the fluid's
+        // (`crate::pml`), closed by a rigid end.
+        let layer = [&s.boundary.left, &s.boundary.right].map(crate::pml::Layer::end_rows);
+        let n = scene.particles() + layer[0] + layer[1];
         let first = half;
         let total = n + 2 * half;
+        let x_lo = s.domain.x_min - layer[0] as f64 * dx;
         let mut x = vec![0.0; total];
         for i in 0..n {
-            x[first + i] = s.domain.x_min + i as f64 * dx;
+            x[first + i] = x_lo + i as f64 * dx;
         }
         // The boundary particles sit on the walls exactly (dx divides the domain).
-        x[first + n - 1] = s.domain.x_max;
+        x[first + layer[0]] = s.domain.x_min;
+        x[first + n - 1 - layer[1]] = s.domain.x_max;
+        x[first + n - 1] = s.domain.x_max + layer[1] as f64 * dx;
         if s.numerics.jitter > 0.0 {
             use rand_core::{Rng, SeedableRng};
             let mut rng = rand_xorshift::XorShiftRng::seed_from_u64(s.numerics.seed);
@@ -69,8 +78,13 @@ impl Layout {
                 *xi += s.numerics.jitter * dx * u;
             }
         }
-        let left = End::new(Side::Left, &s.boundary.left, scene, first, half);
-        let right = End::new(Side::Right, &s.boundary.right, scene, first + n - 1, half);
+        let closing = |b: &crate::scene::Boundary, at: f64| {
+            (b.kind == crate::scene::BoundaryKind::Pml).then_some(at)
+        };
+        let left = End::new(Side::Left, &s.boundary.left, scene, first, half)
+            .closing(closing(&s.boundary.left, x_lo));
+        let right = End::new(Side::Right, &s.boundary.right, scene, first + n - 1, half)
+            .closing(closing(&s.boundary.right, x[first + n - 1]));
         left.place_lattice(&mut x, dx);
         right.place_lattice(&mut x, dx);
         let mut layout = Self {
@@ -78,6 +92,7 @@ impl Layout {
             vol: vec![dx; total],
             first,
             n,
+            region: first + layer[0]..first + n - layer[1],
             left,
             right,
         };
@@ -112,7 +127,7 @@ impl Layout {
     /// (the second differences reach one particle beyond the ends): the blow-up
     /// watch's measure of grid-scale content.
     pub(super) fn roughness(&self, p: &[f64]) -> (f64, f64) {
-        let fl = self.fluid();
+        let fl = self.region.clone();
         let p = &p[fl.start - 1..fl.end + 1];
         let square: f64 = p[1..p.len() - 1].iter().map(|p| p * p).sum();
         let rough: f64 = p

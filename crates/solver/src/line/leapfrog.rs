@@ -94,7 +94,12 @@ impl Leapfrog {
             Form::Printed(pr) => pr.half_kick(sys),
             Form::Fused | Form::PerRow => {
                 let dt = sys.dt;
+                // A `pml` end's layer rows, damped by the half step.
+                let old = sys.layers.is_some().then(|| sys.v.clone());
                 kick_v(sys, 0.5 * dt);
+                if let (Some(l), Some(old)) = (&sys.layers, old) {
+                    l.damp_half(sys.layout.first, &old, &mut sys.v);
+                }
                 sys.bound_half_step(Field::V, 0.5 * dt);
             }
         }
@@ -474,6 +479,7 @@ pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>
         skips,
         media,
         scratch,
+        layers,
         ..
     } = sys;
     let Layout {
@@ -523,26 +529,37 @@ pub(super) fn vp_step(sys: &mut System, t_half: f64, t1: f64, rows: Range<usize>
         scaled(|f, al, out| rows_of(div, f, al, out, r), v, a, sp, s, p, at)
     };
     let s = &mut scratch[..];
+    // A `pml` end's layer rows are damped right after each run's update.
+    use super::layers::Layers;
+    let grad_rows =
+        |p: &[f64], v: &mut [f64], s: &mut [f64], r: Range<usize>, l: &mut Option<Layers>| {
+            Layers::around(l.as_mut(), r.clone(), first, v, |v| grad_rows(p, v, s, r))
+        };
+    let div_rows =
+        |v: &[f64], p: &mut [f64], s: &mut [f64], r: Range<usize>, l: &mut Option<Layers>| {
+            Layers::around(l.as_mut(), r.clone(), first, p, |p| div_rows(v, p, s, r))
+        };
+    let l = layers;
     // Rows outside lo..hi are quiet and stay as they are, so the end rules may
     // read them at any point.
     if hi < lo + 3 * k + 1 {
-        grad_rows(p, v, s, lo..hi);
+        grad_rows(p, v, s, lo..hi, l);
         left.apply(Field::V, v, Some(p), x, t_half, wave);
         right.apply(Field::V, v, Some(p), x, t_half, wave);
-        div_rows(v, p, s, lo..hi);
+        div_rows(v, p, s, lo..hi, l);
     } else {
-        grad_rows(p, v, s, lo..lo + 2 * k);
+        grad_rows(p, v, s, lo..lo + 2 * k, l);
         left.apply(Field::V, v, Some(p), x, t_half, wave);
-        div_rows(v, p, s, lo..lo + k);
+        div_rows(v, p, s, lo..lo + k, l);
         let mut i = lo + 2 * k;
         while i < hi {
             let e = (i + BLOCK).min(hi);
-            grad_rows(p, v, s, i..e);
-            div_rows(v, p, s, i - k..e - k);
+            grad_rows(p, v, s, i..e, l);
+            div_rows(v, p, s, i - k..e - k, l);
             i = e;
         }
         right.apply(Field::V, v, Some(p), x, t_half, wave);
-        div_rows(v, p, s, hi - k..hi);
+        div_rows(v, p, s, hi - k..hi, l);
     }
     left.apply(Field::P, p, None, x, t1, wave);
     right.apply(Field::P, p, None, x, t1, wave);

@@ -25,6 +25,7 @@
 mod boundary;
 mod lagrangian;
 mod lanes;
+mod layers;
 mod layout;
 mod leapfrog;
 mod liu;
@@ -167,7 +168,7 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         && s.wave.kind == crate::scene::WaveKind::Packet
         && s.medium.layers.is_empty())
     .then(|| {
-        let fl = sys.layout.fluid();
+        let fl = sys.layout.region.clone();
         let x = &sys.layout.x[fl.clone()];
         let t = steps as f64 * scene.dt();
         let exact: Vec<f64> = x.iter().map(|&x| sys.exact.p(x, t)).collect();
@@ -202,9 +203,9 @@ pub(crate) fn run(scene: &ValidScene, control: &Control) -> RunOutput {
         steps,
         steps_done: done,
         dt: scene.dt(),
-        particles: sys.layout.n,
+        particles: sys.layout.region.len(),
         virtual_particles: sys.layout.x.len() - sys.layout.n,
-        layer_particles: 0,
+        layer_particles: sys.layout.n - sys.layout.region.len(),
         h: scene.h(),
         snapshots: monitor.snapshots,
         rows_rebuilt: sys.rows_rebuilt(),

@@ -134,6 +134,8 @@ pub(crate) struct System<'s> {
     pub(crate) media: Option<Media>,
     /// Scratch over every particle for the layered updates ([`scaled`]).
     pub(crate) scratch: Vec<f64>,
+    /// A `pml` end's layer (`None` without).
+    pub(crate) layers: Option<super::layers::Layers>,
 }
 
 impl<'s> System<'s> {
@@ -143,8 +145,15 @@ impl<'s> System<'s> {
         let s = scene.scene();
         let kernel = CubicSpline::new(scene.h());
         let lagrangian = s.numerics.kinematics == Kinematics::Lagrangian;
-        let skips = s.numerics.skip.resolve();
+        let mut skips = s.numerics.skip.resolve();
         let (layout, half) = Layout::new(scene, &kernel);
+        let layers = super::layers::Layers::of(scene, layout.n);
+        if layers.is_some() {
+            // The layers are damped row by row after the per-row step's
+            // updates: neither the fused step nor the active region's skip.
+            skips.uniform_stencil = false;
+            skips.active_region = false;
+        }
         let mut ops = Operators::new(
             s.numerics.method,
             &kernel,
@@ -166,6 +175,7 @@ impl<'s> System<'s> {
             Vec::new()
         };
         Self {
+            layers,
             media,
             scratch,
             scene,
@@ -337,7 +347,7 @@ impl<'s> System<'s> {
         if self.media.is_some() {
             return self.energy(&self.p, &self.v);
         }
-        let fl = self.layout.fluid();
+        let fl = self.layout.region.clone();
         let (kp, kv) = self.energy_weights();
         let (p, _) = self.p[fl.clone()].as_chunks::<8>();
         let (v, _) = self.v[fl.clone()].as_chunks::<8>();
@@ -371,7 +381,7 @@ impl<'s> System<'s> {
 
     /// Acoustic energy of the fluid particles, J/m^2.
     pub(super) fn energy(&self, p: &[f64], v: &[f64]) -> f64 {
-        let fl = self.layout.fluid();
+        let fl = self.layout.region.clone();
         if let Some(m) = &self.media {
             return fl
                 .map(|i| {
@@ -400,7 +410,7 @@ impl<'s> System<'s> {
         exact: bool,
     ) -> Snapshot {
         let energy = self.energy(p, v);
-        let fl = self.layout.fluid();
+        let fl = self.layout.region.clone();
         let x = &self.layout.x[fl.clone()];
         let p = &p[fl];
         if !exact {

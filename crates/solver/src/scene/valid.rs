@@ -89,11 +89,28 @@ impl ValidScene {
         ] {
             crate::pml::validate(&format!("boundary.{side}"), b)?;
             if b.kind == BoundaryKind::Pml {
-                return Err(SceneError::new(
-                    format!("boundary.{side}.kind"),
-                    "a perfectly matched layer (pml) is built for 2D scenes only; a 1D end \
-                     absorbs with kind = \"absorbing\" (Mur)",
-                ));
+                // The layer is damped after the per-row step's updates, on the
+                // lattice of fixed particles in one medium.
+                let n = &scene.numerics;
+                let why = if n.kinematics != Kinematics::Fixed {
+                    Some("fixed particles (kinematics = fixed)")
+                } else if n.integrator != Integrator::Leapfrog {
+                    Some("the staggered leapfrog (integrator = leapfrog)")
+                } else if matches!(n.method, Method::SphPrinted | Method::CspmAdjoint) {
+                    Some("method cspm or sph")
+                } else if !scene.medium.layers.is_empty() {
+                    Some("a uniform medium (no medium.layers)")
+                } else if n.jitter != 0.0 {
+                    Some("the lattice (no jitter)")
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    return Err(SceneError::new(
+                        format!("boundary.{side}.kind"),
+                        format!("a perfectly matched layer in 1D takes {why}"),
+                    ));
+                }
             }
             if let Some(v) = b.variant {
                 if !b.kind.allows(v) {

@@ -249,15 +249,68 @@ fn bad_layers_name_their_field() {
             ErrorKind::OverLimit(Limit::MaxParticles)
         )
     );
-    // In 1D.
+    // In 1D: on the lattice of fixed particles only.
     let base = case("absorbing").unwrap().to_value();
-    let e = resolve(
-        base,
-        &[("boundary.right".into(), json!({"kind": "pml"}))],
-        &Limits::default(),
-    )
-    .expect_err("refused");
-    assert_eq!(e.field, "boundary.right.kind");
+    for (key, value) in [
+        ("numerics.jitter", json!(0.1)),
+        ("numerics.kinematics", json!("lagrangian")),
+        ("numerics.integrator", json!("liu-leapfrog")),
+        ("numerics.method", json!("sph-printed")),
+    ] {
+        let e = resolve(
+            base.clone(),
+            &[
+                ("boundary.right".into(), json!({"kind": "pml"})),
+                (key.into(), value),
+            ],
+            &Limits::default(),
+        )
+        .expect_err("refused");
+        assert_eq!(e.field, "boundary.right.kind", "{key}");
+    }
+}
+
+/// 1D: the `absorbing` case (the pulse through an open end at 150 m, measured
+/// at 0.6 s, after it has left) with a pml end at its default 64 rows leaves
+/// less than Mur's end (6.9e-4 Pa against the exact free field, most of it the
+/// lattice's dispersion, the same in both), and against the same lattice on
+/// [-10, 400] m what comes back is a tenth of Mur's.
+#[test]
+fn a_pml_end_in_1d_leaves_less_than_murs() {
+    let fields = ("output.fields", json!(true));
+    let run_end = |right: Value, x_max: f64| {
+        solve(&scene(
+            "absorbing",
+            &[
+                ("boundary.right", right),
+                ("domain.x_max", json!(x_max)),
+                ("output.times", json!([0.6])),
+                fields.clone(),
+            ],
+        ))
+    };
+    let mur = run_end(json!({"kind": "absorbing"}), 150.0);
+    let pml = run_end(json!({"kind": "pml"}), 150.0);
+    let far = run_end(json!({"kind": "absorbing"}), 400.0);
+    let (em, ep) = (
+        mur.snapshots.last().unwrap().m_error,
+        pml.snapshots.last().unwrap().m_error,
+    );
+    assert!(ep < em && ep < 6.9e-4, "pml {ep:e} Pa, Mur {em:e}");
+    assert_eq!((pml.particles, pml.layer_particles), (mur.particles, 64));
+    let back = |a: &RunOutput| {
+        let (a, b) = (a.snapshots.last().unwrap(), far.snapshots.last().unwrap());
+        let (xa, pa) = (a.x.as_ref().unwrap(), a.p.as_ref().unwrap());
+        let pb = b.p.as_ref().unwrap();
+        // The same lattice from x_min: particle i is particle i of B.
+        assert_eq!(xa[0], b.x.as_ref().unwrap()[0]);
+        pa.iter()
+            .zip(pb)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    let (bm, bp) = (back(&mur), back(&pml));
+    assert!(bp < 0.2 * bm, "pml sent back {bp:e} Pa, Mur {bm:e}");
 }
 
 /// The run is the same whatever the thread count, layers included.

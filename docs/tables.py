@@ -886,6 +886,26 @@ def pml():
         print(f"| {th} | " + " | ".join(f"{s:.2e} / {c:.2e}" for s, c in cells) + " |")
     print()
 
+    def end_args(right, x_max=150):
+        return ["--case", "absorbing", "--fields", "--set", f"domain.x_max={x_max}",
+                "--set", "output.times=[0.6]",
+                *[f for kv in right for f in ("--set", f"boundary.right.{kv}")]]
+    ends = [("Mur (absorbing)", ["kind=absorbing"])] + [
+        (f"pml, {t} rows", ["kind=pml", f"thickness={t}"]) for t in (16, 32, 64)]
+    eres = runs([end_args(["kind=absorbing"], 400)] + [end_args(e) for _, e in ends])
+    far = eres[0]["snapshots"][-1]["p"]
+    print("1D: the `absorbing` case (dx 0.04, CFL 0.1, the pulse gone through the end at 150 m by "
+          "0.6 s) with its right end Mur or a layer: m_error against the exact free field at 0.6 s "
+          "(the lattice's dispersion left behind is most of it), and the largest |p_A - p_B| "
+          "against the same lattice on [-10, 400] m (what the end sent back):\n")
+    print("| right end | m_error at 0.6 s (Pa) | what came back (Pa) | wall_s |")
+    print("|---|---|---|---|")
+    for (name, _), r in zip(ends, eres[1:]):
+        snap = r["snapshots"][-1]
+        back = max(abs(a - b) for a, b in zip(snap["p"], far))
+        print(f"| {name} | {snap['m_error']:.3e} | {back:.2e} | {r['wall_s']:.3f} |")
+    print()
+
     def limit_of(h):
         return run("--case", "plane2d", "--dx", "0.4", "--t-end", "0.001",
                    "--set", f"numerics.h_ratio={h}")["cfl_limit"]

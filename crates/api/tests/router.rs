@@ -203,6 +203,20 @@ async fn each_bad_sweep_gets_its_status_and_names_its_field() {
             "scene.boundary.top",
         ),
         (
+            "a perfectly matched layer's reflection outside (0, 1)",
+            json,
+            json!({"case": "pulse2d", "scene": {"boundary": {"left": {"kind": "pml", "reflection": 1.5}}}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "scene.boundary.left.reflection",
+        ),
+        (
+            "a layer's thickness in the grid, one of them zero",
+            json,
+            json!({"case": "pulse2d", "scene": {"domain": {"x_min": -5.0, "x_max": 5.0, "y_min": -5.0, "y_max": 5.0}, "boundary": {"top": {"kind": "pml"}}}, "grid": {"boundary.top.thickness": [8, 0]}}).to_string(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "grid.boundary.top.thickness[1]",
+        ),
+        (
             "an empty 2D rectangle",
             json,
             json!({"case": "pulse2d", "scene": {"domain": {"y_min": 5.0, "y_max": 5.0}}}).to_string(),

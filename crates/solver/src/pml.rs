@@ -18,9 +18,10 @@
 
 use crate::scene::{Boundary, BoundaryKind, SceneError};
 
-/// Rows of particles a layer adds when `thickness` is not given: 16 meets the
-/// issue's bounds on the pulse and the plane waves at dx 0.1 and below
-/// (docs/validation/pml.md).
+/// Rows of particles a 2D layer adds when `thickness` is not given: 16 sends
+/// back 2.6e-4 of the pulse and 2.2e-4 to 3.8e-4 of plane waves at 0 to 45
+/// degrees at dx 0.1 for 17 % more run time on pulse2d; 8 rows 1.5e-2 to
+/// 3.1e-2 (docs/validation/pml.md).
 pub const DEFAULT_THICKNESS: u32 = 16;
 /// A 1D end's rows when `thickness` is not given: the `absorbing` case's
 /// pulse (a 6.3 m wavelength at dx 0.04) comes back at 2.0e-3 Pa from 16 rows,

@@ -15,6 +15,7 @@
 
 mod cases;
 pub mod error;
+pub mod layer;
 mod limits;
 mod overrides;
 mod plane;

@@ -140,7 +140,7 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     let n = lattice_counts(&[width, height], dx, rule, n.h_ratio, limits)?;
     let (nx, ny) = (n[0], n[1]);
     // The layers' particles are stepped as the fluid's: the budget counts them.
-    let [left, right, bottom, top] = sides(s).map(|(_, b)| crate::pml::Layer::rows(&b));
+    let [left, right, bottom, top] = sides(s).map(|(_, b)| super::layer::Layer::rows(&b));
     let stepped = (nx + left + right) * (ny + bottom + top);
     if stepped > limits.max_particles {
         let field = sides(s)
@@ -235,7 +235,7 @@ fn validate_wave(s: &Scene) -> Result<(), SceneError> {
 }
 
 fn validate_side(s: &Scene, field: &str, b: &Boundary) -> Result<(), SceneError> {
-    crate::pml::validate(field, b)?;
+    super::layer::validate(field, b)?;
     if b.kind == BoundaryKind::Pml {
         // The layer's split of p takes the x part of the divergence on its own,
         // which the lattice's constant stencil gives row by row.

@@ -392,16 +392,16 @@ pub struct Boundary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub signal: Option<Signal>,
     /// `pml` sides only: layers of particles the layer adds beyond the side
-    /// (`crate::pml::DEFAULT_THICKNESS` when not given).
+    /// (`super::layer::DEFAULT_THICKNESS` when not given).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub thickness: Option<u32>,
     /// `pml` sides only: m in the damping profile sigma(d) = sigma_max (d / L)^m
-    /// (`crate::pml::DEFAULT_PROFILE_ORDER` when not given).
+    /// (`super::layer::DEFAULT_PROFILE_ORDER` when not given).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profile_order: Option<f64>,
     /// `pml` sides only: the design reflection R0 of a plane wave at normal
     /// incidence off the layer and its wall, which sets sigma_max = (m + 1) c0
-    /// ln(1 / R0) / (2 L) (`crate::pml::DEFAULT_REFLECTION` when not given).
+    /// ln(1 / R0) / (2 L) (`super::layer::DEFAULT_REFLECTION` when not given).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reflection: Option<f64>,
 }

@@ -99,7 +99,7 @@ pub(crate) fn validate(s: &Scene, limits: &Limits) -> Result<Derived, SceneError
     )?;
     w.validate()?;
     for (field, b) in space_sides(s) {
-        crate::pml::validate(field, &b)?;
+        super::layer::validate(field, &b)?;
         let wall = matches!(b.kind, BoundaryKind::Rigid | BoundaryKind::Soft);
         if !wall {
             return Err(SceneError::new(

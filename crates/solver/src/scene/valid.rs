@@ -87,7 +87,7 @@ impl ValidScene {
             ("left", &scene.boundary.left),
             ("right", &scene.boundary.right),
         ] {
-            crate::pml::validate(&format!("boundary.{side}"), b)?;
+            super::layer::validate(&format!("boundary.{side}"), b)?;
             if b.kind == BoundaryKind::Pml {
                 // The layer is damped after the per-row step's updates, on the
                 // lattice of fixed particles in one medium.

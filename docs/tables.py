@@ -804,8 +804,8 @@ def pml():
     thick = [4, 8, 16, 32]
     sides = [("Mur (absorbing)", ["kind=absorbing"])] + [
         (f"pml, {t} layers", ["kind=pml", f"thickness={t}"]) for t in thick] + [
-        ("pml, 8 layers, m 2, R0 3e-4",
-         ["kind=pml", "thickness=8", "profile_order=2", "reflection=3e-4"])]
+        ("pml, 8 layers, m 3, R0 1e-6 (the thick layers' defaults)",
+         ["kind=pml", "thickness=8", "profile_order=3", "reflection=1e-6"])]
     keys = [(dx, name) for dx in dxs for name, _ in sides]
     side_of = dict(sides)
     results = runs([pulse_args(big_half[dx], dx, ["kind=absorbing"], times) for dx in dxs]
@@ -858,8 +858,8 @@ def pml():
                 *[f for kv in side for f in ("--set", f"boundary.right.{kv}")]]
     angles, wdx = [0, 15, 30, 45, 60], ["0.2", "0.1"]
     wsides = [("Mur", ["kind=absorbing"]), ("pml 8", ["kind=pml", "thickness=8"]),
-              ("pml 8, m 2, R0 3e-4",
-               ["kind=pml", "thickness=8", "profile_order=2", "reflection=3e-4"]),
+              ("pml 8, m 3, R0 1e-6",
+               ["kind=pml", "thickness=8", "profile_order=3", "reflection=1e-6"]),
               ("pml 16", ["kind=pml", "thickness=16"])]
     wkeys = [(th, dx, name) for th in angles for dx in wdx for name, _ in wsides]
     bkeys = [(th, dx) for th in angles for dx in wdx]

@@ -112,6 +112,30 @@ fn a_pulse_leaves_through_layers_on_every_side_corners_included() {
     }
 }
 
+/// A thin layer's defaults (m 2, R0 5e-4 under 16 rows) grade gently enough
+/// for the kernel: 8 rows at them send back less of the pulse than 8 rows at the
+/// thick layers' m 3, R0 1e-6, whose damping rises 3.5 c0 / dx over the rows.
+#[test]
+fn a_thin_layer_at_its_defaults_sends_back_less_than_at_the_thick_ones() {
+    let dx = 0.2;
+    let c0 = 340.0;
+    let times = [10.0 / c0, 14.0 / c0];
+    let b = pulse(24.0, dx, json!({"kind": "absorbing"}), &times, &[]);
+    let thin = pulse(6.0, dx, json!({"kind": "pml", "thickness": 8}), &times, &[]);
+    let steep = pulse(
+        6.0,
+        dx,
+        json!({"kind": "pml", "thickness": 8, "profile_order": 3.0, "reflection": 1e-6}),
+        &times,
+        &[],
+    );
+    let (a, c) = (returned(&thin, &b, dx), returned(&steep, &b, dx));
+    // Measured: 2.5e-3 and 2.7e-3 Pa against 6.1e-3 and 7.6e-3.
+    for (k, (a, c)) in a.iter().zip(&c).enumerate() {
+        assert!(a < &(0.7 * c), "snapshot {k}: {a:e} against {c:e}");
+    }
+}
+
 /// The report counts the fluid: `particles` the domain's lattice, the layers'
 /// own count beside it, fields only at the domain's particles, and the energy
 /// leaves with the pulse (`energy_drift` near -1 once it has crossed into the

@@ -856,7 +856,7 @@ def pml():
                 "--set", "domain.x_min=-16", "--set", f"domain.x_max={x_max}",
                 "--set", "domain.y_min=-32", "--set", "domain.y_max=32",
                 *[f for kv in side for f in ("--set", f"boundary.right.{kv}")]]
-    angles, wdx = [0, 15, 30, 45, 60], ["0.2", "0.1"]
+    angles, wdx = [0, 15, 30, 45, 60], ["0.2", "0.1", "0.05"]
     wsides = [("Mur", ["kind=absorbing"]), ("pml 8", ["kind=pml", "thickness=8"]),
               ("pml 8, m 3, R0 1e-6",
                ["kind=pml", "thickness=8", "profile_order=3", "reflection=1e-6"]),

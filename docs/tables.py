@@ -848,9 +848,10 @@ def pml():
         a = math.radians(theta)
         s0 = -32.0 * math.sin(a) - 5.0          # the support (4.5 m) clear of x = 0
         t = (6.0 - s0) / c0
+        # One snapshot (the last): at dx 0.05 B's fields fit the limit once.
         return ["--case", "plane2d", "--dx", dx, "--t-end", f"{t:.6f}", "--fields",
                 "--set", "wave.kind=ricker", "--set", "wave.peak_wavenumber=2",
-                "--set", "output.exact=false",
+                "--set", "output.exact=false", "--set", f"output.times=[{t:.6f}]",
                 "--set", f"wave.direction_deg={theta}",
                 "--set", f"wave.x0={s0 * math.cos(a):.9f}", "--set", f"wave.y0={s0 * math.sin(a):.9f}",
                 "--set", "domain.x_min=-16", "--set", f"domain.x_max={x_max}",

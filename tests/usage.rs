@@ -414,10 +414,25 @@ fn client_commands_print_tables_with_table_and_json_otherwise() {
     );
     let stability = text(&["sweep", "stability", &id, "--table"]);
     assert!(stability.starts_with("key numerics.cfl"), "{stability}");
+    // Commands that answer one object: `field value` lines, nested values
+    // that would not fit summarised.
+    let status = text(&["sweep", "status", &id, "--table"]);
+    assert!(serde_json::from_str::<Value>(&status).is_err(), "{status}");
+    assert!(
+        status
+            .lines()
+            .any(|l| l.starts_with("id ") && l.trim_end().ends_with(&id)),
+        "{status}"
+    );
+    let job = text(&["sweep", "job", "1", "--table"]);
+    assert!(job.lines().any(|l| l.starts_with("status ")), "{job}");
+    assert!(job.contains("--json prints the whole answer"), "{job}");
     // Piped without --table: the JSON, as scripts read it; --json says so outright.
     for args in [
         &["sweep", "results", &id][..],
         &["sweep", "list", "--json"][..],
+        &["sweep", "status", &id][..],
+        &["sweep", "job", "1", "--json"][..],
     ] {
         let body: Value = serde_json::from_str(&text(args)).unwrap();
         assert!(body.is_object(), "{args:?}");

@@ -36,6 +36,8 @@ pub enum ClientCommand {
         /// The sweep file.
         file: PathBuf,
         #[command(flatten)]
+        format: Format,
+        #[command(flatten)]
         server: ServerArg,
     },
     /// A sweep's counts per job status and progress.
@@ -48,6 +50,8 @@ pub enum ClientCommand {
         /// Seconds between polls with --watch.
         #[arg(long, default_value_t = 0.5)]
         interval: f64,
+        #[command(flatten)]
+        format: Format,
         #[command(flatten)]
         server: ServerArg,
     },
@@ -140,12 +144,16 @@ pub enum ClientCommand {
         #[arg(long, value_parser = ["all", "failed", "diverged"])]
         select: String,
         #[command(flatten)]
+        format: Format,
+        #[command(flatten)]
         server: ServerArg,
     },
     /// Cancel what has not finished in a sweep.
     Cancel {
         /// Sweep id.
         id: i64,
+        #[command(flatten)]
+        format: Format,
         #[command(flatten)]
         server: ServerArg,
     },
@@ -154,11 +162,36 @@ pub enum ClientCommand {
         /// Job id.
         id: i64,
         #[command(flatten)]
+        format: Format,
+        #[command(flatten)]
         server: ServerArg,
     },
 }
 
+/// How a command that answers one object prints it.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct Format {
+    /// Print the JSON answer, whatever stdout is.
+    #[arg(long)]
+    json: bool,
+    /// Print the answer as aligned `field value` lines, whatever stdout is.
+    #[arg(long, conflicts_with = "json")]
+    table: bool,
+}
+
 impl ClientCommand {
+    /// The answer's format flags of a command that answers one object.
+    fn format(&self) -> Option<Format> {
+        match self {
+            ClientCommand::Submit { format, .. }
+            | ClientCommand::Status { format, .. }
+            | ClientCommand::Rerun { format, .. }
+            | ClientCommand::Cancel { format, .. }
+            | ClientCommand::Job { format, .. } => Some(*format),
+            _ => None,
+        }
+    }
+
     fn server(&self) -> &ServerArg {
         match self {
             ClientCommand::Submit { server, .. }
@@ -304,12 +337,49 @@ pub fn run(
         }
         ClientCommand::Job { id, .. } => client.get(&format!("/v1/jobs/{id}"))?,
     };
+    let out = match command.format() {
+        Some(f) if wants_table(f.json, f.table) => fields_table(&out),
+        _ => out,
+    };
     if out.ends_with('\n') {
         out!("{out}");
     } else {
         outln!("{out}");
     }
     Ok(())
+}
+
+/// A JSON object as aligned `field value` lines, for a terminal: nested values
+/// that would not fit a line are summarised (`--json` prints them whole). A body
+/// that is no object comes back as it is.
+fn fields_table(text: &str) -> String {
+    const WIDE: usize = 96;
+    let Ok(Value::Object(map)) = serde_json::from_str::<Value>(text) else {
+        return text.to_string();
+    };
+    let width = map.keys().map(|k| k.len()).max().unwrap_or(0);
+    let mut summarised = false;
+    let mut out = String::new();
+    for (k, v) in &map {
+        let shown = match v {
+            Value::String(s) => s.clone(),
+            Value::Null => "-".to_string(),
+            Value::Object(o) if v.to_string().len() > WIDE => {
+                summarised = true;
+                format!("{{{} fields}}", o.len())
+            }
+            Value::Array(a) if v.to_string().len() > WIDE => {
+                summarised = true;
+                format!("[{} items]", a.len())
+            }
+            other => other.to_string(),
+        };
+        out += &format!("{k:<width$}  {shown}\n");
+    }
+    if summarised {
+        out += "(--json prints the whole answer)\n";
+    }
+    out
 }
 
 /// Whether to print a table rather than the JSON body: `--table`, or a terminal

@@ -183,6 +183,9 @@ impl ClientCommand {
     /// The answer's format flags of a command that answers one object.
     fn format(&self) -> Option<Format> {
         match self {
+            // --watch ends its progress bar with the JSON on a line of its
+            // own, on a terminal too (what a script under a pty reads).
+            ClientCommand::Status { watch: true, .. } => None,
             ClientCommand::Submit { format, .. }
             | ClientCommand::Status { format, .. }
             | ClientCommand::Rerun { format, .. }

@@ -114,6 +114,33 @@ pub struct Snapshot {
     pub energy: f64,
 }
 
+impl Snapshot {
+    /// The snapshot at `t` of a scene without an exact solution (`output.exact
+    /// = false`): its energy and, when fields are asked, the particles'
+    /// positions by axis and p; nothing to measure against, so the errors and
+    /// the shift are NaN and there is no exact field.
+    pub fn unmeasured(
+        t: f64,
+        energy: f64,
+        positions: [Option<Vec<f64>>; 3],
+        p: Option<Vec<f64>>,
+    ) -> Self {
+        let [x, y, z] = positions;
+        Self {
+            t,
+            l_error: f64::NAN,
+            m_error: f64::NAN,
+            shift: f64::NAN,
+            x,
+            y,
+            z,
+            p,
+            p_exact: None,
+            energy,
+        }
+    }
+}
+
 /// What one run produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunOutput {

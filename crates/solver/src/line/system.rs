@@ -414,18 +414,12 @@ impl<'s> System<'s> {
         let x = &self.layout.x[fl.clone()];
         let p = &p[fl];
         if !exact {
-            return Snapshot {
-                energy,
+            return Snapshot::unmeasured(
                 t,
-                shift: f64::NAN,
-                l_error: f64::NAN,
-                m_error: f64::NAN,
-                x: fields.then(|| x.to_vec()),
-                y: None,
-                z: None,
-                p: fields.then(|| p.to_vec()),
-                p_exact: None,
-            };
+                energy,
+                [fields.then(|| x.to_vec()), None, None],
+                fields.then(|| p.to_vec()),
+            );
         }
         let (exact, slope): (Vec<f64>, Vec<f64>) =
             x.iter().map(|&x| self.exact.p_and_slope(x, t)).unzip();

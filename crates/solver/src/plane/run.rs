@@ -1166,18 +1166,12 @@ impl State for Plane {
             let at = |k: usize| {
                 fields.then(|| self.region.iter().map(|&i| self.cloud.pos[k][i]).collect())
             };
-            return Snapshot {
+            return Snapshot::unmeasured(
                 t,
-                l_error: f64::NAN,
-                m_error: f64::NAN,
-                shift: f64::NAN,
-                energy: self.energy_of(&v.vx, &v.vy),
-                x: at(0),
-                y: at(1),
-                z: None,
-                p: fields.then(|| self.region.iter().map(|&i| self.p[i]).collect()),
-                p_exact: None,
-            };
+                self.energy_of(&v.vx, &v.vy),
+                [at(0), at(1), None],
+                fields.then(|| self.region.iter().map(|&i| self.p[i]).collect()),
+            );
         }
         let frame = self.field.frame(t, self.r_max);
         let eps = 1e-3 * self.lat.dx;

@@ -388,32 +388,19 @@ impl<const D: usize> Space<D> {
     /// false`): the energy and, with `fields`, the positions and p; no exact
     /// field, so the errors and the shift are NaN.
     fn unmeasured(&self, v: &[Vec<f64>; D], t: f64, fields: bool) -> Snapshot {
-        let mut snap = Snapshot {
-            t,
-            l_error: f64::NAN,
-            m_error: f64::NAN,
-            shift: f64::NAN,
-            energy: self.energy_of(v),
-            x: None,
-            y: None,
-            z: None,
-            p: None,
-            p_exact: None,
-        };
-        if fields {
-            let n0 = self.grid.n[0];
-            let mut xs = self.positions(0..self.grid.n[D - 1]).into_iter();
-            snap.x = xs.next();
-            snap.y = xs.next();
-            snap.z = xs.next();
-            snap.p = Some(
-                self.lines
-                    .iter()
-                    .flat_map(|&(b, _)| self.p[b..b + n0].iter().copied())
-                    .collect(),
-            );
+        let energy = self.energy_of(v);
+        if !fields {
+            return Snapshot::unmeasured(t, energy, [None, None, None], None);
         }
-        snap
+        let n0 = self.grid.n[0];
+        let mut xs = self.positions(0..self.grid.n[D - 1]).into_iter();
+        let positions = [xs.next(), xs.next(), xs.next()];
+        let p = self
+            .lines
+            .iter()
+            .flat_map(|&(b, _)| self.p[b..b + n0].iter().copied())
+            .collect();
+        Snapshot::unmeasured(t, energy, positions, Some(p))
     }
 
     /// The fluid layers of `f` along the last axis, as mutable slices, one a layer.
